@@ -1,0 +1,68 @@
+cmake_minimum_required(VERSION 3.25)
+project(Tremor VERSION 0.1.0 LANGUAGES C CXX
+        DESCRIPTION "GPU-portable DEM for sheared, vibrated dense granular flows")
+
+set(CMAKE_CXX_STANDARD 17 CACHE STRING "C++ standard (17 or 20)")
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(TREMOR_ENABLE_TESTS "Build the GoogleTest suite" ON)
+option(TREMOR_ENABLE_BENCH "Build the Google Benchmark programs" ON)
+option(TREMOR_ENABLE_SANITIZERS "Build with AddressSanitizer and UBSan" OFF)
+
+# Kokkos: a user's own via Kokkos_ROOT, else the one scripts/setup.sh caches.
+if(NOT Kokkos_ROOT AND NOT DEFINED ENV{Kokkos_ROOT})
+  if(DEFINED ENV{TREMOR_DEPS})
+    set(_deps "$ENV{TREMOR_DEPS}")
+  else()
+    set(_deps "$ENV{HOME}/.cache/tremor")
+  endif()
+  list(APPEND CMAKE_PREFIX_PATH "${_deps}/kokkos-3.4.1-openmp")
+endif()
+find_package(Kokkos CONFIG REQUIRED)
+find_package(Eigen3 3.3 CONFIG REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(fmt CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(tomlplusplus CONFIG REQUIRED)
+message(STATUS "Tremor: Kokkos ${Kokkos_VERSION} devices: ${Kokkos_DEVICES}")
+
+add_library(tremor_warnings INTERFACE)
+target_compile_options(tremor_warnings INTERFACE
+  $<$<COMPILE_LANG_AND_ID:CXX,GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion>)
+if(TREMOR_ENABLE_SANITIZERS)
+  target_compile_options(tremor_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_link_options(tremor_warnings INTERFACE -fsanitize=address,undefined)
+endif()
+
+configure_file(src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/tremor/version.hpp @ONLY)
+
+add_library(tremor_core
+  src/config/config.cpp
+  src/scene/scene.cpp
+  src/engine/engine.cpp
+  src/engine/simulation.cpp
+  src/io/run_file.cpp
+)
+add_library(Tremor::core ALIAS tremor_core)
+target_include_directories(tremor_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)
+target_link_libraries(tremor_core
+  PUBLIC Kokkos::kokkos fmt::fmt
+  PRIVATE tremor_warnings tomlplusplus::tomlplusplus hdf5::hdf5 Eigen3::Eigen)
+target_include_directories(tremor_core SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
+
+add_executable(tremor src/cli/main.cpp)
+target_link_libraries(tremor PRIVATE tremor_core tremor_warnings CLI11::CLI11)
+
+if(TREMOR_ENABLE_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(TREMOR_ENABLE_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,91 @@
+#pragma once
+// Hookean contact with tangential history and Coulomb friction (physics.md section 2;
+// equations in docs/physics.md next to this evaluator). The tangential part follows LAMMPS
+// pair gran/hooke/history (dampflag 1): the history displacement grows by v_t dt, is
+// projected onto the current tangent plane, and is reset on sliding so that
+// k_t xi + m_eff gamma_t v_t equals the capped force.
+#include "kernels/types.hpp"
+
+namespace tremor {
+
+enum class Damping { restitution, lammps };
+
+struct HookeHistoryParams {
+  double kn = 1;              // normal stiffness
+  double kt = 2.0 / 7.0;      // tangential stiffness
+  // restitution mode: eta_n = damping * sqrt(kn m_eff) with damping = 2(-ln e)/sqrt(pi^2+ln^2 e),
+  // which gives every pair the same e_n; lammps mode: eta_n = damping * m_eff (damping = gamma_n).
+  double damping = 0;
+  double gammat_over_gamman = 0.5;
+  double friction = 0.5;      // mu_g
+};
+
+// What one contact exerts on grain i (the partner j gets -force).
+struct ContactForce {
+  Vec3 force;         // total force on i
+  Vec3 torque_term;   // n x F_t: torque on i is -R_i (n x F_t), on j likewise -R_j (n x F_t)
+  double normal = 0;  // signed normal force along n (positive = repulsive)
+};
+
+template <Damping Mode, bool Friction = true>
+struct HookeHistory {
+  HookeHistoryParams params;
+
+  // Normal damping coefficient eta_n = m_eff gamma_n for a pair of effective mass m_eff.
+  KOKKOS_INLINE_FUNCTION double normal_damping(double meff) const {
+    if constexpr (Mode == Damping::restitution) {
+      return params.damping * math::sqrt(params.kn * meff);
+    } else {
+      return params.damping * meff;
+    }
+  }
+
+  // delta: x_i - x_j (minimum image); rsq = |delta|^2 with 0 < r < R_i + R_j.
+  // vrel = v_i - v_j; wsum = R_i w_i + R_j w_j. shear: history, updated in place.
+  KOKKOS_INLINE_FUNCTION ContactForce evaluate(const Vec3& delta, double rsq, double radsum,
+                                               const Vec3& vrel, const Vec3& wsum, double meff,
+                                               double dt, Vec3& shear) const {
+    const double r = math::sqrt(rsq);
+    const double rinv = 1.0 / r;
+    const Vec3 n = delta * rinv;
+    const double vn = dot(vrel, n);
+    const double eta_n = normal_damping(meff);
+    const double fn = params.kn * (radsum - r) - eta_n * vn;  // along n, on i
+    ContactForce out;
+    out.normal = fn;
+    out.force = n * fn;
+    if constexpr (Friction) {
+      // relative tangential velocity at the contact point
+      const Vec3 vt = vrel - n * vn - cross(wsum, n);
+      shear += vt * dt;
+      shear -= n * dot(shear, n);  // keep the history in the current tangent plane
+      const double eta_t = eta_n * params.gammat_over_gamman;
+      Vec3 ft = -(shear * params.kt + vt * eta_t);
+      const double ft_max = params.friction * math::fabs(fn);
+      const double ftsq = norm2(ft);
+      if (ftsq > ft_max * ft_max) {
+        const double scale = ft_max / math::sqrt(ftsq);
+        // sliding: the history becomes the one that gives exactly the capped force
+        shear = (shear + vt * (eta_t / params.kt)) * scale - vt * (eta_t / params.kt);
+        ft = ft * scale;
+      }
+      out.force += ft;
+      out.torque_term = cross(n, ft);
+    }
+    return out;
+  }
+};
+
+// Damping constant of the restitution mode: 2(-ln e)/sqrt(pi^2 + ln^2 e).
+inline double restitution_damping(double e) {
+  const double le = std::log(e);
+  return 2.0 * (-le) / std::sqrt(pi * pi + le * le);
+}
+
+// Analytic contact time of a damped Hookean pair: pi / sqrt(w0^2 - gamma_n^2/4).
+inline double contact_time(double kn, double gamma_n, double meff) {
+  const double w0sq = kn / meff;
+  return pi / std::sqrt(w0sq - 0.25 * gamma_n * gamma_n);
+}
+
+}  // namespace tremor

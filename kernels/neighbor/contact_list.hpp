@@ -1,0 +1,51 @@
+#pragma once
+// Half Verlet list of candidate pairs with per-pair contact history and per-pair force.
+// A pair is stored once, in the row of the grain with the lower permanent id (first), so
+// ownership never changes when grains are re-ordered. The tangential history `shear` is
+// that of `first` relative to `second`. The reverse index (pairs in which a grain is
+// `second`) lets forces be gathered per grain without atomics.
+#include "kernels/types.hpp"
+
+namespace tremor {
+
+KOKKOS_INLINE_FUNCTION double minimum_image(double d, double L) {
+  if (d > 0.5 * L) return d - L;
+  if (d < -0.5 * L) return d + L;
+  return d;
+}
+
+struct ContactList {
+  int rows = 0;      // grains
+  int pairs = 0;
+  int capacity = 0;
+  DeviceView<int*> row_offset;         // [rows + 1]: pairs of grain i as first
+  DeviceView<int*> first;              // [capacity]
+  DeviceView<int*> second;             // [capacity]
+  DeviceView<double* [3]> shear;       // tangential history of first relative to second
+  DeviceView<double* [3]> force;       // force on first from second (last evaluation)
+  DeviceView<double* [3]> torque_term; // n x F_t of the last evaluation
+  DeviceView<int*> rev_offset;         // [rows + 1]: pairs of grain i as second
+  DeviceView<int*> rev_pair;           // [capacity]: pair indices, ascending per row
+  DeviceView<int*> rev_cursor;         // [rows]: scratch for building the reverse index
+
+  void resize_rows(int n) {
+    if (rows != n || !row_offset.is_allocated()) {
+      rows = n;
+      row_offset = DeviceView<int*>("row_offset", n + 1);
+      rev_offset = DeviceView<int*>("rev_offset", n + 1);
+    }
+  }
+  // Grows the pair arrays (contents are not kept: only called on the scratch list).
+  void reserve(int n) {
+    if (n <= capacity) return;
+    capacity = n + n / 5 + 64;
+    first = DeviceView<int*>("first", capacity);
+    second = DeviceView<int*>("second", capacity);
+    shear = DeviceView<double* [3]>("shear", capacity);
+    force = DeviceView<double* [3]>("pair_force", capacity);
+    torque_term = DeviceView<double* [3]>("pair_torque_term", capacity);
+    rev_pair = DeviceView<int*>("rev_pair", capacity);
+  }
+};
+
+}  // namespace tremor

@@ -1,0 +1,96 @@
+#pragma once
+// Walls (physics.md section 3): the bottom wall follows z_b(t) = z_b0 + A sin(2 pi f t);
+// the top wall is a rigid body free in z (mass M_top, load -p L^2 plus the grains'
+// contact forces) moving in x at the imposed speed. Wall grains carry the wall's motion.
+#include "kernels/state/state.hpp"
+
+namespace tremor {
+
+// Total contact force of the grains on each wall, per system, into state.walls.
+inline void reduce_wall_forces(const State& state) {
+  using Team = Kokkos::TeamPolicy<ExecSpace>;
+  auto params = state.params;
+  auto walls = state.walls;
+  auto f = state.grains.force;
+  Kokkos::parallel_for(
+      "tremor::wall_forces", Team(2 * state.systems, Kokkos::AUTO),
+      KOKKOS_LAMBDA(const Team::member_type& team) {
+        const int s = team.league_rank() / 2;
+        const bool top = team.league_rank() % 2 == 1;
+        const SystemParams& sp = params(s);
+        const int b = top ? sp.top_begin : sp.bottom_begin;
+        const int e = top ? sp.top_end : sp.bottom_end;
+        double sum[3];
+        for (int a = 0; a < 3; ++a) {
+          double r = 0;
+          Kokkos::parallel_reduce(
+              Kokkos::TeamThreadRange(team, b, e), [&](int i, double& acc) { acc += f(i, a); }, r);
+          sum[a] = r;
+        }
+        Kokkos::single(Kokkos::PerTeam(team), [&]() {
+          double* out = top ? walls(s).force_top : walls(s).force_bottom;
+          for (int a = 0; a < 3; ++a) out[a] = sum[a];
+        });
+      });
+}
+
+// Net z force on the top wall: contact force, external load, gravity.
+KOKKOS_INLINE_FUNCTION double top_wall_net_force(const SystemParams& sp, const WallState& ws) {
+  return ws.force_top[2] - sp.pressure * sp.L * sp.L + sp.top_mass * sp.gravity[2];
+}
+
+// First half of velocity Verlet for the walls: advance the clock, the prescribed bottom
+// wall and the top wall's z; then move every wall grain with its wall.
+inline void advance_walls_first_half(const State& state) {
+  auto params = state.params;
+  auto walls = state.walls;
+  Kokkos::parallel_for(
+      "tremor::walls_first_half", Kokkos::RangePolicy<ExecSpace>(0, state.systems), KOKKOS_LAMBDA(int s) {
+        const SystemParams& sp = params(s);
+        WallState& ws = walls(s);
+        const double dt = sp.dt;
+        ws.time += dt;
+        const double phase = sp.omega_vib * ws.time;
+        ws.z_bottom = ws.z_bottom_mean + sp.amplitude * math::sin(phase);
+        ws.vz_bottom = sp.amplitude * sp.omega_vib * math::cos(phase);
+        ws.vz_top += 0.5 * dt * top_wall_net_force(sp, ws) / sp.top_mass;
+        ws.z_top += dt * ws.vz_top;
+        const double gap = ws.z_top - ws.z_bottom_mean - sp.wall_diameter;
+        if (gap > 0) ws.strain += ws.vx_top * dt / gap;
+      });
+  const Grains& g = state.grains;
+  auto x = g.position, v = g.velocity;
+  auto type = g.type, sys = g.system;
+  Kokkos::parallel_for(
+      "tremor::move_wall_grains", Kokkos::RangePolicy<ExecSpace>(0, g.count), KOKKOS_LAMBDA(int i) {
+        const int t = type(i);
+        if (t == free_grain) return;
+        const WallState& ws = walls(sys(i));
+        if (t == bottom_wall_grain) {
+          x(i, 2) = ws.z_bottom;
+          v(i, 0) = 0;
+          v(i, 1) = 0;
+          v(i, 2) = ws.vz_bottom;
+        } else {
+          x(i, 0) += params(sys(i)).dt * ws.vx_top;
+          x(i, 2) = ws.z_top;
+          v(i, 0) = ws.vx_top;
+          v(i, 1) = 0;
+          v(i, 2) = ws.vz_top;
+        }
+      });
+}
+
+// Second half of velocity Verlet for the top wall, with the new contact force.
+inline void advance_walls_second_half(const State& state) {
+  auto params = state.params;
+  auto walls = state.walls;
+  Kokkos::parallel_for(
+      "tremor::walls_second_half", Kokkos::RangePolicy<ExecSpace>(0, state.systems), KOKKOS_LAMBDA(int s) {
+        const SystemParams& sp = params(s);
+        WallState& ws = walls(s);
+        ws.vz_top += 0.5 * sp.dt * top_wall_net_force(sp, ws) / sp.top_mass;
+      });
+}
+
+}  // namespace tremor

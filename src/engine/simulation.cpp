@@ -1,0 +1,97 @@
+#include "src/engine/simulation.hpp"
+
+#include <stdexcept>
+
+#include "kernels/state/permute.hpp"
+#include "kernels/step.hpp"
+
+namespace tremor {
+
+namespace {
+double max_radius(const Grains& g) {
+  double m = 0;
+  auto r = g.radius;
+  Kokkos::parallel_reduce(
+      "tremor::max_radius", Kokkos::RangePolicy<ExecSpace>(0, g.count),
+      KOKKOS_LAMBDA(int i, double& acc) {
+        if (r(i) > acc) acc = r(i);
+      },
+      Kokkos::Max<double>(m));
+  return m;
+}
+}  // namespace
+
+Simulation::Simulation(State state, Damping damping, bool friction, double skin)
+    : state_(std::move(state)), neighbors_(skin, 2.0 * max_radius(state_.grains)) {
+  with_contact_law(damping, friction, [&](auto tag) {
+    using Law = typename decltype(tag)::type;
+    advance_ = &tremor::advance<Law>;
+    forces_ = &tremor::compute_forces<Law>;
+  });
+}
+
+void Simulation::initialize() {
+  neighbors_.build(state_.grains, state_.params_host(0).L);
+  forces_(state_, neighbors_);
+}
+
+void Simulation::advance(std::int64_t steps) {
+  advance_(state_, neighbors_, state_.params_host(0).L, steps);
+  step_ += steps;
+}
+
+void Simulation::reorder(const std::vector<int>& old_index) {
+  const int n = state_.grains.count;
+  if (static_cast<int>(old_index.size()) != n) throw std::invalid_argument("reorder: permutation has the wrong size");
+  Kokkos::View<int*, HostSpace> host("old_index_host", n);
+  for (int i = 0; i < n; ++i) host(i) = old_index[static_cast<std::size_t>(i)];
+  DeviceView<int*> dev("old_index", n);
+  Kokkos::deep_copy(dev, host);
+  permute_grains(state_.grains, dev);
+  neighbors_.reorder(state_.grains, dev, state_.params_host(0).L);
+}
+
+int Simulation::free_grains() const {
+  const SystemParams& p = state_.params_host(0);
+  return p.free_end - p.free_begin;
+}
+
+void Simulation::set_params(const SystemParams& params) {
+  state_.params_host(0) = params;
+  state_.upload_params();
+}
+
+void Simulation::set_walls(const WallState& walls) {
+  state_.walls_host(0) = walls;
+  state_.upload_walls();
+}
+
+WallState Simulation::walls() {
+  state_.download_walls();
+  return state_.walls_host(0);
+}
+
+ThermoRecord Simulation::thermo() {
+  const ThermoSums sums = thermo_sums(state_, neighbors_.contacts());
+  const WallState w = walls();
+  ThermoRecord r;
+  r.step = step_;
+  r.time = w.time;
+  r.strain = w.strain;
+  r.z_top = w.z_top;
+  r.z_bottom = w.z_bottom;
+  for (int a = 0; a < 3; ++a) {
+    r.force_top[a] = w.force_top[a];
+    r.force_bottom[a] = w.force_bottom[a];
+  }
+  // The grains push the top wall up (F_z > 0) and, sheared in +x, drag it back (F_x < 0).
+  r.mu_wall = w.force_top[2] != 0 ? -w.force_top[0] / w.force_top[2] : 0.0;
+  r.ke_translational = sums.ke_translational;
+  r.ke_rotational = sums.ke_rotational;
+  r.contacts = sums.contacts;
+  r.max_overlap = sums.max_overlap;
+  r.rebuilds = neighbors_.rebuilds();
+  return r;
+}
+
+}  // namespace tremor

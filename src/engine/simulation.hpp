@@ -1,0 +1,51 @@
+#pragma once
+// A State plus its neighbour list, advanced by the step kernels of the contact law chosen
+// once at construction. The engine's run phases, the tests and the benchmarks drive this.
+#include <cstdint>
+#include <vector>
+
+#include "kernels/neighbor/neighbor_list.hpp"
+#include "kernels/sample/thermo.hpp"
+#include "kernels/state/state.hpp"
+#include "src/io/run_file.hpp"
+
+namespace tremor {
+
+class Simulation {
+ public:
+  // friction = false selects the frictionless law (no history, no torques).
+  Simulation(State state, Damping damping, bool friction, double skin);
+
+  // Builds the neighbour list and evaluates forces, so the first step starts from them.
+  void initialize();
+  void advance(std::int64_t steps);
+  // Re-orders the grains (new index i holds the grain at old_index[i]) and carries the
+  // contact history along; types must stay in their blocks. Rebuilds the neighbour list.
+  void reorder(const std::vector<int>& old_index);
+
+  // Diagnostics of the current state (reductions; copies a few numbers to the host).
+  ThermoRecord thermo();
+
+  State& state() { return state_; }
+  const State& state() const { return state_; }
+  NeighborList& neighbors() { return neighbors_; }
+  std::int64_t step() const { return step_; }
+  int free_grains() const;
+
+  // Replace the parameters / wall state of system 0 (host -> device, outside the loop).
+  void set_params(const SystemParams& params);
+  void set_walls(const WallState& walls);
+  SystemParams params() const { return state_.params_host(0); }
+  WallState walls();   // downloads
+
+ private:
+  using AdvanceFn = void (*)(State&, NeighborList&, double, std::int64_t);
+  using ForcesFn = void (*)(State&, NeighborList&);
+  State state_;
+  NeighborList neighbors_;
+  AdvanceFn advance_ = nullptr;
+  ForcesFn forces_ = nullptr;
+  std::int64_t step_ = 0;
+};
+
+}  // namespace tremor

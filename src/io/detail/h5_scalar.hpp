@@ -1,0 +1,73 @@
+#pragma once
+// Scalar HDF5 objects: string and integer attributes, scalar string datasets. Strings are
+// stored as variable-length UTF-8 (h5py reads the attributes as str); they must not contain
+// NUL characters. Integers are stored as little-endian 64-bit.
+#include <hdf5.h>
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+
+#include "src/io/detail/h5_handle.hpp"
+
+namespace tremor::io::detail {
+
+// Variable-length UTF-8 string type.
+inline H5Datatype utf8_string_type(const std::string& object) {
+  auto type = h5_take<H5Datatype>(H5Tcopy(H5T_C_S1), "H5Tcopy", object);
+  h5_check(H5Tset_size(type.get(), H5T_VARIABLE), "H5Tset_size", object);
+  h5_check(H5Tset_cset(type.get(), H5T_CSET_UTF8), "H5Tset_cset", object);
+  return type;
+}
+
+inline H5Dataspace scalar_space(const std::string& object) {
+  return h5_take<H5Dataspace>(H5Screate(H5S_SCALAR), "H5Screate", object);
+}
+
+inline void check_no_nul(const std::string& value, const std::string& object) {
+  if (value.find('\0') != std::string::npos)
+    throw std::runtime_error("HDF5 string for " + object + " contains a NUL character");
+}
+
+// `object` names the attribute's owner in error messages (e.g. "/thermo/time").
+inline void write_string_attribute(hid_t owner, const std::string& name,
+                                   const std::string& value, const std::string& object) {
+  const std::string what = "attribute '" + name + "' of " + object;
+  check_no_nul(value, what);
+  const H5Datatype type = utf8_string_type(what);
+  const H5Dataspace space = scalar_space(what);
+  auto attr = h5_take<H5Attribute>(
+      H5Acreate2(owner, name.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
+      "H5Acreate2", what);
+  const char* text = value.c_str();
+  h5_check(H5Awrite(attr.get(), type.get(), &text), "H5Awrite", what);
+  h5_check(attr.close(), "H5Aclose", what);
+}
+
+inline void write_int_attribute(hid_t owner, const std::string& name, std::int64_t value,
+                                const std::string& object) {
+  const std::string what = "attribute '" + name + "' of " + object;
+  const H5Dataspace space = scalar_space(what);
+  auto attr = h5_take<H5Attribute>(
+      H5Acreate2(owner, name.c_str(), H5T_STD_I64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+      "H5Acreate2", what);
+  h5_check(H5Awrite(attr.get(), H5T_NATIVE_INT64, &value), "H5Awrite", what);
+  h5_check(attr.close(), "H5Aclose", what);
+}
+
+// Scalar string dataset `name` in group `parent`; `object` is its full path for messages.
+inline void write_string_dataset(hid_t parent, const std::string& name, const std::string& value,
+                                 const std::string& object) {
+  check_no_nul(value, object);
+  const H5Datatype type = utf8_string_type(object);
+  const H5Dataspace space = scalar_space(object);
+  auto dataset = h5_take<H5Dataset>(H5Dcreate2(parent, name.c_str(), type.get(), space.get(),
+                                               H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                                    "H5Dcreate2", object);
+  const char* text = value.c_str();
+  h5_check(H5Dwrite(dataset.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, &text), "H5Dwrite",
+           object);
+  h5_check(dataset.close(), "H5Dclose", object);
+}
+
+}  // namespace tremor::io::detail

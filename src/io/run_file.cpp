@@ -1,0 +1,136 @@
+// run.h5 writer; the layout is documented in docs/output.md.
+#include "src/io/run_file.hpp"
+
+#include <hdf5.h>
+
+#include <cstdint>
+#include <exception>
+#include <iostream>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "src/io/detail/h5_handle.hpp"
+#include "src/io/detail/h5_record_table.hpp"
+#include "src/io/detail/h5_scalar.hpp"
+
+namespace tremor {
+
+namespace {
+
+using namespace io::detail;
+
+constexpr const char* run_format = "tremor-run";
+constexpr std::int64_t run_format_version = 1;
+constexpr hsize_t thermo_rows_per_write = 1024;  // also the chunk size in rows
+
+// Units are simulation units: lengths in d, forces in kn d, energies in kn d^2, time in
+// tau = sqrt(rho d^3 / kn); "1" is dimensionless.
+void add_thermo_columns(RecordTable<ThermoRecord>& t) {
+  using R = ThermoRecord;
+  using I64 = std::int64_t;
+  t.add_column<I64>("step", {}, "1", "time step index",
+                    [](const R& r) { return r.step; });
+  t.add_column<double>("time", {}, "tau", "simulation time",
+                       [](const R& r) { return r.time; });
+  t.add_column<double>("strain", {}, "1", "shear strain of the shear phase",
+                       [](const R& r) { return r.strain; });
+  t.add_column<double>("z_top", {}, "d", "top-wall grain-centre height",
+                       [](const R& r) { return r.z_top; });
+  t.add_column<double>("z_bottom", {}, "d", "bottom-wall grain-centre height",
+                       [](const R& r) { return r.z_bottom; });
+  t.add_column<double>("force_top", {3}, "kn d",
+                       "total contact force (x, y, z) of the grains on the top wall, "
+                       "external load excluded",
+                       [](const R& r) { return r.force_top; });
+  t.add_column<double>("force_bottom", {3}, "kn d",
+                       "total contact force (x, y, z) of the grains on the bottom wall",
+                       [](const R& r) { return r.force_bottom; });
+  t.add_column<double>("mu_wall", {}, "1", "-F_x / F_z on the top wall, instantaneous",
+                       [](const R& r) { return r.mu_wall; });
+  t.add_column<double>("ke_translational", {}, "kn d^2",
+                       "translational kinetic energy of the free grains",
+                       [](const R& r) { return r.ke_translational; });
+  t.add_column<double>("ke_rotational", {}, "kn d^2",
+                       "rotational kinetic energy of the free grains",
+                       [](const R& r) { return r.ke_rotational; });
+  t.add_column<I64>("contacts", {}, "1",
+                    "touching pairs (overlap > 0), wall contacts included",
+                    [](const R& r) { return r.contacts; });
+  t.add_column<double>("max_overlap", {}, "1", "maximum overlap / mean diameter of the pair",
+                       [](const R& r) { return r.max_overlap; });
+  t.add_column<I64>("rebuilds", {}, "1", "neighbour-list rebuilds so far",
+                    [](const R& r) { return r.rebuilds; });
+  t.add_column<std::int32_t>("phase", {}, "1", "0 = preparation, 1 = shear",
+                             [](const R& r) { return static_cast<std::int32_t>(r.phase); });
+}
+
+}  // namespace
+
+struct RunFile::Impl {
+  std::string path;
+  H5File file;
+  std::unique_ptr<RecordTable<ThermoRecord>> thermo;
+
+  std::string where(const std::string& object) const { return object + " in " + path; }
+
+  void write_header(const RunFileInfo& info) {
+    const hid_t root = file.get();
+    const std::string root_name = where("/");
+    write_string_attribute(root, "format", run_format, root_name);
+    write_int_attribute(root, "format_version", run_format_version, root_name);
+    write_string_attribute(root, "tremor_version", info.tremor_version, root_name);
+    write_string_attribute(root, "kokkos_version", info.kokkos_version, root_name);
+    write_string_attribute(root, "backend", info.backend, root_name);
+    write_int_attribute(root, "threads", info.threads, root_name);
+
+    const auto parameters = h5_take<H5Group>(
+        H5Gcreate2(root, "/parameters", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "H5Gcreate2",
+        where("/parameters"));
+    write_string_dataset(parameters.get(), "toml", info.parameters_toml,
+                         where("/parameters/toml"));
+  }
+
+  void flush() {
+    thermo->write_buffered();
+    h5_check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "H5Fflush", path);
+  }
+
+  void close() {
+    flush();
+    thermo->close();
+    h5_check(file.close(), "H5Fclose", path);
+  }
+};
+
+RunFile::RunFile(const std::string& path, const RunFileInfo& info)
+    : impl_(std::make_unique<Impl>()) {
+  disable_hdf5_error_printing();
+  impl_->path = path;
+  impl_->file = h5_take<H5File>(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT),
+                                "H5Fcreate", "run file '" + path + "'");
+  impl_->write_header(info);
+  impl_->thermo = std::make_unique<RecordTable<ThermoRecord>>(impl_->file.get(), "/thermo",
+                                                              thermo_rows_per_write, path);
+  add_thermo_columns(*impl_->thermo);
+}
+
+RunFile::~RunFile() {
+  try {
+    if (impl_->file.valid()) impl_->close();
+  } catch (const std::exception& e) {
+    std::cerr << "tremor: error closing " << impl_->path << ": " << e.what() << '\n';
+  } catch (...) {
+    std::cerr << "tremor: unknown error closing " << impl_->path << '\n';
+  }
+}
+
+void RunFile::append_thermo(const ThermoRecord& record) { impl_->thermo->append(record); }
+
+void RunFile::flush() { impl_->flush(); }
+
+std::int64_t RunFile::thermo_count() const { return impl_->thermo->rows(); }
+
+const std::string& RunFile::path() const { return impl_->path; }
+
+}  // namespace tremor

@@ -1,0 +1,60 @@
+#pragma once
+// run.h5 writer (HDF5 C API). Layout in docs/output.md:
+//   /parameters          resolved scene TOML as a string dataset `toml`, plus attributes
+//   /thermo/<column>     1-D appendable datasets, one entry per thermo sample
+// Root attributes: tremor_version, kokkos_version, backend (execution space name), threads.
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace tremor {
+
+// One thermo sample (every output.thermo_every steps). Forces are the total contact forces
+// exerted by grains on each wall (the top-wall external load -p L^2 is not included).
+struct ThermoRecord {
+  std::int64_t step = 0;
+  double time = 0;
+  double strain = 0;
+  double z_top = 0;               // top-wall grain-centre height
+  double z_bottom = 0;            // bottom-wall grain-centre height
+  double force_top[3] = {0, 0, 0};
+  double force_bottom[3] = {0, 0, 0};
+  double mu_wall = 0;             // -F_x / F_z on the top wall, instantaneous
+  double ke_translational = 0;    // free grains only
+  double ke_rotational = 0;
+  std::int64_t contacts = 0;      // touching pairs (overlap > 0), wall contacts included
+  double max_overlap = 0;         // max overlap / mean diameter of the pair
+  std::int64_t rebuilds = 0;      // neighbour-list rebuilds so far
+  int phase = 0;                  // 0 = preparation, 1 = shear
+};
+
+struct RunFileInfo {
+  std::string parameters_toml;    // resolved configuration text
+  std::string tremor_version;
+  std::string kokkos_version;     // e.g. "3.4.1"
+  std::string backend;            // e.g. "OpenMP"
+  int threads = 1;
+};
+
+class RunFile {
+ public:
+  // Creates (truncates) the file and writes /parameters and the root attributes.
+  // Throws std::runtime_error with the path on failure.
+  RunFile(const std::string& path, const RunFileInfo& info);
+  ~RunFile();
+  RunFile(const RunFile&) = delete;
+  RunFile& operator=(const RunFile&) = delete;
+
+  // Buffers the record; the buffer is written to the file when full or on flush().
+  void append_thermo(const ThermoRecord& record);
+  // Writes buffered records and flushes the file to disk: a reader then sees them all.
+  void flush();
+  std::int64_t thermo_count() const;  // records appended so far (written or buffered)
+  const std::string& path() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tremor

@@ -1,0 +1,150 @@
+// The Verlet list against an O(N^2) brute-force list, and the contact history across
+// forced rebuilds and re-orderings.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <numeric>
+#include <set>
+
+#include "tests/support/contacts.hpp"
+#include "tests/support/small_systems.hpp"
+
+namespace tremor {
+namespace {
+
+using testing::PairKey;
+
+// Random polydisperse grains (overlaps allowed), a few of them wall grains.
+std::vector<HostGrain> random_grains(int n, double L, double height, int walls_each, std::uint64_t seed) {
+  Random rng(seed);
+  std::vector<HostGrain> g;
+  for (int type : {bottom_wall_grain, top_wall_grain}) {
+    for (int k = 0; k < walls_each; ++k)
+      g.push_back(testing::grain(rng.uniform(0, L), rng.uniform(0, L), type == bottom_wall_grain ? 0.0 : height, 0.5, type));
+  }
+  for (int k = 0; k < n; ++k)
+    g.push_back(testing::grain(rng.uniform(0, L), rng.uniform(0, L), rng.uniform(0, height), rng.uniform(0.4, 0.6)));
+  return g;
+}
+
+std::set<PairKey> brute_force(const std::vector<HostGrain>& g, double L, double skin) {
+  std::set<PairKey> out;
+  auto wrap = [L](double d) { return d - L * std::round(d / L); };
+  for (std::size_t i = 0; i < g.size(); ++i)
+    for (std::size_t j = i + 1; j < g.size(); ++j) {
+      if (g[i].type != free_grain && g[j].type != free_grain) continue;
+      const double dx = wrap(g[i].position[0] - g[j].position[0]);
+      const double dy = wrap(g[i].position[1] - g[j].position[1]);
+      const double dz = g[i].position[2] - g[j].position[2];
+      const double cut = g[i].radius + g[j].radius + skin;
+      if (dx * dx + dy * dy + dz * dz < cut * cut) out.insert({static_cast<int>(i), static_cast<int>(j)});
+    }
+  return out;
+}
+
+class NeighborVsBruteForce : public ::testing::TestWithParam<std::tuple<int, double, double>> {};
+
+TEST_P(NeighborVsBruteForce, SamePairs) {
+  const auto [n, L, skin] = GetParam();
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    const auto grains = random_grains(n, L, 6.0, 10, seed);
+    auto params = testing::contact_params(Damping::restitution, 0.5, 0.5, 0.01, L);
+    Simulation sim = testing::make_simulation(grains, params, Damping::restitution, true, skin);
+    const auto hist = testing::history_by_id(sim.state().grains, sim.neighbors().contacts());
+    std::set<PairKey> got;
+    for (const auto& kv : hist) got.insert(kv.first);
+    const auto expected = brute_force(grains, L, skin);
+    EXPECT_EQ(got.size(), static_cast<std::size_t>(sim.neighbors().contacts().pairs));  // no duplicates
+    EXPECT_EQ(got, expected) << "n = " << n << " L = " << L << " seed = " << seed;
+    EXPECT_FALSE(expected.empty());
+  }
+}
+
+// L = 4.0 gives fewer than 3 cells per side (single-cell minimum-image path); grains
+// outside [0, L) exercise the wrapping.
+INSTANTIATE_TEST_SUITE_P(Packings, NeighborVsBruteForce,
+                         ::testing::Values(std::make_tuple(300, 8.0, 0.3), std::make_tuple(600, 10.0, 0.1),
+                                           std::make_tuple(120, 4.0, 0.3), std::make_tuple(200, 5.0, 0.8),
+                                           std::make_tuple(400, 7.3, 0.25)));
+
+TEST(NeighborList, WrapsGrainsOutsideTheCell) {
+  auto grains = random_grains(200, 6.0, 5.0, 0, 7);
+  for (std::size_t k = 0; k < grains.size(); k += 3) grains[k].position[0] += (k % 2 ? 6.0 : -6.0);
+  auto params = testing::contact_params(Damping::restitution, 0.5, 0.5, 0.01, 6.0);
+  Simulation sim = testing::make_simulation(grains, params, Damping::restitution, true, 0.3);
+  const auto hist = testing::history_by_id(sim.state().grains, sim.neighbors().contacts());
+  std::set<PairKey> got;
+  for (const auto& kv : hist) got.insert(kv.first);
+  EXPECT_EQ(got, brute_force(grains, 6.0, 0.3));
+  for (const HostGrain& g : download_grains(sim.state())) {
+    EXPECT_GE(g.position[0], 0.0);
+    EXPECT_LT(g.position[0], 6.0);
+  }
+}
+
+// A lattice of slightly overlapping grains with random velocities and spins: after a few
+// hundred steps many contacts carry tangential history.
+Simulation sheared_lattice(int side, double L) {
+  Random rng(11);
+  std::vector<HostGrain> g;
+  const double a = L / side;
+  for (int iz = 0; iz < side; ++iz)
+    for (int iy = 0; iy < side; ++iy)
+      for (int ix = 0; ix < side; ++ix) {
+        HostGrain h = testing::grain((ix + 0.5) * a, (iy + 0.5) * a, (iz + 0.5) * a, 0.5 * a * rng.uniform(1.0, 1.06));
+        for (int c = 0; c < 3; ++c) {
+          h.velocity[c] = rng.uniform(-0.02, 0.02);
+          h.omega[c] = rng.uniform(-0.05, 0.05);
+        }
+        g.push_back(h);
+      }
+  auto params = testing::contact_params(Damping::restitution, 0.7, 0.5, 0.02, L);
+  Simulation sim = testing::make_simulation(g, params, Damping::restitution, true, 0.2);
+  sim.advance(300);
+  return sim;
+}
+
+TEST(ContactHistory, SurvivesForcedRebuildBitForBit) {
+  Simulation sim = sheared_lattice(6, 6.0);
+  const auto before = testing::history_by_id(sim.state().grains, sim.neighbors().contacts());
+  int nonzero = 0;
+  for (const auto& kv : before) nonzero += kv.second[0] != 0 || kv.second[1] != 0 || kv.second[2] != 0;
+  ASSERT_GT(nonzero, 50);
+  const auto rebuilds = sim.neighbors().rebuilds();
+  sim.neighbors().build(sim.state().grains, 6.0);
+  EXPECT_EQ(sim.neighbors().rebuilds(), rebuilds + 1);
+  const auto after = testing::history_by_id(sim.state().grains, sim.neighbors().contacts());
+  for (const auto& kv : before) {
+    if (kv.second[0] == 0 && kv.second[1] == 0 && kv.second[2] == 0) continue;
+    auto it = after.find(kv.first);
+    ASSERT_NE(it, after.end()) << "pair " << kv.first.first << "," << kv.first.second << " lost";
+    EXPECT_EQ(it->second, kv.second);  // bit for bit
+  }
+}
+
+TEST(ContactHistory, SurvivesReorderingBitForBit) {
+  Simulation sim = sheared_lattice(6, 6.0);
+  const auto before = testing::history_by_id(sim.state().grains, sim.neighbors().contacts());
+  std::vector<int> old_index(static_cast<std::size_t>(sim.state().grains.count));
+  std::iota(old_index.begin(), old_index.end(), 0);
+  Random rng(3);
+  for (std::size_t k = old_index.size() - 1; k > 0; --k)
+    std::swap(old_index[k], old_index[static_cast<std::size_t>(rng.next() % (k + 1))]);
+  sim.reorder(old_index);
+  const auto after = testing::history_by_id(sim.state().grains, sim.neighbors().contacts());
+  int checked = 0;
+  for (const auto& kv : before) {
+    if (kv.second[0] == 0 && kv.second[1] == 0 && kv.second[2] == 0) continue;
+    auto it = after.find(kv.first);
+    ASSERT_NE(it, after.end());
+    EXPECT_EQ(it->second, kv.second);
+    ++checked;
+  }
+  EXPECT_GT(checked, 50);
+  // The grain with id k now sits where the permutation put it.
+  auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), sim.state().grains.id);
+  for (int i = 0; i < sim.state().grains.count; ++i) EXPECT_EQ(id(i), old_index[static_cast<std::size_t>(i)]);
+}
+
+}  // namespace
+}  // namespace tremor
