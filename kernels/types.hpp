@@ -24,7 +24,13 @@ using Kokkos::Experimental::sqrt;
 #endif
 }  // namespace math
 
+// TREMOR_SERIAL_ONLY builds every kernel for Kokkos::Serial (the backend-agreement test
+// links one such copy of the library); otherwise the default execution space.
+#ifdef TREMOR_SERIAL_ONLY
+using ExecSpace = Kokkos::Serial;
+#else
 using ExecSpace = Kokkos::DefaultExecutionSpace;
+#endif
 using MemSpace = ExecSpace::memory_space;
 using HostSpace = Kokkos::HostSpace;
 

@@ -22,3 +22,34 @@ endfunction()
 tremor_add_test(test_contact_law test_contact_law.cpp KOKKOS)
 tremor_add_test(test_run_file test_run_file.cpp)
 target_link_libraries(test_run_file PRIVATE hdf5::hdf5)
+tremor_add_test(test_neighbor_list test_neighbor_list.cpp KOKKOS)
+
+# Backend agreement: the same run with every kernel on Kokkos::Serial and on the default
+# space (OpenMP, 2 threads); a third test compares the two final states.
+get_target_property(_core_sources tremor_core SOURCES)
+list(TRANSFORM _core_sources PREPEND "${PROJECT_SOURCE_DIR}/")
+add_library(tremor_core_serial STATIC ${_core_sources})
+target_compile_definitions(tremor_core_serial PUBLIC TREMOR_SERIAL_ONLY)
+target_include_directories(tremor_core_serial PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
+target_link_libraries(tremor_core_serial PUBLIC Kokkos::kokkos fmt::fmt
+  PRIVATE tremor_warnings tomlplusplus::tomlplusplus hdf5::hdf5 Eigen3::Eigen)
+foreach(_backend default serial)
+  add_executable(backend_trajectory_${_backend} backend_trajectory.cpp)
+  if(_backend STREQUAL "serial")
+    target_link_libraries(backend_trajectory_${_backend} PRIVATE tremor_core_serial tremor_warnings)
+  else()
+    target_link_libraries(backend_trajectory_${_backend} PRIVATE tremor_core tremor_warnings)
+  endif()
+  add_test(NAME backend_trajectory_${_backend}
+           COMMAND backend_trajectory_${_backend} ${CMAKE_CURRENT_BINARY_DIR}/trajectory_${_backend}.bin)
+  set_tests_properties(backend_trajectory_${_backend} PROPERTIES
+    FIXTURES_SETUP backend_trajectories RUN_SERIAL TRUE ENVIRONMENT "OMP_NUM_THREADS=2;OMP_PROC_BIND=false")
+endforeach()
+add_executable(test_backend_agreement test_backend_agreement.cpp)
+target_link_libraries(test_backend_agreement PRIVATE GTest::gtest_main tremor_warnings)
+target_compile_definitions(test_backend_agreement PRIVATE
+  TRAJECTORY_A="${CMAKE_CURRENT_BINARY_DIR}/trajectory_default.bin"
+  TRAJECTORY_B="${CMAKE_CURRENT_BINARY_DIR}/trajectory_serial.bin")
+add_test(NAME test_backend_agreement COMMAND test_backend_agreement)
+set_tests_properties(test_backend_agreement PROPERTIES FIXTURES_REQUIRED backend_trajectories)
+tremor_add_test(test_config test_config.cpp)

@@ -62,7 +62,7 @@ struct CellGrid {
     auto sorted = cell_grains;
     const int gnx = nx, gny = ny, gnz = nz;
     const double ihx = 1.0 / hx, ihy = 1.0 / hy, ihz = 1.0 / hz, zlo = z_lo;
-    Kokkos::deep_copy(Kokkos::subview(count, std::make_pair(0, ncell)), 0);
+    Kokkos::deep_copy(ExecSpace(), Kokkos::subview(count, std::make_pair(0, ncell)), 0);
     Kokkos::parallel_for(
         "tremor::grid_count", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
           const int c = cell_index(x(i, 0) * ihx, x(i, 1) * ihy, (x(i, 2) - zlo) * ihz, gnx, gny, gnz);
@@ -75,7 +75,7 @@ struct CellGrid {
           if (final) offset(c) = running;
           if (c < ncell) running += count(c);
         });
-    Kokkos::deep_copy(Kokkos::subview(count, std::make_pair(0, ncell)), 0);
+    Kokkos::deep_copy(ExecSpace(), Kokkos::subview(count, std::make_pair(0, ncell)), 0);
     Kokkos::parallel_for(
         "tremor::grid_fill", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
           const int c = of(i);

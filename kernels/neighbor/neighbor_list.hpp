@@ -61,7 +61,7 @@ class NeighborList {
     build_reverse(fresh);
     current_ = 1 - current_;
     if (static_cast<int>(x_build_.extent(0)) != n) x_build_ = DeviceView<double* [3]>("x_build", n);
-    Kokkos::deep_copy(x_build_, grains.position);
+    Kokkos::deep_copy(ExecSpace(), x_build_, grains.position);
     built_ = true;
     ++rebuilds_;
   }
@@ -229,7 +229,7 @@ class NeighborList {
     auto roff = list.rev_offset;
     auto rev = list.rev_pair;
     auto s = list.second;
-    Kokkos::deep_copy(roff, 0);
+    Kokkos::deep_copy(ExecSpace(), roff, 0);
     Kokkos::parallel_for(
         "tremor::rev_count", Kokkos::RangePolicy<ExecSpace>(0, list.pairs),
         KOKKOS_LAMBDA(int p) { Kokkos::atomic_increment(&roff(s(p))); });
@@ -242,7 +242,7 @@ class NeighborList {
         });
     if (static_cast<int>(list.rev_cursor.extent(0)) != n) list.rev_cursor = DeviceView<int*>("rev_cursor", n);
     auto cursor = list.rev_cursor;
-    Kokkos::deep_copy(cursor, 0);
+    Kokkos::deep_copy(ExecSpace(), cursor, 0);
     Kokkos::parallel_for(
         "tremor::rev_fill", Kokkos::RangePolicy<ExecSpace>(0, list.pairs), KOKKOS_LAMBDA(int p) {
           const int j = s(p);

@@ -9,7 +9,7 @@ namespace detail {
 template <class V>
 void permute_rows(V& view, const DeviceView<int*>& old_index) {
   V copy(Kokkos::view_alloc(Kokkos::WithoutInitializing, view.label()), view.layout());
-  Kokkos::deep_copy(copy, view);
+  Kokkos::deep_copy(ExecSpace(), copy, view);
   const int n = static_cast<int>(view.extent(0));
   if constexpr (V::rank == 1) {
     Kokkos::parallel_for("tremor::permute", Kokkos::RangePolicy<ExecSpace>(0, n),

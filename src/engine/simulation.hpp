@@ -32,7 +32,8 @@ class Simulation {
   std::int64_t step() const { return step_; }
   int free_grains() const;
 
-  // Replace the parameters / wall state of system 0 (host -> device, outside the loop).
+  // Replace the parameters / wall state of system 0 (host -> device, outside the loop);
+  // set_params keeps the grain ranges of the current layout.
   void set_params(const SystemParams& params);
   void set_walls(const WallState& walls);
   SystemParams params() const { return state_.params_host(0); }

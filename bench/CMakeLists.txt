@@ -1,0 +1,3 @@
+find_package(benchmark REQUIRED)
+add_executable(bench_throughput bench_throughput.cpp)
+target_link_libraries(bench_throughput PRIVATE tremor_core tremor_warnings benchmark::benchmark)

@@ -1,0 +1,129 @@
+// The `tremor` command line: `tremor run SCENE.toml` runs a scene, `tremor check
+// SCENE.toml` prints the resolved scene and its derived numbers without running anything.
+// Exit status: 0 success, 1 runtime failure, 2 bad scene or bad command line.
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include <Kokkos_Core.hpp>
+
+#include <cstdio>
+#include <exception>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "src/config/config.hpp"
+#include "src/engine/engine.hpp"
+#include "tremor/version.hpp"
+
+namespace {
+
+constexpr int kExitRuntime = 1;
+constexpr int kExitUsage = 2;
+
+std::string version_text() {
+  return fmt::format("tremor {} (Kokkos {}.{}.{})", tremor::version_string,
+                     KOKKOS_VERSION / 10000, KOKKOS_VERSION / 100 % 100, KOKKOS_VERSION % 100);
+}
+
+// Prefixes each line with "# " so that `tremor check` output stays a valid TOML file.
+std::string as_comments(const std::string& text) {
+  std::istringstream in(text);
+  std::string out;
+  std::string line;
+  while (std::getline(in, line)) out += "# " + line + "\n";
+  return out;
+}
+
+int check_scene(const std::string& scene, const std::vector<std::string>& sets) {
+  const tremor::Config config = tremor::load_config(scene, sets);
+  fmt::print("{}\n# Derived numbers (simulation units: d = rho = kn/d = 1):\n{}",
+             tremor::to_toml(config), as_comments(tremor::describe_derived(config)));
+  std::fflush(stdout);
+  return 0;
+}
+
+int run_scene(const std::string& scene, const std::vector<std::string>& sets,
+              const tremor::RunOptions& options, int threads) {
+  // The scene is checked before Kokkos starts: a bad scene fails fast.
+  const tremor::Config config = tremor::load_config(scene, sets);
+#if KOKKOS_VERSION >= 40000
+  Kokkos::InitializationSettings settings;
+  if (threads > 0) settings.set_num_threads(threads);
+  Kokkos::ScopeGuard kokkos(settings);
+#else
+  Kokkos::InitArguments settings;
+  if (threads > 0) settings.num_threads = threads;
+  Kokkos::ScopeGuard kokkos(settings);
+#endif
+  return tremor::run_scene(config, options);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Tremor: discrete-element simulation of sheared, vibrated dense granular flows.\n"
+      "A scene file (TOML, keys in docs/scene.md) sets grains, contacts, walls, driving and\n"
+      "run length; `tremor check` shows what a scene resolves to, `tremor run` runs it.",
+      "tremor"};
+  app.set_version_flag("--version", version_text(), "Print the version and exit");
+  app.require_subcommand(1);
+  app.footer(
+      "Exit status: 0 success, 1 run failed, 2 bad scene or command line.\n"
+      "Run `tremor SUBCOMMAND --help` for the options of each subcommand.");
+
+  std::string scene;
+  std::vector<std::string> sets;
+  tremor::RunOptions options;
+  int threads = 0;
+
+  const char* scene_help = "Scene file (TOML); every key is described in docs/scene.md";
+  const char* set_help =
+      "Override one scene key, as section.key=value with the value in TOML syntax "
+      "(drive.gamma=10, contact.damping=\"lammps\"; a bare word is a string: "
+      "contact.damping=lammps; top-level keys without a section: seed=7). Repeat for "
+      "more keys; applied in order, before validation";
+
+  CLI::App* run = app.add_subcommand(
+      "run", "Prepare the packing (compress at the set pressure), then shear and vibrate it; "
+             "writes DIR/run.h5 and prints progress");
+  run->add_option("scene", scene, scene_help)->required()->type_name("SCENE.toml");
+  run->add_option("--set", sets, set_help)->type_name("KEY=VALUE")->allow_extra_args(false);
+  run->add_option("--out,-o", options.out_dir,
+                  "Output directory for run.h5 (created if missing)")
+      ->type_name("DIR")
+      ->capture_default_str();
+  run->add_option("--threads,-t", threads,
+                  "Number of host threads for Kokkos (OpenMP backend); default: Kokkos' own "
+                  "choice (OMP_NUM_THREADS, else all cores)")
+      ->type_name("N")
+      ->check(CLI::Range(1, 65536));
+  run->add_flag("--quiet,-q", options.quiet, "Print no progress lines (errors still go to stderr)");
+
+  CLI::App* check = app.add_subcommand(
+      "check", "Validate a scene and print it resolved (every key, defaults filled in) as "
+               "TOML, followed by the derived numbers (dt, steps, frequency, ...) as "
+               "comments; runs nothing");
+  check->add_option("scene", scene, scene_help)->required()->type_name("SCENE.toml");
+  check->add_option("--set", sets, set_help)->type_name("KEY=VALUE")->allow_extra_args(false);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int status = app.exit(e);
+    return status == 0 ? 0 : kExitUsage;
+  }
+
+  try {
+    if (check->parsed()) return check_scene(scene, sets);
+    return run_scene(scene, sets, options, threads);
+  } catch (const tremor::ConfigError& e) {
+    fmt::print(stderr, "tremor: error: {}\n", e.what());
+    return kExitUsage;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "tremor: error: {}\n", e.what());
+    return kExitRuntime;
+  }
+}

@@ -1,0 +1,1064 @@
+// Scene files: parsing (toml++), --set overrides, validation, derived numbers, and the
+// resolved configuration written back as TOML. physics.md sections 1-3 give the formulas;
+// docs/scene.md documents every key.
+#include "src/config/config.hpp"
+
+#include <fmt/format.h>
+
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <sstream>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace tremor {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+// Packing fraction assumed for the gap estimate H.
+constexpr double kGapPackingFraction = 0.6;
+// Largest allowed number of free grains (grains.count) and of wall grains per wall.
+constexpr std::int64_t kMaxGrains = 100000000;
+
+// ---------------------------------------------------------------------------------------
+// Enum names
+
+template <typename E>
+struct EnumName {
+  E value;
+  const char* name;
+};
+
+constexpr EnumName<SizeDistribution> kDistributionNames[] = {
+    {SizeDistribution::uniform, "uniform"},
+    {SizeDistribution::monodisperse, "monodisperse"},
+    {SizeDistribution::bidisperse, "bidisperse"}};
+constexpr EnumName<DampingMode> kDampingNames[] = {{DampingMode::restitution, "restitution"},
+                                                   {DampingMode::lammps, "lammps"}};
+constexpr EnumName<PrepareMode> kPrepareNames[] = {{PrepareMode::compress, "compress"},
+                                                   {PrepareMode::file, "file"}};
+
+template <typename E, std::size_t N>
+const char* enum_name(const EnumName<E> (&names)[N], E value) {
+  for (const auto& entry : names) {
+    if (entry.value == value) return entry.name;
+  }
+  return "?";
+}
+
+template <typename E, std::size_t N>
+std::string enum_choices(const EnumName<E> (&names)[N]) {
+  std::string out;
+  for (std::size_t i = 0; i < N; ++i) {
+    if (i > 0) out += ", ";
+    out += fmt::format("\"{}\"", names[i].name);
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------
+// Formatting
+
+// Shortest text that reads back to the same double, always recognisable as a TOML float.
+std::string toml_double(double x) {
+  if (std::isnan(x)) return "nan";
+  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
+  std::string s = fmt::format("{}", x);
+  if (s.find_first_of(".eE") == std::string::npos) s += ".0";
+  return s;
+}
+
+// A number for messages: shortest round-trip form.
+std::string num(double x) { return fmt::format("{}", x); }
+
+// TOML basic string with escapes.
+std::string toml_string(std::string_view s) {
+  std::string out = "\"";
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    switch (ch) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\b': out += "\\b"; break;
+      case '\t': out += "\\t"; break;
+      case '\n': out += "\\n"; break;
+      case '\f': out += "\\f"; break;
+      case '\r': out += "\\r"; break;
+      default:
+        if (c < 0x20 || c == 0x7f) {
+          out += fmt::format("\\u{:04X}", static_cast<unsigned>(c));
+        } else {
+          out += ch;
+        }
+    }
+  }
+  out += '"';
+  return out;
+}
+
+std::string one_line(std::string_view s) {
+  std::string out(s);
+  std::replace(out.begin(), out.end(), '\n', ' ');
+  std::replace(out.begin(), out.end(), '\r', ' ');
+  return out;
+}
+
+std::string trim(std::string_view s) {
+  const auto first = s.find_first_not_of(" \t");
+  if (first == std::string_view::npos) return {};
+  const auto last = s.find_last_not_of(" \t");
+  return std::string(s.substr(first, last - first + 1));
+}
+
+// "string \"abc\"", "float 1.5", ... for type errors.
+std::string describe_node(const toml::node& n) {
+  switch (n.type()) {
+    case toml::node_type::string:
+      return "string " + toml_string(n.as_string()->get());
+    case toml::node_type::integer:
+      return fmt::format("integer {}", n.as_integer()->get());
+    case toml::node_type::floating_point:
+      return "float " + toml_double(n.as_floating_point()->get());
+    case toml::node_type::boolean:
+      return n.as_boolean()->get() ? "boolean true" : "boolean false";
+    case toml::node_type::array: return "an array";
+    case toml::node_type::table: return "a table";
+    case toml::node_type::date: return "a date";
+    case toml::node_type::time: return "a time";
+    case toml::node_type::date_time: return "a date-time";
+    default: return "an unknown value";
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// Reading a parsed document into Config
+
+struct Override {
+  std::string text;       // the whole "section.key=value" argument
+  std::string raw_value;  // the text after '=' (used as a bare string for string keys)
+};
+
+class Reader {
+ public:
+  Reader(std::string source, std::map<std::string, Override> overrides)
+      : source_(std::move(source)), overrides_(std::move(overrides)) {}
+
+  // Prefix locating a value: "--set k=v: " for overrides, "file:line:col: " otherwise.
+  std::string where(const std::string& full_key, const toml::node* n) const {
+    const auto it = overrides_.find(full_key);
+    if (it != overrides_.end()) return fmt::format("--set {}: ", it->second.text);
+    if (n != nullptr && n->source().begin.line > 0) {
+      return fmt::format("{}:{}:{}: ", source_, n->source().begin.line,
+                         n->source().begin.column);
+    }
+    return source_.empty() ? std::string() : source_ + ": ";
+  }
+
+  [[noreturn]] void fail(const std::string& full_key, const toml::node* n,
+                         const std::string& message) const {
+    throw ConfigError(where(full_key, n) + message);
+  }
+
+  const Override* override_for(const std::string& full_key) const {
+    const auto it = overrides_.find(full_key);
+    return it == overrides_.end() ? nullptr : &it->second;
+  }
+
+ private:
+  std::string source_;
+  std::map<std::string, Override> overrides_;
+};
+
+class Section {
+ public:
+  // `table` may be null (section absent: every key keeps its default).
+  Section(const Reader& reader, const toml::table* table, std::string name)
+      : reader_(reader), table_(table), name_(std::move(name)) {}
+
+  void number(const char* key, double& out) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return;
+    double value = 0;
+    if (const auto* f = n->as_floating_point()) {
+      value = f->get();
+    } else if (const auto* i = n->as_integer()) {
+      value = static_cast<double>(i->get());
+    } else {
+      fail(key, n, fmt::format("{}: expected a number, got {}", full(key), describe_node(*n)));
+    }
+    if (!std::isfinite(value)) {
+      fail(key, n, fmt::format("{} = {}: must be a finite number", full(key), num(value)));
+    }
+    out = value;
+  }
+
+  // An integer key; values outside [lo, hi] are rejected here (they may not fit `out`).
+  template <typename T>
+  void integer(const char* key, T& out, std::int64_t lo, std::int64_t hi) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return;
+    const auto* i = n->as_integer();
+    if (i == nullptr) {
+      fail(key, n,
+           fmt::format("{}: expected an integer, got {}", full(key), describe_node(*n)));
+    }
+    const std::int64_t value = i->get();
+    if (value < lo || value > hi) {
+      fail(key, n, fmt::format("{} = {}: must be in [{}, {}]", full(key), value, lo, hi));
+    }
+    out = static_cast<T>(value);
+  }
+
+  void boolean(const char* key, bool& out) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return;
+    const auto* b = n->as_boolean();
+    if (b == nullptr) {
+      fail(key, n,
+           fmt::format("{}: expected true or false, got {}", full(key), describe_node(*n)));
+    }
+    out = b->get();
+  }
+
+  void string(const char* key, std::string& out) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return;
+    out = string_value(key, n, "");
+  }
+
+  template <typename E, std::size_t N>
+  void enumeration(const char* key, E& out, const EnumName<E> (&names)[N]) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return;
+    const std::string value = string_value(key, n, " (one of " + enum_choices(names) + ")");
+    for (const auto& entry : names) {
+      if (value == entry.name) {
+        out = entry.value;
+        return;
+      }
+    }
+    fail(key, n,
+         fmt::format("{} = {}: must be one of {}", full(key), toml_string(value),
+                     enum_choices(names)));
+  }
+
+  void vector3(const char* key, std::array<double, 3>& out) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return;
+    const auto* a = n->as_array();
+    if (a == nullptr || a->size() != 3) {
+      fail(key, n,
+           fmt::format("{}: expected an array of 3 numbers [x, y, z], got {}", full(key),
+                       a == nullptr ? describe_node(*n)
+                                    : fmt::format("an array of {} elements", a->size())));
+    }
+    std::array<double, 3> value{};
+    for (std::size_t k = 0; k < 3; ++k) {
+      const toml::node& e = *a->get(k);
+      if (const auto* f = e.as_floating_point()) {
+        value[k] = f->get();
+      } else if (const auto* i = e.as_integer()) {
+        value[k] = static_cast<double>(i->get());
+      } else {
+        fail(key, n,
+             fmt::format("{}[{}]: expected a number, got {}", full(key), k, describe_node(e)));
+      }
+      if (!std::isfinite(value[k])) {
+        fail(key, n,
+             fmt::format("{}[{}] = {}: must be a finite number", full(key), k, num(value[k])));
+      }
+    }
+    out = value;
+  }
+
+  // Rejects every key of the table that no reader function asked for.
+  void finish() const {
+    if (table_ == nullptr) return;
+    for (const auto& [k, node] : *table_) {
+      const std::string key(k.str());
+      if (std::find(known_.begin(), known_.end(), key) != known_.end()) continue;
+      std::string list;
+      for (const auto& known : known_) list += (list.empty() ? "" : ", ") + known;
+      const std::string full_key = name_ + "." + key;
+      reader_.fail(full_key, &node,
+                   fmt::format("unknown key {} (keys of [{}]: {})", full_key, name_, list));
+    }
+  }
+
+ private:
+  const toml::node* find(const char* key) {
+    known_.emplace_back(key);
+    return table_ == nullptr ? nullptr : table_->get(key);
+  }
+
+  std::string full(const char* key) const {
+    return name_.empty() ? std::string(key) : name_ + "." + key;
+  }
+
+  [[noreturn]] void fail(const char* key, const toml::node* n, const std::string& msg) const {
+    reader_.fail(full(key), n, msg);
+  }
+
+  std::string string_value(const char* key, const toml::node* n, const std::string& hint) {
+    if (const auto* s = n->as_string()) return s->get();
+    // --set name=2024: the value is TOML for an integer, but the key wants a string.
+    if (const Override* o = reader_.override_for(full(key))) return o->raw_value;
+    fail(key, n,
+         fmt::format("{}: expected a string{}, got {}", full(key), hint, describe_node(*n)));
+  }
+
+  const Reader& reader_;
+  const toml::table* table_;
+  std::string name_;
+  std::vector<std::string> known_;
+};
+
+constexpr const char* kSections[] = {"grains", "contact", "cell",     "walls",  "drive",
+                                     "time",   "prepare", "neighbor", "output"};
+constexpr const char* kTopLevelKeys[] = {"seed", "name"};
+
+bool is_section(std::string_view name) {
+  return std::any_of(std::begin(kSections), std::end(kSections),
+                     [&](const char* s) { return name == s; });
+}
+bool is_top_level_key(std::string_view name) {
+  return std::any_of(std::begin(kTopLevelKeys), std::end(kTopLevelKeys),
+                     [&](const char* s) { return name == s; });
+}
+
+std::string section_list() {
+  std::string out;
+  for (const char* s : kSections) out += fmt::format("{}[{}]", out.empty() ? "" : ", ", s);
+  return out;
+}
+
+const toml::table* section_table(const Reader& reader, const toml::table& root,
+                                 const char* name) {
+  const toml::node* n = root.get(name);
+  if (n == nullptr) return nullptr;
+  const toml::table* t = n->as_table();
+  if (t == nullptr) {
+    reader.fail(name, n,
+                fmt::format("{}: expected a table [{}], got {}", name, name, describe_node(*n)));
+  }
+  return t;
+}
+
+Config read_document(const toml::table& root, const Reader& reader) {
+  // Unknown top-level entries first: a misspelt section would otherwise go unnoticed.
+  for (const auto& [k, node] : root) {
+    const std::string key(k.str());
+    if (is_section(key) || is_top_level_key(key)) continue;
+    if (node.is_table()) {
+      reader.fail(key, &node,
+                  fmt::format("unknown section [{}] (sections: {})", key, section_list()));
+    }
+    reader.fail(key, &node,
+                fmt::format("unknown key {} (top-level keys: seed, name; sections: {})", key,
+                            section_list()));
+  }
+
+  Config c;
+  {
+    Section s(reader, &root, "");
+    s.integer("seed", c.seed, 0, std::numeric_limits<std::int64_t>::max());
+    s.string("name", c.name);
+  }
+  {
+    Section s(reader, section_table(reader, root, "grains"), "grains");
+    auto& g = c.grains;
+    s.integer("count", g.count, 1, kMaxGrains);
+    s.enumeration("distribution", g.distribution, kDistributionNames);
+    s.number("diameter_min", g.diameter_min);
+    s.number("diameter_max", g.diameter_max);
+    s.number("diameter_small", g.diameter_small);
+    s.number("diameter_large", g.diameter_large);
+    s.number("fraction_large", g.fraction_large);
+    s.number("density", g.density);
+    s.finish();
+  }
+  {
+    Section s(reader, section_table(reader, root, "contact"), "contact");
+    auto& k = c.contact;
+    s.number("kn", k.kn);
+    s.number("kt_over_kn", k.kt_over_kn);
+    s.enumeration("damping", k.damping, kDampingNames);
+    s.number("restitution", k.restitution);
+    s.number("gamma_n", k.gamma_n);
+    s.number("gammat_over_gamman", k.gammat_over_gamman);
+    s.number("friction", k.friction);
+    s.finish();
+  }
+  {
+    Section s(reader, section_table(reader, root, "cell"), "cell");
+    s.number("L", c.cell.L);
+    s.finish();
+  }
+  {
+    Section s(reader, section_table(reader, root, "walls"), "walls");
+    auto& w = c.walls;
+    s.number("diameter", w.diameter);
+    s.number("spacing", w.spacing);
+    s.number("jitter", w.jitter);
+    s.number("top_mass", w.top_mass);
+    s.finish();
+  }
+  {
+    Section s(reader, section_table(reader, root, "drive"), "drive");
+    auto& d = c.drive;
+    s.number("pressure", d.pressure);
+    s.number("wall_speed", d.wall_speed);
+    s.number("inertial_number", d.inertial_number);
+    s.number("gamma", d.gamma);
+    s.number("amplitude", d.amplitude);
+    s.number("frequency", d.frequency);
+    s.vector3("gravity", d.gravity);
+    s.finish();
+  }
+  {
+    Section s(reader, section_table(reader, root, "time"), "time");
+    auto& t = c.time;
+    s.number("dt", t.dt);
+    s.number("dt_over_tc", t.dt_over_tc);
+    s.boolean("force_dt", t.force_dt);
+    s.number("strain", t.strain);
+    s.integer("steps", t.steps, 0, std::numeric_limits<std::int64_t>::max());
+    s.finish();
+  }
+  {
+    Section s(reader, section_table(reader, root, "prepare"), "prepare");
+    auto& p = c.prepare;
+    s.enumeration("mode", p.mode, kPrepareNames);
+    s.string("packing", p.packing);
+    s.number("initial_fraction", p.initial_fraction);
+    s.number("drag", p.drag);
+    s.number("ke_tolerance", p.ke_tolerance);
+    s.number("wall_speed_tolerance", p.wall_speed_tolerance);
+    s.integer("max_steps", p.max_steps, 1, std::numeric_limits<std::int64_t>::max());
+    s.finish();
+  }
+  {
+    Section s(reader, section_table(reader, root, "neighbor"), "neighbor");
+    s.number("skin", c.neighbor.skin);
+    s.finish();
+  }
+  {
+    Section s(reader, section_table(reader, root, "output"), "output");
+    s.integer("thermo_every", c.output.thermo_every, 1,
+              std::numeric_limits<std::int64_t>::max());
+    s.number("progress_interval", c.output.progress_interval);
+    s.finish();
+  }
+  return c;
+}
+
+// ---------------------------------------------------------------------------------------
+// Parsing
+
+toml::table parse_toml(std::string_view text, const std::string& source_name) {
+#if TOML_EXCEPTIONS
+  try {
+    return toml::parse(text, source_name);
+  } catch (const toml::parse_error& e) {
+    const auto& begin = e.source().begin;
+    throw ConfigError(fmt::format("{}:{}:{}: {}", source_name, begin.line, begin.column,
+                                  one_line(e.description())));
+  }
+#else
+  toml::parse_result result = toml::parse(text, source_name);
+  if (!result) {
+    const auto& e = result.error();
+    const auto& begin = e.source().begin;
+    throw ConfigError(fmt::format("{}:{}:{}: {}", source_name, begin.line, begin.column,
+                                  one_line(e.description())));
+  }
+  return std::move(result).table();
+#endif
+}
+
+// The value of a --set as a TOML node; a value that is not TOML becomes a string.
+toml::table parse_override_value(const std::string& value) {
+  const std::string doc = "v = " + value;
+#if TOML_EXCEPTIONS
+  try {
+    toml::table t = toml::parse(doc, std::string_view("--set"));
+    if (t.size() == 1 && t.contains("v")) return t;
+  } catch (const toml::parse_error&) {
+  }
+#else
+  toml::parse_result result = toml::parse(doc, std::string_view("--set"));
+  if (result && result.table().size() == 1 && result.table().contains("v")) {
+    return std::move(result).table();
+  }
+#endif
+  toml::table t;
+  t.insert("v", value);
+  return t;
+}
+
+std::map<std::string, Override> apply_overrides(toml::table& root,
+                                                const std::vector<std::string>& overrides) {
+  std::map<std::string, Override> applied;
+  for (const std::string& text : overrides) {
+    const auto eq = text.find('=');
+    if (eq == std::string::npos) {
+      throw ConfigError(fmt::format(
+          "--set {}: expected section.key=value (e.g. drive.gamma=10)", text));
+    }
+    const std::string key = trim(std::string_view(text).substr(0, eq));
+    const std::string value = trim(std::string_view(text).substr(eq + 1));
+    if (key.empty()) {
+      throw ConfigError(fmt::format("--set {}: expected section.key=value", text));
+    }
+    if (value.empty()) {
+      throw ConfigError(fmt::format("--set {}: missing value after '='", text));
+    }
+    if (value.find_first_of("\n\r") != std::string::npos) {
+      throw ConfigError(fmt::format("--set {}: value must be on one line", one_line(text)));
+    }
+    const auto dot = key.find('.');
+    toml::table parsed = parse_override_value(value);
+    toml::node& node = *parsed.get("v");
+    if (dot == std::string::npos) {
+      if (is_section(key)) {
+        throw ConfigError(fmt::format(
+            "--set {}: [{}] is a section; give a key in it, as {}.KEY=VALUE", text, key, key));
+      }
+      if (!is_top_level_key(key)) {
+        throw ConfigError(fmt::format(
+            "--set {}: unknown key {} (top-level keys: seed, name; sections: {})", text, key,
+            section_list()));
+      }
+      root.insert_or_assign(key, std::move(node));
+    } else {
+      const std::string section = key.substr(0, dot);
+      const std::string name = key.substr(dot + 1);
+      if (!is_section(section)) {
+        throw ConfigError(fmt::format("--set {}: unknown key {}: no section [{}] (sections: {})",
+                                      text, key, section, section_list()));
+      }
+      if (name.empty() || name.find('.') != std::string::npos) {
+        throw ConfigError(fmt::format("--set {}: unknown key {}", text, key));
+      }
+      toml::node* sec = root.get(section);
+      if (sec == nullptr) {
+        root.insert(section, toml::table{});
+        sec = root.get(section);
+      }
+      toml::table* table = sec->as_table();
+      if (table == nullptr) {
+        throw ConfigError(
+            fmt::format("--set {}: {} in the scene is not a table [{}]", text, section, section));
+      }
+      table->insert_or_assign(name, std::move(node));
+    }
+    applied[key] = Override{text, value};
+  }
+  return applied;
+}
+
+// ---------------------------------------------------------------------------------------
+// Validation helpers
+
+[[noreturn]] void bad(const std::string& key, double value, const std::string& what) {
+  throw ConfigError(fmt::format("{} = {}: {}", key, num(value), what));
+}
+
+// lo/hi with open (exclusive) or closed ends; hi = +inf for none. NaN and Inf always fail.
+void require(const std::string& key, double value, double lo, bool lo_open, double hi,
+             bool hi_open) {
+  const bool ok = std::isfinite(value) && (lo_open ? value > lo : value >= lo) &&
+                  (hi_open ? value < hi : value <= hi);
+  if (ok) return;
+  std::string range;
+  if (std::isinf(hi)) {
+    range = fmt::format("must be {} {}", lo_open ? ">" : ">=", num(lo));
+  } else {
+    range = fmt::format("must be in {}{}, {}{}", lo_open ? "(" : "[", num(lo), num(hi),
+                        hi_open ? ")" : "]");
+  }
+  if (!std::isfinite(value)) range = "must be a finite number and " + range.substr(5);
+  bad(key, value, range);
+}
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+void require_positive(const std::string& key, double v) { require(key, v, 0, true, kInf, false); }
+void require_nonnegative(const std::string& key, double v) {
+  require(key, v, 0, false, kInf, false);
+}
+void require_finite(const std::string& key, double v) {
+  if (!std::isfinite(v)) bad(key, v, "must be a finite number");
+}
+
+double grain_mass(double density, double diameter) {
+  return density * kPi * diameter * diameter * diameter / 6.0;
+}
+
+// Smallest, largest and mean-cube diameters of the size distribution (d).
+struct Sizes {
+  double d_min = 1, d_max = 1, mean_d3 = 1;
+};
+
+Sizes grain_sizes(const GrainsConfig& g) {
+  Sizes s;
+  switch (g.distribution) {
+    case SizeDistribution::monodisperse:
+      break;  // every grain has diameter d = 1
+    case SizeDistribution::uniform: {
+      const double a = g.diameter_min;
+      const double b = g.diameter_max;
+      s.d_min = a;
+      s.d_max = b;
+      s.mean_d3 = b > a ? (b * b * b * b - a * a * a * a) / (4.0 * (b - a)) : a * a * a;
+      break;
+    }
+    case SizeDistribution::bidisperse: {
+      const double sm = g.diameter_small;
+      const double lg = g.diameter_large;
+      const double f = g.fraction_large;
+      s.d_min = f < 1 ? sm : lg;
+      s.d_max = f > 0 ? lg : sm;
+      s.mean_d3 = (1 - f) * sm * sm * sm + f * lg * lg * lg;
+      break;
+    }
+  }
+  return s;
+}
+
+// Normal contact of effective mass m_eff: natural frequency, damping rate, duration and
+// coefficient of restitution.
+struct ContactTime {
+  double w0 = 0, gamma_n = 0, tc = 0, e = 0;
+};
+
+ContactTime contact_time(const ContactConfig& k, double m_eff) {
+  ContactTime ct;
+  ct.w0 = std::sqrt(k.kn / m_eff);
+  if (k.damping == DampingMode::restitution) {
+    const double ln_e = std::log(k.restitution);
+    const double c = -ln_e / std::sqrt(kPi * kPi + ln_e * ln_e);
+    ct.gamma_n = 2.0 * ct.w0 * c;
+  } else {
+    ct.gamma_n = k.gamma_n;
+  }
+  const double w2 = ct.w0 * ct.w0 - 0.25 * ct.gamma_n * ct.gamma_n;
+  if (w2 > 0) {
+    ct.tc = kPi / std::sqrt(w2);
+    ct.e = std::exp(-0.5 * ct.gamma_n * ct.tc);
+  } else {
+    ct.tc = kInf;  // overdamped: no rebound
+    ct.e = 0;
+  }
+  return ct;
+}
+
+std::string bool_text(bool b) { return b ? "true" : "false"; }
+
+}  // namespace
+
+// -----------------------------------------------------------------------------------------
+
+Config parse_config(const std::string& toml_text, const std::string& source_name,
+                    const std::vector<std::string>& overrides) {
+  toml::table root = parse_toml(toml_text, source_name);
+  std::map<std::string, Override> applied = apply_overrides(root, overrides);
+  const Reader reader(source_name, std::move(applied));
+  Config config = read_document(root, reader);
+  try {
+    resolve(config);
+  } catch (const ConfigError& e) {
+    if (source_name.empty()) throw;
+    throw ConfigError(source_name + ": " + e.what());
+  }
+  return config;
+}
+
+Config load_config(const std::string& path, const std::vector<std::string>& overrides) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    throw ConfigError(
+        fmt::format("cannot open scene file '{}': {}", path, std::strerror(errno)));
+  }
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw ConfigError(fmt::format("cannot read scene file '{}'", path));
+  return parse_config(text.str(), path, overrides);
+}
+
+void resolve(Config& c) {
+  const auto& g = c.grains;
+  const auto& k = c.contact;
+  const auto& w = c.walls;
+  const auto& d = c.drive;
+  const auto& t = c.time;
+  const auto& p = c.prepare;
+  DerivedConfig out;
+
+  // --- per-key ranges ------------------------------------------------------------------
+  if (c.seed > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())) {
+    throw ConfigError(fmt::format("seed = {}: must be in [0, {}]", c.seed,
+                                  std::numeric_limits<std::int64_t>::max()));
+  }
+  if (g.count < 1 || g.count > kMaxGrains) {
+    throw ConfigError(
+        fmt::format("grains.count = {}: must be in [1, {}]", g.count, kMaxGrains));
+  }
+  require_positive("grains.diameter_min", g.diameter_min);
+  require_positive("grains.diameter_max", g.diameter_max);
+  require_positive("grains.diameter_small", g.diameter_small);
+  require_positive("grains.diameter_large", g.diameter_large);
+  require("grains.fraction_large", g.fraction_large, 0, false, 1, false);
+  require_positive("grains.density", g.density);
+  if (g.diameter_min > g.diameter_max) {
+    bad("grains.diameter_min", g.diameter_min,
+        fmt::format("must be <= grains.diameter_max = {}", num(g.diameter_max)));
+  }
+  if (g.diameter_small >= g.diameter_large) {
+    bad("grains.diameter_small", g.diameter_small,
+        fmt::format("must be < grains.diameter_large = {}", num(g.diameter_large)));
+  }
+
+  require_positive("contact.kn", k.kn);
+  require("contact.kt_over_kn", k.kt_over_kn, 0, false, 1, false);
+  require("contact.restitution", k.restitution, 0, true, 1, false);
+  require_nonnegative("contact.gamma_n", k.gamma_n);
+  require("contact.gammat_over_gamman", k.gammat_over_gamman, 0, false, 1, false);
+  require("contact.friction", k.friction, 0, false, 10, false);
+  if (k.damping == DampingMode::restitution && k.gamma_n != 0) {
+    bad("contact.gamma_n", k.gamma_n,
+        "only used with contact.damping = \"lammps\" (\"restitution\" computes it per pair "
+        "from contact.restitution); remove it or set it to 0");
+  }
+
+  require_positive("cell.L", c.cell.L);
+
+  require_positive("walls.diameter", w.diameter);
+  require_positive("walls.spacing", w.spacing);
+  if (!(w.jitter >= 0 && w.jitter < 0.5 * w.spacing)) {
+    bad("walls.jitter", w.jitter,
+        fmt::format("must be in [0, 0.5 walls.spacing) = [0, {})", num(0.5 * w.spacing)));
+  }
+  require_nonnegative("walls.top_mass", w.top_mass);
+
+  require("drive.pressure", d.pressure, 0, true, 0.1, false);
+  require_nonnegative("drive.wall_speed", d.wall_speed);
+  require("drive.inertial_number", d.inertial_number, 0, false, 1, false);
+  require_nonnegative("drive.gamma", d.gamma);
+  require("drive.amplitude", d.amplitude, 0, false, 10, false);
+  require_nonnegative("drive.frequency", d.frequency);
+  for (std::size_t i = 0; i < 3; ++i) {
+    require_finite(fmt::format("drive.gravity[{}]", i), d.gravity[i]);
+  }
+
+  require_nonnegative("time.dt", t.dt);
+  require("time.dt_over_tc", t.dt_over_tc, 0, true, 1, false);
+  require_nonnegative("time.strain", t.strain);
+  if (t.steps < 0) {
+    throw ConfigError(fmt::format("time.steps = {}: must be >= 0", t.steps));
+  }
+
+  require("prepare.initial_fraction", p.initial_fraction, 0, true, 0.5, false);
+  require_nonnegative("prepare.drag", p.drag);
+  require_positive("prepare.ke_tolerance", p.ke_tolerance);
+  require_positive("prepare.wall_speed_tolerance", p.wall_speed_tolerance);
+  if (p.max_steps < 1) {
+    throw ConfigError(fmt::format("prepare.max_steps = {}: must be >= 1", p.max_steps));
+  }
+  if (p.mode == PrepareMode::file && p.packing.empty()) {
+    throw ConfigError(
+        "prepare.packing: prepare.mode = \"file\" needs a packing file (prepare.packing = "
+        "\"PATH\")");
+  }
+  if (p.mode == PrepareMode::compress && !p.packing.empty()) {
+    throw ConfigError(fmt::format(
+        "prepare.packing = {}: only used with prepare.mode = \"file\" (mode is \"compress\")",
+        toml_string(p.packing)));
+  }
+
+  require("neighbor.skin", c.neighbor.skin, 0, true, 1, false);
+
+  if (c.output.thermo_every < 1) {
+    throw ConfigError(
+        fmt::format("output.thermo_every = {}: must be >= 1", c.output.thermo_every));
+  }
+  require_nonnegative("output.progress_interval", c.output.progress_interval);
+
+  // --- geometry ------------------------------------------------------------------------
+  const Sizes sizes = grain_sizes(g);
+  {
+    const double by_grain = 4.0 * sizes.d_max;
+    const double by_cutoff = 2.0 * (sizes.d_max + c.neighbor.skin);
+    const double min_L = std::max(by_grain, by_cutoff);
+    if (!(c.cell.L >= min_L)) {
+      bad("cell.L", c.cell.L,
+          by_grain >= by_cutoff
+              ? fmt::format("must be >= {} (4 x the largest grain diameter {})", num(min_L),
+                            num(sizes.d_max))
+              : fmt::format("must be >= {} (2 x the neighbour cutoff: largest diameter {} + "
+                            "neighbor.skin {})",
+                            num(min_L), num(sizes.d_max), num(c.neighbor.skin)));
+    }
+  }
+  {
+    const double n = std::round(c.cell.L / w.spacing);
+    if (n < 1 || std::abs(n * w.spacing - c.cell.L) > 1e-9 * c.cell.L) {
+      bad("walls.spacing", w.spacing,
+          fmt::format("cell.L = {} must be a whole multiple of it (within 1e-9 L)",
+                      num(c.cell.L)));
+    }
+    if (n * n > static_cast<double>(kMaxGrains)) {
+      bad("walls.spacing", w.spacing,
+          fmt::format("gives {} wall grains per wall, more than {}", n * n, kMaxGrains));
+    }
+    const int per_side = static_cast<int>(n);
+    out.wall_grains_per_wall = per_side * per_side;
+  }
+
+  // --- drive ---------------------------------------------------------------------------
+  if (d.wall_speed > 0 && d.inertial_number > 0) {
+    throw ConfigError(fmt::format(
+        "drive.wall_speed = {} and drive.inertial_number = {}: give only one of them",
+        num(d.wall_speed), num(d.inertial_number)));
+  }
+  if (d.gamma > 0 && d.frequency > 0) {
+    throw ConfigError(
+        fmt::format("drive.gamma = {} and drive.frequency = {}: give only one of them (with "
+                    "drive.amplitude)",
+                    num(d.gamma), num(d.frequency)));
+  }
+  if ((d.gamma > 0 || d.frequency > 0) && d.amplitude == 0) {
+    throw ConfigError(fmt::format("drive.amplitude = 0: drive.{} = {} needs an amplitude > 0",
+                                  d.gamma > 0 ? "gamma" : "frequency",
+                                  num(d.gamma > 0 ? d.gamma : d.frequency)));
+  }
+  if (d.amplitude > 0 && d.gamma == 0 && d.frequency == 0) {
+    bad("drive.amplitude", d.amplitude,
+        "set drive.gamma or drive.frequency as well (or amplitude = 0 for no vibration)");
+  }
+
+  const double rho = g.density;
+  out.pressure = d.pressure * k.kn;  // p = p~ E, E = kn/d, d = 1
+  out.inertial_time = std::sqrt(rho / out.pressure);
+  const double mean_volume = kPi / 6.0 * sizes.mean_d3;
+  out.gap_estimate = static_cast<double>(g.count) * mean_volume /
+                     (kGapPackingFraction * c.cell.L * c.cell.L);
+  if (d.wall_speed > 0) {
+    out.wall_speed = d.wall_speed;
+  } else if (d.inertial_number > 0) {
+    out.wall_speed = d.inertial_number * out.gap_estimate / out.inertial_time;
+  }
+  out.amplitude = d.amplitude;
+  if (d.gamma > 0) {
+    out.frequency = std::sqrt(d.gamma * out.pressure / (rho * out.amplitude)) / (2.0 * kPi);
+  } else {
+    out.frequency = d.frequency;
+  }
+
+  // --- contact time and time step ------------------------------------------------------
+  const double m_eff_min = 0.5 * grain_mass(rho, sizes.d_min);  // the two smallest grains
+  const ContactTime lightest = contact_time(k, m_eff_min);
+  if (k.damping == DampingMode::lammps && !(k.gamma_n < 2.0 * lightest.w0)) {
+    bad("contact.gamma_n", k.gamma_n,
+        fmt::format("must be < 2 sqrt(kn/m_eff) = {} (critical damping of the lightest pair, "
+                    "m_eff = {})",
+                    num(2.0 * lightest.w0), num(m_eff_min)));
+  }
+  out.tc_min = lightest.tc;
+  const double dt_limit = out.tc_min / 5.0;
+  if (t.dt > 0) {
+    out.dt = t.dt;
+    if (!t.force_dt && t.dt > dt_limit * (1 + 1e-12)) {
+      bad("time.dt", t.dt,
+          fmt::format("must be <= t_c,min/5 = {} (t_c,min = {}); set time.force_dt = true to "
+                      "allow it",
+                      num(dt_limit), num(out.tc_min)));
+    }
+  } else {
+    out.dt = t.dt_over_tc * out.tc_min;
+    if (!t.force_dt && out.dt > dt_limit * (1 + 1e-12)) {
+      bad("time.dt_over_tc", t.dt_over_tc,
+          fmt::format("gives time.dt = {}, above t_c,min/5 = {}: must be <= 0.2, or set "
+                      "time.force_dt = true",
+                      num(out.dt), num(dt_limit)));
+    }
+  }
+
+  // --- shear phase length --------------------------------------------------------------
+  if (t.steps > 0) {
+    out.shear_steps = t.steps;
+  } else if (t.strain > 0) {
+    if (out.wall_speed == 0) {
+      throw ConfigError(
+          "time.strain needs a shear: set drive.wall_speed or drive.inertial_number, or give "
+          "time.steps");
+    }
+    const double steps = std::ceil(t.strain * out.gap_estimate / (out.wall_speed * out.dt));
+    if (!(steps <= 1e18)) {
+      bad("time.strain", t.strain,
+          fmt::format("needs {} steps, more than 1e18", num(steps)));
+    }
+    out.shear_steps = static_cast<std::int64_t>(steps);
+  } else {
+    out.shear_steps = 0;
+  }
+
+  // --- top wall ------------------------------------------------------------------------
+  out.mass_top_wall = w.top_mass > 0 ? w.top_mass
+                                     : out.wall_grains_per_wall * grain_mass(rho, w.diameter);
+
+  c.derived = out;
+}
+
+std::string to_toml(const Config& c) {
+  std::string s;
+  auto line = [&s](const char* key, const std::string& value) {
+    s += fmt::format("{} = {}\n", key, value);
+  };
+  auto dbl = [&line](const char* key, double v) { line(key, toml_double(v)); };
+  auto integer = [&line](const char* key, auto v) { line(key, fmt::format("{}", v)); };
+
+  s += "# Tremor scene, resolved: every key with its value (defaults filled in).\n";
+  integer("seed", c.seed);
+  line("name", toml_string(c.name));
+
+  const auto& g = c.grains;
+  s += "\n[grains]\n";
+  integer("count", g.count);
+  line("distribution", toml_string(enum_name(kDistributionNames, g.distribution)));
+  dbl("diameter_min", g.diameter_min);
+  dbl("diameter_max", g.diameter_max);
+  dbl("diameter_small", g.diameter_small);
+  dbl("diameter_large", g.diameter_large);
+  dbl("fraction_large", g.fraction_large);
+  dbl("density", g.density);
+
+  const auto& k = c.contact;
+  s += "\n[contact]\n";
+  dbl("kn", k.kn);
+  dbl("kt_over_kn", k.kt_over_kn);
+  line("damping", toml_string(enum_name(kDampingNames, k.damping)));
+  dbl("restitution", k.restitution);
+  dbl("gamma_n", k.gamma_n);
+  dbl("gammat_over_gamman", k.gammat_over_gamman);
+  dbl("friction", k.friction);
+
+  s += "\n[cell]\n";
+  dbl("L", c.cell.L);
+
+  const auto& w = c.walls;
+  s += "\n[walls]\n";
+  dbl("diameter", w.diameter);
+  dbl("spacing", w.spacing);
+  dbl("jitter", w.jitter);
+  dbl("top_mass", w.top_mass);
+
+  const auto& d = c.drive;
+  s += "\n[drive]\n";
+  dbl("pressure", d.pressure);
+  dbl("wall_speed", d.wall_speed);
+  dbl("inertial_number", d.inertial_number);
+  dbl("gamma", d.gamma);
+  dbl("amplitude", d.amplitude);
+  dbl("frequency", d.frequency);
+  line("gravity", fmt::format("[{}, {}, {}]", toml_double(d.gravity[0]),
+                              toml_double(d.gravity[1]), toml_double(d.gravity[2])));
+
+  const auto& t = c.time;
+  s += "\n[time]\n";
+  dbl("dt", t.dt);
+  dbl("dt_over_tc", t.dt_over_tc);
+  line("force_dt", bool_text(t.force_dt));
+  dbl("strain", t.strain);
+  integer("steps", t.steps);
+
+  const auto& p = c.prepare;
+  s += "\n[prepare]\n";
+  line("mode", toml_string(enum_name(kPrepareNames, p.mode)));
+  line("packing", toml_string(p.packing));
+  dbl("initial_fraction", p.initial_fraction);
+  dbl("drag", p.drag);
+  dbl("ke_tolerance", p.ke_tolerance);
+  dbl("wall_speed_tolerance", p.wall_speed_tolerance);
+  integer("max_steps", p.max_steps);
+
+  s += "\n[neighbor]\n";
+  dbl("skin", c.neighbor.skin);
+
+  s += "\n[output]\n";
+  integer("thermo_every", c.output.thermo_every);
+  dbl("progress_interval", c.output.progress_interval);
+  return s;
+}
+
+std::string describe_derived(const Config& c) {
+  const DerivedConfig& x = c.derived;
+  const double rho = c.grains.density;
+  std::string s;
+  auto line = [&s](const char* name, const std::string& value, const char* how) {
+    s += fmt::format("{:<22} = {:<14} {}\n", name, value, how);
+  };
+  auto g = [](double v) { return fmt::format("{:.6g}", v); };
+
+  line("p", g(x.pressure), "pressure, p~ kn / d");
+  line("t_p", g(x.inertial_time), "inertial time, d sqrt(rho/p)");
+  line("H estimate", g(x.gap_estimate), "gap, N <V_grain> / (0.6 L^2)");
+  line("v", g(x.wall_speed), "top-wall x speed");
+  const double i_wall =
+      x.gap_estimate > 0 ? x.wall_speed * x.inertial_time / x.gap_estimate : 0.0;
+  line("I_wall", g(i_wall), "v t_p / H");
+  line("A", g(x.amplitude), "bottom-wall amplitude");
+  line("f", g(x.frequency), "bottom-wall frequency");
+  const double omega = 2.0 * kPi * x.frequency;
+  const double big_gamma = x.pressure > 0 ? rho * x.amplitude * omega * omega / x.pressure : 0;
+  line("Gamma", g(big_gamma), "rho d A (2 pi f)^2 / p");
+  line("A (2 pi f)", g(x.amplitude * omega), "peak bottom-wall speed");
+
+  const Sizes sizes = grain_sizes(c.grains);
+  const double m_light = 0.5 * grain_mass(rho, sizes.d_min);
+  const double m_heavy = 0.5 * grain_mass(rho, sizes.d_max);
+  const double m_wall = grain_mass(rho, sizes.d_max);
+  const ContactTime light = contact_time(c.contact, m_light);
+  const ContactTime heavy = contact_time(c.contact, m_heavy);
+  const ContactTime wall = contact_time(c.contact, m_wall);
+  line("t_c,min", g(x.tc_min), "contact time of the two smallest grains");
+  if (c.contact.damping == DampingMode::restitution) {
+    line("gamma_n (lightest)", g(light.gamma_n), "from e_n, 2 w0 (-ln e)/sqrt(pi^2+ln^2 e)");
+  } else {
+    line("e_n grain pairs",
+         fmt::format("{:.3g}..{:.3g}", heavy.e, light.e), "with the global gamma_n");
+    line("e_n wall contacts", fmt::format("{:.3g}", wall.e), "largest grain on a wall");
+  }
+  line("dt", g(x.dt), c.time.dt > 0 ? "time.dt" : "time.dt_over_tc t_c,min");
+  line("dt / t_c,min", g(x.tc_min > 0 ? x.dt / x.tc_min : 0), "limit 0.2 unless forced");
+  line("shear steps", fmt::format("{}", x.shear_steps),
+       c.time.steps > 0 ? "time.steps" : "ceil(strain H / (v dt))");
+  const double shear_time = static_cast<double>(x.shear_steps) * x.dt;
+  line("shear time", g(shear_time), "shear steps x dt");
+  if (x.gap_estimate > 0 && x.wall_speed > 0) {
+    line("strain", g(shear_time * x.wall_speed / x.gap_estimate), "v t / H");
+  }
+  if (x.frequency > 0 && x.dt > 0) {
+    line("steps per period", g(1.0 / (x.frequency * x.dt)), "1 / (f dt)");
+    line("vibration periods", g(shear_time * x.frequency), "in the shear phase");
+  }
+  line("M_top", g(x.mass_top_wall),
+       c.walls.top_mass > 0 ? "walls.top_mass" : "sum of its wall-grain masses");
+  line("wall grains", fmt::format("{}", x.wall_grains_per_wall), "per wall, (L/spacing)^2");
+  const double drag = c.prepare.drag > 0 ? c.prepare.drag
+                                         : (x.inertial_time > 0 ? 0.1 / x.inertial_time : 0);
+  line("preparation drag", g(drag), c.prepare.drag > 0 ? "prepare.drag" : "0.1 / t_p");
+  return s;
+}
+
+}  // namespace tremor

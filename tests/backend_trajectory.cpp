@@ -1,0 +1,53 @@
+// Runs a small sheared, vibrated cell with gravity for 2000 steps from a fixed seed and
+// writes the final state (by grain id) to a binary file. Built once per backend; the
+// test_backend_agreement test compares the files.
+#include <Kokkos_Core.hpp>
+
+#include <cstdio>
+#include <vector>
+
+#include "src/config/config.hpp"
+#include "src/engine/simulation.hpp"
+#include "src/scene/scene.hpp"
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: %s OUT.bin\n", argv[0]);
+    return 2;
+  }
+  Kokkos::ScopeGuard kokkos(argc, argv);
+  tremor::Config c;
+  c.grains.count = 300;
+  c.cell.L = 5;
+  c.drive.pressure = 1e-3;
+  c.drive.wall_speed = 0.05;
+  c.drive.gamma = 3;
+  c.drive.amplitude = 0.1;
+  c.drive.gravity = {0, 0, -0.05};
+  c.time.steps = 2000;
+  c.seed = 42;
+  tremor::resolve(c);
+  tremor::HostScene scene = tremor::build_scene(c);
+  tremor::Random rng(5);
+  for (auto& g : scene.grains)
+    if (g.type == tremor::free_grain)
+      for (double& v : g.velocity) v = rng.uniform(-0.05, 0.05);
+  scene.walls.vx_top = c.derived.wall_speed;
+  tremor::Simulation sim(tremor::to_state(scene), tremor::Damping::restitution, true, c.neighbor.skin);
+  sim.initialize();
+  sim.advance(c.derived.shear_steps);
+  const auto rec = sim.thermo();
+  std::fprintf(stderr, "%s: %s, %d threads, %ld contacts, %lld rebuilds\n", argv[0], tremor::ExecSpace::name(),
+               tremor::ExecSpace().concurrency(), static_cast<long>(rec.contacts), static_cast<long long>(rec.rebuilds));
+  const auto grains = tremor::download_grains(sim.state());
+  std::FILE* f = std::fopen(argv[1], "wb");
+  if (!f) return 1;
+  const long n = static_cast<long>(grains.size());
+  std::fwrite(&n, sizeof n, 1, f);
+  for (const auto& g : grains) {
+    std::fwrite(g.position, sizeof(double), 3, f);
+    std::fwrite(g.velocity, sizeof(double), 3, f);
+    std::fwrite(g.omega, sizeof(double), 3, f);
+  }
+  return std::fclose(f) == 0 && rec.contacts > 0 ? 0 : 1;
+}
