@@ -53,3 +53,7 @@ target_compile_definitions(test_backend_agreement PRIVATE
 add_test(NAME test_backend_agreement COMMAND test_backend_agreement)
 set_tests_properties(test_backend_agreement PROPERTIES FIXTURES_REQUIRED backend_trajectories)
 tremor_add_test(test_config test_config.cpp)
+tremor_add_test(test_layers test_layers.cpp KOKKOS)
+tremor_add_test(test_friction test_friction.cpp KOKKOS)
+tremor_add_test(test_energy test_energy.cpp KOKKOS)
+tremor_add_test(test_walls test_walls.cpp KOKKOS)

@@ -24,7 +24,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <map>
+#include <iterator>
 #include <utility>
 #include <vector>
 
@@ -89,7 +89,7 @@ SystemParams conservative_params(double dt) {
   return p;
 }
 
-using Touching = std::map<std::pair<int, int>, bool>;
+using Touching = std::vector<std::pair<int, int>>;  // touching pairs by id, sorted
 
 // Total mechanical energy; optionally the touching pairs (by id) and their count.
 double energy(Simulation& sim, long* contacts = nullptr, Touching* touching = nullptr) {
@@ -108,8 +108,9 @@ double energy(Simulation& sim, long* contacts = nullptr, Touching* touching = nu
     if (p.touching()) {
       e += 0.5 * p.overlap() * p.overlap();  // kn = 1
       ++n;
-      if (touching) (*touching)[{p.id_first, p.id_second}] = true;
+      if (touching) touching->emplace_back(p.id_first, p.id_second);
     }
+  if (touching) std::sort(touching->begin(), touching->end());
   if (contacts) *contacts = n;
   return e;
 }
@@ -163,8 +164,9 @@ EnergyRun run_energy(const std::vector<HostGrain>& grains, double dt, double dur
     out.min_contacts = std::min(out.min_contacts, c);
     out.max_contacts = std::max(out.max_contacts, c);
     if (count_changes) {
-      for (const auto& kv : now) out.contact_changes += before.count(kv.first) == 0;
-      for (const auto& kv : before) out.contact_changes += now.count(kv.first) == 0;
+      Touching changed;
+      std::set_symmetric_difference(before.begin(), before.end(), now.begin(), now.end(), std::back_inserter(changed));
+      out.contact_changes += static_cast<long>(changed.size());
       std::swap(before, now);
     }
   }
@@ -201,8 +203,8 @@ TEST(EnergyConservation, RestitutionOneMeansNoDamping) {
 }
 
 // Second order and no secular drift, on the packing whose contacts all persist.
-// Duration: 1e5 steps at dt = t_c/50 (the same physical time at t_c/25 and t_c/100); about
-// 10 s of the file's run time with 1-2 threads.
+// Duration: 1e5 steps at dt = t_c/50 (the same physical time at t_c/25 and t_c/100): about
+// 9 s with 1 or 2 threads on an idle machine (16 s on a loaded one).
 TEST(EnergyConservation, PersistentContactsSecondOrderWithoutDrift) {
   const auto grains = persistent_packing(1);
   const double tc = tc_min(grains);
@@ -233,7 +235,8 @@ TEST(EnergyConservation, PersistentContactsSecondOrderWithoutDrift) {
   // linearly in time) and below a tenth of the bounded oscillation (measured <= 0.4%).
   EXPECT_LT(std::fabs(runs[1].drift), 1e-5);
   EXPECT_LT(std::fabs(runs[1].drift), 0.1 * runs[1].amplitude);
-  // And the bounded error itself is small: (pi/50)^2 / 4 ~ 1e-3 of the oscillating energy.
+  // And the bounded error itself is small (measured 5.3e-5 of E0; E0 is mostly the static
+  // elastic energy of the compressed crystal): 2e-4 flags a 4x larger error constant.
   EXPECT_LT(runs[1].max_err, 2e-4);
 }
 
@@ -336,8 +339,8 @@ TEST(EnergyConservation, FlickeringContactsFollowTextbookVerletAndStayBounded) {
               run.max_err, run.drift, run.amplitude, run.min_contacts, run.max_contacts, run.contact_changes);
   // The premise: many contact events (sampled every t_c/5, so a lower bound).
   EXPECT_GT(run.contact_changes, 10000);
-  // Bounded: measured 1.5e-4 .. 3.3e-4 over 3 seeds (random walk of the per-event errors);
-  // 1e-3 leaves room for the walk's spread. A first-order or dissipative step would lose or
+  // Bounded: measured 2.4e-4 here and 1.5e-4 .. 3.3e-4 for 3 seeds of the same packing with
+  // less jitter (a random walk of the per-event errors); 1e-3 leaves room for its spread. A first-order or dissipative step would lose or
   // gain energy of order (dt/t_c) per contact time, i.e. O(1) of E0 over this run.
   EXPECT_LT(run.max_err, 1e-3);
 }

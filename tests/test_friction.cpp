@@ -152,7 +152,7 @@ TEST_P(SphereOnFlatWall, SlidesAtCoulombDecelerationThenRollsAtFiveSevenths) {
   const double v0 = 0.05, R = grain_radius;
   Simulation sim = grain_on_flat_wall(mu, 0.0, -g, 0.5);
   const double dt = sim.params().dt;
-  sim.advance(1000);  // settle: ~20 t_c, the normal oscillation decays like e^-20
+  sim.advance(1000);  // settle for 20 t_c (it starts at the static overlap, at rest)
   auto v = host_rows(sim.state().grains.velocity);
   ASSERT_LT(norm(v[1]), 1e-8) << "the grain did not settle";
   v[1] = Vec3{v0, 0.0, 0.0};
@@ -161,6 +161,9 @@ TEST_P(SphereOnFlatWall, SlidesAtCoulombDecelerationThenRollsAtFiveSevenths) {
   // Coulomb sliding: v = v0 - mu g t and R w = (5/2) mu g t until v = R w at t_s.
   const double ts = 2.0 * v0 / (7.0 * mu * g);
   const double t_end = ts + 150.0;
+  const double kt = 2.0 / 7.0;
+  const double eta_t = 0.5 * restitution_damping(0.5) * std::sqrt(mass_of(R));  // m_eff = m
+  double max_reset_err = 0;
   std::vector<double> tw, vw;
   double t = 0, slip_at_08 = 0;
   std::vector<double> late_v, late_slip;
@@ -174,6 +177,16 @@ TEST_P(SphereOnFlatWall, SlidesAtCoulombDecelerationThenRollsAtFiveSevenths) {
       tw.push_back(t);
       vw.push_back(vel.x);
       slip_at_08 = slip;
+      // While sliding, the history is reset every step so that kt xi + eta_t v_t reproduces
+      // the capped force (LAMMPS semantics). Pair: first = wall grain (id 0), second = grain.
+      const auto pairs = pair_records(sim);
+      const PairRecord* p = find_pair(pairs, 0, 1);
+      ASSERT_NE(p, nullptr);
+      const Vec3 n = p->normal();
+      const Vec3 vrel = -vel;  // the wall grain is at rest
+      const Vec3 vt = vrel - n * dot(vrel, n) - cross(w * R, n);
+      const Vec3 model = -(p->shear * kt + vt * eta_t);
+      max_reset_err = std::max(max_reset_err, norm(model - p->tangential_force()) / norm(p->tangential_force()));
     }
     if (t > t_end - 50.0) {
       late_v.push_back(vel.x);
@@ -181,6 +194,11 @@ TEST_P(SphereOnFlatWall, SlidesAtCoulombDecelerationThenRollsAtFiveSevenths) {
     }
   }
   ASSERT_GT(tw.size(), 100u);
+  // 1e-6: the kernel evaluates v_t with velocities predicted from the previous step's forces;
+  // the end-of-step velocities used here differ by dt/2 dF/m (measured 1.1e-8 of |F_t|). A
+  // reset that ignores the damping term would miss by eta_t |v_t| / |F_t| ~ 1 .. 30.
+  EXPECT_LT(max_reset_err, 1e-6);
+  std::printf("[ info ] mu %.2f: sliding history reset mismatch %.2e\n", mu, max_reset_err);
   EXPECT_GT(slip_at_08, 0.1 * v0) << "the grain stopped sliding too early";
   const double decel = -slope(tw, vw);
   // 2%: with F_n = m g to ~1e-6 and a flat wall to 1e-5, the sliding deceleration is

@@ -72,16 +72,20 @@ inline void advance_walls_first_half(const State& state) {
           v(i, 1) = 0;
           v(i, 2) = ws.vz_bottom;
         } else {
-          x(i, 0) += params(sys(i)).dt * ws.vx_top;
+          const SystemParams& sp = params(sys(i));
+          x(i, 0) += sp.dt * ws.vx_top;
           x(i, 2) = ws.z_top;
           v(i, 0) = ws.vx_top;
           v(i, 1) = 0;
-          v(i, 2) = ws.vz_top;
+          // The wall's velocity predicted at t+dt, as the pair kernel predicts the free
+          // grains' (kernels/contact/pair_forces.hpp); the second half sets the final one.
+          v(i, 2) = ws.vz_top + 0.5 * sp.dt * top_wall_net_force(sp, ws) / sp.top_mass;
         }
       });
 }
 
-// Second half of velocity Verlet for the top wall, with the new contact force.
+// Second half of velocity Verlet for the top wall, with the new contact force; its grains
+// then carry the wall's velocity at t+dt like every other grain.
 inline void advance_walls_second_half(const State& state) {
   auto params = state.params;
   auto walls = state.walls;
@@ -90,6 +94,13 @@ inline void advance_walls_second_half(const State& state) {
         const SystemParams& sp = params(s);
         WallState& ws = walls(s);
         ws.vz_top += 0.5 * sp.dt * top_wall_net_force(sp, ws) / sp.top_mass;
+      });
+  const Grains& g = state.grains;
+  auto v = g.velocity;
+  auto type = g.type, sys = g.system;
+  Kokkos::parallel_for(
+      "tremor::top_wall_grain_velocity", Kokkos::RangePolicy<ExecSpace>(0, g.count), KOKKOS_LAMBDA(int i) {
+        if (type(i) == top_wall_grain) v(i, 2) = walls(sys(i)).vz_top;
       });
 }
 
