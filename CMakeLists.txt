@@ -46,6 +46,7 @@ add_library(tremor_core
   src/engine/engine.cpp
   src/engine/simulation.cpp
   src/io/run_file.cpp
+  src/io/packing_file.cpp
 )
 add_library(Tremor::core ALIAS tremor_core)
 target_include_directories(tremor_core PUBLIC

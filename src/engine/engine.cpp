@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "src/engine/simulation.hpp"
+#include "src/io/packing_file.hpp"
 #include "src/io/run_file.hpp"
 #include "src/scene/scene.hpp"
 #include "tremor/version.hpp"
@@ -62,36 +63,71 @@ class Progress {
 
 const char* backend_name() { return ExecSpace::name(); }
 
-}  // namespace
-
-int run_scene(const Config& config, const RunOptions& options) {
-  namespace fs = std::filesystem;
-  const fs::path dir(options.out_dir);
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) throw std::runtime_error(fmt::format("cannot create output directory {}: {}", dir.string(), ec.message()));
-
-  const DerivedConfig& d = config.derived;
-  HostScene scene = build_scene(config);
+Simulation new_simulation(const HostScene& scene, const Config& config) {
   const bool friction = config.contact.friction > 0;
   const Damping damping = config.contact.damping == DampingMode::restitution ? Damping::restitution : Damping::lammps;
-  Simulation sim(to_state(scene), damping, friction, config.neighbor.skin);
+  return Simulation(to_state(scene), damping, friction, config.neighbor.skin);
+}
 
+RunFileInfo run_file_info(const Config& config) {
   RunFileInfo info;
   info.parameters_toml = to_toml(config);
   info.tremor_version = version_string;
   info.kokkos_version = fmt::format("{}.{}.{}", KOKKOS_VERSION / 10000, (KOKKOS_VERSION / 100) % 100, KOKKOS_VERSION % 100);
   info.backend = backend_name();
   info.threads = ExecSpace().concurrency();
-  RunFile file((dir / "run.h5").string(), info);
+  return info;
+}
 
-  const int n_free = sim.free_grains();
+PackingData read_prepared_packing(const Config& config) {
+  try {
+    return read_packing(config.prepare.packing);  // a relative path is relative to the current directory
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(fmt::format("prepare.packing: {}", e.what()));
+  }
+}
+
+// prepare.mode = "file": the packing must be one of the scene the config describes.
+void check_packing_matches(const Config& config, const PackingData& packing) {
+  const std::string& path = config.prepare.packing;
+  const double L = config.cell.L;
+  if (!(std::fabs(packing.L - L) <= 1e-12 * std::fabs(L)))
+    throw std::runtime_error(fmt::format("prepare.packing = {}: the packing has L = {}, the scene has cell.L = {}", path,
+                                         packing.L, L));
+  std::int64_t count[3] = {0, 0, 0};
+  for (const HostGrain& g : packing.grains) ++count[g.type];
+  if (count[free_grain] != config.grains.count)
+    throw std::runtime_error(fmt::format("prepare.packing = {}: the packing has {} free grains, the scene has "
+                                         "grains.count = {}",
+                                         path, count[free_grain], config.grains.count));
+  const int per_wall = config.derived.wall_grains_per_wall;
+  if (count[bottom_wall_grain] != per_wall || count[top_wall_grain] != per_wall)
+    throw std::runtime_error(fmt::format("prepare.packing = {}: the packing has {} bottom-wall and {} top-wall grains, "
+                                         "the scene has {} per wall ((cell.L / walls.spacing)^2)",
+                                         path, count[bottom_wall_grain], count[top_wall_grain], per_wall));
+}
+
+// prepare.mode = "file": the simulation of the packing file as it was saved, grains,
+// contact history, forces and walls, so that it takes the steps the saved one would have.
+Simulation restored_simulation(const Config& config, const PackingData& packing, bool quiet) {
+  check_packing_matches(config, packing);
+  Simulation sim = new_simulation(packing_scene(packing, shear_params(config)), config);
+  sim.initialize();
+  const std::size_t dropped = sim.set_contact_history(scene_contact_history(packing));
+  restore_packing_forces(sim.state(), packing);
+  if (dropped > 0 && !quiet)
+    std::fprintf(stderr, "%s\n",
+                 fmt::format("warning: prepare.packing = {}: ignored the history of {} pairs that are not neighbours",
+                             config.prepare.packing, dropped)
+                     .c_str());
+  return sim;
+}
+
+// prepare.mode = "compress": compress under p with a viscous drag, no shear, no vibration,
+// until the kinetic energy has decayed and the top wall is stationary. Returns the steps.
+std::int64_t compress(Simulation& sim, const Config& config, RunFile& file, Progress& progress) {
+  const DerivedConfig& d = config.derived;
   const std::int64_t every = config.output.thermo_every;
-  Progress progress(config.output.progress_interval, options.quiet, sim.state().grains.count);
-
-  // Preparation: compress under p with a viscous drag, no shear, no vibration.
-  if (config.prepare.mode == PrepareMode::file)
-    throw std::runtime_error("prepare.mode = \"file\" is not supported by this version yet; use \"compress\"");
   SystemParams prep = shear_params(config);
   prep.wall_speed = 0;
   prep.amplitude = 0;
@@ -99,7 +135,7 @@ int run_scene(const Config& config, const RunOptions& options) {
   prep.drag = config.prepare.drag > 0 ? config.prepare.drag : 0.1 / d.inertial_time;
   sim.set_params(prep);
   sim.initialize();
-  const double ke_scale = std::max(n_free, 1) * d.pressure;  // N p d^3
+  const double ke_scale = std::max(sim.free_grains(), 1) * d.pressure;  // N p d^3
   std::int64_t prep_steps = 0;
   for (;;) {
     sim.advance(every);
@@ -110,7 +146,7 @@ int run_scene(const Config& config, const RunOptions& options) {
     progress.report("prepare", prep_steps, 0, r);
     const bool settled = r.ke_translational / ke_scale < config.prepare.ke_tolerance &&
                          std::fabs(sim.walls().vz_top) * d.inertial_time < config.prepare.wall_speed_tolerance;
-    if (settled) break;
+    if (settled) return prep_steps;
     if (prep_steps >= config.prepare.max_steps) {
       file.flush();
       throw std::runtime_error(fmt::format(
@@ -119,18 +155,59 @@ int run_scene(const Config& config, const RunOptions& options) {
           config.prepare.max_steps, r.ke_translational / ke_scale, config.prepare.ke_tolerance));
     }
   }
-  file.flush();
+}
 
-  // Shear and vibration: the drive clock and the strain start at zero.
+// Writes the prepared state. The neighbour list is rebuilt first: a simulation restored
+// from the file builds its list from these positions, so the two then agree bit for bit.
+void write_prepared_packing(Simulation& sim, double density, const std::string& path) {
+  sim.neighbors().build(sim.state().grains, sim.params().L);
+  write_packing(path, packing_from_state(sim.state(), sim.contact_history(), density));
+}
+
+// Shear and vibration: the drive clock and the strain start at zero.
+void start_shear(Simulation& sim, const Config& config) {
   WallState w = sim.walls();
   w.time = 0;
   w.strain = 0;
-  w.vx_top = d.wall_speed;
+  w.vx_top = config.derived.wall_speed;
   w.z_bottom_mean = w.z_bottom;
   sim.set_walls(w);
   sim.set_params(shear_params(config));
+}
+
+}  // namespace
+
+int run_scene(const Config& config, const RunOptions& options) {
+  namespace fs = std::filesystem;
+  const fs::path dir(options.out_dir);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw std::runtime_error(fmt::format("cannot create output directory {}: {}", dir.string(), ec.message()));
+
+  // The packing (prepare.mode = "file") is read before run.h5 is created: a bad one fails fast.
+  const bool from_file = config.prepare.mode == PrepareMode::file;
+  const PackingData packing = from_file ? read_prepared_packing(config) : PackingData{};
+  Simulation sim = from_file ? restored_simulation(config, packing, options.quiet)
+                             : new_simulation(build_scene(config), config);
+  RunFile file((dir / "run.h5").string(), run_file_info(config));
+  const std::int64_t every = config.output.thermo_every;
+  Progress progress(config.output.progress_interval, options.quiet, sim.state().grains.count);
+
+  std::int64_t prep_steps = 0;
+  if (from_file) {
+    ThermoRecord r = sim.thermo();  // the one phase-0 record: the packing as read
+    r.phase = 0;
+    file.append_thermo(r);
+  } else {
+    prep_steps = compress(sim, config, file, progress);
+  }
+  file.flush();
+  const fs::path packing_path = dir / "packing.h5";
+  write_prepared_packing(sim, from_file ? packing.density : config.grains.density, packing_path.string());
+
+  start_shear(sim, config);
   progress.restart_phase();
-  const std::int64_t total = d.shear_steps;
+  const std::int64_t total = config.derived.shear_steps;
   std::int64_t done = 0;
   ThermoRecord last;
   const auto t0 = Clock::now();
@@ -147,11 +224,12 @@ int run_scene(const Config& config, const RunOptions& options) {
   file.flush();
   if (!options.quiet) {
     std::fprintf(stderr, "%s\n",
-                 fmt::format("done: {} preparation + {} shear steps, {} grains, {:.3g} p-steps/s in the shear phase, "
-                             "{} neighbour rebuilds; wrote {}",
-                             prep_steps, done, sim.state().grains.count,
+                 fmt::format("done: {} + {} shear steps, {} grains, {:.3g} p-steps/s in the shear phase, {} "
+                             "neighbour rebuilds; wrote {} and {}",
+                             from_file ? "packing " + config.prepare.packing : fmt::format("{} preparation", prep_steps),
+                             done, sim.state().grains.count,
                              seconds > 0 ? static_cast<double>(done) * sim.state().grains.count / seconds : 0.0,
-                             last.rebuilds, (dir / "run.h5").string())
+                             last.rebuilds, (dir / "run.h5").string(), packing_path.string())
                      .c_str());
   }
   return 0;

@@ -1,6 +1,10 @@
 #include "src/engine/simulation.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
+#include <string>
+#include <utility>
 
 #include "kernels/state/permute.hpp"
 #include "kernels/step.hpp"
@@ -49,6 +53,65 @@ void Simulation::reorder(const std::vector<int>& old_index) {
   Kokkos::deep_copy(dev, host);
   permute_grains(state_.grains, dev);
   neighbors_.reorder(state_.grains, dev, state_.params_host(0).L);
+}
+
+std::vector<ContactHistoryEntry> Simulation::contact_history() const {
+  const ContactList& list = neighbors_.contacts();
+  std::vector<ContactHistoryEntry> out;
+  if (list.pairs == 0) return out;
+  auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), state_.grains.id);
+  auto first = Kokkos::create_mirror_view_and_copy(HostSpace(), list.first);
+  auto second = Kokkos::create_mirror_view_and_copy(HostSpace(), list.second);
+  auto shear = Kokkos::create_mirror_view_and_copy(HostSpace(), list.shear);
+  // -0.0 counts as history too, so that a restored list is bit-identical.
+  auto nonzero = [](double h) { return h != 0.0 || std::signbit(h); };
+  for (int p = 0; p < list.pairs; ++p) {
+    if (!nonzero(shear(p, 0)) && !nonzero(shear(p, 1)) && !nonzero(shear(p, 2))) continue;
+    ContactHistoryEntry e;
+    e.id_a = id(first(p));
+    e.id_b = id(second(p));
+    for (int a = 0; a < 3; ++a) e.shear[a] = shear(p, a);
+    out.push_back(e);
+  }
+  return out;
+}
+
+std::size_t Simulation::set_contact_history(const std::vector<ContactHistoryEntry>& entries) {
+  using Key = std::pair<int, int>;  // (lower id, higher id)
+  std::vector<std::pair<Key, std::size_t>> index;
+  index.reserve(entries.size());
+  for (std::size_t k = 0; k < entries.size(); ++k) {
+    const ContactHistoryEntry& e = entries[k];
+    index.push_back({{std::min(e.id_a, e.id_b), std::max(e.id_a, e.id_b)}, k});
+  }
+  std::sort(index.begin(), index.end());
+  for (std::size_t k = 1; k < index.size(); ++k)
+    if (index[k].first == index[k - 1].first)
+      throw std::invalid_argument("set_contact_history: two entries for the pair (" +
+                                  std::to_string(index[k].first.first) + ", " +
+                                  std::to_string(index[k].first.second) + ")");
+  ContactList& list = neighbors_.contacts();
+  if (list.pairs == 0) return entries.size();
+  auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), state_.grains.id);
+  auto first = Kokkos::create_mirror_view_and_copy(HostSpace(), list.first);
+  auto second = Kokkos::create_mirror_view_and_copy(HostSpace(), list.second);
+  auto shear = Kokkos::create_mirror_view_and_copy(HostSpace(), list.shear);
+  std::size_t matched = 0;
+  for (int p = 0; p < list.pairs; ++p) {
+    const int a = id(first(p)), b = id(second(p));
+    const Key key{std::min(a, b), std::max(a, b)};
+    const auto it = std::lower_bound(index.begin(), index.end(), std::make_pair(key, std::size_t{0}));
+    double h[3] = {0, 0, 0};
+    if (it != index.end() && it->first == key) {
+      const ContactHistoryEntry& e = entries[it->second];
+      const double sign = e.id_a == a ? 1.0 : -1.0;  // (b, a): the history of b relative to a
+      for (int c = 0; c < 3; ++c) h[c] = sign * e.shear[c];
+      ++matched;
+    }
+    for (int c = 0; c < 3; ++c) shear(p, c) = h[c];
+  }
+  Kokkos::deep_copy(list.shear, shear);
+  return entries.size() - matched;
 }
 
 int Simulation::free_grains() const {

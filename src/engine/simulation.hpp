@@ -1,12 +1,14 @@
 #pragma once
 // A State plus its neighbour list, advanced by the step kernels of the contact law chosen
 // once at construction. The engine's run phases, the tests and the benchmarks drive this.
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
 #include "kernels/neighbor/neighbor_list.hpp"
 #include "kernels/sample/thermo.hpp"
 #include "kernels/state/state.hpp"
+#include "src/io/packing_file.hpp"
 #include "src/io/run_file.hpp"
 
 namespace tremor {
@@ -22,6 +24,16 @@ class Simulation {
   // Re-orders the grains (new index i holds the grain at old_index[i]) and carries the
   // contact history along; types must stay in their blocks. Rebuilds the neighbour list.
   void reorder(const std::vector<int>& old_index);
+
+  // Tangential contact history of the current neighbour list, by permanent ids (id_a <
+  // id_b), for the pairs whose history is not zero (every bit of every component), in
+  // list order. Copies the list to the host.
+  std::vector<ContactHistoryEntry> contact_history() const;
+  // After initialize(): replaces the history of every pair of the current list by that of
+  // the entry with the same two ids (either order; (b, a) gets the opposite shear), or by
+  // zero if there is none. Entries whose pair is not in the list are ignored; returns how
+  // many were. Throws std::invalid_argument for two entries of one pair.
+  std::size_t set_contact_history(const std::vector<ContactHistoryEntry>& entries);
 
   // Diagnostics of the current state (reductions; copies a few numbers to the host).
   ThermoRecord thermo();

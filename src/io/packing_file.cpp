@@ -1,0 +1,552 @@
+// packing.h5 reader and writer; the layout is documented in docs/output.md.
+#include "src/io/packing_file.hpp"
+
+#include <hdf5.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <exception>
+#include <filesystem>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "src/io/detail/h5_appendable.hpp"
+#include "src/io/detail/h5_handle.hpp"
+#include "src/io/detail/h5_scalar.hpp"
+#include "tremor/version.hpp"
+
+namespace tremor {
+
+namespace {
+
+using namespace io::detail;
+namespace fs = std::filesystem;
+
+constexpr const char* packing_format = "tremor-packing";
+constexpr std::int64_t packing_format_version = 1;
+
+// ---- WallState fields, one /walls attribute each -------------------------------------
+
+struct WallScalar {
+  const char* name;
+  double WallState::*member;
+};
+struct WallVector {
+  const char* name;
+  double (WallState::*member)[3];
+};
+constexpr WallScalar wall_scalars[] = {{"time", &WallState::time},         {"z_bottom_mean", &WallState::z_bottom_mean},
+                                       {"z_bottom", &WallState::z_bottom}, {"vz_bottom", &WallState::vz_bottom},
+                                       {"z_top", &WallState::z_top},       {"vz_top", &WallState::vz_top},
+                                       {"vx_top", &WallState::vx_top},     {"strain", &WallState::strain}};
+constexpr WallVector wall_vectors[] = {{"force_top", &WallState::force_top},
+                                       {"force_bottom", &WallState::force_bottom}};
+static_assert(sizeof(WallState) == (std::size(wall_scalars) + 3 * std::size(wall_vectors)) * sizeof(double),
+              "WallState has changed: update wall_scalars / wall_vectors (and docs/output.md)");
+
+// ---- validation shared by the writer and the reader -----------------------------------
+
+bool finite3(const double* v) { return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]); }
+
+std::string grain_name(const PackingData& p, std::size_t k) {
+  return k < p.ids.size() ? fmt::format("grain {} (id {})", k, p.ids[k]) : fmt::format("grain {}", k);
+}
+
+void require_positive(const char* name, double value) {
+  if (!(std::isfinite(value) && value > 0))
+    throw std::runtime_error(fmt::format("{} = {} must be finite and positive", name, value));
+}
+
+void validate(const PackingData& p) {
+  require_positive("L", p.L);
+  require_positive("density", p.density);
+  require_positive("top_mass", p.top_mass);
+  const std::size_t n = p.grains.size();
+  if (p.ids.size() != n || p.force.size() != n || p.torque.size() != n)
+    throw std::runtime_error(fmt::format("inconsistent grain counts: {} grains, {} ids, {} forces, {} torques", n,
+                                         p.ids.size(), p.force.size(), p.torque.size()));
+  int last_type = bottom_wall_grain;
+  for (std::size_t k = 0; k < n; ++k) {
+    const HostGrain& g = p.grains[k];
+    if (g.type < bottom_wall_grain || g.type > free_grain)
+      throw std::runtime_error(
+          fmt::format("{}: type {} is not 0 (bottom wall), 1 (top wall) or 2 (free)", grain_name(p, k), g.type));
+    if (g.type < last_type)
+      throw std::runtime_error(
+          fmt::format("{}: type {} after type {}: grain types must be ordered bottom wall (0), "
+                      "top wall (1), free (2)",
+                      grain_name(p, k), g.type, last_type));
+    last_type = g.type;
+    if (!std::isfinite(g.radius) || !(g.radius > 0))
+      throw std::runtime_error(fmt::format("{}: radius {} is not positive", grain_name(p, k), g.radius));
+    if (!std::isfinite(g.mass) || !(g.mass > 0))
+      throw std::runtime_error(fmt::format("{}: mass {} is not positive", grain_name(p, k), g.mass));
+    const std::pair<const char*, const double*> rows[] = {{"position", g.position},
+                                                          {"velocity", g.velocity},
+                                                          {"omega", g.omega},
+                                                          {"force", p.force[k].data()},
+                                                          {"torque", p.torque[k].data()}};
+    for (const auto& [name, v] : rows)
+      if (!finite3(v))
+        throw std::runtime_error(
+            fmt::format("{}: non-finite {} ({}, {}, {})", grain_name(p, k), name, v[0], v[1], v[2]));
+  }
+  std::vector<int> sorted_ids = p.ids;
+  std::sort(sorted_ids.begin(), sorted_ids.end());
+  const auto dup = std::adjacent_find(sorted_ids.begin(), sorted_ids.end());
+  if (dup != sorted_ids.end()) throw std::runtime_error(fmt::format("duplicate grain id {}", *dup));
+
+  for (const WallScalar& f : wall_scalars)
+    if (!std::isfinite(p.walls.*f.member))
+      throw std::runtime_error(fmt::format("walls: non-finite {} = {}", f.name, p.walls.*f.member));
+  for (const WallVector& f : wall_vectors)
+    if (!finite3(p.walls.*f.member)) throw std::runtime_error(fmt::format("walls: non-finite {}", f.name));
+
+  auto known = [&](int id) { return std::binary_search(sorted_ids.begin(), sorted_ids.end(), id); };
+  std::vector<std::pair<int, int>> pairs;
+  pairs.reserve(p.contacts.size());
+  for (std::size_t c = 0; c < p.contacts.size(); ++c) {
+    const ContactHistoryEntry& e = p.contacts[c];
+    if (!known(e.id_a) || !known(e.id_b))
+      throw std::runtime_error(fmt::format("contact {}: pair ({}, {}) names grain id {}, which is not in /grains/id", c,
+                                           e.id_a, e.id_b, known(e.id_a) ? e.id_b : e.id_a));
+    if (!(e.id_a < e.id_b))
+      throw std::runtime_error(
+          fmt::format("contact {}: pair ({}, {}) must have the lower id first", c, e.id_a, e.id_b));
+    if (!finite3(e.shear)) throw std::runtime_error(fmt::format("contact {}: non-finite shear", c));
+    pairs.emplace_back(e.id_a, e.id_b);
+  }
+  std::sort(pairs.begin(), pairs.end());
+  const auto dup_pair = std::adjacent_find(pairs.begin(), pairs.end());
+  if (dup_pair != pairs.end())
+    throw std::runtime_error(fmt::format("duplicate contact pair ({}, {})", dup_pair->first, dup_pair->second));
+}
+
+// ---- writing ---------------------------------------------------------------------------
+
+void write_double_attribute(hid_t owner, const std::string& name, const double* values, hsize_t count,
+                            const std::string& object) {
+  const std::string what = "attribute '" + name + "' of " + object;
+  const H5Dataspace space = count == 0
+                                ? scalar_space(what)
+                                : h5_take<H5Dataspace>(H5Screate_simple(1, &count, nullptr), "H5Screate_simple", what);
+  auto attr = h5_take<H5Attribute>(
+      H5Acreate2(owner, name.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT), "H5Acreate2", what);
+  h5_check(H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, values), "H5Awrite", what);
+  h5_check(attr.close(), "H5Aclose", what);
+}
+void write_double_attribute(hid_t owner, const std::string& name, double value, const std::string& object) {
+  write_double_attribute(owner, name, &value, 0, object);
+}
+
+H5Group create_group(hid_t file, const char* name) {
+  return h5_take<H5Group>(H5Gcreate2(file, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "H5Gcreate2", name);
+}
+
+// A dataset [rows, width] (width 0: [rows]) filled by row(k, out) for k < rows.
+template <class T, class Row>
+void write_rows(hid_t group, const std::string& group_name, const char* name, std::size_t rows, hsize_t width,
+                Row row) {
+  const std::string object = group_name + "/" + name;
+  std::vector<hsize_t> shape;
+  if (width > 0) shape.push_back(width);
+  const auto chunk = static_cast<hsize_t>(std::clamp<std::size_t>(rows, 1, 1u << 16));
+  AppendableDataset<T> dataset(group, name, shape, chunk, object);
+  std::vector<T> buffer(std::max<hsize_t>(width, 1));
+  for (std::size_t k = 0; k < rows; ++k) {
+    row(k, buffer.data());
+    dataset.push(static_cast<const T*>(buffer.data()));
+    if (dataset.buffered_rows() >= chunk) dataset.write_buffered();
+  }
+  dataset.write_buffered();
+}
+
+void copy3(const double* v, double* out) { std::copy(v, v + 3, out); }
+
+void write_file(const std::string& file_path, const PackingData& p) {
+  auto file =
+      h5_take<H5File>(H5Fcreate(file_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "H5Fcreate", "the file");
+  const hid_t root = file.get();
+  write_string_attribute(root, "format", packing_format, "/");
+  write_int_attribute(root, "format_version", packing_format_version, "/");
+  write_double_attribute(root, "L", p.L, "/");
+  write_double_attribute(root, "density", p.density, "/");
+  write_double_attribute(root, "top_mass", p.top_mass, "/");
+  write_string_attribute(root, "tremor_version", version_string, "/");
+  {
+    const H5Group grains = create_group(root, "/grains");
+    const hid_t g = grains.get();
+    const std::size_t n = p.grains.size();
+    write_rows<std::int32_t>(g, "/grains", "id", n, 0, [&](std::size_t k, std::int32_t* o) { *o = p.ids[k]; });
+    write_rows<std::int32_t>(g, "/grains", "type", n, 0,
+                             [&](std::size_t k, std::int32_t* o) { *o = p.grains[k].type; });
+    write_rows<double>(g, "/grains", "radius", n, 0, [&](std::size_t k, double* o) { *o = p.grains[k].radius; });
+    write_rows<double>(g, "/grains", "mass", n, 0, [&](std::size_t k, double* o) { *o = p.grains[k].mass; });
+    write_rows<double>(g, "/grains", "position", n, 3,
+                       [&](std::size_t k, double* o) { copy3(p.grains[k].position, o); });
+    write_rows<double>(g, "/grains", "velocity", n, 3,
+                       [&](std::size_t k, double* o) { copy3(p.grains[k].velocity, o); });
+    write_rows<double>(g, "/grains", "omega", n, 3, [&](std::size_t k, double* o) { copy3(p.grains[k].omega, o); });
+    write_rows<double>(g, "/grains", "force", n, 3, [&](std::size_t k, double* o) { copy3(p.force[k].data(), o); });
+    write_rows<double>(g, "/grains", "torque", n, 3, [&](std::size_t k, double* o) { copy3(p.torque[k].data(), o); });
+  }
+  {
+    const H5Group walls = create_group(root, "/walls");
+    for (const WallScalar& f : wall_scalars) write_double_attribute(walls.get(), f.name, p.walls.*f.member, "/walls");
+    for (const WallVector& f : wall_vectors)
+      write_double_attribute(walls.get(), f.name, p.walls.*f.member, 3, "/walls");
+  }
+  {
+    const H5Group contacts = create_group(root, "/contacts");
+    const hid_t c = contacts.get();
+    const std::size_t m = p.contacts.size();
+    write_rows<std::int32_t>(c, "/contacts", "pair", m, 2, [&](std::size_t k, std::int32_t* o) {
+      o[0] = p.contacts[k].id_a;
+      o[1] = p.contacts[k].id_b;
+    });
+    write_rows<double>(c, "/contacts", "shear", m, 3, [&](std::size_t k, double* o) { copy3(p.contacts[k].shear, o); });
+  }
+  h5_check(file.close(), "H5Fclose", "the file");
+}
+
+// ---- reading ---------------------------------------------------------------------------
+
+// Opens attribute `name` of `owner` (named `object`), checking that it exists.
+H5Attribute open_attribute(hid_t owner, const char* name, const std::string& object) {
+  const std::string what = fmt::format("attribute '{}' of {}", name, object);
+  const htri_t exists = H5Aexists(owner, name);
+  h5_check(exists, "H5Aexists", what);
+  if (exists == 0) throw std::runtime_error("missing " + what);
+  return h5_take<H5Attribute>(H5Aopen(owner, name, H5P_DEFAULT), "H5Aopen", what);
+}
+
+// The class (integer, float, string, ...) of an attribute's (H5Aget_type) or a dataset's
+// (H5Dget_type) element type.
+H5T_class_t type_class(hid_t object, hid_t (*get_type)(hid_t), const std::string& what) {
+  const auto type = h5_take<H5Datatype>(get_type(object), "H5Aget_type/H5Dget_type", what);
+  return H5Tget_class(type.get());
+}
+
+hssize_t attribute_elements(hid_t attr, const std::string& what) {
+  const auto space = h5_take<H5Dataspace>(H5Aget_space(attr), "H5Aget_space", what);
+  const hssize_t count = H5Sget_simple_extent_npoints(space.get());
+  if (count < 0) throw_hdf5_error("H5Sget_simple_extent_npoints", what);
+  return count;
+}
+
+// `count` float64 values (1: a scalar attribute, 3: a [3] attribute).
+void read_double_attribute(hid_t owner, const char* name, const std::string& object, double* out, hssize_t count) {
+  const std::string what = fmt::format("attribute '{}' of {}", name, object);
+  const H5Attribute attr = open_attribute(owner, name, object);
+  const H5T_class_t cls = type_class(attr.get(), H5Aget_type, what);
+  if (cls != H5T_FLOAT && cls != H5T_INTEGER) throw std::runtime_error(what + " is not a number");
+  const hssize_t got = attribute_elements(attr.get(), what);
+  if (got != count) throw std::runtime_error(fmt::format("{} has {} values, expected {}", what, got, count));
+  h5_check(H5Aread(attr.get(), H5T_NATIVE_DOUBLE, out), "H5Aread", what);
+}
+double read_double_attribute(hid_t owner, const char* name, const std::string& object) {
+  double value = 0;
+  read_double_attribute(owner, name, object, &value, 1);
+  return value;
+}
+
+std::int64_t read_int_attribute(hid_t owner, const char* name, const std::string& object) {
+  const std::string what = fmt::format("attribute '{}' of {}", name, object);
+  const H5Attribute attr = open_attribute(owner, name, object);
+  if (type_class(attr.get(), H5Aget_type, what) != H5T_INTEGER) throw std::runtime_error(what + " is not an integer");
+  if (attribute_elements(attr.get(), what) != 1) throw std::runtime_error(what + " is not a scalar");
+  std::int64_t value = 0;
+  h5_check(H5Aread(attr.get(), H5T_NATIVE_INT64, &value), "H5Aread", what);
+  return value;
+}
+
+// A scalar string attribute, variable- or fixed-length.
+std::string read_string_attribute(hid_t owner, const char* name, const std::string& object) {
+  const std::string what = fmt::format("attribute '{}' of {}", name, object);
+  const H5Attribute attr = open_attribute(owner, name, object);
+  const auto file_type = h5_take<H5Datatype>(H5Aget_type(attr.get()), "H5Aget_type", what);
+  if (H5Tget_class(file_type.get()) != H5T_STRING) throw std::runtime_error(what + " is not a string");
+  if (attribute_elements(attr.get(), what) != 1) throw std::runtime_error(what + " is not a scalar");
+  const htri_t variable = H5Tis_variable_str(file_type.get());
+  h5_check(variable, "H5Tis_variable_str", what);
+  if (variable > 0) {
+    const H5Datatype memory = utf8_string_type(what);
+    char* text = nullptr;
+    h5_check(H5Aread(attr.get(), memory.get(), &text), "H5Aread", what);
+    std::string value = text != nullptr ? text : "";
+    H5free_memory(text);
+    return value;
+  }
+  const std::size_t size = H5Tget_size(file_type.get());
+  auto memory = h5_take<H5Datatype>(H5Tcopy(H5T_C_S1), "H5Tcopy", what);
+  h5_check(H5Tset_size(memory.get(), size + 1), "H5Tset_size", what);
+  std::vector<char> buffer(size + 1, '\0');
+  h5_check(H5Aread(attr.get(), memory.get(), buffer.data()), "H5Aread", what);
+  return std::string(buffer.data());
+}
+
+H5Group open_group(hid_t file, const char* name) {
+  const htri_t exists = H5Lexists(file, name, H5P_DEFAULT);
+  h5_check(exists, "H5Lexists", name);
+  if (exists == 0) throw std::runtime_error(fmt::format("missing group {}", name));
+  return h5_take<H5Group>(H5Gopen2(file, name, H5P_DEFAULT), "H5Gopen2", name);
+}
+
+// Dataset `name` of `group`: shape [rows] (width 0) or [rows][width], numeric of T's class.
+template <class T>
+std::vector<T> read_rows(hid_t group, const std::string& group_name, const char* name, hsize_t width, hsize_t& rows) {
+  const std::string object = group_name + "/" + name;
+  const htri_t exists = H5Lexists(group, name, H5P_DEFAULT);
+  h5_check(exists, "H5Lexists", object);
+  if (exists == 0) throw std::runtime_error("missing dataset " + object);
+  const auto dataset = h5_take<H5Dataset>(H5Dopen2(group, name, H5P_DEFAULT), "H5Dopen2", object);
+  const H5T_class_t expected = std::is_integral_v<T> ? H5T_INTEGER : H5T_FLOAT;
+  if (type_class(dataset.get(), H5Dget_type, object) != expected)
+    throw std::runtime_error(
+        fmt::format("{} is not {}", object, std::is_integral_v<T> ? "an integer dataset" : "a floating-point dataset"));
+  const auto space = h5_take<H5Dataspace>(H5Dget_space(dataset.get()), "H5Dget_space", object);
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  if (rank < 0) throw_hdf5_error("H5Sget_simple_extent_ndims", object);
+  const int want_rank = width > 0 ? 2 : 1;
+  hsize_t dims[2] = {0, 0};
+  if (rank == 1 || rank == 2)
+    h5_check(H5Sget_simple_extent_dims(space.get(), dims, nullptr), "H5Sget_simple_extent_dims", object);
+  if (rank != want_rank || (width > 0 && dims[1] != width)) {
+    const std::string want = width > 0 ? fmt::format("[n][{}]", width) : std::string("[n]");
+    const std::string got = rank == 2   ? fmt::format("shape [{}][{}]", dims[0], dims[1])
+                            : rank == 1 ? fmt::format("shape [{}]", dims[0])
+                                        : fmt::format("rank {}", rank);
+    throw std::runtime_error(fmt::format("{} has {}, expected {}", object, got, want));
+  }
+  rows = dims[0];
+  std::vector<T> values(static_cast<std::size_t>(rows * std::max<hsize_t>(width, 1)));
+  if (!values.empty())
+    h5_check(H5Dread(dataset.get(), H5Types<T>::memory(), H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "H5Dread",
+             object);
+  return values;
+}
+
+// As read_rows, checking that there are `rows` rows.
+template <class T>
+std::vector<T> read_rows(hid_t group, const std::string& group_name, const char* name, hsize_t width, hsize_t rows,
+                         const char* rows_of) {
+  hsize_t got = 0;
+  std::vector<T> values = read_rows<T>(group, group_name, name, width, got);
+  if (got != rows)
+    throw std::runtime_error(
+        fmt::format("inconsistent shapes: {}/{} has {} rows, {} has {}", group_name, name, got, rows_of, rows));
+  return values;
+}
+
+void open_checked(const std::string& path, H5File& file) {
+  std::error_code ec;
+  const fs::file_status status = fs::status(path, ec);
+  if (!fs::exists(status)) throw std::runtime_error("no such file");
+  if (!fs::is_regular_file(status)) throw std::runtime_error("not a regular file");
+  const htri_t is_hdf5 = H5Fis_hdf5(path.c_str());
+  if (is_hdf5 == 0) throw std::runtime_error("not an HDF5 file");
+  h5_check(is_hdf5, "H5Fis_hdf5", "the file");
+  const hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (id < 0) {
+    std::string detail = hdf5_error_message();
+    static_cast<void>(H5Eclear2(H5E_DEFAULT));
+    throw std::runtime_error("cannot be opened (damaged or truncated HDF5 file?)" +
+                             (detail.empty() ? std::string() : ": " + detail));
+  }
+  file = H5File(id);
+}
+
+PackingData read_file(const std::string& path) {
+  H5File file;
+  open_checked(path, file);
+  const hid_t root = file.get();
+  PackingData p;
+  const std::string format = read_string_attribute(root, "format", "/");
+  if (format != packing_format)
+    throw std::runtime_error(
+        fmt::format("format attribute is \"{}\", expected \"{}\" (not a packing file)", format, packing_format));
+  const std::int64_t version = read_int_attribute(root, "format_version", "/");
+  if (version != packing_format_version)
+    throw std::runtime_error(fmt::format("format_version {} is not supported (this Tremor reads version {})", version,
+                                         packing_format_version));
+  p.L = read_double_attribute(root, "L", "/");
+  p.density = read_double_attribute(root, "density", "/");
+  p.top_mass = read_double_attribute(root, "top_mass", "/");
+  p.tremor_version = read_string_attribute(root, "tremor_version", "/");
+  {
+    const H5Group grains = open_group(root, "/grains");
+    const hid_t g = grains.get();
+    hsize_t n = 0;
+    const auto id = read_rows<std::int32_t>(g, "/grains", "id", 0, n);
+    const char* of = "/grains/id";
+    const auto type = read_rows<std::int32_t>(g, "/grains", "type", 0, n, of);
+    const auto radius = read_rows<double>(g, "/grains", "radius", 0, n, of);
+    const auto mass = read_rows<double>(g, "/grains", "mass", 0, n, of);
+    const auto position = read_rows<double>(g, "/grains", "position", 3, n, of);
+    const auto velocity = read_rows<double>(g, "/grains", "velocity", 3, n, of);
+    const auto omega = read_rows<double>(g, "/grains", "omega", 3, n, of);
+    const auto force = read_rows<double>(g, "/grains", "force", 3, n, of);
+    const auto torque = read_rows<double>(g, "/grains", "torque", 3, n, of);
+    const auto count = static_cast<std::size_t>(n);
+    p.grains.resize(count);
+    p.ids.assign(id.begin(), id.end());
+    p.force.resize(count);
+    p.torque.resize(count);
+    for (std::size_t k = 0; k < count; ++k) {
+      HostGrain& h = p.grains[k];
+      h.type = type[k];
+      h.radius = radius[k];
+      h.mass = mass[k];
+      for (std::size_t a = 0; a < 3; ++a) {
+        h.position[a] = position[3 * k + a];
+        h.velocity[a] = velocity[3 * k + a];
+        h.omega[a] = omega[3 * k + a];
+        p.force[k][a] = force[3 * k + a];
+        p.torque[k][a] = torque[3 * k + a];
+      }
+    }
+  }
+  {
+    const H5Group walls = open_group(root, "/walls");
+    for (const WallScalar& f : wall_scalars) p.walls.*f.member = read_double_attribute(walls.get(), f.name, "/walls");
+    for (const WallVector& f : wall_vectors) read_double_attribute(walls.get(), f.name, "/walls", p.walls.*f.member, 3);
+  }
+  {
+    const H5Group contacts = open_group(root, "/contacts");
+    hsize_t m = 0;
+    const auto pair = read_rows<std::int32_t>(contacts.get(), "/contacts", "pair", 2, m);
+    const auto shear = read_rows<double>(contacts.get(), "/contacts", "shear", 3, m, "/contacts/pair");
+    p.contacts.resize(static_cast<std::size_t>(m));
+    for (std::size_t k = 0; k < p.contacts.size(); ++k) {
+      ContactHistoryEntry& e = p.contacts[k];
+      e.id_a = pair[2 * k];
+      e.id_b = pair[2 * k + 1];
+      for (std::size_t a = 0; a < 3; ++a) e.shear[a] = shear[3 * k + a];
+    }
+  }
+  h5_check(file.close(), "H5Fclose", "the file");
+  validate(p);
+  return p;
+}
+
+bool entry_less(const ContactHistoryEntry& a, const ContactHistoryEntry& b) {
+  return a.id_a != b.id_a ? a.id_a < b.id_a : a.id_b < b.id_b;
+}
+
+}  // namespace
+
+void write_packing(const std::string& path, const PackingData& packing) {
+  disable_hdf5_error_printing();
+  const std::string tmp = path + ".tmp";
+  try {
+    validate(packing);
+    write_file(tmp, packing);
+    fs::rename(tmp, path);
+  } catch (const std::exception& e) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw std::runtime_error(fmt::format("cannot write packing file '{}': {}", path, e.what()));
+  }
+}
+
+PackingData read_packing(const std::string& path) {
+  disable_hdf5_error_printing();
+  try {
+    return read_file(path);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(fmt::format("packing file '{}': {}", path, e.what()));
+  }
+}
+
+PackingData packing_from_state(const State& state, std::vector<ContactHistoryEntry> contacts, double density) {
+  if (state.systems != 1) throw std::invalid_argument("packing_from_state: the state must hold one system");
+  const Grains& g = state.grains;
+  const std::vector<HostGrain> grains = download_grains(state);
+  auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), g.id);
+  auto force = Kokkos::create_mirror_view_and_copy(HostSpace(), g.force);
+  auto torque = Kokkos::create_mirror_view_and_copy(HostSpace(), g.torque);
+  auto walls = Kokkos::create_mirror_view_and_copy(HostSpace(), state.walls);
+  std::vector<int> order(grains.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return id(a) < id(b); });
+
+  PackingData p;
+  const SystemParams& params = state.params_host(0);
+  p.L = params.L;
+  p.density = density;
+  p.top_mass = params.top_mass;
+  p.walls = walls(0);
+  for (const int i : order) {
+    p.grains.push_back(grains[static_cast<std::size_t>(i)]);
+    p.ids.push_back(id(i));
+    p.force.push_back({force(i, 0), force(i, 1), force(i, 2)});
+    p.torque.push_back({torque(i, 0), torque(i, 1), torque(i, 2)});
+  }
+  std::sort(contacts.begin(), contacts.end(), entry_less);
+  p.contacts = std::move(contacts);
+  return p;
+}
+
+HostScene packing_scene(const PackingData& packing, const SystemParams& params) {
+  HostScene scene;
+  scene.grains = packing.grains;
+  scene.params = params;
+  scene.walls = packing.walls;
+  scene.density = packing.density;
+  return scene;
+}
+
+std::vector<ContactHistoryEntry> scene_contact_history(const PackingData& packing) {
+  std::vector<std::pair<int, int>> index_of;  // (file id, scene id = row)
+  index_of.reserve(packing.ids.size());
+  for (std::size_t k = 0; k < packing.ids.size(); ++k) index_of.emplace_back(packing.ids[k], static_cast<int>(k));
+  std::sort(index_of.begin(), index_of.end());
+  auto scene_id = [&](int id) {
+    const auto it = std::lower_bound(index_of.begin(), index_of.end(), std::make_pair(id, -1));
+    if (it == index_of.end() || it->first != id)
+      throw std::invalid_argument(fmt::format("scene_contact_history: unknown grain id {}", id));
+    return it->second;
+  };
+  std::vector<ContactHistoryEntry> out;
+  out.reserve(packing.contacts.size());
+  for (const ContactHistoryEntry& e : packing.contacts) {
+    ContactHistoryEntry s = e;
+    s.id_a = scene_id(e.id_a);
+    s.id_b = scene_id(e.id_b);
+    if (s.id_a > s.id_b) {  // the history of b relative to a is the opposite of a's
+      std::swap(s.id_a, s.id_b);
+      for (double& h : s.shear) h = -h;
+    }
+    out.push_back(s);
+  }
+  std::sort(out.begin(), out.end(), entry_less);
+  return out;
+}
+
+void restore_packing_forces(State& state, const PackingData& packing) {
+  Grains& g = state.grains;
+  if (static_cast<std::size_t>(g.count) != packing.grains.size())
+    throw std::invalid_argument(
+        fmt::format("restore_packing_forces: the state has {} grains, the packing {}", g.count, packing.grains.size()));
+  auto force = Kokkos::create_mirror_view(g.force);
+  auto torque = Kokkos::create_mirror_view(g.torque);
+  for (int i = 0; i < g.count; ++i)
+    for (int a = 0; a < 3; ++a) {
+      force(i, a) = packing.force[static_cast<std::size_t>(i)][static_cast<std::size_t>(a)];
+      torque(i, a) = packing.torque[static_cast<std::size_t>(i)][static_cast<std::size_t>(a)];
+    }
+  Kokkos::deep_copy(g.force, force);
+  Kokkos::deep_copy(g.torque, torque);
+  state.walls_host(0) = packing.walls;
+  state.upload_walls();
+}
+
+}  // namespace tremor
