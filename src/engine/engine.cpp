@@ -222,14 +222,17 @@ int run_scene(const Config& config, const RunOptions& options) {
   }
   const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   file.flush();
+  // The final state, in the packing format: a later run can continue from it.
+  const fs::path final_path = dir / "final.h5";
+  write_prepared_packing(sim, from_file ? packing.density : config.grains.density, final_path.string());
   if (!options.quiet) {
     std::fprintf(stderr, "%s\n",
                  fmt::format("done: {} + {} shear steps, {} grains, {:.3g} p-steps/s in the shear phase, {} "
-                             "neighbour rebuilds; wrote {} and {}",
+                             "neighbour rebuilds; wrote {}, {} and {}",
                              from_file ? "packing " + config.prepare.packing : fmt::format("{} preparation", prep_steps),
                              done, sim.state().grains.count,
                              seconds > 0 ? static_cast<double>(done) * sim.state().grains.count / seconds : 0.0,
-                             last.rebuilds, (dir / "run.h5").string(), packing_path.string())
+                             last.rebuilds, (dir / "run.h5").string(), packing_path.string(), final_path.string())
                      .c_str());
   }
   return 0;
