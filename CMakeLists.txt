@@ -45,8 +45,11 @@ add_library(tremor_core
   src/scene/scene.cpp
   src/engine/engine.cpp
   src/engine/simulation.cpp
+  src/engine/layer_observables.cpp
   src/io/run_file.cpp
   src/io/packing_file.cpp
+  src/io/particle_snapshots.cpp
+  src/io/observables_file.cpp
 )
 add_library(Tremor::core ALIAS tremor_core)
 target_include_directories(tremor_core PUBLIC

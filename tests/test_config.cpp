@@ -83,6 +83,9 @@ void expect_same(const Config& a, const Config& b) {
   EXPECT_EQ(a.neighbor.skin, b.neighbor.skin);
   EXPECT_EQ(a.output.thermo_every, b.output.thermo_every);
   EXPECT_EQ(a.output.progress_interval, b.output.progress_interval);
+  EXPECT_EQ(a.output.snapshot_every, b.output.snapshot_every);
+  EXPECT_EQ(a.sample.every, b.sample.every);
+  EXPECT_EQ(a.sample.layer_thickness, b.sample.layer_thickness);
   const auto& x = a.derived;
   const auto& y = b.derived;
   EXPECT_EQ(x.pressure, y.pressure);
@@ -227,6 +230,17 @@ TEST(Config, BadInputsNameTheKey) {
        {"prepare.initial_fraction"}},
       {"skin", kShear + "[neighbor]\nskin = 0\n", {}, {"neighbor.skin"}},
       {"thermo_every", kShear + "[output]\nthermo_every = 0\n", {}, {"output.thermo_every"}},
+      {"snapshot_every", kShear + "[output]\nsnapshot_every = -5\n", {}, {"output.snapshot_every"}},
+      {"sample every zero", kShear + "[sample]\nevery = 0\n", {}, {"sample.every = 0"}},
+      {"sample every float", kShear + "[sample]\nevery = 10.0\n", {}, {"sample.every"}},
+      {"layer thickness too small", kShear + "[sample]\nlayer_thickness = 0.01\n", {},
+       {"sample.layer_thickness = 0.01: must be in [0.05, 10]"}},
+      {"layer thickness too large", kShear + "[sample]\nlayer_thickness = 10.5\n", {},
+       {"sample.layer_thickness = 10.5: must be in [0.05, 10]"}},
+      {"layer thickness NaN", kShear + "[sample]\nlayer_thickness = nan\n", {},
+       {"sample.layer_thickness"}},
+      {"unknown sample key", kShear + "[sample]\nthickness = 1\n", {},
+       {"sample.thickness", "every, layer_thickness"}},
       {"negative steps", kShear + "[time]\nsteps = -1\n", {}, {"time.steps"}},
       {"negative seed", "seed = -1\n" + kShear, {}, {"seed"}},
       {"both wall_speed and inertial_number", "[drive]\nwall_speed = 0.01\ninertial_number = 1e-3\n",
@@ -273,6 +287,9 @@ TEST(Config, BadInputsNameTheKey) {
       {"override: float for count", kShear, {"grains.count=1.5"}, {"grains.count"}},
       {"override: word for a number", kShear, {"drive.pressure=high"}, {"drive.pressure"}},
       {"override: out of range", kShear, {"contact.restitution=2"}, {"contact.restitution"}},
+      {"override: sample.every", kShear, {"sample.every=-3"}, {"sample.every"}},
+      {"override: sample.layer_thickness", kShear, {"sample.layer_thickness=0"},
+       {"sample.layer_thickness"}},
   };
   for (const BadCase& bc : cases) {
     SCOPED_TRACE(bc.what);
@@ -281,6 +298,41 @@ TEST(Config, BadInputsNameTheKey) {
       EXPECT_NE(msg.find(part), std::string::npos) << "message: " << msg;
     }
     EXPECT_EQ(msg.find('\n'), std::string::npos) << "message is not one line: " << msg;
+  }
+}
+
+// The message of the ConfigError that resolve() throws for `c` ("" and a failure if none).
+std::string resolve_error_of(Config c) {
+  try {
+    tremor::resolve(c);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "no error from resolve()";
+  return {};
+}
+
+TEST(Config, SampleSectionValidatedByResolve) {
+  // Defaults, then bad values set directly on the struct (not through the parser).
+  Config c;
+  c.drive.inertial_number = 1e-3;
+  ASSERT_NO_THROW(tremor::resolve(c));
+  EXPECT_EQ(c.sample.every, 1000);
+  EXPECT_EQ(c.sample.layer_thickness, 1.0);
+  Config every = c;
+  every.sample.every = 0;
+  const std::string msg = resolve_error_of(every);
+  EXPECT_NE(msg.find("sample.every = 0: must be >= 1"), std::string::npos) << msg;
+  for (double h : {0.0499, 10.01, -1.0}) {
+    Config thick = c;
+    thick.sample.layer_thickness = h;
+    const std::string m = resolve_error_of(thick);
+    EXPECT_NE(m.find("sample.layer_thickness"), std::string::npos) << m;
+  }
+  for (double h : {0.05, 10.0}) {
+    Config edge = c;
+    edge.sample.layer_thickness = h;
+    EXPECT_NO_THROW(tremor::resolve(edge)) << h;
   }
 }
 
@@ -353,7 +405,8 @@ TEST(Config, ToTomlRoundTrip) {
       "amplitude = 0.05\ngravity = [0.0, -0.0, -1e-300]\n"
       "[time]\ndt_over_tc = 0.01\nstrain = 0.1\n"
       "[prepare]\ninitial_fraction = 0.25\ndrag = 0.001\nmax_steps = 123456789012\n"
-      "[neighbor]\nskin = 0.4\n[output]\nthermo_every = 17\nprogress_interval = 0\n",
+      "[neighbor]\nskin = 0.4\n[output]\nthermo_every = 17\nprogress_interval = 0\n"
+      "[sample]\nevery = 250\nlayer_thickness = 0.30000000000000004\n",
       "rt.toml");
   const std::string text = tremor::to_toml(c);
   const Config back = parse_config(text, "to_toml");
@@ -367,7 +420,8 @@ TEST(Config, ToTomlRoundTrip) {
   for (const char* key : {"seed =", "name =", "[grains]", "count =", "[contact]", "gamma_n =",
                           "[cell]", "L =", "[walls]", "top_mass =", "[drive]", "gravity =",
                           "[time]", "force_dt =", "[prepare]", "packing =", "[neighbor]",
-                          "skin =", "[output]", "progress_interval ="}) {
+                          "skin =", "[output]", "progress_interval =", "[sample]", "every =",
+                          "layer_thickness ="}) {
     EXPECT_NE(dt.find(key), std::string::npos) << key;
   }
   // Floats stay floats.

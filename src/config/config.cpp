@@ -324,7 +324,7 @@ class Section {
 };
 
 constexpr const char* kSections[] = {"grains", "contact", "cell",     "walls",  "drive",
-                                     "time",   "prepare", "neighbor", "output"};
+                                     "time",   "prepare", "neighbor", "output", "sample"};
 constexpr const char* kTopLevelKeys[] = {"seed", "name"};
 
 bool is_section(std::string_view name) {
@@ -457,6 +457,13 @@ Config read_document(const toml::table& root, const Reader& reader) {
     s.integer("thermo_every", c.output.thermo_every, 1,
               std::numeric_limits<std::int64_t>::max());
     s.number("progress_interval", c.output.progress_interval);
+    s.integer("snapshot_every", c.output.snapshot_every, 0, std::numeric_limits<std::int64_t>::max());
+    s.finish();
+  }
+  {
+    Section s(reader, section_table(reader, root, "sample"), "sample");
+    s.integer("every", c.sample.every, 1, std::numeric_limits<std::int64_t>::max());
+    s.number("layer_thickness", c.sample.layer_thickness);
     s.finish();
   }
   return c;
@@ -793,6 +800,13 @@ void resolve(Config& c) {
         fmt::format("output.thermo_every = {}: must be >= 1", c.output.thermo_every));
   }
   require_nonnegative("output.progress_interval", c.output.progress_interval);
+  if (c.output.snapshot_every < 0)
+    throw ConfigError(fmt::format("output.snapshot_every = {}: must be >= 0 (0 = no snapshots)", c.output.snapshot_every));
+
+  if (c.sample.every < 1) {
+    throw ConfigError(fmt::format("sample.every = {}: must be >= 1", c.sample.every));
+  }
+  require("sample.layer_thickness", c.sample.layer_thickness, 0.05, false, 10, false);
 
   // --- geometry ------------------------------------------------------------------------
   const Sizes sizes = grain_sizes(g);
@@ -998,6 +1012,11 @@ std::string to_toml(const Config& c) {
   s += "\n[output]\n";
   integer("thermo_every", c.output.thermo_every);
   dbl("progress_interval", c.output.progress_interval);
+  integer("snapshot_every", c.output.snapshot_every);
+
+  s += "\n[sample]\n";
+  integer("every", c.sample.every);
+  dbl("layer_thickness", c.sample.layer_thickness);
   return s;
 }
 

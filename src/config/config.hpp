@@ -90,6 +90,13 @@ struct NeighborConfig {
 struct OutputConfig {
   std::int64_t thermo_every = 1000;  // output.thermo_every [steps]
   double progress_interval = 1.0;    // output.progress_interval [s] of wall time
+  std::int64_t snapshot_every = 0;   // output.snapshot_every [steps]: H5MD particle snapshots; 0 = none
+};
+
+// In-situ layer measurements of the shear phase (physics.md section 4; docs/output.md).
+struct SampleConfig {
+  std::int64_t every = 1000;         // sample.every [steps] between samples
+  double layer_thickness = 1.0;      // sample.layer_thickness [d]: layer thickness h
 };
 
 // Numbers derived from the keys, in simulation units (d = rho = kn/d = 1 by default).
@@ -117,6 +124,7 @@ struct Config {
   PrepareConfig prepare;
   NeighborConfig neighbor;
   OutputConfig output;
+  SampleConfig sample;
   std::uint64_t seed = 1;            // seed: random number seed
   std::string name = "tremor";       // name: free text stored with the run
   DerivedConfig derived;             // filled by resolve()

@@ -1,14 +1,21 @@
 #include "src/engine/engine.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
+#include <memory>
 
 #include <fmt/format.h>
 
+#include "kernels/sample/layer_sampler.hpp"
+#include "src/engine/layer_observables.hpp"
 #include "src/engine/simulation.hpp"
+#include "src/io/observables_file.hpp"
 #include "src/io/packing_file.hpp"
+#include "src/io/particle_snapshots.hpp"
 #include "src/io/run_file.hpp"
 #include "src/scene/scene.hpp"
 #include "tremor/version.hpp"
@@ -164,6 +171,14 @@ void write_prepared_packing(Simulation& sim, double density, const std::string& 
   write_packing(path, packing_from_state(sim.state(), sim.contact_history(), density));
 }
 
+// Appends an H5MD snapshot of every grain, by permanent id, at the shear clock's time.
+void append_snapshot(ParticleSnapshotWriter& writer, Simulation& sim, std::int64_t step) {
+  const WallState w = sim.walls();
+  auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), sim.state().grains.id);
+  std::vector<int> ids(id.data(), id.data() + id.extent(0));
+  writer.append(step, w.time, sim.params().L, w.z_bottom, w.z_top, download_grains(sim.state()), ids);
+}
+
 // Shear and vibration: the drive clock and the strain start at zero.
 void start_shear(Simulation& sim, const Config& config) {
   WallState w = sim.walls();
@@ -206,21 +221,49 @@ int run_scene(const Config& config, const RunOptions& options) {
   write_prepared_packing(sim, from_file ? packing.density : config.grains.density, packing_path.string());
 
   start_shear(sim, config);
+  // In-situ layer measurements: layers fixed in the lab frame from the walls at the start.
+  const LayerGeometry geometry = layer_geometry(config, sim.walls(), config.derived.amplitude);
+  LayerSampler sampler(geometry);
+  ObservablesWriter& observables = file.create_observables({config.sample.every, geometry});
+  // Particle snapshots (output.snapshot_every > 0), from the start of the shear.
+  const std::int64_t snapshot_every = config.output.snapshot_every;
+  std::unique_ptr<ParticleSnapshotWriter> snapshots;
+  if (snapshot_every > 0) {
+    snapshots = std::make_unique<ParticleSnapshotWriter>(file.file_id());
+    append_snapshot(*snapshots, sim, 0);
+  }
   progress.restart_phase();
   const std::int64_t total = config.derived.shear_steps;
+  const std::int64_t sample_every = config.sample.every;
+  const std::int64_t never = std::numeric_limits<std::int64_t>::max();
   std::int64_t done = 0;
   ThermoRecord last;
   const auto t0 = Clock::now();
   while (done < total) {
-    const std::int64_t chunk = std::min(every, total - done);
-    sim.advance(chunk);
-    done += chunk;
-    last = sim.thermo();
-    last.phase = 1;
-    file.append_thermo(last);
-    progress.report("shear", done, total, last, done == total);
+    // Advance to the next thermo or sample step (or the end); nothing else runs between.
+    const std::int64_t next = std::min({(done / every + 1) * every, (done / sample_every + 1) * sample_every,
+                                        snapshot_every > 0 ? (done / snapshot_every + 1) * snapshot_every : never, total});
+    sim.advance(next - done);
+    done = next;
+    if (done % sample_every == 0) {
+      const WallState w = sim.walls();
+      const LayerSums sums = sampler.sample(sim.state(), sim.neighbors().contacts());
+      observables.append(sample_record(done, w, derive(sums, geometry, gap_volume(config, w))));
+    }
+    if (snapshots && done % snapshot_every == 0) append_snapshot(*snapshots, sim, done);
+    if (done % every == 0 || done == total) {
+      last = sim.thermo();
+      last.phase = 1;
+      file.append_thermo(last);
+      progress.report("shear", done, total, last, done == total);
+    }
   }
   const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  if (snapshots) {
+    snapshots->close();
+    write_xdmf((dir / "run.xdmf").string(), "run.h5", static_cast<int>(snapshots->snapshots()),
+               snapshots->grain_count(), snapshots->times());
+  }
   file.flush();
   // The final state, in the packing format: a later run can continue from it.
   const fs::path final_path = dir / "final.h5";

@@ -13,6 +13,7 @@
 #include "src/io/detail/h5_handle.hpp"
 #include "src/io/detail/h5_record_table.hpp"
 #include "src/io/detail/h5_scalar.hpp"
+#include "src/io/observables_file.hpp"
 
 namespace tremor {
 
@@ -71,6 +72,7 @@ struct RunFile::Impl {
   std::string path;
   H5File file;
   std::unique_ptr<RecordTable<ThermoRecord>> thermo;
+  std::unique_ptr<ObservablesWriter> observables;  // closed before the file
 
   std::string where(const std::string& object) const { return object + " in " + path; }
 
@@ -93,11 +95,13 @@ struct RunFile::Impl {
 
   void flush() {
     thermo->write_buffered();
+    if (observables) observables->flush();
     h5_check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "H5Fflush", path);
   }
 
   void close() {
     flush();
+    if (observables) observables->close();
     thermo->close();
     h5_check(file.close(), "H5Fclose", path);
   }
@@ -132,5 +136,15 @@ void RunFile::flush() { impl_->flush(); }
 std::int64_t RunFile::thermo_count() const { return impl_->thermo->rows(); }
 
 const std::string& RunFile::path() const { return impl_->path; }
+
+std::int64_t RunFile::file_id() const { return impl_->file.get(); }
+
+ObservablesWriter& RunFile::create_observables(const ObservablesHeader& header) {
+  if (impl_->observables) throw std::logic_error("/observables already created in " + impl_->path);
+  impl_->observables = std::make_unique<ObservablesWriter>(impl_->file.get(), impl_->path, header);
+  return *impl_->observables;
+}
+
+ObservablesWriter* RunFile::observables() { return impl_->observables.get(); }
 
 }  // namespace tremor

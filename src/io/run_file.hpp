@@ -2,12 +2,16 @@
 // run.h5 writer (HDF5 C API). Layout in docs/output.md:
 //   /parameters          resolved scene TOML as a string dataset `toml`, plus attributes
 //   /thermo/<column>     1-D appendable datasets, one entry per thermo sample
+//   /observables         layer measurements of the shear phase (create_observables())
 // Root attributes: tremor_version, kokkos_version, backend (execution space name), threads.
 #include <cstdint>
 #include <memory>
 #include <string>
 
 namespace tremor {
+
+class ObservablesWriter;    // src/io/observables_file.hpp
+struct ObservablesHeader;
 
 // One thermo sample (every output.thermo_every steps). Forces are the total contact forces
 // exerted by grains on each wall (the top-wall external load -p L^2 is not included).
@@ -47,10 +51,20 @@ class RunFile {
 
   // Buffers the record; the buffer is written to the file when full or on flush().
   void append_thermo(const ThermoRecord& record);
-  // Writes buffered records and flushes the file to disk: a reader then sees them all.
+  // Writes buffered records (thermo and observables) and flushes the file to disk: a
+  // reader then sees them all.
   void flush();
   std::int64_t thermo_count() const;  // records appended so far (written or buffered)
   const std::string& path() const;
+
+  // The open HDF5 file (an hid_t), for writers of further groups.
+  std::int64_t file_id() const;
+  // Creates /observables (src/io/observables_file.hpp) and returns its writer, owned by
+  // this file: flush() writes its buffered samples, and it is closed before the file.
+  // Once per file (std::logic_error on a second call).
+  ObservablesWriter& create_observables(const ObservablesHeader& header);
+  // The writer of create_observables(), or nullptr before it.
+  ObservablesWriter* observables();
 
  private:
   struct Impl;

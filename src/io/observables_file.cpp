@@ -1,0 +1,211 @@
+// /observables writer; the layout is documented in src/io/observables_layout.hpp and
+// docs/output.md.
+#include "src/io/observables_file.hpp"
+
+#include <hdf5.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <iostream>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include "src/io/detail/h5_appendable.hpp"
+#include "src/io/detail/h5_handle.hpp"
+#include "src/io/detail/h5_record_table.hpp"
+#include "src/io/detail/h5_scalar.hpp"
+#include "src/io/observables_layout.hpp"
+
+namespace tremor {
+
+static_assert(std::is_same_v<hid_t, std::int64_t>, "ObservablesWriter passes HDF5 identifiers as int64");
+
+namespace {
+
+using namespace io::detail;
+namespace obs = observables;
+
+// Rows (samples) per chunk and per write: at most 256, and chunks of at most 1 MiB for the
+// largest quantity ([K][9] doubles), HDF5's default chunk cache.
+hsize_t rows_per_write(int layers) {
+  const auto per_row = static_cast<hsize_t>(layers) * 9 * sizeof(double);
+  return std::clamp<hsize_t>((hsize_t{1} << 20) / per_row, 1, 256);
+}
+
+void write_double_attribute(hid_t owner, const std::string& name, double value, const std::string& object) {
+  const std::string what = "attribute '" + name + "' of " + object;
+  const H5Dataspace space = scalar_space(what);
+  auto attr = h5_take<H5Attribute>(
+      H5Acreate2(owner, name.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT), "H5Acreate2", what);
+  h5_check(H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, &value), "H5Awrite", what);
+  h5_check(attr.close(), "H5Aclose", what);
+}
+
+}  // namespace
+
+SampleRecord sample_record(std::int64_t step, const WallState& walls, LayerProfile profile) {
+  SampleRecord r;
+  r.step = step;
+  r.time = walls.time;
+  r.strain = walls.strain;
+  r.z_top = walls.z_top;
+  r.z_bottom = walls.z_bottom;
+  for (int a = 0; a < 3; ++a) {
+    r.force_top[a] = walls.force_top[a];
+    r.force_bottom[a] = walls.force_bottom[a];
+  }
+  r.profile = std::move(profile);
+  return r;
+}
+
+struct ObservablesWriter::Impl {
+  std::string file_name;
+  ObservablesHeader header;
+  std::unique_ptr<RecordTable<SampleRecord>> top, walls, layers, bulk;
+  bool open = false;
+
+  std::string where(const std::string& object) const { return object + " in " + file_name; }
+
+  void create(hid_t file) {
+    const int K = header.geometry.layers;
+    const hsize_t rows = rows_per_write(K);
+    const auto k = static_cast<hsize_t>(K);
+    using R = SampleRecord;
+    using I64 = std::int64_t;
+
+    top = std::make_unique<RecordTable<R>>(file, obs::group, rows, file_name);
+    const hid_t g = top->group();
+    const std::string name = where(obs::group);
+    const LayerGeometry& geo = header.geometry;
+    write_int_attribute(g, "every", header.every, name);
+    write_double_attribute(g, "layer_thickness", geo.h, name);
+    write_double_attribute(g, "z0", geo.z0, name);
+    write_int_attribute(g, "k_min", geo.k_min, name);
+    write_int_attribute(g, "layers", geo.layers, name);
+    write_double_attribute(g, "area", geo.area, name);
+    top->add_column<double>("time", {}, "tau", "time since the shear started",
+                            [](const R& r) { return r.time; });
+    top->add_column<I64>("step", {}, "1", "time step index", [](const R& r) { return r.step; });
+    top->add_column<double>("strain", {}, "1", "shear strain of the shear phase",
+                            [](const R& r) { return r.strain; });
+
+    walls = std::make_unique<RecordTable<R>>(file, obs::walls_group, rows, file_name);
+    walls->add_column<double>("z_top", {}, "d", "top-wall grain-centre height",
+                              [](const R& r) { return r.z_top; });
+    walls->add_column<double>("z_bottom", {}, "d", "bottom-wall grain-centre height",
+                              [](const R& r) { return r.z_bottom; });
+    walls->add_column<double>("force_top", {3}, "kn d",
+                              "total contact force (x, y, z) of the grains on the top wall, "
+                              "external load excluded",
+                              [](const R& r) { return r.force_top; });
+    walls->add_column<double>("force_bottom", {3}, "kn d",
+                              "total contact force (x, y, z) of the grains on the bottom wall",
+                              [](const R& r) { return r.force_bottom; });
+
+    layers = std::make_unique<RecordTable<R>>(file, obs::layers_group, rows, file_name);
+    {
+      const std::string object = where(std::string(obs::layers_group) + "/z");
+      AppendableDataset<double> z(layers->group(), "z", {}, k, object);
+      write_string_attribute(z.id(), "unit", "d", object);
+      write_string_attribute(z.id(), "description",
+                             "layer centres, relative to z0 (the mean bottom-wall surface)", object);
+      for (int i = 0; i < K; ++i) z.push((geo.k_min + i + 0.5) * geo.h);
+      z.write_buffered();
+    }
+    bulk = std::make_unique<RecordTable<R>>(file, obs::bulk_group, rows, file_name);
+    for (std::size_t q = 0; q < LayerProfile::quantity_count; ++q) {
+      const obs::Quantity& quantity = obs::quantities[q];
+      const auto c = static_cast<hsize_t>(quantity.components);
+      std::vector<hsize_t> layer_shape{k}, bulk_shape;
+      if (c > 1) {
+        layer_shape.push_back(c);
+        bulk_shape.push_back(c);
+      }
+      const std::size_t bulk_offset = static_cast<std::size_t>(K) * static_cast<std::size_t>(c);
+      layers->add_column<double>(quantity.name, layer_shape, quantity.unit, quantity.description,
+                                 [q](const R& r) { return r.profile.values(q).data(); });
+      bulk->add_column<double>(quantity.name, bulk_shape, quantity.unit,
+                               std::string(quantity.description) + ", whole system",
+                               [q, bulk_offset](const R& r) { return r.profile.values(q).data() + bulk_offset; });
+    }
+    open = true;
+  }
+
+  void check(const SampleRecord& r) const {
+    const int K = header.geometry.layers;
+    if (r.profile.layers != K)
+      throw std::invalid_argument("observables: a sample with " + std::to_string(r.profile.layers) +
+                                  " layers, the file has " + std::to_string(K) + " (" + file_name + ")");
+    for (std::size_t q = 0; q < LayerProfile::quantity_count; ++q) {
+      const std::size_t want =
+          static_cast<std::size_t>(K + 1) * static_cast<std::size_t>(obs::quantities[q].components);
+      if (r.profile.values(q).size() != want)
+        throw std::invalid_argument(std::string("observables: quantity ") + obs::quantities[q].name + " has " +
+                                    std::to_string(r.profile.values(q).size()) + " values, expected " +
+                                    std::to_string(want) + " (" + file_name + ")");
+    }
+  }
+
+  void flush() {
+    if (!open) return;
+    top->write_buffered();
+    walls->write_buffered();
+    layers->write_buffered();
+    bulk->write_buffered();
+  }
+
+  void close() {
+    if (!open) return;
+    flush();
+    open = false;
+    bulk->close();
+    layers->close();
+    walls->close();
+    top->close();
+  }
+};
+
+ObservablesWriter::ObservablesWriter(std::int64_t file_id, const std::string& file_name,
+                                     const ObservablesHeader& header)
+    : impl_(std::make_unique<Impl>()) {
+  if (header.geometry.layers < 1)
+    throw std::invalid_argument("observables: the layer geometry has " + std::to_string(header.geometry.layers) +
+                                " layers (" + file_name + ")");
+  disable_hdf5_error_printing();
+  impl_->file_name = file_name;
+  impl_->header = header;
+  impl_->create(static_cast<hid_t>(file_id));
+}
+
+ObservablesWriter::~ObservablesWriter() {
+  try {
+    impl_->close();
+  } catch (const std::exception& e) {
+    std::cerr << "tremor: error closing " << impl_->where(observables::group) << ": " << e.what() << '\n';
+  } catch (...) {
+    std::cerr << "tremor: unknown error closing " << impl_->where(observables::group) << '\n';
+  }
+}
+
+void ObservablesWriter::append(const SampleRecord& record) {
+  if (!impl_->open) throw std::logic_error("observables: append after close (" + impl_->file_name + ")");
+  impl_->check(record);
+  impl_->top->append(record);
+  impl_->walls->append(record);
+  impl_->layers->append(record);
+  impl_->bulk->append(record);
+}
+
+void ObservablesWriter::flush() { impl_->flush(); }
+
+void ObservablesWriter::close() { impl_->close(); }
+
+std::int64_t ObservablesWriter::samples() const { return impl_->top ? impl_->top->rows() : 0; }
+
+const ObservablesHeader& ObservablesWriter::header() const { return impl_->header; }
+
+}  // namespace tremor

@@ -1,0 +1,81 @@
+#pragma once
+// Packings between two walls for the measurement tests: a dense random packing a few
+// hundred steps in (as in test_layers.cpp), and a scene compressed under its pressure
+// until static (the preparation of src/engine/engine.cpp).
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "src/config/config.hpp"
+#include "src/engine/simulation.hpp"
+#include "src/scene/scene.hpp"
+#include "tests/support/small_systems.hpp"
+
+namespace tremor::testing {
+
+// Dense random packing between two walls (L = 6, 7 layers of 36 grains), with random
+// velocities and spins, a few hundred steps in so that contacts carry normal and
+// tangential forces. The same as random_packing in tests/test_layers.cpp.
+inline Simulation random_packing(std::uint64_t seed) {
+  Random rng(seed);
+  const double L = 6.0;
+  std::vector<HostGrain> g;
+  for (int type : {bottom_wall_grain, top_wall_grain})
+    for (int iy = 0; iy < 6; ++iy)
+      for (int ix = 0; ix < 6; ++ix)
+        g.push_back(grain(ix + 0.5 + rng.uniform(-0.2, 0.2), iy + 0.5 + rng.uniform(-0.2, 0.2),
+                          type == bottom_wall_grain ? -0.5 : 7.3, 0.5, type));
+  for (int iz = 0; iz < 7; ++iz)
+    for (int iy = 0; iy < 6; ++iy)
+      for (int ix = 0; ix < 6; ++ix) {
+        HostGrain h = grain(ix + 0.5, iy + 0.5, 0.45 + iz * 0.97, rng.uniform(0.46, 0.54));
+        for (int c = 0; c < 3; ++c) {
+          h.velocity[c] = rng.uniform(-0.05, 0.05) + (c == 0 ? 0.01 * iz : 0.0);
+          h.omega[c] = rng.uniform(-0.05, 0.05);
+        }
+        g.push_back(h);
+      }
+  auto params = contact_params(Damping::restitution, 0.5, 0.5, 0.02, L);
+  params.pressure = 1e-2;
+  Simulation sim = make_simulation(g, params, Damping::restitution, true, 0.3);
+  sim.advance(200);
+  return sim;
+}
+
+// The scene of `config` (tremor::build_scene) compressed under drive.pressure with the
+// preparation drag, no shear and no vibration, as `tremor run` prepares it: advanced in
+// blocks of `every` steps until KE / (N p d^3) < prepare.ke_tolerance and
+// |vz_top| t_p < prepare.wall_speed_tolerance. Throws std::runtime_error after
+// prepare.max_steps. `steps` receives the steps taken.
+inline Simulation compressed_packing(const Config& config, std::int64_t every, std::int64_t* steps = nullptr) {
+  const bool friction = config.contact.friction > 0;
+  const Damping damping = config.contact.damping == DampingMode::restitution ? Damping::restitution : Damping::lammps;
+  Simulation sim(to_state(build_scene(config)), damping, friction, config.neighbor.skin);
+  const DerivedConfig& d = config.derived;
+  SystemParams prep = shear_params(config);
+  prep.wall_speed = 0;
+  prep.amplitude = 0;
+  prep.omega_vib = 0;
+  prep.drag = config.prepare.drag > 0 ? config.prepare.drag : 0.1 / d.inertial_time;
+  sim.set_params(prep);
+  sim.initialize();
+  const double ke_scale = std::max(sim.free_grains(), 1) * d.pressure;
+  std::int64_t done = 0;
+  for (;;) {
+    sim.advance(every);
+    done += every;
+    const ThermoRecord r = sim.thermo();
+    if (r.ke_translational / ke_scale < config.prepare.ke_tolerance &&
+        std::fabs(sim.walls().vz_top) * d.inertial_time < config.prepare.wall_speed_tolerance)
+      break;
+    if (done >= config.prepare.max_steps)
+      throw std::runtime_error("compressed_packing: not settled after " + std::to_string(done) + " steps");
+  }
+  if (steps != nullptr) *steps = done;
+  return sim;
+}
+
+}  // namespace tremor::testing
