@@ -50,6 +50,10 @@ add_library(tremor_core
   src/io/packing_file.cpp
   src/io/particle_snapshots.cpp
   src/io/observables_file.cpp
+  src/analysis/run_data.cpp
+  src/analysis/statistics.cpp
+  src/analysis/profiles.cpp
+  src/analysis/report.cpp
 )
 add_library(Tremor::core ALIAS tremor_core)
 target_include_directories(tremor_core PUBLIC

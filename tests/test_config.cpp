@@ -471,3 +471,17 @@ TEST(Config, InputFilesLoad) {
 }
 
 }  // namespace
+
+TEST(ConfigWarnings, StroboscopicSamplingIsFlagged) {
+  // quick.toml: f = 0.039, dt = 0.0236, a period is 1088.9 steps.
+  const std::string path = std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml";
+  const tremor::Config fine = tremor::load_config(path, {"sample.every=97"});
+  EXPECT_TRUE(tremor::config_warnings(fine).empty());
+  const tremor::Config strobe = tremor::load_config(path, {"sample.every=2178", "time.strain=0.3"});
+  const auto w = tremor::config_warnings(strobe);
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("sample.every"), std::string::npos);
+  EXPECT_NE(tremor::describe_derived(strobe).find("warning: sample.every"), std::string::npos);
+  const tremor::Config still = tremor::load_config(path, {"sample.every=2178", "drive.gamma=0", "drive.amplitude=0"});
+  EXPECT_TRUE(tremor::config_warnings(still).empty());
+}

@@ -1,5 +1,6 @@
 // The `tremor` command line: `tremor run SCENE.toml` runs a scene, `tremor check
-// SCENE.toml` prints the resolved scene and its derived numbers without running anything.
+// SCENE.toml` prints the resolved scene and its derived numbers without running anything,
+// `tremor analyze RUN_DIR` computes the steady-state layer profiles of a finished run.
 // Exit status: 0 success, 1 runtime failure, 2 bad scene or bad command line.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -13,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "src/analysis/report.hpp"
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
 #include "tremor/version.hpp"
@@ -109,6 +111,29 @@ int main(int argc, char** argv) {
   check->add_option("scene", scene, scene_help)->required()->type_name("SCENE.toml");
   check->add_option("--set", sets, set_help)->type_name("KEY=VALUE")->allow_extra_args(false);
 
+  tremor::analysis::AnalyzeCommand analyze_options;
+  CLI::App* analyze = app.add_subcommand(
+      "analyze", "Steady-state layer profiles of a run (docs/analysis.md): u_x, gammadot, stresses, "
+                 "mu, I, Theta and fabric with block errors, exponential fits of Theta(z) and "
+                 "consistency checks; writes RUN_DIR/analysis.h5 and prints a table");
+  analyze->add_option("run_dir", analyze_options.run_dir, "Run directory holding run.h5 (or the run.h5 itself)")
+      ->required()
+      ->type_name("RUN_DIR");
+  analyze->add_option("--from-strain", analyze_options.from_strain,
+                      "Start of the steady-state window: samples with strain >= this")
+      ->type_name("STRAIN")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  analyze->add_option("--blocks", analyze_options.blocks,
+                      "Number of blocks for the block-average standard errors")
+      ->type_name("N")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 1000000));
+  analyze->add_flag("--json", analyze_options.json,
+                    "Print one JSON object instead of the table (notes go to stderr)");
+  analyze->add_flag("--plot", analyze_options.plot,
+                    "Also draw RUN_DIR/profiles.png with scripts/plot_profiles.py (/usr/bin/python3)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -118,6 +143,7 @@ int main(int argc, char** argv) {
 
   try {
     if (check->parsed()) return check_scene(scene, sets);
+    if (analyze->parsed()) return tremor::analysis::analyze_command(analyze_options);
     return run_scene(scene, sets, options, threads);
   } catch (const tremor::ConfigError& e) {
     fmt::print(stderr, "tremor: error: {}\n", e.what());

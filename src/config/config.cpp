@@ -1020,6 +1020,24 @@ std::string to_toml(const Config& c) {
   return s;
 }
 
+std::vector<std::string> config_warnings(const Config& c) {
+  std::vector<std::string> out;
+  const DerivedConfig& x = c.derived;
+  if (x.frequency > 0 && x.dt > 0 && c.sample.every > 0) {
+    // Samples at nearly the same vibration phase bias every time average (stroboscopic
+    // sampling): the phase advances by `drift` periods from one sample to the next.
+    const double per_sample = static_cast<double>(c.sample.every) * x.dt * x.frequency;
+    const double drift = std::fabs(per_sample - std::round(per_sample));
+    const double samples = static_cast<double>(x.shear_steps) / static_cast<double>(c.sample.every);
+    if (per_sample > 0.5 && drift * samples < 2.0)
+      out.push_back(fmt::format("sample.every = {} is {:.4g} vibration periods: over the {:.0f} samples of the run "
+                                "the phase advances by only {:.3g} periods, so time averages see a few phases; "
+                                "choose sample.every well below {:.0f} steps (a period) or not near a multiple of it",
+                                c.sample.every, per_sample, samples, drift * samples, 1.0 / (x.frequency * x.dt)));
+  }
+  return out;
+}
+
 std::string describe_derived(const Config& c) {
   const DerivedConfig& x = c.derived;
   const double rho = c.grains.density;
@@ -1070,7 +1088,10 @@ std::string describe_derived(const Config& c) {
   if (x.frequency > 0 && x.dt > 0) {
     line("steps per period", g(1.0 / (x.frequency * x.dt)), "1 / (f dt)");
     line("vibration periods", g(shear_time * x.frequency), "in the shear phase");
+    line("samples per period", g(1.0 / (x.frequency * x.dt * static_cast<double>(c.sample.every))),
+         "1 / (f dt sample.every)");
   }
+  for (const std::string& w : config_warnings(c)) s += "warning: " + w + "\n";
   line("M_top", g(x.mass_top_wall),
        c.walls.top_mass > 0 ? "walls.top_mass" : "sum of its wall-grain masses");
   line("wall grains", fmt::format("{}", x.wall_grains_per_wall), "per wall, (L/spacing)^2");

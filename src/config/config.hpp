@@ -142,7 +142,10 @@ void resolve(Config& config);
 // The resolved configuration as TOML text (every key, defaults filled in): stored in
 // run.h5 under /parameters and printed by `tremor check`. parse_config(to_toml(c)) == c.
 std::string to_toml(const Config& config);
-// The derived numbers as human-readable lines ("dt = ..."), for `tremor check`.
+// Legal but doubtful settings (e.g. samples commensurate with the vibration), one line each.
+std::vector<std::string> config_warnings(const Config& config);
+// The derived numbers as human-readable lines ("dt = ..."), for `tremor check`; ends with
+// the config_warnings() lines prefixed "warning: ".
 std::string describe_derived(const Config& config);
 
 }  // namespace tremor

@@ -199,6 +199,8 @@ int run_scene(const Config& config, const RunOptions& options) {
   fs::create_directories(dir, ec);
   if (ec) throw std::runtime_error(fmt::format("cannot create output directory {}: {}", dir.string(), ec.message()));
 
+  if (!options.quiet)
+    for (const std::string& w : config_warnings(config)) std::fprintf(stderr, "tremor: warning: %s\n", w.c_str());
   // The packing (prepare.mode = "file") is read before run.h5 is created: a bad one fails fast.
   const bool from_file = config.prepare.mode == PrepareMode::file;
   const PackingData packing = from_file ? read_prepared_packing(config) : PackingData{};
