@@ -10,6 +10,9 @@
 #include <vector>
 
 int main(int argc, char** argv) {
+  // Kokkos warns on stdout when OMP_PROC_BIND is unset; ctest's test discovery would read
+  // that line as a test name. Unbound threads are what the tests want anyway.
+  setenv("OMP_PROC_BIND", "false", 0);
   ::testing::InitGoogleTest(&argc, argv);
 #if KOKKOS_VERSION >= 40000
   const std::string flag = "--kokkos-num-threads=";
