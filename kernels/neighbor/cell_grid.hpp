@@ -67,7 +67,7 @@ struct CellGrid {
         "tremor::grid_count", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
           const int c = cell_index(x(i, 0) * ihx, x(i, 1) * ihy, (x(i, 2) - zlo) * ihz, gnx, gny, gnz);
           of(i) = c;
-          Kokkos::atomic_increment(&count(c));
+          Kokkos::atomic_add(&count(c), 1);
         });
     Kokkos::parallel_scan(
         "tremor::grid_scan", Kokkos::RangePolicy<ExecSpace>(0, ncell + 1),

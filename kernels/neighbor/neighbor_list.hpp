@@ -232,7 +232,7 @@ class NeighborList {
     Kokkos::deep_copy(ExecSpace(), roff, 0);
     Kokkos::parallel_for(
         "tremor::rev_count", Kokkos::RangePolicy<ExecSpace>(0, list.pairs),
-        KOKKOS_LAMBDA(int p) { Kokkos::atomic_increment(&roff(s(p))); });
+        KOKKOS_LAMBDA(int p) { Kokkos::atomic_add(&roff(s(p)), 1); });
     Kokkos::parallel_scan(
         "tremor::rev_scan", Kokkos::RangePolicy<ExecSpace>(0, n + 1),
         KOKKOS_LAMBDA(int i, int& run, bool final) {
