@@ -171,49 +171,59 @@ void write_rows(hid_t group, const std::string& group_name, const char* name, st
 
 void copy3(const double* v, double* out) { std::copy(v, v + 3, out); }
 
-void write_file(const std::string& file_path, const PackingData& p) {
-  auto file =
-      h5_take<H5File>(H5Fcreate(file_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "H5Fcreate", "the file");
-  const hid_t root = file.get();
-  write_string_attribute(root, "format", packing_format, "/");
-  write_int_attribute(root, "format_version", packing_format_version, "/");
-  write_double_attribute(root, "L", p.L, "/");
-  write_double_attribute(root, "density", p.density, "/");
-  write_double_attribute(root, "top_mass", p.top_mass, "/");
-  write_string_attribute(root, "tremor_version", version_string, "/");
+// The packing layout below `base` ("" for the root of a packing file, "/packing" in a
+// checkpoint) of the open file `file`; the group `base` is created unless it is the root.
+void write_layout(hid_t file, const std::string& base, const PackingData& p) {
+  H5Group base_group;
+  if (!base.empty()) base_group = create_group(file, base.c_str());
+  const hid_t root = base.empty() ? file : base_group.get();
+  const std::string root_name = base.empty() ? "/" : base;
+  const std::string grains_name = base + "/grains", walls_name = base + "/walls", contacts_name = base + "/contacts";
+  write_string_attribute(root, "format", packing_format, root_name);
+  write_int_attribute(root, "format_version", packing_format_version, root_name);
+  write_double_attribute(root, "L", p.L, root_name);
+  write_double_attribute(root, "density", p.density, root_name);
+  write_double_attribute(root, "top_mass", p.top_mass, root_name);
+  write_string_attribute(root, "tremor_version", version_string, root_name);
   {
-    const H5Group grains = create_group(root, "/grains");
+    const H5Group grains = create_group(root, grains_name.c_str());
     const hid_t g = grains.get();
     const std::size_t n = p.grains.size();
-    write_rows<std::int32_t>(g, "/grains", "id", n, 0, [&](std::size_t k, std::int32_t* o) { *o = p.ids[k]; });
-    write_rows<std::int32_t>(g, "/grains", "type", n, 0,
+    write_rows<std::int32_t>(g, grains_name, "id", n, 0, [&](std::size_t k, std::int32_t* o) { *o = p.ids[k]; });
+    write_rows<std::int32_t>(g, grains_name, "type", n, 0,
                              [&](std::size_t k, std::int32_t* o) { *o = p.grains[k].type; });
-    write_rows<double>(g, "/grains", "radius", n, 0, [&](std::size_t k, double* o) { *o = p.grains[k].radius; });
-    write_rows<double>(g, "/grains", "mass", n, 0, [&](std::size_t k, double* o) { *o = p.grains[k].mass; });
-    write_rows<double>(g, "/grains", "position", n, 3,
+    write_rows<double>(g, grains_name, "radius", n, 0, [&](std::size_t k, double* o) { *o = p.grains[k].radius; });
+    write_rows<double>(g, grains_name, "mass", n, 0, [&](std::size_t k, double* o) { *o = p.grains[k].mass; });
+    write_rows<double>(g, grains_name, "position", n, 3,
                        [&](std::size_t k, double* o) { copy3(p.grains[k].position, o); });
-    write_rows<double>(g, "/grains", "velocity", n, 3,
+    write_rows<double>(g, grains_name, "velocity", n, 3,
                        [&](std::size_t k, double* o) { copy3(p.grains[k].velocity, o); });
-    write_rows<double>(g, "/grains", "omega", n, 3, [&](std::size_t k, double* o) { copy3(p.grains[k].omega, o); });
-    write_rows<double>(g, "/grains", "force", n, 3, [&](std::size_t k, double* o) { copy3(p.force[k].data(), o); });
-    write_rows<double>(g, "/grains", "torque", n, 3, [&](std::size_t k, double* o) { copy3(p.torque[k].data(), o); });
+    write_rows<double>(g, grains_name, "omega", n, 3, [&](std::size_t k, double* o) { copy3(p.grains[k].omega, o); });
+    write_rows<double>(g, grains_name, "force", n, 3, [&](std::size_t k, double* o) { copy3(p.force[k].data(), o); });
+    write_rows<double>(g, grains_name, "torque", n, 3, [&](std::size_t k, double* o) { copy3(p.torque[k].data(), o); });
   }
   {
-    const H5Group walls = create_group(root, "/walls");
-    for (const WallScalar& f : wall_scalars) write_double_attribute(walls.get(), f.name, p.walls.*f.member, "/walls");
+    const H5Group walls = create_group(root, walls_name.c_str());
+    for (const WallScalar& f : wall_scalars) write_double_attribute(walls.get(), f.name, p.walls.*f.member, walls_name);
     for (const WallVector& f : wall_vectors)
-      write_double_attribute(walls.get(), f.name, p.walls.*f.member, 3, "/walls");
+      write_double_attribute(walls.get(), f.name, p.walls.*f.member, 3, walls_name);
   }
   {
-    const H5Group contacts = create_group(root, "/contacts");
+    const H5Group contacts = create_group(root, contacts_name.c_str());
     const hid_t c = contacts.get();
     const std::size_t m = p.contacts.size();
-    write_rows<std::int32_t>(c, "/contacts", "pair", m, 2, [&](std::size_t k, std::int32_t* o) {
+    write_rows<std::int32_t>(c, contacts_name, "pair", m, 2, [&](std::size_t k, std::int32_t* o) {
       o[0] = p.contacts[k].id_a;
       o[1] = p.contacts[k].id_b;
     });
-    write_rows<double>(c, "/contacts", "shear", m, 3, [&](std::size_t k, double* o) { copy3(p.contacts[k].shear, o); });
+    write_rows<double>(c, contacts_name, "shear", m, 3, [&](std::size_t k, double* o) { copy3(p.contacts[k].shear, o); });
   }
+}
+
+void write_file(const std::string& file_path, const PackingData& p) {
+  auto file =
+      h5_take<H5File>(H5Fcreate(file_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "H5Fcreate", "the file");
+  write_layout(file.get(), "", p);
   h5_check(file.close(), "H5Fclose", "the file");
 }
 
@@ -337,7 +347,7 @@ std::vector<T> read_rows(hid_t group, const std::string& group_name, const char*
 // As read_rows, checking that there are `rows` rows.
 template <class T>
 std::vector<T> read_rows(hid_t group, const std::string& group_name, const char* name, hsize_t width, hsize_t rows,
-                         const char* rows_of) {
+                         const std::string& rows_of) {
   hsize_t got = 0;
   std::vector<T> values = read_rows<T>(group, group_name, name, width, got);
   if (got != rows)
@@ -364,37 +374,40 @@ void open_checked(const std::string& path, H5File& file) {
   file = H5File(id);
 }
 
-PackingData read_file(const std::string& path) {
-  H5File file;
-  open_checked(path, file);
-  const hid_t root = file.get();
+// The packing layout below `base` ("" or "/packing", as write_layout), not yet validated.
+PackingData read_layout(hid_t file, const std::string& base) {
+  H5Group base_group;
+  if (!base.empty()) base_group = open_group(file, base.c_str());
+  const hid_t root = base.empty() ? file : base_group.get();
+  const std::string root_name = base.empty() ? "/" : base;
+  const std::string grains_name = base + "/grains", walls_name = base + "/walls", contacts_name = base + "/contacts";
   PackingData p;
-  const std::string format = read_string_attribute(root, "format", "/");
+  const std::string format = read_string_attribute(root, "format", root_name);
   if (format != packing_format)
     throw std::runtime_error(
         fmt::format("format attribute is \"{}\", expected \"{}\" (not a packing file)", format, packing_format));
-  const std::int64_t version = read_int_attribute(root, "format_version", "/");
+  const std::int64_t version = read_int_attribute(root, "format_version", root_name);
   if (version != packing_format_version)
     throw std::runtime_error(fmt::format("format_version {} is not supported (this Tremor reads version {})", version,
                                          packing_format_version));
-  p.L = read_double_attribute(root, "L", "/");
-  p.density = read_double_attribute(root, "density", "/");
-  p.top_mass = read_double_attribute(root, "top_mass", "/");
-  p.tremor_version = read_string_attribute(root, "tremor_version", "/");
+  p.L = read_double_attribute(root, "L", root_name);
+  p.density = read_double_attribute(root, "density", root_name);
+  p.top_mass = read_double_attribute(root, "top_mass", root_name);
+  p.tremor_version = read_string_attribute(root, "tremor_version", root_name);
   {
-    const H5Group grains = open_group(root, "/grains");
+    const H5Group grains = open_group(root, grains_name.c_str());
     const hid_t g = grains.get();
     hsize_t n = 0;
-    const auto id = read_rows<std::int32_t>(g, "/grains", "id", 0, n);
-    const char* of = "/grains/id";
-    const auto type = read_rows<std::int32_t>(g, "/grains", "type", 0, n, of);
-    const auto radius = read_rows<double>(g, "/grains", "radius", 0, n, of);
-    const auto mass = read_rows<double>(g, "/grains", "mass", 0, n, of);
-    const auto position = read_rows<double>(g, "/grains", "position", 3, n, of);
-    const auto velocity = read_rows<double>(g, "/grains", "velocity", 3, n, of);
-    const auto omega = read_rows<double>(g, "/grains", "omega", 3, n, of);
-    const auto force = read_rows<double>(g, "/grains", "force", 3, n, of);
-    const auto torque = read_rows<double>(g, "/grains", "torque", 3, n, of);
+    const auto id = read_rows<std::int32_t>(g, grains_name, "id", 0, n);
+    const std::string of = grains_name + "/id";
+    const auto type = read_rows<std::int32_t>(g, grains_name, "type", 0, n, of);
+    const auto radius = read_rows<double>(g, grains_name, "radius", 0, n, of);
+    const auto mass = read_rows<double>(g, grains_name, "mass", 0, n, of);
+    const auto position = read_rows<double>(g, grains_name, "position", 3, n, of);
+    const auto velocity = read_rows<double>(g, grains_name, "velocity", 3, n, of);
+    const auto omega = read_rows<double>(g, grains_name, "omega", 3, n, of);
+    const auto force = read_rows<double>(g, grains_name, "force", 3, n, of);
+    const auto torque = read_rows<double>(g, grains_name, "torque", 3, n, of);
     const auto count = static_cast<std::size_t>(n);
     p.grains.resize(count);
     p.ids.assign(id.begin(), id.end());
@@ -415,15 +428,15 @@ PackingData read_file(const std::string& path) {
     }
   }
   {
-    const H5Group walls = open_group(root, "/walls");
-    for (const WallScalar& f : wall_scalars) p.walls.*f.member = read_double_attribute(walls.get(), f.name, "/walls");
-    for (const WallVector& f : wall_vectors) read_double_attribute(walls.get(), f.name, "/walls", p.walls.*f.member, 3);
+    const H5Group walls = open_group(root, walls_name.c_str());
+    for (const WallScalar& f : wall_scalars) p.walls.*f.member = read_double_attribute(walls.get(), f.name, walls_name);
+    for (const WallVector& f : wall_vectors) read_double_attribute(walls.get(), f.name, walls_name, p.walls.*f.member, 3);
   }
   {
-    const H5Group contacts = open_group(root, "/contacts");
+    const H5Group contacts = open_group(root, contacts_name.c_str());
     hsize_t m = 0;
-    const auto pair = read_rows<std::int32_t>(contacts.get(), "/contacts", "pair", 2, m);
-    const auto shear = read_rows<double>(contacts.get(), "/contacts", "shear", 3, m, "/contacts/pair");
+    const auto pair = read_rows<std::int32_t>(contacts.get(), contacts_name, "pair", 2, m);
+    const auto shear = read_rows<double>(contacts.get(), contacts_name, "shear", 3, m, contacts_name + "/pair");
     p.contacts.resize(static_cast<std::size_t>(m));
     for (std::size_t k = 0; k < p.contacts.size(); ++k) {
       ContactHistoryEntry& e = p.contacts[k];
@@ -432,6 +445,13 @@ PackingData read_file(const std::string& path) {
       for (std::size_t a = 0; a < 3; ++a) e.shear[a] = shear[3 * k + a];
     }
   }
+  return p;
+}
+
+PackingData read_file(const std::string& path) {
+  H5File file;
+  open_checked(path, file);
+  PackingData p = read_layout(file.get(), "");
   h5_check(file.close(), "H5Fclose", "the file");
   validate(p);
   return p;
@@ -464,6 +484,23 @@ PackingData read_packing(const std::string& path) {
   } catch (const std::exception& e) {
     throw std::runtime_error(fmt::format("packing file '{}': {}", path, e.what()));
   }
+}
+
+void write_packing_group(std::int64_t file_id, const std::string& group, const PackingData& packing) {
+  disable_hdf5_error_printing();
+  if (group.empty() || group.front() != '/' || group == "/")
+    throw std::invalid_argument("write_packing_group: the group must be an absolute path below the root");
+  validate(packing);
+  write_layout(static_cast<hid_t>(file_id), group, packing);
+}
+
+PackingData read_packing_group(std::int64_t file_id, const std::string& group) {
+  disable_hdf5_error_printing();
+  if (group.empty() || group.front() != '/' || group == "/")
+    throw std::invalid_argument("read_packing_group: the group must be an absolute path below the root");
+  PackingData p = read_layout(static_cast<hid_t>(file_id), group);
+  validate(p);
+  return p;
 }
 
 PackingData packing_from_state(const State& state, std::vector<ContactHistoryEntry> contacts, double density) {

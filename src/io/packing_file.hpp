@@ -11,6 +11,7 @@
 // restore_packing_forces) takes the same next steps, bit for bit, as the one that was
 // saved, provided that one's neighbour list was rebuilt just before it was saved.
 #include <array>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -51,6 +52,14 @@ void write_packing(const std::string& path, const PackingData& packing);
 // shapes, non-finite values, non-positive radius or mass, grain types out of order,
 // duplicate ids, contact pairs with unknown or unordered ids.
 PackingData read_packing(const std::string& path);
+
+// The same layout in a group of another HDF5 file (checkpoint.h5 keeps one in /packing, its
+// root attributes on the group): `file_id` is an open HDF5 file (an hid_t), `group` an
+// absolute path below the root. write_packing_group validates the data and creates the
+// group; read_packing_group reads and validates it. Both throw std::runtime_error naming
+// the object and the problem (the caller names the file).
+void write_packing_group(std::int64_t file_id, const std::string& group, const PackingData& packing);
+PackingData read_packing_group(std::int64_t file_id, const std::string& group);
 
 // The packing of a one-system state: grains sorted by permanent id (downloaded with their
 // forces and torques), walls, L and top_mass from the parameters, and `contacts` (e.g.
