@@ -48,6 +48,7 @@ add_library(tremor_core
   src/engine/layer_observables.cpp
   src/io/run_file.cpp
   src/io/packing_file.cpp
+  src/io/checkpoint.cpp
   src/io/particle_snapshots.cpp
   src/io/observables_file.cpp
   src/analysis/run_data.cpp

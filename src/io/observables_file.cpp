@@ -14,6 +14,7 @@
 #include <utility>
 #include <vector>
 
+#include "src/io/checkpoint.hpp"
 #include "src/io/detail/h5_appendable.hpp"
 #include "src/io/detail/h5_handle.hpp"
 #include "src/io/detail/h5_record_table.hpp"
@@ -62,10 +63,79 @@ SampleRecord sample_record(std::int64_t step, const WallState& walls, LayerProfi
   return r;
 }
 
+namespace {
+
+// The columns of /observables, added to `top`, `walls`, `layers` and `bulk`: RecordTables
+// (a new file) or io::ReopenedTables (a resumed one).
+template <class Table>
+void add_columns(Table& top, Table& walls, Table& layers, Table& bulk, int K) {
+  using R = SampleRecord;
+  using I64 = std::int64_t;
+  const auto k = static_cast<hsize_t>(K);
+  top.template add_column<double>("time", {}, "tau", "time since the shear started",
+                                  [](const R& r) { return r.time; });
+  top.template add_column<I64>("step", {}, "1", "time step index", [](const R& r) { return r.step; });
+  top.template add_column<double>("strain", {}, "1", "shear strain of the shear phase",
+                                  [](const R& r) { return r.strain; });
+  walls.template add_column<double>("z_top", {}, "d", "top-wall grain-centre height",
+                                    [](const R& r) { return r.z_top; });
+  walls.template add_column<double>("z_bottom", {}, "d", "bottom-wall grain-centre height",
+                                    [](const R& r) { return r.z_bottom; });
+  walls.template add_column<double>("force_top", {3}, "kn d",
+                                    "total contact force (x, y, z) of the grains on the top wall, "
+                                    "external load excluded",
+                                    [](const R& r) { return r.force_top; });
+  walls.template add_column<double>("force_bottom", {3}, "kn d",
+                                    "total contact force (x, y, z) of the grains on the bottom wall",
+                                    [](const R& r) { return r.force_bottom; });
+  for (std::size_t q = 0; q < LayerProfile::quantity_count; ++q) {
+    const obs::Quantity& quantity = obs::quantities[q];
+    const auto c = static_cast<hsize_t>(quantity.components);
+    std::vector<hsize_t> layer_shape{k}, bulk_shape;
+    if (c > 1) {
+      layer_shape.push_back(c);
+      bulk_shape.push_back(c);
+    }
+    const std::size_t bulk_offset = static_cast<std::size_t>(K) * static_cast<std::size_t>(c);
+    layers.template add_column<double>(quantity.name, layer_shape, quantity.unit, quantity.description,
+                                       [q](const R& r) { return r.profile.values(q).data(); });
+    bulk.template add_column<double>(quantity.name, bulk_shape, quantity.unit,
+                                     std::string(quantity.description) + ", whole system",
+                                     [q, bulk_offset](const R& r) { return r.profile.values(q).data() + bulk_offset; });
+  }
+}
+
+template <class Table>
+struct Tables {
+  std::unique_ptr<Table> top, walls, layers, bulk;
+  bool valid() const { return top != nullptr; }
+  void append(const SampleRecord& r) {
+    top->append(r);
+    walls->append(r);
+    layers->append(r);
+    bulk->append(r);
+  }
+  void write_buffered() {
+    top->write_buffered();
+    walls->write_buffered();
+    layers->write_buffered();
+    bulk->write_buffered();
+  }
+  void close() {
+    bulk->close();
+    layers->close();
+    walls->close();
+    top->close();
+  }
+};
+
+}  // namespace
+
 struct ObservablesWriter::Impl {
   std::string file_name;
   ObservablesHeader header;
-  std::unique_ptr<RecordTable<SampleRecord>> top, walls, layers, bulk;
+  Tables<RecordTable<SampleRecord>> created;       // a new file
+  Tables<io::ReopenedTable<SampleRecord>> resumed;  // a reopened one
   bool open = false;
 
   std::string where(const std::string& object) const { return object + " in " + file_name; }
@@ -73,12 +143,10 @@ struct ObservablesWriter::Impl {
   void create(hid_t file) {
     const int K = header.geometry.layers;
     const hsize_t rows = rows_per_write(K);
-    const auto k = static_cast<hsize_t>(K);
     using R = SampleRecord;
-    using I64 = std::int64_t;
-
-    top = std::make_unique<RecordTable<R>>(file, obs::group, rows, file_name);
-    const hid_t g = top->group();
+    Tables<RecordTable<R>>& t = created;
+    t.top = std::make_unique<RecordTable<R>>(file, obs::group, rows, file_name);
+    const hid_t g = t.top->group();
     const std::string name = where(obs::group);
     const LayerGeometry& geo = header.geometry;
     write_int_attribute(g, "every", header.every, name);
@@ -87,51 +155,45 @@ struct ObservablesWriter::Impl {
     write_int_attribute(g, "k_min", geo.k_min, name);
     write_int_attribute(g, "layers", geo.layers, name);
     write_double_attribute(g, "area", geo.area, name);
-    top->add_column<double>("time", {}, "tau", "time since the shear started",
-                            [](const R& r) { return r.time; });
-    top->add_column<I64>("step", {}, "1", "time step index", [](const R& r) { return r.step; });
-    top->add_column<double>("strain", {}, "1", "shear strain of the shear phase",
-                            [](const R& r) { return r.strain; });
-
-    walls = std::make_unique<RecordTable<R>>(file, obs::walls_group, rows, file_name);
-    walls->add_column<double>("z_top", {}, "d", "top-wall grain-centre height",
-                              [](const R& r) { return r.z_top; });
-    walls->add_column<double>("z_bottom", {}, "d", "bottom-wall grain-centre height",
-                              [](const R& r) { return r.z_bottom; });
-    walls->add_column<double>("force_top", {3}, "kn d",
-                              "total contact force (x, y, z) of the grains on the top wall, "
-                              "external load excluded",
-                              [](const R& r) { return r.force_top; });
-    walls->add_column<double>("force_bottom", {3}, "kn d",
-                              "total contact force (x, y, z) of the grains on the bottom wall",
-                              [](const R& r) { return r.force_bottom; });
-
-    layers = std::make_unique<RecordTable<R>>(file, obs::layers_group, rows, file_name);
+    t.walls = std::make_unique<RecordTable<R>>(file, obs::walls_group, rows, file_name);
+    t.layers = std::make_unique<RecordTable<R>>(file, obs::layers_group, rows, file_name);
     {
       const std::string object = where(std::string(obs::layers_group) + "/z");
-      AppendableDataset<double> z(layers->group(), "z", {}, k, object);
+      AppendableDataset<double> z(t.layers->group(), "z", {}, static_cast<hsize_t>(K), object);
       write_string_attribute(z.id(), "unit", "d", object);
       write_string_attribute(z.id(), "description",
                              "layer centres, relative to z0 (the mean bottom-wall surface)", object);
       for (int i = 0; i < K; ++i) z.push((geo.k_min + i + 0.5) * geo.h);
       z.write_buffered();
     }
-    bulk = std::make_unique<RecordTable<R>>(file, obs::bulk_group, rows, file_name);
-    for (std::size_t q = 0; q < LayerProfile::quantity_count; ++q) {
-      const obs::Quantity& quantity = obs::quantities[q];
-      const auto c = static_cast<hsize_t>(quantity.components);
-      std::vector<hsize_t> layer_shape{k}, bulk_shape;
-      if (c > 1) {
-        layer_shape.push_back(c);
-        bulk_shape.push_back(c);
-      }
-      const std::size_t bulk_offset = static_cast<std::size_t>(K) * static_cast<std::size_t>(c);
-      layers->add_column<double>(quantity.name, layer_shape, quantity.unit, quantity.description,
-                                 [q](const R& r) { return r.profile.values(q).data(); });
-      bulk->add_column<double>(quantity.name, bulk_shape, quantity.unit,
-                               std::string(quantity.description) + ", whole system",
-                               [q, bulk_offset](const R& r) { return r.profile.values(q).data() + bulk_offset; });
-    }
+    t.bulk = std::make_unique<RecordTable<R>>(file, obs::bulk_group, rows, file_name);
+    add_columns(*t.top, *t.walls, *t.layers, *t.bulk, K);
+    open = true;
+  }
+
+  // Reopens /observables of a resumed file: the attributes must be those of `header`.
+  void reopen(hid_t file, std::int64_t keep) {
+    const LayerGeometry& geo = header.geometry;
+    const std::string g = obs::group;
+    const auto differs = [&](const char* attribute, auto in_file, auto expected) {
+      if (!(in_file == expected))
+        throw std::runtime_error("attribute '" + std::string(attribute) + "' of " + where(g) + " is " +
+                                 std::to_string(in_file) + ", the resumed run has " + std::to_string(expected));
+    };
+    differs("every", io::read_int_attribute(file, g, "every"), header.every);
+    differs("layer_thickness", io::read_double_attribute(file, g, "layer_thickness"), geo.h);
+    differs("z0", io::read_double_attribute(file, g, "z0"), geo.z0);
+    differs("k_min", io::read_int_attribute(file, g, "k_min"), std::int64_t{geo.k_min});
+    differs("layers", io::read_int_attribute(file, g, "layers"), std::int64_t{geo.layers});
+    differs("area", io::read_double_attribute(file, g, "area"), geo.area);
+    const std::size_t rows = rows_per_write(geo.layers);
+    using T = io::ReopenedTable<SampleRecord>;
+    Tables<T>& t = resumed;
+    t.top = std::make_unique<T>(file, obs::group, keep, rows, file_name);
+    t.walls = std::make_unique<T>(file, obs::walls_group, keep, rows, file_name);
+    t.layers = std::make_unique<T>(file, obs::layers_group, keep, rows, file_name);
+    t.bulk = std::make_unique<T>(file, obs::bulk_group, keep, rows, file_name);
+    add_columns(*t.top, *t.walls, *t.layers, *t.bulk, geo.layers);
     open = true;
   }
 
@@ -152,20 +214,16 @@ struct ObservablesWriter::Impl {
 
   void flush() {
     if (!open) return;
-    top->write_buffered();
-    walls->write_buffered();
-    layers->write_buffered();
-    bulk->write_buffered();
+    if (created.valid()) created.write_buffered();
+    if (resumed.valid()) resumed.write_buffered();
   }
 
   void close() {
     if (!open) return;
     flush();
     open = false;
-    bulk->close();
-    layers->close();
-    walls->close();
-    top->close();
+    if (created.valid()) created.close();
+    if (resumed.valid()) resumed.close();
   }
 };
 
@@ -181,6 +239,18 @@ ObservablesWriter::ObservablesWriter(std::int64_t file_id, const std::string& fi
   impl_->create(static_cast<hid_t>(file_id));
 }
 
+ObservablesWriter::ObservablesWriter(std::int64_t file_id, const std::string& file_name,
+                                     const ObservablesHeader& header, std::int64_t keep_samples)
+    : impl_(std::make_unique<Impl>()) {
+  if (header.geometry.layers < 1)
+    throw std::invalid_argument("observables: the layer geometry has " + std::to_string(header.geometry.layers) +
+                                " layers (" + file_name + ")");
+  disable_hdf5_error_printing();
+  impl_->file_name = file_name;
+  impl_->header = header;
+  impl_->reopen(static_cast<hid_t>(file_id), keep_samples);
+}
+
 ObservablesWriter::~ObservablesWriter() {
   try {
     impl_->close();
@@ -194,17 +264,20 @@ ObservablesWriter::~ObservablesWriter() {
 void ObservablesWriter::append(const SampleRecord& record) {
   if (!impl_->open) throw std::logic_error("observables: append after close (" + impl_->file_name + ")");
   impl_->check(record);
-  impl_->top->append(record);
-  impl_->walls->append(record);
-  impl_->layers->append(record);
-  impl_->bulk->append(record);
+  if (impl_->created.valid())
+    impl_->created.append(record);
+  else
+    impl_->resumed.append(record);
 }
 
 void ObservablesWriter::flush() { impl_->flush(); }
 
 void ObservablesWriter::close() { impl_->close(); }
 
-std::int64_t ObservablesWriter::samples() const { return impl_->top ? impl_->top->rows() : 0; }
+std::int64_t ObservablesWriter::samples() const {
+  if (impl_->created.valid()) return impl_->created.top->rows();
+  return impl_->resumed.valid() ? impl_->resumed.top->rows() : 0;
+}
 
 const ObservablesHeader& ObservablesWriter::header() const { return impl_->header; }
 

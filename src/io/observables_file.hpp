@@ -45,6 +45,11 @@ class ObservablesWriter {
   // (an hid_t); `file_name` names the file in error messages. Throws std::runtime_error
   // naming the object on an HDF5 failure, std::invalid_argument for a header with no layers.
   ObservablesWriter(std::int64_t file_id, const std::string& file_name, const ObservablesHeader& header);
+  // Reopens the /observables of an existing file (a resumed run): checks that its attributes
+  // are those of `header` and shortens every per-sample dataset to `keep_samples` samples.
+  // Throws std::runtime_error naming the object if something is missing or differs.
+  ObservablesWriter(std::int64_t file_id, const std::string& file_name, const ObservablesHeader& header,
+                    std::int64_t keep_samples);
   ~ObservablesWriter();
   ObservablesWriter(const ObservablesWriter&) = delete;
   ObservablesWriter& operator=(const ObservablesWriter&) = delete;

@@ -24,6 +24,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "src/io/checkpoint.hpp"
 #include "src/io/detail/h5_appendable.hpp"
 #include "src/io/detail/h5_handle.hpp"
 #include "src/io/detail/h5_scalar.hpp"
@@ -133,9 +134,33 @@ std::string default_author() {
   return "unknown";
 }
 
-}  // namespace
-
 // ---------------------------------------------------------------------------------------
+
+// The datasets of /particles/all: io::detail::AppendableDataset (a new file) or
+// io::ReopenedDataset (a resumed one). position owns step and time; every other element
+// hard-links them.
+template <template <class> class D>
+struct SnapshotDatasets {
+  std::unique_ptr<D<std::int64_t>> step;
+  std::unique_ptr<D<double>> time;
+  std::unique_ptr<D<double>> edges, position, velocity, omega, radius;
+  std::unique_ptr<D<std::int32_t>> id, species;
+
+  bool valid() const { return step != nullptr; }
+  void reset() {
+    step.reset();
+    time.reset();
+    edges.reset();
+    position.reset();
+    velocity.reset();
+    omega.reset();
+    radius.reset();
+    id.reset();
+    species.reset();
+  }
+};
+
+}  // namespace
 
 struct ParticleSnapshotWriter::Impl {
   hid_t file = H5I_INVALID_HID;  // borrowed
@@ -146,11 +171,8 @@ struct ParticleSnapshotWriter::Impl {
   std::int64_t last_step = 0;
   std::vector<double> times;
 
-  // position owns step and time; every other element hard-links them.
-  std::unique_ptr<AppendableDataset<std::int64_t>> step;
-  std::unique_ptr<AppendableDataset<double>> time;
-  std::unique_ptr<AppendableDataset<double>> edges, position, velocity, omega, radius;
-  std::unique_ptr<AppendableDataset<std::int32_t>> id, species;
+  SnapshotDatasets<AppendableDataset> created;    // a new file
+  SnapshotDatasets<io::ReopenedDataset> resumed;  // a reopened one
 
   // Sorted rows of one snapshot, filled before anything is written.
   std::vector<double> position_row, velocity_row, omega_row, radius_row;
@@ -220,17 +242,17 @@ struct ParticleSnapshotWriter::Impl {
     {
       const std::string path = std::string(group_path) + "/position";
       const H5Group g = create_group(all.get(), "position", where(path));
-      step = std::make_unique<AppendableDataset<std::int64_t>>(
+      created.step = std::make_unique<AppendableDataset<std::int64_t>>(
           g.get(), "step", std::vector<hsize_t>{}, series_chunk_rows, where(path + "/step"));
-      write_string_attribute(step->id(), "description", "time step index of each snapshot",
+      write_string_attribute(created.step->id(), "description", "time step index of each snapshot",
                              where(path + "/step"));
-      time = std::make_unique<AppendableDataset<double>>(
+      created.time = std::make_unique<AppendableDataset<double>>(
           g.get(), "time", std::vector<hsize_t>{}, series_chunk_rows, where(path + "/time"));
-      write_string_attribute(time->id(), "unit", "tau", where(path + "/time"));
-      write_string_attribute(time->id(), "description", "simulation time of each snapshot",
+      write_string_attribute(created.time->id(), "unit", "tau", where(path + "/time"));
+      write_string_attribute(created.time->id(), "description", "simulation time of each snapshot",
                              where(path + "/time"));
-      position = create_value<double>(g.get(), path, {rows, 3}, value_chunk_rows, "d",
-                                      "grain centres (x, y wrapped into [0, L))");
+      created.position = create_value<double>(g.get(), path, {rows, 3}, value_chunk_rows, "d",
+                                              "grain centres (x, y wrapped into [0, L))");
     }
     {
       const std::string path = std::string(group_path) + "/box";
@@ -241,19 +263,19 @@ struct ParticleSnapshotWriter::Impl {
       const std::string edges_path = path + "/edges";
       const H5Group g = create_group(box.get(), "edges", where(edges_path));
       link_series(g.get(), edges_path);
-      edges = create_value<double>(g.get(), edges_path, {3}, series_chunk_rows, "d",
-                                   "L, L, z_top - z_bottom (the wall grain-centre gap; z is "
-                                   "not periodic, so this is a placeholder for H5MD)");
+      created.edges = create_value<double>(g.get(), edges_path, {3}, series_chunk_rows, "d",
+                                           "L, L, z_top - z_bottom (the wall grain-centre gap; z is "
+                                           "not periodic, so this is a placeholder for H5MD)");
     }
-    velocity = create_element<double>(all.get(), "velocity", {rows, 3}, "d tau-1",
-                                      "grain velocities");
-    omega = create_element<double>(all.get(), "omega", {rows, 3}, "tau-1",
-                                   "angular velocities (0 for wall grains)");
-    radius = create_element<double>(all.get(), "radius", {rows}, "d", "grain radii");
-    id = create_element<std::int32_t>(all.get(), "id", {rows}, nullptr,
-                                      "permanent grain ids, increasing along each row");
-    species = create_element<std::int32_t>(all.get(), "species", {rows}, nullptr,
-                                           "grain type: 0 bottom wall, 1 top wall, 2 free");
+    created.velocity = create_element<double>(all.get(), "velocity", {rows, 3}, "d tau-1",
+                                              "grain velocities");
+    created.omega = create_element<double>(all.get(), "omega", {rows, 3}, "tau-1",
+                                           "angular velocities (0 for wall grains)");
+    created.radius = create_element<double>(all.get(), "radius", {rows}, "d", "grain radii");
+    created.id = create_element<std::int32_t>(all.get(), "id", {rows}, nullptr,
+                                              "permanent grain ids, increasing along each row");
+    created.species = create_element<std::int32_t>(all.get(), "species", {rows}, nullptr,
+                                                   "grain type: 0 bottom wall, 1 top wall, 2 free");
   }
 
   void fill_rows(const std::vector<HostGrain>& grains, const std::vector<int>& ids) {
@@ -285,10 +307,51 @@ struct ParticleSnapshotWriter::Impl {
     }
   }
 
-  template <class T>
-  static void write_row(AppendableDataset<T>& dataset, const T* row) {
+  template <class Dataset, class T>
+  static void write_row(Dataset& dataset, const T* row) {
     dataset.push(row);
     dataset.write_buffered();
+  }
+
+  // Values first, step and time last: a partial write never has more steps than values.
+  template <class Set>
+  void write_snapshot(Set& d, std::int64_t step, double time, const double* box) {
+    write_row(*d.position, position_row.data());
+    write_row(*d.velocity, velocity_row.data());
+    write_row(*d.omega, omega_row.data());
+    write_row(*d.radius, radius_row.data());
+    write_row(*d.id, id_row.data());
+    write_row(*d.species, species_row.data());
+    write_row(*d.edges, box);
+    d.time->push(time);
+    d.time->write_buffered();
+    d.step->push(step);
+    d.step->write_buffered();
+  }
+
+  // Reopens every element of /particles/all with `keep` snapshots of `grains` grains.
+  void reopen(std::int64_t keep, int grains) {
+    using io::ReopenedDataset;
+    const auto N = static_cast<unsigned long long>(grains);
+    const std::string all = group_path;
+    auto reopen_one = [&](auto& member, const std::string& path, const std::vector<unsigned long long>& shape) {
+      using D = typename std::decay_t<decltype(member)>::element_type;
+      member = std::make_unique<D>(file, all + path, shape, keep, where(all + path));
+    };
+    SnapshotDatasets<ReopenedDataset>& d = resumed;
+    reopen_one(d.step, "/position/step", {});
+    reopen_one(d.time, "/position/time", {});
+    reopen_one(d.position, "/position/value", {N, 3});
+    reopen_one(d.velocity, "/velocity/value", {N, 3});
+    reopen_one(d.omega, "/omega/value", {N, 3});
+    reopen_one(d.radius, "/radius/value", {N});
+    reopen_one(d.id, "/id/value", {N});
+    reopen_one(d.species, "/species/value", {N});
+    reopen_one(d.edges, "/box/edges/value", {3});
+    n = grains;
+    times = d.time->read_all();
+    const std::vector<std::int64_t> steps = d.step->read_all();
+    last_step = steps.empty() ? 0 : steps.back();
   }
 };
 
@@ -306,6 +369,29 @@ ParticleSnapshotWriter::ParticleSnapshotWriter(std::int64_t file_id, const std::
       throw std::runtime_error("cannot write H5MD particle snapshots: " + impl_->where(path) +
                                " already exists");
   impl_->write_metadata(author);
+}
+
+ParticleSnapshotWriter::ParticleSnapshotWriter(std::int64_t file_id, std::int64_t keep_snapshots, int grain_count)
+    : impl_(std::make_unique<Impl>()) {
+  disable_hdf5_error_printing();
+  const hid_t file = static_cast<hid_t>(file_id);
+  if (H5Iget_type(file) != H5I_FILE)
+    throw std::invalid_argument("ParticleSnapshotWriter: " + std::to_string(file_id) +
+                                " is not an open HDF5 file identifier");
+  if (keep_snapshots < 0 || grain_count < 1)
+    throw std::invalid_argument("ParticleSnapshotWriter: resumed with " + std::to_string(keep_snapshots) +
+                                " snapshots of " + std::to_string(grain_count) + " grains");
+  impl_->file = file;
+  impl_->file_name = hdf5_file_name(file);
+  if (!link_exists(file, "/h5md", impl_->where("/h5md")))
+    throw std::runtime_error("cannot continue the particle snapshots: " + impl_->where("/h5md") + " is missing");
+  const bool particles = link_exists(file, particles_path, impl_->where(particles_path));
+  if (particles) {
+    impl_->reopen(keep_snapshots, grain_count);
+  } else if (keep_snapshots > 0) {
+    throw std::runtime_error("cannot continue the particle snapshots: " + impl_->where(particles_path) +
+                             " is missing, but " + std::to_string(keep_snapshots) + " snapshots were expected");
+  }
 }
 
 ParticleSnapshotWriter::~ParticleSnapshotWriter() {
@@ -338,8 +424,7 @@ void ParticleSnapshotWriter::append(std::int64_t step, double time, double L, do
   if (grains.size() > static_cast<std::size_t>(std::numeric_limits<int>::max()))
     throw std::invalid_argument(what + ": too many grains");
   const int count = static_cast<int>(grains.size());
-  const std::int64_t written = m.step ? m.step->written_rows() : 0;
-  if (written > 0) {
+  if (!m.times.empty()) {
     if (count != m.n)
       throw std::invalid_argument(what + ": " + std::to_string(count) +
                                   " grains, but earlier snapshots have " + std::to_string(m.n) +
@@ -354,22 +439,15 @@ void ParticleSnapshotWriter::append(std::int64_t step, double time, double L, do
   const double box[3] = {L, L, z_top - z_bottom};
 
   try {
-    if (!m.step) {
-      m.n = count;
-      m.create_particles();
+    if (m.resumed.valid()) {
+      m.write_snapshot(m.resumed, step, time, box);
+    } else {
+      if (!m.created.valid()) {
+        m.n = count;
+        m.create_particles();
+      }
+      m.write_snapshot(m.created, step, time, box);
     }
-    // Values first, step and time last: a partial write never has more steps than values.
-    Impl::write_row(*m.position, m.position_row.data());
-    Impl::write_row(*m.velocity, m.velocity_row.data());
-    Impl::write_row(*m.omega, m.omega_row.data());
-    Impl::write_row(*m.radius, m.radius_row.data());
-    Impl::write_row(*m.id, m.id_row.data());
-    Impl::write_row(*m.species, m.species_row.data());
-    Impl::write_row(*m.edges, box);
-    m.time->push(time);
-    m.time->write_buffered();
-    m.step->push(step);
-    m.step->write_buffered();
   } catch (...) {
     m.failed = true;
     throw;
@@ -387,15 +465,8 @@ void ParticleSnapshotWriter::close() {
   Impl& m = *impl_;
   if (!m.open) return;
   m.open = false;
-  m.step.reset();
-  m.time.reset();
-  m.edges.reset();
-  m.position.reset();
-  m.velocity.reset();
-  m.omega.reset();
-  m.radius.reset();
-  m.id.reset();
-  m.species.reset();
+  m.created.reset();
+  m.resumed.reset();
 }
 
 std::int64_t ParticleSnapshotWriter::snapshots() const {

@@ -26,6 +26,13 @@ class ParticleSnapshotWriter {
   // USER environment variable, or "unknown". Throws std::runtime_error naming the object on
   // an HDF5 failure, or if the file already has /h5md.
   explicit ParticleSnapshotWriter(std::int64_t file_id, const std::string& author = {});
+  // Continues the snapshots of an existing file (a resumed run): reopens every element of
+  // /particles/all, checks that it holds `grain_count` grains per snapshot, and shortens it
+  // to `keep_snapshots` snapshots (later ones are dropped); times() and the last step are
+  // then those of the file. /h5md must exist; /particles may be missing only if
+  // keep_snapshots is 0. Throws std::runtime_error naming the object on a missing or
+  // different dataset, or one with fewer snapshots.
+  ParticleSnapshotWriter(std::int64_t file_id, std::int64_t keep_snapshots, int grain_count);
   ~ParticleSnapshotWriter();  // close(); errors are reported on std::cerr
   ParticleSnapshotWriter(const ParticleSnapshotWriter&) = delete;
   ParticleSnapshotWriter& operator=(const ParticleSnapshotWriter&) = delete;

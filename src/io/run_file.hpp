@@ -40,11 +40,22 @@ struct RunFileInfo {
   int threads = 1;
 };
 
+// How a resumed run (`tremor run --resume DIR`, docs/output.md) continues an existing file.
+struct RunFileResume {
+  std::int64_t thermo_rows = 0;  // /thermo rows to keep (the checkpoint's); later rows are dropped
+  std::string parameters_toml;   // the checkpoint's configuration: must equal /parameters/toml
+};
+
 class RunFile {
  public:
   // Creates (truncates) the file and writes /parameters and the root attributes.
   // Throws std::runtime_error with the path on failure.
   RunFile(const std::string& path, const RunFileInfo& info);
+  // Reopens the existing file read-write to continue it: checks format "tremor-run",
+  // format_version 1 and /parameters/toml, and shortens every /thermo dataset to
+  // resume.thermo_rows rows. Throws std::runtime_error naming the file if it is missing,
+  // damaged or truncated, has fewer rows, or belongs to another configuration.
+  RunFile(const std::string& path, const RunFileResume& resume);
   ~RunFile();
   RunFile(const RunFile&) = delete;
   RunFile& operator=(const RunFile&) = delete;
@@ -63,7 +74,10 @@ class RunFile {
   // this file: flush() writes its buffered samples, and it is closed before the file.
   // Once per file (std::logic_error on a second call).
   ObservablesWriter& create_observables(const ObservablesHeader& header);
-  // The writer of create_observables(), or nullptr before it.
+  // For a reopened file: reopens /observables, checks its attributes against `header` and
+  // shortens it to `samples` samples; otherwise as create_observables().
+  ObservablesWriter& resume_observables(const ObservablesHeader& header, std::int64_t samples);
+  // The writer of create_observables() or resume_observables(), or nullptr before it.
   ObservablesWriter* observables();
 
  private:
