@@ -84,6 +84,7 @@ void expect_same(const Config& a, const Config& b) {
   EXPECT_EQ(a.output.thermo_every, b.output.thermo_every);
   EXPECT_EQ(a.output.progress_interval, b.output.progress_interval);
   EXPECT_EQ(a.output.snapshot_every, b.output.snapshot_every);
+  EXPECT_EQ(a.output.checkpoint_every, b.output.checkpoint_every);
   EXPECT_EQ(a.sample.every, b.sample.every);
   EXPECT_EQ(a.sample.layer_thickness, b.sample.layer_thickness);
   const auto& x = a.derived;
@@ -231,6 +232,8 @@ TEST(Config, BadInputsNameTheKey) {
       {"skin", kShear + "[neighbor]\nskin = 0\n", {}, {"neighbor.skin"}},
       {"thermo_every", kShear + "[output]\nthermo_every = 0\n", {}, {"output.thermo_every"}},
       {"snapshot_every", kShear + "[output]\nsnapshot_every = -5\n", {}, {"output.snapshot_every"}},
+      {"checkpoint_every", kShear + "[output]\ncheckpoint_every = -1\n", {}, {"output.checkpoint_every"}},
+      {"checkpoint_every float", kShear + "[output]\ncheckpoint_every = 1.5e5\n", {}, {"output.checkpoint_every"}},
       {"sample every zero", kShear + "[sample]\nevery = 0\n", {}, {"sample.every = 0"}},
       {"sample every float", kShear + "[sample]\nevery = 10.0\n", {}, {"sample.every"}},
       {"layer thickness too small", kShear + "[sample]\nlayer_thickness = 0.01\n", {},
@@ -405,7 +408,7 @@ TEST(Config, ToTomlRoundTrip) {
       "amplitude = 0.05\ngravity = [0.0, -0.0, -1e-300]\n"
       "[time]\ndt_over_tc = 0.01\nstrain = 0.1\n"
       "[prepare]\ninitial_fraction = 0.25\ndrag = 0.001\nmax_steps = 123456789012\n"
-      "[neighbor]\nskin = 0.4\n[output]\nthermo_every = 17\nprogress_interval = 0\n"
+      "[neighbor]\nskin = 0.4\n[output]\nthermo_every = 17\nprogress_interval = 0\ncheckpoint_every = 0\n"
       "[sample]\nevery = 250\nlayer_thickness = 0.30000000000000004\n",
       "rt.toml");
   const std::string text = tremor::to_toml(c);
@@ -420,7 +423,7 @@ TEST(Config, ToTomlRoundTrip) {
   for (const char* key : {"seed =", "name =", "[grains]", "count =", "[contact]", "gamma_n =",
                           "[cell]", "L =", "[walls]", "top_mass =", "[drive]", "gravity =",
                           "[time]", "force_dt =", "[prepare]", "packing =", "[neighbor]",
-                          "skin =", "[output]", "progress_interval =", "[sample]", "every =",
+                          "skin =", "[output]", "progress_interval =", "checkpoint_every =", "[sample]", "every =",
                           "layer_thickness ="}) {
     EXPECT_NE(dt.find(key), std::string::npos) << key;
   }

@@ -1,6 +1,7 @@
 // The `tremor` command line: `tremor run SCENE.toml` runs a scene, `tremor check
 // SCENE.toml` prints the resolved scene and its derived numbers without running anything,
-// `tremor analyze RUN_DIR` computes the steady-state layer profiles of a finished run.
+// `tremor analyze RUN_DIR` computes the steady-state layer profiles of a finished run;
+// `tremor run --resume DIR` continues an interrupted run from DIR/checkpoint.h5.
 // Exit status: 0 success, 1 runtime failure, 2 bad scene or bad command line.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -46,10 +47,9 @@ int check_scene(const std::string& scene, const std::vector<std::string>& sets) 
   return 0;
 }
 
-int run_scene(const std::string& scene, const std::vector<std::string>& sets,
-              const tremor::RunOptions& options, int threads) {
-  // The scene is checked before Kokkos starts: a bad scene fails fast.
-  const tremor::Config config = tremor::load_config(scene, sets);
+// Runs `body` with Kokkos initialised (threads > 0: that many host threads).
+template <class Body>
+int with_kokkos(int threads, Body body) {
 #if KOKKOS_VERSION >= 40000
   Kokkos::InitializationSettings settings;
   if (threads > 0) settings.set_num_threads(threads);
@@ -59,7 +59,18 @@ int run_scene(const std::string& scene, const std::vector<std::string>& sets,
   if (threads > 0) settings.num_threads = threads;
   Kokkos::ScopeGuard kokkos(settings);
 #endif
-  return tremor::run_scene(config, options);
+  return body();
+}
+
+int run_scene(const std::string& scene, const std::vector<std::string>& sets,
+              const tremor::RunOptions& options, int threads) {
+  // The scene is checked before Kokkos starts: a bad scene fails fast.
+  const tremor::Config config = tremor::load_config(scene, sets);
+  return with_kokkos(threads, [&] { return tremor::run_scene(config, options); });
+}
+
+int resume_run(const tremor::RunOptions& options, int threads) {
+  return with_kokkos(threads, [&] { return tremor::resume_run(options); });
 }
 
 }  // namespace
@@ -80,6 +91,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> sets;
   tremor::RunOptions options;
   int threads = 0;
+  std::string resume_dir;
 
   const char* scene_help = "Scene file (TOML); every key is described in docs/scene.md";
   const char* set_help =
@@ -91,12 +103,21 @@ int main(int argc, char** argv) {
   CLI::App* run = app.add_subcommand(
       "run", "Prepare the packing (compress at the set pressure), then shear and vibrate it; "
              "writes DIR/run.h5 and prints progress");
-  run->add_option("scene", scene, scene_help)->required()->type_name("SCENE.toml");
-  run->add_option("--set", sets, set_help)->type_name("KEY=VALUE")->allow_extra_args(false);
-  run->add_option("--out,-o", options.out_dir,
-                  "Output directory for run.h5 (created if missing)")
-      ->type_name("DIR")
-      ->capture_default_str();
+  CLI::Option* scene_option =
+      run->add_option("scene", scene, std::string(scene_help) + " (required unless --resume)")
+          ->type_name("SCENE.toml");
+  CLI::Option* set_option =
+      run->add_option("--set", sets, set_help)->type_name("KEY=VALUE")->allow_extra_args(false);
+  CLI::Option* out_option = run->add_option("--out,-o", options.out_dir,
+                                            "Output directory for run.h5 (created if missing)")
+                                ->type_name("DIR")
+                                ->capture_default_str();
+  CLI::Option* resume_option = run->add_option(
+      "--resume", resume_dir,
+      "Continue the interrupted run in DIR from DIR/checkpoint.h5, with the scene stored there "
+      "(no SCENE, --set or --out); rows of DIR/run.h5 written after the checkpoint are dropped. "
+      "Same backend and --threads: bit-identical to an uninterrupted run");
+  resume_option->type_name("DIR");
   run->add_option("--threads,-t", threads,
                   "Number of host threads for Kokkos (OpenMP backend); default: Kokkos' own "
                   "choice (OMP_NUM_THREADS, else all cores)")
@@ -144,6 +165,26 @@ int main(int argc, char** argv) {
   try {
     if (check->parsed()) return check_scene(scene, sets);
     if (analyze->parsed()) return tremor::analysis::analyze_command(analyze_options);
+    if (resume_option->count() > 0) {
+      const char* conflict = scene_option->count() > 0 ? "SCENE file"
+                             : set_option->count() > 0 ? "--set"
+                             : out_option->count() > 0 ? "--out"
+                                                       : nullptr;
+      if (conflict != nullptr) {
+        fmt::print(stderr,
+                   "tremor: error: --resume takes no {}: the scene comes from DIR/checkpoint.h5 and the "
+                   "output stays in DIR (only --threads and --quiet may be given)\n",
+                   conflict);
+        return kExitUsage;
+      }
+      options.out_dir = resume_dir;
+      return resume_run(options, threads);
+    }
+    if (scene_option->count() == 0) {
+      fmt::print(stderr, "tremor: error: run: a SCENE file is required (or --resume DIR)\nRun with --help for more "
+                         "information.\n");
+      return kExitUsage;
+    }
     return run_scene(scene, sets, options, threads);
   } catch (const tremor::ConfigError& e) {
     fmt::print(stderr, "tremor: error: {}\n", e.what());

@@ -458,6 +458,7 @@ Config read_document(const toml::table& root, const Reader& reader) {
               std::numeric_limits<std::int64_t>::max());
     s.number("progress_interval", c.output.progress_interval);
     s.integer("snapshot_every", c.output.snapshot_every, 0, std::numeric_limits<std::int64_t>::max());
+    s.integer("checkpoint_every", c.output.checkpoint_every, 0, std::numeric_limits<std::int64_t>::max());
     s.finish();
   }
   {
@@ -802,6 +803,9 @@ void resolve(Config& c) {
   require_nonnegative("output.progress_interval", c.output.progress_interval);
   if (c.output.snapshot_every < 0)
     throw ConfigError(fmt::format("output.snapshot_every = {}: must be >= 0 (0 = no snapshots)", c.output.snapshot_every));
+  if (c.output.checkpoint_every < 0)
+    throw ConfigError(fmt::format("output.checkpoint_every = {}: must be >= 0 (0 = no checkpoints)",
+                                  c.output.checkpoint_every));
 
   if (c.sample.every < 1) {
     throw ConfigError(fmt::format("sample.every = {}: must be >= 1", c.sample.every));
@@ -1013,6 +1017,7 @@ std::string to_toml(const Config& c) {
   integer("thermo_every", c.output.thermo_every);
   dbl("progress_interval", c.output.progress_interval);
   integer("snapshot_every", c.output.snapshot_every);
+  integer("checkpoint_every", c.output.checkpoint_every);
 
   s += "\n[sample]\n";
   integer("every", c.sample.every);

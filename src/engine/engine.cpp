@@ -4,15 +4,18 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <utility>
 
 #include <fmt/format.h>
 
 #include "kernels/sample/layer_sampler.hpp"
 #include "src/engine/layer_observables.hpp"
 #include "src/engine/simulation.hpp"
+#include "src/io/checkpoint.hpp"
 #include "src/io/observables_file.hpp"
 #include "src/io/packing_file.hpp"
 #include "src/io/particle_snapshots.hpp"
@@ -54,9 +57,9 @@ class Progress {
                              rate * particles_, format_duration(eta), r.mu_wall, r.ke_translational)
                      .c_str());
   }
-  void restart_phase() {
+  void restart_phase(std::int64_t done) {
     last_ = Clock::now();
-    last_done_ = 0;
+    last_done_ = done;
   }
   double elapsed() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
 
@@ -94,38 +97,38 @@ PackingData read_prepared_packing(const Config& config) {
   }
 }
 
-// prepare.mode = "file": the packing must be one of the scene the config describes.
-void check_packing_matches(const Config& config, const PackingData& packing) {
-  const std::string& path = config.prepare.packing;
+// The packing (of prepare.packing, or of a checkpoint) must be one of the scene the config
+// describes; `what` names its source in messages ("prepare.packing = FILE").
+void check_packing_matches(const Config& config, const PackingData& packing, const std::string& what) {
   const double L = config.cell.L;
   if (!(std::fabs(packing.L - L) <= 1e-12 * std::fabs(L)))
-    throw std::runtime_error(fmt::format("prepare.packing = {}: the packing has L = {}, the scene has cell.L = {}", path,
-                                         packing.L, L));
+    throw std::runtime_error(fmt::format("{}: the packing has L = {}, the scene has cell.L = {}", what, packing.L, L));
   std::int64_t count[3] = {0, 0, 0};
   for (const HostGrain& g : packing.grains) ++count[g.type];
   if (count[free_grain] != config.grains.count)
-    throw std::runtime_error(fmt::format("prepare.packing = {}: the packing has {} free grains, the scene has "
+    throw std::runtime_error(fmt::format("{}: the packing has {} free grains, the scene has "
                                          "grains.count = {}",
-                                         path, count[free_grain], config.grains.count));
+                                         what, count[free_grain], config.grains.count));
   const int per_wall = config.derived.wall_grains_per_wall;
   if (count[bottom_wall_grain] != per_wall || count[top_wall_grain] != per_wall)
-    throw std::runtime_error(fmt::format("prepare.packing = {}: the packing has {} bottom-wall and {} top-wall grains, "
+    throw std::runtime_error(fmt::format("{}: the packing has {} bottom-wall and {} top-wall grains, "
                                          "the scene has {} per wall ((cell.L / walls.spacing)^2)",
-                                         path, count[bottom_wall_grain], count[top_wall_grain], per_wall));
+                                         what, count[bottom_wall_grain], count[top_wall_grain], per_wall));
 }
 
-// prepare.mode = "file": the simulation of the packing file as it was saved, grains,
-// contact history, forces and walls, so that it takes the steps the saved one would have.
-Simulation restored_simulation(const Config& config, const PackingData& packing, bool quiet) {
-  check_packing_matches(config, packing);
+// The simulation of a packing as it was saved (prepare.mode = "file", or a checkpoint):
+// grains, contact history, forces and walls, with the parameters of the shear phase
+// (shear_params), so that it takes the steps the saved one would have.
+Simulation restored_simulation(const Config& config, const PackingData& packing, const std::string& what,
+                               bool quiet) {
+  check_packing_matches(config, packing, what);
   Simulation sim = new_simulation(packing_scene(packing, shear_params(config)), config);
   sim.initialize();
   const std::size_t dropped = sim.set_contact_history(scene_contact_history(packing));
   restore_packing_forces(sim.state(), packing);
   if (dropped > 0 && !quiet)
     std::fprintf(stderr, "%s\n",
-                 fmt::format("warning: prepare.packing = {}: ignored the history of {} pairs that are not neighbours",
-                             config.prepare.packing, dropped)
+                 fmt::format("warning: {}: ignored the history of {} pairs that are not neighbours", what, dropped)
                      .c_str());
   return sim;
 }
@@ -164,10 +167,14 @@ std::int64_t compress(Simulation& sim, const Config& config, RunFile& file, Prog
   }
 }
 
-// Writes the prepared state. The neighbour list is rebuilt first: a simulation restored
-// from the file builds its list from these positions, so the two then agree bit for bit.
+// The neighbour-list rebuild before a state is saved (packing.h5, checkpoint.h5, final.h5):
+// a simulation restored from the file builds its list from these positions, so the two then
+// agree bit for bit. The run that saves goes on from the rebuilt list too.
+void rebuild_neighbors(Simulation& sim) { sim.neighbors().build(sim.state().grains, sim.params().L); }
+
+// Writes the prepared state, after rebuild_neighbors().
 void write_prepared_packing(Simulation& sim, double density, const std::string& path) {
-  sim.neighbors().build(sim.state().grains, sim.params().L);
+  rebuild_neighbors(sim);
   write_packing(path, packing_from_state(sim.state(), sim.contact_history(), density));
 }
 
@@ -190,6 +197,184 @@ void start_shear(Simulation& sim, const Config& config) {
   sim.set_params(shear_params(config));
 }
 
+// The shear phase of a new or a resumed run: the simulation, the open run.h5 with its
+// writers, and the counters a checkpoint saves.
+struct ShearRun {
+  ShearRun(const Config& config_, const RunOptions& options_, std::filesystem::path dir_, Simulation& sim_,
+           RunFile& file_, ObservablesWriter& observables_, const LayerGeometry& geometry_)
+      : config(config_),
+        options(options_),
+        dir(std::move(dir_)),
+        sim(sim_),
+        file(file_),
+        observables(observables_),
+        geometry(geometry_) {}
+
+  const Config& config;
+  const RunOptions& options;
+  std::filesystem::path dir;
+  Simulation& sim;
+  RunFile& file;
+  ObservablesWriter& observables;
+  LayerGeometry geometry;
+  std::unique_ptr<ParticleSnapshotWriter> snapshots;  // output.snapshot_every > 0
+  std::vector<std::int64_t> snapshot_steps;           // of every snapshot in run.h5
+  double density = 1;                                 // of the grains (packing files)
+  std::int64_t preparation_steps = 0;
+  // A resumed simulation counts its steps and rebuilds from zero: these make /thermo/step
+  // and /thermo/rebuilds continue those of the run that wrote the checkpoint.
+  std::int64_t step_offset = 0;
+  std::int64_t rebuild_offset = 0;
+  std::int64_t done = 0;  // shear steps taken
+};
+
+ThermoRecord shear_thermo(ShearRun& run) {
+  ThermoRecord r = run.sim.thermo();
+  r.step += run.step_offset;
+  r.rebuilds += run.rebuild_offset;
+  r.phase = 1;
+  return r;
+}
+
+std::filesystem::path checkpoint_path(const std::filesystem::path& dir) { return dir / "checkpoint.h5"; }
+
+// Writes DIR/checkpoint.h5 (atomically) of the current state; the caller has flushed run.h5
+// and rebuilt the neighbour list.
+void write_checkpoint_file(ShearRun& run) {
+  CheckpointData c;
+  c.config_toml = to_toml(run.config);
+  c.shear_steps_done = run.done;
+  c.shear_steps_total = run.config.derived.shear_steps;
+  c.preparation_steps = run.preparation_steps;
+  c.simulation_step = run.step_offset + run.sim.step();
+  c.neighbor_rebuilds = run.rebuild_offset + run.sim.neighbors().rebuilds();
+  c.backend = backend_name();
+  c.threads = ExecSpace().concurrency();
+  c.thermo_rows = run.file.thermo_count();
+  c.observable_samples = run.observables.samples();
+  if (run.snapshots) {
+    c.snapshots = run.snapshots->snapshots();
+    c.snapshot_steps = run.snapshot_steps;
+    c.snapshot_times = run.snapshots->times();
+  }
+  c.geometry = {run.geometry.z0, run.geometry.h, run.geometry.k_min, run.geometry.layers, run.geometry.area};
+  c.packing = packing_from_state(run.sim.state(), run.sim.contact_history(), run.density);
+  write_checkpoint(checkpoint_path(run.dir).string(), c);
+}
+
+// A checkpoint in the shear loop: run.h5 on disk up to this step, then the same rebuild as
+// for a packing (the run goes on from the rebuilt list, as a resumed one does), then the file.
+void checkpoint(ShearRun& run) {
+  run.file.flush();
+  rebuild_neighbors(run.sim);
+  write_checkpoint_file(run);
+}
+
+std::string preparation_text(const ShearRun& run) {
+  return run.config.prepare.mode == PrepareMode::file ? "packing " + run.config.prepare.packing
+                                                      : fmt::format("{} preparation", run.preparation_steps);
+}
+
+// The shear loop from run.done to the end, then run.xdmf, final.h5 and the last checkpoint.
+// Every schedule (thermo, samples, snapshots, checkpoints) is on absolute shear steps, so a
+// resumed run takes the same steps as one that was never interrupted.
+int shear_loop(ShearRun& run, Progress& progress) {
+  namespace fs = std::filesystem;
+  const Config& config = run.config;
+  Simulation& sim = run.sim;
+  const LayerGeometry& geometry = run.geometry;
+  LayerSampler sampler(geometry);
+  const std::int64_t every = config.output.thermo_every;
+  const std::int64_t sample_every = config.sample.every;
+  const std::int64_t snapshot_every = config.output.snapshot_every;
+  const std::int64_t checkpoint_every = config.output.checkpoint_every;
+  const std::int64_t total = config.derived.shear_steps;
+  const std::int64_t never = std::numeric_limits<std::int64_t>::max();
+  auto next_multiple = [&](std::int64_t period) { return period > 0 ? (run.done / period + 1) * period : never; };
+  const std::int64_t first = run.done;
+  std::int64_t checkpoints = 0;
+  // Test only (RunOptions::stop_after_checkpoints): rows appended since the last checkpoint.
+  bool stopping = false;
+  std::int64_t extra_thermo = 0, extra_samples = 0;
+  ThermoRecord last;
+  const auto t0 = Clock::now();
+  while (run.done < total) {
+    // Advance to the next event (thermo, sample, snapshot, checkpoint) or the end; nothing
+    // else runs between.
+    const std::int64_t next = std::min({next_multiple(every), next_multiple(sample_every),
+                                        next_multiple(snapshot_every), next_multiple(checkpoint_every), total});
+    sim.advance(next - run.done);
+    run.done = next;
+    const std::int64_t done = run.done;
+    if (done % sample_every == 0) {
+      const WallState w = sim.walls();
+      const LayerSums sums = sampler.sample(sim.state(), sim.neighbors().contacts());
+      run.observables.append(sample_record(done, w, derive(sums, geometry, gap_volume(config, w))));
+      ++extra_samples;
+    }
+    if (run.snapshots && done % snapshot_every == 0) {
+      append_snapshot(*run.snapshots, sim, done);
+      run.snapshot_steps.push_back(done);
+    }
+    if (done % every == 0 || done == total) {
+      last = shear_thermo(run);
+      run.file.append_thermo(last);
+      ++extra_thermo;
+      progress.report("shear", done, total, last, done == total);
+    }
+    const bool checkpoint_step = checkpoint_every > 0 && done % checkpoint_every == 0 && done < total;
+    if (stopping) {
+      // As if killed here: the rows since the checkpoint reach the file, nothing else does.
+      if ((extra_thermo >= 2 && extra_samples >= 2) || checkpoint_step || done == total) {
+        run.file.flush();
+        if (!run.options.quiet)
+          std::fprintf(stderr, "%s\n",
+                       fmt::format("stopped at shear step {} (RunOptions::stop_after_checkpoints = {})", done,
+                                   run.options.stop_after_checkpoints)
+                           .c_str());
+        return 0;
+      }
+      continue;
+    }
+    if (checkpoint_step) {
+      checkpoint(run);
+      ++checkpoints;
+      if (run.options.stop_after_checkpoints > 0 && checkpoints == run.options.stop_after_checkpoints) {
+        stopping = true;
+        extra_thermo = extra_samples = 0;
+      }
+    }
+  }
+  const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  if (run.snapshots) {
+    run.snapshots->close();
+    write_xdmf((run.dir / "run.xdmf").string(), "run.h5", static_cast<int>(run.snapshots->snapshots()),
+               run.snapshots->grain_count(), run.snapshots->times());
+  }
+  run.file.flush();
+  // The final state, in the packing format: a later run can continue from it.
+  const fs::path final_path = run.dir / "final.h5";
+  write_prepared_packing(sim, run.density, final_path.string());
+  // The last checkpoint marks the run finished: `tremor run --resume` then does nothing.
+  if (checkpoint_every > 0) write_checkpoint_file(run);
+  if (!run.options.quiet) {
+    const std::int64_t steps = run.done - first;
+    std::string wrote = (run.dir / "run.h5").string();
+    if (first == 0) wrote += ", " + (run.dir / "packing.h5").string();
+    wrote += ", " + final_path.string();
+    if (checkpoint_every > 0) wrote += ", " + checkpoint_path(run.dir).string();
+    std::fprintf(stderr, "%s\n",
+                 fmt::format("done: {} + {} shear steps{}, {} grains, {:.3g} p-steps/s in the shear phase, {} "
+                             "neighbour rebuilds; wrote {}",
+                             preparation_text(run), run.done, first > 0 ? fmt::format(" (resumed at {})", first) : "",
+                             sim.state().grains.count,
+                             seconds > 0 ? static_cast<double>(steps) * sim.state().grains.count / seconds : 0.0,
+                             last.rebuilds, wrote)
+                     .c_str());
+  }
+  return 0;
+}
+
 }  // namespace
 
 int run_scene(const Config& config, const RunOptions& options) {
@@ -204,10 +389,15 @@ int run_scene(const Config& config, const RunOptions& options) {
   // The packing (prepare.mode = "file") is read before run.h5 is created: a bad one fails fast.
   const bool from_file = config.prepare.mode == PrepareMode::file;
   const PackingData packing = from_file ? read_prepared_packing(config) : PackingData{};
-  Simulation sim = from_file ? restored_simulation(config, packing, options.quiet)
+  Simulation sim = from_file ? restored_simulation(config, packing, "prepare.packing = " + config.prepare.packing,
+                                                   options.quiet)
                              : new_simulation(build_scene(config), config);
+  // A checkpoint of an earlier run in DIR would not fit the new run.h5.
+  for (const fs::path& stale : {checkpoint_path(dir), fs::path(checkpoint_path(dir).string() + ".tmp")}) {
+    fs::remove(stale, ec);
+    if (ec) throw std::runtime_error(fmt::format("cannot remove the old {}: {}", stale.string(), ec.message()));
+  }
   RunFile file((dir / "run.h5").string(), run_file_info(config));
-  const std::int64_t every = config.output.thermo_every;
   Progress progress(config.output.progress_interval, options.quiet, sim.state().grains.count);
 
   std::int64_t prep_steps = 0;
@@ -219,68 +409,107 @@ int run_scene(const Config& config, const RunOptions& options) {
     prep_steps = compress(sim, config, file, progress);
   }
   file.flush();
-  const fs::path packing_path = dir / "packing.h5";
-  write_prepared_packing(sim, from_file ? packing.density : config.grains.density, packing_path.string());
+  const double density = from_file ? packing.density : config.grains.density;
+  write_prepared_packing(sim, density, (dir / "packing.h5").string());
 
   start_shear(sim, config);
   // In-situ layer measurements: layers fixed in the lab frame from the walls at the start.
   const LayerGeometry geometry = layer_geometry(config, sim.walls(), config.derived.amplitude);
-  LayerSampler sampler(geometry);
-  ObservablesWriter& observables = file.create_observables({config.sample.every, geometry});
+  ShearRun run(config, options, dir, sim, file, file.create_observables({config.sample.every, geometry}), geometry);
+  run.density = density;
+  run.preparation_steps = prep_steps;
   // Particle snapshots (output.snapshot_every > 0), from the start of the shear.
-  const std::int64_t snapshot_every = config.output.snapshot_every;
-  std::unique_ptr<ParticleSnapshotWriter> snapshots;
-  if (snapshot_every > 0) {
-    snapshots = std::make_unique<ParticleSnapshotWriter>(file.file_id());
-    append_snapshot(*snapshots, sim, 0);
+  if (config.output.snapshot_every > 0) {
+    run.snapshots = std::make_unique<ParticleSnapshotWriter>(file.file_id());
+    append_snapshot(*run.snapshots, sim, 0);
+    run.snapshot_steps.push_back(0);
   }
-  progress.restart_phase();
-  const std::int64_t total = config.derived.shear_steps;
-  const std::int64_t sample_every = config.sample.every;
-  const std::int64_t never = std::numeric_limits<std::int64_t>::max();
-  std::int64_t done = 0;
-  ThermoRecord last;
-  const auto t0 = Clock::now();
-  while (done < total) {
-    // Advance to the next thermo or sample step (or the end); nothing else runs between.
-    const std::int64_t next = std::min({(done / every + 1) * every, (done / sample_every + 1) * sample_every,
-                                        snapshot_every > 0 ? (done / snapshot_every + 1) * snapshot_every : never, total});
-    sim.advance(next - done);
-    done = next;
-    if (done % sample_every == 0) {
-      const WallState w = sim.walls();
-      const LayerSums sums = sampler.sample(sim.state(), sim.neighbors().contacts());
-      observables.append(sample_record(done, w, derive(sums, geometry, gap_volume(config, w))));
-    }
-    if (snapshots && done % snapshot_every == 0) append_snapshot(*snapshots, sim, done);
-    if (done % every == 0 || done == total) {
-      last = sim.thermo();
-      last.phase = 1;
-      file.append_thermo(last);
-      progress.report("shear", done, total, last, done == total);
-    }
+  progress.restart_phase(0);
+  return shear_loop(run, progress);
+}
+
+int resume_run(const RunOptions& options) {
+  namespace fs = std::filesystem;
+  const fs::path dir(options.out_dir);
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    throw std::runtime_error(fmt::format("--resume {}: no such directory", dir.string()));
+  const fs::path path = checkpoint_path(dir);
+  if (!fs::exists(path, ec))
+    throw std::runtime_error(fmt::format("--resume {}: there is no {} (the run wrote no checkpoint: it stopped "
+                                         "before its first one, or output.checkpoint_every = 0)",
+                                         dir.string(), path.string()));
+  // Everything is checked before run.h5 is touched.
+  const CheckpointData c = read_checkpoint(path.string());
+  Config config;
+  try {
+    config = parse_config(c.config_toml, path.string() + ":/config/toml");
+  } catch (const ConfigError& e) {
+    throw std::runtime_error(fmt::format("checkpoint file '{}': its configuration is not valid: {}", path.string(),
+                                         e.what()));
   }
-  const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-  if (snapshots) {
-    snapshots->close();
-    write_xdmf((dir / "run.xdmf").string(), "run.h5", static_cast<int>(snapshots->snapshots()),
-               snapshots->grain_count(), snapshots->times());
+  if (config.derived.shear_steps != c.shear_steps_total)
+    throw std::runtime_error(fmt::format("checkpoint file '{}': its configuration resolves to {} shear steps, the "
+                                         "checkpoint recorded {} (written by Tremor {}, this is {})",
+                                         path.string(), config.derived.shear_steps, c.shear_steps_total,
+                                         c.tremor_version, version_string));
+  if (c.shear_steps_done >= c.shear_steps_total) {
+    if (!options.quiet)
+      std::fprintf(stderr, "%s\n",
+                   fmt::format("tremor: the run in {} has already finished ({} of {} shear steps); nothing to do",
+                               dir.string(), c.shear_steps_done, c.shear_steps_total)
+                       .c_str());
+    return 0;
   }
-  file.flush();
-  // The final state, in the packing format: a later run can continue from it.
-  const fs::path final_path = dir / "final.h5";
-  write_prepared_packing(sim, from_file ? packing.density : config.grains.density, final_path.string());
-  if (!options.quiet) {
+  const int threads = ExecSpace().concurrency();
+  if (!options.quiet && (c.backend != backend_name() || c.threads != threads))
     std::fprintf(stderr, "%s\n",
-                 fmt::format("done: {} + {} shear steps, {} grains, {:.3g} p-steps/s in the shear phase, {} "
-                             "neighbour rebuilds; wrote {}, {} and {}",
-                             from_file ? "packing " + config.prepare.packing : fmt::format("{} preparation", prep_steps),
-                             done, sim.state().grains.count,
-                             seconds > 0 ? static_cast<double>(done) * sim.state().grains.count / seconds : 0.0,
-                             last.rebuilds, (dir / "run.h5").string(), packing_path.string(), final_path.string())
+                 fmt::format("tremor: warning: the run was checkpointed on {} with {} threads and resumes on {} with "
+                             "{}: its results will not be bit-identical to an uninterrupted run",
+                             c.backend, c.threads, backend_name(), threads)
                      .c_str());
+  if (config.output.snapshot_every > 0 && c.snapshots == 0)
+    throw std::runtime_error(fmt::format("checkpoint file '{}': output.snapshot_every = {} but no snapshots were "
+                                         "recorded",
+                                         path.string(), config.output.snapshot_every));
+  Simulation sim = restored_simulation(config, c.packing, fmt::format("checkpoint file '{}'", path.string()),
+                                       options.quiet);
+
+  LayerGeometry geometry;
+  geometry.z0 = c.geometry.z0;
+  geometry.h = c.geometry.h;
+  geometry.k_min = c.geometry.k_min;
+  geometry.layers = c.geometry.layers;
+  geometry.area = c.geometry.area;
+  // run.h5 back to the rows it had at the checkpoint.
+  const fs::path run_path = dir / "run.h5";
+  RunFile file(run_path.string(), RunFileResume{c.thermo_rows, c.config_toml});
+  ShearRun run(config, options, dir, sim, file,
+               file.resume_observables({config.sample.every, geometry}, c.observable_samples), geometry);
+  run.density = c.packing.density;
+  run.preparation_steps = c.preparation_steps;
+  run.step_offset = c.simulation_step;  // the restored simulation starts at step 0
+  run.rebuild_offset = c.neighbor_rebuilds - sim.neighbors().rebuilds();
+  run.done = c.shear_steps_done;
+  if (config.output.snapshot_every > 0) {
+    run.snapshots = std::make_unique<ParticleSnapshotWriter>(file.file_id(), c.snapshots, sim.state().grains.count);
+    const std::vector<double>& times = run.snapshots->times();
+    const bool same = times.size() == c.snapshot_times.size() &&
+                      std::memcmp(times.data(), c.snapshot_times.data(), times.size() * sizeof(double)) == 0;
+    if (!same)
+      throw std::runtime_error(fmt::format("run file '{}': the snapshot times differ from those of {} (the file "
+                                           "belongs to another run)",
+                                           run_path.string(), path.string()));
+    run.snapshot_steps = c.snapshot_steps;
   }
-  return 0;
+  Progress progress(config.output.progress_interval, options.quiet, sim.state().grains.count);
+  if (!options.quiet)
+    std::fprintf(stderr, "%s\n",
+                 fmt::format("tremor: resuming {} at shear step {} of {} (strain {:.4g})", dir.string(), run.done,
+                             c.shear_steps_total, sim.walls().strain)
+                     .c_str());
+  progress.restart_phase(run.done);
+  return shear_loop(run, progress);
 }
 
 }  // namespace tremor

@@ -1,6 +1,7 @@
 #pragma once
 // Run phases of `tremor run`: build the scene, prepare (compress under p with drag),
 // shear and vibrate, write thermo to DIR/run.h5 and print progress.
+#include <cstdint>
 #include <string>
 
 #include "src/config/config.hpp"
@@ -8,12 +9,26 @@
 namespace tremor {
 
 struct RunOptions {
-  std::string out_dir = "out";   // --out DIR
+  std::string out_dir = "out";   // --out DIR (--resume DIR)
   bool quiet = false;            // no progress lines
+  // Tests only: after this many checkpoints (0 = never) the run appends two more thermo rows
+  // and two more samples (stopping earlier at the next checkpoint step or the end), flushes
+  // run.h5 and returns 0 as if it had been killed there: no final.h5, no run.xdmf, no
+  // further checkpoint. `resume_run` then has rows to drop.
+  std::int64_t stop_after_checkpoints = 0;
 };
 
 // Runs the scene; returns the process exit status (0 on success). Throws ConfigError or
-// std::runtime_error with a message for the user.
+// std::runtime_error with a message for the user. Every output.checkpoint_every shear steps,
+// and at the end, it writes DIR/checkpoint.h5 (docs/output.md); it removes an older one first.
 int run_scene(const Config& config, const RunOptions& options);
+
+// `tremor run --resume DIR` (DIR = options.out_dir): continues the run in DIR from
+// DIR/checkpoint.h5 with the configuration stored there. run.h5 loses the rows written after
+// the checkpoint, and the run goes on as the interrupted one would have: on the same backend
+// and thread count its results are bit-identical to a run that was never interrupted. A
+// finished run is left as it is (returns 0). Throws std::runtime_error naming the file for a
+// missing, truncated or damaged checkpoint.h5 or run.h5, or one that does not fit.
+int resume_run(const RunOptions& options);
 
 }  // namespace tremor

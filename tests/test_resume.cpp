@@ -1,0 +1,339 @@
+// Checkpoints and `tremor run --resume`: a run interrupted after a checkpoint (with rows
+// written past it) and then resumed gives the same run.h5 datasets and final.h5, bit for
+// bit, as a run that was never interrupted; no sample is lost or duplicated; a finished run
+// is left alone; truncated checkpoint.h5 and run.h5 files are refused with the file named.
+#include <gtest/gtest.h>
+
+#include <hdf5.h>
+
+#include <chrono>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#include "src/config/config.hpp"
+#include "src/engine/engine.hpp"
+#include "src/io/checkpoint.hpp"
+#include "src/io/packing_file.hpp"
+
+namespace tremor {
+namespace {
+
+namespace fs = std::filesystem;
+
+// The quick scene, smaller, settled less strictly: only the arithmetic matters here.
+const std::vector<std::string> kSmall = {"grains.count=150", "cell.L=5.0", "prepare.ke_tolerance=1e-5",
+                                         "prepare.wall_speed_tolerance=1e-3"};
+constexpr std::int64_t kThermoEvery = 500, kSampleEvery = 300, kSnapshotEvery = 2000, kCheckpointEvery = 1500;
+
+Config load(std::vector<std::string> overrides) {
+  std::vector<std::string> all = kSmall;
+  all.insert(all.end(), overrides.begin(), overrides.end());
+  return load_config(std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml", all);
+}
+
+// A dataset as raw bytes in its native type, with its shape.
+struct RawDataset {
+  std::vector<hsize_t> dims;
+  std::vector<unsigned char> bytes;
+  bool operator==(const RawDataset& o) const { return dims == o.dims && bytes == o.bytes; }
+};
+
+// Every dataset below `group` of the HDF5 file `path`, by full path.
+std::map<std::string, RawDataset> read_group(const std::string& path, const std::string& group) {
+  std::map<std::string, RawDataset> out;
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  EXPECT_GE(file, 0) << path;
+  if (file < 0) return out;
+  struct Visit {
+    hid_t file;
+    std::string group;
+    std::map<std::string, RawDataset>* out;
+  } visit{file, group, &out};
+  // Every link, so that hard-linked datasets (H5MD step and time) appear under each name.
+  auto callback = [](hid_t, const char* name, const H5L_info_t*, void* data) -> herr_t {
+    auto& v = *static_cast<Visit*>(data);
+    const std::string full = v.group + "/" + name;
+    const hid_t ds = H5Oopen(v.file, full.c_str(), H5P_DEFAULT);
+    if (H5Iget_type(ds) != H5I_DATASET) {
+      H5Oclose(ds);
+      return 0;
+    }
+    const hid_t file_type = H5Dget_type(ds);
+    const hid_t type = H5Tget_native_type(file_type, H5T_DIR_ASCEND);
+    const hid_t space = H5Dget_space(ds);
+    RawDataset r;
+    r.dims.resize(static_cast<std::size_t>(H5Sget_simple_extent_ndims(space)));
+    H5Sget_simple_extent_dims(space, r.dims.data(), nullptr);
+    const auto points = static_cast<std::size_t>(H5Sget_simple_extent_npoints(space));
+    r.bytes.resize(points * H5Tget_size(type));
+    if (points > 0 && H5Tget_class(type) != H5T_STRING) H5Dread(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, r.bytes.data());
+    H5Sclose(space);
+    H5Tclose(type);
+    H5Tclose(file_type);
+    H5Oclose(ds);
+    (*v.out)[full] = std::move(r);
+    return 0;
+  };
+  const hid_t g = H5Gopen2(file, group.c_str(), H5P_DEFAULT);
+  EXPECT_GE(g, 0) << group << " in " << path;
+  if (g >= 0) {
+    H5Lvisit(g, H5_INDEX_NAME, H5_ITER_INC, callback, &visit);
+    H5Gclose(g);
+  }
+  H5Fclose(file);
+  return out;
+}
+
+template <class T>
+std::vector<T> as(const RawDataset& r) {
+  std::vector<T> v(r.bytes.size() / sizeof(T));
+  if (!v.empty()) std::memcpy(v.data(), r.bytes.data(), v.size() * sizeof(T));
+  return v;
+}
+
+std::vector<unsigned char> file_bytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+bool same_bits(const void* a, const void* b, std::size_t n) { return std::memcmp(a, b, n) == 0; }
+
+void expect_same_packing(const PackingData& a, const PackingData& b) {
+  ASSERT_EQ(a.grains.size(), b.grains.size());
+  EXPECT_EQ(a.ids, b.ids);
+  for (std::size_t k = 0; k < a.grains.size(); ++k) {
+    const HostGrain &x = a.grains[k], &y = b.grains[k];
+    EXPECT_TRUE(same_bits(x.position, y.position, sizeof x.position)) << "grain " << k << " position";
+    EXPECT_TRUE(same_bits(x.velocity, y.velocity, sizeof x.velocity)) << "grain " << k << " velocity";
+    EXPECT_TRUE(same_bits(x.omega, y.omega, sizeof x.omega)) << "grain " << k << " omega";
+    EXPECT_TRUE(same_bits(&x.radius, &y.radius, sizeof x.radius)) << "grain " << k;
+    EXPECT_TRUE(same_bits(&x.mass, &y.mass, sizeof x.mass)) << "grain " << k;
+    EXPECT_EQ(x.type, y.type);
+    EXPECT_TRUE(same_bits(a.force[k].data(), b.force[k].data(), 3 * sizeof(double))) << "grain " << k << " force";
+    EXPECT_TRUE(same_bits(a.torque[k].data(), b.torque[k].data(), 3 * sizeof(double))) << "grain " << k << " torque";
+  }
+  EXPECT_TRUE(same_bits(&a.walls, &b.walls, sizeof a.walls)) << "walls";
+  ASSERT_EQ(a.contacts.size(), b.contacts.size());
+  for (std::size_t c = 0; c < a.contacts.size(); ++c) {
+    EXPECT_EQ(a.contacts[c].id_a, b.contacts[c].id_a);
+    EXPECT_EQ(a.contacts[c].id_b, b.contacts[c].id_b);
+    EXPECT_TRUE(same_bits(a.contacts[c].shear, b.contacts[c].shear, sizeof a.contacts[c].shear)) << "contact " << c;
+  }
+}
+
+// The message of the std::runtime_error that `f` throws, or "" (with a failure).
+template <class F>
+std::string error_of(F f) {
+  try {
+    f();
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "no std::runtime_error";
+  return {};
+}
+
+class Resume : public ::testing::Test {
+ protected:
+  // Once for the suite: a packing (compression of the small scene), run A to the end, and
+  // run C stopped after its first checkpoint, a template that tests copy.
+  static void SetUpTestSuite() {
+    const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
+    root_ = new fs::path(fs::temp_directory_path() /
+                         ("tremor_test_resume_" + std::to_string(::getpid()) + "_" + std::to_string(stamp)));
+    fs::create_directories(*root_);
+    RunOptions prep;
+    prep.out_dir = (*root_ / "prep").string();
+    prep.quiet = true;
+    ASSERT_EQ(run_scene(load({"time.steps=1", "output.checkpoint_every=0"}), prep), 0);
+    config_ = new Config(load({"prepare.mode=\"file\"", "prepare.packing=\"" + (*root_ / "prep/packing.h5").string() + "\"",
+                               "time.strain=0.05", "output.thermo_every=" + std::to_string(kThermoEvery),
+                               "sample.every=" + std::to_string(kSampleEvery),
+                               "output.snapshot_every=" + std::to_string(kSnapshotEvery),
+                               "output.checkpoint_every=" + std::to_string(kCheckpointEvery)}));
+    ASSERT_EQ(run_scene(*config_, options(dir_a())), 0);
+    RunOptions c = options(dir_c());
+    c.stop_after_checkpoints = 1;
+    ASSERT_EQ(run_scene(*config_, c), 0);
+  }
+  static void TearDownTestSuite() {
+    std::error_code ec;
+    if (root_ != nullptr) fs::remove_all(*root_, ec);
+    delete root_;
+    delete config_;
+    root_ = nullptr;
+    config_ = nullptr;
+  }
+
+  static RunOptions options(const fs::path& dir) {
+    RunOptions o;
+    o.out_dir = dir.string();
+    o.quiet = true;
+    return o;
+  }
+  static fs::path dir_a() { return *root_ / "a"; }
+  static fs::path dir_c() { return *root_ / "c"; }
+  // A fresh copy of run C's directory.
+  static fs::path copy_of_c(const std::string& name) {
+    const fs::path to = *root_ / name;
+    fs::copy(dir_c(), to, fs::copy_options::recursive);
+    return to;
+  }
+
+  // run.h5 and final.h5 of `dir` against those of run A, bit for bit.
+  static void expect_same_as_a(const fs::path& dir) {
+    for (const char* group : {"/thermo", "/observables", "/particles"}) {
+      const auto a = read_group((dir_a() / "run.h5").string(), group);
+      const auto b = read_group((dir / "run.h5").string(), group);
+      ASSERT_FALSE(a.empty()) << group;
+      ASSERT_EQ(a.size(), b.size()) << group;
+      for (const auto& [name, data] : a) {
+        const auto it = b.find(name);
+        ASSERT_NE(it, b.end()) << name;
+        EXPECT_EQ(it->second.dims, data.dims) << name;
+        EXPECT_TRUE(it->second == data) << name << " differs";
+      }
+    }
+    expect_same_packing(read_packing((dir_a() / "final.h5").string()), read_packing((dir / "final.h5").string()));
+    EXPECT_EQ(file_bytes(dir_a() / "run.xdmf"), file_bytes(dir / "run.xdmf"));
+  }
+
+  static fs::path* root_;
+  static Config* config_;
+};
+fs::path* Resume::root_ = nullptr;
+Config* Resume::config_ = nullptr;
+
+TEST_F(Resume, UninterruptedRunHasEverySampleOnce) {
+  const std::int64_t total = config_->derived.shear_steps;
+  ASSERT_GT(total, 4 * kCheckpointEvery);
+  const auto thermo = read_group((dir_a() / "run.h5").string(), "/thermo");
+  const auto step = as<std::int64_t>(thermo.at("/thermo/step"));
+  const auto phase = as<std::int32_t>(thermo.at("/thermo/phase"));
+  std::vector<std::int64_t> expected{0};  // the packing as read
+  for (std::int64_t s = kThermoEvery; s < total; s += kThermoEvery) expected.push_back(s);
+  expected.push_back(total);
+  EXPECT_EQ(step, expected);
+  EXPECT_EQ(phase.front(), 0);
+  const auto observables = read_group((dir_a() / "run.h5").string(), "/observables");
+  std::vector<std::int64_t> samples;
+  for (std::int64_t s = kSampleEvery; s <= total; s += kSampleEvery) samples.push_back(s);
+  EXPECT_EQ(as<std::int64_t>(observables.at("/observables/step")), samples);
+  const auto particles = read_group((dir_a() / "run.h5").string(), "/particles");
+  std::vector<std::int64_t> snapshots;
+  for (std::int64_t s = 0; s <= total; s += kSnapshotEvery) snapshots.push_back(s);
+  EXPECT_EQ(as<std::int64_t>(particles.at("/particles/all/position/step")), snapshots);
+  // The last checkpoint marks the run finished.
+  const CheckpointData c = read_checkpoint((dir_a() / "checkpoint.h5").string());
+  EXPECT_EQ(c.shear_steps_done, total);
+  EXPECT_EQ(c.shear_steps_total, total);
+  EXPECT_EQ(c.thermo_rows, static_cast<std::int64_t>(step.size()));
+  EXPECT_EQ(c.observable_samples, static_cast<std::int64_t>(samples.size()));
+  EXPECT_EQ(c.snapshot_steps, snapshots);
+  EXPECT_FALSE(fs::exists(dir_a() / "checkpoint.h5.tmp"));
+}
+
+TEST_F(Resume, InterruptedAfterTheSecondCheckpointAndResumedIsBitIdentical) {
+  const fs::path dir = *root_ / "b";
+  RunOptions b = options(dir);
+  b.stop_after_checkpoints = 2;
+  ASSERT_EQ(run_scene(*config_, b), 0);
+  EXPECT_FALSE(fs::exists(dir / "final.h5"));
+  EXPECT_FALSE(fs::exists(dir / "run.xdmf"));
+  const CheckpointData c = read_checkpoint((dir / "checkpoint.h5").string());
+  EXPECT_EQ(c.shear_steps_done, 2 * kCheckpointEvery);
+  // run.h5 holds rows past the checkpoint, which the resume must drop.
+  const auto thermo = read_group((dir / "run.h5").string(), "/thermo");
+  const auto observables = read_group((dir / "run.h5").string(), "/observables");
+  const auto particles = read_group((dir / "run.h5").string(), "/particles");
+  EXPECT_EQ(static_cast<std::int64_t>(as<std::int64_t>(thermo.at("/thermo/step")).size()), c.thermo_rows + 2);
+  EXPECT_EQ(static_cast<std::int64_t>(as<std::int64_t>(observables.at("/observables/step")).size()),
+            c.observable_samples + 3);
+  EXPECT_EQ(static_cast<std::int64_t>(as<std::int64_t>(particles.at("/particles/all/position/step")).size()),
+            c.snapshots + 1);
+
+  ASSERT_EQ(resume_run(options(dir)), 0);
+  expect_same_as_a(dir);
+  const CheckpointData end = read_checkpoint((dir / "checkpoint.h5").string());
+  const CheckpointData end_a = read_checkpoint((dir_a() / "checkpoint.h5").string());
+  EXPECT_EQ(end.shear_steps_done, end_a.shear_steps_done);
+  EXPECT_EQ(end.simulation_step, end_a.simulation_step);
+  EXPECT_EQ(end.neighbor_rebuilds, end_a.neighbor_rebuilds);
+  expect_same_packing(end.packing, end_a.packing);
+}
+
+TEST_F(Resume, ResumedFromTheFirstCheckpointIsBitIdentical) {
+  const fs::path dir = copy_of_c("c1");
+  EXPECT_EQ(read_checkpoint((dir / "checkpoint.h5").string()).shear_steps_done, kCheckpointEvery);
+  ASSERT_EQ(resume_run(options(dir)), 0);
+  expect_same_as_a(dir);
+}
+
+TEST_F(Resume, FinishedRunIsLeftAsItIs) {
+  const std::vector<std::string> names = {"run.h5", "final.h5", "checkpoint.h5", "run.xdmf", "packing.h5"};
+  std::vector<std::vector<unsigned char>> before;
+  for (const std::string& n : names) before.push_back(file_bytes(dir_a() / n));
+  ASSERT_EQ(resume_run(options(dir_a())), 0);
+  for (std::size_t k = 0; k < names.size(); ++k) EXPECT_EQ(file_bytes(dir_a() / names[k]), before[k]) << names[k];
+}
+
+TEST_F(Resume, TruncatedCheckpointIsRefused) {
+  const fs::path dir = copy_of_c("truncated_checkpoint");
+  const fs::path path = dir / "checkpoint.h5";
+  fs::resize_file(path, fs::file_size(path) / 2);
+  const auto run_before = file_bytes(dir / "run.h5");
+  const std::string message = error_of([&] { resume_run(options(dir)); });
+  EXPECT_NE(message.find(path.string()), std::string::npos) << message;
+  EXPECT_NE(message.find("truncated"), std::string::npos) << message;
+  EXPECT_EQ(file_bytes(dir / "run.h5"), run_before) << "run.h5 was changed";
+}
+
+TEST_F(Resume, TruncatedRunFileIsRefused) {
+  const fs::path dir = copy_of_c("truncated_run");
+  const fs::path path = dir / "run.h5";
+  fs::resize_file(path, fs::file_size(path) / 2);
+  const std::string message = error_of([&] { resume_run(options(dir)); });
+  EXPECT_NE(message.find(path.string()), std::string::npos) << message;
+  EXPECT_NE(message.find("truncated"), std::string::npos) << message;
+  EXPECT_FALSE(fs::exists(dir / "final.h5"));
+}
+
+TEST_F(Resume, DamagedCheckpointIsRefused) {
+  const fs::path dir = copy_of_c("damaged_checkpoint");
+  const fs::path path = dir / "checkpoint.h5";
+  {
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    out << "not a checkpoint\n";
+  }
+  const std::string message = error_of([&] { resume_run(options(dir)); });
+  EXPECT_NE(message.find(path.string()), std::string::npos) << message;
+  EXPECT_NE(message.find("not an HDF5 file"), std::string::npos) << message;
+}
+
+TEST_F(Resume, RunFileOfAnotherRunIsRefused) {
+  // The run.h5 of the compression run: another configuration.
+  const fs::path dir = copy_of_c("other_run");
+  fs::copy_file(*root_ / "prep/run.h5", dir / "run.h5", fs::copy_options::overwrite_existing);
+  const std::string message = error_of([&] { resume_run(options(dir)); });
+  EXPECT_NE(message.find((dir / "run.h5").string()), std::string::npos) << message;
+  EXPECT_NE(message.find("another run"), std::string::npos) << message;
+}
+
+TEST_F(Resume, NoCheckpointIsRefused) {
+  const fs::path dir = *root_ / "prep";  // written with output.checkpoint_every = 0
+  EXPECT_FALSE(fs::exists(dir / "checkpoint.h5"));
+  const std::string message = error_of([&] { resume_run(options(dir)); });
+  EXPECT_NE(message.find("checkpoint.h5"), std::string::npos) << message;
+}
+
+}  // namespace
+}  // namespace tremor
