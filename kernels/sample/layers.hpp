@@ -71,7 +71,8 @@ struct ArrayReduce {
   }
 #if KOKKOS_VERSION < 40000
   KOKKOS_INLINE_FUNCTION void join(volatile double* dst, const volatile double* src) const {
-    for (unsigned k = 0; k < value_count; ++k) dst[k] += src[k];
+    // not `+=`: compound assignment to volatile is deprecated in C++20
+    for (unsigned k = 0; k < value_count; ++k) dst[k] = dst[k] + src[k];
   }
 #endif
 };
