@@ -1,3 +1,7 @@
+# Google Benchmark programs (Debian's libbenchmark-dev 1.7.1). Each has its own main()
+# that initialises Kokkos; threads from OMP_NUM_THREADS or --kokkos-threads.
+# How to run them and the numbers measured: docs/performance.md.
 find_package(benchmark REQUIRED)
 add_executable(bench_throughput bench_throughput.cpp)
 target_link_libraries(bench_throughput PRIVATE tremor_core tremor_warnings benchmark::benchmark)
+target_compile_definitions(bench_throughput PRIVATE TREMOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

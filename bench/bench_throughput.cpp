@@ -1,2 +1,615 @@
-// Placeholder replaced below.
-int main() { return 0; }
+// Throughput of the shear phase in particle-steps per second (grains, wall grains included,
+// times steps, over wall-clock seconds), and a per-stage time split like LAMMPS's timing table.
+// How to run it and the measured numbers: docs/performance.md.
+//
+// Cases (all from one preparation of the scene file, done before any benchmark runs):
+//   paper_novib    the scene file as given (inputs/paper_novib.toml: 1100 free grains, L = 10)
+//   paper_gamma10  the same packing sheared with vibration, drive.gamma = 10, amplitude = 0.1
+//   tiled_10x10    the prepared packing tiled 10 x 10 in x and y (L = 100, ~1.3e5 grains)
+//   tiled_10x10_sorted  the same, grains re-ordered by cell once (Simulation::reorder) before
+//                  timing: shows what spatial ordering is worth at this size
+// The preparation copies the loop of src/engine/engine.cpp (compress under p with a viscous
+// drag until KE and the top-wall speed have decayed). The shear then starts as there:
+// shear_params(config), drive clock and strain zeroed, top-wall speed v.
+//
+// Options (besides Google Benchmark's --benchmark_* and Kokkos' --kokkos-*):
+//   --scene=PATH        scene file (default: inputs/paper_novib.toml of the source tree)
+//   --set=KEY=VALUE     scene override, as `tremor run --set` (repeatable), e.g. --set=drive.pressure=1e-3
+//   --tiles=N           tiles per direction of the large cell (default 10)
+//   --packing-cache=FILE  reuse the prepared packing from FILE if it was made from the same
+//                       resolved scene by this build, else prepare and write it there
+#include <benchmark/benchmark.h>
+#include <unistd.h>
+
+#include <Kokkos_Core.hpp>
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include "kernels/step.hpp"
+#include "src/config/config.hpp"
+#include "src/engine/simulation.hpp"
+#include "src/io/run_file.hpp"
+#include "src/scene/scene.hpp"
+#include "tremor/version.hpp"
+
+#ifndef TREMOR_SOURCE_DIR
+#define TREMOR_SOURCE_DIR "."
+#endif
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using tremor::Config;
+using tremor::HostGrain;
+using tremor::HostScene;
+using tremor::Simulation;
+using tremor::SystemParams;
+using tremor::Vec3;
+using tremor::WallState;
+
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+tremor::Damping damping_of(const Config& c) {
+  return c.contact.damping == tremor::DampingMode::restitution ? tremor::Damping::restitution : tremor::Damping::lammps;
+}
+bool friction_of(const Config& c) { return c.contact.friction > 0; }
+
+// ---------------------------------------------------------------------------------------
+// Preparation (a copy of the loop in src/engine/engine.cpp) and the prepared packing.
+
+// Tangential history by pair of grain ids (first id < second id), as ContactList stores it.
+using HistoryMap = std::unordered_map<std::uint64_t, Vec3>;
+std::uint64_t pair_key(int i, int j) {
+  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(i)) << 32) | static_cast<std::uint32_t>(j);
+}
+
+struct Packing {
+  std::vector<HostGrain> grains;   // bottom wall, top wall, free; index == id
+  WallState walls;                 // at the end of the preparation
+  HistoryMap history;              // non-zero tangential histories
+  int bottom = 0, top = 0, free = 0;
+  std::int64_t steps = 0, rebuilds = 0;
+  double seconds = 0, ke_ratio = 0;
+};
+
+Packing prepare(const Config& config) {
+  const tremor::DerivedConfig& d = config.derived;
+  if (config.prepare.mode == tremor::PrepareMode::file)
+    throw std::runtime_error("bench: prepare.mode = \"file\" is not supported; use \"compress\"");
+  const auto t0 = Clock::now();
+  Simulation sim(tremor::to_state(tremor::build_scene(config)), damping_of(config), friction_of(config),
+                 config.neighbor.skin);
+  SystemParams prep = tremor::shear_params(config);
+  prep.wall_speed = 0;
+  prep.amplitude = 0;
+  prep.omega_vib = 0;
+  prep.drag = config.prepare.drag > 0 ? config.prepare.drag : 0.1 / d.inertial_time;
+  sim.set_params(prep);
+  sim.initialize();
+  const int n_free = sim.free_grains();
+  const std::int64_t every = config.output.thermo_every;
+  const double ke_scale = std::max(n_free, 1) * d.pressure;  // N p d^3
+  Packing out;
+  for (;;) {
+    sim.advance(every);
+    out.steps += every;
+    const tremor::ThermoRecord r = sim.thermo();
+    out.ke_ratio = r.ke_translational / ke_scale;
+    const bool settled = out.ke_ratio < config.prepare.ke_tolerance &&
+                         std::fabs(sim.walls().vz_top) * d.inertial_time < config.prepare.wall_speed_tolerance;
+    if (settled) break;
+    if (out.steps >= config.prepare.max_steps)
+      throw std::runtime_error("bench: preparation did not settle within prepare.max_steps");
+  }
+  out.seconds = seconds_since(t0);
+  out.rebuilds = sim.neighbors().rebuilds();
+  out.grains = tremor::download_grains(sim.state());
+  out.walls = sim.walls();
+  const SystemParams p = sim.params();
+  out.bottom = p.bottom_end - p.bottom_begin;
+  out.top = p.top_end - p.top_begin;
+  out.free = p.free_end - p.free_begin;
+  // Ids equal indices here (to_state numbers grains by index and nothing re-ordered them).
+  const tremor::ContactList& list = sim.neighbors().contacts();
+  auto first = Kokkos::create_mirror_view_and_copy(tremor::HostSpace(), list.first);
+  auto second = Kokkos::create_mirror_view_and_copy(tremor::HostSpace(), list.second);
+  auto shear = Kokkos::create_mirror_view_and_copy(tremor::HostSpace(), list.shear);
+  for (int q = 0; q < list.pairs; ++q) {
+    const Vec3 h{shear(q, 0), shear(q, 1), shear(q, 2)};
+    if (tremor::norm2(h) > 0) out.history[pair_key(first(q), second(q))] = h;
+  }
+  return out;
+}
+
+// Optional cache of the prepared packing (--packing-cache=FILE): a raw binary dump for this
+// build only, keyed by the resolved scene TOML; a missing or different file is (re)written.
+constexpr char cache_magic[8] = {'T', 'R', 'M', 'P', 'A', 'C', 'K', '1'};
+
+template <class T>
+void put(std::FILE* f, const T& v) {
+  static_assert(std::is_trivially_copyable_v<T>);
+  std::fwrite(&v, sizeof v, 1, f);
+}
+template <class T>
+bool get(std::FILE* f, T& v) {
+  static_assert(std::is_trivially_copyable_v<T>);
+  return std::fread(&v, sizeof v, 1, f) == 1;
+}
+
+void save_packing(const std::string& path, const std::string& key, const Packing& pk) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) throw std::runtime_error("bench: cannot write " + path);
+  std::fwrite(cache_magic, 1, sizeof cache_magic, f);
+  put(f, key.size());
+  std::fwrite(key.data(), 1, key.size(), f);
+  put(f, pk.bottom);
+  put(f, pk.top);
+  put(f, pk.free);
+  put(f, pk.steps);
+  put(f, pk.rebuilds);
+  put(f, pk.seconds);
+  put(f, pk.ke_ratio);
+  put(f, pk.walls);
+  put(f, pk.grains.size());
+  for (const HostGrain& g : pk.grains) put(f, g);
+  put(f, pk.history.size());
+  for (const auto& [k, h] : pk.history) {
+    put(f, k);
+    put(f, h);
+  }
+  if (std::fclose(f) != 0) throw std::runtime_error("bench: cannot write " + path);
+}
+
+bool load_packing(const std::string& path, const std::string& key, Packing& pk) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return false;
+  char magic[sizeof cache_magic];
+  std::size_t n = 0;
+  bool ok = std::fread(magic, 1, sizeof magic, f) == sizeof magic &&
+            std::equal(magic, magic + sizeof magic, cache_magic) && get(f, n) && n == key.size();
+  std::string stored(ok ? n : 0, '\0');
+  ok = ok && std::fread(stored.data(), 1, n, f) == n && stored == key;
+  ok = ok && get(f, pk.bottom) && get(f, pk.top) && get(f, pk.free) && get(f, pk.steps) && get(f, pk.rebuilds) &&
+       get(f, pk.seconds) && get(f, pk.ke_ratio) && get(f, pk.walls) && get(f, n);
+  if (ok) pk.grains.resize(n);
+  for (std::size_t i = 0; ok && i < n; ++i) ok = get(f, pk.grains[i]);
+  ok = ok && get(f, n);
+  for (std::size_t i = 0; ok && i < n; ++i) {
+    std::uint64_t k = 0;
+    Vec3 h;
+    ok = get(f, k) && get(f, h);
+    if (ok) pk.history[k] = h;
+  }
+  std::fclose(f);
+  return ok && static_cast<std::size_t>(pk.bottom + pk.top + pk.free) == pk.grains.size();
+}
+
+// The wall state at the start of the shear phase (as engine.cpp sets it).
+WallState shear_walls(const Packing& pk, const Config& c) {
+  WallState w = pk.walls;
+  w.time = 0;
+  w.strain = 0;
+  w.vx_top = c.derived.wall_speed;
+  w.z_bottom_mean = w.z_bottom;
+  return w;
+}
+
+// The packing tiled tiles x tiles in x and y, in the block order to_state requires (all
+// bottom-wall grains, all top-wall grains, all free grains; tile-major within a block).
+// small_of[i]: the packing index that grain i copies.
+HostScene tiled_scene(const Packing& pk, const Config& c, int tiles, std::vector<int>& small_of) {
+  const double L = c.cell.L;
+  HostScene s;
+  s.density = c.grains.density;
+  s.params = tremor::shear_params(c);
+  s.params.L = tiles * L;
+  s.walls = shear_walls(pk, c);
+  const int blocks[4] = {0, pk.bottom, pk.bottom + pk.top, pk.bottom + pk.top + pk.free};
+  small_of.clear();
+  double top_mass = 0;
+  for (int b = 0; b < 3; ++b)
+    for (int ty = 0; ty < tiles; ++ty)
+      for (int tx = 0; tx < tiles; ++tx)
+        for (int k = blocks[b]; k < blocks[b + 1]; ++k) {
+          HostGrain g = pk.grains[static_cast<std::size_t>(k)];
+          const int shift[2] = {tx, ty};
+          for (int a = 0; a < 2; ++a) {
+            double x = g.position[a] - L * std::floor(g.position[a] / L);
+            if (x >= L) x -= L;
+            g.position[a] = x + shift[a] * L;
+          }
+          if (g.type == tremor::top_wall_grain) top_mass += g.mass;
+          s.grains.push_back(g);
+          small_of.push_back(k);
+        }
+  // M_top: the sum of its grain masses (walls.top_mass = 0), else the given mass per tile.
+  if (tiles > 1) s.params.top_mass = c.walls.top_mass > 0 ? s.params.top_mass * tiles * tiles : top_mass;
+  return s;
+}
+
+// Copies the packing's tangential history onto the pairs of a fresh list (a tiled pair
+// (I, J) is the packing's pair (small_of[I], small_of[J]); the history is odd under i <-> j).
+// Returns the number of pairs that got a history.
+std::size_t restore_history(Simulation& sim, const HistoryMap& history, const std::vector<int>& small_of) {
+  tremor::ContactList& list = sim.neighbors().contacts();
+  auto first = Kokkos::create_mirror_view_and_copy(tremor::HostSpace(), list.first);
+  auto second = Kokkos::create_mirror_view_and_copy(tremor::HostSpace(), list.second);
+  auto shear = Kokkos::create_mirror_view_and_copy(tremor::HostSpace(), list.shear);
+  std::size_t found = 0;
+  for (int q = 0; q < list.pairs; ++q) {
+    int i = small_of[static_cast<std::size_t>(first(q))], j = small_of[static_cast<std::size_t>(second(q))];
+    double sign = 1;
+    if (i > j) {
+      std::swap(i, j);
+      sign = -1;
+    }
+    const auto it = history.find(pair_key(i, j));
+    const Vec3 h = it == history.end() ? Vec3{} : it->second * sign;
+    if (it != history.end()) ++found;
+    shear(q, 0) = h.x;
+    shear(q, 1) = h.y;
+    shear(q, 2) = h.z;
+  }
+  Kokkos::deep_copy(list.shear, shear);
+  return found;
+}
+
+// Host permutation that orders each type block by cell (cell side ~1.5 d; x-y columns in
+// y-then-x order, z innermost: the slab is thin, so a column's grains and the neighbouring
+// columns stay close in memory), keeping the blocks in place, as Simulation::reorder requires.
+std::vector<int> cell_order(const Simulation& sim) {
+  const std::vector<HostGrain> g = tremor::download_grains(sim.state());
+  const SystemParams p = sim.params();
+  const double L = p.L, h = 1.5;
+  const int nxy = std::max(1, static_cast<int>(L / h));
+  double zmin = 1e300, zmax = -1e300;
+  for (const HostGrain& q : g) {
+    zmin = std::min(zmin, q.position[2]);
+    zmax = std::max(zmax, q.position[2]);
+  }
+  const long nz = static_cast<long>(std::floor((zmax - zmin) / h)) + 1;
+  auto cell = [&](double x) {
+    const double w = x - L * std::floor(x / L);
+    return static_cast<long>(std::clamp(static_cast<int>(std::floor(w / (L / nxy))), 0, nxy - 1));
+  };
+  auto key = [&](const HostGrain& q) {
+    const long iz = std::min(nz - 1, static_cast<long>(std::floor((q.position[2] - zmin) / h)));
+    return (cell(q.position[1]) * nxy + cell(q.position[0])) * nz + iz;
+  };
+  std::vector<long> keys(g.size());
+  for (std::size_t i = 0; i < g.size(); ++i) keys[i] = key(g[i]);
+  std::vector<int> order(g.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+  const std::pair<int, int> blocks[3] = {
+      {p.bottom_begin, p.bottom_end}, {p.top_begin, p.top_end}, {p.free_begin, p.free_end}};
+  for (const auto& [b, e] : blocks)
+    std::stable_sort(order.begin() + b, order.begin() + e, [&](int a, int c) {
+      return keys[static_cast<std::size_t>(a)] < keys[static_cast<std::size_t>(c)];
+    });
+  return order;
+}
+
+// ---------------------------------------------------------------------------------------
+// Cases and their simulations.
+
+struct Case {
+  std::string name;
+  const Config* config = nullptr;
+  int tiles = 1;
+  bool sort = false;
+  std::int64_t warmup = 0;           // shear steps before timing
+  std::int64_t steps_per_iter = 0;   // steps per benchmark iteration
+  int iterations = 1;
+  std::int64_t split_steps = 0;      // steps of the instrumented loop (0: none)
+};
+
+struct Context {
+  Config novib, vib;
+  Packing packing;
+  int tiles = 10;
+  std::string tmp_dir = "/tmp";
+};
+Context* g_ctx = nullptr;
+
+std::unique_ptr<Simulation> make_sim(const Case& c) {
+  const Config& cfg = *c.config;
+  std::vector<int> small_of;
+  const HostScene scene = tiled_scene(g_ctx->packing, cfg, c.tiles, small_of);
+  auto sim = std::make_unique<Simulation>(tremor::to_state(scene), damping_of(cfg), friction_of(cfg),
+                                          cfg.neighbor.skin);
+  sim->initialize();
+  const std::size_t found = restore_history(*sim, g_ctx->packing.history, small_of);
+  sim->initialize();  // forces again, now with the history (the rebuild carries it over)
+  const std::size_t expected = g_ctx->packing.history.size() * static_cast<std::size_t>(c.tiles * c.tiles);
+  if (found != expected)
+    std::fprintf(stderr, "bench: %s: restored the tangential history of %zu pairs, expected %zu\n", c.name.c_str(),
+                 found, expected);
+  if (c.sort) sim->reorder(cell_order(*sim));
+  return sim;
+}
+
+void set_common_counters(benchmark::State& st, const Simulation& sim) {
+  const SystemParams p = sim.params();
+  const int n = sim.state().grains.count;
+  st.counters["N"] = n;
+  st.counters["N_free"] = p.free_end - p.free_begin;
+  st.counters["N_wall"] = (p.bottom_end - p.bottom_begin) + (p.top_end - p.top_begin);
+  st.counters["threads"] = tremor::ExecSpace().concurrency();
+  st.counters["dt"] = p.dt;
+  st.SetLabel(tremor::ExecSpace::name());
+}
+
+// Pair-list size and touching pairs after the run; flags a broken state.
+void finish(benchmark::State& st, Simulation& sim) {
+  const tremor::ThermoRecord r = sim.thermo();
+  st.counters["pairs"] = sim.neighbors().contacts().pairs;
+  st.counters["contacts"] = static_cast<double>(r.contacts);
+  if (!(std::isfinite(r.ke_translational) && std::isfinite(r.z_top) && r.max_overlap < 0.2))
+    st.SkipWithError("state not finite or overlaps above 20% after the run");
+}
+
+void bm_shear(benchmark::State& st, const Case& c) {
+  auto sim = make_sim(c);
+  sim->advance(c.warmup);
+  Kokkos::fence();
+  const std::int64_t r0 = sim->neighbors().rebuilds();
+  std::int64_t steps = 0;
+  const auto t0 = Clock::now();
+  for (auto _ : st) {
+    sim->advance(c.steps_per_iter);
+    Kokkos::fence();
+    steps += c.steps_per_iter;
+  }
+  const double wall = seconds_since(t0);
+  const std::int64_t rebuilds = sim->neighbors().rebuilds() - r0;
+  const double psteps = static_cast<double>(sim->state().grains.count) * static_cast<double>(steps);
+  set_common_counters(st, *sim);
+  st.counters["p_steps/s"] = benchmark::Counter(psteps, benchmark::Counter::kIsRate);
+  st.counters["steps"] = static_cast<double>(steps);
+  st.counters["rebuilds/1k"] = 1000.0 * static_cast<double>(rebuilds) / static_cast<double>(std::max<std::int64_t>(steps, 1));
+  std::fprintf(stderr, "bench: %s: %lld steps in %.3f s, %.4g p-steps/s (chrono), %lld rebuilds\n", c.name.c_str(),
+               static_cast<long long>(steps), wall, psteps / wall, static_cast<long long>(rebuilds));
+  finish(st, *sim);
+}
+
+// ---------------------------------------------------------------------------------------
+// Instrumented loop: advance<Law>'s stage calls one by one, fenced and timed.
+
+enum Stage { integration, walls, neighbour, pair_forces, gather, output, stages };
+const char* const stage_names[stages] = {"integration", "walls", "neighbour", "forces: pair", "forces: gather",
+                                         "output"};
+
+struct SplitResult {
+  std::string name;
+  int n = 0, n_free = 0, threads = 1;
+  std::string backend;
+  double dt = 0;
+  std::int64_t steps = 0, rebuilds = 0, thermo_rows = 0, thermo_every = 0;
+  int pairs = 0;
+  double total = 0;
+  std::array<double, stages> seconds{};
+};
+std::vector<SplitResult> g_splits;
+
+template <class Law>
+void split_loop(Simulation& sim, std::int64_t steps, std::int64_t thermo_every, tremor::RunFile& file,
+                SplitResult& out) {
+  tremor::State& state = sim.state();
+  tremor::NeighborList& nl = sim.neighbors();
+  const double L = sim.params().L;
+  auto& t = out.seconds;
+  auto timed = [&](Stage s, auto&& f) {
+    const auto t0 = Clock::now();
+    f();
+    Kokkos::fence();
+    t[s] += seconds_since(t0);
+  };
+  const std::int64_t step0 = sim.step();
+  for (std::int64_t s = 1; s <= steps; ++s) {
+    timed(integration, [&] { tremor::integrate_first_half(state); });
+    timed(walls, [&] { tremor::advance_walls_first_half(state); });
+    timed(neighbour, [&] { nl.update(state.grains, L); });
+    timed(pair_forces, [&] { tremor::compute_pair_forces<Law>(state, nl.contacts()); });
+    timed(gather, [&] { tremor::gather_forces(state, nl.contacts()); });
+    timed(walls, [&] { tremor::reduce_wall_forces(state); });
+    timed(integration, [&] { tremor::integrate_second_half(state); });
+    timed(walls, [&] { tremor::advance_walls_second_half(state); });
+    if (s % thermo_every == 0)
+      timed(output, [&] {
+        tremor::ThermoRecord r = sim.thermo();
+        r.step = step0 + s;  // this loop bypasses Simulation::advance and its step counter
+        r.phase = 1;
+        file.append_thermo(r);
+      });
+  }
+  timed(output, [&] { file.flush(); });
+}
+
+void bm_split(benchmark::State& st, const Case& c) {
+  const Config& cfg = *c.config;
+  auto sim = make_sim(c);
+  sim->advance(c.warmup);
+  Kokkos::fence();
+  tremor::RunFileInfo info;
+  info.parameters_toml = tremor::to_toml(cfg);
+  info.tremor_version = tremor::version_string;
+  info.kokkos_version = std::to_string(KOKKOS_VERSION / 10000) + "." + std::to_string((KOKKOS_VERSION / 100) % 100) +
+                        "." + std::to_string(KOKKOS_VERSION % 100);
+  info.backend = tremor::ExecSpace::name();
+  info.threads = tremor::ExecSpace().concurrency();
+  const std::string path = g_ctx->tmp_dir + "/tremor_bench_" + std::to_string(static_cast<long>(getpid())) + "_" +
+                           c.name + ".h5";
+  SplitResult res;
+  res.name = c.name;
+  const SystemParams p = sim->params();
+  res.n = sim->state().grains.count;
+  res.n_free = p.free_end - p.free_begin;
+  res.threads = info.threads;
+  res.backend = info.backend;
+  res.dt = p.dt;
+  res.steps = c.split_steps;
+  // Thermo every output.thermo_every steps, or once at the end of a shorter loop.
+  res.thermo_every = std::min<std::int64_t>(cfg.output.thermo_every, c.split_steps);
+  const std::int64_t r0 = sim->neighbors().rebuilds();
+  {
+    tremor::RunFile file(path, info);
+    for (auto _ : st) {
+      const auto t0 = Clock::now();
+      tremor::with_contact_law(damping_of(cfg), friction_of(cfg), [&](auto tag) {
+        using Law = typename decltype(tag)::type;
+        split_loop<Law>(*sim, c.split_steps, res.thermo_every, file, res);
+      });
+      res.total += seconds_since(t0);
+    }
+    res.thermo_rows = file.thermo_count();
+  }
+  std::error_code ec;
+  std::filesystem::remove(path, ec);
+  res.rebuilds = sim->neighbors().rebuilds() - r0;
+  res.pairs = sim->neighbors().contacts().pairs;
+  set_common_counters(st, *sim);
+  const double psteps = static_cast<double>(res.n) * static_cast<double>(res.steps) * static_cast<double>(st.iterations());
+  st.counters["p_steps/s"] = benchmark::Counter(psteps, benchmark::Counter::kIsRate);
+  st.counters["steps"] = static_cast<double>(res.steps * st.iterations());
+  st.counters["rebuilds/1k"] = 1000.0 * static_cast<double>(res.rebuilds) /
+                               static_cast<double>(std::max<std::int64_t>(res.steps * st.iterations(), 1));
+  const double forces = res.seconds[pair_forces] + res.seconds[gather];
+  st.counters["%integ"] = 100 * res.seconds[integration] / res.total;
+  st.counters["%walls"] = 100 * res.seconds[walls] / res.total;
+  st.counters["%neigh"] = 100 * res.seconds[neighbour] / res.total;
+  st.counters["%forces"] = 100 * forces / res.total;
+  st.counters["%output"] = 100 * res.seconds[output] / res.total;
+  g_splits.push_back(res);
+  finish(st, *sim);  // its thermo is not part of the split
+}
+
+void print_splits() {
+  for (const SplitResult& r : g_splits) {
+    std::printf("\nTime split: %s, N = %d (%d free + %d wall), %d thread(s), %s, dt = %.5g, %lld steps, "
+                "%lld rebuilds, %d pairs in the list, thermo every %lld steps (%lld rows)\n",
+                r.name.c_str(), r.n, r.n_free, r.n - r.n_free, r.threads, r.backend.c_str(), r.dt,
+                static_cast<long long>(r.steps), static_cast<long long>(r.rebuilds), r.pairs,
+                static_cast<long long>(r.thermo_every), static_cast<long long>(r.thermo_rows));
+    std::printf("  %-22s %10s %8s %14s\n", "stage", "seconds", "%", "us/step");
+    double sum = 0;
+    auto row = [&](const char* name, double s) {
+      std::printf("  %-22s %10.4f %8.2f %14.3f\n", name, s, 100 * s / r.total,
+                  1e6 * s / static_cast<double>(std::max<std::int64_t>(r.steps, 1)));
+    };
+    for (int s = 0; s < stages; ++s) {
+      if (s == pair_forces) row("forces (pair + gather)", r.seconds[pair_forces] + r.seconds[gather]);
+      row(s == pair_forces || s == gather ? (std::string("  ") + stage_names[s]).c_str() : stage_names[s],
+          r.seconds[s]);
+      sum += r.seconds[s];
+    }
+    row("other (timers, loop)", r.total - sum);
+    row("total", r.total);
+    std::printf("  %.4g p-steps/s in this instrumented loop (fenced stages, output included)\n",
+                static_cast<double>(r.n) * static_cast<double>(r.steps) / r.total);
+  }
+  std::fflush(stdout);
+}
+
+// Removes "--name=value" options from argv; returns the values.
+std::vector<std::string> take_option(int& argc, char** argv, const std::string& name) {
+  std::vector<std::string> values;
+  const std::string prefix = "--" + name + "=";
+  int out = 1;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a.rfind(prefix, 0) == 0)
+      values.push_back(a.substr(prefix.size()));
+    else
+      argv[out++] = argv[i];
+  }
+  argc = out;
+  argv[argc] = nullptr;
+  return values;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Kokkos::ScopeGuard kokkos(argc, argv);
+  benchmark::Initialize(&argc, argv);
+  const std::vector<std::string> scene_opt = take_option(argc, argv, "scene");
+  const std::vector<std::string> sets = take_option(argc, argv, "set");
+  const std::vector<std::string> tiles_opt = take_option(argc, argv, "tiles");
+  const std::vector<std::string> cache_opt = take_option(argc, argv, "packing-cache");
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
+
+  Context ctx;
+  g_ctx = &ctx;
+  const std::string scene = scene_opt.empty() ? std::string(TREMOR_SOURCE_DIR) + "/inputs/paper_novib.toml"
+                                              : scene_opt.back();
+  try {
+    if (!tiles_opt.empty()) ctx.tiles = std::stoi(tiles_opt.back());
+    ctx.novib = tremor::load_config(scene, sets);
+    std::vector<std::string> vib_sets = sets;
+    vib_sets.emplace_back("drive.gamma=10");
+    vib_sets.emplace_back("drive.amplitude=0.1");
+    ctx.vib = tremor::load_config(scene, vib_sets);
+    const std::string key = tremor::to_toml(ctx.novib);
+    if (!cache_opt.empty() && load_packing(cache_opt.back(), key, ctx.packing)) {
+      std::fprintf(stderr, "bench: packing read from %s\n", cache_opt.back().c_str());
+    } else {
+      std::fprintf(stderr, "bench: preparing %s (%d free grains, L = %g, p~ = %g) on %s with %d thread(s) ...\n",
+                   scene.c_str(), ctx.novib.grains.count, ctx.novib.cell.L, ctx.novib.drive.pressure,
+                   tremor::ExecSpace::name(), tremor::ExecSpace().concurrency());
+      ctx.packing = prepare(ctx.novib);
+      if (!cache_opt.empty()) save_packing(cache_opt.back(), key, ctx.packing);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench: error: %s\n", e.what());
+    return 1;
+  }
+  const Packing& pk = ctx.packing;
+  std::fprintf(stderr,
+               "bench: prepared in %lld steps, %.1f s, %lld rebuilds, KE/(N p d^3) = %.3g, %zu pairs with history; "
+               "dt = %.5g, v = %.4g, shear %s\n",
+               static_cast<long long>(pk.steps), pk.seconds, static_cast<long long>(pk.rebuilds), pk.ke_ratio,
+               pk.history.size(), ctx.novib.derived.dt, ctx.novib.derived.wall_speed,
+               ctx.vib.derived.frequency > 0 ? "with and without vibration" : "");
+  benchmark::AddCustomContext("tremor_backend", tremor::ExecSpace::name());
+  benchmark::AddCustomContext("tremor_threads", std::to_string(tremor::ExecSpace().concurrency()));
+  benchmark::AddCustomContext("tremor_scene", scene);
+  benchmark::AddCustomContext("tremor_prepare_steps", std::to_string(pk.steps));
+  benchmark::AddCustomContext("tremor_prepare_seconds", std::to_string(pk.seconds));
+
+  const std::string tiled = "tiled_" + std::to_string(ctx.tiles) + "x" + std::to_string(ctx.tiles);
+  // name, config, tiles, sort, warm-up, steps per iteration, iterations, instrumented steps
+  const std::vector<Case> cases = {
+      {"paper_novib", &ctx.novib, 1, false, 1000, 2000, 5, 10000},
+      {"paper_gamma10", &ctx.vib, 1, false, 1000, 2000, 5, 10000},
+      {tiled, &ctx.novib, ctx.tiles, false, 50, 200, 2, 500},
+      {tiled + "_sorted", &ctx.novib, ctx.tiles, true, 50, 200, 2, 500},
+  };
+  for (const Case& c : cases)
+    benchmark::RegisterBenchmark(("shear/" + c.name).c_str(), bm_shear, c)
+        ->Iterations(c.iterations)
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime();
+  for (const Case& c : cases)
+    if (c.split_steps > 0)
+      benchmark::RegisterBenchmark(("split/" + c.name).c_str(), bm_split, c)
+          ->Iterations(1)
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime();
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  print_splits();
+  return 0;
+}
