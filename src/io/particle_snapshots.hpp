@@ -1,5 +1,5 @@
 #pragma once
-// Particle snapshots in H5MD 1.1 (https://www.nongnu.org/h5md/) inside an open HDF5 file
+// Particle snapshots in H5MD 1.1 (the H5MD specification) inside an open HDF5 file
 // (usually run.h5), plus an XDMF sidecar that lets ParaView read them. Layout in
 // docs/output.md, "Particle snapshots (H5MD) and the XDMF sidecar":
 //   /h5md                         attribute version = [1, 1]; author, creator groups
