@@ -34,7 +34,7 @@ target_include_directories(tremor_core_serial PUBLIC ${PROJECT_SOURCE_DIR} ${PRO
 target_link_libraries(tremor_core_serial PUBLIC Kokkos::kokkos fmt::fmt
   PRIVATE tremor_warnings tomlplusplus::tomlplusplus hdf5::hdf5 Eigen3::Eigen)
 foreach(_backend default serial)
-  add_executable(backend_trajectory_${_backend} backend_trajectory.cpp)
+  add_executable(backend_trajectory_${_backend} backend_trajectory_fixture.cpp)
   if(_backend STREQUAL "serial")
     target_link_libraries(backend_trajectory_${_backend} PRIVATE tremor_core_serial tremor_warnings)
   else()

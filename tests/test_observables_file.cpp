@@ -7,7 +7,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -25,6 +24,7 @@
 #include "src/io/observables_layout.hpp"
 #include "src/io/run_file.hpp"
 #include "tests/support/packings.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 
@@ -269,24 +269,7 @@ TEST(LayerObservables, GeometryCoversWallContacts) {
 // ---------------------------------------------------------------------------------------
 // /observables in run.h5
 
-class TempDir {
- public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
-    path_ = fs::temp_directory_path() /
-            ("tremor_test_observables_" + std::to_string(stamp) + "_" + std::to_string(counter++));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
-};
+using tremor::testing::TempDir;
 
 RunFileInfo info() {
   RunFileInfo i;
@@ -490,7 +473,7 @@ TEST(ObservablesFile, ThreeRealSamplesReadBack) {
       for (double v : r.profile.values(q)) ASSERT_TRUE(std::isfinite(v)) << obs::quantities[q].name;
   EXPECT_LT(s.records[0].step, s.records[1].step);
 
-  TempDir dir;
+  TempDir dir("tremor_test_observables");
   const std::string path = dir.file("run.h5");
   const ObservablesHeader header{25, s.geo};
   {
@@ -515,7 +498,7 @@ TEST(ObservablesFile, ThreeRealSamplesReadBack) {
 
 TEST(ObservablesFile, FlushOfTheRunFileWritesSamples) {
   const Samples s = real_samples();
-  TempDir dir;
+  TempDir dir("tremor_test_observables");
   const std::string path = dir.file("run.h5");
   const std::string copy = dir.file("copy.h5");
   const ObservablesHeader header{10, s.geo};
@@ -535,7 +518,7 @@ TEST(ObservablesFile, FlushOfTheRunFileWritesSamples) {
 }
 
 TEST(ObservablesFile, ZeroSamples) {
-  TempDir dir;
+  TempDir dir("tremor_test_observables");
   const std::string path = dir.file("run.h5");
   LayerGeometry geo;
   geo.z0 = 0.5;
@@ -553,7 +536,7 @@ TEST(ObservablesFile, ZeroSamples) {
 
 TEST(ObservablesFile, StandaloneWriterOnAnOpenFile) {
   const Samples s = real_samples();
-  TempDir dir;
+  TempDir dir("tremor_test_observables");
   const std::string path = dir.file("plain.h5");
   const ObservablesHeader header{5, s.geo};
   {
@@ -579,10 +562,8 @@ TEST(LayerObservables, StaticPackingCarriesThePressure) {
       "[time]\nstrain = 0\n"
       "[sample]\nlayer_thickness = 1.0\n",
       "static.toml");
-  const auto t0 = std::chrono::steady_clock::now();
   std::int64_t steps = 0;
   Simulation sim = testing::compressed_packing(config, 500, &steps);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const WallState w = sim.walls();
   const LayerGeometry geo = layer_geometry(config, w, 0.0);
   LayerSampler sampler(geo);
@@ -591,8 +572,8 @@ TEST(LayerObservables, StaticPackingCarriesThePressure) {
   const double p = config.derived.pressure;
   const double r_w = 0.5 * config.walls.diameter;
   const std::size_t sk = quantity_index("stress_kinetic"), sc = quantity_index("stress_contact");
-  std::printf("static packing: %d free grains, %lld steps (%.1f s), gap %.3f d, p = %g\n", sim.free_grains(),
-              static_cast<long long>(steps), seconds, w.z_top - w.z_bottom - config.walls.diameter, p);
+  std::printf("static packing: %d free grains, %lld steps, gap %.3f d, p = %g\n", sim.free_grains(),
+              static_cast<long long>(steps), w.z_top - w.z_bottom - config.walls.diameter, p);
   // Layers fully between the wall surfaces, less the first one next to each wall.
   std::vector<int> bulk;
   for (int k = 0; k < geo.layers; ++k)

@@ -6,7 +6,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -26,6 +25,7 @@
 #include "src/io/packing_file.hpp"
 #include "tests/support/contacts.hpp"
 #include "tests/support/small_systems.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace tremor {
 namespace {
@@ -33,26 +33,7 @@ namespace {
 namespace fs = std::filesystem;
 using namespace io::detail;
 
-class TempDir {
- public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
-    path_ = fs::temp_directory_path() /
-            ("tremor_test_packing_file_" + std::to_string(stamp) + "_" + std::to_string(counter++));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
-};
+using tremor::testing::TempDir;
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
@@ -197,7 +178,7 @@ TEST(PackingFile, RoundTripBitForBit) {
   const std::vector<ContactHistoryEntry> history = sim.contact_history();
   ASSERT_GT(nonzero_histories(history), 100);
   const PackingData written = packing_from_state(sim.state(), history, 1.0);
-  TempDir dir;
+  TempDir dir("tremor_test_packing_file");
   const std::string path = dir.file("packing.h5");
   write_packing(path, written);
   EXPECT_FALSE(fs::exists(path + ".tmp"));
@@ -255,7 +236,7 @@ TEST(PackingFile, RestoredSimulationTakesTheSameStepsBitForBit) {
   // As the engine does before writing: the restored simulation builds its list from the
   // saved positions, so the original's list is rebuilt there too (same pairs, same order).
   original.neighbors().build(original.state().grains, kL);
-  TempDir dir;
+  TempDir dir("tremor_test_packing_file");
   const std::string path = dir.file("packing.h5");
   write_packing(path, packing_from_state(original.state(), original.contact_history(), 1.0));
   const PackingData packing = read_packing(path);
@@ -312,7 +293,7 @@ TEST(PackingFile, ReorderedGrainsAreWrittenById) {
     EXPECT_TRUE(
         same3(packing.grains[static_cast<std::size_t>(k)].position, live.grains[static_cast<std::size_t>(k)].position));
   }
-  TempDir dir;
+  TempDir dir("tremor_test_packing_file");
   write_packing(dir.file("p.h5"), packing);
   Simulation restored = restore(read_packing(dir.file("p.h5")), p);
   EXPECT_EQ(history_map(restored.contact_history()), before);
@@ -557,7 +538,7 @@ TEST_F(PackingFileRefusal, FloatIds) {
 }
 
 TEST(PackingFileWrite, RefusesInconsistentDataAndLeavesNoFile) {
-  TempDir dir;
+  TempDir dir("tremor_test_packing_file");
   const std::string path = dir.file("bad.h5");
   PackingData p = small_packing();
   p.grains[2].radius = 0;

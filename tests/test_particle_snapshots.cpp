@@ -10,7 +10,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -28,6 +27,7 @@
 #include "src/io/run_file.hpp"
 #include "src/scene/scene.hpp"
 #include "tremor/version.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace tremor;
@@ -94,26 +94,7 @@ RunFileInfo make_info() {
   return info;
 }
 
-class TempDir {
- public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
-    path_ = fs::temp_directory_path() / ("tremor_test_particle_snapshots_" +
-                                         std::to_string(stamp) + "_" + std::to_string(counter++));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
-};
+using tremor::testing::TempDir;
 
 // ---- reading helpers (plain HDF5 C API; failures throw, which fails the test) ----
 
@@ -427,7 +408,7 @@ void check_h5md(hid_t file, int snapshots) {
 }
 
 TEST(ParticleSnapshots, H5mdLayoutInRunFile) {
-  TempDir dir;
+  TempDir dir("tremor_test_particle_snapshots");
   const std::string path = dir.file("run.h5");
   {
     RunFile run(path, make_info());
@@ -455,7 +436,7 @@ TEST(ParticleSnapshots, H5mdLayoutInRunFile) {
 }
 
 TEST(ParticleSnapshots, NoSnapshotsWritesOnlyMetadata) {
-  TempDir dir;
+  TempDir dir("tremor_test_particle_snapshots");
   const std::string path = dir.file("empty.h5");
   {
     H5File file = create_file(path);
@@ -469,7 +450,7 @@ TEST(ParticleSnapshots, NoSnapshotsWritesOnlyMetadata) {
 }
 
 TEST(ParticleSnapshots, MismatchedGrainCountThrowsAndLeavesFileConsistent) {
-  TempDir dir;
+  TempDir dir("tremor_test_particle_snapshots");
   const std::string path = dir.file("run.h5");
   {
     H5File file = create_file(path);
@@ -498,7 +479,7 @@ TEST(ParticleSnapshots, MismatchedGrainCountThrowsAndLeavesFileConsistent) {
 }
 
 TEST(ParticleSnapshots, InvalidSnapshotsThrow) {
-  TempDir dir;
+  TempDir dir("tremor_test_particle_snapshots");
   H5File file = create_file(dir.file("run.h5"));
   ParticleSnapshotWriter writer(file.get(), "Test Author");
   std::vector<HostGrain> grains;
@@ -526,7 +507,7 @@ TEST(ParticleSnapshots, InvalidSnapshotsThrow) {
 }
 
 TEST(ParticleSnapshots, RefusesFileWithH5mdOrBadIdentifier) {
-  TempDir dir;
+  TempDir dir("tremor_test_particle_snapshots");
   H5File file = create_file(dir.file("run.h5"));
   ParticleSnapshotWriter first(file.get(), "Test Author");
   EXPECT_THROW(ParticleSnapshotWriter(file.get(), "Test Author"), std::runtime_error);
@@ -534,7 +515,7 @@ TEST(ParticleSnapshots, RefusesFileWithH5mdOrBadIdentifier) {
 }
 
 TEST(ParticleSnapshots, DefaultAuthorIsNotEmpty) {
-  TempDir dir;
+  TempDir dir("tremor_test_particle_snapshots");
   const std::string path = dir.file("run.h5");
   {
     H5File file = create_file(path);
@@ -551,7 +532,7 @@ TEST(ParticleSnapshots, DefaultAuthorIsNotEmpty) {
 // After flush(), a byte copy of the file (what another process reads from disk) holds every
 // snapshot so far, while the writer and the file are still open.
 TEST(ParticleSnapshots, FlushMakesSnapshotsVisibleInCopy) {
-  TempDir dir;
+  TempDir dir("tremor_test_particle_snapshots");
   const std::string path = dir.file("run.h5");
   const std::string copy = dir.file("copy.h5");
   H5File file = create_file(path);
@@ -657,7 +638,7 @@ std::string text_after(const std::string& xml, const XmlTag& tag) {
 std::vector<double> snapshot_times() { return std::vector<double>(kTimes, kTimes + kSnapshots); }
 
 TEST(ParticleSnapshotsXdmf, StructureHyperslabsAndTimes) {
-  TempDir dir;
+  TempDir dir("tremor_test_particle_snapshots");
   const std::string xdmf = dir.file("run.xdmf");
   const std::vector<double> times = {0.5, 0.1, 1e-3 / 3.0};
   write_xdmf(xdmf, "run.h5", kSnapshots, kGrains, times);
@@ -760,7 +741,7 @@ TEST(ParticleSnapshotsXdmf, StructureHyperslabsAndTimes) {
 // The XDMF written for a real file: every HDF5 path it names opens, with the shape and type
 // the XDMF states.
 TEST(ParticleSnapshotsXdmf, MatchesTheHdf5File) {
-  TempDir dir;
+  TempDir dir("tremor_test_particle_snapshots");
   const std::string h5 = dir.file("run.h5");
   {
     H5File file = create_file(h5);
@@ -790,7 +771,7 @@ TEST(ParticleSnapshotsXdmf, MatchesTheHdf5File) {
 }
 
 TEST(ParticleSnapshotsXdmf, EscapesTheFileNameAndHandlesNoSnapshots) {
-  TempDir dir;
+  TempDir dir("tremor_test_particle_snapshots");
   const std::string xdmf = dir.file("odd.xdmf");
   write_xdmf(xdmf, "a&b <\"x'>.h5", 1, 2, {0.0});
   const std::string text = read_text(xdmf);
@@ -806,7 +787,7 @@ TEST(ParticleSnapshotsXdmf, EscapesTheFileNameAndHandlesNoSnapshots) {
 }
 
 TEST(ParticleSnapshotsXdmf, InvalidArgumentsThrow) {
-  TempDir dir;
+  TempDir dir("tremor_test_particle_snapshots");
   const std::string xdmf = dir.file("run.xdmf");
   EXPECT_THROW(write_xdmf(xdmf, "run.h5", 2, kGrains, {0.0}), std::invalid_argument);
   EXPECT_THROW(write_xdmf(xdmf, "run.h5", -1, kGrains, {}), std::invalid_argument);
@@ -826,7 +807,7 @@ TEST(ParticleSnapshotsXdmf, PythonXmlParserAccepts) {
   if (!fs::exists(python) ||
       std::system((python + " -c 'import xml.etree.ElementTree' >/dev/null 2>&1").c_str()) != 0)
     GTEST_SKIP() << "no /usr/bin/python3 with xml.etree";
-  TempDir dir;
+  TempDir dir("tremor_test_particle_snapshots");
   const std::string xdmf = dir.file("run.xdmf");
   write_xdmf(xdmf, "run&co.h5", kSnapshots, kGrains, snapshot_times());
   const std::string script =

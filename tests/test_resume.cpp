@@ -6,7 +6,6 @@
 
 #include <hdf5.h>
 
-#include <chrono>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
@@ -147,9 +146,8 @@ class Resume : public ::testing::Test {
   // Once for the suite: a packing (compression of the small scene), run A to the end, and
   // run C stopped after its first checkpoint, a template that tests copy.
   static void SetUpTestSuite() {
-    const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
-    root_ = new fs::path(fs::temp_directory_path() /
-                         ("tremor_test_resume_" + std::to_string(::getpid()) + "_" + std::to_string(stamp)));
+    root_ = new fs::path(fs::temp_directory_path() / ("tremor_test_resume_" + std::to_string(::getpid())));
+    fs::remove_all(*root_);
     fs::create_directories(*root_);
     RunOptions prep;
     prep.out_dir = (*root_ / "prep").string();

@@ -10,7 +10,6 @@
 #include <hdf5.h>
 
 #include <atomic>
-#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <map>
@@ -21,6 +20,7 @@
 
 #include "src/io/detail/h5_handle.hpp"
 #include "src/io/run_file.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace tremor;
@@ -67,26 +67,7 @@ RunFileInfo make_info() {
   return info;
 }
 
-class TempDir {
- public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
-    path_ = fs::temp_directory_path() /
-            ("tremor_test_run_file_" + std::to_string(stamp) + "_" + std::to_string(counter++));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
-};
+using tremor::testing::TempDir;
 
 // ---- reading helpers (plain HDF5 C API; failures throw, which fails the test) ----
 
@@ -290,7 +271,7 @@ void expect_thermo(hid_t file, std::int64_t n) {
 }  // namespace
 
 TEST(RunFile, WritesEveryThermoColumnAcrossBufferBoundaries) {
-  TempDir dir;
+  TempDir dir("tremor_test_run_file");
   const std::string path = dir.file("run.h5");
   {
     RunFile run(path, make_info());
@@ -307,7 +288,7 @@ TEST(RunFile, WritesEveryThermoColumnAcrossBufferBoundaries) {
 }
 
 TEST(RunFile, DestructorWritesBufferedRecords) {
-  TempDir dir;
+  TempDir dir("tremor_test_run_file");
   const std::string path = dir.file("run.h5");
   {
     RunFile run(path, make_info());
@@ -318,7 +299,7 @@ TEST(RunFile, DestructorWritesBufferedRecords) {
 }
 
 TEST(RunFile, RootAttributesAndParametersText) {
-  TempDir dir;
+  TempDir dir("tremor_test_run_file");
   const std::string path = dir.file("run.h5");
   const RunFileInfo info = make_info();
   { RunFile run(path, info); }
@@ -337,7 +318,7 @@ TEST(RunFile, RootAttributesAndParametersText) {
 }
 
 TEST(RunFile, EmptyStringsAreStored) {
-  TempDir dir;
+  TempDir dir("tremor_test_run_file");
   const std::string path = dir.file("run.h5");
   { RunFile run(path, RunFileInfo{}); }
   const auto file = open_read_only(path);
@@ -349,7 +330,7 @@ TEST(RunFile, EmptyStringsAreStored) {
 // After flush() the file on disk holds every record, while the writer stays open; flushing
 // again with nothing new and appending after a flush leave no gaps.
 TEST(RunFile, ReaderAfterFlushSeesEveryRecord) {
-  TempDir dir;
+  TempDir dir("tremor_test_run_file");
   const std::string path = dir.file("run.h5");
   const std::string snapshot = dir.file("snapshot.h5");
   RunFile run(path, make_info());
@@ -370,7 +351,7 @@ TEST(RunFile, ReaderAfterFlushSeesEveryRecord) {
 }
 
 TEST(RunFile, TruncatesAnExistingFile) {
-  TempDir dir;
+  TempDir dir("tremor_test_run_file");
   const std::string path = dir.file("run.h5");
   {
     RunFile run(path, make_info());
@@ -385,9 +366,9 @@ TEST(RunFile, TruncatesAnExistingFile) {
 }
 
 TEST(RunFile, NonexistentDirectoryThrowsWithPathAndPrintsNothing) {
-  TempDir dir;
+  TempDir dir("tremor_test_run_file");
   const std::string path = dir.file("no/such/dir/run.h5");
-  testing::internal::CaptureStderr();
+  ::testing::internal::CaptureStderr();
   try {
     RunFile run(path, make_info());
     ADD_FAILURE() << "no exception";
@@ -396,6 +377,6 @@ TEST(RunFile, NonexistentDirectoryThrowsWithPathAndPrintsNothing) {
     EXPECT_NE(message.find(path), std::string::npos) << message;
     EXPECT_NE(message.find("H5Fcreate"), std::string::npos) << message;
   }
-  EXPECT_EQ(testing::internal::GetCapturedStderr(), "");  // HDF5's error printing is off
+  EXPECT_EQ(::testing::internal::GetCapturedStderr(), "");  // HDF5's error printing is off
   EXPECT_FALSE(fs::exists(path));
 }

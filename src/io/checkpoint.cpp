@@ -1,5 +1,6 @@
 // checkpoint.h5 reader and writer, and the reopened appendable datasets of a resumed
 // run.h5; the layout is documented in docs/output.md ("Checkpoints: checkpoint.h5").
+#include "src/io/detail/atomic_write.hpp"
 #include "src/io/checkpoint.hpp"
 
 #include <hdf5.h>
@@ -342,16 +343,10 @@ CheckpointData read_file(const std::string& path) {
 
 void write_checkpoint(const std::string& path, const CheckpointData& checkpoint) {
   disable_hdf5_error_printing();
-  const std::string tmp = path + ".tmp";
-  try {
+  io::detail::write_atomically(path, "checkpoint", [&](const std::string& tmp) {
     validate(checkpoint);
     write_file(tmp, checkpoint);
-    fs::rename(tmp, path);
-  } catch (const std::exception& e) {
-    std::error_code ec;
-    fs::remove(tmp, ec);
-    throw std::runtime_error(fmt::format("cannot write checkpoint file '{}': {}", path, e.what()));
-  }
+  });
 }
 
 CheckpointData read_checkpoint(const std::string& path) {

@@ -1,4 +1,5 @@
 // packing.h5 reader and writer; the layout is documented in docs/output.md.
+#include "src/io/detail/atomic_write.hpp"
 #include "src/io/packing_file.hpp"
 
 #include <hdf5.h>
@@ -465,16 +466,10 @@ bool entry_less(const ContactHistoryEntry& a, const ContactHistoryEntry& b) {
 
 void write_packing(const std::string& path, const PackingData& packing) {
   disable_hdf5_error_printing();
-  const std::string tmp = path + ".tmp";
-  try {
+  io::detail::write_atomically(path, "packing", [&](const std::string& tmp) {
     validate(packing);
     write_file(tmp, packing);
-    fs::rename(tmp, path);
-  } catch (const std::exception& e) {
-    std::error_code ec;
-    fs::remove(tmp, ec);
-    throw std::runtime_error(fmt::format("cannot write packing file '{}': {}", path, e.what()));
-  }
+  });
 }
 
 PackingData read_packing(const std::string& path) {

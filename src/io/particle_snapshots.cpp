@@ -581,7 +581,7 @@ void write_xdmf(const std::string& xdmf_path, const std::string& h5_file_name_re
   out.imbue(std::locale::classic());
   out << R"(<?xml version="1.0" encoding="UTF-8"?>)" << '\n'
       << R"(<!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" []>)" << '\n'
-      << R"(<Xdmf Version="2.0" xmlns:xi="http://www.w3.org/2001/XInclude">)" << '\n'
+      << R"(<Xdmf Version="2.0">)" << '\n'
       << "  <Domain>\n"
       << R"(    <Grid Name="particles" GridType="Collection" CollectionType="Temporal">)"
       << '\n';
