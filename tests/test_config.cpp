@@ -87,6 +87,7 @@ void expect_same(const Config& a, const Config& b) {
   EXPECT_EQ(a.output.checkpoint_every, b.output.checkpoint_every);
   EXPECT_EQ(a.sample.every, b.sample.every);
   EXPECT_EQ(a.sample.layer_thickness, b.sample.layer_thickness);
+  EXPECT_EQ(a.sample.layer_offset, b.sample.layer_offset);
   const auto& x = a.derived;
   const auto& y = b.derived;
   EXPECT_EQ(x.pressure, y.pressure);
@@ -243,7 +244,7 @@ TEST(Config, BadInputsNameTheKey) {
       {"layer thickness NaN", kShear + "[sample]\nlayer_thickness = nan\n", {},
        {"sample.layer_thickness"}},
       {"unknown sample key", kShear + "[sample]\nthickness = 1\n", {},
-       {"sample.thickness", "every, layer_thickness"}},
+       {"sample.thickness", "every, layer_thickness, layer_offset"}},
       {"negative steps", kShear + "[time]\nsteps = -1\n", {}, {"time.steps"}},
       {"negative seed", "seed = -1\n" + kShear, {}, {"seed"}},
       {"both wall_speed and inertial_number", "[drive]\nwall_speed = 0.01\ninertial_number = 1e-3\n",
@@ -337,6 +338,19 @@ TEST(Config, SampleSectionValidatedByResolve) {
     edge.sample.layer_thickness = h;
     EXPECT_NO_THROW(tremor::resolve(edge)) << h;
   }
+  EXPECT_EQ(c.sample.layer_offset, 0.0);
+  for (double s : {-0.01, 1.0, 1.5, std::nan("")}) {
+    Config offset = c;
+    offset.sample.layer_offset = s;
+    const std::string m = resolve_error_of(offset);
+    EXPECT_NE(m.find("sample.layer_offset"), std::string::npos) << m;
+    EXPECT_NE(m.find("[0, sample.layer_thickness = 1)"), std::string::npos) << m;
+  }
+  for (double s : {0.0, 0.5, 0.999}) {
+    Config offset = c;
+    offset.sample.layer_offset = s;
+    EXPECT_NO_THROW(tremor::resolve(offset)) << s;
+  }
 }
 
 TEST(Config, ParseErrorsGiveFileLineAndColumn) {
@@ -409,7 +423,7 @@ TEST(Config, ToTomlRoundTrip) {
       "[time]\ndt_over_tc = 0.01\nstrain = 0.1\n"
       "[prepare]\ninitial_fraction = 0.25\ndrag = 0.001\nmax_steps = 123456789012\n"
       "[neighbor]\nskin = 0.4\n[output]\nthermo_every = 17\nprogress_interval = 0\ncheckpoint_every = 0\n"
-      "[sample]\nevery = 250\nlayer_thickness = 0.30000000000000004\n",
+      "[sample]\nevery = 250\nlayer_thickness = 0.30000000000000004\nlayer_offset = 0.1\n",
       "rt.toml");
   const std::string text = tremor::to_toml(c);
   const Config back = parse_config(text, "to_toml");

@@ -33,7 +33,7 @@ Reference reference(const std::vector<HostGrain>& g, const ContactList& list, co
   r.p1.assign(slots * lf::pair_pass1, 0);
   r.p2.assign(slots * lf::pair_pass2, 0);
   auto layer = [&](double z) {
-    const int k = static_cast<int>(std::floor((z - geo.z0) / geo.h)) - geo.k_min;
+    const int k = static_cast<int>(std::floor((z - geo.z0 - geo.offset) / geo.h)) - geo.k_min;
     return k >= 0 && k < geo.layers ? k : -1;
   };
   auto sym = [](double* o, double w, const double* a, const double* b) {
@@ -177,6 +177,7 @@ TEST(LayerSampler, MatchesHostReference) {
     LayerGeometry geo;
     geo.z0 = 0;
     geo.h = 0.8;
+    geo.offset = seed == 2 ? 0.3 : 0.0;  // layer edges shifted by sample.layer_offset
     geo.k_min = -2;
     geo.layers = 14;
     geo.area = 36;
@@ -196,6 +197,7 @@ TEST(LayerSampler, BranchSplitStressSumsToVirial) {
   for (double h : {1.0, 0.37, 2.5}) {
     LayerGeometry geo;
     geo.h = h;
+    geo.offset = 0.45 * h;
     geo.k_min = static_cast<int>(std::floor(-1.2 / h));
     geo.layers = static_cast<int>(std::ceil(9.0 / h)) - geo.k_min;
     geo.area = 36;

@@ -107,7 +107,7 @@ Synthetic synthetic() {
 
 TEST(LayerObservables, DeriveHandComputed) {
   const Synthetic s = synthetic();
-  const LayerProfile p = derive(s.sums, s.geo, 8.0);
+  const LayerProfile p = derive(s.sums, s.geo, BulkVolumes{8.0, 10.0});
   ASSERT_EQ(p.layers, 2);
   for (std::size_t q = 0; q < kQuantities; ++q)
     EXPECT_EQ(p.values(q).size(), 3u * static_cast<std::size_t>(obs::quantities[q].components)) << obs::quantities[q].name;
@@ -130,14 +130,14 @@ TEST(LayerObservables, DeriveHandComputed) {
   for (std::size_t q = 0; q < kQuantities; ++q)
     for (int c = 0; c < obs::quantities[q].components; ++c) EXPECT_EQ(p.at(q, 1)[c], 0.0) << obs::quantities[q].name;
 
-  // Bulk, V = the gap volume 8.
+  // Bulk: the gap volume 8 for the packing fraction, the wall-centre span 10 for stresses.
   expect_values(p, "count", 2, {2});
   expect_values(p, "packing_fraction", 2, {0.25});
   expect_values(p, "coordination", 2, {2});
   expect_values(p, "velocity", 2, {-0.5, 1.5, 0.5});
   expect_values(p, "temperature", 2, {1.25, 1.25, 1.25, -1.25, 1.25, -1.25});
-  expect_values(p, "stress_kinetic", 2, {0.375, 0.375, 0.375, -0.375, 0.375, -0.375});
-  expect_values(p, "stress_contact", 2, {0.05, 0, 0.1, 0, 0.15, 0, 0.1, 0, 0.25});
+  expect_values(p, "stress_kinetic", 2, {0.3, 0.3, 0.3, -0.3, 0.3, -0.3});
+  expect_values(p, "stress_contact", 2, {0.04, 0, 0.08, 0, 0.12, 0, 0.08, 0, 0.2});
   expect_values(p, "contacts", 2, {4});
   expect_values(p, "fabric_contact", 2, {0.5, 0.25, 0.25, 0.125, -0.125, 0});
   expect_values(p, "fabric_normal", 2, {-0.01, -0.02, -0.03, -0.04, -0.05, -0.06});
@@ -151,21 +151,22 @@ TEST(LayerObservables, DeriveHandComputed) {
 TEST(LayerObservables, DeriveEmptySystemGivesZeros) {
   Synthetic s = synthetic();
   for (auto* v : {&s.sums.grain1, &s.sums.grain2, &s.sums.pair1, &s.sums.pair2}) std::fill(v->begin(), v->end(), 0.0);
-  const LayerProfile p = derive(s.sums, s.geo, 8.0);
+  const LayerProfile p = derive(s.sums, s.geo, BulkVolumes{8.0, 8.0});
   for (std::size_t q = 0; q < kQuantities; ++q)
     for (double v : p.values(q)) EXPECT_EQ(v, 0.0) << obs::quantities[q].name;
 }
 
 TEST(LayerObservables, DeriveRejectsInconsistentInput) {
   Synthetic s = synthetic();
-  EXPECT_THROW(derive(s.sums, s.geo, 0.0), std::invalid_argument);
-  EXPECT_THROW(derive(s.sums, s.geo, -1.0), std::invalid_argument);
-  EXPECT_THROW(derive(s.sums, s.geo, NAN), std::invalid_argument);
+  for (double bad : {0.0, -1.0, double(NAN)}) {
+    EXPECT_THROW(derive(s.sums, s.geo, BulkVolumes{bad, 8.0}), std::invalid_argument);
+    EXPECT_THROW(derive(s.sums, s.geo, BulkVolumes{8.0, bad}), std::invalid_argument);
+  }
   LayerGeometry three = s.geo;
   three.layers = 3;
-  EXPECT_THROW(derive(s.sums, three, 8.0), std::invalid_argument);
+  EXPECT_THROW(derive(s.sums, three, BulkVolumes{8.0, 8.0}), std::invalid_argument);
   s.sums.pair2.pop_back();
-  EXPECT_THROW(derive(s.sums, s.geo, 8.0), std::invalid_argument);
+  EXPECT_THROW(derive(s.sums, s.geo, BulkVolumes{8.0, 8.0}), std::invalid_argument);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -193,13 +194,17 @@ TEST(LayerObservables, GeometryFormula) {
   EXPECT_EQ(g.area, 36.0);
   for (double h : {0.05, 0.37, 1.0, 2.5, 10.0})
     for (double A : {0.0, 0.05, 1.0})
-      for (double zbm : {-0.5, 3.25, -20.0}) {
+      for (double zbm : {-0.5, 3.25, -20.0})
+        for (double offset_fraction : {0.0, 0.5, 0.9}) {
         WallState ws;
         ws.z_bottom_mean = zbm;
         ws.z_top = zbm + 11.7;
-        const Config c = geometry_config(h);
+        Config c = geometry_config(h);
+        c.sample.layer_offset = offset_fraction * h;
         const LayerGeometry geo = layer_geometry(c, ws, A);
-        SCOPED_TRACE("h " + std::to_string(h) + " A " + std::to_string(A) + " z_bm " + std::to_string(zbm));
+        SCOPED_TRACE("h " + std::to_string(h) + " A " + std::to_string(A) + " z_bm " + std::to_string(zbm) +
+                     " offset " + std::to_string(c.sample.layer_offset));
+        EXPECT_EQ(geo.offset, c.sample.layer_offset);
         EXPECT_DOUBLE_EQ(geo.z0, zbm + 0.5);
         // The lowest bottom-wall grain bottom is at least one layer above the first layer.
         EXPECT_LE(geo.lower(0), zbm - A - 0.5 - h + 1e-9);
@@ -207,8 +212,13 @@ TEST(LayerObservables, GeometryFormula) {
         // The top-wall grains' tops plus 2 d are inside, with less than one layer to spare.
         EXPECT_GE(geo.lower(geo.layers), ws.z_top + 0.5 + 2.0 - 1e-9);
         EXPECT_LT(geo.lower(geo.layers - 1), ws.z_top + 0.5 + 2.0);
-        // Layer centres as written to /observables/layers/z are relative to z0.
-        EXPECT_NEAR(geo.lower(0) - geo.z0, geo.k_min * h, 1e-9);
+        // Layer edges sit at z0 + offset + k h; the centres written to /observables/layers/z
+        // are relative to z0, and a grain at a centre is in that layer.
+        EXPECT_NEAR(geo.lower(0) - geo.z0, geo.offset + geo.k_min * h, 1e-9);
+        for (int k : {0, 1, geo.layers - 1}) {
+          EXPECT_NEAR(geo.centre(k), geo.lower(k) + 0.5 * h - geo.z0, 1e-9);
+          EXPECT_EQ(geo.index(geo.z0 + geo.centre(k)), k);
+        }
       }
   EXPECT_THROW(layer_geometry(geometry_config(0.0), w, 0.0), std::invalid_argument);
   EXPECT_THROW(layer_geometry(geometry_config(1.0, 0.0), w, 0.0), std::invalid_argument);
@@ -249,9 +259,11 @@ TEST(LayerObservables, GeometryCoversWallContacts) {
     EXPECT_GT(wall_contacts, 20);
     LayerSampler sampler(geo);
     const LayerSums sums = sampler.sample(sim.state(), list);
-    const LayerProfile prof = derive(sums, geo, gap_volume(c, w));
-    const double V = gap_volume(c, w);
-    EXPECT_NEAR(V, 36.0 * (w.z_top - w.z_bottom - 1.0), 1e-12);
+    const BulkVolumes volumes = bulk_volumes(c, w);
+    const LayerProfile prof = derive(sums, geo, volumes);
+    EXPECT_NEAR(volumes.gap, 36.0 * (w.z_top - w.z_bottom - 1.0), 1e-12);
+    const double V = volumes.span;
+    EXPECT_NEAR(V, 36.0 * (w.z_top - w.z_bottom), 1e-12);
     for (int comp = 0; comp < 9; ++comp) {
       double layered = 0;
       for (int k = 0; k < geo.layers; ++k) layered += prof.at(quantity_index("stress_contact"), k)[comp] * geo.volume();
@@ -355,7 +367,7 @@ Samples real_samples() {
     if (k > 0) sim.advance(25);
     const WallState w = sim.walls();
     const LayerSums sums = sampler.sample(sim.state(), sim.neighbors().contacts());
-    s.records.push_back(sample_record(sim.step(), w, derive(sums, s.geo, gap_volume(s.config, w))));
+    s.records.push_back(sample_record(sim.step(), w, derive(sums, s.geo, bulk_volumes(s.config, w))));
   }
   return s;
 }
@@ -382,7 +394,8 @@ void expect_file_matches(const std::string& path, const ObservablesHeader& heade
   EXPECT_EQ(shape_of(f, zname), std::vector<hsize_t>{k});
   const std::vector<double> z = read_all<double>(f, zname);
   for (int i = 0; i < K && static_cast<std::size_t>(i) < z.size(); ++i)
-    EXPECT_DOUBLE_EQ(z[static_cast<std::size_t>(i)], (header.geometry.k_min + i + 0.5) * header.geometry.h);
+    EXPECT_DOUBLE_EQ(z[static_cast<std::size_t>(i)],
+                     header.geometry.offset + (header.geometry.k_min + i + 0.5) * header.geometry.h);
   EXPECT_EQ(dataset_string_attribute(f, zname, "unit"), "d");
 
   // time, step, strain, walls/*
@@ -415,6 +428,31 @@ void expect_file_matches(const std::string& path, const ObservablesHeader& heade
     for (std::size_t i = 0; i < v.size(); ++i) EXPECT_EQ(v[i], records[i].step);
     EXPECT_EQ(dataset_string_attribute(f, name, "unit"), "1");
     EXPECT_FALSE(dataset_string_attribute(f, name, "description").empty());
+  }
+  // /walls is the same group as /observables/walls, which links the sample time, step and
+  // strain: one object under each name, with every row.
+  {
+    auto same = [&](const std::string& a, const std::string& b) {
+#if H5_VERSION_GE(1, 12, 0)
+      H5O_info2_t ia{}, ib{};
+      EXPECT_GE(H5Oget_info_by_name3(f, a.c_str(), &ia, H5O_INFO_BASIC, H5P_DEFAULT), 0) << a;
+      EXPECT_GE(H5Oget_info_by_name3(f, b.c_str(), &ib, H5O_INFO_BASIC, H5P_DEFAULT), 0) << b;
+      int cmp = 1;
+      EXPECT_GE(H5Otoken_cmp(f, &ia.token, &ib.token, &cmp), 0);
+      return cmp == 0;
+#else
+      H5O_info_t ia{}, ib{};
+      EXPECT_GE(H5Oget_info_by_name2(f, a.c_str(), &ia, H5O_INFO_BASIC, H5P_DEFAULT), 0) << a;
+      EXPECT_GE(H5Oget_info_by_name2(f, b.c_str(), &ib, H5O_INFO_BASIC, H5P_DEFAULT), 0) << b;
+      return ia.fileno == ib.fileno && ia.addr == ib.addr;
+#endif
+    };
+    EXPECT_TRUE(same(obs::walls_alias, obs::walls_group));
+    for (const char* series : {"time", "step", "strain"}) {
+      EXPECT_TRUE(same(std::string(obs::walls_alias) + "/" + series, std::string(obs::group) + "/" + series));
+      EXPECT_EQ(shape_of(f, std::string(obs::walls_alias) + "/" + series), std::vector<hsize_t>{S}) << series;
+    }
+    EXPECT_EQ(read_all<double>(f, "/walls/z_top"), read_all<double>(f, "/observables/walls/z_top"));
   }
   for (const char* which : {"force_top", "force_bottom"}) {
     const std::string name = std::string(obs::walls_group) + "/" + which;
@@ -568,7 +606,7 @@ TEST(LayerObservables, StaticPackingCarriesThePressure) {
   const LayerGeometry geo = layer_geometry(config, w, 0.0);
   LayerSampler sampler(geo);
   const LayerProfile prof =
-      derive(sampler.sample(sim.state(), sim.neighbors().contacts()), geo, gap_volume(config, w));
+      derive(sampler.sample(sim.state(), sim.neighbors().contacts()), geo, bulk_volumes(config, w));
   const double p = config.derived.pressure;
   const double r_w = 0.5 * config.walls.diameter;
   const std::size_t sk = quantity_index("stress_kinetic"), sc = quantity_index("stress_contact");
@@ -592,11 +630,9 @@ TEST(LayerObservables, StaticPackingCarriesThePressure) {
     }
   }
   const double bulk_szz = prof.at(sk, geo.layers)[2] + prof.at(sc, geo.layers)[8];
-  const double gap = w.z_top - w.z_bottom - config.walls.diameter;
-  // The whole-system virial spans the wall-grain centres, one wall diameter more than the gap.
-  std::printf("  bulk sigma_zz/p %.5f, x gap/(gap + wall diameter) %.5f; top wall F_z/(p L^2) %.5f\n", bulk_szz / p,
-              bulk_szz / p * gap / (gap + config.walls.diameter), w.force_top[2] / (p * geo.area));
-  EXPECT_NEAR(bulk_szz / p * gap / (gap + config.walls.diameter), 1.0, 0.01);
+  // The bulk stress is the whole-system virial over the wall-grain-centre span.
+  std::printf("  bulk sigma_zz/p %.5f; top wall F_z/(p L^2) %.5f\n", bulk_szz / p, w.force_top[2] / (p * geo.area));
+  EXPECT_NEAR(bulk_szz / p, 1.0, 0.01);
   EXPECT_NEAR(w.force_top[2] / (p * geo.area), 1.0, 0.01);
 }
 

@@ -1,8 +1,10 @@
 #pragma once
 // Per-layer raw sums for the in-situ measurements (physics.md section 4; docs/physics.md).
 // Layers of thickness h are fixed in the lab frame: layer k covers
-// [z0 + (k_min + k) h, z0 + (k_min + k + 1) h), with z0 the mean bottom-wall surface; k_min
-// is negative so that the wall grains' branch segments lie inside the layered range.
+// [z0 + offset + (k_min + k) h, z0 + offset + (k_min + k + 1) h), with z0 the mean
+// bottom-wall surface and offset = sample.layer_offset (0.5 h centres layers on whole
+// multiples of h); k_min is negative so that the wall grains' branch segments lie inside the
+// layered range.
 // One extra slot (index layers) holds the bulk sums over the whole system.
 //
 // Each pass is one Kokkos parallel_reduce over an array of (layers + 1) x fields doubles:
@@ -15,12 +17,17 @@ namespace tremor {
 struct LayerGeometry {
   double z0 = 0;      // z of the layer origin (mean bottom-wall surface)
   double h = 1;       // layer thickness
+  double offset = 0;  // shift of the layer edges above z0 (sample.layer_offset)
   int k_min = -2;     // index of the first layer relative to z0, in layers
   int layers = 1;     // number of layers
   double area = 1;    // L^2
 
-  KOKKOS_INLINE_FUNCTION double lower(int k) const { return z0 + (k_min + k) * h; }
-  KOKKOS_INLINE_FUNCTION int index(double z) const { return static_cast<int>(math::floor((z - z0) / h)) - k_min; }
+  KOKKOS_INLINE_FUNCTION double lower(int k) const { return z0 + offset + (k_min + k) * h; }
+  KOKKOS_INLINE_FUNCTION int index(double z) const {
+    return static_cast<int>(math::floor((z - z0 - offset) / h)) - k_min;
+  }
+  // Centre of layer k relative to z0 (the /observables/layers/z values).
+  KOKKOS_INLINE_FUNCTION double centre(int k) const { return offset + (k_min + k + 0.5) * h; }
   KOKKOS_INLINE_FUNCTION double volume() const { return area * h; }
 };
 

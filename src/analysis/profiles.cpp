@@ -91,12 +91,15 @@ RangeMeans range_means(const RunData& run, const Context& ctx, const std::vector
     const std::size_t s = window[i];
     for (std::size_t c = 0; c < 3; ++c) m.force_top[c] += o.force_top[3 * s + c];
     z_top += o.z_top[s];
-    const double gap = o.z_top[s] - o.z_bottom[s] - ctx.wall_diameter;
+    // The height of the bulk slot's stress volume: the wall-centre span, or (older files)
+    // the gap between the wall surfaces.
+    const double bulk_height =
+        o.z_top[s] - o.z_bottom[s] - (o.bulk_stress_span != 0 ? 0.0 : ctx.wall_diameter);
     for (std::size_t c = 0; c < 9; ++c) {
       double layer_sum = 0;
       for (std::size_t k = 0; k < K; ++k) layer_sum += sc(s, k, c);
       m.virial_layers[c] += layer_sum * ctx.area * ctx.h;
-      m.virial_bulk[c] += bulk_sc(s, 0, c) * ctx.area * gap;
+      m.virial_bulk[c] += bulk_sc(s, 0, c) * ctx.area * bulk_height;
     }
   }
   for (double& v : m.force_top) v /= n;
@@ -534,6 +537,12 @@ Analysis analyze(const RunData& run, const AnalysisOptions& options) {
     pl.bulk = a.bulk[best] != 0;
     a.paper_layers.push_back(pl);
   }
+  if (std::any_of(a.paper_layers.begin(), a.paper_layers.end(),
+                  [&](const PaperLayer& pl) { return std::abs(pl.z - pl.target) > 1e-6 * h; }))
+    a.notes.push_back(fmt::format(
+        "the layers (centres {:.4g} + k {:.4g} d) are not centred at z = 2d, 4d, 6d: the nearest ones are "
+        "reported as the paper's layers (sample.layer_thickness = 1 with sample.layer_offset = 0.5 centres them)",
+        o.z.front(), h));
 
   // Theta(z) fits over the bulk layers.
   {

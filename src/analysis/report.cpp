@@ -327,7 +327,7 @@ void write_analysis_file(const Analysis& a, const std::string& path) {
     }
     w.dataset(id, n, "virial_layers", lv, {}, "kn d^2", "sum over layers of stress_contact * area * h (row-major ab)");
     w.dataset(id, n, "virial_layers_error", le, {}, "kn d^2", "block standard error");
-    w.dataset(id, n, "virial_bulk", bv, {}, "kn d^2", "bulk stress_contact * area * gap (row-major ab)");
+    w.dataset(id, n, "virial_bulk", bv, {}, "kn d^2", "bulk stress_contact * area * (z_top - z_bottom) (row-major ab; gap in files without bulk_stress_span)");
     w.dataset(id, n, "virial_bulk_error", be, {}, "kn d^2", "block standard error");
     w.dataset(id, n, "virial_difference", diff, {}, "1", "(virial_layers - virial_bulk) / (|trace virial_bulk| / 3)");
     w.attribute(id, n, "virial_scale", a.virial.scale);

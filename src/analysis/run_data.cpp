@@ -219,6 +219,7 @@ void read_observables(const Reader& r, ObservablesData& o) {
   attr("z0", o.z0, o.has_z0);
   attr("k_min", o.k_min, o.has_k_min);
   attr("area", o.area, o.has_area);
+  attr("bulk_stress_span", o.bulk_stress_span, o.has_bulk_stress_span);
 
   o.time = r.read_shaped(group + "/time", {0}, "[S]");
   const auto S = static_cast<hsize_t>(o.time.size());

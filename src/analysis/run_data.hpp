@@ -34,8 +34,9 @@ struct ObservablesData {
   double z0 = 0;                // layer origin: mean bottom-wall surface [d]
   double k_min = 0;             // index of the first layer relative to z0
   double area = 0;              // L^2 [d^2]
+  double bulk_stress_span = 0;  // 1: bulk stresses over L^2 (z_top - z_bottom); 0: over the gap volume
   bool has_every = false, has_layer_thickness = false, has_z0 = false, has_k_min = false,
-       has_area = false;
+       has_area = false, has_bulk_stress_span = false;
 
   std::vector<double> time, step, strain;    // [S]
   std::vector<double> z_top, z_bottom;       // [S], wall grain centres [d]

@@ -465,6 +465,7 @@ Config read_document(const toml::table& root, const Reader& reader) {
     Section s(reader, section_table(reader, root, "sample"), "sample");
     s.integer("every", c.sample.every, 1, std::numeric_limits<std::int64_t>::max());
     s.number("layer_thickness", c.sample.layer_thickness);
+    s.number("layer_offset", c.sample.layer_offset);
     s.finish();
   }
   return c;
@@ -811,6 +812,10 @@ void resolve(Config& c) {
     throw ConfigError(fmt::format("sample.every = {}: must be >= 1", c.sample.every));
   }
   require("sample.layer_thickness", c.sample.layer_thickness, 0.05, false, 10, false);
+  if (!(std::isfinite(c.sample.layer_offset) && c.sample.layer_offset >= 0 &&
+        c.sample.layer_offset < c.sample.layer_thickness))
+    throw ConfigError(fmt::format("sample.layer_offset = {}: must be in [0, sample.layer_thickness = {})",
+                                  num(c.sample.layer_offset), num(c.sample.layer_thickness)));
 
   // --- geometry ------------------------------------------------------------------------
   const Sizes sizes = grain_sizes(g);
@@ -1022,6 +1027,7 @@ std::string to_toml(const Config& c) {
   s += "\n[sample]\n";
   integer("every", c.sample.every);
   dbl("layer_thickness", c.sample.layer_thickness);
+  dbl("layer_offset", c.sample.layer_offset);
   return s;
 }
 

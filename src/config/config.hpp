@@ -98,6 +98,7 @@ struct OutputConfig {
 struct SampleConfig {
   std::int64_t every = 1000;         // sample.every [steps] between samples
   double layer_thickness = 1.0;      // sample.layer_thickness [d]: layer thickness h
+  double layer_offset = 0.0;         // sample.layer_offset [d]: layer edges at z = offset + k h
 };
 
 // Numbers derived from the keys, in simulation units (d = rho = kn/d = 1 by default).

@@ -257,7 +257,8 @@ void write_checkpoint_file(ShearRun& run) {
     c.snapshot_steps = run.snapshot_steps;
     c.snapshot_times = run.snapshots->times();
   }
-  c.geometry = {run.geometry.z0, run.geometry.h, run.geometry.k_min, run.geometry.layers, run.geometry.area};
+  c.geometry = {run.geometry.z0,     run.geometry.h,      run.geometry.offset,
+                run.geometry.k_min,  run.geometry.layers, run.geometry.area};
   c.packing = packing_from_state(run.sim.state(), run.sim.contact_history(), run.density);
   write_checkpoint(checkpoint_path(run.dir).string(), c);
 }
@@ -309,7 +310,7 @@ int shear_loop(ShearRun& run, Progress& progress) {
     if (done % sample_every == 0) {
       const WallState w = sim.walls();
       const LayerSums sums = sampler.sample(sim.state(), sim.neighbors().contacts());
-      run.observables.append(sample_record(done, w, derive(sums, geometry, gap_volume(config, w))));
+      run.observables.append(sample_record(done, w, derive(sums, geometry, bulk_volumes(config, w))));
       ++extra_samples;
     }
     if (run.snapshots && done % snapshot_every == 0) {
@@ -478,6 +479,7 @@ int resume_run(const RunOptions& options) {
   LayerGeometry geometry;
   geometry.z0 = c.geometry.z0;
   geometry.h = c.geometry.h;
+  geometry.offset = c.geometry.offset;
   geometry.k_min = c.geometry.k_min;
   geometry.layers = c.geometry.layers;
   geometry.area = c.geometry.area;

@@ -97,17 +97,20 @@ LayerGeometry layer_geometry(const Config& config, const WallState& at_shear_sta
   LayerGeometry geo;
   geo.z0 = z_bm + wall_radius;
   geo.h = h;
+  geo.offset = config.sample.layer_offset;
   geo.area = L * L;
+  const double edge0 = geo.z0 + geo.offset;
   const double lowest = z_bm - std::fabs(amplitude) - wall_radius;
-  geo.k_min = static_cast<int>(std::floor((lowest - geo.z0) / h)) - 1;
+  geo.k_min = static_cast<int>(std::floor((lowest - edge0) / h)) - 1;
   const double highest = z_top + wall_radius + kTopMargin;
-  const int k_end = static_cast<int>(std::ceil((highest - geo.z0) / h));
+  const int k_end = static_cast<int>(std::ceil((highest - edge0) / h));
   geo.layers = k_end - geo.k_min > 1 ? k_end - geo.k_min : 1;
   return geo;
 }
 
-double gap_volume(const Config& config, const WallState& walls) {
-  return config.cell.L * config.cell.L * (walls.z_top - walls.z_bottom - config.walls.diameter);
+BulkVolumes bulk_volumes(const Config& config, const WallState& walls) {
+  const double area = config.cell.L * config.cell.L;
+  return {area * (walls.z_top - walls.z_bottom - config.walls.diameter), area * (walls.z_top - walls.z_bottom)};
 }
 
 std::vector<double>& LayerProfile::values(std::size_t q) { return this->*kMembers[q].values; }
@@ -123,7 +126,7 @@ const double* LayerProfile::at(std::size_t q, int slot) const {
   return values(q).data() + static_cast<std::size_t>(slot) * static_cast<std::size_t>(components(q));
 }
 
-LayerProfile derive(const LayerSums& sums, const LayerGeometry& geometry, double gap_volume_bulk) {
+LayerProfile derive(const LayerSums& sums, const LayerGeometry& geometry, const BulkVolumes& bulk) {
   const int K = geometry.layers;
   if (sums.layers != K || K < 1)
     throw std::invalid_argument(
@@ -133,8 +136,9 @@ LayerProfile derive(const LayerSums& sums, const LayerGeometry& geometry, double
   check_size(sums.grain2, slots, lf::grain_pass2, "grain pass 2");
   check_size(sums.pair1, slots, lf::pair_pass1, "pair pass 1");
   check_size(sums.pair2, slots, lf::pair_pass2, "pair pass 2");
-  if (!(gap_volume_bulk > 0) || !std::isfinite(gap_volume_bulk))
-    throw std::invalid_argument(fmt::format("derive: bulk gap volume {} must be > 0", gap_volume_bulk));
+  if (!(bulk.gap > 0) || !std::isfinite(bulk.gap) || !(bulk.span > 0) || !std::isfinite(bulk.span))
+    throw std::invalid_argument(
+        fmt::format("derive: bulk volumes (gap {}, span {}) must be > 0", bulk.gap, bulk.span));
   if (!(geometry.volume() > 0) || !std::isfinite(geometry.volume()))
     throw std::invalid_argument(fmt::format("derive: layer volume {} must be > 0", geometry.volume()));
 
@@ -147,7 +151,8 @@ LayerProfile derive(const LayerSums& sums, const LayerGeometry& geometry, double
   };
 
   for (int s = 0; s < slots; ++s) {
-    const double V = s < K ? geometry.volume() : gap_volume_bulk;
+    const double V = s < K ? geometry.volume() : bulk.span;           // stresses
+    const double V_solid = s < K ? geometry.volume() : bulk.gap;      // packing fraction
     const double* g1 = sums.grain_pass1(s);
     const double* g2 = sums.grain_pass2(s);
     const double* p1 = sums.pair_pass1(s);
@@ -155,7 +160,7 @@ LayerProfile derive(const LayerSums& sums, const LayerGeometry& geometry, double
     const double n = g1[lf::count];
     const double nc = p1[lf::contacts];
     out(q_count, s)[0] = n;
-    out(q_packing_fraction, s)[0] = g1[lf::solid_volume] / V;
+    out(q_packing_fraction, s)[0] = g1[lf::solid_volume] / V_solid;
     out(q_coordination, s)[0] = ratio(p1[lf::contact_ends], n);
     for (int a = 0; a < 3; ++a) out(q_velocity, s)[a] = ratio(g1[lf::momentum + a], g1[lf::mass]);
     for (int c = 0; c < 6; ++c) {

@@ -16,19 +16,28 @@ namespace tremor {
 
 // The lab-frame layers of the shear phase, fixed for the whole run:
 //   z0     = z_bottom_mean + walls.diameter / 2 (the mean bottom-wall surface),
-//   h      = sample.layer_thickness,
-//   k_min  = floor((z_bottom_mean - amplitude - wall_radius - z0) / h) - 1, so that the
+//   h      = sample.layer_thickness, s = sample.layer_offset (layer edges at z0 + s + k h),
+//   k_min  = floor((z_bottom_mean - amplitude - wall_radius - z0 - s) / h) - 1, so that the
 //            bottom-wall grains' branch segments stay inside the layers at any phase,
-//   layers = ceil((z_top + wall_radius + 2 d - z0) / h) - k_min (the top wall may rise),
+//   layers = ceil((z_top + wall_radius + 2 d - z0 - s) / h) - k_min (the top wall may rise),
 //   area   = cell.L^2.
 // `at_shear_start` is the wall state when the shear starts (z_bottom_mean, z_top);
 // `amplitude` the bottom-wall amplitude A (config.derived.amplitude). Throws
 // std::invalid_argument for a non-positive thickness or cell side, or non-finite walls.
 LayerGeometry layer_geometry(const Config& config, const WallState& at_shear_start, double amplitude);
 
-// The bulk volume V of a sample: cell.L^2 times the gap between the wall surfaces,
-// z_top - z_bottom - walls.diameter (instantaneous wall heights).
-double gap_volume(const Config& config, const WallState& walls);
+// The two volumes of the bulk slot of a sample (instantaneous wall heights):
+//   gap  = cell.L^2 (z_top - z_bottom - walls.diameter), between the wall surfaces: the
+//          region of the free grains, for packing_fraction;
+//   span = cell.L^2 (z_top - z_bottom), between the wall-grain centres: the region the
+//          branch segments of all contacts (wall contacts included) span, for both stresses,
+//          so that the bulk stress is the global virial / span and a static packing under p
+//          has bulk sigma_zz = p.
+struct BulkVolumes {
+  double gap = 0;
+  double span = 0;
+};
+BulkVolumes bulk_volumes(const Config& config, const WallState& walls);
 
 // Quantities of one sample: one flat vector per quantity of observables::quantities, of
 // (layers + 1) x components values, slot-major (slot `layers` is the whole system, the
@@ -68,9 +77,10 @@ struct LayerProfile {
 //   stress_kinetic, stress_contact   sum m dv_a dv_b / V, sum r_a F_b / V
 //   fabric_contact                   sum n_a n_b / contacts
 //   fabric_normal, fabric_tangential_lammps, fabric_tangential_vector   the weighted sums
-// with V = geometry.volume() for a layer and V = gap_volume_bulk for the bulk slot. A ratio
-// whose denominator is zero (an empty layer) is 0. Throws std::invalid_argument if the
-// sums do not have the geometry's layers or gap_volume_bulk is not positive.
-LayerProfile derive(const LayerSums& sums, const LayerGeometry& geometry, double gap_volume_bulk);
+// with V = geometry.volume() for a layer; for the bulk slot V = bulk.gap in packing_fraction
+// and V = bulk.span in the stresses. A ratio whose denominator is zero (an empty layer) is 0.
+// Throws std::invalid_argument if the sums do not have the geometry's layers or a bulk
+// volume is not positive.
+LayerProfile derive(const LayerSums& sums, const LayerGeometry& geometry, const BulkVolumes& bulk);
 
 }  // namespace tremor

@@ -35,7 +35,7 @@ using namespace io::detail;
 namespace fs = std::filesystem;
 
 constexpr const char* checkpoint_format = "tremor-checkpoint";
-constexpr std::int64_t checkpoint_format_version = 1;
+constexpr std::int64_t checkpoint_format_version = 2;  // 2: /layers@layer_offset
 constexpr const char* packing_group = "/packing";
 
 // ---- small attribute and dataset helpers --------------------------------------------
@@ -243,7 +243,7 @@ void validate(const CheckpointData& c) {
       throw std::runtime_error(fmt::format("snapshot times are not finite and non-decreasing at snapshot {}", k));
   }
   const CheckpointLayers& g = c.geometry;
-  if (!(g.layers >= 1) || !(g.h > 0) || !(g.area > 0) || !std::isfinite(g.z0) || !std::isfinite(g.h) ||
+  if (!(g.layers >= 1) || !(g.h > 0) || !(g.area > 0) || !std::isfinite(g.z0) || !std::isfinite(g.h) || !std::isfinite(g.offset) ||
       !std::isfinite(g.area))
     throw std::runtime_error(fmt::format("bad layer geometry: z0 = {}, layer_thickness = {}, k_min = {}, layers = {}, "
                                          "area = {}",
@@ -283,6 +283,7 @@ void write_file(const std::string& path, const CheckpointData& c) {
     const CheckpointLayers& g = c.geometry;
     write_double_attribute(layers.get(), "z0", g.z0, "/layers");
     write_double_attribute(layers.get(), "layer_thickness", g.h, "/layers");
+    write_double_attribute(layers.get(), "layer_offset", g.offset, "/layers");
     write_int_attribute(layers.get(), "k_min", g.k_min, "/layers");
     write_int_attribute(layers.get(), "layers", g.layers, "/layers");
     write_double_attribute(layers.get(), "area", g.area, "/layers");
@@ -325,6 +326,7 @@ CheckpointData read_file(const std::string& path) {
     CheckpointLayers& g = c.geometry;
     g.z0 = read_double_attribute(root, "/layers", "z0");
     g.h = read_double_attribute(root, "/layers", "layer_thickness");
+    g.offset = read_double_attribute(root, "/layers", "layer_offset");
     const std::int64_t k_min = read_int_attribute(root, "/layers", "k_min");
     const std::int64_t count = read_int_attribute(root, "/layers", "layers");
     constexpr std::int64_t int_max = std::numeric_limits<int>::max();

@@ -9,7 +9,7 @@
 //   /run_file             attributes thermo_rows, observable_samples, snapshots: the rows of
 //                         run.h5's appendable datasets when the checkpoint was written
 //   /run_file/snapshot_step [S], snapshot_time [S]   the snapshot writer's steps and times
-//   /layers               attributes z0, layer_thickness, k_min, layers, area (/observables)
+//   /layers               attributes z0, layer_thickness, layer_offset, k_min, layers, area (/observables)
 //   /packing/...          grains, walls and contact history in the packing.h5 layout
 //
 // Also here: ReopenedDataset / ReopenedTable, the appendable datasets of an existing file
@@ -32,6 +32,7 @@ namespace tremor {
 struct CheckpointLayers {
   double z0 = 0;     // layer origin
   double h = 1;      // layer thickness
+  double offset = 0; // shift of the layer edges above z0 (sample.layer_offset)
   int k_min = 0;     // index of the first layer relative to z0
   int layers = 1;    // K
   double area = 1;   // L^2

@@ -152,9 +152,13 @@ struct ObservablesWriter::Impl {
     write_int_attribute(g, "every", header.every, name);
     write_double_attribute(g, "layer_thickness", geo.h, name);
     write_double_attribute(g, "z0", geo.z0, name);
+    write_double_attribute(g, "layer_offset", geo.offset, name);
     write_int_attribute(g, "k_min", geo.k_min, name);
     write_int_attribute(g, "layers", geo.layers, name);
     write_double_attribute(g, "area", geo.area, name);
+    // Bulk stresses are divided by L^2 (z_top - z_bottom), the wall-grain-centre span
+    // (layer_observables.hpp, BulkVolumes); files without it used the gap volume.
+    write_int_attribute(g, "bulk_stress_span", 1, name);
     t.walls = std::make_unique<RecordTable<R>>(file, obs::walls_group, rows, file_name);
     t.layers = std::make_unique<RecordTable<R>>(file, obs::layers_group, rows, file_name);
     {
@@ -163,12 +167,27 @@ struct ObservablesWriter::Impl {
       write_string_attribute(z.id(), "unit", "d", object);
       write_string_attribute(z.id(), "description",
                              "layer centres, relative to z0 (the mean bottom-wall surface)", object);
-      for (int i = 0; i < K; ++i) z.push((geo.k_min + i + 0.5) * geo.h);
+      for (int i = 0; i < K; ++i) z.push(geo.centre(i));
       z.write_buffered();
     }
     t.bulk = std::make_unique<RecordTable<R>>(file, obs::bulk_group, rows, file_name);
     add_columns(*t.top, *t.walls, *t.layers, *t.bulk, K);
+    link_walls(file);
     open = true;
+  }
+
+  // The wall series under the top-level /walls of the output layout, without a second copy:
+  // /observables/walls gets hard links to the sample time, step and strain, and /walls is a
+  // second name of that group. Appends reach every name (one dataset).
+  void link_walls(hid_t file) const {
+    for (const char* series : {"time", "step", "strain"}) {
+      const std::string from = std::string(obs::group) + "/" + series;
+      const std::string to = std::string(obs::walls_group) + "/" + series;
+      h5_check(H5Lcreate_hard(file, from.c_str(), file, to.c_str(), H5P_DEFAULT, H5P_DEFAULT), "H5Lcreate_hard",
+               where(to));
+    }
+    h5_check(H5Lcreate_hard(file, obs::walls_group, file, obs::walls_alias, H5P_DEFAULT, H5P_DEFAULT),
+             "H5Lcreate_hard", where(obs::walls_alias));
   }
 
   // Reopens /observables of a resumed file: the attributes must be those of `header`.
@@ -183,6 +202,7 @@ struct ObservablesWriter::Impl {
     differs("every", io::read_int_attribute(file, g, "every"), header.every);
     differs("layer_thickness", io::read_double_attribute(file, g, "layer_thickness"), geo.h);
     differs("z0", io::read_double_attribute(file, g, "z0"), geo.z0);
+    differs("layer_offset", io::read_double_attribute(file, g, "layer_offset"), geo.offset);
     differs("k_min", io::read_int_attribute(file, g, "k_min"), std::int64_t{geo.k_min});
     differs("layers", io::read_int_attribute(file, g, "layers"), std::int64_t{geo.layers});
     differs("area", io::read_double_attribute(file, g, "area"), geo.area);

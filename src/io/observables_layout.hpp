@@ -37,6 +37,8 @@ inline constexpr const char* group = "/observables";
 inline constexpr const char* layers_group = "/observables/layers";
 inline constexpr const char* bulk_group = "/observables/bulk";
 inline constexpr const char* walls_group = "/observables/walls";
+// A second name of walls_group (an HDF5 hard link), which also links time, step and strain.
+inline constexpr const char* walls_alias = "/walls";
 
 struct Quantity {
   const char* name;
