@@ -413,7 +413,7 @@ std::string format_table(const Analysis& a) {
                    "sigma_xz/(mu_wall p) = {} .. {} (mean {})",
                    num(szz_min), num(szz_max), num(bulk_mean(a, "sigma_zz_over_p")), num(sxz_min), num(sxz_max),
                    num(bulk_mean(a, "sigma_xz_over_mu_wall_p"))));
-  line(fmt::format("virial: sum_k stress_contact(k) area h vs bulk stress_contact area gap: zz {} vs {}, "
+  line(fmt::format("virial: sum_k stress_contact(k) area h vs bulk stress_contact area (z_top - z_bottom): zz {} vs {}, "
                    "zx {} vs {}; max |difference| / (|tr|/3) = {}",
                    pm(a.virial.layers[8]), pm(a.virial.bulk[8]), pm(a.virial.layers[6]), pm(a.virial.bulk[6]),
                    num(a.virial.max_difference, 3)));
