@@ -55,6 +55,9 @@ add_library(tremor_core
   src/analysis/statistics.cpp
   src/analysis/profiles.cpp
   src/analysis/report.cpp
+  src/sweep/campaign.cpp
+  src/sweep/index.cpp
+  src/sweep/sweep.cpp
 )
 add_library(Tremor::core ALIAS tremor_core)
 target_include_directories(tremor_core PUBLIC

@@ -1,7 +1,8 @@
 // The `tremor` command line: `tremor run SCENE.toml` runs a scene, `tremor check
 // SCENE.toml` prints the resolved scene and its derived numbers without running anything,
 // `tremor analyze RUN_DIR` computes the steady-state layer profiles of a finished run;
-// `tremor run --resume DIR` continues an interrupted run from DIR/checkpoint.h5.
+// `tremor run --resume DIR` continues an interrupted run from DIR/checkpoint.h5;
+// `tremor sweep CAMPAIGN.toml` runs a campaign of scenes (docs/sweep.md).
 // Exit status: 0 success, 1 runtime failure, 2 bad scene or bad command line.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -18,6 +19,7 @@
 #include "src/analysis/report.hpp"
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
+#include "src/sweep/sweep.hpp"
 #include "tremor/version.hpp"
 
 namespace {
@@ -155,6 +157,36 @@ int main(int argc, char** argv) {
   analyze->add_flag("--plot", analyze_options.plot,
                     "Also draw RUN_DIR/profiles.png with scripts/plot_profiles.py (/usr/bin/python3)");
 
+  // `tremor sweep` (docs/sweep.md).
+  tremor::sweep::SweepOptions sweep_options;
+  std::string sweep_shard = "0/1";
+  CLI::App* sweep = app.add_subcommand(
+      "sweep", "Run a campaign (docs/sweep.md): every point of its grid and list as `tremor run` + `tremor "
+               "analyze` in CAMPAIGN_DIR/<point>, --jobs at a time; resumable (run it again to continue) and "
+               "shardable; writes CAMPAIGN_DIR/index.csv");
+  sweep->add_option("campaign", sweep_options.campaign_file, "Campaign file (TOML; keys in docs/sweep.md)")
+      ->required()
+      ->type_name("CAMPAIGN.toml");
+  sweep->add_option("--out,-o", sweep_options.out_dir,
+                    "Campaign directory; default: the campaign's `output`, else its name, next to the campaign file")
+      ->type_name("DIR");
+  sweep->add_option("--jobs,-j", sweep_options.jobs, "Points run at once; default: usable cores / --threads")
+      ->type_name("N")
+      ->check(CLI::Range(1, 65536));
+  sweep->add_option("--threads,-t", sweep_options.threads, "Host threads of each point's `tremor run`")
+      ->type_name("N")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 65536));
+  sweep->add_option("--shard", sweep_shard,
+                    "Run only the points with index % n == i; shards may share one campaign directory")
+      ->type_name("i/n");
+  sweep->add_flag("--dry-run", sweep_options.dry_run,
+                  "Print the expanded points with their cost (particle-steps, CPU hours); run nothing");
+  sweep->add_flag("--status", sweep_options.status,
+                  "Merge the shards' indexes into CAMPAIGN_DIR/index.csv and print the counts; run nothing");
+  sweep->add_flag("--retry-failed", sweep_options.retry_failed, "Run the points that failed in an earlier sweep again");
+  sweep->add_flag("--quiet,-q", sweep_options.quiet, "No progress lines (failed points are still reported)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -164,6 +196,10 @@ int main(int argc, char** argv) {
 
   try {
     if (check->parsed()) return check_scene(scene, sets);
+    if (sweep->parsed()) {
+      sweep_options.shard = tremor::sweep::parse_shard(sweep_shard);
+      return tremor::sweep::sweep_command(sweep_options);
+    }
     if (analyze->parsed()) return tremor::analysis::analyze_command(analyze_options);
     if (resume_option->count() > 0) {
       const char* conflict = scene_option->count() > 0 ? "SCENE file"
