@@ -69,3 +69,7 @@ tremor_add_test(test_particle_snapshots test_particle_snapshots.cpp)
 target_link_libraries(test_particle_snapshots PRIVATE hdf5::hdf5)
 tremor_add_test(test_resume test_resume.cpp KOKKOS)
 target_link_libraries(test_resume PRIVATE hdf5::hdf5)
+# The sweep runner starts the tremor executable as child processes.
+tremor_add_test(test_sweep test_sweep.cpp KOKKOS)
+target_compile_definitions(test_sweep PRIVATE TREMOR_EXECUTABLE="$<TARGET_FILE:tremor>")
+add_dependencies(test_sweep tremor)

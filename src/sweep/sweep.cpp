@@ -464,9 +464,12 @@ class Sweep {
     const fs::path dir = point_path(dir_, p);
     const fs::path log = dir / point_files::log;
     const char* stage_name = stage == Stage::analyze ? "analyze" : stage == Stage::resume ? "resume" : "run";
+    std::string quoted = what;  // a TOML basic string: no double quotes or backslashes inside
+    std::replace(quoted.begin(), quoted.end(), '"', '\'');
+    std::replace(quoted.begin(), quoted.end(), '\\', '/');
     try {
       write_text_atomically(dir / point_files::failed,
-                            fmt::format("stage = \"{}\"\nwhat = \"{}\"\n", stage_name, what), "failed marker");
+                            fmt::format("stage = \"{}\"\nwhat = \"{}\"\n", stage_name, quoted), "failed marker");
     } catch (const std::runtime_error& e) {
       std::fprintf(stderr, "tremor sweep: %s\n", e.what());
     }
