@@ -655,6 +655,9 @@ std::string dry_run_report(const Campaign& c, const SweepOptions& o) {
                        cost.shear_steps, engineering(cost.particle_steps),
                        engineering(cost.particle_steps / kParticleStepsPerCoreSecond / 3600));
   }
+  for (const CampaignPoint& p : c.points)
+    if (in_shard(p.index, o.shard))
+      for (const std::string& w : config_warnings(p.config)) out += fmt::format("warning: point {}: {}\n", p.index, w);
   const double cpu_hours = total / kParticleStepsPerCoreSecond / 3600;
   out += fmt::format(
       "total: {} points, {} particle-steps = {} CPU hours at {} particle-steps/s per core; about {} h of wall time "
@@ -663,7 +666,7 @@ std::string dry_run_report(const Campaign& c, const SweepOptions& o) {
       engineering(cpu_hours / static_cast<double>(std::min<std::size_t>(static_cast<std::size_t>(jobs), std::max<std::size_t>(count, 1))) / o.threads), jobs, o.threads,
       o.threads == 1 ? "" : "s");
   out += "(shear phase only: grains = free + both walls' grains, steps from time.strain as in `tremor check`; the "
-         "preparation adds more, about 30% at p~ = 1e-3, see docs/sweep.md)\n";
+         "preparation, which is not included, adds a few percent, see docs/sweep.md)\n";
   return out;
 }
 
