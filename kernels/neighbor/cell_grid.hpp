@@ -42,7 +42,12 @@ struct CellGrid {
     hx = L / nx;
     hy = L / ny;
     const double span = zr.max_val - zr.min_val;
-    nz = span > cutoff ? static_cast<int>(span / cutoff) : 1;
+    // At most one z layer of cells per grain: a grain far from the others (blown up) makes
+    // the cells taller, not the grid larger than the grains.
+    const double max_nz = n > 1 ? static_cast<double>(n) : 1.0;
+    const double layers = span > cutoff ? span / cutoff : 1.0;  // false for a NaN span
+    nz = layers < max_nz ? static_cast<int>(layers) : static_cast<int>(max_nz);
+    if (nz < 1) nz = 1;
     hz = span > cutoff ? span / nz : cutoff;
     z_lo = zr.min_val;
     if (hz < cutoff) hz = cutoff;  // rounding guard
@@ -87,11 +92,12 @@ struct CellGrid {
         });
   }
 
+  // Clamped in double first: a non-finite or far-away coordinate (a grain that has blown up,
+  // which the health check then reports) lands in an end cell, never in an int overflow.
   KOKKOS_INLINE_FUNCTION static int clamp_cell(double s, int n) {
-    int k = static_cast<int>(s);
-    if (k < 0) k = 0;
-    if (k >= n) k = n - 1;
-    return k;
+    if (!(s >= 0)) return 0;
+    if (s >= n) return n - 1;
+    return static_cast<int>(s);
   }
   KOKKOS_INLINE_FUNCTION static int cell_index(double sx, double sy, double sz, int nx_, int ny_, int nz_) {
     return clamp_cell(sx, nx_) + nx_ * (clamp_cell(sy, ny_) + ny_ * clamp_cell(sz, nz_));

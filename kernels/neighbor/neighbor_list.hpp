@@ -38,12 +38,29 @@ class NeighborList {
   }
 
   // Rebuilds if needed; returns true if it did.
+  // A grain found more than the whole skin from its position at the last build has moved
+  // more than skin/2 since the previous check: pairs may have come into contact unseen
+  // (the health check reports it, kernels/check/health.hpp).
   bool update(Grains& grains, double L) {
-    if (max_displacement_sq(grains) > 0.25 * skin_ * skin_) {
+    const double d2 = max_displacement_sq(grains);
+    if (d2 > 0.25 * skin_ * skin_) {
+      if (built_ && d2 > skin_ * skin_) {
+        ++skin_overruns_;
+        if (d2 > largest_overrun_sq_) largest_overrun_sq_ = d2;
+      }
       build(grains, L);
       return true;
     }
     return false;
+  }
+
+  // Checks since the last reset_overruns() at which a grain was more than the skin away
+  // from its position at the previous build, and the largest such distance.
+  std::int64_t skin_overruns() const { return skin_overruns_; }
+  double largest_overrun() const { return std::sqrt(largest_overrun_sq_); }
+  void reset_overruns() {
+    skin_overruns_ = 0;
+    largest_overrun_sq_ = 0;
   }
 
   // Wraps positions into the periodic cell, bins, builds the new pair list and carries the
@@ -254,6 +271,8 @@ class NeighborList {
   }
 
   double skin_ = 0.3;
+  std::int64_t skin_overruns_ = 0;
+  double largest_overrun_sq_ = 0;
   double cutoff_ = 1.5;
   CellGrid grid_;
   ContactList lists_[2];

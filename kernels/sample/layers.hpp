@@ -10,6 +10,7 @@
 // Each pass is one Kokkos parallel_reduce over an array of (layers + 1) x fields doubles:
 // the summation order is fixed for a given backend and thread count (no atomics).
 #include "kernels/neighbor/contact_list.hpp"
+#include "kernels/reduce/array_reduce.hpp"
 #include "kernels/state/state.hpp"
 
 namespace tremor {
@@ -23,8 +24,10 @@ struct LayerGeometry {
   double area = 1;    // L^2
 
   KOKKOS_INLINE_FUNCTION double lower(int k) const { return z0 + offset + (k_min + k) * h; }
+  // -1 for a non-finite z or one far outside the layers (no out-of-range int conversion).
   KOKKOS_INLINE_FUNCTION int index(double z) const {
-    return static_cast<int>(math::floor((z - z0 - offset) / h)) - k_min;
+    const double k = math::floor((z - z0 - offset) / h) - k_min;
+    return k >= 0 && k < 1e9 ? static_cast<int>(k) : -1;
   }
   // Centre of layer k relative to z0 (the /observables/layers/z values).
   KOKKOS_INLINE_FUNCTION double centre(int k) const { return offset + (k_min + k + 0.5) * h; }
@@ -65,24 +68,6 @@ KOKKOS_INLINE_FUNCTION double sphere_slab_volume(double zc, double R, double a, 
   const double u = hi - zc, l = lo - zc;
   return pi * (R * R * (hi - lo) - (u * u * u - l * l * l) / 3.0);
 }
-
-// Common base of the array-reduction functors.
-struct ArrayReduce {
-  using value_type = double[];
-  unsigned value_count = 0;
-  KOKKOS_INLINE_FUNCTION void init(double* v) const {
-    for (unsigned k = 0; k < value_count; ++k) v[k] = 0;
-  }
-  KOKKOS_INLINE_FUNCTION void join(double* dst, const double* src) const {
-    for (unsigned k = 0; k < value_count; ++k) dst[k] += src[k];
-  }
-#if KOKKOS_VERSION < 40000
-  KOKKOS_INLINE_FUNCTION void join(volatile double* dst, const volatile double* src) const {
-    // not `+=`: compound assignment to volatile is deprecated in C++20
-    for (unsigned k = 0; k < value_count; ++k) dst[k] = dst[k] + src[k];
-  }
-#endif
-};
 
 // The layer slot of k (or -1 outside the layered range), then the bulk slot.
 KOKKOS_INLINE_FUNCTION int slot_of(int pass, int k, int layers) {

@@ -3,7 +3,8 @@
 // `tremor analyze RUN_DIR` computes the steady-state layer profiles of a finished run;
 // `tremor run --resume DIR` continues an interrupted run from DIR/checkpoint.h5;
 // `tremor sweep CAMPAIGN.toml` runs a campaign of scenes (docs/sweep.md).
-// Exit status: 0 success, 1 runtime failure, 2 bad scene or bad command line.
+// Exit status: 0 success, 1 runtime failure, 2 bad scene or bad command line, 3 stopped by
+// the health check (docs/robustness.md), 128 + signal when SIGINT/SIGTERM stopped a run.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
@@ -19,6 +20,7 @@
 #include "src/analysis/report.hpp"
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
+#include "src/engine/health.hpp"
 #include "src/sweep/sweep.hpp"
 #include "tremor/version.hpp"
 
@@ -86,7 +88,9 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", version_text(), "Print the version and exit");
   app.require_subcommand(1);
   app.footer(
-      "Exit status: 0 success, 1 run failed, 2 bad scene or command line.\n"
+      "Exit status: 0 success, 1 run failed, 2 bad scene or command line, 3 run stopped by\n"
+      "the health check (DIR/blowup.h5, docs/robustness.md), 130/143 stopped by SIGINT/SIGTERM\n"
+      "(checkpoint written in the shear phase).\n"
       "Run `tremor SUBCOMMAND --help` for the options of each subcommand.");
 
   std::string scene;
@@ -126,6 +130,13 @@ int main(int argc, char** argv) {
       ->type_name("N")
       ->check(CLI::Range(1, 65536));
   run->add_flag("--quiet,-q", options.quiet, "Print no progress lines (errors still go to stderr)");
+  run->add_flag("--overwrite", options.overwrite,
+                "Replace the outputs of an earlier run in --out DIR (run.h5, checkpoint.h5, ...); without it "
+                "such a DIR is refused");
+  bool force = false;
+  run->add_flag("--force", force,
+                "Allow a time step above t_c,min/5 (the same as --set time.force_dt=true); the health check "
+                "still stops a run that goes unstable");
 
   CLI::App* check = app.add_subcommand(
       "check", "Validate a scene and print it resolved (every key, defaults filled in) as "
@@ -213,6 +224,10 @@ int main(int argc, char** argv) {
                    conflict);
         return kExitUsage;
       }
+      if (options.overwrite || force) {
+        fmt::print(stderr, "tremor: error: --resume takes no {}\n", options.overwrite ? "--overwrite" : "--force");
+        return kExitUsage;
+      }
       options.out_dir = resume_dir;
       return resume_run(options, threads);
     }
@@ -221,7 +236,14 @@ int main(int argc, char** argv) {
                          "information.\n");
       return kExitUsage;
     }
+    if (force) sets.push_back("time.force_dt=true");
     return run_scene(scene, sets, options, threads);
+  } catch (const tremor::BlowUpError& e) {
+    fmt::print(stderr, "tremor: error: {}\n", e.what());
+    return tremor::kExitBlowUp;
+  } catch (const tremor::InterruptedError& e) {
+    fmt::print(stderr, "tremor: {}\n", e.what());
+    return 128 + e.signal();
   } catch (const tremor::ConfigError& e) {
     fmt::print(stderr, "tremor: error: {}\n", e.what());
     return kExitUsage;

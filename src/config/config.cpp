@@ -324,7 +324,7 @@ class Section {
 };
 
 constexpr const char* kSections[] = {"grains", "contact", "cell",     "walls",  "drive",
-                                     "time",   "prepare", "neighbor", "output", "sample"};
+                                     "time",   "prepare", "neighbor", "output", "sample", "check"};
 constexpr const char* kTopLevelKeys[] = {"seed", "name"};
 
 bool is_section(std::string_view name) {
@@ -466,6 +466,17 @@ Config read_document(const toml::table& root, const Reader& reader) {
     s.integer("every", c.sample.every, 1, std::numeric_limits<std::int64_t>::max());
     s.number("layer_thickness", c.sample.layer_thickness);
     s.number("layer_offset", c.sample.layer_offset);
+    s.finish();
+  }
+  {
+    Section s(reader, section_table(reader, root, "check"), "check");
+    s.boolean("enabled", c.check.enabled);
+    s.integer("every", c.check.every, 0, std::numeric_limits<std::int64_t>::max());
+    s.number("max_overlap", c.check.max_overlap);
+    s.number("ke_jump", c.check.ke_jump);
+    s.number("gap_min", c.check.gap_min);
+    s.number("gap_max", c.check.gap_max);
+    s.boolean("keep_last_good", c.check.keep_last_good);
     s.finish();
   }
   return c;
@@ -817,6 +828,13 @@ void resolve(Config& c) {
     throw ConfigError(fmt::format("sample.layer_offset = {}: must be in [0, sample.layer_thickness = {})",
                                   num(c.sample.layer_offset), num(c.sample.layer_thickness)));
 
+  if (c.check.every < 0)
+    throw ConfigError(fmt::format("check.every = {}: must be >= 0 (0 = at output events only)", c.check.every));
+  require("check.max_overlap", c.check.max_overlap, 0, true, 1, false);
+  require("check.ke_jump", c.check.ke_jump, 1, true, std::numeric_limits<double>::infinity(), false);
+  require("check.gap_min", c.check.gap_min, 0, false, 1, true);
+  require("check.gap_max", c.check.gap_max, 1, true, std::numeric_limits<double>::infinity(), false);
+
   // --- geometry ------------------------------------------------------------------------
   const Sizes sizes = grain_sizes(g);
   {
@@ -1028,6 +1046,15 @@ std::string to_toml(const Config& c) {
   integer("every", c.sample.every);
   dbl("layer_thickness", c.sample.layer_thickness);
   dbl("layer_offset", c.sample.layer_offset);
+
+  s += "\n[check]\n";
+  line("enabled", bool_text(c.check.enabled));
+  integer("every", c.check.every);
+  dbl("max_overlap", c.check.max_overlap);
+  dbl("ke_jump", c.check.ke_jump);
+  dbl("gap_min", c.check.gap_min);
+  dbl("gap_max", c.check.gap_max);
+  line("keep_last_good", bool_text(c.check.keep_last_good));
   return s;
 }
 

@@ -101,6 +101,17 @@ struct SampleConfig {
   double layer_offset = 0.0;         // sample.layer_offset [d]: layer edges at z = offset + k h
 };
 
+// The run-time health check (docs/robustness.md): what counts as a run gone wrong.
+struct CheckConfig {
+  bool enabled = true;               // check.enabled
+  std::int64_t every = 0;            // check.every [steps]: extra checks (0: at output events only)
+  double max_overlap = 0.1;          // check.max_overlap: of the pair's mean diameter
+  double ke_jump = 100.0;            // check.ke_jump: KE factor within one thermo interval
+  double gap_min = 0.5;              // check.gap_min, gap_max: the wall gap's range, as
+  double gap_max = 2.0;              //   fractions of the gap when the shear starts
+  bool keep_last_good = true;        // check.keep_last_good: a host copy of the last good state
+};
+
 // Numbers derived from the keys, in simulation units (d = rho = kn/d = 1 by default).
 struct DerivedConfig {
   double pressure = 0;               // p = p~ * kn / d
@@ -127,6 +138,7 @@ struct Config {
   NeighborConfig neighbor;
   OutputConfig output;
   SampleConfig sample;
+  CheckConfig check;
   std::uint64_t seed = 1;            // seed: random number seed
   std::string name = "tremor";       // name: free text stored with the run
   DerivedConfig derived;             // filled by resolve()

@@ -1,18 +1,23 @@
 #include "src/engine/engine.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <csignal>
 #include <cmath>
 #include <cstdio>
+#include <cerrno>
 #include <cstring>
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <utility>
 
 #include <fmt/format.h>
 
 #include "kernels/sample/layer_sampler.hpp"
+#include "src/engine/health.hpp"
 #include "src/engine/layer_observables.hpp"
 #include "src/engine/simulation.hpp"
 #include "src/io/checkpoint.hpp"
@@ -72,6 +77,36 @@ class Progress {
 };
 
 const char* backend_name() { return ExecSpace::name(); }
+
+// SIGINT / SIGTERM: the handler only records the signal (and restores the default action, so
+// a second one ends the process at once); the loops act on it at their next output event.
+volatile std::sig_atomic_t g_signal = 0;
+
+extern "C" void record_signal(int signal) {
+  g_signal = signal;
+  std::signal(signal, SIG_DFL);
+}
+
+class SignalGuard {
+ public:
+  SignalGuard() {
+    g_signal = 0;
+    previous_int_ = std::signal(SIGINT, record_signal);
+    previous_term_ = std::signal(SIGTERM, record_signal);
+  }
+  ~SignalGuard() {
+    std::signal(SIGINT, previous_int_);
+    std::signal(SIGTERM, previous_term_);
+  }
+  SignalGuard(const SignalGuard&) = delete;
+  SignalGuard& operator=(const SignalGuard&) = delete;
+
+ private:
+  void (*previous_int_)(int) = SIG_DFL;
+  void (*previous_term_)(int) = SIG_DFL;
+};
+
+const char* signal_name(int signal) { return signal == SIGINT ? "SIGINT" : signal == SIGTERM ? "SIGTERM" : "a signal"; }
 
 Simulation new_simulation(const HostScene& scene, const Config& config) {
   const bool friction = config.contact.friction > 0;
@@ -135,7 +170,8 @@ Simulation restored_simulation(const Config& config, const PackingData& packing,
 
 // prepare.mode = "compress": compress under p with a viscous drag, no shear, no vibration,
 // until the kinetic energy has decayed and the top wall is stationary. Returns the steps.
-std::int64_t compress(Simulation& sim, const Config& config, RunFile& file, Progress& progress) {
+std::int64_t compress(Simulation& sim, const Config& config, RunFile& file, Progress& progress,
+                      HealthMonitor& health, const std::filesystem::path& dir) {
   const DerivedConfig& d = config.derived;
   const std::int64_t every = config.output.thermo_every;
   SystemParams prep = shear_params(config);
@@ -146,13 +182,32 @@ std::int64_t compress(Simulation& sim, const Config& config, RunFile& file, Prog
   sim.set_params(prep);
   sim.initialize();
   const double ke_scale = std::max(sim.free_grains(), 1) * d.pressure;  // N p d^3
+  {
+    const WallState w = sim.walls();
+    health.start_phase("preparation", w.z_top - w.z_bottom, false);
+  }
   std::int64_t prep_steps = 0;
   for (;;) {
     sim.advance(every);
     prep_steps += every;
     ThermoRecord r = sim.thermo();
     r.phase = 0;
+    if (const auto blowup = health.check(sim, prep_steps, &r.ke_translational)) {
+      file.flush();
+      const std::string dump = (dir / "blowup.h5").string();
+      write_blowup_dump(dump, *blowup);
+      throw BlowUpError(fmt::format("{}\nwrote {} (the grains above and their contacts); no checkpoint: the shear "
+                                    "had not started. run.h5 holds every row before step {}.",
+                                    blowup->summary(), dump, prep_steps));
+    }
     file.append_thermo(r);
+    if (g_signal != 0) {
+      file.flush();
+      throw InterruptedError(g_signal, fmt::format("interrupted by {} in the preparation (step {}); run.h5 is "
+                                                   "flushed; there is no checkpoint before the shear starts, so "
+                                                   "run the scene again (with --overwrite)",
+                                                   signal_name(g_signal), prep_steps));
+    }
     progress.report("prepare", prep_steps, 0, r);
     const bool settled = r.ke_translational / ke_scale < config.prepare.ke_tolerance &&
                          std::fabs(sim.walls().vz_top) * d.inertial_time < config.prepare.wall_speed_tolerance;
@@ -226,6 +281,9 @@ struct ShearRun {
   std::int64_t step_offset = 0;
   std::int64_t rebuild_offset = 0;
   std::int64_t done = 0;  // shear steps taken
+  HealthMonitor* health = nullptr;
+  std::optional<CheckpointData> last_good;  // the state at the last passed check (check.keep_last_good)
+  double shear_start_gap = 0;               // z_top - z_bottom when the shear started
 };
 
 ThermoRecord shear_thermo(ShearRun& run) {
@@ -240,12 +298,13 @@ std::filesystem::path checkpoint_path(const std::filesystem::path& dir) { return
 
 // Writes DIR/checkpoint.h5 (atomically) of the current state; the caller has flushed run.h5
 // and rebuilt the neighbour list.
-void write_checkpoint_file(ShearRun& run) {
+CheckpointData checkpoint_data(ShearRun& run) {
   CheckpointData c;
   c.config_toml = to_toml(run.config);
   c.shear_steps_done = run.done;
   c.shear_steps_total = run.config.derived.shear_steps;
   c.preparation_steps = run.preparation_steps;
+  c.shear_start_gap = run.shear_start_gap;
   c.simulation_step = run.step_offset + run.sim.step();
   c.neighbor_rebuilds = run.rebuild_offset + run.sim.neighbors().rebuilds();
   c.backend = backend_name();
@@ -260,7 +319,31 @@ void write_checkpoint_file(ShearRun& run) {
   c.geometry = {run.geometry.z0,     run.geometry.h,      run.geometry.offset,
                 run.geometry.k_min,  run.geometry.layers, run.geometry.area};
   c.packing = packing_from_state(run.sim.state(), run.sim.contact_history(), run.density);
-  write_checkpoint(checkpoint_path(run.dir).string(), c);
+  return c;
+}
+
+void write_checkpoint_file(ShearRun& run) { write_checkpoint(checkpoint_path(run.dir).string(), checkpoint_data(run)); }
+
+// The health check of a shear event failed: run.h5 gets every row written so far (all of
+// them from passed checks), DIR/blowup.h5 the offending grains, DIR/checkpoint.h5 the state
+// of the last passed check; then BlowUpError.
+[[noreturn]] void stop_blown_up(ShearRun& run, const BlowUp& blowup) {
+  run.file.flush();
+  const std::string dump = (run.dir / "blowup.h5").string();
+  write_blowup_dump(dump, blowup);
+  std::string saved;
+  if (run.last_good) {
+    write_checkpoint(checkpoint_path(run.dir).string(), *run.last_good);
+    saved = fmt::format("{} holds the state at shear step {}, the last passed check (`tremor run --resume {}` "
+                        "continues from it; not bit-identical to an uninterrupted run)",
+                        checkpoint_path(run.dir).string(), run.last_good->shear_steps_done, run.dir.string());
+  } else {
+    saved = "no last-good state was kept (check.keep_last_good = false, or the first check failed); "
+            "checkpoint.h5, if any, is the last regular one";
+  }
+  throw BlowUpError(fmt::format("{}\nwrote {} (the grains above and their contacts); {}. run.h5 holds every row "
+                                "before shear step {}.",
+                                blowup.summary(), dump, saved, run.done));
 }
 
 // A checkpoint in the shear loop: run.h5 on disk up to this step, then the same rebuild as
@@ -276,6 +359,17 @@ std::string preparation_text(const ShearRun& run) {
                                                       : fmt::format("{} preparation", run.preparation_steps);
 }
 
+// RunOptions::kick_step (tests): sets the velocity of the free grain with id kick_id.
+void kick_grain(Simulation& sim, const RunOptions& options) {
+  Grains& g = sim.state().grains;
+  auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), g.id);
+  auto v = Kokkos::create_mirror_view_and_copy(HostSpace(), g.velocity);
+  for (int i = 0; i < g.count; ++i)
+    if (id(i) == options.kick_id)
+      for (int a = 0; a < 3; ++a) v(i, a) = options.kick_velocity[a];
+  Kokkos::deep_copy(g.velocity, v);
+}
+
 // The shear loop from run.done to the end, then run.xdmf, final.h5 and the last checkpoint.
 // Every schedule (thermo, samples, snapshots, checkpoints) is on absolute shear steps, so a
 // resumed run takes the same steps as one that was never interrupted.
@@ -289,6 +383,7 @@ int shear_loop(ShearRun& run, Progress& progress) {
   const std::int64_t sample_every = config.sample.every;
   const std::int64_t snapshot_every = config.output.snapshot_every;
   const std::int64_t checkpoint_every = config.output.checkpoint_every;
+  const std::int64_t check_every = config.check.enabled ? config.check.every : 0;
   const std::int64_t total = config.derived.shear_steps;
   const std::int64_t never = std::numeric_limits<std::int64_t>::max();
   auto next_multiple = [&](std::int64_t period) { return period > 0 ? (run.done / period + 1) * period : never; };
@@ -302,11 +397,18 @@ int shear_loop(ShearRun& run, Progress& progress) {
   while (run.done < total) {
     // Advance to the next event (thermo, sample, snapshot, checkpoint) or the end; nothing
     // else runs between.
-    const std::int64_t next = std::min({next_multiple(every), next_multiple(sample_every),
-                                        next_multiple(snapshot_every), next_multiple(checkpoint_every), total});
+    const std::int64_t next =
+        std::min({next_multiple(every), next_multiple(sample_every), next_multiple(snapshot_every),
+                  next_multiple(checkpoint_every), next_multiple(check_every), total});
     sim.advance(next - run.done);
     run.done = next;
     const std::int64_t done = run.done;
+    // The health check comes before any output of this step: no row of a bad state is written.
+    const bool thermo_step = done % every == 0 || done == total;
+    if (thermo_step) last = shear_thermo(run);
+    if (run.health != nullptr)
+      if (const auto blowup = run.health->check(sim, done, thermo_step ? &last.ke_translational : nullptr))
+        stop_blown_up(run, *blowup);
     if (done % sample_every == 0) {
       const WallState w = sim.walls();
       const LayerSums sums = sampler.sample(sim.state(), sim.neighbors().contacts());
@@ -317,8 +419,7 @@ int shear_loop(ShearRun& run, Progress& progress) {
       append_snapshot(*run.snapshots, sim, done);
       run.snapshot_steps.push_back(done);
     }
-    if (done % every == 0 || done == total) {
-      last = shear_thermo(run);
+    if (thermo_step) {
       run.file.append_thermo(last);
       ++extra_thermo;
       progress.report("shear", done, total, last, done == total);
@@ -345,6 +446,15 @@ int shear_loop(ShearRun& run, Progress& progress) {
         extra_thermo = extra_samples = 0;
       }
     }
+    if (g_signal != 0) {
+      if (!checkpoint_step) checkpoint(run);
+      throw InterruptedError(g_signal, fmt::format("interrupted by {} at shear step {} of {}; wrote {}; `tremor run "
+                                                   "--resume {}` continues the run",
+                                                   signal_name(g_signal), done, total,
+                                                   checkpoint_path(run.dir).string(), run.dir.string()));
+    }
+    if (run.health != nullptr && config.check.keep_last_good && done < total) run.last_good = checkpoint_data(run);
+    if (done == run.options.kick_step) kick_grain(sim, run.options);
   }
   const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   if (run.snapshots) {
@@ -376,14 +486,91 @@ int shear_loop(ShearRun& run, Progress& progress) {
   return 0;
 }
 
+// The files a run writes into its directory (and `tremor analyze` / `--plot` add).
+constexpr const char* kRunOutputs[] = {"run.h5",        "run.xdmf",     "packing.h5",   "final.h5",
+                                       "checkpoint.h5", "checkpoint.h5.tmp", "blowup.h5", "analysis.h5",
+                                       "profiles.png"};
+
+// Bytes a run will write, roughly: thermo rows, samples, snapshots, and two checkpoints and
+// packings (a checkpoint is written next to the old one, then renamed).
+double estimated_output_bytes(const Config& config) {
+  const DerivedConfig& d = config.derived;
+  const double grains = config.grains.count + 2.0 * d.wall_grains_per_wall;
+  const double steps = static_cast<double>(d.shear_steps);
+  const double thermo_rows = steps / static_cast<double>(config.output.thermo_every) + 1e4;
+  const double layers = d.gap_estimate / config.sample.layer_thickness + 16;
+  const double samples = steps / static_cast<double>(config.sample.every);
+  const double snapshots = config.output.snapshot_every > 0 ? steps / static_cast<double>(config.output.snapshot_every) : 0;
+  const double per_grain_state = 20 * 8, per_grain_contacts = 6 * 5 * 8;
+  return thermo_rows * 24 * 8 + samples * (layers + 1) * 65 * 8 + snapshots * grains * 14 * 8 +
+         4 * grains * (per_grain_state + per_grain_contacts);
+}
+
+// Creates DIR, refuses one that holds an earlier run unless `overwrite` (then removes those
+// outputs), and checks before the run starts that DIR is writable and has room.
+void prepare_output_directory(const Config& config, const std::filesystem::path& dir, bool overwrite) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+    throw ConfigError(fmt::format("--out {}: exists and is not a directory", dir.string()));
+  std::vector<std::string> found;
+  for (const char* name : kRunOutputs)
+    if (fs::exists(dir / name, ec)) found.push_back(name);
+  if (!found.empty() && !overwrite) {
+    std::string list = found.front();
+    for (std::size_t k = 1; k < found.size(); ++k) list += ", " + found[k];
+    throw ConfigError(fmt::format("--out {} already holds a run ({}); pass --overwrite to replace it, or `tremor run "
+                                  "--resume {}` to continue it",
+                                  dir.string(), list, dir.string()));
+  }
+  for (const std::string& name : found) {
+    fs::remove(dir / name, ec);
+    if (ec) throw std::runtime_error(fmt::format("--overwrite: cannot remove {}: {}", (dir / name).string(), ec.message()));
+  }
+  fs::create_directories(dir, ec);
+  if (ec) throw std::runtime_error(fmt::format("cannot create output directory {}: {}", dir.string(), ec.message()));
+  const fs::path probe = dir / ".tremor-write-probe";
+  {
+    std::FILE* f = std::fopen(probe.c_str(), "wb");
+    const bool ok = f != nullptr && std::fputc('t', f) != EOF && std::fflush(f) == 0;
+    const int error = errno;
+    if (f != nullptr) std::fclose(f);
+    fs::remove(probe, ec);
+    if (!ok)
+      throw std::runtime_error(fmt::format("cannot write into the output directory {}: {}", dir.string(),
+                                           std::strerror(error)));
+  }
+  const fs::space_info space = fs::space(dir, ec);
+  const double need = estimated_output_bytes(config);
+  if (!ec && static_cast<double>(space.available) < need)
+    throw std::runtime_error(fmt::format("the output directory {} has {:.3g} MB free; the run will write about {:.3g} MB "
+                                         "(thermo rows, samples, snapshots, checkpoints)",
+                                         dir.string(), static_cast<double>(space.available) / 1e6, need / 1e6));
+}
+
+// A packing read from a file (prepare.packing or a checkpoint) must pass the health check
+// before it is run: no non-finite values, duplicate grains or overlaps above check.max_overlap.
+void check_loaded_state(Simulation& sim, const Config& config, const std::string& what) {
+  HealthMonitor health(config);
+  if (!health.enabled()) return;
+  const WallState w = sim.walls();
+  health.start_phase("loading", w.z_top - w.z_bottom, false);
+  if (const auto blowup = health.check(sim, 0, nullptr)) {
+    std::string text = fmt::format("{}: the packing is not fit to run: {}", what, blowup->condition);
+    for (std::size_t k = 0; k < blowup->grains.size() && k < 4; ++k)
+      text += fmt::format("; grain id {} {}", blowup->grains[k].id, blowup->grains[k].reason);
+    throw std::runtime_error(text);
+  }
+}
+
 }  // namespace
 
 int run_scene(const Config& config, const RunOptions& options) {
   namespace fs = std::filesystem;
   const fs::path dir(options.out_dir);
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) throw std::runtime_error(fmt::format("cannot create output directory {}: {}", dir.string(), ec.message()));
+  prepare_output_directory(config, dir, options.overwrite);
+  SignalGuard signals;
+  HealthMonitor health(config);
 
   if (!options.quiet)
     for (const std::string& w : config_warnings(config)) std::fprintf(stderr, "tremor: warning: %s\n", w.c_str());
@@ -393,11 +580,7 @@ int run_scene(const Config& config, const RunOptions& options) {
   Simulation sim = from_file ? restored_simulation(config, packing, "prepare.packing = " + config.prepare.packing,
                                                    options.quiet)
                              : new_simulation(build_scene(config), config);
-  // A checkpoint of an earlier run in DIR would not fit the new run.h5.
-  for (const fs::path& stale : {checkpoint_path(dir), fs::path(checkpoint_path(dir).string() + ".tmp")}) {
-    fs::remove(stale, ec);
-    if (ec) throw std::runtime_error(fmt::format("cannot remove the old {}: {}", stale.string(), ec.message()));
-  }
+  if (from_file) check_loaded_state(sim, config, "prepare.packing = " + config.prepare.packing);
   RunFile file((dir / "run.h5").string(), run_file_info(config));
   Progress progress(config.output.progress_interval, options.quiet, sim.state().grains.count);
 
@@ -407,7 +590,7 @@ int run_scene(const Config& config, const RunOptions& options) {
     r.phase = 0;
     file.append_thermo(r);
   } else {
-    prep_steps = compress(sim, config, file, progress);
+    prep_steps = compress(sim, config, file, progress, health, dir);
   }
   file.flush();
   const double density = from_file ? packing.density : config.grains.density;
@@ -419,6 +602,12 @@ int run_scene(const Config& config, const RunOptions& options) {
   ShearRun run(config, options, dir, sim, file, file.create_observables({config.sample.every, geometry}), geometry);
   run.density = density;
   run.preparation_steps = prep_steps;
+  run.health = &health;
+  {
+    const WallState w = sim.walls();
+    run.shear_start_gap = w.z_top - w.z_bottom;
+    health.start_phase("shear", run.shear_start_gap, true);
+  }
   // Particle snapshots (output.snapshot_every > 0), from the start of the shear.
   if (config.output.snapshot_every > 0) {
     run.snapshots = std::make_unique<ParticleSnapshotWriter>(file.file_id());
@@ -475,6 +664,9 @@ int resume_run(const RunOptions& options) {
                                          path.string(), config.output.snapshot_every));
   Simulation sim = restored_simulation(config, c.packing, fmt::format("checkpoint file '{}'", path.string()),
                                        options.quiet);
+  check_loaded_state(sim, config, fmt::format("checkpoint file '{}'", path.string()));
+  SignalGuard signals;
+  HealthMonitor health(config);
 
   LayerGeometry geometry;
   geometry.z0 = c.geometry.z0;
@@ -493,6 +685,9 @@ int resume_run(const RunOptions& options) {
   run.step_offset = c.simulation_step;  // the restored simulation starts at step 0
   run.rebuild_offset = c.neighbor_rebuilds - sim.neighbors().rebuilds();
   run.done = c.shear_steps_done;
+  run.health = &health;
+  run.shear_start_gap = c.shear_start_gap;
+  health.start_phase("shear", c.shear_start_gap, true);
   if (config.output.snapshot_every > 0) {
     run.snapshots = std::make_unique<ParticleSnapshotWriter>(file.file_id(), c.snapshots, sim.state().grains.count);
     const std::vector<double>& times = run.snapshots->times();

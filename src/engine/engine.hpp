@@ -2,6 +2,7 @@
 // Run phases of `tremor run`: build the scene, prepare (compress under p with drag),
 // shear and vibrate, write thermo to DIR/run.h5 and print progress.
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 
 #include "src/config/config.hpp"
@@ -11,15 +12,34 @@ namespace tremor {
 struct RunOptions {
   std::string out_dir = "out";   // --out DIR (--resume DIR)
   bool quiet = false;            // no progress lines
+  bool overwrite = false;        // --overwrite: replace the run outputs already in DIR
   // Tests only: after this many checkpoints (0 = never) the run appends two more thermo rows
   // and two more samples (stopping earlier at the next checkpoint step or the end), flushes
   // run.h5 and returns 0 as if it had been killed there: no final.h5, no run.xdmf, no
   // further checkpoint. `resume_run` then has rows to drop.
   std::int64_t stop_after_checkpoints = 0;
+  // Tests only: right after shear step `kick_step` (an output event; -1 = never) the free
+  // grain with permanent id `kick_id` gets velocity `kick_velocity`, to make a run go wrong.
+  std::int64_t kick_step = -1;
+  int kick_id = 0;
+  double kick_velocity[3] = {0, 0, 0};
+};
+
+// Thrown when SIGINT or SIGTERM stopped a run; the engine has flushed run.h5 and, in the
+// shear phase, written DIR/checkpoint.h5. `signal` is the signal number (exit 128 + signal).
+class InterruptedError : public std::runtime_error {
+ public:
+  InterruptedError(int signal, const std::string& what) : std::runtime_error(what), signal_(signal) {}
+  int signal() const { return signal_; }
+
+ private:
+  int signal_;
 };
 
 // Runs the scene; returns the process exit status (0 on success). Throws ConfigError or
-// std::runtime_error with a message for the user. Every output.checkpoint_every shear steps,
+// std::runtime_error with a message for the user; BlowUpError (src/engine/health.hpp) when
+// the health check stopped the run, InterruptedError on SIGINT/SIGTERM. DIR must not hold
+// the outputs of an earlier run unless options.overwrite (ConfigError otherwise). Every output.checkpoint_every shear steps,
 // and at the end, it writes DIR/checkpoint.h5 (docs/output.md); it removes an older one first.
 int run_scene(const Config& config, const RunOptions& options);
 

@@ -35,19 +35,10 @@ using namespace io::detail;
 namespace fs = std::filesystem;
 
 constexpr const char* checkpoint_format = "tremor-checkpoint";
-constexpr std::int64_t checkpoint_format_version = 2;  // 2: /layers@layer_offset
+constexpr std::int64_t checkpoint_format_version = 2;  // 2: /layers@layer_offset, /@shear_start_gap
 constexpr const char* packing_group = "/packing";
 
 // ---- small attribute and dataset helpers --------------------------------------------
-
-void write_double_attribute(hid_t owner, const std::string& name, double value, const std::string& object) {
-  const std::string what = "attribute '" + name + "' of " + object;
-  const H5Dataspace space = scalar_space(what);
-  auto attr = h5_take<H5Attribute>(
-      H5Acreate2(owner, name.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT), "H5Acreate2", what);
-  h5_check(H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, &value), "H5Awrite", what);
-  h5_check(attr.close(), "H5Aclose", what);
-}
 
 bool link_exists(hid_t file, const std::string& path) {
   // H5Lexists fails, rather than answering 0, when an intermediate group is missing.
@@ -266,6 +257,7 @@ void write_file(const std::string& path, const CheckpointData& c) {
   write_int_attribute(root, "preparation_steps", c.preparation_steps, "/");
   write_int_attribute(root, "simulation_step", c.simulation_step, "/");
   write_int_attribute(root, "neighbor_rebuilds", c.neighbor_rebuilds, "/");
+  write_double_attribute(root, "shear_start_gap", c.shear_start_gap, "/");
   {
     const H5Group config = create_group(root, "/config");
     write_string_dataset(config.get(), "toml", c.config_toml, "/config/toml");
@@ -314,6 +306,9 @@ CheckpointData read_file(const std::string& path) {
   c.preparation_steps = read_int_attribute(root, "/", "preparation_steps");
   c.simulation_step = read_int_attribute(root, "/", "simulation_step");
   c.neighbor_rebuilds = read_int_attribute(root, "/", "neighbor_rebuilds");
+  c.shear_start_gap = read_double_attribute(root, "/", "shear_start_gap");
+  if (!(c.shear_start_gap > 0) || !std::isfinite(c.shear_start_gap))
+    throw std::runtime_error(fmt::format("attribute shear_start_gap = {} of / must be > 0", c.shear_start_gap));
   c.config_toml = io::read_string_dataset(root, "/config/toml");
   {
     c.thermo_rows = read_int_attribute(root, "/run_file", "thermo_rows");

@@ -4,7 +4,7 @@
 // docs/output.md ("Checkpoints: checkpoint.h5"):
 //   /            attributes format = "tremor-checkpoint", format_version = 1, tremor_version,
 //                backend, threads, shear_steps_done, shear_steps_total, preparation_steps,
-//                simulation_step, neighbor_rebuilds
+//                simulation_step, neighbor_rebuilds, shear_start_gap
 //   /config/toml          the resolved scene (string dataset)
 //   /run_file             attributes thermo_rows, observable_samples, snapshots: the rows of
 //                         run.h5's appendable datasets when the checkpoint was written
@@ -43,6 +43,7 @@ struct CheckpointData {
   std::int64_t shear_steps_done = 0;   // shear steps taken when the checkpoint was written
   std::int64_t shear_steps_total = 0;  // config.derived.shear_steps
   std::int64_t preparation_steps = 0;  // steps of the compression (0 for prepare.mode = "file")
+  double shear_start_gap = 0;          // z_top - z_bottom when the shear started (check.gap_min/max)
   std::int64_t simulation_step = 0;    // time-step index of /thermo/step (preparation + shear)
   std::int64_t neighbor_rebuilds = 0;  // neighbour-list rebuilds so far (/thermo/rebuilds)
   std::string backend;                 // Kokkos execution space of the run, e.g. "OpenMP"

@@ -37,15 +37,6 @@ hsize_t rows_per_write(int layers) {
   return std::clamp<hsize_t>((hsize_t{1} << 20) / per_row, 1, 256);
 }
 
-void write_double_attribute(hid_t owner, const std::string& name, double value, const std::string& object) {
-  const std::string what = "attribute '" + name + "' of " + object;
-  const H5Dataspace space = scalar_space(what);
-  auto attr = h5_take<H5Attribute>(
-      H5Acreate2(owner, name.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT), "H5Acreate2", what);
-  h5_check(H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, &value), "H5Awrite", what);
-  h5_check(attr.close(), "H5Aclose", what);
-}
-
 }  // namespace
 
 SampleRecord sample_record(std::int64_t step, const WallState& walls, LayerProfile profile) {

@@ -133,6 +133,8 @@ void validate(const PackingData& p) {
 
 // ---- writing ---------------------------------------------------------------------------
 
+// An array attribute (count values; count = 0: a scalar), beside the scalar one of h5_scalar.hpp.
+using io::detail::write_double_attribute;
 void write_double_attribute(hid_t owner, const std::string& name, const double* values, hsize_t count,
                             const std::string& object) {
   const std::string what = "attribute '" + name + "' of " + object;
@@ -144,10 +146,6 @@ void write_double_attribute(hid_t owner, const std::string& name, const double* 
   h5_check(H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, values), "H5Awrite", what);
   h5_check(attr.close(), "H5Aclose", what);
 }
-void write_double_attribute(hid_t owner, const std::string& name, double value, const std::string& object) {
-  write_double_attribute(owner, name, &value, 0, object);
-}
-
 H5Group create_group(hid_t file, const char* name) {
   return h5_take<H5Group>(H5Gcreate2(file, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "H5Gcreate2", name);
 }

@@ -44,6 +44,17 @@ inline void write_string_attribute(hid_t owner, const std::string& name,
   h5_check(attr.close(), "H5Aclose", what);
 }
 
+inline void write_double_attribute(hid_t owner, const std::string& name, double value,
+                                   const std::string& object) {
+  const std::string what = "attribute '" + name + "' of " + object;
+  const H5Dataspace space = scalar_space(what);
+  auto attr = h5_take<H5Attribute>(
+      H5Acreate2(owner, name.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+      "H5Acreate2", what);
+  h5_check(H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, &value), "H5Awrite", what);
+  h5_check(attr.close(), "H5Aclose", what);
+}
+
 inline void write_int_attribute(hid_t owner, const std::string& name, std::int64_t value,
                                 const std::string& object) {
   const std::string what = "attribute '" + name + "' of " + object;
