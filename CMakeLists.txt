@@ -55,6 +55,10 @@ add_library(tremor_core
   src/analysis/statistics.cpp
   src/analysis/profiles.cpp
   src/analysis/report.cpp
+  src/model/calibration.cpp
+  src/model/friction_law.cpp
+  src/model/closure_solver.cpp
+  src/model/model_command.cpp
 )
 add_library(Tremor::core ALIAS tremor_core)
 target_include_directories(tremor_core PUBLIC

@@ -18,6 +18,7 @@
 #include "src/analysis/report.hpp"
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
+#include "src/model/model_cli.hpp"
 #include "tremor/version.hpp"
 
 namespace {
@@ -155,6 +156,10 @@ int main(int argc, char** argv) {
   analyze->add_flag("--plot", analyze_options.plot,
                     "Also draw RUN_DIR/profiles.png with scripts/plot_profiles.py (/usr/bin/python3)");
 
+  // `tremor model` (src/model, docs/model.md): the closure's prediction from a calibration.
+  tremor::model::ModelCommand model_options;
+  CLI::App* model = tremor::model::add_model_subcommand(app, model_options);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -165,6 +170,7 @@ int main(int argc, char** argv) {
   try {
     if (check->parsed()) return check_scene(scene, sets);
     if (analyze->parsed()) return tremor::analysis::analyze_command(analyze_options);
+    if (model->parsed()) return tremor::model::model_command(model_options);
     if (resume_option->count() > 0) {
       const char* conflict = scene_option->count() > 0 ? "SCENE file"
                              : set_option->count() > 0 ? "--set"
