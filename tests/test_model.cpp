@@ -310,7 +310,7 @@ TEST(ClosureCoupled, MuWallReproducesTheWallSpeedAndTheProfileIsConsistent) {
   EXPECT_NEAR(predict(cal, by_I).state.mu_wall / p.state.mu_wall, 1.0, 1e-12);
 }
 
-TEST(ClosureCoupled, StrongVibrationIsReachedByContinuation) {
+TEST(ClosureCoupled, StrongVibrationConverges) {
   const ClosureCalibration cal = test_calibration();
   ModelCommand command = vibrated_command();
   command.amplitude = 1.0;  // Theta0 = 10
@@ -320,6 +320,21 @@ TEST(ClosureCoupled, StrongVibrationIsReachedByContinuation) {
   EXPECT_NEAR(p.velocity.back() / command.wall_speed, 1.0, 1e-10);
   std::printf("Theta0 = 10: mu_wall %.6f, Newton %d iterations, %d continuation steps\n", p.state.mu_wall,
               p.steady->newton_iterations, p.steady->continuation_steps);
+}
+
+TEST(ClosureCoupled, ContinuationFromTheNoVibrationStateFindsTheSameSolution) {
+  const ClosureCalibration cal = test_calibration();
+  ModelCommand command = vibrated_command();
+  const ModelPrediction direct = predict(cal, command);
+  ASSERT_EQ(direct.steady->continuation_steps, 0);
+  ASSERT_GT(direct.steady->newton_iterations, 4);
+  // Too few iterations for the direct solve from the initial guess, enough for small steps.
+  command.max_iterations = 4;
+  const ModelPrediction continued = predict(cal, command);
+  EXPECT_GT(continued.steady->continuation_steps, 1);
+  EXPECT_NEAR(continued.state.mu_wall / direct.state.mu_wall, 1.0, 1e-10);
+  for (std::size_t j = 0; j < direct.state.theta.size(); ++j)
+    EXPECT_NEAR(continued.state.theta[j] / direct.state.theta[j], 1.0, 1e-9);
 }
 
 TEST(ClosureCoupled, FailuresAreClearErrors) {

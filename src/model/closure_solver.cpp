@@ -25,6 +25,8 @@ using SparseMatrix = Eigen::SparseMatrix<double>;
 // rounding level.
 constexpr double kSmallUpdate = 1e-6;
 constexpr double kSmallestDamping = 1.0 / (1 << 30);
+// A transient step that fails is split in halves, at most this many times (2^8 substeps).
+constexpr int kMaxStepHalvings = 8;
 
 void check_problem(const ClosureLaw& law, const ClosureProblem& p) {
   if (p.points < 3) throw std::invalid_argument(fmt::format("the grid needs at least 3 points, got {}", p.points));
@@ -37,10 +39,9 @@ void check_problem(const ClosureLaw& law, const ClosureProblem& p) {
   if (!(p.newton.tolerance > 0 && p.newton.max_iterations > 0))
     throw std::invalid_argument("Newton's method needs a tolerance > 0 and max_iterations > 0");
   if (!p.prescribed_I) {
-    const double x = std::log(p.wall_inertial_number);
-    if (!(p.wall_inertial_number > 0 && x >= law.friction.ln_I_min() && x <= law.friction.ln_I_max()))
-      throw std::invalid_argument(fmt::format("I_wall = {} must lie in the range of F, [{}, {}]", p.wall_inertial_number,
-                                              std::exp(law.friction.ln_I_min()), std::exp(law.friction.ln_I_max())));
+    if (!(p.wall_inertial_number >= law.friction.I_min() && p.wall_inertial_number <= law.friction.I_max()))
+      throw std::invalid_argument(fmt::format("I_wall = {} must lie in the range of F, I in [{}, {}]",
+                                              p.wall_inertial_number, law.friction.I_min(), law.friction.I_max()));
   }
 }
 
@@ -108,10 +109,10 @@ class System {
     const double target = y + alpha * std::log(theta);
     const std::optional<double> x = law_.friction.inverse_ln_I(target);
     if (!x) {
-      failure_ = fmt::format("mu_wall Theta^alpha = {} at z = {} is outside the range of F, [{}, {}] (I in [{}, {}])",
+      failure_ = fmt::format("mu_wall Theta^alpha = {:.6g} at z = {:.6g} is outside the range of F, [{:.6g}, {:.6g}] "
+                             "(I in [{}, {}])",
                              std::exp(target), z_[j], std::exp(law_.friction.ln_F_min()),
-                             std::exp(law_.friction.ln_F_max()), std::exp(law_.friction.ln_I_min()),
-                             std::exp(law_.friction.ln_I_max()));
+                             std::exp(law_.friction.ln_F_max()), law_.friction.I_min(), law_.friction.I_max());
       return false;
     }
     const double I = std::exp(*x);
@@ -219,10 +220,8 @@ class System {
     }
     const double target = problem_.wall_inertial_number;
     if (lo > hi || !(mean_I(theta, lo) <= target) || !(mean_I(theta, hi) >= target)) {
-      failure_ = fmt::format(
-          "Theta(z) from {} to {} with I_wall = {} needs I outside the range of F, [{}, {}]",
-          theta.minCoeff(), theta.maxCoeff(), target, std::exp(law_.friction.ln_I_min()),
-          std::exp(law_.friction.ln_I_max()));
+      failure_ = fmt::format("Theta(z) from {:.6g} to {:.6g} with I_wall = {} needs I outside the range of F, I in [{}, {}]",
+                             theta.minCoeff(), theta.maxCoeff(), target, law_.friction.I_min(), law_.friction.I_max());
       return std::nullopt;
     }
     for (int i = 0; i < 200 && hi - lo > 1e-15 * (1 + std::abs(lo)); ++i) {
@@ -364,6 +363,18 @@ bool make_start(const System& system, const Vector& theta, Vector& u) {
   return true;
 }
 
+// The Newton start after the wall temperature changed: Theta_0 takes the new value (its row
+// then holds from the start instead of being approached by damped steps) and mu_wall is
+// matched again to I_wall; the unchanged state if that is not admissible.
+Vector with_wall_value(const System& system, const Vector& u, const ClosureProblem& problem) {
+  if (!problem.wall_theta) return u;
+  Vector theta = u.head(static_cast<Index>(problem.points));
+  theta(0) = system.wall_theta();
+  Vector start;
+  if (!make_start(system, theta, start)) return u;
+  return start;
+}
+
 SteadySolution solution_from(const System& system, const Vector& u, const NewtonOutcome& outcome, int continuation) {
   SteadySolution s;
   static_cast<ClosureState&>(s) = system.state(u);
@@ -400,8 +411,8 @@ SteadySolution solve_steady(const ClosureLaw& law, const ClosureProblem& problem
   NewtonOutcome outcome;
   while (reached < 1) {
     const double next = std::min(1.0, reached + step);
-    Vector trial = u;
     system.set_wall_theta(start * std::pow(target / start, next));
+    Vector trial = with_wall_value(system, u, problem);
     outcome = newton(system, trial, problem.newton);
     ++steps;
     if (outcome.converged) {
@@ -419,6 +430,31 @@ SteadySolution solve_steady(const ClosureLaw& law, const ClosureProblem& problem
   }
   return solution_from(system, u, outcome, steps);
 }
+
+namespace {
+
+// A backward-Euler step of length dt from u (replaced by the new state); a step whose Newton
+// solve fails is done as two half steps, down to `halvings` levels. False if that fails too.
+bool advance(System& system, const ClosureProblem& problem, double rate, double dt, int halvings, Vector& u,
+             int& iterations) {
+  const auto n = static_cast<Index>(problem.points);
+  system.set_time_step(1 / (rate * dt), u.head(n));
+  Vector next = with_wall_value(system, u, problem);
+  const NewtonOutcome outcome = newton(system, next, problem.newton);
+  iterations += outcome.iterations;
+  if (outcome.converged) {
+    u = next;
+    return true;
+  }
+  if (halvings == 0) return false;
+  Vector half = u;
+  if (!advance(system, problem, rate, 0.5 * dt, halvings - 1, half, iterations)) return false;
+  if (!advance(system, problem, rate, 0.5 * dt, halvings - 1, half, iterations)) return false;
+  u = half;
+  return true;
+}
+
+}  // namespace
 
 TransientSolution solve_transient(const ClosureLaw& law, const ClosureProblem& problem,
                                   const TransientSettings& settings) {
@@ -454,16 +490,11 @@ TransientSolution solve_transient(const ClosureLaw& law, const ClosureProblem& p
     }
   };
   record(0);
-  const double mass = 1 / (settings.rate * out.dt);
   for (long step = 1; step <= steps; ++step) {
-    system.set_time_step(mass, u.head(n));
-    Vector next = u;
-    const NewtonOutcome outcome = newton(system, next, problem.newton);
-    if (!outcome.converged)
-      throw ClosureError(fmt::format("the transient step to t = {} did not converge (try a smaller dt): {}",
-                                     static_cast<double>(step) * out.dt, system.failure()));
-    out.newton_iterations += outcome.iterations;
-    u = next;
+    if (!advance(system, problem, settings.rate, out.dt, kMaxStepHalvings, u, out.newton_iterations))
+      throw ClosureError(fmt::format("the transient step to t = {} did not converge, even in {} substeps (try a "
+                                     "smaller dt): {}",
+                                     static_cast<double>(step) * out.dt, 1 << kMaxStepHalvings, system.failure()));
     record(step);
   }
   out.final_state = system.state(u);

@@ -9,7 +9,7 @@
 namespace tremor::model {
 
 FrictionLaw::FrictionLaw(double alpha, const std::array<double, 3>& coefficients, double I_min, double I_max)
-    : alpha_(alpha), coefficients_(coefficients) {
+    : alpha_(alpha), coefficients_(coefficients), I_min_(I_min), I_max_(I_max) {
   if (!(std::isfinite(I_min) && std::isfinite(I_max) && I_min > 0 && I_min < I_max))
     throw std::invalid_argument(fmt::format("the range of I [{}, {}] must satisfy 0 < I_min < I_max", I_min, I_max));
   ln_I_min_ = std::log(I_min);

@@ -17,6 +17,8 @@ class FrictionLaw {
   const std::array<double, 3>& coefficients() const { return coefficients_; }
   double ln_I_min() const { return ln_I_min_; }
   double ln_I_max() const { return ln_I_max_; }
+  double I_min() const { return I_min_; }
+  double I_max() const { return I_max_; }
 
   double ln_F(double ln_I) const;
   // d ln F / d ln I (> 0 over the range).
@@ -35,6 +37,8 @@ class FrictionLaw {
  private:
   double alpha_;
   std::array<double, 3> coefficients_;
+  double I_min_;
+  double I_max_;
   double ln_I_min_;
   double ln_I_max_;
 };

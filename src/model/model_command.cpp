@@ -208,13 +208,13 @@ ModelPrediction predict(const ClosureCalibration& calibration, const ModelComman
   const double sqrt_p = std::sqrt(c.pressure);  // sqrt(p/rho) with rho = 1
   p.wall_inertial_number = c.inertial_number > 0 ? c.inertial_number : c.wall_speed / (c.height * sqrt_p);
   p.wall_speed = p.wall_inertial_number * c.height * sqrt_p;
-  const double I_lo = std::exp(law.friction.ln_I_min()), I_hi = std::exp(law.friction.ln_I_max());
+  const double I_lo = law.friction.I_min(), I_hi = law.friction.I_max();
   if (!(p.wall_inertial_number >= I_lo && p.wall_inertial_number <= I_hi)) {
     const std::string option = c.inertial_number > 0 ? fmt::format("--inertial-number = {}", c.inertial_number)
                                                      : fmt::format("--wall-speed = {} (I_wall = {})", c.wall_speed,
                                                                    p.wall_inertial_number);
-    throw ConfigError(fmt::format("{}: I_wall must lie in F's range [{}, {}] (rheology.I_range widened by "
-                                  "--extrapolate {} decades)",
+    throw ConfigError(fmt::format("{}: I_wall must lie in F's range of I, [{:.6g}, {:.6g}] (rheology.I_range "
+                                  "widened by --extrapolate {} decades)",
                                   option, I_lo, I_hi, c.extrapolate));
   }
   // d ln mu_hom / d ln I = d ln F/d ln I - a alpha for the homogeneous state Theta = c I^a:
