@@ -391,6 +391,16 @@ TEST(ClosureTransient, ConvergesToTheSteadyState) {
   EXPECT_GT(run.mu_wall.front(), run.mu_wall.back());
   EXPECT_LE(run.frame_theta.size(), t.max_frames);
   EXPECT_DOUBLE_EQ(run.frame_time.back(), 200.0);
+
+  // A wall 1e6 times hotter than the initial state (steps are halved where Newton fails).
+  ClosureProblem hot = p;
+  hot.wall_theta = 1000.0;
+  const SteadySolution hot_steady = solve_steady(law, hot);
+  t.dt = 1;
+  t.t_end = 60;
+  const TransientSolution hot_run = solve_transient(law, hot, t);
+  EXPECT_NEAR(hot_run.final_state.mu_wall / hot_steady.mu_wall, 1.0, 1e-8);
+  EXPECT_NEAR(hot_run.final_state.theta.back() / hot_steady.theta.back(), 1.0, 1e-7);
 }
 
 TEST(ClosureTransient, BackwardEulerIsExactOnADiscreteModeAndFirstOrderInTime) {
