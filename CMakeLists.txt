@@ -59,6 +59,10 @@ add_library(tremor_core
   src/sweep/campaign.cpp
   src/sweep/index.cpp
   src/sweep/sweep.cpp
+  src/model/calibration.cpp
+  src/model/friction_law.cpp
+  src/model/closure_solver.cpp
+  src/model/model_command.cpp
 )
 add_library(Tremor::core ALIAS tremor_core)
 target_include_directories(tremor_core PUBLIC

@@ -22,6 +22,7 @@
 #include "src/engine/engine.hpp"
 #include "src/engine/health.hpp"
 #include "src/sweep/sweep.hpp"
+#include "src/model/model_cli.hpp"
 #include "tremor/version.hpp"
 
 namespace {
@@ -197,6 +198,9 @@ int main(int argc, char** argv) {
                   "Merge the shards' indexes into CAMPAIGN_DIR/index.csv and print the counts; run nothing");
   sweep->add_flag("--retry-failed", sweep_options.retry_failed, "Run the points that failed in an earlier sweep again");
   sweep->add_flag("--quiet,-q", sweep_options.quiet, "No progress lines (failed points are still reported)");
+  // `tremor model` (src/model, docs/model.md): the closure's prediction from a calibration.
+  tremor::model::ModelCommand model_options;
+  CLI::App* model = tremor::model::add_model_subcommand(app, model_options);
 
   try {
     app.parse(argc, argv);
@@ -212,6 +216,7 @@ int main(int argc, char** argv) {
       return tremor::sweep::sweep_command(sweep_options);
     }
     if (analyze->parsed()) return tremor::analysis::analyze_command(analyze_options);
+    if (model->parsed()) return tremor::model::model_command(model_options);
     if (resume_option->count() > 0) {
       const char* conflict = scene_option->count() > 0 ? "SCENE file"
                              : set_option->count() > 0 ? "--set"
