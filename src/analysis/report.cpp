@@ -198,14 +198,6 @@ std::string fit_json(const FitResult& fit, Estimate T0) {
   return o.str();
 }
 
-// ---- plot -------------------------------------------------------------------------------
-
-std::string shell_quote(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
-
 }  // namespace
 
 // ---- public -----------------------------------------------------------------------------
@@ -568,27 +560,35 @@ std::string format_json(const Analysis& a) {
   return root.str() + "\n";
 }
 
-std::string find_plot_script() {
+std::string shell_quote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+std::string find_script(const std::string& file_name) {
   std::vector<fs::path> candidates;
 #ifdef TREMOR_SOURCE_DIR
-  candidates.push_back(fs::path(TREMOR_SOURCE_DIR) / "scripts" / "plot_profiles.py");
+  candidates.push_back(fs::path(TREMOR_SOURCE_DIR) / "scripts" / file_name);
 #endif
   // The source tree this file was compiled from (CMake passes absolute source paths).
   const fs::path here(__FILE__);
-  if (here.is_absolute()) candidates.push_back(here.parent_path().parent_path().parent_path() / "scripts" / "plot_profiles.py");
+  if (here.is_absolute()) candidates.push_back(here.parent_path().parent_path().parent_path() / "scripts" / file_name);
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   if (!ec) {
     const fs::path dir = exe.parent_path();
-    candidates.push_back(dir / "plot_profiles.py");
-    candidates.push_back(dir.parent_path() / "scripts" / "plot_profiles.py");
-    candidates.push_back(dir.parent_path().parent_path() / "scripts" / "plot_profiles.py");
-    candidates.push_back(dir.parent_path() / "share" / "tremor" / "plot_profiles.py");
+    candidates.push_back(dir / file_name);
+    candidates.push_back(dir.parent_path() / "scripts" / file_name);
+    candidates.push_back(dir.parent_path().parent_path() / "scripts" / file_name);
+    candidates.push_back(dir.parent_path() / "share" / "tremor" / file_name);
   }
   for (const fs::path& p : candidates)
     if (fs::is_regular_file(p, ec)) return p.string();
   return {};
 }
+
+std::string find_plot_script() { return find_script("plot_profiles.py"); }
 
 int analyze_command(const AnalyzeCommand& command) {
   std::error_code ec;

@@ -27,6 +27,11 @@ std::string json_number(double value);
 // tree this file was compiled from, or next to the executable (.../plot_profiles.py,
 // ../scripts/, ../share/tremor/). Empty if none exists.
 std::string find_plot_script();
+// The same search for any script of scripts/ (e.g. "plot_collapse.py").
+std::string find_script(const std::string& file_name);
+
+// `s` quoted for /bin/sh (single quotes; embedded quotes escaped).
+std::string shell_quote(const std::string& s);
 
 struct AnalyzeCommand {
   std::string run_dir;        // RUN_DIR (or a path to its run.h5)

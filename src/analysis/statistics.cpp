@@ -208,6 +208,59 @@ FitResult weighted_linear_fit(const std::vector<double>& x, const std::vector<do
   return fit;
 }
 
+FitResult weighted_least_squares(const std::vector<std::vector<double>>& basis, const std::vector<double>& y,
+                                 const std::vector<double>& sigma, const std::vector<std::string>& names) {
+  FitResult fit;
+  const std::size_t m = basis.size(), n = y.size();
+  fit.names = names;
+  fit.values.assign(m, nan);
+  fit.points = n;
+  fit.dof = static_cast<int>(n) - static_cast<int>(m);
+  if (names.size() != m || m == 0) {
+    fit.message = fmt::format("{} basis functions but {} parameter names", m, names.size());
+    return fit;
+  }
+  for (const std::vector<double>& column : basis)
+    if (column.size() != n) {
+      fit.message = fmt::format("a basis function has {} values for {} data points", column.size(), n);
+      return fit;
+    }
+  if (n < m) {
+    fit.message = fmt::format("{} points for {} parameters", n, m);
+    return fit;
+  }
+  if (!all_finite(y) || !std::all_of(basis.begin(), basis.end(), all_finite)) {
+    fit.message = "non-finite data";
+    return fit;
+  }
+  fit.weighted = usable_weights(sigma, n);
+  const auto rows = static_cast<Eigen::Index>(n), cols = static_cast<Eigen::Index>(m);
+  Eigen::MatrixXd A(rows, cols);
+  Eigen::VectorXd b(rows);
+  for (Eigen::Index i = 0; i < rows; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const double w = fit.weighted ? 1.0 / sigma[k] : 1.0;
+    for (Eigen::Index j = 0; j < cols; ++j) A(i, j) = w * basis[static_cast<std::size_t>(j)][k];
+    b(i) = w * y[k];
+  }
+  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A);
+  if (qr.rank() < cols) {
+    fit.message = fmt::format("the {} basis functions are linearly dependent on these points", m);
+    return fit;
+  }
+  const Eigen::VectorXd beta = qr.solve(b);
+  for (std::size_t j = 0; j < m; ++j) fit.values[j] = beta(static_cast<Eigen::Index>(j));
+  fit.chi2 = (A * beta - b).squaredNorm();
+  Eigen::MatrixXd cov;
+  if (!covariance_from_jacobian(A, fit.chi2, fit.dof, fit.weighted, cov)) {
+    fit.message = "singular normal matrix";
+    return fit;
+  }
+  store_covariance(fit, cov);
+  fit.ok = true;
+  return fit;
+}
+
 double local_slope(const std::vector<double>& x, const std::vector<double>& y, std::size_t k,
                    std::size_t half_width) {
   const std::size_t n = std::min(x.size(), y.size());

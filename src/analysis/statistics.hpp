@@ -86,6 +86,13 @@ bool usable_weights(const std::vector<double>& sigma, std::size_t n);
 FitResult weighted_linear_fit(const std::vector<double>& x, const std::vector<double>& y,
                               const std::vector<double>& sigma = {});
 
+// y = sum_j beta_j basis_j (linear least squares, Eigen QR), weighted by 1/sigma^2 if
+// usable_weights(sigma) (sigma may be empty; otherwise equal weights and the covariance is
+// scaled by chi2/dof). basis[j] holds basis function j at every point; names[j] names
+// beta_j. Not ok with fewer points than parameters or linearly dependent basis functions.
+FitResult weighted_least_squares(const std::vector<std::vector<double>>& basis, const std::vector<double>& y,
+                                 const std::vector<double>& sigma, const std::vector<std::string>& names);
+
 // Local slope dy/dx at point k: unweighted least-squares line through points
 // k - half_width .. k + half_width, truncated at the ends (one-sided there).
 double local_slope(const std::vector<double>& x, const std::vector<double>& y, std::size_t k,
