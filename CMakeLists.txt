@@ -55,6 +55,10 @@ add_library(tremor_core
   src/analysis/statistics.cpp
   src/analysis/profiles.cpp
   src/analysis/report.cpp
+  src/collapse/campaign.cpp
+  src/collapse/fits.cpp
+  src/collapse/collapse.cpp
+  src/collapse/collapse_report.cpp
 )
 add_library(Tremor::core ALIAS tremor_core)
 target_include_directories(tremor_core PUBLIC

@@ -1,6 +1,7 @@
 // The `tremor` command line: `tremor run SCENE.toml` runs a scene, `tremor check
 // SCENE.toml` prints the resolved scene and its derived numbers without running anything,
 // `tremor analyze RUN_DIR` computes the steady-state layer profiles of a finished run;
+// `tremor collapse CAMPAIGN_DIR` fits the paper's laws over a campaign's runs;
 // `tremor run --resume DIR` continues an interrupted run from DIR/checkpoint.h5.
 // Exit status: 0 success, 1 runtime failure, 2 bad scene or bad command line.
 #include <CLI/CLI.hpp>
@@ -16,6 +17,7 @@
 #include <vector>
 
 #include "src/analysis/report.hpp"
+#include "src/collapse/collapse_cli.hpp"
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
 #include "tremor/version.hpp"
@@ -155,6 +157,9 @@ int main(int argc, char** argv) {
   analyze->add_flag("--plot", analyze_options.plot,
                     "Also draw RUN_DIR/profiles.png with scripts/plot_profiles.py (/usr/bin/python3)");
 
+  tremor::collapse::CollapseCommand collapse_options;
+  CLI::App* collapse = tremor::collapse::add_collapse_subcommand(app, collapse_options);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -165,6 +170,7 @@ int main(int argc, char** argv) {
   try {
     if (check->parsed()) return check_scene(scene, sets);
     if (analyze->parsed()) return tremor::analysis::analyze_command(analyze_options);
+    if (collapse->parsed()) return tremor::collapse::collapse_command(collapse_options);
     if (resume_option->count() > 0) {
       const char* conflict = scene_option->count() > 0 ? "SCENE file"
                              : set_option->count() > 0 ? "--set"

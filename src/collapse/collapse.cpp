@@ -1,0 +1,397 @@
+// `tremor collapse`: the aggregate fits over a campaign (docs/collapse.md).
+#include "src/collapse/collapse.hpp"
+
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <string>
+#include <system_error>
+#include <utility>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "src/analysis/report.hpp"
+#include "src/config/config.hpp"
+#include "src/io/detail/atomic_write.hpp"
+#include "tremor/version.hpp"
+
+namespace tremor::collapse {
+
+namespace fs = std::filesystem;
+
+LayerChoice parse_layer_choice(const std::string& text) {
+  if (text == "bulk") return LayerChoice::bulk;
+  if (text == "paper") return LayerChoice::paper;
+  if (text == "all") return LayerChoice::all;
+  throw ConfigError(fmt::format("--layers {}: expected bulk, paper or all", text));
+}
+
+const char* layer_choice_name(LayerChoice choice) {
+  switch (choice) {
+    case LayerChoice::bulk: return "bulk";
+    case LayerChoice::paper: return "paper";
+    case LayerChoice::all: return "all";
+  }
+  return "?";
+}
+
+namespace {
+
+bool positive(double v) { return std::isfinite(v) && v > 0; }
+
+bool in_layers(const Record& r, LayerChoice choice) {
+  switch (choice) {
+    case LayerChoice::bulk: return r.bulk;
+    case LayerChoice::paper: return r.paper;
+    case LayerChoice::all: return r.bulk || r.paper;
+  }
+  return false;
+}
+
+// The friction analysed: the requested one (must exist), else the most common (ties: the
+// one met first).
+double choose_friction(const Campaign& c, double requested) {
+  std::vector<std::pair<double, std::size_t>> counts;
+  for (const RunInfo& run : c.runs) {
+    auto it = std::find_if(counts.begin(), counts.end(), [&](const auto& e) { return same_value(e.first, run.friction); });
+    if (it == counts.end()) counts.emplace_back(run.friction, 1);
+    else ++it->second;
+  }
+  if (std::isfinite(requested)) {
+    for (const auto& [mu, n] : counts)
+      if (same_value(mu, requested)) return mu;
+    std::string present;
+    for (const auto& [mu, n] : counts) present += fmt::format("{}{} ({} runs)", present.empty() ? "" : ", ", mu, n);
+    throw ConfigError(fmt::format("--friction {}: no run of the campaign has this contact.friction (present: {})",
+                                  requested, present));
+  }
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < counts.size(); ++i)
+    if (counts[i].second > counts[best].second) best = i;
+  return counts[best].first;
+}
+
+Summary stress_fabric_check(const CollapseResult& r) {
+  std::vector<double> deviation;
+  double absolute = 0;
+  for (std::size_t i = 0; i < r.campaign.records.size(); ++i) {
+    const Record& rec = r.campaign.records[i];
+    if (!r.selected[i] || !(rec.theta.value < r.settings.theta_max) || !positive(rec.mu.value) ||
+        !std::isfinite(rec.mu_fabric))
+      continue;
+    deviation.push_back((rec.mu_fabric - rec.mu.value) / rec.mu.value);
+    absolute += std::abs(deviation.back());
+  }
+  const Summary m = mean_summary(deviation);
+  Summary s;
+  s.ok = m.ok;
+  s.message = m.ok ? "" : fmt::format("no record with Theta < {} and a finite fabric", r.settings.theta_max);
+  s.add("count", static_cast<double>(deviation.size()));
+  if (m.ok) {
+    s.add("mean_relative_deviation", m.estimate("mean"));
+    s.add("mean_absolute_relative_deviation", absolute / static_cast<double>(deviation.size()));
+    s.add("spread", m.number("spread"));
+  }
+  s.add("theta_max", r.settings.theta_max);
+  return s;
+}
+
+// A TOML float (always with a decimal point or exponent, so it is never read as an integer).
+std::string toml_float(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  std::string text = fmt::format("{}", v);
+  if (text.find_first_of(".eE") == std::string::npos) text += ".0";
+  return text;
+}
+
+}  // namespace
+
+CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& settings) {
+  CollapseResult r;
+  r.campaign = std::move(campaign);
+  r.settings = settings;
+  const Campaign& c = r.campaign;
+  r.friction = choose_friction(c, settings.friction);
+  const std::size_t n_records = c.records.size();
+  r.selected.assign(n_records, 0);
+  r.in_collapse.assign(n_records, 0);
+  for (std::size_t i = 0; i < n_records; ++i) {
+    const Record& rec = c.records[i];
+    r.selected[i] = in_layers(rec, settings.layers) && same_value(c.runs[rec.run].friction, r.friction) ? 1 : 0;
+  }
+
+  // No-vibration fits per friction (all frictions, the chosen layers).
+  std::vector<double> frictions;
+  for (const RunInfo& run : c.runs)
+    if (!run.vibrated && std::none_of(frictions.begin(), frictions.end(),
+                                      [&](double f) { return same_value(f, run.friction); }))
+      frictions.push_back(run.friction);
+  std::sort(frictions.rbegin(), frictions.rend());
+  for (double mu_g : frictions) {
+    FrictionFits f;
+    f.friction = mu_g;
+    std::vector<Estimate> I, theta, mu;
+    std::vector<std::size_t> label;
+    for (const RunInfo& run : c.runs) f.runs += !run.vibrated && same_value(run.friction, mu_g) ? 1 : 0;
+    for (const Record& rec : c.records) {
+      const RunInfo& run = c.runs[rec.run];
+      if (run.vibrated || !same_value(run.friction, mu_g) || !in_layers(rec, settings.layers)) continue;
+      I.push_back(rec.I);
+      theta.push_back(rec.theta);
+      mu.push_back(rec.mu);
+      label.push_back(rec.run);
+    }
+    f.theta_power = fit_log_polynomial(I, theta, label, 1);
+    f.mu_of_I = fit_log_polynomial(I, mu, label, 2);
+    r.no_vibration.push_back(std::move(f));
+  }
+
+  // The collapse mu Theta^alpha = F(I) over the chosen friction, mu >= mu_min.
+  CollapseData data;
+  for (std::size_t i = 0; i < n_records; ++i) {
+    const Record& rec = c.records[i];
+    if (!r.selected[i] || !positive(rec.mu.value) || !positive(rec.I.value) || !positive(rec.theta.value) ||
+        rec.mu.value < settings.mu_min)
+      continue;
+    r.in_collapse[i] = 1;
+    data.ln_I.push_back(std::log(rec.I.value));
+    data.ln_q.push_back(std::log(rec.mu.value));
+    data.ln_theta.push_back(std::log(rec.theta.value));
+    data.run.push_back(rec.run);
+  }
+  CollapseOptions collapse_options;
+  collapse_options.bootstrap = settings.bootstrap;
+  collapse_options.seed = settings.seed;
+  collapse_options.reference_alpha = 1.0 / 6.0;
+  r.collapse = fit_collapse(data, collapse_options);
+
+  // The vibrating wall: T0 against (A 2 pi f)^2, z0 against the run parameters.
+  std::vector<double> T0_x, z0_all, z0_all_error, gamma_all;
+  std::vector<Estimate> T0_y;
+  std::vector<const RunInfo*> z0_runs;
+  std::size_t failed = 0;
+  std::string failed_example;
+  for (const RunInfo& run : c.runs) {
+    if (!run.vibrated || !same_value(run.friction, r.friction)) continue;
+    if (!run.exponential_ok) {
+      ++failed;
+      if (failed_example.empty()) failed_example = fmt::format("point {}: {}", run.point, run.exponential_message);
+      continue;
+    }
+    if (positive(run.T0.value) && positive(run.T0_reference)) {
+      T0_x.push_back(run.T0_reference);
+      T0_y.push_back(run.T0);
+    }
+    if (positive(run.z0.value)) {
+      z0_runs.push_back(&run);
+      z0_all.push_back(run.z0.value);
+      z0_all_error.push_back(run.z0.error);
+      gamma_all.push_back(run.gamma);
+    }
+  }
+  if (failed > 0)
+    r.notes.push_back(fmt::format("{} vibrated run(s) without an ok exponential fit of Theta(z), not used for T0 "
+                                  "and z0 (e.g. {})",
+                                  failed, failed_example));
+  r.T0 = fit_power_law_xy(T0_x, T0_y);
+  std::vector<const RunInfo*> z0_set;
+  for (const RunInfo* run : z0_runs)
+    if (run->gamma >= settings.gamma_min) z0_set.push_back(run);
+  r.z0_set = fmt::format("vibrated runs with Gamma >= {}", settings.gamma_min);
+  if (z0_set.empty()) {
+    z0_set = z0_runs;
+    r.z0_set = fmt::format("all vibrated runs (none has Gamma >= {})", settings.gamma_min);
+  }
+  std::vector<double> z0_values, z0_errors, pressures, restitutions, amplitudes;
+  for (const RunInfo* run : z0_set) {
+    z0_values.push_back(run->z0.value);
+    z0_errors.push_back(run->z0.error);
+    pressures.push_back(run->pressure);
+    restitutions.push_back(run->restitution);
+    amplitudes.push_back(run->amplitude);
+  }
+  r.z0 = mean_summary(z0_values, z0_errors.empty() ? nan : z0_errors.front());
+  if (!r.z0.ok) r.z0.message = "no vibrated run with an ok exponential fit of Theta(z)";
+  r.z0_groups.push_back(group_means("gamma", gamma_all, z0_all, z0_all_error));
+  r.z0_groups.push_back(group_means("pressure", pressures, z0_values, z0_errors));
+  r.z0_groups.push_back(group_means("restitution", restitutions, z0_values, z0_errors));
+  r.z0_groups.push_back(group_means("amplitude", amplitudes, z0_values, z0_errors));
+
+  // Fabric.
+  r.stress_fabric = stress_fabric_check(r);
+  const std::pair<const char*, double> anisotropies[] = {{"a_c", -1.0 / 6.0}, {"a_n", -0.4}, {"a_t", -0.4}};
+  for (const auto& [name, exponent] : anisotropies) {
+    FabricFits f;
+    f.name = name;
+    f.paper_exponent = exponent;
+    auto value = [&](const Record& rec) {
+      return f.name == "a_c" ? rec.a_c : f.name == "a_n" ? rec.a_n : rec.a_t;
+    };
+    std::vector<Estimate> theta, a;
+    std::vector<std::size_t> label;
+    CollapseData fabric_data;
+    for (std::size_t i = 0; i < n_records; ++i) {
+      const Record& rec = c.records[i];
+      if (!r.selected[i]) continue;
+      const Estimate q = value(rec);
+      if (std::abs(rec.I.value / settings.fabric_I - 1.0) <= settings.fabric_window) {
+        theta.push_back(rec.theta);
+        a.push_back(q);
+        label.push_back(rec.run);
+      }
+      if (r.in_collapse[i] && positive(q.value)) {
+        fabric_data.ln_I.push_back(std::log(rec.I.value));
+        fabric_data.ln_q.push_back(std::log(q.value));
+        fabric_data.ln_theta.push_back(std::log(rec.theta.value));
+        fabric_data.run.push_back(rec.run);
+      }
+    }
+    f.vs_theta = fit_log_polynomial(theta, a, label, 1);
+    f.vs_theta.add("I_target", settings.fabric_I);
+    f.vs_theta.add("I_window", settings.fabric_window);
+    f.vs_theta.add("paper_exponent", exponent);
+    CollapseOptions o = collapse_options;
+    o.reference_alpha = -exponent;
+    f.collapse = fit_collapse(fabric_data, o);
+    r.fabric.push_back(std::move(f));
+  }
+
+  // The closure of the chosen friction.
+  Closure& cl = r.closure;
+  cl.friction = r.friction;
+  const FrictionFits* source = nullptr;
+  for (const FrictionFits& f : r.no_vibration)
+    if (same_value(f.friction, r.friction)) source = &f;
+  std::vector<std::string> missing;
+  if (!r.collapse.ok) missing.push_back("collapse: " + r.collapse.message);
+  if (source == nullptr) missing.push_back(fmt::format("source: no no-vibration run with mu_g = {}", r.friction));
+  else if (!source->theta_power.ok) missing.push_back("source: " + source->theta_power.message);
+  if (!r.T0.ok) missing.push_back("wall T0: " + r.T0.message);
+  if (!r.z0.ok) missing.push_back("wall z0: " + r.z0.message);
+  if (!missing.empty()) {
+    cl.message = "not written: ";
+    for (std::size_t i = 0; i < missing.size(); ++i) cl.message += (i ? "; " : "") + missing[i];
+  } else {
+    cl.ok = true;
+    const Estimate alpha = r.collapse.estimate("alpha");
+    cl.alpha = alpha.value;
+    cl.alpha_error = alpha.error;
+    for (std::size_t j = 0; j < 3; ++j) cl.F_coefficients[j] = r.collapse.estimate(fmt::format("c{}", j)).value;
+    cl.I_range = {r.collapse.number("I_min"), r.collapse.number("I_max")};
+    cl.c = source->theta_power.estimate("c").value;
+    cl.c_error = source->theta_power.estimate("c").error;
+    cl.b = source->theta_power.estimate("b").value;
+    cl.b_error = source->theta_power.estimate("b").error;
+    cl.T0_prefactor = r.T0.estimate("prefactor").value;
+    cl.T0_prefactor_error = r.T0.estimate("prefactor").error;
+    cl.T0_exponent = r.T0.estimate("exponent").value;
+    cl.T0_exponent_error = r.T0.estimate("exponent").error;
+    cl.z0 = r.z0.estimate("mean").value;
+    cl.z0_error = r.z0.estimate("mean").error;
+  }
+  r.notes.insert(r.notes.begin(), c.notes.begin(), c.notes.end());
+  return r;
+}
+
+std::string format_closure(const Closure& cl, const std::string& campaign_dir) {
+  const auto f = toml_float;
+  std::string out;
+  out += fmt::format("# Closure calibrated by `tremor collapse` ({}) from the campaign {}\n", version_string,
+                     campaign_dir);
+  out += fmt::format("# grain friction mu_g = {}; details in collapse.h5 / collapse.json (docs/collapse.md)\n",
+                     cl.friction);
+  out += "format = \"tremor-closure\"\nformat_version = 1\n\n";
+  out += "[rheology]                 # mu = F(I) * Theta^(-alpha),  ln F = c0 + c1 ln I + c2 (ln I)^2\n";
+  out += fmt::format("alpha = {}\nalpha_error = {}\n", f(cl.alpha), f(cl.alpha_error));
+  out += fmt::format("F_coefficients = [{}, {}, {}]\n", f(cl.F_coefficients[0]), f(cl.F_coefficients[1]),
+                     f(cl.F_coefficients[2]));
+  out += fmt::format("I_range = [{}, {}]\n\n", f(cl.I_range[0]), f(cl.I_range[1]));
+  out += "[source]                   # no-vibration homogeneous state: Theta = c I^b\n";
+  out += fmt::format("c = {}\nc_error = {}\nb = {}\nb_error = {}\n\n", f(cl.c), f(cl.c_error), f(cl.b),
+                     f(cl.b_error));
+  out += "[wall]                     # vibrating wall: T0 = k * ((A 2 pi f)^2)^s, Theta0 = rho T0 / p\n";
+  out += fmt::format("T0_prefactor = {}\nT0_prefactor_error = {}\nT0_exponent = {}\nT0_exponent_error = {}\n",
+                     f(cl.T0_prefactor), f(cl.T0_prefactor_error), f(cl.T0_exponent), f(cl.T0_exponent_error));
+  out += fmt::format("z0 = {}\nz0_error = {}\n", f(cl.z0), f(cl.z0_error));
+  return out;
+}
+
+int collapse_command(const CollapseCommand& command) {
+  CollapseSettings settings = command.settings;
+  settings.layers = parse_layer_choice(command.layers);
+  const CollapseResult result = analyze_campaign(read_campaign(command.campaign_dir), settings);
+  const fs::path dir(command.campaign_dir);
+  const fs::path h5 = dir / "collapse.h5", json = dir / "collapse.json", closure = dir / "closure.toml";
+  write_collapse_file(result, h5.string());
+  const std::string json_text = format_collapse_json(result);
+  io::detail::write_atomically(json.string(), "JSON summary", [&](const std::string& tmp) {
+    std::ofstream out(tmp);
+    out << json_text;
+    if (!out.flush()) throw std::runtime_error("write failed");
+  });
+  std::error_code ec;
+  std::string closure_note;
+  if (result.closure.ok) {
+    const std::string text = format_closure(result.closure, command.campaign_dir);
+    io::detail::write_atomically(closure.string(), "closure", [&](const std::string& tmp) {
+      std::ofstream out(tmp);
+      out << text;
+      if (!out.flush()) throw std::runtime_error("write failed");
+    });
+    closure_note = fmt::format("wrote {}", closure.string());
+  } else {
+    // A closure.toml of an earlier campaign state would no longer match collapse.h5.
+    const bool removed = fs::remove(closure, ec);
+    closure_note = fmt::format("closure.toml {}{}", result.closure.message,
+                               removed ? " (the earlier closure.toml was removed)" : "");
+  }
+  std::FILE* notes = command.json ? stderr : stdout;
+  if (command.json) {
+    fmt::print("{}", json_text);
+  } else {
+    fmt::print("{}", format_collapse_table(result));
+    fmt::print("wrote {} and {}\n", h5.string(), json.string());
+  }
+  fmt::print(notes, "{}\n", closure_note);
+  std::fflush(stdout);
+  if (!command.plot) return 0;
+
+  const std::string python = "/usr/bin/python3";
+  const std::string script = analysis::find_script("plot_collapse.py");
+  if (!fs::exists(python, ec)) {
+    fmt::print(notes, "note: {} not found: no figures (run scripts/plot_collapse.py {} {} yourself)\n", python,
+               h5.string(), dir.string());
+    return 0;
+  }
+  if (script.empty()) {
+    fmt::print(notes, "note: scripts/plot_collapse.py not found (looked in the source tree and next to the "
+                      "executable): no figures\n");
+    return 0;
+  }
+  const std::string cmd = fmt::format("{} {} {} {} 1>&2", analysis::shell_quote(python), analysis::shell_quote(script),
+                                      analysis::shell_quote(h5.string()), analysis::shell_quote(dir.string()));
+  std::fflush(stderr);
+  const int status = std::system(cmd.c_str());
+  const int code = status != -1 && WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  if (code == 0) {
+    fmt::print(notes, "wrote the figures collapse_fig2.png .. collapse_fig5.png in {}\n", dir.string());
+    return 0;
+  }
+  if (code == 3) {
+    fmt::print(notes, "note: numpy, h5py or matplotlib is missing for {}: no figures\n", python);
+    return 0;
+  }
+  fmt::print(stderr, "tremor: error: the plot script failed ({}, exit status {})\n", script, code);
+  return 1;
+}
+
+}  // namespace tremor::collapse

@@ -1,0 +1,106 @@
+#pragma once
+// `tremor collapse CAMPAIGN_DIR` (docs/collapse.md): the aggregate analysis of a campaign --
+// the no-vibration laws Theta = c I^b and mu(I), the collapse mu Theta^alpha = F(I), the
+// vibrating wall's T0 and z0, the fabric checks -- and its reports: collapse.h5,
+// collapse.json, closure.toml, the table on stdout and the figures.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "src/collapse/campaign.hpp"
+#include "src/collapse/fits.hpp"
+
+namespace tremor::collapse {
+
+enum class LayerChoice { bulk, paper, all };
+// "bulk", "paper", "all"; throws ConfigError otherwise.
+LayerChoice parse_layer_choice(const std::string& text);
+const char* layer_choice_name(LayerChoice choice);
+
+struct CollapseSettings {
+  LayerChoice layers = LayerChoice::bulk;  // which records enter the fits
+  double friction = nan;        // mu_g analysed (collapse, walls, fabric, closure); NaN: most common
+  double mu_min = 0.1;          // the collapse excludes mu < mu_min
+  double theta_max = 0.1;       // stress-fabric check over Theta < theta_max
+  double fabric_I = 1e-4;       // fabric against Theta at I = fabric_I (1 +- fabric_window)
+  double fabric_window = 0.2;
+  double gamma_min = 10;        // z0 for the closure: mean over Gamma >= gamma_min
+  std::size_t bootstrap = 200;  // bootstrap replicas over runs for the collapse errors
+  std::uint64_t seed = 1;
+};
+
+// The no-vibration fits of one grain friction.
+struct FrictionFits {
+  double friction = nan;
+  std::size_t runs = 0;
+  Summary theta_power;          // Theta = c I^b
+  Summary mu_of_I;              // ln mu = c0 + c1 ln I + c2 (ln I)^2
+};
+
+// One fabric anisotropy (a_c, a_n, a_t): against Theta at I ~ fabric_I, and a Theta^alpha vs I.
+struct FabricFits {
+  std::string name;
+  double paper_exponent = nan;  // a ~ Theta^paper_exponent (-1/6, -2/5, -2/5)
+  Summary vs_theta;             // a = c Theta^b
+  Summary collapse;             // ln a + alpha ln Theta = quadratic in ln I
+};
+
+// The numbers of CAMPAIGN_DIR/closure.toml (format in docs/collapse.md).
+struct Closure {
+  bool ok = false;
+  std::string message;          // why not written
+  double friction = nan;        // the mu_g they belong to
+  double alpha = nan, alpha_error = nan;
+  std::array<double, 3> F_coefficients{nan, nan, nan};
+  std::array<double, 2> I_range{nan, nan};
+  double c = nan, c_error = nan, b = nan, b_error = nan;
+  double T0_prefactor = nan, T0_prefactor_error = nan, T0_exponent = nan, T0_exponent_error = nan;
+  double z0 = nan, z0_error = nan;
+};
+
+struct CollapseResult {
+  Campaign campaign;
+  CollapseSettings settings;
+  double friction = nan;                 // the mu_g analysed
+  std::vector<int> selected;             // [records] in the chosen layers and of that friction
+  std::vector<int> in_collapse;          // [records] used by the mu collapse
+  std::vector<FrictionFits> no_vibration;
+  Summary collapse;
+  Summary T0;                            // T0 = k ((A 2 pi f)^2)^s
+  Summary z0;                            // mean z0 over z0_set
+  std::string z0_set;                    // which runs the z0 mean covers
+  std::vector<GroupMeans> z0_groups;     // by gamma (all vibrated), pressure, restitution, amplitude
+  Summary stress_fabric;                 // (mu_fabric - mu)/mu for Theta < theta_max
+  std::vector<FabricFits> fabric;
+  Closure closure;
+  std::vector<std::string> notes;
+};
+
+// Runs every fit. Throws ConfigError if settings.friction matches no run.
+CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& settings);
+
+// closure.toml text (the tremor-closure format, version 1).
+std::string format_closure(const Closure& closure, const std::string& campaign_dir);
+
+// collapse.h5 (via a temporary and a rename), the JSON summary, the table.
+void write_collapse_file(const CollapseResult& result, const std::string& path);
+std::string format_collapse_json(const CollapseResult& result);
+std::string format_collapse_table(const CollapseResult& result);
+
+struct CollapseCommand {
+  std::string campaign_dir;
+  CollapseSettings settings;
+  std::string layers = "bulk";
+  bool json = false;
+  bool plot = false;
+};
+
+// `tremor collapse`: reads the campaign, writes collapse.h5, collapse.json and (when every
+// fit it needs succeeded) closure.toml into CAMPAIGN_DIR, prints the table or the JSON,
+// and with `plot` draws the figures with scripts/plot_collapse.py. Returns the exit
+// status (0, or 1 if the plot script failed); throws on errors.
+int collapse_command(const CollapseCommand& command);
+
+}  // namespace tremor::collapse

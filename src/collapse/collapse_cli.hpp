@@ -1,0 +1,63 @@
+#pragma once
+// The `tremor collapse` subcommand's command line (CLI11), for src/cli/main.cpp.
+#include <CLI/CLI.hpp>
+
+#include <string>
+
+#include "src/collapse/collapse.hpp"
+
+namespace tremor::collapse {
+
+// Adds `collapse` to `app`; the parsed options land in `command`.
+inline CLI::App* add_collapse_subcommand(CLI::App& app, CollapseCommand& command) {
+  CLI::App* sub = app.add_subcommand(
+      "collapse",
+      "Aggregate analysis of a campaign (docs/collapse.md): Theta = c I^b and mu(I) without vibration, "
+      "the collapse mu Theta^alpha = F(I), the wall's T0 and z0, the fabric checks; writes "
+      "CAMPAIGN_DIR/collapse.h5, collapse.json and closure.toml and prints a table");
+  CollapseSettings& s = command.settings;
+  sub->add_option("campaign_dir", command.campaign_dir,
+                  "Campaign directory: index.csv (else every subdirectory holding analysis.h5)")
+      ->required()
+      ->type_name("CAMPAIGN_DIR");
+  sub->add_option("--layers", command.layers,
+                  "Records used by the fits: bulk (all bulk layers), paper (the layers at z = 2, 4, 6 d) or all")
+      ->type_name("WHICH")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"bulk", "paper", "all"}));
+  sub->add_option("--friction", s.friction,
+                  "Grain friction mu_g whose runs give the collapse, the wall fits, the fabric and closure.toml "
+                  "(default: the most common in the campaign)")
+      ->type_name("MU_G")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--mu-min", s.mu_min, "The collapse excludes records with mu below this")
+      ->type_name("MU")
+      ->capture_default_str();
+  sub->add_option("--fabric-I", s.fabric_I, "Inertial number at which the fabric is fitted against Theta")
+      ->type_name("I")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--fabric-window", s.fabric_window, "Relative half-width of that I window (0.2: +-20%)")
+      ->type_name("FRACTION")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+  sub->add_option("--theta-max", s.theta_max, "The stress-fabric check covers records with Theta below this")
+      ->type_name("THETA")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--gamma-min", s.gamma_min, "z0 of the closure: mean over the vibrated runs with Gamma >= this")
+      ->type_name("GAMMA")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--bootstrap", s.bootstrap, "Bootstrap resamples over runs for the collapse errors (0: none)")
+      ->type_name("N")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 100000));
+  sub->add_option("--seed", s.seed, "Seed of the bootstrap")->type_name("N")->capture_default_str();
+  sub->add_flag("--json", command.json, "Print the JSON summary instead of the table (notes go to stderr)");
+  sub->add_flag("--plot", command.plot,
+                "Also draw collapse_fig2..5.png into CAMPAIGN_DIR with scripts/plot_collapse.py (/usr/bin/python3)");
+  return sub;
+}
+
+}  // namespace tremor::collapse

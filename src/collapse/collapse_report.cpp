@@ -1,0 +1,525 @@
+// Reports of `tremor collapse`: collapse.h5, the JSON summary and the table (docs/collapse.md).
+#include <hdf5.h>
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "src/analysis/report.hpp"
+#include "src/collapse/collapse.hpp"
+#include "src/io/detail/atomic_write.hpp"
+#include "src/io/detail/h5_handle.hpp"
+#include "src/io/detail/h5_scalar.hpp"
+#include "tremor/version.hpp"
+
+namespace tremor::collapse {
+
+namespace {
+
+using namespace io::detail;
+using analysis::json_number;
+using analysis::json_string;
+
+constexpr const char* collapse_format = "tremor-collapse";
+constexpr std::int64_t collapse_format_version = 1;
+
+// ---- collapse.h5 ------------------------------------------------------------------------
+
+struct Writer {
+  std::string file_name;
+  H5File file;
+
+  std::string where(const std::string& object) const { return object + " in " + file_name; }
+
+  H5Group group(const std::string& path) const {
+    return h5_take<H5Group>(H5Gcreate2(file.get(), path.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                            "H5Gcreate2", where(path));
+  }
+  void attribute(const std::string& owner, const std::string& name, double value) const {
+    const std::string what = where(fmt::format("attribute '{}' of {}", name, owner));
+    const H5Dataspace space = scalar_space(what);
+    auto attr = h5_take<H5Attribute>(H5Acreate_by_name(file.get(), owner.c_str(), name.c_str(), H5T_IEEE_F64LE,
+                                                       space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                                     "H5Acreate_by_name", what);
+    h5_check(H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, &value), "H5Awrite", what);
+    h5_check(attr.close(), "H5Aclose", what);
+  }
+  void attribute(const std::string& owner, const std::string& name, std::int64_t value) const {
+    const auto object = h5_take<H5Group>(H5Oopen(file.get(), owner.c_str(), H5P_DEFAULT), "H5Oopen", where(owner));
+    write_int_attribute(object.get(), name, value, where(owner));
+  }
+  void attribute(const std::string& owner, const std::string& name, const std::string& value) const {
+    const auto object = h5_take<H5Group>(H5Oopen(file.get(), owner.c_str(), H5P_DEFAULT), "H5Oopen", where(owner));
+    write_string_attribute(object.get(), name, value, where(owner));
+  }
+
+  void doubles(const std::string& path, const std::vector<double>& values, std::vector<hsize_t> dims = {},
+               const std::string& description = "") const {
+    if (dims.empty()) dims = {static_cast<hsize_t>(values.size())};
+    write(path, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, values.empty() ? nullptr : values.data(), dims, description);
+  }
+  void integers(const std::string& path, const std::vector<std::int64_t>& values,
+                const std::string& description = "") const {
+    write(path, H5T_STD_I64LE, H5T_NATIVE_INT64, values.empty() ? nullptr : values.data(),
+          {static_cast<hsize_t>(values.size())}, description);
+  }
+  void strings(const std::string& path, const std::vector<std::string>& values,
+               const std::string& description = "") const {
+    std::vector<const char*> pointers;
+    for (const std::string& s : values) {
+      check_no_nul(s, where(path));
+      pointers.push_back(s.c_str());
+    }
+    const H5Datatype type = utf8_string_type(where(path));
+    write(path, type.get(), type.get(), pointers.empty() ? nullptr : pointers.data(),
+          {static_cast<hsize_t>(values.size())}, description);
+  }
+
+ private:
+  void write(const std::string& path, hid_t file_type, hid_t memory_type, const void* data,
+             const std::vector<hsize_t>& dims, const std::string& description) const {
+    const auto space = h5_take<H5Dataspace>(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
+                                            "H5Screate_simple", where(path));
+    auto ds = h5_take<H5Dataset>(
+        H5Dcreate2(file.get(), path.c_str(), file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+        "H5Dcreate2", where(path));
+    if (data != nullptr)
+      h5_check(H5Dwrite(ds.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "H5Dwrite", where(path));
+    if (!description.empty()) write_string_attribute(ds.get(), "description", description, where(path));
+    h5_check(ds.close(), "H5Dclose", where(path));
+  }
+};
+
+void write_summary(const Writer& w, const std::string& path, const Summary& s) {
+  w.group(path);
+  w.attribute(path, "ok", static_cast<std::int64_t>(s.ok ? 1 : 0));
+  w.attribute(path, "message", s.message);
+  for (const auto& [name, e] : s.estimates) {
+    w.attribute(path, name, e.value);
+    w.attribute(path, name + "_error", e.error);
+  }
+  for (const auto& [name, v] : s.numbers) w.attribute(path, name, v);
+  for (const auto& [name, v] : s.arrays) {
+    const auto n = static_cast<hsize_t>(std::llround(std::sqrt(static_cast<double>(v.size()))));
+    if (name == "covariance" && n * n == v.size()) w.doubles(path + "/" + name, v, {n, n});
+    else w.doubles(path + "/" + name, v);
+  }
+}
+
+std::vector<std::int64_t> to_int64(const std::vector<int>& v) { return {v.begin(), v.end()}; }
+
+// ---- JSON -------------------------------------------------------------------------------
+
+struct Json {
+  std::string text;
+  void raw(const std::string& key, const std::string& value) {
+    text += (text.empty() ? "" : ", ") + json_string(key) + ": " + value;
+  }
+  void number(const std::string& key, double value) { raw(key, json_number(value)); }
+  void boolean(const std::string& key, bool value) { raw(key, value ? "true" : "false"); }
+  void string(const std::string& key, const std::string& value) { raw(key, json_string(value)); }
+  void estimate(const std::string& key, Estimate e) {
+    Json o;
+    o.number("value", e.value);
+    o.number("error", e.error);
+    raw(key, o.str());
+  }
+  void array(const std::string& key, const std::vector<double>& values) {
+    std::string a;
+    for (double v : values) a += (a.empty() ? "" : ", ") + json_number(v);
+    raw(key, "[" + a + "]");
+  }
+  std::string str() const { return "{" + text + "}"; }
+};
+
+std::string json_list(const std::vector<std::string>& items, const char* separator = ",\n  ") {
+  std::string out = "[";
+  for (std::size_t i = 0; i < items.size(); ++i) out += (i ? separator : "") + items[i];
+  return out + "]";
+}
+
+std::string summary_json(const Summary& s) {
+  Json o;
+  o.boolean("ok", s.ok);
+  o.string("message", s.message);
+  for (const auto& [name, e] : s.estimates) o.estimate(name, e);
+  for (const auto& [name, v] : s.numbers) o.number(name, v);
+  for (const auto& [name, v] : s.arrays) o.array(name, v);
+  return o.str();
+}
+
+std::string groups_json(const GroupMeans& g) {
+  std::vector<std::string> items;
+  for (std::size_t i = 0; i < g.keys.size(); ++i) {
+    Json o;
+    o.number(g.key, g.keys[i]);
+    o.number("count", g.counts[i]);
+    o.estimate("z0", Estimate{g.means[i], g.errors[i]});
+    o.number("spread", g.spreads[i]);
+    items.push_back(o.str());
+  }
+  return json_list(items, ", ");
+}
+
+// ---- text -------------------------------------------------------------------------------
+
+std::string num(double v, int digits = 4) {
+  if (std::isnan(v)) return "nan";
+  return fmt::format("{:.{}g}", v, digits);
+}
+
+std::string pm(Estimate e, int digits = 4) {
+  if (std::isfinite(e.error)) return fmt::format("{} +- {}", num(e.value, digits), num(e.error, 2));
+  return num(e.value, digits);
+}
+
+}  // namespace
+
+void write_collapse_file(const CollapseResult& r, const std::string& path) {
+  disable_hdf5_error_printing();
+  write_atomically(path, "collapse", [&](const std::string& tmp) {
+    Writer w;
+    w.file_name = tmp;
+    w.file = h5_take<H5File>(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "H5Fcreate", tmp);
+    const Campaign& c = r.campaign;
+    const CollapseSettings& s = r.settings;
+    w.attribute("/", "format", std::string(collapse_format));
+    w.attribute("/", "format_version", collapse_format_version);
+    w.attribute("/", "tremor_version", std::string(version_string));
+    w.attribute("/", "campaign", c.dir);
+    w.attribute("/", "source", c.source);
+    w.attribute("/", "friction", r.friction);
+    w.attribute("/", "layers", std::string(layer_choice_name(s.layers)));
+    std::string notes;
+    for (const std::string& n : r.notes) notes += (notes.empty() ? "" : "\n") + n;
+    w.attribute("/", "notes", notes);
+
+    w.group("/options");
+    w.attribute("/options", "mu_min", s.mu_min);
+    w.attribute("/options", "theta_max", s.theta_max);
+    w.attribute("/options", "fabric_I", s.fabric_I);
+    w.attribute("/options", "fabric_window", s.fabric_window);
+    w.attribute("/options", "gamma_min", s.gamma_min);
+    w.attribute("/options", "bootstrap", static_cast<std::int64_t>(s.bootstrap));
+    w.attribute("/options", "seed", static_cast<std::int64_t>(s.seed));
+
+    w.group("/runs");
+    {
+      std::vector<std::string> point, dir;
+      std::vector<std::int64_t> vibrated, selected, exp_ok;
+      std::map<std::string, std::vector<double>> columns;
+      for (const RunInfo& run : c.runs) {
+        point.push_back(run.point);
+        dir.push_back(run.dir);
+        vibrated.push_back(run.vibrated ? 1 : 0);
+        selected.push_back(same_value(run.friction, r.friction) ? 1 : 0);
+        exp_ok.push_back(run.exponential_ok ? 1 : 0);
+        const std::pair<const char*, double> values[] = {
+            {"friction", run.friction},       {"restitution", run.restitution},
+            {"pressure", run.pressure},       {"density", run.density},
+            {"L", run.L},                     {"amplitude", run.amplitude},
+            {"frequency", run.frequency},     {"wall_speed", run.wall_speed},
+            {"gamma", run.gamma},             {"mu_wall", run.mu_wall.value},
+            {"mu_wall_error", run.mu_wall.error}, {"Theta0", run.theta0.value},
+            {"Theta0_error", run.theta0.error},   {"z0", run.z0.value},
+            {"z0_error", run.z0.error},       {"T0", run.T0.value},
+            {"T0_error", run.T0.error},       {"T0_reference", run.T0_reference}};
+        for (const auto& [name, v] : values) columns[name].push_back(v);
+      }
+      w.strings("/runs/point", point, "index.csv point (or the directory name)");
+      w.strings("/runs/dir", dir, "point directory relative to the campaign");
+      w.integers("/runs/vibrated", vibrated, "1: A, f and Gamma > 0");
+      w.integers("/runs/selected", selected, "1: the friction analysed");
+      w.integers("/runs/exponential_ok", exp_ok, "ok flag of /fits/exponential of its analysis.h5");
+      for (const auto& [name, v] : columns) w.doubles("/runs/" + name, v);
+    }
+    w.group("/records");
+    {
+      std::vector<std::int64_t> run, layer, paper, bulk;
+      std::map<std::string, std::vector<double>> columns;
+      for (const Record& rec : c.records) {
+        run.push_back(static_cast<std::int64_t>(rec.run));
+        layer.push_back(static_cast<std::int64_t>(rec.layer));
+        paper.push_back(rec.paper ? 1 : 0);
+        bulk.push_back(rec.bulk ? 1 : 0);
+        const std::pair<const char*, Estimate> values[] = {{"mu", rec.mu},   {"I", rec.I},     {"Theta", rec.theta},
+                                                           {"a_c", rec.a_c}, {"a_n", rec.a_n}, {"a_t", rec.a_t}};
+        for (const auto& [name, e] : values) {
+          columns[name].push_back(e.value);
+          columns[std::string(name) + "_error"].push_back(e.error);
+        }
+        columns["z"].push_back(rec.z);
+        columns["mu_fabric"].push_back(rec.mu_fabric);
+      }
+      w.integers("/records/run", run, "index into /runs");
+      w.integers("/records/layer", layer, "layer index in the run's analysis.h5 profiles");
+      w.integers("/records/paper", paper, "1: one of the paper's layers (z = 2, 4, 6 d)");
+      w.integers("/records/bulk", bulk, "1: a bulk layer");
+      w.integers("/records/selected", to_int64(r.selected), "1: in the chosen layers, of the friction analysed");
+      w.integers("/records/in_collapse", to_int64(r.in_collapse), "1: used by the mu collapse");
+      for (const auto& [name, v] : columns) w.doubles("/records/" + name, v);
+    }
+
+    w.group("/no_vibration");
+    for (std::size_t i = 0; i < r.no_vibration.size(); ++i) {
+      const FrictionFits& f = r.no_vibration[i];
+      const std::string g = fmt::format("/no_vibration/friction_{}", i);
+      w.group(g);
+      w.attribute(g, "friction", f.friction);
+      w.attribute(g, "runs", static_cast<std::int64_t>(f.runs));
+      write_summary(w, g + "/theta_power", f.theta_power);
+      write_summary(w, g + "/mu_of_I", f.mu_of_I);
+    }
+    write_summary(w, "/collapse", r.collapse);
+    w.group("/walls");
+    write_summary(w, "/walls/T0", r.T0);
+    write_summary(w, "/walls/z0", r.z0);
+    w.attribute("/walls/z0", "set", r.z0_set);
+    for (const GroupMeans& g : r.z0_groups) {
+      const std::string p = "/walls/z0_by_" + g.key;
+      w.group(p);
+      w.doubles(p + "/" + g.key, g.keys);
+      w.doubles(p + "/count", g.counts);
+      w.doubles(p + "/mean", g.means);
+      w.doubles(p + "/error", g.errors);
+      w.doubles(p + "/spread", g.spreads);
+    }
+    w.group("/fabric");
+    write_summary(w, "/fabric/stress_fabric", r.stress_fabric);
+    for (const FabricFits& f : r.fabric) {
+      const std::string p = "/fabric/" + f.name;
+      w.group(p);
+      w.attribute(p, "paper_exponent", f.paper_exponent);
+      write_summary(w, p + "/vs_theta", f.vs_theta);
+      write_summary(w, p + "/collapse", f.collapse);
+    }
+    const Closure& cl = r.closure;
+    w.group("/closure");
+    w.attribute("/closure", "ok", static_cast<std::int64_t>(cl.ok ? 1 : 0));
+    w.attribute("/closure", "message", cl.message);
+    const std::pair<const char*, double> closure_values[] = {
+        {"friction", cl.friction},         {"alpha", cl.alpha},
+        {"alpha_error", cl.alpha_error},   {"c", cl.c},
+        {"c_error", cl.c_error},           {"b", cl.b},
+        {"b_error", cl.b_error},           {"T0_prefactor", cl.T0_prefactor},
+        {"T0_prefactor_error", cl.T0_prefactor_error}, {"T0_exponent", cl.T0_exponent},
+        {"T0_exponent_error", cl.T0_exponent_error},   {"z0", cl.z0},
+        {"z0_error", cl.z0_error}};
+    for (const auto& [name, v] : closure_values) w.attribute("/closure", name, v);
+    w.doubles("/closure/F_coefficients", {cl.F_coefficients.begin(), cl.F_coefficients.end()});
+    w.doubles("/closure/I_range", {cl.I_range.begin(), cl.I_range.end()});
+    h5_check(w.file.close(), "H5Fclose", tmp);
+  });
+}
+
+std::string format_collapse_json(const CollapseResult& r) {
+  const Campaign& c = r.campaign;
+  const CollapseSettings& s = r.settings;
+  Json root;
+  root.string("campaign", c.dir);
+  root.string("tremor_version", version_string);
+  root.string("source", c.source);
+  root.number("friction", r.friction);
+  root.string("layers", layer_choice_name(s.layers));
+  {
+    Json o;
+    o.number("mu_min", s.mu_min);
+    o.number("theta_max", s.theta_max);
+    o.number("fabric_I", s.fabric_I);
+    o.number("fabric_window", s.fabric_window);
+    o.number("gamma_min", s.gamma_min);
+    o.number("bootstrap", static_cast<double>(s.bootstrap));
+    o.number("seed", static_cast<double>(s.seed));
+    root.raw("options", o.str());
+  }
+  std::vector<std::string> runs;
+  for (std::size_t i = 0; i < c.runs.size(); ++i) {
+    const RunInfo& run = c.runs[i];
+    Json o;
+    o.string("point", run.point);
+    o.string("dir", run.dir);
+    o.number("friction", run.friction);
+    o.number("restitution", run.restitution);
+    o.number("pressure", run.pressure);
+    o.number("amplitude", run.amplitude);
+    o.number("frequency", run.frequency);
+    o.number("wall_speed", run.wall_speed);
+    o.number("gamma", run.gamma);
+    o.boolean("vibrated", run.vibrated);
+    o.estimate("mu_wall", run.mu_wall);
+    o.boolean("exponential_ok", run.exponential_ok);
+    o.estimate("Theta0", run.theta0);
+    o.estimate("z0", run.z0);
+    o.estimate("T0", run.T0);
+    o.number("T0_reference", run.T0_reference);
+    double records = 0;
+    for (const Record& rec : c.records) records += rec.run == i ? 1 : 0;
+    o.number("records", records);
+    runs.push_back(o.str());
+  }
+  root.raw("runs", json_list(runs));
+  std::vector<std::string> nv;
+  for (const FrictionFits& f : r.no_vibration) {
+    Json o;
+    o.number("friction", f.friction);
+    o.number("runs", static_cast<double>(f.runs));
+    o.raw("theta_power", summary_json(f.theta_power));
+    o.raw("mu_of_I", summary_json(f.mu_of_I));
+    nv.push_back(o.str());
+  }
+  root.raw("no_vibration", json_list(nv));
+  root.raw("collapse", summary_json(r.collapse));
+  {
+    Json o;
+    o.raw("T0", summary_json(r.T0));
+    o.raw("z0", summary_json(r.z0));
+    o.string("z0_set", r.z0_set);
+    Json g;
+    for (const GroupMeans& m : r.z0_groups) g.raw(m.key, groups_json(m));
+    o.raw("z0_groups", g.str());
+    root.raw("walls", o.str());
+  }
+  {
+    Json o;
+    o.raw("stress_fabric", summary_json(r.stress_fabric));
+    for (const FabricFits& f : r.fabric) {
+      Json a;
+      a.number("paper_exponent", f.paper_exponent);
+      a.raw("vs_theta", summary_json(f.vs_theta));
+      a.raw("collapse", summary_json(f.collapse));
+      o.raw(f.name, a.str());
+    }
+    root.raw("fabric", o.str());
+  }
+  {
+    const Closure& cl = r.closure;
+    Json o;
+    o.boolean("ok", cl.ok);
+    o.string("message", cl.message);
+    o.number("friction", cl.friction);
+    o.estimate("alpha", {cl.alpha, cl.alpha_error});
+    o.array("F_coefficients", {cl.F_coefficients.begin(), cl.F_coefficients.end()});
+    o.array("I_range", {cl.I_range.begin(), cl.I_range.end()});
+    o.estimate("c", {cl.c, cl.c_error});
+    o.estimate("b", {cl.b, cl.b_error});
+    o.estimate("T0_prefactor", {cl.T0_prefactor, cl.T0_prefactor_error});
+    o.estimate("T0_exponent", {cl.T0_exponent, cl.T0_exponent_error});
+    o.estimate("z0", {cl.z0, cl.z0_error});
+    root.raw("closure", o.str());
+  }
+  std::vector<std::string> notes;
+  for (const std::string& n : r.notes) notes.push_back(json_string(n));
+  root.raw("notes", json_list(notes, ", "));
+  return root.str() + "\n";
+}
+
+std::string format_collapse_table(const CollapseResult& r) {
+  const Campaign& c = r.campaign;
+  std::string out;
+  auto line = [&out](const std::string& s) { out += s + "\n"; };
+  std::size_t vibrated = 0;
+  for (const RunInfo& run : c.runs) vibrated += run.vibrated ? 1 : 0;
+  line(fmt::format("tremor collapse: {} ({} runs from {}: {} vibrated, {} without vibration; {} layer records)",
+                   c.dir, c.runs.size(), c.source, vibrated, c.runs.size() - vibrated, c.records.size()));
+  line(fmt::format("analysed friction mu_g = {}; layers: {}", num(r.friction), layer_choice_name(r.settings.layers)));
+  line("");
+  line(fmt::format("{:>10} {:>6} {:>5} {:>9} {:>9} {:>8} {:>9} {:>17} {:>17} {:>17}", "point", "mu_g", "e_n", "p",
+                   "A", "Gamma", "v", "mu_wall", "Theta0", "z0"));
+  for (const RunInfo& run : c.runs)
+    line(fmt::format("{:>10} {:>6} {:>5} {:>9} {:>9} {:>8} {:>9} {:>17} {:>17} {:>17}", run.point, num(run.friction, 3),
+                     num(run.restitution, 3), num(run.pressure, 3), num(run.amplitude, 3), num(run.gamma, 3),
+                     num(run.wall_speed, 3), pm(run.mu_wall, 3), run.vibrated && run.exponential_ok ? pm(run.theta0, 3) : "-",
+                     run.vibrated && run.exponential_ok ? pm(run.z0, 3) : "-"));
+  line("");
+  auto status = [](const Summary& s) { return s.ok ? std::string() : "not fitted: " + s.message; };
+  line("No vibration:");
+  for (const FrictionFits& f : r.no_vibration) {
+    const Summary& t = f.theta_power;
+    const Summary& m = f.mu_of_I;
+    line(fmt::format("  mu_g = {} ({} runs): Theta = c I^b: {}", num(f.friction), f.runs,
+                     t.ok ? fmt::format("c = {}, b = {} ({} points, I = {} .. {})", pm(t.estimate("c")),
+                                        pm(t.estimate("b")), t.number("points"), num(t.number("x_min"), 3),
+                                        num(t.number("x_max"), 3))
+                          : status(t)));
+    line(fmt::format("      ln mu = c0 + c1 ln I + c2 ln^2 I: {}",
+                     m.ok ? fmt::format("c0 = {}, c1 = {}, c2 = {}", pm(m.estimate("c0")), pm(m.estimate("c1")),
+                                        pm(m.estimate("c2")))
+                          : status(m)));
+  }
+  if (r.no_vibration.empty()) line("  (no run without vibration)");
+  line("");
+  const Summary& col = r.collapse;
+  line(fmt::format("Collapse mu Theta^alpha = F(I), mu >= {}:", num(r.settings.mu_min)));
+  if (col.ok) {
+    line(fmt::format("  alpha = {} ({}; least squares {}), {} points from {} runs", pm(col.estimate("alpha")),
+                     col.message.substr(col.message.find(':') + 2), pm(col.estimate("alpha_least_squares")),
+                     col.number("points"), col.number("runs")));
+    line(fmt::format("  ln F = c0 + c1 ln I + c2 ln^2 I: c0 = {}, c1 = {}, c2 = {}; I = {} .. {}, Theta = {} .. {}",
+                     pm(col.estimate("c0")), pm(col.estimate("c1")), pm(col.estimate("c2")), num(col.number("I_min"), 3),
+                     num(col.number("I_max"), 3), num(col.number("Theta_min"), 3), num(col.number("Theta_max"), 3)));
+    line(fmt::format("  scatter of ln(mu Theta^alpha) about F: {} at alpha = 0, {} at alpha, {} at alpha = 1/6",
+                     num(col.number("scatter_before"), 3), num(col.number("scatter_after"), 3),
+                     num(col.number("scatter_reference"), 3)));
+  } else {
+    line("  " + status(col));
+  }
+  line("");
+  line("Vibrating wall:");
+  const Summary& T0 = r.T0;
+  line(fmt::format("  T0 = k ((A 2 pi f)^2)^s: {}",
+                   T0.ok ? fmt::format("k = {}, s = {} ({} runs); T0/(A 2 pi f)^2 = {} (geometric mean, ln spread {})",
+                                       pm(T0.estimate("prefactor")), pm(T0.estimate("exponent")), T0.number("points"),
+                                       num(T0.number("ratio_geometric_mean"), 3), num(T0.number("ratio_spread"), 3))
+                         : status(T0)));
+  const Summary& z0 = r.z0;
+  line(fmt::format("  z0 over {}: {}", r.z0_set,
+                   z0.ok ? fmt::format("mean {} (spread {}, {} runs)", pm(z0.estimate("mean")), num(z0.number("spread"), 3),
+                                       z0.number("count"))
+                         : status(z0)));
+  for (const GroupMeans& g : r.z0_groups) {
+    std::string items;
+    for (std::size_t i = 0; i < g.keys.size(); ++i)
+      items += fmt::format("{}{} = {}: {} (n = {})", items.empty() ? "" : "; ", g.key, num(g.keys[i], 3),
+                           pm(Estimate{g.means[i], g.errors[i]}, 3), g.counts[i]);
+    line(fmt::format("  z0 by {}: {}", g.key, items.empty() ? "-" : items));
+  }
+  line("");
+  line("Fabric:");
+  const Summary& sf = r.stress_fabric;
+  line(fmt::format("  mu vs (2/5)(a_c + a_n + 3/2 a_t), Theta < {}: {}", num(r.settings.theta_max),
+                   sf.ok ? fmt::format("mean relative deviation {} (mean |deviation| {}, {} records)",
+                                       pm(sf.estimate("mean_relative_deviation"), 3),
+                                       num(sf.number("mean_absolute_relative_deviation"), 3), sf.number("count"))
+                         : status(sf)));
+  for (const FabricFits& f : r.fabric) {
+    const Summary& v = f.vs_theta;
+    const Summary& fc = f.collapse;
+    line(fmt::format("  {} = c Theta^b at I = {} (+-{}%): {} (paper {})", f.name, num(r.settings.fabric_I),
+                     num(100 * r.settings.fabric_window), v.ok ? fmt::format("b = {}, c = {}, {} points",
+                                                                             pm(v.estimate("b")), pm(v.estimate("c")),
+                                                                             v.number("points"))
+                                                               : status(v),
+                     num(f.paper_exponent, 3)));
+    line(fmt::format("      {} Theta^alpha vs I: {}", f.name,
+                     fc.ok ? fmt::format("alpha = {}; scatter {} -> {} (at the paper's alpha {}: {})",
+                                         pm(fc.estimate("alpha")), num(fc.number("scatter_before"), 3),
+                                         num(fc.number("scatter_after"), 3), num(-f.paper_exponent, 3),
+                                         num(fc.number("scatter_reference"), 3))
+                           : status(fc)));
+  }
+  line("");
+  if (r.closure.ok)
+    line(fmt::format("closure (mu_g = {}): alpha = {}, c = {}, b = {}, T0 = {} ((A 2 pi f)^2)^{}, z0 = {}",
+                     num(r.closure.friction), num(r.closure.alpha), num(r.closure.c), num(r.closure.b),
+                     num(r.closure.T0_prefactor), num(r.closure.T0_exponent), num(r.closure.z0)));
+  for (const std::string& n : r.notes) line("note: " + n);
+  return out;
+}
+
+}  // namespace tremor::collapse
