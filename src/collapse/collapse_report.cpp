@@ -150,7 +150,8 @@ std::string summary_json(const Summary& s) {
   o.string("message", s.message);
   for (const auto& [name, e] : s.estimates) o.estimate(name, e);
   for (const auto& [name, v] : s.numbers) o.number(name, v);
-  for (const auto& [name, v] : s.arrays) o.array(name, v);
+  for (const auto& [name, v] : s.arrays)
+    if (name.rfind("scan_", 0) != 0) o.array(name, v);  // the objective's scan is in collapse.h5 only
   return o.str();
 }
 

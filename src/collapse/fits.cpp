@@ -191,8 +191,8 @@ Summary fit_collapse(const CollapseData& d, const CollapseOptions& options) {
   const std::size_t n = d.size(), n_runs = distinct(d.run);
   s.add("points", static_cast<double>(n));
   s.add("runs", static_cast<double>(n_runs));
-  if (n < 6 || n_runs < 2) {
-    s.message = fmt::format("too few data: {} points from {} runs; the collapse needs 6 points from 2 runs", n,
+  if (n < 6 || n_runs < 3) {
+    s.message = fmt::format("too few data: {} points from {} runs; the collapse needs 6 points from 3 runs", n,
                             n_runs);
     return s;
   }

@@ -65,13 +65,13 @@ struct CollapseOptions {
 
 // Minimises collapse_scatter over alpha. The squared scatter is exactly quadratic in
 // alpha, so its minimum is the least-squares solution of ln q = c0 + c1 ln I + c2 ln^2 I
-// - alpha ln Theta (unweighted). Estimates: alpha (error: the bootstrap over runs when
-// there are >= 3 runs, else the least-squares one), alpha_least_squares, c0, c1, c2
+// - alpha ln Theta (unweighted). Estimates: alpha (error: the bootstrap over runs, or the
+// least-squares one when fewer than 10 resamples could be fitted), alpha_least_squares, c0, c1, c2
 // (bootstrap errors likewise). Numbers: scatter_before (alpha = 0), scatter_after,
 // scatter_reference, points, runs, bootstrap (replicas used), I_min, I_max, Theta_min,
 // Theta_max. Arrays: F_coefficients, F_coefficients_error, covariance (alpha, c0, c1, c2;
 // least squares), scan_alpha and scan_scatter (the objective around the minimum).
-// Not ok with fewer than 6 points or 2 runs, or when ln Theta is (nearly) a smooth
+// Not ok with fewer than 6 points or 3 runs, or when ln Theta is (nearly) a smooth
 // function of ln I (e.g. only no-vibration runs): alpha is then not determined.
 Summary fit_collapse(const CollapseData& data, const CollapseOptions& options);
 

@@ -1,0 +1,537 @@
+// `tremor collapse` (src/collapse): synthetic campaigns built from known laws -- Theta = c I^b
+// without vibration, mu = F(I) Theta^(-alpha), T0 = k ((A 2 pi f)^2)^s, Theta(z) = Theta0
+// exp(-z/z0), fabric a = g(I) Theta^e -- written with the real writers (analysis.h5 by
+// analysis::write_analysis_file, run.h5 by RunFile) and read back through the command.
+#include <gtest/gtest.h>
+#include <hdf5.h>
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+#include "src/analysis/profiles.hpp"
+#include "src/analysis/report.hpp"
+#include "src/analysis/statistics.hpp"
+#include "src/collapse/campaign.hpp"
+#include "src/collapse/collapse.hpp"
+#include "src/collapse/fits.hpp"
+#include "src/config/config.hpp"
+#include "src/io/run_file.hpp"
+#include "tests/support/temp_dir.hpp"
+
+namespace fs = std::filesystem;
+using namespace tremor;
+using namespace tremor::collapse;
+using tremor::analysis::Analysis;
+using tremor::analysis::Profile;
+using tremor::testing::TempDir;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// The laws of the synthetic campaign.
+struct Laws {
+  double alpha = 1.0 / 6.0;
+  double F[3] = {-0.5, 0.25, -0.005};   // ln F = F0 + F1 ln I + F2 ln^2 I
+  double c = 2.0, b = 1.5;              // mu_g = 0.5: Theta = c I^b without vibration
+  double c_frictionless = 0.5, b_frictionless = 1.0;
+  double T0_k = 0.8, T0_s = 1.0;        // T0 = k ((A 2 pi f)^2)^s
+  double z0 = 2.0, z0_gamma3 = 1.4;     // decay length for Gamma >= 10 and Gamma = 3
+  double fabric_k[3] = {0.6, 0.5, 0.2};
+  double fabric_e[3] = {-1.0 / 6.0, -0.4, -0.4};
+  double fabric_I_power = 0.1;          // a = k I^0.1 Theta^e
+  double noise_mu = 0.01, noise_theta = 0.02, noise_I = 0.005;
+  double stress_fabric_factor = 0;      // > 0: a_t set so that mu_fabric = factor * mu (Theta < 0.1)
+
+  double ln_F(double I) const {
+    const double x = std::log(I);
+    return F[0] + F[1] * x + F[2] * x * x;
+  }
+};
+
+struct Point {
+  double friction = 0.5, restitution = 0.5, pressure = 1e-3;
+  double gamma = 0, amplitude = 0, I = 1e-3;
+  bool write_run_h5 = true;
+};
+
+constexpr std::size_t kLayers = 10;  // centres z = k + 1/2; bulk layers 1..8; paper layers 1, 3, 5
+
+Profile profile(const std::string& name, const std::vector<double>& value, const std::vector<double>& error) {
+  Profile p;
+  p.name = name;
+  p.unit = "1";
+  p.value = value;
+  p.error = error;
+  return p;
+}
+
+// Writes DIR/analysis.h5 (and DIR/run.h5) of one synthetic point.
+void write_point(const fs::path& dir, const Point& pt, const Laws& laws, std::mt19937_64& rng) {
+  fs::create_directories(dir);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  Config config;
+  config.contact.friction = pt.friction;
+  config.contact.restitution = pt.restitution;
+  config.drive.pressure = pt.pressure;
+  config.drive.inertial_number = pt.I;
+  config.drive.gamma = pt.gamma;
+  config.drive.amplitude = pt.amplitude;
+  resolve(config);
+  if (pt.write_run_h5) {
+    RunFileInfo info;
+    info.parameters_toml = to_toml(config);
+    info.tremor_version = "test";
+    const RunFile run((dir / "run.h5").string(), info);
+  }
+
+  Analysis a;
+  a.run_path = (dir / "run.h5").string();
+  a.pressure = pt.pressure;
+  a.density = 1.0;
+  a.L = 10;
+  a.area = 100;
+  a.layer_thickness = 1.0;
+  a.z_origin = 0.0;
+  a.wall_diameter = 1.0;
+  a.amplitude = pt.amplitude;
+  a.vibration_gamma = pt.gamma;
+  a.frequency = pt.gamma > 0 ? std::sqrt(pt.gamma * pt.pressure / (a.density * pt.amplitude)) / (2 * kPi) : 0.0;
+  a.wall_speed = 0.01;
+  const bool vibrated = pt.gamma > 0;
+  const double x_ref = std::pow(2 * kPi * a.frequency * pt.amplitude, 2);
+  const double theta0 = vibrated ? laws.T0_k * std::pow(x_ref, laws.T0_s) * a.density / pt.pressure : 0.0;
+  const double z0 = pt.gamma >= 10 ? laws.z0 : laws.z0_gamma3;
+  const double c = pt.friction > 0 ? laws.c : laws.c_frictionless;
+  const double b = pt.friction > 0 ? laws.b : laws.b_frictionless;
+
+  std::vector<double> mu(kLayers), mu_e(kLayers), I(kLayers), I_e(kLayers), th(kLayers), th_e(kLayers);
+  std::vector<std::vector<double>> fab(3, std::vector<double>(kLayers)), fab_e(3, std::vector<double>(kLayers));
+  std::vector<double> mu_fab(kLayers), ones(kLayers, 1.0), zeros(kLayers, 0.0);
+  for (std::size_t k = 0; k < kLayers; ++k) {
+    const double z = static_cast<double>(k) + 0.5;
+    a.z.push_back(z);
+    const bool bulk = k >= 1 && k <= 8;
+    a.bulk.push_back(bulk ? 1 : 0);
+    if (bulk) a.bulk_layers.push_back(k);
+    const double I_true = vibrated ? pt.I * (1.0 + 0.05 * (z - 5.0) / 5.0) : pt.I;
+    const double theta_true = vibrated ? theta0 * std::exp(-z / z0) : c * std::pow(I_true, b);
+    th[k] = theta_true * std::exp(laws.noise_theta * normal(rng));
+    th_e[k] = laws.noise_theta * th[k];
+    I[k] = I_true * std::exp(laws.noise_I * normal(rng));
+    I_e[k] = laws.noise_I * I[k];
+    const double mu_true = std::exp(laws.ln_F(I_true)) * std::pow(theta_true, -laws.alpha);
+    mu[k] = mu_true * std::exp(laws.noise_mu * normal(rng));
+    mu_e[k] = laws.noise_mu * mu[k];
+    for (std::size_t j = 0; j < 3; ++j) {
+      fab[j][k] = laws.fabric_k[j] * std::pow(I_true, laws.fabric_I_power) * std::pow(theta_true, laws.fabric_e[j]) *
+                  std::exp(0.01 * normal(rng));
+      fab_e[j][k] = 0.01 * fab[j][k];
+    }
+    if (laws.stress_fabric_factor > 0) {
+      // mu_fabric = factor * mu below Theta = 0.1, 0.5 mu above (excluded by the check).
+      const double factor = th[k] < 0.1 ? laws.stress_fabric_factor : 0.5;
+      fab[2][k] = (factor * mu[k] / 0.4 - fab[0][k] - fab[1][k]) / 1.5;
+    }
+    mu_fab[k] = 0.4 * (fab[0][k] + fab[1][k] + 1.5 * fab[2][k]);
+  }
+  for (double target : {2.0, 4.0, 6.0}) {
+    analysis::PaperLayer p;
+    p.target = target;
+    p.layer = static_cast<std::size_t>(target - 1.0);  // ties go to the lower layer: z = 1.5, 3.5, 5.5
+    p.z = a.z[p.layer];
+    p.bulk = true;
+    a.paper_layers.push_back(p);
+  }
+  a.profiles = {profile("mu", mu, mu_e),        profile("I", I, I_e),
+                profile("Theta", th, th_e),     profile("a_c", fab[0], fab_e[0]),
+                profile("a_n", fab[1], fab_e[1]), profile("a_t", fab[2], fab_e[2]),
+                profile("mu_fabric", mu_fab, zeros), profile("sigma_zz_over_p", ones, zeros),
+                profile("sigma_xz_over_mu_wall_p", ones, zeros)};
+  // The wall fit, by the analysis' own exponential fit over the bulk layers.
+  std::vector<double> zb, tb, eb;
+  for (std::size_t k : a.bulk_layers) {
+    zb.push_back(a.z[k]);
+    tb.push_back(th[k]);
+    eb.push_back(th_e[k]);
+  }
+  a.T0_reference = x_ref;
+  if (vibrated) {
+    a.exponential = analysis::fit_exponential(zb, tb, eb);
+    a.T0 = {a.exponential.value(0) * pt.pressure / a.density, a.exponential.error(0) * pt.pressure / a.density};
+  } else {
+    a.exponential.message = "no vibration";
+  }
+  analysis::write_analysis_file(a, (dir / "analysis.h5").string());
+}
+
+// A campaign directory with index.csv; returns the points written.
+std::vector<Point> paper_like_points() {
+  std::vector<Point> points;
+  for (double I : {1e-4, 3e-4, 1e-3, 3e-3, 1e-2}) {
+    Point p;
+    p.I = I;
+    points.push_back(p);
+    p.friction = 0.0;
+    points.push_back(p);
+  }
+  for (double gamma : {3.0, 10.0, 30.0, 100.0})
+    for (double amplitude : {0.001, 0.01, 0.03})
+      for (double I : {1e-4, 1e-3, 1e-2}) {
+        Point p;
+        p.gamma = gamma;
+        p.amplitude = amplitude;
+        p.I = I;
+        p.restitution = amplitude == 0.01 ? 0.2 : 0.5;
+        points.push_back(p);
+      }
+  return points;
+}
+
+void write_campaign(const fs::path& dir, const std::vector<Point>& points, const Laws& laws, unsigned seed = 3,
+                    bool with_index = true) {
+  std::mt19937_64 rng(seed);
+  std::ofstream index;
+  if (with_index) {
+    index.open(dir / "index.csv");
+    index << "point,dir,status,drive.gamma,drive.amplitude,contact.friction\n";
+  }
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const std::string name = "p" + std::to_string(i);
+    write_point(dir / name, points[i], laws, rng);
+    if (with_index)
+      index << i << "," << name << ",done," << points[i].gamma << "," << points[i].amplitude << ","
+            << points[i].friction << "\n";
+  }
+}
+
+CollapseResult run_collapse(const fs::path& dir, CollapseSettings settings = {}) {
+  return analyze_campaign(read_campaign(dir.string()), settings);
+}
+
+const FrictionFits* fits_of(const CollapseResult& r, double friction) {
+  for (const FrictionFits& f : r.no_vibration)
+    if (same_value(f.friction, friction)) return &f;
+  return nullptr;
+}
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+double h5_attribute(const fs::path& file, const std::string& object, const std::string& name) {
+  const hid_t f = H5Fopen(file.string().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  EXPECT_GE(f, 0);
+  double value = std::nan("");
+  const hid_t a = H5Aopen_by_name(f, object.c_str(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT);
+  if (a >= 0) {
+    H5Aread(a, H5T_NATIVE_DOUBLE, &value);
+    H5Aclose(a);
+  }
+  H5Fclose(f);
+  return value;
+}
+
+}  // namespace
+
+TEST(Collapse, RecoversTheLawsOfASyntheticCampaign) {
+  TempDir tmp("tremor_test_collapse");
+  const Laws laws;
+  write_campaign(tmp.path(), paper_like_points(), laws);
+  CollapseCommand command;
+  command.campaign_dir = tmp.path().string();
+  ASSERT_EQ(collapse_command(command), 0);
+  const CollapseResult r = run_collapse(tmp.path());
+
+  EXPECT_EQ(r.campaign.runs.size(), 46u);
+  EXPECT_DOUBLE_EQ(r.friction, 0.5);  // the most common friction
+  // Without vibration: Theta = c I^b per friction.
+  const FrictionFits* f05 = fits_of(r, 0.5);
+  const FrictionFits* f0 = fits_of(r, 0.0);
+  ASSERT_NE(f05, nullptr);
+  ASSERT_NE(f0, nullptr);
+  ASSERT_TRUE(f05->theta_power.ok) << f05->theta_power.message;
+  EXPECT_NEAR(f05->theta_power.estimate("b").value, 1.5, 0.02);
+  EXPECT_NEAR(f05->theta_power.estimate("c").value, 2.0, 0.1);
+  EXPECT_GT(f05->theta_power.estimate("b").error, 0.0);
+  EXPECT_LT(f05->theta_power.estimate("b").error, 0.02);
+  ASSERT_TRUE(f0->theta_power.ok);
+  EXPECT_NEAR(f0->theta_power.estimate("b").value, 1.0, 0.02);
+  EXPECT_NEAR(f0->theta_power.estimate("c").value, 0.5, 0.03);
+  // mu(I) without vibration = F(I) (c I^b)^(-alpha): ln mu is exactly log-quadratic.
+  ASSERT_TRUE(f05->mu_of_I.ok);
+  // (8 layers x 5 runs with 1% noise: the errors are about 0.01 and 0.0007; within 4 of them.)
+  const Estimate mu_c1 = f05->mu_of_I.estimate("c1"), mu_c2 = f05->mu_of_I.estimate("c2");
+  EXPECT_LT(mu_c1.error, 0.02);
+  EXPECT_LT(mu_c2.error, 0.0015);
+  EXPECT_NEAR(mu_c1.value, laws.F[1] - laws.alpha * laws.b, 4 * mu_c1.error);
+  EXPECT_NEAR(mu_c2.value, laws.F[2], 4 * mu_c2.error);
+  EXPECT_NEAR(f05->mu_of_I.estimate("c0").value, laws.F[0] - laws.alpha * std::log(laws.c),
+              4 * f05->mu_of_I.estimate("c0").error);
+
+  // The collapse.
+  const Summary& col = r.collapse;
+  ASSERT_TRUE(col.ok) << col.message;
+  const Estimate alpha = col.estimate("alpha");
+  EXPECT_NEAR(alpha.value, 1.0 / 6.0, 0.01);
+  EXPECT_GT(alpha.error, 0.0);
+  EXPECT_LT(alpha.error, 0.01);
+  EXPECT_EQ(col.number("error_from_bootstrap"), 1.0);
+  EXPECT_GE(col.number("bootstrap"), 150.0);
+  EXPECT_NEAR(col.estimate("c0").value, laws.F[0], 0.08);
+  EXPECT_NEAR(col.estimate("c1").value, laws.F[1], 0.02);
+  EXPECT_NEAR(col.estimate("c2").value, laws.F[2], 0.002);
+  EXPECT_LT(col.number("scatter_after"), 0.02);  // noise: 0.01 in ln mu, 0.02/6 through Theta
+  EXPECT_GT(col.number("scatter_before"), 5 * col.number("scatter_after"));
+  // mu < 0.1 records are excluded.
+  for (std::size_t i = 0; i < r.campaign.records.size(); ++i)
+    if (r.in_collapse[i]) {
+      EXPECT_GE(r.campaign.records[i].mu.value, 0.1);
+    }
+  // The scan of the objective has its minimum at the fitted alpha (the centre).
+  const std::vector<double> scan = col.array("scan_scatter");
+  ASSERT_EQ(scan.size(), 101u);
+  for (std::size_t k = 0; k < scan.size(); ++k)
+    if (k != 50) {
+      EXPECT_GT(scan[k], scan[50]) << k;
+    }
+
+  // The wall.
+  ASSERT_TRUE(r.T0.ok) << r.T0.message;
+  EXPECT_NEAR(r.T0.estimate("exponent").value, 1.0, 0.02);
+  EXPECT_NEAR(r.T0.estimate("prefactor").value, 0.8, 0.04);
+  EXPECT_NEAR(r.T0.number("ratio_geometric_mean"), 0.8, 0.04);
+  ASSERT_TRUE(r.z0.ok);
+  EXPECT_NEAR(r.z0.estimate("mean").value, 2.0, 0.05);
+  EXPECT_EQ(r.z0.number("count"), 27.0);  // Gamma 10, 30, 100 x 3 amplitudes x 3 I
+  const GroupMeans& by_gamma = r.z0_groups[0];
+  ASSERT_EQ(by_gamma.keys.size(), 4u);
+  EXPECT_DOUBLE_EQ(by_gamma.keys[0], 3.0);
+  EXPECT_NEAR(by_gamma.means[0], 1.4, 0.05);
+  for (std::size_t g = 1; g < 4; ++g) EXPECT_NEAR(by_gamma.means[g], 2.0, 0.05);
+  const GroupMeans& by_restitution = r.z0_groups[2];
+  ASSERT_EQ(by_restitution.keys.size(), 2u);
+  EXPECT_EQ(by_restitution.counts[0], 9.0);  // e_n = 0.2: amplitude 0.01
+
+  // Fabric against Theta at I = 1e-4 and the a Theta^alpha collapse.
+  ASSERT_EQ(r.fabric.size(), 3u);
+  for (std::size_t j = 0; j < 3; ++j) {
+    const FabricFits& f = r.fabric[j];
+    ASSERT_TRUE(f.vs_theta.ok) << f.name << ": " << f.vs_theta.message;
+    EXPECT_NEAR(f.vs_theta.estimate("b").value, laws.fabric_e[j], 0.02) << f.name;
+    ASSERT_TRUE(f.collapse.ok) << f.name << ": " << f.collapse.message;
+    EXPECT_NEAR(f.collapse.estimate("alpha").value, -laws.fabric_e[j], 0.02) << f.name;
+    EXPECT_LT(f.collapse.number("scatter_after"), f.collapse.number("scatter_before")) << f.name;
+  }
+
+  // closure.toml: parsed back, it holds the fitted numbers.
+  ASSERT_TRUE(r.closure.ok) << r.closure.message;
+  const fs::path closure = tmp.path() / "closure.toml";
+  ASSERT_TRUE(fs::exists(closure));
+  const toml::table t = toml::parse_file(closure.string());
+  EXPECT_EQ(t["format"].value<std::string>().value_or(""), "tremor-closure");
+  EXPECT_EQ(t["format_version"].value<std::int64_t>().value_or(0), 1);
+  auto number = [&](const char* section, const char* key) {
+    const auto v = t[section][key].value<double>();
+    EXPECT_TRUE(v.has_value()) << section << "." << key;
+    return v.value_or(std::nan(""));
+  };
+  EXPECT_DOUBLE_EQ(number("rheology", "alpha"), alpha.value);
+  EXPECT_DOUBLE_EQ(number("rheology", "alpha_error"), alpha.error);
+  const toml::array* F = t["rheology"]["F_coefficients"].as_array();
+  ASSERT_NE(F, nullptr);
+  ASSERT_EQ(F->size(), 3u);
+  for (std::size_t j = 0; j < 3; ++j)
+    EXPECT_DOUBLE_EQ((*F)[j].value<double>().value_or(0), col.estimate("c" + std::to_string(j)).value);
+  const toml::array* I_range = t["rheology"]["I_range"].as_array();
+  ASSERT_NE(I_range, nullptr);
+  EXPECT_DOUBLE_EQ((*I_range)[0].value<double>().value_or(0), col.number("I_min"));
+  EXPECT_DOUBLE_EQ(number("source", "b"), f05->theta_power.estimate("b").value);
+  EXPECT_DOUBLE_EQ(number("source", "c"), f05->theta_power.estimate("c").value);
+  EXPECT_DOUBLE_EQ(number("source", "c_error"), f05->theta_power.estimate("c").error);
+  EXPECT_DOUBLE_EQ(number("wall", "T0_prefactor"), r.T0.estimate("prefactor").value);
+  EXPECT_DOUBLE_EQ(number("wall", "T0_exponent_error"), r.T0.estimate("exponent").error);
+  EXPECT_DOUBLE_EQ(number("wall", "z0"), r.z0.estimate("mean").value);
+  EXPECT_DOUBLE_EQ(number("wall", "z0_error"), r.z0.estimate("mean").error);
+
+  // collapse.h5 and collapse.json hold the same numbers.
+  const fs::path h5 = tmp.path() / "collapse.h5";
+  EXPECT_DOUBLE_EQ(h5_attribute(h5, "/collapse", "alpha"), alpha.value);
+  EXPECT_DOUBLE_EQ(h5_attribute(h5, "/walls/z0", "mean"), r.z0.estimate("mean").value);
+  EXPECT_DOUBLE_EQ(h5_attribute(h5, "/no_vibration/friction_0/theta_power", "b"),
+                   f05->theta_power.estimate("b").value);
+  const std::string json = read_text(tmp.path() / "collapse.json");
+  EXPECT_NE(json.find(fmt::format("\"alpha\": {{\"value\": {}", alpha.value)), std::string::npos);
+  EXPECT_EQ(json, format_collapse_json(r));
+}
+
+TEST(Collapse, DataWithoutThetaDependenceGiveAlphaNearZero) {
+  TempDir tmp("tremor_test_collapse");
+  Laws laws;
+  laws.alpha = 0.0;
+  write_campaign(tmp.path(), paper_like_points(), laws, 5);
+  const CollapseResult r = run_collapse(tmp.path());
+  ASSERT_TRUE(r.collapse.ok) << r.collapse.message;
+  EXPECT_NEAR(r.collapse.estimate("alpha").value, 0.0, 0.01);
+  // Nothing to collapse: the scatter hardly changes.
+  EXPECT_NEAR(r.collapse.number("scatter_after"), r.collapse.number("scatter_before"),
+              0.1 * r.collapse.number("scatter_before"));
+}
+
+TEST(Collapse, RefusesWithTooFewRuns) {
+  TempDir tmp("tremor_test_collapse");
+  const Laws laws;
+  Point still;
+  Point vibrated;
+  vibrated.gamma = 10;
+  vibrated.amplitude = 0.01;
+  write_campaign(tmp.path(), {still, vibrated}, laws);
+  std::ofstream(tmp.path() / "closure.toml") << "stale\n";
+  CollapseCommand command;
+  command.campaign_dir = tmp.path().string();
+  command.json = true;
+  ASSERT_EQ(collapse_command(command), 0);
+  const CollapseResult r = run_collapse(tmp.path());
+  const FrictionFits* f = fits_of(r, 0.5);
+  ASSERT_NE(f, nullptr);
+  EXPECT_FALSE(f->theta_power.ok);
+  EXPECT_NE(f->theta_power.message.find("too few"), std::string::npos) << f->theta_power.message;
+  EXPECT_TRUE(std::isnan(f->theta_power.estimate("b").value));
+  EXPECT_FALSE(r.collapse.ok);
+  EXPECT_NE(r.collapse.message.find("too few"), std::string::npos) << r.collapse.message;
+  EXPECT_FALSE(r.T0.ok);
+  EXPECT_TRUE(r.z0.ok);  // one run still gives a mean, with that run's fit error
+  EXPECT_NEAR(r.z0.estimate("mean").value, 2.0, 0.1);
+  EXPECT_GT(r.z0.estimate("mean").error, 0.0);
+  EXPECT_FALSE(r.closure.ok);
+  EXPECT_FALSE(fs::exists(tmp.path() / "closure.toml"));  // the stale one is gone
+  const std::string json = read_text(tmp.path() / "collapse.json");
+  EXPECT_NE(json.find("\"collapse\": {\"ok\": false"), std::string::npos);
+  EXPECT_NE(json.find("\"closure\": {\"ok\": false"), std::string::npos);
+}
+
+TEST(Collapse, OnlyNoVibrationRunsLeaveAlphaUndetermined) {
+  TempDir tmp("tremor_test_collapse");
+  std::vector<Point> points;
+  for (double I : {1e-4, 1e-3, 3e-3, 1e-2}) {
+    Point p;
+    p.I = I;
+    points.push_back(p);
+  }
+  write_campaign(tmp.path(), points, Laws{});
+  const CollapseResult r = run_collapse(tmp.path());
+  EXPECT_TRUE(fits_of(r, 0.5)->theta_power.ok);
+  EXPECT_FALSE(r.collapse.ok);
+  EXPECT_NE(r.collapse.message.find("not determined"), std::string::npos) << r.collapse.message;
+}
+
+TEST(Collapse, StressFabricDeviationOverLowTheta) {
+  TempDir tmp("tremor_test_collapse");
+  Laws laws;
+  laws.stress_fabric_factor = 0.95;
+  write_campaign(tmp.path(), paper_like_points(), laws);
+  const CollapseResult r = run_collapse(tmp.path());
+  ASSERT_TRUE(r.stress_fabric.ok) << r.stress_fabric.message;
+  EXPECT_NEAR(r.stress_fabric.estimate("mean_relative_deviation").value, -0.05, 1e-9);
+  EXPECT_NEAR(r.stress_fabric.number("mean_absolute_relative_deviation"), 0.05, 1e-9);
+  std::size_t low = 0;
+  for (std::size_t i = 0; i < r.campaign.records.size(); ++i)
+    low += r.selected[i] && r.campaign.records[i].theta.value < 0.1 ? 1 : 0;
+  EXPECT_EQ(r.stress_fabric.number("count"), static_cast<double>(low));
+  EXPECT_LT(low, r.campaign.records.size());
+}
+
+TEST(Collapse, IndexStatusFrictionColumnAndMissingAnalyses) {
+  TempDir tmp("tremor_test_collapse");
+  std::mt19937_64 rng(1);
+  const Laws laws;
+  Point a;
+  a.write_run_h5 = false;  // friction from the index column
+  a.friction = 0.1;
+  write_point(tmp.path() / "a", a, laws, rng);
+  Point b;
+  write_point(tmp.path() / "b", b, laws, rng);
+  fs::create_directories(tmp.path() / "c");  // done but never analysed
+  std::ofstream(tmp.path() / "index.csv") << "point,dir,status,contact.friction\n"
+                                          << "0,a,done,0.1\n1,b,done,0.5\n2,c,done,0.5\n3,d,pending,0.5\n"
+                                          << "4,e,failed,0.5\n";
+  const Campaign c = read_campaign(tmp.path().string());
+  ASSERT_EQ(c.runs.size(), 2u);
+  EXPECT_DOUBLE_EQ(c.runs[0].friction, 0.1);
+  EXPECT_DOUBLE_EQ(c.runs[1].friction, 0.5);
+  EXPECT_EQ(c.runs[1].point, "1");
+  EXPECT_EQ(c.records.size(), 2u * 8u);  // bulk layers 1..8 (the paper's layers are among them)
+  std::string notes;
+  for (const std::string& n : c.notes) notes += n + "\n";
+  EXPECT_NE(notes.find("point 2"), std::string::npos) << notes;
+  EXPECT_NE(notes.find("pending"), std::string::npos) << notes;
+  EXPECT_NE(notes.find("failed"), std::string::npos) << notes;
+  // Without index.csv every subdirectory with analysis.h5 is a point.
+  fs::remove(tmp.path() / "index.csv");
+  EXPECT_THROW(read_campaign(tmp.path().string()), std::runtime_error);  // a: friction unknown now
+  fs::remove_all(tmp.path() / "a");
+  const Campaign d = read_campaign(tmp.path().string());
+  ASSERT_EQ(d.runs.size(), 1u);
+  EXPECT_EQ(d.runs[0].dir, "b");
+  // A bad header is refused with the file named.
+  std::ofstream(tmp.path() / "index.csv") << "dir,point,status\n";
+  try {
+    read_campaign(tmp.path().string());
+    FAIL() << "no exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("index.csv"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Collapse, FrictionSelection) {
+  TempDir tmp("tremor_test_collapse");
+  write_campaign(tmp.path(), paper_like_points(), Laws{});
+  CollapseSettings s;
+  s.friction = 0.3;
+  EXPECT_THROW(run_collapse(tmp.path(), s), ConfigError);
+  s.friction = 0.0;
+  const CollapseResult r = run_collapse(tmp.path(), s);
+  EXPECT_DOUBLE_EQ(r.friction, 0.0);
+  EXPECT_FALSE(r.T0.ok);  // no vibrated run with mu_g = 0
+  EXPECT_FALSE(r.closure.ok);
+}
+
+TEST(Collapse, LogPolynomialFitWithErrorsInBothCoordinates) {
+  // Exact power law: recovered to rounding; the error scale stays 1 for chi2/dof < 1.
+  std::vector<Estimate> x, y;
+  std::vector<std::size_t> run;
+  for (int i = 0; i < 8; ++i) {
+    const double I = std::pow(10.0, -4 + 0.4 * i);
+    x.push_back({I, 0.01 * I});
+    y.push_back({3.0 * std::pow(I, 1.25), 0.02 * 3.0 * std::pow(I, 1.25)});
+    run.push_back(static_cast<std::size_t>(i));
+  }
+  const Summary s = fit_log_polynomial(x, y, run, 1);
+  ASSERT_TRUE(s.ok) << s.message;
+  EXPECT_NEAR(s.estimate("b").value, 1.25, 1e-12);
+  EXPECT_NEAR(s.estimate("c").value, 3.0, 1e-10);
+  EXPECT_EQ(s.number("error_scale"), 1.0);
+  // The x errors enter through the slope: sigma_ln = sqrt(0.02^2 + 1.25^2 0.01^2).
+  const double sigma = std::sqrt(0.02 * 0.02 + 1.25 * 1.25 * 0.01 * 0.01);
+  double sxx = 0, xm = 0;
+  for (const Estimate& e : x) xm += std::log(e.value) / 8.0;
+  for (const Estimate& e : x) sxx += (std::log(e.value) - xm) * (std::log(e.value) - xm);
+  EXPECT_NEAR(s.estimate("b").error, sigma / std::sqrt(sxx), 1e-9);
+  // All points from one run: refused.
+  const Summary one = fit_log_polynomial(x, y, std::vector<std::size_t>(8, 0), 1);
+  EXPECT_FALSE(one.ok);
+  EXPECT_NE(one.message.find("1 runs"), std::string::npos) << one.message;
+}
