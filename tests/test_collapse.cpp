@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -253,7 +254,13 @@ TEST(Collapse, RecoversTheLawsOfASyntheticCampaign) {
   write_campaign(tmp.path(), paper_like_points(), laws);
   CollapseCommand command;
   command.campaign_dir = tmp.path().string();
+  command.plot = true;
   ASSERT_EQ(collapse_command(command), 0);
+  // The figures, where Python has the modules (otherwise the command only notes it).
+  if (std::system("/usr/bin/python3 -c 'import numpy, h5py, matplotlib' 2>/dev/null") == 0) {
+    for (int fig = 2; fig <= 5; ++fig)
+      EXPECT_GT(fs::file_size(tmp.path() / fmt::format("collapse_fig{}.png", fig)), 10000u) << fig;
+  }
   const CollapseResult r = run_collapse(tmp.path());
 
   EXPECT_EQ(r.campaign.runs.size(), 46u);
