@@ -63,6 +63,10 @@ add_library(tremor_core
   src/model/friction_law.cpp
   src/model/closure_solver.cpp
   src/model/model_command.cpp
+  src/collapse/campaign.cpp
+  src/collapse/fits.cpp
+  src/collapse/collapse.cpp
+  src/collapse/collapse_report.cpp
 )
 add_library(Tremor::core ALIAS tremor_core)
 target_include_directories(tremor_core PUBLIC

@@ -75,3 +75,5 @@ target_compile_definitions(test_sweep PRIVATE TREMOR_EXECUTABLE="$<TARGET_FILE:t
 add_dependencies(test_sweep tremor)
 tremor_add_test(test_model test_model.cpp)
 target_link_libraries(test_model PRIVATE hdf5::hdf5)
+tremor_add_test(test_collapse test_collapse.cpp)
+target_link_libraries(test_collapse PRIVATE hdf5::hdf5 tomlplusplus::tomlplusplus)

@@ -1,8 +1,10 @@
 // The `tremor` command line: `tremor run SCENE.toml` runs a scene, `tremor check
 // SCENE.toml` prints the resolved scene and its derived numbers without running anything,
 // `tremor analyze RUN_DIR` computes the steady-state layer profiles of a finished run;
+// `tremor collapse CAMPAIGN_DIR` fits the paper's laws over a campaign's runs;
 // `tremor run --resume DIR` continues an interrupted run from DIR/checkpoint.h5;
 // `tremor sweep CAMPAIGN.toml` runs a campaign of scenes (docs/sweep.md).
+// `tremor model` predicts Theta(z), I(z), v(z) and mu_wall with the closure (docs/model.md).
 // Exit status: 0 success, 1 runtime failure, 2 bad scene or bad command line, 3 stopped by
 // the health check (docs/robustness.md), 128 + signal when SIGINT/SIGTERM stopped a run.
 #include <CLI/CLI.hpp>
@@ -18,6 +20,7 @@
 #include <vector>
 
 #include "src/analysis/report.hpp"
+#include "src/collapse/collapse_cli.hpp"
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
 #include "src/engine/health.hpp"
@@ -201,6 +204,8 @@ int main(int argc, char** argv) {
   // `tremor model` (src/model, docs/model.md): the closure's prediction from a calibration.
   tremor::model::ModelCommand model_options;
   CLI::App* model = tremor::model::add_model_subcommand(app, model_options);
+  tremor::collapse::CollapseCommand collapse_options;
+  CLI::App* collapse = tremor::collapse::add_collapse_subcommand(app, collapse_options);
 
   try {
     app.parse(argc, argv);
@@ -217,6 +222,7 @@ int main(int argc, char** argv) {
     }
     if (analyze->parsed()) return tremor::analysis::analyze_command(analyze_options);
     if (model->parsed()) return tremor::model::model_command(model_options);
+    if (collapse->parsed()) return tremor::collapse::collapse_command(collapse_options);
     if (resume_option->count() > 0) {
       const char* conflict = scene_option->count() > 0 ? "SCENE file"
                              : set_option->count() > 0 ? "--set"
