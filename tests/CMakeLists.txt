@@ -77,3 +77,9 @@ tremor_add_test(test_model test_model.cpp)
 target_link_libraries(test_model PRIVATE hdf5::hdf5)
 tremor_add_test(test_collapse test_collapse.cpp)
 target_link_libraries(test_collapse PRIVATE hdf5::hdf5 tomlplusplus::tomlplusplus)
+# The health check, blow-ups, --overwrite, loaded packings and SIGTERM (the last one starts
+# the tremor executable).
+tremor_add_test(test_robustness test_robustness.cpp KOKKOS)
+target_link_libraries(test_robustness PRIVATE hdf5::hdf5)
+target_compile_definitions(test_robustness PRIVATE TREMOR_EXECUTABLE="$<TARGET_FILE:tremor>")
+add_dependencies(test_robustness tremor)

@@ -155,7 +155,6 @@ std::optional<BlowUp> HealthMonitor::check(Simulation& sim, std::int64_t phase_s
                                      "(check.gap_min, gap_max times {:.6g} d at the start of the {} phase)",
                                      gap, lower_gap_bound_ ? config_.gap_min * reference_gap_ : 0.0,
                                      config_.gap_max * reference_gap_, reference_gap_, phase_));
-  bool ke_tripped = false;
   if (kinetic_energy != nullptr) {
     const double ke = *kinetic_energy;
     const double base = std::max(last_ke_, ke_floor_);
@@ -165,7 +164,6 @@ std::optional<BlowUp> HealthMonitor::check(Simulation& sim, std::int64_t phase_s
       conditions.push_back(fmt::format("the kinetic energy jumped from {:.4g} to {:.4g} within one thermo interval, "
                                        "more than check.ke_jump = {:.3g} times max(previous, N p d^3 = {:.4g})",
                                        last_ke_, ke, config_.ke_jump, ke_floor_));
-      ke_tripped = true;
     }
     last_ke_ = ke;
   }
@@ -173,8 +171,9 @@ std::optional<BlowUp> HealthMonitor::check(Simulation& sim, std::int64_t phase_s
   std::string condition = conditions.front();
   for (std::size_t k = 1; k < conditions.size(); ++k) condition += "; " + conditions[k];
   BlowUp b = describe(sim, phase_step, condition, counts);
-  if (ke_tripped && b.grains.empty()) {
-    // The fastest grains are the likely culprits of a kinetic-energy jump.
+  if (b.grains.empty()) {
+    // No grain is at fault by itself (a kinetic-energy jump, a grain that outran the skin,
+    // the walls): the fastest grains are the likely culprits.
     const HostSnapshot h(sim);
     std::vector<int> order(static_cast<std::size_t>(h.n));
     std::iota(order.begin(), order.end(), 0);
