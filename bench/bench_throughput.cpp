@@ -8,6 +8,9 @@
 //   tiled_10x10    the prepared packing tiled 10 x 10 in x and y (L = 100, ~1.3e5 grains)
 //   tiled_10x10_sorted  the same, grains re-ordered by cell once (Simulation::reorder) before
 //                  timing: shows what spatial ordering is worth at this size
+// health/<case> times the run-time health check (kernels/check/health.hpp) and the host copy
+// of the last good state that `tremor run` makes at every output event, against the steps
+// between two events (docs/robustness.md).
 // The preparation copies the loop of src/engine/engine.cpp (compress under p with a viscous
 // drag until KE and the top-wall speed have decayed). The shear then starts as there:
 // shear_params(config), drive clock and strain zeroed, top-wall speed v.
@@ -38,7 +41,9 @@
 #include <utility>
 #include <vector>
 
+#include "kernels/check/health.hpp"
 #include "kernels/step.hpp"
+#include "src/io/packing_file.hpp"
 #include "src/config/config.hpp"
 #include "src/engine/simulation.hpp"
 #include "src/io/run_file.hpp"
@@ -385,6 +390,43 @@ void bm_shear(benchmark::State& st, const Case& c) {
   finish(st, *sim);
 }
 
+// The health check and the last-good copy, per call, and their cost relative to the 1000
+// steps between output events at the default thermo_every / sample.every.
+void bm_health(benchmark::State& st, const Case& c) {
+  auto sim = make_sim(c);
+  sim->advance(c.warmup);
+  Kokkos::fence();
+  auto t0 = Clock::now();
+  sim->advance(c.steps_per_iter);
+  Kokkos::fence();
+  const double step_seconds = seconds_since(t0) / static_cast<double>(c.steps_per_iter);
+  double check_seconds = 0, copy_seconds = 0;
+  int calls = 0;
+  for (auto _ : st) {
+    t0 = Clock::now();
+    const tremor::HealthCounts h = tremor::check_health(sim->state(), sim->neighbors().contacts(), tremor::HealthLimits{});
+    Kokkos::fence();
+    check_seconds += seconds_since(t0);
+    if (!h.ok()) st.SkipWithError("the health check failed on the benchmark state");
+    t0 = Clock::now();
+    const tremor::PackingData copy = tremor::packing_from_state(sim->state(), sim->contact_history(), 1.0);
+    copy_seconds += seconds_since(t0);
+    benchmark::DoNotOptimize(copy.grains.data());
+    ++calls;
+  }
+  set_common_counters(st, *sim);
+  check_seconds /= calls;
+  copy_seconds /= calls;
+  st.counters["check_ms"] = 1e3 * check_seconds;
+  st.counters["last_good_ms"] = 1e3 * copy_seconds;
+  st.counters["step_ms"] = 1e3 * step_seconds;
+  st.counters["overhead_per_1000_steps_%"] = 100.0 * (check_seconds + copy_seconds) / (1000.0 * step_seconds);
+  std::fprintf(stderr,
+               "bench: %s: health check %.3g ms, last-good copy %.3g ms, step %.3g ms: %.3g%% of 1000 steps\n",
+               c.name.c_str(), 1e3 * check_seconds, 1e3 * copy_seconds, 1e3 * step_seconds,
+               100.0 * (check_seconds + copy_seconds) / (1000.0 * step_seconds));
+}
+
 // ---------------------------------------------------------------------------------------
 // Instrumented loop: advance<Law>'s stage calls one by one, fenced and timed.
 
@@ -602,6 +644,12 @@ int main(int argc, char** argv) {
         ->Iterations(c.iterations)
         ->Unit(benchmark::kMillisecond)
         ->UseRealTime();
+  for (const Case& c : cases)
+    if (!c.sort)
+      benchmark::RegisterBenchmark(("health/" + c.name).c_str(), bm_health, c)
+          ->Iterations(10)
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime();
   for (const Case& c : cases)
     if (c.split_steps > 0)
       benchmark::RegisterBenchmark(("split/" + c.name).c_str(), bm_split, c)

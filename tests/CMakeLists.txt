@@ -83,3 +83,7 @@ tremor_add_test(test_robustness test_robustness.cpp KOKKOS)
 target_link_libraries(test_robustness PRIVATE hdf5::hdf5)
 target_compile_definitions(test_robustness PRIVATE TREMOR_EXECUTABLE="$<TARGET_FILE:tremor>")
 add_dependencies(test_robustness tremor)
+# Long stress tests (a dt sweep past the stability limit, extreme scenes): label `stress`;
+# `ctest -LE stress` leaves them out.
+tremor_add_test(test_stress test_stress.cpp KOKKOS LABELS stress)
+target_link_libraries(test_stress PRIVATE hdf5::hdf5)

@@ -502,3 +502,37 @@ TEST(ConfigWarnings, StroboscopicSamplingIsFlagged) {
   const tremor::Config still = tremor::load_config(path, {"sample.every=2178", "drive.gamma=0", "drive.amplitude=0"});
   EXPECT_TRUE(tremor::config_warnings(still).empty());
 }
+
+TEST(ConfigWarnings, HighPressureNearTheOverlapLimitIsFlagged) {
+  const std::string path = std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml";
+  EXPECT_TRUE(tremor::config_warnings(tremor::load_config(path, {"drive.pressure=1e-3"})).empty());
+  const auto w = tremor::config_warnings(tremor::load_config(path, {"drive.pressure=1e-2"}));
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("check.max_overlap"), std::string::npos) << w[0];
+  EXPECT_TRUE(tremor::config_warnings(tremor::load_config(path, {"drive.pressure=1e-2", "check.max_overlap=0.3"})).empty());
+  EXPECT_TRUE(tremor::config_warnings(tremor::load_config(path, {"drive.pressure=1e-2", "check.enabled=false"})).empty());
+}
+
+TEST(Config, CheckSectionKeysAreValidated) {
+  const std::string path = std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml";
+  const tremor::Config c = tremor::load_config(path, {});
+  EXPECT_TRUE(c.check.enabled);
+  EXPECT_EQ(c.check.max_overlap, 0.1);
+  EXPECT_EQ(c.check.ke_jump, 100.0);
+  for (const auto& [set, key] : std::vector<std::pair<std::string, std::string>>{
+           {"check.max_overlap=0", "check.max_overlap"},
+           {"check.max_overlap=1.5", "check.max_overlap"},
+           {"check.ke_jump=1", "check.ke_jump"},
+           {"check.gap_min=1", "check.gap_min"},
+           {"check.gap_max=0.9", "check.gap_max"},
+           {"check.every=-1", "check.every"},
+           {"check.enabled=3", "check.enabled"},
+           {"check.max_overlapp=0.2", "check.max_overlapp"}}) {
+    try {
+      tremor::load_config(path, {set});
+      ADD_FAILURE() << set << " was accepted";
+    } catch (const tremor::ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << set << ": " << e.what();
+    }
+  }
+}

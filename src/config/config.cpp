@@ -1073,6 +1073,14 @@ std::vector<std::string> config_warnings(const Config& c) {
                                 "choose sample.every well below {:.0f} steps (a period) or not near a multiple of it",
                                 c.sample.every, per_sample, samples, drift * samples, 1.0 / (x.frequency * x.dt)));
   }
+  // The deepest contacts of a packing under p~ overlap by about 10 p~ of the diameter
+  // (measured: 11% at p~ = 1e-2, tests/test_stress.cpp): near check.max_overlap the health
+  // check stops the run.
+  if (c.check.enabled && 10.0 * c.drive.pressure > 0.5 * c.check.max_overlap)
+    out.push_back(fmt::format("drive.pressure = {}: the deepest contacts will overlap by about {:.2g} of the diameter "
+                              "(10 p~), near check.max_overlap = {}; the health check may stop the run: raise "
+                              "check.max_overlap or lower the pressure",
+                              c.drive.pressure, 10.0 * c.drive.pressure, c.check.max_overlap));
   return out;
 }
 
