@@ -7,5 +7,5 @@ scripts/setup.sh
 cmake --preset openmp
 cmake --build --preset openmp -j "$(nproc)"
 out=${1:-runs/quick}
-rm -rf "$out"
-OMP_PROC_BIND=${OMP_PROC_BIND:-false} build/openmp/tremor run inputs/quick.toml --out "$out"
+# --overwrite: a second bootstrap replaces the first one's run (tremor refuses otherwise).
+OMP_PROC_BIND=${OMP_PROC_BIND:-false} build/openmp/tremor run inputs/quick.toml --out "$out" --overwrite
