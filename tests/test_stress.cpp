@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -185,6 +186,37 @@ TEST(StressScenes, ExtremeButLegalScenesRunOrAreRefused) {
       EXPECT_FALSE(r.message.empty());
     }
   }
+}
+
+}  // namespace
+}  // namespace tremor
+
+namespace tremor {
+namespace {
+
+// N = 1e6 free grains (L = 100 d): the scene is built, 200 preparation steps run, and the run
+// stops with the preparation's own message (it cannot settle in 200 steps). About 90 s of
+// one core, so only with TREMOR_STRESS_HUGE=1 (docs/robustness.md has the measured numbers).
+TEST(StressScenes, MillionGrainsRunAndStopWithAMessage) {
+  if (std::getenv("TREMOR_STRESS_HUGE") == nullptr)
+    GTEST_SKIP() << "set TREMOR_STRESS_HUGE=1 to run the 1e6-grain case (about 90 s of one core)";
+  TempDir tmp("tremor_stress_huge");
+  const Config config = load_config(std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml",
+                                    {"grains.count=1000000", "cell.L=100", "prepare.max_steps=200",
+                                     "output.thermo_every=100"});
+  RunOptions options;
+  options.out_dir = tmp.file("run");
+  options.quiet = true;
+  try {
+    run_scene(config, options);
+    FAIL() << "200 steps cannot settle a million grains";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("preparation did not settle within prepare.max_steps = 200"),
+              std::string::npos)
+        << e.what();
+  }
+  for (double v : column(tmp.file("run/run.h5"), "/thermo/ke_translational")) EXPECT_TRUE(std::isfinite(v));
+  EXPECT_EQ(column(tmp.file("run/run.h5"), "/thermo/step").size(), 2u);
 }
 
 }  // namespace
