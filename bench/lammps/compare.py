@@ -224,8 +224,8 @@ def run_tremor(tremor, scene_path, start, steps, thermo_every, threads, out_dir)
     return r
 
 
-def run_lammps(lmp, mpirun, input_dir, steps, ranks, log):
-    cmd = [lmp, "-in", "in.tremor", "-log", str(log), "-screen", "none", "-var", "steps", str(steps)]
+def run_lammps(lmp, mpirun, input_dir, steps, ranks, log, extra=()):
+    cmd = [lmp, "-in", "in.tremor", "-log", str(log), "-screen", "none", "-var", "steps", str(steps), *extra]
     if ranks > 1:
         launcher = [mpirun, "-np", str(ranks), "--bind-to", "none"]
         if os.geteuid() == 0:
@@ -340,16 +340,23 @@ def main():
     ap.add_argument("--packing", help="start from this packing.h5 instead of preparing one")
     ap.add_argument("--keep-history", action="store_true",
                     help="keep the packing's tangential history on the Tremor side (LAMMPS starts without it)")
+    ap.add_argument("--no-replica", dest="replica", action="store_false",
+                    help="skip the untimed LAMMPS replica without spatial sort (the yardstick of the physics check)")
     ap.add_argument("--wait-idle", type=float, default=0, metavar="SECONDS",
                     help="before each timed run, wait up to SECONDS for 3 s without other runnable tasks (default 0)")
     ap.add_argument("--work", help="directory for the runs (default: a fresh one under /tmp)")
     ap.add_argument("--out", help="results JSON (default bench/lammps/results/<date>.json)")
+    ap.add_argument("--report", metavar="JSON", help="only print the table of an earlier results file")
     a = ap.parse_args()
+    if a.report:
+        return report(a.report)
 
     tremor = shutil.which(a.tremor) or fail(f"--tremor {a.tremor}: not found (cmake --build build/openmp --target tremor)")
     lmp = shutil.which(a.lmp) or fail(f"--lmp {a.lmp}: not found (scripts/setup_lammps.sh installs it)")
     cores = [int(c) for c in a.threads.split(",")]
     mpirun = shutil.which(a.mpirun) if max(cores) > 1 else None
+    if 1 not in cores:
+        a.replica = False  # the replica is compared with the 1-rank runs
     if max(cores) > 1 and not mpirun:
         fail(f"--mpirun {a.mpirun}: not found (needed for LAMMPS with more than one rank)")
     if a.steps % a.thermo_every != 0:
@@ -396,19 +403,20 @@ def main():
                   f"{r['psteps_per_s']:.3g} p-steps/s, runnable tasks max {r['runnable_max']}", file=sys.stderr)
             runs.append(r)
 
-    summary = {}
+    replica = None
+    if a.replica:
+        # The same LAMMPS run without its spatial sort: the force sums change in the last bits,
+        # and the chaotic dynamics turns that into the spread that any two runs of the same
+        # physics have. It measures how well two runs can agree at all.
+        replica = run_lammps(lmp, mpirun, lammps_dir, a.steps, 1, work / "lammps-1-unsorted.log",
+                             extra=("-var", "sort_every", "0"))
+        print(f"compare: replica: LAMMPS, 1 rank, no spatial sort (untimed), {replica['loop_s']:.2f} s", file=sys.stderr)
+
+    summary = rate_summary(runs, configs)
     for code, c in configs:
-        rs = [r for r in runs if r["code"] == code and r["cores"] == c]
-        rates = [r["psteps_per_s"] for r in rs]
-        summary[f"{code}-{c}"] = {"median_psteps_per_s": statistics.median(rates), "min": min(rates), "max": max(rates),
-                                  "median_per_core": statistics.median(rates) / c,
-                                  "physics": summarize_physics(rs[0]["physics"])}
-    ratios = {}
-    for c in cores:
-        ratios[f"{c}_core"] = summary[f"tremor-{c}"]["median_per_core"] / summary[f"lammps-{c}"]["median_per_core"]
-    # Per core at the best setting of each code.
-    best = lambda code: max(summary[f"{code}-{c}"]["median_per_core"] for c in cores)  # noqa: E731
-    ratios["best_per_core"] = best("tremor") / best("lammps")
+        first = next(r for r in runs if r["code"] == code and r["cores"] == c)
+        summary[f"{code}-{c}"]["physics"] = summarize_physics(first["physics"])
+    ratios = per_core_ratios(summary, cores)
 
     comparison = {}
     pairs = [(f"tremor-{c}", f"lammps-{c}") for c in cores]
@@ -416,6 +424,12 @@ def main():
         pairs += [(f"tremor-{cores[0]}", f"tremor-{cores[1]}"), (f"lammps-{cores[0]}", f"lammps-{cores[1]}")]
     for x, y in pairs:
         comparison[f"{x} vs {y}"] = compare_physics(summary[x]["physics"], summary[y]["physics"])
+    if replica:
+        replica_physics = summarize_physics(replica["physics"])
+        comparison["lammps-1 vs lammps-1-unsorted"] = compare_physics(summary["lammps-1"]["physics"],
+                                                                     replica_physics)
+        comparison["tremor-1 vs lammps-1-unsorted"] = compare_physics(summary["tremor-1"]["physics"],
+                                                                     replica_physics)
     lammps_version = next((r["lammps_version"] for r in runs if r["code"] == "lammps"), None)
     result = {
         "format": "tremor-lammps-comparison", "format_version": 1, "date": date.isoformat(timespec="seconds"),
@@ -437,6 +451,45 @@ def main():
     return 0
 
 
+def rate_summary(runs, configs):
+    """Medians over the repetitions: p-steps/s of the timed loop, and p-steps per CPU second
+    of the whole process (startup and file output included), which a busy machine disturbs less
+    for one core but which counts spinning threads or MPI polling for two."""
+    summary = {}
+    for code, c in configs:
+        rs = [r for r in runs if r["code"] == code and r["cores"] == c]
+        rates = [r["grains"] * r["steps"] / r["loop_s"] for r in rs]
+        cpu_rates = [r["grains"] * r["steps"] / r["cpu_s"] for r in rs]
+        summary[f"{code}-{c}"] = {"median_psteps_per_s": statistics.median(rates), "min": min(rates), "max": max(rates),
+                                  "median_per_core": statistics.median(rates) / c,
+                                  "median_psteps_per_cpu_s": statistics.median(cpu_rates)}
+    return summary
+
+
+def per_core_ratios(summary, cores):
+    ratios = {f"{c}_core": summary[f"tremor-{c}"]["median_per_core"] / summary[f"lammps-{c}"]["median_per_core"]
+              for c in cores}
+    # Per core at the best setting of each code.
+    best = lambda code: max(summary[f"{code}-{c}"]["median_per_core"] for c in cores)  # noqa: E731
+    ratios["best_per_core"] = best("tremor") / best("lammps")
+    ratios["per_cpu_second_1_core"] = (summary["tremor-1"]["median_psteps_per_cpu_s"] /
+                                       summary["lammps-1"]["median_psteps_per_cpu_s"]) if 1 in cores else None
+    return ratios
+
+
+def report(path):
+    """Prints the table of an earlier results file (rates recomputed from its runs)."""
+    res = json.loads(Path(path).read_text())
+    cores = sorted({r["cores"] for r in res["runs"]})
+    configs = [(code, c) for c in cores for code in ("tremor", "lammps")]
+    rates = rate_summary(res["runs"], configs)
+    for key, s in rates.items():
+        res["summary"][key].update(s)
+    res["ratio_tremor_over_lammps_per_core"] = per_core_ratios(res["summary"], cores)
+    print_table(res, cores)
+    return 0
+
+
 def cpu_model():
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -452,13 +505,14 @@ def print_table(res, cores):
     print(f"Tremor {res['tremor_version']} vs LAMMPS {res['lammps_version']}: {g['atoms']} grains "
           f"({g['free']} free + {g['bottom'] + g['top']} wall, all counted), dt {res['dt']}, {res['steps']} steps, "
           f"{res['repeats']} repeats")
-    print(f"{'run':10} {'cores':>5} {'p-steps/s median':>17} {'(min .. max)':>21} {'per core':>10} "
-          f"{'mean mu_wall':>16} {'mean KE_free':>22}")
+    print(f"{'run':7} {'cores':>5} {'p-steps/s median':>17} {'(min .. max)':>21} {'per core':>10} "
+          f"{'per CPU s':>10} {'mean mu_wall':>16} {'mean KE_free':>20}")
     for key, s in res["summary"].items():
         code, c = key.split("-")
         ph = s["physics"]
-        print(f"{code:10} {c:>5} {s['median_psteps_per_s']:17.3e} ({s['min']:.3e} .. {s['max']:.3e}) "
-              f"{s['median_per_core']:10.3e} {ph['mu_wall_ratio_of_means']:8.4f}+-{ph['mu_wall_mean_error']:.4f} "
+        print(f"{code:7} {c:>5} {s['median_psteps_per_s']:17.3e} ({s['min']:.3e} .. {s['max']:.3e}) "
+              f"{s['median_per_core']:10.3e} {s['median_psteps_per_cpu_s']:10.3e} "
+              f"{ph['mu_wall_mean']:8.4f}+-{ph['mu_wall_mean_error']:.4f} "
               f"{ph['ke_mean']:11.4e}+-{ph['ke_mean_error']:.1e}")
     for key, c in res["physics_comparison"].items():
         f = c["first_row_relative"]
@@ -466,7 +520,8 @@ def print_table(res, cores):
               f"KE {100 * c['ke']['relative']:+.1f}% ({c['ke']['in_errors']:+.1f} errors); first row: "
               f"F_x {100 * f['fx']:+.2f}%, F_z {100 * f['fz']:+.3f}%, KE {100 * f['ke']:+.2f}%")
     r = res["ratio_tremor_over_lammps_per_core"]
-    print("Tremor/LAMMPS per core: " + ", ".join(f"{k.replace('_', ' ')} {v:.2f}" for k, v in r.items()))
+    print("Tremor/LAMMPS per core: " + ", ".join(f"{k.replace('_', ' ')} {v:.2f}" for k, v in r.items()
+                                                 if v is not None))
 
 
 if __name__ == "__main__":

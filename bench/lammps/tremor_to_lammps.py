@@ -197,7 +197,8 @@ def write_data_file(path, packing, params, source):
 
 
 def input_script(params, data_name, steps, thermo_every, source):
-    """The LAMMPS input script; `-var steps N`, `-var thermo N`, `-var data FILE` override."""
+    """The LAMMPS input script; `-var steps N`, `-var thermo N`, `-var data FILE`,
+    `-var sort_every N` override."""
     p = params
     lines = [
         f"# LAMMPS input equivalent to a Tremor shear run; written by bench/lammps/tremor_to_lammps.py",
@@ -205,6 +206,7 @@ def input_script(params, data_name, steps, thermo_every, source):
         f"variable steps index {steps}",
         f"variable thermo index {thermo_every}",
         f"variable data index {data_name}",
+        "variable sort_every index 1000      # LAMMPS's default spatial sort; 0 turns it off",
         "units lj",
         "atom_style sphere",
         "dimension 3",
@@ -214,6 +216,7 @@ def input_script(params, data_name, steps, thermo_every, source):
         "processors * * 1",
         "comm_modify vel yes                 # pair gran needs the ghost grains' velocities",
         "read_data ${data}",
+        "atom_modify sort ${sort_every} 0.0",
         "group bottom type 1",
         "group top type 2",
         "group free type 3",
