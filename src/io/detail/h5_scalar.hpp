@@ -1,7 +1,7 @@
 #pragma once
-// Scalar HDF5 objects: string and integer attributes, scalar string datasets. Strings are
-// stored as variable-length UTF-8 (h5py reads the attributes as str); they must not contain
-// NUL characters. Integers are stored as little-endian 64-bit.
+// Scalar HDF5 objects: string and numeric (double, 64-bit integer) attributes, scalar string
+// datasets. Strings are stored as variable-length UTF-8 (h5py reads the attributes as str);
+// they must not contain NUL characters. Numbers are stored as little-endian 64-bit.
 #include <hdf5.h>
 
 #include <cstdint>
@@ -44,26 +44,43 @@ inline void write_string_attribute(hid_t owner, const std::string& name,
   h5_check(attr.close(), "H5Aclose", what);
 }
 
-inline void write_double_attribute(hid_t owner, const std::string& name, double value,
-                                   const std::string& object) {
+// The file and memory types of the numbers stored: little-endian 64-bit in the file.
+// Defined for double and std::int64_t only, so that other types do not compile.
+template <class T>
+struct H5Number;
+
+template <>
+struct H5Number<double> {
+  static hid_t file_type() { return H5T_IEEE_F64LE; }
+  static hid_t memory_type() { return H5T_NATIVE_DOUBLE; }
+};
+
+template <>
+struct H5Number<std::int64_t> {
+  static hid_t file_type() { return H5T_STD_I64LE; }
+  static hid_t memory_type() { return H5T_NATIVE_INT64; }
+};
+
+// Scalar numeric attribute `name` of `owner`; `object` names the owner as above.
+template <class T>
+void write_number_attribute(hid_t owner, const std::string& name, T value, const std::string& object) {
   const std::string what = "attribute '" + name + "' of " + object;
   const H5Dataspace space = scalar_space(what);
-  auto attr = h5_take<H5Attribute>(
-      H5Acreate2(owner, name.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
-      "H5Acreate2", what);
-  h5_check(H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, &value), "H5Awrite", what);
+  auto attr = h5_take<H5Attribute>(H5Acreate2(owner, name.c_str(), H5Number<T>::file_type(), space.get(),
+                                              H5P_DEFAULT, H5P_DEFAULT),
+                                   "H5Acreate2", what);
+  h5_check(H5Awrite(attr.get(), H5Number<T>::memory_type(), &value), "H5Awrite", what);
   h5_check(attr.close(), "H5Aclose", what);
+}
+
+inline void write_double_attribute(hid_t owner, const std::string& name, double value,
+                                   const std::string& object) {
+  write_number_attribute<double>(owner, name, value, object);
 }
 
 inline void write_int_attribute(hid_t owner, const std::string& name, std::int64_t value,
                                 const std::string& object) {
-  const std::string what = "attribute '" + name + "' of " + object;
-  const H5Dataspace space = scalar_space(what);
-  auto attr = h5_take<H5Attribute>(
-      H5Acreate2(owner, name.c_str(), H5T_STD_I64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
-      "H5Acreate2", what);
-  h5_check(H5Awrite(attr.get(), H5T_NATIVE_INT64, &value), "H5Awrite", what);
-  h5_check(attr.close(), "H5Aclose", what);
+  write_number_attribute<std::int64_t>(owner, name, value, object);
 }
 
 // Scalar string dataset `name` in group `parent`; `object` is its full path for messages.
