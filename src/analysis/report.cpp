@@ -13,7 +13,6 @@
 #include <stdexcept>
 #include <string>
 #include <system_error>
-#include <type_traits>
 #include <vector>
 
 #include <fmt/format.h>
@@ -21,7 +20,7 @@
 #include "src/analysis/profiles.hpp"
 #include "src/analysis/run_data.hpp"
 #include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_scalar.hpp"
+#include "src/io/detail/h5_writer.hpp"
 #include "tremor/version.hpp"
 
 namespace tremor::analysis {
@@ -36,59 +35,13 @@ constexpr std::int64_t analysis_format_version = 1;
 
 // ---- analysis.h5 ------------------------------------------------------------------------
 
-struct Writer {
-  std::string file_name;
-  H5File file;
-
-  std::string where(const std::string& object) const { return object + " in " + file_name; }
-
-  H5Group group(const std::string& path) const {
-    return h5_take<H5Group>(H5Gcreate2(file.get(), path.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-                            "H5Gcreate2", where(path));
-  }
-
-  void attribute(hid_t owner, const std::string& owner_name, const std::string& name, double value) const {
-    const std::string what = where(fmt::format("attribute '{}' of {}", name, owner_name));
-    const H5Dataspace space = scalar_space(what);
-    auto attr = h5_take<H5Attribute>(
-        H5Acreate2(owner, name.c_str(), H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT), "H5Acreate2", what);
-    h5_check(H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, &value), "H5Awrite", what);
-    h5_check(attr.close(), "H5Aclose", what);
-  }
-  void attribute(hid_t owner, const std::string& owner_name, const std::string& name, std::int64_t value) const {
-    write_int_attribute(owner, name, value, where(owner_name));
-  }
-  void attribute(hid_t owner, const std::string& owner_name, const std::string& name, const std::string& value) const {
-    write_string_attribute(owner, name, value, where(owner_name));
-  }
-  void attribute(hid_t owner, const std::string& owner_name, const std::string& name, Estimate value) const {
-    attribute(owner, owner_name, name, value.value);
-    attribute(owner, owner_name, name + "_error", value.error);
-  }
-
-  template <class T>
-  void dataset(hid_t parent, const std::string& parent_name, const std::string& name, const std::vector<T>& values,
-               std::vector<hsize_t> dims, const std::string& unit = "", const std::string& description = "") const {
-    const std::string path = parent_name + "/" + name;
-    if (dims.empty()) dims = {static_cast<hsize_t>(values.size())};
-    const auto space = h5_take<H5Dataspace>(
-        H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), "H5Screate_simple", where(path));
-    const hid_t file_type = std::is_integral_v<T> ? H5T_STD_I64LE : H5T_IEEE_F64LE;
-    const hid_t memory_type = std::is_integral_v<T> ? H5T_NATIVE_INT64 : H5T_NATIVE_DOUBLE;
-    auto ds = h5_take<H5Dataset>(
-        H5Dcreate2(parent, name.c_str(), file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-        "H5Dcreate2", where(path));
-    if (!values.empty())
-      h5_check(H5Dwrite(ds.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "H5Dwrite",
-               where(path));
-    if (!unit.empty()) write_string_attribute(ds.get(), "unit", unit, where(path));
-    if (!description.empty()) write_string_attribute(ds.get(), "description", description, where(path));
-    h5_check(ds.close(), "H5Dclose", where(path));
-  }
-
-  void link(const std::string& target, const std::string& name) const {
-    h5_check(H5Lcreate_hard(file.get(), target.c_str(), file.get(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT),
-             "H5Lcreate_hard", where(name));
+// H5Writer, plus an Estimate as the two attributes `name` and `name`_error.
+struct AnalysisWriter : H5Writer {
+  using H5Writer::H5Writer;
+  using H5Writer::attribute;
+  void attribute(const std::string& owner, const std::string& name, Estimate value) const {
+    attribute(owner, name, value.value);
+    attribute(owner, name + "_error", value.error);
   }
 };
 
@@ -96,26 +49,25 @@ std::vector<std::int64_t> to_int64(const std::vector<std::size_t>& v) {
   return std::vector<std::int64_t>(v.begin(), v.end());
 }
 
-void write_fit(const Writer& w, const std::string& path, const FitResult& fit, Estimate T0) {
-  const H5Group g = w.group(path);
-  const hid_t id = g.get();
-  w.attribute(id, path, "ok", static_cast<std::int64_t>(fit.ok ? 1 : 0));
-  w.attribute(id, path, "message", fit.message.empty() ? std::string("ok") : fit.message);
-  w.attribute(id, path, "points", static_cast<std::int64_t>(fit.points));
-  w.attribute(id, path, "dof", static_cast<std::int64_t>(fit.dof));
-  w.attribute(id, path, "chi2", fit.chi2);
-  w.attribute(id, path, "weighted", static_cast<std::int64_t>(fit.weighted ? 1 : 0));
-  w.attribute(id, path, "iterations", static_cast<std::int64_t>(fit.iterations));
-  for (std::size_t i = 0; i < fit.names.size(); ++i) w.attribute(id, path, fit.names[i], fit.estimate(i));
-  w.attribute(id, path, "T0", T0);
+void write_fit(const AnalysisWriter& w, const std::string& path, const FitResult& fit, Estimate T0) {
+  w.group(path);
+  w.attribute(path, "ok", static_cast<std::int64_t>(fit.ok ? 1 : 0));
+  w.attribute(path, "message", fit.message.empty() ? std::string("ok") : fit.message);
+  w.attribute(path, "points", static_cast<std::int64_t>(fit.points));
+  w.attribute(path, "dof", static_cast<std::int64_t>(fit.dof));
+  w.attribute(path, "chi2", fit.chi2);
+  w.attribute(path, "weighted", static_cast<std::int64_t>(fit.weighted ? 1 : 0));
+  w.attribute(path, "iterations", static_cast<std::int64_t>(fit.iterations));
+  for (std::size_t i = 0; i < fit.names.size(); ++i) w.attribute(path, fit.names[i], fit.estimate(i));
+  w.attribute(path, "T0", T0);
   const std::size_t n = fit.names.size();
   std::vector<double> cov = fit.covariance;
   if (cov.size() != n * n) cov.assign(n * n, nan);
-  w.dataset(id, path, "covariance", cov, {static_cast<hsize_t>(n), static_cast<hsize_t>(n)}, "",
+  w.dataset(path + "/covariance", cov, {static_cast<hsize_t>(n), static_cast<hsize_t>(n)}, "",
             "parameter covariance, order of the attribute 'parameters'");
   std::string names;
   for (const std::string& s : fit.names) names += (names.empty() ? "" : " ") + s;
-  w.attribute(id, path, "parameters", names);
+  w.attribute(path, "parameters", names);
 }
 
 double bulk_mean(const Analysis& a, const std::string& name) {
@@ -205,85 +157,80 @@ std::string fit_json(const FitResult& fit, Estimate T0) {
 void write_analysis_file(const Analysis& a, const std::string& path) {
   disable_hdf5_error_printing();
   const std::string tmp = path + ".tmp";
-  Writer w;
-  w.file_name = tmp;
-  w.file = h5_take<H5File>(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "H5Fcreate",
-                           "analysis file '" + tmp + "'");
-  const hid_t root = w.file.get();
-  w.attribute(root, "/", "format", std::string(analysis_format));
-  w.attribute(root, "/", "format_version", analysis_format_version);
-  w.attribute(root, "/", "tremor_version", std::string(version_string));
-  w.attribute(root, "/", "source", a.run_path);
-  w.attribute(root, "/", "notes", joined_notes(a));
+  AnalysisWriter w(h5_take<H5File>(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT),
+                                   "H5Fcreate", "analysis file '" + tmp + "'"),
+                   tmp);
+  w.attribute("/", "format", std::string(analysis_format));
+  w.attribute("/", "format_version", analysis_format_version);
+  w.attribute("/", "tremor_version", std::string(version_string));
+  w.attribute("/", "source", a.run_path);
+  w.attribute("/", "notes", joined_notes(a));
 
   {
     const Window& win = a.window;
-    const H5Group g = w.group("/window");
-    const hid_t id = g.get();
-    w.attribute(id, "/window", "from_strain", win.from_strain);
-    w.attribute(id, "/window", "strain_first", win.strain_first);
-    w.attribute(id, "/window", "strain_last", win.strain_last);
-    w.attribute(id, "/window", "time_first", win.time_first);
-    w.attribute(id, "/window", "time_last", win.time_last);
-    w.attribute(id, "/window", "duration", win.duration);
-    w.attribute(id, "/window", "sample_interval", win.sample_interval);
-    w.attribute(id, "/window", "frequency", win.frequency);
-    w.attribute(id, "/window", "vibration_periods", win.vibration_periods);
-    w.attribute(id, "/window", "samples", static_cast<std::int64_t>(win.samples.size()));
-    w.attribute(id, "/window", "blocks", static_cast<std::int64_t>(win.blocks));
-    w.attribute(id, "/window", "block_samples", static_cast<std::int64_t>(win.block_samples));
-    w.attribute(id, "/window", "run_samples", static_cast<std::int64_t>(win.run_samples));
-    w.attribute(id, "/window", "run_strain_max", win.run_strain_max);
-    w.attribute(id, "/window", "correlation_series", a.correlation.series);
-    w.attribute(id, "/window", "correlation_time_samples", a.correlation.tau.tau);
-    w.attribute(id, "/window", "correlation_time", a.correlation.time);
-    w.attribute(id, "/window", "correlation_strain", a.correlation.strain);
-    w.attribute(id, "/window", "correlation_window", static_cast<std::int64_t>(a.correlation.tau.window));
-    w.attribute(id, "/window", "correlation_reliable", static_cast<std::int64_t>(a.correlation.tau.reliable ? 1 : 0));
-    w.dataset(id, "/window", "sample_index", to_int64(win.samples), {}, "1",
+    w.group("/window");
+    w.attribute("/window", "from_strain", win.from_strain);
+    w.attribute("/window", "strain_first", win.strain_first);
+    w.attribute("/window", "strain_last", win.strain_last);
+    w.attribute("/window", "time_first", win.time_first);
+    w.attribute("/window", "time_last", win.time_last);
+    w.attribute("/window", "duration", win.duration);
+    w.attribute("/window", "sample_interval", win.sample_interval);
+    w.attribute("/window", "frequency", win.frequency);
+    w.attribute("/window", "vibration_periods", win.vibration_periods);
+    w.attribute("/window", "samples", static_cast<std::int64_t>(win.samples.size()));
+    w.attribute("/window", "blocks", static_cast<std::int64_t>(win.blocks));
+    w.attribute("/window", "block_samples", static_cast<std::int64_t>(win.block_samples));
+    w.attribute("/window", "run_samples", static_cast<std::int64_t>(win.run_samples));
+    w.attribute("/window", "run_strain_max", win.run_strain_max);
+    w.attribute("/window", "correlation_series", a.correlation.series);
+    w.attribute("/window", "correlation_time_samples", a.correlation.tau.tau);
+    w.attribute("/window", "correlation_time", a.correlation.time);
+    w.attribute("/window", "correlation_strain", a.correlation.strain);
+    w.attribute("/window", "correlation_window", static_cast<std::int64_t>(a.correlation.tau.window));
+    w.attribute("/window", "correlation_reliable", static_cast<std::int64_t>(a.correlation.tau.reliable ? 1 : 0));
+    w.dataset("/window/sample_index", to_int64(win.samples), {}, "1",
               "indices into /observables of run.h5 of the samples averaged over");
   }
   {
-    const H5Group g = w.group("/global");
-    const hid_t id = g.get();
+    w.group("/global");
     const std::string n = "/global";
-    w.attribute(id, n, "pressure", a.pressure);
-    w.attribute(id, n, "density", a.density);
-    w.attribute(id, n, "diameter", a.diameter);
-    w.attribute(id, n, "L", a.L);
-    w.attribute(id, n, "area", a.area);
-    w.attribute(id, n, "layer_thickness", a.layer_thickness);
-    w.attribute(id, n, "z_origin", a.z_origin);
-    w.attribute(id, n, "wall_diameter", a.wall_diameter);
-    w.attribute(id, n, "amplitude", a.amplitude);
-    w.attribute(id, n, "frequency", a.frequency);
-    w.attribute(id, n, "wall_speed", a.wall_speed);
-    w.attribute(id, n, "vibration_gamma", a.vibration_gamma);
-    w.attribute(id, n, "mu_wall", a.mu_wall);
-    w.attribute(id, n, "mu_wall_thermo", a.mu_wall_thermo);
-    w.attribute(id, n, "thermo_rows", static_cast<std::int64_t>(a.thermo_rows));
-    w.attribute(id, n, "gap", a.gap);
+    w.attribute(n, "pressure", a.pressure);
+    w.attribute(n, "density", a.density);
+    w.attribute(n, "diameter", a.diameter);
+    w.attribute(n, "L", a.L);
+    w.attribute(n, "area", a.area);
+    w.attribute(n, "layer_thickness", a.layer_thickness);
+    w.attribute(n, "z_origin", a.z_origin);
+    w.attribute(n, "wall_diameter", a.wall_diameter);
+    w.attribute(n, "amplitude", a.amplitude);
+    w.attribute(n, "frequency", a.frequency);
+    w.attribute(n, "wall_speed", a.wall_speed);
+    w.attribute(n, "vibration_gamma", a.vibration_gamma);
+    w.attribute(n, "mu_wall", a.mu_wall);
+    w.attribute(n, "mu_wall_thermo", a.mu_wall_thermo);
+    w.attribute(n, "thermo_rows", static_cast<std::int64_t>(a.thermo_rows));
+    w.attribute(n, "gap", a.gap);
   }
   {
     const std::size_t K = a.layers();
-    const H5Group g = w.group("/profiles");
-    const hid_t id = g.get();
-    w.dataset(id, "/profiles", "z", a.z, {}, "d", "layer centre relative to z0 (mean bottom-wall surface)");
+    w.group("/profiles");
+    w.dataset("/profiles/z", a.z, {}, "d", "layer centre relative to z0 (mean bottom-wall surface)");
     std::vector<std::int64_t> bulk(a.bulk.begin(), a.bulk.end());
-    w.dataset(id, "/profiles", "bulk", bulk, {}, "1", "1 for the bulk layers (inside the gap, not next to a wall)");
+    w.dataset("/profiles/bulk", bulk, {}, "1", "1 for the bulk layers (inside the gap, not next to a wall)");
     for (const Profile& p : a.profiles) {
-      w.dataset(id, "/profiles", p.name, p.value, {}, p.unit, p.description);
-      w.dataset(id, "/profiles", p.name + "_error", p.error, {}, p.unit, "block standard error of " + p.name);
+      w.dataset("/profiles/" + p.name, p.value, {}, p.unit, p.description);
+      w.dataset("/profiles/" + p.name + "_error", p.error, {}, p.unit, "block standard error of " + p.name);
     }
-    const H5Group t = w.group("/tensors");
+    w.group("/tensors");
     for (const TensorProfile& p : a.tensors) {
       const std::vector<hsize_t> dims{static_cast<hsize_t>(K), static_cast<hsize_t>(p.components)};
-      w.dataset(t.get(), "/tensors", p.name, p.value, dims, p.unit, p.description);
-      w.dataset(t.get(), "/tensors", p.name + "_error", p.error, dims, p.unit, "block standard error of " + p.name);
+      w.dataset("/tensors/" + p.name, p.value, dims, p.unit, p.description);
+      w.dataset("/tensors/" + p.name + "_error", p.error, dims, p.unit, "block standard error of " + p.name);
     }
   }
   {
-    const H5Group g = w.group("/paper_layers");
+    w.group("/paper_layers");
     std::vector<double> target, z;
     std::vector<std::int64_t> layer, bulk;
     for (const PaperLayer& p : a.paper_layers) {
@@ -292,22 +239,20 @@ void write_analysis_file(const Analysis& a, const std::string& path) {
       layer.push_back(static_cast<std::int64_t>(p.layer));
       bulk.push_back(p.bulk ? 1 : 0);
     }
-    w.dataset(g.get(), "/paper_layers", "target", target, {}, "d", "target heights of the paper's layers");
-    w.dataset(g.get(), "/paper_layers", "layer", layer, {}, "1", "index of the layer centred nearest the target");
-    w.dataset(g.get(), "/paper_layers", "z", z, {}, "d", "centre of that layer");
-    w.dataset(g.get(), "/paper_layers", "bulk", bulk, {}, "1", "1 if that layer is a bulk layer");
-    w.dataset(g.get(), "/paper_layers", "bulk_layers", to_int64(a.bulk_layers), {}, "1",
-              "indices of all bulk layers");
+    w.dataset("/paper_layers/target", target, {}, "d", "target heights of the paper's layers");
+    w.dataset("/paper_layers/layer", layer, {}, "1", "index of the layer centred nearest the target");
+    w.dataset("/paper_layers/z", z, {}, "d", "centre of that layer");
+    w.dataset("/paper_layers/bulk", bulk, {}, "1", "1 if that layer is a bulk layer");
+    w.dataset("/paper_layers/bulk_layers", to_int64(a.bulk_layers), {}, "1", "indices of all bulk layers");
   }
   {
-    const H5Group g = w.group("/fits");
-    w.attribute(g.get(), "/fits", "T0_reference", a.T0_reference);
+    w.group("/fits");
+    w.attribute("/fits", "T0_reference", a.T0_reference);
     write_fit(w, "/fits/exponential", a.exponential, a.T0);
     write_fit(w, "/fits/exponential_plateau", a.plateau, a.T0_plateau);
   }
   {
-    const H5Group g = w.group("/diagnostics");
-    const hid_t id = g.get();
+    w.group("/diagnostics");
     const std::string n = "/diagnostics";
     std::vector<double> lv, le, bv, be, diff;
     for (std::size_t c = 0; c < 9; ++c) {
@@ -317,22 +262,22 @@ void write_analysis_file(const Analysis& a, const std::string& path) {
       be.push_back(a.virial.bulk[c].error);
       diff.push_back(a.virial.difference[c]);
     }
-    w.dataset(id, n, "virial_layers", lv, {}, "kn d^2", "sum over layers of stress_contact * area * h (row-major ab)");
-    w.dataset(id, n, "virial_layers_error", le, {}, "kn d^2", "block standard error");
-    w.dataset(id, n, "virial_bulk", bv, {}, "kn d^2", "bulk stress_contact * area * (z_top - z_bottom) (row-major ab; gap in files without bulk_stress_span)");
-    w.dataset(id, n, "virial_bulk_error", be, {}, "kn d^2", "block standard error");
-    w.dataset(id, n, "virial_difference", diff, {}, "1", "(virial_layers - virial_bulk) / (|trace virial_bulk| / 3)");
-    w.attribute(id, n, "virial_scale", a.virial.scale);
-    w.attribute(id, n, "virial_max_difference", a.virial.max_difference);
-    w.attribute(id, n, "sigma_zz_over_p_bulk_mean", bulk_mean(a, "sigma_zz_over_p"));
-    w.attribute(id, n, "sigma_xz_over_mu_wall_p_bulk_mean", bulk_mean(a, "sigma_xz_over_mu_wall_p"));
-    w.attribute(id, n, "mu_wall", a.mu_wall);
+    w.dataset(n + "/virial_layers", lv, {}, "kn d^2", "sum over layers of stress_contact * area * h (row-major ab)");
+    w.dataset(n + "/virial_layers_error", le, {}, "kn d^2", "block standard error");
+    w.dataset(n + "/virial_bulk", bv, {}, "kn d^2", "bulk stress_contact * area * (z_top - z_bottom) (row-major ab; gap in files without bulk_stress_span)");
+    w.dataset(n + "/virial_bulk_error", be, {}, "kn d^2", "block standard error");
+    w.dataset(n + "/virial_difference", diff, {}, "1", "(virial_layers - virial_bulk) / (|trace virial_bulk| / 3)");
+    w.attribute(n, "virial_scale", a.virial.scale);
+    w.attribute(n, "virial_max_difference", a.virial.max_difference);
+    w.attribute(n, "sigma_zz_over_p_bulk_mean", bulk_mean(a, "sigma_zz_over_p"));
+    w.attribute(n, "sigma_xz_over_mu_wall_p_bulk_mean", bulk_mean(a, "sigma_xz_over_mu_wall_p"));
+    w.attribute(n, "mu_wall", a.mu_wall);
     for (const char* name : {"sigma_zz_over_p", "sigma_xz_over_mu_wall_p"}) {
       w.link(fmt::format("/profiles/{}", name), fmt::format("/diagnostics/{}", name));
       w.link(fmt::format("/profiles/{}_error", name), fmt::format("/diagnostics/{}_error", name));
     }
   }
-  h5_check(w.file.close(), "H5Fclose", tmp);
+  w.close();
   std::error_code ec;
   fs::rename(tmp, path, ec);
   if (ec) throw std::runtime_error(fmt::format("cannot rename {} to {}: {}", tmp, path, ec.message()));
