@@ -14,8 +14,7 @@
 #include "src/analysis/report.hpp"
 #include "src/collapse/collapse.hpp"
 #include "src/io/detail/atomic_write.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_scalar.hpp"
+#include "src/io/detail/h5_writer.hpp"
 #include "tremor/version.hpp"
 
 namespace tremor::collapse {
@@ -31,72 +30,7 @@ constexpr std::int64_t collapse_format_version = 1;
 
 // ---- collapse.h5 ------------------------------------------------------------------------
 
-struct Writer {
-  std::string file_name;
-  H5File file;
-
-  std::string where(const std::string& object) const { return object + " in " + file_name; }
-
-  H5Group group(const std::string& path) const {
-    return h5_take<H5Group>(H5Gcreate2(file.get(), path.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-                            "H5Gcreate2", where(path));
-  }
-  void attribute(const std::string& owner, const std::string& name, double value) const {
-    const std::string what = where(fmt::format("attribute '{}' of {}", name, owner));
-    const H5Dataspace space = scalar_space(what);
-    auto attr = h5_take<H5Attribute>(H5Acreate_by_name(file.get(), owner.c_str(), name.c_str(), H5T_IEEE_F64LE,
-                                                       space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-                                     "H5Acreate_by_name", what);
-    h5_check(H5Awrite(attr.get(), H5T_NATIVE_DOUBLE, &value), "H5Awrite", what);
-    h5_check(attr.close(), "H5Aclose", what);
-  }
-  void attribute(const std::string& owner, const std::string& name, std::int64_t value) const {
-    const auto object = h5_take<H5Group>(H5Oopen(file.get(), owner.c_str(), H5P_DEFAULT), "H5Oopen", where(owner));
-    write_int_attribute(object.get(), name, value, where(owner));
-  }
-  void attribute(const std::string& owner, const std::string& name, const std::string& value) const {
-    const auto object = h5_take<H5Group>(H5Oopen(file.get(), owner.c_str(), H5P_DEFAULT), "H5Oopen", where(owner));
-    write_string_attribute(object.get(), name, value, where(owner));
-  }
-
-  void doubles(const std::string& path, const std::vector<double>& values, std::vector<hsize_t> dims = {},
-               const std::string& description = "") const {
-    if (dims.empty()) dims = {static_cast<hsize_t>(values.size())};
-    write(path, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, values.empty() ? nullptr : values.data(), dims, description);
-  }
-  void integers(const std::string& path, const std::vector<std::int64_t>& values,
-                const std::string& description = "") const {
-    write(path, H5T_STD_I64LE, H5T_NATIVE_INT64, values.empty() ? nullptr : values.data(),
-          {static_cast<hsize_t>(values.size())}, description);
-  }
-  void strings(const std::string& path, const std::vector<std::string>& values,
-               const std::string& description = "") const {
-    std::vector<const char*> pointers;
-    for (const std::string& s : values) {
-      check_no_nul(s, where(path));
-      pointers.push_back(s.c_str());
-    }
-    const H5Datatype type = utf8_string_type(where(path));
-    write(path, type.get(), type.get(), pointers.empty() ? nullptr : pointers.data(),
-          {static_cast<hsize_t>(values.size())}, description);
-  }
-
- private:
-  void write(const std::string& path, hid_t file_type, hid_t memory_type, const void* data,
-             const std::vector<hsize_t>& dims, const std::string& description) const {
-    const auto space = h5_take<H5Dataspace>(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
-                                            "H5Screate_simple", where(path));
-    auto ds = h5_take<H5Dataset>(
-        H5Dcreate2(file.get(), path.c_str(), file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-        "H5Dcreate2", where(path));
-    if (data != nullptr)
-      h5_check(H5Dwrite(ds.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "H5Dwrite", where(path));
-    if (!description.empty()) write_string_attribute(ds.get(), "description", description, where(path));
-    h5_check(ds.close(), "H5Dclose", where(path));
-  }
-};
-
-void write_summary(const Writer& w, const std::string& path, const Summary& s) {
+void write_summary(const H5Writer& w, const std::string& path, const Summary& s) {
   w.group(path);
   w.attribute(path, "ok", static_cast<std::int64_t>(s.ok ? 1 : 0));
   w.attribute(path, "message", s.message);
@@ -107,8 +41,8 @@ void write_summary(const Writer& w, const std::string& path, const Summary& s) {
   for (const auto& [name, v] : s.numbers) w.attribute(path, name, v);
   for (const auto& [name, v] : s.arrays) {
     const auto n = static_cast<hsize_t>(std::llround(std::sqrt(static_cast<double>(v.size()))));
-    if (name == "covariance" && n * n == v.size()) w.doubles(path + "/" + name, v, {n, n});
-    else w.doubles(path + "/" + name, v);
+    if (name == "covariance" && n * n == v.size()) w.dataset(path + "/" + name, v, {n, n});
+    else w.dataset(path + "/" + name, v);
   }
 }
 
@@ -185,9 +119,7 @@ std::string pm(Estimate e, int digits = 4) {
 void write_collapse_file(const CollapseResult& r, const std::string& path) {
   disable_hdf5_error_printing();
   write_atomically(path, "collapse", [&](const std::string& tmp) {
-    Writer w;
-    w.file_name = tmp;
-    w.file = h5_take<H5File>(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "H5Fcreate", tmp);
+    H5Writer w(tmp);
     const Campaign& c = r.campaign;
     const CollapseSettings& s = r.settings;
     w.attribute("/", "format", std::string(collapse_format));
@@ -233,12 +165,12 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
             {"T0_error", run.T0.error},       {"T0_reference", run.T0_reference}};
         for (const auto& [name, v] : values) columns[name].push_back(v);
       }
-      w.strings("/runs/point", point, "index.csv point (or the directory name)");
-      w.strings("/runs/dir", dir, "point directory relative to the campaign");
-      w.integers("/runs/vibrated", vibrated, "1: A, f and Gamma > 0");
-      w.integers("/runs/selected", selected, "1: the friction analysed");
-      w.integers("/runs/exponential_ok", exp_ok, "ok flag of /fits/exponential of its analysis.h5");
-      for (const auto& [name, v] : columns) w.doubles("/runs/" + name, v);
+      w.string_dataset("/runs/point", point, "index.csv point (or the directory name)");
+      w.string_dataset("/runs/dir", dir, "point directory relative to the campaign");
+      w.dataset("/runs/vibrated", vibrated, {}, "", "1: A, f and Gamma > 0");
+      w.dataset("/runs/selected", selected, {}, "", "1: the friction analysed");
+      w.dataset("/runs/exponential_ok", exp_ok, {}, "", "ok flag of /fits/exponential of its analysis.h5");
+      for (const auto& [name, v] : columns) w.dataset("/runs/" + name, v);
     }
     w.group("/records");
     {
@@ -258,13 +190,13 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
         columns["z"].push_back(rec.z);
         columns["mu_fabric"].push_back(rec.mu_fabric);
       }
-      w.integers("/records/run", run, "index into /runs");
-      w.integers("/records/layer", layer, "layer index in the run's analysis.h5 profiles");
-      w.integers("/records/paper", paper, "1: one of the paper's layers (z = 2, 4, 6 d)");
-      w.integers("/records/bulk", bulk, "1: a bulk layer");
-      w.integers("/records/selected", to_int64(r.selected), "1: in the chosen layers, of the friction analysed");
-      w.integers("/records/in_collapse", to_int64(r.in_collapse), "1: used by the mu collapse");
-      for (const auto& [name, v] : columns) w.doubles("/records/" + name, v);
+      w.dataset("/records/run", run, {}, "", "index into /runs");
+      w.dataset("/records/layer", layer, {}, "", "layer index in the run's analysis.h5 profiles");
+      w.dataset("/records/paper", paper, {}, "", "1: one of the paper's layers (z = 2, 4, 6 d)");
+      w.dataset("/records/bulk", bulk, {}, "", "1: a bulk layer");
+      w.dataset("/records/selected", to_int64(r.selected), {}, "", "1: in the chosen layers, of the friction analysed");
+      w.dataset("/records/in_collapse", to_int64(r.in_collapse), {}, "", "1: used by the mu collapse");
+      for (const auto& [name, v] : columns) w.dataset("/records/" + name, v);
     }
 
     w.group("/no_vibration");
@@ -285,11 +217,11 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
     for (const GroupMeans& g : r.z0_groups) {
       const std::string p = "/walls/z0_by_" + g.key;
       w.group(p);
-      w.doubles(p + "/" + g.key, g.keys);
-      w.doubles(p + "/count", g.counts);
-      w.doubles(p + "/mean", g.means);
-      w.doubles(p + "/error", g.errors);
-      w.doubles(p + "/spread", g.spreads);
+      w.dataset(p + "/" + g.key, g.keys);
+      w.dataset(p + "/count", g.counts);
+      w.dataset(p + "/mean", g.means);
+      w.dataset(p + "/error", g.errors);
+      w.dataset(p + "/spread", g.spreads);
     }
     w.group("/fabric");
     write_summary(w, "/fabric/stress_fabric", r.stress_fabric);
@@ -313,9 +245,9 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
         {"T0_exponent_error", cl.T0_exponent_error},   {"z0", cl.z0},
         {"z0_error", cl.z0_error}};
     for (const auto& [name, v] : closure_values) w.attribute("/closure", name, v);
-    w.doubles("/closure/F_coefficients", {cl.F_coefficients.begin(), cl.F_coefficients.end()});
-    w.doubles("/closure/I_range", {cl.I_range.begin(), cl.I_range.end()});
-    h5_check(w.file.close(), "H5Fclose", tmp);
+    w.dataset("/closure/F_coefficients", std::vector<double>(cl.F_coefficients.begin(), cl.F_coefficients.end()));
+    w.dataset("/closure/I_range", std::vector<double>(cl.I_range.begin(), cl.I_range.end()));
+    w.close();
   });
 }
 
