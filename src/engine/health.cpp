@@ -11,8 +11,7 @@
 
 #include "src/engine/simulation.hpp"
 #include "src/io/detail/atomic_write.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_scalar.hpp"
+#include "src/io/detail/h5_writer.hpp"
 
 namespace tremor {
 
@@ -231,32 +230,19 @@ BlowUp HealthMonitor::describe(Simulation& sim, std::int64_t phase_step, const s
 void write_blowup_dump(const std::string& path, const BlowUp& b) {
   write_atomically(path, "blow-up dump", [&](const std::string& tmp) {
     disable_hdf5_error_printing();
-    const auto file = h5_take<H5File>(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "H5Fcreate", tmp);
-    const hid_t root = file.get();
-    write_string_attribute(root, "format", "tremor-blowup", "/");
-    write_int_attribute(root, "format_version", 1, "/");
-    write_string_attribute(root, "phase", b.phase, "/");
-    write_int_attribute(root, "step", b.step, "/");
-    write_int_attribute(root, "phase_step", b.phase_step, "/");
-    write_double_attribute(root, "time", b.time, "/");
-    write_string_attribute(root, "condition", b.condition, "/");
-
-    auto dataset = [&](hid_t parent, const char* name, hid_t mem_type, hid_t file_type, const void* data,
-                       std::vector<hsize_t> dims, const std::string& object) {
-      const auto space = h5_take<H5Dataspace>(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
-                                              "H5Screate_simple", object);
-      const auto ds = h5_take<H5Dataset>(
-          H5Dcreate2(parent, name, file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "H5Dcreate2", object);
-      if (dims.empty() || dims[0] > 0) h5_check(H5Dwrite(ds.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "H5Dwrite", object);
-    };
-    auto group = [&](const char* name) {
-      return h5_take<H5Group>(H5Gcreate2(root, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "H5Gcreate2", name);
-    };
+    H5Writer w(tmp, path);  // messages name the final file, which write_atomically renames tmp to
+    w.attribute("/", "format", std::string("tremor-blowup"));
+    w.attribute("/", "format_version", std::int64_t{1});
+    w.attribute("/", "phase", b.phase);
+    w.attribute("/", "step", b.step);
+    w.attribute("/", "phase_step", b.phase_step);
+    w.attribute("/", "time", b.time);
+    w.attribute("/", "condition", b.condition);
     {
-      const H5Group g = group("grains");
+      w.group("/grains");
       const auto n = static_cast<hsize_t>(b.grains.size());
       std::vector<std::int64_t> id, type, index;
-      std::vector<double> radius, mass, x, v, w, f, t;
+      std::vector<double> radius, mass, x, v, omega, f, t;
       std::string reasons;
       for (const OffendingGrain& o : b.grains) {
         id.push_back(o.id);
@@ -267,27 +253,26 @@ void write_blowup_dump(const std::string& path, const BlowUp& b) {
         for (int a = 0; a < 3; ++a) {
           x.push_back(o.position[a]);
           v.push_back(o.velocity[a]);
-          w.push_back(o.omega[a]);
+          omega.push_back(o.omega[a]);
           f.push_back(o.force[a]);
           t.push_back(o.torque[a]);
         }
         reasons += o.reason + "\n";
       }
-      const std::string at = "/grains in " + path;
-      dataset(g.get(), "id", H5T_NATIVE_INT64, H5T_STD_I64LE, id.data(), {n}, at);
-      dataset(g.get(), "type", H5T_NATIVE_INT64, H5T_STD_I64LE, type.data(), {n}, at);
-      dataset(g.get(), "index", H5T_NATIVE_INT64, H5T_STD_I64LE, index.data(), {n}, at);
-      dataset(g.get(), "radius", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, radius.data(), {n}, at);
-      dataset(g.get(), "mass", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, mass.data(), {n}, at);
-      dataset(g.get(), "position", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, x.data(), {n, 3}, at);
-      dataset(g.get(), "velocity", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, v.data(), {n, 3}, at);
-      dataset(g.get(), "omega", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, w.data(), {n, 3}, at);
-      dataset(g.get(), "force", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, f.data(), {n, 3}, at);
-      dataset(g.get(), "torque", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, t.data(), {n, 3}, at);
-      write_string_dataset(g.get(), "reason", reasons, at);
+      w.dataset("/grains/id", id);
+      w.dataset("/grains/type", type);
+      w.dataset("/grains/index", index);
+      w.dataset("/grains/radius", radius);
+      w.dataset("/grains/mass", mass);
+      w.dataset("/grains/position", x, {n, 3});
+      w.dataset("/grains/velocity", v, {n, 3});
+      w.dataset("/grains/omega", omega, {n, 3});
+      w.dataset("/grains/force", f, {n, 3});
+      w.dataset("/grains/torque", t, {n, 3});
+      w.string_dataset("/grains/reason", reasons);
     }
     {
-      const H5Group g = group("contacts");
+      w.group("/contacts");
       const auto n = static_cast<hsize_t>(b.contacts.size());
       std::vector<std::int64_t> a_id, b_id;
       std::vector<double> overlap, force;
@@ -297,13 +282,12 @@ void write_blowup_dump(const std::string& path, const BlowUp& b) {
         overlap.push_back(c.overlap);
         for (int a = 0; a < 3; ++a) force.push_back(c.force[a]);
       }
-      const std::string at = "/contacts in " + path;
-      dataset(g.get(), "id_first", H5T_NATIVE_INT64, H5T_STD_I64LE, a_id.data(), {n}, at);
-      dataset(g.get(), "id_second", H5T_NATIVE_INT64, H5T_STD_I64LE, b_id.data(), {n}, at);
-      dataset(g.get(), "overlap", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, overlap.data(), {n}, at);
-      dataset(g.get(), "force", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, force.data(), {n, 3}, at);
+      w.dataset("/contacts/id_first", a_id);
+      w.dataset("/contacts/id_second", b_id);
+      w.dataset("/contacts/overlap", overlap);
+      w.dataset("/contacts/force", force, {n, 3});
     }
-    h5_check(H5Fflush(root, H5F_SCOPE_GLOBAL), "H5Fflush", tmp);
+    w.close();
   });
 }
 
