@@ -65,7 +65,7 @@ class H5Writer {
     for (const hsize_t d : dims) count *= d;
     if (count != values.size())
       throw std::runtime_error("HDF5 dataset " + where(path) + ": " + std::to_string(values.size()) +
-                               " values for a shape of " + std::to_string(count));
+                               " values for a shape of " + std::to_string(count) + " elements");
     write(path, H5Number<T>::file_type(), H5Number<T>::memory_type(), values.empty() ? nullptr : values.data(),
           dims, unit, description);
   }
