@@ -14,7 +14,9 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <random>
 #include <string>
 #include <thread>
 #include <vector>
@@ -329,6 +331,54 @@ TEST(Signals, SigtermWritesACheckpointAndExits143) {
   EXPECT_GT(c.shear_steps_done, 0);
   EXPECT_EQ(c.shear_steps_done % 200, 0);  // at an output event
   EXPECT_EQ(static_cast<std::int64_t>(read_doubles(out + "/run.h5", "/thermo/step").size()), c.thermo_rows);
+}
+
+// SIGKILL at a random moment of the shear (after the first checkpoint), then --resume: the
+// final run.h5 equals that of an uninterrupted run bit for bit, every row exactly once.
+TEST(Signals, SigkillAtARandomStepThenResumeMatchesAnUninterruptedRun) {
+  TempDir dir("tremor_test_sigkill");
+  const std::string scene = std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml";
+  const std::vector<std::string> sets = {"--set", "grains.count=60",           "--set", "cell.L=5.0",
+                                         "--set", "time.steps=100000",         "--set", "output.thermo_every=100",
+                                         "--set", "sample.every=200",          "--set", "output.checkpoint_every=5000",
+                                         "--set", "prepare.ke_tolerance=1e-5", "--set", "prepare.wall_speed_tolerance=1e-3"};
+  auto run_args = [&](const std::string& out) {
+    std::vector<std::string> a = {"run", scene};
+    a.insert(a.end(), sets.begin(), sets.end());
+    for (const char* s : {"--out", out.c_str(), "--threads", "1", "--quiet"}) a.emplace_back(s);
+    return a;
+  };
+  const std::string reference = dir.file("reference"), killed = dir.file("killed");
+  ASSERT_EQ(wait_status(spawn_tremor(run_args(reference))), 0);
+
+  std::random_device entropy;
+  std::mt19937 rng(entropy());
+  const int delay_ms = std::uniform_int_distribution<int>(0, 1500)(rng);
+  std::printf("SIGKILL %d ms after the first checkpoint\n", delay_ms);
+  const int pid = spawn_tremor(run_args(killed));
+  ASSERT_GT(pid, 0);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (!fs::exists(killed + "/checkpoint.h5") && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
+  kill(pid, SIGKILL);
+  const int status = wait_status(pid);
+  ASSERT_TRUE(status == 1000 + SIGKILL || status == 0) << status;  // 0: it finished first
+  if (status != 0) {
+    const CheckpointData c = read_checkpoint(killed + "/checkpoint.h5");
+    std::printf("killed; the checkpoint is at shear step %lld\n", static_cast<long long>(c.shear_steps_done));
+  }
+  ASSERT_EQ(wait_status(spawn_tremor({"run", "--resume", killed, "--threads", "1", "--quiet"})), 0);
+  for (const char* name :
+       {"/thermo/step", "/thermo/time", "/thermo/strain", "/thermo/z_top", "/thermo/mu_wall", "/thermo/ke_translational",
+        "/thermo/rebuilds", "/observables/step", "/observables/time", "/observables/walls/force_top",
+        "/observables/layers/velocity", "/observables/layers/stress_contact", "/observables/layers/fabric_normal",
+        "/observables/bulk/stress_contact"}) {
+    const std::vector<double> a = read_doubles(reference + "/run.h5", name), b = read_doubles(killed + "/run.h5", name);
+    ASSERT_EQ(a.size(), b.size()) << name;
+    EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(double)), 0) << name << " differs";
+  }
+  EXPECT_EQ(read_doubles(killed + "/run.h5", "/observables/step").size(), 500u);
 }
 
 }  // namespace
