@@ -1,9 +1,10 @@
 #!/usr/bin/python3
-"""Figures of `tremor collapse` (docs/collapse.md) in the spirit of the paper's Figs 2-5.
+"""Figures of `tremor collapse` (docs/collapse.md) in the spirit of the paper's Figs 1b-5.
 
     scripts/plot_collapse.py COLLAPSE.h5 OUTDIR
 
-writes OUTDIR/collapse_fig2.png (mu vs I coloured by Theta; mu Theta^alpha vs I with F),
+writes OUTDIR/collapse_fig1b.png (Theta(z) and I(z) of every vibrated run, coloured by
+Gamma), collapse_fig2.png (mu vs I coloured by Theta; mu Theta^alpha vs I with F),
 collapse_fig3.png (Theta vs I without vibration, with Theta = c I^b per mu_g),
 collapse_fig4.png (T0 vs (A 2 pi f)^2 with the reference line and the fit; z0 vs Gamma) and
 collapse_fig5.png (a_c, a_n, a_t vs Theta near the fabric I; mu vs (2/5)(a_c + a_n + 3/2 a_t)).
@@ -175,6 +176,35 @@ def main(argv):
         ax2.legend(fontsize=8)
         fig.tight_layout()
         written.append(os.path.join(outdir, "collapse_fig5.png"))
+        fig.savefig(written[-1], dpi=120)
+        plt.close(fig)
+
+        # ---- Fig 1b: Theta(z) and I(z) of the vibrated runs, one line per run ------------
+        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
+        layer = rec["bulk"].astype(bool) & selected
+        gammas = runs["gamma"][vibrated] if vibrated.any() else np.array([1.0])
+        gnorm = LogNorm(vmin=max(gammas.min(), 1e-3), vmax=max(gammas.max(), gammas.min() * 1.01, 1e-3))
+        cmap = plt.get_cmap("plasma")
+        for r in np.flatnonzero(vibrated):
+            m = layer & (run_of == r) & (rec["Theta"] > 0)
+            if m.sum() < 2:
+                continue
+            order = np.argsort(rec["z"][m])
+            colour = cmap(gnorm(max(runs["gamma"][r], 1e-3)))
+            ax1.plot(rec["z"][m][order], rec["Theta"][m][order], "-o", ms=3, lw=1, color=colour)
+            ax2.plot(rec["z"][m][order], rec["I"][m][order], "-o", ms=3, lw=1, color=colour)
+        for r in np.flatnonzero(~vibrated):
+            m = layer & (run_of == r) & (rec["Theta"] > 0)
+            if m.sum() >= 2:
+                order = np.argsort(rec["z"][m])
+                ax1.plot(rec["z"][m][order], rec["Theta"][m][order], ":", lw=1, color="grey")
+        sm = plt.cm.ScalarMappable(norm=gnorm, cmap=cmap)
+        fig.colorbar(sm, ax=ax2, label=r"$\Gamma$")
+        ax1.set(yscale="log", xlabel="$z/d$", ylabel=r"$\Theta$",
+                title=r"$\Theta(z)$ of the bulk layers (grey dotted: no vibration)")
+        ax2.set(yscale="log", xlabel="$z/d$", ylabel="$I$", title="$I(z)$")
+        fig.tight_layout()
+        written.append(os.path.join(outdir, "collapse_fig1b.png"))
         fig.savefig(written[-1], dpi=120)
         plt.close(fig)
     for p in written:

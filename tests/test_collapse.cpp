@@ -258,7 +258,7 @@ TEST(Collapse, RecoversTheLawsOfASyntheticCampaign) {
   ASSERT_EQ(collapse_command(command), 0);
   // The figures, where Python has the modules (otherwise the command only notes it).
   if (std::system("/usr/bin/python3 -c 'import numpy, h5py, matplotlib' 2>/dev/null") == 0) {
-    for (int fig = 2; fig <= 5; ++fig)
+    for (const char* fig : {"1b", "2", "3", "4", "5"})
       EXPECT_GT(fs::file_size(tmp.path() / fmt::format("collapse_fig{}.png", fig)), 10000u) << fig;
   }
   const CollapseResult r = run_collapse(tmp.path());
