@@ -69,3 +69,6 @@ tremor_add_test(test_particle_snapshots test_particle_snapshots.cpp)
 target_link_libraries(test_particle_snapshots PRIVATE hdf5::hdf5)
 tremor_add_test(test_resume test_resume.cpp KOKKOS)
 target_link_libraries(test_resume PRIVATE hdf5::hdf5)
+# Hostile input (issue 4): damaged, huge, nested, mistyped scene files and HDF5 inputs.
+tremor_add_test(test_hostile_input test_hostile_input.cpp)
+target_link_libraries(test_hostile_input PRIVATE hdf5::hdf5)

@@ -8,10 +8,12 @@
 #include <toml++/toml.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -29,6 +31,19 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kGapPackingFraction = 0.6;
 // Largest allowed number of free grains (grains.count) and of wall grains per wall.
 constexpr std::int64_t kMaxGrains = 100000000;
+// Scene text above this size is refused before parsing: a scene has a few dozen keys, so a
+// bigger file is a mistake (a log, a binary, /dev/zero), and it bounds time and memory.
+constexpr std::size_t kMaxSceneBytes = std::size_t{16} << 20;
+// At most this many '.' outside strings and comments on one line. Dotted keys nest tables
+// one level per '.', and toml++ recurses over the nesting (a 10^6-level key overflows the
+// stack); Tremor's keys have one dot, and no key or value spans lines.
+constexpr std::size_t kMaxDotsPerLine = 1000;
+// Ranges of the dimensional keys (docs/scene.md), in units of d, rho and E.
+constexpr double kMinDiameter = 1e-3, kMaxDiameter = 1e3;     // grain and wall diameters [d]
+constexpr double kMinUnitScale = 1e-6, kMaxUnitScale = 1e6;   // grains.density [rho], contact.kn [E d]
+constexpr double kMaxCellSide = 1e5;                          // cell.L [d]
+constexpr double kMinPressure = 1e-12;                        // drive.pressure (p~)
+constexpr double kMinAmplitude = 1e-9;                        // drive.amplitude when not 0 [d]
 
 // ---------------------------------------------------------------------------------------
 // Enum names
@@ -118,6 +133,15 @@ std::string trim(std::string_view s) {
   if (first == std::string_view::npos) return {};
   const auto last = s.find_last_not_of(" \t");
   return std::string(s.substr(first, last - first + 1));
+}
+
+// A key as written in messages: bare keys as they are, any other one quoted and escaped, so
+// that a key holding a line break or a control character cannot break the one-line message.
+std::string key_text(std::string_view key) {
+  const bool bare = !key.empty() && std::all_of(key.begin(), key.end(), [](char ch) {
+    return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-';
+  });
+  return bare ? std::string(key) : toml_string(key);
 }
 
 // "string \"abc\"", "float 1.5", ... for type errors.
@@ -233,7 +257,11 @@ class Section {
   void string(const char* key, std::string& out) {
     const toml::node* n = find(key);
     if (n == nullptr) return;
-    out = string_value(key, n, "");
+    std::string value = string_value(key, n, "");
+    // A NUL would silently cut a path short (prepare.packing) and cannot be stored in HDF5.
+    if (value.find('\0') != std::string::npos)
+      fail(key, n, fmt::format("{} = {}: must not contain NUL characters", full(key), toml_string(value)));
+    out = std::move(value);
   }
 
   template <typename E, std::size_t N>
@@ -289,7 +317,7 @@ class Section {
       if (std::find(known_.begin(), known_.end(), key) != known_.end()) continue;
       std::string list;
       for (const auto& known : known_) list += (list.empty() ? "" : ", ") + known;
-      const std::string full_key = name_ + "." + key;
+      const std::string full_key = name_ + "." + key_text(key);
       reader_.fail(full_key, &node,
                    fmt::format("unknown key {} (keys of [{}]: {})", full_key, name_, list));
     }
@@ -361,10 +389,10 @@ Config read_document(const toml::table& root, const Reader& reader) {
     if (is_section(key) || is_top_level_key(key)) continue;
     if (node.is_table()) {
       reader.fail(key, &node,
-                  fmt::format("unknown section [{}] (sections: {})", key, section_list()));
+                  fmt::format("unknown section [{}] (sections: {})", key_text(key), section_list()));
     }
     reader.fail(key, &node,
-                fmt::format("unknown key {} (top-level keys: seed, name; sections: {})", key,
+                fmt::format("unknown key {} (top-level keys: seed, name; sections: {})", key_text(key),
                             section_list()));
   }
 
@@ -474,7 +502,59 @@ Config read_document(const toml::table& root, const Reader& reader) {
 // ---------------------------------------------------------------------------------------
 // Parsing
 
+// Refuses, before toml++ sees it, text over kMaxSceneBytes and a line with more than
+// kMaxDotsPerLine '.' outside strings and comments (see the constants).
+void check_scene_text(std::string_view text, const std::string& source_name) {
+  if (text.size() > kMaxSceneBytes) {
+    throw ConfigError(fmt::format("{}: {} bytes or more, above the 16 MiB limit for a scene file",
+                                  source_name, text.size()));
+  }
+  enum class Lex { code, comment, basic, literal, ml_basic, ml_literal } state = Lex::code;
+  std::size_t line = 1, column = 0, dots = 0;
+  for (std::size_t k = 0; k < text.size(); ++k) {
+    const char ch = text[k];
+    ++column;
+    const std::string_view rest = text.substr(k);
+    switch (state) {
+      case Lex::code:
+        if (ch == '#') state = Lex::comment;
+        else if (rest.substr(0, 3) == "\"\"\"") state = Lex::ml_basic, k += 2;
+        else if (rest.substr(0, 3) == "'''") state = Lex::ml_literal, k += 2;
+        else if (ch == '"') state = Lex::basic;
+        else if (ch == '\'') state = Lex::literal;
+        else if (ch == '.' && ++dots > kMaxDotsPerLine) {
+          throw ConfigError(fmt::format(
+              "{}:{}:{}: more than {} '.' on one line outside strings and comments: keys nested this deep "
+              "are not scene keys (section.key)", source_name, line, column, kMaxDotsPerLine));
+        }
+        break;
+      case Lex::comment: break;
+      case Lex::basic:
+        if (ch == '\\') ++k;
+        else if (ch == '"') state = Lex::code;
+        break;
+      case Lex::literal:
+        if (ch == '\'') state = Lex::code;
+        break;
+      case Lex::ml_basic:
+        if (ch == '\\') ++k;
+        else if (rest.substr(0, 3) == "\"\"\"") state = Lex::code, k += 2;
+        break;
+      case Lex::ml_literal:
+        if (rest.substr(0, 3) == "'''") state = Lex::code, k += 2;
+        break;
+    }
+    if (k < text.size() && text[k] == '\n') {
+      ++line;
+      column = 0;
+      dots = 0;
+      if (state == Lex::comment || state == Lex::basic || state == Lex::literal) state = Lex::code;
+    }
+  }
+}
+
 toml::table parse_toml(std::string_view text, const std::string& source_name) {
+  check_scene_text(text, source_name);
 #if TOML_EXCEPTIONS
   try {
     return toml::parse(text, source_name);
@@ -519,6 +599,9 @@ std::map<std::string, Override> apply_overrides(toml::table& root,
                                                 const std::vector<std::string>& overrides) {
   std::map<std::string, Override> applied;
   for (const std::string& text : overrides) {
+    if (text.find_first_of("\n\r") != std::string::npos) {
+      throw ConfigError(fmt::format("--set {}: must be on one line", toml_string(text)));
+    }
     const auto eq = text.find('=');
     if (eq == std::string::npos) {
       throw ConfigError(fmt::format(
@@ -531,9 +614,6 @@ std::map<std::string, Override> apply_overrides(toml::table& root,
     }
     if (value.empty()) {
       throw ConfigError(fmt::format("--set {}: missing value after '='", text));
-    }
-    if (value.find_first_of("\n\r") != std::string::npos) {
-      throw ConfigError(fmt::format("--set {}: value must be on one line", one_line(text)));
     }
     const auto dot = key.find('.');
     toml::table parsed = parse_override_value(value);
@@ -681,6 +761,10 @@ std::string bool_text(bool b) { return b ? "true" : "false"; }
 Config parse_config(const std::string& toml_text, const std::string& source_name,
                     const std::vector<std::string>& overrides) {
   toml::table root = parse_toml(toml_text, source_name);
+  if (root.empty() && overrides.empty()) {
+    throw ConfigError(fmt::format("{}: the scene is empty (no keys; docs/scene.md lists them)",
+                                  source_name.empty() ? std::string("scene") : source_name));
+  }
   std::map<std::string, Override> applied = apply_overrides(root, overrides);
   const Reader reader(source_name, std::move(applied));
   Config config = read_document(root, reader);
@@ -694,15 +778,21 @@ Config parse_config(const std::string& toml_text, const std::string& source_name
 }
 
 Config load_config(const std::string& path, const std::vector<std::string>& overrides) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    throw ConfigError(fmt::format("cannot read scene file '{}': it is a directory", path));
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     throw ConfigError(
         fmt::format("cannot open scene file '{}': {}", path, std::strerror(errno)));
   }
-  std::ostringstream text;
-  text << in.rdbuf();
+  // At most one byte more than the limit, so that endless input (/dev/zero) is refused too.
+  std::string text(kMaxSceneBytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
   if (in.bad()) throw ConfigError(fmt::format("cannot read scene file '{}'", path));
-  return parse_config(text.str(), path, overrides);
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  return parse_config(text, path, overrides);
 }
 
 void resolve(Config& c) {
@@ -723,12 +813,15 @@ void resolve(Config& c) {
     throw ConfigError(
         fmt::format("grains.count = {}: must be in [1, {}]", g.count, kMaxGrains));
   }
-  require_positive("grains.diameter_min", g.diameter_min);
-  require_positive("grains.diameter_max", g.diameter_max);
-  require_positive("grains.diameter_small", g.diameter_small);
-  require_positive("grains.diameter_large", g.diameter_large);
+  // Lengths, densities and stiffnesses are in units of d, rho and E (physics.md): bounded
+  // to a range around 1 wide enough for any scene, so that masses, contact times and the
+  // other derived numbers stay finite and positive (5e-324 or 1e300 would not).
+  require("grains.diameter_min", g.diameter_min, kMinDiameter, false, kMaxDiameter, false);
+  require("grains.diameter_max", g.diameter_max, kMinDiameter, false, kMaxDiameter, false);
+  require("grains.diameter_small", g.diameter_small, kMinDiameter, false, kMaxDiameter, false);
+  require("grains.diameter_large", g.diameter_large, kMinDiameter, false, kMaxDiameter, false);
   require("grains.fraction_large", g.fraction_large, 0, false, 1, false);
-  require_positive("grains.density", g.density);
+  require("grains.density", g.density, kMinUnitScale, false, kMaxUnitScale, false);
   if (g.diameter_min > g.diameter_max) {
     bad("grains.diameter_min", g.diameter_min,
         fmt::format("must be <= grains.diameter_max = {}", num(g.diameter_max)));
@@ -738,7 +831,7 @@ void resolve(Config& c) {
         fmt::format("must be < grains.diameter_large = {}", num(g.diameter_large)));
   }
 
-  require_positive("contact.kn", k.kn);
+  require("contact.kn", k.kn, kMinUnitScale, false, kMaxUnitScale, false);
   require("contact.kt_over_kn", k.kt_over_kn, 0, false, 1, false);
   require("contact.restitution", k.restitution, 0, true, 1, false);
   require_nonnegative("contact.gamma_n", k.gamma_n);
@@ -750,9 +843,9 @@ void resolve(Config& c) {
         "from contact.restitution); remove it or set it to 0");
   }
 
-  require_positive("cell.L", c.cell.L);
+  require("cell.L", c.cell.L, 0, true, kMaxCellSide, false);
 
-  require_positive("walls.diameter", w.diameter);
+  require("walls.diameter", w.diameter, kMinDiameter, false, kMaxDiameter, false);
   require_positive("walls.spacing", w.spacing);
   if (!(w.jitter >= 0 && w.jitter < 0.5 * w.spacing)) {
     bad("walls.jitter", w.jitter,
@@ -760,11 +853,14 @@ void resolve(Config& c) {
   }
   require_nonnegative("walls.top_mass", w.top_mass);
 
-  require("drive.pressure", d.pressure, 0, true, 0.1, false);
+  require("drive.pressure", d.pressure, kMinPressure, false, 0.1, false);
   require_nonnegative("drive.wall_speed", d.wall_speed);
   require("drive.inertial_number", d.inertial_number, 0, false, 1, false);
   require_nonnegative("drive.gamma", d.gamma);
   require("drive.amplitude", d.amplitude, 0, false, 10, false);
+  if (d.amplitude > 0 && d.amplitude < kMinAmplitude) {
+    bad("drive.amplitude", d.amplitude, fmt::format("must be 0 (no vibration) or in [{}, 10]", num(kMinAmplitude)));
+  }
   require_nonnegative("drive.frequency", d.frequency);
   for (std::size_t i = 0; i < 3; ++i) {
     require_finite(fmt::format("drive.gravity[{}]", i), d.gravity[i]);
@@ -929,7 +1025,9 @@ void resolve(Config& c) {
     const double steps = std::ceil(t.strain * out.gap_estimate / (out.wall_speed * out.dt));
     if (!(steps <= 1e18)) {
       bad("time.strain", t.strain,
-          fmt::format("needs {} steps, more than 1e18", num(steps)));
+          fmt::format("needs {} steps (strain H / (v dt) with v = {} from {} and dt = {} from {}), more than 1e18",
+                      num(steps), num(out.wall_speed), d.wall_speed > 0 ? "drive.wall_speed" : "drive.inertial_number",
+                      num(out.dt), t.dt > 0 ? "time.dt" : "time.dt_over_tc"));
     }
     out.shear_steps = static_cast<std::int64_t>(steps);
   } else {
