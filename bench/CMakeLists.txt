@@ -5,3 +5,7 @@ find_package(benchmark REQUIRED)
 add_executable(bench_throughput bench_throughput.cpp)
 target_link_libraries(bench_throughput PRIVATE tremor_core tremor_warnings benchmark::benchmark)
 target_compile_definitions(bench_throughput PRIVATE TREMOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Time-bounded mutation fuzzer of the scene-file loader (docs/robustness.md, "Hostile input").
+add_executable(fuzz_config fuzz_config.cpp)
+target_link_libraries(fuzz_config PRIVATE tremor_core tremor_warnings CLI11::CLI11)
