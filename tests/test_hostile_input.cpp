@@ -5,6 +5,11 @@
 // ("Hostile input") lists the rules tested here.
 #include <gtest/gtest.h>
 #include <hdf5.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <cstdio>
 
 #include <chrono>
 #include <cmath>
@@ -456,6 +461,579 @@ TEST(HostileScene, MutantsOfTheCorpusAreConfigsOrOneLineErrors) {
   // The mutations must reach both outcomes (a mutator producing only garbage tests little).
   EXPECT_GT(valid, kMutants / 50);
   EXPECT_GT(errors, kMutants / 2);
+}
+
+// ---- HDF5 inputs: packing.h5, checkpoint.h5, run.h5 -------------------------------------
+
+using namespace io::detail;
+
+// 2 + 2 wall grains and 3 free grains between walls at z = 0 and 3, ids 10..16, 2 contacts.
+PackingData small_packing() {
+  PackingData p;
+  p.L = 4.0;
+  p.density = 1.0;
+  p.top_mass = 2.0;
+  const int types[] = {bottom_wall_grain, bottom_wall_grain, top_wall_grain, top_wall_grain,
+                       free_grain,        free_grain,        free_grain};
+  for (int k = 0; k < 7; ++k) {
+    HostGrain g;
+    g.position[0] = 0.5 + 0.5 * k;
+    g.position[1] = 1.0;
+    g.position[2] = k < 2 ? 0.0 : (k < 4 ? 3.0 : 1.5);
+    g.radius = 0.5;
+    g.mass = 0.5;
+    g.type = types[k];
+    g.velocity[0] = 0.01 * k;
+    p.grains.push_back(g);
+    p.ids.push_back(10 + k);
+    p.force.push_back({0.0, 0.0, -0.1 * k});
+    p.torque.push_back({0.0, 0.01 * k, 0.0});
+  }
+  p.walls.z_top = 3.0;
+  p.walls.force_top[2] = 0.25;
+  ContactHistoryEntry e;
+  e.id_a = 10;
+  e.id_b = 14;
+  e.shear[1] = 1e-3;
+  p.contacts.push_back(e);
+  e.id_a = 14;
+  e.id_b = 15;
+  e.shear[0] = -2e-3;
+  p.contacts.push_back(e);
+  return p;
+}
+
+CheckpointData small_checkpoint() {
+  CheckpointData c;
+  c.config_toml = to_toml(parse_config(quick_text(), "quick.toml"));
+  c.shear_steps_done = 200;
+  c.shear_steps_total = 1000;
+  c.preparation_steps = 5000;
+  c.simulation_step = 5200;
+  c.neighbor_rebuilds = 12;
+  c.backend = "Serial";
+  c.threads = 1;
+  c.thermo_rows = 11;
+  c.observable_samples = 2;
+  c.snapshots = 2;
+  c.snapshot_steps = {5100, 5200};
+  c.snapshot_times = {1.0, 2.0};
+  c.geometry.layers = 3;
+  c.geometry.area = 16.0;
+  c.packing = small_packing();
+  return c;
+}
+
+testing::SyntheticRun small_run() {
+  testing::SyntheticRun r;
+  r.config = parse_config(quick_text(), "quick.toml");
+  r.allocate(6, 3);
+  for (std::size_t s = 0; s < r.S; ++s) {
+    r.time[s] = static_cast<double>(s);
+    r.step[s] = 100.0 * static_cast<double>(s);
+    r.strain[s] = 0.1 * static_cast<double>(s);
+    r.z_top[s] = 5.0;
+  }
+  for (std::size_t i = 0; i < 4; ++i) {
+    testing::SyntheticThermoRow row;
+    row.time = static_cast<double>(i);
+    row.phase = i < 1 ? 0 : 1;
+    r.thermo.push_back(row);
+  }
+  return r;
+}
+
+void edit_file(const std::string& path, const std::function<void(hid_t)>& edit) {
+  disable_hdf5_error_printing();
+  auto file = h5_take<H5File>(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), "H5Fopen", path);
+  edit(file.get());
+  h5_check(file.close(), "H5Fclose", path);
+}
+
+// Replaces (or creates) dataset `path` by one of `file_type` and `dims`, filled from `data`
+// (of `memory_type`; nullptr: no data written, only the extent).
+void put_dataset(hid_t file, const std::string& path, hid_t file_type, std::vector<hsize_t> dims,
+                 hid_t memory_type = -1, const void* data = nullptr, bool chunked = false) {
+  if (H5Lexists(file, path.c_str(), H5P_DEFAULT) > 0) h5_check(H5Ldelete(file, path.c_str(), H5P_DEFAULT), "H5Ldelete", path);
+  auto space = h5_take<H5Dataspace>(dims.empty() ? H5Screate(H5S_SCALAR)
+                                                 : H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
+                                    "H5Screate", path);
+  auto create = h5_take<H5PropertyList>(H5Pcreate(H5P_DATASET_CREATE), "H5Pcreate", path);
+  if (chunked) {
+    std::vector<hsize_t> chunk(dims.size(), 1);
+    chunk[0] = 1024;
+    h5_check(H5Pset_chunk(create.get(), static_cast<int>(chunk.size()), chunk.data()), "H5Pset_chunk", path);
+  }
+  auto set = h5_take<H5Dataset>(
+      H5Dcreate2(file, path.c_str(), file_type, space.get(), H5P_DEFAULT, create.get(), H5P_DEFAULT), "H5Dcreate2",
+      path);
+  if (data != nullptr) h5_check(H5Dwrite(set.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "H5Dwrite", path);
+}
+
+template <class T>
+void change_values(hid_t file, const std::string& path, const std::function<void(std::vector<T>&)>& change) {
+  auto set = h5_take<H5Dataset>(H5Dopen2(file, path.c_str(), H5P_DEFAULT), "H5Dopen2", path);
+  auto space = h5_take<H5Dataspace>(H5Dget_space(set.get()), "H5Dget_space", path);
+  std::vector<T> values(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space.get())));
+  const hid_t memory = std::is_integral_v<T> ? (sizeof(T) == 8 ? H5T_NATIVE_INT64 : H5T_NATIVE_INT32) : H5T_NATIVE_DOUBLE;
+  h5_check(H5Dread(set.get(), memory, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "H5Dread", path);
+  change(values);
+  h5_check(H5Dwrite(set.get(), memory, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "H5Dwrite", path);
+}
+
+// Attribute `name` of the object at `owner_path`, replaced by a writer's.
+void put_attribute(hid_t file, const std::string& owner_path, const char* name, const std::function<void(hid_t)>& write) {
+  auto owner = h5_take<H5Handle<H5Oclose>>(H5Oopen(file, owner_path.c_str(), H5P_DEFAULT), "H5Oopen", owner_path);
+  if (H5Aexists(owner.get(), name) > 0) h5_check(H5Adelete(owner.get(), name), "H5Adelete", name);
+  write(owner.get());
+}
+void put_double_attribute(hid_t file, const std::string& owner, const char* name, double value) {
+  put_attribute(file, owner, name, [&](hid_t o) {
+    auto space = h5_take<H5Dataspace>(H5Screate(H5S_SCALAR), "H5Screate", name);
+    auto a = h5_take<H5Attribute>(H5Acreate2(o, name, H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                                  "H5Acreate2", name);
+    h5_check(H5Awrite(a.get(), H5T_NATIVE_DOUBLE, &value), "H5Awrite", name);
+  });
+}
+void put_int_attribute(hid_t file, const std::string& owner, const char* name, std::int64_t value) {
+  put_attribute(file, owner, name, [&](hid_t o) { write_int_attribute(o, name, value, owner); });
+}
+void put_string_attribute(hid_t file, const std::string& owner, const char* name, const std::string& value) {
+  put_attribute(file, owner, name, [&](hid_t o) { write_string_attribute(o, name, value, owner); });
+}
+void remove(hid_t file, const char* path) { h5_check(H5Ldelete(file, path, H5P_DEFAULT), "H5Ldelete", path); }
+
+struct H5Case {
+  const char* name;
+  std::function<void(hid_t)> edit;
+  std::vector<std::string> expected;  // fragments of the message (besides the file name)
+};
+
+// `read(path)` must throw a one-line std::runtime_error naming `path` and every fragment,
+// and print nothing (HDF5's own error stack must not leak to stderr).
+void expect_refused(const std::function<void(const std::string&)>& read, const std::string& path,
+                    const std::vector<std::string>& expected) {
+  ::testing::internal::CaptureStderr();
+  std::string message;
+  try {
+    read(path);
+    ADD_FAILURE() << "accepted " << path;
+  } catch (const std::runtime_error& e) {
+    message = e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "not a runtime_error: " << e.what();
+  }
+  const std::string printed = ::testing::internal::GetCapturedStderr();
+  EXPECT_EQ(printed, "") << "printed on stderr";
+  if (message.empty()) return;
+  EXPECT_TRUE(one_line(message)) << message;
+  EXPECT_NE(message.find(path), std::string::npos) << message;
+  for (const std::string& fragment : expected)
+    EXPECT_NE(message.find(fragment), std::string::npos) << "expected \"" << fragment << "\" in: " << message;
+}
+
+void read_packing_file(const std::string& path) { static_cast<void>(read_packing(path)); }
+void read_checkpoint_file(const std::string& path) { static_cast<void>(read_checkpoint(path)); }
+void read_run_file(const std::string& path) { static_cast<void>(analysis::read_run(path)); }
+
+// Cases not already in tests/test_packing_file.cpp (which covers truncation to half, a text
+// file, missing dataset/group/attribute, wrong format and version, row mismatches, two
+// columns, a NaN velocity, a negative radius, type order, duplicate ids, unknown or
+// unordered contact ids, float ids).
+std::vector<H5Case> packing_cases() {
+  const double inf = std::numeric_limits<double>::infinity(), nan = std::nan("");
+  return {
+      {"Inf in a position", [=](hid_t f) { change_values<double>(f, "/grains/position", [=](auto& v) { v[3 * 2 + 2] = inf; }); },
+       {"grain 2 (id 12): non-finite position"}},
+      {"NaN radius", [=](hid_t f) { change_values<double>(f, "/grains/radius", [=](auto& v) { v[5] = nan; }); },
+       {"grain 5 (id 15): radius nan"}},
+      {"Inf radius", [=](hid_t f) { change_values<double>(f, "/grains/radius", [=](auto& v) { v[0] = inf; }); },
+       {"grain 0 (id 10): radius inf"}},
+      {"zero radius", [](hid_t f) { change_values<double>(f, "/grains/radius", [](auto& v) { v[6] = 0; }); },
+       {"grain 6 (id 16): radius 0 is not positive"}},
+      {"negative mass", [](hid_t f) { change_values<double>(f, "/grains/mass", [](auto& v) { v[4] = -0.5; }); },
+       {"grain 4 (id 14): mass -0.5 is not positive"}},
+      {"NaN torque", [=](hid_t f) { change_values<double>(f, "/grains/torque", [=](auto& v) { v[1] = nan; }); },
+       {"grain 0 (id 10): non-finite torque"}},
+      {"grain type 7", [](hid_t f) { change_values<std::int32_t>(f, "/grains/type", [](auto& v) { v[6] = 7; }); },
+       {"grain 6 (id 16): type 7"}},
+      {"ids beyond int32 in an int64 dataset",
+       [](hid_t f) {
+         const std::int64_t ids[7] = {10, 11, 12, 13, 14, 15, std::int64_t{1} << 40};
+         put_dataset(f, "/grains/id", H5T_STD_I64LE, {7}, H5T_NATIVE_INT64, ids);
+       },
+       {"/grains/id: value 1099511627776 (element 6) is outside the int32 range"}},
+      {"unsigned 64-bit ids beyond int64",
+       [](hid_t f) {
+         const std::uint64_t ids[7] = {10, 11, 12, 13, 14, 15, UINT64_MAX};
+         put_dataset(f, "/grains/id", H5T_STD_U64LE, {7}, H5T_NATIVE_UINT64, ids);
+       },
+       {"/grains/id", "outside the int32 range"}},
+      {"negative duplicate ids",
+       [](hid_t f) { change_values<std::int32_t>(f, "/grains/id", [](auto& v) { v[0] = -1; v[1] = -1; }); },
+       {"duplicate grain id -1"}},
+      {"contact of a grain with itself",
+       [](hid_t f) { change_values<std::int32_t>(f, "/contacts/pair", [](auto& v) { v[1] = v[0]; }); },
+       {"contact 0: pair (10, 10) must have the lower id first"}},
+      {"duplicate contact pair",
+       [](hid_t f) { change_values<std::int32_t>(f, "/contacts/pair", [](auto& v) { v[2] = v[0]; v[3] = v[1]; }); },
+       {"duplicate contact pair (10, 14)"}},
+      {"contact naming a negative id",
+       [](hid_t f) { change_values<std::int32_t>(f, "/contacts/pair", [](auto& v) { v[0] = -5; }); },
+       {"contact 0: pair (-5, 14) names grain id -5, which is not in /grains/id"}},
+      {"NaN contact shear", [=](hid_t f) { change_values<double>(f, "/contacts/shear", [=](auto& v) { v[4] = nan; }); },
+       {"contact 1: non-finite shear"}},
+      {"L is NaN", [=](hid_t f) { put_double_attribute(f, "/", "L", nan); }, {"L = nan must be finite and positive"}},
+      {"density negative", [](hid_t f) { put_double_attribute(f, "/", "density", -1); }, {"density = -1"}},
+      {"top_mass zero", [](hid_t f) { put_double_attribute(f, "/", "top_mass", 0); }, {"top_mass = 0"}},
+      {"L as a string", [](hid_t f) { put_string_attribute(f, "/", "L", "4.0"); }, {"attribute 'L' of /"}},
+      {"format as an integer", [](hid_t f) { put_int_attribute(f, "/", "format", 1); },
+       {"attribute 'format' of / is not a string"}},
+      {"format_version as a string", [](hid_t f) { put_string_attribute(f, "/", "format_version", "1"); },
+       {"attribute 'format_version' of / is not an integer"}},
+      {"format_version as a float", [](hid_t f) { put_double_attribute(f, "/", "format_version", 1.0); },
+       {"attribute 'format_version' of / is not an integer"}},
+      {"format_version huge", [](hid_t f) { put_int_attribute(f, "/", "format_version", INT64_MAX); },
+       {"format_version 9223372036854775807 is not supported"}},
+      {"radius as strings",
+       [](hid_t f) {
+         const H5Datatype type = utf8_string_type("radius");
+         const char* text[7] = {"a", "b", "c", "d", "e", "f", "g"};
+         put_dataset(f, "/grains/radius", type.get(), {7}, type.get(), text);
+       },
+       {"/grains/radius is not a floating-point dataset"}},
+      {"id as a scalar",
+       [](hid_t f) {
+         const std::int32_t one = 1;
+         put_dataset(f, "/grains/id", H5T_STD_I32LE, {}, H5T_NATIVE_INT32, &one);
+       },
+       {"/grains/id has rank 0, expected [n]"}},
+      {"position of rank 3",
+       [](hid_t f) {
+         const std::vector<double> zeros(21, 0.0);
+         put_dataset(f, "/grains/position", H5T_IEEE_F64LE, {7, 3, 1}, H5T_NATIVE_DOUBLE, zeros.data());
+       },
+       {"/grains/position has rank 3, expected [n][3]"}},
+      {"position as a compound",
+       [](hid_t f) {
+         auto type = h5_take<H5Datatype>(H5Tcreate(H5T_COMPOUND, 24), "H5Tcreate", "compound");
+         H5Tinsert(type.get(), "x", 0, H5T_NATIVE_DOUBLE);
+         H5Tinsert(type.get(), "y", 8, H5T_NATIVE_DOUBLE);
+         H5Tinsert(type.get(), "z", 16, H5T_NATIVE_DOUBLE);
+         const std::vector<double> zeros(21, 0.0);
+         put_dataset(f, "/grains/position", type.get(), {7}, type.get(), zeros.data());
+       },
+       {"/grains/position is not a floating-point dataset"}},
+      {"10^12 ids that were never written",
+       [](hid_t f) { put_dataset(f, "/grains/id", H5T_STD_I32LE, {hsize_t{1} << 40}, -1, nullptr, true); },
+       {"/grains/id has 1099511627776 elements", "damaged or incomplete file"}},
+      {"a grains dataset instead of the group",
+       [](hid_t f) {
+         remove(f, "/grains");
+         const double one = 1;
+         put_dataset(f, "/grains", H5T_IEEE_F64LE, {}, H5T_NATIVE_DOUBLE, &one);
+       },
+       {"/grains"}},
+      {"wall force with 2 components",
+       [](hid_t f) {
+         put_attribute(f, "/walls", "force_top", [](hid_t o) {
+           const hsize_t two = 2;
+           auto space = h5_take<H5Dataspace>(H5Screate_simple(1, &two, nullptr), "H5Screate_simple", "force_top");
+           auto a = h5_take<H5Attribute>(H5Acreate2(o, "force_top", H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                                         "H5Acreate2", "force_top");
+           const double v[2] = {0, 0};
+           h5_check(H5Awrite(a.get(), H5T_NATIVE_DOUBLE, v), "H5Awrite", "force_top");
+         });
+       },
+       {"attribute 'force_top' of /walls has 2 values, expected 3"}},
+      {"wall z_top NaN", [=](hid_t f) { put_double_attribute(f, "/walls", "z_top", nan); }, {"walls: non-finite z_top"}},
+      {"walls in the wrong order", [](hid_t f) { put_double_attribute(f, "/walls", "z_top", -1.0); },
+       {"walls: z_top = -1 is not above z_bottom = 0"}},
+      {"a grain far above the walls",
+       [](hid_t f) { change_values<double>(f, "/grains/position", [](auto& v) { v[3 * 5 + 2] = 1e300; }); },
+       {"grain 5 (id 15): position (3, 1, 1e+300) is outside the cell"}},
+      {"a grain far outside in x",
+       [](hid_t f) { change_values<double>(f, "/grains/position", [](auto& v) { v[3 * 6] = -1e9; }); },
+       {"grain 6 (id 16): position", "outside the cell"}},
+  };
+}
+
+class HostileHdf5 : public ::testing::Test {
+ protected:
+  TempDir dir_{"tremor_test_hostile"};
+};
+
+TEST_F(HostileHdf5, PackingFileCases) {
+  const std::string path = dir_.file("packing.h5");
+  write_packing(path, small_packing());
+  ASSERT_NO_THROW(read_packing(path));
+  for (const H5Case& c : packing_cases()) {
+    SCOPED_TRACE(c.name);
+    write_packing(path, small_packing());
+    edit_file(path, c.edit);
+    expect_refused(read_packing_file, path, c.expected);
+  }
+}
+
+TEST_F(HostileHdf5, PackingWithAFixedLengthFormatStringIsRead) {
+  const std::string path = dir_.file("packing.h5");
+  write_packing(path, small_packing());
+  edit_file(path, [](hid_t f) {
+    put_attribute(f, "/", "format", [](hid_t o) {
+      auto type = h5_take<H5Datatype>(H5Tcopy(H5T_C_S1), "H5Tcopy", "format");
+      H5Tset_size(type.get(), 14);
+      auto space = h5_take<H5Dataspace>(H5Screate(H5S_SCALAR), "H5Screate", "format");
+      auto a = h5_take<H5Attribute>(H5Acreate2(o, "format", type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                                    "H5Acreate2", "format");
+      h5_check(H5Awrite(a.get(), type.get(), "tremor-packing"), "H5Awrite", "format");
+    });
+  });
+  EXPECT_EQ(read_packing(path).ids, small_packing().ids);
+}
+
+// The checkpoint's own objects; its /packing group is read by the packing reader (above).
+std::vector<H5Case> checkpoint_cases() {
+  const double nan = std::nan("");
+  return {
+      {"a packing file's format", [](hid_t f) { put_string_attribute(f, "/", "format", "tremor-packing"); },
+       {"format attribute is \"tremor-packing\", expected \"tremor-checkpoint\""}},
+      {"format_version 1", [](hid_t f) { put_int_attribute(f, "/", "format_version", 1); },
+       {"format_version 1 is not supported"}},
+      {"missing /config/toml", [](hid_t f) { remove(f, "/config/toml"); }, {"missing dataset /config/toml"}},
+      {"missing /config", [](hid_t f) { remove(f, "/config"); }, {"missing dataset /config/toml"}},
+      {"missing /packing", [](hid_t f) { remove(f, "/packing"); }, {"missing group /packing"}},
+      {"missing /packing/contacts", [](hid_t f) { remove(f, "/packing/contacts"); },
+       {"missing group /packing/contacts"}},
+      {"negative radius in /packing",
+       [](hid_t f) { change_values<double>(f, "/packing/grains/radius", [](auto& v) { v[4] = -1; }); },
+       {"grain 4 (id 14): radius -1 is not positive"}},
+      {"/config/toml as an integer",
+       [](hid_t f) {
+         const std::int64_t one = 1;
+         put_dataset(f, "/config/toml", H5T_STD_I64LE, {}, H5T_NATIVE_INT64, &one);
+       },
+       {"/config/toml is not a string"}},
+      {"more snapshots than steps", [](hid_t f) { put_int_attribute(f, "/run_file", "snapshots", 5); },
+       {"inconsistent shapes: snapshots = 5, but 2 snapshot steps"}},
+      {"NaN snapshot time",
+       [=](hid_t f) { change_values<double>(f, "/run_file/snapshot_time", [=](auto& v) { v[1] = nan; }); },
+       {"snapshot times are not finite"}},
+      {"snapshot steps decreasing",
+       [](hid_t f) { change_values<std::int64_t>(f, "/run_file/snapshot_step", [](auto& v) { v[1] = 1; }); },
+       {"snapshot steps are not increasing at snapshot 1"}},
+      {"float snapshot steps",
+       [](hid_t f) {
+         const double steps[2] = {5100, 5200};
+         put_dataset(f, "/run_file/snapshot_step", H5T_IEEE_F64LE, {2}, H5T_NATIVE_DOUBLE, steps);
+       },
+       {"/run_file/snapshot_step is not an integer dataset"}},
+      {"2-D snapshot times",
+       [](hid_t f) {
+         const double t[2] = {1, 2};
+         put_dataset(f, "/run_file/snapshot_time", H5T_IEEE_F64LE, {1, 2}, H5T_NATIVE_DOUBLE, t);
+       },
+       {"/run_file/snapshot_time is not one-dimensional"}},
+      {"10^12 snapshot times never written",
+       [](hid_t f) { put_dataset(f, "/run_file/snapshot_time", H5T_IEEE_F64LE, {hsize_t{1} << 40}, -1, nullptr, true); },
+       {"/run_file/snapshot_time has 1099511627776 elements", "damaged or incomplete file"}},
+      {"done beyond total", [](hid_t f) { put_int_attribute(f, "/", "shear_steps_done", 2000); },
+       {"shear_steps_done = 2000 exceeds shear_steps_total = 1000"}},
+      {"negative thermo rows", [](hid_t f) { put_int_attribute(f, "/run_file", "thermo_rows", -1); },
+       {"thermo_rows = -1 is negative"}},
+      {"zero layers", [](hid_t f) { put_int_attribute(f, "/layers", "layers", 0); }, {"/layers: k_min = 0 or layers = 0"}},
+      {"k_min beyond int", [](hid_t f) { put_int_attribute(f, "/layers", "k_min", INT64_MIN); }, {"out of range"}},
+      {"NaN layer thickness", [=](hid_t f) { put_double_attribute(f, "/layers", "layer_thickness", nan); },
+       {"bad layer geometry"}},
+      {"threads as a float", [](hid_t f) { put_double_attribute(f, "/", "threads", 1.0); },
+       {"attribute 'threads' of / is not an integer"}},
+  };
+}
+
+TEST_F(HostileHdf5, CheckpointFileCases) {
+  const std::string path = dir_.file("checkpoint.h5");
+  write_checkpoint(path, small_checkpoint());
+  ASSERT_NO_THROW(read_checkpoint(path));
+  for (const H5Case& c : checkpoint_cases()) {
+    SCOPED_TRACE(c.name);
+    write_checkpoint(path, small_checkpoint());
+    edit_file(path, c.edit);
+    expect_refused(read_checkpoint_file, path, c.expected);
+  }
+}
+
+// run.h5 for `tremor analyze`, beyond tests/test_analysis.cpp (missing datasets, a wrong
+// shape, truncation to half, a text file).
+std::vector<H5Case> run_cases() {
+  const double nan = std::nan(""), inf = std::numeric_limits<double>::infinity();
+  return {
+      {"a packing file's format", [](hid_t f) { put_string_attribute(f, "/", "format", "tremor-packing"); },
+       {"format attribute is \"tremor-packing\""}},
+      {"no format attribute", [](hid_t f) { h5_check(H5Adelete(f, "format"), "H5Adelete", "format"); },
+       {"missing attribute 'format'"}},
+      {"format_version 2", [](hid_t f) { put_int_attribute(f, "/", "format_version", 2); },
+       {"format_version 2 is not supported"}},
+      {"format_version 1.5", [](hid_t f) { put_double_attribute(f, "/", "format_version", 1.5); },
+       {"format_version 1.5 is not supported"}},
+      {"format_version NaN", [=](hid_t f) { put_double_attribute(f, "/", "format_version", nan); },
+       {"format_version nan is not supported"}},
+      {"no format_version", [](hid_t f) { h5_check(H5Adelete(f, "format_version"), "H5Adelete", "v"); },
+       {"missing attribute 'format_version'"}},
+      {"NaN sample time",
+       [=](hid_t f) { change_values<double>(f, "/observables/time", [=](auto& v) { v[2] = nan; }); },
+       {"dataset /observables/time has the non-finite value nan at element 2"}},
+      {"Inf strain", [=](hid_t f) { change_values<double>(f, "/observables/strain", [=](auto& v) { v[5] = inf; }); },
+       {"dataset /observables/strain has the non-finite value inf at element 5"}},
+      {"NaN wall force",
+       [=](hid_t f) { change_values<double>(f, "/observables/walls/force_top", [=](auto& v) { v[4] = nan; }); },
+       {"/observables/walls/force_top has the non-finite value"}},
+      {"NaN layer position", [=](hid_t f) { change_values<double>(f, "/observables/layers/z", [=](auto& v) { v[0] = nan; }); },
+       {"/observables/layers/z has the non-finite value"}},
+      {"NaN thermo phase", [=](hid_t f) {
+         const std::vector<double> phase = {0, nan, 1, 1};
+         put_dataset(f, "/thermo/phase", H5T_IEEE_F64LE, {4}, H5T_NATIVE_DOUBLE, phase.data());
+       },
+       {"/thermo/phase has the non-finite value"}},
+      {"time as strings",
+       [](hid_t f) {
+         const H5Datatype type = utf8_string_type("time");
+         const char* text[6] = {"a", "b", "c", "d", "e", "f"};
+         put_dataset(f, "/observables/time", type.get(), {6}, type.get(), text);
+       },
+       {"dataset /observables/time is not numeric"}},
+      {"time of rank 2",
+       [](hid_t f) {
+         const std::vector<double> t(6, 0.0);
+         put_dataset(f, "/observables/time", H5T_IEEE_F64LE, {2, 3}, H5T_NATIVE_DOUBLE, t.data());
+       },
+       {"dataset /observables/time has shape [2][3], expected [S]"}},
+      {"2^64 layers claimed in a 2-D dataset",
+       [](hid_t f) {
+         put_dataset(f, "/observables/layers/count", H5T_STD_I64LE, {hsize_t{1} << 32, hsize_t{1} << 33}, -1, nullptr,
+                     true);
+       },
+       {"/observables/layers/count in", "more elements than can be counted"}},
+      {"10^12 samples never written",
+       [](hid_t f) { put_dataset(f, "/observables/time", H5T_IEEE_F64LE, {hsize_t{1} << 40}, -1, nullptr, true); },
+       {"/observables/time", "damaged or incomplete file"}},
+      {"invalid scene in /parameters/toml",
+       [](hid_t f) {
+         remove(f, "/parameters/toml");
+         write_string_dataset(f, "/parameters/toml", "[grains]\ncount = -3\n", "/parameters/toml");
+       },
+       {"/parameters/toml is not a valid scene", "grains.count"}},
+      {"an empty /parameters/toml",
+       [](hid_t f) {
+         remove(f, "/parameters/toml");
+         write_string_dataset(f, "/parameters/toml", "", "/parameters/toml");
+       },
+       {"/parameters/toml is not a valid scene", "empty"}},
+  };
+}
+
+TEST_F(HostileHdf5, RunFileCases) {
+  const std::string path = dir_.file("run.h5");
+  testing::write_synthetic_run(path, small_run());
+  ASSERT_NO_THROW(analysis::read_run(path));
+  for (const H5Case& c : run_cases()) {
+    SCOPED_TRACE(c.name);
+    testing::write_synthetic_run(path, small_run());
+    edit_file(path, c.edit);
+    expect_refused(read_run_file, path, c.expected);
+  }
+}
+
+// Truncation at 64 cut points, a zero-length file, foreign files, and every reader given
+// the other two kinds of Tremor file.
+TEST_F(HostileHdf5, TruncatedEmptyAndForeignFilesAreRefusedByEveryReader) {
+  struct Kind {
+    const char* name;
+    std::function<void(const std::string&)> write, read;
+  };
+  const std::vector<Kind> kinds = {
+      {"packing", [](const std::string& p) { write_packing(p, small_packing()); }, read_packing_file},
+      {"checkpoint", [](const std::string& p) { write_checkpoint(p, small_checkpoint()); }, read_checkpoint_file},
+      {"run", [](const std::string& p) { testing::write_synthetic_run(p, small_run()); }, read_run_file},
+  };
+  for (const Kind& kind : kinds) {
+    SCOPED_TRACE(kind.name);
+    const std::string path = dir_.file(std::string(kind.name) + ".h5");
+    kind.write(path);
+    const std::string whole = read_text(path);
+    ASSERT_GT(whole.size(), 1000u);
+    constexpr std::size_t kCuts = 64;
+    for (std::size_t k = 0; k < kCuts; ++k) {
+      const std::size_t size = whole.size() * k / kCuts;
+      SCOPED_TRACE("cut at " + std::to_string(size) + " of " + std::to_string(whole.size()) + " bytes");
+      std::ofstream(path, std::ios::binary | std::ios::trunc) << whole.substr(0, size);
+      expect_refused(kind.read, path, {size == 0 ? "not an HDF5 file" : ""});
+    }
+    std::ofstream(path, std::ios::binary | std::ios::trunc) << garbage(4096, 7);
+    expect_refused(kind.read, path, {"not an HDF5 file"});
+    std::ofstream(path, std::ios::binary | std::ios::trunc) << quick_text();
+    expect_refused(kind.read, path, {"not an HDF5 file"});
+    expect_refused(kind.read, dir_.path().string(), {"not a regular file"});
+    for (const Kind& other : kinds) {
+      if (&other == &kind) continue;
+      other.write(path);
+      expect_refused(kind.read, path, {"format"});
+    }
+  }
+}
+
+// Bytes overwritten at 256 places (metadata and data alike): each file is either read (a
+// changed value that is still valid) or refused with one line naming it and nothing on
+// stderr; never a crash. Each read runs in a child process with a 3 s alarm, because a
+// damaged global heap (where the variable-length strings live) can make libhdf5 1.10
+// itself loop forever inside H5Aread (docs/robustness.md): such hangs are reported, and
+// not counted as failures, since no check in Tremor can reach inside that call.
+TEST_F(HostileHdf5, CorruptedBytesAreReadOrRefusedNeverACrash) {
+  const std::string path = dir_.file("packing.h5");
+  const std::string log = dir_.file("stderr.txt");
+  write_packing(path, small_packing());
+  const std::string whole = read_text(path);
+  constexpr std::size_t kPlaces = 256;
+  int read = 0, refused = 0;
+  std::vector<std::size_t> hangs;
+  for (std::size_t k = 0; k < kPlaces; ++k) {
+    std::string damaged = whole;
+    const std::size_t at = (whole.size() * k) / kPlaces + k % 7;
+    for (std::size_t b = at; b < std::min(at + 8, damaged.size()); ++b) damaged[b] = static_cast<char>(~damaged[b]);
+    std::ofstream(path, std::ios::binary | std::ios::trunc) << damaged;
+    std::fflush(nullptr);
+    const pid_t child = fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {  // exit status: 0 read, 1 refused properly, 2 a bad message
+      alarm(3);
+      if (std::freopen(log.c_str(), "w", stderr) == nullptr) _exit(3);
+      int status = 0;
+      try {
+        static_cast<void>(read_packing(path));
+      } catch (const std::runtime_error& e) {
+        const std::string message = e.what();
+        status = one_line(message) && message.find(path) != std::string::npos ? 1 : 2;
+      } catch (...) {
+        status = 2;
+      }
+      std::fflush(stderr);
+      _exit(status);
+    }
+    int status = 0;
+    ASSERT_EQ(waitpid(child, &status, 0), child);
+    if (WIFSIGNALED(status) && WTERMSIG(status) == SIGALRM) {
+      hangs.push_back(at);
+      continue;
+    }
+    ASSERT_TRUE(WIFEXITED(status)) << "the reader crashed (signal " << WTERMSIG(status) << ") on bytes " << at
+                                   << ".." << at + 7 << " overwritten";
+    EXPECT_LE(WEXITSTATUS(status), 1) << "bad message or exception for bytes " << at << ".." << at + 7;
+    EXPECT_EQ(read_text(log), "") << "printed on stderr for bytes " << at << ".." << at + 7;
+    (WEXITSTATUS(status) == 0 ? read : refused)++;
+  }
+  EXPECT_GT(refused, 10);
+  std::string hang_list;
+  for (const std::size_t at : hangs) hang_list += " " + std::to_string(at);
+  std::printf("corrupted packing files: %d refused, %d read, %zu hung inside libhdf5 (bytes at:%s)\n", refused, read,
+              hangs.size(), hang_list.c_str());
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 
 #include <hdf5.h>
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -16,6 +17,7 @@
 
 #include "src/config/config.hpp"
 #include "src/io/detail/h5_handle.hpp"
+#include "src/io/detail/h5_read.hpp"
 #include "src/io/detail/h5_scalar.hpp"
 #include "src/io/observables_layout.hpp"
 
@@ -24,6 +26,8 @@ namespace tremor::analysis {
 namespace {
 
 using namespace io::detail;
+
+constexpr std::int64_t kRunFormatVersion = 1;  // docs/output.md
 namespace fs = std::filesystem;
 
 struct Reader {
@@ -75,8 +79,7 @@ struct Reader {
     if (rank > 0)
       h5_check(H5Sget_simple_extent_dims(space.get(), out.dims.data(), nullptr), "H5Sget_simple_extent_dims",
                where(path));
-    std::size_t count = 1;
-    for (hsize_t d : out.dims) count *= static_cast<std::size_t>(d);
+    const auto count = static_cast<std::size_t>(checked_element_count(dataset.get(), where(path)));
     out.values.resize(count);
     if (count > 0)
       h5_check(H5Dread(dataset.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.values.data()),
@@ -105,6 +108,14 @@ struct Reader {
       fail(fmt::format("dataset {} has shape {}, expected {} = {}", path, shape_text(a.dims), names, want_text));
     }
     return std::move(a.values);
+  }
+
+  // Sample axes and wall series: a NaN or Inf there would silently drop samples from every
+  // window or spoil every average, so they are refused (layer quantities may be NaN).
+  const std::vector<double>& require_finite(const std::string& path, const std::vector<double>& values) const {
+    for (std::size_t k = 0; k < values.size(); ++k)
+      if (!std::isfinite(values[k])) fail(fmt::format("dataset {} has the non-finite value {} at element {}", path, values[k], k));
+    return values;
   }
 
   std::string read_string_dataset(const std::string& path) const {
@@ -222,6 +233,7 @@ void read_observables(const Reader& r, ObservablesData& o) {
   attr("bulk_stress_span", o.bulk_stress_span, o.has_bulk_stress_span);
 
   o.time = r.read_shaped(group + "/time", {0}, "[S]");
+  r.require_finite(group + "/time", o.time);
   const auto S = static_cast<hsize_t>(o.time.size());
   const std::string s_text = fmt::format(" (S = {} samples from {}/time)", S, group);
   o.step = r.read_shaped(group + "/step", {S}, "[S]" + s_text);
@@ -230,8 +242,15 @@ void read_observables(const Reader& r, ObservablesData& o) {
   o.z_bottom = r.read_shaped(walls + "/z_bottom", {S}, "[S]" + s_text);
   o.force_top = r.read_shaped(walls + "/force_top", {S, 3}, "[S][3]" + s_text);
   o.force_bottom = r.read_shaped(walls + "/force_bottom", {S, 3}, "[S][3]" + s_text);
+  r.require_finite(group + "/step", o.step);
+  r.require_finite(group + "/strain", o.strain);
+  r.require_finite(walls + "/z_top", o.z_top);
+  r.require_finite(walls + "/z_bottom", o.z_bottom);
+  r.require_finite(walls + "/force_top", o.force_top);
+  r.require_finite(walls + "/force_bottom", o.force_bottom);
 
   o.z = r.read_shaped(layers + "/z", {0}, "[K]");
+  r.require_finite(layers + "/z", o.z);
   const auto K = static_cast<hsize_t>(o.z.size());
   if (K == 0) r.fail(fmt::format("dataset {}/z has no layers", layers));
   if (const auto k_attr = r.numeric_attribute(group, "layers"); k_attr && *k_attr != static_cast<double>(K))
@@ -269,10 +288,13 @@ void read_thermo(const Reader& r, ThermoShear& t) {
   const std::string g = "/thermo";
   r.require(g, "group");
   const std::vector<double> phase = r.read_shaped(g + "/phase", {0}, "[n]");
+  r.require_finite(g + "/phase", phase);
   const auto n = static_cast<hsize_t>(phase.size());
   const std::string n_text = fmt::format(" (n = {} rows from /thermo/phase)", n);
   const auto time = r.read_shaped(g + "/time", {n}, "[n]" + n_text);
   const auto strain = r.read_shaped(g + "/strain", {n}, "[n]" + n_text);
+  r.require_finite(g + "/time", time);
+  r.require_finite(g + "/strain", strain);
   const auto mu = r.read_shaped(g + "/mu_wall", {n}, "[n]" + n_text);
   const auto z_top = r.read_shaped(g + "/z_top", {n}, "[n]" + n_text);
   const auto force = r.read_shaped(g + "/force_top", {n, 3}, "[n][3]" + n_text);
@@ -308,10 +330,16 @@ RunData read_run(const std::string& path) {
   open_run(reader, path);
   RunData run;
   run.path = path;
-  if (const auto format = reader.root_string_attribute("format"); format && *format != "tremor-run")
+  const auto format = reader.root_string_attribute("format");
+  if (!format) reader.fail("missing attribute 'format' of / (not a Tremor run file)");
+  if (*format != "tremor-run")
     reader.fail(fmt::format("format attribute is \"{}\", expected \"tremor-run\" (not a run file)", *format));
-  if (const auto version = reader.numeric_attribute("/", "format_version"))
-    run.format_version = static_cast<std::int64_t>(*version);
+  const auto version = reader.numeric_attribute("/", "format_version");
+  if (!version) reader.fail("missing attribute 'format_version' of /");
+  if (*version != static_cast<double>(kRunFormatVersion))
+    reader.fail(fmt::format("format_version {} is not supported (this Tremor reads version {})", *version,
+                            kRunFormatVersion));
+  run.format_version = kRunFormatVersion;
   run.tremor_version = reader.root_string_attribute("tremor_version").value_or("");
   run.parameters_toml = reader.read_string_dataset("/parameters/toml");
   try {

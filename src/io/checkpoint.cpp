@@ -21,6 +21,7 @@
 
 #include "src/io/detail/h5_appendable.hpp"
 #include "src/io/detail/h5_handle.hpp"
+#include "src/io/detail/h5_read.hpp"
 #include "src/io/detail/h5_scalar.hpp"
 #include "tremor/version.hpp"
 
@@ -92,6 +93,7 @@ std::vector<T> read_series(hid_t file, const std::string& path) {
   if (H5Sget_simple_extent_ndims(space.get()) != 1) throw std::runtime_error(path + " is not one-dimensional");
   hsize_t n = 0;
   h5_check(H5Sget_simple_extent_dims(space.get(), &n, nullptr), "H5Sget_simple_extent_dims", path);
+  static_cast<void>(checked_element_count(dataset.get(), path));
   std::vector<T> values(static_cast<std::size_t>(n));
   if (n > 0)
     h5_check(H5Dread(dataset.get(), H5Types<T>::memory(), H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "H5Dread",

@@ -21,6 +21,7 @@
 
 #include "src/io/detail/h5_appendable.hpp"
 #include "src/io/detail/h5_handle.hpp"
+#include "src/io/detail/h5_read.hpp"
 #include "src/io/detail/h5_scalar.hpp"
 #include "tremor/version.hpp"
 
@@ -312,8 +313,11 @@ H5Group open_group(hid_t file, const char* name) {
 }
 
 // Dataset `name` of `group`: shape [rows] (width 0) or [rows][width], numeric of T's class.
+// With `rows_of` given, the dataset must have `rows` rows (those of the dataset `rows_of`),
+// checked before its storage or values are looked at.
 template <class T>
-std::vector<T> read_rows(hid_t group, const std::string& group_name, const char* name, hsize_t width, hsize_t& rows) {
+std::vector<T> read_rows(hid_t group, const std::string& group_name, const char* name, hsize_t width, hsize_t& rows,
+                         const std::string& rows_of = "") {
   const std::string object = group_name + "/" + name;
   const htri_t exists = H5Lexists(group, name, H5P_DEFAULT);
   h5_check(exists, "H5Lexists", object);
@@ -337,25 +341,33 @@ std::vector<T> read_rows(hid_t group, const std::string& group_name, const char*
                                         : fmt::format("rank {}", rank);
     throw std::runtime_error(fmt::format("{} has {}, expected {}", object, got, want));
   }
+  if (!rows_of.empty() && dims[0] != rows)
+    throw std::runtime_error(
+        fmt::format("inconsistent shapes: {}/{} has {} rows, {} has {}", group_name, name, dims[0], rows_of, rows));
   rows = dims[0];
-  std::vector<T> values(static_cast<std::size_t>(rows * std::max<hsize_t>(width, 1)));
-  if (!values.empty())
-    h5_check(H5Dread(dataset.get(), H5Types<T>::memory(), H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "H5Dread",
-             object);
-  return values;
+  const auto count = static_cast<std::size_t>(checked_element_count(dataset.get(), object));
+  if constexpr (std::is_same_v<T, std::int32_t>) {
+    // Read as int64 and check the range: HDF5 would clamp a wider value to int32 silently.
+    std::vector<std::int64_t> wide(count);
+    if (count > 0)
+      h5_check(H5Dread(dataset.get(), H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, wide.data()), "H5Dread",
+               object);
+    std::vector<T> values(count);
+    for (std::size_t k = 0; k < count; ++k) {
+      if (wide[k] < INT32_MIN || wide[k] > INT32_MAX)
+        throw std::runtime_error(fmt::format("{}: value {} (element {}) is outside the int32 range", object, wide[k], k));
+      values[k] = static_cast<T>(wide[k]);
+    }
+    return values;
+  } else {
+    std::vector<T> values(count);
+    if (count > 0)
+      h5_check(H5Dread(dataset.get(), H5Types<T>::memory(), H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "H5Dread",
+               object);
+    return values;
+  }
 }
 
-// As read_rows, checking that there are `rows` rows.
-template <class T>
-std::vector<T> read_rows(hid_t group, const std::string& group_name, const char* name, hsize_t width, hsize_t rows,
-                         const std::string& rows_of) {
-  hsize_t got = 0;
-  std::vector<T> values = read_rows<T>(group, group_name, name, width, got);
-  if (got != rows)
-    throw std::runtime_error(
-        fmt::format("inconsistent shapes: {}/{} has {} rows, {} has {}", group_name, name, got, rows_of, rows));
-  return values;
-}
 
 void open_checked(const std::string& path, H5File& file) {
   std::error_code ec;
@@ -449,12 +461,33 @@ PackingData read_layout(hid_t file, const std::string& base) {
   return p;
 }
 
+// Reading only (a running simulation may write a state that the run-time checks catch):
+// the walls in order and every grain near the cell. A grain far outside it would stretch
+// the neighbour grid of the run that loads the file to absurd sizes.
+void validate_geometry(const PackingData& p) {
+  const WallState& w = p.walls;
+  if (!(w.z_top > w.z_bottom))
+    throw std::runtime_error(fmt::format("walls: z_top = {} is not above z_bottom = {}", w.z_top, w.z_bottom));
+  const double gap = w.z_top - w.z_bottom;
+  for (std::size_t k = 0; k < p.grains.size(); ++k) {
+    const double* x = p.grains[k].position;
+    const bool inside = x[0] >= -p.L && x[0] <= 2 * p.L && x[1] >= -p.L && x[1] <= 2 * p.L &&
+                        x[2] >= w.z_bottom - gap && x[2] <= w.z_top + gap;
+    if (!inside)
+      throw std::runtime_error(fmt::format("{}: position ({}, {}, {}) is outside the cell (x and y in [-L, 2L] = "
+                                           "[{}, {}], z within one gap of the walls, [{}, {}])",
+                                           grain_name(p, k), x[0], x[1], x[2], -p.L, 2 * p.L, w.z_bottom - gap,
+                                           w.z_top + gap));
+  }
+}
+
 PackingData read_file(const std::string& path) {
   H5File file;
   open_checked(path, file);
   PackingData p = read_layout(file.get(), "");
   h5_check(file.close(), "H5Fclose", "the file");
   validate(p);
+  validate_geometry(p);
   return p;
 }
 
@@ -495,6 +528,7 @@ PackingData read_packing_group(std::int64_t file_id, const std::string& group) {
     throw std::invalid_argument("read_packing_group: the group must be an absolute path below the root");
   PackingData p = read_layout(static_cast<hid_t>(file_id), group);
   validate(p);
+  validate_geometry(p);
   return p;
 }
 
