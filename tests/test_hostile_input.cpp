@@ -5,6 +5,7 @@
 // ("Hostile input") lists the rules tested here.
 #include <gtest/gtest.h>
 #include <hdf5.h>
+#include <execinfo.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -982,18 +983,28 @@ TEST_F(HostileHdf5, TruncatedEmptyAndForeignFilesAreRefusedByEveryReader) {
 
 // Bytes overwritten at 256 places (metadata and data alike): each file is either read (a
 // changed value that is still valid) or refused with one line naming it and nothing on
-// stderr; never a crash. Each read runs in a child process with a 3 s alarm, because a
-// damaged global heap (where the variable-length strings live) can make libhdf5 1.10
-// itself loop forever inside H5Aread (docs/robustness.md): such hangs are reported, and
-// not counted as failures, since no check in Tremor can reach inside that call.
+// stderr; never a crash. Each read runs in a child process with a 3 s alarm, whose
+// handler prints a backtrace. A damaged global heap (where HDF5 keeps variable-length
+// strings) trips a bug of libhdf5 1.10.8 inside H5Aread: an endless loop, or under ASan a
+// memcpy of negative size in H5HG_read (docs/robustness.md). No check in Tremor can reach
+// inside that call, so a hang or crash whose backtrace is in libhdf5's global heap
+// (H5HG_) is reported, not failed; any other hang or crash fails.
+extern "C" void print_backtrace_and_exit(int) {
+  void* frames[64];
+  const int n = backtrace(frames, 64);
+  backtrace_symbols_fd(frames, n, 2);
+  _exit(20);
+}
+
 TEST_F(HostileHdf5, CorruptedBytesAreReadOrRefusedNeverACrash) {
   const std::string path = dir_.file("packing.h5");
   const std::string log = dir_.file("stderr.txt");
   write_packing(path, small_packing());
   const std::string whole = read_text(path);
   constexpr std::size_t kPlaces = 256;
+  constexpr int kRead = 10, kRefused = 11, kBadMessage = 12;
   int read = 0, refused = 0;
-  std::vector<std::size_t> hangs;
+  std::string library_faults;
   for (std::size_t k = 0; k < kPlaces; ++k) {
     std::string damaged = whole;
     const std::size_t at = (whole.size() * k) / kPlaces + k % 7;
@@ -1002,38 +1013,44 @@ TEST_F(HostileHdf5, CorruptedBytesAreReadOrRefusedNeverACrash) {
     std::fflush(nullptr);
     const pid_t child = fork();
     ASSERT_GE(child, 0);
-    if (child == 0) {  // exit status: 0 read, 1 refused properly, 2 a bad message
-      alarm(3);
+    if (child == 0) {
       if (std::freopen(log.c_str(), "w", stderr) == nullptr) _exit(3);
-      int status = 0;
+      void* warm_up[1];
+      static_cast<void>(backtrace(warm_up, 1));  // loads the unwinder outside the handler
+      std::signal(SIGALRM, print_backtrace_and_exit);
+      alarm(3);
+      int status = kRead;
       try {
         static_cast<void>(read_packing(path));
       } catch (const std::runtime_error& e) {
         const std::string message = e.what();
-        status = one_line(message) && message.find(path) != std::string::npos ? 1 : 2;
+        status = one_line(message) && message.find(path) != std::string::npos ? kRefused : kBadMessage;
       } catch (...) {
-        status = 2;
+        status = kBadMessage;
       }
       std::fflush(stderr);
       _exit(status);
     }
     int status = 0;
     ASSERT_EQ(waitpid(child, &status, 0), child);
-    if (WIFSIGNALED(status) && WTERMSIG(status) == SIGALRM) {
-      hangs.push_back(at);
+    const std::string printed = read_text(log);
+    const bool finished = WIFEXITED(status) && WEXITSTATUS(status) >= kRead && WEXITSTATUS(status) <= kBadMessage;
+    const std::string where = "bytes " + std::to_string(at) + ".." + std::to_string(at + 7) + " overwritten";
+    if (!finished) {
+      if (printed.find("H5HG_") != std::string::npos) {
+        library_faults += " " + std::to_string(at) + (WIFEXITED(status) && WEXITSTATUS(status) == 20 ? " (hang)" : " (crash)");
+        continue;
+      }
+      ADD_FAILURE() << "the reader crashed or hung, " << where << ":\n" << printed;
       continue;
     }
-    ASSERT_TRUE(WIFEXITED(status)) << "the reader crashed (signal " << WTERMSIG(status) << ") on bytes " << at
-                                   << ".." << at + 7 << " overwritten";
-    EXPECT_LE(WEXITSTATUS(status), 1) << "bad message or exception for bytes " << at << ".." << at + 7;
-    EXPECT_EQ(read_text(log), "") << "printed on stderr for bytes " << at << ".." << at + 7;
-    (WEXITSTATUS(status) == 0 ? read : refused)++;
+    EXPECT_NE(WEXITSTATUS(status), kBadMessage) << "bad message or exception, " << where;
+    EXPECT_EQ(printed, "") << "printed on stderr, " << where;
+    (WEXITSTATUS(status) == kRead ? read : refused)++;
   }
   EXPECT_GT(refused, 10);
-  std::string hang_list;
-  for (const std::size_t at : hangs) hang_list += " " + std::to_string(at);
-  std::printf("corrupted packing files: %d refused, %d read, %zu hung inside libhdf5 (bytes at:%s)\n", refused, read,
-              hangs.size(), hang_list.c_str());
+  std::printf("corrupted packing files: %d refused, %d read, libhdf5 global-heap faults at:%s\n", refused, read,
+              library_faults.empty() ? " none" : library_faults.c_str());
 }
 
 }  // namespace
