@@ -93,3 +93,6 @@ if(EXISTS /usr/bin/python3)
   add_test(NAME lammps_input_writer
            COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/bench/lammps/test_tremor_to_lammps.py)
 endif()
+# Hostile input (issue 4): damaged, huge, nested, mistyped scene files and HDF5 inputs.
+tremor_add_test(test_hostile_input test_hostile_input.cpp)
+target_link_libraries(test_hostile_input PRIVATE hdf5::hdf5)

@@ -28,6 +28,8 @@ using namespace io::detail;
 
 using Reader = H5Reader;
 
+constexpr std::int64_t kRunFormatVersion = 1;  // docs/output.md
+
 void open_run(Reader& reader, const std::string& path) { open_hdf5_file(reader, path); }
 
 void read_observables(const Reader& r, ObservablesData& o) {
@@ -50,6 +52,7 @@ void read_observables(const Reader& r, ObservablesData& o) {
   attr("bulk_stress_span", o.bulk_stress_span, o.has_bulk_stress_span);
 
   o.time = r.read_shaped(group + "/time", {0}, "[S]");
+  r.require_finite(group + "/time", o.time);
   const auto S = static_cast<hsize_t>(o.time.size());
   const std::string s_text = fmt::format(" (S = {} samples from {}/time)", S, group);
   o.step = r.read_shaped(group + "/step", {S}, "[S]" + s_text);
@@ -58,8 +61,15 @@ void read_observables(const Reader& r, ObservablesData& o) {
   o.z_bottom = r.read_shaped(walls + "/z_bottom", {S}, "[S]" + s_text);
   o.force_top = r.read_shaped(walls + "/force_top", {S, 3}, "[S][3]" + s_text);
   o.force_bottom = r.read_shaped(walls + "/force_bottom", {S, 3}, "[S][3]" + s_text);
+  r.require_finite(group + "/step", o.step);
+  r.require_finite(group + "/strain", o.strain);
+  r.require_finite(walls + "/z_top", o.z_top);
+  r.require_finite(walls + "/z_bottom", o.z_bottom);
+  r.require_finite(walls + "/force_top", o.force_top);
+  r.require_finite(walls + "/force_bottom", o.force_bottom);
 
   o.z = r.read_shaped(layers + "/z", {0}, "[K]");
+  r.require_finite(layers + "/z", o.z);
   const auto K = static_cast<hsize_t>(o.z.size());
   if (K == 0) r.fail(fmt::format("dataset {}/z has no layers", layers));
   if (const auto k_attr = r.numeric_attribute(group, "layers"); k_attr && *k_attr != static_cast<double>(K))
@@ -97,10 +107,13 @@ void read_thermo(const Reader& r, ThermoShear& t) {
   const std::string g = "/thermo";
   r.require(g, "group");
   const std::vector<double> phase = r.read_shaped(g + "/phase", {0}, "[n]");
+  r.require_finite(g + "/phase", phase);
   const auto n = static_cast<hsize_t>(phase.size());
   const std::string n_text = fmt::format(" (n = {} rows from /thermo/phase)", n);
   const auto time = r.read_shaped(g + "/time", {n}, "[n]" + n_text);
   const auto strain = r.read_shaped(g + "/strain", {n}, "[n]" + n_text);
+  r.require_finite(g + "/time", time);
+  r.require_finite(g + "/strain", strain);
   const auto mu = r.read_shaped(g + "/mu_wall", {n}, "[n]" + n_text);
   const auto z_top = r.read_shaped(g + "/z_top", {n}, "[n]" + n_text);
   const auto force = r.read_shaped(g + "/force_top", {n, 3}, "[n][3]" + n_text);
@@ -136,10 +149,16 @@ RunData read_run(const std::string& path) {
   open_run(reader, path);
   RunData run;
   run.path = path;
-  if (const auto format = reader.root_string_attribute("format"); format && *format != "tremor-run")
+  const auto format = reader.root_string_attribute("format");
+  if (!format) reader.fail("missing attribute 'format' of / (not a Tremor run file)");
+  if (*format != "tremor-run")
     reader.fail(fmt::format("format attribute is \"{}\", expected \"tremor-run\" (not a run file)", *format));
-  if (const auto version = reader.numeric_attribute("/", "format_version"))
-    run.format_version = static_cast<std::int64_t>(*version);
+  const auto version = reader.numeric_attribute("/", "format_version");
+  if (!version) reader.fail("missing attribute 'format_version' of /");
+  if (*version != static_cast<double>(kRunFormatVersion))
+    reader.fail(fmt::format("format_version {} is not supported (this Tremor reads version {})", *version,
+                            kRunFormatVersion));
+  run.format_version = kRunFormatVersion;
   run.tremor_version = reader.root_string_attribute("tremor_version").value_or("");
   run.parameters_toml = reader.read_string_dataset("/parameters/toml");
   try {

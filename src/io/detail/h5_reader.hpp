@@ -4,6 +4,8 @@
 // failure is a std::runtime_error naming the object and the file.
 #include <hdf5.h>
 
+#include <cmath>
+
 #include <cstddef>
 #include <filesystem>
 #include <optional>
@@ -16,6 +18,7 @@
 #include <fmt/format.h>
 
 #include "src/io/detail/h5_handle.hpp"
+#include "src/io/detail/h5_read.hpp"
 #include "src/io/detail/h5_scalar.hpp"
 
 namespace tremor::io::detail {
@@ -69,8 +72,7 @@ struct H5Reader {
     if (rank > 0)
       h5_check(H5Sget_simple_extent_dims(space.get(), out.dims.data(), nullptr), "H5Sget_simple_extent_dims",
                where(path));
-    std::size_t count = 1;
-    for (hsize_t d : out.dims) count *= static_cast<std::size_t>(d);
+    const auto count = static_cast<std::size_t>(checked_element_count(dataset.get(), where(path)));
     out.values.resize(count);
     if (count > 0)
       h5_check(H5Dread(dataset.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.values.data()),
@@ -99,6 +101,15 @@ struct H5Reader {
       fail(fmt::format("dataset {} has shape {}, expected {} = {}", path, shape_text(a.dims), names, want_text));
     }
     return std::move(a.values);
+  }
+
+  // A NaN or Inf in a series that indexes or weights every sample (time, strain, walls)
+  // would silently drop samples or spoil every average: refused, naming the element.
+  const std::vector<double>& require_finite(const std::string& path, const std::vector<double>& values) const {
+    for (std::size_t k = 0; k < values.size(); ++k)
+      if (!std::isfinite(values[k]))
+        fail(fmt::format("dataset {} has the non-finite value {} at element {}", path, values[k], k));
+    return values;
   }
 
   std::string read_string_dataset(const std::string& path) const {
