@@ -224,6 +224,26 @@ TEST(BlowUp, KickedGrainStopsTheRunWithDumpAndLastGoodCheckpoint) {
   EXPECT_EQ(read_doubles(dir.file("run.h5"), "/observables/strain").size(), 30u);
 }
 
+// check.every adds checks between the output events: a run kicked at step 1000 with thermo
+// rows every 1000 steps stops at step 1050 with check.every = 50.
+TEST(BlowUp, CheckEveryStopsBetweenOutputEvents) {
+  TempDir dir("tremor_test_check_every");
+  const Config config = small_scene({"output.thermo_every=1000", "sample.every=1000", "check.every=50"});
+  RunOptions options;
+  options.out_dir = dir.path().string();
+  options.quiet = true;
+  options.kick_step = 1000;
+  options.kick_id = 2 * config.derived.wall_grains_per_wall + 3;
+  options.kick_velocity[2] = -50.0;
+  try {
+    run_scene(config, options);
+    FAIL() << "the run did not stop";
+  } catch (const BlowUpError& e) {
+    EXPECT_NE(std::string(e.what()).find("(1050 steps of the phase"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(read_checkpoint(dir.file("checkpoint.h5")).shear_steps_done, 1000);
+}
+
 TEST(BlowUp, UnstableTimeStepIsCaughtNotCrashed) {
   // dt = t_c/2 (allowed only with time.force_dt): the preparation blows up, and is stopped.
   TempDir dir("tremor_test_unstable");
