@@ -21,6 +21,8 @@
 //   --tiles=N           tiles per direction of the large cell (default 10)
 //   --packing-cache=FILE  reuse the prepared packing from FILE if it was made from the same
 //                       resolved scene by this build, else prepare and write it there
+//   --steps=N           short fixed run for instruction counts (valgrind --tool=callgrind):
+//                       every shear/ case does 100 warm-up steps and one timed iteration of N
 #include <benchmark/benchmark.h>
 #include <unistd.h>
 
@@ -591,6 +593,7 @@ int main(int argc, char** argv) {
   const std::vector<std::string> sets = take_option(argc, argv, "set");
   const std::vector<std::string> tiles_opt = take_option(argc, argv, "tiles");
   const std::vector<std::string> cache_opt = take_option(argc, argv, "packing-cache");
+  const std::vector<std::string> steps_opt = take_option(argc, argv, "steps");
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
 
   Context ctx;
@@ -633,12 +636,29 @@ int main(int argc, char** argv) {
 
   const std::string tiled = "tiled_" + std::to_string(ctx.tiles) + "x" + std::to_string(ctx.tiles);
   // name, config, tiles, sort, warm-up, steps per iteration, iterations, instrumented steps
-  const std::vector<Case> cases = {
+  std::vector<Case> cases = {
       {"paper_novib", &ctx.novib, 1, false, 1000, 2000, 5, 10000},
       {"paper_gamma10", &ctx.vib, 1, false, 1000, 2000, 5, 10000},
       {tiled, &ctx.novib, ctx.tiles, false, 50, 200, 2, 500},
       {tiled + "_sorted", &ctx.novib, ctx.tiles, true, 50, 200, 2, 500},
   };
+  if (!steps_opt.empty()) {
+    long steps = 0;
+    try {
+      steps = std::stol(steps_opt.back());
+    } catch (const std::exception&) {
+      steps = 0;
+    }
+    if (steps <= 0) {
+      std::fprintf(stderr, "bench: error: --steps=%s is not a positive integer\n", steps_opt.back().c_str());
+      return 2;
+    }
+    for (Case& c : cases) {
+      c.warmup = std::min<std::int64_t>(c.warmup, 100);
+      c.steps_per_iter = steps;
+      c.iterations = 1;
+    }
+  }
   for (const Case& c : cases)
     benchmark::RegisterBenchmark(("shear/" + c.name).c_str(), bm_shear, c)
         ->Iterations(c.iterations)
