@@ -364,6 +364,9 @@ void finish(benchmark::State& st, Simulation& sim) {
   const tremor::ThermoRecord r = sim.thermo();
   st.counters["pairs"] = sim.neighbors().contacts().pairs;
   st.counters["contacts"] = static_cast<double>(r.contacts);
+  // All digits of the final state, so that two builds can be checked for bit-identical runs.
+  std::fprintf(stderr, "bench: final state: KE %.17g, KE_rot %.17g, z_top %.17g, F_top (%.17g, %.17g, %.17g)\n",
+               r.ke_translational, r.ke_rotational, r.z_top, r.force_top[0], r.force_top[1], r.force_top[2]);
   if (!(std::isfinite(r.ke_translational) && std::isfinite(r.z_top) && r.max_overlap < 0.2))
     st.SkipWithError("state not finite or overlaps above 20% after the run");
 }

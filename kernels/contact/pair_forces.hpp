@@ -2,54 +2,132 @@
 // The one pair driver: evaluates a contact law on every candidate pair, stores the pair's
 // force, then gathers per-grain forces and torques through the forward and reverse pair
 // indices (no atomics, deterministic summation order). Equations: docs/physics.md.
+//
+// Variants chosen once per launch, not per pair (docs/performance.md, "Per-core
+// optimisation"): with one system in the state, its parameters and the contact law are
+// captured by value instead of being read through params(sys(i)) for every pair.
 #include "kernels/neighbor/contact_list.hpp"
 #include "kernels/state/state.hpp"
 
 namespace tremor {
 
+namespace detail {
+
+template <class View>
+KOKKOS_FORCEINLINE_FUNCTION void put3(const View& v, int i, const Vec3& a) {
+  v(i, 0) = a.x;
+  v(i, 1) = a.y;
+  v(i, 2) = a.z;
+}
+template <class View>
+KOKKOS_FORCEINLINE_FUNCTION Vec3 get3(const View& v, int i) {
+  return {v(i, 0), v(i, 1), v(i, 2)};
+}
+
+// One work item per listed pair. OneSystem: every grain belongs to system 0, whose
+// parameters are `one` (a copy of state.params_host(0)).
+template <class Law, bool OneSystem>
+struct PairForceKernel {
+  DeviceView<double* [3]> x, v, w, f, t;
+  DeviceView<double*> rad, inv_m, inv_i;
+  DeviceView<int*> sys;
+  DeviceView<SystemParams*> params;
+  DeviceView<int*> first, second;
+  DeviceView<double* [3]> shear, pf, pt;
+  DeviceView<std::uint8_t*> active;
+  double one_L = 0, one_dt = 0;
+  Law one_law{};
+
+  KOKKOS_FORCEINLINE_FUNCTION void operator()(int p) const {
+    const int i = first(p), j = second(p);
+    double L, dt;
+    if constexpr (OneSystem) {
+      L = one_L;
+      dt = one_dt;
+    } else {
+      const SystemParams& sp = params(sys(i));
+      L = sp.L;
+      dt = sp.dt;
+    }
+    const Vec3 delta{minimum_image(x(i, 0) - x(j, 0), L), minimum_image(x(i, 1) - x(j, 1), L), x(i, 2) - x(j, 2)};
+    const double rsq = norm2(delta);
+    const double radsum = rad(i) + rad(j);
+    if (rsq >= radsum * radsum) {
+      // Apart: the history is forgotten and the pair contributes nothing. Its stored values
+      // are already zero unless it touched (or was written) since the last evaluation.
+      if (active(p)) {
+        put3(shear, p, Vec3{});
+        put3(pf, p, Vec3{});
+        put3(pt, p, Vec3{});
+        active(p) = 0;
+      }
+      return;
+    }
+    const double meff = 1.0 / (inv_m(i) + inv_m(j));
+    // Damping and sliding use the velocities predicted at the force's time level,
+    // v(t+dt) ~ v(t+dt/2) + dt/2 F(t)/m (F still holds the previous step's forces):
+    // the half-step velocity alone errs in e_n by O(dt/t_c), ~1.5% at dt = t_c/50.
+    const double hdt = 0.5 * dt;
+    const Vec3 vi = get3(v, i) + get3(f, i) * (hdt * inv_m(i));
+    const Vec3 vj = get3(v, j) + get3(f, j) * (hdt * inv_m(j));
+    const Vec3 wi = get3(w, i) + get3(t, i) * (hdt * inv_i(i));
+    const Vec3 wj = get3(w, j) + get3(t, j) * (hdt * inv_i(j));
+    const Vec3 vrel = vi - vj;
+    const Vec3 wsum = wi * rad(i) + wj * rad(j);
+    Vec3 h = get3(shear, p);
+    ContactForce c;
+    if constexpr (OneSystem) {
+      c = one_law.evaluate(delta, rsq, radsum, vrel, wsum, meff, dt, h);
+    } else {
+      const Law law{params(sys(i)).contact};
+      c = law.evaluate(delta, rsq, radsum, vrel, wsum, meff, dt, h);
+    }
+    put3(shear, p, h);
+    put3(pf, p, c.force);
+    put3(pt, p, c.torque_term);
+    active(p) = 1;
+  }
+};
+
+template <class Law, bool OneSystem>
+void launch_pair_forces(const State& state, ContactList& list) {
+  const Grains& g = state.grains;
+  PairForceKernel<Law, OneSystem> k;
+  k.x = g.position;
+  k.v = g.velocity;
+  k.w = g.omega;
+  k.f = g.force;
+  k.t = g.torque;
+  k.rad = g.radius;
+  k.inv_m = g.inv_mass;
+  k.inv_i = g.inv_inertia;
+  k.sys = g.system;
+  k.params = state.params;
+  k.first = list.first;
+  k.second = list.second;
+  k.shear = list.shear;
+  k.pf = list.force;
+  k.pt = list.torque_term;
+  k.active = list.active;
+  if constexpr (OneSystem) {
+    const SystemParams& sp = state.params_host(0);
+    k.one_L = sp.L;
+    k.one_dt = sp.dt;
+    k.one_law = Law{sp.contact};
+  }
+  Kokkos::parallel_for("tremor::pair_forces", Kokkos::RangePolicy<ExecSpace>(0, list.pairs), k);
+}
+
+}  // namespace detail
+
 // Law is a contact-law evaluator type constructible from HookeHistoryParams (e.g.
-// HookeHistory<Damping::restitution>); it is built per pair from the system's parameters.
+// HookeHistory<Damping::restitution>); it is built from the system's parameters.
 template <class Law>
 void compute_pair_forces(const State& state, ContactList& list) {
-  const Grains& g = state.grains;
-  auto x = g.position, v = g.velocity, w = g.omega, f = g.force, t = g.torque;
-  auto rad = g.radius, inv_m = g.inv_mass, inv_i = g.inv_inertia;
-  auto sys = g.system;
-  auto params = state.params;
-  auto first = list.first, second = list.second;
-  auto shear = list.shear, pf = list.force, pt = list.torque_term;
-  Kokkos::parallel_for(
-      "tremor::pair_forces", Kokkos::RangePolicy<ExecSpace>(0, list.pairs), KOKKOS_LAMBDA(int p) {
-        const int i = first(p), j = second(p);
-        const SystemParams& sp = params(sys(i));
-        const Vec3 delta{minimum_image(x(i, 0) - x(j, 0), sp.L), minimum_image(x(i, 1) - x(j, 1), sp.L),
-                         x(i, 2) - x(j, 2)};
-        const double rsq = norm2(delta);
-        const double radsum = rad(i) + rad(j);
-        if (rsq >= radsum * radsum) {
-          store3(shear, p, Vec3{});
-          store3(pf, p, Vec3{});
-          store3(pt, p, Vec3{});
-          return;
-        }
-        const double meff = 1.0 / (inv_m(i) + inv_m(j));
-        // Damping and sliding use the velocities predicted at the force's time level,
-        // v(t+dt) ~ v(t+dt/2) + dt/2 F(t)/m (F still holds the previous step's forces):
-        // the half-step velocity alone errs in e_n by O(dt/t_c), ~1.5% at dt = t_c/50.
-        const double hdt = 0.5 * sp.dt;
-        const Vec3 vi = load3(v, i) + load3(f, i) * (hdt * inv_m(i));
-        const Vec3 vj = load3(v, j) + load3(f, j) * (hdt * inv_m(j));
-        const Vec3 wi = load3(w, i) + load3(t, i) * (hdt * inv_i(i));
-        const Vec3 wj = load3(w, j) + load3(t, j) * (hdt * inv_i(j));
-        const Vec3 vrel = vi - vj;
-        const Vec3 wsum = wi * rad(i) + wj * rad(j);
-        Vec3 h = load3(shear, p);
-        const Law law{sp.contact};
-        const ContactForce c = law.evaluate(delta, rsq, radsum, vrel, wsum, meff, sp.dt, h);
-        store3(shear, p, h);
-        store3(pf, p, c.force);
-        store3(pt, p, c.torque_term);
-      });
+  if (state.systems == 1)
+    detail::launch_pair_forces<Law, true>(state, list);
+  else
+    detail::launch_pair_forces<Law, false>(state, list);
 }
 
 // Per-grain sum of pair forces plus body forces (gravity, preparation drag) on free grains.

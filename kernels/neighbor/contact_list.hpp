@@ -4,6 +4,9 @@
 // ownership never changes when grains are re-ordered. The tangential history `shear` is
 // that of `first` relative to `second`. The reverse index (pairs in which a grain is
 // `second`) lets forces be gathered per grain without atomics.
+#include <cstdint>
+#include <utility>
+
 #include "kernels/types.hpp"
 
 namespace tremor {
@@ -24,6 +27,11 @@ struct ContactList {
   DeviceView<double* [3]> shear;       // tangential history of first relative to second
   DeviceView<double* [3]> force;       // force on first from second (last evaluation)
   DeviceView<double* [3]> torque_term; // n x F_t of the last evaluation
+  // 1 if the pair's shear, force or torque_term may be non-zero (it touched at the last
+  // evaluation, or its values were written from outside: a rebuild, set_contact_history).
+  // A pair that does not touch and is not active already holds zeros, so the pair kernel
+  // stores nothing for it; every consumer still sees exact zeros for non-touching pairs.
+  DeviceView<std::uint8_t*> active;    // [capacity]
   DeviceView<int*> rev_offset;         // [rows + 1]: pairs of grain i as second
   DeviceView<int*> rev_pair;           // [capacity]: pair indices, ascending per row
   DeviceView<int*> rev_cursor;         // [rows]: scratch for building the reverse index
@@ -45,6 +53,12 @@ struct ContactList {
     force = DeviceView<double* [3]>("pair_force", capacity);
     torque_term = DeviceView<double* [3]>("pair_torque_term", capacity);
     rev_pair = DeviceView<int*>("rev_pair", capacity);
+    active = DeviceView<std::uint8_t*>("pair_active", capacity);
+  }
+  // Marks every pair as possibly non-zero: call after writing shear (or force) from outside
+  // the pair kernel, so that the next evaluation clears the pairs that do not touch.
+  void mark_all_active() const {
+    if (pairs > 0) Kokkos::deep_copy(ExecSpace(), Kokkos::subview(active, std::make_pair(0, pairs)), std::uint8_t{1});
   }
 };
 

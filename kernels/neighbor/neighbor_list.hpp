@@ -75,6 +75,7 @@ class NeighborList {
     const int pairs = count_and_fill(grains, L, fresh);
     fresh.pairs = pairs;
     transfer_history(old_list, fresh);
+    fresh.mark_all_active();  // force and torque_term hold a previous list's values
     build_reverse(fresh);
     current_ = 1 - current_;
     if (static_cast<int>(x_build_.extent(0)) != n) x_build_ = DeviceView<double* [3]>("x_build", n);

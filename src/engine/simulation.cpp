@@ -111,6 +111,7 @@ std::size_t Simulation::set_contact_history(const std::vector<ContactHistoryEntr
     for (int c = 0; c < 3; ++c) shear(p, c) = h[c];
   }
   Kokkos::deep_copy(list.shear, shear);
+  list.mark_all_active();
   return entries.size() - matched;
 }
 
