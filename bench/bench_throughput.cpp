@@ -456,6 +456,7 @@ void split_loop(Simulation& sim, std::int64_t steps, std::int64_t thermo_every, 
                 SplitResult& out) {
   tremor::State& state = sim.state();
   tremor::NeighborList& nl = sim.neighbors();
+  tremor::PredictedVelocities pred;
   const double L = sim.params().L;
   auto& t = out.seconds;
   auto timed = [&](Stage s, auto&& f) {
@@ -466,10 +467,11 @@ void split_loop(Simulation& sim, std::int64_t steps, std::int64_t thermo_every, 
   };
   const std::int64_t step0 = sim.step();
   for (std::int64_t s = 1; s <= steps; ++s) {
-    timed(integration, [&] { tremor::integrate_first_half(state); });
-    timed(walls, [&] { tremor::advance_walls_first_half(state); });
-    timed(neighbour, [&] { nl.update(state.grains, L); });
-    timed(pair_forces, [&] { tremor::compute_pair_forces<Law>(state, nl.contacts()); });
+    timed(walls, [&] { tremor::advance_wall_states_first_half(state); });
+    double d2 = 0;
+    timed(integration, [&] { d2 = tremor::kick_drift_predict(state, pred, nl.build_positions()); });
+    timed(neighbour, [&] { nl.update_after_check(state.grains, L, d2); });
+    timed(pair_forces, [&] { tremor::compute_pair_forces<Law>(state, nl.contacts(), pred); });
     timed(gather, [&] { tremor::gather_forces(state, nl.contacts()); });
     timed(walls, [&] { tremor::reduce_wall_forces(state); });
     timed(integration, [&] { tremor::integrate_second_half(state); });

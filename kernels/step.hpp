@@ -1,6 +1,7 @@
 #pragma once
 // One time step, velocity Verlet, for every system in the state:
-//   first half-kick + drift (grains, walls) -> neighbour update -> pair forces -> gather
+//   wall states -> first half-kick + drift + wall-grain move + predicted velocities +
+//   displacement check (one kernel) -> neighbour update -> pair forces -> gather
 //   -> wall forces -> second half-kick.
 // The contact law is a template parameter, chosen once per run by with_contact_law().
 #include <type_traits>
@@ -13,21 +14,27 @@
 
 namespace tremor {
 
+// Forces of the current state from scratch (before the first step): predicted velocities,
+// pair forces, gather, wall forces.
 template <class Law>
-void compute_forces(State& state, NeighborList& neighbors) {
-  compute_pair_forces<Law>(state, neighbors.contacts());
+void compute_forces(State& state, NeighborList& neighbors, PredictedVelocities& pred) {
+  predict_velocities(state, pred);
+  compute_pair_forces<Law>(state, neighbors.contacts(), pred);
   gather_forces(state, neighbors.contacts());
   reduce_wall_forces(state);
 }
 
 // L: periodic side used for binning (every system of a state shares the grid).
+// pred: scratch for the predicted velocities (sized here).
 template <class Law>
-void advance(State& state, NeighborList& neighbors, double L, std::int64_t steps) {
+void advance(State& state, NeighborList& neighbors, PredictedVelocities& pred, double L, std::int64_t steps) {
   for (std::int64_t s = 0; s < steps; ++s) {
-    integrate_first_half(state);
-    advance_walls_first_half(state);
-    neighbors.update(state.grains, L);
-    compute_forces<Law>(state, neighbors);
+    advance_wall_states_first_half(state);
+    const double d2 = kick_drift_predict(state, pred, neighbors.build_positions());
+    neighbors.update_after_check(state.grains, L, d2);
+    compute_pair_forces<Law>(state, neighbors.contacts(), pred);
+    gather_forces(state, neighbors.contacts());
+    reduce_wall_forces(state);
     integrate_second_half(state);
     advance_walls_second_half(state);
   }

@@ -6,6 +6,7 @@
 // Variants chosen once per launch, not per pair (docs/performance.md, "Per-core
 // optimisation"): with one system in the state, its parameters and the contact law are
 // captured by value instead of being read through params(sys(i)) for every pair.
+#include "kernels/integrate/verlet.hpp"
 #include "kernels/neighbor/contact_list.hpp"
 #include "kernels/state/state.hpp"
 
@@ -28,8 +29,8 @@ KOKKOS_FORCEINLINE_FUNCTION Vec3 get3(const View& v, int i) {
 // parameters are `one` (a copy of state.params_host(0)).
 template <class Law, bool OneSystem>
 struct PairForceKernel {
-  DeviceView<double* [3]> x, v, w, f, t;
-  DeviceView<double*> rad, inv_m, inv_i;
+  DeviceView<double* [3]> x, pv, prw;  // positions, predicted v and R w (PredictedVelocities)
+  DeviceView<double*> rad, inv_m;
   DeviceView<int*> sys;
   DeviceView<SystemParams*> params;
   DeviceView<int*> first, second;
@@ -67,13 +68,9 @@ struct PairForceKernel {
     // Damping and sliding use the velocities predicted at the force's time level,
     // v(t+dt) ~ v(t+dt/2) + dt/2 F(t)/m (F still holds the previous step's forces):
     // the half-step velocity alone errs in e_n by O(dt/t_c), ~1.5% at dt = t_c/50.
-    const double hdt = 0.5 * dt;
-    const Vec3 vi = get3(v, i) + get3(f, i) * (hdt * inv_m(i));
-    const Vec3 vj = get3(v, j) + get3(f, j) * (hdt * inv_m(j));
-    const Vec3 wi = get3(w, i) + get3(t, i) * (hdt * inv_i(i));
-    const Vec3 wj = get3(w, j) + get3(t, j) * (hdt * inv_i(j));
-    const Vec3 vrel = vi - vj;
-    const Vec3 wsum = wi * rad(i) + wj * rad(j);
+    // They are computed once per grain (kernels/integrate/verlet.hpp, PredictedVelocities).
+    const Vec3 vrel = get3(pv, i) - get3(pv, j);
+    const Vec3 wsum = get3(prw, i) + get3(prw, j);
     Vec3 h = get3(shear, p);
     ContactForce c;
     if constexpr (OneSystem) {
@@ -90,17 +87,14 @@ struct PairForceKernel {
 };
 
 template <class Law, bool OneSystem>
-void launch_pair_forces(const State& state, ContactList& list) {
+void launch_pair_forces(const State& state, ContactList& list, const PredictedVelocities& pred) {
   const Grains& g = state.grains;
   PairForceKernel<Law, OneSystem> k;
   k.x = g.position;
-  k.v = g.velocity;
-  k.w = g.omega;
-  k.f = g.force;
-  k.t = g.torque;
+  k.pv = pred.v;
+  k.prw = pred.rw;
   k.rad = g.radius;
   k.inv_m = g.inv_mass;
-  k.inv_i = g.inv_inertia;
   k.sys = g.system;
   k.params = state.params;
   k.first = list.first;
@@ -122,12 +116,14 @@ void launch_pair_forces(const State& state, ContactList& list) {
 
 // Law is a contact-law evaluator type constructible from HookeHistoryParams (e.g.
 // HookeHistory<Damping::restitution>); it is built from the system's parameters.
+// pred: the predicted velocities of the current state (kick_drift_predict or
+// predict_velocities).
 template <class Law>
-void compute_pair_forces(const State& state, ContactList& list) {
+void compute_pair_forces(const State& state, ContactList& list, const PredictedVelocities& pred) {
   if (state.systems == 1)
-    detail::launch_pair_forces<Law, true>(state, list);
+    detail::launch_pair_forces<Law, true>(state, list, pred);
   else
-    detail::launch_pair_forces<Law, false>(state, list);
+    detail::launch_pair_forces<Law, false>(state, list, pred);
 }
 
 // Per-grain sum of pair forces plus body forces (gravity, preparation drag) on free grains.

@@ -2,6 +2,7 @@
 // Velocity Verlet for free grains, translation and rotation (spheres: no orientation).
 // Forces are evaluated with the half-step velocity, as LAMMPS fix nve/sphere does.
 #include "kernels/state/state.hpp"
+#include "kernels/walls/walls.hpp"
 
 namespace tremor {
 
@@ -22,6 +23,107 @@ inline void integrate_first_half(const State& state) {
           w(i, a) += hi * t(i, a);
         }
       });
+}
+
+// Velocities the pair kernel uses for damping and sliding, predicted at the force's time
+// level from the previous step's forces: v + dt/2 F/m, and R (w + dt/2 T/I) (the rotational
+// part enters a contact only as R w). Computed once per grain and step instead of once per
+// pair end (docs/performance.md, "Per-core optimisation"). Wall grains: 1/m = 1/I = 0.
+struct PredictedVelocities {
+  DeviceView<double* [3]> v;    // v + (dt/2 / m) F
+  DeviceView<double* [3]> rw;   // R (w + (dt/2 / I) T)
+
+  void resize(int n) {
+    if (static_cast<int>(v.extent(0)) == n && v.is_allocated()) return;
+    v = DeviceView<double* [3]>("predicted_velocity", n);
+    rw = DeviceView<double* [3]>("predicted_surface_spin", n);
+  }
+};
+
+namespace detail {
+// v + (dt/2 / m) F and R (w + (dt/2 / I) T) of one grain, into the PredictedVelocities.
+struct Predictor {
+  DeviceView<double* [3]> pv, prw;
+
+  KOKKOS_FORCEINLINE_FUNCTION void operator()(int i, double hdt, double inv_m, double inv_i, double r, const Vec3& v,
+                                              const Vec3& w, const Vec3& f, const Vec3& t) const {
+    const Vec3 p = v + f * (hdt * inv_m);
+    const Vec3 q = (w + t * (hdt * inv_i)) * r;
+    pv(i, 0) = p.x;
+    pv(i, 1) = p.y;
+    pv(i, 2) = p.z;
+    prw(i, 0) = q.x;
+    prw(i, 1) = q.y;
+    prw(i, 2) = q.z;
+  }
+};
+}  // namespace detail
+
+// The predicted velocities of the current state (before the first force evaluation).
+inline void predict_velocities(const State& state, PredictedVelocities& pred) {
+  const Grains& g = state.grains;
+  pred.resize(g.count);
+  const detail::Predictor predict{pred.v, pred.rw};
+  auto v = g.velocity, w = g.omega, f = g.force, t = g.torque;
+  auto rad = g.radius, inv_m = g.inv_mass, inv_i = g.inv_inertia;
+  auto sys = g.system;
+  auto params = state.params;
+  Kokkos::parallel_for(
+      "tremor::predict_velocities", Kokkos::RangePolicy<ExecSpace>(0, g.count), KOKKOS_LAMBDA(int i) {
+        predict(i, 0.5 * params(sys(i)).dt, inv_m(i), inv_i(i), rad(i), load3(v, i), load3(w, i), load3(f, i),
+                load3(t, i));
+      });
+}
+
+// The grain part of the first half of a step in one pass: free grains get the half-kick and
+// the drift, wall grains move with their wall (after advance_wall_states_first_half), every
+// grain gets its predicted velocities, and the largest squared displacement from x_build
+// (the positions of the last neighbour build) is returned for the rebuild test. Without a
+// build (x_build not allocated) it returns 1e300.
+inline double kick_drift_predict(const State& state, PredictedVelocities& pred,
+                                 const DeviceView<double* [3]>& x_build) {
+  const Grains& g = state.grains;
+  pred.resize(g.count);
+  const detail::Predictor predict{pred.v, pred.rw};
+  auto x = g.position, v = g.velocity, w = g.omega, f = g.force, t = g.torque;
+  auto rad = g.radius, inv_m = g.inv_mass, inv_i = g.inv_inertia;
+  auto type = g.type, sys = g.system;
+  auto params = state.params;
+  auto walls = state.walls;
+  const bool built = x_build.is_allocated() && static_cast<int>(x_build.extent(0)) == g.count;
+  auto x0 = x_build;
+  double largest = 0;
+  Kokkos::parallel_reduce(
+      "tremor::kick_drift_predict", Kokkos::RangePolicy<ExecSpace>(0, g.count),
+      KOKKOS_LAMBDA(int i, double& r) {
+        // Every input is loaded before the first store, so that the compiler need not
+        // reload them (the views may alias as far as it knows).
+        const SystemParams& sp = params(sys(i));
+        const double dt = sp.dt;
+        const int ty = type(i);
+        const double im = inv_m(i), ii = inv_i(i), rad_i = rad(i);
+        const Vec3 fi = load3(f, i), ti = load3(t, i);
+        Vec3 xi = load3(x, i), vi = load3(v, i), wi = load3(w, i);
+        if (ty == free_grain) {
+          const double hm = 0.5 * dt * im, hi = 0.5 * dt * ii;
+          vi += fi * hm;
+          xi += vi * dt;
+          wi += ti * hi;
+          store3(w, i, wi);
+        } else {
+          move_wall_grain(ty, sp, walls(sys(i)), xi, vi);
+        }
+        store3(x, i, xi);
+        store3(v, i, vi);
+        predict(i, 0.5 * dt, im, ii, rad_i, vi, wi, fi, ti);
+        if (built) {
+          const double dx = xi.x - x0(i, 0), dy = xi.y - x0(i, 1), dz = xi.z - x0(i, 2);
+          const double d2 = dx * dx + dy * dy + dz * dz;
+          if (d2 > r) r = d2;
+        }
+      },
+      Kokkos::Max<double>(largest));
+  return built ? largest : 1e300;
 }
 
 inline void integrate_second_half(const State& state) {

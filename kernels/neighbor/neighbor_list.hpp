@@ -19,6 +19,8 @@ class NeighborList {
   double cutoff() const { return cutoff_; }
   std::int64_t rebuilds() const { return rebuilds_; }
   const CellGrid& grid() const { return grid_; }
+  // Positions at the last build (not allocated before the first build).
+  const DeviceView<double* [3]>& build_positions() const { return x_build_; }
 
   // Largest displacement since the last build, squared.
   double max_displacement_sq(const Grains& grains) const {
@@ -41,8 +43,11 @@ class NeighborList {
   // A grain found more than the whole skin from its position at the last build has moved
   // more than skin/2 since the previous check: pairs may have come into contact unseen
   // (the health check reports it, kernels/check/health.hpp).
-  bool update(Grains& grains, double L) {
-    const double d2 = max_displacement_sq(grains);
+  bool update(Grains& grains, double L) { return update_after_check(grains, L, max_displacement_sq(grains)); }
+
+  // As update(), with d2 = the largest squared displacement since the last build, already
+  // computed by the caller (the step fuses it into the drift kernel, kick_drift_predict).
+  bool update_after_check(Grains& grains, double L, double d2) {
     if (d2 > 0.25 * skin_ * skin_) {
       if (built_ && d2 > skin_ * skin_) {
         ++skin_overruns_;

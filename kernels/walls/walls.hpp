@@ -41,7 +41,9 @@ KOKKOS_INLINE_FUNCTION double top_wall_net_force(const SystemParams& sp, const W
 
 // First half of velocity Verlet for the walls: advance the clock, the prescribed bottom
 // wall and the top wall's z; then move every wall grain with its wall.
-inline void advance_walls_first_half(const State& state) {
+// The per-system part of the walls' first half: advance the clock, the prescribed bottom
+// wall and the top wall's z. One work item per system.
+inline void advance_wall_states_first_half(const State& state) {
   auto params = state.params;
   auto walls = state.walls;
   Kokkos::parallel_for(
@@ -58,6 +60,29 @@ inline void advance_walls_first_half(const State& state) {
         const double gap = ws.z_top - ws.z_bottom_mean - sp.wall_diameter;
         if (gap > 0) ws.strain += ws.vx_top * dt / gap;
       });
+}
+
+// Position and velocity of a wall grain (type t, not free) at x moved with its wall, after
+// advance_wall_states_first_half.
+KOKKOS_INLINE_FUNCTION void move_wall_grain(int t, const SystemParams& sp, const WallState& ws, Vec3& x, Vec3& v) {
+  if (t == bottom_wall_grain) {
+    x.z = ws.z_bottom;
+    v = Vec3{0, 0, ws.vz_bottom};
+  } else {
+    x.x += sp.dt * ws.vx_top;
+    x.z = ws.z_top;
+    // The wall's velocity predicted at t+dt, as the pair kernel predicts the free
+    // grains' (kernels/contact/pair_forces.hpp); the second half sets the final one.
+    v = Vec3{ws.vx_top, 0, ws.vz_top + 0.5 * sp.dt * top_wall_net_force(sp, ws) / sp.top_mass};
+  }
+}
+
+// First half of velocity Verlet for the walls: the wall states, then every wall grain moved
+// with its wall. (The step itself fuses the grain part into kick_drift_predict.)
+inline void advance_walls_first_half(const State& state) {
+  advance_wall_states_first_half(state);
+  auto params = state.params;
+  auto walls = state.walls;
   const Grains& g = state.grains;
   auto x = g.position, v = g.velocity;
   auto type = g.type, sys = g.system;
@@ -65,28 +90,16 @@ inline void advance_walls_first_half(const State& state) {
       "tremor::move_wall_grains", Kokkos::RangePolicy<ExecSpace>(0, g.count), KOKKOS_LAMBDA(int i) {
         const int t = type(i);
         if (t == free_grain) return;
-        const WallState& ws = walls(sys(i));
-        if (t == bottom_wall_grain) {
-          x(i, 2) = ws.z_bottom;
-          v(i, 0) = 0;
-          v(i, 1) = 0;
-          v(i, 2) = ws.vz_bottom;
-        } else {
-          const SystemParams& sp = params(sys(i));
-          x(i, 0) += sp.dt * ws.vx_top;
-          x(i, 2) = ws.z_top;
-          v(i, 0) = ws.vx_top;
-          v(i, 1) = 0;
-          // The wall's velocity predicted at t+dt, as the pair kernel predicts the free
-          // grains' (kernels/contact/pair_forces.hpp); the second half sets the final one.
-          v(i, 2) = ws.vz_top + 0.5 * sp.dt * top_wall_net_force(sp, ws) / sp.top_mass;
-        }
+        Vec3 xi = load3(x, i), vi;
+        move_wall_grain(t, params(sys(i)), walls(sys(i)), xi, vi);
+        store3(x, i, xi);
+        store3(v, i, vi);
       });
 }
 
 // Second half of velocity Verlet for the top wall, with the new contact force; its grains
 // then carry the wall's velocity at t+dt like every other grain.
-inline void advance_walls_second_half(const State& state) {
+inline void advance_wall_states_second_half(const State& state) {
   auto params = state.params;
   auto walls = state.walls;
   Kokkos::parallel_for(
@@ -95,6 +108,12 @@ inline void advance_walls_second_half(const State& state) {
         WallState& ws = walls(s);
         ws.vz_top += 0.5 * sp.dt * top_wall_net_force(sp, ws) / sp.top_mass;
       });
+}
+
+// The top-wall grains' velocity at t+dt. Nothing inside a step reads it before the next
+// first half overwrites it, so the step loop writes it once at the end of advance().
+inline void set_top_wall_grain_velocity(const State& state) {
+  auto walls = state.walls;
   const Grains& g = state.grains;
   auto v = g.velocity;
   auto type = g.type, sys = g.system;
@@ -102,6 +121,11 @@ inline void advance_walls_second_half(const State& state) {
       "tremor::top_wall_grain_velocity", Kokkos::RangePolicy<ExecSpace>(0, g.count), KOKKOS_LAMBDA(int i) {
         if (type(i) == top_wall_grain) v(i, 2) = walls(sys(i)).vz_top;
       });
+}
+
+inline void advance_walls_second_half(const State& state) {
+  advance_wall_states_second_half(state);
+  set_top_wall_grain_velocity(state);
 }
 
 }  // namespace tremor

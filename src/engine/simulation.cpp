@@ -36,11 +36,11 @@ Simulation::Simulation(State state, Damping damping, bool friction, double skin)
 
 void Simulation::initialize() {
   neighbors_.build(state_.grains, state_.params_host(0).L);
-  forces_(state_, neighbors_);
+  forces_(state_, neighbors_, predicted_);
 }
 
 void Simulation::advance(std::int64_t steps) {
-  advance_(state_, neighbors_, state_.params_host(0).L, steps);
+  advance_(state_, neighbors_, predicted_, state_.params_host(0).L, steps);
   step_ += steps;
 }
 

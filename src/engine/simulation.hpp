@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "kernels/integrate/verlet.hpp"
 #include "kernels/neighbor/neighbor_list.hpp"
 #include "kernels/sample/thermo.hpp"
 #include "kernels/state/state.hpp"
@@ -52,10 +53,11 @@ class Simulation {
   WallState walls();   // downloads
 
  private:
-  using AdvanceFn = void (*)(State&, NeighborList&, double, std::int64_t);
-  using ForcesFn = void (*)(State&, NeighborList&);
+  using AdvanceFn = void (*)(State&, NeighborList&, PredictedVelocities&, double, std::int64_t);
+  using ForcesFn = void (*)(State&, NeighborList&, PredictedVelocities&);
   State state_;
   NeighborList neighbors_;
+  PredictedVelocities predicted_;  // scratch of the step kernels
   AdvanceFn advance_ = nullptr;
   ForcesFn forces_ = nullptr;
   std::int64_t step_ = 0;
