@@ -472,10 +472,9 @@ void split_loop(Simulation& sim, std::int64_t steps, std::int64_t thermo_every, 
     timed(integration, [&] { d2 = tremor::kick_drift_predict(state, pred, nl.build_positions()); });
     timed(neighbour, [&] { nl.update_after_check(state.grains, L, d2); });
     timed(pair_forces, [&] { tremor::compute_pair_forces<Law>(state, nl.contacts(), pred); });
-    timed(gather, [&] { tremor::gather_forces(state, nl.contacts()); });
+    timed(gather, [&] { tremor::gather_forces_and_kick(state, nl.contacts()); });
     timed(walls, [&] { tremor::reduce_wall_forces(state); });
-    timed(integration, [&] { tremor::integrate_second_half(state); });
-    timed(walls, [&] { tremor::advance_walls_second_half(state); });
+    timed(walls, [&] { tremor::advance_wall_states_second_half(state); });
     if (s % thermo_every == 0)
       timed(output, [&] {
         tremor::ThermoRecord r = sim.thermo();
@@ -484,6 +483,7 @@ void split_loop(Simulation& sim, std::int64_t steps, std::int64_t thermo_every, 
         file.append_thermo(r);
       });
   }
+  timed(walls, [&] { tremor::set_top_wall_grain_velocity(state); });
   timed(output, [&] { file.flush(); });
 }
 

@@ -1,8 +1,8 @@
 #pragma once
 // One time step, velocity Verlet, for every system in the state:
 //   wall states -> first half-kick + drift + wall-grain move + predicted velocities +
-//   displacement check (one kernel) -> neighbour update -> pair forces -> gather
-//   -> wall forces -> second half-kick.
+//   displacement check (one kernel) -> neighbour update -> pair forces -> gather + second
+//   half-kick of the free grains (one kernel) -> wall forces -> second half of the top wall.
 // The contact law is a template parameter, chosen once per run by with_contact_law().
 #include <type_traits>
 
@@ -33,11 +33,13 @@ void advance(State& state, NeighborList& neighbors, PredictedVelocities& pred, d
     const double d2 = kick_drift_predict(state, pred, neighbors.build_positions());
     neighbors.update_after_check(state.grains, L, d2);
     compute_pair_forces<Law>(state, neighbors.contacts(), pred);
-    gather_forces(state, neighbors.contacts());
+    gather_forces_and_kick(state, neighbors.contacts());
     reduce_wall_forces(state);
-    integrate_second_half(state);
-    advance_walls_second_half(state);
+    advance_wall_states_second_half(state);
   }
+  // Inside the loop the next first half overwrote the top-wall grains' velocity before
+  // anything read it; the state handed back carries the wall's velocity at t+dt.
+  if (steps > 0) set_top_wall_grain_velocity(state);
 }
 
 template <class T>

@@ -126,11 +126,15 @@ void compute_pair_forces(const State& state, ContactList& list, const PredictedV
     detail::launch_pair_forces<Law, false>(state, list, pred);
 }
 
-// Per-grain sum of pair forces plus body forces (gravity, preparation drag) on free grains.
-inline void gather_forces(const State& state, const ContactList& list) {
+namespace detail {
+// Per-grain sum of pair forces plus body forces (gravity, preparation drag) on free grains;
+// with Kick, the free grains then get the second half-kick with the new force and torque
+// (what integrate_second_half does, fused into the same pass).
+template <bool Kick>
+void gather(const State& state, const ContactList& list) {
   const Grains& g = state.grains;
-  auto f = g.force, t = g.torque, v = g.velocity;
-  auto rad = g.radius, mass = g.mass;
+  auto f = g.force, t = g.torque, v = g.velocity, w = g.omega;
+  auto rad = g.radius, mass = g.mass, inv_m = g.inv_mass, inv_i = g.inv_inertia;
   auto type = g.type, sys = g.system;
   auto params = state.params;
   auto off = list.row_offset, roff = list.rev_offset, rev = list.rev_pair;
@@ -138,23 +142,38 @@ inline void gather_forces(const State& state, const ContactList& list) {
   Kokkos::parallel_for(
       "tremor::gather_forces", Kokkos::RangePolicy<ExecSpace>(0, g.count), KOKKOS_LAMBDA(int i) {
         Vec3 fi, tt;
-        for (int p = off(i); p < off(i + 1); ++p) {
-          fi += load3(pf, p);
-          tt += load3(pt, p);
+        const int row_end = off(i + 1), rev_end = roff(i + 1);
+        for (int p = off(i); p < row_end; ++p) {
+          fi += get3(pf, p);
+          tt += get3(pt, p);
         }
-        for (int k = roff(i); k < roff(i + 1); ++k) {
+        for (int k = roff(i); k < rev_end; ++k) {
           const int p = rev(k);
-          fi -= load3(pf, p);
-          tt += load3(pt, p);
+          fi -= get3(pf, p);
+          tt += get3(pt, p);
         }
+        const Vec3 ti = tt * (-rad(i));
         if (type(i) == free_grain) {
           const SystemParams& sp = params(sys(i));
           const double m = mass(i);
-          fi += Vec3{sp.gravity[0], sp.gravity[1], sp.gravity[2]} * m - load3(v, i) * (sp.drag * m);
+          const Vec3 vi = get3(v, i);
+          fi += Vec3{sp.gravity[0], sp.gravity[1], sp.gravity[2]} * m - vi * (sp.drag * m);
+          if constexpr (Kick) {
+            const double hm = 0.5 * sp.dt * inv_m(i), hi = 0.5 * sp.dt * inv_i(i);
+            put3(v, i, vi + fi * hm);
+            put3(w, i, get3(w, i) + ti * hi);
+          }
         }
-        store3(f, i, fi);
-        store3(t, i, tt * (-rad(i)));
+        put3(f, i, fi);
+        put3(t, i, ti);
       });
 }
+}  // namespace detail
+
+// Per-grain sum of pair forces plus body forces (gravity, preparation drag) on free grains.
+inline void gather_forces(const State& state, const ContactList& list) { detail::gather<false>(state, list); }
+
+// gather_forces, then the second half-kick of the free grains (integrate_second_half).
+inline void gather_forces_and_kick(const State& state, const ContactList& list) { detail::gather<true>(state, list); }
 
 }  // namespace tremor
