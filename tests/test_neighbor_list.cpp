@@ -7,6 +7,7 @@
 #include <set>
 
 #include "tests/support/contacts.hpp"
+#include "tests/support/pair_data.hpp"
 #include "tests/support/small_systems.hpp"
 
 namespace tremor {
@@ -144,6 +145,54 @@ TEST(ContactHistory, SurvivesReorderingBitForBit) {
   // The grain with id k now sits where the permutation put it.
   auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), sim.state().grains.id);
   for (int i = 0; i < sim.state().grains.count; ++i) EXPECT_EQ(id(i), old_index[static_cast<std::size_t>(i)]);
+}
+
+// The pair kernel stores nothing for a pair that does not touch and did not touch at the
+// previous evaluation (ContactList::active); every non-touching pair must still read as
+// exact zeros, and an active flag must mean "touching at the last evaluation".
+TEST(ContactHistory, NonTouchingPairsHoldZerosAndActiveFlagsMatchContacts) {
+  Simulation sim = sheared_lattice(6, 6.0);
+  int separated_seen = 0;
+  for (int round = 0; round < 6; ++round) {
+    const auto pairs = testing::pair_records(sim);
+    const ContactList& list = sim.neighbors().contacts();
+    auto active = Kokkos::create_mirror_view_and_copy(HostSpace(), list.active);
+    int touching = 0;
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const auto& r = pairs[p];
+      EXPECT_EQ(active(static_cast<int>(p)) != 0, r.touching()) << "pair " << p << " round " << round;
+      if (r.touching()) {
+        ++touching;
+        continue;
+      }
+      ++separated_seen;
+      EXPECT_EQ(norm2(r.force), 0.0);
+      EXPECT_EQ(norm2(r.shear), 0.0);
+      EXPECT_EQ(norm2(r.torque_term), 0.0);
+    }
+    ASSERT_GT(touching, 20);
+    sim.advance(40);
+  }
+  EXPECT_GT(separated_seen, 100);
+  // A history written from outside onto a pair that does not touch is cleared by the next
+  // evaluation, as the kernel without the flag did.
+  const auto pairs = testing::pair_records(sim);
+  auto apart = std::find_if(pairs.begin(), pairs.end(), [](const testing::PairRecord& r) { return !r.touching(); });
+  ASSERT_NE(apart, pairs.end());
+  ContactHistoryEntry e;
+  e.id_a = apart->id_first;
+  e.id_b = apart->id_second;
+  e.shear[0] = 0.25;
+  e.shear[1] = -0.5;
+  e.shear[2] = 0.125;
+  std::vector<ContactHistoryEntry> entries = sim.contact_history();
+  entries.push_back(e);
+  EXPECT_EQ(sim.set_contact_history(entries), 0u);
+  sim.advance(1);
+  for (const auto& r : testing::pair_records(sim))
+    if (!r.touching()) {
+      EXPECT_EQ(norm2(r.shear), 0.0) << r.id_first << "," << r.id_second;
+    }
 }
 
 }  // namespace
