@@ -21,6 +21,8 @@
 //   --tiles=N           tiles per direction of the large cell (default 10)
 //   --packing-cache=FILE  reuse the prepared packing from FILE if it was made from the same
 //                       resolved scene by this build, else prepare and write it there
+//   --steps=N           short fixed run for instruction counts (valgrind --tool=callgrind):
+//                       every shear/ case does 100 warm-up steps and one timed iteration of N
 #include <benchmark/benchmark.h>
 #include <unistd.h>
 
@@ -362,6 +364,9 @@ void finish(benchmark::State& st, Simulation& sim) {
   const tremor::ThermoRecord r = sim.thermo();
   st.counters["pairs"] = sim.neighbors().contacts().pairs;
   st.counters["contacts"] = static_cast<double>(r.contacts);
+  // All digits of the final state, so that two builds can be checked for bit-identical runs.
+  std::fprintf(stderr, "bench: final state: KE %.17g, KE_rot %.17g, z_top %.17g, F_top (%.17g, %.17g, %.17g)\n",
+               r.ke_translational, r.ke_rotational, r.z_top, r.force_top[0], r.force_top[1], r.force_top[2]);
   if (!(std::isfinite(r.ke_translational) && std::isfinite(r.z_top) && r.max_overlap < 0.2))
     st.SkipWithError("state not finite or overlaps above 20% after the run");
 }
@@ -451,6 +456,7 @@ void split_loop(Simulation& sim, std::int64_t steps, std::int64_t thermo_every, 
                 SplitResult& out) {
   tremor::State& state = sim.state();
   tremor::NeighborList& nl = sim.neighbors();
+  tremor::PredictedVelocities pred;
   const double L = sim.params().L;
   auto& t = out.seconds;
   auto timed = [&](Stage s, auto&& f) {
@@ -461,14 +467,14 @@ void split_loop(Simulation& sim, std::int64_t steps, std::int64_t thermo_every, 
   };
   const std::int64_t step0 = sim.step();
   for (std::int64_t s = 1; s <= steps; ++s) {
-    timed(integration, [&] { tremor::integrate_first_half(state); });
-    timed(walls, [&] { tremor::advance_walls_first_half(state); });
-    timed(neighbour, [&] { nl.update(state.grains, L); });
-    timed(pair_forces, [&] { tremor::compute_pair_forces<Law>(state, nl.contacts()); });
-    timed(gather, [&] { tremor::gather_forces(state, nl.contacts()); });
+    timed(walls, [&] { tremor::advance_wall_states_first_half(state); });
+    double d2 = 0;
+    timed(integration, [&] { d2 = tremor::kick_drift_predict(state, pred, nl.build_positions()); });
+    timed(neighbour, [&] { nl.update_after_check(state.grains, L, d2); });
+    timed(pair_forces, [&] { tremor::compute_pair_forces<Law>(state, nl.contacts(), pred); });
+    timed(gather, [&] { tremor::gather_forces_and_kick(state, nl.contacts()); });
     timed(walls, [&] { tremor::reduce_wall_forces(state); });
-    timed(integration, [&] { tremor::integrate_second_half(state); });
-    timed(walls, [&] { tremor::advance_walls_second_half(state); });
+    timed(walls, [&] { tremor::advance_wall_states_second_half(state); });
     if (s % thermo_every == 0)
       timed(output, [&] {
         tremor::ThermoRecord r = sim.thermo();
@@ -477,6 +483,7 @@ void split_loop(Simulation& sim, std::int64_t steps, std::int64_t thermo_every, 
         file.append_thermo(r);
       });
   }
+  timed(walls, [&] { tremor::set_top_wall_grain_velocity(state); });
   timed(output, [&] { file.flush(); });
 }
 
@@ -591,6 +598,7 @@ int main(int argc, char** argv) {
   const std::vector<std::string> sets = take_option(argc, argv, "set");
   const std::vector<std::string> tiles_opt = take_option(argc, argv, "tiles");
   const std::vector<std::string> cache_opt = take_option(argc, argv, "packing-cache");
+  const std::vector<std::string> steps_opt = take_option(argc, argv, "steps");
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
 
   Context ctx;
@@ -633,12 +641,29 @@ int main(int argc, char** argv) {
 
   const std::string tiled = "tiled_" + std::to_string(ctx.tiles) + "x" + std::to_string(ctx.tiles);
   // name, config, tiles, sort, warm-up, steps per iteration, iterations, instrumented steps
-  const std::vector<Case> cases = {
+  std::vector<Case> cases = {
       {"paper_novib", &ctx.novib, 1, false, 1000, 2000, 5, 10000},
       {"paper_gamma10", &ctx.vib, 1, false, 1000, 2000, 5, 10000},
       {tiled, &ctx.novib, ctx.tiles, false, 50, 200, 2, 500},
       {tiled + "_sorted", &ctx.novib, ctx.tiles, true, 50, 200, 2, 500},
   };
+  if (!steps_opt.empty()) {
+    long steps = 0;
+    try {
+      steps = std::stol(steps_opt.back());
+    } catch (const std::exception&) {
+      steps = 0;
+    }
+    if (steps <= 0) {
+      std::fprintf(stderr, "bench: error: --steps=%s is not a positive integer\n", steps_opt.back().c_str());
+      return 2;
+    }
+    for (Case& c : cases) {
+      c.warmup = std::min<std::int64_t>(c.warmup, 100);
+      c.steps_per_iter = steps;
+      c.iterations = 1;
+    }
+  }
   for (const Case& c : cases)
     benchmark::RegisterBenchmark(("shear/" + c.name).c_str(), bm_shear, c)
         ->Iterations(c.iterations)

@@ -36,11 +36,11 @@ Simulation::Simulation(State state, Damping damping, bool friction, double skin)
 
 void Simulation::initialize() {
   neighbors_.build(state_.grains, state_.params_host(0).L);
-  forces_(state_, neighbors_);
+  forces_(state_, neighbors_, predicted_);
 }
 
 void Simulation::advance(std::int64_t steps) {
-  advance_(state_, neighbors_, state_.params_host(0).L, steps);
+  advance_(state_, neighbors_, predicted_, state_.params_host(0).L, steps);
   step_ += steps;
 }
 
@@ -111,6 +111,7 @@ std::size_t Simulation::set_contact_history(const std::vector<ContactHistoryEntr
     for (int c = 0; c < 3; ++c) shear(p, c) = h[c];
   }
   Kokkos::deep_copy(list.shear, shear);
+  list.mark_all_active();
   return entries.size() - matched;
 }
 
