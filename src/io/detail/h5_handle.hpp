@@ -65,6 +65,10 @@ inline std::string hdf5_error_message() {
     return 0;
   };
   static_cast<void>(H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, innermost, &message));
+  // HDF5's descriptions may hold line breaks (a failed write lists its arguments): keep
+  // Tremor's errors on one line.
+  for (char& c : message)
+    if (c == '\n' || c == '\r') c = ' ';
   return message;
 }
 
