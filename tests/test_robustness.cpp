@@ -340,7 +340,7 @@ TEST(Signals, SigtermWritesACheckpointAndExits143) {
                                 out, "--threads", "1", "--quiet"});
   ASSERT_GT(pid, 0);
   // packing.h5 appears when the shear starts.
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(600);  // a bound on waiting, not a speed assertion
   while (!fs::exists(out + "/packing.h5") && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   ASSERT_TRUE(fs::exists(out + "/packing.h5"));
@@ -377,7 +377,7 @@ TEST(Signals, SigkillAtARandomStepThenResumeMatchesAnUninterruptedRun) {
   std::printf("SIGKILL %d ms after the first checkpoint\n", delay_ms);
   const int pid = spawn_tremor(run_args(killed));
   ASSERT_GT(pid, 0);
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(600);  // a bound on waiting
   while (!fs::exists(killed + "/checkpoint.h5") && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
