@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Installs Debian's LAMMPS for the side-by-side benchmark (bench/lammps/compare.py,
+# Installs Debian's LAMMPS for the side-by-side benchmark (bench/vs_lammps/compare.py,
 # docs/performance.md "Tremor vs LAMMPS"). Not part of scripts/setup.sh: Tremor itself
 # does not need LAMMPS.
 #

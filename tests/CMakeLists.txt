@@ -87,11 +87,11 @@ add_dependencies(test_robustness tremor)
 # `ctest -LE stress` leaves them out.
 tremor_add_test(test_stress test_stress.cpp KOKKOS LABELS stress)
 target_link_libraries(test_stress PRIVATE hdf5::hdf5)
-# The LAMMPS input writer of bench/lammps (Python, Debian's numpy/h5py); its LAMMPS runs are
+# The LAMMPS input writer of bench/vs_lammps (Python, Debian's numpy/h5py); its LAMMPS runs are
 # skipped where LAMMPS is not installed (scripts/setup_lammps.sh).
 if(EXISTS /usr/bin/python3)
   add_test(NAME lammps_input_writer
-           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/bench/lammps/test_tremor_to_lammps.py)
+           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/bench/vs_lammps/test_tremor_to_lammps.py)
 endif()
 # Hostile input (issue 4): damaged, huge, nested, mistyped scene files and HDF5 inputs.
 tremor_add_test(test_hostile_input test_hostile_input.cpp)

@@ -2,7 +2,7 @@
 """Writes the LAMMPS input equivalent to a Tremor shear run.
 
     tremor check SCENE --set contact.damping=lammps --set contact.gamma_n=G ... > scene.toml
-    bench/lammps/tremor_to_lammps.py PACKING.h5 scene.toml --out DIR [--steps S]
+    bench/vs_lammps/tremor_to_lammps.py PACKING.h5 scene.toml --out DIR [--steps S]
     lmp -in DIR/in.tremor -log DIR/log.lammps        (from DIR, or with -var data PATH)
 
 PACKING.h5 is a packing file of `tremor run` (docs/output.md, "Packing"); scene.toml is the
@@ -201,7 +201,7 @@ def input_script(params, data_name, steps, thermo_every, source):
     `-var sort_every N` override."""
     p = params
     lines = [
-        f"# LAMMPS input equivalent to a Tremor shear run; written by bench/lammps/tremor_to_lammps.py",
+        f"# LAMMPS input equivalent to a Tremor shear run; written by bench/vs_lammps/tremor_to_lammps.py",
         f"# from {source}. Equivalences and differences: docs/performance.md, \"Tremor vs LAMMPS\".",
         f"variable steps index {steps}",
         f"variable thermo index {thermo_every}",

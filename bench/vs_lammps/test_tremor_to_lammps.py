@@ -4,7 +4,7 @@ LAMMPS is installed (scripts/setup_lammps.sh), that LAMMPS runs them with Tremor
 wall contacts with m_eff = m_grain at both walls, and the top wall as one body of mass M_top
 under the load p L^2.
 
-    /usr/bin/python3 bench/lammps/test_tremor_to_lammps.py -v
+    /usr/bin/python3 bench/vs_lammps/test_tremor_to_lammps.py -v
 """
 import math
 import shutil

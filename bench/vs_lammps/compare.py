@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Tremor against LAMMPS pair gran/hooke/history on the same scene, timed in one run.
 
-    bench/lammps/compare.py [--scene inputs/paper_novib.toml] [--set KEY=VALUE ...]
+    bench/vs_lammps/compare.py [--scene inputs/paper_novib.toml] [--set KEY=VALUE ...]
                             [--steps 100000] [--repeats 3] [--out results/DATE.json]
 
 1. Resolves the scene with contact.damping = "lammps" (gamma_n from the scene's e_n for two
@@ -16,7 +16,7 @@
 4. Reports particle-steps/s (free + wall grains on both sides), the medians, the ratio
    Tremor/LAMMPS per core, and the top-wall friction and kinetic energy of the same runs.
 
-Results: JSON (--out, default bench/lammps/results/<date>.json) and a table on stdout.
+Results: JSON (--out, default bench/vs_lammps/results/<date>.json) and a table on stdout.
 Method and numbers: docs/performance.md, "Tremor vs LAMMPS".
 """
 import argparse
@@ -345,7 +345,7 @@ def main():
     ap.add_argument("--wait-idle", type=float, default=0, metavar="SECONDS",
                     help="before each timed run, wait up to SECONDS for 3 s without other runnable tasks (default 0)")
     ap.add_argument("--work", help="directory for the runs (default: a fresh one under /tmp)")
-    ap.add_argument("--out", help="results JSON (default bench/lammps/results/<date>.json)")
+    ap.add_argument("--out", help="results JSON (default bench/vs_lammps/results/<date>.json)")
     ap.add_argument("--report", metavar="JSON", help="only print the table of an earlier results file")
     a = ap.parse_args()
     if a.report:
