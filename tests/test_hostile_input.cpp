@@ -12,7 +12,6 @@
 #include <csignal>
 #include <cstdio>
 
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -443,15 +442,13 @@ TEST(HostileScene, MutantsOfTheCorpusAreConfigsOrOneLineErrors) {
   testing::SceneMutator mutator(corpus, 20240611);
   constexpr int kMutants = 20000;
   int valid = 0, errors = 0;
-  const auto start = std::chrono::steady_clock::now();
   for (int k = 0; k < kMutants; ++k) {
     const std::string doc = mutator.next();
     const SceneVerdict v = classify_scene(doc);
     ASSERT_TRUE(passes_oracle(v)) << "mutant " << k << ":\n" << doc;
     (v.outcome == SceneOutcome::valid ? valid : errors)++;
   }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::printf("%d mutants in %.2f s: %d valid scenes, %d ConfigErrors\n", kMutants, seconds, valid, errors);
+  std::printf("%d mutants: %d valid scenes, %d ConfigErrors\n", kMutants, valid, errors);
   // The mutations must reach both outcomes (a mutator producing only garbage tests little).
   EXPECT_GT(valid, kMutants / 50);
   EXPECT_GT(errors, kMutants / 2);
