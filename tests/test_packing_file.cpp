@@ -24,6 +24,7 @@
 #include "src/io/detail/h5_scalar.hpp"
 #include "src/io/packing_file.hpp"
 #include "tests/support/contacts.hpp"
+#include "tests/support/packing_files.hpp"
 #include "tests/support/small_systems.hpp"
 #include "tests/support/temp_dir.hpp"
 
@@ -34,6 +35,8 @@ namespace fs = std::filesystem;
 using namespace io::detail;
 
 using tremor::testing::TempDir;
+using tremor::testing::edit_file;
+using tremor::testing::small_packing;
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
@@ -323,43 +326,7 @@ TEST(PackingFile, SetContactHistoryReportsPairsNotInTheList) {
 
 // ---- refusals ---------------------------------------------------------------------------
 
-// A small valid packing: 2 + 2 wall grains, 3 free grains, 2 contacts.
-PackingData small_packing() {
-  PackingData p;
-  p.L = 4.0;
-  p.density = 1.0;
-  p.top_mass = 2.0;
-  const int types[] = {bottom_wall_grain, bottom_wall_grain, top_wall_grain, top_wall_grain,
-                       free_grain,        free_grain,        free_grain};
-  for (int k = 0; k < 7; ++k) {
-    HostGrain g = testing::grain(0.5 + k * 0.5, 1.0, k < 2 ? 0.0 : (k < 4 ? 3.0 : 1.5), 0.5, types[k]);
-    g.mass = 0.5;
-    g.velocity[0] = 0.01 * k;
-    p.grains.push_back(g);
-    p.ids.push_back(10 + k);
-    p.force.push_back({0.0, 0.0, -0.1 * k});
-    p.torque.push_back({0.0, 0.01 * k, 0.0});
-  }
-  p.walls.z_top = 3.0;
-  p.walls.force_top[2] = 0.25;
-  ContactHistoryEntry e;
-  e.id_a = 10;
-  e.id_b = 14;
-  e.shear[1] = 1e-3;
-  p.contacts.push_back(e);
-  e.id_a = 14;
-  e.id_b = 15;
-  e.shear[0] = -2e-3;
-  p.contacts.push_back(e);
-  return p;
-}
 
-void edit_file(const std::string& path, const std::function<void(hid_t)>& edit) {
-  disable_hdf5_error_printing();
-  auto file = h5_take<H5File>(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), "H5Fopen", path);
-  edit(file.get());
-  h5_check(file.close(), "H5Fclose", path);
-}
 
 // Reads dataset `name`, lets `change` edit the values, writes them back (same shape).
 template <class T>

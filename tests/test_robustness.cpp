@@ -12,13 +12,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <random>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include <fmt/format.h>
@@ -340,11 +338,11 @@ TEST(Signals, SigtermWritesACheckpointAndExits143) {
                                 out, "--threads", "1", "--quiet"});
   ASSERT_GT(pid, 0);
   // packing.h5 appears when the shear starts.
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(600);  // a bound on waiting, not a speed assertion
-  while (!fs::exists(out + "/packing.h5") && std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  // Polls without reading a clock (nothing about speed is asserted); the ctest timeout
+  // bounds a run that never gets there.
+  for (int k = 0; k < 30000 && !fs::exists(out + "/packing.h5"); ++k) ::usleep(20000);
   ASSERT_TRUE(fs::exists(out + "/packing.h5"));
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ::usleep(300000);
   kill(pid, SIGTERM);
   EXPECT_EQ(wait_status(pid), 128 + SIGTERM);
   const CheckpointData c = read_checkpoint(out + "/checkpoint.h5");
@@ -377,10 +375,8 @@ TEST(Signals, SigkillAtARandomStepThenResumeMatchesAnUninterruptedRun) {
   std::printf("SIGKILL %d ms after the first checkpoint\n", delay_ms);
   const int pid = spawn_tremor(run_args(killed));
   ASSERT_GT(pid, 0);
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(600);  // a bound on waiting
-  while (!fs::exists(killed + "/checkpoint.h5") && std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
+  for (int k = 0; k < 120000 && !fs::exists(killed + "/checkpoint.h5"); ++k) ::usleep(5000);
+  ::usleep(static_cast<useconds_t>(delay_ms) * 1000);
   kill(pid, SIGKILL);
   const int status = wait_status(pid);
   ASSERT_TRUE(status == 1000 + SIGKILL || status == 0) << status;  // 0: it finished first

@@ -159,55 +159,6 @@ bool all_finite(const std::vector<double>& v) {
 
 }  // namespace
 
-FitResult weighted_linear_fit(const std::vector<double>& x, const std::vector<double>& y,
-                              const std::vector<double>& sigma) {
-  FitResult fit;
-  fit.names = {"intercept", "slope"};
-  fit.values = {nan, nan};
-  const std::size_t n = x.size();
-  fit.points = n;
-  fit.dof = static_cast<int>(n) - 2;
-  if (y.size() != n) {
-    fit.message = fmt::format("{} x values but {} y values", n, y.size());
-    return fit;
-  }
-  if (n < 2) {
-    fit.message = fmt::format("{} points: a line needs at least 2", n);
-    return fit;
-  }
-  if (!all_finite(x) || !all_finite(y)) {
-    fit.message = "non-finite data";
-    return fit;
-  }
-  fit.weighted = usable_weights(sigma, n);
-  const auto rows = static_cast<Eigen::Index>(n);
-  Eigen::MatrixXd A(rows, 2);
-  Eigen::VectorXd b(rows);
-  for (Eigen::Index i = 0; i < rows; ++i) {
-    const auto k = static_cast<std::size_t>(i);
-    const double w = fit.weighted ? 1.0 / sigma[k] : 1.0;
-    A(i, 0) = w;
-    A(i, 1) = w * x[k];
-    b(i) = w * y[k];
-  }
-  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A);
-  if (qr.rank() < 2) {
-    fit.message = "all x values are equal";
-    return fit;
-  }
-  const Eigen::VectorXd beta = qr.solve(b);
-  fit.values = {beta(0), beta(1)};
-  fit.chi2 = (A * beta - b).squaredNorm();
-  Eigen::MatrixXd cov;
-  if (!covariance_from_jacobian(A, fit.chi2, fit.dof, fit.weighted, cov)) {
-    fit.message = "singular normal matrix";
-    return fit;
-  }
-  store_covariance(fit, cov);
-  fit.ok = true;
-  return fit;
-}
-
 FitResult weighted_least_squares(const std::vector<std::vector<double>>& basis, const std::vector<double>& y,
                                  const std::vector<double>& sigma, const std::vector<std::string>& names) {
   FitResult fit;
@@ -258,6 +209,25 @@ FitResult weighted_least_squares(const std::vector<std::vector<double>>& basis, 
   }
   store_covariance(fit, cov);
   fit.ok = true;
+  return fit;
+}
+
+FitResult weighted_linear_fit(const std::vector<double>& x, const std::vector<double>& y,
+                              const std::vector<double>& sigma) {
+  // y = intercept + slope x: the general fit with the basis {1, x}, with a line's own messages.
+  const std::size_t n = x.size();
+  if (y.size() != n || n < 2) {
+    FitResult fit;
+    fit.names = {"intercept", "slope"};
+    fit.values = {nan, nan};
+    fit.points = n;
+    fit.dof = static_cast<int>(n) - 2;
+    fit.message = y.size() != n ? fmt::format("{} x values but {} y values", n, y.size())
+                                : fmt::format("{} points: a line needs at least 2", n);
+    return fit;
+  }
+  FitResult fit = weighted_least_squares({std::vector<double>(n, 1.0), x}, y, sigma, {"intercept", "slope"});
+  if (!fit.ok && fit.message.find("linearly dependent") != std::string::npos) fit.message = "all x values are equal";
   return fit;
 }
 

@@ -118,23 +118,9 @@ struct H5Reader {
     if (H5Tget_class(type.get()) != H5T_STRING) fail(fmt::format("dataset {} is not a string", path));
     const auto space = h5_take<H5Dataspace>(H5Dget_space(dataset.get()), "H5Dget_space", where(path));
     if (H5Sget_simple_extent_npoints(space.get()) != 1) fail(fmt::format("dataset {} is not a scalar string", path));
-    const htri_t variable = H5Tis_variable_str(type.get());
-    h5_check(variable, "H5Tis_variable_str", where(path));
-    if (variable > 0) {
-      const H5Datatype memory = utf8_string_type(where(path));
-      char* text = nullptr;
-      h5_check(H5Dread(dataset.get(), memory.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, &text), "H5Dread", where(path));
-      std::string value = text != nullptr ? text : "";
-      H5free_memory(text);
-      return value;
-    }
-    const std::size_t size = H5Tget_size(type.get());
-    auto memory = h5_take<H5Datatype>(H5Tcopy(H5T_C_S1), "H5Tcopy", where(path));
-    h5_check(H5Tset_size(memory.get(), size + 1), "H5Tset_size", where(path));
-    std::vector<char> buffer(size + 1, '\0');
-    h5_check(H5Dread(dataset.get(), memory.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()), "H5Dread",
-             where(path));
-    return std::string(buffer.data());
+    return read_string(type.get(), where(path), "H5Dread", [&](hid_t memory, void* buffer) {
+      return H5Dread(dataset.get(), memory, H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer);
+    });
   }
 
   // Attribute `name` of the object at `path`: a numeric scalar, or nullopt if absent.
@@ -168,21 +154,30 @@ struct H5Reader {
                                            "H5Aopen_by_name", where(what));
     const auto type = h5_take<H5Datatype>(H5Aget_type(attr.get()), "H5Aget_type", where(what));
     if (H5Tget_class(type.get()) != H5T_STRING) fail(what + " is not a string");
-    const htri_t variable = H5Tis_variable_str(type.get());
-    h5_check(variable, "H5Tis_variable_str", where(what));
+    return read_string(type.get(), where(what), "H5Aread",
+                       [&](hid_t memory, void* buffer) { return H5Aread(attr.get(), memory, buffer); });
+  }
+
+ private:
+  // A scalar string of file type `type` (variable or fixed length) through `read(memory
+  // type, buffer)`: the one place that knows both layouts, for datasets and attributes.
+  template <class Read>
+  static std::string read_string(hid_t type, const std::string& object, const char* call, Read read) {
+    const htri_t variable = H5Tis_variable_str(type);
+    h5_check(variable, "H5Tis_variable_str", object);
     if (variable > 0) {
-      const H5Datatype memory = utf8_string_type(where(what));
+      const H5Datatype memory = utf8_string_type(object);
       char* text = nullptr;
-      h5_check(H5Aread(attr.get(), memory.get(), &text), "H5Aread", where(what));
+      h5_check(read(memory.get(), static_cast<void*>(&text)), call, object);
       std::string value = text != nullptr ? text : "";
       H5free_memory(text);
       return value;
     }
-    const std::size_t size = H5Tget_size(type.get());
-    auto memory = h5_take<H5Datatype>(H5Tcopy(H5T_C_S1), "H5Tcopy", where(what));
-    h5_check(H5Tset_size(memory.get(), size + 1), "H5Tset_size", where(what));
+    const std::size_t size = H5Tget_size(type);
+    auto memory = h5_take<H5Datatype>(H5Tcopy(H5T_C_S1), "H5Tcopy", object);
+    h5_check(H5Tset_size(memory.get(), size + 1), "H5Tset_size", object);
     std::vector<char> buffer(size + 1, '\0');
-    h5_check(H5Aread(attr.get(), memory.get(), buffer.data()), "H5Aread", where(what));
+    h5_check(read(memory.get(), static_cast<void*>(buffer.data())), call, object);
     return std::string(buffer.data());
   }
 };
