@@ -27,6 +27,7 @@
 #include "src/io/run_file.hpp"
 #include "src/scene/scene.hpp"
 #include "tremor/version.hpp"
+#include "tests/support/h5_inspect.hpp"
 #include "tests/support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
@@ -118,43 +119,10 @@ bool exists(hid_t file, const std::string& path) {
          H5Oexists_by_name(file, path.c_str(), H5P_DEFAULT) > 0;
 }
 
-std::vector<hsize_t> dims_of(hid_t dataset, std::vector<hsize_t>* max_dims = nullptr) {
-  const auto space = h5_take<H5Dataspace>(H5Dget_space(dataset), "H5Dget_space", "dataset");
-  const int rank = H5Sget_simple_extent_ndims(space.get());
-  if (rank < 0) throw std::runtime_error("H5Sget_simple_extent_ndims");
-  std::vector<hsize_t> dims(static_cast<std::size_t>(rank)), max(dims.size());
-  h5_check(H5Sget_simple_extent_dims(space.get(), dims.data(), max.data()),
-           "H5Sget_simple_extent_dims", "dataset");
-  if (max_dims != nullptr) *max_dims = max;
-  return dims;
-}
-
-std::vector<hsize_t> chunk_of(hid_t dataset) {
-  const auto plist =
-      h5_take<H5PropertyList>(H5Dget_create_plist(dataset), "H5Dget_create_plist", "dataset");
-  if (H5Pget_layout(plist.get()) != H5D_CHUNKED) return {};
-  std::vector<hsize_t> chunk(8);
-  const int rank = H5Pget_chunk(plist.get(), 8, chunk.data());
-  if (rank < 0) throw std::runtime_error("H5Pget_chunk");
-  chunk.resize(static_cast<std::size_t>(rank));
-  return chunk;
-}
-
-bool has_file_type(hid_t dataset, hid_t expected) {
-  const auto type = h5_take<H5Datatype>(H5Dget_type(dataset), "H5Dget_type", "dataset");
-  return H5Tequal(type.get(), expected) > 0;
-}
-
-template <class T>
-std::vector<T> read_all(hid_t dataset, hid_t memory_type) {
-  std::size_t n = 1;
-  for (hsize_t d : dims_of(dataset)) n *= static_cast<std::size_t>(d);
-  std::vector<T> values(n);
-  if (n > 0)
-    h5_check(H5Dread(dataset, memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()),
-             "H5Dread", "dataset");
-  return values;
-}
+using tremor::testing::chunk_of;
+using tremor::testing::dims_of;
+using tremor::testing::has_file_type;
+using tremor::testing::read_all;
 
 H5Attribute open_attribute(hid_t owner, const std::string& name) {
   return h5_take<H5Attribute>(H5Aopen(owner, name.c_str(), H5P_DEFAULT), "H5Aopen", name);
