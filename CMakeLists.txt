@@ -63,6 +63,7 @@ add_library(tremor_core
   src/model/friction_law.cpp
   src/model/closure_solver.cpp
   src/model/model_command.cpp
+  src/model/validation.cpp
   src/collapse/campaign.cpp
   src/collapse/fits.cpp
   src/collapse/collapse.cpp

@@ -77,6 +77,8 @@ tremor_add_test(test_model test_model.cpp)
 target_link_libraries(test_model PRIVATE hdf5::hdf5)
 tremor_add_test(test_collapse test_collapse.cpp)
 target_link_libraries(test_collapse PRIVATE hdf5::hdf5 tomlplusplus::tomlplusplus)
+tremor_add_test(test_model_validation test_model_validation.cpp)
+target_link_libraries(test_model_validation PRIVATE hdf5::hdf5)
 # The health check, blow-ups, --overwrite, loaded packings and SIGTERM (the last one starts
 # the tremor executable).
 tremor_add_test(test_robustness test_robustness.cpp KOKKOS)

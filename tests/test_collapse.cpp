@@ -445,6 +445,31 @@ TEST(Collapse, OnlyNoVibrationRunsLeaveAlphaUndetermined) {
   EXPECT_NE(r.collapse.message.find("not determined"), std::string::npos) << r.collapse.message;
 }
 
+TEST(Collapse, NoisyNoVibrationRunsStillLeaveAlphaUndetermined) {
+  // With 20% noise on Theta, ln Theta is far from a smooth function of ln I, yet the noise
+  // carries no information on alpha: only vibrated runs do.
+  TempDir tmp("tremor_test_collapse");
+  Laws laws;
+  laws.noise_theta = 0.2;
+  std::vector<Point> points;
+  for (double I : {1e-4, 3e-4, 1e-3, 3e-3, 1e-2}) {
+    Point p;
+    p.I = I;
+    points.push_back(p);
+  }
+  Point one_vibrated;
+  one_vibrated.gamma = 10;
+  one_vibrated.amplitude = 0.01;
+  points.push_back(one_vibrated);
+  write_campaign(tmp.path(), points, laws);
+  const CollapseResult r = run_collapse(tmp.path());
+  EXPECT_GT(r.collapse.number("theta_independent_fraction"), 0.01);  // the old guard alone would pass
+  EXPECT_FALSE(r.collapse.ok);
+  EXPECT_DOUBLE_EQ(r.collapse.number("vibrated_runs"), 1.0);
+  EXPECT_NE(r.collapse.message.find("alpha is not determined"), std::string::npos) << r.collapse.message;
+  EXPECT_FALSE(r.closure.ok);
+}
+
 TEST(Collapse, StressFabricDeviationOverLowTheta) {
   TempDir tmp("tremor_test_collapse");
   Laws laws;

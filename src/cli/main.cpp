@@ -5,6 +5,7 @@
 // `tremor run --resume DIR` continues an interrupted run from DIR/checkpoint.h5;
 // `tremor sweep CAMPAIGN.toml` runs a campaign of scenes (docs/sweep.md).
 // `tremor model` predicts Theta(z), I(z), v(z) and mu_wall with the closure (docs/model.md).
+// `tremor validate-model CAMPAIGN_DIR` compares the closure with the runs it was not calibrated on.
 // Exit status: 0 success, 1 runtime failure, 2 bad scene or bad command line, 3 stopped by
 // the health check (docs/robustness.md), 128 + signal when SIGINT/SIGTERM stopped a run.
 #include <CLI/CLI.hpp>
@@ -26,6 +27,7 @@
 #include "src/engine/health.hpp"
 #include "src/sweep/sweep.hpp"
 #include "src/model/model_cli.hpp"
+#include "src/model/validation_cli.hpp"
 #include "tremor/version.hpp"
 
 namespace {
@@ -204,6 +206,8 @@ int main(int argc, char** argv) {
   // `tremor model` (src/model, docs/model.md): the closure's prediction from a calibration.
   tremor::model::ModelCommand model_options;
   CLI::App* model = tremor::model::add_model_subcommand(app, model_options);
+  tremor::model::ValidationCommand validate_options;
+  CLI::App* validate_model = tremor::model::add_validate_model_subcommand(app, validate_options);
   tremor::collapse::CollapseCommand collapse_options;
   CLI::App* collapse = tremor::collapse::add_collapse_subcommand(app, collapse_options);
 
@@ -223,6 +227,7 @@ int main(int argc, char** argv) {
     if (analyze->parsed()) return tremor::analysis::analyze_command(analyze_options);
     if (model->parsed()) return tremor::model::model_command(model_options);
     if (collapse->parsed()) return tremor::collapse::collapse_command(collapse_options);
+    if (validate_model->parsed()) return tremor::model::validate_model_command(validate_options);
     if (resume_option->count() > 0) {
       const char* conflict = scene_option->count() > 0 ? "SCENE file"
                              : set_option->count() > 0 ? "--set"

@@ -155,6 +155,7 @@ RunInfo read_point(const std::string& campaign_dir, const std::string& point, co
   run.wall_speed = attribute_or(r, g, "wall_speed", nan);
   run.gamma = required_attribute(r, g, "vibration_gamma");
   run.mu_wall = {attribute_or(r, g, "mu_wall", nan), attribute_or(r, g, "mu_wall_error", nan)};
+  run.gap = {attribute_or(r, g, "gap", nan), attribute_or(r, g, "gap_error", nan)};
   run.vibrated = run.amplitude > 0 && run.frequency > 0 && run.gamma > 0;
 
   // The wall fit (its ok flag decides whether Theta0 and z0 are used).
@@ -194,6 +195,9 @@ RunInfo read_point(const std::string& campaign_dir, const std::string& point, co
     p[name] = profile(r, name, K);
     p[std::string(name) + "_error"] = profile(r, std::string(name) + "_error", K);
   }
+  const bool has_u_x = r.exists("/profiles/u_x") && r.exists("/profiles/u_x_error");
+  p["u_x"] = has_u_x ? profile(r, "u_x", K) : std::vector<double>(z.size(), nan);
+  p["u_x_error"] = has_u_x ? profile(r, "u_x_error", K) : std::vector<double>(z.size(), nan);
   for (std::size_t k = 0; k < z.size(); ++k) {
     Record rec;
     rec.run = run_index;
@@ -209,6 +213,7 @@ RunInfo read_point(const std::string& campaign_dir, const std::string& point, co
     rec.a_c = est("a_c");
     rec.a_n = est("a_n");
     rec.a_t = est("a_t");
+    rec.u_x = est("u_x");
     rec.mu_fabric = 0.4 * (rec.a_c.value + rec.a_n.value + 1.5 * rec.a_t.value);
     records.push_back(rec);
   }
@@ -255,6 +260,45 @@ Campaign read_campaign(const std::string& campaign_dir) {
                                          c.source == "index.csv" ? "per index.csv"
                                                                  : "no index.csv and no subdirectory holds one"));
   return c;
+}
+
+Campaign without_points(const Campaign& campaign, const std::vector<std::string>& points,
+                        std::vector<std::string>& held_out) {
+  auto named = [&](const RunInfo& run) {
+    return std::any_of(points.begin(), points.end(),
+                       [&](const std::string& p) { return p == run.point || p == run.dir; });
+  };
+  for (const std::string& p : points)
+    if (std::none_of(campaign.runs.begin(), campaign.runs.end(),
+                     [&](const RunInfo& run) { return p == run.point || p == run.dir; }))
+      throw ConfigError(fmt::format("--hold-out {}: no finished point of {} has this point number or directory", p,
+                                    campaign.dir));
+  Campaign kept;
+  kept.dir = campaign.dir;
+  kept.source = campaign.source;
+  kept.notes = campaign.notes;
+  std::vector<std::size_t> new_index(campaign.runs.size(), campaign.runs.size());
+  held_out.clear();
+  for (std::size_t i = 0; i < campaign.runs.size(); ++i) {
+    if (named(campaign.runs[i])) {
+      held_out.push_back(campaign.runs[i].dir);
+      continue;
+    }
+    new_index[i] = kept.runs.size();
+    kept.runs.push_back(campaign.runs[i]);
+  }
+  if (kept.runs.empty()) throw ConfigError("--hold-out: every point of the campaign is held out; nothing to fit");
+  for (const Record& rec : campaign.records) {
+    if (new_index[rec.run] == campaign.runs.size()) continue;
+    Record moved = rec;
+    moved.run = new_index[rec.run];
+    kept.records.push_back(moved);
+  }
+  std::string list;
+  for (const std::string& d : held_out) list += (list.empty() ? "" : ", ") + d;
+  kept.notes.push_back(fmt::format("{} point(s) held out of every fit (for `tremor validate-model`): {}",
+                                   held_out.size(), list));
+  return kept;
 }
 
 }  // namespace tremor::collapse

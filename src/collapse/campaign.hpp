@@ -24,6 +24,7 @@ struct RunInfo {
   double pressure = nan, density = nan, L = nan;
   double amplitude = 0, frequency = 0, wall_speed = 0, gamma = 0;
   Estimate mu_wall;
+  Estimate gap;                 // H over the window (NaN in files without it)
   // From run.h5 /parameters/toml (or the index.csv columns when run.h5 is absent).
   double friction = nan;        // contact.friction, mu_g
   double restitution = nan;     // contact.restitution, e_n
@@ -43,6 +44,7 @@ struct Record {
   bool paper = false;           // one of the paper's three layers
   bool bulk = false;            // a bulk layer (inside the gap, not next to a wall)
   Estimate mu, I, theta, a_c, a_n, a_t;
+  Estimate u_x;                 // mean x velocity (NaN if the file has no u_x profile)
   double mu_fabric = nan;       // (2/5)(a_c + a_n + 3/2 a_t)
 };
 
@@ -58,6 +60,12 @@ struct Campaign {
 // damaged analysis.h5, a missing dataset, or a point whose friction cannot be found is
 // an error (std::runtime_error naming the file). Throws if no point can be read.
 Campaign read_campaign(const std::string& campaign_dir);
+
+// The campaign without the points named in `points` (index.csv `point` values or
+// directory names): their runs and records are removed, and `held_out` receives their
+// directory names. Throws ConfigError naming a point that is not in the campaign.
+Campaign without_points(const Campaign& campaign, const std::vector<std::string>& points,
+                        std::vector<std::string>& held_out);
 
 // Reads one point (exposed for the tests). `index_values` are the index.csv columns of
 // the point (key, TOML value), used when run.h5 is absent.

@@ -104,15 +104,6 @@ Summary stress_fabric_check(const CollapseResult& r) {
   return s;
 }
 
-// A TOML float (always with a decimal point or exponent, so it is never read as an integer).
-std::string toml_float(double v) {
-  if (std::isnan(v)) return "nan";
-  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  std::string text = fmt::format("{}", v);
-  if (text.find_first_of(".eE") == std::string::npos) text += ".0";
-  return text;
-}
-
 }  // namespace
 
 CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& settings) {
@@ -167,6 +158,7 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
     data.ln_q.push_back(std::log(rec.mu.value));
     data.ln_theta.push_back(std::log(rec.theta.value));
     data.run.push_back(rec.run);
+    data.vibrated.push_back(c.runs[rec.run].vibrated ? 1 : 0);
   }
   CollapseOptions collapse_options;
   collapse_options.bootstrap = settings.bootstrap;
@@ -253,6 +245,7 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
         fabric_data.ln_q.push_back(std::log(q.value));
         fabric_data.ln_theta.push_back(std::log(rec.theta.value));
         fabric_data.run.push_back(rec.run);
+        fabric_data.vibrated.push_back(c.runs[rec.run].vibrated ? 1 : 0);
       }
     }
     f.vs_theta = fit_log_polynomial(theta, a, label, 1);
@@ -303,7 +296,7 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
 }
 
 std::string format_closure(const Closure& cl, const std::string& campaign_dir) {
-  const auto f = toml_float;
+  const auto f = toml_double;
   std::string out;
   out += fmt::format("# Closure calibrated by `tremor collapse` ({}) from the campaign {}\n", version_string,
                      campaign_dir);
@@ -322,13 +315,25 @@ std::string format_closure(const Closure& cl, const std::string& campaign_dir) {
   out += fmt::format("T0_prefactor = {}\nT0_prefactor_error = {}\nT0_exponent = {}\nT0_exponent_error = {}\n",
                      f(cl.T0_prefactor), f(cl.T0_prefactor_error), f(cl.T0_exponent), f(cl.T0_exponent_error));
   out += fmt::format("z0 = {}\nz0_error = {}\n", f(cl.z0), f(cl.z0_error));
+  // Read by `tremor validate-model` (the points it checks by default); ignored by `tremor model`.
+  out += "\n[provenance]\n";
+  out += fmt::format("campaign = {}\n", toml_string(campaign_dir));
+  out += fmt::format("friction = {}\n", toml_double(cl.friction));
+  out += "held_out = [";
+  for (std::size_t i = 0; i < cl.held_out.size(); ++i)
+    out += fmt::format("{}{}", i ? ", " : "", toml_string(cl.held_out[i]));
+  out += "]\n";
   return out;
 }
 
 int collapse_command(const CollapseCommand& command) {
   CollapseSettings settings = command.settings;
   settings.layers = parse_layer_choice(command.layers);
-  const CollapseResult result = analyze_campaign(read_campaign(command.campaign_dir), settings);
+  std::vector<std::string> held_out;
+  Campaign campaign = read_campaign(command.campaign_dir);
+  if (!command.hold_out.empty()) campaign = without_points(campaign, command.hold_out, held_out);
+  CollapseResult result = analyze_campaign(std::move(campaign), settings);
+  result.closure.held_out = held_out;
   const fs::path dir(command.campaign_dir);
   const fs::path h5 = dir / "collapse.h5", json = dir / "collapse.json", closure = dir / "closure.toml";
   write_collapse_file(result, h5.string());

@@ -58,6 +58,7 @@ struct Closure {
   double c = nan, c_error = nan, b = nan, b_error = nan;
   double T0_prefactor = nan, T0_prefactor_error = nan, T0_exponent = nan, T0_exponent_error = nan;
   double z0 = nan, z0_error = nan;
+  std::vector<std::string> held_out;  // directories of the points kept out of the fits
 };
 
 struct CollapseResult {
@@ -95,6 +96,7 @@ struct CollapseCommand {
   std::string layers = "bulk";
   bool json = false;
   bool plot = false;
+  std::vector<std::string> hold_out;  // --hold-out: points kept out of every fit (validation set)
 };
 
 // `tremor collapse`: reads the campaign, writes collapse.h5, collapse.json and (when every

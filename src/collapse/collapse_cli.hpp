@@ -54,6 +54,11 @@ inline CLI::App* add_collapse_subcommand(CLI::App& app, CollapseCommand& command
       ->capture_default_str()
       ->check(CLI::Range(0, 100000));
   sub->add_option("--seed", s.seed, "Seed of the bootstrap")->type_name("N")->capture_default_str();
+  sub->add_option("--hold-out", command.hold_out,
+                  "Points (index.csv point numbers or directory names, comma-separated) kept out of every fit; "
+                  "closure.toml lists them and `tremor validate-model` checks the model on them")
+      ->delimiter(',')
+      ->type_name("POINT,...");
   sub->add_flag("--json", command.json, "Print the JSON summary instead of the table (notes go to stderr)");
   sub->add_flag("--plot", command.plot,
                 "Also draw collapse_fig2..5.png into CAMPAIGN_DIR with scripts/plot_collapse.py (/usr/bin/python3)");

@@ -11,6 +11,7 @@
 
 #include <fmt/format.h>
 
+#include "src/analysis/json_object.hpp"
 #include "src/analysis/report.hpp"
 #include "src/collapse/collapse.hpp"
 #include "src/io/detail/atomic_write.hpp"
@@ -50,33 +51,8 @@ std::vector<std::int64_t> to_int64(const std::vector<int>& v) { return {v.begin(
 
 // ---- JSON -------------------------------------------------------------------------------
 
-struct Json {
-  std::string text;
-  void raw(const std::string& key, const std::string& value) {
-    text += (text.empty() ? "" : ", ") + json_string(key) + ": " + value;
-  }
-  void number(const std::string& key, double value) { raw(key, json_number(value)); }
-  void boolean(const std::string& key, bool value) { raw(key, value ? "true" : "false"); }
-  void string(const std::string& key, const std::string& value) { raw(key, json_string(value)); }
-  void estimate(const std::string& key, Estimate e) {
-    Json o;
-    o.number("value", e.value);
-    o.number("error", e.error);
-    raw(key, o.str());
-  }
-  void array(const std::string& key, const std::vector<double>& values) {
-    std::string a;
-    for (double v : values) a += (a.empty() ? "" : ", ") + json_number(v);
-    raw(key, "[" + a + "]");
-  }
-  std::string str() const { return "{" + text + "}"; }
-};
-
-std::string json_list(const std::vector<std::string>& items, const char* separator = ",\n  ") {
-  std::string out = "[";
-  for (std::size_t i = 0; i < items.size(); ++i) out += (i ? separator : "") + items[i];
-  return out + "]";
-}
+using Json = analysis::JsonObject;
+using analysis::json_list;
 
 std::string summary_json(const Summary& s) {
   Json o;

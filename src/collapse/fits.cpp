@@ -8,6 +8,7 @@
 #include <map>
 #include <random>
 #include <set>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -172,6 +173,7 @@ CollapseData subset(const CollapseData& d, const std::vector<std::size_t>& rows)
     out.ln_q.push_back(d.ln_q[i]);
     out.ln_theta.push_back(d.ln_theta[i]);
     out.run.push_back(d.run[i]);
+    out.vibrated.push_back(d.vibrated[i]);
   }
   return out;
 }
@@ -203,6 +205,19 @@ Summary fit_collapse(const CollapseData& d, const CollapseOptions& options) {
   for (double t : d.ln_theta) total += (t - m) * (t - m);
   const double independent = theta_on_I.ok && total > 0 ? std::sqrt(theta_on_I.chi2 / total) : 0.0;
   s.add("theta_independent_fraction", independent);
+  if (d.vibrated.size() != n) throw std::logic_error("fit_collapse: CollapseData.vibrated has the wrong size");
+  std::set<std::size_t> vibrated_runs;
+  for (std::size_t i = 0; i < n; ++i)
+    if (d.vibrated[i]) vibrated_runs.insert(d.run[i]);
+  s.add("vibrated_runs", static_cast<double>(vibrated_runs.size()));
+  if (vibrated_runs.size() < 2) {
+    // Without vibration Theta = c I^b up to noise: a fitted alpha would only fit the noise.
+    s.message = fmt::format(
+        "{} vibrated run(s) among the {} runs of the collapse: alpha is not determined (vibrated runs are needed, "
+        "at least 2)",
+        vibrated_runs.size(), n_runs);
+    return s;
+  }
   if (!(independent > 0.01)) {
     s.message = fmt::format(
         "ln Theta is (nearly) a smooth function of ln I in these data (its part independent of I is {:.3g} of its "

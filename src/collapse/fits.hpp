@@ -50,6 +50,9 @@ Summary fit_log_polynomial(const std::vector<Estimate>& x, const std::vector<Est
 struct CollapseData {
   std::vector<double> ln_I, ln_q, ln_theta;
   std::vector<std::size_t> run;
+  // 1 where the record's run is vibrated. Theta varies independently of I only through the
+  // vibration, so the collapse needs records of at least two vibrated runs.
+  std::vector<int> vibrated;
   std::size_t size() const { return ln_I.size(); }
 };
 

@@ -84,42 +84,8 @@ std::string enum_choices(const EnumName<E> (&names)[N]) {
 // ---------------------------------------------------------------------------------------
 // Formatting
 
-// Shortest text that reads back to the same double, always recognisable as a TOML float.
-std::string toml_double(double x) {
-  if (std::isnan(x)) return "nan";
-  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
-  std::string s = fmt::format("{}", x);
-  if (s.find_first_of(".eE") == std::string::npos) s += ".0";
-  return s;
-}
-
 // A number for messages: shortest round-trip form.
 std::string num(double x) { return fmt::format("{}", x); }
-
-// TOML basic string with escapes.
-std::string toml_string(std::string_view s) {
-  std::string out = "\"";
-  for (const char ch : s) {
-    const auto c = static_cast<unsigned char>(ch);
-    switch (ch) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\b': out += "\\b"; break;
-      case '\t': out += "\\t"; break;
-      case '\n': out += "\\n"; break;
-      case '\f': out += "\\f"; break;
-      case '\r': out += "\\r"; break;
-      default:
-        if (c < 0x20 || c == 0x7f) {
-          out += fmt::format("\\u{:04X}", static_cast<unsigned>(c));
-        } else {
-          out += ch;
-        }
-    }
-  }
-  out += '"';
-  return out;
-}
 
 std::string one_line(std::string_view s) {
   std::string out(s);
@@ -766,6 +732,41 @@ ContactTime contact_time(const ContactConfig& k, double m_eff) {
 std::string bool_text(bool b) { return b ? "true" : "false"; }
 
 }  // namespace
+
+// Shortest text that reads back to the same double, always recognisable as a TOML float.
+std::string toml_double(double x) {
+  if (std::isnan(x)) return "nan";
+  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
+  std::string s = fmt::format("{}", x);
+  if (s.find_first_of(".eE") == std::string::npos) s += ".0";
+  return s;
+}
+
+// TOML basic string with escapes, quotes included.
+std::string toml_string(std::string_view s) {
+  std::string out = "\"";
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    switch (ch) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\b': out += "\\b"; break;
+      case '\t': out += "\\t"; break;
+      case '\n': out += "\\n"; break;
+      case '\f': out += "\\f"; break;
+      case '\r': out += "\\r"; break;
+      default:
+        if (c < 0x20 || c == 0x7f) {
+          out += fmt::format("\\u{:04X}", static_cast<unsigned>(c));
+        } else {
+          out += ch;
+        }
+    }
+  }
+  out += '"';
+  return out;
+}
+
 
 // -----------------------------------------------------------------------------------------
 

@@ -7,6 +7,7 @@
 #include <map>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace tremor {
@@ -156,6 +157,12 @@ void resolve(Config& config);
 // The resolved configuration as TOML text (every key, defaults filled in): stored in
 // run.h5 under /parameters and printed by `tremor check`. parse_config(to_toml(c)) == c.
 std::string to_toml(const Config& config);
+
+// TOML text helpers for the files Tremor writes: the shortest text that reads back to the
+// same double and that TOML reads as a float (nan, inf, -inf included), and a quoted
+// basic string with every control character escaped.
+std::string toml_double(double x);
+std::string toml_string(std::string_view s);
 // Legal but doubtful settings (e.g. samples commensurate with the vibration), one line each.
 std::vector<std::string> config_warnings(const Config& config);
 // The derived numbers as human-readable lines ("dt = ..."), for `tremor check`; ends with

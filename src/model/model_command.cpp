@@ -16,6 +16,7 @@
 #include <utility>
 #include <vector>
 
+#include "src/analysis/json_object.hpp"
 #include "src/analysis/report.hpp"
 #include "src/config/config.hpp"
 #include "src/io/detail/atomic_write.hpp"
@@ -162,12 +163,6 @@ void write_csv(const std::string& file_name, const ModelPrediction& p) {
 
 bool ends_with(const std::string& text, const std::string& suffix) {
   return text.size() >= suffix.size() && text.compare(text.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
-
-std::string json_array(const std::vector<double>& values) {
-  std::string out = "[";
-  for (std::size_t i = 0; i < values.size(); ++i) out += (i == 0 ? "" : ", ") + analysis::json_number(values[i]);
-  return out + "]";
 }
 
 double max_relative_difference(const std::vector<double>& a, const std::vector<double>& b) {
@@ -330,15 +325,15 @@ std::string format_model_json(const ModelCommand& c, const ModelPrediction& p) {
                        "{}, \"max_relative_difference_to_steady\": {}, \"frame_time\": {}, \"frame_mu_wall\": {}}}, ",
                        num(c.rate), num(t.dt), num(c.t_end), t.time.size() - 1, t.newton_iterations,
                        p.steady ? num(max_relative_difference(p.state.theta, p.steady->theta)) : "null",
-                       json_array(t.frame_time), json_array(frame_mu));
+                       analysis::json_array(t.frame_time), analysis::json_array(frame_mu));
   }
   std::string notes;
   for (const std::string& note : p.notes) notes += (notes.empty() ? "" : ", ") + json_string(note);
   out += fmt::format("\"notes\": [{}], ", notes);
   out += fmt::format("\"profile\": {{\"z\": {}, \"theta\": {}, \"inertial_number\": {}, \"velocity\": {}, "
                      "\"shear_rate\": {}}}",
-                     json_array(p.state.z), json_array(p.state.theta), json_array(p.state.inertial_number),
-                     json_array(p.velocity), json_array(p.shear_rate));
+                     analysis::json_array(p.state.z), analysis::json_array(p.state.theta), analysis::json_array(p.state.inertial_number),
+                     analysis::json_array(p.velocity), analysis::json_array(p.shear_rate));
   return out + "}\n";
 }
 

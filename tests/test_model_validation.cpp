@@ -1,0 +1,315 @@
+// `tremor validate-model` (src/model/validation) and `tremor collapse --hold-out`: synthetic
+// campaigns whose "DEM" profiles are the closure's own solution on a fine grid, so the
+// validation must find (almost) no error with the true calibration and a clear one with a
+// perturbed calibration; plus the choice of points, the held-out bookkeeping and the reports.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstddef>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "src/analysis/profiles.hpp"
+#include "src/analysis/report.hpp"
+#include "src/collapse/campaign.hpp"
+#include "src/collapse/collapse.hpp"
+#include "src/config/config.hpp"
+#include "src/io/detail/h5_reader.hpp"
+#include "src/model/model_command.hpp"
+#include "src/model/validation.hpp"
+#include "tests/support/temp_dir.hpp"
+
+namespace fs = std::filesystem;
+using namespace tremor;
+using namespace tremor::model;
+using tremor::testing::TempDir;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// Close to what the quick campaign gives (mu_g = 0.5).
+collapse::Closure true_closure() {
+  collapse::Closure c;
+  c.ok = true;
+  c.friction = 0.5;
+  c.alpha = 0.18;
+  c.alpha_error = 0.03;
+  c.F_coefficients = {-0.78, 0.51, 0.024};
+  c.I_range = {1e-4, 0.1};
+  c.c = 0.19;
+  c.c_error = 0.01;
+  c.b = 1.45;
+  c.b_error = 0.01;
+  c.T0_prefactor = 0.0016;
+  c.T0_prefactor_error = 0.002;
+  c.T0_exponent = 0.7;
+  c.T0_exponent_error = 0.15;
+  c.z0 = 3.0;
+  c.z0_error = 0.6;
+  return c;
+}
+
+struct SyntheticPoint {
+  double gamma = 0, amplitude = 0, pressure = 1e-3, wall_speed = 0.015, gap = 9.0, friction = 0.5;
+};
+
+analysis::Profile profile(const std::string& name, std::vector<double> value, double relative_error) {
+  analysis::Profile p;
+  p.name = name;
+  p.unit = "1";
+  p.error.resize(value.size());
+  for (std::size_t k = 0; k < value.size(); ++k) p.error[k] = relative_error * std::abs(value[k]);
+  p.value = std::move(value);
+  return p;
+}
+
+// DIR/analysis.h5 holding the closure's solution (2001 grid nodes) at layer centres
+// z = 0.5, 1.5, ... inside the gap, as a DEM run would report it.
+void write_point(const fs::path& dir, const SyntheticPoint& pt, const fs::path& calibration) {
+  fs::create_directories(dir);
+  ModelCommand m;
+  m.calibration = calibration.string();
+  m.gamma = pt.gamma;
+  m.amplitude = pt.amplitude;
+  m.pressure = pt.pressure;
+  m.wall_speed = pt.wall_speed;
+  m.height = pt.gap;
+  m.points = 2001;
+  const ModelPrediction p = predict(read_calibration(calibration.string()), m);
+
+  analysis::Analysis a;
+  a.run_path = (dir / "run.h5").string();
+  a.pressure = pt.pressure;
+  a.density = 1;
+  a.L = 7;
+  a.area = 49;
+  a.layer_thickness = 1;
+  a.z_origin = 0;
+  a.wall_diameter = 1;
+  a.amplitude = pt.amplitude;
+  a.vibration_gamma = pt.gamma;
+  a.frequency = pt.gamma > 0 ? std::sqrt(pt.gamma * pt.pressure / pt.amplitude) / (2 * kPi) : 0.0;
+  a.wall_speed = pt.wall_speed;
+  a.mu_wall = {p.state.mu_wall, 0.01 * p.state.mu_wall};
+  a.gap = {pt.gap, 0.01};
+  std::vector<double> theta, I, u, mu, fabric;
+  for (double z = 0.5; z + 0.5 <= pt.gap; z += 1.0) {
+    a.z.push_back(z);
+    a.bulk.push_back(1);
+    a.bulk_layers.push_back(a.z.size() - 1);
+    // Nearest node of the fine grid (spacing gap/2000): a "measurement" independent of the
+    // validation's own interpolation on its coarser grid.
+    const auto j = static_cast<std::size_t>(std::lround(z / pt.gap * 2000.0));
+    theta.push_back(p.state.theta[j]);
+    I.push_back(p.state.inertial_number[j]);
+    u.push_back(p.velocity[j]);
+    mu.push_back(p.state.mu_wall);
+    fabric.push_back(0.1);
+  }
+  for (double target : {2.0, 4.0, 6.0}) {
+    analysis::PaperLayer layer;
+    layer.target = target;
+    layer.layer = static_cast<std::size_t>(target - 0.5);
+    layer.z = a.z[layer.layer];
+    layer.bulk = true;
+    a.paper_layers.push_back(layer);
+  }
+  a.profiles = {profile("mu", mu, 0.01),      profile("I", I, 0.02),        profile("Theta", theta, 0.03),
+                profile("u_x", u, 0.01),      profile("a_c", fabric, 0.01), profile("a_n", fabric, 0.01),
+                profile("a_t", fabric, 0.01), profile("mu_fabric", mu, 0.0),
+                profile("sigma_zz_over_p", std::vector<double>(a.z.size(), 1.0), 0.0),
+                profile("sigma_xz_over_mu_wall_p", std::vector<double>(a.z.size(), 1.0), 0.0)};
+  a.exponential.message = "not fitted (synthetic)";
+  a.T0_reference = std::pow(2 * kPi * a.frequency * pt.amplitude, 2);
+  analysis::write_analysis_file(a, (dir / "analysis.h5").string());
+}
+
+void write_closure(const fs::path& path, const collapse::Closure& c) {
+  std::ofstream(path) << collapse::format_closure(c, path.parent_path().string());
+}
+
+// Points 0 (no vibration), 1 and 2 (vibrated), written from `truth`.
+std::vector<SyntheticPoint> write_campaign(const fs::path& dir, const collapse::Closure& truth) {
+  write_closure(dir / "truth.toml", truth);
+  std::vector<SyntheticPoint> points(3);
+  // Wall temperatures about 5 times the plateau c I^b, so the decay length matters.
+  points[1].gamma = 10;
+  points[1].amplitude = 0.1;
+  points[2].gamma = 10;
+  points[2].amplitude = 0.01;
+  points[2].wall_speed = 0.005;
+  std::ofstream index(dir / "index.csv");
+  index << "point,dir,status,drive.gamma,drive.amplitude,contact.friction\n";
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const std::string name = "p" + std::to_string(i);
+    write_point(dir / name, points[i], dir / "truth.toml");
+    index << i << "," << name << ",done," << points[i].gamma << "," << points[i].amplitude << ","
+          << points[i].friction << "\n";
+  }
+  return points;
+}
+
+ValidationCommand command_for(const fs::path& dir, const fs::path& calibration) {
+  ValidationCommand c;
+  c.campaign_dir = dir.string();
+  c.calibration = calibration.string();
+  return c;
+}
+
+const PointValidation& point(const ValidationReport& r, const std::string& dir) {
+  for (const PointValidation& v : r.points)
+    if (v.dir == dir) return v;
+  throw std::runtime_error("no point " + dir);
+}
+
+}  // namespace
+
+TEST(ModelValidation, TheTrueCalibrationReproducesItsOwnProfiles) {
+  TempDir tmp("tremor_test_validation");
+  collapse::Closure truth = true_closure();
+  write_campaign(tmp.path(), truth);
+  truth.held_out = {"p0", "p1", "p2"};
+  write_closure(tmp.path() / "closure.toml", truth);
+  const ValidationReport r = validate_model(command_for(tmp.path(), tmp.path() / "closure.toml"));
+  EXPECT_NE(r.selection.find("held out"), std::string::npos) << r.selection;
+  ASSERT_EQ(r.points.size(), 3u);
+  EXPECT_EQ(r.solved, 3u);
+  for (const PointValidation& v : r.points) {
+    ASSERT_TRUE(v.ok) << v.dir << ": " << v.message;
+    EXPECT_TRUE(v.held_out);
+    // Both are the same closure; the 201-node solve differs from the 2001-node one by its
+    // discretisation error (second order, ~1e-5 relative here) plus the interpolation.
+    EXPECT_LT(std::abs(v.mu_wall_relative_error), 1e-4) << v.dir;
+    EXPECT_LT(v.theta_rms_log_error, 2e-3) << v.dir;
+    EXPECT_LT(v.velocity_rms_error, 1e-3) << v.dir;
+    EXPECT_EQ(v.z.size(), 9u);  // z = 0.5 .. 8.5 in a gap of 9
+    EXPECT_EQ(v.model_z.size(), 201u);
+    EXPECT_DOUBLE_EQ(v.model_z.back(), v.gap.value);
+  }
+  EXPECT_FALSE(point(r, "p0").vibrated);
+  EXPECT_TRUE(point(r, "p1").vibrated);
+  EXPECT_LT(r.mean_abs_mu_wall_error, 1e-4);
+}
+
+TEST(ModelValidation, AWrongDecayLengthShowsInTheVibratedProfilesOnly) {
+  TempDir tmp("tremor_test_validation");
+  write_campaign(tmp.path(), true_closure());
+  collapse::Closure wrong = true_closure();
+  wrong.z0 = 1.5;  // half the true decay length
+  write_closure(tmp.path() / "closure.toml", wrong);
+  const ValidationReport r = validate_model(command_for(tmp.path(), tmp.path() / "closure.toml"));
+  ASSERT_EQ(r.solved, 3u);
+  // Without vibration the state is homogeneous and z0 does not enter.
+  EXPECT_LT(point(r, "p0").theta_rms_log_error, 2e-3);
+  EXPECT_LT(std::abs(point(r, "p0").mu_wall_relative_error), 1e-4);
+  for (const char* dir : {"p1", "p2"}) {
+    EXPECT_GT(point(r, dir).theta_rms_log_error, 0.1) << dir;
+    EXPECT_GT(std::abs(point(r, dir).mu_wall_relative_error), 1e-3) << dir;
+  }
+}
+
+TEST(ModelValidation, ChoosesPointsAndSaysWhenTheCheckIsInSample) {
+  TempDir tmp("tremor_test_validation");
+  write_campaign(tmp.path(), true_closure());
+  write_closure(tmp.path() / "closure.toml", true_closure());  // nothing held out
+  ValidationCommand c = command_for(tmp.path(), tmp.path() / "closure.toml");
+  ValidationReport r = validate_model(c);
+  EXPECT_EQ(r.points.size(), 3u);
+  EXPECT_NE(r.selection.find("in-sample"), std::string::npos) << r.selection;
+  for (const PointValidation& v : r.points) EXPECT_FALSE(v.held_out);
+
+  c.points = {"2", "p0"};  // a point number and a directory
+  r = validate_model(c);
+  ASSERT_EQ(r.points.size(), 2u);
+  EXPECT_EQ(r.points[0].dir, "p0");
+  EXPECT_EQ(r.points[1].dir, "p2");
+
+  c.points = {"7"};
+  EXPECT_THROW(validate_model(c), ConfigError);
+
+  // A calibration of another grain friction skips the points, with a note.
+  collapse::Closure other = true_closure();
+  other.friction = 0.1;
+  write_closure(tmp.path() / "other.toml", other);
+  r = validate_model(command_for(tmp.path(), tmp.path() / "other.toml"));
+  EXPECT_TRUE(r.points.empty());
+  bool noted = false;
+  for (const std::string& n : r.notes) noted = noted || n.find("mu_g = 0.5") != std::string::npos;
+  EXPECT_TRUE(noted);
+}
+
+TEST(ModelValidation, APointOutsideTheRangeOfFIsReportedNotThrown) {
+  TempDir tmp("tremor_test_validation");
+  write_campaign(tmp.path(), true_closure());
+  collapse::Closure narrow = true_closure();
+  narrow.I_range = {1e-4, 3e-2};  // points 0 and 1 have I_wall = 0.015/(9 sqrt(1e-3)) = 0.053, point 2 0.018
+  write_closure(tmp.path() / "closure.toml", narrow);
+  const ValidationReport r = validate_model(command_for(tmp.path(), tmp.path() / "closure.toml"));
+  ASSERT_EQ(r.points.size(), 3u);
+  EXPECT_FALSE(point(r, "p0").ok);
+  EXPECT_NE(point(r, "p0").message.find("F's range"), std::string::npos) << point(r, "p0").message;
+  EXPECT_TRUE(point(r, "p2").ok) << point(r, "p2").message;
+  EXPECT_EQ(r.failed, 2u);
+  EXPECT_EQ(r.solved, 1u);
+  EXPECT_NE(format_validation_table(r).find("not solved"), std::string::npos);
+}
+
+TEST(ModelValidation, ReportsAndFile) {
+  TempDir tmp("tremor_test_validation");
+  write_campaign(tmp.path(), true_closure());
+  write_closure(tmp.path() / "closure.toml", true_closure());
+  const ValidationReport r = validate_model(command_for(tmp.path(), tmp.path() / "closure.toml"));
+  const std::string json = format_validation_json(r);
+  EXPECT_NE(json.find("\"format\": \"tremor-validation\""), std::string::npos);
+  EXPECT_NE(json.find("\"dir\": \"p1\""), std::string::npos);
+  const std::string table = format_validation_table(r);
+  EXPECT_NE(table.find("p2"), std::string::npos);
+  const fs::path h5 = tmp.path() / "validation.h5";
+  write_validation_file(r, h5.string());
+  io::detail::H5Reader reader;
+  reader.file_name = h5.string();
+  io::detail::open_hdf5_file(reader, h5.string());
+  const std::vector<double> theta = reader.read_shaped("/points/p1/theta_model", {9}, "[9]");
+  for (std::size_t k = 0; k < theta.size(); ++k) EXPECT_DOUBLE_EQ(theta[k], point(r, "p1").theta_model[k]);
+  EXPECT_EQ(reader.root_string_attribute("format").value_or(""), "tremor-validation");
+}
+
+TEST(CollapseHoldOut, HeldOutPointsLeaveEveryFitAndAreListedInTheCalibration) {
+  TempDir tmp("tremor_test_validation");
+  write_campaign(tmp.path(), true_closure());
+  const collapse::Campaign all = collapse::read_campaign(tmp.path().string());
+  ASSERT_EQ(all.runs.size(), 3u);
+  std::vector<std::string> held;
+  const collapse::Campaign kept = collapse::without_points(all, {"1"}, held);
+  ASSERT_EQ(kept.runs.size(), 2u);
+  EXPECT_EQ(held, std::vector<std::string>{"p1"});
+  EXPECT_EQ(kept.runs[0].dir, "p0");
+  EXPECT_EQ(kept.runs[1].dir, "p2");
+  // Every record of p1 went, the others point at their (renumbered) runs.
+  std::size_t records_of_p2 = 0, records_of_p2_before = 0;
+  for (const collapse::Record& rec : kept.records) {
+    ASSERT_LT(rec.run, kept.runs.size());
+    records_of_p2 += kept.runs[rec.run].dir == "p2" ? 1 : 0;
+  }
+  for (const collapse::Record& rec : all.records) records_of_p2_before += all.runs[rec.run].dir == "p2" ? 1 : 0;
+  EXPECT_EQ(records_of_p2, records_of_p2_before);
+  EXPECT_EQ(kept.records.size() + records_of_p2_before, all.records.size());
+  EXPECT_THROW(collapse::without_points(all, {"p9"}, held), ConfigError);
+  EXPECT_THROW(collapse::without_points(all, {"0", "1", "2"}, held), ConfigError);
+
+  // The provenance round trip: format_closure writes it, read_provenance reads it.
+  collapse::Closure c = true_closure();
+  c.held_out = held;
+  write_closure(tmp.path() / "closure.toml", c);
+  const CalibrationProvenance p = read_provenance((tmp.path() / "closure.toml").string());
+  EXPECT_TRUE(p.has_held_out);
+  EXPECT_EQ(p.held_out, held);
+  EXPECT_DOUBLE_EQ(p.friction, 0.5);
+  EXPECT_EQ(p.campaign, tmp.path().string());
+  // And `tremor model` still reads the file (the [provenance] table is ignored).
+  EXPECT_NO_THROW(read_calibration((tmp.path() / "closure.toml").string()));
+}
