@@ -59,6 +59,8 @@ target_link_libraries(test_packing_file PRIVATE hdf5::hdf5)
 tremor_add_test(test_friction test_friction.cpp KOKKOS)
 tremor_add_test(test_energy test_energy.cpp KOKKOS)
 tremor_add_test(test_walls test_walls.cpp KOKKOS)
+# Kernel variants against the forced general kernels (kernels/contact/variant.hpp).
+tremor_add_test(test_variants test_variants.cpp KOKKOS)
 tremor_add_test(test_shear_run test_shear_run.cpp KOKKOS)
 target_link_libraries(test_shear_run PRIVATE hdf5::hdf5)
 tremor_add_test(test_observables_file test_observables_file.cpp KOKKOS)

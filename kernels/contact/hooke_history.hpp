@@ -29,6 +29,7 @@ struct ContactForce {
 
 template <Damping Mode, bool Friction = true>
 struct HookeHistory {
+  static constexpr bool friction = Friction;
   HookeHistoryParams params;
 
   // Normal damping coefficient eta_n = m_eff gamma_n for a pair of effective mass m_eff.
@@ -45,11 +46,18 @@ struct HookeHistory {
   KOKKOS_INLINE_FUNCTION ContactForce evaluate(const Vec3& delta, double rsq, double radsum,
                                                const Vec3& vrel, const Vec3& wsum, double meff,
                                                double dt, Vec3& shear) const {
+    return evaluate_damped(delta, rsq, radsum, vrel, wsum, normal_damping(meff), dt, shear);
+  }
+
+  // evaluate() with eta_n = normal_damping(m_eff) given: the monodisperse kernel variant
+  // computes it once per launch for each of its two pair classes (kernels/contact/variant.hpp).
+  KOKKOS_INLINE_FUNCTION ContactForce evaluate_damped(const Vec3& delta, double rsq, double radsum,
+                                                      const Vec3& vrel, const Vec3& wsum, double eta_n,
+                                                      double dt, Vec3& shear) const {
     const double r = math::sqrt(rsq);
     const double rinv = 1.0 / r;
     const Vec3 n = delta * rinv;
     const double vn = dot(vrel, n);
-    const double eta_n = normal_damping(meff);
     const double fn = params.kn * (radsum - r) - eta_n * vn;  // along n, on i
     ContactForce out;
     out.normal = fn;

@@ -42,36 +42,47 @@ struct PredictedVelocities {
 
 namespace detail {
 // v + (dt/2 / m) F and R (w + (dt/2 / I) T) of one grain, into the PredictedVelocities.
+// Angular = false (frictionless kernel variant, kernels/contact/variant.hpp): only v, since
+// no kernel of that variant reads R w.
+template <bool Angular>
 struct Predictor {
   DeviceView<double* [3]> pv, prw;
 
   KOKKOS_FORCEINLINE_FUNCTION void operator()(int i, double hdt, double inv_m, double inv_i, double r, const Vec3& v,
                                               const Vec3& w, const Vec3& f, const Vec3& t) const {
     const Vec3 p = v + f * (hdt * inv_m);
-    const Vec3 q = (w + t * (hdt * inv_i)) * r;
     pv(i, 0) = p.x;
     pv(i, 1) = p.y;
     pv(i, 2) = p.z;
-    prw(i, 0) = q.x;
-    prw(i, 1) = q.y;
-    prw(i, 2) = q.z;
+    if constexpr (Angular) {
+      const Vec3 q = (w + t * (hdt * inv_i)) * r;
+      prw(i, 0) = q.x;
+      prw(i, 1) = q.y;
+      prw(i, 2) = q.z;
+    }
   }
 };
 }  // namespace detail
 
 // The predicted velocities of the current state (before the first force evaluation).
-inline void predict_velocities(const State& state, PredictedVelocities& pred) {
+// Angular = false: v only (see detail::Predictor).
+template <bool Angular = true>
+void predict_velocities(const State& state, PredictedVelocities& pred) {
   const Grains& g = state.grains;
   pred.resize(g.count);
-  const detail::Predictor predict{pred.v, pred.rw};
+  const detail::Predictor<Angular> predict{pred.v, pred.rw};
   auto v = g.velocity, w = g.omega, f = g.force, t = g.torque;
   auto rad = g.radius, inv_m = g.inv_mass, inv_i = g.inv_inertia;
   auto sys = g.system;
   auto params = state.params;
   Kokkos::parallel_for(
       "tremor::predict_velocities", Kokkos::RangePolicy<ExecSpace>(0, g.count), KOKKOS_LAMBDA(int i) {
-        predict(i, 0.5 * params(sys(i)).dt, inv_m(i), inv_i(i), rad(i), load3(v, i), load3(w, i), load3(f, i),
-                load3(t, i));
+        if constexpr (Angular) {
+          predict(i, 0.5 * params(sys(i)).dt, inv_m(i), inv_i(i), rad(i), load3(v, i), load3(w, i), load3(f, i),
+                  load3(t, i));
+        } else {
+          predict(i, 0.5 * params(sys(i)).dt, inv_m(i), 0.0, 0.0, load3(v, i), Vec3{}, load3(f, i), Vec3{});
+        }
       });
 }
 
@@ -80,11 +91,13 @@ inline void predict_velocities(const State& state, PredictedVelocities& pred) {
 // grain gets its predicted velocities, and the largest squared displacement from x_build
 // (the positions of the last neighbour build) is returned for the rebuild test. Without a
 // build (x_build not allocated) it returns 1e300.
-inline double kick_drift_predict(const State& state, PredictedVelocities& pred,
-                                 const DeviceView<double* [3]>& x_build) {
+// Angular = false (frictionless kernel variant): no rotational kick, no predicted R w; the
+// torques and angular velocities are neither read nor written.
+template <bool Angular = true>
+double kick_drift_predict(const State& state, PredictedVelocities& pred, const DeviceView<double* [3]>& x_build) {
   const Grains& g = state.grains;
   pred.resize(g.count);
-  const detail::Predictor predict{pred.v, pred.rw};
+  const detail::Predictor<Angular> predict{pred.v, pred.rw};
   auto x = g.position, v = g.velocity, w = g.omega, f = g.force, t = g.torque;
   auto rad = g.radius, inv_m = g.inv_mass, inv_i = g.inv_inertia;
   auto type = g.type, sys = g.system;
@@ -101,15 +114,25 @@ inline double kick_drift_predict(const State& state, PredictedVelocities& pred,
         const SystemParams& sp = params(sys(i));
         const double dt = sp.dt;
         const int ty = type(i);
-        const double im = inv_m(i), ii = inv_i(i), rad_i = rad(i);
-        const Vec3 fi = load3(f, i), ti = load3(t, i);
-        Vec3 xi = load3(x, i), vi = load3(v, i), wi = load3(w, i);
+        const double im = inv_m(i);
+        const Vec3 fi = load3(f, i);
+        Vec3 xi = load3(x, i), vi = load3(v, i);
+        double ii = 0, rad_i = 0;
+        Vec3 ti, wi;
+        if constexpr (Angular) {
+          ii = inv_i(i);
+          rad_i = rad(i);
+          ti = load3(t, i);
+          wi = load3(w, i);
+        }
         if (ty == free_grain) {
-          const double hm = 0.5 * dt * im, hi = 0.5 * dt * ii;
+          const double hm = 0.5 * dt * im;
           vi += fi * hm;
           xi += vi * dt;
-          wi += ti * hi;
-          store3(w, i, wi);
+          if constexpr (Angular) {
+            wi += ti * (0.5 * dt * ii);
+            store3(w, i, wi);
+          }
         } else {
           move_wall_grain(ty, sp, walls(sys(i)), xi, vi);
         }

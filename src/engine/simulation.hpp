@@ -3,7 +3,10 @@
 // once at construction. The engine's run phases, the tests and the benchmarks drive this.
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
+
+#include "kernels/contact/variant.hpp"
 
 #include "kernels/integrate/verlet.hpp"
 #include "kernels/neighbor/neighbor_list.hpp"
@@ -14,10 +17,18 @@
 
 namespace tremor {
 
+// Which step kernels a Simulation runs: the variant the scene allows (kernels/contact/
+// variant.hpp: frictionless without angular work, monodisperse with launch-constant radii
+// and masses), or the general kernels, which every scene can run (tests, benchmarks).
+enum class KernelChoice { specialised, general };
+
 class Simulation {
  public:
-  // friction = false selects the frictionless law (no history, no torques).
-  Simulation(State state, Damping damping, bool friction, double skin);
+  // friction = false selects the frictionless law (no tangential force, no torques).
+  // The kernel variant is chosen here, once, from the scene: `kernels` = general forces the
+  // general kernels.
+  Simulation(State state, Damping damping, bool friction, double skin,
+             KernelChoice kernels = KernelChoice::specialised);
 
   // Builds the neighbour list and evaluates forces, so the first step starts from them.
   void initialize();
@@ -52,10 +63,23 @@ class Simulation {
   SystemParams params() const { return state_.params_host(0); }
   WallState walls();   // downloads
 
+  // The kernel variant in use: "general", or the skipped work joined by '+'
+  // ("frictionless", "monodisperse", "frictionless+monodisperse").
+  const std::string& kernel_variant() const { return variant_name_; }
+  // The uniform-grain constants found in the state at construction (uniform = false if the
+  // grains are not monodisperse or the state holds several systems).
+  const UniformGrains& uniform_grains() const { return uniform_; }
+  // The flags the variant was chosen from (with_kernel_variant(damping, friction, flags)).
+  const VariantFlags& kernel_flags() const { return flags_; }
+
  private:
-  using AdvanceFn = void (*)(State&, NeighborList&, PredictedVelocities&, double, std::int64_t);
-  using ForcesFn = void (*)(State&, NeighborList&, PredictedVelocities&);
+  using AdvanceFn = void (*)(State&, NeighborList&, PredictedVelocities&, double, std::int64_t,
+                             const UniformGrains&);
+  using ForcesFn = void (*)(State&, NeighborList&, PredictedVelocities&, const UniformGrains&);
   State state_;
+  UniformGrains uniform_;  // monodisperse variant's constants (the grains' radii and masses)
+  VariantFlags flags_;
+  std::string variant_name_;
   NeighborList neighbors_;
   PredictedVelocities predicted_;  // scratch of the step kernels
   AdvanceFn advance_ = nullptr;
