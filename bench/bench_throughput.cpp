@@ -8,6 +8,10 @@
 //   tiled_10x10    the prepared packing tiled 10 x 10 in x and y (L = 100, ~1.3e5 grains)
 //   tiled_10x10_sorted  the same, grains re-ordered by cell once (Simulation::reorder) before
 //                  timing: shows what spatial ordering is worth at this size
+//   paper_novib_general, paper_gamma10_general  the first two with the general kernels
+//                  forced (KernelChoice::general): against the kernel variant the scene picks
+//                  (kernels/contact/variant.hpp; the row label names it), they show its gain,
+//                  e.g. with --set=contact.friction=0 or --set=grains.distribution="monodisperse"
 // health/<case> times the run-time health check (kernels/check/health.hpp) and the host copy
 // of the last good state that `tremor run` makes at every output event, against the steps
 // between two events (docs/robustness.md).
@@ -317,6 +321,7 @@ struct Case {
   const Config* config = nullptr;
   int tiles = 1;
   bool sort = false;
+  tremor::KernelChoice kernels = tremor::KernelChoice::specialised;
   std::int64_t warmup = 0;           // shear steps before timing
   std::int64_t steps_per_iter = 0;   // steps per benchmark iteration
   int iterations = 1;
@@ -336,7 +341,7 @@ std::unique_ptr<Simulation> make_sim(const Case& c) {
   std::vector<int> small_of;
   const HostScene scene = tiled_scene(g_ctx->packing, cfg, c.tiles, small_of);
   auto sim = std::make_unique<Simulation>(tremor::to_state(scene), damping_of(cfg), friction_of(cfg),
-                                          cfg.neighbor.skin);
+                                          cfg.neighbor.skin, c.kernels);
   sim->initialize();
   const std::size_t found = restore_history(*sim, g_ctx->packing.history, small_of);
   sim->initialize();  // forces again, now with the history (the rebuild carries it over)
@@ -356,7 +361,7 @@ void set_common_counters(benchmark::State& st, const Simulation& sim) {
   st.counters["N_wall"] = (p.bottom_end - p.bottom_begin) + (p.top_end - p.top_begin);
   st.counters["threads"] = tremor::ExecSpace().concurrency();
   st.counters["dt"] = p.dt;
-  st.SetLabel(tremor::ExecSpace::name());
+  st.SetLabel(std::string(tremor::ExecSpace::name()) + ", kernels: " + sim.kernel_variant());
 }
 
 // Pair-list size and touching pairs after the run; flags a broken state.
@@ -390,8 +395,9 @@ void bm_shear(benchmark::State& st, const Case& c) {
   st.counters["p_steps/s"] = benchmark::Counter(psteps, benchmark::Counter::kIsRate);
   st.counters["steps"] = static_cast<double>(steps);
   st.counters["rebuilds/1k"] = 1000.0 * static_cast<double>(rebuilds) / static_cast<double>(std::max<std::int64_t>(steps, 1));
-  std::fprintf(stderr, "bench: %s: %lld steps in %.3f s, %.4g p-steps/s (chrono), %lld rebuilds\n", c.name.c_str(),
-               static_cast<long long>(steps), wall, psteps / wall, static_cast<long long>(rebuilds));
+  std::fprintf(stderr, "bench: %s (kernels: %s): %lld steps in %.3f s, %.4g p-steps/s (chrono), %lld rebuilds\n",
+               c.name.c_str(), sim->kernel_variant().c_str(), static_cast<long long>(steps), wall, psteps / wall,
+               static_cast<long long>(rebuilds));
   finish(st, *sim);
 }
 
@@ -433,7 +439,7 @@ void bm_health(benchmark::State& st, const Case& c) {
 }
 
 // ---------------------------------------------------------------------------------------
-// Instrumented loop: advance<Law>'s stage calls one by one, fenced and timed.
+// Instrumented loop: advance<Variant>'s stage calls one by one, fenced and timed.
 
 enum Stage { integration, walls, neighbour, pair_forces, gather, output, stages };
 const char* const stage_names[stages] = {"integration", "walls", "neighbour", "forces: pair", "forces: gather",
@@ -442,7 +448,7 @@ const char* const stage_names[stages] = {"integration", "walls", "neighbour", "f
 struct SplitResult {
   std::string name;
   int n = 0, n_free = 0, threads = 1;
-  std::string backend;
+  std::string backend, kernels;
   double dt = 0;
   std::int64_t steps = 0, rebuilds = 0, thermo_rows = 0, thermo_every = 0;
   int pairs = 0;
@@ -451,7 +457,7 @@ struct SplitResult {
 };
 std::vector<SplitResult> g_splits;
 
-template <class Law>
+template <class Variant>
 void split_loop(Simulation& sim, std::int64_t steps, std::int64_t thermo_every, tremor::RunFile& file,
                 SplitResult& out) {
   tremor::State& state = sim.state();
@@ -465,14 +471,17 @@ void split_loop(Simulation& sim, std::int64_t steps, std::int64_t thermo_every, 
     Kokkos::fence();
     t[s] += seconds_since(t0);
   };
+  const tremor::UniformGrains& uniform = sim.uniform_grains();
+  // As advance<Variant> does: without angular work nothing else writes the torques.
+  if constexpr (!Variant::angular) Kokkos::deep_copy(state.grains.torque, 0.0);
   const std::int64_t step0 = sim.step();
   for (std::int64_t s = 1; s <= steps; ++s) {
     timed(walls, [&] { tremor::advance_wall_states_first_half(state); });
     double d2 = 0;
-    timed(integration, [&] { d2 = tremor::kick_drift_predict(state, pred, nl.build_positions()); });
+    timed(integration, [&] { d2 = tremor::kick_drift_predict<Variant::angular>(state, pred, nl.build_positions()); });
     timed(neighbour, [&] { nl.update_after_check(state.grains, L, d2); });
-    timed(pair_forces, [&] { tremor::compute_pair_forces<Law>(state, nl.contacts(), pred); });
-    timed(gather, [&] { tremor::gather_forces_and_kick(state, nl.contacts()); });
+    timed(pair_forces, [&] { tremor::compute_pair_forces<Variant>(state, nl.contacts(), pred, uniform); });
+    timed(gather, [&] { tremor::gather_forces_and_kick<Variant::angular>(state, nl.contacts()); });
     timed(walls, [&] { tremor::reduce_wall_forces(state); });
     timed(walls, [&] { tremor::advance_wall_states_second_half(state); });
     if (s % thermo_every == 0)
@@ -503,6 +512,7 @@ void bm_split(benchmark::State& st, const Case& c) {
                            c.name + ".h5";
   SplitResult res;
   res.name = c.name;
+  res.kernels = sim->kernel_variant();
   const SystemParams p = sim->params();
   res.n = sim->state().grains.count;
   res.n_free = p.free_end - p.free_begin;
@@ -517,9 +527,9 @@ void bm_split(benchmark::State& st, const Case& c) {
     tremor::RunFile file(path, info);
     for (auto _ : st) {
       const auto t0 = Clock::now();
-      tremor::with_contact_law(damping_of(cfg), friction_of(cfg), [&](auto tag) {
-        using Law = typename decltype(tag)::type;
-        split_loop<Law>(*sim, c.split_steps, res.thermo_every, file, res);
+      tremor::with_kernel_variant(damping_of(cfg), friction_of(cfg), sim->kernel_flags(), [&](auto tag) {
+        using Variant = typename decltype(tag)::type;
+        split_loop<Variant>(*sim, c.split_steps, res.thermo_every, file, res);
       });
       res.total += seconds_since(t0);
     }
@@ -547,9 +557,9 @@ void bm_split(benchmark::State& st, const Case& c) {
 
 void print_splits() {
   for (const SplitResult& r : g_splits) {
-    std::printf("\nTime split: %s, N = %d (%d free + %d wall), %d thread(s), %s, dt = %.5g, %lld steps, "
-                "%lld rebuilds, %d pairs in the list, thermo every %lld steps (%lld rows)\n",
-                r.name.c_str(), r.n, r.n_free, r.n - r.n_free, r.threads, r.backend.c_str(), r.dt,
+    std::printf("\nTime split: %s, N = %d (%d free + %d wall), %d thread(s), %s, kernels: %s, dt = %.5g, %lld "
+                "steps, %lld rebuilds, %d pairs in the list, thermo every %lld steps (%lld rows)\n",
+                r.name.c_str(), r.n, r.n_free, r.n - r.n_free, r.threads, r.backend.c_str(), r.kernels.c_str(), r.dt,
                 static_cast<long long>(r.steps), static_cast<long long>(r.rebuilds), r.pairs,
                 static_cast<long long>(r.thermo_every), static_cast<long long>(r.thermo_rows));
     std::printf("  %-22s %10s %8s %14s\n", "stage", "seconds", "%", "us/step");
@@ -640,12 +650,15 @@ int main(int argc, char** argv) {
   benchmark::AddCustomContext("tremor_prepare_seconds", std::to_string(pk.seconds));
 
   const std::string tiled = "tiled_" + std::to_string(ctx.tiles) + "x" + std::to_string(ctx.tiles);
-  // name, config, tiles, sort, warm-up, steps per iteration, iterations, instrumented steps
+  // name, config, tiles, sort, kernels, warm-up, steps per iteration, iterations, instrumented steps
+  const tremor::KernelChoice variant = tremor::KernelChoice::specialised, general = tremor::KernelChoice::general;
   std::vector<Case> cases = {
-      {"paper_novib", &ctx.novib, 1, false, 1000, 2000, 5, 10000},
-      {"paper_gamma10", &ctx.vib, 1, false, 1000, 2000, 5, 10000},
-      {tiled, &ctx.novib, ctx.tiles, false, 50, 200, 2, 500},
-      {tiled + "_sorted", &ctx.novib, ctx.tiles, true, 50, 200, 2, 500},
+      {"paper_novib", &ctx.novib, 1, false, variant, 1000, 2000, 5, 10000},
+      {"paper_novib_general", &ctx.novib, 1, false, general, 1000, 2000, 5, 10000},
+      {"paper_gamma10", &ctx.vib, 1, false, variant, 1000, 2000, 5, 10000},
+      {"paper_gamma10_general", &ctx.vib, 1, false, general, 1000, 2000, 5, 10000},
+      {tiled, &ctx.novib, ctx.tiles, false, variant, 50, 200, 2, 500},
+      {tiled + "_sorted", &ctx.novib, ctx.tiles, true, variant, 50, 200, 2, 500},
   };
   if (!steps_opt.empty()) {
     long steps = 0;
@@ -670,7 +683,7 @@ int main(int argc, char** argv) {
         ->Unit(benchmark::kMillisecond)
         ->UseRealTime();
   for (const Case& c : cases)
-    if (!c.sort)
+    if (!c.sort && c.kernels == variant)
       benchmark::RegisterBenchmark(("health/" + c.name).c_str(), bm_health, c)
           ->Iterations(10)
           ->Unit(benchmark::kMillisecond)
