@@ -54,6 +54,9 @@ struct PairForceKernel {
   int wall_end = 0;
   double radsum_free = 0, radsum_wall = 0, eta_free = 0, eta_wall = 0;
 
+  // Monodisperse: a free-wall pair (no branch: both comparisons are cheap).
+  KOKKOS_FORCEINLINE_FUNCTION bool is_wall_pair(int i, int j) const { return (i < wall_end) | (j < wall_end); }
+
   KOKKOS_FORCEINLINE_FUNCTION void operator()(int p) const {
     const int i = first(p), j = second(p);
     double L, dt;
@@ -67,11 +70,9 @@ struct PairForceKernel {
     }
     const Vec3 delta{minimum_image(x(i, 0) - x(j, 0), L), minimum_image(x(i, 1) - x(j, 1), L), x(i, 2) - x(j, 2)};
     const double rsq = norm2(delta);
-    bool wall_pair = false;
     double radsum;
     if constexpr (monodisperse) {
-      wall_pair = i < wall_end || j < wall_end;
-      radsum = wall_pair ? radsum_wall : radsum_free;
+      radsum = is_wall_pair(i, j) ? radsum_wall : radsum_free;
     } else {
       radsum = rad(i) + rad(j);
     }
@@ -101,7 +102,7 @@ struct PairForceKernel {
     }
     ContactForce c;
     if constexpr (monodisperse) {
-      c = one_law.evaluate_damped(delta, rsq, radsum, vrel, wsum, wall_pair ? eta_wall : eta_free, dt, h);
+      c = one_law.evaluate_damped(delta, rsq, radsum, vrel, wsum, is_wall_pair(i, j) ? eta_wall : eta_free, dt, h);
     } else {
       const double meff = 1.0 / (inv_m(i) + inv_m(j));
       if constexpr (OneSystem) {
