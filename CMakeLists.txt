@@ -44,6 +44,7 @@ add_library(tremor_core
   src/config/config.cpp
   src/scene/scene.cpp
   src/engine/engine.cpp
+  src/engine/ensemble.cpp
   src/engine/health.cpp
   src/engine/simulation.cpp
   src/engine/layer_observables.cpp

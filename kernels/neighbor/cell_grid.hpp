@@ -2,6 +2,8 @@
 // Uniform cell grid over one periodic-in-x,y cell, filled by a deterministic counting sort
 // (grains within a cell are kept in index order, so neighbour lists, and therefore force
 // sums, do not depend on thread scheduling).
+#include <vector>
+
 #include "kernels/state/grains.hpp"
 
 namespace tremor {
@@ -88,6 +90,144 @@ struct CellGrid {
         });
     Kokkos::parallel_for(
         "tremor::grid_sort", Kokkos::RangePolicy<ExecSpace>(0, ncell), KOKKOS_LAMBDA(int c) {
+          insertion_sort(sorted, offset(c), offset(c + 1));
+        });
+  }
+
+  // ---- Per-system grids (ensembles: a state of several independent systems) ----
+  // Each system gets the grid it would get alone (same nx, ny, nz, cell sizes and z origin,
+  // from its own grains and cutoff), its cells numbered from `base`. Grains of different
+  // systems therefore never share a cell or a stencil, and every grain meets its partners
+  // in the order it would meet them alone. Only the systems being rebuilt get cells
+  // (`cells == 0` for the others; their grains keep a stale cell_of and are never binned).
+  struct SystemCells {
+    int nx = 1, ny = 1, nz = 1, base = 0, cells = 0;
+    double ihx = 1, ihy = 1, ihz = 1, z_lo = 0;
+  };
+  DeviceView<SystemCells*> system_cells;
+  Kokkos::View<SystemCells*, HostSpace> system_cells_host;
+
+  // grain_offsets: K + 1 ascending offsets, system s holds grains [offsets[s], offsets[s+1]).
+  // cutoffs: per system (max diameter + skin, as a lone system's list uses). rebuild: host
+  // flags of the systems to bin; rebuild_list: device array of their indices. Positions of
+  // those systems must already be wrapped into [0, L) in x and y.
+  void build_systems(const Grains& grains, double L, const std::vector<int>& grain_offsets,
+                     const std::vector<double>& cutoffs, const std::vector<char>& rebuild,
+                     const DeviceView<int*>& rebuild_list, int rebuilt) {
+    const int n = grains.count;
+    const int k_systems = static_cast<int>(cutoffs.size());
+    if (static_cast<int>(system_cells.extent(0)) != k_systems) {
+      system_cells = DeviceView<SystemCells*>("system_cells", k_systems);
+      system_cells_host = Kokkos::View<SystemCells*, HostSpace>("system_cells_host", k_systems);
+    }
+    // z range of each rebuilt system: one team per system (min and max are exact, so the
+    // result is that of the lone system's reduction).
+    DeviceView<double* [2]> zr("system_zrange", rebuilt);
+    {
+      using Team = Kokkos::TeamPolicy<ExecSpace>;
+      DeviceView<int*> offsets("system_offsets", k_systems + 1);
+      auto offsets_host = Kokkos::create_mirror_view(offsets);
+      for (int s = 0; s <= k_systems; ++s) offsets_host(s) = grain_offsets[static_cast<std::size_t>(s)];
+      Kokkos::deep_copy(offsets, offsets_host);
+      auto x = grains.position;
+      auto list = rebuild_list;
+      Kokkos::parallel_for(
+          "tremor::grid_zrange_systems", Team(rebuilt, Kokkos::AUTO), KOKKOS_LAMBDA(const Team::member_type& team) {
+            const int s = list(team.league_rank());
+            double lo = 0, hi = 0;
+            Kokkos::parallel_reduce(
+                Kokkos::TeamThreadRange(team, offsets(s), offsets(s + 1)),
+                [&](int i, double& r) {
+                  if (x(i, 2) < r) r = x(i, 2);
+                },
+                Kokkos::Min<double>(lo));
+            Kokkos::parallel_reduce(
+                Kokkos::TeamThreadRange(team, offsets(s), offsets(s + 1)),
+                [&](int i, double& r) {
+                  if (x(i, 2) > r) r = x(i, 2);
+                },
+                Kokkos::Max<double>(hi));
+            Kokkos::single(Kokkos::PerTeam(team), [&]() {
+              zr(team.league_rank(), 0) = lo;
+              zr(team.league_rank(), 1) = hi;
+            });
+          });
+    }
+    auto zr_host = Kokkos::create_mirror_view_and_copy(HostSpace(), zr);
+    int ncell = 0, r = 0;
+    for (int s = 0; s < k_systems; ++s) {
+      SystemCells sc;
+      const std::size_t us = static_cast<std::size_t>(s);
+      if (rebuild[us]) {
+        const int ns = grain_offsets[us + 1] - grain_offsets[us];
+        const double cutoff = cutoffs[us];
+        double zmin = zr_host(r, 0), zmax = zr_host(r, 1);
+        ++r;
+        if (ns == 0) zmin = zmax = 0;
+        // The geometry of build() for a state of this system alone.
+        sc.nx = periodic_cells(L, cutoff);
+        sc.ny = sc.nx;
+        const double shx = L / sc.nx, shy = L / sc.ny;
+        const double span = zmax - zmin;
+        const double max_nz = ns > 1 ? static_cast<double>(ns) : 1.0;
+        const double layers = span > cutoff ? span / cutoff : 1.0;
+        sc.nz = layers < max_nz ? static_cast<int>(layers) : static_cast<int>(max_nz);
+        if (sc.nz < 1) sc.nz = 1;
+        double shz = span > cutoff ? span / sc.nz : cutoff;
+        if (shz < cutoff) shz = cutoff;
+        sc.ihx = 1.0 / shx;
+        sc.ihy = 1.0 / shy;
+        sc.ihz = 1.0 / shz;
+        sc.z_lo = zmin;
+        sc.base = ncell;
+        sc.cells = sc.nx * sc.ny * sc.nz;
+        ncell += sc.cells;
+      }
+      system_cells_host(s) = sc;
+    }
+    Kokkos::deep_copy(system_cells, system_cells_host);
+    nx = ny = nz = 0;  // no single grid: see system_cells
+
+    if (static_cast<int>(cell_count.extent(0)) < ncell) {
+      cell_count = DeviceView<int*>("cell_count", ncell);
+      cell_offset = DeviceView<int*>("cell_offset", ncell + 1);
+    }
+    if (static_cast<int>(cell_of.extent(0)) < n) {
+      cell_of = DeviceView<int*>("cell_of", n);
+      cell_grains = DeviceView<int*>("cell_grains", n);
+    }
+    auto x = grains.position;
+    auto sys = grains.system;
+    auto cells = system_cells;
+    auto count = cell_count;
+    auto offset = cell_offset;
+    auto of = cell_of;
+    auto sorted = cell_grains;
+    Kokkos::deep_copy(ExecSpace(), Kokkos::subview(count, std::make_pair(0, ncell)), 0);
+    Kokkos::parallel_for(
+        "tremor::grid_count_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+          const SystemCells sc = cells(sys(i));
+          if (sc.cells == 0) return;
+          const int c = sc.base + cell_index(x(i, 0) * sc.ihx, x(i, 1) * sc.ihy, (x(i, 2) - sc.z_lo) * sc.ihz,
+                                             sc.nx, sc.ny, sc.nz);
+          of(i) = c;
+          Kokkos::atomic_add(&count(c), 1);
+        });
+    Kokkos::parallel_scan(
+        "tremor::grid_scan_systems", Kokkos::RangePolicy<ExecSpace>(0, ncell + 1),
+        KOKKOS_LAMBDA(int c, int& running, bool final) {
+          if (final) offset(c) = running;
+          if (c < ncell) running += count(c);
+        });
+    Kokkos::deep_copy(ExecSpace(), Kokkos::subview(count, std::make_pair(0, ncell)), 0);
+    Kokkos::parallel_for(
+        "tremor::grid_fill_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+          if (cells(sys(i)).cells == 0) return;
+          const int c = of(i);
+          sorted(offset(c) + Kokkos::atomic_fetch_add(&count(c), 1)) = i;
+        });
+    Kokkos::parallel_for(
+        "tremor::grid_sort_systems", Kokkos::RangePolicy<ExecSpace>(0, ncell), KOKKOS_LAMBDA(int c) {
           insertion_sort(sorted, offset(c), offset(c + 1));
         });
   }

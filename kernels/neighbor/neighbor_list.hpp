@@ -2,6 +2,15 @@
 // Verlet neighbour list with a skin: pairs closer than R_i + R_j + skin, rebuilt only when
 // some grain has moved more than skin/2 since the last build. Each rebuild carries the
 // contact history over from the previous list, matched by pair of grains.
+//
+// A state of several systems (set_systems, used by src/engine/ensemble.hpp) gets per-system
+// cell grids, so grains of different systems never pair, and per-system rebuilds: a system
+// is rebuilt (wrapped, binned, listed, its build positions reset) exactly when it would be
+// alone, and the rows of the other systems are copied unchanged. Every system's list is
+// then the one it would have alone, in the same row order, so its forces are bit-identical.
+#include <stdexcept>
+#include <vector>
+
 #include "kernels/neighbor/cell_grid.hpp"
 #include "kernels/neighbor/contact_list.hpp"
 #include "kernels/state/grains.hpp"
@@ -17,10 +26,43 @@ class NeighborList {
   const ContactList& contacts() const { return lists_[current_]; }
   double skin() const { return skin_; }
   double cutoff() const { return cutoff_; }
+  // Builds (of any system, for a state of several systems).
   std::int64_t rebuilds() const { return rebuilds_; }
   const CellGrid& grid() const { return grid_; }
   // Positions at the last build (not allocated before the first build).
   const DeviceView<double* [3]>& build_positions() const { return x_build_; }
+
+  // Declares a state of several independent systems (call before the first build).
+  // grain_offsets: K + 1 ascending offsets, system s holds grains [offsets[s], offsets[s+1])
+  // (the blocks of State, with grains.system = s there); max_diameters: each system's
+  // largest grain diameter, which sets its cutoff as it would alone. K = 1 keeps the
+  // single-system list. The systems share the skin and the periodic side L passed to the
+  // updates. Re-ordering (reorder) is not supported for several systems.
+  void set_systems(const std::vector<int>& grain_offsets, const std::vector<double>& max_diameters) {
+    if (grain_offsets.size() != max_diameters.size() + 1 || max_diameters.empty())
+      throw std::invalid_argument("NeighborList::set_systems: need K + 1 grain offsets for K max diameters");
+    for (std::size_t s = 0; s + 1 < grain_offsets.size(); ++s)
+      if (grain_offsets[s] > grain_offsets[s + 1] || grain_offsets[0] != 0)
+        throw std::invalid_argument("NeighborList::set_systems: grain offsets must ascend from 0");
+    offsets_ = grain_offsets;
+    cutoffs_.clear();
+    for (double d : max_diameters) cutoffs_.push_back(d + skin_);
+    const int k = static_cast<int>(max_diameters.size());
+    system_rebuilds_.assign(static_cast<std::size_t>(k), 0);
+    rebuild_host_ = Kokkos::View<int*, HostSpace>("system_rebuild_host", k);
+    rebuild_mask_ = DeviceView<int*>("system_rebuild", k);
+    rebuild_list_ = DeviceView<int*>("system_rebuild_list", k);
+    offsets_device_ = DeviceView<int*>("system_grain_offsets", k + 1);
+    auto off = Kokkos::create_mirror_view(offsets_device_);
+    for (int s = 0; s <= k; ++s) off(s) = grain_offsets[static_cast<std::size_t>(s)];
+    Kokkos::deep_copy(offsets_device_, off);
+    displacement_ = DeviceView<double*>("system_max_displacement_sq", k);
+  }
+  int systems() const { return offsets_.empty() ? 1 : static_cast<int>(offsets_.size()) - 1; }
+  // Builds of system s (several systems only; otherwise rebuilds()).
+  std::int64_t rebuilds_of(int s) const {
+    return offsets_.empty() ? rebuilds_ : system_rebuilds_.at(static_cast<std::size_t>(s));
+  }
 
   // Largest displacement since the last build, squared.
   double max_displacement_sq(const Grains& grains) const {
@@ -48,6 +90,7 @@ class NeighborList {
   // As update(), with d2 = the largest squared displacement since the last build, already
   // computed by the caller (the step fuses it into the drift kernel, kick_drift_predict).
   bool update_after_check(Grains& grains, double L, double d2) {
+    if (systems() > 1) return update_systems(grains, L, d2);
     if (d2 > 0.25 * skin_ * skin_) {
       if (built_ && d2 > skin_ * skin_) {
         ++skin_overruns_;
@@ -71,6 +114,11 @@ class NeighborList {
   // Wraps positions into the periodic cell, bins, builds the new pair list and carries the
   // history of pairs that were already in the old list.
   void build(Grains& grains, double L) {
+    if (systems() > 1) {
+      std::vector<char> all(static_cast<std::size_t>(systems()), 1);
+      build_systems(grains, L, all);
+      return;
+    }
     const int n = grains.count;
     wrap_positions(grains, L);
     grid_.build(grains, L, cutoff_);
@@ -92,6 +140,7 @@ class NeighborList {
   // After grains were re-ordered (new index i holds the grain that was at old_index(i)),
   // re-index the current list so that its history stays with the right pairs; then rebuild.
   void reorder(Grains& grains, const DeviceView<int*>& old_index, double L) {
+    if (systems() > 1) throw std::runtime_error("NeighborList::reorder: not supported for several systems");
     ContactList& cur = lists_[current_];
     ContactList& tmp = lists_[1 - current_];
     const int n = grains.count;
@@ -144,17 +193,29 @@ class NeighborList {
 
   // Visits every candidate partner j of i (partner id above i's, not both wall grains,
   // closer than R_i + R_j + skin) in a fixed stencil order.
+  // PerSystem: the grid of grain i's system (CellGrid::system_cells), else the one grid.
+  template <bool PerSystem>
   struct PairVisitor {
     DeviceView<double* [3]> x;
     DeviceView<double*> radius;
     DeviceView<int*> id, type;
     DeviceView<int*> cell_of, cell_offset, cell_grains;
-    int nx, ny, nz;
+    int grid_nx, grid_ny, grid_nz;
     double L, skin;
+    DeviceView<int*> sys;
+    DeviceView<CellGrid::SystemCells*> system_cells;
 
     template <class F>
     KOKKOS_INLINE_FUNCTION void operator()(int i, const F& visit) const {
-      const int c = cell_of(i);
+      int nx = grid_nx, ny = grid_ny, nz = grid_nz, base = 0;
+      if constexpr (PerSystem) {
+        const CellGrid::SystemCells& sc = system_cells(sys(i));
+        nx = sc.nx;
+        ny = sc.ny;
+        nz = sc.nz;
+        base = sc.base;
+      }
+      const int c = cell_of(i) - base;
       const int ix = c % nx, iy = (c / nx) % ny, iz = c / (nx * ny);
       const int sx = nx >= 3 ? 1 : 0, sy = ny >= 3 ? 1 : 0;
       const double xi = x(i, 0), yi = x(i, 1), zi = x(i, 2), ri = radius(i);
@@ -167,7 +228,7 @@ class NeighborList {
           const int jy = (iy + dy + ny) % ny;
           for (int dx = -sx; dx <= sx; ++dx) {
             const int jx = (ix + dx + nx) % nx;
-            const int cj = jx + nx * (jy + ny * jz);
+            const int cj = base + jx + nx * (jy + ny * jz);
             for (int k = cell_offset(cj); k < cell_offset(cj + 1); ++k) {
               const int j = cell_grains(k);
               if (id(j) <= idi) continue;
@@ -186,9 +247,9 @@ class NeighborList {
 
   int count_and_fill(const Grains& grains, double L, ContactList& out) {
     const int n = grains.count;
-    PairVisitor visitor{grains.position, grains.radius, grains.id, grains.type,
-                        grid_.cell_of, grid_.cell_offset, grid_.cell_grains,
-                        grid_.nx, grid_.ny, grid_.nz, L, skin_};
+    const PairVisitor<false> visitor{grains.position, grains.radius, grains.id, grains.type,
+                                     grid_.cell_of, grid_.cell_offset, grid_.cell_grains,
+                                     grid_.nx, grid_.ny, grid_.nz, L, skin_, grains.system, {}};
     auto off = out.row_offset;
     Kokkos::parallel_for(
         "tremor::neigh_count", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
@@ -276,6 +337,229 @@ class NeighborList {
         KOKKOS_LAMBDA(int i) { CellGrid::insertion_sort(rev, roff(i), roff(i + 1)); });
   }
 
+  // ---- Several systems ----
+
+  // The rebuild test of each system on its own: system s is rebuilt when its largest
+  // squared displacement since its last build exceeds (skin/2)^2. d2 (the largest over all
+  // systems) is below that for most steps, which then cost no more than for one system.
+  bool update_systems(Grains& grains, double L, double d2) {
+    const double threshold = 0.25 * skin_ * skin_;
+    if (d2 <= threshold) return false;
+    const int k = systems();
+    std::vector<char> rebuild(static_cast<std::size_t>(k), 1);
+    if (built_) {
+      using Team = Kokkos::TeamPolicy<ExecSpace>;
+      auto x = grains.position;
+      auto x0 = x_build_;
+      auto off = offsets_device_;
+      auto out = displacement_;
+      Kokkos::parallel_for(
+          "tremor::system_max_displacement", Team(k, Kokkos::AUTO), KOKKOS_LAMBDA(const Team::member_type& team) {
+            const int sy = team.league_rank();
+            double m = 0;
+            Kokkos::parallel_reduce(
+                Kokkos::TeamThreadRange(team, off(sy), off(sy + 1)),
+                [&](int i, double& r) {
+                  const double dx = x(i, 0) - x0(i, 0), dy = x(i, 1) - x0(i, 1), dz = x(i, 2) - x0(i, 2);
+                  const double q = dx * dx + dy * dy + dz * dz;
+                  if (q > r) r = q;
+                },
+                Kokkos::Max<double>(m));
+            Kokkos::single(Kokkos::PerTeam(team), [&]() { out(sy) = m; });
+          });
+      auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), displacement_);
+      for (int sy = 0; sy < k; ++sy) {
+        const double q = host(sy);
+        rebuild[static_cast<std::size_t>(sy)] = q > threshold;
+        if (q > skin_ * skin_) {
+          ++skin_overruns_;
+          if (q > largest_overrun_sq_) largest_overrun_sq_ = q;
+        }
+      }
+    }
+    build_systems(grains, L, rebuild);
+    return true;
+  }
+
+  // Rebuilds the systems flagged in `rebuild` (all on the first build) as build() would
+  // rebuild each alone; the rows of the other systems, with their history, forces and
+  // active flags, move to the new list unchanged (only their pair indices shift).
+  void build_systems(Grains& grains, double L, const std::vector<char>& rebuild) {
+    const int n = grains.count;
+    const int k = systems();
+    if (n != offsets_.back()) throw std::runtime_error("NeighborList: grain count differs from set_systems");
+    int rebuilt = 0;
+    for (int s = 0; s < k; ++s) {
+      const bool r = !built_ || rebuild[static_cast<std::size_t>(s)];
+      rebuild_host_(s) = r ? 1 : 0;
+      if (r) ++rebuilt;
+    }
+    std::vector<char> flags(static_cast<std::size_t>(k));
+    {
+      auto list_host = Kokkos::create_mirror_view(rebuild_list_);
+      int r = 0;
+      for (int s = 0; s < k; ++s) {
+        flags[static_cast<std::size_t>(s)] = static_cast<char>(rebuild_host_(s));
+        if (rebuild_host_(s)) list_host(r++) = s;
+      }
+      Kokkos::deep_copy(rebuild_list_, list_host);
+      Kokkos::deep_copy(rebuild_mask_, rebuild_host_);
+    }
+    auto mask = rebuild_mask_;
+    auto sys = grains.system;
+    {
+      auto x = grains.position;
+      Kokkos::parallel_for(
+          "tremor::wrap_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+            if (!mask(sys(i))) return;
+            for (int a = 0; a < 2; ++a) {
+              double c = x(i, a);
+              if (c < 0 || c >= L) {
+                c -= L * math::floor(c / L);
+                if (c >= L) c -= L;  // rounding
+                x(i, a) = c;
+              }
+            }
+          });
+    }
+    grid_.build_systems(grains, L, offsets_, cutoffs_, flags, rebuild_list_, rebuilt);
+
+    ContactList& old_list = lists_[current_];
+    ContactList& fresh = lists_[1 - current_];
+    fresh.resize_rows(n);
+    const bool have_old = built_ && old_list.rows == n;
+    const PairVisitor<true> visitor{grains.position, grains.radius, grains.id, grains.type,
+                                    grid_.cell_of, grid_.cell_offset, grid_.cell_grains,
+                                    0, 0, 0, L, skin_, sys, grid_.system_cells};
+    auto ooff = old_list.row_offset;
+    auto off = fresh.row_offset;
+    Kokkos::parallel_for(
+        "tremor::neigh_count_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+          if (mask(sys(i))) {
+            int cnt = 0;
+            visitor(i, [&](int) { ++cnt; });
+            off(i) = cnt;
+          } else {
+            off(i) = ooff(i + 1) - ooff(i);
+          }
+        });
+    int total = 0;
+    Kokkos::parallel_scan(
+        "tremor::neigh_scan_systems", Kokkos::RangePolicy<ExecSpace>(0, n + 1),
+        KOKKOS_LAMBDA(int i, int& run, bool final) {
+          const int c = i < n ? off(i) : 0;
+          if (final) off(i) = run;
+          run += c;
+        },
+        total);
+    fresh.reserve(total);
+    fresh.pairs = total;
+    {
+      auto first = fresh.first, second = fresh.second;
+      auto sh = fresh.shear, pf = fresh.force, pt = fresh.torque_term;
+      auto act = fresh.active;
+      auto os = old_list.second;
+      auto osh = old_list.shear, opf = old_list.force, opt = old_list.torque_term;
+      auto oact = old_list.active;
+      Kokkos::parallel_for(
+          "tremor::neigh_fill_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+            int p = off(i);
+            if (mask(sys(i))) {
+              visitor(i, [&](int j) {
+                // The history of the pair in the old list (zero if it was not there), as
+                // transfer_history carries it; force and torque term are re-evaluated.
+                double h[3] = {0, 0, 0};
+                if (have_old) {
+                  for (int q = ooff(i); q < ooff(i + 1); ++q) {
+                    if (os(q) == j) {
+                      for (int a = 0; a < 3; ++a) h[a] = osh(q, a);
+                      break;
+                    }
+                  }
+                }
+                first(p) = i;
+                second(p) = j;
+                for (int a = 0; a < 3; ++a) {
+                  sh(p, a) = h[a];
+                  pf(p, a) = 0;
+                  pt(p, a) = 0;
+                }
+                act(p) = 1;
+                ++p;
+              });
+            } else {
+              for (int q = ooff(i); q < ooff(i + 1); ++q, ++p) {
+                first(p) = i;
+                second(p) = os(q);
+                for (int a = 0; a < 3; ++a) {
+                  sh(p, a) = osh(q, a);
+                  pf(p, a) = opf(q, a);
+                  pt(p, a) = opt(q, a);
+                }
+                act(p) = oact(q);
+              }
+            }
+          });
+    }
+    // Reverse index: copied (shifted) for the kept systems, rebuilt for the others. A pair's
+    // second is in the system of its first, so the two kinds of rows never mix.
+    {
+      auto roff = fresh.rev_offset, rev = fresh.rev_pair, second = fresh.second;
+      auto oroff = old_list.rev_offset, orev = old_list.rev_pair;
+      Kokkos::parallel_for(
+          "tremor::rev_count_kept", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+            roff(i) = mask(sys(i)) ? 0 : oroff(i + 1) - oroff(i);
+          });
+      Kokkos::parallel_for(
+          "tremor::rev_count_rebuilt", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+            if (!mask(sys(i))) return;
+            for (int p = off(i); p < off(i + 1); ++p) Kokkos::atomic_add(&roff(second(p)), 1);
+          });
+      Kokkos::parallel_scan(
+          "tremor::rev_scan_systems", Kokkos::RangePolicy<ExecSpace>(0, n + 1),
+          KOKKOS_LAMBDA(int i, int& run, bool final) {
+            const int c = i < n ? roff(i) : 0;
+            if (final) roff(i) = run;
+            run += c;
+          });
+      if (static_cast<int>(fresh.rev_cursor.extent(0)) != n) fresh.rev_cursor = DeviceView<int*>("rev_cursor", n);
+      auto cursor = fresh.rev_cursor;
+      Kokkos::deep_copy(ExecSpace(), cursor, 0);
+      Kokkos::parallel_for(
+          "tremor::rev_fill_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+            if (mask(sys(i))) {
+              for (int p = off(i); p < off(i + 1); ++p) {
+                const int j = second(p);
+                rev(roff(j) + Kokkos::atomic_fetch_add(&cursor(j), 1)) = p;
+              }
+            } else {
+              // Every row of the system moved by the same amount, so does every pair index.
+              const int shift = off(i) - ooff(i);
+              for (int q = oroff(i), k2 = roff(i); q < oroff(i + 1); ++q, ++k2) rev(k2) = orev(q) + shift;
+            }
+          });
+      Kokkos::parallel_for(
+          "tremor::rev_sort_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+            if (mask(sys(i))) CellGrid::insertion_sort(rev, roff(i), roff(i + 1));
+          });
+    }
+    current_ = 1 - current_;
+    if (static_cast<int>(x_build_.extent(0)) != n) x_build_ = DeviceView<double* [3]>("x_build", n);
+    {
+      auto x = grains.position;
+      auto x0 = x_build_;
+      Kokkos::parallel_for(
+          "tremor::build_positions_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+            if (!mask(sys(i))) return;
+            for (int a = 0; a < 3; ++a) x0(i, a) = x(i, a);
+          });
+    }
+    built_ = true;
+    ++rebuilds_;
+    for (int s = 0; s < k; ++s)
+      if (flags[static_cast<std::size_t>(s)]) ++system_rebuilds_[static_cast<std::size_t>(s)];
+  }
+
   double skin_ = 0.3;
   std::int64_t skin_overruns_ = 0;
   double largest_overrun_sq_ = 0;
@@ -286,6 +570,13 @@ class NeighborList {
   DeviceView<double* [3]> x_build_;
   bool built_ = false;
   std::int64_t rebuilds_ = 0;
+  // Several systems (set_systems); empty offsets_: one system.
+  std::vector<int> offsets_;
+  std::vector<double> cutoffs_;
+  std::vector<std::int64_t> system_rebuilds_;
+  Kokkos::View<int*, HostSpace> rebuild_host_;
+  DeviceView<int*> rebuild_mask_, rebuild_list_, offsets_device_;
+  DeviceView<double*> displacement_;
 };
 
 }  // namespace tremor

@@ -1,0 +1,202 @@
+#include "src/engine/ensemble.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <utility>
+
+#include "kernels/step.hpp"
+
+namespace tremor {
+
+namespace {
+
+template <class V>
+void copy_block(const V& dst, const V& src, int offset) {
+  const auto range = std::make_pair(offset, offset + static_cast<int>(src.extent(0)));
+  if constexpr (V::rank == 1)
+    Kokkos::deep_copy(Kokkos::subview(dst, range), src);
+  else
+    Kokkos::deep_copy(Kokkos::subview(dst, range, Kokkos::ALL()), src);
+}
+
+// Copies a one-system state's grains to State indices [offset, offset + n) as system s:
+// ids shift by offset, so id order (which owns each pair) is the lone system's.
+void append_system(const Grains& g, const Grains& o, int offset, int s) {
+  copy_block(g.position, o.position, offset);
+  copy_block(g.velocity, o.velocity, offset);
+  copy_block(g.omega, o.omega, offset);
+  copy_block(g.force, o.force, offset);
+  copy_block(g.torque, o.torque, offset);
+  copy_block(g.radius, o.radius, offset);
+  copy_block(g.mass, o.mass, offset);
+  copy_block(g.inv_mass, o.inv_mass, offset);
+  copy_block(g.inv_inertia, o.inv_inertia, offset);
+  copy_block(g.type, o.type, offset);
+  auto id = g.id, sys = g.system, one_id = o.id;
+  Kokkos::parallel_for(
+      "tremor::ensemble_ids", Kokkos::RangePolicy<ExecSpace>(0, o.count), KOKKOS_LAMBDA(int i) {
+        id(offset + i) = one_id(i) + offset;
+        sys(offset + i) = s;
+      });
+}
+
+double largest_radius(const HostScene& scene) {
+  double m = 0;
+  for (const HostGrain& g : scene.grains) m = std::max(m, g.radius);
+  return m;
+}
+
+}  // namespace
+
+Ensemble::Ensemble(const std::vector<HostScene>& scenes, Damping damping, double skin) {
+  if (scenes.empty()) throw std::invalid_argument("Ensemble: no systems");
+  const int k = static_cast<int>(scenes.size());
+  L_ = scenes.front().params.L;
+  offsets_.assign(1, 0);
+  std::vector<double> max_diameters;
+  for (int s = 0; s < k; ++s) {
+    const HostScene& sc = scenes[static_cast<std::size_t>(s)];
+    if (sc.grains.empty()) throw std::invalid_argument(fmt::format("Ensemble: system {} has no grains", s));
+    // One L for the whole neighbour list (minimum image and wrapping in its update).
+    if (sc.params.L != L_)
+      throw std::invalid_argument(
+          fmt::format("Ensemble: system {} has L = {}, system 0 has L = {}; all systems need the same L", s,
+                      sc.params.L, L_));
+    offsets_.push_back(offsets_.back() + static_cast<int>(sc.grains.size()));
+    // 2 max R, as Simulation sizes a lone system's cutoff.
+    max_diameters.push_back(2.0 * largest_radius(sc));
+    friction_ = friction_ || sc.params.contact.friction > 0;
+  }
+  const int n = offsets_.back();
+  state_.allocate_systems(k);
+  state_.grains.allocate(n);
+  Grains& g = state_.grains;
+  for (int s = 0; s < k; ++s) {
+    // to_state validates the scene and fills masses, inverse masses, inertia and ranges.
+    const State one = to_state(scenes[static_cast<std::size_t>(s)]);
+    const int off = offsets_[static_cast<std::size_t>(s)];
+    append_system(g, one.grains, off, s);
+    SystemParams p = one.params_host(0);
+    for (int* r : {&p.grain_begin, &p.grain_end, &p.bottom_begin, &p.bottom_end, &p.top_begin, &p.top_end,
+                   &p.free_begin, &p.free_end})
+      *r += off;
+    state_.params_host(s) = p;
+    state_.walls_host(s) = one.walls_host(0);
+  }
+  Kokkos::fence();
+  state_.upload_params();
+  state_.upload_walls();
+
+  double largest = 0;
+  for (double d : max_diameters) largest = std::max(largest, d);
+  neighbors_ = NeighborList(skin, largest);
+  neighbors_.set_systems(offsets_, max_diameters);
+  with_contact_law(damping, friction_, [&](auto tag) {
+    using Law = typename decltype(tag)::type;
+    advance_ = &tremor::advance<Law>;
+    forces_ = &tremor::compute_forces<Law>;
+  });
+}
+
+void Ensemble::initialize() {
+  neighbors_.build(state_.grains, L_);
+  forces_(state_, neighbors_, predicted_);
+}
+
+void Ensemble::advance(std::int64_t steps) {
+  advance_(state_, neighbors_, predicted_, L_, steps);
+  step_ += steps;
+}
+
+SystemParams Ensemble::params(int s) const { return state_.params_host(s); }
+
+void Ensemble::set_params(int s, const SystemParams& params) {
+  if (params.L != L_)
+    throw std::invalid_argument(fmt::format("Ensemble::set_params: L = {} differs from the ensemble's L = {}",
+                                            params.L, L_));
+  SystemParams p = params;
+  const SystemParams& cur = state_.params_host(s);
+  p.grain_begin = cur.grain_begin;
+  p.grain_end = cur.grain_end;
+  p.bottom_begin = cur.bottom_begin;
+  p.bottom_end = cur.bottom_end;
+  p.top_begin = cur.top_begin;
+  p.top_end = cur.top_end;
+  p.free_begin = cur.free_begin;
+  p.free_end = cur.free_end;
+  state_.params_host(s) = p;
+  state_.upload_params();
+}
+
+WallState Ensemble::walls(int s) {
+  state_.download_walls();
+  return state_.walls_host(s);
+}
+
+void Ensemble::set_walls(int s, const WallState& walls) {
+  state_.download_walls();  // the others' current state, not a stale host copy
+  state_.walls_host(s) = walls;
+  state_.upload_walls();
+}
+
+std::vector<HostGrain> Ensemble::grains(int s) const {
+  const std::vector<HostGrain> all = download_grains(state_);
+  return std::vector<HostGrain>(all.begin() + offset(s), all.begin() + offset(s + 1));
+}
+
+double Ensemble::mu_wall(int s) {
+  const WallState w = walls(s);
+  // The grains push the top wall up (F_z > 0) and, sheared in +x, drag it back (F_x < 0).
+  return w.force_top[2] != 0 ? -w.force_top[0] / w.force_top[2] : 0.0;
+}
+
+ThermoRecord Ensemble::thermo(int s) {
+  const WallState w = walls(s);
+  ThermoRecord r;
+  r.step = step_;
+  r.time = w.time;
+  r.strain = w.strain;
+  r.z_top = w.z_top;
+  r.z_bottom = w.z_bottom;
+  for (int a = 0; a < 3; ++a) {
+    r.force_top[a] = w.force_top[a];
+    r.force_bottom[a] = w.force_bottom[a];
+  }
+  r.mu_wall = mu_wall(s);
+  const Grains& g = state_.grains;
+  auto x = Kokkos::create_mirror_view_and_copy(HostSpace(), g.position);
+  auto v = Kokkos::create_mirror_view_and_copy(HostSpace(), g.velocity);
+  auto om = Kokkos::create_mirror_view_and_copy(HostSpace(), g.omega);
+  auto mass = Kokkos::create_mirror_view_and_copy(HostSpace(), g.mass);
+  auto inv_i = Kokkos::create_mirror_view_and_copy(HostSpace(), g.inv_inertia);
+  auto rad = Kokkos::create_mirror_view_and_copy(HostSpace(), g.radius);
+  auto type = Kokkos::create_mirror_view_and_copy(HostSpace(), g.type);
+  const int b = offset(s), e = offset(s + 1);
+  for (int i = b; i < e; ++i) {
+    if (type(i) != free_grain) continue;
+    const Vec3 vi{v(i, 0), v(i, 1), v(i, 2)}, wi{om(i, 0), om(i, 1), om(i, 2)};
+    r.ke_translational += 0.5 * mass(i) * norm2(vi);
+    r.ke_rotational += 0.5 * norm2(wi) / inv_i(i);
+  }
+  // The system's pairs are the rows of its grains.
+  const ContactList& list = neighbors_.contacts();
+  auto off = Kokkos::create_mirror_view_and_copy(HostSpace(), list.row_offset);
+  auto second = Kokkos::create_mirror_view_and_copy(HostSpace(), list.second);
+  double max_overlap = 0;
+  for (int i = b; i < e; ++i)
+    for (int p = off(i); p < off(i + 1); ++p) {
+      const int j = second(p);
+      const Vec3 d{minimum_image(x(i, 0) - x(j, 0), L_), minimum_image(x(i, 1) - x(j, 1), L_), x(i, 2) - x(j, 2)};
+      const double rs = rad(i) + rad(j);
+      if (norm2(d) < rs * rs) ++r.contacts;
+      max_overlap = std::max(max_overlap, (rs - std::sqrt(norm2(d))) / rs);
+    }
+  r.max_overlap = max_overlap;
+  r.rebuilds = neighbors_.rebuilds_of(s);
+  return r;
+}
+
+}  // namespace tremor

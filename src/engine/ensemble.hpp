@@ -1,0 +1,78 @@
+#pragma once
+// Batched ensembles: K independent systems (different seeds, packings or parameters:
+// Gamma, A~, v, mu_g, e_n, ...) held in one State and advanced together by the same kernel
+// launches of advance<Law> (kernels/step.hpp). The neighbour list keeps the systems apart
+// and rebuilds each exactly when it would be rebuilt alone, so every system's trajectory is
+// bit-identical to the same system run alone by Simulation on the same backend
+// (tests/test_ensemble.cpp). docs/ensemble.md describes the API and its limits.
+#include <cstdint>
+#include <vector>
+
+#include "kernels/integrate/verlet.hpp"
+#include "kernels/neighbor/neighbor_list.hpp"
+#include "kernels/sample/thermo.hpp"
+#include "kernels/state/state.hpp"
+#include "src/io/run_file.hpp"
+#include "src/scene/scene.hpp"
+
+namespace tremor {
+
+class Ensemble {
+ public:
+  // One system per scene, in this order; each keeps its own SystemParams (ranges are filled
+  // in) and WallState. Every scene must have the same periodic side L (the neighbour update
+  // takes one L) and at least one grain. The contact law is one template for all: damping
+  // mode `damping`, frictional if any system has mu_g > 0 (a frictionless system then runs
+  // the frictional law with mu_g = 0, which gives the same forces). skin: of the shared
+  // neighbour list; each system's cutoff is its own largest diameter + skin, as alone.
+  // Throws std::invalid_argument for an empty list, an empty scene or different L.
+  Ensemble(const std::vector<HostScene>& scenes, Damping damping, double skin);
+
+  // Builds the neighbour list and evaluates forces, so the first step starts from them.
+  void initialize();
+  void advance(std::int64_t steps);
+
+  int systems() const { return state_.systems; }
+  bool frictional() const { return friction_; }
+  std::int64_t step() const { return step_; }
+  State& state() { return state_; }
+  const State& state() const { return state_; }
+  NeighborList& neighbors() { return neighbors_; }
+  const NeighborList& neighbors() const { return neighbors_; }
+  // First grain of system s in the State (its grain k is state grain offset(s) + k, with id
+  // offset(s) + k: a scene's grain k has id k alone).
+  int offset(int s) const { return offsets_.at(static_cast<std::size_t>(s)); }
+  int grains_of(int s) const { return offset(s + 1) - offset(s); }
+
+  // Per-system parameters (ranges in State indices) and wall state. set_params keeps the
+  // grain ranges; both upload at once (outside the step loop).
+  SystemParams params(int s) const;
+  void set_params(int s, const SystemParams& params);
+  WallState walls(int s);  // downloads all wall states
+  void set_walls(int s, const WallState& walls);
+
+  // Grains of system s, in its scene order (downloads the whole state).
+  std::vector<HostGrain> grains(int s) const;
+  // Wall friction -F_top,x / F_top,z of system s (0 while F_top,z = 0), as
+  // Simulation::thermo defines it.
+  double mu_wall(int s);
+  // The diagnostics of Simulation::thermo for system s. Kinetic energies are summed on the
+  // host in grain order, so they may differ in the last bits from the device reduction of a
+  // lone Simulation; the wall values, contacts and max overlap are the same.
+  ThermoRecord thermo(int s);
+
+ private:
+  using AdvanceFn = void (*)(State&, NeighborList&, PredictedVelocities&, double, std::int64_t);
+  using ForcesFn = void (*)(State&, NeighborList&, PredictedVelocities&);
+  State state_;
+  std::vector<int> offsets_;  // K + 1
+  NeighborList neighbors_;
+  PredictedVelocities predicted_;
+  AdvanceFn advance_ = nullptr;
+  ForcesFn forces_ = nullptr;
+  bool friction_ = false;
+  double L_ = 0;
+  std::int64_t step_ = 0;
+};
+
+}  // namespace tremor

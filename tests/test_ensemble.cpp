@@ -1,0 +1,265 @@
+// Batched ensembles (src/engine/ensemble.hpp): K systems in one State, advanced by the same
+// kernel launches, against the same systems advanced alone by Simulation; and the
+// neighbour list of an ensemble against brute force (no pair between systems, ever).
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <cstring>
+#include <set>
+#include <stdexcept>
+#include <tuple>
+#include <vector>
+
+#include "src/engine/ensemble.hpp"
+#include "src/engine/simulation.hpp"
+#include "tests/support/small_systems.hpp"
+
+namespace tremor {
+namespace {
+
+// Bitwise equality (so that a NaN equals itself and -0.0 differs from 0.0 only where
+// `zero_sign_matters`).
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+bool same_value(double a, double b) { return same_bits(a, b) || a == b; }
+
+// A dense random packing between two walls (L = 6, 7 layers of 36 grains, 72 wall grains)
+// with random velocities and spins, as tests/support/packings.hpp builds it; `seed` sets
+// the jitter, radii and velocities.
+HostScene wall_scene(std::uint64_t seed, const SystemParams& params) {
+  Random rng(seed);
+  HostScene scene;
+  scene.params = params;
+  for (int type : {bottom_wall_grain, top_wall_grain})
+    for (int iy = 0; iy < 6; ++iy)
+      for (int ix = 0; ix < 6; ++ix)
+        scene.grains.push_back(testing::grain(ix + 0.5 + rng.uniform(-0.2, 0.2), iy + 0.5 + rng.uniform(-0.2, 0.2),
+                                              type == bottom_wall_grain ? -0.5 : 7.3, 0.5, type));
+  for (int iz = 0; iz < 7; ++iz)
+    for (int iy = 0; iy < 6; ++iy)
+      for (int ix = 0; ix < 6; ++ix) {
+        HostGrain h = testing::grain(ix + 0.5, iy + 0.5, 0.45 + iz * 0.97, rng.uniform(0.46, 0.54));
+        for (int c = 0; c < 3; ++c) {
+          h.velocity[c] = rng.uniform(-0.05, 0.05) + (c == 0 ? 0.01 * iz : 0.0);
+          h.omega[c] = rng.uniform(-0.05, 0.05);
+        }
+        scene.grains.push_back(h);
+      }
+  scene.walls.z_bottom_mean = scene.walls.z_bottom = -0.5;
+  scene.walls.z_top = 7.3;
+  scene.walls.vx_top = params.wall_speed;
+  return scene;
+}
+
+SystemParams base_params(double e, double mu, double dt) {
+  SystemParams p = testing::contact_params(Damping::restitution, e, mu, dt, 6.0);
+  p.pressure = 1e-2;
+  p.gravity[2] = -0.02;
+  return p;
+}
+
+// Three systems that differ in everything the brief lists: a vibrated one (A, omega_vib),
+// one with another wall speed, one frictionless with another e_n and dt; all other seeds.
+std::vector<HostScene> three_scenes() {
+  SystemParams vibrated = base_params(0.5, 0.5, 0.02);
+  vibrated.wall_speed = 0.01;
+  vibrated.amplitude = 0.08;
+  vibrated.omega_vib = 0.6;
+  SystemParams fast = base_params(0.5, 0.5, 0.02);
+  fast.wall_speed = 0.05;
+  SystemParams frictionless = base_params(0.8, 0.0, 0.015);
+  frictionless.wall_speed = 0.02;
+  frictionless.top_mass = 2.0;
+  return {wall_scene(3, vibrated), wall_scene(4, fast), wall_scene(5, frictionless)};
+}
+
+Simulation alone(const HostScene& scene, double skin) {
+  Simulation sim(to_state(scene), Damping::restitution, scene.params.contact.friction > 0, skin);
+  sim.initialize();
+  return sim;
+}
+
+void expect_same_grains(const std::vector<HostGrain>& batched, const std::vector<HostGrain>& single, int system,
+                        std::int64_t step) {
+  ASSERT_EQ(batched.size(), single.size());
+  int mismatches = 0;
+  for (std::size_t i = 0; i < single.size(); ++i)
+    for (int a = 0; a < 3; ++a) {
+      const bool same = same_value(batched[i].position[a], single[i].position[a]) &&
+                        same_value(batched[i].velocity[a], single[i].velocity[a]) &&
+                        same_value(batched[i].omega[a], single[i].omega[a]);
+      if (!same && ++mismatches <= 3)
+        ADD_FAILURE() << "system " << system << " step " << step << " grain " << i << " axis " << a
+                      << ": x " << batched[i].position[a] << " vs " << single[i].position[a] << ", v "
+                      << batched[i].velocity[a] << " vs " << single[i].velocity[a];
+    }
+  EXPECT_EQ(mismatches, 0) << "system " << system << " step " << step;
+}
+
+void expect_same_walls(const WallState& a, const WallState& b, int system) {
+  EXPECT_TRUE(same_value(a.time, b.time)) << system;
+  EXPECT_TRUE(same_value(a.z_bottom, b.z_bottom)) << system;
+  EXPECT_TRUE(same_value(a.vz_bottom, b.vz_bottom)) << system;
+  EXPECT_TRUE(same_value(a.z_top, b.z_top)) << system;
+  EXPECT_TRUE(same_value(a.vz_top, b.vz_top)) << system;
+  EXPECT_TRUE(same_value(a.vx_top, b.vx_top)) << system;
+  EXPECT_TRUE(same_value(a.strain, b.strain)) << system;
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_TRUE(same_value(a.force_top[c], b.force_top[c])) << system << " F_top " << c;
+    EXPECT_TRUE(same_value(a.force_bottom[c], b.force_bottom[c])) << system << " F_bottom " << c;
+  }
+}
+
+TEST(Ensemble, ThreeSystemsMatchTheirLoneRunsBitForBit) {
+  const double skin = 0.3;
+  const std::vector<HostScene> scenes = three_scenes();
+  Ensemble ens(scenes, Damping::restitution, skin);
+  ens.initialize();
+  EXPECT_TRUE(ens.frictional());  // one frictionless system among frictional ones
+  std::vector<Simulation> singles;
+  for (const HostScene& s : scenes) singles.push_back(alone(s, skin));
+  const std::int64_t block = 1000, blocks = 4;
+  for (std::int64_t b = 1; b <= blocks; ++b) {
+    ens.advance(block);
+    for (int s = 0; s < 3; ++s) {
+      Simulation& single = singles[static_cast<std::size_t>(s)];
+      single.advance(block);
+      expect_same_grains(ens.grains(s), download_grains(single.state()), s, b * block);
+      expect_same_walls(ens.walls(s), single.walls(), s);
+      EXPECT_EQ(ens.neighbors().rebuilds_of(s), single.neighbors().rebuilds()) << "system " << s;
+      EXPECT_TRUE(same_value(ens.mu_wall(s), single.thermo().mu_wall)) << "system " << s;
+    }
+  }
+  // The comparison means something only if every system rebuilt several times, and not all
+  // at the same steps (the ensemble rebuilt more often than any one system).
+  std::int64_t most = 0;
+  for (int s = 0; s < 3; ++s) {
+    EXPECT_GE(ens.neighbors().rebuilds_of(s), 5) << "system " << s;
+    most = std::max(most, ens.neighbors().rebuilds_of(s));
+  }
+  EXPECT_GT(ens.neighbors().rebuilds(), most);
+  // The drive acted: the vibrated bottom wall moved, the top walls slid at their speeds.
+  EXPECT_NE(ens.walls(0).z_bottom, -0.5);
+  for (int s = 0; s < 3; ++s)
+    EXPECT_DOUBLE_EQ(ens.walls(s).vx_top, scenes[static_cast<std::size_t>(s)].params.wall_speed);
+  // Per-system diagnostics agree with the lone Simulation's (contacts exactly).
+  for (int s = 0; s < 3; ++s) {
+    const ThermoRecord a = ens.thermo(s), b = singles[static_cast<std::size_t>(s)].thermo();
+    EXPECT_EQ(a.contacts, b.contacts) << s;
+    EXPECT_GT(a.contacts, 0) << s;
+    EXPECT_DOUBLE_EQ(a.max_overlap, b.max_overlap) << s;
+    EXPECT_NEAR(a.ke_translational, b.ke_translational, 1e-12 * b.ke_translational) << s;
+    EXPECT_EQ(a.rebuilds, b.rebuilds) << s;
+  }
+}
+
+// Random polydisperse grains (overlaps allowed) in one box, a few of them wall grains, so
+// that systems of an ensemble occupy the same space.
+HostScene random_scene(int n, double L, double height, int walls_each, std::uint64_t seed) {
+  Random rng(seed);
+  HostScene scene;
+  scene.params = testing::contact_params(Damping::restitution, 0.5, 0.5, 0.01, L);
+  for (int type : {bottom_wall_grain, top_wall_grain})
+    for (int k = 0; k < walls_each; ++k)
+      scene.grains.push_back(testing::grain(rng.uniform(0, L), rng.uniform(0, L),
+                                            type == bottom_wall_grain ? 0.0 : height, 0.5, type));
+  for (int k = 0; k < n; ++k) {
+    HostGrain g = testing::grain(rng.uniform(0, L), rng.uniform(0, L), rng.uniform(0, height), rng.uniform(0.4, 0.6));
+    for (int c = 0; c < 3; ++c) g.velocity[c] = rng.uniform(-0.3, 0.3);
+    scene.grains.push_back(g);
+  }
+  scene.walls.z_top = height;
+  return scene;
+}
+
+using Pair = std::pair<int, int>;
+
+std::set<Pair> brute_force(const std::vector<HostGrain>& g, double L, double skin) {
+  std::set<Pair> out;
+  auto wrap = [L](double d) { return d - L * std::round(d / L); };
+  for (std::size_t i = 0; i < g.size(); ++i)
+    for (std::size_t j = i + 1; j < g.size(); ++j) {
+      if (g[i].type != free_grain && g[j].type != free_grain) continue;
+      const double dx = wrap(g[i].position[0] - g[j].position[0]);
+      const double dy = wrap(g[i].position[1] - g[j].position[1]);
+      const double dz = g[i].position[2] - g[j].position[2];
+      const double cut = g[i].radius + g[j].radius + skin;
+      if (dx * dx + dy * dy + dz * dz < cut * cut) out.insert({static_cast<int>(i), static_cast<int>(j)});
+    }
+  return out;
+}
+
+// Pairs of a list as (first, second) State indices, in list order.
+std::vector<Pair> listed_pairs(const ContactList& list) {
+  auto first = Kokkos::create_mirror_view_and_copy(HostSpace(), list.first);
+  auto second = Kokkos::create_mirror_view_and_copy(HostSpace(), list.second);
+  std::vector<Pair> out;
+  for (int p = 0; p < list.pairs; ++p) out.push_back({first(p), second(p)});
+  return out;
+}
+
+class EnsembleNeighbors : public ::testing::TestWithParam<std::tuple<double, double>> {};
+
+// After the first build and after steps with per-system rebuilds (grains move fast and
+// overlap strongly, so the systems rebuild at different steps): every listed pair lies
+// within one system, each system's pairs are exactly its brute-force pairs, and they come
+// in the order of the same system's lone list.
+TEST_P(EnsembleNeighbors, NoPairBetweenSystemsAndEachSystemListedAsAlone) {
+  const auto [L, skin] = GetParam();
+  std::vector<HostScene> scenes = {random_scene(300, L, 6.0, 10, 1), random_scene(200, L, 5.0, 8, 2),
+                                   random_scene(250, L, 7.0, 0, 3)};
+  scenes[1].params.dt = 0.02;
+  Ensemble ens(scenes, Damping::restitution, skin);
+  ens.initialize();
+  std::vector<Simulation> singles;
+  for (const HostScene& s : scenes) singles.push_back(alone(s, skin));
+  for (int round = 0; round < 4; ++round) {
+    if (round > 0) {
+      ens.advance(40);
+      for (Simulation& s : singles) s.advance(40);
+    }
+    const std::vector<Pair> pairs = listed_pairs(ens.neighbors().contacts());
+    std::vector<std::vector<Pair>> per_system(3);
+    for (const Pair& p : pairs) {
+      int sf = 0, ss = 0;
+      while (p.first >= ens.offset(sf + 1)) ++sf;
+      while (p.second >= ens.offset(ss + 1)) ++ss;
+      ASSERT_EQ(sf, ss) << "round " << round << ": pair (" << p.first << ", " << p.second << ") spans systems";
+      per_system[static_cast<std::size_t>(sf)].push_back({p.first - ens.offset(sf), p.second - ens.offset(sf)});
+    }
+    for (int s = 0; s < 3; ++s) {
+      const std::vector<Pair>& got = per_system[static_cast<std::size_t>(s)];
+      Simulation& single = singles[static_cast<std::size_t>(s)];
+      EXPECT_EQ(got, listed_pairs(single.neighbors().contacts())) << "round " << round << " system " << s;
+      // The lone list may be older than this step; brute force at the last build is what
+      // the list holds, so compare with the grains as they were when it was built: right
+      // after a build of this system (round 0) the current positions.
+      if (round == 0) {
+        std::set<Pair> ordered;
+        for (const Pair& p : got) ordered.insert({std::min(p.first, p.second), std::max(p.first, p.second)});
+        EXPECT_EQ(ordered.size(), got.size()) << "duplicates in system " << s;
+        EXPECT_EQ(ordered, brute_force(ens.grains(s), L, skin)) << "system " << s;
+      }
+    }
+  }
+  for (int s = 0; s < 3; ++s) {
+    EXPECT_GE(ens.neighbors().rebuilds_of(s), 3) << s;
+    EXPECT_EQ(ens.neighbors().rebuilds_of(s), singles[static_cast<std::size_t>(s)].neighbors().rebuilds()) << s;
+  }
+}
+
+// L = 4: fewer than 3 cells per side (the single-cell minimum-image path).
+INSTANTIATE_TEST_SUITE_P(Cells, EnsembleNeighbors,
+                         ::testing::Values(std::make_tuple(8.0, 0.3), std::make_tuple(4.0, 0.3),
+                                           std::make_tuple(7.3, 0.6)));
+
+TEST(Ensemble, RejectsDifferentPeriodicSidesAndEmptySystems) {
+  std::vector<HostScene> scenes = {random_scene(50, 6.0, 4.0, 0, 1), random_scene(50, 7.0, 4.0, 0, 2)};
+  EXPECT_THROW(Ensemble(scenes, Damping::restitution, 0.3), std::invalid_argument);
+  scenes[1] = HostScene{};
+  scenes[1].params.L = 6.0;
+  EXPECT_THROW(Ensemble(scenes, Damping::restitution, 0.3), std::invalid_argument);
+  EXPECT_THROW(Ensemble({}, Damping::restitution, 0.3), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace tremor
