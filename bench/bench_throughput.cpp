@@ -8,6 +8,12 @@
 //   tiled_10x10    the prepared packing tiled 10 x 10 in x and y (L = 100, ~1.3e5 grains)
 //   tiled_10x10_sorted  the same, grains re-ordered by cell once (Simulation::reorder) before
 //                  timing: shows what spatial ordering is worth at this size
+//   ensemble/SCENE/K  K copies of the prepared packing in one tremor::Ensemble (batched
+//                  systems, src/engine/ensemble.hpp), copy k sheared at v (1 + k / K); SCENE
+//                  is novib or gamma10 as above. p-steps/s counts all K systems' grains, so it
+//                  compares across K (K = 1 runs the one-system kernels of Simulation);
+//                  every K times steps 100 to 600 of the shear; cpu_s is the process's
+//                  user + sys time over them (docs/performance.md, "Batched ensembles")
 // health/<case> times the run-time health check (kernels/check/health.hpp) and the host copy
 // of the last good state that `tremor run` makes at every output event, against the steps
 // between two events (docs/robustness.md).
@@ -24,6 +30,7 @@
 //   --steps=N           short fixed run for instruction counts (valgrind --tool=callgrind):
 //                       every shear/ case does 100 warm-up steps and one timed iteration of N
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <Kokkos_Core.hpp>
@@ -47,6 +54,7 @@
 #include "kernels/step.hpp"
 #include "src/io/packing_file.hpp"
 #include "src/config/config.hpp"
+#include "src/engine/ensemble.hpp"
 #include "src/engine/simulation.hpp"
 #include "src/io/run_file.hpp"
 #include "src/scene/scene.hpp"
@@ -250,8 +258,7 @@ HostScene tiled_scene(const Packing& pk, const Config& c, int tiles, std::vector
 // Copies the packing's tangential history onto the pairs of a fresh list (a tiled pair
 // (I, J) is the packing's pair (small_of[I], small_of[J]); the history is odd under i <-> j).
 // Returns the number of pairs that got a history.
-std::size_t restore_history(Simulation& sim, const HistoryMap& history, const std::vector<int>& small_of) {
-  tremor::ContactList& list = sim.neighbors().contacts();
+std::size_t restore_history(tremor::ContactList& list, const HistoryMap& history, const std::vector<int>& small_of) {
   auto first = Kokkos::create_mirror_view_and_copy(tremor::HostSpace(), list.first);
   auto second = Kokkos::create_mirror_view_and_copy(tremor::HostSpace(), list.second);
   auto shear = Kokkos::create_mirror_view_and_copy(tremor::HostSpace(), list.shear);
@@ -338,7 +345,7 @@ std::unique_ptr<Simulation> make_sim(const Case& c) {
   auto sim = std::make_unique<Simulation>(tremor::to_state(scene), damping_of(cfg), friction_of(cfg),
                                           cfg.neighbor.skin);
   sim->initialize();
-  const std::size_t found = restore_history(*sim, g_ctx->packing.history, small_of);
+  const std::size_t found = restore_history(sim->neighbors().contacts(), g_ctx->packing.history, small_of);
   sim->initialize();  // forces again, now with the history (the rebuild carries it over)
   const std::size_t expected = g_ctx->packing.history.size() * static_cast<std::size_t>(c.tiles * c.tiles);
   if (found != expected)
@@ -430,6 +437,90 @@ void bm_health(benchmark::State& st, const Case& c) {
                "bench: %s: health check %.3g ms, last-good copy %.3g ms, step %.3g ms: %.3g%% of 1000 steps\n",
                c.name.c_str(), 1e3 * check_seconds, 1e3 * copy_seconds, 1e3 * step_seconds,
                100.0 * (check_seconds + copy_seconds) / (1000.0 * step_seconds));
+}
+
+// ---------------------------------------------------------------------------------------
+// Batched ensembles: K copies of the packing in one State.
+
+double process_cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+struct EnsembleCase {
+  std::string name;
+  const Config* config = nullptr;
+  int copies = 1;
+  std::int64_t warmup = 0, steps_per_iter = 0;
+  int iterations = 1;
+};
+
+std::unique_ptr<tremor::Ensemble> make_ensemble(const EnsembleCase& c) {
+  const Config& cfg = *c.config;
+  std::vector<int> small_of;
+  const HostScene one = tiled_scene(g_ctx->packing, cfg, 1, small_of);
+  std::vector<HostScene> scenes;
+  for (int k = 0; k < c.copies; ++k) {
+    HostScene s = one;
+    s.params.wall_speed = cfg.derived.wall_speed * (1.0 + static_cast<double>(k) / c.copies);
+    s.walls.vx_top = s.params.wall_speed;
+    scenes.push_back(s);
+  }
+  auto ens = std::make_unique<tremor::Ensemble>(scenes, damping_of(cfg), cfg.neighbor.skin);
+  ens->initialize();
+  std::vector<int> packing_of;  // ensemble index -> packing index
+  for (int k = 0; k < c.copies; ++k)
+    for (int i = 0; i < ens->grains_of(k); ++i) packing_of.push_back(small_of[static_cast<std::size_t>(i)]);
+  const std::size_t found = restore_history(ens->neighbors().contacts(), g_ctx->packing.history, packing_of);
+  ens->initialize();  // forces again, with the history
+  const std::size_t expected = g_ctx->packing.history.size() * static_cast<std::size_t>(c.copies);
+  if (found != expected)
+    std::fprintf(stderr, "bench: %s: restored the tangential history of %zu pairs, expected %zu\n", c.name.c_str(),
+                 found, expected);
+  return ens;
+}
+
+void bm_ensemble(benchmark::State& st, const EnsembleCase& c) {
+  auto ens = make_ensemble(c);
+  ens->advance(c.warmup);
+  Kokkos::fence();
+  const std::int64_t r0 = ens->neighbors().rebuilds();
+  std::int64_t steps = 0;
+  const double cpu0 = process_cpu_seconds();
+  const auto t0 = Clock::now();
+  for (auto _ : st) {
+    ens->advance(c.steps_per_iter);
+    Kokkos::fence();
+    steps += c.steps_per_iter;
+  }
+  const double wall = seconds_since(t0);
+  const double cpu = process_cpu_seconds() - cpu0;
+  const int n = ens->state().grains.count;
+  const double psteps = static_cast<double>(n) * static_cast<double>(steps);
+  const SystemParams p = ens->params(0);
+  st.counters["K"] = c.copies;
+  st.counters["N"] = n;
+  st.counters["N_per_system"] = ens->grains_of(0);
+  st.counters["threads"] = tremor::ExecSpace().concurrency();
+  st.counters["dt"] = p.dt;
+  st.SetLabel(tremor::ExecSpace::name());
+  st.counters["p_steps/s"] = benchmark::Counter(psteps, benchmark::Counter::kIsRate);
+  st.counters["p_steps/cpu_s"] = psteps / cpu;
+  st.counters["cpu_s"] = cpu;
+  st.counters["steps"] = static_cast<double>(steps);
+  // Rebuild events (one or more systems rebuilt at a step) per 1000 steps.
+  st.counters["rebuilds/1k"] =
+      1000.0 * static_cast<double>(ens->neighbors().rebuilds() - r0) / static_cast<double>(std::max<std::int64_t>(steps, 1));
+  std::fprintf(stderr, "bench: %s: K = %d, N = %d, %lld steps in %.3f s (cpu %.3f s), %.4g p-steps/s, %.4g per cpu-s\n",
+               c.name.c_str(), c.copies, n, static_cast<long long>(steps), wall, cpu, psteps / wall, psteps / cpu);
+  bool ok = true;
+  for (int k = 0; k < c.copies; ++k) {
+    const tremor::ThermoRecord r = ens->thermo(k);
+    ok = ok && std::isfinite(r.ke_translational) && std::isfinite(r.z_top) && r.max_overlap < 0.2;
+  }
+  if (!ok) st.SkipWithError("a system is not finite or overlaps above 20% after the run");
 }
 
 // ---------------------------------------------------------------------------------------
@@ -675,6 +766,22 @@ int main(int argc, char** argv) {
           ->Iterations(10)
           ->Unit(benchmark::kMillisecond)
           ->UseRealTime();
+  // name, config, copies, warm-up, timed steps, iterations. Every K times the same window
+  // of the shear start-up (steps 100 to 600: the vibrated cell dilates in its first
+  // periods, so a later window is a cheaper state), from a fresh ensemble each repetition.
+  std::vector<EnsembleCase> ensembles;
+  for (const auto& [scene_name, config] : {std::make_pair("novib", &ctx.novib), std::make_pair("gamma10", &ctx.vib)})
+    for (int copies : {1, 4, 16, 64})
+      ensembles.push_back({"ensemble/" + std::string(scene_name) + "/" + std::to_string(copies), config, copies, 100,
+                           500, 1});
+  if (!steps_opt.empty())
+    for (EnsembleCase& c : ensembles) c.steps_per_iter = cases.front().steps_per_iter;
+  for (const EnsembleCase& c : ensembles)
+    benchmark::RegisterBenchmark(c.name.c_str(), bm_ensemble, c)
+        ->Iterations(c.iterations)
+        ->Repetitions(c.copies <= 4 ? 5 : 1)
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime();
   for (const Case& c : cases)
     if (c.split_steps > 0)
       benchmark::RegisterBenchmark(("split/" + c.name).c_str(), bm_split, c)
