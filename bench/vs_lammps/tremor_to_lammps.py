@@ -196,9 +196,11 @@ def write_data_file(path, packing, params, source):
             "top": int(np.count_nonzero(top)), "zlo": zlo, "zhi": zhi}
 
 
-def input_script(params, data_name, steps, thermo_every, source):
+def input_script(params, data_name, steps, thermo_every, source, dump_every=0):
     """The LAMMPS input script; `-var steps N`, `-var thermo N`, `-var data FILE`,
-    `-var sort_every N` override."""
+    `-var sort_every N` override. With dump_every > 0 it also writes every free grain's
+    id, z, velocity and mass every dump_every steps to `free.dump` (17 digits, sorted by id):
+    the per-grain data that profiles.py bins into Tremor's layers."""
     p = params
     lines = [
         f"# LAMMPS input equivalent to a Tremor shear run; written by bench/vs_lammps/tremor_to_lammps.py",
@@ -248,21 +250,27 @@ def input_script(params, data_name, steps, thermo_every, source):
         "c_z_top c_z_bottom",
         "thermo_modify norm no format float %.15g",
         "thermo ${thermo}",
-        "run ${steps}",
     ]
+    if dump_every > 0:
+        lines += [f"dump free_grains free custom {dump_every} free.dump id z vx vy vz mass",
+                  "dump_modify free_grains sort id format float %.17g"]
+    lines.append("run ${steps}")
     return "\n".join(lines) + "\n"
 
 
 def convert(packing_path, scene_path, out_dir, steps, thermo_every, warn=lambda m: print(f"warning: {m}",
-                                                                                          file=sys.stderr)):
-    """Writes out_dir/data.tremor and out_dir/in.tremor; returns the parameters and counts."""
+                                                                                          file=sys.stderr),
+            dump_every=0):
+    """Writes out_dir/data.tremor and out_dir/in.tremor (with a dump of the free grains every
+    dump_every steps if > 0); returns the parameters and counts."""
     scene, derived = read_resolved_scene(scene_path)
     packing = read_packing(packing_path)
     params = lammps_parameters(scene, derived, packing, scene_path, packing_path, warn)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     counts = write_data_file(out / "data.tremor", packing, params, packing_path)
-    (out / "in.tremor").write_text(input_script(params, "data.tremor", steps, thermo_every, packing_path))
+    (out / "in.tremor").write_text(input_script(params, "data.tremor", steps, thermo_every, packing_path,
+                                                          dump_every))
     if packing["history_pairs"] > 0:
         warn(f"{packing_path}: {packing['history_pairs']} pairs carry tangential history, which a LAMMPS data file "
              "cannot hold: LAMMPS starts them from zero (compare.py strips it on the Tremor side too)")
@@ -276,9 +284,11 @@ def main():
     ap.add_argument("--out", required=True, help="directory for data.tremor and in.tremor")
     ap.add_argument("--steps", type=int, default=1000, help="steps of the run (default 1000; -var steps N)")
     ap.add_argument("--thermo-every", type=int, default=1000, help="steps between thermo rows (default 1000)")
+    ap.add_argument("--dump-every", type=int, default=0,
+                    help="steps between dumps of the free grains' id, z, velocity, mass to free.dump (default 0: none)")
     a = ap.parse_args()
     try:
-        r = convert(a.packing, a.scene, a.out, a.steps, a.thermo_every)
+        r = convert(a.packing, a.scene, a.out, a.steps, a.thermo_every, dump_every=a.dump_every)
     except InputError as e:
         print(f"tremor_to_lammps: error: {e}", file=sys.stderr)
         return 2

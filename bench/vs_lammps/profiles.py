@@ -1,0 +1,559 @@
+#!/usr/bin/python3
+"""Layer profiles and wall friction of Tremor and LAMMPS, sheared from the same packing.
+
+    bench/vs_lammps/profiles.py [--scenes novib,gamma10] [--strain 20] [--from-strain 1]
+        [--inertial-number 0.1] [--sample-every 500] [--blocks 10]
+        [--tremor EXE] [--lmp EXE] [--work DIR] [--out JSON] [--figure PNG]
+    bench/vs_lammps/profiles.py --report JSON [--figure PNG]
+
+For each scene (inputs/quick.toml with the scene's overrides, contact.damping = "lammps"):
+
+1. Resolves the scene as compare.py does (gamma_n for the scene's e_n, dt, wall speed and
+   frequency pinned to explicit decimals), prepares the packing with `tremor run`
+   (time.strain = 0) and drops its tangential history, so both codes start from one state.
+2. Tremor: `tremor run` from that packing (prepare.mode = "file") for S steps, one layer
+   sample and one particle snapshot every E steps (sample.every = output.snapshot_every = E);
+   then `tremor analyze --from-strain F --blocks N`.
+3. LAMMPS: the converter's input (tremor_to_lammps.py) for the same S steps, with a thermo
+   row (the top wall's contact force) and a dump of every free grain (id, z, velocity, mass)
+   every E steps: the same steps as Tremor's samples.
+4. Bins the LAMMPS dumps into Tremor's layers (z0, h, offset, k_min, K from run.h5's
+   /observables attributes; grains by centre), per sample: mass-weighted mean velocity u and
+   number-averaged T_yy = <(v_y - u_y)^2>, Tremor's definitions (docs/output.md). The same
+   binning of Tremor's own snapshots must reproduce its in-situ layers (checked each run).
+5. Time averages over the same window (samples with Tremor's strain >= F, the same steps on
+   both sides) with Tremor's block errors (N contiguous blocks, err = std(Q_b)/sqrt(N - 1);
+   docs/analysis.md): u_x, T_yy, Theta = rho <T_yy> / p, the grain count per layer, and
+   mu_wall = -<F_x>/<F_z> of the top wall. Tremor's side comes from its analysis.h5; the
+   same Python statistics on Tremor's /observables must reproduce it (checked).
+6. Per layer: the difference Tremor - LAMMPS in units of the combined error bar.
+
+Writes the results JSON (default bench/vs_lammps/results/profiles-<date>.json) and the figure
+(Theta(z) on a log scale and u_x(z), both codes; default: the JSON's name with .png). Tremor:
+--tremor, else $TREMOR, else build/openmp/tremor; LAMMPS: --lmp, else $LMP, else lmp.
+Method and results: bench/vs_lammps/README.md, docs/validation_lammps.md.
+"""
+import argparse
+import datetime
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+SOURCE = HERE.parent.parent
+sys.path.insert(0, str(HERE))
+import compare  # noqa: E402
+import tremor_to_lammps  # noqa: E402
+
+# The scenes: overrides of inputs/quick.toml (on top of --inertial-number and --set).
+SCENES = {
+    "novib": {"description": "no vibration", "sets": ["drive.gamma=0", "drive.amplitude=0"]},
+    "gamma10": {"description": "vibrated bottom wall, Gamma = 10, A = 0.1 d",
+                "sets": ["drive.gamma=10", "drive.amplitude=0.1"]},
+    "gamma3": {"description": "vibrated bottom wall, Gamma = 3, A = 0.05 d (quick.toml's own drive)",
+               "sets": ["drive.gamma=3", "drive.amplitude=0.05"]},
+}
+# Layers compared: a mean of at least this many grain centres per sample in both codes.
+MIN_COUNT = 1.0
+
+
+class ProfileError(Exception):
+    """A run that cannot be compared: the message names the file or step."""
+
+
+# ---------------------------------------------------------------- layers and statistics
+
+
+class Layers:
+    """Tremor's lab-frame layers (kernels/sample/layers.hpp): layer k (0 <= k < K) covers
+    [z0 + offset + (k_min + k) h, z0 + offset + (k_min + k + 1) h); its centre relative to z0
+    is offset + (k_min + k + 1/2) h."""
+
+    def __init__(self, z0, h, offset, k_min, count):
+        if not h > 0:
+            raise ValueError(f"layer thickness {h} must be > 0")
+        self.z0, self.h, self.offset, self.k_min, self.count = float(z0), float(h), float(offset), int(k_min), int(count)
+
+    @classmethod
+    def from_run(cls, run_h5):
+        with h5py.File(run_h5, "r") as f:
+            a = f["observables"].attrs
+            return cls(a["z0"], a["layer_thickness"], a["layer_offset"], a["k_min"], a["layers"])
+
+    def centres(self):
+        return self.offset + (self.k_min + np.arange(self.count) + 0.5) * self.h
+
+    def index(self, z):
+        """The layer of each height z (absolute), -1 outside the layers."""
+        k = np.floor((np.asarray(z, dtype=float) - self.z0 - self.offset) / self.h).astype(np.int64) - self.k_min
+        return np.where((k >= 0) & (k < self.count), k, -1)
+
+    def as_dict(self):
+        return {"z0": self.z0, "h": self.h, "offset": self.offset, "k_min": self.k_min, "layers": self.count}
+
+
+def bin_sample(layers, z, velocity, mass):
+    """One sample's layer values, Tremor's definitions (docs/output.md): count (grain centres
+    in the layer), velocity u = sum m v / sum m, temperature T_ab = sum (v_a - u_a)(v_b - u_b)
+    / count in the order xx yy zz xy xz yz. An empty layer gives 0."""
+    k = layers.index(z)
+    inside = k >= 0
+    k, v, m = k[inside], np.asarray(velocity, dtype=float)[inside], np.asarray(mass, dtype=float)[inside]
+    K = layers.count
+    count = np.bincount(k, minlength=K).astype(float)
+    mass_sum = np.bincount(k, weights=m, minlength=K)
+    momentum = np.stack([np.bincount(k, weights=m * v[:, a], minlength=K) for a in range(3)], axis=1)
+    u = np.divide(momentum, mass_sum[:, None], out=np.zeros((K, 3)), where=mass_sum[:, None] > 0)
+    dv = v - u[k]
+    pairs = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
+    sums = np.stack([np.bincount(k, weights=dv[:, a] * dv[:, b], minlength=K) for a, b in pairs], axis=1)
+    temperature = np.divide(sums, count[:, None], out=np.zeros((K, 6)), where=count[:, None] > 0)
+    return {"count": count, "velocity": u, "temperature": temperature}
+
+
+def bin_samples(layers, samples):
+    """bin_sample over a list of (step, z, velocity, mass): arrays [S][K] and [S][K][c]."""
+    binned = [bin_sample(layers, z, v, m) for _, z, v, m in samples]
+    return {"step": np.array([s[0] for s in samples], dtype=np.int64),
+            **{name: np.array([b[name] for b in binned]) for name in ("count", "velocity", "temperature")}}
+
+
+def block_bounds(samples, blocks):
+    """Tremor's blocks (analysis::Blocks): N = min(blocks, samples) contiguous blocks
+    [b n / N, (b + 1) n / N)."""
+    n = max(1, min(blocks, samples))
+    return [(b * samples // n, (b + 1) * samples // n) for b in range(n)]
+
+
+def block_error(block_values):
+    """Standard error from per-block values (analysis::block_error): std over the blocks
+    (1/N) / sqrt(N - 1), elementwise over the remaining axes; NaN with fewer than 2 blocks."""
+    q = np.asarray(block_values, dtype=float)
+    if q.shape[0] < 2:
+        return np.full(q.shape[1:], np.nan)
+    return np.std(q, axis=0) / math.sqrt(q.shape[0] - 1)
+
+
+def block_estimate(series, function, blocks):
+    """function of the window means (the value) and its block error: function evaluated on
+    each block's means (Tremor's rule for derived quantities). series: dict of arrays whose
+    first axis is the sample."""
+    n = len(next(iter(series.values())))
+    if n == 0:
+        raise ProfileError("no samples in the window")
+    means = lambda lo, hi: {k: np.mean(v[lo:hi], axis=0) for k, v in series.items()}  # noqa: E731
+    value = function(means(0, n))
+    per_block = [function(means(lo, hi)) for lo, hi in block_bounds(n, blocks)]
+    return np.asarray(value, dtype=float), block_error(per_block)
+
+
+def profile_statistics(binned, blocks, density, pressure):
+    """Time-averaged layer profiles with block errors: count, u_x, T_yy and
+    Theta = rho <T_yy> / p."""
+    series = {"count": binned["count"], "u_x": binned["velocity"][:, :, 0], "T_yy": binned["temperature"][:, :, 1]}
+    out = {}
+    for name in ("count", "u_x", "T_yy"):
+        out[name], out[f"{name}_error"] = block_estimate(series, lambda m, n=name: m[n], blocks)
+    out["Theta"], out["Theta_error"] = block_estimate(series, lambda m: density * m["T_yy"] / pressure, blocks)
+    return out
+
+
+def mu_wall_statistics(force_x, force_z, blocks):
+    """mu_wall = -<F_x>/<F_z> of the top wall over the window, with its block error."""
+    value, error = block_estimate({"fx": np.asarray(force_x), "fz": np.asarray(force_z)},
+                                  lambda m: -m["fx"] / m["fz"], blocks)
+    return float(value), float(error)
+
+
+def difference_in_errors(a, a_error, b, b_error):
+    """(a - b) / sqrt(a_error^2 + b_error^2), elementwise; NaN where the combined error is 0."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    combined = np.hypot(a_error, b_error)
+    return np.divide(a - b, combined, out=np.full(np.shape(a), np.nan), where=combined > 0)
+
+
+# ---------------------------------------------------------------- reading the runs
+
+
+def read_lammps_dump(path):
+    """The snapshots of a `dump custom ... id z vx vy vz mass` text file:
+    a list of (step, z [n], velocity [n][3], mass [n])."""
+    lines = Path(path).read_text().splitlines()
+    out, i = [], 0
+    while i < len(lines):
+        if lines[i] != "ITEM: TIMESTEP":
+            raise ProfileError(f"{path}: line {i + 1}: expected 'ITEM: TIMESTEP', found {lines[i][:40]!r}")
+        step = int(lines[i + 1])
+        n = int(lines[i + 3])
+        header = lines[i + 8].split()
+        if header[:2] != ["ITEM:", "ATOMS"]:
+            raise ProfileError(f"{path}: line {i + 9}: expected 'ITEM: ATOMS', found {lines[i + 8][:40]!r}")
+        columns = header[2:]
+        want = ["z", "vx", "vy", "vz", "mass"]
+        if any(c not in columns for c in want):
+            raise ProfileError(f"{path}: the dump has columns {columns}, needs {want}")
+        rows = np.array(" ".join(lines[i + 9:i + 9 + n]).split(), dtype=float).reshape(n, len(columns))
+        col = {c: rows[:, columns.index(c)] for c in columns}
+        out.append((step, col["z"], np.stack([col["vx"], col["vy"], col["vz"]], axis=1), col["mass"]))
+        i += 9 + n
+    return out
+
+
+def read_tremor_snapshots(run_h5, packing_h5):
+    """Tremor's particle snapshots (free grains only, species 2) with the packing's masses:
+    a list of (step, z, velocity, mass)."""
+    with h5py.File(packing_h5, "r") as f:
+        mass_of = dict(zip(f["grains/id"][()].tolist(), f["grains/mass"][()].tolist()))
+    out = []
+    with h5py.File(run_h5, "r") as f:
+        if "particles/all" not in f:
+            raise ProfileError(f"{run_h5}: no /particles/all (output.snapshot_every = 0?)")
+        p = f["particles/all"]
+        steps = p["position/step"][()]
+        for s, step in enumerate(steps):
+            free = p["species/value"][s] == 2
+            ids = p["id/value"][s][free]
+            out.append((int(step), p["position/value"][s][free, 2], p["velocity/value"][s][free],
+                        np.array([mass_of[int(i)] for i in ids])))
+    return out
+
+
+def read_tremor_observables(run_h5):
+    with h5py.File(run_h5, "r") as f:
+        o = f["observables"]
+        return {"step": o["step"][()], "strain": o["strain"][()], "force_top": o["walls/force_top"][()],
+                "z_top": o["walls/z_top"][()], "count": o["layers/count"][()], "velocity": o["layers/velocity"][()],
+                "temperature": o["layers/temperature"][()]}
+
+
+def read_tremor_analysis(analysis_h5):
+    with h5py.File(analysis_h5, "r") as f:
+        prof = {k: f["profiles"][k][()] for k in ("z", "count", "count_error", "u_x", "u_x_error", "T_yy",
+                                                    "T_yy_error", "Theta", "Theta_error")}
+        g = dict(f["global"].attrs)
+        w = dict(f["window"].attrs)
+        sample_index = f["window/sample_index"][()]
+    return prof, g, w, sample_index
+
+
+# ---------------------------------------------------------------- runs
+
+
+def niced(cmd):
+    return ["nice", "-n", "5", *map(str, cmd)] if shutil.which("nice") else list(map(str, cmd))
+
+
+def run_timed(cmd, cwd=None, env=None):
+    """Runs cmd (niced); returns wall and CPU seconds (user + sys of the children)."""
+    cpu0, t0 = compare.children_cpu(), time.perf_counter()
+    r = subprocess.run(niced(cmd), capture_output=True, text=True, cwd=cwd, env=env)
+    wall, cpu = time.perf_counter() - t0, compare.children_cpu() - cpu0
+    if r.returncode != 0:
+        raise ProfileError(f"{' '.join(map(str, cmd))} failed (status {r.returncode}):\n"
+                           f"{(r.stdout + r.stderr).strip()[-2000:]}")
+    return {"wall_s": round(wall, 2), "cpu_s": round(cpu, 2), "stdout": r.stdout, "stderr": r.stderr}
+
+
+def run_scene(name, a, tremor, lmp, work):
+    scene = SCENES[name]
+    work.mkdir(parents=True, exist_ok=True)
+    sets = [f"drive.inertial_number={a.inertial_number!r}", *scene["sets"], f"time.strain={a.strain!r}", *a.set]
+    t0 = time.perf_counter()
+    scene_path, resolved, derived, overrides = compare.resolve_scene(tremor, a.scene, sets, work)
+    E = a.sample_every
+    steps = int(math.ceil(derived["shear steps"] / E)) * E
+    cpu = {}
+    cpu0 = compare.children_cpu()
+    packing = compare.prepare_packing(tremor, scene_path, work)
+    cpu["prepare"] = round(compare.children_cpu() - cpu0, 2)
+    start, history_pairs = compare.start_packing(packing, work, keep_history=False)
+    log(f"{name}: {steps} shear steps (strain about {a.strain}), a sample every {E} steps, work directory {work}")
+
+    tremor_dir = work / "tremor"
+    cmd = [tremor, "run", scene_path, "--out", tremor_dir, "--threads", "1", "--quiet", "--overwrite"]
+    for s in ("prepare.mode=file", f"prepare.packing={start}", f"time.steps={steps}", f"sample.every={E}",
+              f"output.snapshot_every={E}", f"output.thermo_every={E}", "output.checkpoint_every=0"):
+        cmd += ["--set", s]
+    r = run_timed(cmd, env=dict(os.environ, OMP_PROC_BIND="false", OMP_NUM_THREADS="1"))
+    cpu["tremor_run"], wall_tremor = r["cpu_s"], r["wall_s"]
+    log(f"{name}: Tremor {wall_tremor:.1f} s wall, {r['cpu_s']:.1f} s CPU")
+    r = run_timed([tremor, "analyze", tremor_dir, "--from-strain", repr(a.from_strain), "--blocks", str(a.blocks)])
+    cpu["tremor_analyze"] = r["cpu_s"]
+
+    lammps_dir = work / "lammps"
+    notes = []
+    try:
+        conv = tremor_to_lammps.convert(str(start), str(scene_path), str(lammps_dir), steps, E, warn=notes.append,
+                                        dump_every=E)
+    except tremor_to_lammps.InputError as e:
+        raise ProfileError(str(e)) from None
+    r = run_timed([lmp, "-in", "in.tremor", "-log", "log.lammps", "-screen", "none"], cwd=lammps_dir,
+                  env=dict(os.environ, OMP_NUM_THREADS="1"))
+    cpu["lammps_run"], wall_lammps = r["cpu_s"], r["wall_s"]
+    log(f"{name}: LAMMPS {wall_lammps:.1f} s wall, {r['cpu_s']:.1f} s CPU")
+
+    result = measure(name, scene, a, resolved, conv["params"], tremor_dir, start, lammps_dir)
+    version = re.search(r"^LAMMPS \((.*)\)", (lammps_dir / "log.lammps").read_text(), re.M)
+    result["lammps_version"] = version.group(1) if version else None
+    result.update(overrides=overrides, steps=steps, sample_every=E, history_pairs_dropped=history_pairs,
+                  grains=conv["counts"], dt=conv["params"]["dt"], gamma_n=conv["params"]["gamma_n"],
+                  wall_speed=conv["params"]["wall_speed"], frequency=conv["params"]["frequency"],
+                  amplitude=conv["params"]["amplitude"], converter_notes=notes,
+                  cpu_s=cpu, wall_s={"tremor_run": wall_tremor, "lammps_run": wall_lammps,
+                                     "scene_total": round(time.perf_counter() - t0, 1)})
+    return result
+
+
+def measure(name, scene, a, resolved, params, tremor_dir, start, lammps_dir):
+    """Both codes' profiles and mu_wall over the same window, and the two self-checks."""
+    run_h5, analysis_h5 = tremor_dir / "run.h5", tremor_dir / "analysis.h5"
+    layers = Layers.from_run(run_h5)
+    density = float(resolved["grains"]["density"])
+    pressure = params["pressure"]
+    obs = read_tremor_observables(run_h5)
+    prof, glob, window, sample_index = read_tremor_analysis(analysis_h5)
+    steps_window = obs["step"][sample_index]
+
+    # Check 1: the Python binning of Tremor's own snapshots gives its in-situ layers.
+    snaps = [s for s in read_tremor_snapshots(run_h5, start) if s[0] in set(obs["step"].tolist())]
+    binned_tremor = bin_samples(layers, snaps)
+    rows = np.searchsorted(obs["step"], binned_tremor["step"])
+    binning_check = {}
+    for q in ("count", "velocity", "temperature"):
+        ref = obs[q][rows]
+        scale = max(float(np.max(np.abs(ref))), 1e-300)
+        binning_check[q] = float(np.max(np.abs(binned_tremor[q] - ref)) / scale)
+    binning_check["samples"] = int(len(rows))
+
+    # Check 2: the Python statistics on Tremor's /observables give its analysis.h5.
+    in_window = {"count": obs["count"][sample_index], "velocity": obs["velocity"][sample_index],
+                 "temperature": obs["temperature"][sample_index]}
+    mine = profile_statistics(in_window, a.blocks, density, pressure)
+    stats_check = {}
+    for q in ("u_x", "T_yy", "count"):
+        for suffix in ("", "_error"):
+            ref, got = prof[q + suffix], mine[q + suffix]
+            finite = np.isfinite(ref)
+            scale = max(float(np.max(np.abs(ref[finite]))), 1e-300)
+            stats_check[q + suffix] = float(np.max(np.abs(got[finite] - ref[finite])) / scale)
+    mu_t = mu_wall_statistics(obs["force_top"][sample_index, 0], obs["force_top"][sample_index, 2], a.blocks)
+    stats_check["mu_wall"] = abs(mu_t[0] - float(glob["mu_wall"]))
+    stats_check["mu_wall_error"] = abs(mu_t[1] - float(glob["mu_wall_error"]))
+
+    # LAMMPS: dumps and thermo rows at the window's steps.
+    dump = {s[0]: s for s in read_lammps_dump(lammps_dir / "free.dump")}
+    missing = [int(s) for s in steps_window if int(s) not in dump]
+    if missing:
+        raise ProfileError(f"{lammps_dir / 'free.dump'}: no dump at steps {missing[:5]} of the window")
+    binned_lammps = bin_samples(layers, [dump[int(s)] for s in steps_window])
+    lammps_profiles = profile_statistics(binned_lammps, a.blocks, density, pressure)
+    thermo = compare.lammps_physics((lammps_dir / "log.lammps").read_text())
+    row = {int(s): k for k, s in enumerate(thermo["step"])}
+    missing = [int(s) for s in steps_window if int(s) not in row]
+    if missing:
+        raise ProfileError(f"{lammps_dir / 'log.lammps'}: no thermo row at steps {missing[:5]} of the window")
+    idx = np.array([row[int(s)] for s in steps_window])
+    mu_l = mu_wall_statistics(thermo["fx"][idx], thermo["fz"][idx], a.blocks)
+    wall_r = 0.5 * float(resolved["walls"]["diameter"])
+    gap_l = block_estimate({"z": thermo["z_top"][idx]}, lambda m: m["z"] - wall_r - layers.z0, a.blocks)
+
+    tremor_profiles = {k: prof[k] for k in ("count", "count_error", "u_x", "u_x_error", "T_yy", "T_yy_error")}
+    tremor_profiles["Theta"] = density * prof["T_yy"] / pressure
+    tremor_profiles["Theta_error"] = density * prof["T_yy_error"] / pressure
+    compared = (tremor_profiles["count"] >= MIN_COUNT) & (lammps_profiles["count"] >= MIN_COUNT)
+    layer_rows = []
+    for k in np.flatnonzero(compared):
+        rec = {"layer": int(k), "z": float(prof["z"][k])}
+        for q in ("count", "u_x", "T_yy", "Theta"):
+            rec[q] = {"tremor": float(tremor_profiles[q][k]), "tremor_error": float(tremor_profiles[q + "_error"][k]),
+                      "lammps": float(lammps_profiles[q][k]), "lammps_error": float(lammps_profiles[q + "_error"][k])}
+            rec[q]["difference_in_errors"] = float(difference_in_errors(
+                tremor_profiles[q][k], tremor_profiles[q + "_error"][k], lammps_profiles[q][k],
+                lammps_profiles[q + "_error"][k]))
+            rec[q]["relative_difference"] = (float(tremor_profiles[q][k] / lammps_profiles[q][k] - 1)
+                                             if lammps_profiles[q][k] != 0 else None)
+        rec["Theta_sigma_zz_tremor"] = {"value": float(prof["Theta"][k]), "error": float(prof["Theta_error"][k])}
+        layer_rows.append(rec)
+
+    def agreement(q):
+        zs = np.array([r[q]["difference_in_errors"] for r in layer_rows])
+        zs = zs[np.isfinite(zs)]
+        return {"layers": int(len(zs)), "chi2": float(np.sum(zs**2)), "max_abs": float(np.max(np.abs(zs))),
+                "within_1": int(np.sum(np.abs(zs) <= 1)), "within_2": int(np.sum(np.abs(zs) <= 2)),
+                "mean": float(np.mean(zs))}
+
+    mu_diff = float(difference_in_errors(mu_t[0], mu_t[1], mu_l[0], mu_l[1]))
+    return {
+        "scene": name, "description": scene["description"], "base_scene": str(a.scene),
+        "pressure": pressure, "density": density, "layers": layers.as_dict(),
+        "window": {"from_strain": a.from_strain, "samples": int(len(sample_index)), "blocks": a.blocks,
+                   "strain_first": float(window["strain_first"]), "strain_last": float(window["strain_last"]),
+                   "step_first": int(steps_window[0]), "step_last": int(steps_window[-1]),
+                   "vibration_periods": float(window["vibration_periods"])},
+        "mu_wall": {"tremor": mu_t[0], "tremor_error": mu_t[1], "lammps": mu_l[0], "lammps_error": mu_l[1],
+                    "difference_in_errors": mu_diff},
+        "gap": {"tremor": float(glob["gap"]), "tremor_error": float(glob["gap_error"]),
+                "lammps": float(gap_l[0]), "lammps_error": float(gap_l[1])},
+        "profiles": layer_rows,
+        "agreement": {q: agreement(q) for q in ("u_x", "Theta", "count")},
+        "checks": {"binning_of_tremor_snapshots_max_relative": binning_check,
+                   "statistics_vs_analysis_h5_max_relative": stats_check},
+    }
+
+
+# ---------------------------------------------------------------- report and figure
+
+
+def print_report(res):
+    print(f"Tremor {res['tremor_version']} vs LAMMPS {res['lammps_version']}; machine shared, 1 thread / 1 rank each")
+    for s in res["scenes"]:
+        w, m = s["window"], s["mu_wall"]
+        print(f"\n{s['scene']}: {s['description']}; {s['grains']['free']} free grains, dt {s['dt']}, "
+              f"{s['steps']} steps, window strain {w['strain_first']:.3g}..{w['strain_last']:.3g} "
+              f"({w['samples']} samples, {w['blocks']} blocks)")
+        print(f"  mu_wall: Tremor {m['tremor']:.4f} +- {m['tremor_error']:.4f}, LAMMPS {m['lammps']:.4f} +- "
+              f"{m['lammps_error']:.4f} ({m['difference_in_errors']:+.2f} errors)")
+        g = s["gap"]
+        print(f"  gap H:   Tremor {g['tremor']:.4f} +- {g['tremor_error']:.4f}, LAMMPS {g['lammps']:.4f} +- "
+              f"{g['lammps_error']:.4f}")
+        print(f"  {'z':>5} {'count T':>8} {'count L':>8} {'u_x Tremor':>20} {'u_x LAMMPS':>20} {'diff':>6} "
+              f"{'Theta Tremor':>20} {'Theta LAMMPS':>20} {'diff':>6}")
+        for r in s["profiles"]:
+            u, t = r["u_x"], r["Theta"]
+            print(f"  {r['z']:5.1f} {r['count']['tremor']:8.2f} {r['count']['lammps']:8.2f} "
+                  f"{u['tremor']:10.3e}+-{u['tremor_error']:8.1e} {u['lammps']:10.3e}+-{u['lammps_error']:8.1e} "
+                  f"{u['difference_in_errors']:+6.2f} {t['tremor']:10.3e}+-{t['tremor_error']:8.1e} "
+                  f"{t['lammps']:10.3e}+-{t['lammps_error']:8.1e} {t['difference_in_errors']:+6.2f}")
+        for q, ag in s["agreement"].items():
+            print(f"  {q}: chi2 {ag['chi2']:.1f} over {ag['layers']} layers, |diff| <= 1 error in {ag['within_1']}, "
+                  f"<= 2 in {ag['within_2']}, max {ag['max_abs']:.2f}, mean {ag['mean']:+.2f}")
+        c = s["checks"]
+        print(f"  checks: binning of Tremor's snapshots vs its layers, max rel. {max(v for k, v in c['binning_of_tremor_snapshots_max_relative'].items() if k != 'samples'):.1e}; "
+              f"statistics vs analysis.h5, max rel. {max(c['statistics_vs_analysis_h5_max_relative'].values()):.1e}")
+        print(f"  CPU s: {s['cpu_s']}")
+
+
+def plot(res, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    scenes = res["scenes"]
+    fig, axes = plt.subplots(len(scenes), 2, figsize=(9, 3.6 * len(scenes)), squeeze=False)
+    for row, s in zip(axes, scenes):
+        z = np.array([r["z"] for r in s["profiles"]])
+        for code, style in (("tremor", dict(marker="o", color="C0")), ("lammps", dict(marker="s", color="C3",
+                                                                                        mfc="none"))):
+            label = "Tremor" if code == "tremor" else "LAMMPS"
+            for ax, q in zip(row, ("Theta", "u_x")):
+                y = np.array([r[q][code] for r in s["profiles"]])
+                e = np.array([r[q][code + "_error"] for r in s["profiles"]])
+                ax.errorbar(z + (0.06 if code == "lammps" else 0), y, yerr=e, ls="-", lw=1, ms=4, capsize=2,
+                            label=label, **style)
+        m = s["mu_wall"]
+        row[0].set_yscale("log")
+        row[0].set_ylabel(r"$\Theta = \rho\, T_{yy} / p$")
+        row[0].set_title(f"{s['scene']}: {s['description']}", fontsize=9)
+        row[1].set_ylabel(r"$u_x$ [d/$\tau$]")
+        row[1].set_title(f"$\\mu_{{wall}}$: Tremor {m['tremor']:.3f}$\\pm${m['tremor_error']:.3f}, "
+                         f"LAMMPS {m['lammps']:.3f}$\\pm${m['lammps_error']:.3f}", fontsize=9)
+        for ax in row:
+            ax.set_xlabel("z [d] (from the mean bottom-wall surface)")
+            ax.legend(fontsize=8)
+            ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+# ---------------------------------------------------------------- main
+
+
+def log(message):
+    print(f"profiles: {message}", file=sys.stderr, flush=True)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog=__doc__.split("\n\n", 1)[1])
+    ap.add_argument("--scene", default=str(SOURCE / "inputs/quick.toml"), help="base scene (default %(default)s)")
+    ap.add_argument("--scenes", default="novib,gamma10",
+                    help=f"comma-separated scenes out of {', '.join(SCENES)} (default %(default)s)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="further override for every scene (repeatable)")
+    ap.add_argument("--inertial-number", type=float, default=0.1, help="I_wall of every scene (default %(default)s)")
+    ap.add_argument("--strain", type=float, default=20.0, help="shear strain of the runs (default %(default)s)")
+    ap.add_argument("--from-strain", type=float, default=1.0, help="start of the window (default %(default)s)")
+    ap.add_argument("--sample-every", type=int, default=500, help="steps between samples (default %(default)s)")
+    ap.add_argument("--blocks", type=int, default=10, help="blocks for the errors (default %(default)s)")
+    ap.add_argument("--tremor", default=os.environ.get("TREMOR", str(SOURCE / "build/openmp/tremor")),
+                    help="tremor executable (default $TREMOR, else build/openmp/tremor)")
+    ap.add_argument("--lmp", default=os.environ.get("LMP", "lmp"), help="LAMMPS executable (default $LMP, else lmp)")
+    ap.add_argument("--work", help="directory for the runs (default: a fresh one under /tmp)")
+    ap.add_argument("--out", help="results JSON (default bench/vs_lammps/results/profiles-<date>.json)")
+    ap.add_argument("--figure", help="PNG of Theta(z) and u_x(z) (default: the JSON's path with .png)")
+    ap.add_argument("--report", metavar="JSON", help="print (and with --figure draw) an earlier result only")
+    a = ap.parse_args()
+    if a.report:
+        res = json.loads(Path(a.report).read_text())
+        print_report(res)
+        if a.figure:
+            plot(res, a.figure)
+        return 0
+
+    names = [n for n in a.scenes.split(",") if n]
+    unknown = [n for n in names if n not in SCENES]
+    if unknown or not names:
+        return usage_error(f"--scenes {a.scenes}: unknown scene(s) {unknown}; choose from {', '.join(SCENES)}")
+    if a.sample_every <= 0 or a.blocks < 2 or not a.strain > a.from_strain:
+        return usage_error("need --sample-every > 0, --blocks >= 2 and --strain > --from-strain")
+    tremor = shutil.which(a.tremor)
+    if not tremor:
+        return usage_error(f"--tremor {a.tremor}: not found (cmake --build build/openmp --target tremor)")
+    lmp = shutil.which(a.lmp)
+    if not lmp:
+        return usage_error(f"--lmp {a.lmp}: not found (scripts/setup_lammps.sh installs it)")
+    work = Path(a.work) if a.work else Path(f"/tmp/tremor-profiles-{os.getpid()}")
+    date = datetime.datetime.now().astimezone()
+    out_json = Path(a.out) if a.out else HERE / "results" / f"profiles-{date:%Y-%m-%d}.json"
+    figure = Path(a.figure) if a.figure else out_json.with_suffix(".png")
+
+    try:
+        scenes = [run_scene(n, a, tremor, lmp, work / n) for n in names]
+    except (ProfileError, tremor_to_lammps.InputError) as e:
+        print(f"profiles: error: {e}", file=sys.stderr)
+        return 1
+    lammps_version = next((s["lammps_version"] for s in scenes if s["lammps_version"]), None)
+    res = {"format": "tremor-lammps-profiles", "format_version": 1, "date": date.isoformat(timespec="seconds"),
+           "machine": {"nproc": os.cpu_count(), "cpu": compare.cpu_model(), "shared": True},
+           "tremor": tremor, "tremor_version": subprocess.run([tremor, "--version"], capture_output=True,
+                                                              text=True).stdout.strip(),
+           "lammps_version": lammps_version,
+           "settings": {"inertial_number": a.inertial_number, "strain": a.strain, "from_strain": a.from_strain,
+                        "sample_every": a.sample_every, "blocks": a.blocks, "min_count": MIN_COUNT,
+                        "threads": 1, "extra_sets": a.set},
+           "scenes": scenes}
+    out_json.parent.mkdir(parents=True, exist_ok=True)
+    out_json.write_text(json.dumps(res, indent=1) + "\n")
+    plot(res, figure)
+    print_report(res)
+    print(f"\nwrote {out_json} and {figure}")
+    return 0
+
+
+def usage_error(message):
+    print(f"profiles: error: {message}", file=sys.stderr)
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
