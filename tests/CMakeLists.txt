@@ -92,6 +92,9 @@ target_link_libraries(test_stress PRIVATE hdf5::hdf5)
 if(EXISTS /usr/bin/python3)
   add_test(NAME lammps_input_writer
            COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/bench/vs_lammps/test_tremor_to_lammps.py)
+  # Layer binning and batch-mean errors of bench/vs_lammps/profiles.py on synthetic data.
+  add_test(NAME lammps_profiles
+           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/bench/vs_lammps/test_profiles.py)
 endif()
 # Hostile input (issue 4): damaged, huge, nested, mistyped scene files and HDF5 inputs.
 tremor_add_test(test_hostile_input test_hostile_input.cpp)

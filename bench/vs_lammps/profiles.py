@@ -301,7 +301,20 @@ def run_scene(name, a, tremor, lmp, work):
     cpu["lammps_run"], wall_lammps = r["cpu_s"], r["wall_s"]
     log(f"{name}: LAMMPS {wall_lammps:.1f} s wall, {r['cpu_s']:.1f} s CPU")
 
-    result = measure(name, scene, a, resolved, conv["params"], tremor_dir, start, lammps_dir)
+    replica_dir = None
+    if a.replica:
+        # The same LAMMPS run without its spatial sort: only the order of the force sums
+        # changes, and the chaotic dynamics makes it a second, independent trajectory of the
+        # same physics: the yardstick for how well two runs agree when nothing differs.
+        replica_dir = work / "lammps-replica"
+        replica_dir.mkdir(exist_ok=True)
+        for f in ("data.tremor", "in.tremor"):
+            shutil.copyfile(lammps_dir / f, replica_dir / f)
+        r = run_timed([lmp, "-in", "in.tremor", "-log", "log.lammps", "-screen", "none", "-var", "sort_every", "0"],
+                      cwd=replica_dir, env=dict(os.environ, OMP_NUM_THREADS="1"))
+        cpu["lammps_replica_run"] = r["cpu_s"]
+        log(f"{name}: LAMMPS replica (no spatial sort) {r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU")
+    result = measure(name, scene, a, resolved, conv["params"], tremor_dir, start, lammps_dir, replica_dir)
     version = re.search(r"^LAMMPS \((.*)\)", (lammps_dir / "log.lammps").read_text(), re.M)
     result["lammps_version"] = version.group(1) if version else None
     result.update(overrides=overrides, steps=steps, sample_every=E, history_pairs_dropped=history_pairs,
@@ -313,30 +326,81 @@ def run_scene(name, a, tremor, lmp, work):
     return result
 
 
-def measure(name, scene, a, resolved, params, tremor_dir, start, lammps_dir):
-    """Both codes' profiles and mu_wall over the same window, and the two self-checks."""
+def lammps_side(lammps_dir, steps_window, layers, blocks, density, pressure, wall_radius):
+    """LAMMPS's profiles, mu_wall and gap over the window's steps, from its dump and thermo rows."""
+    dump = {s[0]: s for s in read_lammps_dump(lammps_dir / "free.dump")}
+    missing = [int(s) for s in steps_window if int(s) not in dump]
+    if missing:
+        raise ProfileError(f"{lammps_dir / 'free.dump'}: no dump at steps {missing[:5]} of the window")
+    binned = bin_samples(layers, [dump[int(s)] for s in steps_window])
+    thermo = compare.lammps_physics((lammps_dir / "log.lammps").read_text())
+    row = {int(s): k for k, s in enumerate(thermo["step"])}
+    missing = [int(s) for s in steps_window if int(s) not in row]
+    if missing:
+        raise ProfileError(f"{lammps_dir / 'log.lammps'}: no thermo row at steps {missing[:5]} of the window")
+    idx = np.array([row[int(s)] for s in steps_window])
+    gap = block_estimate({"z": thermo["z_top"][idx]}, lambda m: m["z"] - wall_radius - layers.z0, blocks)
+    return {"profiles": profile_statistics(binned, blocks, density, pressure),
+            "mu_wall": mu_wall_statistics(thermo["fx"][idx], thermo["fz"][idx], blocks),
+            "gap": (float(gap[0]), float(gap[1]))}
+
+
+def compare_sides(a, b, z, names=("tremor", "lammps")):
+    """Per-layer records of a against b (layers where both have >= MIN_COUNT grains), their
+    differences in combined error bars, and a summary per quantity."""
+    pa, pb = a["profiles"], b["profiles"]
+    compared = (pa["count"] >= MIN_COUNT) & (pb["count"] >= MIN_COUNT)
+    rows = []
+    for k in np.flatnonzero(compared):
+        rec = {"layer": int(k), "z": float(z[k])}
+        for q in ("count", "u_x", "T_yy", "Theta"):
+            va, ea, vb, eb = (float(pa[q][k]), float(pa[q + "_error"][k]), float(pb[q][k]), float(pb[q + "_error"][k]))
+            rec[q] = {names[0]: va, f"{names[0]}_error": ea, names[1]: vb, f"{names[1]}_error": eb,
+                      "difference_in_errors": float(difference_in_errors(va, ea, vb, eb)),
+                      "relative_difference": va / vb - 1 if vb != 0 else None}
+        rows.append(rec)
+
+    def agreement(q):
+        zs = np.array([r[q]["difference_in_errors"] for r in rows])
+        zs = zs[np.isfinite(zs)]
+        return {"layers": int(len(zs)), "chi2": float(np.sum(zs**2)), "max_abs": float(np.max(np.abs(zs))),
+                "within_1": int(np.sum(np.abs(zs) <= 1)), "within_2": int(np.sum(np.abs(zs) <= 2)),
+                "mean": float(np.mean(zs))}
+
+    (ma, mea), (mb, meb) = a["mu_wall"], b["mu_wall"]
+    (ga, gea), (gb, geb) = a["gap"], b["gap"]
+    return {
+        "mu_wall": {names[0]: ma, f"{names[0]}_error": mea, names[1]: mb, f"{names[1]}_error": meb,
+                    "difference_in_errors": float(difference_in_errors(ma, mea, mb, meb))},
+        "gap": {names[0]: ga, f"{names[0]}_error": gea, names[1]: gb, f"{names[1]}_error": geb,
+                "difference_in_errors": float(difference_in_errors(ga, gea, gb, geb))},
+        "profiles": rows, "agreement": {q: agreement(q) for q in ("u_x", "Theta", "count")}}
+
+
+def measure(name, scene, a, resolved, params, tremor_dir, start, lammps_dir, replica_dir):
+    """Both codes' profiles and mu_wall over the same window, the LAMMPS replica against
+    LAMMPS (if replica_dir), and the two self-checks of the measurement."""
     run_h5, analysis_h5 = tremor_dir / "run.h5", tremor_dir / "analysis.h5"
     layers = Layers.from_run(run_h5)
     density = float(resolved["grains"]["density"])
     pressure = params["pressure"]
+    wall_radius = 0.5 * float(resolved["walls"]["diameter"])
     obs = read_tremor_observables(run_h5)
     prof, glob, window, sample_index = read_tremor_analysis(analysis_h5)
     steps_window = obs["step"][sample_index]
 
     # Check 1: the Python binning of Tremor's own snapshots gives its in-situ layers.
-    snaps = [s for s in read_tremor_snapshots(run_h5, start) if s[0] in set(obs["step"].tolist())]
-    binned_tremor = bin_samples(layers, snaps)
+    sample_steps = set(obs["step"].tolist())
+    binned_tremor = bin_samples(layers, [s for s in read_tremor_snapshots(run_h5, start) if s[0] in sample_steps])
     rows = np.searchsorted(obs["step"], binned_tremor["step"])
-    binning_check = {}
+    binning_check = {"samples": int(len(rows))}
     for q in ("count", "velocity", "temperature"):
         ref = obs[q][rows]
         scale = max(float(np.max(np.abs(ref))), 1e-300)
         binning_check[q] = float(np.max(np.abs(binned_tremor[q] - ref)) / scale)
-    binning_check["samples"] = int(len(rows))
 
     # Check 2: the Python statistics on Tremor's /observables give its analysis.h5.
-    in_window = {"count": obs["count"][sample_index], "velocity": obs["velocity"][sample_index],
-                 "temperature": obs["temperature"][sample_index]}
+    in_window = {q: obs[q][sample_index] for q in ("count", "velocity", "temperature")}
     mine = profile_statistics(in_window, a.blocks, density, pressure)
     stats_check = {}
     for q in ("u_x", "T_yy", "count"):
@@ -349,82 +413,53 @@ def measure(name, scene, a, resolved, params, tremor_dir, start, lammps_dir):
     stats_check["mu_wall"] = abs(mu_t[0] - float(glob["mu_wall"]))
     stats_check["mu_wall_error"] = abs(mu_t[1] - float(glob["mu_wall_error"]))
 
-    # LAMMPS: dumps and thermo rows at the window's steps.
-    dump = {s[0]: s for s in read_lammps_dump(lammps_dir / "free.dump")}
-    missing = [int(s) for s in steps_window if int(s) not in dump]
-    if missing:
-        raise ProfileError(f"{lammps_dir / 'free.dump'}: no dump at steps {missing[:5]} of the window")
-    binned_lammps = bin_samples(layers, [dump[int(s)] for s in steps_window])
-    lammps_profiles = profile_statistics(binned_lammps, a.blocks, density, pressure)
-    thermo = compare.lammps_physics((lammps_dir / "log.lammps").read_text())
-    row = {int(s): k for k, s in enumerate(thermo["step"])}
-    missing = [int(s) for s in steps_window if int(s) not in row]
-    if missing:
-        raise ProfileError(f"{lammps_dir / 'log.lammps'}: no thermo row at steps {missing[:5]} of the window")
-    idx = np.array([row[int(s)] for s in steps_window])
-    mu_l = mu_wall_statistics(thermo["fx"][idx], thermo["fz"][idx], a.blocks)
-    wall_r = 0.5 * float(resolved["walls"]["diameter"])
-    gap_l = block_estimate({"z": thermo["z_top"][idx]}, lambda m: m["z"] - wall_r - layers.z0, a.blocks)
-
+    # Tremor's side: its own analysis.h5; Theta with the imposed p, as on the LAMMPS side.
     tremor_profiles = {k: prof[k] for k in ("count", "count_error", "u_x", "u_x_error", "T_yy", "T_yy_error")}
     tremor_profiles["Theta"] = density * prof["T_yy"] / pressure
     tremor_profiles["Theta_error"] = density * prof["T_yy_error"] / pressure
-    compared = (tremor_profiles["count"] >= MIN_COUNT) & (lammps_profiles["count"] >= MIN_COUNT)
-    layer_rows = []
-    for k in np.flatnonzero(compared):
-        rec = {"layer": int(k), "z": float(prof["z"][k])}
-        for q in ("count", "u_x", "T_yy", "Theta"):
-            rec[q] = {"tremor": float(tremor_profiles[q][k]), "tremor_error": float(tremor_profiles[q + "_error"][k]),
-                      "lammps": float(lammps_profiles[q][k]), "lammps_error": float(lammps_profiles[q + "_error"][k])}
-            rec[q]["difference_in_errors"] = float(difference_in_errors(
-                tremor_profiles[q][k], tremor_profiles[q + "_error"][k], lammps_profiles[q][k],
-                lammps_profiles[q + "_error"][k]))
-            rec[q]["relative_difference"] = (float(tremor_profiles[q][k] / lammps_profiles[q][k] - 1)
-                                             if lammps_profiles[q][k] != 0 else None)
-        rec["Theta_sigma_zz_tremor"] = {"value": float(prof["Theta"][k]), "error": float(prof["Theta_error"][k])}
-        layer_rows.append(rec)
-
-    def agreement(q):
-        zs = np.array([r[q]["difference_in_errors"] for r in layer_rows])
-        zs = zs[np.isfinite(zs)]
-        return {"layers": int(len(zs)), "chi2": float(np.sum(zs**2)), "max_abs": float(np.max(np.abs(zs))),
-                "within_1": int(np.sum(np.abs(zs) <= 1)), "within_2": int(np.sum(np.abs(zs) <= 2)),
-                "mean": float(np.mean(zs))}
-
-    mu_diff = float(difference_in_errors(mu_t[0], mu_t[1], mu_l[0], mu_l[1]))
-    return {
+    tremor = {"profiles": tremor_profiles, "mu_wall": (float(glob["mu_wall"]), float(glob["mu_wall_error"])),
+              "gap": (float(glob["gap"]), float(glob["gap_error"]))}
+    lammps = lammps_side(lammps_dir, steps_window, layers, a.blocks, density, pressure, wall_radius)
+    result = {
         "scene": name, "description": scene["description"], "base_scene": str(a.scene),
         "pressure": pressure, "density": density, "layers": layers.as_dict(),
         "window": {"from_strain": a.from_strain, "samples": int(len(sample_index)), "blocks": a.blocks,
                    "strain_first": float(window["strain_first"]), "strain_last": float(window["strain_last"]),
                    "step_first": int(steps_window[0]), "step_last": int(steps_window[-1]),
                    "vibration_periods": float(window["vibration_periods"])},
-        "mu_wall": {"tremor": mu_t[0], "tremor_error": mu_t[1], "lammps": mu_l[0], "lammps_error": mu_l[1],
-                    "difference_in_errors": mu_diff},
-        "gap": {"tremor": float(glob["gap"]), "tremor_error": float(glob["gap_error"]),
-                "lammps": float(gap_l[0]), "lammps_error": float(gap_l[1])},
-        "profiles": layer_rows,
-        "agreement": {q: agreement(q) for q in ("u_x", "Theta", "count")},
+        **compare_sides(tremor, lammps, prof["z"]),
         "checks": {"binning_of_tremor_snapshots_max_relative": binning_check,
                    "statistics_vs_analysis_h5_max_relative": stats_check},
     }
+    for rec in result["profiles"]:
+        k = rec["layer"]
+        rec["Theta_sigma_zz_tremor"] = {"value": float(prof["Theta"][k]), "error": float(prof["Theta_error"][k])}
+    if replica_dir is not None:
+        replica = lammps_side(replica_dir, steps_window, layers, a.blocks, density, pressure, wall_radius)
+        result["replica"] = compare_sides(lammps, replica, prof["z"], names=("lammps", "lammps_replica"))
+    return result
 
 
 # ---------------------------------------------------------------- report and figure
 
 
+def print_agreement(agreement, indent="  "):
+    for q, ag in agreement.items():
+        print(f"{indent}{q}: chi2 {ag['chi2']:.1f} over {ag['layers']} layers, |diff| <= 1 error in {ag['within_1']}, "
+              f"<= 2 in {ag['within_2']}, max {ag['max_abs']:.2f}, mean {ag['mean']:+.2f}")
+
+
 def print_report(res):
-    print(f"Tremor {res['tremor_version']} vs LAMMPS {res['lammps_version']}; machine shared, 1 thread / 1 rank each")
+    print(f"Tremor {res['tremor_version']} vs LAMMPS {res['lammps_version']}; 1 thread / 1 rank each, shared machine")
     for s in res["scenes"]:
-        w, m = s["window"], s["mu_wall"]
+        w, m, g = s["window"], s["mu_wall"], s["gap"]
         print(f"\n{s['scene']}: {s['description']}; {s['grains']['free']} free grains, dt {s['dt']}, "
               f"{s['steps']} steps, window strain {w['strain_first']:.3g}..{w['strain_last']:.3g} "
               f"({w['samples']} samples, {w['blocks']} blocks)")
         print(f"  mu_wall: Tremor {m['tremor']:.4f} +- {m['tremor_error']:.4f}, LAMMPS {m['lammps']:.4f} +- "
               f"{m['lammps_error']:.4f} ({m['difference_in_errors']:+.2f} errors)")
-        g = s["gap"]
         print(f"  gap H:   Tremor {g['tremor']:.4f} +- {g['tremor_error']:.4f}, LAMMPS {g['lammps']:.4f} +- "
-              f"{g['lammps_error']:.4f}")
+              f"{g['lammps_error']:.4f} ({g['difference_in_errors']:+.2f} errors)")
         print(f"  {'z':>5} {'count T':>8} {'count L':>8} {'u_x Tremor':>20} {'u_x LAMMPS':>20} {'diff':>6} "
               f"{'Theta Tremor':>20} {'Theta LAMMPS':>20} {'diff':>6}")
         for r in s["profiles"]:
@@ -433,12 +468,18 @@ def print_report(res):
                   f"{u['tremor']:10.3e}+-{u['tremor_error']:8.1e} {u['lammps']:10.3e}+-{u['lammps_error']:8.1e} "
                   f"{u['difference_in_errors']:+6.2f} {t['tremor']:10.3e}+-{t['tremor_error']:8.1e} "
                   f"{t['lammps']:10.3e}+-{t['lammps_error']:8.1e} {t['difference_in_errors']:+6.2f}")
-        for q, ag in s["agreement"].items():
-            print(f"  {q}: chi2 {ag['chi2']:.1f} over {ag['layers']} layers, |diff| <= 1 error in {ag['within_1']}, "
-                  f"<= 2 in {ag['within_2']}, max {ag['max_abs']:.2f}, mean {ag['mean']:+.2f}")
+        print("  Tremor vs LAMMPS (differences in combined error bars, per layer):")
+        print_agreement(s["agreement"], "    ")
+        if "replica" in s:
+            r = s["replica"]
+            print(f"  LAMMPS vs its replica without spatial sort (same physics): mu_wall "
+                  f"{r['mu_wall']['difference_in_errors']:+.2f} errors, gap {r['gap']['difference_in_errors']:+.2f}")
+            print_agreement(r["agreement"], "    ")
         c = s["checks"]
-        print(f"  checks: binning of Tremor's snapshots vs its layers, max rel. {max(v for k, v in c['binning_of_tremor_snapshots_max_relative'].items() if k != 'samples'):.1e}; "
-              f"statistics vs analysis.h5, max rel. {max(c['statistics_vs_analysis_h5_max_relative'].values()):.1e}")
+        binning = max(v for k, v in c["binning_of_tremor_snapshots_max_relative"].items() if k != "samples")
+        stats = max(c["statistics_vs_analysis_h5_max_relative"].values())
+        print(f"  checks: Python binning of Tremor's snapshots vs its in-situ layers, max rel. {binning:.1e}; "
+              f"Python statistics vs analysis.h5, max rel. {stats:.1e}")
         print(f"  CPU s: {s['cpu_s']}")
 
 
@@ -498,6 +539,8 @@ def main():
     ap.add_argument("--tremor", default=os.environ.get("TREMOR", str(SOURCE / "build/openmp/tremor")),
                     help="tremor executable (default $TREMOR, else build/openmp/tremor)")
     ap.add_argument("--lmp", default=os.environ.get("LMP", "lmp"), help="LAMMPS executable (default $LMP, else lmp)")
+    ap.add_argument("--no-replica", dest="replica", action="store_false",
+                    help="skip the second LAMMPS run without spatial sort (the same-physics yardstick)")
     ap.add_argument("--work", help="directory for the runs (default: a fresh one under /tmp)")
     ap.add_argument("--out", help="results JSON (default bench/vs_lammps/results/profiles-<date>.json)")
     ap.add_argument("--figure", help="PNG of Theta(z) and u_x(z) (default: the JSON's path with .png)")
@@ -540,7 +583,7 @@ def main():
            "lammps_version": lammps_version,
            "settings": {"inertial_number": a.inertial_number, "strain": a.strain, "from_strain": a.from_strain,
                         "sample_every": a.sample_every, "blocks": a.blocks, "min_count": MIN_COUNT,
-                        "threads": 1, "extra_sets": a.set},
+                        "threads": 1, "extra_sets": a.set, "replica": a.replica},
            "scenes": scenes}
     out_json.parent.mkdir(parents=True, exist_ok=True)
     out_json.write_text(json.dumps(res, indent=1) + "\n")
