@@ -145,21 +145,28 @@ def block_error(block_values):
 
 def block_estimate(series, function, blocks):
     """function of the window means (the value) and its block error: function evaluated on
-    each block's means (Tremor's rule for derived quantities). series: dict of arrays whose
-    first axis is the sample."""
-    n = len(next(iter(series.values())))
-    if n == 0:
-        raise ProfileError("no samples in the window")
-    means = lambda lo, hi: {k: np.mean(v[lo:hi], axis=0) for k, v in series.items()}  # noqa: E731
-    value = function(means(0, n))
-    per_block = [function(means(lo, hi)) for lo, hi in block_bounds(n, blocks)]
+    each block's means (Tremor's rule for derived quantities). series: a dict of arrays whose
+    first axis is the sample, or a list of such dicts, one per independent run of the same
+    physics: then the value is function of the runs' mean window means, and the error comes
+    from the blocks of all runs together (`blocks` per run)."""
+    runs = series if isinstance(series, list) else [series]
+    per_run, per_block = [], []
+    for run in runs:
+        n = len(next(iter(run.values())))
+        if n == 0:
+            raise ProfileError("no samples in the window")
+        means = lambda lo, hi: {k: np.mean(v[lo:hi], axis=0) for k, v in run.items()}  # noqa: E731
+        per_run.append(means(0, n))
+        per_block += [function(means(lo, hi)) for lo, hi in block_bounds(n, blocks)]
+    value = function({k: np.mean([m[k] for m in per_run], axis=0) for k in per_run[0]})
     return np.asarray(value, dtype=float), block_error(per_block)
 
 
 def profile_statistics(binned, blocks, density, pressure):
     """Time-averaged layer profiles with block errors: count, u_x, T_yy and
-    Theta = rho <T_yy> / p."""
-    series = {"count": binned["count"], "u_x": binned["velocity"][:, :, 0], "T_yy": binned["temperature"][:, :, 1]}
+    Theta = rho <T_yy> / p. binned: bin_samples' arrays, or a list of them (runs pooled)."""
+    runs = binned if isinstance(binned, list) else [binned]
+    series = [{"count": b["count"], "u_x": b["velocity"][:, :, 0], "T_yy": b["temperature"][:, :, 1]} for b in runs]
     out = {}
     for name in ("count", "u_x", "T_yy"):
         out[name], out[f"{name}_error"] = block_estimate(series, lambda m, n=name: m[n], blocks)
@@ -168,9 +175,13 @@ def profile_statistics(binned, blocks, density, pressure):
 
 
 def mu_wall_statistics(force_x, force_z, blocks):
-    """mu_wall = -<F_x>/<F_z> of the top wall over the window, with its block error."""
-    value, error = block_estimate({"fx": np.asarray(force_x), "fz": np.asarray(force_z)},
-                                  lambda m: -m["fx"] / m["fz"], blocks)
+    """mu_wall = -<F_x>/<F_z> of the top wall over the window, with its block error; lists of
+    arrays pool runs as in block_estimate."""
+    if isinstance(force_x, list):
+        series = [{"fx": np.asarray(x), "fz": np.asarray(z)} for x, z in zip(force_x, force_z)]
+    else:
+        series = {"fx": np.asarray(force_x), "fz": np.asarray(force_z)}
+    value, error = block_estimate(series, lambda m: -m["fx"] / m["fz"], blocks)
     return float(value), float(error)
 
 
@@ -263,31 +274,66 @@ def run_timed(cmd, cwd=None, env=None):
     return {"wall_s": round(wall, 2), "cpu_s": round(cpu, 2), "stdout": r.stdout, "stderr": r.stderr}
 
 
+# Relative change of the free grains' start velocities for Tremor's replica: far above
+# round-off, far below anything physical; the chaotic dynamics makes it a second trajectory.
+REPLICA_VELOCITY_CHANGE = 1e-12
+
+
+def replica_packing(start, path):
+    """A copy of the start packing with every free grain's velocity times (1 + 1e-12)."""
+    shutil.copyfile(start, path)
+    with h5py.File(path, "r+") as f:
+        free = f["grains/type"][()] == 2
+        v = f["grains/velocity"][()]
+        v[free] *= 1 + REPLICA_VELOCITY_CHANGE
+        f["grains/velocity"][...] = v
+    return path
+
+
 def run_scene(name, a, tremor, lmp, work):
     scene = SCENES[name]
     work.mkdir(parents=True, exist_ok=True)
     sets = [f"drive.inertial_number={a.inertial_number!r}", *scene["sets"], f"time.strain={a.strain!r}", *a.set]
     t0 = time.perf_counter()
+    state_file = work / "runs.json"
+    previous = json.loads(state_file.read_text()) if state_file.exists() else None
+    state_file.unlink(missing_ok=True)  # written again once every run is complete
     scene_path, resolved, derived, overrides = compare.resolve_scene(tremor, a.scene, sets, work)
     E = a.sample_every
     steps = int(math.ceil(derived["shear steps"] / E)) * E
-    cpu = {}
-    cpu0 = compare.children_cpu()
-    packing = compare.prepare_packing(tremor, scene_path, work)
-    cpu["prepare"] = round(compare.children_cpu() - cpu0, 2)
+    state = {"scene": scene_path.read_text(), "steps": steps, "sample_every": E, "replica": a.replica}
+    reuse = a.reuse and previous is not None and {k: previous.get(k) for k in state} == state
+    # CPU seconds of every run, those of reused runs as measured when they ran.
+    cpu = dict(previous.get("cpu_s", {})) if reuse else {}
+    packing = work / "prepare" / "packing.h5"
+    if not (reuse and packing.exists()):
+        if packing.parent.exists():
+            shutil.rmtree(packing.parent)  # an earlier preparation in this work directory
+        cpu0 = compare.children_cpu()
+        packing = compare.prepare_packing(tremor, scene_path, work)
+        cpu["prepare"] = round(compare.children_cpu() - cpu0, 2)
     start, history_pairs = compare.start_packing(packing, work, keep_history=False)
-    log(f"{name}: {steps} shear steps (strain about {a.strain}), a sample every {E} steps, work directory {work}")
+    log(f"{name}: {steps} shear steps (strain about {a.strain}), a sample every {E} steps, work directory {work}"
+        + (" (reusing the finished runs there)" if reuse else ""))
 
-    tremor_dir = work / "tremor"
-    cmd = [tremor, "run", scene_path, "--out", tremor_dir, "--threads", "1", "--quiet", "--overwrite"]
-    for s in ("prepare.mode=file", f"prepare.packing={start}", f"time.steps={steps}", f"sample.every={E}",
-              f"output.snapshot_every={E}", f"output.thermo_every={E}", "output.checkpoint_every=0"):
-        cmd += ["--set", s]
-    r = run_timed(cmd, env=dict(os.environ, OMP_PROC_BIND="false", OMP_NUM_THREADS="1"))
-    cpu["tremor_run"], wall_tremor = r["cpu_s"], r["wall_s"]
-    log(f"{name}: Tremor {wall_tremor:.1f} s wall, {r['cpu_s']:.1f} s CPU")
-    r = run_timed([tremor, "analyze", tremor_dir, "--from-strain", repr(a.from_strain), "--blocks", str(a.blocks)])
-    cpu["tremor_analyze"] = r["cpu_s"]
+    tremor_runs = [("tremor", start)]
+    if a.replica:
+        tremor_runs.append(("tremor-replica", replica_packing(start, work / "start-replica.h5")))
+    tremor_dirs = []
+    for tag, packing_file in tremor_runs:
+        out = work / tag
+        tremor_dirs.append(out)
+        if not (reuse and (out / "final.h5").exists()):
+            cmd = [tremor, "run", scene_path, "--out", out, "--threads", "1", "--quiet", "--overwrite"]
+            for setting in ("prepare.mode=file", f"prepare.packing={packing_file}", f"time.steps={steps}",
+                            f"sample.every={E}", f"output.snapshot_every={E}", f"output.thermo_every={E}",
+                            "output.checkpoint_every=0"):
+                cmd += ["--set", setting]
+            r = run_timed(cmd, env=dict(os.environ, OMP_PROC_BIND="false", OMP_NUM_THREADS="1"))
+            cpu[tag] = r["cpu_s"]
+            log(f"{name}: {tag}: {r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU")
+        r = run_timed([tremor, "analyze", out, "--from-strain", repr(a.from_strain), "--blocks", str(a.blocks)])
+        cpu[f"{tag} analyze"] = r["cpu_s"]
 
     lammps_dir = work / "lammps"
     notes = []
@@ -296,52 +342,68 @@ def run_scene(name, a, tremor, lmp, work):
                                         dump_every=E)
     except tremor_to_lammps.InputError as e:
         raise ProfileError(str(e)) from None
-    r = run_timed([lmp, "-in", "in.tremor", "-log", "log.lammps", "-screen", "none"], cwd=lammps_dir,
-                  env=dict(os.environ, OMP_NUM_THREADS="1"))
-    cpu["lammps_run"], wall_lammps = r["cpu_s"], r["wall_s"]
-    log(f"{name}: LAMMPS {wall_lammps:.1f} s wall, {r['cpu_s']:.1f} s CPU")
-
-    replica_dir = None
+    lammps_runs = [("lammps", lammps_dir, ())]
     if a.replica:
-        # The same LAMMPS run without its spatial sort: only the order of the force sums
-        # changes, and the chaotic dynamics makes it a second, independent trajectory of the
-        # same physics: the yardstick for how well two runs agree when nothing differs.
+        # The same LAMMPS input without its spatial sort: only the order of the force sums
+        # changes, which the chaotic dynamics turns into a second trajectory of the same physics.
         replica_dir = work / "lammps-replica"
         replica_dir.mkdir(exist_ok=True)
         for f in ("data.tremor", "in.tremor"):
             shutil.copyfile(lammps_dir / f, replica_dir / f)
-        r = run_timed([lmp, "-in", "in.tremor", "-log", "log.lammps", "-screen", "none", "-var", "sort_every", "0"],
-                      cwd=replica_dir, env=dict(os.environ, OMP_NUM_THREADS="1"))
-        cpu["lammps_replica_run"] = r["cpu_s"]
-        log(f"{name}: LAMMPS replica (no spatial sort) {r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU")
-    result = measure(name, scene, a, resolved, conv["params"], tremor_dir, start, lammps_dir, replica_dir)
+        lammps_runs.append(("lammps-replica", replica_dir, ("-var", "sort_every", "0")))
+    for tag, directory, extra in lammps_runs:
+        log_file = directory / "log.lammps"
+        if reuse and log_file.exists() and "Loop time" in log_file.read_text():
+            continue
+        r = run_timed([lmp, "-in", "in.tremor", "-log", "log.lammps", "-screen", "none", *extra], cwd=directory,
+                      env=dict(os.environ, OMP_NUM_THREADS="1"))
+        cpu[tag] = r["cpu_s"]
+        log(f"{name}: {tag}: {r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU")
+    state_file.write_text(json.dumps(dict(state, cpu_s=cpu)) + "\n")
+
+    result = measure(name, scene, a, resolved, conv["params"], tremor_dirs, [start] + [p for _, p in tremor_runs[1:]],
+                     [d for _, d, _ in lammps_runs])
     version = re.search(r"^LAMMPS \((.*)\)", (lammps_dir / "log.lammps").read_text(), re.M)
-    result["lammps_version"] = version.group(1) if version else None
-    result.update(overrides=overrides, steps=steps, sample_every=E, history_pairs_dropped=history_pairs,
-                  grains=conv["counts"], dt=conv["params"]["dt"], gamma_n=conv["params"]["gamma_n"],
+    result.update(lammps_version=version.group(1) if version else None, overrides=overrides, steps=steps,
+                  sample_every=E, history_pairs_dropped=history_pairs, grains=conv["counts"],
+                  dt=conv["params"]["dt"], gamma_n=conv["params"]["gamma_n"],
                   wall_speed=conv["params"]["wall_speed"], frequency=conv["params"]["frequency"],
-                  amplitude=conv["params"]["amplitude"], converter_notes=notes,
-                  cpu_s=cpu, wall_s={"tremor_run": wall_tremor, "lammps_run": wall_lammps,
-                                     "scene_total": round(time.perf_counter() - t0, 1)})
+                  amplitude=conv["params"]["amplitude"], converter_notes=notes, cpu_s=cpu,
+                  wall_s_scene=round(time.perf_counter() - t0, 1))
     return result
 
 
-def lammps_side(lammps_dir, steps_window, layers, blocks, density, pressure, wall_radius):
-    """LAMMPS's profiles, mu_wall and gap over the window's steps, from its dump and thermo rows."""
+def tremor_raw(run_h5, sample_index):
+    """One Tremor run's samples in the window: layers, top-wall force and height."""
+    obs = read_tremor_observables(run_h5)
+    return {"step": obs["step"][sample_index],
+            "binned": {q: obs[q][sample_index] for q in ("count", "velocity", "temperature")},
+            "fx": obs["force_top"][sample_index, 0], "fz": obs["force_top"][sample_index, 2],
+            "z_top": obs["z_top"][sample_index]}
+
+
+def lammps_raw(lammps_dir, steps_window, layers):
+    """One LAMMPS run's samples at the window's steps: its dump binned into the layers, and
+    the top-wall force and height of its thermo rows."""
     dump = {s[0]: s for s in read_lammps_dump(lammps_dir / "free.dump")}
     missing = [int(s) for s in steps_window if int(s) not in dump]
     if missing:
         raise ProfileError(f"{lammps_dir / 'free.dump'}: no dump at steps {missing[:5]} of the window")
-    binned = bin_samples(layers, [dump[int(s)] for s in steps_window])
     thermo = compare.lammps_physics((lammps_dir / "log.lammps").read_text())
     row = {int(s): k for k, s in enumerate(thermo["step"])}
     missing = [int(s) for s in steps_window if int(s) not in row]
     if missing:
         raise ProfileError(f"{lammps_dir / 'log.lammps'}: no thermo row at steps {missing[:5]} of the window")
     idx = np.array([row[int(s)] for s in steps_window])
-    gap = block_estimate({"z": thermo["z_top"][idx]}, lambda m: m["z"] - wall_radius - layers.z0, blocks)
-    return {"profiles": profile_statistics(binned, blocks, density, pressure),
-            "mu_wall": mu_wall_statistics(thermo["fx"][idx], thermo["fz"][idx], blocks),
+    return {"step": np.asarray(steps_window), "binned": bin_samples(layers, [dump[int(s)] for s in steps_window]),
+            "fx": thermo["fx"][idx], "fz": thermo["fz"][idx], "z_top": thermo["z_top"][idx]}
+
+
+def side_statistics(raws, blocks, density, pressure, gap_offset):
+    """Profiles, mu_wall and gap H = <z_top> - gap_offset of one run or several pooled."""
+    gap = block_estimate([{"z": r["z_top"]} for r in raws], lambda m: m["z"] - gap_offset, blocks)
+    return {"profiles": profile_statistics([r["binned"] for r in raws], blocks, density, pressure),
+            "mu_wall": mu_wall_statistics([r["fx"] for r in raws], [r["fz"] for r in raws], blocks),
             "gap": (float(gap[0]), float(gap[1]))}
 
 
@@ -363,9 +425,11 @@ def compare_sides(a, b, z, names=("tremor", "lammps")):
     def agreement(q):
         zs = np.array([r[q]["difference_in_errors"] for r in rows])
         zs = zs[np.isfinite(zs)]
+        rel = np.array([r[q]["relative_difference"] for r in rows if r[q]["relative_difference"] is not None])
         return {"layers": int(len(zs)), "chi2": float(np.sum(zs**2)), "max_abs": float(np.max(np.abs(zs))),
                 "within_1": int(np.sum(np.abs(zs) <= 1)), "within_2": int(np.sum(np.abs(zs) <= 2)),
-                "mean": float(np.mean(zs))}
+                "mean": float(np.mean(zs)), "mean_relative_difference": float(np.mean(rel)),
+                "max_abs_relative_difference": float(np.max(np.abs(rel)))}
 
     (ma, mea), (mb, meb) = a["mu_wall"], b["mu_wall"]
     (ga, gea), (gb, geb) = a["gap"], b["gap"]
@@ -377,66 +441,91 @@ def compare_sides(a, b, z, names=("tremor", "lammps")):
         "profiles": rows, "agreement": {q: agreement(q) for q in ("u_x", "Theta", "count")}}
 
 
-def measure(name, scene, a, resolved, params, tremor_dir, start, lammps_dir, replica_dir):
-    """Both codes' profiles and mu_wall over the same window, the LAMMPS replica against
-    LAMMPS (if replica_dir), and the two self-checks of the measurement."""
-    run_h5, analysis_h5 = tremor_dir / "run.h5", tremor_dir / "analysis.h5"
+def measure(name, scene, a, resolved, params, tremor_dirs, tremor_packings, lammps_dirs):
+    """Tremor against LAMMPS over the same window (all runs of each code pooled), the first
+    runs alone, each code against its own replica, and the self-checks of the measurement."""
+    run_h5, analysis_h5 = tremor_dirs[0] / "run.h5", tremor_dirs[0] / "analysis.h5"
     layers = Layers.from_run(run_h5)
     density = float(resolved["grains"]["density"])
     pressure = params["pressure"]
-    wall_radius = 0.5 * float(resolved["walls"]["diameter"])
-    obs = read_tremor_observables(run_h5)
+    gap_offset = 0.5 * float(resolved["walls"]["diameter"]) + layers.z0
     prof, glob, window, sample_index = read_tremor_analysis(analysis_h5)
-    steps_window = obs["step"][sample_index]
+    tremor = [tremor_raw(d / "run.h5", sample_index) for d in tremor_dirs]
+    steps_window = tremor[0]["step"]
+    for d, r in zip(tremor_dirs[1:], tremor[1:]):
+        if not np.array_equal(r["step"], steps_window):
+            raise ProfileError(f"{d / 'run.h5'}: other sample steps than {run_h5}")
+    lammps = [lammps_raw(d, steps_window, layers) for d in lammps_dirs]
 
     # Check 1: the Python binning of Tremor's own snapshots gives its in-situ layers.
-    sample_steps = set(obs["step"].tolist())
-    binned_tremor = bin_samples(layers, [s for s in read_tremor_snapshots(run_h5, start) if s[0] in sample_steps])
-    rows = np.searchsorted(obs["step"], binned_tremor["step"])
-    binning_check = {"samples": int(len(rows))}
-    for q in ("count", "velocity", "temperature"):
-        ref = obs[q][rows]
-        scale = max(float(np.max(np.abs(ref))), 1e-300)
-        binning_check[q] = float(np.max(np.abs(binned_tremor[q] - ref)) / scale)
+    binning_check = {"samples": 0, "count": 0.0, "velocity": 0.0, "temperature": 0.0}
+    for d, packing in zip(tremor_dirs, tremor_packings):
+        obs = read_tremor_observables(d / "run.h5")
+        sample_steps = set(obs["step"].tolist())
+        binned = bin_samples(layers, [s for s in read_tremor_snapshots(d / "run.h5", packing) if s[0] in sample_steps])
+        rows = np.searchsorted(obs["step"], binned["step"])
+        binning_check["samples"] += int(len(rows))
+        for q in ("count", "velocity", "temperature"):
+            ref = obs[q][rows]
+            scale = max(float(np.max(np.abs(ref))), 1e-300)
+            binning_check[q] = max(binning_check[q], float(np.max(np.abs(binned[q] - ref)) / scale))
 
     # Check 2: the Python statistics on Tremor's /observables give its analysis.h5.
-    in_window = {q: obs[q][sample_index] for q in ("count", "velocity", "temperature")}
-    mine = profile_statistics(in_window, a.blocks, density, pressure)
+    mine = side_statistics(tremor[:1], a.blocks, density, pressure, gap_offset)
     stats_check = {}
     for q in ("u_x", "T_yy", "count"):
         for suffix in ("", "_error"):
-            ref, got = prof[q + suffix], mine[q + suffix]
+            ref, got = prof[q + suffix], mine["profiles"][q + suffix]
             finite = np.isfinite(ref)
             scale = max(float(np.max(np.abs(ref[finite]))), 1e-300)
             stats_check[q + suffix] = float(np.max(np.abs(got[finite] - ref[finite])) / scale)
-    mu_t = mu_wall_statistics(obs["force_top"][sample_index, 0], obs["force_top"][sample_index, 2], a.blocks)
-    stats_check["mu_wall"] = abs(mu_t[0] - float(glob["mu_wall"]))
-    stats_check["mu_wall_error"] = abs(mu_t[1] - float(glob["mu_wall_error"]))
+    for k, key in enumerate(("mu_wall", "mu_wall_error")):
+        stats_check[key] = abs(mine["mu_wall"][k] - float(glob[key])) / abs(float(glob["mu_wall"]))
+    for k, key in enumerate(("gap", "gap_error")):
+        stats_check[key] = abs(mine["gap"][k] - float(glob[key])) / abs(float(glob["gap"]))
 
-    # Tremor's side: its own analysis.h5; Theta with the imposed p, as on the LAMMPS side.
+    # Tremor's first run from its own analysis.h5, Theta with the imposed p as for LAMMPS.
     tremor_profiles = {k: prof[k] for k in ("count", "count_error", "u_x", "u_x_error", "T_yy", "T_yy_error")}
     tremor_profiles["Theta"] = density * prof["T_yy"] / pressure
     tremor_profiles["Theta_error"] = density * prof["T_yy_error"] / pressure
-    tremor = {"profiles": tremor_profiles, "mu_wall": (float(glob["mu_wall"]), float(glob["mu_wall_error"])),
-              "gap": (float(glob["gap"]), float(glob["gap_error"]))}
-    lammps = lammps_side(lammps_dir, steps_window, layers, a.blocks, density, pressure, wall_radius)
+    tremor_first = {"profiles": tremor_profiles, "mu_wall": (float(glob["mu_wall"]), float(glob["mu_wall_error"])),
+                    "gap": (float(glob["gap"]), float(glob["gap_error"]))}
+    stats = lambda raws: side_statistics(raws, a.blocks, density, pressure, gap_offset)  # noqa: E731
+    lammps_first = stats(lammps[:1])
     result = {
         "scene": name, "description": scene["description"], "base_scene": str(a.scene),
         "pressure": pressure, "density": density, "layers": layers.as_dict(),
+        "runs_per_code": len(tremor),
         "window": {"from_strain": a.from_strain, "samples": int(len(sample_index)), "blocks": a.blocks,
+                   "blocks_pooled": a.blocks * len(tremor),
                    "strain_first": float(window["strain_first"]), "strain_last": float(window["strain_last"]),
                    "step_first": int(steps_window[0]), "step_last": int(steps_window[-1]),
                    "vibration_periods": float(window["vibration_periods"])},
-        **compare_sides(tremor, lammps, prof["z"]),
-        "checks": {"binning_of_tremor_snapshots_max_relative": binning_check,
-                   "statistics_vs_analysis_h5_max_relative": stats_check},
     }
+    if len(tremor) > 1:
+        # The headline: both runs of each code pooled (2 x blocks block values per code).
+        result.update(compare_sides(stats(tremor), stats(lammps), prof["z"]))
+        result["first_runs"] = compare_sides(tremor_first, lammps_first, prof["z"])
+        result["same_code"] = {
+            "tremor": compare_sides(tremor_first, stats(tremor[1:]), prof["z"], names=("run1", "run2")),
+            "lammps": compare_sides(lammps_first, stats(lammps[1:]), prof["z"], names=("run1", "run2"))}
+    else:
+        result.update(compare_sides(tremor_first, lammps_first, prof["z"]))
     for rec in result["profiles"]:
         k = rec["layer"]
-        rec["Theta_sigma_zz_tremor"] = {"value": float(prof["Theta"][k]), "error": float(prof["Theta_error"][k])}
-    if replica_dir is not None:
-        replica = lammps_side(replica_dir, steps_window, layers, a.blocks, density, pressure, wall_radius)
-        result["replica"] = compare_sides(lammps, replica, prof["z"], names=("lammps", "lammps_replica"))
+        rec["Theta_sigma_zz_tremor_run1"] = {"value": float(prof["Theta"][k]), "error": float(prof["Theta_error"][k])}
+    # How far the errors are from converged: err with 4 blocks / err with --blocks, median over
+    # the compared layers (about 1 when the blocks are longer than the correlation time).
+    compared = [rec["layer"] for rec in result["profiles"]]
+    result["error_growth_4_blocks"] = {}
+    for code, raws in (("tremor", tremor), ("lammps", lammps)):
+        coarse = profile_statistics(raws[0]["binned"], 4, density, pressure)
+        fine = profile_statistics(raws[0]["binned"], a.blocks, density, pressure)
+        result["error_growth_4_blocks"][code] = {
+            q: float(np.median(coarse[q + "_error"][compared] / fine[q + "_error"][compared]))
+            for q in ("count", "u_x", "Theta")}
+    result["checks"] = {"binning_of_tremor_snapshots_max_relative": binning_check,
+                        "statistics_vs_analysis_h5_max_relative": stats_check}
     return result
 
 
@@ -446,7 +535,8 @@ def measure(name, scene, a, resolved, params, tremor_dir, start, lammps_dir, rep
 def print_agreement(agreement, indent="  "):
     for q, ag in agreement.items():
         print(f"{indent}{q}: chi2 {ag['chi2']:.1f} over {ag['layers']} layers, |diff| <= 1 error in {ag['within_1']}, "
-              f"<= 2 in {ag['within_2']}, max {ag['max_abs']:.2f}, mean {ag['mean']:+.2f}")
+              f"<= 2 in {ag['within_2']}, max {ag['max_abs']:.2f}, mean {ag['mean']:+.2f}; relative: mean "
+              f"{100 * ag['mean_relative_difference']:+.1f}%, max |.| {100 * ag['max_abs_relative_difference']:.1f}%")
 
 
 def print_report(res):
@@ -468,13 +558,21 @@ def print_report(res):
                   f"{u['tremor']:10.3e}+-{u['tremor_error']:8.1e} {u['lammps']:10.3e}+-{u['lammps_error']:8.1e} "
                   f"{u['difference_in_errors']:+6.2f} {t['tremor']:10.3e}+-{t['tremor_error']:8.1e} "
                   f"{t['lammps']:10.3e}+-{t['lammps_error']:8.1e} {t['difference_in_errors']:+6.2f}")
-        print("  Tremor vs LAMMPS (differences in combined error bars, per layer):")
+        pooled = f", {s['runs_per_code']} runs of each code pooled" if s["runs_per_code"] > 1 else ""
+        print(f"  Tremor vs LAMMPS{pooled} (differences in combined error bars, per layer):")
         print_agreement(s["agreement"], "    ")
-        if "replica" in s:
-            r = s["replica"]
-            print(f"  LAMMPS vs its replica without spatial sort (same physics): mu_wall "
-                  f"{r['mu_wall']['difference_in_errors']:+.2f} errors, gap {r['gap']['difference_in_errors']:+.2f}")
+        if "first_runs" in s:
+            f = s["first_runs"]
+            print(f"  first runs only: mu_wall {f['mu_wall']['difference_in_errors']:+.2f} errors, "
+                  f"gap {f['gap']['difference_in_errors']:+.2f}")
+            print_agreement(f["agreement"], "    ")
+        for code, r in s.get("same_code", {}).items():
+            print(f"  {code} run 1 vs run 2 (same physics): mu_wall {r['mu_wall']['difference_in_errors']:+.2f} "
+                  f"errors, gap {r['gap']['difference_in_errors']:+.2f}")
             print_agreement(r["agreement"], "    ")
+        growth = "; ".join(f"{code} " + ", ".join(f"{q} {v:.2f}" for q, v in g.items())
+                           for code, g in s["error_growth_4_blocks"].items())
+        print(f"  error with 4 blocks / with {w['blocks']} (median over the layers): {growth}")
         c = s["checks"]
         binning = max(v for k, v in c["binning_of_tremor_snapshots_max_relative"].items() if k != "samples")
         stats = max(c["statistics_vs_analysis_h5_max_relative"].values())
@@ -502,7 +600,8 @@ def plot(res, path):
         m = s["mu_wall"]
         row[0].set_yscale("log")
         row[0].set_ylabel(r"$\Theta = \rho\, T_{yy} / p$")
-        row[0].set_title(f"{s['scene']}: {s['description']}", fontsize=9)
+        pooled = f" ({s['runs_per_code']} runs per code pooled)" if s.get("runs_per_code", 1) > 1 else ""
+        row[0].set_title(f"{s['scene']}: {s['description']}{pooled}", fontsize=9)
         row[1].set_ylabel(r"$u_x$ [d/$\tau$]")
         row[1].set_title(f"$\\mu_{{wall}}$: Tremor {m['tremor']:.3f}$\\pm${m['tremor_error']:.3f}, "
                          f"LAMMPS {m['lammps']:.3f}$\\pm${m['lammps_error']:.3f}", fontsize=9)
@@ -540,7 +639,11 @@ def main():
                     help="tremor executable (default $TREMOR, else build/openmp/tremor)")
     ap.add_argument("--lmp", default=os.environ.get("LMP", "lmp"), help="LAMMPS executable (default $LMP, else lmp)")
     ap.add_argument("--no-replica", dest="replica", action="store_false",
-                    help="skip the second LAMMPS run without spatial sort (the same-physics yardstick)")
+                    help="one run per code instead of two (the second: Tremor from the packing with the free "
+                         "grains' velocities times 1 + 1e-12, LAMMPS without spatial sort)")
+    ap.add_argument("--reuse", action="store_true",
+                    help="keep the finished runs of an earlier call with the same --work, resolved scenes, "
+                         "steps and sample interval; only measure again")
     ap.add_argument("--work", help="directory for the runs (default: a fresh one under /tmp)")
     ap.add_argument("--out", help="results JSON (default bench/vs_lammps/results/profiles-<date>.json)")
     ap.add_argument("--figure", help="PNG of Theta(z) and u_x(z) (default: the JSON's path with .png)")

@@ -13,6 +13,7 @@ import tempfile
 import unittest
 from pathlib import Path
 
+import h5py
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -131,9 +132,38 @@ class BatchMeansTest(unittest.TestCase):
         naive = float(np.mean(np.std(x, axis=1) / math.sqrt(n)))
         self.assertLess(naive / true_std_of_mean, 0.3)
 
+    def test_pooled_runs(self):
+        # Two runs of the same physics: the value from both runs' means, the error from the
+        # 2 x blocks block values together.
+        runs = [{"x": np.full(6, 1.0)}, {"x": np.full(4, 3.0)}]
+        value, error = profiles.block_estimate(runs, lambda m: m["x"], 2)
+        self.assertEqual(float(value), 2.0)  # each run counts once, whatever its length
+        self.assertAlmostEqual(float(error), math.sqrt(1.0 / 3))  # block values 1, 1, 3, 3
+        value, error = profiles.mu_wall_statistics([-np.ones(4), -np.full(4, 3.0)], [np.ones(4), np.full(4, 2.0)], 2)
+        self.assertAlmostEqual(value, 4.0 / 3.0)
+        self.assertAlmostEqual(error, float(np.std([1, 1, 1.5, 1.5])) / math.sqrt(3))
+
     def test_empty_window(self):
         with self.assertRaises(profiles.ProfileError):
             profiles.block_estimate({"x": np.zeros(0)}, lambda m: m["x"], 10)
+
+
+class ReplicaPackingTest(unittest.TestCase):
+    def test_only_free_grain_velocities_change_and_only_slightly(self):
+        with tempfile.TemporaryDirectory() as d:
+            d = Path(d)
+            converter_test.write_packing(d / "start.h5", [((1.0, 1.0, 1.0), (0.1, -0.2, 0.3), 1.0)])
+            with h5py.File(d / "start.h5", "r+") as f:  # moving walls must stay as they are
+                v = f["grains/velocity"][()]
+                v[:32] = 0.05
+                f["grains/velocity"][...] = v
+            profiles.replica_packing(d / "start.h5", d / "replica.h5")
+            with h5py.File(d / "start.h5", "r") as a, h5py.File(d / "replica.h5", "r") as b:
+                va, vb = a["grains/velocity"][()], b["grains/velocity"][()]
+                np.testing.assert_array_equal(va[:32], vb[:32])
+                self.assertTrue(np.all(va[32] != vb[32]))
+                np.testing.assert_allclose(vb[32], va[32], rtol=2e-12)
+                np.testing.assert_array_equal(a["grains/position"][()], b["grains/position"][()])
 
 
 class CompareTest(unittest.TestCase):
