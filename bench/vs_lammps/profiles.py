@@ -301,7 +301,8 @@ def run_scene(name, a, tremor, lmp, work):
     scene_path, resolved, derived, overrides = compare.resolve_scene(tremor, a.scene, sets, work)
     E = a.sample_every
     steps = int(math.ceil(derived["shear steps"] / E)) * E
-    state = {"scene": scene_path.read_text(), "steps": steps, "sample_every": E, "replica": a.replica}
+    state = {"scene": scene_path.read_text(), "steps": steps, "sample_every": E, "replica": a.replica,
+             "tremor": str(Path(tremor).resolve()), "lmp": str(Path(lmp).resolve())}
     reuse = a.reuse and previous is not None and {k: previous.get(k) for k in state} == state
     # CPU seconds of every run, those of reused runs as measured when they ran.
     cpu = dict(previous.get("cpu_s", {})) if reuse else {}
@@ -643,7 +644,7 @@ def main():
                          "grains' velocities times 1 + 1e-12, LAMMPS without spatial sort)")
     ap.add_argument("--reuse", action="store_true",
                     help="keep the finished runs of an earlier call with the same --work, resolved scenes, "
-                         "steps and sample interval; only measure again")
+                         "steps, sample interval and executables; only measure again")
     ap.add_argument("--work", help="directory for the runs (default: a fresh one under /tmp)")
     ap.add_argument("--out", help="results JSON (default bench/vs_lammps/results/profiles-<date>.json)")
     ap.add_argument("--figure", help="PNG of Theta(z) and u_x(z) (default: the JSON's path with .png)")

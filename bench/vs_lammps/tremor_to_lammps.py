@@ -2,7 +2,7 @@
 """Writes the LAMMPS input equivalent to a Tremor shear run.
 
     tremor check SCENE --set contact.damping=lammps --set contact.gamma_n=G ... > scene.toml
-    bench/vs_lammps/tremor_to_lammps.py PACKING.h5 scene.toml --out DIR [--steps S]
+    bench/vs_lammps/tremor_to_lammps.py PACKING.h5 scene.toml --out DIR [--steps S] [--dump-every E]
     lmp -in DIR/in.tremor -log DIR/log.lammps        (from DIR, or with -var data PATH)
 
 PACKING.h5 is a packing file of `tremor run` (docs/output.md, "Packing"); scene.toml is the
