@@ -42,6 +42,7 @@ import re
 import shutil
 import subprocess
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -601,8 +602,7 @@ def plot(res, path):
         m = s["mu_wall"]
         row[0].set_yscale("log")
         row[0].set_ylabel(r"$\Theta = \rho\, T_{yy} / p$")
-        pooled = f" ({s['runs_per_code']} runs per code pooled)" if s.get("runs_per_code", 1) > 1 else ""
-        row[0].set_title(f"{s['scene']}: {s['description']}{pooled}", fontsize=9)
+        row[0].set_title(textwrap.fill(f"{s['scene']}: {s['description']}", 55), fontsize=9)
         row[1].set_ylabel(r"$u_x$ [d/$\tau$]")
         row[1].set_title(f"$\\mu_{{wall}}$: Tremor {m['tremor']:.3f}$\\pm${m['tremor_error']:.3f}, "
                          f"LAMMPS {m['lammps']:.3f}$\\pm${m['lammps_error']:.3f}", fontsize=9)
@@ -610,6 +610,9 @@ def plot(res, path):
             ax.set_xlabel("z [d] (from the mean bottom-wall surface)")
             ax.legend(fontsize=8)
             ax.grid(alpha=0.3)
+    runs = max(s.get("runs_per_code", 1) for s in scenes)
+    fig.suptitle(f"Tremor vs LAMMPS from the same packing, {runs} run{'s' if runs > 1 else ''} per code"
+                 f"{' pooled' if runs > 1 else ''}; block errors", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=80)
     plt.close(fig)
