@@ -9,3 +9,8 @@ target_compile_definitions(bench_throughput PRIVATE TREMOR_SOURCE_DIR="${PROJECT
 # Time-bounded mutation fuzzer of the scene-file loader (docs/robustness.md, "Hostile input").
 add_executable(fuzz_config fuzz_config.cpp)
 target_link_libraries(fuzz_config PRIVATE tremor_core tremor_warnings CLI11::CLI11)
+
+# Work-precision measurements of the time step (binary impacts, energy drift of an elastic
+# gas), driven by bench/work_precision.py (docs/work_precision.md).
+add_executable(bench_work_precision bench_work_precision.cpp)
+target_link_libraries(bench_work_precision PRIVATE tremor_core tremor_warnings CLI11::CLI11)
