@@ -197,7 +197,7 @@ struct EnergyPoint {
   double max_deviation = 0;    // max |E - E0|/E0
   double final_deviation = 0;  // (E(T) - E0)/E0
   double mean_touching_per_grain = 0;
-  double wall_s = 0, cpu_s = 0;
+  double wall_s = 0, cpu_s = 0;  // of the steps alone
   std::int64_t steps = 0;
   long rebuilds = 0;
 };
@@ -209,7 +209,6 @@ EnergyPoint energy_run(const GasCase& c, double ratio, double duration_tc) {
   const double dt = ratio * tc;
   SystemParams params = contact_params(Damping::restitution, 1.0, 0.0, dt, L);
   params.top_mass = 1e30;  // pressure 0 and amplitude 0: both walls stay put
-  const Stopwatch clock;
   Simulation sim = make_simulation(grains, params, Damping::restitution, false);
   // One sample per t_c, at the same physical times for every dt.
   const auto every = static_cast<std::int64_t>(std::llround(1.0 / ratio));
@@ -219,16 +218,20 @@ EnergyPoint energy_run(const GasCase& c, double ratio, double duration_tc) {
   std::vector<double> t, rel;
   double touching_sum = 0;
   const int free_count = sim.free_grains();
+  EnergyPoint out;
   for (std::int64_t k = 1; k <= samples; ++k) {
+    // Only the steps are timed: the host-side energy sums of the samples cost the same at
+    // every dt and would hide the cost of the time step.
+    const Stopwatch clock;
     sim.advance(every);
+    Kokkos::fence();
+    out.wall_s += clock.wall();
+    out.cpu_s += clock.cpu();
     const double e = mechanical_energy(sim, &touching);
     t.push_back(static_cast<double>(k * every) * ratio);  // in t_c
     rel.push_back((e - e0) / e0);
     touching_sum += static_cast<double>(touching) / free_count;
   }
-  EnergyPoint out;
-  out.wall_s = clock.wall();
-  out.cpu_s = clock.cpu();
   out.dt_over_tc = ratio;
   out.steps = samples * every;
   out.rebuilds = static_cast<long>(sim.neighbors().rebuilds());

@@ -88,9 +88,14 @@ def tremor_run(args, name, scene, sets, threads):
         step = f["thermo/step"][()]
         rebuilds = f["thermo/rebuilds"][()]
         shear = phase == 1
-        first = int(np.argmax(shear)) if shear.any() else len(step) - 1
-        shear_steps = int(step[-1] - step[first - 1]) if first > 0 else int(step[-1])
-        shear_rebuilds = int(rebuilds[-1] - rebuilds[first - 1]) if first > 0 else int(rebuilds[-1])
+        if shear.any():
+            # The last preparation row (the packing as read, for prepare.mode = "file") is the
+            # start of the shear phase.
+            first = int(np.argmax(shear))
+            shear_steps = int(step[-1] - step[first - 1])
+            shear_rebuilds = int(rebuilds[-1] - rebuilds[first - 1])
+        else:
+            shear_steps = shear_rebuilds = 0
         threads_used = int(f.attrs["threads"])
         backend = str(f.attrs["backend"])
     done = [line for line in text.splitlines() if line.startswith("done:")]
@@ -182,23 +187,28 @@ def part_skin(args, scene_name, scene, base_sets, packing, steps, check_steps):
     rows = []
     for skin in SKINS:
         sets = base_sets + ["prepare.mode=file", f"prepare.packing={packing}", f"neighbor.skin={skin}"]
-        timing = tremor_run(args, f"{scene_name}/skin{skin}_n{steps}", scene, sets + [f"time.steps={steps}"],
-                            args.threads)
-        row = dict(timing, skin=skin, steps=steps, scene=scene_name)
-        row["wall_per_step_s"] = timing["wall_s"] / steps
-        row["cpu_per_step_s"] = timing["cpu_s"] / steps
+        # The same run `repeats` times (the last into the directory compared below): the
+        # shared machine makes single timings noisy, the smallest is the least disturbed.
+        timings = [tremor_run(args, f"{scene_name}/skin{skin}_n{steps}" + (f"_rep{k}" if k else ""), scene,
+                              sets + [f"time.steps={steps}"], args.threads) for k in range(args.repeats)]
+        timing = timings[0]
+        row = dict(timing, skin=skin, steps=steps, scene=scene_name, repeats=args.repeats)
+        row["wall_s"] = min(t["wall_s"] for t in timings)
+        row["cpu_s"] = min(t["cpu_s"] for t in timings)
+        row["cpu_s_all"] = [t["cpu_s"] for t in timings]
+        row["wall_s_all"] = [t["wall_s"] for t in timings]
+        row["wall_per_step_s"] = row["wall_s"] / steps
+        row["cpu_per_step_s"] = row["cpu_s"] / steps
         row["steps_per_rebuild"] = steps / max(timing["shear_rebuilds"], 1)
         for n in check_steps:
             tremor_run(args, f"{scene_name}/skin{skin}_n{n}", scene, sets + [f"time.steps={n}"], args.threads)
         rows.append(row)
-    ref_index = SKINS.index(DEFAULT_SKIN)
     for n in check_steps + [steps]:
         ref = final_state(Path(args.work) / f"{scene_name}/skin{DEFAULT_SKIN}_n{n}/final.h5")
         for k, skin in enumerate(SKINS):
             got = final_state(Path(args.work) / f"{scene_name}/skin{skin}_n{n}/final.h5")
             dx, dv = state_difference(got, ref)
             rows[k].setdefault("agreement", []).append({"steps": n, "max_dx": dx, "max_dv_rel": dv})
-    del ref_index
     return rows
 
 
@@ -248,18 +258,30 @@ def summarize_mu(rows):
             "steps_per_strain": float(np.mean([by[(s, ratio)]["shear_steps"] / by[(s, ratio)]["strain"]
                                                for s in seeds])),
         })
-    # A straight-line fit of mu against (dt/t_c)^2 (the order of velocity Verlet's bias) over
-    # every run, weighted by the block errors: the slope gives the bias at the default dt.
-    x = np.array([r["dt_over_tc"] ** 2 for r in rows])
+    # Straight-line fits of mu against (dt/t_c)^q over every run, weighted by the block
+    # errors: q = 2 is the order of velocity Verlet's smooth error, q = 1 that of the kinks of
+    # the Hookean force at contact onset and release (part b). The slope gives the bias at
+    # each dt. If the runs scatter more than their block errors say (chi2/dof > 1:
+    # correlations longer than a block), the errors are scaled up by sqrt(chi2/dof).
     y = np.array([r["mu_wall"] for r in rows])
     w = 1.0 / np.array([r["mu_wall_error"] for r in rows]) ** 2
-    A = np.vstack([np.ones_like(x), x]).T
-    cov = np.linalg.inv(A.T @ (A * w[:, None]))
-    coef = cov @ (A.T @ (w * y))
-    fit = {"intercept": float(coef[0]), "slope_per_ratio_sq": float(coef[1]),
-           "slope_error": float(np.sqrt(cov[1, 1])),
-           "bias_at": {str(r): {"value": float(coef[1] * r * r), "error": float(np.sqrt(cov[1, 1]) * r * r)}
-                       for r in DT_RATIOS}}
+    fit = {"scatter_of_all_runs": float(np.std(y, ddof=1))}
+    mean_w = float((w * y).sum() / w.sum())
+    fit["constant_model"] = {"mean": mean_w, "chi2": float((w * (y - mean_w) ** 2).sum()), "dof": len(rows) - 1}
+    for q in (2, 1):
+        x = np.array([r["dt_over_tc"] ** q for r in rows])
+        A = np.vstack([np.ones_like(x), x]).T
+        cov = np.linalg.inv(A.T @ (A * w[:, None]))
+        coef = cov @ (A.T @ (w * y))
+        chi2 = float((w * (y - A @ coef) ** 2).sum())
+        dof = len(rows) - 2
+        scale = float(np.sqrt(max(1.0, chi2 / dof))) if dof > 0 else 1.0
+        slope_error = float(np.sqrt(cov[1, 1])) * scale
+        fit[f"power{q}"] = {
+            "intercept": float(coef[0]), "intercept_error": float(np.sqrt(cov[0, 0])) * scale,
+            "slope": float(coef[1]), "slope_error": slope_error, "chi2": chi2, "dof": dof, "error_scale": scale,
+            "bias_at": {str(r): {"value": float(coef[1] * r ** q), "error": slope_error * r ** q} for r in DT_RATIOS}}
+    fit["bias_at"] = fit["power2"]["bias_at"]
     return out, fit
 
 
@@ -267,61 +289,94 @@ def plot(result, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2))
-    labels = {r: f"t_c/{round(1 / r)}" for r in DT_RATIOS}
+    fig, axes = plt.subplots(2, 2, figsize=(11, 8.4))
+    axes = axes.ravel()
+    label = lambda r: f"t_c/{round(1 / r)}"
+
+    def annotate(ax, xs, ys, ratios):
+        for x, y, r in zip(xs, ys, ratios):
+            ax.annotate(label(r), (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
+
+    # The cost axis of (a) and (b): CPU seconds per unit strain of the quick scene at that dt.
+    mu = result.get("mu_wall_quick_summary") or []
+    cost = {m["dt_over_tc"]: m["cpu_s_per_strain"] for m in mu}
 
     ax = axes[0]
-    mu = result.get("mu_wall_quick_summary")
     if mu:
-        cpu = np.array([m["cpu_s_per_strain"] for m in mu])
-        err = np.array([abs(m["mu_diff_to_finest"]) for m in mu])
-        e_err = np.array([m["mu_diff_to_finest_error"] for m in mu])
-        stat = mu[0]["typical_run_error"]
-        ax.errorbar(cpu[:-1], err[:-1], yerr=e_err[:-1], fmt="o-", label="|mu(dt) - mu(t_c/200)|, seed mean")
-        bias = result["mu_wall_quick_fit"]["bias_at"]
-        ax.plot(cpu, [max(abs(bias[str(r)]["value"]), 1e-6) for r in DT_RATIOS], "s--",
-                label="fit a (dt/t_c)^2, |bias|")
-        ax.axhline(stat, color="grey", ls=":", label=f"block error of one run ({stat:.3f})")
-        for c, e, r in zip(cpu, np.maximum(err, 1e-6), DT_RATIOS):
-            ax.annotate(labels[r], (c, e), textcoords="offset points", xytext=(4, 4), fontsize=7)
+        coarse = [m for m in mu if m["dt_over_tc"] != min(DT_RATIOS)]
+        xs = [m["cpu_s_per_strain"] for m in coarse]
+        ys = [abs(m["mu_diff_to_finest"]) for m in coarse]
+        ax.errorbar(xs, ys, yerr=[m["mu_diff_to_finest_error"] for m in coarse], fmt="o-", capsize=3,
+                    label="|mu(dt) - mu(t_c/200)|, mean of the seeds")
+        annotate(ax, xs, ys, [m["dt_over_tc"] for m in coarse])
+        fit = result["mu_wall_quick_fit"]
+        xs = [m["cpu_s_per_strain"] for m in mu]
+        ax.plot(xs, [abs(fit["bias_at"][str(m["dt_over_tc"])]["value"]) for m in mu], "s--",
+                label="|bias| of the fit mu0 + a (dt/t_c)^2")
+        ax.plot(xs, [fit["bias_at"][str(m["dt_over_tc"])]["error"] for m in mu], ":", color="C1",
+                label="1 sigma of that bias")
+        stat = float(np.mean([m["typical_run_error"] for m in mu]))
+        ax.axhline(stat, color="grey", ls="-.", label=f"block error of one run ({stat:.4f})")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("CPU s per unit strain (quick scene, 1 thread)")
         ax.set_ylabel("error in mu_wall")
-        ax.set_title("(a) mu_wall, quick scene, I = 0.03")
+        ax.set_title(f"(a) mu_wall, quick scene, I = 0.03, {mu[0]['seeds']} packings")
         ax.legend(fontsize=7)
 
     bench = result.get("bench")
     if bench:
         ax = axes[1]
         for impact in bench["impacts"]:
-            cpu = [p["cpu_s"] for p in impact["points"]]
-            err = [max(abs(p["restitution"] - impact["restitution_target"]), 1e-17) for p in impact["points"]]
-            ax.plot(cpu, err, "o-", label=impact["label"])
+            pts = [q for q in impact["points"] if q["dt_over_tc"] in cost]
+            xs = [cost[q["dt_over_tc"]] for q in pts]
+            ax.plot(xs, [max(q["rms_error"], 1e-17) for q in pts], "o-", label=impact["label"] + ", rms")
+            ax.plot(xs, [max(abs(q["restitution"] - impact["restitution_target"]), 1e-17) for q in pts], "x:",
+                    color=ax.lines[-1].get_color(), label="  |mean over onsets - e_n|")
+        if mu:
+            annotate(ax, [cost[r] for r in DT_RATIOS if r in cost], [ax.get_ylim()[0] * 1.5] * len(cost),
+                     [r for r in DT_RATIOS if r in cost])
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("CPU s per impact")
-        ax.set_ylabel("|e_measured - e_n|")
-        ax.set_title("(b) binary impact restitution")
-        ax.legend(fontsize=7)
+        ax.set_xlabel("CPU s per unit strain of the quick scene at that dt")
+        ax.set_ylabel("error in the restitution e_n")
+        ax.set_title("(b) binary head-on impacts")
+        ax.legend(fontsize=6)
+
         ax = axes[2]
         for gas in bench["energy"]:
             pts = gas["points"]
-            cpu = [p["cpu_s_per_tc"] for p in pts]
-            drift = [max(abs(p["drift_per_tc"]), 1e-17) for p in pts]
-            ax.plot(cpu, drift, "o-", label=f"{gas['label']}: |linear drift| per t_c")
-            ax.plot(cpu, [p["rms_deviation"] for p in pts], "x--", label=f"{gas['label']}: rms |E - E0|/E0")
-            for c, d, p in zip(cpu, drift, pts):
-                ax.annotate(f"t_c/{round(1 / p['dt_over_tc'])}", (c, d), textcoords="offset points", xytext=(4, 4),
-                            fontsize=7)
+            xs = [q["cpu_s_per_tc"] for q in pts]
+            ys = [q["rms_deviation"] for q in pts]
+            ax.plot(xs, ys, "o-", label=f"{gas['label']}: rms (E - E0)/E0")
+            ax.plot(xs, [max(abs(q["drift_per_tc"]) * gas["duration_tc"], 1e-17) for q in pts], "x:",
+                    color=ax.lines[-1].get_color(), label="  |linear trend| over the run")
+            annotate(ax, xs, ys, [q["dt_over_tc"] for q in pts])
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("CPU s per t_c of simulated time")
+        ax.set_xlabel("CPU s per t_c of simulated time (steps only, 1 thread)")
         ax.set_ylabel("relative energy error")
-        ax.set_title("(c) energy, elastic gas (e_n = 1)")
+        ax.set_title(f"(c) frictionless elastic gas, e_n = 1, {bench['energy'][0]['duration_tc']:.0f} t_c")
         ax.legend(fontsize=7)
+
+    ax = axes[3]
+    for key, name in (("skin_quick", "quick, I = 0.03"), ("skin_paper", "paper_novib, I = 1e-3")):
+        rows = result.get(key)
+        if not rows:
+            continue
+        xs = [r["skin"] for r in rows]
+        ax.plot(xs, [1e6 * r["cpu_per_step_s"] for r in rows], "o-", label=f"{name}: CPU us per step")
+        ax.plot(xs, [1e6 * r["wall_per_step_s"] for r in rows], "x:", color=ax.lines[-1].get_color(),
+                label="  wall us per step")
+        for r in rows:
+            ax.annotate(f"{1000 * r['shear_rebuilds'] / r['steps']:.2g}/1000", (r["skin"], 1e6 * r["cpu_per_step_s"]),
+                        textcoords="offset points", xytext=(3, -10), fontsize=7)
+    ax.set_xlabel("neighbor.skin [d] (labels: rebuilds per 1000 steps)")
+    ax.set_ylabel("time per step [us]")
+    ax.set_title("(d) skin at dt = t_c/50")
+    ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=80)
+    fig.savefig(path, dpi=72)
 
 
 def main():
@@ -336,6 +391,7 @@ def main():
     p.add_argument("--from-strain", type=float, default=1.0, help="start of the mu_wall window")
     p.add_argument("--paper-strain", type=float, default=0.02, help="shear strain of each paper-scene run")
     p.add_argument("--skin-steps", type=int, default=40000)
+    p.add_argument("--repeats", type=int, default=2, help="timing runs per skin (the smallest time is kept)")
     p.add_argument("--energy-tc", type=float, default=1000.0, help="simulated time of the energy runs, in t_c")
     p.add_argument("--date", default=datetime.date.today().isoformat())
     p.add_argument("--figure", default=str(REPO / "docs/figures/work_precision.png"))
