@@ -14,7 +14,9 @@ Parts (all by default; --parts picks some):
           packing and on the paper packing; final states compared between skins.
   bench   bench_work_precision: binary-impact restitution and the energy drift of a closed
           elastic granular gas at every dt.
-  plot    the JSON and the PNG from whatever results are in the work directory.
+  plot    the PNG (2 x 2 panels) from whatever results the JSON holds.
+  table   the Markdown tables of docs/work_precision.md, on stdout.
+The JSON is always written, from the parts run now and those of an earlier call that day.
 
 Every run keeps its result in WORK/<run>/result.json and is not repeated when that file
 exists, so the script can be re-run to add parts or redraw the figure.
@@ -112,7 +114,7 @@ def tremor_run(args, name, scene, sets, threads):
 def tremor_analyze(args, name, from_strain, blocks=10):
     out = Path(args.work) / name
     res = cached(out)
-    if "mu_wall" in res:
+    if "theta_z4" in res:
         return res
     proc = subprocess.run([str(args.tremor), "analyze", str(out), "--from-strain", str(from_strain), "--blocks",
                            str(blocks), "--json"], capture_output=True, text=True)
@@ -122,7 +124,13 @@ def tremor_analyze(args, name, from_strain, blocks=10):
     res.update({"mu_wall": a["mu_wall"]["value"], "mu_wall_error": a["mu_wall"]["error"],
                 "window_strain": [a["window"]["strain_first"], a["window"]["strain_last"]],
                 "window_samples": a["window"]["samples"], "blocks": a["window"]["blocks"],
-                "correlation_strain": a["window"]["correlation_time"]["strain"]})
+                "correlation_strain": a["window"]["correlation_time"]["strain"],
+                "gap": a["gap"]["value"], "gap_error": a["gap"]["error"]})
+    # The granular temperature of the paper's middle layer (z = 4 d), which depends on the
+    # dissipation per collision more directly than mu does.
+    layer = [q for q in a["paper_layers"] if q["target"] == 4]
+    res["theta_z4"] = layer[0]["Theta"] if layer else None
+    res["theta_z4_error"] = layer[0]["Theta_error"] if layer else None
     return store(out, res)
 
 
@@ -200,8 +208,14 @@ def part_skin(args, scene_name, scene, base_sets, packing, steps, check_steps):
         row["wall_per_step_s"] = row["wall_s"] / steps
         row["cpu_per_step_s"] = row["cpu_s"] / steps
         row["steps_per_rebuild"] = steps / max(timing["shear_rebuilds"], 1)
-        for n in check_steps:
-            tremor_run(args, f"{scene_name}/skin{skin}_n{n}", scene, sets + [f"time.steps={n}"], args.threads)
+        short = [tremor_run(args, f"{scene_name}/skin{skin}_n{n}", scene, sets + [f"time.steps={n}"], args.threads)
+                 for n in check_steps]
+        # The cost of a step without the start-up and output of a run: the difference to the
+        # longest of the short runs.
+        longest = max(range(len(check_steps)), key=lambda k: check_steps[k])
+        extra = steps - check_steps[longest]
+        row["cpu_per_step_marginal_s"] = (row["cpu_s"] - short[longest]["cpu_s"]) / extra
+        row["wall_per_step_marginal_s"] = (row["wall_s"] - short[longest]["wall_s"]) / extra
         rows.append(row)
     for n in check_steps + [steps]:
         ref = final_state(Path(args.work) / f"{scene_name}/skin{DEFAULT_SKIN}_n{n}/final.h5")
@@ -253,6 +267,11 @@ def summarize_mu(rows):
             "mu_diff_to_finest": float(diffs.mean()) if ratio != finest else 0.0,
             "mu_diff_to_finest_error": float(np.sqrt((diff_errs ** 2).sum()) / n) if ratio != finest else 0.0,
             "typical_run_error": float(errs.mean()),
+            "theta_z4_mean": float(np.mean([by[(s, ratio)]["theta_z4"] for s in seeds])),
+            "theta_z4_error_of_mean": float(np.sqrt(sum(by[(s, ratio)]["theta_z4_error"] ** 2 for s in seeds)) / n),
+            "theta_z4_rel_diff_to_finest": float(np.mean([by[(s, ratio)]["theta_z4"] / by[(s, finest)]["theta_z4"] - 1
+                                                         for s in seeds])),
+            "gap_mean": float(np.mean([by[(s, ratio)]["gap"] for s in seeds])),
             "wall_s_per_strain": float((wall / strain).mean()),
             "cpu_s_per_strain": float((cpu / strain).mean()),
             "steps_per_strain": float(np.mean([by[(s, ratio)]["shear_steps"] / by[(s, ratio)]["strain"]
@@ -365,11 +384,12 @@ def plot(result, path):
         if not rows:
             continue
         xs = [r["skin"] for r in rows]
-        ax.plot(xs, [1e6 * r["cpu_per_step_s"] for r in rows], "o-", label=f"{name}: CPU us per step")
-        ax.plot(xs, [1e6 * r["wall_per_step_s"] for r in rows], "x:", color=ax.lines[-1].get_color(),
+        ax.plot(xs, [1e6 * r["cpu_per_step_marginal_s"] for r in rows], "o-", label=f"{name}: CPU us per step")
+        ax.plot(xs, [1e6 * r["wall_per_step_marginal_s"] for r in rows], "x:", color=ax.lines[-1].get_color(),
                 label="  wall us per step")
         for r in rows:
-            ax.annotate(f"{1000 * r['shear_rebuilds'] / r['steps']:.2g}/1000", (r["skin"], 1e6 * r["cpu_per_step_s"]),
+            ax.annotate(f"{1000 * r['shear_rebuilds'] / r['steps']:.2g}/1000",
+                        (r["skin"], 1e6 * r["cpu_per_step_marginal_s"]),
                         textcoords="offset points", xytext=(3, -10), fontsize=7)
     ax.set_xlabel("neighbor.skin [d] (labels: rebuilds per 1000 steps)")
     ax.set_ylabel("time per step [us]")
@@ -379,9 +399,68 @@ def plot(result, path):
     fig.savefig(path, dpi=72)
 
 
+def markdown_tables(result):
+    """The tables of docs/work_precision.md, from the result JSON."""
+    lines = []
+    mu = result.get("mu_wall_quick_summary")
+    if mu:
+        lines += ["| dt | steps / strain | CPU s / strain | wall s / strain | mu_wall (mean of seeds) | seed spread | "
+                  "mu - mu(t_c/200) | Theta(z=4) / Theta(t_c/200) - 1 |", "|---|---|---|---|---|---|---|---|"]
+        for m in mu:
+            lines.append(f"| t_c/{round(1 / m['dt_over_tc'])} | {m['steps_per_strain']:.0f} | {m['cpu_s_per_strain']:.2f} | "
+                         f"{m['wall_s_per_strain']:.2f} | {m['mu_wall_mean']:.4f} +- {m['mu_wall_error_of_mean']:.4f} | "
+                         f"{m['mu_wall_seed_spread']:.4f} | {m['mu_diff_to_finest']:+.4f} +- "
+                         f"{m['mu_diff_to_finest_error']:.4f} | {m['theta_z4_rel_diff_to_finest']:+.3f} |")
+        lines.append("")
+    paper = result.get("mu_wall_paper")
+    if paper:
+        lines += ["| dt | shear steps | CPU s | wall s | mu_wall over the window | block error |", "|---|---|---|---|---|---|"]
+        for r in paper:
+            lines.append(f"| t_c/{round(1 / r['dt_over_tc'])} | {r['shear_steps']} | {r['cpu_s']:.1f} | {r['wall_s']:.1f} | "
+                         f"{r['mu_wall']:.4f} | {r['mu_wall_error']:.4f} |")
+        lines.append("")
+    bench = result.get("bench")
+    if bench:
+        ratios = [q["dt_over_tc"] for q in bench["impacts"][0]["points"]]
+        lines += ["| impact | " + " | ".join(f"t_c/{round(1 / r)}" for r in ratios) + " |",
+                  "|---|" + "---|" * len(ratios)]
+        for impact in bench["impacts"]:
+            target = impact["restitution_target"]
+            lines.append(f"| {impact['label']}: mean e - e_n | " +
+                         " | ".join(f"{q['restitution'] - target:+.1e}" for q in impact["points"]) + " |")
+            lines.append(f"| rms (max) over {impact['points'][0]['phases']} onsets | " +
+                         " | ".join(f"{q['rms_error']:.1e} ({q['max_error']:.1e})" for q in impact["points"]) + " |")
+        lines.append("")
+        lines += ["| gas | " + " | ".join(f"t_c/{round(1 / r)}" for r in ratios) + " |", "|---|" + "---|" * len(ratios)]
+        for gas in bench["energy"]:
+            pts = gas["points"]
+            lines.append(f"| {gas['label']}: rms (E-E0)/E0 | " + " | ".join(f"{q['rms_deviation']:.1e}" for q in pts) + " |")
+            lines.append(f"| linear trend per t_c | " + " | ".join(f"{q['drift_per_tc']:+.1e}" for q in pts) + " |")
+            lines.append(f"| (E(T)-E0)/E0 | " + " | ".join(f"{q['final_deviation']:+.1e}" for q in pts) + " |")
+            lines.append(f"| CPU s per t_c (rebuilds per t_c) | " +
+                         " | ".join(f"{q['cpu_s_per_tc']:.4f} ({q['rebuilds'] / gas['duration_tc']:.1f})" for q in pts) + " |")
+        lines.append("")
+    for key in ("skin_quick", "skin_paper"):
+        rows = result.get(key)
+        if not rows:
+            continue
+        lines += [f"{key}:", "", "| skin | steps | rebuilds | steps / rebuild | CPU us / step | wall us / step | "
+                  + "CPU us / step, marginal | "
+                  + " | ".join(f"max dx after {a['steps']} steps" for a in rows[0]["agreement"]) + " |",
+                  "|---|---|---|---|---|---|---|" + "---|" * len(rows[0]["agreement"])]
+        for r in rows:
+            lines.append(f"| {r['skin']} | {r['steps']} | {r['shear_rebuilds']} | {r['steps_per_rebuild']:.0f} | "
+                         f"{1e6 * r['cpu_per_step_s']:.1f} | {1e6 * r['wall_per_step_s']:.1f} | "
+                         f"{1e6 * r['cpu_per_step_marginal_s']:.1f} | " +
+                         " | ".join(f"{a['max_dx']:.1e}" for a in r["agreement"]) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--parts", default="mu,paper,skin,bench,plot")
+    p.add_argument("--parts", default="mu,paper,skin,bench,plot,table",
+                   help="comma-separated: mu, paper, skin, bench, plot, table (Markdown tables on stdout)")
     p.add_argument("--tremor", default="/work/bin/tremor-main", help="tremor binary")
     p.add_argument("--bench", default=str(REPO / "build/openmp/bench/bench_work_precision"))
     p.add_argument("--work", default="/tmp/tremor_work_precision", help="run directories")
@@ -427,6 +506,8 @@ def main():
         Path(args.figure).parent.mkdir(parents=True, exist_ok=True)
         plot(result, args.figure)
         print(f"wrote {args.figure}")
+    if "table" in parts:
+        print(markdown_tables(result))
 
 
 if __name__ == "__main__":
