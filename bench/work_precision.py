@@ -11,7 +11,8 @@ Parts (all by default; --parts picks some):
   paper   the paper's scene (inputs/paper_novib.toml): one packing, then a short fixed
           physical shear time at every dt (statistics, not dt, dominate there).
   skin    wall/CPU time per step against neighbor.skin at the default dt, on the quick
-          packing and on the paper packing; final states compared between skins.
+          packing (sheared, and sheared with Gamma = 30 vibration) and on the paper packing;
+          final states compared between skins.
   bench   bench_work_precision: binary-impact restitution and the energy drift of a closed
           elastic granular gas at every dt.
   plot    the PNG (2 x 2 panels) from whatever results the JSON holds.
@@ -379,7 +380,8 @@ def plot(result, path):
         ax.legend(fontsize=7)
 
     ax = axes[3]
-    for key, name in (("skin_quick", "quick, I = 0.03"), ("skin_paper", "paper_novib, I = 1e-3")):
+    for key, name in (("skin_quick", "quick, I = 0.03"), ("skin_quick_vib", "quick, I = 0.03, Gamma = 30, A = 0.1"),
+                      ("skin_paper", "paper_novib, I = 1e-3")):
         rows = result.get(key)
         if not rows:
             continue
@@ -440,7 +442,7 @@ def markdown_tables(result):
             lines.append(f"| CPU s per t_c (rebuilds per t_c) | " +
                          " | ".join(f"{q['cpu_s_per_tc']:.4f} ({q['rebuilds'] / gas['duration_tc']:.1f})" for q in pts) + " |")
         lines.append("")
-    for key in ("skin_quick", "skin_paper"):
+    for key in ("skin_quick", "skin_quick_vib", "skin_paper"):
         rows = result.get(key)
         if not rows:
             continue
@@ -465,7 +467,7 @@ def main():
     p.add_argument("--bench", default=str(REPO / "build/openmp/bench/bench_work_precision"))
     p.add_argument("--work", default="/tmp/tremor_work_precision", help="run directories")
     p.add_argument("--threads", type=int, default=1)
-    p.add_argument("--seeds", type=int, default=3, help="quick-scene packings (mu part)")
+    p.add_argument("--seeds", type=int, default=6, help="quick-scene packings (mu part)")
     p.add_argument("--strain", type=float, default=8.0, help="shear strain of each mu run")
     p.add_argument("--from-strain", type=float, default=1.0, help="start of the mu_wall window")
     p.add_argument("--paper-strain", type=float, default=0.02, help="shear strain of each paper-scene run")
@@ -493,6 +495,11 @@ def main():
                        args.threads)
         result["skin_quick"] = part_skin(args, "quick", REPO / "inputs/quick.toml", QUICK_SETS + ["seed=1"],
                                          quick_pack, args.skin_steps, [100, 1000])
+        # The same packing vibrated hard (Gamma = 30, A~ = 0.1, the campaign's strongest):
+        # grains move faster, rebuilds come more often, and a small skin pays for them.
+        result["skin_quick_vib"] = part_skin(args, "quick_vib", REPO / "inputs/quick.toml",
+                                             QUICK_SETS + ["seed=1", "drive.gamma=30", "drive.amplitude=0.1"],
+                                             quick_pack, args.skin_steps, [100, 1000])
         paper_pack = Path(args.work) / "paper/pack/packing.h5"
         if paper_pack.exists():
             result["skin_paper"] = part_skin(args, "paper", REPO / "inputs/paper_novib.toml", [], paper_pack,
