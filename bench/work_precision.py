@@ -335,8 +335,13 @@ def plot(result, path):
                 label="|bias| of the fit mu0 + a (dt/t_c)^2")
         ax.plot(xs, [fit["bias_at"][str(m["dt_over_tc"])]["error"] for m in mu], ":", color="C1",
                 label="1 sigma of that bias")
+        if "power1" in fit:
+            ax.plot(xs, [fit["power1"]["bias_at"][str(m["dt_over_tc"])]["error"] for m in mu], ":", color="C2",
+                    label="1 sigma of the bias of a fit mu0 + a dt/t_c")
         stat = float(np.mean([m["typical_run_error"] for m in mu]))
         ax.axhline(stat, color="grey", ls="-.", label=f"block error of one run ({stat:.4f})")
+        ax.axhline(fit["scatter_of_all_runs"], color="k", ls="--", lw=0.8,
+                   label=f"scatter of all {len(result['mu_wall_quick'])} runs ({fit['scatter_of_all_runs']:.4f})")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("CPU s per unit strain (quick scene, 1 thread)")
@@ -353,9 +358,9 @@ def plot(result, path):
             ax.plot(xs, [max(q["rms_error"], 1e-17) for q in pts], "o-", label=impact["label"] + ", rms")
             ax.plot(xs, [max(abs(q["restitution"] - impact["restitution_target"]), 1e-17) for q in pts], "x:",
                     color=ax.lines[-1].get_color(), label="  |mean over onsets - e_n|")
-        if mu:
-            annotate(ax, [cost[r] for r in DT_RATIOS if r in cost], [ax.get_ylim()[0] * 1.5] * len(cost),
-                     [r for r in DT_RATIOS if r in cost])
+        first = [q for q in bench["impacts"][0]["points"] if q["dt_over_tc"] in cost]
+        annotate(ax, [cost[q["dt_over_tc"]] for q in first], [q["rms_error"] for q in first],
+                 [q["dt_over_tc"] for q in first])
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("CPU s per unit strain of the quick scene at that dt")
@@ -386,15 +391,12 @@ def plot(result, path):
         if not rows:
             continue
         xs = [r["skin"] for r in rows]
-        ax.plot(xs, [1e6 * r["cpu_per_step_marginal_s"] for r in rows], "o-", label=f"{name}: CPU us per step")
-        ax.plot(xs, [1e6 * r["wall_per_step_marginal_s"] for r in rows], "x:", color=ax.lines[-1].get_color(),
-                label="  wall us per step")
+        ax.plot(xs, [1e6 * r["cpu_per_step_marginal_s"] for r in rows], "o-", label=name)
         for r in rows:
-            ax.annotate(f"{1000 * r['shear_rebuilds'] / r['steps']:.2g}/1000",
-                        (r["skin"], 1e6 * r["cpu_per_step_marginal_s"]),
-                        textcoords="offset points", xytext=(3, -10), fontsize=7)
+            ax.annotate(f"{1000 * r['shear_rebuilds'] / r['steps']:.2g}", (r["skin"], 1e6 * r["cpu_per_step_marginal_s"]),
+                        textcoords="offset points", xytext=(3, 4 if key == "skin_quick_vib" else -10), fontsize=7)
     ax.set_xlabel("neighbor.skin [d] (labels: rebuilds per 1000 steps)")
-    ax.set_ylabel("time per step [us]")
+    ax.set_ylabel("CPU time per step [us], 1 thread")
     ax.set_title("(d) skin at dt = t_c/50")
     ax.legend(fontsize=7)
     fig.tight_layout()
@@ -463,7 +465,9 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--parts", default="mu,paper,skin,bench,plot,table",
                    help="comma-separated: mu, paper, skin, bench, plot, table (Markdown tables on stdout)")
-    p.add_argument("--tremor", default="/work/bin/tremor-main", help="tremor binary")
+    built = REPO / "build/openmp/tremor"
+    p.add_argument("--tremor", default=str(built) if built.exists() else "tremor",
+                   help="tremor binary (default: build/openmp/tremor, else tremor on PATH)")
     p.add_argument("--bench", default=str(REPO / "build/openmp/bench/bench_work_precision"))
     p.add_argument("--work", default="/tmp/tremor_work_precision", help="run directories")
     p.add_argument("--threads", type=int, default=1)
