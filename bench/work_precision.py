@@ -11,8 +11,8 @@ Parts (all by default; --parts picks some):
   paper   the paper's scene (inputs/paper_novib.toml): one packing, then a short fixed
           physical shear time at every dt (statistics, not dt, dominate there).
   skin    wall/CPU time per step against neighbor.skin at the default dt, on the quick
-          packing (sheared, and sheared with Gamma = 30 vibration) and on the paper packing;
-          final states compared between skins.
+          packing (sheared at I = 0.03 and 0.1, and at 0.03 with Gamma = 30 vibration) and on
+          the paper packing; final states compared between skins.
   bench   bench_work_precision: binary-impact restitution and the energy drift of a closed
           elastic granular gas at every dt.
   plot    the PNG (2 x 2 panels) from whatever results the JSON holds.
@@ -385,18 +385,22 @@ def plot(result, path):
         ax.legend(fontsize=7)
 
     ax = axes[3]
-    for key, name in (("skin_quick", "quick, I = 0.03"), ("skin_quick_vib", "quick, I = 0.03, Gamma = 30, A = 0.1"),
+    for key, name in (("skin_quick", "quick, I = 0.03"), ("skin_quick_fast", "quick, I = 0.1"),
+                      ("skin_quick_vib", "quick, I = 0.03, Gamma = 30, A = 0.1"),
                       ("skin_paper", "paper_novib, I = 1e-3")):
         rows = result.get(key)
         if not rows:
             continue
         xs = [r["skin"] for r in rows]
-        ax.plot(xs, [1e6 * r["cpu_per_step_marginal_s"] for r in rows], "o-", label=name)
+        ref = [r for r in rows if r["skin"] == DEFAULT_SKIN][0]["cpu_per_step_marginal_s"]
+        ax.plot(xs, [r["cpu_per_step_marginal_s"] / ref for r in rows], "o-",
+                label=f"{name} ({1e6 * ref:.0f} us at {DEFAULT_SKIN})")
         for r in rows:
-            ax.annotate(f"{1000 * r['shear_rebuilds'] / r['steps']:.2g}", (r["skin"], 1e6 * r["cpu_per_step_marginal_s"]),
-                        textcoords="offset points", xytext=(3, 4 if key == "skin_quick_vib" else -10), fontsize=7)
+            ax.annotate(f"{1000 * r['shear_rebuilds'] / r['steps']:.2g}", (r["skin"], r["cpu_per_step_marginal_s"] / ref),
+                        textcoords="offset points", xytext=(3, 4 if key in ("skin_quick_vib", "skin_quick_fast") else -10),
+                        fontsize=7)
     ax.set_xlabel("neighbor.skin [d] (labels: rebuilds per 1000 steps)")
-    ax.set_ylabel("CPU time per step [us], 1 thread")
+    ax.set_ylabel("CPU time per step / that at skin 0.3 (1 thread)")
     ax.set_title("(d) skin at dt = t_c/50")
     ax.legend(fontsize=7)
     fig.tight_layout()
@@ -444,7 +448,7 @@ def markdown_tables(result):
             lines.append(f"| CPU s per t_c (rebuilds per t_c) | " +
                          " | ".join(f"{q['cpu_s_per_tc']:.4f} ({q['rebuilds'] / gas['duration_tc']:.1f})" for q in pts) + " |")
         lines.append("")
-    for key in ("skin_quick", "skin_quick_vib", "skin_paper"):
+    for key in ("skin_quick", "skin_quick_fast", "skin_quick_vib", "skin_paper"):
         rows = result.get(key)
         if not rows:
             continue
@@ -482,6 +486,14 @@ def main():
     p.add_argument("--figure", default=str(REPO / "docs/figures/work_precision.png"))
     args = p.parse_args()
     parts = set(args.parts.split(","))
+    unknown = parts - {"mu", "paper", "skin", "bench", "plot", "table"}
+    if unknown:
+        sys.exit(f"work_precision.py: --parts: unknown part(s) {', '.join(sorted(unknown))}")
+    if parts & {"mu", "paper", "skin"} and shutil.which(args.tremor) is None:
+        sys.exit(f"work_precision.py: --tremor: {args.tremor} is not an executable")
+    if "bench" in parts and shutil.which(args.bench) is None:
+        sys.exit(f"work_precision.py: --bench: {args.bench} is not an executable "
+                 "(cmake --build build/openmp --target bench_work_precision)")
     Path(args.work).mkdir(parents=True, exist_ok=True)
     result_path = REPO / f"bench/results/work_precision-{args.date}.json"
     result = json.loads(result_path.read_text()) if result_path.exists() else {}
@@ -504,6 +516,10 @@ def main():
         result["skin_quick_vib"] = part_skin(args, "quick_vib", REPO / "inputs/quick.toml",
                                              QUICK_SETS + ["seed=1", "drive.gamma=30", "drive.amplitude=0.1"],
                                              quick_pack, args.skin_steps, [100, 1000])
+        # Faster shear (I = 0.1, the campaign's largest I_wall): more rebuilds without vibration.
+        result["skin_quick_fast"] = part_skin(args, "quick_fast", REPO / "inputs/quick.toml",
+                                              QUICK_SETS + ["seed=1", "drive.inertial_number=0.1"],
+                                              quick_pack, args.skin_steps, [100, 1000])
         paper_pack = Path(args.work) / "paper/pack/packing.h5"
         if paper_pack.exists():
             result["skin_paper"] = part_skin(args, "paper", REPO / "inputs/paper_novib.toml", [], paper_pack,
