@@ -443,9 +443,9 @@ def markdown_tables(result):
         for gas in bench["energy"]:
             pts = gas["points"]
             lines.append(f"| {gas['label']}: rms (E-E0)/E0 | " + " | ".join(f"{q['rms_deviation']:.1e}" for q in pts) + " |")
-            lines.append(f"| linear trend per t_c | " + " | ".join(f"{q['drift_per_tc']:+.1e}" for q in pts) + " |")
-            lines.append(f"| (E(T)-E0)/E0 | " + " | ".join(f"{q['final_deviation']:+.1e}" for q in pts) + " |")
-            lines.append(f"| CPU s per t_c (rebuilds per t_c) | " +
+            lines.append("| linear trend per t_c | " + " | ".join(f"{q['drift_per_tc']:+.1e}" for q in pts) + " |")
+            lines.append("| (E(T)-E0)/E0 | " + " | ".join(f"{q['final_deviation']:+.1e}" for q in pts) + " |")
+            lines.append("| CPU s per t_c (rebuilds per t_c) | " +
                          " | ".join(f"{q['cpu_s_per_tc']:.4f} ({q['rebuilds'] / gas['duration_tc']:.1f})" for q in pts) + " |")
         lines.append("")
     for key in ("skin_quick", "skin_quick_fast", "skin_quick_vib", "skin_paper"):
