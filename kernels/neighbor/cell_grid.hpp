@@ -4,6 +4,7 @@
 // sums, do not depend on thread scheduling).
 #include <vector>
 
+#include "kernels/reduce/prefix_sum.hpp"
 #include "kernels/state/grains.hpp"
 
 namespace tremor {
@@ -76,12 +77,7 @@ struct CellGrid {
           of(i) = c;
           Kokkos::atomic_add(&count(c), 1);
         });
-    Kokkos::parallel_scan(
-        "tremor::grid_scan", Kokkos::RangePolicy<ExecSpace>(0, ncell + 1),
-        KOKKOS_LAMBDA(int c, int& running, bool final) {
-          if (final) offset(c) = running;
-          if (c < ncell) running += count(c);
-        });
+    detail::exclusive_prefix_sum("tremor::grid_scan", count, offset, ncell);
     Kokkos::deep_copy(ExecSpace(), Kokkos::subview(count, std::make_pair(0, ncell)), 0);
     Kokkos::parallel_for(
         "tremor::grid_fill", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
@@ -213,12 +209,7 @@ struct CellGrid {
           of(i) = c;
           Kokkos::atomic_add(&count(c), 1);
         });
-    Kokkos::parallel_scan(
-        "tremor::grid_scan_systems", Kokkos::RangePolicy<ExecSpace>(0, ncell + 1),
-        KOKKOS_LAMBDA(int c, int& running, bool final) {
-          if (final) offset(c) = running;
-          if (c < ncell) running += count(c);
-        });
+    detail::exclusive_prefix_sum("tremor::grid_scan_systems", count, offset, ncell);
     Kokkos::deep_copy(ExecSpace(), Kokkos::subview(count, std::make_pair(0, ncell)), 0);
     Kokkos::parallel_for(
         "tremor::grid_fill_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {

@@ -13,6 +13,7 @@
 
 #include "kernels/neighbor/cell_grid.hpp"
 #include "kernels/neighbor/contact_list.hpp"
+#include "kernels/reduce/prefix_sum.hpp"
 #include "kernels/state/grains.hpp"
 
 namespace tremor {
@@ -257,15 +258,7 @@ class NeighborList {
           visitor(i, [&](int) { ++cnt; });
           off(i) = cnt;
         });
-    int total = 0;
-    Kokkos::parallel_scan(
-        "tremor::neigh_scan", Kokkos::RangePolicy<ExecSpace>(0, n + 1),
-        KOKKOS_LAMBDA(int i, int& run, bool final) {
-          const int c = i < n ? off(i) : 0;
-          if (final) off(i) = run;
-          run += c;
-        },
-        total);
+    const int total = detail::exclusive_prefix_sum("tremor::neigh_scan", off, off, n);
     out.reserve(total);
     auto first = out.first, second = out.second;
     Kokkos::parallel_for(
@@ -317,13 +310,7 @@ class NeighborList {
     Kokkos::parallel_for(
         "tremor::rev_count", Kokkos::RangePolicy<ExecSpace>(0, list.pairs),
         KOKKOS_LAMBDA(int p) { Kokkos::atomic_add(&roff(s(p)), 1); });
-    Kokkos::parallel_scan(
-        "tremor::rev_scan", Kokkos::RangePolicy<ExecSpace>(0, n + 1),
-        KOKKOS_LAMBDA(int i, int& run, bool final) {
-          const int c = i < n ? roff(i) : 0;
-          if (final) roff(i) = run;
-          run += c;
-        });
+    detail::exclusive_prefix_sum("tremor::rev_scan", roff, roff, n);
     if (static_cast<int>(list.rev_cursor.extent(0)) != n) list.rev_cursor = DeviceView<int*>("rev_cursor", n);
     auto cursor = list.rev_cursor;
     Kokkos::deep_copy(ExecSpace(), cursor, 0);
@@ -443,15 +430,7 @@ class NeighborList {
             off(i) = ooff(i + 1) - ooff(i);
           }
         });
-    int total = 0;
-    Kokkos::parallel_scan(
-        "tremor::neigh_scan_systems", Kokkos::RangePolicy<ExecSpace>(0, n + 1),
-        KOKKOS_LAMBDA(int i, int& run, bool final) {
-          const int c = i < n ? off(i) : 0;
-          if (final) off(i) = run;
-          run += c;
-        },
-        total);
+    const int total = detail::exclusive_prefix_sum("tremor::neigh_scan_systems", off, off, n);
     fresh.reserve(total);
     fresh.pairs = total;
     {
@@ -515,13 +494,7 @@ class NeighborList {
             if (!mask(sys(i))) return;
             for (int p = off(i); p < off(i + 1); ++p) Kokkos::atomic_add(&roff(second(p)), 1);
           });
-      Kokkos::parallel_scan(
-          "tremor::rev_scan_systems", Kokkos::RangePolicy<ExecSpace>(0, n + 1),
-          KOKKOS_LAMBDA(int i, int& run, bool final) {
-            const int c = i < n ? roff(i) : 0;
-            if (final) roff(i) = run;
-            run += c;
-          });
+      detail::exclusive_prefix_sum("tremor::rev_scan_systems", roff, roff, n);
       if (static_cast<int>(fresh.rev_cursor.extent(0)) != n) fresh.rev_cursor = DeviceView<int*>("rev_cursor", n);
       auto cursor = fresh.rev_cursor;
       Kokkos::deep_copy(ExecSpace(), cursor, 0);

@@ -2,6 +2,7 @@
 // A small JSON object builder for the reports (analyze, collapse, model, validate-model):
 // keys in insertion order, non-finite numbers as null (json_number), strings escaped
 // (json_string). Host code only.
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,7 @@ struct JsonObject {
     text += (text.empty() ? "" : ", ") + json_string(key) + ": " + value;
   }
   void number(const std::string& key, double value) { raw(key, json_number(value)); }
+  void integer(const std::string& key, std::int64_t value) { raw(key, std::to_string(value)); }
   void boolean(const std::string& key, bool value) { raw(key, value ? "true" : "false"); }
   void string(const std::string& key, const std::string& value) { raw(key, json_string(value)); }
   // {"value": v, "error": e}

@@ -1,6 +1,8 @@
 // Reports of `tremor analyze`: analysis.h5, the table, JSON and the plot (docs/analysis.md).
 #include "src/analysis/report.hpp"
 
+#include "src/analysis/json_object.hpp"
+
 #include <hdf5.h>
 #include <sys/wait.h>
 
@@ -110,29 +112,7 @@ std::string fit_text(const FitResult& fit, Estimate T0) {
 
 // ---- JSON -------------------------------------------------------------------------------
 
-struct JsonObject {
-  std::string text;
-  void raw(const std::string& key, const std::string& value) {
-    text += (text.empty() ? "" : ", ") + json_string(key) + ": " + value;
-  }
-  void number(const std::string& key, double value) { raw(key, json_number(value)); }
-  void integer(const std::string& key, std::int64_t value) { raw(key, fmt::format("{}", value)); }
-  void boolean(const std::string& key, bool value) { raw(key, value ? "true" : "false"); }
-  void string(const std::string& key, const std::string& value) { raw(key, json_string(value)); }
-  void estimate(const std::string& key, Estimate e) {
-    JsonObject o;
-    o.number("value", e.value);
-    o.number("error", e.error);
-    raw(key, o.str());
-  }
-  std::string str() const { return "{" + text + "}"; }
-};
 
-std::string json_array(const std::vector<std::string>& items, const char* separator = ", ") {
-  std::string out = "[";
-  for (std::size_t i = 0; i < items.size(); ++i) out += (i == 0 ? "" : separator) + items[i];
-  return out + "]";
-}
 
 std::string fit_json(const FitResult& fit, Estimate T0) {
   JsonObject o;
@@ -146,7 +126,7 @@ std::string fit_json(const FitResult& fit, Estimate T0) {
   o.boolean("weighted", fit.weighted);
   std::vector<std::string> cov;
   for (double c : fit.covariance) cov.push_back(json_number(c));
-  o.raw("covariance", json_array(cov));
+  o.raw("covariance", json_list(cov, ", "));
   return o.str();
 }
 
@@ -448,11 +428,11 @@ std::string format_json(const Analysis& a) {
     }
     layers.push_back(o.str());
   }
-  root.raw("layers", json_array(layers, ",\n  "));
+  root.raw("layers", json_list(layers, ",\n  "));
   {
     std::vector<std::string> bulk, paper;
     for (std::size_t k : a.bulk_layers) bulk.push_back(fmt::format("{}", k));
-    root.raw("bulk_layers", json_array(bulk));
+    root.raw("bulk_layers", json_list(bulk, ", "));
     for (const PaperLayer& p : a.paper_layers) {
       JsonObject o;
       o.number("target", p.target);
@@ -467,7 +447,7 @@ std::string format_json(const Analysis& a) {
       }
       paper.push_back(o.str());
     }
-    root.raw("paper_layers", json_array(paper));
+    root.raw("paper_layers", json_list(paper, ", "));
   }
   {
     JsonObject o;
@@ -489,11 +469,11 @@ std::string format_json(const Analysis& a) {
       be.push_back(json_number(a.virial.bulk[c].error));
       d.push_back(json_number(a.virial.difference[c]));
     }
-    v.raw("layers", json_array(lv));
-    v.raw("layers_error", json_array(le));
-    v.raw("bulk", json_array(bv));
-    v.raw("bulk_error", json_array(be));
-    v.raw("difference", json_array(d));
+    v.raw("layers", json_list(lv, ", "));
+    v.raw("layers_error", json_list(le, ", "));
+    v.raw("bulk", json_list(bv, ", "));
+    v.raw("bulk_error", json_list(be, ", "));
+    v.raw("difference", json_list(d, ", "));
     v.number("scale", a.virial.scale);
     v.number("max_difference", a.virial.max_difference);
     o.raw("virial", v.str());
@@ -501,7 +481,7 @@ std::string format_json(const Analysis& a) {
   }
   std::vector<std::string> notes;
   for (const std::string& n : a.notes) notes.push_back(json_string(n));
-  root.raw("notes", json_array(notes));
+  root.raw("notes", json_list(notes, ", "));
   return root.str() + "\n";
 }
 
@@ -563,30 +543,38 @@ int analyze_command(const AnalyzeCommand& command) {
   std::fflush(stdout);
   if (!command.plot) return 0;
 
+  return run_plot_script("plot_profiles.py", {out.string(), (dir / "profiles.png").string()},
+                         (dir / "profiles.png").string(), notes);
+}
+
+int run_plot_script(const std::string& script_name, const std::vector<std::string>& arguments,
+                    const std::string& written, std::FILE* notes) {
+  std::error_code ec;
   const std::string python = "/usr/bin/python3";
-  const std::string script = find_plot_script();
+  std::string args;
+  for (const std::string& a : arguments) args += " " + shell_quote(a);
   if (!fs::exists(python, ec)) {
-    fmt::print(notes, "note: {} not found: no plot (run scripts/plot_profiles.py {} yourself)\n", python,
-               out.string());
+    fmt::print(notes, "note: {} not found: no figure (run scripts/{}{} yourself)\n", python, script_name, args);
     return 0;
   }
+  const std::string script = find_script(script_name);
   if (script.empty()) {
-    fmt::print(notes, "note: scripts/plot_profiles.py not found (looked in the source tree and next to the "
-                      "executable): no plot\n");
+    fmt::print(notes, "note: scripts/{} not found (looked in the source tree and next to the executable): no "
+                      "figure\n",
+               script_name);
     return 0;
   }
-  const fs::path png = dir / "profiles.png";
-  const std::string cmd = fmt::format("{} {} {} {} 1>&2", shell_quote(python), shell_quote(script),
-                                      shell_quote(out.string()), shell_quote(png.string()));
+  const std::string cmd = fmt::format("{} {}{} 1>&2", shell_quote(python), shell_quote(script), args);
+  std::fflush(stdout);
   std::fflush(stderr);
   const int status = std::system(cmd.c_str());
   const int code = status != -1 && WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   if (code == 0) {
-    fmt::print(notes, "wrote {}\n", png.string());
+    fmt::print(notes, "wrote {}\n", written);
     return 0;
   }
   if (code == 3) {
-    fmt::print(notes, "note: numpy, h5py or matplotlib is missing for {}: no plot\n", python);
+    fmt::print(notes, "note: numpy, h5py or matplotlib is missing for {}: no figure\n", python);
     return 0;
   }
   fmt::print(stderr, "tremor: error: the plot script failed ({}, exit status {})\n", script, code);

@@ -2,7 +2,9 @@
 // Reports of `tremor analyze` (docs/analysis.md): RUN_DIR/analysis.h5, the table on
 // stdout, the JSON object (--json) and the plot (--plot, scripts/plot_profiles.py).
 #include <cstddef>
+#include <cstdio>
 #include <string>
+#include <vector>
 
 #include "src/analysis/profiles.hpp"
 
@@ -29,6 +31,13 @@ std::string json_number(double value);
 std::string find_plot_script();
 // The same search for any script of scripts/ (e.g. "plot_collapse.py").
 std::string find_script(const std::string& file_name);
+
+// Runs scripts/<script_name> (found by find_script) with /usr/bin/python3 and `arguments`,
+// its output on stderr. Prints to `notes` "wrote <written>", or why there is no figure
+// (no python, no script, numpy/h5py/matplotlib missing: the script's exit status 3), and
+// returns 0; returns 1, with an error on stderr, when the script failed.
+int run_plot_script(const std::string& script_name, const std::vector<std::string>& arguments,
+                    const std::string& written, std::FILE* notes);
 
 // `s` quoted for /bin/sh (single quotes; embedded quotes escaped).
 std::string shell_quote(const std::string& s);

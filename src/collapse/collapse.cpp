@@ -1,8 +1,6 @@
 // `tremor collapse`: the aggregate fits over a campaign (docs/collapse.md).
 #include "src/collapse/collapse.hpp"
 
-#include <sys/wait.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -370,33 +368,8 @@ int collapse_command(const CollapseCommand& command) {
   std::fflush(stdout);
   if (!command.plot) return 0;
 
-  const std::string python = "/usr/bin/python3";
-  const std::string script = analysis::find_script("plot_collapse.py");
-  if (!fs::exists(python, ec)) {
-    fmt::print(notes, "note: {} not found: no figures (run scripts/plot_collapse.py {} {} yourself)\n", python,
-               h5.string(), dir.string());
-    return 0;
-  }
-  if (script.empty()) {
-    fmt::print(notes, "note: scripts/plot_collapse.py not found (looked in the source tree and next to the "
-                      "executable): no figures\n");
-    return 0;
-  }
-  const std::string cmd = fmt::format("{} {} {} {} 1>&2", analysis::shell_quote(python), analysis::shell_quote(script),
-                                      analysis::shell_quote(h5.string()), analysis::shell_quote(dir.string()));
-  std::fflush(stderr);
-  const int status = std::system(cmd.c_str());
-  const int code = status != -1 && WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  if (code == 0) {
-    fmt::print(notes, "wrote the figures collapse_fig2.png .. collapse_fig5.png in {}\n", dir.string());
-    return 0;
-  }
-  if (code == 3) {
-    fmt::print(notes, "note: numpy, h5py or matplotlib is missing for {}: no figures\n", python);
-    return 0;
-  }
-  fmt::print(stderr, "tremor: error: the plot script failed ({}, exit status {})\n", script, code);
-  return 1;
+  return analysis::run_plot_script("plot_collapse.py", {h5.string(), dir.string()},
+                                   "the figures collapse_fig*.png in " + dir.string(), notes);
 }
 
 }  // namespace tremor::collapse

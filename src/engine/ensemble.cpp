@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "kernels/step.hpp"
+#include "src/engine/wall_thermo.hpp"
 
 namespace tremor {
 
@@ -150,25 +151,10 @@ std::vector<HostGrain> Ensemble::grains(int s) const {
   return std::vector<HostGrain>(all.begin() + offset(s), all.begin() + offset(s + 1));
 }
 
-double Ensemble::mu_wall(int s) {
-  const WallState w = walls(s);
-  // The grains push the top wall up (F_z > 0) and, sheared in +x, drag it back (F_x < 0).
-  return w.force_top[2] != 0 ? -w.force_top[0] / w.force_top[2] : 0.0;
-}
+double Ensemble::mu_wall(int s) { return wall_friction(walls(s)); }
 
 ThermoRecord Ensemble::thermo(int s) {
-  const WallState w = walls(s);
-  ThermoRecord r;
-  r.step = step_;
-  r.time = w.time;
-  r.strain = w.strain;
-  r.z_top = w.z_top;
-  r.z_bottom = w.z_bottom;
-  for (int a = 0; a < 3; ++a) {
-    r.force_top[a] = w.force_top[a];
-    r.force_bottom[a] = w.force_bottom[a];
-  }
-  r.mu_wall = mu_wall(s);
+  ThermoRecord r = wall_thermo(walls(s), step_);
   const Grains& g = state_.grains;
   auto x = Kokkos::create_mirror_view_and_copy(HostSpace(), g.position);
   auto v = Kokkos::create_mirror_view_and_copy(HostSpace(), g.velocity);

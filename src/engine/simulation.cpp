@@ -8,6 +8,7 @@
 
 #include "kernels/state/permute.hpp"
 #include "kernels/step.hpp"
+#include "src/engine/wall_thermo.hpp"
 
 namespace tremor {
 
@@ -203,19 +204,7 @@ WallState Simulation::walls() {
 
 ThermoRecord Simulation::thermo() {
   const ThermoSums sums = thermo_sums(state_, neighbors_.contacts());
-  const WallState w = walls();
-  ThermoRecord r;
-  r.step = step_;
-  r.time = w.time;
-  r.strain = w.strain;
-  r.z_top = w.z_top;
-  r.z_bottom = w.z_bottom;
-  for (int a = 0; a < 3; ++a) {
-    r.force_top[a] = w.force_top[a];
-    r.force_bottom[a] = w.force_bottom[a];
-  }
-  // The grains push the top wall up (F_z > 0) and, sheared in +x, drag it back (F_x < 0).
-  r.mu_wall = w.force_top[2] != 0 ? -w.force_top[0] / w.force_top[2] : 0.0;
+  ThermoRecord r = wall_thermo(walls(), step_);
   r.ke_translational = sums.ke_translational;
   r.ke_rotational = sums.ke_rotational;
   r.contacts = sums.contacts;

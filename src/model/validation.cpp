@@ -1,8 +1,6 @@
 // `tremor validate-model`: the closure against DEM runs it was not calibrated on (docs/model.md).
 #include "src/model/validation.hpp"
 
-#include <sys/wait.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -384,28 +382,8 @@ int validate_model_command(const ValidationCommand& command) {
   int status = report.solved > 0 ? 0 : 1;
   if (report.solved == 0) fmt::print(stderr, "tremor: error: the closure could not be solved for any point\n");
   if (!command.plot) return status;
-  std::error_code ec;
-  const std::string python = "/usr/bin/python3";
-  const std::string script = analysis::find_script("plot_validation.py");
   const std::string png = (fs::path(command.campaign_dir) / "validation.png").string();
-  if (!fs::exists(python, ec) || script.empty()) {
-    fmt::print(notes, "note: {} or scripts/plot_validation.py not found: no figure\n", python);
-    return status;
-  }
-  const std::string cmd = fmt::format("{} {} {} {} 1>&2", analysis::shell_quote(python), analysis::shell_quote(script),
-                                      analysis::shell_quote(h5), analysis::shell_quote(png));
-  std::fflush(stderr);
-  const int rc = std::system(cmd.c_str());
-  const int code = rc != -1 && WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  if (code == 0) {
-    fmt::print(notes, "wrote {}\n", png);
-  } else if (code == 3) {
-    fmt::print(notes, "note: numpy, h5py or matplotlib is missing for {}: no figure\n", python);
-  } else {
-    fmt::print(stderr, "tremor: error: the plot script failed ({}, exit status {})\n", script, code);
-    status = 1;
-  }
-  return status;
+  return std::max(status, analysis::run_plot_script("plot_validation.py", {h5, png}, png, notes));
 }
 
 }  // namespace tremor::model
