@@ -70,7 +70,7 @@ def main(argv):
             fig.suptitle(f"first {MAX_ROWS} of {len(order)} points", fontsize=9)
         fig.tight_layout()
         fig.savefig(out, dpi=90)
-    print(f"wrote {out}")
+    # the caller (tremor validate-model --plot) reports the file
     return 0
 
 
