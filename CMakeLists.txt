@@ -29,6 +29,12 @@ find_package(fmt CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(tomlplusplus CONFIG REQUIRED)
 message(STATUS "Tremor: Kokkos ${Kokkos_VERSION} devices: ${Kokkos_DEVICES}")
+# fmt 9 turns its constexpr off under nvcc (every source goes through Kokkos' nvcc_wrapper
+# in a CUDA build) but keeps its C++20 consteval format-string check, which then cannot be
+# evaluated; nvcc 12+ handles fmt's constexpr code, so turn it back on.
+if("CUDA" IN_LIST Kokkos_DEVICES)
+  set(TREMOR_CUDA_DEFINITIONS FMT_USE_CONSTEXPR=1)
+endif()
 
 add_library(tremor_warnings INTERFACE)
 target_compile_options(tremor_warnings INTERFACE
@@ -74,6 +80,7 @@ add_library(Tremor::core ALIAS tremor_core)
 target_include_directories(tremor_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
   $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)
+target_compile_definitions(tremor_core PUBLIC ${TREMOR_CUDA_DEFINITIONS})
 target_link_libraries(tremor_core
   PUBLIC Kokkos::kokkos fmt::fmt
   PRIVATE tremor_warnings tomlplusplus::tomlplusplus hdf5::hdf5 Eigen3::Eigen)

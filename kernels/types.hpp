@@ -40,7 +40,7 @@ using DeviceView = Kokkos::View<DataType, MemSpace>;
 struct Vec3 {
   double x = 0, y = 0, z = 0;
 
-  KOKKOS_INLINE_FUNCTION Vec3() = default;
+  Vec3() = default;  // a defaulted constructor is host and device already (nvcc warns on the macro)
   KOKKOS_INLINE_FUNCTION Vec3(double x_, double y_, double z_) : x(x_), y(y_), z(z_) {}
 
   KOKKOS_INLINE_FUNCTION Vec3 operator+(const Vec3& o) const { return {x + o.x, y + o.y, z + o.z}; }

@@ -196,37 +196,39 @@ void gather(const State& state, const ContactList& list) {
   auto params = state.params;
   auto off = list.row_offset, roff = list.rev_offset, rev = list.rev_pair;
   auto pf = list.force, pt = list.torque_term;
+  // Plain `if` on the template flags inside the lambda (the constant branch folds away):
+  // CUDA's extended lambdas cannot first-capture a variable inside `if constexpr`.
   Kokkos::parallel_for(
       "tremor::gather_forces", Kokkos::RangePolicy<ExecSpace>(0, g.count), KOKKOS_LAMBDA(int i) {
         Vec3 fi, tt;
         const int row_end = off(i + 1), rev_end = roff(i + 1);
         for (int p = off(i); p < row_end; ++p) {
           fi += get3(pf, p);
-          if constexpr (Angular) tt += get3(pt, p);
+          if (Angular) tt += get3(pt, p);
         }
         for (int k = roff(i); k < rev_end; ++k) {
           const int p = rev(k);
           fi -= get3(pf, p);
-          if constexpr (Angular) tt += get3(pt, p);
+          if (Angular) tt += get3(pt, p);
         }
         Vec3 ti;
-        if constexpr (Angular) ti = tt * (-rad(i));
+        if (Angular) ti = tt * (-rad(i));
         if (type(i) == free_grain) {
           const SystemParams& sp = params(sys(i));
           const double m = mass(i);
           const Vec3 vi = get3(v, i);
           fi += Vec3{sp.gravity[0], sp.gravity[1], sp.gravity[2]} * m - vi * (sp.drag * m);
-          if constexpr (Kick) {
+          if (Kick) {
             const double hm = 0.5 * sp.dt * inv_m(i);
             put3(v, i, vi + fi * hm);
-            if constexpr (Angular) {
+            if (Angular) {
               const double hi = 0.5 * sp.dt * inv_i(i);
               put3(w, i, get3(w, i) + ti * hi);
             }
           }
         }
         put3(f, i, fi);
-        if constexpr (Angular) put3(t, i, ti);
+        if (Angular) put3(t, i, ti);
       });
 }
 }  // namespace detail

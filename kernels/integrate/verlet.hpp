@@ -75,9 +75,11 @@ void predict_velocities(const State& state, PredictedVelocities& pred) {
   auto rad = g.radius, inv_m = g.inv_mass, inv_i = g.inv_inertia;
   auto sys = g.system;
   auto params = state.params;
+  // Plain `if (Angular)` in the lambdas here (the constant branch folds away): CUDA's
+  // extended lambdas cannot first-capture a variable inside `if constexpr`.
   Kokkos::parallel_for(
       "tremor::predict_velocities", Kokkos::RangePolicy<ExecSpace>(0, g.count), KOKKOS_LAMBDA(int i) {
-        if constexpr (Angular) {
+        if (Angular) {
           predict(i, 0.5 * params(sys(i)).dt, inv_m(i), inv_i(i), rad(i), load3(v, i), load3(w, i), load3(f, i),
                   load3(t, i));
         } else {
@@ -119,7 +121,7 @@ double kick_drift_predict(const State& state, PredictedVelocities& pred, const D
         Vec3 xi = load3(x, i), vi = load3(v, i);
         double ii = 0, rad_i = 0;
         Vec3 ti, wi;
-        if constexpr (Angular) {
+        if (Angular) {
           ii = inv_i(i);
           rad_i = rad(i);
           ti = load3(t, i);
@@ -129,7 +131,7 @@ double kick_drift_predict(const State& state, PredictedVelocities& pred, const D
           const double hm = 0.5 * dt * im;
           vi += fi * hm;
           xi += vi * dt;
-          if constexpr (Angular) {
+          if (Angular) {
             wi += ti * (0.5 * dt * ii);
             store3(w, i, wi);
           }

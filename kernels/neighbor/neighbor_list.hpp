@@ -175,7 +175,8 @@ class NeighborList {
     build(grains, L);
   }
 
- private:
+ // Implementation steps: public only because CUDA's extended lambdas cannot be defined in
+ // private member functions nor capture a private type (PairVisitor).
   static void wrap_positions(Grains& grains, double L) {
     auto x = grains.position;
     Kokkos::parallel_for(
@@ -560,6 +561,7 @@ class NeighborList {
       if (flags[static_cast<std::size_t>(s)]) ++system_rebuilds_[static_cast<std::size_t>(s)];
   }
 
+ private:
   double skin_ = 0.3;
   std::int64_t skin_overruns_ = 0;
   double largest_overrun_sq_ = 0;
