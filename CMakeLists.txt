@@ -46,19 +46,13 @@ endif()
 
 configure_file(src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/tremor/version.hpp @ONLY)
 
-add_library(tremor_core
+# Host code that includes no Kokkos header (configuration, analysis, campaigns, the closure
+# model and the collapse): a library of its own that does not link Kokkos, so that in a
+# CUDA build only tremor_core's sources go through nvcc (Kokkos' launch compiler redirects
+# the targets that link Kokkos) and the rest, e.g. toml++'s templates, stay with the host
+# compiler.
+set(TREMOR_HOST_SOURCES
   src/config/config.cpp
-  src/scene/scene.cpp
-  src/engine/engine.cpp
-  src/engine/ensemble.cpp
-  src/engine/health.cpp
-  src/engine/simulation.cpp
-  src/engine/layer_observables.cpp
-  src/io/run_file.cpp
-  src/io/packing_file.cpp
-  src/io/checkpoint.cpp
-  src/io/particle_snapshots.cpp
-  src/io/observables_file.cpp
   src/analysis/run_data.cpp
   src/analysis/statistics.cpp
   src/analysis/profiles.cpp
@@ -76,13 +70,36 @@ add_library(tremor_core
   src/collapse/collapse.cpp
   src/collapse/collapse_report.cpp
 )
+add_library(tremor_host ${TREMOR_HOST_SOURCES})
+target_include_directories(tremor_host PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)
+target_link_libraries(tremor_host
+  PUBLIC fmt::fmt
+  PRIVATE tremor_warnings tomlplusplus::tomlplusplus hdf5::hdf5 Eigen3::Eigen)
+target_include_directories(tremor_host SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
+
+# The engine: scenes, kernels, the step, and the run files (Kokkos).
+add_library(tremor_core
+  src/scene/scene.cpp
+  src/engine/engine.cpp
+  src/engine/ensemble.cpp
+  src/engine/health.cpp
+  src/engine/simulation.cpp
+  src/engine/layer_observables.cpp
+  src/io/run_file.cpp
+  src/io/packing_file.cpp
+  src/io/checkpoint.cpp
+  src/io/particle_snapshots.cpp
+  src/io/observables_file.cpp
+)
 add_library(Tremor::core ALIAS tremor_core)
 target_include_directories(tremor_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
   $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)
 target_compile_definitions(tremor_core PUBLIC ${TREMOR_CUDA_DEFINITIONS})
 target_link_libraries(tremor_core
-  PUBLIC Kokkos::kokkos fmt::fmt
+  PUBLIC tremor_host Kokkos::kokkos fmt::fmt
   PRIVATE tremor_warnings tomlplusplus::tomlplusplus hdf5::hdf5 Eigen3::Eigen)
 target_include_directories(tremor_core SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 
