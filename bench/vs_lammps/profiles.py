@@ -31,7 +31,7 @@ For each scene (inputs/quick.toml with the scene's overrides, contact.damping = 
 Writes the results JSON (default bench/vs_lammps/results/profiles-<date>.json) and the figure
 (Theta(z) on a log scale and u_x(z), both codes; default: the JSON's name with .png). Tremor:
 --tremor, else $TREMOR, else build/openmp/tremor; LAMMPS: --lmp, else $LMP, else lmp.
-Method and results: bench/vs_lammps/README.md, docs/validation_lammps.md.
+Method and results: bench/vs_lammps/README.md, docs/validation.md ("Tremor against LAMMPS").
 """
 import argparse
 import datetime

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <numeric>
 #include <set>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -28,6 +29,9 @@ const char* type_name(int type) {
     default: return "free";
   }
 }
+
+template <class DeviceViewType>
+using HostCopy = decltype(Kokkos::create_mirror_view_and_copy(HostSpace(), std::declval<const DeviceViewType&>()));
 
 // Host copies of the grains and the candidate pairs, only made when a check has failed.
 struct HostSnapshot {
@@ -87,7 +91,9 @@ struct HostSnapshot {
   int n = 0, pairs = 0;
   double L = 1;
   WallState walls;
-  Kokkos::View<double* [3], HostSpace> x, v, w, f, t, pair_force;
+  // The host copy keeps the device view's layout (LayoutLeft on CUDA), so its type comes
+  // from create_mirror_view_and_copy rather than a plain View<double*[3], HostSpace>.
+  HostCopy<DeviceView<double* [3]>> x, v, w, f, t, pair_force;
   Kokkos::View<double*, HostSpace> radius, mass;
   Kokkos::View<int*, HostSpace> id, type, first, second;
 };
