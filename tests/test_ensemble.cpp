@@ -12,6 +12,7 @@
 
 #include "src/engine/ensemble.hpp"
 #include "src/engine/simulation.hpp"
+#include "tests/support/brute_force_pairs.hpp"
 #include "tests/support/small_systems.hpp"
 
 namespace tremor {
@@ -173,21 +174,6 @@ HostScene random_scene(int n, double L, double height, int walls_each, std::uint
 
 using Pair = std::pair<int, int>;
 
-std::set<Pair> brute_force(const std::vector<HostGrain>& g, double L, double skin) {
-  std::set<Pair> out;
-  auto wrap = [L](double d) { return d - L * std::round(d / L); };
-  for (std::size_t i = 0; i < g.size(); ++i)
-    for (std::size_t j = i + 1; j < g.size(); ++j) {
-      if (g[i].type != free_grain && g[j].type != free_grain) continue;
-      const double dx = wrap(g[i].position[0] - g[j].position[0]);
-      const double dy = wrap(g[i].position[1] - g[j].position[1]);
-      const double dz = g[i].position[2] - g[j].position[2];
-      const double cut = g[i].radius + g[j].radius + skin;
-      if (dx * dx + dy * dy + dz * dz < cut * cut) out.insert({static_cast<int>(i), static_cast<int>(j)});
-    }
-  return out;
-}
-
 // Pairs of a list as (first, second) State indices, in list order.
 std::vector<Pair> listed_pairs(const ContactList& list) {
   auto first = Kokkos::create_mirror_view_and_copy(HostSpace(), list.first);
@@ -237,7 +223,7 @@ TEST_P(EnsembleNeighbors, NoPairBetweenSystemsAndEachSystemListedAsAlone) {
         std::set<Pair> ordered;
         for (const Pair& p : got) ordered.insert({std::min(p.first, p.second), std::max(p.first, p.second)});
         EXPECT_EQ(ordered.size(), got.size()) << "duplicates in system " << s;
-        EXPECT_EQ(ordered, brute_force(ens.grains(s), L, skin)) << "system " << s;
+        EXPECT_EQ(ordered, testing::brute_force_pairs(ens.grains(s), L, skin)) << "system " << s;
       }
     }
   }

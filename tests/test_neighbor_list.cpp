@@ -6,6 +6,7 @@
 #include <numeric>
 #include <set>
 
+#include "tests/support/brute_force_pairs.hpp"
 #include "tests/support/contacts.hpp"
 #include "tests/support/pair_data.hpp"
 #include "tests/support/small_systems.hpp"
@@ -28,21 +29,6 @@ std::vector<HostGrain> random_grains(int n, double L, double height, int walls_e
   return g;
 }
 
-std::set<PairKey> brute_force(const std::vector<HostGrain>& g, double L, double skin) {
-  std::set<PairKey> out;
-  auto wrap = [L](double d) { return d - L * std::round(d / L); };
-  for (std::size_t i = 0; i < g.size(); ++i)
-    for (std::size_t j = i + 1; j < g.size(); ++j) {
-      if (g[i].type != free_grain && g[j].type != free_grain) continue;
-      const double dx = wrap(g[i].position[0] - g[j].position[0]);
-      const double dy = wrap(g[i].position[1] - g[j].position[1]);
-      const double dz = g[i].position[2] - g[j].position[2];
-      const double cut = g[i].radius + g[j].radius + skin;
-      if (dx * dx + dy * dy + dz * dz < cut * cut) out.insert({static_cast<int>(i), static_cast<int>(j)});
-    }
-  return out;
-}
-
 class NeighborVsBruteForce : public ::testing::TestWithParam<std::tuple<int, double, double>> {};
 
 TEST_P(NeighborVsBruteForce, SamePairs) {
@@ -54,7 +40,7 @@ TEST_P(NeighborVsBruteForce, SamePairs) {
     const auto hist = testing::history_by_id(sim.state().grains, sim.neighbors().contacts());
     std::set<PairKey> got;
     for (const auto& kv : hist) got.insert(kv.first);
-    const auto expected = brute_force(grains, L, skin);
+    const auto expected = testing::brute_force_pairs(grains, L, skin);
     EXPECT_EQ(got.size(), static_cast<std::size_t>(sim.neighbors().contacts().pairs));  // no duplicates
     EXPECT_EQ(got, expected) << "n = " << n << " L = " << L << " seed = " << seed;
     EXPECT_FALSE(expected.empty());
@@ -76,7 +62,7 @@ TEST(NeighborList, WrapsGrainsOutsideTheCell) {
   const auto hist = testing::history_by_id(sim.state().grains, sim.neighbors().contacts());
   std::set<PairKey> got;
   for (const auto& kv : hist) got.insert(kv.first);
-  EXPECT_EQ(got, brute_force(grains, 6.0, 0.3));
+  EXPECT_EQ(got, testing::brute_force_pairs(grains, 6.0, 0.3));
   for (const HostGrain& g : download_grains(sim.state())) {
     EXPECT_GE(g.position[0], 0.0);
     EXPECT_LT(g.position[0], 6.0);

@@ -24,6 +24,20 @@ struct SystemParams {
   int free_begin = 0, free_end = 0;      // free grains
 };
 
+// `physics` with the grain ranges of `layout`: the ranges belong to the state's layout,
+// not to the physics, so replacing a system's parameters keeps them.
+inline SystemParams with_grain_ranges_of(const SystemParams& layout, SystemParams physics) {
+  physics.grain_begin = layout.grain_begin;
+  physics.grain_end = layout.grain_end;
+  physics.bottom_begin = layout.bottom_begin;
+  physics.bottom_end = layout.bottom_end;
+  physics.top_begin = layout.top_begin;
+  physics.top_end = layout.top_end;
+  physics.free_begin = layout.free_begin;
+  physics.free_end = layout.free_end;
+  return physics;
+}
+
 struct WallState {
   double time = 0;             // time since the drive started (phase clock)
   double z_bottom_mean = 0;    // bottom-wall grain-centre height about which it vibrates

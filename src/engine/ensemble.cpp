@@ -121,17 +121,7 @@ void Ensemble::set_params(int s, const SystemParams& params) {
   if (params.L != L_)
     throw std::invalid_argument(fmt::format("Ensemble::set_params: L = {} differs from the ensemble's L = {}",
                                             params.L, L_));
-  SystemParams p = params;
-  const SystemParams& cur = state_.params_host(s);
-  p.grain_begin = cur.grain_begin;
-  p.grain_end = cur.grain_end;
-  p.bottom_begin = cur.bottom_begin;
-  p.bottom_end = cur.bottom_end;
-  p.top_begin = cur.top_begin;
-  p.top_end = cur.top_end;
-  p.free_begin = cur.free_begin;
-  p.free_end = cur.free_end;
-  state_.params_host(s) = p;
+  state_.params_host(s) = with_grain_ranges_of(state_.params_host(s), params);
   state_.upload_params();
 }
 

@@ -178,17 +178,7 @@ int Simulation::free_grains() const {
 
 void Simulation::set_params(const SystemParams& params) {
   // The grain ranges belong to the state's layout, not to the physics: keep them.
-  SystemParams p = params;
-  const SystemParams& cur = state_.params_host(0);
-  p.grain_begin = cur.grain_begin;
-  p.grain_end = cur.grain_end;
-  p.bottom_begin = cur.bottom_begin;
-  p.bottom_end = cur.bottom_end;
-  p.top_begin = cur.top_begin;
-  p.top_end = cur.top_end;
-  p.free_begin = cur.free_begin;
-  p.free_end = cur.free_end;
-  state_.params_host(0) = p;
+  state_.params_host(0) = with_grain_ranges_of(state_.params_host(0), params);
   state_.upload_params();
 }
 
