@@ -293,7 +293,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     const std::vector<double> ratios = parse_ratios(ratios_text);
-    std::string json = fmt::format("{{\n \"threads\": {},\n \"backend\": \"{}\",\n", Kokkos::DefaultExecutionSpace::concurrency(),
+    std::string json = fmt::format("{{\n \"threads\": {},\n \"backend\": \"{}\",\n", Kokkos::DefaultExecutionSpace().concurrency(),
                                    Kokkos::DefaultExecutionSpace::name());
     json += fmt::format(" \"tc_min_e05\": {:.17g},\n \"tc_min_e1\": {:.17g},\n \"impacts\": [\n", scene_tc_min(0.5),
                         scene_tc_min(1.0));

@@ -16,7 +16,9 @@ function(tremor_add_test name source)
     target_link_libraries(${name} PRIVATE GTest::gtest_main)
   endif()
   target_compile_definitions(${name} PRIVATE TREMOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}")
+  # PRE_TEST: the test binaries are listed when ctest runs, not when they are built, so a
+  # CUDA build links on a machine without a GPU driver (the binaries then cannot start).
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "${ARG_LABELS}")
 endfunction()
 
 tremor_add_test(test_contact_law test_contact_law.cpp KOKKOS)
@@ -30,7 +32,7 @@ tremor_add_test(test_ensemble test_ensemble.cpp KOKKOS)
 get_target_property(_core_sources tremor_core SOURCES)
 list(TRANSFORM _core_sources PREPEND "${PROJECT_SOURCE_DIR}/")
 add_library(tremor_core_serial STATIC ${_core_sources})
-target_compile_definitions(tremor_core_serial PUBLIC TREMOR_SERIAL_ONLY)
+target_compile_definitions(tremor_core_serial PUBLIC TREMOR_SERIAL_ONLY ${TREMOR_CUDA_DEFINITIONS})
 target_include_directories(tremor_core_serial PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(tremor_core_serial PUBLIC tremor_host Kokkos::kokkos fmt::fmt
   PRIVATE tremor_warnings tomlplusplus::tomlplusplus hdf5::hdf5 Eigen3::Eigen)
