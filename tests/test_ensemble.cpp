@@ -13,6 +13,7 @@
 #include "src/engine/ensemble.hpp"
 #include "src/engine/simulation.hpp"
 #include "tests/support/brute_force_pairs.hpp"
+#include "tests/support/packings.hpp"
 #include "tests/support/small_systems.hpp"
 
 namespace tremor {
@@ -24,27 +25,13 @@ bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; 
 bool same_value(double a, double b) { return same_bits(a, b) || a == b; }
 
 // A dense random packing between two walls (L = 6, 7 layers of 36 grains, 72 wall grains)
-// with random velocities and spins, as tests/support/packings.hpp builds it; `seed` sets
+// with random velocities and spins (testing::wall_packing_grains); `seed` sets
 // the jitter, radii and velocities.
 HostScene wall_scene(std::uint64_t seed, const SystemParams& params) {
   Random rng(seed);
   HostScene scene;
   scene.params = params;
-  for (int type : {bottom_wall_grain, top_wall_grain})
-    for (int iy = 0; iy < 6; ++iy)
-      for (int ix = 0; ix < 6; ++ix)
-        scene.grains.push_back(testing::grain(ix + 0.5 + rng.uniform(-0.2, 0.2), iy + 0.5 + rng.uniform(-0.2, 0.2),
-                                              type == bottom_wall_grain ? -0.5 : 7.3, 0.5, type));
-  for (int iz = 0; iz < 7; ++iz)
-    for (int iy = 0; iy < 6; ++iy)
-      for (int ix = 0; ix < 6; ++ix) {
-        HostGrain h = testing::grain(ix + 0.5, iy + 0.5, 0.45 + iz * 0.97, rng.uniform(0.46, 0.54));
-        for (int c = 0; c < 3; ++c) {
-          h.velocity[c] = rng.uniform(-0.05, 0.05) + (c == 0 ? 0.01 * iz : 0.0);
-          h.omega[c] = rng.uniform(-0.05, 0.05);
-        }
-        scene.grains.push_back(h);
-      }
+  scene.grains = testing::wall_packing_grains(rng);
   scene.walls.z_bottom_mean = scene.walls.z_bottom = -0.5;
   scene.walls.z_top = 7.3;
   scene.walls.vx_top = params.wall_speed;

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "kernels/sample/layer_sampler.hpp"
+#include "tests/support/packings.hpp"
 #include "tests/support/small_systems.hpp"
 
 namespace tremor {
@@ -137,31 +138,6 @@ Reference reference(const std::vector<HostGrain>& g, const ContactList& list, co
 
 // Dense random packing between two walls, with random velocities and spins, a few
 // hundred steps in so that contacts carry normal and tangential forces.
-Simulation random_packing(std::uint64_t seed) {
-  Random rng(seed);
-  const double L = 6.0;
-  std::vector<HostGrain> g;
-  for (int type : {bottom_wall_grain, top_wall_grain})
-    for (int iy = 0; iy < 6; ++iy)
-      for (int ix = 0; ix < 6; ++ix)
-        g.push_back(testing::grain(ix + 0.5 + rng.uniform(-0.2, 0.2), iy + 0.5 + rng.uniform(-0.2, 0.2),
-                                   type == bottom_wall_grain ? -0.5 : 7.3, 0.5, type));
-  for (int iz = 0; iz < 7; ++iz)
-    for (int iy = 0; iy < 6; ++iy)
-      for (int ix = 0; ix < 6; ++ix) {
-        HostGrain h = testing::grain(ix + 0.5, iy + 0.5, 0.45 + iz * 0.97, rng.uniform(0.46, 0.54));
-        for (int c = 0; c < 3; ++c) {
-          h.velocity[c] = rng.uniform(-0.05, 0.05) + (c == 0 ? 0.01 * iz : 0.0);
-          h.omega[c] = rng.uniform(-0.05, 0.05);
-        }
-        g.push_back(h);
-      }
-  auto params = testing::contact_params(Damping::restitution, 0.5, 0.5, 0.02, L);
-  params.pressure = 1e-2;
-  Simulation sim = testing::make_simulation(g, params, Damping::restitution, true, 0.3);
-  sim.advance(200);
-  return sim;
-}
 
 void expect_close(const std::vector<double>& got, const std::vector<double>& want, const char* what) {
   ASSERT_EQ(got.size(), want.size()) << what;
@@ -173,7 +149,7 @@ void expect_close(const std::vector<double>& got, const std::vector<double>& wan
 
 TEST(LayerSampler, MatchesHostReference) {
   for (std::uint64_t seed : {1u, 2u}) {
-    Simulation sim = random_packing(seed);
+    Simulation sim = testing::random_packing(seed);
     LayerGeometry geo;
     geo.z0 = 0;
     geo.h = 0.8;
@@ -193,7 +169,7 @@ TEST(LayerSampler, MatchesHostReference) {
 }
 
 TEST(LayerSampler, BranchSplitStressSumsToVirial) {
-  Simulation sim = random_packing(3);
+  Simulation sim = testing::random_packing(3);
   for (double h : {1.0, 0.37, 2.5}) {
     LayerGeometry geo;
     geo.h = h;

@@ -144,38 +144,12 @@ std::vector<HostGrain> Ensemble::grains(int s) const {
 double Ensemble::mu_wall(int s) { return wall_friction(walls(s)); }
 
 ThermoRecord Ensemble::thermo(int s) {
-  ThermoRecord r = wall_thermo(walls(s), step_);
-  const Grains& g = state_.grains;
-  auto x = Kokkos::create_mirror_view_and_copy(HostSpace(), g.position);
-  auto v = Kokkos::create_mirror_view_and_copy(HostSpace(), g.velocity);
-  auto om = Kokkos::create_mirror_view_and_copy(HostSpace(), g.omega);
-  auto mass = Kokkos::create_mirror_view_and_copy(HostSpace(), g.mass);
-  auto inv_i = Kokkos::create_mirror_view_and_copy(HostSpace(), g.inv_inertia);
-  auto rad = Kokkos::create_mirror_view_and_copy(HostSpace(), g.radius);
-  auto type = Kokkos::create_mirror_view_and_copy(HostSpace(), g.type);
-  const int b = offset(s), e = offset(s + 1);
-  for (int i = b; i < e; ++i) {
-    if (type(i) != free_grain) continue;
-    const Vec3 vi{v(i, 0), v(i, 1), v(i, 2)}, wi{om(i, 0), om(i, 1), om(i, 2)};
-    r.ke_translational += 0.5 * mass(i) * norm2(vi);
-    r.ke_rotational += 0.5 * norm2(wi) / inv_i(i);
-  }
-  // The system's pairs are the rows of its grains.
+  // The system's grains are one block and its pairs are the rows of those grains.
   const ContactList& list = neighbors_.contacts();
-  auto off = Kokkos::create_mirror_view_and_copy(HostSpace(), list.row_offset);
-  auto second = Kokkos::create_mirror_view_and_copy(HostSpace(), list.second);
-  double max_overlap = 0;
-  for (int i = b; i < e; ++i)
-    for (int p = off(i); p < off(i + 1); ++p) {
-      const int j = second(p);
-      const Vec3 d{minimum_image(x(i, 0) - x(j, 0), L_), minimum_image(x(i, 1) - x(j, 1), L_), x(i, 2) - x(j, 2)};
-      const double rs = rad(i) + rad(j);
-      if (norm2(d) < rs * rs) ++r.contacts;
-      max_overlap = std::max(max_overlap, (rs - std::sqrt(norm2(d))) / rs);
-    }
-  r.max_overlap = max_overlap;
-  r.rebuilds = neighbors_.rebuilds_of(s);
-  return r;
+  const int b = offset(s), e = offset(s + 1);
+  const auto rows = Kokkos::create_mirror_view_and_copy(HostSpace(), Kokkos::subview(list.row_offset, std::make_pair(b, e + 1)));
+  const ThermoSums sums = thermo_sums(state_, list, b, e, rows(0), rows(e - b));
+  return thermo_record(step_, walls(s), sums, neighbors_.rebuilds_of(s));
 }
 
 }  // namespace tremor

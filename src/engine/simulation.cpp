@@ -193,14 +193,7 @@ WallState Simulation::walls() {
 }
 
 ThermoRecord Simulation::thermo() {
-  const ThermoSums sums = thermo_sums(state_, neighbors_.contacts());
-  ThermoRecord r = wall_thermo(walls(), step_);
-  r.ke_translational = sums.ke_translational;
-  r.ke_rotational = sums.ke_rotational;
-  r.contacts = sums.contacts;
-  r.max_overlap = sums.max_overlap;
-  r.rebuilds = neighbors_.rebuilds();
-  return r;
+  return thermo_record(step_, walls(), thermo_sums(state_, neighbors_.contacts()), neighbors_.rebuilds());
 }
 
 }  // namespace tremor

@@ -14,6 +14,7 @@
 #include <utility>
 #include <vector>
 
+#include "src/engine/wall_thermo.hpp"
 #include "src/io/checkpoint.hpp"
 #include "src/io/detail/h5_appendable.hpp"
 #include "src/io/detail/h5_handle.hpp"
@@ -41,15 +42,7 @@ hsize_t rows_per_write(int layers) {
 
 SampleRecord sample_record(std::int64_t step, const WallState& walls, LayerProfile profile) {
   SampleRecord r;
-  r.step = step;
-  r.time = walls.time;
-  r.strain = walls.strain;
-  r.z_top = walls.z_top;
-  r.z_bottom = walls.z_bottom;
-  for (int a = 0; a < 3; ++a) {
-    r.force_top[a] = walls.force_top[a];
-    r.force_bottom[a] = walls.force_bottom[a];
-  }
+  set_wall_columns(r, step, walls);
   r.profile = std::move(profile);
   return r;
 }

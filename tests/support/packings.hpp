@@ -1,6 +1,6 @@
 #pragma once
 // Packings between two walls for the measurement tests: a dense random packing a few
-// hundred steps in (as in test_layers.cpp), and a scene compressed under its pressure
+// hundred steps in, and a scene compressed under its pressure
 // until static (the preparation of src/engine/engine.cpp).
 #include <algorithm>
 #include <cmath>
@@ -16,12 +16,10 @@
 
 namespace tremor::testing {
 
-// Dense random packing between two walls (L = 6, 7 layers of 36 grains), with random
-// velocities and spins, a few hundred steps in so that contacts carry normal and
-// tangential forces. The same as random_packing in tests/test_layers.cpp.
-inline Simulation random_packing(std::uint64_t seed) {
-  Random rng(seed);
-  const double L = 6.0;
+// The grains of a dense random packing between two walls in a cell of side 6: 2 x 36 wall
+// grains (radius 0.5, jittered, at z = -0.5 and 7.3), then 7 layers of 36 free grains
+// (radius 0.46 to 0.54) with random velocities (a small shear in x) and spins.
+inline std::vector<HostGrain> wall_packing_grains(Random& rng) {
   std::vector<HostGrain> g;
   for (int type : {bottom_wall_grain, top_wall_grain})
     for (int iy = 0; iy < 6; ++iy)
@@ -38,6 +36,15 @@ inline Simulation random_packing(std::uint64_t seed) {
         }
         g.push_back(h);
       }
+  return g;
+}
+
+// That packing (L = 6), a few hundred steps in so that contacts carry normal and
+// tangential forces.
+inline Simulation random_packing(std::uint64_t seed) {
+  Random rng(seed);
+  const double L = 6.0;
+  const std::vector<HostGrain> g = wall_packing_grains(rng);
   auto params = contact_params(Damping::restitution, 0.5, 0.5, 0.02, L);
   params.pressure = 1e-2;
   Simulation sim = make_simulation(g, params, Damping::restitution, true, 0.3);
