@@ -532,8 +532,8 @@ void bm_ensemble(benchmark::State& st, const EnsembleCase& c) {
 // ---------------------------------------------------------------------------------------
 // Instrumented loop: advance<Variant>'s stage calls one by one, fenced and timed.
 
-enum Stage { integration, walls, neighbour, pair_forces, gather, output, stages };
-const char* const stage_names[stages] = {"integration", "walls", "neighbour", "forces: pair", "forces: gather",
+enum Stage { integration, walls, neighbour, pair_forces, body_and_kick, output, stages };
+const char* const stage_names[stages] = {"integration", "walls", "neighbour", "forces: pair", "forces: finish",
                                          "output"};
 
 struct SplitResult {
@@ -571,8 +571,14 @@ void split_loop(Simulation& sim, std::int64_t steps, std::int64_t thermo_every, 
     double d2 = 0;
     timed(integration, [&] { d2 = tremor::kick_drift_predict<Variant::angular>(state, pred, nl.build_positions()); });
     timed(neighbour, [&] { nl.update_after_check(state.grains, L, d2); });
-    timed(pair_forces, [&] { tremor::compute_pair_forces<Variant>(state, nl.contacts(), pred, uniform); });
-    timed(gather, [&] { tremor::gather_forces_and_kick<Variant::angular>(state, nl.contacts()); });
+    // As advance<Variant> does: the per-pair forces are stored on the last step only.
+    timed(pair_forces, [&] {
+      if (s < steps)
+        tremor::compute_pair_forces<Variant, false>(state, nl.contacts(), nl.schedule(), pred, uniform);
+      else
+        tremor::compute_pair_forces<Variant, true>(state, nl.contacts(), nl.schedule(), pred, uniform);
+    });
+    timed(body_and_kick, [&] { tremor::finish_forces_and_kick<Variant::angular>(state); });
     timed(walls, [&] { tremor::reduce_wall_forces(state); });
     timed(walls, [&] { tremor::advance_wall_states_second_half(state); });
     if (s % thermo_every == 0)
@@ -636,7 +642,7 @@ void bm_split(benchmark::State& st, const Case& c) {
   st.counters["steps"] = static_cast<double>(res.steps * st.iterations());
   st.counters["rebuilds/1k"] = 1000.0 * static_cast<double>(res.rebuilds) /
                                static_cast<double>(std::max<std::int64_t>(res.steps * st.iterations(), 1));
-  const double forces = res.seconds[pair_forces] + res.seconds[gather];
+  const double forces = res.seconds[pair_forces] + res.seconds[body_and_kick];
   st.counters["%integ"] = 100 * res.seconds[integration] / res.total;
   st.counters["%walls"] = 100 * res.seconds[walls] / res.total;
   st.counters["%neigh"] = 100 * res.seconds[neighbour] / res.total;
@@ -660,8 +666,8 @@ void print_splits() {
                   1e6 * s / static_cast<double>(std::max<std::int64_t>(r.steps, 1)));
     };
     for (int s = 0; s < stages; ++s) {
-      if (s == pair_forces) row("forces (pair + gather)", r.seconds[pair_forces] + r.seconds[gather]);
-      row(s == pair_forces || s == gather ? (std::string("  ") + stage_names[s]).c_str() : stage_names[s],
+      if (s == pair_forces) row("forces (pair + finish)", r.seconds[pair_forces] + r.seconds[body_and_kick]);
+      row(s == pair_forces || s == body_and_kick ? (std::string("  ") + stage_names[s]).c_str() : stage_names[s],
           r.seconds[s]);
       sum += r.seconds[s];
     }

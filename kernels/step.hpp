@@ -1,8 +1,9 @@
 #pragma once
 // One time step, velocity Verlet, for every system in the state:
 //   wall states -> first half-kick + drift + wall-grain move + predicted velocities +
-//   displacement check (one kernel) -> neighbour update -> pair forces -> gather + second
-//   half-kick of the free grains (one kernel) -> wall forces -> second half of the top wall.
+//   displacement check + zeroed forces (one kernel) -> neighbour update -> pair forces,
+//   added to both grains -> body forces + second half-kick of the free grains (one kernel)
+//   -> wall forces -> second half of the top wall.
 // The template argument is a KernelVariant (kernels/contact/variant.hpp: the contact law and
 // the work the scene lets the kernels skip), chosen once per run by with_kernel_variant(),
 // or a bare contact law (the general kernels), chosen by with_contact_law().
@@ -27,21 +28,24 @@ void zero_torques_without_angular_work(State& state) {
 }
 }  // namespace detail
 
-// Forces of the current state from scratch (before the first step): predicted velocities,
-// pair forces, gather, wall forces. uniform: the monodisperse variant's constants.
+// Forces of the current state from scratch (before the first step): predicted velocities
+// (from the forces the state holds), pair forces (stored per pair too), body forces, wall
+// forces. uniform: the monodisperse variant's constants.
 template <class V>
 void compute_forces(State& state, NeighborList& neighbors, PredictedVelocities& pred,
                     const UniformGrains& uniform = {}) {
   using Variant = variant_of_t<V>;
   detail::zero_torques_without_angular_work<Variant>(state);
   predict_velocities<Variant::angular>(state, pred);
-  compute_pair_forces<Variant>(state, neighbors.contacts(), pred, uniform);
-  gather_forces<Variant::angular>(state, neighbors.contacts());
+  zero_forces<Variant::angular>(state);
+  compute_pair_forces<Variant, true>(state, neighbors.contacts(), neighbors.schedule(), pred, uniform);
+  finish_forces<Variant::angular>(state);
   reduce_wall_forces(state);
 }
 
 // L: periodic side used for binning (every system of a state shares the grid).
-// pred: scratch for the predicted velocities (sized here).
+// pred: scratch for the predicted velocities (sized here). The per-pair forces are stored
+// on the last step only: what the sampler and the health check read after advance().
 template <class V>
 void advance(State& state, NeighborList& neighbors, PredictedVelocities& pred, double L, std::int64_t steps,
              const UniformGrains& uniform = {}) {
@@ -51,8 +55,11 @@ void advance(State& state, NeighborList& neighbors, PredictedVelocities& pred, d
     advance_wall_states_first_half(state);
     const double d2 = kick_drift_predict<Variant::angular>(state, pred, neighbors.build_positions());
     neighbors.update_after_check(state.grains, L, d2);
-    compute_pair_forces<Variant>(state, neighbors.contacts(), pred, uniform);
-    gather_forces_and_kick<Variant::angular>(state, neighbors.contacts());
+    if (s + 1 < steps)
+      compute_pair_forces<Variant, false>(state, neighbors.contacts(), neighbors.schedule(), pred, uniform);
+    else
+      compute_pair_forces<Variant, true>(state, neighbors.contacts(), neighbors.schedule(), pred, uniform);
+    finish_forces_and_kick<Variant::angular>(state);
     reduce_wall_forces(state);
     advance_wall_states_second_half(state);
   }

@@ -26,6 +26,7 @@ tremor_add_test(test_run_file test_run_file.cpp)
 target_link_libraries(test_run_file PRIVATE hdf5::hdf5)
 tremor_add_test(test_neighbor_list test_neighbor_list.cpp KOKKOS)
 tremor_add_test(test_ensemble test_ensemble.cpp KOKKOS)
+tremor_add_test(test_pair_scatter test_pair_scatter.cpp KOKKOS)
 
 # Backend agreement: the same run with every kernel on Kokkos::Serial and on the default
 # space (OpenMP, 2 threads); a third test compares the two final states.

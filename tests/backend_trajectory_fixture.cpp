@@ -17,8 +17,10 @@ int main(int argc, char** argv) {
   }
   Kokkos::ScopeGuard kokkos(argc, argv);
   tremor::Config c;
-  c.grains.count = 300;
-  c.cell.L = 5;
+  // L = 9 gives the pair kernel's row schedule 6 slabs (kernels/neighbor/row_schedule.hpp),
+  // so with 2 threads two slabs of each phase run at once.
+  c.grains.count = 970;
+  c.cell.L = 9;
   c.drive.pressure = 1e-3;
   c.drive.wall_speed = 0.05;
   c.drive.gamma = 3;

@@ -106,7 +106,8 @@ TEST_P(ObliqueImpact, TangentialPairForceNeverExceedsCoulombAndHistoryClearsOnRe
       EXPECT_EQ(p->shear.y, 0.0);
       EXPECT_EQ(p->shear.z, 0.0);
       EXPECT_EQ(norm2(p->force), 0.0);
-      EXPECT_EQ(norm2(p->torque_term), 0.0);
+      // No contact left, so no torque on either grain.
+      for (const Vec3& t : host_rows(sim.state().grains.torque)) EXPECT_EQ(norm2(t), 0.0);
     }
   }
   ASSERT_TRUE(released) << "the contact never ended";

@@ -154,7 +154,6 @@ TEST(ContactHistory, NonTouchingPairsHoldZerosAndActiveFlagsMatchContacts) {
       ++separated_seen;
       EXPECT_EQ(norm2(r.force), 0.0);
       EXPECT_EQ(norm2(r.shear), 0.0);
-      EXPECT_EQ(norm2(r.torque_term), 0.0);
     }
     ASSERT_GT(touching, 20);
     sim.advance(40);

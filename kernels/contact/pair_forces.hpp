@@ -1,18 +1,27 @@
 #pragma once
-// The one pair driver: evaluates a contact law on every candidate pair, stores the pair's
-// force, then gathers per-grain forces and torques through the forward and reverse pair
-// indices (no atomics, deterministic summation order). Equations: docs/physics.md.
+// The one pair driver: evaluates a contact law on every listed pair, row by row, and adds
+// the pair's force and torque to both grains at once (half list, "newton on"). On host
+// backends the rows run in the order of a RowSchedule (kernels/neighbor/row_schedule.hpp):
+// slabs of one phase in parallel, the phases one after the other, so no two threads write
+// the same grain, no atomics are needed, and every grain's sum has an order that does not
+// depend on the number of threads. On a device backend every row is one work item and the
+// partner's share is added atomically (the sum order then varies from run to run). The
+// per-pair force is stored only when asked (the last step of advance(): the layer sampler
+// and the health check read it). Equations: docs/physics.md. Design and measurements:
+// docs/performance.md, "Pair forces without a gather".
 //
-// Variants chosen once per launch, not per pair (docs/performance.md, "Per-core
-// optimisation"): with one system in the state, its parameters and the contact law are
-// captured by value instead of being read through params(sys(i)) for every pair. The
-// kernel variants of kernels/contact/variant.hpp (frictionless without angular work,
-// monodisperse with launch-constant R_i + R_j and m_eff) are template parameters too.
+// Variants chosen once per launch, not per pair: with one system in the state, its
+// parameters and the contact law are captured by value instead of being read through
+// params(sys(i)) for every row. The kernel variants of kernels/contact/variant.hpp
+// (frictionless without angular work, monodisperse with launch-constant R_i + R_j and
+// m_eff) are template parameters too.
 #include <stdexcept>
+#include <type_traits>
 
 #include "kernels/contact/variant.hpp"
 #include "kernels/integrate/verlet.hpp"
 #include "kernels/neighbor/contact_list.hpp"
+#include "kernels/neighbor/row_schedule.hpp"
 #include "kernels/state/state.hpp"
 
 namespace tremor {
@@ -30,10 +39,18 @@ KOKKOS_FORCEINLINE_FUNCTION Vec3 get3(const View& v, int i) {
   return {v(i, 0), v(i, 1), v(i, 2)};
 }
 
-// One work item per listed pair. OneSystem: every grain belongs to system 0, whose
-// parameters are `one` (a copy of state.params_host(0)). Variant: a KernelVariant
-// (kernels/contact/variant.hpp); the monodisperse one needs OneSystem.
-template <class Variant, bool OneSystem>
+// Device backends add the partner's share atomically; host backends follow a RowSchedule.
+inline constexpr bool atomic_pair_scatter = !std::is_same<MemSpace, HostSpace>::value;
+
+// Work item of the scheduled (host) launch: one slab of the RowSchedule.
+struct ScheduledRows {};
+
+// One row of the half list per call: grain i and its partners. OneSystem: every grain
+// belongs to system 0, whose parameters are `one` (a copy of state.params_host(0)).
+// Variant: a KernelVariant (kernels/contact/variant.hpp); the monodisperse one needs
+// OneSystem. StoreForces: also write each pair's force (zero for a pair apart) to the
+// list. Atomic: the partner's share (and, on a device, the row's own) is added atomically.
+template <class Variant, bool OneSystem, bool StoreForces, bool Atomic>
 struct PairForceKernel {
   using Law = typename Variant::law;
   static constexpr bool angular = Variant::angular;
@@ -41,105 +58,143 @@ struct PairForceKernel {
   static_assert(OneSystem || !monodisperse, "the monodisperse variant is for one system");
 
   DeviceView<double* [3]> x, pv, prw;  // positions, predicted v and R w (PredictedVelocities)
+  DeviceView<double* [3]> f, t;        // grain forces and torques, zero before the launch
   DeviceView<double*> rad, inv_m;
   DeviceView<int*> sys;
   DeviceView<SystemParams*> params;
-  DeviceView<int*> first, second;
-  DeviceView<double* [3]> shear, pf, pt;
+  DeviceView<int*> row_offset, second;
+  DeviceView<double* [3]> shear, pf;
   DeviceView<std::uint8_t*> active;
+  DeviceView<int*> phase_items, item_offset, rows;  // RowSchedule (host launches)
   double one_L = 0, one_dt = 0;
   Law one_law{};
   // Monodisperse: grains below wall_end are wall grains; R_i + R_j and eta_n of the
-  // free-free and the free-wall pairs (wall-wall pairs are never listed).
+  // free-free and the free-wall pairs (wall-wall pairs are never listed), and the radii.
   int wall_end = 0;
   double radsum_free = 0, radsum_wall = 0, eta_free = 0, eta_wall = 0;
+  double free_radius = 0, wall_radius = 0;
 
   // Monodisperse: a free-wall pair (no branch: both comparisons are cheap).
   KOKKOS_FORCEINLINE_FUNCTION bool is_wall_pair(int i, int j) const { return (i < wall_end) | (j < wall_end); }
 
-  KOKKOS_FORCEINLINE_FUNCTION void operator()(int p) const {
-    const int i = first(p), j = second(p);
-    double L, dt;
+  KOKKOS_FORCEINLINE_FUNCTION void operator()(ScheduledRows, int k) const {
+    const int item = phase_items(k);
+    const int end = item_offset(item + 1);
+    for (int r = item_offset(item); r < end; ++r) (*this)(rows(r));
+  }
+
+  KOKKOS_FORCEINLINE_FUNCTION void operator()(int i) const {
+    const int begin = row_offset(i), end = row_offset(i + 1);
+    if (begin == end) return;
     if constexpr (OneSystem) {
-      L = one_L;
-      dt = one_dt;
+      row(i, begin, end, one_L, one_dt, one_law);
     } else {
       const SystemParams& sp = params(sys(i));
-      L = sp.L;
-      dt = sp.dt;
+      row(i, begin, end, sp.L, sp.dt, Law{sp.contact});
     }
-    const Vec3 delta{minimum_image(x(i, 0) - x(j, 0), L), minimum_image(x(i, 1) - x(j, 1), L), x(i, 2) - x(j, 2)};
-    const double rsq = norm2(delta);
-    double radsum;
+  }
+
+  KOKKOS_FORCEINLINE_FUNCTION void row(int i, int begin, int end, double L, double dt, const Law& law) const {
+    // Raw pointers in locals: the byte stores of `active` would otherwise make the compiler
+    // reload every view's pointer and strides after each pair (docs/performance.md).
+    const Rows3<double> xr = rows3(x), pvr = rows3(pv), prwr = rows3(prw), fr = rows3(f), tr = rows3(t);
+    const Rows3<double> shr = rows3(shear), pfr = rows3(pf);
+    const int* const partner = second.data();
+    const double* const radius = rad.data();
+    const double* const inverse_mass = inv_m.data();
+    std::uint8_t* const touching = active.data();
+    // Grain i is loaded once for its whole row.
+    const Vec3 xi = xr.get(i), vi = pvr.get(i);
+    Vec3 rwi;
+    if constexpr (angular) rwi = prwr.get(i);
+    double ri = 0, imi = 0;
     if constexpr (monodisperse) {
-      radsum = is_wall_pair(i, j) ? radsum_wall : radsum_free;
+      ri = i < wall_end ? wall_radius : free_radius;
     } else {
-      radsum = rad(i) + rad(j);
+      ri = radius[i];
+      imi = inverse_mass[i];
     }
-    if (rsq >= radsum * radsum) {
-      // Apart: the history is forgotten and the pair contributes nothing. Its stored values
-      // are already zero unless it touched (or was written) since the last evaluation.
-      // (Without angular work the history is still cleared, rarely, so that it and a
-      // checkpoint read as in the general path; the torque term is never read then.)
-      if (active(p)) {
-        put3(shear, p, Vec3{});
-        put3(pf, p, Vec3{});
-        if constexpr (angular) put3(pt, p, Vec3{});
-        active(p) = 0;
-      }
-      return;
-    }
-    // Damping and sliding use the velocities predicted at the force's time level,
-    // v(t+dt) ~ v(t+dt/2) + dt/2 F(t)/m (F still holds the previous step's forces):
-    // the half-step velocity alone errs in e_n by O(dt/t_c), ~1.5% at dt = t_c/50.
-    // They are computed once per grain (kernels/integrate/verlet.hpp, PredictedVelocities).
-    const Vec3 vrel = get3(pv, i) - get3(pv, j);
-    // Without angular work the law is frictionless and reads neither R w nor the history.
-    Vec3 wsum, h;
-    if constexpr (angular) {
-      wsum = get3(prw, i) + get3(prw, j);
-      h = get3(shear, p);
-    }
-    ContactForce c;
-    if constexpr (monodisperse) {
-      c = one_law.evaluate_damped(delta, rsq, radsum, vrel, wsum, is_wall_pair(i, j) ? eta_wall : eta_free, dt, h);
-    } else {
-      const double meff = 1.0 / (inv_m(i) + inv_m(j));
-      if constexpr (OneSystem) {
-        c = one_law.evaluate(delta, rsq, radsum, vrel, wsum, meff, dt, h);
+    Vec3 fi, tti;  // sums over the row: force on i, and of n x F_t
+    for (int p = begin; p < end; ++p) {
+      const int j = partner[p];
+      const Vec3 xj = xr.get(j);
+      const Vec3 delta{minimum_image(xi.x - xj.x, L), minimum_image(xi.y - xj.y, L), xi.z - xj.z};
+      const double rsq = norm2(delta);
+      double radsum, rj;
+      if constexpr (monodisperse) {
+        radsum = is_wall_pair(i, j) ? radsum_wall : radsum_free;
+        rj = j < wall_end ? wall_radius : free_radius;
       } else {
-        const Law law{params(sys(i)).contact};
-        c = law.evaluate(delta, rsq, radsum, vrel, wsum, meff, dt, h);
+        rj = radius[j];
+        radsum = ri + rj;
       }
+      if (rsq >= radsum * radsum) {
+        // Apart: the history is forgotten and the pair contributes nothing. Its history is
+        // already zero unless it touched (or was written) since the last evaluation.
+        // (Without angular work the history is still cleared, rarely, so that it and a
+        // checkpoint read as in the general path.)
+        if (touching[p]) {
+          shr.put(p, Vec3{});
+          touching[p] = 0;
+        }
+        if constexpr (StoreForces) pfr.put(p, Vec3{});
+        continue;
+      }
+      // Damping and sliding use the velocities predicted at the force's time level,
+      // v(t+dt) ~ v(t+dt/2) + dt/2 F(t)/m (F still holds the previous step's forces):
+      // the half-step velocity alone errs in e_n by O(dt/t_c), ~1.5% at dt = t_c/50.
+      // They are computed once per grain (kernels/integrate/verlet.hpp, PredictedVelocities).
+      const Vec3 vrel = vi - pvr.get(j);
+      // Without angular work the law is frictionless and reads neither R w nor the history.
+      Vec3 wsum, h;
+      if constexpr (angular) {
+        wsum = rwi + prwr.get(j);
+        h = shr.get(p);
+      }
+      ContactForce c;
+      if constexpr (monodisperse) {
+        c = law.evaluate_damped(delta, rsq, radsum, vrel, wsum, is_wall_pair(i, j) ? eta_wall : eta_free, dt, h);
+      } else {
+        c = law.evaluate(delta, rsq, radsum, vrel, wsum, 1.0 / (imi + inverse_mass[j]), dt, h);
+      }
+      fi += c.force;
+      fr.add<Atomic>(j, -c.force);
+      if constexpr (angular) {
+        shr.put(p, h);
+        tti += c.torque_term;
+        tr.add<Atomic>(j, c.torque_term * (-rj));  // -R_j (n x F_t)
+      }
+      if constexpr (StoreForces) pfr.put(p, c.force);
+      touching[p] = 1;
     }
-    if constexpr (angular) {
-      put3(shear, p, h);
-      put3(pt, p, c.torque_term);
-    }
-    put3(pf, p, c.force);
-    active(p) = 1;
+    fr.add<Atomic>(i, fi);
+    if constexpr (angular) tr.add<Atomic>(i, tti * (-ri));  // -R_i (n x F_t)
   }
 };
 
-template <class Variant, bool OneSystem>
-void launch_pair_forces(const State& state, ContactList& list, const PredictedVelocities& pred,
-                        const UniformGrains& uniform) {
+template <class Variant, bool OneSystem, bool StoreForces, bool Atomic>
+void launch_pair_forces(const State& state, ContactList& list, const RowSchedule& schedule,
+                        const PredictedVelocities& pred, const UniformGrains& uniform) {
   using Law = typename Variant::law;
   const Grains& g = state.grains;
-  PairForceKernel<Variant, OneSystem> k;
+  PairForceKernel<Variant, OneSystem, StoreForces, Atomic> k;
   k.x = g.position;
   k.pv = pred.v;
   k.prw = pred.rw;
+  k.f = g.force;
+  k.t = g.torque;
   k.rad = g.radius;
   k.inv_m = g.inv_mass;
   k.sys = g.system;
   k.params = state.params;
-  k.first = list.first;
+  k.row_offset = list.row_offset;
   k.second = list.second;
   k.shear = list.shear;
   k.pf = list.force;
-  k.pt = list.torque_term;
   k.active = list.active;
+  k.phase_items = schedule.phase_items;
+  k.item_offset = schedule.item_offset;
+  k.rows = schedule.rows;
   if constexpr (OneSystem) {
     const SystemParams& sp = state.params_host(0);
     k.one_L = sp.L;
@@ -151,98 +206,110 @@ void launch_pair_forces(const State& state, ContactList& list, const PredictedVe
     // values it computes per pair (the wall grains' inverse mass is 0).
     const double r = uniform.free_radius, im = uniform.free_inv_mass;
     k.wall_end = uniform.wall_end;
+    k.free_radius = r;
+    k.wall_radius = uniform.wall_radius;
     k.radsum_free = r + r;
     k.radsum_wall = uniform.wall_radius + r;
     k.eta_free = k.one_law.normal_damping(1.0 / (im + im));
     k.eta_wall = k.one_law.normal_damping(1.0 / (0.0 + im));
   }
-  Kokkos::parallel_for("tremor::pair_forces", Kokkos::RangePolicy<ExecSpace>(0, list.pairs), k);
+  if constexpr (Atomic) {
+    Kokkos::parallel_for("tremor::pair_forces", Kokkos::RangePolicy<ExecSpace>(0, list.rows), k);
+  } else {
+    if (static_cast<int>(schedule.rows.extent(0)) != list.rows)
+      throw std::runtime_error("compute_pair_forces: the row schedule does not match the contact list");
+    using Policy = Kokkos::RangePolicy<ExecSpace, ScheduledRows>;
+    if (ExecSpace().concurrency() == 1) {
+      // One thread: the phases in order in one launch (the same order as below).
+      Kokkos::parallel_for("tremor::pair_forces", Policy(0, schedule.items), k);
+    } else {
+      for (int q = 0; q < 3; ++q) {
+        const int b = schedule.phase_offset[static_cast<std::size_t>(q)];
+        const int e = schedule.phase_offset[static_cast<std::size_t>(q) + 1];
+        if (e > b) Kokkos::parallel_for("tremor::pair_forces", Policy(b, e), k);
+      }
+    }
+  }
 }
 
 }  // namespace detail
 
+// Adds every listed pair's contact force and torque to the grains' force and torque, which
+// must be zero before (kick_drift_predict and compute_forces zero them).
 // V is a KernelVariant (kernels/contact/variant.hpp) or a bare contact-law evaluator type
 // constructible from HookeHistoryParams (e.g. HookeHistory<Damping::restitution>: the
 // general kernels); the law is built from the system's parameters.
+// StoreForces: also store each pair's force in list.force (zero for pairs apart).
+// Atomic: scatter with atomics (the device path; on a host backend only for tests).
 // pred: the predicted velocities of the current state (kick_drift_predict or
 // predict_velocities). uniform: the monodisperse variant's constants (ignored otherwise).
-template <class V>
-void compute_pair_forces(const State& state, ContactList& list, const PredictedVelocities& pred,
-                         const UniformGrains& uniform = {}) {
+template <class V, bool StoreForces = true, bool Atomic = detail::atomic_pair_scatter>
+void compute_pair_forces(const State& state, ContactList& list, const RowSchedule& schedule,
+                         const PredictedVelocities& pred, const UniformGrains& uniform = {}) {
   using Variant = variant_of_t<V>;
   if constexpr (Variant::monodisperse) {
     if (state.systems != 1 || !uniform.uniform)
       throw std::runtime_error("compute_pair_forces: the monodisperse variant needs one system of uniform grains");
-    detail::launch_pair_forces<Variant, true>(state, list, pred, uniform);
+    detail::launch_pair_forces<Variant, true, StoreForces, Atomic>(state, list, schedule, pred, uniform);
   } else if (state.systems == 1) {
-    detail::launch_pair_forces<Variant, true>(state, list, pred, uniform);
+    detail::launch_pair_forces<Variant, true, StoreForces, Atomic>(state, list, schedule, pred, uniform);
   } else {
-    detail::launch_pair_forces<Variant, false>(state, list, pred, uniform);
+    detail::launch_pair_forces<Variant, false, StoreForces, Atomic>(state, list, schedule, pred, uniform);
   }
 }
 
+// Zero force (and with Angular, torque) of every grain, before the pair kernel adds to them.
+template <bool Angular = true>
+void zero_forces(const State& state) {
+  Kokkos::deep_copy(ExecSpace(), state.grains.force, 0.0);
+  if constexpr (Angular) Kokkos::deep_copy(ExecSpace(), state.grains.torque, 0.0);
+}
+
 namespace detail {
-// Per-grain sum of pair forces plus body forces (gravity, preparation drag) on free grains;
-// with Kick, the free grains then get the second half-kick with the new force and torque
-// (what integrate_second_half does, fused into the same pass). Angular = false
-// (frictionless variant): no torque terms are read, no torque is written (the torques stay
-// as they are, zero: see advance() in kernels/step.hpp) and omega gets no kick.
+// Body forces (gravity, preparation drag) added to the free grains' contact forces; with
+// Kick, the free grains then get the second half-kick with the new force and torque (what
+// integrate_second_half does, fused into the same pass). Wall grains keep their contact
+// force (reduce_wall_forces sums it). Angular = false (frictionless variant): no torque is
+// read and omega gets no kick.
 template <bool Kick, bool Angular>
-void gather(const State& state, const ContactList& list) {
+void finish(const State& state) {
   const Grains& g = state.grains;
   auto f = g.force, t = g.torque, v = g.velocity, w = g.omega;
-  auto rad = g.radius, mass = g.mass, inv_m = g.inv_mass, inv_i = g.inv_inertia;
+  auto mass = g.mass, inv_m = g.inv_mass, inv_i = g.inv_inertia;
   auto type = g.type, sys = g.system;
   auto params = state.params;
-  auto off = list.row_offset, roff = list.rev_offset, rev = list.rev_pair;
-  auto pf = list.force, pt = list.torque_term;
   // Plain `if` on the template flags inside the lambda (the constant branch folds away):
   // CUDA's extended lambdas cannot first-capture a variable inside `if constexpr`.
   Kokkos::parallel_for(
-      "tremor::gather_forces", Kokkos::RangePolicy<ExecSpace>(0, g.count), KOKKOS_LAMBDA(int i) {
-        Vec3 fi, tt;
-        const int row_end = off(i + 1), rev_end = roff(i + 1);
-        for (int p = off(i); p < row_end; ++p) {
-          fi += get3(pf, p);
-          if (Angular) tt += get3(pt, p);
-        }
-        for (int k = roff(i); k < rev_end; ++k) {
-          const int p = rev(k);
-          fi -= get3(pf, p);
-          if (Angular) tt += get3(pt, p);
-        }
-        Vec3 ti;
-        if (Angular) ti = tt * (-rad(i));
-        if (type(i) == free_grain) {
-          const SystemParams& sp = params(sys(i));
-          const double m = mass(i);
-          const Vec3 vi = get3(v, i);
-          fi += Vec3{sp.gravity[0], sp.gravity[1], sp.gravity[2]} * m - vi * (sp.drag * m);
-          if (Kick) {
-            const double hm = 0.5 * sp.dt * inv_m(i);
-            put3(v, i, vi + fi * hm);
-            if (Angular) {
-              const double hi = 0.5 * sp.dt * inv_i(i);
-              put3(w, i, get3(w, i) + ti * hi);
-            }
+      "tremor::finish_forces", Kokkos::RangePolicy<ExecSpace>(0, g.count), KOKKOS_LAMBDA(int i) {
+        if (type(i) != free_grain) return;
+        const SystemParams& sp = params(sys(i));
+        const double m = mass(i);
+        const Vec3 vi = get3(v, i);
+        const Vec3 fi = get3(f, i) + (Vec3{sp.gravity[0], sp.gravity[1], sp.gravity[2]} * m - vi * (sp.drag * m));
+        put3(f, i, fi);
+        if (Kick) {
+          const double hm = 0.5 * sp.dt * inv_m(i);
+          put3(v, i, vi + fi * hm);
+          if (Angular) {
+            const double hi = 0.5 * sp.dt * inv_i(i);
+            put3(w, i, get3(w, i) + get3(t, i) * hi);
           }
         }
-        put3(f, i, fi);
-        if (Angular) put3(t, i, ti);
       });
 }
 }  // namespace detail
 
-// Per-grain sum of pair forces plus body forces (gravity, preparation drag) on free grains.
+// Body forces (gravity, preparation drag) on the free grains, added to their contact forces.
 template <bool Angular = true>
-void gather_forces(const State& state, const ContactList& list) {
-  detail::gather<false, Angular>(state, list);
+void finish_forces(const State& state) {
+  detail::finish<false, Angular>(state);
 }
 
-// gather_forces, then the second half-kick of the free grains (integrate_second_half).
+// finish_forces, then the second half-kick of the free grains (integrate_second_half).
 template <bool Angular = true>
-void gather_forces_and_kick(const State& state, const ContactList& list) {
-  detail::gather<true, Angular>(state, list);
+void finish_forces_and_kick(const State& state) {
+  detail::finish<true, Angular>(state);
 }
 
 }  // namespace tremor

@@ -92,7 +92,8 @@ void predict_velocities(const State& state, PredictedVelocities& pred) {
 // the drift, wall grains move with their wall (after advance_wall_states_first_half), every
 // grain gets its predicted velocities, and the largest squared displacement from x_build
 // (the positions of the last neighbour build) is returned for the rebuild test. Without a
-// build (x_build not allocated) it returns 1e300.
+// build (x_build not allocated) it returns 1e300. Forces (and with Angular, torques) are
+// read, then set to zero for the pair kernel (compute_pair_forces) to add to.
 // Angular = false (frictionless kernel variant): no rotational kick, no predicted R w; the
 // torques and angular velocities are neither read nor written.
 template <bool Angular = true>
@@ -141,6 +142,9 @@ double kick_drift_predict(const State& state, PredictedVelocities& pred, const D
         store3(x, i, xi);
         store3(v, i, vi);
         predict(i, 0.5 * dt, im, ii, rad_i, vi, wi, fi, ti);
+        // The pair kernel adds this step's contact forces to zero.
+        store3(f, i, Vec3{});
+        if (Angular) store3(t, i, Vec3{});
         if (built) {
           const double dx = xi.x - x0(i, 0), dy = xi.y - x0(i, 1), dz = xi.z - x0(i, 2);
           const double d2 = dx * dx + dy * dy + dz * dz;

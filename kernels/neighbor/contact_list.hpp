@@ -2,8 +2,8 @@
 // Half Verlet list of candidate pairs with per-pair contact history and per-pair force.
 // A pair is stored once, in the row of the grain with the lower permanent id (first), so
 // ownership never changes when grains are re-ordered. The tangential history `shear` is
-// that of `first` relative to `second`. The reverse index (pairs in which a grain is
-// `second`) lets forces be gathered per grain without atomics.
+// that of `first` relative to `second`. The pair kernel walks the rows (row_offset) and
+// adds each pair's force to both grains (kernels/contact/pair_forces.hpp).
 #include <cstdint>
 #include <utility>
 
@@ -25,22 +25,20 @@ struct ContactList {
   DeviceView<int*> first;              // [capacity]
   DeviceView<int*> second;             // [capacity]
   DeviceView<double* [3]> shear;       // tangential history of first relative to second
-  DeviceView<double* [3]> force;       // force on first from second (last evaluation)
-  DeviceView<double* [3]> torque_term; // n x F_t of the last evaluation
-  // 1 if the pair's shear, force or torque_term may be non-zero (it touched at the last
-  // evaluation, or its values were written from outside: a rebuild, set_contact_history).
-  // A pair that does not touch and is not active already holds zeros, so the pair kernel
-  // stores nothing for it; every consumer still sees exact zeros for non-touching pairs.
+  // Force on first from second at the last evaluation that stored it (the last step of
+  // every advance() and compute_forces; zero for pairs apart): what the layer sampler and
+  // the health check read. Other steps do not write it.
+  DeviceView<double* [3]> force;
+  // 1 if the pair's shear may be non-zero (it touched at the last evaluation, or its
+  // history was written from outside: a rebuild, set_contact_history). A pair that does
+  // not touch and is not active already holds zeros, so the pair kernel stores nothing
+  // for it; every consumer still sees exact zeros for non-touching pairs.
   DeviceView<std::uint8_t*> active;    // [capacity]
-  DeviceView<int*> rev_offset;         // [rows + 1]: pairs of grain i as second
-  DeviceView<int*> rev_pair;           // [capacity]: pair indices, ascending per row
-  DeviceView<int*> rev_cursor;         // [rows]: scratch for building the reverse index
 
   void resize_rows(int n) {
     if (rows != n || !row_offset.is_allocated()) {
       rows = n;
       row_offset = DeviceView<int*>("row_offset", n + 1);
-      rev_offset = DeviceView<int*>("rev_offset", n + 1);
     }
   }
   // Grows the pair arrays (contents are not kept: only called on the scratch list).
@@ -51,12 +49,10 @@ struct ContactList {
     second = DeviceView<int*>("second", capacity);
     shear = DeviceView<double* [3]>("shear", capacity);
     force = DeviceView<double* [3]>("pair_force", capacity);
-    torque_term = DeviceView<double* [3]>("pair_torque_term", capacity);
-    rev_pair = DeviceView<int*>("rev_pair", capacity);
     active = DeviceView<std::uint8_t*>("pair_active", capacity);
   }
-  // Marks every pair as possibly non-zero: call after writing shear (or force) from outside
-  // the pair kernel, so that the next evaluation clears the pairs that do not touch.
+  // Marks every pair as possibly non-zero: call after writing shear from outside the pair
+  // kernel, so that the next evaluation clears the pairs that do not touch.
   void mark_all_active() const {
     if (pairs > 0) Kokkos::deep_copy(ExecSpace(), Kokkos::subview(active, std::make_pair(0, pairs)), std::uint8_t{1});
   }

@@ -13,6 +13,7 @@
 
 #include "kernels/neighbor/cell_grid.hpp"
 #include "kernels/neighbor/contact_list.hpp"
+#include "kernels/neighbor/row_schedule.hpp"
 #include "kernels/reduce/prefix_sum.hpp"
 #include "kernels/state/grains.hpp"
 
@@ -25,6 +26,9 @@ class NeighborList {
 
   ContactList& contacts() { return lists_[current_]; }
   const ContactList& contacts() const { return lists_[current_]; }
+  // The order of the pair kernel's rows (kernels/neighbor/row_schedule.hpp), from the
+  // positions of the last build.
+  const RowSchedule& schedule() const { return schedule_; }
   double skin() const { return skin_; }
   double cutoff() const { return cutoff_; }
   // Builds (of any system, for a state of several systems).
@@ -129,11 +133,11 @@ class NeighborList {
     const int pairs = count_and_fill(grains, L, fresh);
     fresh.pairs = pairs;
     transfer_history(old_list, fresh);
-    fresh.mark_all_active();  // force and torque_term hold a previous list's values
-    build_reverse(fresh);
+    fresh.mark_all_active();  // the carried history may be non-zero
     current_ = 1 - current_;
     if (static_cast<int>(x_build_.extent(0)) != n) x_build_ = DeviceView<double* [3]>("x_build", n);
     Kokkos::deep_copy(ExecSpace(), x_build_, grains.position);
+    schedule_.build(x_build_, grains.system, n, L, {cutoff_});
     built_ = true;
     ++rebuilds_;
   }
@@ -302,29 +306,6 @@ class NeighborList {
         });
   }
 
-  static void build_reverse(ContactList& list) {
-    const int n = list.rows;
-    auto roff = list.rev_offset;
-    auto rev = list.rev_pair;
-    auto s = list.second;
-    Kokkos::deep_copy(ExecSpace(), roff, 0);
-    Kokkos::parallel_for(
-        "tremor::rev_count", Kokkos::RangePolicy<ExecSpace>(0, list.pairs),
-        KOKKOS_LAMBDA(int p) { Kokkos::atomic_add(&roff(s(p)), 1); });
-    detail::exclusive_prefix_sum("tremor::rev_scan", roff, roff, n);
-    if (static_cast<int>(list.rev_cursor.extent(0)) != n) list.rev_cursor = DeviceView<int*>("rev_cursor", n);
-    auto cursor = list.rev_cursor;
-    Kokkos::deep_copy(ExecSpace(), cursor, 0);
-    Kokkos::parallel_for(
-        "tremor::rev_fill", Kokkos::RangePolicy<ExecSpace>(0, list.pairs), KOKKOS_LAMBDA(int p) {
-          const int j = s(p);
-          rev(roff(j) + Kokkos::atomic_fetch_add(&cursor(j), 1)) = p;
-        });
-    Kokkos::parallel_for(
-        "tremor::rev_sort", Kokkos::RangePolicy<ExecSpace>(0, n),
-        KOKKOS_LAMBDA(int i) { CellGrid::insertion_sort(rev, roff(i), roff(i + 1)); });
-  }
-
   // ---- Several systems ----
 
   // The rebuild test of each system on its own: system s is rebuilt when its largest
@@ -436,10 +417,10 @@ class NeighborList {
     fresh.pairs = total;
     {
       auto first = fresh.first, second = fresh.second;
-      auto sh = fresh.shear, pf = fresh.force, pt = fresh.torque_term;
+      auto sh = fresh.shear, pf = fresh.force;
       auto act = fresh.active;
       auto os = old_list.second;
-      auto osh = old_list.shear, opf = old_list.force, opt = old_list.torque_term;
+      auto osh = old_list.shear, opf = old_list.force;
       auto oact = old_list.active;
       Kokkos::parallel_for(
           "tremor::neigh_fill_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
@@ -447,7 +428,7 @@ class NeighborList {
             if (mask(sys(i))) {
               visitor(i, [&](int j) {
                 // The history of the pair in the old list (zero if it was not there), as
-                // transfer_history carries it; force and torque term are re-evaluated.
+                // transfer_history carries it; the force is re-evaluated.
                 double h[3] = {0, 0, 0};
                 if (have_old) {
                   for (int q = ooff(i); q < ooff(i + 1); ++q) {
@@ -462,7 +443,6 @@ class NeighborList {
                 for (int a = 0; a < 3; ++a) {
                   sh(p, a) = h[a];
                   pf(p, a) = 0;
-                  pt(p, a) = 0;
                 }
                 act(p) = 1;
                 ++p;
@@ -474,47 +454,10 @@ class NeighborList {
                 for (int a = 0; a < 3; ++a) {
                   sh(p, a) = osh(q, a);
                   pf(p, a) = opf(q, a);
-                  pt(p, a) = opt(q, a);
                 }
                 act(p) = oact(q);
               }
             }
-          });
-    }
-    // Reverse index: copied (shifted) for the kept systems, rebuilt for the others. A pair's
-    // second is in the system of its first, so the two kinds of rows never mix.
-    {
-      auto roff = fresh.rev_offset, rev = fresh.rev_pair, second = fresh.second;
-      auto oroff = old_list.rev_offset, orev = old_list.rev_pair;
-      Kokkos::parallel_for(
-          "tremor::rev_count_kept", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
-            roff(i) = mask(sys(i)) ? 0 : oroff(i + 1) - oroff(i);
-          });
-      Kokkos::parallel_for(
-          "tremor::rev_count_rebuilt", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
-            if (!mask(sys(i))) return;
-            for (int p = off(i); p < off(i + 1); ++p) Kokkos::atomic_add(&roff(second(p)), 1);
-          });
-      detail::exclusive_prefix_sum("tremor::rev_scan_systems", roff, roff, n);
-      if (static_cast<int>(fresh.rev_cursor.extent(0)) != n) fresh.rev_cursor = DeviceView<int*>("rev_cursor", n);
-      auto cursor = fresh.rev_cursor;
-      Kokkos::deep_copy(ExecSpace(), cursor, 0);
-      Kokkos::parallel_for(
-          "tremor::rev_fill_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
-            if (mask(sys(i))) {
-              for (int p = off(i); p < off(i + 1); ++p) {
-                const int j = second(p);
-                rev(roff(j) + Kokkos::atomic_fetch_add(&cursor(j), 1)) = p;
-              }
-            } else {
-              // Every row of the system moved by the same amount, so does every pair index.
-              const int shift = off(i) - ooff(i);
-              for (int q = oroff(i), k2 = roff(i); q < oroff(i + 1); ++q, ++k2) rev(k2) = orev(q) + shift;
-            }
-          });
-      Kokkos::parallel_for(
-          "tremor::rev_sort_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
-            if (mask(sys(i))) CellGrid::insertion_sort(rev, roff(i), roff(i + 1));
           });
     }
     current_ = 1 - current_;
@@ -528,6 +471,8 @@ class NeighborList {
             for (int a = 0; a < 3; ++a) x0(i, a) = x(i, a);
           });
     }
+    // Kept systems keep their build positions, so their slabs too.
+    schedule_.build(x_build_, grains.system, n, L, cutoffs_);
     built_ = true;
     ++rebuilds_;
     for (int s = 0; s < k; ++s)
@@ -541,6 +486,7 @@ class NeighborList {
   double cutoff_ = 1.5;
   CellGrid grid_;
   ContactList lists_[2];
+  RowSchedule schedule_;
   int current_ = 0;
   DeviceView<double* [3]> x_build_;
   bool built_ = false;

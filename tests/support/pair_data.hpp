@@ -18,7 +18,6 @@ struct PairRecord {
   double radsum = 0;                // R_first + R_second
   Vec3 force;                       // stored pair force: on first, from second
   Vec3 shear;                       // tangential history of first relative to second
-  Vec3 torque_term;                 // stored n x F_t
 
   // The pair kernel's own test (rsq < radsum^2), not r < radsum, so the two never disagree.
   bool touching() const { return norm2(delta) < radsum * radsum; }
@@ -39,7 +38,6 @@ inline std::vector<PairRecord> pair_records(Simulation& sim) {
   auto second = Kokkos::create_mirror_view_and_copy(HostSpace(), list.second);
   auto shear = Kokkos::create_mirror_view_and_copy(HostSpace(), list.shear);
   auto force = Kokkos::create_mirror_view_and_copy(HostSpace(), list.force);
-  auto tt = Kokkos::create_mirror_view_and_copy(HostSpace(), list.torque_term);
   std::vector<PairRecord> out(static_cast<std::size_t>(list.pairs));
   for (int p = 0; p < list.pairs; ++p) {
     PairRecord& r = out[static_cast<std::size_t>(p)];
@@ -54,7 +52,6 @@ inline std::vector<PairRecord> pair_records(Simulation& sim) {
     r.radsum = rad(r.first) + rad(r.second);
     r.force = load3(force, p);
     r.shear = load3(shear, p);
-    r.torque_term = load3(tt, p);
   }
   return out;
 }

@@ -1,0 +1,137 @@
+#pragma once
+// The order in which the pair kernel visits the rows of the half list, so that it can add
+// each pair's force to both grains directly ("newton on"), without atomics and with a sum
+// order that does not depend on the number of threads (docs/performance.md, "Pair forces
+// without a gather").
+//
+// Each system's cell is cut along x into `slabs` slabs of width L / slabs >= cutoff, a
+// multiple of 3 of them (or a single slab when L < 3 cutoff). A grain belongs to the slab
+// of its position at the last neighbour build, so both grains of a listed pair lie in the
+// same or in neighbouring slabs (cyclically). Slab k is in phase k mod 3: slabs of one
+// phase are at least two slabs apart, so the grains their rows write to never overlap, and
+// one phase's slabs run in parallel. The phases run one after the other. A grain thus gets
+// its pair forces in a fixed order, phase by phase and, within a slab, row by row in
+// ascending grain index, whether one thread runs everything or many run the slabs.
+// An item is one slab of one system; systems never share an item, so a system's order is
+// the one it has alone.
+#include <array>
+#include <vector>
+
+#include "kernels/reduce/prefix_sum.hpp"
+#include "kernels/types.hpp"
+
+namespace tremor {
+
+struct RowSchedule {
+  int items = 0;                       // slabs over all systems
+  std::array<int, 4> phase_offset{};   // items of phase q: phase_items[phase_offset[q], phase_offset[q+1])
+  DeviceView<int*> phase_items;        // [items]: item ids, phase-major
+  DeviceView<int*> item_offset;        // [items + 1]: rows of item m: rows[item_offset(m), item_offset(m+1))
+  DeviceView<int*> rows;               // [grains]: grain indices, by item, ascending within one
+  std::vector<int> slabs_of_system;    // host: slabs of each system
+
+  // Slabs of a periodic side L for a pair cutoff: the largest multiple of 3 with
+  // L / slabs >= cutoff, or 1 when there is none.
+  static int slab_count(double L, double cutoff) {
+    const int fit = static_cast<int>(L / cutoff);
+    return fit >= 3 ? 3 * (fit / 3) : 1;
+  }
+
+  // x_build: positions of the last build (wrapped into [0, L) in x); system: each grain's
+  // system; cutoffs: per system. Grains of system s must be contiguous (State's blocks).
+  void build(const DeviceView<double* [3]>& x_build, const DeviceView<int*>& system, int grains, double L,
+             const std::vector<double>& cutoffs) {
+    const int k = static_cast<int>(cutoffs.size());
+    std::vector<int> slabs(static_cast<std::size_t>(k));
+    for (int s = 0; s < k; ++s) slabs[static_cast<std::size_t>(s)] = slab_count(L, cutoffs[static_cast<std::size_t>(s)]);
+    if (slabs != slabs_of_system || !item_offset.is_allocated()) layout_items(slabs);
+    if (static_cast<int>(rows.extent(0)) != grains) {
+      rows = DeviceView<int*>("schedule_rows", grains);
+      item_of_ = DeviceView<int*>("schedule_item_of", grains);
+    }
+    auto x0 = x_build;
+    auto sys = system;
+    auto nslabs = system_slabs_, base = system_item_base_;
+    auto item_of = item_of_, offset = item_offset, cursor = item_cursor_, out = rows;
+    const int m = items;
+    Kokkos::deep_copy(ExecSpace(), cursor, 0);
+    Kokkos::parallel_for(
+        "tremor::schedule_count", Kokkos::RangePolicy<ExecSpace>(0, grains), KOKKOS_LAMBDA(int i) {
+          const int s = sys(i), ns = nslabs(s);
+          const double q = x0(i, 0) * (ns / L);
+          int slab = q >= 0 ? static_cast<int>(q) : 0;  // false for NaN: slab 0
+          if (slab >= ns) slab = ns - 1;
+          const int item = base(s) + slab;
+          item_of(i) = item;
+          Kokkos::atomic_add(&cursor(item), 1);
+        });
+    detail::exclusive_prefix_sum("tremor::schedule_scan", cursor, offset, m);
+    Kokkos::deep_copy(ExecSpace(), cursor, 0);
+    Kokkos::parallel_for(
+        "tremor::schedule_fill", Kokkos::RangePolicy<ExecSpace>(0, grains), KOKKOS_LAMBDA(int i) {
+          const int item = item_of(i);
+          out(offset(item) + Kokkos::atomic_fetch_add(&cursor(item), 1)) = i;
+        });
+    Kokkos::parallel_for(
+        "tremor::schedule_sort", Kokkos::RangePolicy<ExecSpace>(0, m),
+        KOKKOS_LAMBDA(int item) { shell_sort(out, offset(item), offset(item + 1)); });
+  }
+
+  // Ascending order of a(begin..end) (a slab holds up to a few thousand rows).
+  template <class View>
+  KOKKOS_INLINE_FUNCTION static void shell_sort(const View& a, int begin, int end) {
+    const int n = end - begin;
+    int gap = 1;
+    while (gap < n / 3) gap = 3 * gap + 1;
+    for (; gap > 0; gap /= 3) {
+      for (int k = begin + gap; k < end; ++k) {
+        const int key = a(k);
+        int m = k;
+        while (m - gap >= begin && a(m - gap) > key) {
+          a(m) = a(m - gap);
+          m -= gap;
+        }
+        a(m) = key;
+      }
+    }
+  }
+
+ private:
+  DeviceView<int*> system_slabs_, system_item_base_, item_cursor_, item_of_;
+
+  void layout_items(const std::vector<int>& slabs) {
+    slabs_of_system = slabs;
+    const int k = static_cast<int>(slabs.size());
+    std::vector<int> base(static_cast<std::size_t>(k));
+    items = 0;
+    for (int s = 0; s < k; ++s) {
+      base[static_cast<std::size_t>(s)] = items;
+      items += slabs[static_cast<std::size_t>(s)];
+    }
+    system_slabs_ = DeviceView<int*>("schedule_system_slabs", k);
+    system_item_base_ = DeviceView<int*>("schedule_system_item_base", k);
+    item_offset = DeviceView<int*>("schedule_item_offset", items + 1);
+    item_cursor_ = DeviceView<int*>("schedule_item_cursor", items + 1);
+    phase_items = DeviceView<int*>("schedule_phase_items", items);
+    auto slabs_host = Kokkos::create_mirror_view(system_slabs_);
+    auto base_host = Kokkos::create_mirror_view(system_item_base_);
+    auto phase_host = Kokkos::create_mirror_view(phase_items);
+    int next = 0;
+    for (int q = 0; q < 3; ++q) {
+      phase_offset[static_cast<std::size_t>(q)] = next;
+      for (int s = 0; s < k; ++s)
+        for (int slab = q; slab < slabs[static_cast<std::size_t>(s)]; slab += 3)
+          phase_host(next++) = base[static_cast<std::size_t>(s)] + slab;
+    }
+    phase_offset[3] = next;
+    for (int s = 0; s < k; ++s) {
+      slabs_host(s) = slabs[static_cast<std::size_t>(s)];
+      base_host(s) = base[static_cast<std::size_t>(s)];
+    }
+    Kokkos::deep_copy(system_slabs_, slabs_host);
+    Kokkos::deep_copy(system_item_base_, base_host);
+    Kokkos::deep_copy(phase_items, phase_host);
+  }
+};
+
+}  // namespace tremor

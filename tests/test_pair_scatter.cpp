@@ -1,0 +1,204 @@
+// The pair kernel adds each pair's force to both grains (kernels/contact/pair_forces.hpp)
+// in the order of a RowSchedule (kernels/neighbor/row_schedule.hpp). Checked here: the
+// schedule is a partition whose phases never let two slabs write the same grain; the grain
+// forces equal the stored pair forces summed per grain (the brute-force reference of the
+// scatter), plus the body forces; and the atomic scatter of device backends gives the same
+// forces within round-off and the same history bit for bit.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "kernels/step.hpp"
+#include "src/scene/scene.hpp"
+#include "tests/support/pair_data.hpp"
+#include "tests/support/small_systems.hpp"
+
+namespace tremor {
+namespace {
+
+using testing::contact_params;
+using testing::grain;
+using testing::host_rows;
+using testing::make_simulation;
+
+// A dense random packing between two walls in a cell of side L = 12 (6 slabs for the
+// cutoff 1.1 + 0.3), sheared, with gravity, some steps in.
+Simulation packed_cell(std::uint64_t seed, double L = 12.0) {
+  Random rng(seed);
+  const int side = static_cast<int>(L);
+  std::vector<HostGrain> g;
+  for (int type : {bottom_wall_grain, top_wall_grain})
+    for (int iy = 0; iy < side; ++iy)
+      for (int ix = 0; ix < side; ++ix)
+        g.push_back(grain(ix + 0.5 + rng.uniform(-0.2, 0.2), iy + 0.5 + rng.uniform(-0.2, 0.2),
+                          type == bottom_wall_grain ? -0.5 : 5.35, 0.5, type));
+  for (int iz = 0; iz < 5; ++iz)
+    for (int iy = 0; iy < side; ++iy)
+      for (int ix = 0; ix < side; ++ix) {
+        HostGrain h = grain(ix + 0.5, iy + 0.5, 0.45 + iz * 0.97, rng.uniform(0.45, 0.55));
+        for (int c = 0; c < 3; ++c) {
+          h.velocity[c] = rng.uniform(-0.05, 0.05) + (c == 0 ? 0.01 * iz : 0.0);
+          h.omega[c] = rng.uniform(-0.05, 0.05);
+        }
+        g.push_back(h);
+      }
+  auto params = contact_params(Damping::restitution, 0.5, 0.5, 0.02, L);
+  params.pressure = 1e-2;
+  params.gravity[2] = -0.01;
+  Simulation sim = make_simulation(g, params, Damping::restitution, true, 0.3);
+  sim.advance(300);
+  return sim;
+}
+
+TEST(RowSchedule, SlabCounts) {
+  EXPECT_EQ(RowSchedule::slab_count(10.0, 1.5), 6);
+  EXPECT_EQ(RowSchedule::slab_count(9.0, 1.5), 6);
+  EXPECT_EQ(RowSchedule::slab_count(8.9, 1.5), 3);
+  EXPECT_EQ(RowSchedule::slab_count(4.5, 1.5), 3);
+  EXPECT_EQ(RowSchedule::slab_count(4.4, 1.5), 1);
+  EXPECT_EQ(RowSchedule::slab_count(100.0, 1.5), 66);
+}
+
+// Every grain in exactly one item, ascending within it; both grains of every listed pair
+// in the same or neighbouring slabs; and within a phase no grain written by two items.
+TEST(RowSchedule, PhasesNeverShareAGrain) {
+  Simulation sim = packed_cell(3);
+  const RowSchedule& sc = sim.neighbors().schedule();
+  const ContactList& list = sim.neighbors().contacts();
+  const int n = sim.state().grains.count;
+  ASSERT_EQ(sc.items, 6);
+  auto rows = Kokkos::create_mirror_view_and_copy(HostSpace(), sc.rows);
+  auto offset = Kokkos::create_mirror_view_and_copy(HostSpace(), sc.item_offset);
+  auto phase_items = Kokkos::create_mirror_view_and_copy(HostSpace(), sc.phase_items);
+  auto row_offset = Kokkos::create_mirror_view_and_copy(HostSpace(), list.row_offset);
+  auto second = Kokkos::create_mirror_view_and_copy(HostSpace(), list.second);
+  std::vector<int> item_of(static_cast<std::size_t>(n), -1);
+  for (int m = 0; m < sc.items; ++m) {
+    for (int r = offset(m); r < offset(m + 1); ++r) {
+      const int i = rows(r);
+      ASSERT_GE(i, 0);
+      ASSERT_LT(i, n);
+      EXPECT_EQ(item_of[static_cast<std::size_t>(i)], -1) << "grain " << i << " in two items";
+      item_of[static_cast<std::size_t>(i)] = m;
+      if (r > offset(m)) {
+        EXPECT_LT(rows(r - 1), i) << "item " << m << " not ascending";
+      }
+    }
+    EXPECT_GT(offset(m + 1) - offset(m), 0) << "empty slab " << m;
+  }
+  EXPECT_EQ(offset(sc.items), n);
+  for (int i = 0; i < n; ++i) ASSERT_NE(item_of[static_cast<std::size_t>(i)], -1) << "grain " << i << " in no item";
+  int cross = 0;
+  for (int i = 0; i < n; ++i)
+    for (int p = row_offset(i); p < row_offset(i + 1); ++p) {
+      const int a = item_of[static_cast<std::size_t>(i)], b = item_of[static_cast<std::size_t>(second(p))];
+      const int d = (a - b + sc.items) % sc.items;
+      EXPECT_TRUE(d == 0 || d == 1 || d == sc.items - 1) << "pair " << p << " spans slabs " << a << " and " << b;
+      cross += d != 0;
+    }
+  EXPECT_GT(cross, 100);  // the slabs really are neighbours
+  for (int q = 0; q < 3; ++q) {
+    std::vector<int> writer(static_cast<std::size_t>(n), -1);
+    EXPECT_EQ(sc.phase_offset[static_cast<std::size_t>(q) + 1] - sc.phase_offset[static_cast<std::size_t>(q)], 2);
+    for (int k = sc.phase_offset[static_cast<std::size_t>(q)]; k < sc.phase_offset[static_cast<std::size_t>(q) + 1];
+         ++k) {
+      const int m = phase_items(k);
+      EXPECT_EQ(m % 3, q);
+      for (int r = offset(m); r < offset(m + 1); ++r) {
+        const int i = rows(r);
+        std::vector<int> written{i};
+        for (int p = row_offset(i); p < row_offset(i + 1); ++p) written.push_back(second(p));
+        for (int w : written) {
+          int& owner = writer[static_cast<std::size_t>(w)];
+          EXPECT_TRUE(owner == -1 || owner == m) << "phase " << q << ": grain " << w << " written by items " << owner
+                                                 << " and " << m;
+          owner = m;
+        }
+      }
+    }
+  }
+}
+
+// Grain force = the stored pair forces summed per grain (+ for first, - for second) plus
+// gravity on free grains; the wall grains get contact forces only.
+TEST(PairScatter, GrainForcesAreThePairForcesSummedPerGrain) {
+  Simulation sim = packed_cell(5);
+  sim.advance(7);  // ends with a step that stores the pair forces
+  const auto pairs = testing::pair_records(sim);
+  const auto force = host_rows(sim.state().grains.force);
+  const double gz = sim.params().gravity[2];
+  std::vector<Vec3> sum(force.size()), scale(force.size());
+  int touching = 0;
+  for (const auto& p : pairs) {
+    touching += p.touching();
+    sum[static_cast<std::size_t>(p.first)] += p.force;
+    sum[static_cast<std::size_t>(p.second)] -= p.force;
+    const Vec3 a{std::fabs(p.force.x), std::fabs(p.force.y), std::fabs(p.force.z)};
+    scale[static_cast<std::size_t>(p.first)] += a;
+    scale[static_cast<std::size_t>(p.second)] += a;
+  }
+  ASSERT_GT(touching, 500);
+  auto mass = Kokkos::create_mirror_view_and_copy(HostSpace(), sim.state().grains.mass);
+  auto type = Kokkos::create_mirror_view_and_copy(HostSpace(), sim.state().grains.type);
+  for (std::size_t i = 0; i < force.size(); ++i) {
+    Vec3 expect = sum[i];
+    if (type(static_cast<int>(i)) == free_grain) expect.z += gz * mass(static_cast<int>(i));
+    const double tol = 1e-14 * (scale[i].x + scale[i].y + scale[i].z) + 1e-300;
+    EXPECT_NEAR(force[i].x, expect.x, tol) << "grain " << i;
+    EXPECT_NEAR(force[i].y, expect.y, tol) << "grain " << i;
+    EXPECT_NEAR(force[i].z, expect.z, tol + 1e-15 * std::fabs(expect.z)) << "grain " << i;
+  }
+}
+
+// The device path (one row per work item, atomic adds) on this host backend: the same
+// forces and torques within round-off, the same history bit for bit.
+TEST(PairScatter, AtomicScatterAgreesWithTheScheduledOne) {
+  Simulation sim = packed_cell(7);
+  State& state = sim.state();
+  NeighborList& nl = sim.neighbors();
+  using Law = HookeHistory<Damping::restitution, true>;
+  PredictedVelocities pred;
+  predict_velocities<true>(state, pred);
+  const auto shear0 = host_rows(nl.contacts().shear);
+  auto active0 = Kokkos::create_mirror_view_and_copy(HostSpace(), nl.contacts().active);
+  std::vector<std::uint8_t> flags0(active0.data(), active0.data() + nl.contacts().pairs);
+
+  zero_forces<true>(state);
+  compute_pair_forces<Law, true, false>(state, nl.contacts(), nl.schedule(), pred);
+  const auto f_sched = host_rows(state.grains.force), t_sched = host_rows(state.grains.torque);
+  const auto h_sched = host_rows(nl.contacts().shear);
+
+  // Back to the history before, then the atomic scatter.
+  testing::upload_rows(nl.contacts().shear, shear0);
+  {
+    auto a = Kokkos::create_mirror_view(nl.contacts().active);
+    for (int p = 0; p < nl.contacts().pairs; ++p) a(p) = flags0[static_cast<std::size_t>(p)];
+    Kokkos::deep_copy(nl.contacts().active, a);
+  }
+  zero_forces<true>(state);
+  compute_pair_forces<Law, true, true>(state, nl.contacts(), nl.schedule(), pred);
+  const auto f_atomic = host_rows(state.grains.force), t_atomic = host_rows(state.grains.torque);
+  const auto h_atomic = host_rows(nl.contacts().shear);
+
+  double fmax = 0, tmax = 0;
+  for (std::size_t i = 0; i < f_sched.size(); ++i) {
+    fmax = std::max(fmax, std::sqrt(norm2(f_sched[i])));
+    tmax = std::max(tmax, std::sqrt(norm2(t_sched[i])));
+  }
+  ASSERT_GT(fmax, 0.0);
+  ASSERT_GT(tmax, 0.0);
+  for (std::size_t i = 0; i < f_sched.size(); ++i) {
+    EXPECT_LE(std::sqrt(norm2(f_sched[i] - f_atomic[i])), 1e-13 * fmax) << "grain " << i;
+    EXPECT_LE(std::sqrt(norm2(t_sched[i] - t_atomic[i])), 1e-13 * tmax) << "grain " << i;
+  }
+  for (std::size_t p = 0; p < h_sched.size(); ++p) {
+    EXPECT_EQ(h_sched[p].x, h_atomic[p].x) << "pair " << p;
+    EXPECT_EQ(h_sched[p].y, h_atomic[p].y) << "pair " << p;
+    EXPECT_EQ(h_sched[p].z, h_atomic[p].z) << "pair " << p;
+  }
+}
+
+}  // namespace
+}  // namespace tremor
