@@ -6,8 +6,9 @@
 //   paper_novib    the scene file as given (inputs/paper_novib.toml: 1100 free grains, L = 10)
 //   paper_gamma10  the same packing sheared with vibration, drive.gamma = 10, amplitude = 0.1
 //   tiled_10x10    the prepared packing tiled 10 x 10 in x and y (L = 100, ~1.3e5 grains)
-//   tiled_10x10_sorted  the same, grains re-ordered by cell once (Simulation::reorder) before
-//                  timing: shows what spatial ordering is worth at this size
+//   *_sorted       the same, grains re-ordered in space once (Simulation::sort_spatially, what
+//                  `tremor run` does every neighbor.sort_every steps) before timing: shows
+//                  what spatial ordering is worth (paper_novib, paper_gamma10, the tiled cell)
 //   paper_novib_general, paper_gamma10_general  the first two with the general kernels
 //                  forced (KernelChoice::general): against the kernel variant the scene picks
 //                  (kernels/contact/variant.hpp; the row label names it), they show its gain,
@@ -285,40 +286,6 @@ std::size_t restore_history(tremor::ContactList& list, const HistoryMap& history
   return found;
 }
 
-// Host permutation that orders each type block by cell (cell side ~1.5 d; x-y columns in
-// y-then-x order, z innermost: the slab is thin, so a column's grains and the neighbouring
-// columns stay close in memory), keeping the blocks in place, as Simulation::reorder requires.
-std::vector<int> cell_order(const Simulation& sim) {
-  const std::vector<HostGrain> g = tremor::download_grains(sim.state());
-  const SystemParams p = sim.params();
-  const double L = p.L, h = 1.5;
-  const int nxy = std::max(1, static_cast<int>(L / h));
-  double zmin = 1e300, zmax = -1e300;
-  for (const HostGrain& q : g) {
-    zmin = std::min(zmin, q.position[2]);
-    zmax = std::max(zmax, q.position[2]);
-  }
-  const long nz = static_cast<long>(std::floor((zmax - zmin) / h)) + 1;
-  auto cell = [&](double x) {
-    const double w = x - L * std::floor(x / L);
-    return static_cast<long>(std::clamp(static_cast<int>(std::floor(w / (L / nxy))), 0, nxy - 1));
-  };
-  auto key = [&](const HostGrain& q) {
-    const long iz = std::min(nz - 1, static_cast<long>(std::floor((q.position[2] - zmin) / h)));
-    return (cell(q.position[1]) * nxy + cell(q.position[0])) * nz + iz;
-  };
-  std::vector<long> keys(g.size());
-  for (std::size_t i = 0; i < g.size(); ++i) keys[i] = key(g[i]);
-  std::vector<int> order(g.size());
-  for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
-  const std::pair<int, int> blocks[3] = {
-      {p.bottom_begin, p.bottom_end}, {p.top_begin, p.top_end}, {p.free_begin, p.free_end}};
-  for (const auto& [b, e] : blocks)
-    std::stable_sort(order.begin() + b, order.begin() + e, [&](int a, int c) {
-      return keys[static_cast<std::size_t>(a)] < keys[static_cast<std::size_t>(c)];
-    });
-  return order;
-}
 
 // ---------------------------------------------------------------------------------------
 // Cases and their simulations.
@@ -356,7 +323,7 @@ std::unique_ptr<Simulation> make_sim(const Case& c) {
   if (found != expected)
     std::fprintf(stderr, "bench: %s: restored the tangential history of %zu pairs, expected %zu\n", c.name.c_str(),
                  found, expected);
-  if (c.sort) sim->reorder(cell_order(*sim));
+  if (c.sort) sim->sort_spatially();  // as `tremor run` does every neighbor.sort_every steps
   return sim;
 }
 
@@ -752,7 +719,9 @@ int main(int argc, char** argv) {
   std::vector<Case> cases = {
       {"paper_novib", &ctx.novib, 1, false, variant, 1000, 2000, 5, 10000},
       {"paper_novib_general", &ctx.novib, 1, false, general, 1000, 2000, 5, 10000},
+      {"paper_novib_sorted", &ctx.novib, 1, true, variant, 1000, 2000, 5, 10000},
       {"paper_gamma10", &ctx.vib, 1, false, variant, 1000, 2000, 5, 10000},
+      {"paper_gamma10_sorted", &ctx.vib, 1, true, variant, 1000, 2000, 5, 10000},
       {"paper_gamma10_general", &ctx.vib, 1, false, general, 1000, 2000, 5, 10000},
       {tiled, &ctx.novib, ctx.tiles, false, variant, 50, 200, 2, 500},
       {tiled + "_sorted", &ctx.novib, ctx.tiles, true, variant, 50, 200, 2, 500},

@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
+#include <cmath>
+#include <map>
 #include <numeric>
 #include <set>
 
@@ -131,6 +134,62 @@ TEST(ContactHistory, SurvivesReorderingBitForBit) {
   // The grain with id k now sits where the permutation put it.
   auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), sim.state().grains.id);
   for (int i = 0; i < sim.state().grains.count; ++i) EXPECT_EQ(id(i), old_index[static_cast<std::size_t>(i)]);
+}
+
+// Grain state by permanent id (position, velocity, omega, force, torque: 15 doubles).
+std::map<int, std::array<double, 15>> state_by_id(Simulation& sim) {
+  const Grains& g = sim.state().grains;
+  auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), g.id);
+  const auto x = testing::host_rows(g.position), v = testing::host_rows(g.velocity), w = testing::host_rows(g.omega),
+             f = testing::host_rows(g.force), t = testing::host_rows(g.torque);
+  std::map<int, std::array<double, 15>> out;
+  for (int i = 0; i < g.count; ++i) {
+    const std::size_t k = static_cast<std::size_t>(i);
+    out[id(i)] = {x[k].x, x[k].y, x[k].z, v[k].x, v[k].y, v[k].z, w[k].x, w[k].y, w[k].z,
+                  f[k].x, f[k].y, f[k].z, t[k].x, t[k].y, t[k].z};
+  }
+  return out;
+}
+
+// sort_spatially permutes memory only: every grain keeps its state and every pair its
+// history bit for bit; the order is x-slab major and a function of positions and ids, so a
+// second sort changes nothing; and the run goes on as the unsorted one up to rounding.
+TEST(SpatialSort, PermutesMemoryOnlyAndIsIdempotent) {
+  Simulation sim = sheared_lattice(8, 8.0);
+  Simulation ref = sheared_lattice(8, 8.0);
+  const auto before = state_by_id(sim);
+  const auto hist_before = testing::history_by_id(sim.state().grains, sim.neighbors().contacts());
+  ASSERT_TRUE(sim.sort_spatially());
+  EXPECT_EQ(state_by_id(sim), before);  // bit for bit
+  const auto hist_after = testing::history_by_id(sim.state().grains, sim.neighbors().contacts());
+  int carried = 0;
+  for (const auto& kv : hist_before) {
+    if (kv.second[0] == 0 && kv.second[1] == 0 && kv.second[2] == 0) continue;
+    const auto it = hist_after.find(kv.first);
+    ASSERT_NE(it, hist_after.end());
+    EXPECT_EQ(it->second, kv.second);
+    ++carried;
+  }
+  EXPECT_GT(carried, 50);
+  // x slabs of one cutoff, then y: the x cell never decreases along memory.
+  const double h = sim.neighbors().cutoff();
+  const int nxy = static_cast<int>(8.0 / h);
+  const auto x = testing::host_rows(sim.state().grains.position);
+  int previous = 0, changes = 0;
+  for (const Vec3& p : x) {
+    const int cx = std::min(nxy - 1, static_cast<int>((p.x - 8.0 * std::floor(p.x / 8.0)) * nxy / 8.0));
+    EXPECT_GE(cx, previous);
+    changes += cx != previous;
+    previous = cx;
+  }
+  EXPECT_EQ(changes, nxy - 1);
+  EXPECT_FALSE(sim.sort_spatially());
+  // The same physics in another memory order: equal up to rounding after 200 steps.
+  sim.advance(200);
+  ref.advance(200);
+  const auto a = state_by_id(sim), b = state_by_id(ref);
+  for (const auto& [id, row] : a)
+    for (int c = 0; c < 6; ++c) EXPECT_NEAR(row[static_cast<std::size_t>(c)], b.at(id)[static_cast<std::size_t>(c)], 1e-9) << "grain " << id;
 }
 
 // The pair kernel stores nothing for a pair that does not touch and did not touch at the

@@ -32,6 +32,7 @@ namespace fs = std::filesystem;
 const std::vector<std::string> kSmall = {"grains.count=150", "cell.L=5.0", "prepare.ke_tolerance=1e-5",
                                          "prepare.wall_speed_tolerance=1e-3"};
 constexpr std::int64_t kThermoEvery = 500, kSampleEvery = 300, kSnapshotEvery = 2000, kCheckpointEvery = 1500;
+constexpr std::int64_t kSortEvery = 700;
 
 Config load(std::vector<std::string> overrides) {
   std::vector<std::string> all = kSmall;
@@ -157,7 +158,9 @@ class Resume : public ::testing::Test {
                                "time.strain=0.05", "output.thermo_every=" + std::to_string(kThermoEvery),
                                "sample.every=" + std::to_string(kSampleEvery),
                                "output.snapshot_every=" + std::to_string(kSnapshotEvery),
-                               "output.checkpoint_every=" + std::to_string(kCheckpointEvery)}));
+                               "output.checkpoint_every=" + std::to_string(kCheckpointEvery),
+                               // spatial sorts between checkpoints too (checkpoints sort anyway)
+                               "neighbor.sort_every=" + std::to_string(kSortEvery)}));
     ASSERT_EQ(run_scene(*config_, options(dir_a())), 0);
     RunOptions c = options(dir_c());
     c.stop_after_checkpoints = 1;

@@ -444,6 +444,7 @@ Config read_document(const toml::table& root, const Reader& reader) {
   {
     Section s(reader, section_table(reader, root, "neighbor"), "neighbor");
     s.number("skin", c.neighbor.skin);
+    s.integer("sort_every", c.neighbor.sort_every, 0, std::numeric_limits<std::int64_t>::max());
     s.finish();
   }
   {
@@ -1134,6 +1135,7 @@ std::string to_toml(const Config& c) {
 
   s += "\n[neighbor]\n";
   dbl("skin", c.neighbor.skin);
+  integer("sort_every", c.neighbor.sort_every);
 
   s += "\n[output]\n";
   integer("thermo_every", c.output.thermo_every);

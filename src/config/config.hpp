@@ -86,6 +86,9 @@ struct PrepareConfig {
 
 struct NeighborConfig {
   double skin = 0.3;                 // neighbor.skin [d]
+  // neighbor.sort_every [steps]: grains re-ordered in space (Simulation::sort_spatially)
+  // every this many steps, and at every checkpoint; 0 = never.
+  std::int64_t sort_every = 10000;
 };
 
 struct OutputConfig {

@@ -190,6 +190,9 @@ std::int64_t compress(Simulation& sim, const Config& config, RunFile& file, Prog
   for (;;) {
     sim.advance(every);
     prep_steps += every;
+    // Memory order by position whenever the preparation passed a multiple of sort_every.
+    if (const std::int64_t se = config.neighbor.sort_every; se > 0 && prep_steps / se != (prep_steps - every) / se)
+      sim.sort_spatially();
     ThermoRecord r = sim.thermo();
     r.phase = 0;
     if (const auto blowup = health.check(sim, prep_steps, &r.ke_translational)) {
@@ -348,8 +351,12 @@ void write_checkpoint_file(ShearRun& run) { write_checkpoint(checkpoint_path(run
 
 // A checkpoint in the shear loop: run.h5 on disk up to this step, then the same rebuild as
 // for a packing (the run goes on from the rebuilt list, as a resumed one does), then the file.
+// With neighbor.sort_every the grains are sorted first: a run resumed from the file sorts
+// right after loading it (resume_run), and the sort depends on positions and ids only, so
+// both go on with the same memory order.
 void checkpoint(ShearRun& run) {
   run.file.flush();
+  if (run.config.neighbor.sort_every > 0) run.sim.sort_spatially();
   rebuild_neighbors(run.sim);
   write_checkpoint_file(run);
 }
@@ -399,7 +406,8 @@ int shear_loop(ShearRun& run, Progress& progress) {
     // else runs between.
     const std::int64_t next =
         std::min({next_multiple(every), next_multiple(sample_every), next_multiple(snapshot_every),
-                  next_multiple(checkpoint_every), next_multiple(check_every), total});
+                  next_multiple(checkpoint_every), next_multiple(check_every),
+                  next_multiple(config.neighbor.sort_every), total});
     sim.advance(next - run.done);
     run.done = next;
     const std::int64_t done = run.done;
@@ -454,6 +462,9 @@ int shear_loop(ShearRun& run, Progress& progress) {
                                                    checkpoint_path(run.dir).string(), run.dir.string()));
     }
     if (run.health != nullptr && config.check.keep_last_good && done < total) run.last_good = checkpoint_data(run);
+    // Memory order by position (after this step's outputs; a checkpoint step sorted already).
+    if (config.neighbor.sort_every > 0 && done % config.neighbor.sort_every == 0 && done < total && !checkpoint_step)
+      sim.sort_spatially();
     if (done == run.options.kick_step) kick_grain(sim, run.options);
   }
   const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
@@ -665,6 +676,9 @@ int resume_run(const RunOptions& options) {
   Simulation sim = restored_simulation(config, c.packing, fmt::format("checkpoint file '{}'", path.string()),
                                        options.quiet);
   check_loaded_state(sim, config, fmt::format("checkpoint file '{}'", path.string()));
+  // The memory order the run had when it wrote the checkpoint (checkpoint() sorted then);
+  // before the rebuild offset below, which then absorbs the sort's rebuild.
+  if (config.neighbor.sort_every > 0) sim.sort_spatially();
   SignalGuard signals;
   HealthMonitor health(config);
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -109,6 +110,53 @@ void Simulation::reorder(const std::vector<int>& old_index) {
   Kokkos::deep_copy(dev, host);
   permute_grains(state_.grains, dev);
   neighbors_.reorder(state_.grains, dev, state_.params_host(0).L);
+}
+
+bool Simulation::sort_spatially() {
+  const Grains& g = state_.grains;
+  const int n = g.count;
+  if (n < 2) return false;
+  auto x = Kokkos::create_mirror_view_and_copy(HostSpace(), g.position);
+  auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), g.id);
+  const SystemParams sp = state_.params_host(0);
+  const double L = sp.L, h = neighbors_.cutoff();
+  const long nxy = std::max(1L, static_cast<long>(L / h));
+  double zmin = std::numeric_limits<double>::infinity(), zmax = -zmin;
+  for (int i = 0; i < n; ++i) {
+    zmin = std::min(zmin, x(i, 2));
+    zmax = std::max(zmax, x(i, 2));
+  }
+  // At most one z layer per grain: a blown-up grain makes the layers taller, no more.
+  const double layers = (zmax - zmin) / h;
+  const long nz = layers >= 0 && layers < n ? static_cast<long>(layers) + 1 : n;
+  auto cell = [](double s, long count) {  // clamped in double first, as CellGrid does
+    if (!(s >= 0)) return 0L;
+    if (s >= static_cast<double>(count)) return count - 1;
+    return static_cast<long>(s);
+  };
+  std::vector<long> key(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    const double wx = x(i, 0) - L * std::floor(x(i, 0) / L), wy = x(i, 1) - L * std::floor(x(i, 1) / L);
+    const double per_cell = static_cast<double>(nxy) / L;
+    const long cx = cell(wx * per_cell, nxy), cy = cell(wy * per_cell, nxy);
+    key[static_cast<std::size_t>(i)] = (cx * nxy + cy) * nz + cell((x(i, 2) - zmin) / h, nz);
+  }
+  std::vector<int> order(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) order[static_cast<std::size_t>(i)] = i;
+  const std::pair<int, int> blocks[3] = {
+      {sp.bottom_begin, sp.bottom_end}, {sp.top_begin, sp.top_end}, {sp.free_begin, sp.free_end}};
+  for (const auto& [b, e] : blocks) {
+    if (b < 0 || e > n || b > e) throw std::logic_error("sort_spatially: grain blocks outside the state");
+    std::sort(order.begin() + b, order.begin() + e, [&](int a, int c) {
+      const long ka = key[static_cast<std::size_t>(a)], kc = key[static_cast<std::size_t>(c)];
+      return ka != kc ? ka < kc : id(a) < id(c);
+    });
+  }
+  bool same = true;
+  for (int i = 0; i < n && same; ++i) same = order[static_cast<std::size_t>(i)] == i;
+  if (same) return false;
+  reorder(order);
+  return true;
 }
 
 std::vector<ContactHistoryEntry> Simulation::contact_history() const {

@@ -36,6 +36,13 @@ class Simulation {
   // Re-orders the grains (new index i holds the grain at old_index[i]) and carries the
   // contact history along; types must stay in their blocks. Rebuilds the neighbour list.
   void reorder(const std::vector<int>& old_index);
+  // Re-orders the grains of each block (bottom wall, top wall, free) by position: by cell
+  // of side cutoff, x slowest, then y, then z, ties by id, so the order is a function of
+  // the positions and ids alone, whatever the order before. Keeps the pair kernel's slabs
+  // (kernels/neighbor/row_schedule.hpp) contiguous in memory and a row's partners close by.
+  // Returns false (and changes nothing) if the order is already that one. Downloads the
+  // positions; meant for every few thousand steps (neighbor.sort_every), not every step.
+  bool sort_spatially();
 
   // Tangential contact history of the current neighbour list, by permanent ids (id_a <
   // id_b), for the pairs whose history is not zero (every bit of every component), in
