@@ -19,6 +19,92 @@
 
 namespace tremor {
 
+// The history that is not zero (any bit set, -0.0 included, so a carried list is bit for
+// bit the old one), compacted by row while a one-system list is rebuilt in place.
+struct HistoryCarry {
+  DeviceView<int*> offset;        // [rows + 1]
+  DeviceView<int*> second;        // [capacity]
+  DeviceView<double* [3]> shear;  // [capacity]
+  int capacity = 0;
+
+  KOKKOS_INLINE_FUNCTION static bool nonzero(double h) {
+#if KOKKOS_VERSION >= 40000
+    return h != 0.0 || Kokkos::signbit(h);
+#else
+    return h != 0.0 || 1.0 / h < 0.0;  // -0.0: 1 / h = -inf
+#endif
+  }
+
+  // Copies the non-zero history of `list` (rows = its grains) into the carry.
+  void take(const ContactList& list) {
+    const int n = list.rows;
+    if (static_cast<int>(offset.extent(0)) != n + 1) offset = DeviceView<int*>("history_carry_offset", n + 1);
+    auto off = offset;
+    auto row = list.row_offset;
+    auto sh = list.shear;
+    Kokkos::parallel_for(
+        "tremor::carry_count", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+          int c = 0;
+          for (int p = row(i); p < row(i + 1); ++p) c += nonzero(sh(p, 0)) || nonzero(sh(p, 1)) || nonzero(sh(p, 2));
+          off(i) = c;
+        });
+    const int total = detail::exclusive_prefix_sum("tremor::carry_scan", off, off, n);
+    if (total > capacity) {
+      capacity = total + total / 5 + 64;
+      second = DeviceView<int*>("history_carry_second", capacity);
+      shear = DeviceView<double* [3]>("history_carry_shear", capacity);
+    }
+    auto out_second = second;
+    auto out_shear = shear;
+    auto list_second = list.second;
+    Kokkos::parallel_for(
+        "tremor::carry_fill", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+          int k = off(i);
+          for (int p = row(i); p < row(i + 1); ++p) {
+            if (!(nonzero(sh(p, 0)) || nonzero(sh(p, 1)) || nonzero(sh(p, 2)))) continue;
+            out_second(k) = list_second(p);
+            for (int a = 0; a < 3; ++a) out_shear(k, a) = sh(p, a);
+            ++k;
+          }
+        });
+  }
+
+  // Gives each pair of the rebuilt `list` its carried history (zero if none; the same
+  // grain indices as at take()), and marks exactly the pairs with history active.
+  void give(ContactList& list, bool have) const {
+    auto row = list.row_offset;
+    auto list_second = list.second;
+    auto sh = list.shear;
+    auto act = list.active;
+    auto off = offset;
+    auto in_second = second;
+    auto in_shear = shear;
+    Kokkos::parallel_for(
+        "tremor::carry_give", Kokkos::RangePolicy<ExecSpace>(0, list.rows), KOKKOS_LAMBDA(int i) {
+          for (int p = row(i); p < row(i + 1); ++p) {
+            double h0 = 0, h1 = 0, h2 = 0;
+            bool found = false;
+            if (have) {
+              const int j = list_second(p);
+              for (int k = off(i); k < off(i + 1); ++k) {
+                if (in_second(k) == j) {
+                  h0 = in_shear(k, 0);
+                  h1 = in_shear(k, 1);
+                  h2 = in_shear(k, 2);
+                  found = true;
+                  break;
+                }
+              }
+            }
+            sh(p, 0) = h0;
+            sh(p, 1) = h1;
+            sh(p, 2) = h2;
+            act(p) = found ? 1 : 0;
+          }
+        });
+  }
+};
+
 class NeighborList {
  public:
   NeighborList() = default;
@@ -127,14 +213,14 @@ class NeighborList {
     const int n = grains.count;
     wrap_positions(grains, L);
     grid_.build(grains, L, cutoff_);
-    ContactList& old_list = lists_[current_];
-    ContactList& fresh = lists_[1 - current_];
-    fresh.resize_rows(n);
-    const int pairs = count_and_fill(grains, L, fresh);
-    fresh.pairs = pairs;
-    transfer_history(old_list, fresh);
-    fresh.mark_all_active();  // the carried history may be non-zero
-    current_ = 1 - current_;
+    // One list, rebuilt in place: the history that is not zero waits in carry_ meanwhile
+    // (about a third of the pairs touch), instead of in a second full list.
+    ContactList& list = lists_[current_];
+    const bool have_old = list.rows == n && list.pairs > 0;
+    if (have_old) carry_.take(list);
+    list.resize_rows(n);
+    list.pairs = count_and_fill(grains, L, list);
+    carry_.give(list, have_old);
     if (static_cast<int>(x_build_.extent(0)) != n) x_build_ = DeviceView<double* [3]>("x_build", n);
     Kokkos::deep_copy(ExecSpace(), x_build_, grains.position);
     schedule_.build(x_build_, grains.system, n, L, {cutoff_});
@@ -178,6 +264,7 @@ class NeighborList {
     tmp.pairs = cur.pairs;
     current_ = 1 - current_;
     build(grains, L);
+    if (systems() == 1) lists_[1 - current_] = ContactList{};  // one list is all a lone system keeps
   }
 
  // Implementation steps: public only because CUDA's extended lambdas cannot be defined in
@@ -276,34 +363,6 @@ class NeighborList {
           });
         });
     return total;
-  }
-
-  static void transfer_history(const ContactList& old_list, ContactList& fresh) {
-    auto sh = fresh.shear;
-    auto f = fresh.first, s = fresh.second;
-    const bool have_old = old_list.rows == fresh.rows && old_list.pairs > 0;
-    auto ooff = old_list.row_offset;
-    auto os = old_list.second;
-    auto osh = old_list.shear;
-    Kokkos::parallel_for(
-        "tremor::history_transfer", Kokkos::RangePolicy<ExecSpace>(0, fresh.pairs),
-        KOKKOS_LAMBDA(int p) {
-          double h0 = 0, h1 = 0, h2 = 0;
-          if (have_old) {
-            const int i = f(p), j = s(p);
-            for (int q = ooff(i); q < ooff(i + 1); ++q) {
-              if (os(q) == j) {
-                h0 = osh(q, 0);
-                h1 = osh(q, 1);
-                h2 = osh(q, 2);
-                break;
-              }
-            }
-          }
-          sh(p, 0) = h0;
-          sh(p, 1) = h1;
-          sh(p, 2) = h2;
-        });
   }
 
   // ---- Several systems ----
@@ -428,7 +487,7 @@ class NeighborList {
             if (mask(sys(i))) {
               visitor(i, [&](int j) {
                 // The history of the pair in the old list (zero if it was not there), as
-                // transfer_history carries it; the force is re-evaluated.
+                // a one-system rebuild carries it; the force is re-evaluated.
                 double h[3] = {0, 0, 0};
                 if (have_old) {
                   for (int q = ooff(i); q < ooff(i + 1); ++q) {
@@ -485,7 +544,8 @@ class NeighborList {
   double largest_overrun_sq_ = 0;
   double cutoff_ = 1.5;
   CellGrid grid_;
-  ContactList lists_[2];
+  ContactList lists_[2];  // one system: lists_[current_] only; several: the old and the new
+  HistoryCarry carry_;
   RowSchedule schedule_;
   int current_ = 0;
   DeviceView<double* [3]> x_build_;
