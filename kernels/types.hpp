@@ -58,45 +58,6 @@ KOKKOS_INLINE_FUNCTION Vec3 cross(const Vec3& a, const Vec3& b) {
 }
 KOKKOS_INLINE_FUNCTION double norm2(const Vec3& a) { return dot(a, a); }
 
-// A [n][3] view's data as a plain pointer and its two strides, for kernels that copy it
-// into a local: a store through another pointer (a byte flag, a force) then cannot make
-// the compiler reload the view's pointer and strides, as it must for a view member.
-template <class T>
-struct Rows3 {
-  T* data = nullptr;
-  std::size_t s0 = 3, s1 = 1;  // element (i, a) at data[i s0 + a s1]
-
-  KOKKOS_FORCEINLINE_FUNCTION Vec3 get(int i) const {
-    const T* r = data + static_cast<std::size_t>(i) * s0;
-    return {r[0], r[s1], r[2 * s1]};
-  }
-  KOKKOS_FORCEINLINE_FUNCTION void put(int i, const Vec3& a) const {
-    T* r = data + static_cast<std::size_t>(i) * s0;
-    r[0] = a.x;
-    r[s1] = a.y;
-    r[2 * s1] = a.z;
-  }
-  // Adds a; Atomic: with atomic adds (several threads may add to row i).
-  template <bool Atomic = false>
-  KOKKOS_FORCEINLINE_FUNCTION void add(int i, const Vec3& a) const {
-    T* r = data + static_cast<std::size_t>(i) * s0;
-    if constexpr (Atomic) {
-      Kokkos::atomic_add(&r[0], a.x);
-      Kokkos::atomic_add(&r[s1], a.y);
-      Kokkos::atomic_add(&r[2 * s1], a.z);
-    } else {
-      r[0] += a.x;
-      r[s1] += a.y;
-      r[2 * s1] += a.z;
-    }
-  }
-};
-
-template <class View>
-KOKKOS_INLINE_FUNCTION Rows3<typename View::value_type> rows3(const View& v) {
-  return {v.data(), static_cast<std::size_t>(v.stride_0()), static_cast<std::size_t>(v.stride_1())};
-}
-
 // Row access helpers for Views of shape [n][3].
 template <class View>
 KOKKOS_INLINE_FUNCTION Vec3 load3(const View& v, int i) { return {v(i, 0), v(i, 1), v(i, 2)}; }

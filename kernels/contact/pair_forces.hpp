@@ -42,6 +42,19 @@ KOKKOS_FORCEINLINE_FUNCTION Vec3 get3(const View& v, int i) {
 // Device backends add the partner's share atomically; host backends follow a RowSchedule.
 inline constexpr bool atomic_pair_scatter = !std::is_same<MemSpace, HostSpace>::value;
 
+template <bool Atomic>
+KOKKOS_FORCEINLINE_FUNCTION void add3(const DeviceView<double* [3]>& v, int i, const Vec3& a) {
+  if constexpr (Atomic) {
+    Kokkos::atomic_add(&v(i, 0), a.x);
+    Kokkos::atomic_add(&v(i, 1), a.y);
+    Kokkos::atomic_add(&v(i, 2), a.z);
+  } else {
+    v(i, 0) += a.x;
+    v(i, 1) += a.y;
+    v(i, 2) += a.z;
+  }
+}
+
 // Work item of the scheduled (host) launch: one slab of the RowSchedule.
 struct ScheduledRows {};
 
@@ -95,37 +108,28 @@ struct PairForceKernel {
   }
 
   KOKKOS_FORCEINLINE_FUNCTION void row(int i, int begin, int end, double L, double dt, const Law& law) const {
-    // Raw pointers in locals: the byte stores of `active` would otherwise make the compiler
-    // reload every view's pointer and strides after each pair (docs/performance.md).
-    const Rows3<double> xr = rows3(x), pvr = rows3(pv), prwr = rows3(prw), fr = rows3(f), tr = rows3(t);
-    const Rows3<double> shr = rows3(shear), pfr = rows3(pf);
-    const int* const partner = second.data();
-    const double* const radius = rad.data();
-    const double* const inverse_mass = inv_m.data();
-    std::uint8_t* const touching = active.data();
     // Grain i is loaded once for its whole row.
-    const Vec3 xi = xr.get(i), vi = pvr.get(i);
+    const Vec3 xi = get3(x, i), vi = get3(pv, i);
     Vec3 rwi;
-    if constexpr (angular) rwi = prwr.get(i);
+    if constexpr (angular) rwi = get3(prw, i);
     double ri = 0, imi = 0;
     if constexpr (monodisperse) {
       ri = i < wall_end ? wall_radius : free_radius;
     } else {
-      ri = radius[i];
-      imi = inverse_mass[i];
+      ri = rad(i);
+      imi = inv_m(i);
     }
     Vec3 fi, tti;  // sums over the row: force on i, and of n x F_t
     for (int p = begin; p < end; ++p) {
-      const int j = partner[p];
-      const Vec3 xj = xr.get(j);
-      const Vec3 delta{minimum_image(xi.x - xj.x, L), minimum_image(xi.y - xj.y, L), xi.z - xj.z};
+      const int j = second(p);
+      const Vec3 delta{minimum_image(xi.x - x(j, 0), L), minimum_image(xi.y - x(j, 1), L), xi.z - x(j, 2)};
       const double rsq = norm2(delta);
       double radsum, rj;
       if constexpr (monodisperse) {
         radsum = is_wall_pair(i, j) ? radsum_wall : radsum_free;
         rj = j < wall_end ? wall_radius : free_radius;
       } else {
-        rj = radius[j];
+        rj = rad(j);
         radsum = ri + rj;
       }
       if (rsq >= radsum * radsum) {
@@ -133,42 +137,42 @@ struct PairForceKernel {
         // already zero unless it touched (or was written) since the last evaluation.
         // (Without angular work the history is still cleared, rarely, so that it and a
         // checkpoint read as in the general path.)
-        if (touching[p]) {
-          shr.put(p, Vec3{});
-          touching[p] = 0;
+        if (active(p)) {
+          put3(shear, p, Vec3{});
+          active(p) = 0;
         }
-        if constexpr (StoreForces) pfr.put(p, Vec3{});
+        if constexpr (StoreForces) put3(pf, p, Vec3{});
         continue;
       }
       // Damping and sliding use the velocities predicted at the force's time level,
       // v(t+dt) ~ v(t+dt/2) + dt/2 F(t)/m (F still holds the previous step's forces):
       // the half-step velocity alone errs in e_n by O(dt/t_c), ~1.5% at dt = t_c/50.
       // They are computed once per grain (kernels/integrate/verlet.hpp, PredictedVelocities).
-      const Vec3 vrel = vi - pvr.get(j);
+      const Vec3 vrel = vi - get3(pv, j);
       // Without angular work the law is frictionless and reads neither R w nor the history.
       Vec3 wsum, h;
       if constexpr (angular) {
-        wsum = rwi + prwr.get(j);
-        h = shr.get(p);
+        wsum = rwi + get3(prw, j);
+        h = get3(shear, p);
       }
       ContactForce c;
       if constexpr (monodisperse) {
         c = law.evaluate_damped(delta, rsq, radsum, vrel, wsum, is_wall_pair(i, j) ? eta_wall : eta_free, dt, h);
       } else {
-        c = law.evaluate(delta, rsq, radsum, vrel, wsum, 1.0 / (imi + inverse_mass[j]), dt, h);
+        c = law.evaluate(delta, rsq, radsum, vrel, wsum, 1.0 / (imi + inv_m(j)), dt, h);
       }
       fi += c.force;
-      fr.add<Atomic>(j, -c.force);
+      add3<Atomic>(f, j, -c.force);
       if constexpr (angular) {
-        shr.put(p, h);
+        put3(shear, p, h);
         tti += c.torque_term;
-        tr.add<Atomic>(j, c.torque_term * (-rj));  // -R_j (n x F_t)
+        add3<Atomic>(t, j, c.torque_term * (-rj));  // -R_j (n x F_t)
       }
-      if constexpr (StoreForces) pfr.put(p, c.force);
-      touching[p] = 1;
+      if constexpr (StoreForces) put3(pf, p, c.force);
+      active(p) = 1;
     }
-    fr.add<Atomic>(i, fi);
-    if constexpr (angular) tr.add<Atomic>(i, tti * (-ri));  // -R_i (n x F_t)
+    add3<Atomic>(f, i, fi);
+    if constexpr (angular) add3<Atomic>(t, i, tti * (-ri));  // -R_i (n x F_t)
   }
 };
 
