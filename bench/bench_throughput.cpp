@@ -313,9 +313,14 @@ Context* g_ctx = nullptr;
 std::unique_ptr<Simulation> make_sim(const Case& c) {
   const Config& cfg = *c.config;
   std::vector<int> small_of;
-  const HostScene scene = tiled_scene(g_ctx->packing, cfg, c.tiles, small_of);
-  auto sim = std::make_unique<Simulation>(tremor::to_state(scene), damping_of(cfg), friction_of(cfg),
-                                          cfg.neighbor.skin, c.kernels);
+  std::unique_ptr<Simulation> sim;
+  {
+    // The host scene is freed before the first list build, so that the peak resident size
+    // counts the engine's own storage (docs/performance.md, "Memory per grain").
+    const HostScene scene = tiled_scene(g_ctx->packing, cfg, c.tiles, small_of);
+    sim = std::make_unique<Simulation>(tremor::to_state(scene), damping_of(cfg), friction_of(cfg), cfg.neighbor.skin,
+                                       c.kernels);
+  }
   sim->initialize();
   const std::size_t found = restore_history(sim->neighbors().contacts(), g_ctx->packing.history, small_of);
   sim->initialize();  // forces again, now with the history (the rebuild carries it over)
@@ -538,13 +543,7 @@ void split_loop(Simulation& sim, std::int64_t steps, std::int64_t thermo_every, 
     double d2 = 0;
     timed(integration, [&] { d2 = tremor::kick_drift_predict<Variant::angular>(state, pred, nl.build_positions()); });
     timed(neighbour, [&] { nl.update_after_check(state.grains, L, d2); });
-    // As advance<Variant> does: the per-pair forces are stored on the last step only.
-    timed(pair_forces, [&] {
-      if (s < steps)
-        tremor::compute_pair_forces<Variant, false>(state, nl.contacts(), nl.schedule(), pred, uniform);
-      else
-        tremor::compute_pair_forces<Variant, true>(state, nl.contacts(), nl.schedule(), pred, uniform);
-    });
+    timed(pair_forces, [&] { tremor::compute_pair_forces<Variant>(state, nl.contacts(), nl.schedule(), pred, uniform); });
     timed(body_and_kick, [&] { tremor::finish_forces_and_kick<Variant::angular>(state); });
     timed(walls, [&] { tremor::reduce_wall_forces(state); });
     timed(walls, [&] { tremor::advance_wall_states_second_half(state); });

@@ -29,8 +29,8 @@ void zero_torques_without_angular_work(State& state) {
 }  // namespace detail
 
 // Forces of the current state from scratch (before the first step): predicted velocities
-// (from the forces the state holds), pair forces (stored per pair too), body forces, wall
-// forces. uniform: the monodisperse variant's constants.
+// (from the forces the state holds), pair forces, body forces, wall forces. uniform: the
+// monodisperse variant's constants.
 template <class V>
 void compute_forces(State& state, NeighborList& neighbors, PredictedVelocities& pred,
                     const UniformGrains& uniform = {}) {
@@ -38,14 +38,13 @@ void compute_forces(State& state, NeighborList& neighbors, PredictedVelocities& 
   detail::zero_torques_without_angular_work<Variant>(state);
   predict_velocities<Variant::angular>(state, pred);
   zero_forces<Variant::angular>(state);
-  compute_pair_forces<Variant, true>(state, neighbors.contacts(), neighbors.schedule(), pred, uniform);
+  compute_pair_forces<Variant>(state, neighbors.contacts(), neighbors.schedule(), pred, uniform);
   finish_forces<Variant::angular>(state);
   reduce_wall_forces(state);
 }
 
 // L: periodic side used for binning (every system of a state shares the grid).
-// pred: scratch for the predicted velocities (sized here). The per-pair forces are stored
-// on the last step only: what the sampler and the health check read after advance().
+// pred: the predicted velocities (sized here; StoredPairForce reads them after the step).
 template <class V>
 void advance(State& state, NeighborList& neighbors, PredictedVelocities& pred, double L, std::int64_t steps,
              const UniformGrains& uniform = {}) {
@@ -55,10 +54,7 @@ void advance(State& state, NeighborList& neighbors, PredictedVelocities& pred, d
     advance_wall_states_first_half(state);
     const double d2 = kick_drift_predict<Variant::angular>(state, pred, neighbors.build_positions());
     neighbors.update_after_check(state.grains, L, d2);
-    if (s + 1 < steps)
-      compute_pair_forces<Variant, false>(state, neighbors.contacts(), neighbors.schedule(), pred, uniform);
-    else
-      compute_pair_forces<Variant, true>(state, neighbors.contacts(), neighbors.schedule(), pred, uniform);
+    compute_pair_forces<Variant>(state, neighbors.contacts(), neighbors.schedule(), pred, uniform);
     finish_forces_and_kick<Variant::angular>(state);
     reduce_wall_forces(state);
     advance_wall_states_second_half(state);

@@ -26,7 +26,9 @@ double slab(double zc, double R, double a, double b) {
 }
 
 // Host reference with the definitions of physics.md section 4, written independently.
-Reference reference(const std::vector<HostGrain>& g, const ContactList& list, const LayerGeometry& geo, double L) {
+// pair_force: each listed pair's force (Simulation::pair_forces).
+Reference reference(const std::vector<HostGrain>& g, const ContactList& list, const DeviceView<double* [3]>& pair_force,
+                    const LayerGeometry& geo, double L) {
   const int slots = geo.layers + 1;
   Reference r;
   r.g1.assign(slots * lf::grain_pass1, 0);
@@ -67,7 +69,7 @@ Reference reference(const std::vector<HostGrain>& g, const ContactList& list, co
   }
   auto first = Kokkos::create_mirror_view_and_copy(HostSpace(), list.first);
   auto second = Kokkos::create_mirror_view_and_copy(HostSpace(), list.second);
-  auto force = Kokkos::create_mirror_view_and_copy(HostSpace(), list.force);
+  auto force = Kokkos::create_mirror_view_and_copy(HostSpace(), pair_force);
   struct Contact {
     double r[3], n[3], F[3];
     int mid;
@@ -158,8 +160,8 @@ TEST(LayerSampler, MatchesHostReference) {
     geo.layers = 14;
     geo.area = 36;
     LayerSampler sampler(geo);
-    const LayerSums sums = sampler.sample(sim.state(), sim.neighbors().contacts());
-    const Reference ref = reference(download_grains(sim.state()), sim.neighbors().contacts(), geo, 6.0);
+    const LayerSums sums = sim.sample_layers(sampler);
+    const Reference ref = reference(download_grains(sim.state()), sim.neighbors().contacts(), sim.pair_forces(), geo, 6.0);
     expect_close(sums.grain1, ref.g1, "grain pass 1");
     expect_close(sums.grain2, ref.g2, "grain pass 2");
     expect_close(sums.pair1, ref.p1, "pair pass 1");
@@ -178,7 +180,7 @@ TEST(LayerSampler, BranchSplitStressSumsToVirial) {
     geo.layers = static_cast<int>(std::ceil(9.0 / h)) - geo.k_min;
     geo.area = 36;
     LayerSampler sampler(geo);
-    const LayerSums sums = sampler.sample(sim.state(), sim.neighbors().contacts());
+    const LayerSums sums = sim.sample_layers(sampler);
     for (int c = 0; c < 9; ++c) {
       double layered = 0;
       for (int k = 0; k < geo.layers; ++k) layered += sums.pair_pass1(k)[lf::rF + c];

@@ -258,7 +258,7 @@ TEST(LayerObservables, GeometryCoversWallContacts) {
     EXPECT_GT(touching, 100);
     EXPECT_GT(wall_contacts, 20);
     LayerSampler sampler(geo);
-    const LayerSums sums = sampler.sample(sim.state(), list);
+    const LayerSums sums = sim.sample_layers(sampler);
     const BulkVolumes volumes = bulk_volumes(c, w);
     const LayerProfile prof = derive(sums, geo, volumes);
     EXPECT_NEAR(volumes.gap, 36.0 * (w.z_top - w.z_bottom - 1.0), 1e-12);
@@ -366,7 +366,7 @@ Samples real_samples() {
   for (int k = 0; k < 3; ++k) {
     if (k > 0) sim.advance(25);
     const WallState w = sim.walls();
-    const LayerSums sums = sampler.sample(sim.state(), sim.neighbors().contacts());
+    const LayerSums sums = sim.sample_layers(sampler);
     s.records.push_back(sample_record(sim.step(), w, derive(sums, s.geo, bulk_volumes(s.config, w))));
   }
   return s;
@@ -606,7 +606,7 @@ TEST(LayerObservables, StaticPackingCarriesThePressure) {
   const LayerGeometry geo = layer_geometry(config, w, 0.0);
   LayerSampler sampler(geo);
   const LayerProfile prof =
-      derive(sampler.sample(sim.state(), sim.neighbors().contacts()), geo, bulk_volumes(config, w));
+      derive(sim.sample_layers(sampler), geo, bulk_volumes(config, w));
   const double p = config.derived.pressure;
   const double r_w = 0.5 * config.walls.diameter;
   const std::size_t sk = quantity_index("stress_kinetic"), sc = quantity_index("stress_contact");

@@ -1,8 +1,8 @@
 // The pair kernel adds each pair's force to both grains (kernels/contact/pair_forces.hpp)
 // in the order of a RowSchedule (kernels/neighbor/row_schedule.hpp). Checked here: the
 // schedule is a partition whose phases never let two slabs write the same grain; the grain
-// forces equal the stored pair forces summed per grain (the brute-force reference of the
-// scatter), plus the body forces; and the atomic scatter of device backends gives the same
+// forces equal the pair forces (StoredPairForce) summed per grain (the brute-force
+// reference of the scatter), plus the body forces; and the atomic scatter of device backends gives the same
 // forces within round-off and the same history bit for bit.
 #include <gtest/gtest.h>
 
@@ -121,11 +121,11 @@ TEST(RowSchedule, PhasesNeverShareAGrain) {
   }
 }
 
-// Grain force = the stored pair forces summed per grain (+ for first, - for second) plus
+// Grain force = the pair forces rebuilt from the history (Simulation::pair_forces) summed per grain (+ for first, - for second) plus
 // gravity on free grains; the wall grains get contact forces only.
 TEST(PairScatter, GrainForcesAreThePairForcesSummedPerGrain) {
   Simulation sim = packed_cell(5);
-  sim.advance(7);  // ends with a step that stores the pair forces
+  sim.advance(7);
   const auto pairs = testing::pair_records(sim);
   const auto force = host_rows(sim.state().grains.force);
   const double gz = sim.params().gravity[2];
@@ -166,7 +166,7 @@ TEST(PairScatter, AtomicScatterAgreesWithTheScheduledOne) {
   std::vector<std::uint8_t> flags0(active0.data(), active0.data() + nl.contacts().pairs);
 
   zero_forces<true>(state);
-  compute_pair_forces<Law, true, false>(state, nl.contacts(), nl.schedule(), pred);
+  compute_pair_forces<Law, false>(state, nl.contacts(), nl.schedule(), pred);
   const auto f_sched = host_rows(state.grains.force), t_sched = host_rows(state.grains.torque);
   const auto h_sched = host_rows(nl.contacts().shear);
 
@@ -178,7 +178,7 @@ TEST(PairScatter, AtomicScatterAgreesWithTheScheduledOne) {
     Kokkos::deep_copy(nl.contacts().active, a);
   }
   zero_forces<true>(state);
-  compute_pair_forces<Law, true, true>(state, nl.contacts(), nl.schedule(), pred);
+  compute_pair_forces<Law, true>(state, nl.contacts(), nl.schedule(), pred);
   const auto f_atomic = host_rows(state.grains.force), t_atomic = host_rows(state.grains.torque);
   const auto h_atomic = host_rows(nl.contacts().shear);
 

@@ -82,6 +82,27 @@ struct HookeHistory {
     }
     return out;
   }
+
+  // The force evaluate_damped() returned, rebuilt from the history it left in `shear`
+  // (already grown by v_t dt, projected and, on sliding, reset): the normal part is
+  // recomputed, the tangential part is -(k_t shear + eta_t v_t). For a sticking contact
+  // that is the same expression on the same numbers, so bit for bit the force of the step;
+  // for a sliding one the reset history gives the capped force up to rounding.
+  KOKKOS_INLINE_FUNCTION Vec3 force_from_history(const Vec3& delta, double rsq, double radsum, const Vec3& vrel,
+                                                 const Vec3& wsum, double eta_n, const Vec3& shear) const {
+    const double r = math::sqrt(rsq);
+    const double rinv = 1.0 / r;
+    const Vec3 n = delta * rinv;
+    const double vn = dot(vrel, n);
+    const double fn = params.kn * (radsum - r) - eta_n * vn;
+    Vec3 force = n * fn;
+    if constexpr (Friction) {
+      const Vec3 vt = vrel - n * vn - cross(wsum, n);
+      const double eta_t = eta_n * params.gammat_over_gamman;
+      force += -(shear * params.kt + vt * eta_t);
+    }
+    return force;
+  }
 };
 
 // Damping constant of the restitution mode: 2(-ln e)/sqrt(pi^2 + ln^2 e).

@@ -5,10 +5,10 @@
 // slabs of one phase in parallel, the phases one after the other, so no two threads write
 // the same grain, no atomics are needed, and every grain's sum has an order that does not
 // depend on the number of threads. On a device backend every row is one work item and the
-// partner's share is added atomically (the sum order then varies from run to run). The
-// per-pair force is stored only when asked (the last step of advance(): the layer sampler
-// and the health check read it). Equations: docs/physics.md. Design and measurements:
-// docs/performance.md, "Pair forces without a gather".
+// partner's share is added atomically (the sum order then varies from run to run). No
+// per-pair force is stored: StoredPairForce rebuilds it from the history the step left,
+// for the layer sampler, the health check and tests. Equations: docs/physics.md. Design
+// and measurements: docs/performance.md, "Pair forces without a gather".
 //
 // Variants chosen once per launch, not per pair: with one system in the state, its
 // parameters and the contact law are captured by value instead of being read through
@@ -61,9 +61,8 @@ struct ScheduledRows {};
 // One row of the half list per call: grain i and its partners. OneSystem: every grain
 // belongs to system 0, whose parameters are `one` (a copy of state.params_host(0)).
 // Variant: a KernelVariant (kernels/contact/variant.hpp); the monodisperse one needs
-// OneSystem. StoreForces: also write each pair's force (zero for a pair apart) to the
-// list. Atomic: the partner's share (and, on a device, the row's own) is added atomically.
-template <class Variant, bool OneSystem, bool StoreForces, bool Atomic>
+// OneSystem. Atomic: the partner's share (and the row's own) is added atomically.
+template <class Variant, bool OneSystem, bool Atomic>
 struct PairForceKernel {
   using Law = typename Variant::law;
   static constexpr bool angular = Variant::angular;
@@ -76,7 +75,7 @@ struct PairForceKernel {
   DeviceView<int*> sys;
   DeviceView<SystemParams*> params;
   DeviceView<int*> row_offset, second;
-  DeviceView<double* [3]> shear, pf;
+  DeviceView<double* [3]> shear;
   DeviceView<std::uint8_t*> active;
   DeviceView<int*> phase_items, item_offset, rows;  // RowSchedule (host launches)
   double one_L = 0, one_dt = 0;
@@ -141,7 +140,6 @@ struct PairForceKernel {
           put3(shear, p, Vec3{});
           active(p) = 0;
         }
-        if constexpr (StoreForces) put3(pf, p, Vec3{});
         continue;
       }
       // Damping and sliding use the velocities predicted at the force's time level,
@@ -168,7 +166,6 @@ struct PairForceKernel {
         tti += c.torque_term;
         add3<Atomic>(t, j, c.torque_term * (-rj));  // -R_j (n x F_t)
       }
-      if constexpr (StoreForces) put3(pf, p, c.force);
       active(p) = 1;
     }
     add3<Atomic>(f, i, fi);
@@ -176,12 +173,12 @@ struct PairForceKernel {
   }
 };
 
-template <class Variant, bool OneSystem, bool StoreForces, bool Atomic>
+template <class Variant, bool OneSystem, bool Atomic>
 void launch_pair_forces(const State& state, ContactList& list, const RowSchedule& schedule,
                         const PredictedVelocities& pred, const UniformGrains& uniform) {
   using Law = typename Variant::law;
   const Grains& g = state.grains;
-  PairForceKernel<Variant, OneSystem, StoreForces, Atomic> k;
+  PairForceKernel<Variant, OneSystem, Atomic> k;
   k.x = g.position;
   k.pv = pred.v;
   k.prw = pred.rw;
@@ -194,7 +191,6 @@ void launch_pair_forces(const State& state, ContactList& list, const RowSchedule
   k.row_offset = list.row_offset;
   k.second = list.second;
   k.shear = list.shear;
-  k.pf = list.force;
   k.active = list.active;
   k.phase_items = schedule.phase_items;
   k.item_offset = schedule.item_offset;
@@ -243,23 +239,68 @@ void launch_pair_forces(const State& state, ContactList& list, const RowSchedule
 // V is a KernelVariant (kernels/contact/variant.hpp) or a bare contact-law evaluator type
 // constructible from HookeHistoryParams (e.g. HookeHistory<Damping::restitution>: the
 // general kernels); the law is built from the system's parameters.
-// StoreForces: also store each pair's force in list.force (zero for pairs apart).
 // Atomic: scatter with atomics (the device path; on a host backend only for tests).
 // pred: the predicted velocities of the current state (kick_drift_predict or
 // predict_velocities). uniform: the monodisperse variant's constants (ignored otherwise).
-template <class V, bool StoreForces = true, bool Atomic = detail::atomic_pair_scatter>
+template <class V, bool Atomic = detail::atomic_pair_scatter>
 void compute_pair_forces(const State& state, ContactList& list, const RowSchedule& schedule,
                          const PredictedVelocities& pred, const UniformGrains& uniform = {}) {
   using Variant = variant_of_t<V>;
   if constexpr (Variant::monodisperse) {
     if (state.systems != 1 || !uniform.uniform)
       throw std::runtime_error("compute_pair_forces: the monodisperse variant needs one system of uniform grains");
-    detail::launch_pair_forces<Variant, true, StoreForces, Atomic>(state, list, schedule, pred, uniform);
+    detail::launch_pair_forces<Variant, true, Atomic>(state, list, schedule, pred, uniform);
   } else if (state.systems == 1) {
-    detail::launch_pair_forces<Variant, true, StoreForces, Atomic>(state, list, schedule, pred, uniform);
+    detail::launch_pair_forces<Variant, true, Atomic>(state, list, schedule, pred, uniform);
   } else {
-    detail::launch_pair_forces<Variant, false, StoreForces, Atomic>(state, list, schedule, pred, uniform);
+    detail::launch_pair_forces<Variant, false, Atomic>(state, list, schedule, pred, uniform);
   }
+}
+
+// The force on `first` from `second` of pair p at the last evaluation (zero for a pair
+// apart), rebuilt from the positions, the predicted velocities of that evaluation and the
+// history it left (HookeHistory::force_from_history: bit for bit the step's force for a
+// sticking contact, to rounding for a sliding one). Valid after a step or compute_forces
+// until the state changes (Simulation::reorder permutes the predicted velocities along).
+// Law: a contact law (HookeHistory<Mode, Friction>); parameters per system.
+template <class Law>
+struct StoredPairForce {
+  DeviceView<double* [3]> x, pv, prw, shear;
+  DeviceView<double*> rad, inv_m;
+  DeviceView<int*> first, second, sys;
+  DeviceView<SystemParams*> params;
+
+  StoredPairForce(const State& state, const ContactList& list, const PredictedVelocities& pred)
+      : x(state.grains.position), pv(pred.v), prw(pred.rw), shear(list.shear), rad(state.grains.radius),
+        inv_m(state.grains.inv_mass), first(list.first), second(list.second), sys(state.grains.system),
+        params(state.params) {}
+
+  KOKKOS_INLINE_FUNCTION Vec3 operator()(int p) const {
+    const int i = first(p), j = second(p);
+    const SystemParams& sp = params(sys(i));
+    const double L = sp.L;
+    const Vec3 delta{minimum_image(x(i, 0) - x(j, 0), L), minimum_image(x(i, 1) - x(j, 1), L), x(i, 2) - x(j, 2)};
+    const double rsq = norm2(delta);
+    const double radsum = rad(i) + rad(j);
+    if (rsq >= radsum * radsum) return Vec3{};
+    const Law law{sp.contact};
+    Vec3 wsum;  // the frictionless variant predicts no R w
+    if constexpr (Law::friction) wsum = load3(prw, i) + load3(prw, j);
+    return law.force_from_history(delta, rsq, radsum, load3(pv, i) - load3(pv, j), wsum,
+                                  law.normal_damping(1.0 / (inv_m(i) + inv_m(j))), load3(shear, p));
+  }
+};
+
+// Every pair's StoredPairForce, in a new view of list.pairs rows.
+template <class Law>
+DeviceView<double* [3]> stored_pair_forces(const State& state, const ContactList& list,
+                                           const PredictedVelocities& pred) {
+  DeviceView<double* [3]> out("stored_pair_forces", list.pairs);
+  const StoredPairForce<Law> force(state, list, pred);
+  Kokkos::parallel_for(
+      "tremor::stored_pair_forces", Kokkos::RangePolicy<ExecSpace>(0, list.pairs),
+      KOKKOS_LAMBDA(int p) { store3(out, p, force(p)); });
+  return out;
 }
 
 // Zero force (and with Angular, torque) of every grain, before the pair kernel adds to them.

@@ -1,5 +1,5 @@
 #pragma once
-// Half Verlet list of candidate pairs with per-pair contact history and per-pair force.
+// Half Verlet list of candidate pairs with per-pair contact history.
 // A pair is stored once, in the row of the grain with the lower permanent id (first), so
 // ownership never changes when grains are re-ordered. The tangential history `shear` is
 // that of `first` relative to `second`. The pair kernel walks the rows (row_offset) and
@@ -25,10 +25,8 @@ struct ContactList {
   DeviceView<int*> first;              // [capacity]
   DeviceView<int*> second;             // [capacity]
   DeviceView<double* [3]> shear;       // tangential history of first relative to second
-  // Force on first from second at the last evaluation that stored it (the last step of
-  // every advance() and compute_forces; zero for pairs apart): what the layer sampler and
-  // the health check read. Other steps do not write it.
-  DeviceView<double* [3]> force;
+  // No per-pair force is kept: StoredPairForce (kernels/contact/pair_forces.hpp) rebuilds
+  // it from the positions, predicted velocities and this history.
   // 1 if the pair's shear may be non-zero (it touched at the last evaluation, or its
   // history was written from outside: a rebuild, set_contact_history). A pair that does
   // not touch and is not active already holds zeros, so the pair kernel stores nothing
@@ -48,7 +46,6 @@ struct ContactList {
     first = DeviceView<int*>("first", capacity);
     second = DeviceView<int*>("second", capacity);
     shear = DeviceView<double* [3]>("shear", capacity);
-    force = DeviceView<double* [3]>("pair_force", capacity);
     active = DeviceView<std::uint8_t*>("pair_active", capacity);
   }
   // Marks every pair as possibly non-zero: call after writing shear from outside the pair

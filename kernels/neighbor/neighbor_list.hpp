@@ -410,8 +410,8 @@ class NeighborList {
   }
 
   // Rebuilds the systems flagged in `rebuild` (all on the first build) as build() would
-  // rebuild each alone; the rows of the other systems, with their history, forces and
-  // active flags, move to the new list unchanged (only their pair indices shift).
+  // rebuild each alone; the rows of the other systems, with their history and active
+  // flags, move to the new list unchanged (only their pair indices shift).
   void build_systems(Grains& grains, double L, const std::vector<char>& rebuild) {
     const int n = grains.count;
     const int k = systems();
@@ -476,10 +476,10 @@ class NeighborList {
     fresh.pairs = total;
     {
       auto first = fresh.first, second = fresh.second;
-      auto sh = fresh.shear, pf = fresh.force;
+      auto sh = fresh.shear;
       auto act = fresh.active;
       auto os = old_list.second;
-      auto osh = old_list.shear, opf = old_list.force;
+      auto osh = old_list.shear;
       auto oact = old_list.active;
       Kokkos::parallel_for(
           "tremor::neigh_fill_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
@@ -487,7 +487,7 @@ class NeighborList {
             if (mask(sys(i))) {
               visitor(i, [&](int j) {
                 // The history of the pair in the old list (zero if it was not there), as
-                // a one-system rebuild carries it; the force is re-evaluated.
+                // a one-system rebuild carries it.
                 double h[3] = {0, 0, 0};
                 if (have_old) {
                   for (int q = ooff(i); q < ooff(i + 1); ++q) {
@@ -501,7 +501,6 @@ class NeighborList {
                 second(p) = j;
                 for (int a = 0; a < 3; ++a) {
                   sh(p, a) = h[a];
-                  pf(p, a) = 0;
                 }
                 act(p) = 1;
                 ++p;
@@ -512,7 +511,6 @@ class NeighborList {
                 second(p) = os(q);
                 for (int a = 0; a < 3; ++a) {
                   sh(p, a) = osh(q, a);
-                  pf(p, a) = opf(q, a);
                 }
                 act(p) = oact(q);
               }

@@ -30,7 +30,10 @@ class LayerSampler {
 
   const LayerGeometry& geometry() const { return geo_; }
 
-  LayerSums sample(const State& state, const ContactList& list) {
+  // force: p -> the force of pair p at the last evaluation (StoredPairForce,
+  // kernels/contact/pair_forces.hpp; Simulation::sample_layers passes the run's law).
+  template <class PairForce>
+  LayerSums sample(const State& state, const ContactList& list, const PairForce& force) {
     const int slots = geo_.layers + 1;
     LayerSums out;
     out.layers = geo_.layers;
@@ -64,14 +67,13 @@ class LayerSampler {
     g2.geo = geo_;
     out.grain2 = reduce(g2, g.count);
 
-    PairPass1 p1;
+    PairPass1<PairForce> p1(force);
     p1.value_count = static_cast<unsigned>(slots * layer_fields::pair_pass1);
     p1.x = g.position;
     p1.rad = g.radius;
     p1.type = g.type;
     p1.first = list.first;
     p1.second = list.second;
-    p1.force = list.force;
     p1.geo = geo_;
     p1.L = L;
     out.pair1 = reduce(p1, list.pairs);
@@ -90,13 +92,12 @@ class LayerSampler {
     }
     Kokkos::deep_copy(contact_anisotropy_, ac);
     Kokkos::deep_copy(contact_count_, nc);
-    PairPass2 p2;
+    PairPass2<PairForce> p2(force);
     p2.value_count = static_cast<unsigned>(slots * layer_fields::pair_pass2);
     p2.x = g.position;
     p2.rad = g.radius;
     p2.first = list.first;
     p2.second = list.second;
-    p2.force = list.force;
     p2.contact_anisotropy = contact_anisotropy_;
     p2.contact_count = contact_count_;
     p2.geo = geo_;

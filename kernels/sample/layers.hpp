@@ -143,20 +143,24 @@ struct GrainPass2 : detail::ArrayReduce {
   }
 };
 
+// PairForce: p -> force on first from second (StoredPairForce, kernels/contact/pair_forces.hpp).
+template <class PairForce>
 struct PairPass1 : detail::ArrayReduce {
   DeviceView<double* [3]> x;
   DeviceView<double*> rad;
   DeviceView<int*> type;
   DeviceView<int*> first, second;
-  DeviceView<double* [3]> force;
+  PairForce force;
   LayerGeometry geo;
   double L = 1;
+
+  explicit PairPass1(const PairForce& f) : force(f) {}
 
   KOKKOS_INLINE_FUNCTION void operator()(int p, double* sums) const {
     const int i = first(p), j = second(p);
     const detail::PairGeometry g = detail::pair_geometry(x, rad, i, j, L);
     if (!g.touching) return;
-    const Vec3 F = load3(force, p);
+    const Vec3 F = force(p);
     const Vec3 n = g.r * (1.0 / g.dist);
     double rF_[9] = {g.r.x * F.x, g.r.x * F.y, g.r.x * F.z, g.r.y * F.x, g.r.y * F.y,
                      g.r.y * F.z, g.r.z * F.x, g.r.z * F.y, g.r.z * F.z};
@@ -200,21 +204,25 @@ struct PairPass1 : detail::ArrayReduce {
   }
 };
 
+// PairForce: p -> force on first from second (StoredPairForce, kernels/contact/pair_forces.hpp).
+template <class PairForce>
 struct PairPass2 : detail::ArrayReduce {
   DeviceView<double* [3]> x;
   DeviceView<double*> rad;
   DeviceView<int*> first, second;
-  DeviceView<double* [3]> force;
+  PairForce force;
   DeviceView<double* [6]> contact_anisotropy;  // a^c per slot (xx yy zz xy xz yz)
   DeviceView<double*> contact_count;           // N_c per slot
   LayerGeometry geo;
   double L = 1;
 
+  explicit PairPass2(const PairForce& f) : force(f) {}
+
   KOKKOS_INLINE_FUNCTION void operator()(int p, double* sums) const {
     const int i = first(p), j = second(p);
     const detail::PairGeometry g = detail::pair_geometry(x, rad, i, j, L);
     if (!g.touching) return;
-    const Vec3 F = load3(force, p);
+    const Vec3 F = force(p);
     const Vec3 n = g.r * (1.0 / g.dist);
     const double fn = dot(F, n);
     const Vec3 ft = F - n * fn;

@@ -419,7 +419,7 @@ int shear_loop(ShearRun& run, Progress& progress) {
         stop_blown_up(run, *blowup);
     if (done % sample_every == 0) {
       const WallState w = sim.walls();
-      const LayerSums sums = sampler.sample(sim.state(), sim.neighbors().contacts());
+      const LayerSums sums = sim.sample_layers(sampler);
       run.observables.append(sample_record(done, w, derive(sums, geometry, bulk_volumes(config, w))));
       ++extra_samples;
     }

@@ -51,7 +51,7 @@ struct HostSnapshot {
     pairs = list.pairs;
     first = Kokkos::create_mirror_view_and_copy(HostSpace(), list.first);
     second = Kokkos::create_mirror_view_and_copy(HostSpace(), list.second);
-    pair_force = Kokkos::create_mirror_view_and_copy(HostSpace(), list.force);
+    pair_force = Kokkos::create_mirror_view_and_copy(HostSpace(), sim.pair_forces());
     L = sim.params().L;
     walls = sim.walls();
   }

@@ -75,7 +75,10 @@ UniformGrains find_uniform_grains(const State& state) {
 }  // namespace
 
 Simulation::Simulation(State state, Damping damping, bool friction, double skin, KernelChoice kernels)
-    : state_(std::move(state)), neighbors_(skin, 2.0 * max_radius(state_.grains)) {
+    : state_(std::move(state)),
+      damping_(damping),
+      friction_(friction),
+      neighbors_(skin, 2.0 * max_radius(state_.grains)) {
   const bool specialised = kernels == KernelChoice::specialised;
   if (specialised) uniform_ = find_uniform_grains(state_);
   flags_.angular = !(specialised && !friction);
@@ -109,7 +112,30 @@ void Simulation::reorder(const std::vector<int>& old_index) {
   DeviceView<int*> dev("old_index", n);
   Kokkos::deep_copy(dev, host);
   permute_grains(state_.grains, dev);
+  // The predicted velocities of the last evaluation go along, so that StoredPairForce stays
+  // valid (they are not recomputed before the next step).
+  if (static_cast<int>(predicted_.v.extent(0)) == n) detail::permute_rows(predicted_.v, dev);
+  if (static_cast<int>(predicted_.rw.extent(0)) == n) detail::permute_rows(predicted_.rw, dev);
   neighbors_.reorder(state_.grains, dev, state_.params_host(0).L);
+}
+
+LayerSums Simulation::sample_layers(LayerSampler& sampler) const {
+  LayerSums out;
+  with_contact_law(damping_, friction_, [&](auto tag) {
+    using Law = typename decltype(tag)::type;
+    const ContactList& list = neighbors_.contacts();
+    out = sampler.sample(state_, list, StoredPairForce<Law>(state_, list, predicted_));
+  });
+  return out;
+}
+
+DeviceView<double* [3]> Simulation::pair_forces() const {
+  DeviceView<double* [3]> out;
+  with_contact_law(damping_, friction_, [&](auto tag) {
+    using Law = typename decltype(tag)::type;
+    out = stored_pair_forces<Law>(state_, neighbors_.contacts(), predicted_);
+  });
+  return out;
 }
 
 bool Simulation::sort_spatially() {

@@ -10,6 +10,7 @@
 
 #include "kernels/integrate/verlet.hpp"
 #include "kernels/neighbor/neighbor_list.hpp"
+#include "kernels/sample/layer_sampler.hpp"
 #include "kernels/sample/thermo.hpp"
 #include "kernels/state/state.hpp"
 #include "src/io/packing_file.hpp"
@@ -57,6 +58,14 @@ class Simulation {
   // Diagnostics of the current state (reductions; copies a few numbers to the host).
   ThermoRecord thermo();
 
+  // The layer sums of the current state (after a step or initialize()), with each pair's
+  // force rebuilt for this run's contact law (StoredPairForce, kernels/contact/pair_forces.hpp).
+  LayerSums sample_layers(LayerSampler& sampler) const;
+  // Every listed pair's force on `first` from `second` at the last evaluation (zero for
+  // pairs apart), in a new device view of contacts().pairs rows (StoredPairForce): for the
+  // health check and tests; the step itself stores no per-pair force.
+  DeviceView<double* [3]> pair_forces() const;
+
   State& state() { return state_; }
   const State& state() const { return state_; }
   NeighborList& neighbors() { return neighbors_; }
@@ -87,6 +96,8 @@ class Simulation {
   UniformGrains uniform_;  // monodisperse variant's constants (the grains' radii and masses)
   VariantFlags flags_;
   std::string variant_name_;
+  Damping damping_;
+  bool friction_;
   NeighborList neighbors_;
   PredictedVelocities predicted_;  // scratch of the step kernels
   AdvanceFn advance_ = nullptr;

@@ -16,7 +16,7 @@ struct PairRecord {
   Vec3 delta;                       // x_first - x_second (minimum image in x, y)
   double r = 0;                     // |delta|
   double radsum = 0;                // R_first + R_second
-  Vec3 force;                       // stored pair force: on first, from second
+  Vec3 force;                       // pair force at the last evaluation: on first, from second
   Vec3 shear;                       // tangential history of first relative to second
 
   // The pair kernel's own test (rsq < radsum^2), not r < radsum, so the two never disagree.
@@ -37,7 +37,7 @@ inline std::vector<PairRecord> pair_records(Simulation& sim) {
   auto first = Kokkos::create_mirror_view_and_copy(HostSpace(), list.first);
   auto second = Kokkos::create_mirror_view_and_copy(HostSpace(), list.second);
   auto shear = Kokkos::create_mirror_view_and_copy(HostSpace(), list.shear);
-  auto force = Kokkos::create_mirror_view_and_copy(HostSpace(), list.force);
+  auto force = Kokkos::create_mirror_view_and_copy(HostSpace(), sim.pair_forces());
   std::vector<PairRecord> out(static_cast<std::size_t>(list.pairs));
   for (int p = 0; p < list.pairs; ++p) {
     PairRecord& r = out[static_cast<std::size_t>(p)];
