@@ -23,9 +23,9 @@ using testing::grain;
 using testing::host_rows;
 using testing::make_simulation;
 
-// A dense random packing between two walls in a cell of side L = 12 (6 slabs for the
-// cutoff 1.1 + 0.3), sheared, with gravity, some steps in.
-Simulation packed_cell(std::uint64_t seed, double L = 12.0) {
+// A dense random packing of `layers` layers between two walls in a cell of side L = 12
+// (6 x slabs for the cutoff 1.1 + 0.3), sheared, with gravity, some steps in.
+Simulation packed_cell(std::uint64_t seed, double L = 12.0, int layers = 5) {
   Random rng(seed);
   const int side = static_cast<int>(L);
   std::vector<HostGrain> g;
@@ -33,8 +33,8 @@ Simulation packed_cell(std::uint64_t seed, double L = 12.0) {
     for (int iy = 0; iy < side; ++iy)
       for (int ix = 0; ix < side; ++ix)
         g.push_back(grain(ix + 0.5 + rng.uniform(-0.2, 0.2), iy + 0.5 + rng.uniform(-0.2, 0.2),
-                          type == bottom_wall_grain ? -0.5 : 5.35, 0.5, type));
-  for (int iz = 0; iz < 5; ++iz)
+                          type == bottom_wall_grain ? -0.5 : 0.45 + (layers - 1) * 0.97 + 1.02, 0.5, type));
+  for (int iz = 0; iz < layers; ++iz)
     for (int iy = 0; iy < side; ++iy)
       for (int ix = 0; ix < side; ++ix) {
         HostGrain h = grain(ix + 0.5, iy + 0.5, 0.45 + iz * 0.97, rng.uniform(0.45, 0.55));
@@ -119,6 +119,39 @@ TEST(RowSchedule, PhasesNeverShareAGrain) {
       }
     }
   }
+}
+
+// A narrow tall cell (L = 6: only 3 x slabs, one per phase) is cut along z instead, into
+// slabs of at least one cutoff, so that two slabs run at once; z slabs never wrap.
+TEST(RowSchedule, TallNarrowCellIsCutAlongZ) {
+  Simulation sim = packed_cell(9, 6.0, 14);
+  const RowSchedule& sc = sim.neighbors().schedule();
+  const ContactList& list = sim.neighbors().contacts();
+  ASSERT_GE(sc.items, 6);
+  EXPECT_GE(sc.phase_offset[1] - sc.phase_offset[0], 2);
+  auto rows = Kokkos::create_mirror_view_and_copy(HostSpace(), sc.rows);
+  auto offset = Kokkos::create_mirror_view_and_copy(HostSpace(), sc.item_offset);
+  auto row_offset = Kokkos::create_mirror_view_and_copy(HostSpace(), list.row_offset);
+  auto second = Kokkos::create_mirror_view_and_copy(HostSpace(), list.second);
+  const auto x = host_rows(sim.neighbors().build_positions());
+  std::vector<int> item_of(static_cast<std::size_t>(sim.state().grains.count), -1);
+  double previous_top = -1e300;
+  for (int m = 0; m < sc.items; ++m) {
+    double lo = 1e300, hi = -1e300;
+    for (int r = offset(m); r < offset(m + 1); ++r) {
+      item_of[static_cast<std::size_t>(rows(r))] = m;
+      lo = std::min(lo, x[static_cast<std::size_t>(rows(r))].z);
+      hi = std::max(hi, x[static_cast<std::size_t>(rows(r))].z);
+    }
+    if (offset(m + 1) > offset(m)) {
+      EXPECT_GE(lo, previous_top) << "slab " << m << " is not above the one before";
+      previous_top = hi;
+    }
+  }
+  for (int i = 0; i < sim.state().grains.count; ++i)
+    for (int p = row_offset(i); p < row_offset(i + 1); ++p)
+      EXPECT_LE(std::abs(item_of[static_cast<std::size_t>(i)] - item_of[static_cast<std::size_t>(second(p))]), 1)
+          << "pair " << p << " spans non-neighbouring z slabs";
 }
 
 // Grain force = the pair forces rebuilt from the history (Simulation::pair_forces) summed per grain (+ for first, - for second) plus

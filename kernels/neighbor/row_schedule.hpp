@@ -5,9 +5,12 @@
 // without a gather").
 //
 // Each system's cell is cut along x into `slabs` slabs of width L / slabs >= cutoff, a
-// multiple of 3 of them (or a single slab when L < 3 cutoff). A grain belongs to the slab
+// multiple of 3 of them (or a single slab when L < 3 cutoff). A lone system whose grains
+// span more cutoffs in z than its side holds in x is cut along z instead (z is not
+// periodic, so any number of slabs of width >= cutoff will do): a 7 d cell has only 3 x
+// slabs, one per phase, but a 10 d tall packing has 7 z slabs. A grain belongs to the slab
 // of its position at the last neighbour build, so both grains of a listed pair lie in the
-// same or in neighbouring slabs (cyclically). Slab k is in phase k mod 3: slabs of one
+// same or in neighbouring slabs (cyclically in x). Slab k is in phase k mod 3: slabs of one
 // phase are at least two slabs apart, so the grains their rows write to never overlap, and
 // one phase's slabs run in parallel. The phases run one after the other. A grain thus gets
 // its pair forces in a fixed order, phase by phase and, within a slab, row by row in
@@ -28,7 +31,7 @@ struct RowSchedule {
   DeviceView<int*> phase_items;        // [items]: item ids, phase-major
   DeviceView<int*> item_offset;        // [items + 1]: rows of item m: rows[item_offset(m), item_offset(m+1))
   DeviceView<int*> rows;               // [grains]: grain indices, by item, ascending within one
-  std::vector<int> slabs_of_system;    // host: slabs of each system
+  std::vector<int> slabs_of_system;    // host: slabs of each system (along x, or z: see build)
 
   // Slabs of a periodic side L for a pair cutoff: the largest multiple of 3 with
   // L / slabs >= cutoff, or 1 when there is none.
@@ -37,14 +40,54 @@ struct RowSchedule {
     return fit >= 3 ? 3 * (fit / 3) : 1;
   }
 
+  // How a system's grains map to slabs: slab = floor((x[axis] - origin) scale).
+  struct SlabAxis {
+    int axis = 0;
+    double origin = 0, scale = 1;
+  };
+
+  // Slabs that run at once in the narrowest phase, for n slabs (1 for n < 3).
+  static int parallel_width(int n) { return n >= 3 ? n / 3 : 1; }
+
   // x_build: positions of the last build (wrapped into [0, L) in x); system: each grain's
   // system; cutoffs: per system. Grains of system s must be contiguous (State's blocks).
   void build(const DeviceView<double* [3]>& x_build, const DeviceView<int*>& system, int grains, double L,
              const std::vector<double>& cutoffs) {
     const int k = static_cast<int>(cutoffs.size());
     std::vector<int> slabs(static_cast<std::size_t>(k));
-    for (int s = 0; s < k; ++s) slabs[static_cast<std::size_t>(s)] = slab_count(L, cutoffs[static_cast<std::size_t>(s)]);
+    std::vector<SlabAxis> axes(static_cast<std::size_t>(k));
+    for (int s = 0; s < k; ++s) {
+      const std::size_t us = static_cast<std::size_t>(s);
+      slabs[us] = slab_count(L, cutoffs[us]);
+      axes[us] = SlabAxis{0, 0.0, slabs[us] / L};
+    }
+    if (k == 1 && grains > 0) {
+      // z slabs for a lone system when they let more slabs run at once.
+      auto x0 = x_build;
+      Kokkos::MinMaxScalar<double> zr;
+      Kokkos::parallel_reduce(
+          "tremor::schedule_zrange", Kokkos::RangePolicy<ExecSpace>(0, grains),
+          KOKKOS_LAMBDA(int i, Kokkos::MinMaxScalar<double>& r) {
+            const double z = x0(i, 2);
+            if (z < r.min_val) r.min_val = z;
+            if (z > r.max_val) r.max_val = z;
+          },
+          Kokkos::MinMax<double>(zr));
+      const double span = zr.max_val - zr.min_val;
+      const double layers = span / cutoffs[0];
+      const int nz = layers >= 1 && layers < grains ? static_cast<int>(layers) : 1;  // false for NaN
+      if (parallel_width(nz) > parallel_width(slabs[0])) {
+        slabs[0] = nz;
+        axes[0] = SlabAxis{2, zr.min_val, nz / span};
+      }
+    }
     if (slabs != slabs_of_system || !item_offset.is_allocated()) layout_items(slabs);
+    if (static_cast<int>(system_axis_.extent(0)) != k) {
+      system_axis_ = DeviceView<SlabAxis*>("schedule_system_axis", k);
+      system_axis_host_ = Kokkos::View<SlabAxis*, HostSpace>("schedule_system_axis_host", k);
+    }
+    for (int s = 0; s < k; ++s) system_axis_host_(s) = axes[static_cast<std::size_t>(s)];
+    Kokkos::deep_copy(system_axis_, system_axis_host_);
     if (static_cast<int>(rows.extent(0)) != grains) {
       rows = DeviceView<int*>("schedule_rows", grains);
       item_of_ = DeviceView<int*>("schedule_item_of", grains);
@@ -52,13 +95,15 @@ struct RowSchedule {
     auto x0 = x_build;
     auto sys = system;
     auto nslabs = system_slabs_, base = system_item_base_;
+    auto axis = system_axis_;
     auto item_of = item_of_, offset = item_offset, cursor = item_cursor_, out = rows;
     const int m = items;
     Kokkos::deep_copy(ExecSpace(), cursor, 0);
     Kokkos::parallel_for(
         "tremor::schedule_count", Kokkos::RangePolicy<ExecSpace>(0, grains), KOKKOS_LAMBDA(int i) {
           const int s = sys(i), ns = nslabs(s);
-          const double q = x0(i, 0) * (ns / L);
+          const SlabAxis a = axis(s);
+          const double q = (x0(i, a.axis) - a.origin) * a.scale;
           int slab = q >= 0 ? static_cast<int>(q) : 0;  // false for NaN: slab 0
           if (slab >= ns) slab = ns - 1;
           const int item = base(s) + slab;
@@ -98,6 +143,8 @@ struct RowSchedule {
 
  private:
   DeviceView<int*> system_slabs_, system_item_base_, item_cursor_, item_of_;
+  DeviceView<SlabAxis*> system_axis_;
+  Kokkos::View<SlabAxis*, HostSpace> system_axis_host_;
 
   void layout_items(const std::vector<int>& slabs) {
     slabs_of_system = slabs;
