@@ -140,6 +140,42 @@ TEST(Ensemble, ThreeSystemsMatchTheirLoneRunsBitForBit) {
   }
 }
 
+// A tall system (14 layers) is cut along z by the pair kernel's row schedule, alone and in
+// an ensemble beside a squat one (cut along x): each keeps its lone summation order, so
+// both still match their lone runs bit for bit.
+TEST(Ensemble, TallSystemKeepsItsLoneRowScheduleBitForBit) {
+  const double skin = 0.3;
+  SystemParams p = base_params(0.5, 0.5, 0.02);
+  p.wall_speed = 0.02;
+  Random rng(8);
+  HostScene tall;
+  tall.params = p;
+  tall.grains = testing::wall_packing_grains(rng, 6, 14);
+  tall.walls.z_bottom_mean = tall.walls.z_bottom = -0.5;
+  tall.walls.z_top = 7.3 + 7 * 0.97;
+  tall.walls.vx_top = p.wall_speed;
+  const std::vector<HostScene> scenes = {wall_scene(6, p), tall};
+  Ensemble ens(scenes, Damping::restitution, skin);
+  ens.initialize();
+  std::vector<Simulation> singles;
+  for (const HostScene& s : scenes) singles.push_back(alone(s, skin));
+  // Alone, the squat system has 3 x slabs and the tall one more z slabs than that.
+  EXPECT_EQ(singles[0].neighbors().schedule().slabs_of_system, std::vector<int>{3});
+  ASSERT_EQ(singles[1].neighbors().schedule().slabs_of_system.size(), 1u);
+  EXPECT_GE(singles[1].neighbors().schedule().slabs_of_system[0], 6);
+  EXPECT_EQ(ens.neighbors().schedule().slabs_of_system,
+            (std::vector<int>{singles[0].neighbors().schedule().slabs_of_system[0],
+                              singles[1].neighbors().schedule().slabs_of_system[0]}));
+  for (int b = 1; b <= 3; ++b) {
+    ens.advance(500);
+    for (int s = 0; s < 2; ++s) {
+      Simulation& single = singles[static_cast<std::size_t>(s)];
+      single.advance(500);
+      expect_same_grains(ens.grains(s), download_grains(single.state()), s, b * 500);
+    }
+  }
+}
+
 // Random polydisperse grains (overlaps allowed) in one box, a few of them wall grains, so
 // that systems of an ensemble occupy the same space.
 HostScene random_scene(int n, double L, double height, int walls_each, std::uint64_t seed) {

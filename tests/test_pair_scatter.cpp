@@ -12,6 +12,7 @@
 
 #include "kernels/step.hpp"
 #include "src/scene/scene.hpp"
+#include "tests/support/packings.hpp"
 #include "tests/support/pair_data.hpp"
 #include "tests/support/small_systems.hpp"
 
@@ -19,31 +20,15 @@ namespace tremor {
 namespace {
 
 using testing::contact_params;
-using testing::grain;
 using testing::host_rows;
 using testing::make_simulation;
 
-// A dense random packing of `layers` layers between two walls in a cell of side L = 12
-// (6 x slabs for the cutoff 1.1 + 0.3), sheared, with gravity, some steps in.
+// A dense random packing of `layers` layers between two walls (testing::wall_packing_grains)
+// in a cell of side L = 12 (6 x slabs for the cutoff 1.08 + 0.3), sheared, with gravity,
+// some steps in.
 Simulation packed_cell(std::uint64_t seed, double L = 12.0, int layers = 5) {
   Random rng(seed);
-  const int side = static_cast<int>(L);
-  std::vector<HostGrain> g;
-  for (int type : {bottom_wall_grain, top_wall_grain})
-    for (int iy = 0; iy < side; ++iy)
-      for (int ix = 0; ix < side; ++ix)
-        g.push_back(grain(ix + 0.5 + rng.uniform(-0.2, 0.2), iy + 0.5 + rng.uniform(-0.2, 0.2),
-                          type == bottom_wall_grain ? -0.5 : 0.45 + (layers - 1) * 0.97 + 1.02, 0.5, type));
-  for (int iz = 0; iz < layers; ++iz)
-    for (int iy = 0; iy < side; ++iy)
-      for (int ix = 0; ix < side; ++ix) {
-        HostGrain h = grain(ix + 0.5, iy + 0.5, 0.45 + iz * 0.97, rng.uniform(0.45, 0.55));
-        for (int c = 0; c < 3; ++c) {
-          h.velocity[c] = rng.uniform(-0.05, 0.05) + (c == 0 ? 0.01 * iz : 0.0);
-          h.omega[c] = rng.uniform(-0.05, 0.05);
-        }
-        g.push_back(h);
-      }
+  const std::vector<HostGrain> g = testing::wall_packing_grains(rng, static_cast<int>(L), layers);
   auto params = contact_params(Damping::restitution, 0.5, 0.5, 0.02, L);
   params.pressure = 1e-2;
   params.gravity[2] = -0.01;

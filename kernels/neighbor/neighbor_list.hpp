@@ -223,7 +223,7 @@ class NeighborList {
     carry_.give(list, have_old);
     if (static_cast<int>(x_build_.extent(0)) != n) x_build_ = DeviceView<double* [3]>("x_build", n);
     Kokkos::deep_copy(ExecSpace(), x_build_, grains.position);
-    schedule_.build(x_build_, grains.system, n, L, {cutoff_});
+    schedule_.build(x_build_, grains.system, n, L, {cutoff_}, {0, n});
     built_ = true;
     ++rebuilds_;
   }
@@ -529,7 +529,7 @@ class NeighborList {
           });
     }
     // Kept systems keep their build positions, so their slabs too.
-    schedule_.build(x_build_, grains.system, n, L, cutoffs_);
+    schedule_.build(x_build_, grains.system, n, L, cutoffs_, offsets_);
     built_ = true;
     ++rebuilds_;
     for (int s = 0; s < k; ++s)

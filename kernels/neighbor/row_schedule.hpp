@@ -8,7 +8,8 @@
 // multiple of 3 of them (or a single slab when L < 3 cutoff). A lone system whose grains
 // span more cutoffs in z than its side holds in x is cut along z instead (z is not
 // periodic, so any number of slabs of width >= cutoff will do): a 7 d cell has only 3 x
-// slabs, one per phase, but a 10 d tall packing has 7 z slabs. A grain belongs to the slab
+// slabs, one per phase, but a 10 d tall packing has 7 z slabs. Each system of an ensemble
+// chooses as it would alone (from its own grains and cutoff), so it keeps its lone order. A grain belongs to the slab
 // of its position at the last neighbour build, so both grains of a listed pair lie in the
 // same or in neighbouring slabs (cyclically in x). Slab k is in phase k mod 3: slabs of one
 // phase are at least two slabs apart, so the grains their rows write to never overlap, and
@@ -50,9 +51,10 @@ struct RowSchedule {
   static int parallel_width(int n) { return n >= 3 ? n / 3 : 1; }
 
   // x_build: positions of the last build (wrapped into [0, L) in x); system: each grain's
-  // system; cutoffs: per system. Grains of system s must be contiguous (State's blocks).
+  // system; cutoffs: per system; offsets: K + 1 ascending grain offsets (system s holds
+  // grains [offsets[s], offsets[s+1]), State's blocks).
   void build(const DeviceView<double* [3]>& x_build, const DeviceView<int*>& system, int grains, double L,
-             const std::vector<double>& cutoffs) {
+             const std::vector<double>& cutoffs, const std::vector<int>& offsets) {
     const int k = static_cast<int>(cutoffs.size());
     std::vector<int> slabs(static_cast<std::size_t>(k));
     std::vector<SlabAxis> axes(static_cast<std::size_t>(k));
@@ -61,24 +63,54 @@ struct RowSchedule {
       slabs[us] = slab_count(L, cutoffs[us]);
       axes[us] = SlabAxis{0, 0.0, slabs[us] / L};
     }
-    if (k == 1 && grains > 0) {
-      // z slabs for a lone system when they let more slabs run at once.
+    // z slabs for a system when they let more slabs run at once; its z range from one team
+    // (min and max are exact, so an ensemble's system sees the numbers it sees alone).
+    if (static_cast<int>(system_zrange_.extent(0)) != k || offsets != offsets_) {
+      offsets_ = offsets;
+      system_zrange_ = DeviceView<double* [2]>("schedule_system_zrange", k);
+      system_offsets_ = DeviceView<int*>("schedule_system_offsets", k + 1);
+      auto h = Kokkos::create_mirror_view(system_offsets_);
+      for (int q = 0; q <= k; ++q) h(q) = offsets[static_cast<std::size_t>(q)];
+      Kokkos::deep_copy(system_offsets_, h);
+    }
+    {
+      using Team = Kokkos::TeamPolicy<ExecSpace>;
       auto x0 = x_build;
-      Kokkos::MinMaxScalar<double> zr;
-      Kokkos::parallel_reduce(
-          "tremor::schedule_zrange", Kokkos::RangePolicy<ExecSpace>(0, grains),
-          KOKKOS_LAMBDA(int i, Kokkos::MinMaxScalar<double>& r) {
-            const double z = x0(i, 2);
-            if (z < r.min_val) r.min_val = z;
-            if (z > r.max_val) r.max_val = z;
-          },
-          Kokkos::MinMax<double>(zr));
-      const double span = zr.max_val - zr.min_val;
-      const double layers = span / cutoffs[0];
-      const int nz = layers >= 1 && layers < grains ? static_cast<int>(layers) : 1;  // false for NaN
-      if (parallel_width(nz) > parallel_width(slabs[0])) {
-        slabs[0] = nz;
-        axes[0] = SlabAxis{2, zr.min_val, nz / span};
+      auto off = system_offsets_;
+      auto zr = system_zrange_;
+      Kokkos::parallel_for(
+          "tremor::schedule_zrange", Team(k, Kokkos::AUTO), KOKKOS_LAMBDA(const Team::member_type& team) {
+            const int sy = team.league_rank();
+            double lo = 0, hi = 0;
+            Kokkos::parallel_reduce(
+                Kokkos::TeamThreadRange(team, off(sy), off(sy + 1)),
+                [&](int i, double& r) {
+                  if (x0(i, 2) < r) r = x0(i, 2);
+                },
+                Kokkos::Min<double>(lo));
+            Kokkos::parallel_reduce(
+                Kokkos::TeamThreadRange(team, off(sy), off(sy + 1)),
+                [&](int i, double& r) {
+                  if (x0(i, 2) > r) r = x0(i, 2);
+                },
+                Kokkos::Max<double>(hi));
+            Kokkos::single(Kokkos::PerTeam(team), [&]() {
+              zr(sy, 0) = lo;
+              zr(sy, 1) = hi;
+            });
+          });
+    }
+    auto zr_host = Kokkos::create_mirror_view_and_copy(HostSpace(), system_zrange_);
+    for (int s = 0; s < k; ++s) {
+      const std::size_t us = static_cast<std::size_t>(s);
+      const int n = offsets[us + 1] - offsets[us];
+      if (n == 0) continue;
+      const double span = zr_host(s, 1) - zr_host(s, 0);
+      const double layers = span / cutoffs[us];
+      const int nz = layers >= 1 && layers < n ? static_cast<int>(layers) : 1;  // false for NaN
+      if (parallel_width(nz) > parallel_width(slabs[us])) {
+        slabs[us] = nz;
+        axes[us] = SlabAxis{2, zr_host(s, 0), nz / span};
       }
     }
     if (slabs != slabs_of_system || !item_offset.is_allocated()) layout_items(slabs);
@@ -144,6 +176,9 @@ struct RowSchedule {
  private:
   DeviceView<int*> system_slabs_, system_item_base_, item_cursor_, item_of_;
   DeviceView<SlabAxis*> system_axis_;
+  DeviceView<double* [2]> system_zrange_;
+  DeviceView<int*> system_offsets_;
+  std::vector<int> offsets_;
   Kokkos::View<SlabAxis*, HostSpace> system_axis_host_;
 
   void layout_items(const std::vector<int>& slabs) {

@@ -16,19 +16,21 @@
 
 namespace tremor::testing {
 
-// The grains of a dense random packing between two walls in a cell of side 6: 2 x 36 wall
-// grains (radius 0.5, jittered, at z = -0.5 and 7.3), then 7 layers of 36 free grains
-// (radius 0.46 to 0.54) with random velocities (a small shear in x) and spins.
-inline std::vector<HostGrain> wall_packing_grains(Random& rng) {
+// The grains of a dense random packing between two walls in a cell of side `side` (6 by
+// default): 2 x side^2 wall grains (radius 0.5, jittered, at z = -0.5 and, for 7 layers,
+// 7.3), then `layers` layers of side^2 free grains (radius 0.46 to 0.54) with random
+// velocities (a small shear in x) and spins.
+inline std::vector<HostGrain> wall_packing_grains(Random& rng, int side = 6, int layers = 7) {
   std::vector<HostGrain> g;
+  const double top = 7.3 + (layers - 7) * 0.97;  // 7.3 exactly for 7 layers
   for (int type : {bottom_wall_grain, top_wall_grain})
-    for (int iy = 0; iy < 6; ++iy)
-      for (int ix = 0; ix < 6; ++ix)
+    for (int iy = 0; iy < side; ++iy)
+      for (int ix = 0; ix < side; ++ix)
         g.push_back(grain(ix + 0.5 + rng.uniform(-0.2, 0.2), iy + 0.5 + rng.uniform(-0.2, 0.2),
-                          type == bottom_wall_grain ? -0.5 : 7.3, 0.5, type));
-  for (int iz = 0; iz < 7; ++iz)
-    for (int iy = 0; iy < 6; ++iy)
-      for (int ix = 0; ix < 6; ++ix) {
+                          type == bottom_wall_grain ? -0.5 : top, 0.5, type));
+  for (int iz = 0; iz < layers; ++iz)
+    for (int iy = 0; iy < side; ++iy)
+      for (int ix = 0; ix < side; ++ix) {
         HostGrain h = grain(ix + 0.5, iy + 0.5, 0.45 + iz * 0.97, rng.uniform(0.46, 0.54));
         for (int c = 0; c < 3; ++c) {
           h.velocity[c] = rng.uniform(-0.05, 0.05) + (c == 0 ? 0.01 * iz : 0.0);
