@@ -21,7 +21,7 @@ namespace tremor {
 namespace detail {
 // Without angular work nothing writes the torques: they are set to zero here, before any
 // kernel of the variant runs, so that they read as zero whatever the state was loaded with
-// (the general path writes -0.0 from its first gather on).
+// (the general path writes them from its first pair kernel on).
 template <class Variant>
 void zero_torques_without_angular_work(State& state) {
   if constexpr (!Variant::angular) Kokkos::deep_copy(state.grains.torque, 0.0);

@@ -1,5 +1,5 @@
 // Coulomb friction through the full step kernels (physics.md section 2): the cap on every
-// stored pair force during oblique impacts, Coulomb sliding and the 5/7 rolling law of a
+// pair force (rebuilt from the history) during oblique impacts, Coulomb sliding and the 5/7 rolling law of a
 // sphere on a flat wall, static sticking and its release at mu_g |F_n|, and the history
 // reset when a contact opens.
 #include <gtest/gtest.h>

@@ -10,7 +10,7 @@ namespace tremor {
 
 // Law: the contact law (HookeHistory<Mode, Friction>).
 // Angular = false (frictionless laws only): no tangential history update, no torque term,
-//   no predicted R w, no torque gather and no rotational kick. The torques stay zero and the
+//   no predicted R w, no torque scatter and no rotational kick. The torques stay zero and the
 //   angular velocities keep their values, as in the general path, where they get zero
 //   torques; the stored history is left as the general path leaves it.
 // Monodisperse: the free grains share one radius and one mass and the wall grains one
