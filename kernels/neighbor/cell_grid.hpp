@@ -9,6 +9,38 @@
 
 namespace tremor {
 
+// z range of the grains of systems: out(r) = (min z, max z) over grains [offsets(s),
+// offsets(s+1)) of system s = list(r), or s = r when `list` is not allocated, for r <
+// count. One team per system; min and max are exact, so the numbers do not depend on the
+// team size.
+inline void system_z_ranges(const DeviceView<double* [3]>& x, const DeviceView<int*>& offsets,
+                            const DeviceView<int*>& list, int count, const DeviceView<double* [2]>& out) {
+  using Team = Kokkos::TeamPolicy<ExecSpace>;
+  const bool listed = list.is_allocated();
+  Kokkos::parallel_for(
+      "tremor::system_zrange", Team(count, Kokkos::AUTO), KOKKOS_LAMBDA(const Team::member_type& team) {
+        const int r = team.league_rank();
+        const int s = listed ? list(r) : r;
+        double lo = 0, hi = 0;
+        Kokkos::parallel_reduce(
+            Kokkos::TeamThreadRange(team, offsets(s), offsets(s + 1)),
+            [&](int i, double& v) {
+              if (x(i, 2) < v) v = x(i, 2);
+            },
+            Kokkos::Min<double>(lo));
+        Kokkos::parallel_reduce(
+            Kokkos::TeamThreadRange(team, offsets(s), offsets(s + 1)),
+            [&](int i, double& v) {
+              if (x(i, 2) > v) v = x(i, 2);
+            },
+            Kokkos::Max<double>(hi));
+        Kokkos::single(Kokkos::PerTeam(team), [&]() {
+          out(r, 0) = lo;
+          out(r, 1) = hi;
+        });
+      });
+}
+
 struct CellGrid {
   int nx = 1, ny = 1, nz = 1;
   double hx = 1, hy = 1, hz = 1, z_lo = 0;
@@ -116,38 +148,15 @@ struct CellGrid {
       system_cells = DeviceView<SystemCells*>("system_cells", k_systems);
       system_cells_host = Kokkos::View<SystemCells*, HostSpace>("system_cells_host", k_systems);
     }
-    // z range of each rebuilt system: one team per system (min and max are exact, so the
-    // result is that of the lone system's reduction).
+    // z range of each rebuilt system (min and max are exact, so the result is that of the
+    // lone system's reduction).
     DeviceView<double* [2]> zr("system_zrange", rebuilt);
     {
-      using Team = Kokkos::TeamPolicy<ExecSpace>;
       DeviceView<int*> offsets("system_offsets", k_systems + 1);
       auto offsets_host = Kokkos::create_mirror_view(offsets);
       for (int s = 0; s <= k_systems; ++s) offsets_host(s) = grain_offsets[static_cast<std::size_t>(s)];
       Kokkos::deep_copy(offsets, offsets_host);
-      auto x = grains.position;
-      auto list = rebuild_list;
-      Kokkos::parallel_for(
-          "tremor::grid_zrange_systems", Team(rebuilt, Kokkos::AUTO), KOKKOS_LAMBDA(const Team::member_type& team) {
-            const int s = list(team.league_rank());
-            double lo = 0, hi = 0;
-            Kokkos::parallel_reduce(
-                Kokkos::TeamThreadRange(team, offsets(s), offsets(s + 1)),
-                [&](int i, double& r) {
-                  if (x(i, 2) < r) r = x(i, 2);
-                },
-                Kokkos::Min<double>(lo));
-            Kokkos::parallel_reduce(
-                Kokkos::TeamThreadRange(team, offsets(s), offsets(s + 1)),
-                [&](int i, double& r) {
-                  if (x(i, 2) > r) r = x(i, 2);
-                },
-                Kokkos::Max<double>(hi));
-            Kokkos::single(Kokkos::PerTeam(team), [&]() {
-              zr(team.league_rank(), 0) = lo;
-              zr(team.league_rank(), 1) = hi;
-            });
-          });
+      system_z_ranges(grains.position, offsets, rebuild_list, rebuilt, zr);
     }
     auto zr_host = Kokkos::create_mirror_view_and_copy(HostSpace(), zr);
     int ncell = 0, r = 0;

@@ -21,6 +21,7 @@
 #include <array>
 #include <vector>
 
+#include "kernels/neighbor/cell_grid.hpp"
 #include "kernels/reduce/prefix_sum.hpp"
 #include "kernels/types.hpp"
 
@@ -73,33 +74,7 @@ struct RowSchedule {
       for (int q = 0; q <= k; ++q) h(q) = offsets[static_cast<std::size_t>(q)];
       Kokkos::deep_copy(system_offsets_, h);
     }
-    {
-      using Team = Kokkos::TeamPolicy<ExecSpace>;
-      auto x0 = x_build;
-      auto off = system_offsets_;
-      auto zr = system_zrange_;
-      Kokkos::parallel_for(
-          "tremor::schedule_zrange", Team(k, Kokkos::AUTO), KOKKOS_LAMBDA(const Team::member_type& team) {
-            const int sy = team.league_rank();
-            double lo = 0, hi = 0;
-            Kokkos::parallel_reduce(
-                Kokkos::TeamThreadRange(team, off(sy), off(sy + 1)),
-                [&](int i, double& r) {
-                  if (x0(i, 2) < r) r = x0(i, 2);
-                },
-                Kokkos::Min<double>(lo));
-            Kokkos::parallel_reduce(
-                Kokkos::TeamThreadRange(team, off(sy), off(sy + 1)),
-                [&](int i, double& r) {
-                  if (x0(i, 2) > r) r = x0(i, 2);
-                },
-                Kokkos::Max<double>(hi));
-            Kokkos::single(Kokkos::PerTeam(team), [&]() {
-              zr(sy, 0) = lo;
-              zr(sy, 1) = hi;
-            });
-          });
-    }
+    system_z_ranges(x_build, system_offsets_, DeviceView<int*>(), k, system_zrange_);
     auto zr_host = Kokkos::create_mirror_view_and_copy(HostSpace(), system_zrange_);
     for (int s = 0; s < k; ++s) {
       const std::size_t us = static_cast<std::size_t>(s);
