@@ -133,13 +133,17 @@ struct CellGrid {
     double ihx = 1, ihy = 1, ihz = 1, z_lo = 0;
   };
   DeviceView<SystemCells*> system_cells;
+  DeviceView<double* [2]> system_zrange_;  // z range of each rebuilt system (scratch, kept)
+  typename DeviceView<double* [2]>::HostMirror system_zrange_host_;
   Kokkos::View<SystemCells*, HostSpace> system_cells_host;
 
-  // grain_offsets: K + 1 ascending offsets, system s holds grains [offsets[s], offsets[s+1]).
+  // grain_offsets: K + 1 ascending offsets, system s holds grains [offsets[s], offsets[s+1]);
+  // grain_offsets_device: the same on the device (NeighborList::set_systems uploads them once).
   // cutoffs: per system (max diameter + skin, as a lone system's list uses). rebuild: host
   // flags of the systems to bin; rebuild_list: device array of their indices. Positions of
   // those systems must already be wrapped into [0, L) in x and y.
   void build_systems(const Grains& grains, double L, const std::vector<int>& grain_offsets,
+                     const DeviceView<int*>& grain_offsets_device,
                      const std::vector<double>& cutoffs, const std::vector<char>& rebuild,
                      const DeviceView<int*>& rebuild_list, int rebuilt) {
     const int n = grains.count;
@@ -150,15 +154,13 @@ struct CellGrid {
     }
     // z range of each rebuilt system (min and max are exact, so the result is that of the
     // lone system's reduction).
-    DeviceView<double* [2]> zr("system_zrange", rebuilt);
-    {
-      DeviceView<int*> offsets("system_offsets", k_systems + 1);
-      auto offsets_host = Kokkos::create_mirror_view(offsets);
-      for (int s = 0; s <= k_systems; ++s) offsets_host(s) = grain_offsets[static_cast<std::size_t>(s)];
-      Kokkos::deep_copy(offsets, offsets_host);
-      system_z_ranges(grains.position, offsets, rebuild_list, rebuilt, zr);
+    if (static_cast<int>(system_zrange_.extent(0)) < k_systems) {
+      system_zrange_ = DeviceView<double* [2]>("system_zrange", k_systems);
+      system_zrange_host_ = Kokkos::create_mirror_view(system_zrange_);
     }
-    auto zr_host = Kokkos::create_mirror_view_and_copy(HostSpace(), zr);
+    system_z_ranges(grains.position, grain_offsets_device, rebuild_list, rebuilt, system_zrange_);
+    Kokkos::deep_copy(system_zrange_host_, system_zrange_);
+    const auto& zr_host = system_zrange_host_;
     int ncell = 0, r = 0;
     for (int s = 0; s < k_systems; ++s) {
       SystemCells sc;

@@ -450,7 +450,7 @@ class NeighborList {
             }
           });
     }
-    grid_.build_systems(grains, L, offsets_, cutoffs_, flags, rebuild_list_, rebuilt);
+    grid_.build_systems(grains, L, offsets_, offsets_device_, cutoffs_, flags, rebuild_list_, rebuilt);
 
     ContactList& old_list = lists_[current_];
     ContactList& fresh = lists_[1 - current_];

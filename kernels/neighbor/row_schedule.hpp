@@ -69,13 +69,15 @@ struct RowSchedule {
     if (static_cast<int>(system_zrange_.extent(0)) != k || offsets != offsets_) {
       offsets_ = offsets;
       system_zrange_ = DeviceView<double* [2]>("schedule_system_zrange", k);
+      system_zrange_host_ = Kokkos::create_mirror_view(system_zrange_);
       system_offsets_ = DeviceView<int*>("schedule_system_offsets", k + 1);
       auto h = Kokkos::create_mirror_view(system_offsets_);
       for (int q = 0; q <= k; ++q) h(q) = offsets[static_cast<std::size_t>(q)];
       Kokkos::deep_copy(system_offsets_, h);
     }
     system_z_ranges(x_build, system_offsets_, DeviceView<int*>(), k, system_zrange_);
-    auto zr_host = Kokkos::create_mirror_view_and_copy(HostSpace(), system_zrange_);
+    Kokkos::deep_copy(system_zrange_host_, system_zrange_);
+    const auto& zr_host = system_zrange_host_;
     for (int s = 0; s < k; ++s) {
       const std::size_t us = static_cast<std::size_t>(s);
       const int n = offsets[us + 1] - offsets[us];
@@ -152,6 +154,7 @@ struct RowSchedule {
   DeviceView<int*> system_slabs_, system_item_base_, item_cursor_, item_of_;
   DeviceView<SlabAxis*> system_axis_;
   DeviceView<double* [2]> system_zrange_;
+  typename DeviceView<double* [2]>::HostMirror system_zrange_host_;  // kept: no allocation per rebuild
   DeviceView<int*> system_offsets_;
   std::vector<int> offsets_;
   Kokkos::View<SlabAxis*, HostSpace> system_axis_host_;

@@ -146,7 +146,7 @@ bool Simulation::sort_spatially() {
   auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), g.id);
   const SystemParams sp = state_.params_host(0);
   const double L = sp.L, h = neighbors_.cutoff();
-  const long nxy = std::max(1L, static_cast<long>(L / h));
+  const int nxy = std::max(1, static_cast<int>(L / h));
   double zmin = std::numeric_limits<double>::infinity(), zmax = -zmin;
   for (int i = 0; i < n; ++i) {
     zmin = std::min(zmin, x(i, 2));
@@ -154,18 +154,14 @@ bool Simulation::sort_spatially() {
   }
   // At most one z layer per grain: a blown-up grain makes the layers taller, no more.
   const double layers = (zmax - zmin) / h;
-  const long nz = layers >= 0 && layers < n ? static_cast<long>(layers) + 1 : n;
-  auto cell = [](double s, long count) {  // clamped in double first, as CellGrid does
-    if (!(s >= 0)) return 0L;
-    if (s >= static_cast<double>(count)) return count - 1;
-    return static_cast<long>(s);
-  };
+  const int nz = layers >= 0 && layers < n ? static_cast<int>(layers) + 1 : n;
+  const double per_cell = nxy / L;
   std::vector<long> key(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) {
+    // CellGrid's clamping: a non-finite or far-away coordinate lands in an end cell.
     const double wx = x(i, 0) - L * std::floor(x(i, 0) / L), wy = x(i, 1) - L * std::floor(x(i, 1) / L);
-    const double per_cell = static_cast<double>(nxy) / L;
-    const long cx = cell(wx * per_cell, nxy), cy = cell(wy * per_cell, nxy);
-    key[static_cast<std::size_t>(i)] = (cx * nxy + cy) * nz + cell((x(i, 2) - zmin) / h, nz);
+    const long cx = CellGrid::clamp_cell(wx * per_cell, nxy), cy = CellGrid::clamp_cell(wy * per_cell, nxy);
+    key[static_cast<std::size_t>(i)] = (cx * nxy + cy) * nz + CellGrid::clamp_cell((x(i, 2) - zmin) / h, nz);
   }
   std::vector<int> order(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) order[static_cast<std::size_t>(i)] = i;
@@ -194,7 +190,7 @@ std::vector<ContactHistoryEntry> Simulation::contact_history() const {
   auto second = Kokkos::create_mirror_view_and_copy(HostSpace(), list.second);
   auto shear = Kokkos::create_mirror_view_and_copy(HostSpace(), list.shear);
   // -0.0 counts as history too, so that a restored list is bit-identical.
-  auto nonzero = [](double h) { return h != 0.0 || std::signbit(h); };
+  auto nonzero = [](double h) { return HistoryCarry::nonzero(h); };
   for (int p = 0; p < list.pairs; ++p) {
     if (!nonzero(shear(p, 0)) && !nonzero(shear(p, 1)) && !nonzero(shear(p, 2))) continue;
     ContactHistoryEntry e;
