@@ -44,6 +44,17 @@ if(TREMOR_ENABLE_SANITIZERS)
   target_link_options(tremor_warnings INTERFACE -fsanitize=address,undefined)
 endif()
 
+# The kernels' floating-point rules, for every target that compiles them: no contraction
+# into FMA, so that the host pair kernel's AVX-512, AVX2 and baseline clones give the same
+# bits (kernels/contact/detail/pair_batch.hpp); and sqrt and division without errno or trap
+# semantics, which lets GCC vectorise the contact law's selects. Neither changes a value.
+# (A CUDA build leaves nvcc's defaults: the device does not run the host batches.)
+add_library(tremor_fp_model INTERFACE)
+if(NOT "CUDA" IN_LIST Kokkos_DEVICES)
+  target_compile_options(tremor_fp_model INTERFACE
+    $<$<COMPILE_LANG_AND_ID:CXX,GNU,Clang>:-ffp-contract=off -fno-math-errno -fno-trapping-math>)
+endif()
+
 configure_file(src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/tremor/version.hpp @ONLY)
 
 # Host code that includes no Kokkos header (configuration, analysis, campaigns, the closure
@@ -99,7 +110,7 @@ target_include_directories(tremor_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)
 target_compile_definitions(tremor_core PUBLIC ${TREMOR_CUDA_DEFINITIONS})
 target_link_libraries(tremor_core
-  PUBLIC tremor_host Kokkos::kokkos fmt::fmt
+  PUBLIC tremor_host Kokkos::kokkos fmt::fmt tremor_fp_model
   PRIVATE tremor_warnings tomlplusplus::tomlplusplus hdf5::hdf5 Eigen3::Eigen)
 target_include_directories(tremor_core SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 

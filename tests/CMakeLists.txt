@@ -35,7 +35,7 @@ list(TRANSFORM _core_sources PREPEND "${PROJECT_SOURCE_DIR}/")
 add_library(tremor_core_serial STATIC ${_core_sources})
 target_compile_definitions(tremor_core_serial PUBLIC TREMOR_SERIAL_ONLY ${TREMOR_CUDA_DEFINITIONS})
 target_include_directories(tremor_core_serial PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
-target_link_libraries(tremor_core_serial PUBLIC tremor_host Kokkos::kokkos fmt::fmt
+target_link_libraries(tremor_core_serial PUBLIC tremor_host Kokkos::kokkos fmt::fmt tremor_fp_model
   PRIVATE tremor_warnings tomlplusplus::tomlplusplus hdf5::hdf5 Eigen3::Eigen)
 foreach(_backend default serial)
   add_executable(backend_trajectory_${_backend} backend_trajectory_fixture.cpp)

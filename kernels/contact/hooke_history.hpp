@@ -71,12 +71,17 @@ struct HookeHistory {
       Vec3 ft = -(shear * params.kt + vt * eta_t);
       const double ft_max = params.friction * math::fabs(fn);
       const double ftsq = norm2(ft);
-      if (ftsq > ft_max * ft_max) {
-        const double scale = ft_max / math::sqrt(ftsq);
-        // sliding: the history becomes the one that gives exactly the capped force
-        shear = (shear + vt * (eta_t / params.kt)) * scale - vt * (eta_t / params.kt);
-        ft = ft * scale;
-      }
+      // Without a branch, so that a loop over pairs vectorises (the host pair kernel,
+      // kernels/contact/detail/pair_batch.hpp): every quantity is computed and the sliding
+      // ones selected. Sticking, scale = 1 and ft * 1 is ft exactly; the square root only
+      // ever sees ftsq > 0 or 1, so nothing divides by zero.
+      const bool slide = ftsq > ft_max * ft_max;
+      const double capped = ft_max / math::sqrt(slide ? ftsq : 1.0);
+      const double scale = slide ? capped : 1.0;
+      // sliding: the history becomes the one that gives exactly the capped force
+      const Vec3 reset = (shear + vt * (eta_t / params.kt)) * scale - vt * (eta_t / params.kt);
+      shear = Vec3{slide ? reset.x : shear.x, slide ? reset.y : shear.y, slide ? reset.z : shear.z};
+      ft = ft * scale;
       out.force += ft;
       out.torque_term = cross(n, ft);
     }

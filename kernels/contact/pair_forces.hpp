@@ -4,7 +4,8 @@
 // backends the rows run in the order of a RowSchedule (kernels/neighbor/row_schedule.hpp):
 // slabs of one phase in parallel, the phases one after the other, so no two threads write
 // the same grain, no atomics are needed, and every grain's sum has an order that does not
-// depend on the number of threads. On a device backend every row is one work item and the
+// depend on the number of threads. There the touching pairs of a slab are evaluated in
+// vectorised batches (kernels/contact/detail/pair_batch.hpp), with the same sums. On a device backend every row is one work item and the
 // partner's share is added atomically (the sum order then varies from run to run). No
 // per-pair force is stored: StoredPairForce rebuilds it from the history the step left,
 // for the layer sampler, the health check and tests. Equations: docs/physics.md. Design
@@ -18,6 +19,7 @@
 #include <stdexcept>
 #include <type_traits>
 
+#include "kernels/contact/detail/pair_batch.hpp"
 #include "kernels/contact/variant.hpp"
 #include "kernels/integrate/verlet.hpp"
 #include "kernels/neighbor/contact_list.hpp"
@@ -86,13 +88,21 @@ struct PairForceKernel {
   double radsum_free = 0, radsum_wall = 0, eta_free = 0, eta_wall = 0;
   double free_radius = 0, wall_radius = 0;
 
+  // Host backends evaluate the scheduled rows in vectorised batches
+  // (kernels/contact/detail/pair_batch.hpp); a device runs the scheduled rows one by one.
+  static constexpr bool host_batches = std::is_same<MemSpace, HostSpace>::value;
+
   // Monodisperse: a free-wall pair (no branch: both comparisons are cheap).
   KOKKOS_FORCEINLINE_FUNCTION bool is_wall_pair(int i, int j) const { return (i < wall_end) | (j < wall_end); }
 
   KOKKOS_FORCEINLINE_FUNCTION void operator()(ScheduledRows, int k) const {
     const int item = phase_items(k);
     const int end = item_offset(item + 1);
-    for (int r = item_offset(item); r < end; ++r) (*this)(rows(r));
+    if constexpr (host_batches) {
+      batched_rows(item_offset(item), end);
+    } else {
+      for (int r = item_offset(item); r < end; ++r) (*this)(rows(r));
+    }
   }
 
   KOKKOS_FORCEINLINE_FUNCTION void operator()(int i) const {
@@ -103,6 +113,153 @@ struct PairForceKernel {
     } else {
       const SystemParams& sp = params(sys(i));
       row(i, begin, end, sp.L, sp.dt, Law{sp.contact});
+    }
+  }
+
+  // Rows schedule.rows[rb, re) (one item, so one system). Each listed pair is tested for
+  // contact here; a pair apart is done at once (its history cleared as row() clears it),
+  // a touching one is queued, and each full batch is evaluated at once and then scattered
+  // in row order. Rows without a touching pair add nothing, as in row() (whose zero sum
+  // leaves a grain's force and torque bit for bit as they were).
+  void batched_rows(int rb, int re) const {
+    if (rb == re) return;
+    PairConstants c;
+    Law law;
+    double L;
+    if constexpr (OneSystem) {
+      L = one_L;
+      c.dt = one_dt;
+      law = one_law;
+    } else {
+      const SystemParams& sp = params(sys(rows(rb)));
+      L = sp.L;
+      c.dt = sp.dt;
+      law = Law{sp.contact};
+    }
+    c.wall_end = wall_end;
+    c.eta_free = eta_free;
+    c.eta_wall = eta_wall;
+    static_assert(std::is_same<typename DeviceView<double* [3]>::array_layout, Kokkos::LayoutRight>::value,
+                  "PairArrays indexes [n][3] views as 3 i + c");
+    PairArrays a;
+    a.pv = pv.data();
+    a.prw = prw.data();
+    a.inv_m = inv_m.data();
+    a.shear = shear.data();
+    // Raw pointers in locals: the batch's stores could otherwise alias the views' data
+    // pointers, which the compiler would then reload for every pair.
+    const double* __restrict xp = x.data();
+    const double* __restrict radp = rad.data();
+    const int* __restrict row_offset_p = row_offset.data();
+    const int* __restrict second_p = second.data();
+    const int* __restrict rows_p = rows.data();
+    std::uint8_t* __restrict active_p = active.data();
+    double* __restrict shear_p = shear.data();
+    PairBatch b;
+    RowSums sums;
+    for (int r = rb; r < re; ++r) {
+      const int i = rows_p[r];
+      const int begin = row_offset_p[i], end = row_offset_p[i + 1];
+      if (begin == end) continue;
+      const Vec3 xi = row3(xp, i);
+      double ri;
+      if constexpr (monodisperse) {
+        ri = i < wall_end ? wall_radius : free_radius;
+      } else {
+        ri = radp[i];
+      }
+      for (int p = begin; p < end; ++p) {
+        const int j = second_p[p];
+        const Vec3 xj = row3(xp, j);
+        const Vec3 delta{minimum_image(xi.x - xj.x, L), minimum_image(xi.y - xj.y, L), xi.z - xj.z};
+        const double rsq = norm2(delta);
+        double radsum, rj;
+        if constexpr (monodisperse) {
+          radsum = is_wall_pair(i, j) ? radsum_wall : radsum_free;
+          rj = j < wall_end ? wall_radius : free_radius;
+        } else {
+          rj = radp[j];
+          radsum = ri + rj;
+        }
+        // Without a branch on contact (a third of the listed pairs touch, in no pattern
+        // a predictor could learn): every pair is written to the next slot, which only a
+        // touching one keeps.
+        const bool touch = rsq < radsum * radsum;
+        if (b.n == pair_batch_size) {
+          evaluate_pair_batch<Variant>(a, law, c, b);
+          scatter_batch(b, sums);
+          b.n = 0;
+        }
+        const int n = b.n;
+        b.i[n] = i;
+        b.j[n] = j;
+        b.p[n] = p;
+        b.d[0][n] = delta.x;
+        b.d[1][n] = delta.y;
+        b.d[2][n] = delta.z;
+        b.rsq[n] = rsq;
+        b.radsum[n] = radsum;
+        b.rj[n] = rj;
+        b.n = n + touch;
+        // A pair that came apart forgets its history (rare, so a well-predicted branch).
+        if (!touch & (active_p[p] != 0)) shear_p[3 * p] = shear_p[3 * p + 1] = shear_p[3 * p + 2] = 0.0;
+        active_p[p] = touch;
+      }
+    }
+    if (b.n > 0) {
+      evaluate_pair_batch<Variant>(a, law, c, b);
+      scatter_batch(b, sums);
+    }
+    flush_row(sums);
+  }
+
+  // The force and the n x F_t sum of the row in progress (row < 0: none), carried from
+  // one batch to the next.
+  struct RowSums {
+    PairBatch::Index row = -1;
+    Vec3 f, tt;
+  };
+
+  // Adds a row's sums to its grain (row() does it at the end of the row; doing it before
+  // the next row's first write is the same order, since the pairs between add nothing).
+  void flush_row(RowSums& s) const {
+    if (s.row < 0) return;
+    add_row3(f.data(), s.row, s.f);
+    if constexpr (angular) {
+      double ri;
+      if constexpr (monodisperse) {
+        ri = s.row < wall_end ? wall_radius : free_radius;
+      } else {
+        ri = rad.data()[s.row];
+      }
+      add_row3(t.data(), s.row, s.tt * (-ri));
+    }
+    s = RowSums{};
+  }
+
+  // Adds the batch's forces and torques to the grains, and stores the histories, in the
+  // order row() adds them.
+  void scatter_batch(const PairBatch& b, RowSums& sums) const {
+    double* __restrict fp = f.data();
+    double* __restrict tp = t.data();
+    double* __restrict shear_p = shear.data();
+    for (int k = 0; k < b.n; ++k) {
+      if (b.i[k] != sums.row) {
+        flush_row(sums);
+        sums.row = b.i[k];
+      }
+      const PairBatch::Index j = b.j[k];
+      const Vec3 fk{b.f[0][k], b.f[1][k], b.f[2][k]};
+      sums.f += fk;
+      add_row3(fp, j, -fk);
+      if constexpr (angular) {
+        double* h = shear_p + 3 * b.p[k];
+        h[0] = b.h[0][k];
+        h[1] = b.h[1][k];
+        h[2] = b.h[2][k];
+        sums.tt += Vec3{b.tt[0][k], b.tt[1][k], b.tt[2][k]};
+        add_row3(tp, j, Vec3{b.tj[0][k], b.tj[1][k], b.tj[2][k]});
+      }
     }
   }
 

@@ -1,0 +1,137 @@
+#pragma once
+// The host pair kernel's contact law, vectorised over pairs. A half-list row holds about
+// five partners, of which about a third touch: too few to fill a vector. So the kernel
+// (PairForceKernel's scheduled launch, kernels/contact/pair_forces.hpp) tests each listed
+// pair for contact as it walks the rows, queues the touching ones of consecutive rows of
+// one schedule item into a PairBatch, and evaluate_pair_batch runs the law on a whole batch
+// in one SIMD loop (gathers of the velocities and histories, the law without branches).
+// The kernel then adds the batch's forces to the grains in the order the row loop used,
+// which keeps every grain's sum bit for bit what it was. Measurements: docs/performance.md,
+// "Vectorised pair batches".
+#include <cstdint>
+
+#include "kernels/contact/variant.hpp"
+#include "kernels/types.hpp"
+
+// TREMOR_HOST_SIMD marks a host function that GCC compiles three times, for AVX-512, AVX2
+// and baseline x86-64, the loader picking the best one this processor has (function
+// multiversioning: a portable binary that still uses wide vectors). All three give the
+// same bits: no contraction into FMA, and vector add, multiply, divide and square root
+// round as the scalar ones do. errno is not set by sqrt there, so that it vectorises.
+// Other compilers get a plain function (vectorised as their flags allow).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__CUDACC__)
+#define TREMOR_HOST_SIMD \
+  __attribute__((target_clones("avx512f", "avx2", "default")))
+#else
+#define TREMOR_HOST_SIMD
+#endif
+
+// No loop-carried dependence in the batch loop (its stores go to distinct pairs and
+// batch slots). Not `omp simd`: that privatises the law's by-reference Vec3 locals into
+// per-lane arrays before inlining, which stops the vectoriser.
+#if defined(__GNUC__) && !defined(__clang__)
+#define TREMOR_SIMD_LOOP _Pragma("GCC ivdep")
+#else
+#define TREMOR_SIMD_LOOP
+#endif
+
+namespace tremor {
+namespace detail {
+
+inline constexpr int pair_batch_size = 64;
+
+// The touching pairs of one batch, what the contact test found for them, and what the law
+// leaves for the scatter. Every array the SIMD loop reads or writes has 8-byte elements,
+// like its doubles: GCC picks the vector length from the narrowest type in the loop, and an
+// int or a byte there would make it replicate the double work 2 or 8 times (and spill).
+struct PairBatch {
+  using Index = std::int64_t;
+  int n = 0;
+  Index i[pair_batch_size], j[pair_batch_size], p[pair_batch_size];  // grains and pair index
+  double d[3][pair_batch_size];           // x_i - x_j, minimum image
+  double rsq[pair_batch_size], radsum[pair_batch_size], rj[pair_batch_size];
+  double f[3][pair_batch_size];           // force on i (j gets -f)
+  double tt[3][pair_batch_size];          // n x F_t: i's torque is -R_i times its row sum
+  double tj[3][pair_batch_size];          // torque on j, -R_j (n x F_t)
+  double h[3][pair_batch_size];           // new history
+};
+
+// Raw host arrays of the kernel's views. [n][3] views are LayoutRight: component c of
+// grain i is at 3 i + c.
+struct PairArrays {
+  const double* pv = nullptr;   // predicted velocities
+  const double* prw = nullptr;  // predicted R w
+  const double* inv_m = nullptr;
+  const double* shear = nullptr;  // pair histories, [pairs][3]
+};
+
+// What is constant over one schedule item (one system). The monodisperse variant's
+// constants as in PairForceKernel.
+struct PairConstants {
+  double dt = 0;
+  int wall_end = 0;
+  double eta_free = 0, eta_wall = 0;
+};
+
+KOKKOS_FORCEINLINE_FUNCTION Vec3 row3(const double* a, std::int64_t i) {
+  return {a[3 * i], a[3 * i + 1], a[3 * i + 2]};
+}
+KOKKOS_FORCEINLINE_FUNCTION void add_row3(double* a, std::int64_t i, const Vec3& v) {
+  a[3 * i] += v.x;
+  a[3 * i + 1] += v.y;
+  a[3 * i + 2] += v.z;
+}
+
+// The contact law on every pair of b: fills b.f and, with angular work, b.tt, b.tj and
+// b.h (the scatter stores the history: a store per pair here would be a scatter, which GCC
+// does not vectorise). The same expressions as PairForceKernel::row, so the same numbers.
+template <class Variant>
+TREMOR_HOST_SIMD void evaluate_pair_batch(const PairArrays& a, const typename Variant::law& law,
+                                          const PairConstants& c, PairBatch& b) {
+  using Law = typename Variant::law;
+  // Locals, so that the loop sees no store that could change them.
+  const double* __restrict pv = a.pv;
+  const double* __restrict prw = a.prw;
+  const double* __restrict inv_m = a.inv_m;
+  const double* __restrict shear = a.shear;
+  const Law law_k = law;
+  const double dt = c.dt, eta_free = c.eta_free, eta_wall = c.eta_wall;
+  const PairBatch::Index wall_end = c.wall_end;
+  const int n = b.n;
+  TREMOR_SIMD_LOOP
+  for (int k = 0; k < n; ++k) {
+    const PairBatch::Index i = b.i[k], j = b.j[k];
+    const Vec3 delta{b.d[0][k], b.d[1][k], b.d[2][k]};
+    double eta_n;
+    if constexpr (Variant::monodisperse) {
+      eta_n = (i < wall_end) | (j < wall_end) ? eta_wall : eta_free;
+    } else {
+      eta_n = law_k.normal_damping(1.0 / (inv_m[i] + inv_m[j]));
+    }
+    const Vec3 vrel = row3(pv, i) - row3(pv, j);
+    Vec3 wsum, h;
+    if constexpr (Variant::angular) {
+      wsum = row3(prw, i) + row3(prw, j);
+      h = row3(shear, b.p[k]);
+    }
+    const ContactForce cf = law_k.evaluate_damped(delta, b.rsq[k], b.radsum[k], vrel, wsum, eta_n, dt, h);
+    b.f[0][k] = cf.force.x;
+    b.f[1][k] = cf.force.y;
+    b.f[2][k] = cf.force.z;
+    if constexpr (Variant::angular) {
+      const Vec3 tj = cf.torque_term * (-b.rj[k]);
+      b.tt[0][k] = cf.torque_term.x;
+      b.tt[1][k] = cf.torque_term.y;
+      b.tt[2][k] = cf.torque_term.z;
+      b.tj[0][k] = tj.x;
+      b.tj[1][k] = tj.y;
+      b.tj[2][k] = tj.z;
+      b.h[0][k] = h.x;
+      b.h[1][k] = h.y;
+      b.h[2][k] = h.z;
+    }
+  }
+}
+
+}  // namespace detail
+}  // namespace tremor
