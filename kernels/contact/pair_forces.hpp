@@ -139,12 +139,17 @@ struct PairForceKernel {
     c.wall_end = wall_end;
     c.eta_free = eta_free;
     c.eta_wall = eta_wall;
+    c.radsum_free = radsum_free;
+    c.radsum_wall = radsum_wall;
+    c.free_radius = free_radius;
+    c.wall_radius = wall_radius;
     static_assert(std::is_same<typename DeviceView<double* [3]>::array_layout, Kokkos::LayoutRight>::value,
                   "PairArrays indexes [n][3] views as 3 i + c");
     PairArrays a;
     a.pv = pv.data();
     a.prw = prw.data();
     a.inv_m = inv_m.data();
+    a.rad = rad.data();
     a.shear = shear.data();
     // Raw pointers in locals: the batch's stores could otherwise alias the views' data
     // pointers, which the compiler would then reload for every pair.
@@ -162,24 +167,18 @@ struct PairForceKernel {
       const int begin = row_offset_p[i], end = row_offset_p[i + 1];
       if (begin == end) continue;
       const Vec3 xi = row3(xp, i);
-      double ri;
-      if constexpr (monodisperse) {
-        ri = i < wall_end ? wall_radius : free_radius;
-      } else {
-        ri = radp[i];
-      }
+      double ri = 0;  // the general variant's R_i
+      if constexpr (!monodisperse) ri = radp[i];
       for (int p = begin; p < end; ++p) {
         const int j = second_p[p];
         const Vec3 xj = row3(xp, j);
         const Vec3 delta{minimum_image(xi.x - xj.x, L), minimum_image(xi.y - xj.y, L), xi.z - xj.z};
         const double rsq = norm2(delta);
-        double radsum, rj;
+        double radsum;
         if constexpr (monodisperse) {
           radsum = is_wall_pair(i, j) ? radsum_wall : radsum_free;
-          rj = j < wall_end ? wall_radius : free_radius;
         } else {
-          rj = radp[j];
-          radsum = ri + rj;
+          radsum = ri + radp[j];
         }
         // Without a branch on contact (a third of the listed pairs touch, in no pattern
         // a predictor could learn): every pair is written to the next slot, which only a
@@ -197,9 +196,6 @@ struct PairForceKernel {
         b.d[0][n] = delta.x;
         b.d[1][n] = delta.y;
         b.d[2][n] = delta.z;
-        b.rsq[n] = rsq;
-        b.radsum[n] = radsum;
-        b.rj[n] = rj;
         b.n = n + touch;
         // A pair that came apart forgets its history (rare, so a well-predicted branch).
         if (!touch & (active_p[p] != 0)) shear_p[3 * p] = shear_p[3 * p + 1] = shear_p[3 * p + 2] = 0.0;

@@ -48,8 +48,8 @@ struct PairBatch {
   using Index = std::int64_t;
   int n = 0;
   Index i[pair_batch_size], j[pair_batch_size], p[pair_batch_size];  // grains and pair index
-  double d[3][pair_batch_size];           // x_i - x_j, minimum image
-  double rsq[pair_batch_size], radsum[pair_batch_size], rj[pair_batch_size];
+  double d[3][pair_batch_size];           // x_i - x_j, minimum image (|d|^2, R_i + R_j and R_j
+                                          // are recomputed from it and i, j: fewer stores per listed pair)
   double f[3][pair_batch_size];           // force on i (j gets -f)
   double tt[3][pair_batch_size];          // n x F_t: i's torque is -R_i times its row sum
   double tj[3][pair_batch_size];          // torque on j, -R_j (n x F_t)
@@ -62,6 +62,7 @@ struct PairArrays {
   const double* pv = nullptr;   // predicted velocities
   const double* prw = nullptr;  // predicted R w
   const double* inv_m = nullptr;
+  const double* rad = nullptr;
   const double* shear = nullptr;  // pair histories, [pairs][3]
 };
 
@@ -71,6 +72,7 @@ struct PairConstants {
   double dt = 0;
   int wall_end = 0;
   double eta_free = 0, eta_wall = 0;
+  double radsum_free = 0, radsum_wall = 0, free_radius = 0, wall_radius = 0;
 };
 
 KOKKOS_FORCEINLINE_FUNCTION Vec3 row3(const double* a, std::int64_t i) {
@@ -93,19 +95,26 @@ TREMOR_HOST_SIMD void evaluate_pair_batch(const PairArrays& a, const typename Va
   const double* __restrict pv = a.pv;
   const double* __restrict prw = a.prw;
   const double* __restrict inv_m = a.inv_m;
+  const double* __restrict rad = a.rad;
   const double* __restrict shear = a.shear;
   const Law law_k = law;
-  const double dt = c.dt, eta_free = c.eta_free, eta_wall = c.eta_wall;
+  const PairConstants ck = c;
   const PairBatch::Index wall_end = c.wall_end;
   const int n = b.n;
   TREMOR_SIMD_LOOP
   for (int k = 0; k < n; ++k) {
     const PairBatch::Index i = b.i[k], j = b.j[k];
     const Vec3 delta{b.d[0][k], b.d[1][k], b.d[2][k]};
-    double eta_n;
+    const double rsq = norm2(delta);  // the expression the contact test used, so the same bits
+    double radsum, rj, eta_n;
     if constexpr (Variant::monodisperse) {
-      eta_n = (i < wall_end) | (j < wall_end) ? eta_wall : eta_free;
+      const bool wall_pair = (i < wall_end) | (j < wall_end);
+      radsum = wall_pair ? ck.radsum_wall : ck.radsum_free;
+      rj = j < wall_end ? ck.wall_radius : ck.free_radius;
+      eta_n = wall_pair ? ck.eta_wall : ck.eta_free;
     } else {
+      rj = rad[j];
+      radsum = rad[i] + rj;
       eta_n = law_k.normal_damping(1.0 / (inv_m[i] + inv_m[j]));
     }
     const Vec3 vrel = row3(pv, i) - row3(pv, j);
@@ -114,12 +123,12 @@ TREMOR_HOST_SIMD void evaluate_pair_batch(const PairArrays& a, const typename Va
       wsum = row3(prw, i) + row3(prw, j);
       h = row3(shear, b.p[k]);
     }
-    const ContactForce cf = law_k.evaluate_damped(delta, b.rsq[k], b.radsum[k], vrel, wsum, eta_n, dt, h);
+    const ContactForce cf = law_k.evaluate_damped(delta, rsq, radsum, vrel, wsum, eta_n, ck.dt, h);
     b.f[0][k] = cf.force.x;
     b.f[1][k] = cf.force.y;
     b.f[2][k] = cf.force.z;
     if constexpr (Variant::angular) {
-      const Vec3 tj = cf.torque_term * (-b.rj[k]);
+      const Vec3 tj = cf.torque_term * (-rj);
       b.tt[0][k] = cf.torque_term.x;
       b.tt[1][k] = cf.torque_term.y;
       b.tt[2][k] = cf.torque_term.z;
