@@ -1,6 +1,10 @@
 #pragma once
 // Velocity Verlet for free grains, translation and rotation (spheres: no orientation).
 // Forces are evaluated with the half-step velocity, as LAMMPS fix nve/sphere does.
+#include <algorithm>
+#include <type_traits>
+
+#include "kernels/integrate/detail/free_grain_kick.hpp"
 #include "kernels/state/state.hpp"
 #include "kernels/walls/walls.hpp"
 
@@ -88,6 +92,53 @@ void predict_velocities(const State& state, PredictedVelocities& pred) {
       });
 }
 
+namespace detail {
+// The free grains of every system through kick_drift_free_grains, in chunks of
+// free_kick_chunk grains (the work items of one launch); returns the largest squared
+// displacement from x_build (0 without a build).
+template <bool Angular>
+double kick_drift_free_blocks(const State& state, PredictedVelocities& pred, const DeviceView<double* [3]>& x_build) {
+  const Grains& g = state.grains;
+  static_assert(std::is_same<typename DeviceView<double* [3]>::array_layout, Kokkos::LayoutRight>::value,
+                "FreeKickArrays indexes [n][3] views as 3 i + c");
+  FreeKickArrays a;
+  a.x = g.position.data();
+  a.v = g.velocity.data();
+  a.w = g.omega.data();
+  a.f = g.force.data();
+  a.t = g.torque.data();
+  a.pv = pred.v.data();
+  a.prw = pred.rw.data();
+  a.inv_m = g.inv_mass.data();
+  a.inv_i = g.inv_inertia.data();
+  a.rad = g.radius.data();
+  const bool built = x_build.is_allocated() && static_cast<int>(x_build.extent(0)) == g.count;
+  a.x_build = built ? x_build.data() : nullptr;
+  // Every system gets as many chunks as the largest free block needs (systems are of
+  // similar size); a chunk past its block's end does nothing.
+  int largest_block = 0;
+  for (int s = 0; s < state.systems; ++s) {
+    const SystemParams& sp = state.params_host(s);
+    largest_block = std::max(largest_block, sp.free_end - sp.free_begin);
+  }
+  const int per_system = (largest_block + free_kick_chunk - 1) / free_kick_chunk;
+  const SystemParams* params = state.params.data();
+  double largest = 0;
+  Kokkos::parallel_reduce(
+      "tremor::kick_drift_free_grains", Kokkos::RangePolicy<ExecSpace>(0, state.systems * per_system),
+      [=](int item, double& r) {
+        const SystemParams& sp = params[item / per_system];
+        const int begin = sp.free_begin + (item % per_system) * free_kick_chunk;
+        const int end = std::min(begin + free_kick_chunk, sp.free_end);
+        if (begin >= end) return;
+        const double d2 = kick_drift_free_grains<Angular>(a, begin, end, sp.dt);
+        if (d2 > r) r = d2;
+      },
+      Kokkos::Max<double>(largest));
+  return largest;
+}
+}  // namespace detail
+
 // The grain part of the first half of a step in one pass: free grains get the half-kick and
 // the drift, wall grains move with their wall (after advance_wall_states_first_half), every
 // grain gets its predicted velocities, and the largest squared displacement from x_build
@@ -108,15 +159,19 @@ double kick_drift_predict(const State& state, PredictedVelocities& pred, const D
   auto walls = state.walls;
   const bool built = x_build.is_allocated() && static_cast<int>(x_build.extent(0)) == g.count;
   auto x0 = x_build;
+  // Host backends: this kernel does the wall grains only, and the free grains go through
+  // detail::kick_drift_free_grains (vectorised, the same expressions) below.
+  constexpr bool free_in_simd = std::is_same<MemSpace, HostSpace>::value;
   double largest = 0;
   Kokkos::parallel_reduce(
       "tremor::kick_drift_predict", Kokkos::RangePolicy<ExecSpace>(0, g.count),
       KOKKOS_LAMBDA(int i, double& r) {
+        const int ty = type(i);
+        if (free_in_simd && ty == free_grain) return;
         // Every input is loaded before the first store, so that the compiler need not
         // reload them (the views may alias as far as it knows).
         const SystemParams& sp = params(sys(i));
         const double dt = sp.dt;
-        const int ty = type(i);
         const double im = inv_m(i);
         const Vec3 fi = load3(f, i);
         Vec3 xi = load3(x, i), vi = load3(v, i);
@@ -152,6 +207,7 @@ double kick_drift_predict(const State& state, PredictedVelocities& pred, const D
         }
       },
       Kokkos::Max<double>(largest));
+  if constexpr (free_in_simd) largest = std::max(largest, detail::kick_drift_free_blocks<Angular>(state, pred, x_build));
   return built ? largest : 1e300;
 }
 
