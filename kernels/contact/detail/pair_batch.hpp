@@ -29,7 +29,7 @@
 // No loop-carried dependence in the batch loop (its stores go to distinct pairs and
 // batch slots). Not `omp simd`: that privatises the law's by-reference Vec3 locals into
 // per-lane arrays before inlining, which stops the vectoriser.
-#if defined(__GNUC__) && !defined(__clang__)
+#if defined(__GNUC__) && !defined(__clang__) && !defined(__CUDACC__)
 #define TREMOR_SIMD_LOOP _Pragma("GCC ivdep")
 #else
 #define TREMOR_SIMD_LOOP
