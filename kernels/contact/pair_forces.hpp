@@ -143,7 +143,8 @@ struct PairForceKernel {
     c.radsum_wall = radsum_wall;
     c.free_radius = free_radius;
     c.wall_radius = wall_radius;
-    static_assert(std::is_same<typename DeviceView<double* [3]>::array_layout, Kokkos::LayoutRight>::value,
+    static_assert(!std::is_same<MemSpace, HostSpace>::value ||  // a device build has LayoutLeft
+                    std::is_same<typename DeviceView<double* [3]>::array_layout, Kokkos::LayoutRight>::value,
                   "PairArrays indexes [n][3] views as 3 i + c");
     PairArrays a;
     a.pv = pv.data();
@@ -162,6 +163,9 @@ struct PairForceKernel {
     double* __restrict shear_p = shear.data();
     PairBatch b;
     RowSums sums;
+    // The slot count is a local, so that it can stay in a register; b.n is set for the
+    // batch calls only. (No gain could be measured on this noisy host.)
+    int n = 0;
     for (int r = rb; r < re; ++r) {
       const int i = rows_p[r];
       const int begin = row_offset_p[i], end = row_offset_p[i + 1];
@@ -184,25 +188,26 @@ struct PairForceKernel {
         // a predictor could learn): every pair is written to the next slot, which only a
         // touching one keeps.
         const bool touch = rsq < radsum * radsum;
-        if (b.n == pair_batch_size) {
+        if (n == pair_batch_size) {
+          b.n = n;
           evaluate_pair_batch<Variant>(a, law, c, b);
           scatter_batch(b, sums);
-          b.n = 0;
+          n = 0;
         }
-        const int n = b.n;
         b.i[n] = i;
         b.j[n] = j;
         b.p[n] = p;
         b.d[0][n] = delta.x;
         b.d[1][n] = delta.y;
         b.d[2][n] = delta.z;
-        b.n = n + touch;
+        n += touch;
         // A pair that came apart forgets its history (rare, so a well-predicted branch).
         if (!touch & (active_p[p] != 0)) shear_p[3 * p] = shear_p[3 * p + 1] = shear_p[3 * p + 2] = 0.0;
         active_p[p] = touch;
       }
     }
-    if (b.n > 0) {
+    if (n > 0) {
+      b.n = n;
       evaluate_pair_batch<Variant>(a, law, c, b);
       scatter_batch(b, sums);
     }

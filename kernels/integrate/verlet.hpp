@@ -99,7 +99,8 @@ namespace detail {
 template <bool Angular>
 double kick_drift_free_blocks(const State& state, PredictedVelocities& pred, const DeviceView<double* [3]>& x_build) {
   const Grains& g = state.grains;
-  static_assert(std::is_same<typename DeviceView<double* [3]>::array_layout, Kokkos::LayoutRight>::value,
+  static_assert(!std::is_same<MemSpace, HostSpace>::value ||  // a device build has LayoutLeft
+                    std::is_same<typename DeviceView<double* [3]>::array_layout, Kokkos::LayoutRight>::value,
                 "FreeKickArrays indexes [n][3] views as 3 i + c");
   FreeKickArrays a;
   a.x = g.position.data();
