@@ -2,12 +2,14 @@
 // in the order of a RowSchedule (kernels/neighbor/row_schedule.hpp). Checked here: the
 // schedule is a partition whose phases never let two slabs write the same grain; the grain
 // forces equal the pair forces (StoredPairForce) summed per grain (the brute-force
-// reference of the scatter), plus the body forces; and the atomic scatter of device backends gives the same
-// forces within round-off and the same history bit for bit.
+// reference of the scatter), plus the body forces; the atomic scatter of device backends gives the same
+// forces within round-off and the same history bit for bit; and the host's vectorised pair
+// batches give the scalar row loop's forces, torques and histories bit for bit.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <vector>
 
 #include "kernels/step.hpp"
@@ -216,6 +218,65 @@ TEST(PairScatter, AtomicScatterAgreesWithTheScheduledOne) {
     EXPECT_EQ(h_sched[p].y, h_atomic[p].y) << "pair " << p;
     EXPECT_EQ(h_sched[p].z, h_atomic[p].z) << "pair " << p;
   }
+}
+
+// The host batches (kernels/contact/detail/pair_batch.hpp) against the scalar row loop in
+// the same schedule: forces, torques, histories and active flags bit for bit, for the
+// general frictional law (both damping modes) and the frictionless variant, on one thread
+// and on all (the 2-thread run has 2 slabs per phase).
+template <class V>
+void expect_batches_match_scalar_rows(std::uint64_t seed) {
+  Simulation sim = packed_cell(seed);
+  State& state = sim.state();
+  NeighborList& nl = sim.neighbors();
+  ContactList& list = nl.contacts();
+  PredictedVelocities pred;
+  predict_velocities<variant_of_t<V>::angular>(state, pred);
+  const auto shear0 = host_rows(list.shear);
+  auto active0 = Kokkos::create_mirror_view_and_copy(HostSpace(), list.active);
+  const std::vector<std::uint8_t> flags0(active0.data(), active0.data() + list.pairs);
+  auto restore = [&] {
+    testing::upload_rows(list.shear, shear0);
+    auto a = Kokkos::create_mirror_view(list.active);
+    for (int p = 0; p < list.pairs; ++p) a(p) = flags0[static_cast<std::size_t>(p)];
+    Kokkos::deep_copy(list.active, a);
+    zero_forces<true>(state);
+  };
+  struct Result {
+    std::vector<Vec3> f, t, h;
+    std::vector<std::uint8_t> active;
+  };
+  auto run = [&](bool batched) {
+    restore();
+    compute_pair_forces<V, false>(state, list, nl.schedule(), pred, UniformGrains{}, batched);
+    Result r{host_rows(state.grains.force), host_rows(state.grains.torque), host_rows(list.shear), {}};
+    auto a = Kokkos::create_mirror_view_and_copy(HostSpace(), list.active);
+    r.active.assign(a.data(), a.data() + list.pairs);
+    return r;
+  };
+  const Result scalar = run(false), batches = run(true);
+  int touching = 0;
+  for (std::uint8_t a : scalar.active) touching += a;
+  ASSERT_GT(touching, 500);
+  EXPECT_EQ(batches.active, scalar.active);
+  auto same = [](const Vec3& a, const Vec3& b) {
+    return std::memcmp(&a.x, &b.x, sizeof(double)) == 0 && std::memcmp(&a.y, &b.y, sizeof(double)) == 0 &&
+           std::memcmp(&a.z, &b.z, sizeof(double)) == 0;
+  };
+  double fmax = 0;
+  for (std::size_t i = 0; i < scalar.f.size(); ++i) {
+    fmax = std::max(fmax, std::sqrt(norm2(scalar.f[i])));
+    EXPECT_TRUE(same(batches.f[i], scalar.f[i])) << "force of grain " << i;
+    EXPECT_TRUE(same(batches.t[i], scalar.t[i])) << "torque of grain " << i;
+  }
+  ASSERT_GT(fmax, 0.0);
+  for (std::size_t p = 0; p < scalar.h.size(); ++p) EXPECT_TRUE(same(batches.h[p], scalar.h[p])) << "pair " << p;
+}
+
+TEST(PairBatches, MatchTheScalarRowsBitForBit) {
+  expect_batches_match_scalar_rows<HookeHistory<Damping::restitution, true>>(11);
+  expect_batches_match_scalar_rows<HookeHistory<Damping::lammps, true>>(12);
+  expect_batches_match_scalar_rows<KernelVariant<HookeHistory<Damping::restitution, false>, false, false>>(13);
 }
 
 }  // namespace

@@ -91,6 +91,7 @@ struct PairForceKernel {
   // Host backends evaluate the scheduled rows in vectorised batches
   // (kernels/contact/detail/pair_batch.hpp); a device runs the scheduled rows one by one.
   static constexpr bool host_batches = std::is_same<MemSpace, HostSpace>::value;
+  bool batched = true;  // false: the scalar rows on a host too (tests compare the two)
 
   // Monodisperse: a free-wall pair (no branch: both comparisons are cheap).
   KOKKOS_FORCEINLINE_FUNCTION bool is_wall_pair(int i, int j) const { return (i < wall_end) | (j < wall_end); }
@@ -99,10 +100,12 @@ struct PairForceKernel {
     const int item = phase_items(k);
     const int end = item_offset(item + 1);
     if constexpr (host_batches) {
-      batched_rows(item_offset(item), end);
-    } else {
-      for (int r = item_offset(item); r < end; ++r) (*this)(rows(r));
+      if (batched) {
+        batched_rows(item_offset(item), end);
+        return;
+      }
     }
+    for (int r = item_offset(item); r < end; ++r) (*this)(rows(r));
   }
 
   KOKKOS_FORCEINLINE_FUNCTION void operator()(int i) const {
@@ -333,10 +336,11 @@ struct PairForceKernel {
 
 template <class Variant, bool OneSystem, bool Atomic>
 void launch_pair_forces(const State& state, ContactList& list, const RowSchedule& schedule,
-                        const PredictedVelocities& pred, const UniformGrains& uniform) {
+                        const PredictedVelocities& pred, const UniformGrains& uniform, bool batched) {
   using Law = typename Variant::law;
   const Grains& g = state.grains;
   PairForceKernel<Variant, OneSystem, Atomic> k;
+  k.batched = batched;
   k.x = g.position;
   k.pv = pred.v;
   k.prw = pred.rw;
@@ -400,18 +404,20 @@ void launch_pair_forces(const State& state, ContactList& list, const RowSchedule
 // Atomic: scatter with atomics (the device path; on a host backend only for tests).
 // pred: the predicted velocities of the current state (kick_drift_predict or
 // predict_velocities). uniform: the monodisperse variant's constants (ignored otherwise).
+// batched = false (tests): a host backend runs the scheduled rows with the scalar row loop
+// instead of the vectorised batches (the same sums, bit for bit).
 template <class V, bool Atomic = detail::atomic_pair_scatter>
 void compute_pair_forces(const State& state, ContactList& list, const RowSchedule& schedule,
-                         const PredictedVelocities& pred, const UniformGrains& uniform = {}) {
+                         const PredictedVelocities& pred, const UniformGrains& uniform = {}, bool batched = true) {
   using Variant = variant_of_t<V>;
   if constexpr (Variant::monodisperse) {
     if (state.systems != 1 || !uniform.uniform)
       throw std::runtime_error("compute_pair_forces: the monodisperse variant needs one system of uniform grains");
-    detail::launch_pair_forces<Variant, true, Atomic>(state, list, schedule, pred, uniform);
+    detail::launch_pair_forces<Variant, true, Atomic>(state, list, schedule, pred, uniform, batched);
   } else if (state.systems == 1) {
-    detail::launch_pair_forces<Variant, true, Atomic>(state, list, schedule, pred, uniform);
+    detail::launch_pair_forces<Variant, true, Atomic>(state, list, schedule, pred, uniform, batched);
   } else {
-    detail::launch_pair_forces<Variant, false, Atomic>(state, list, schedule, pred, uniform);
+    detail::launch_pair_forces<Variant, false, Atomic>(state, list, schedule, pred, uniform, batched);
   }
 }
 
