@@ -15,10 +15,11 @@
 
 // TREMOR_HOST_SIMD marks a host function that GCC compiles three times, for AVX-512, AVX2
 // and baseline x86-64, the loader picking the best one this processor has (function
-// multiversioning: a portable binary that still uses wide vectors). All three give the
-// same bits: no contraction into FMA, and vector add, multiply, divide and square root
-// round as the scalar ones do. errno is not set by sqrt there, so that it vectorises.
-// Other compilers get a plain function (vectorised as their flags allow).
+// multiversioning: a portable binary that still uses wide vectors). The targets that
+// compile the kernels get tremor_fp_model's flags (CMakeLists.txt): -ffp-contract=off, so
+// that all three give the same bits (vector add, multiply, divide and square root round
+// as the scalar ones do), and -fno-math-errno -fno-trapping-math, without which GCC does
+// not vectorise the loops. Other compilers get a plain function.
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__CUDACC__)
 #define TREMOR_HOST_SIMD \
   __attribute__((target_clones("avx512f", "avx2", "default")))
@@ -48,8 +49,9 @@ struct PairBatch {
   using Index = std::int64_t;
   int n = 0;
   Index i[pair_batch_size], j[pair_batch_size], p[pair_batch_size];  // grains and pair index
-  double d[3][pair_batch_size];           // x_i - x_j, minimum image (|d|^2, R_i + R_j and R_j
-                                          // are recomputed from it and i, j: fewer stores per listed pair)
+  // x_i - x_j, minimum image. |d|^2, R_i + R_j and R_j are recomputed from d, i and j in
+  // the loop: fewer stores for each listed pair, most of which do not touch.
+  double d[3][pair_batch_size];
   double f[3][pair_batch_size];           // force on i (j gets -f)
   double tt[3][pair_batch_size];          // n x F_t: i's torque is -R_i times its row sum
   double tj[3][pair_batch_size];          // torque on j, -R_j (n x F_t)
