@@ -482,6 +482,16 @@ namespace detail {
 // read and omega gets no kick.
 template <bool Kick, bool Angular>
 void finish(const State& state) {
+  if constexpr (std::is_same<MemSpace, HostSpace>::value) {
+    // Host backends: the free grains as SIMD loops over their blocks
+    // (kernels/integrate/detail/free_grains.hpp, the same expressions).
+    const FreeGrainArrays a = free_grain_arrays(state, nullptr, DeviceView<double* [3]>());
+    max_over_free_chunks(state, "tremor::finish_free_grains", [=](const SystemParams& sp, int b, int e) {
+      finish_free_grains<Kick, Angular>(a, b, e, sp);
+      return 0.0;
+    });
+    return;
+  }
   const Grains& g = state.grains;
   auto f = g.force, t = g.torque, v = g.velocity, w = g.omega;
   auto mass = g.mass, inv_m = g.inv_mass, inv_i = g.inv_inertia;

@@ -4,7 +4,8 @@
 #include <algorithm>
 #include <type_traits>
 
-#include "kernels/integrate/detail/free_grain_kick.hpp"
+#include "kernels/integrate/detail/free_grains.hpp"
+#include "kernels/integrate/predicted_velocities.hpp"
 #include "kernels/state/state.hpp"
 #include "kernels/walls/walls.hpp"
 
@@ -28,21 +29,6 @@ inline void integrate_first_half(const State& state) {
         }
       });
 }
-
-// Velocities the pair kernel uses for damping and sliding, predicted at the force's time
-// level from the previous step's forces: v + dt/2 F/m, and R (w + dt/2 T/I) (the rotational
-// part enters a contact only as R w). Computed once per grain and step instead of once per
-// pair end (docs/performance.md, "Per-core optimisation"). Wall grains: 1/m = 1/I = 0.
-struct PredictedVelocities {
-  DeviceView<double* [3]> v;    // v + (dt/2 / m) F
-  DeviceView<double* [3]> rw;   // R (w + (dt/2 / I) T)
-
-  void resize(int n) {
-    if (static_cast<int>(v.extent(0)) == n && v.is_allocated()) return;
-    v = DeviceView<double* [3]>("predicted_velocity", n);
-    rw = DeviceView<double* [3]>("predicted_surface_spin", n);
-  }
-};
 
 namespace detail {
 // v + (dt/2 / m) F and R (w + (dt/2 / I) T) of one grain, into the PredictedVelocities.
@@ -93,50 +79,14 @@ void predict_velocities(const State& state, PredictedVelocities& pred) {
 }
 
 namespace detail {
-// The free grains of every system through kick_drift_free_grains, in chunks of
-// free_kick_chunk grains (the work items of one launch); returns the largest squared
-// displacement from x_build (0 without a build).
+// The free grains of every system through kick_drift_free_grains, in chunks; returns the
+// largest squared displacement from x_build (0 without a build).
 template <bool Angular>
 double kick_drift_free_blocks(const State& state, PredictedVelocities& pred, const DeviceView<double* [3]>& x_build) {
-  const Grains& g = state.grains;
-  static_assert(!std::is_same<MemSpace, HostSpace>::value ||  // a device build has LayoutLeft
-                    std::is_same<typename DeviceView<double* [3]>::array_layout, Kokkos::LayoutRight>::value,
-                "FreeKickArrays indexes [n][3] views as 3 i + c");
-  FreeKickArrays a;
-  a.x = g.position.data();
-  a.v = g.velocity.data();
-  a.w = g.omega.data();
-  a.f = g.force.data();
-  a.t = g.torque.data();
-  a.pv = pred.v.data();
-  a.prw = pred.rw.data();
-  a.inv_m = g.inv_mass.data();
-  a.inv_i = g.inv_inertia.data();
-  a.rad = g.radius.data();
-  const bool built = x_build.is_allocated() && static_cast<int>(x_build.extent(0)) == g.count;
-  a.x_build = built ? x_build.data() : nullptr;
-  // Every system gets as many chunks as the largest free block needs (systems are of
-  // similar size); a chunk past its block's end does nothing.
-  int largest_block = 0;
-  for (int s = 0; s < state.systems; ++s) {
-    const SystemParams& sp = state.params_host(s);
-    largest_block = std::max(largest_block, sp.free_end - sp.free_begin);
-  }
-  const int per_system = (largest_block + free_kick_chunk - 1) / free_kick_chunk;
-  const SystemParams* params = state.params.data();
-  double largest = 0;
-  Kokkos::parallel_reduce(
-      "tremor::kick_drift_free_grains", Kokkos::RangePolicy<ExecSpace>(0, state.systems * per_system),
-      [=](int item, double& r) {
-        const SystemParams& sp = params[item / per_system];
-        const int begin = sp.free_begin + (item % per_system) * free_kick_chunk;
-        const int end = std::min(begin + free_kick_chunk, sp.free_end);
-        if (begin >= end) return;
-        const double d2 = kick_drift_free_grains<Angular>(a, begin, end, sp.dt);
-        if (d2 > r) r = d2;
-      },
-      Kokkos::Max<double>(largest));
-  return largest;
+  const FreeGrainArrays a = free_grain_arrays(state, &pred, x_build);
+  return max_over_free_chunks(state, "tremor::kick_drift_free_grains", [=](const SystemParams& sp, int b, int e) {
+    return kick_drift_free_grains<Angular>(a, b, e, sp.dt);
+  });
 }
 }  // namespace detail
 

@@ -1,0 +1,191 @@
+#pragma once
+// The per-grain passes of the step over the free grains on host backends, each as one SIMD
+// loop over a contiguous range of them (a system's free grains are one block of the
+// State): the free part of kick_drift_predict (kernels/integrate/verlet.hpp) and the body
+// forces with the second half-kick (finish, kernels/contact/pair_forces.hpp). Wall grains
+// (a tenth of the paper cell) keep the per-grain kernel. The expressions are those of the
+// per-grain kernels, in their order, so the results are the same bits. Measurements:
+// docs/performance.md, "Vectorised pair batches".
+#include <algorithm>
+#include <cstdint>
+#include <type_traits>
+
+#include "kernels/contact/detail/pair_batch.hpp"  // TREMOR_HOST_SIMD, TREMOR_SIMD_LOOP, row3
+#include "kernels/integrate/predicted_velocities.hpp"
+#include "kernels/state/state.hpp"
+#include "kernels/types.hpp"
+
+namespace tremor {
+namespace detail {
+
+// Grains per call: the squared displacements wait in a stack array of this size.
+inline constexpr int free_kick_chunk = 256;
+
+// Raw host arrays ([n][3] views are LayoutRight: component c of grain i at 3 i + c).
+struct FreeGrainArrays {
+  double* x = nullptr;
+  double* v = nullptr;
+  double* w = nullptr;
+  double* f = nullptr;
+  double* t = nullptr;
+  double* pv = nullptr;
+  double* prw = nullptr;
+  const double* mass = nullptr;
+  const double* inv_m = nullptr;
+  const double* inv_i = nullptr;
+  const double* rad = nullptr;
+  const double* x_build = nullptr;  // null: no neighbour build yet
+};
+
+KOKKOS_FORCEINLINE_FUNCTION void put_row3(double* a, std::int64_t i, const Vec3& v) {
+  a[3 * i] = v.x;
+  a[3 * i + 1] = v.y;
+  a[3 * i + 2] = v.z;
+}
+
+// Half-kick, drift and predicted velocities of free grains [begin, end) (at most
+// free_kick_chunk of them) of a system with time step dt; their forces (and torques) are
+// zeroed. Returns the largest squared displacement from x_build (0 without a build).
+template <bool Angular>
+TREMOR_HOST_SIMD double kick_drift_free_grains(const FreeGrainArrays& a, std::int64_t begin, std::int64_t end,
+                                               double dt) {
+  double* __restrict x = a.x;
+  double* __restrict v = a.v;
+  double* __restrict w = a.w;
+  double* __restrict f = a.f;
+  double* __restrict t = a.t;
+  double* __restrict pv = a.pv;
+  double* __restrict prw = a.prw;
+  const double* __restrict inv_m = a.inv_m;
+  const double* __restrict inv_i = a.inv_i;
+  const double* __restrict rad = a.rad;
+  const double* __restrict x0 = a.x_build;
+  const bool built = x0 != nullptr;
+  double d2[free_kick_chunk];
+  const std::int64_t n = end - begin;
+  TREMOR_SIMD_LOOP
+  for (std::int64_t k = 0; k < n; ++k) {
+    const std::int64_t i = begin + k;
+    const double im = inv_m[i];
+    const Vec3 fi = row3(f, i);
+    Vec3 xi = row3(x, i), vi = row3(v, i);
+    const double hm = 0.5 * dt * im;
+    vi += fi * hm;
+    xi += vi * dt;
+    put_row3(x, i, xi);
+    put_row3(v, i, vi);
+    const double hdt = 0.5 * dt;
+    put_row3(pv, i, vi + fi * (hdt * im));  // Predictor's expression
+    put_row3(f, i, Vec3{});
+    if constexpr (Angular) {
+      const double ii = inv_i[i];
+      const Vec3 ti = row3(t, i);
+      Vec3 wi = row3(w, i);
+      wi += ti * (0.5 * dt * ii);
+      put_row3(w, i, wi);
+      put_row3(prw, i, (wi + ti * (hdt * ii)) * rad[i]);
+      put_row3(t, i, Vec3{});
+    }
+  }
+  if (!built) return 0;
+  TREMOR_SIMD_LOOP
+  for (std::int64_t k = 0; k < n; ++k) {
+    const std::int64_t i = begin + k;
+    const double dx = x[3 * i] - x0[3 * i], dy = x[3 * i + 1] - x0[3 * i + 1], dz = x[3 * i + 2] - x0[3 * i + 2];
+    d2[k] = dx * dx + dy * dy + dz * dz;
+  }
+  double largest = 0;
+  for (std::int64_t k = 0; k < n; ++k)
+    if (d2[k] > largest) largest = d2[k];
+  return largest;
+}
+
+// Body forces (gravity, drag) on free grains [begin, end) of a system; with Kick, then
+// their second half-kick (detail::finish's expressions).
+template <bool Kick, bool Angular>
+TREMOR_HOST_SIMD void finish_free_grains(const FreeGrainArrays& a, std::int64_t begin, std::int64_t end,
+                                         const SystemParams& sp) {
+  double* __restrict v = a.v;
+  double* __restrict w = a.w;
+  double* __restrict f = a.f;
+  const double* __restrict t = a.t;
+  const double* __restrict mass = a.mass;
+  const double* __restrict inv_m = a.inv_m;
+  const double* __restrict inv_i = a.inv_i;
+  const Vec3 gravity{sp.gravity[0], sp.gravity[1], sp.gravity[2]};
+  const double drag = sp.drag, dt = sp.dt;
+  const std::int64_t n = end - begin;
+  TREMOR_SIMD_LOOP
+  for (std::int64_t k = 0; k < n; ++k) {
+    const std::int64_t i = begin + k;
+    const double m = mass[i];
+    const Vec3 vi = row3(v, i);
+    const Vec3 fi = row3(f, i) + (gravity * m - vi * (drag * m));
+    put_row3(f, i, fi);
+    if constexpr (Kick) {
+      const double hm = 0.5 * dt * inv_m[i];
+      put_row3(v, i, vi + fi * hm);
+      if constexpr (Angular) {
+        const double hi = 0.5 * dt * inv_i[i];
+        put_row3(w, i, row3(w, i) + row3(t, i) * hi);
+      }
+    }
+  }
+}
+
+// The raw arrays of the state's grains (and of pred, when given).
+inline FreeGrainArrays free_grain_arrays(const State& state, const PredictedVelocities* pred,
+                                         const DeviceView<double* [3]>& x_build) {
+  static_assert(!std::is_same<MemSpace, HostSpace>::value ||  // a device build has LayoutLeft
+                    std::is_same<typename DeviceView<double* [3]>::array_layout, Kokkos::LayoutRight>::value,
+                "FreeGrainArrays indexes [n][3] views as 3 i + c");
+  const Grains& g = state.grains;
+  FreeGrainArrays a;
+  a.x = g.position.data();
+  a.v = g.velocity.data();
+  a.w = g.omega.data();
+  a.f = g.force.data();
+  a.t = g.torque.data();
+  if (pred) {
+    a.pv = pred->v.data();
+    a.prw = pred->rw.data();
+  }
+  a.mass = g.mass.data();
+  a.inv_m = g.inv_mass.data();
+  a.inv_i = g.inv_inertia.data();
+  a.rad = g.radius.data();
+  const bool built = x_build.is_allocated() && static_cast<int>(x_build.extent(0)) == g.count;
+  a.x_build = built ? x_build.data() : nullptr;
+  return a;
+}
+
+// Calls chunk(sp, begin, end) (host backends) for the free grains of every system, in
+// chunks of free_kick_chunk grains, the work items of one launch; returns the largest
+// value a call returned (0 for none). Every system gets as many chunks as the largest free
+// block needs (systems are of similar size); a chunk past its block's end does nothing.
+template <class Chunk>
+double max_over_free_chunks(const State& state, const char* label, const Chunk& chunk) {
+  int largest_block = 0;
+  for (int s = 0; s < state.systems; ++s) {
+    const SystemParams& sp = state.params_host(s);
+    largest_block = std::max(largest_block, sp.free_end - sp.free_begin);
+  }
+  const int per_system = (largest_block + free_kick_chunk - 1) / free_kick_chunk;
+  const SystemParams* params = state.params.data();
+  double largest = 0;
+  Kokkos::parallel_reduce(
+      label, Kokkos::RangePolicy<ExecSpace>(0, state.systems * per_system),
+      [=](int item, double& r) {
+        const SystemParams& sp = params[item / per_system];
+        const int begin = sp.free_begin + (item % per_system) * free_kick_chunk;
+        const int end = std::min(begin + free_kick_chunk, sp.free_end);
+        if (begin >= end) return;
+        const double value = chunk(sp, begin, end);
+        if (value > r) r = value;
+      },
+      Kokkos::Max<double>(largest));
+  return largest;
+}
+
+}  // namespace detail
+}  // namespace tremor
