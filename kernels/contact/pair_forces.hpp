@@ -189,8 +189,9 @@ struct PairForceKernel {
         }
         // Without a branch on contact (a third of the listed pairs touch, in no pattern
         // a predictor could learn): every pair is written to the next slot, which only a
-        // touching one keeps.
-        const bool touch = rsq < radsum * radsum;
+        // touching one keeps. Written as row()'s test, so that a NaN distance counts as
+        // touching there too and its NaN force reaches the health check the same way.
+        const bool touch = !(rsq >= radsum * radsum);
         if (n == pair_batch_size) {
           b.n = n;
           evaluate_pair_batch<Variant>(a, law, c, b);
