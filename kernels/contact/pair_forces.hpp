@@ -82,19 +82,12 @@ struct PairForceKernel {
   DeviceView<int*> phase_items, item_offset, rows;  // RowSchedule (host launches)
   double one_L = 0, one_dt = 0;
   Law one_law{};
-  // Monodisperse: grains below wall_end are wall grains; R_i + R_j and eta_n of the
-  // free-free and the free-wall pairs (wall-wall pairs are never listed), and the radii.
-  int wall_end = 0;
-  double radsum_free = 0, radsum_wall = 0, eta_free = 0, eta_wall = 0;
-  double free_radius = 0, wall_radius = 0;
+  UniformPairs uniform;  // monodisperse only
 
   // Host backends evaluate the scheduled rows in vectorised batches
   // (kernels/contact/detail/pair_batch.hpp); a device runs the scheduled rows one by one.
   static constexpr bool host_batches = std::is_same<MemSpace, HostSpace>::value;
   bool batched = true;  // false: the scalar rows on a host too (tests compare the two)
-
-  // Monodisperse: a free-wall pair (no branch: both comparisons are cheap).
-  KOKKOS_FORCEINLINE_FUNCTION bool is_wall_pair(int i, int j) const { return (i < wall_end) | (j < wall_end); }
 
   KOKKOS_FORCEINLINE_FUNCTION void operator()(ScheduledRows, int k) const {
     const int item = phase_items(k);
@@ -126,26 +119,18 @@ struct PairForceKernel {
   // leaves a grain's force and torque bit for bit as they were).
   void batched_rows(int rb, int re) const {
     if (rb == re) return;
-    PairConstants c;
     Law law;
-    double L;
+    double L, dt;
     if constexpr (OneSystem) {
       L = one_L;
-      c.dt = one_dt;
+      dt = one_dt;
       law = one_law;
     } else {
       const SystemParams& sp = params(sys(rows(rb)));
       L = sp.L;
-      c.dt = sp.dt;
+      dt = sp.dt;
       law = Law{sp.contact};
     }
-    c.wall_end = wall_end;
-    c.eta_free = eta_free;
-    c.eta_wall = eta_wall;
-    c.radsum_free = radsum_free;
-    c.radsum_wall = radsum_wall;
-    c.free_radius = free_radius;
-    c.wall_radius = wall_radius;
     static_assert(!std::is_same<MemSpace, HostSpace>::value ||  // a device build has LayoutLeft
                     std::is_same<typename DeviceView<double* [3]>::array_layout, Kokkos::LayoutRight>::value,
                   "PairArrays indexes [n][3] views as 3 i + c");
@@ -183,7 +168,7 @@ struct PairForceKernel {
         const double rsq = norm2(delta);
         double radsum;
         if constexpr (monodisperse) {
-          radsum = is_wall_pair(i, j) ? radsum_wall : radsum_free;
+          radsum = uniform.radsum(i, j);
         } else {
           radsum = ri + radp[j];
         }
@@ -194,7 +179,7 @@ struct PairForceKernel {
         const bool touch = !(rsq >= radsum * radsum);
         if (n == pair_batch_size) {
           b.n = n;
-          evaluate_pair_batch<Variant>(a, law, c, b);
+          evaluate_pair_batch<Variant>(a, law, dt, uniform, b);
           scatter_batch(b, sums);
           n = 0;
         }
@@ -212,7 +197,7 @@ struct PairForceKernel {
     }
     if (n > 0) {
       b.n = n;
-      evaluate_pair_batch<Variant>(a, law, c, b);
+      evaluate_pair_batch<Variant>(a, law, dt, uniform, b);
       scatter_batch(b, sums);
     }
     flush_row(sums);
@@ -231,12 +216,7 @@ struct PairForceKernel {
     if (s.row < 0) return;
     add_row3(f.data(), s.row, s.f);
     if constexpr (angular) {
-      double ri;
-      if constexpr (monodisperse) {
-        ri = s.row < wall_end ? wall_radius : free_radius;
-      } else {
-        ri = rad.data()[s.row];
-      }
+      const double ri = monodisperse ? uniform.radius(s.row) : rad.data()[s.row];
       add_row3(t.data(), s.row, s.tt * (-ri));
     }
     s = RowSums{};
@@ -275,7 +255,7 @@ struct PairForceKernel {
     if constexpr (angular) rwi = get3(prw, i);
     double ri = 0, imi = 0;
     if constexpr (monodisperse) {
-      ri = i < wall_end ? wall_radius : free_radius;
+      ri = uniform.radius(i);
     } else {
       ri = rad(i);
       imi = inv_m(i);
@@ -287,8 +267,8 @@ struct PairForceKernel {
       const double rsq = norm2(delta);
       double radsum, rj;
       if constexpr (monodisperse) {
-        radsum = is_wall_pair(i, j) ? radsum_wall : radsum_free;
-        rj = j < wall_end ? wall_radius : free_radius;
+        radsum = uniform.radsum(i, j);
+        rj = uniform.radius(j);
       } else {
         rj = rad(j);
         radsum = ri + rj;
@@ -317,7 +297,7 @@ struct PairForceKernel {
       }
       ContactForce c;
       if constexpr (monodisperse) {
-        c = law.evaluate_damped(delta, rsq, radsum, vrel, wsum, is_wall_pair(i, j) ? eta_wall : eta_free, dt, h);
+        c = law.evaluate_damped(delta, rsq, radsum, vrel, wsum, uniform.eta(i, j), dt, h);
       } else {
         c = law.evaluate(delta, rsq, radsum, vrel, wsum, 1.0 / (imi + inv_m(j)), dt, h);
       }
@@ -368,13 +348,14 @@ void launch_pair_forces(const State& state, ContactList& list, const RowSchedule
     // The same expressions as the general path's, so the constants are bit for bit the
     // values it computes per pair (the wall grains' inverse mass is 0).
     const double r = uniform.free_radius, im = uniform.free_inv_mass;
-    k.wall_end = uniform.wall_end;
-    k.free_radius = r;
-    k.wall_radius = uniform.wall_radius;
-    k.radsum_free = r + r;
-    k.radsum_wall = uniform.wall_radius + r;
-    k.eta_free = k.one_law.normal_damping(1.0 / (im + im));
-    k.eta_wall = k.one_law.normal_damping(1.0 / (0.0 + im));
+    UniformPairs& u = k.uniform;
+    u.wall_end = uniform.wall_end;
+    u.free_radius = r;
+    u.wall_radius = uniform.wall_radius;
+    u.radsum_free = r + r;
+    u.radsum_wall = uniform.wall_radius + r;
+    u.eta_free = k.one_law.normal_damping(1.0 / (im + im));
+    u.eta_wall = k.one_law.normal_damping(1.0 / (0.0 + im));
   }
   if constexpr (Atomic) {
     Kokkos::parallel_for("tremor::pair_forces", Kokkos::RangePolicy<ExecSpace>(0, list.rows), k);

@@ -68,13 +68,32 @@ struct PairArrays {
   const double* shear = nullptr;  // pair histories, [pairs][3]
 };
 
-// What is constant over one schedule item (one system). The monodisperse variant's
-// constants as in PairForceKernel.
-struct PairConstants {
-  double dt = 0;
+// The monodisperse variant's launch constants (kernels/contact/variant.hpp): grains below
+// wall_end are wall grains; R_i + R_j and eta_n of the free-free and the free-wall pairs
+// (wall-wall pairs are never listed), and the two radii. The scalar rows, the batches and
+// the scatter all look a grain's class up here. Index: int or PairBatch::Index.
+struct UniformPairs {
   int wall_end = 0;
-  double eta_free = 0, eta_wall = 0;
-  double radsum_free = 0, radsum_wall = 0, free_radius = 0, wall_radius = 0;
+  double radsum_free = 0, radsum_wall = 0, eta_free = 0, eta_wall = 0;
+  double free_radius = 0, wall_radius = 0;
+
+  // A free-wall pair (no branch: both comparisons are cheap).
+  template <class Index>
+  KOKKOS_FORCEINLINE_FUNCTION bool wall_pair(Index i, Index j) const {
+    return (i < wall_end) | (j < wall_end);
+  }
+  template <class Index>
+  KOKKOS_FORCEINLINE_FUNCTION double radius(Index i) const {
+    return i < wall_end ? wall_radius : free_radius;
+  }
+  template <class Index>
+  KOKKOS_FORCEINLINE_FUNCTION double radsum(Index i, Index j) const {
+    return wall_pair(i, j) ? radsum_wall : radsum_free;
+  }
+  template <class Index>
+  KOKKOS_FORCEINLINE_FUNCTION double eta(Index i, Index j) const {
+    return wall_pair(i, j) ? eta_wall : eta_free;
+  }
 };
 
 KOKKOS_FORCEINLINE_FUNCTION Vec3 row3(const double* a, std::int64_t i) {
@@ -89,9 +108,10 @@ KOKKOS_FORCEINLINE_FUNCTION void add_row3(double* a, std::int64_t i, const Vec3&
 // The contact law on every pair of b: fills b.f and, with angular work, b.tt, b.tj and
 // b.h (the scatter stores the history: a store per pair here would be a scatter, which GCC
 // does not vectorise). The same expressions as PairForceKernel::row, so the same numbers.
+// dt: the time step of the batch's system; u: the monodisperse variant's constants.
 template <class Variant>
-TREMOR_HOST_SIMD void evaluate_pair_batch(const PairArrays& a, const typename Variant::law& law,
-                                          const PairConstants& c, PairBatch& b) {
+TREMOR_HOST_SIMD void evaluate_pair_batch(const PairArrays& a, const typename Variant::law& law, double dt,
+                                          const UniformPairs& u, PairBatch& b) {
   using Law = typename Variant::law;
   // Locals, so that the loop sees no store that could change them.
   const double* __restrict pv = a.pv;
@@ -100,8 +120,7 @@ TREMOR_HOST_SIMD void evaluate_pair_batch(const PairArrays& a, const typename Va
   const double* __restrict rad = a.rad;
   const double* __restrict shear = a.shear;
   const Law law_k = law;
-  const PairConstants ck = c;
-  const PairBatch::Index wall_end = c.wall_end;
+  const UniformPairs uk = u;
   const int n = b.n;
   TREMOR_SIMD_LOOP
   for (int k = 0; k < n; ++k) {
@@ -110,10 +129,9 @@ TREMOR_HOST_SIMD void evaluate_pair_batch(const PairArrays& a, const typename Va
     const double rsq = norm2(delta);  // the expression the contact test used, so the same bits
     double radsum, rj, eta_n;
     if constexpr (Variant::monodisperse) {
-      const bool wall_pair = (i < wall_end) | (j < wall_end);
-      radsum = wall_pair ? ck.radsum_wall : ck.radsum_free;
-      rj = j < wall_end ? ck.wall_radius : ck.free_radius;
-      eta_n = wall_pair ? ck.eta_wall : ck.eta_free;
+      radsum = uk.radsum(i, j);
+      rj = uk.radius(j);
+      eta_n = uk.eta(i, j);
     } else {
       rj = rad[j];
       radsum = rad[i] + rj;
@@ -125,7 +143,7 @@ TREMOR_HOST_SIMD void evaluate_pair_batch(const PairArrays& a, const typename Va
       wsum = row3(prw, i) + row3(prw, j);
       h = row3(shear, b.p[k]);
     }
-    const ContactForce cf = law_k.evaluate_damped(delta, rsq, radsum, vrel, wsum, eta_n, ck.dt, h);
+    const ContactForce cf = law_k.evaluate_damped(delta, rsq, radsum, vrel, wsum, eta_n, dt, h);
     b.f[0][k] = cf.force.x;
     b.f[1][k] = cf.force.y;
     b.f[2][k] = cf.force.z;
