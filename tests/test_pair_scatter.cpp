@@ -28,9 +28,9 @@ using testing::make_simulation;
 // A dense random packing of `layers` layers between two walls (testing::wall_packing_grains)
 // in a cell of side L = 12 (6 x slabs for the cutoff 1.08 + 0.3), sheared, with gravity,
 // some steps in.
-Simulation packed_cell(std::uint64_t seed, double L = 12.0, int layers = 5) {
+Simulation packed_cell(std::uint64_t seed, double L = 12.0, int layers = 5, double radius_spread = 0.04) {
   Random rng(seed);
-  const std::vector<HostGrain> g = testing::wall_packing_grains(rng, static_cast<int>(L), layers);
+  const std::vector<HostGrain> g = testing::wall_packing_grains(rng, static_cast<int>(L), layers, radius_spread);
   auto params = contact_params(Damping::restitution, 0.5, 0.5, 0.02, L);
   params.pressure = 1e-2;
   params.gravity[2] = -0.01;
@@ -222,14 +222,26 @@ TEST(PairScatter, AtomicScatterAgreesWithTheScheduledOne) {
 
 // The host batches (kernels/contact/detail/pair_batch.hpp) against the scalar row loop in
 // the same schedule: forces, torques, histories and active flags bit for bit, for the
-// general frictional law (both damping modes) and the frictionless variant, on one thread
-// and on all (the 2-thread run has 2 slabs per phase).
+// general frictional law (both damping modes), the frictionless variant and the
+// monodisperse variant (frictional and frictionless), on one thread and on all (the
+// 2-thread run has 2 slabs per phase).
 template <class V>
 void expect_batches_match_scalar_rows(std::uint64_t seed) {
-  Simulation sim = packed_cell(seed);
+  constexpr bool monodisperse = variant_of_t<V>::monodisperse;
+  Simulation sim = packed_cell(seed, 12.0, 5, monodisperse ? 0.0 : 0.04);
+  const UniformGrains uniform = sim.uniform_grains();
+  ASSERT_EQ(uniform.uniform, monodisperse);
   State& state = sim.state();
   NeighborList& nl = sim.neighbors();
   ContactList& list = nl.contacts();
+  // Move the grains a little (within the skin, so the list stays valid), so that some
+  // contacts of the last step come apart (their histories must be cleared) and new ones form.
+  {
+    Random rng(seed + 1000);
+    std::vector<Vec3> x = host_rows(state.grains.position);
+    for (Vec3& xi : x) xi += Vec3{rng.uniform(-0.03, 0.03), rng.uniform(-0.03, 0.03), rng.uniform(-0.03, 0.03)};
+    testing::upload_rows(state.grains.position, x);
+  }
   PredictedVelocities pred;
   predict_velocities<variant_of_t<V>::angular>(state, pred);
   const auto shear0 = host_rows(list.shear);
@@ -248,21 +260,28 @@ void expect_batches_match_scalar_rows(std::uint64_t seed) {
   };
   auto run = [&](bool batched) {
     restore();
-    compute_pair_forces<V, false>(state, list, nl.schedule(), pred, UniformGrains{}, batched);
+    compute_pair_forces<V, false>(state, list, nl.schedule(), pred, uniform, batched);
     Result r{host_rows(state.grains.force), host_rows(state.grains.torque), host_rows(list.shear), {}};
     auto a = Kokkos::create_mirror_view_and_copy(HostSpace(), list.active);
     r.active.assign(a.data(), a.data() + list.pairs);
     return r;
   };
-  const Result scalar = run(false), batches = run(true);
-  int touching = 0;
-  for (std::uint8_t a : scalar.active) touching += a;
+  const Result scalar = run(false);
+  int touching = 0, parted = 0, formed = 0;
+  for (std::size_t p = 0; p < scalar.active.size(); ++p) {
+    touching += scalar.active[p];
+    parted += flags0[p] && !scalar.active[p];
+    formed += !flags0[p] && scalar.active[p];
+  }
   ASSERT_GT(touching, 500);
-  EXPECT_EQ(batches.active, scalar.active);
+  ASSERT_GT(parted, 10);
+  ASSERT_GT(formed, 10);
   auto same = [](const Vec3& a, const Vec3& b) {
     return std::memcmp(&a.x, &b.x, sizeof(double)) == 0 && std::memcmp(&a.y, &b.y, sizeof(double)) == 0 &&
            std::memcmp(&a.z, &b.z, sizeof(double)) == 0;
   };
+  const Result batches = run(true);
+  EXPECT_EQ(batches.active, scalar.active);
   double fmax = 0;
   for (std::size_t i = 0; i < scalar.f.size(); ++i) {
     fmax = std::max(fmax, std::sqrt(norm2(scalar.f[i])));
@@ -277,6 +296,8 @@ TEST(PairBatches, MatchTheScalarRowsBitForBit) {
   expect_batches_match_scalar_rows<HookeHistory<Damping::restitution, true>>(11);
   expect_batches_match_scalar_rows<HookeHistory<Damping::lammps, true>>(12);
   expect_batches_match_scalar_rows<KernelVariant<HookeHistory<Damping::restitution, false>, false, false>>(13);
+  expect_batches_match_scalar_rows<KernelVariant<HookeHistory<Damping::restitution, true>, true, true>>(14);
+  expect_batches_match_scalar_rows<KernelVariant<HookeHistory<Damping::lammps, false>, false, true>>(15);
 }
 
 }  // namespace

@@ -20,7 +20,10 @@ namespace tremor::testing {
 // default): 2 x side^2 wall grains (radius 0.5, jittered, at z = -0.5 and, for 7 layers,
 // 7.3), then `layers` layers of side^2 free grains (radius 0.46 to 0.54) with random
 // velocities (a small shear in x) and spins.
-inline std::vector<HostGrain> wall_packing_grains(Random& rng, int side = 6, int layers = 7) {
+// radius_spread: the free grains' radii are uniform in 0.5 +- radius_spread (0: all 0.5,
+// with the same random sequence).
+inline std::vector<HostGrain> wall_packing_grains(Random& rng, int side = 6, int layers = 7,
+                                                  double radius_spread = 0.04) {
   std::vector<HostGrain> g;
   const double top = 7.3 + (layers - 7) * 0.97;  // 7.3 exactly for 7 layers
   for (int type : {bottom_wall_grain, top_wall_grain})
@@ -31,7 +34,7 @@ inline std::vector<HostGrain> wall_packing_grains(Random& rng, int side = 6, int
   for (int iz = 0; iz < layers; ++iz)
     for (int iy = 0; iy < side; ++iy)
       for (int ix = 0; ix < side; ++ix) {
-        HostGrain h = grain(ix + 0.5, iy + 0.5, 0.45 + iz * 0.97, rng.uniform(0.46, 0.54));
+        HostGrain h = grain(ix + 0.5, iy + 0.5, 0.45 + iz * 0.97, rng.uniform(0.5 - radius_spread, 0.5 + radius_spread));
         for (int c = 0; c < 3; ++c) {
           h.velocity[c] = rng.uniform(-0.05, 0.05) + (c == 0 ? 0.01 * iz : 0.0);
           h.omega[c] = rng.uniform(-0.05, 0.05);
