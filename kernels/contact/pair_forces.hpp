@@ -22,6 +22,7 @@
 #include "kernels/contact/detail/pair_batch.hpp"
 #include "kernels/contact/variant.hpp"
 #include "kernels/integrate/verlet.hpp"
+#include "kernels/launch.hpp"
 #include "kernels/neighbor/contact_list.hpp"
 #include "kernels/neighbor/row_schedule.hpp"
 #include "kernels/state/state.hpp"
@@ -364,8 +365,9 @@ void launch_pair_forces(const State& state, ContactList& list, const RowSchedule
       throw std::runtime_error("compute_pair_forces: the row schedule does not match the contact list");
     using Policy = Kokkos::RangePolicy<ExecSpace, ScheduledRows>;
     if (ExecSpace().concurrency() == 1) {
-      // One thread: the phases in order in one launch (the same order as below).
-      Kokkos::parallel_for("tremor::pair_forces", Policy(0, schedule.items), k);
+      // One thread: the phases in order in one launch (the same order as below), on
+      // Kokkos::Serial (kernels/launch.hpp).
+      step_for<ScheduledRows>("tremor::pair_forces", 0, schedule.items, k);
     } else {
       for (int q = 0; q < 3; ++q) {
         const int b = schedule.phase_offset[static_cast<std::size_t>(q)];

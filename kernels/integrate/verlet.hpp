@@ -3,6 +3,7 @@
 // Forces are evaluated with the half-step velocity, as LAMMPS fix nve/sphere does.
 #include <algorithm>
 #include <type_traits>
+#include <utility>
 
 #include "kernels/integrate/detail/free_grains.hpp"
 #include "kernels/integrate/predicted_velocities.hpp"
@@ -79,15 +80,66 @@ void predict_velocities(const State& state, PredictedVelocities& pred) {
 }
 
 namespace detail {
-// The free grains of every system through kick_drift_free_grains, in chunks; returns the
-// largest squared displacement from x_build (0 without a build).
+// kick_drift_predict for one grain: a free grain gets the half-kick and the drift, a wall
+// grain moves with its wall (after advance_wall_states_first_half); then its predicted
+// velocities, zeroed force (and torque), and its squared displacement from x_build
+// (0 without a build).
 template <bool Angular>
-double kick_drift_free_blocks(const State& state, PredictedVelocities& pred, const DeviceView<double* [3]>& x_build) {
-  const FreeGrainArrays a = free_grain_arrays(state, &pred, x_build);
-  return max_over_free_chunks(state, "tremor::kick_drift_free_grains", [=](const SystemParams& sp, int b, int e) {
-    return kick_drift_free_grains<Angular>(a, b, e, sp.dt);
-  });
-}
+struct KickDriftPredict {
+  DeviceView<double* [3]> x, v, w, f, t, x0;
+  DeviceView<double*> rad, inv_m, inv_i;
+  DeviceView<int*> type, sys;
+  DeviceView<SystemParams*> params;
+  DeviceView<WallState*> walls;
+  Predictor<Angular> predict;
+  bool built = false;
+
+  KickDriftPredict(const State& state, PredictedVelocities& pred, const DeviceView<double* [3]>& x_build)
+      : x(state.grains.position), v(state.grains.velocity), w(state.grains.omega), f(state.grains.force),
+        t(state.grains.torque), x0(x_build), rad(state.grains.radius), inv_m(state.grains.inv_mass),
+        inv_i(state.grains.inv_inertia), type(state.grains.type), sys(state.grains.system), params(state.params),
+        walls(state.walls), predict{pred.v, pred.rw},
+        built(x_build.is_allocated() && static_cast<int>(x_build.extent(0)) == state.grains.count) {}
+
+  KOKKOS_FORCEINLINE_FUNCTION double operator()(int i) const {
+    const int ty = type(i);
+    // Every input is loaded before the first store, so that the compiler need not
+    // reload them (the views may alias as far as it knows).
+    const SystemParams& sp = params(sys(i));
+    const double dt = sp.dt;
+    const double im = inv_m(i);
+    const Vec3 fi = load3(f, i);
+    Vec3 xi = load3(x, i), vi = load3(v, i);
+    double ii = 0, rad_i = 0;
+    Vec3 ti, wi;
+    if constexpr (Angular) {
+      ii = inv_i(i);
+      rad_i = rad(i);
+      ti = load3(t, i);
+      wi = load3(w, i);
+    }
+    if (ty == free_grain) {
+      const double hm = 0.5 * dt * im;
+      vi += fi * hm;
+      xi += vi * dt;
+      if constexpr (Angular) {
+        wi += ti * (0.5 * dt * ii);
+        store3(w, i, wi);
+      }
+    } else {
+      move_wall_grain(ty, sp, walls(sys(i)), xi, vi);
+    }
+    store3(x, i, xi);
+    store3(v, i, vi);
+    predict(i, 0.5 * dt, im, ii, rad_i, vi, wi, fi, ti);
+    // The pair kernel adds this step's contact forces to zero.
+    store3(f, i, Vec3{});
+    if constexpr (Angular) store3(t, i, Vec3{});
+    if (!built) return 0;
+    const double dx = xi.x - x0(i, 0), dy = xi.y - x0(i, 1), dz = xi.z - x0(i, 2);
+    return dx * dx + dy * dy + dz * dz;
+  }
+};
 }  // namespace detail
 
 // The grain part of the first half of a step in one pass: free grains get the half-kick and
@@ -102,64 +154,31 @@ template <bool Angular = true>
 double kick_drift_predict(const State& state, PredictedVelocities& pred, const DeviceView<double* [3]>& x_build) {
   const Grains& g = state.grains;
   pred.resize(g.count);
-  const detail::Predictor<Angular> predict{pred.v, pred.rw};
-  auto x = g.position, v = g.velocity, w = g.omega, f = g.force, t = g.torque;
-  auto rad = g.radius, inv_m = g.inv_mass, inv_i = g.inv_inertia;
-  auto type = g.type, sys = g.system;
-  auto params = state.params;
-  auto walls = state.walls;
-  const bool built = x_build.is_allocated() && static_cast<int>(x_build.extent(0)) == g.count;
-  auto x0 = x_build;
-  // Host backends: this kernel does the wall grains only, and the free grains go through
-  // detail::kick_drift_free_grains (vectorised, the same expressions) below.
-  constexpr bool free_in_simd = std::is_same<MemSpace, HostSpace>::value;
+  const detail::KickDriftPredict<Angular> grain(state, pred, x_build);
   double largest = 0;
-  Kokkos::parallel_reduce(
-      "tremor::kick_drift_predict", Kokkos::RangePolicy<ExecSpace>(0, g.count),
-      KOKKOS_LAMBDA(int i, double& r) {
-        const int ty = type(i);
-        if (free_in_simd && ty == free_grain) return;
-        // Every input is loaded before the first store, so that the compiler need not
-        // reload them (the views may alias as far as it knows).
-        const SystemParams& sp = params(sys(i));
-        const double dt = sp.dt;
-        const double im = inv_m(i);
-        const Vec3 fi = load3(f, i);
-        Vec3 xi = load3(x, i), vi = load3(v, i);
-        double ii = 0, rad_i = 0;
-        Vec3 ti, wi;
-        if (Angular) {
-          ii = inv_i(i);
-          rad_i = rad(i);
-          ti = load3(t, i);
-          wi = load3(w, i);
-        }
-        if (ty == free_grain) {
-          const double hm = 0.5 * dt * im;
-          vi += fi * hm;
-          xi += vi * dt;
-          if (Angular) {
-            wi += ti * (0.5 * dt * ii);
-            store3(w, i, wi);
-          }
-        } else {
-          move_wall_grain(ty, sp, walls(sys(i)), xi, vi);
-        }
-        store3(x, i, xi);
-        store3(v, i, vi);
-        predict(i, 0.5 * dt, im, ii, rad_i, vi, wi, fi, ti);
-        // The pair kernel adds this step's contact forces to zero.
-        store3(f, i, Vec3{});
-        if (Angular) store3(t, i, Vec3{});
-        if (built) {
-          const double dx = xi.x - x0(i, 0), dy = xi.y - x0(i, 1), dz = xi.z - x0(i, 2);
-          const double d2 = dx * dx + dy * dy + dz * dz;
+  if constexpr (detail::host_backend) {
+    // One launch: the free grains in SIMD chunks (detail::kick_drift_free_grains, the same
+    // expressions), and one more item per system for its wall grains, grain by grain.
+    const detail::FreeGrainArrays a = detail::free_grain_arrays(state, &pred, x_build);
+    largest = detail::max_over_free_chunks(
+        state, "tremor::kick_drift_predict",
+        [=](const SystemParams& sp, int b, int e) { return detail::kick_drift_free_grains<Angular>(a, b, e, sp.dt); },
+        1, [=](const SystemParams& sp, int, int) {
+          double r = 0;
+          for (const auto& [b, e] : {std::pair<int, int>{sp.bottom_begin, sp.bottom_end}, {sp.top_begin, sp.top_end}})
+            for (int i = b; i < e; ++i) r = std::max(r, grain(i));
+          return r;
+        });
+  } else {
+    Kokkos::parallel_reduce(
+        "tremor::kick_drift_predict", Kokkos::RangePolicy<ExecSpace>(0, g.count),
+        KOKKOS_LAMBDA(int i, double& r) {
+          const double d2 = grain(i);
           if (d2 > r) r = d2;
-        }
-      },
-      Kokkos::Max<double>(largest));
-  if constexpr (free_in_simd) largest = std::max(largest, detail::kick_drift_free_blocks<Angular>(state, pred, x_build));
-  return built ? largest : 1e300;
+        },
+        Kokkos::Max<double>(largest));
+  }
+  return grain.built ? largest : 1e300;
 }
 
 inline void integrate_second_half(const State& state) {

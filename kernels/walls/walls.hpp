@@ -2,12 +2,40 @@
 // Walls (physics.md section 3): the bottom wall follows z_b(t) = z_b0 + A sin(2 pi f t);
 // the top wall is a rigid body free in z (mass M_top, load -p L^2 plus the grains'
 // contact forces) moving in x at the imposed speed. Wall grains carry the wall's motion.
+//
+// On host backends the per-system work here (the wall states and the sums of the wall
+// grains' forces) runs in the calling thread: it is a few operations per system (a few
+// hundred adds for the forces), less than an OpenMP launch costs (kernels/launch.hpp).
+#include "kernels/launch.hpp"
 #include "kernels/state/state.hpp"
 
 namespace tremor {
 
 // Total contact force of the grains on each wall, per system, into state.walls.
 inline void reduce_wall_forces(const State& state) {
+  if constexpr (detail::host_backend) {
+    // In grain order from zero, as the team reduction (one thread per team on a host)
+    // adds them.
+    static_assert(std::is_same<typename DeviceView<double* [3]>::array_layout, Kokkos::LayoutRight>::value ||
+                      !detail::host_backend,
+                  "the host sum indexes forces as 3 i + c");
+    const double* f = state.grains.force.data();
+    const SystemParams* params = state.params.data();
+    WallState* walls = state.walls.data();
+    for (int s = 0; s < state.systems; ++s) {
+      for (const bool top : {false, true}) {
+        const int b = top ? params[s].top_begin : params[s].bottom_begin;
+        const int e = top ? params[s].top_end : params[s].bottom_end;
+        double* out = top ? walls[s].force_top : walls[s].force_bottom;
+        for (int a = 0; a < 3; ++a) {
+          double r = 0;
+          for (int i = b; i < e; ++i) r += f[3 * i + a];
+          out[a] = r;
+        }
+      }
+    }
+    return;
+  }
   using Team = Kokkos::TeamPolicy<ExecSpace>;
   auto params = state.params;
   auto walls = state.walls;
@@ -39,27 +67,36 @@ KOKKOS_INLINE_FUNCTION double top_wall_net_force(const SystemParams& sp, const W
   return ws.force_top[2] - sp.pressure * sp.L * sp.L + sp.top_mass * sp.gravity[2];
 }
 
-// First half of velocity Verlet for the walls: advance the clock, the prescribed bottom
-// wall and the top wall's z; then move every wall grain with its wall.
-// The per-system part of the walls' first half: advance the clock, the prescribed bottom
-// wall and the top wall's z. One work item per system.
+// The per-system part of the walls' first half of velocity Verlet: advance the clock, the
+// prescribed bottom wall and the top wall's z.
+KOKKOS_INLINE_FUNCTION void wall_state_first_half(const SystemParams& sp, WallState& ws) {
+  const double dt = sp.dt;
+  ws.time += dt;
+  const double phase = sp.omega_vib * ws.time;
+  ws.z_bottom = ws.z_bottom_mean + sp.amplitude * math::sin(phase);
+  ws.vz_bottom = sp.amplitude * sp.omega_vib * math::cos(phase);
+  ws.vz_top += 0.5 * dt * top_wall_net_force(sp, ws) / sp.top_mass;
+  ws.z_top += dt * ws.vz_top;
+  const double gap = ws.z_top - ws.z_bottom_mean - sp.wall_diameter;
+  if (gap > 0) ws.strain += ws.vx_top * dt / gap;
+}
+
+// The second half for the top wall, with the new contact force.
+KOKKOS_INLINE_FUNCTION void wall_state_second_half(const SystemParams& sp, WallState& ws) {
+  ws.vz_top += 0.5 * sp.dt * top_wall_net_force(sp, ws) / sp.top_mass;
+}
+
+// wall_state_first_half for every system (one work item per system on a device).
 inline void advance_wall_states_first_half(const State& state) {
+  if constexpr (detail::host_backend) {
+    for (int s = 0; s < state.systems; ++s) wall_state_first_half(state.params.data()[s], state.walls.data()[s]);
+    return;
+  }
   auto params = state.params;
   auto walls = state.walls;
   Kokkos::parallel_for(
-      "tremor::walls_first_half", Kokkos::RangePolicy<ExecSpace>(0, state.systems), KOKKOS_LAMBDA(int s) {
-        const SystemParams& sp = params(s);
-        WallState& ws = walls(s);
-        const double dt = sp.dt;
-        ws.time += dt;
-        const double phase = sp.omega_vib * ws.time;
-        ws.z_bottom = ws.z_bottom_mean + sp.amplitude * math::sin(phase);
-        ws.vz_bottom = sp.amplitude * sp.omega_vib * math::cos(phase);
-        ws.vz_top += 0.5 * dt * top_wall_net_force(sp, ws) / sp.top_mass;
-        ws.z_top += dt * ws.vz_top;
-        const double gap = ws.z_top - ws.z_bottom_mean - sp.wall_diameter;
-        if (gap > 0) ws.strain += ws.vx_top * dt / gap;
-      });
+      "tremor::walls_first_half", Kokkos::RangePolicy<ExecSpace>(0, state.systems),
+      KOKKOS_LAMBDA(int s) { wall_state_first_half(params(s), walls(s)); });
 }
 
 // Position and velocity of a wall grain (type t, not free) at x moved with its wall, after
@@ -97,17 +134,18 @@ inline void advance_walls_first_half(const State& state) {
       });
 }
 
-// Second half of velocity Verlet for the top wall, with the new contact force; its grains
-// then carry the wall's velocity at t+dt like every other grain.
+// Second half of velocity Verlet for the top wall (wall_state_second_half, every system);
+// its grains then carry the wall's velocity at t+dt like every other grain.
 inline void advance_wall_states_second_half(const State& state) {
+  if constexpr (detail::host_backend) {
+    for (int s = 0; s < state.systems; ++s) wall_state_second_half(state.params.data()[s], state.walls.data()[s]);
+    return;
+  }
   auto params = state.params;
   auto walls = state.walls;
   Kokkos::parallel_for(
-      "tremor::walls_second_half", Kokkos::RangePolicy<ExecSpace>(0, state.systems), KOKKOS_LAMBDA(int s) {
-        const SystemParams& sp = params(s);
-        WallState& ws = walls(s);
-        ws.vz_top += 0.5 * sp.dt * top_wall_net_force(sp, ws) / sp.top_mass;
-      });
+      "tremor::walls_second_half", Kokkos::RangePolicy<ExecSpace>(0, state.systems),
+      KOKKOS_LAMBDA(int s) { wall_state_second_half(params(s), walls(s)); });
 }
 
 // The top-wall grains' velocity at t+dt. Nothing inside a step reads it before the next

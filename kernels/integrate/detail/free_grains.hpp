@@ -12,6 +12,7 @@
 
 #include "kernels/contact/detail/pair_batch.hpp"  // TREMOR_HOST_SIMD, TREMOR_SIMD_LOOP, row3
 #include "kernels/integrate/predicted_velocities.hpp"
+#include "kernels/launch.hpp"
 #include "kernels/state/state.hpp"
 #include "kernels/types.hpp"
 
@@ -159,32 +160,55 @@ inline FreeGrainArrays free_grain_arrays(const State& state, const PredictedVelo
   return a;
 }
 
-// Calls chunk(sp, begin, end) (host backends) for the free grains of every system, in
-// chunks of free_kick_chunk grains, the work items of one launch; returns the largest
-// value a call returned (0 for none). Every system gets as many chunks as the largest free
-// block needs (systems are of similar size); a chunk past its block's end does nothing.
-template <class Chunk>
-double max_over_free_chunks(const State& state, const char* label, const Chunk& chunk) {
+// Calls item(sp, s, k) (host backends) for items k = 0 .. per_system - 1 of every system s,
+// the work items of one launch (on Kokkos::Serial with a pool of one thread,
+// kernels/launch.hpp); returns the largest value a call returned (0 for none).
+template <class Item>
+double max_over_system_items(const State& state, const char* label, int per_system, const Item& item) {
+  const SystemParams* params = state.params.data();
+  double largest = 0;
+  step_reduce(
+      label, 0, state.systems * per_system,
+      [=](int k, double& r) {
+        const int s = k / per_system;
+        const double value = item(params[s], s, k % per_system);
+        if (value > r) r = value;
+      },
+      Kokkos::Max<double>(largest));
+  return largest;
+}
+
+// Chunks of free_kick_chunk grains that the largest free block of a system needs (systems
+// are of similar size: each gets as many; a chunk past its block's end does nothing).
+inline int free_chunks_per_system(const State& state) {
   int largest_block = 0;
   for (int s = 0; s < state.systems; ++s) {
     const SystemParams& sp = state.params_host(s);
     largest_block = std::max(largest_block, sp.free_end - sp.free_begin);
   }
-  const int per_system = (largest_block + free_kick_chunk - 1) / free_kick_chunk;
-  const SystemParams* params = state.params.data();
-  double largest = 0;
-  Kokkos::parallel_reduce(
-      label, Kokkos::RangePolicy<ExecSpace>(0, state.systems * per_system),
-      [=](int item, double& r) {
-        const SystemParams& sp = params[item / per_system];
-        const int begin = sp.free_begin + (item % per_system) * free_kick_chunk;
-        const int end = std::min(begin + free_kick_chunk, sp.free_end);
-        if (begin >= end) return;
-        const double value = chunk(sp, begin, end);
-        if (value > r) r = value;
-      },
-      Kokkos::Max<double>(largest));
-  return largest;
+  return (largest_block + free_kick_chunk - 1) / free_kick_chunk;
+}
+
+// Calls chunk(sp, begin, end) (host backends) for the free grains of every system, in
+// chunks of free_kick_chunk grains (free_chunks_per_system), the work items of one launch;
+// extra items k >= those chunks go to extra(sp, s, k - chunks). Returns the largest value
+// a call returned (0 for none).
+template <class Chunk, class Extra>
+double max_over_free_chunks(const State& state, const char* label, const Chunk& chunk, int extra_per_system,
+                            const Extra& extra) {
+  const int chunks = free_chunks_per_system(state);
+  return max_over_system_items(state, label, chunks + extra_per_system,
+                               [=](const SystemParams& sp, int s, int k) {
+                                 if (k >= chunks) return extra(sp, s, k - chunks);
+                                 const int begin = sp.free_begin + k * free_kick_chunk;
+                                 const int end = std::min(begin + free_kick_chunk, sp.free_end);
+                                 return begin < end ? chunk(sp, begin, end) : 0.0;
+                               });
+}
+
+template <class Chunk>
+double max_over_free_chunks(const State& state, const char* label, const Chunk& chunk) {
+  return max_over_free_chunks(state, label, chunk, 0, [](const SystemParams&, int, int) { return 0.0; });
 }
 
 }  // namespace detail
