@@ -191,9 +191,13 @@ struct PairForceKernel {
         b.d[1][n] = delta.y;
         b.d[2][n] = delta.z;
         n += touch;
-        // A pair that came apart forgets its history (rare, so a well-predicted branch).
-        if (!touch & (active_p[p] != 0)) shear_p[3 * p] = shear_p[3 * p + 1] = shear_p[3 * p + 2] = 0.0;
+        // A pair that came apart (active 1, touch 0: the one case was > touch) forgets its
+        // history. Rare, so a well-predicted branch; written as one comparison because GCC
+        // compiled `!touch & active` as a branch on the active flag first, which is as
+        // unpredictable as the contact test.
+        const std::uint8_t was = active_p[p];
         active_p[p] = touch;
+        if (was > static_cast<std::uint8_t>(touch)) shear_p[3 * p] = shear_p[3 * p + 1] = shear_p[3 * p + 2] = 0.0;
       }
     }
     if (n > 0) {
