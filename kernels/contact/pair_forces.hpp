@@ -180,8 +180,7 @@ struct PairForceKernel {
         const bool touch = !(rsq >= radsum * radsum);
         if (n == pair_batch_size) {
           b.n = n;
-          evaluate_pair_batch<Variant>(a, law, dt, uniform, b);
-          scatter_batch(b, sums);
+          flush_batch(a, law, dt, b, sums);
           n = 0;
         }
         b.i[n] = i;
@@ -202,8 +201,7 @@ struct PairForceKernel {
     }
     if (n > 0) {
       b.n = n;
-      evaluate_pair_batch<Variant>(a, law, dt, uniform, b);
-      scatter_batch(b, sums);
+      flush_batch(a, law, dt, b, sums);
     }
     flush_row(sums);
   }
@@ -251,6 +249,15 @@ struct PairForceKernel {
         add_row3(tp, j, Vec3{b.tj[0][k], b.tj[1][k], b.tj[2][k]});
       }
     }
+  }
+
+  // Evaluates and scatters a batch. Not inlined into the walk: inlined, its code made GCC
+  // spill the walk's row constants (x_i, R_i, L/2, the array pointers) to the stack and
+  // reload them for every listed pair.
+  TREMOR_NOINLINE void flush_batch(const PairArrays& a, const Law& law, double dt, PairBatch& b,
+                                   RowSums& sums) const {
+    evaluate_pair_batch<Variant>(a, law, dt, uniform, b);
+    scatter_batch(b, sums);
   }
 
   KOKKOS_FORCEINLINE_FUNCTION void row(int i, int begin, int end, double L, double dt, const Law& law) const {

@@ -27,6 +27,13 @@
 #define TREMOR_HOST_SIMD
 #endif
 
+// A host function kept out of line (GCC, Clang; a plain function elsewhere).
+#if defined(__GNUC__) && !defined(__CUDACC__)
+#define TREMOR_NOINLINE __attribute__((noinline))
+#else
+#define TREMOR_NOINLINE
+#endif
+
 // No loop-carried dependence in the batch loop (its stores go to distinct pairs and
 // batch slots). Not `omp simd`: that privatises the law's by-reference Vec3 locals into
 // per-lane arrays before inlining, which stops the vectoriser.
