@@ -310,15 +310,25 @@ TEST(LoadedPacking, OverlappingGrainsAreRefused) {
 
 // ---- signals, with the real executable -----------------------------------------------
 
-int spawn_tremor(const std::vector<std::string>& args) {
+// without_thread_count: the child's environment lacks OMP_NUM_THREADS and
+// KOKKOS_NUM_THREADS, so that `tremor run` picks its default thread count.
+int spawn_tremor(const std::vector<std::string>& args, bool without_thread_count = false) {
   std::vector<char*> argv;
   std::string exe = TREMOR_EXECUTABLE;
   argv.push_back(exe.data());
   std::vector<std::string> copy = args;
   for (std::string& a : copy) argv.push_back(a.data());
   argv.push_back(nullptr);
+  std::vector<char*> env;
+  for (char** e = environ; *e != nullptr; ++e) {
+    const std::string entry = *e;
+    if (without_thread_count && (entry.rfind("OMP_NUM_THREADS=", 0) == 0 || entry.rfind("KOKKOS_NUM_THREADS=", 0) == 0))
+      continue;
+    env.push_back(*e);
+  }
+  env.push_back(nullptr);
   pid_t pid = 0;
-  if (posix_spawn(&pid, exe.c_str(), nullptr, nullptr, argv.data(), environ) != 0) return -1;
+  if (posix_spawn(&pid, exe.c_str(), nullptr, nullptr, argv.data(), env.data()) != 0) return -1;
   return pid;
 }
 
@@ -349,6 +359,41 @@ TEST(Signals, SigtermWritesACheckpointAndExits143) {
   EXPECT_GT(c.shear_steps_done, 0);
   EXPECT_EQ(c.shear_steps_done % 200, 0);  // at an output event
   EXPECT_EQ(static_cast<std::int64_t>(read_doubles(out + "/run.h5", "/thermo/step").size()), c.thermo_rows);
+}
+
+// Without --threads and without a thread count in the environment, a cell below
+// one_thread_below_grains runs on one thread; --resume takes the checkpoint's count (2 here,
+// from a run interrupted by SIGTERM). (On a 2-core machine "all cores" is 2 as well, so there
+// the second part cannot tell the checkpoint's count from Kokkos' default.)
+TEST(DefaultThreads, SmallCellRunsOnOneThreadAndResumeKeepsTheCheckpointsCount) {
+  TempDir dir("tremor_test_default_threads");
+  const std::string scene = std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml";
+  auto run_args = [&](const std::string& steps, const std::string& out) {
+    std::vector<std::string> a = {"run", scene, "--set", "grains.count=60", "--set", "cell.L=5.0", "--set",
+                                  "time.steps=" + steps, "--set", "output.thermo_every=200", "--set",
+                                  "prepare.ke_tolerance=1e-5", "--set", "prepare.wall_speed_tolerance=1e-3",
+                                  "--out", out, "--quiet"};
+    return a;
+  };
+  const std::string first = dir.file("first");
+  ASSERT_EQ(wait_status(spawn_tremor(run_args("200", first), true)), 0);
+  EXPECT_EQ(read_checkpoint(first + "/checkpoint.h5").threads, 1);
+
+  const std::string second = dir.file("second");
+  std::vector<std::string> args = run_args("60000", second);
+  args.insert(args.end(), {"--threads", "2"});
+  const int pid = spawn_tremor(args, true);
+  ASSERT_GT(pid, 0);
+  for (int k = 0; k < 30000 && !fs::exists(second + "/packing.h5"); ++k) ::usleep(20000);
+  ASSERT_TRUE(fs::exists(second + "/packing.h5"));
+  kill(pid, SIGTERM);
+  const int status = wait_status(pid);
+  ASSERT_TRUE(status == 128 + SIGTERM || status == 0) << status;  // 0: it finished first
+  EXPECT_EQ(read_checkpoint(second + "/checkpoint.h5").threads, 2);
+  ASSERT_EQ(wait_status(spawn_tremor({"run", "--resume", second, "--quiet"}, true)), 0);
+  const CheckpointData done = read_checkpoint(second + "/checkpoint.h5");
+  EXPECT_EQ(done.shear_steps_done, done.shear_steps_total);
+  EXPECT_EQ(done.threads, 2);
 }
 
 // SIGKILL at a random moment of the shear (after the first checkpoint), then --resume: the

@@ -13,7 +13,9 @@
 
 #include <Kokkos_Core.hpp>
 
+#include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <sstream>
 #include <stdexcept>
@@ -25,6 +27,7 @@
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
 #include "src/engine/health.hpp"
+#include "src/io/checkpoint.hpp"
 #include "src/sweep/sweep.hpp"
 #include "src/model/model_cli.hpp"
 #include "src/model/validation_cli.hpp"
@@ -72,14 +75,34 @@ int with_kokkos(int threads, Body body) {
   return body();
 }
 
+// Whether the environment sets the thread count (Kokkos then reads it).
+bool threads_from_environment() {
+  return std::getenv("OMP_NUM_THREADS") != nullptr || std::getenv("KOKKOS_NUM_THREADS") != nullptr;
+}
+
 int run_scene(const std::string& scene, const std::vector<std::string>& sets,
               const tremor::RunOptions& options, int threads) {
   // The scene is checked before Kokkos starts: a bad scene fails fast.
   const tremor::Config config = tremor::load_config(scene, sets);
+  if (threads == 0 && !threads_from_environment()) {
+    const std::int64_t grains =
+        static_cast<std::int64_t>(config.grains.count) + 2 * static_cast<std::int64_t>(config.derived.wall_grains_per_wall);
+    if (grains < tremor::one_thread_below_grains) threads = 1;
+  }
   return with_kokkos(threads, [&] { return tremor::run_scene(config, options); });
 }
 
+// Without --threads (nor a thread count in the environment), a resumed run takes the
+// checkpoint's thread count, with which it continues bit for bit.
 int resume_run(const tremor::RunOptions& options, int threads) {
+  if (threads == 0 && !threads_from_environment()) {
+    try {
+      const std::int64_t saved = tremor::read_checkpoint_threads(options.out_dir + "/checkpoint.h5");
+      if (saved > 0 && saved <= 65536) threads = static_cast<int>(saved);
+    } catch (const std::exception&) {
+      // A missing or damaged checkpoint: tremor::resume_run reports it.
+    }
+  }
   return with_kokkos(threads, [&] { return tremor::resume_run(options); });
 }
 
@@ -131,8 +154,9 @@ int main(int argc, char** argv) {
       "Same backend and --threads: bit-identical to an uninterrupted run");
   resume_option->type_name("DIR");
   run->add_option("--threads,-t", threads,
-                  "Number of host threads for Kokkos (OpenMP backend); default: Kokkos' own "
-                  "choice (OMP_NUM_THREADS, else all cores)")
+                  "Number of host threads for Kokkos (OpenMP backend); default: OMP_NUM_THREADS "
+                  "if set, else 1 for cells below 8000 grains (a second thread slows small cells "
+                  "down), else all cores; with --resume, the checkpoint's count")
       ->type_name("N")
       ->check(CLI::Range(1, 65536));
   run->add_flag("--quiet,-q", options.quiet, "Print no progress lines (errors still go to stderr)");

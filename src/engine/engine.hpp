@@ -9,6 +9,12 @@
 
 namespace tremor {
 
+// `tremor run` without --threads (nor OMP_NUM_THREADS or KOKKOS_NUM_THREADS) uses one thread
+// for a cell of fewer grains (free + wall) than this: there a second thread slows the step
+// down on the 2-core machine (0.4x at 1300 grains, 1.0x at 5200, 1.37x at 11700;
+// docs/performance.md, "Threads for small cells"). Larger cells get Kokkos' own choice.
+inline constexpr std::int64_t one_thread_below_grains = 8000;
+
 struct RunOptions {
   std::string out_dir = "out";   // --out DIR (--resume DIR)
   bool quiet = false;            // no progress lines

@@ -357,6 +357,16 @@ CheckpointData read_checkpoint(const std::string& path) {
   }
 }
 
+std::int64_t read_checkpoint_threads(const std::string& path) {
+  disable_hdf5_error_printing();
+  try {
+    H5File file(io::open_existing_file(path, false));
+    return read_int_attribute(file.get(), "/", "threads");
+  } catch (const std::exception& e) {
+    throw std::runtime_error(fmt::format("checkpoint file '{}': {}", path, e.what()));
+  }
+}
+
 // ---- ReopenedDataset -----------------------------------------------------------------------
 
 namespace io {

@@ -68,6 +68,10 @@ void write_checkpoint(const std::string& path, const CheckpointData& checkpoint)
 // inconsistent object (counts, snapshot steps and times, layers, the packing).
 CheckpointData read_checkpoint(const std::string& path);
 
+// The thread count the checkpoint's run used (its root attribute `threads`), read without
+// the rest of the file; throws as read_checkpoint does.
+std::int64_t read_checkpoint_threads(const std::string& path);
+
 namespace io {
 
 // Helpers for reading existing files (a checkpoint, a run.h5 to resume). `file` is an open
