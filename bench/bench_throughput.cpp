@@ -19,6 +19,8 @@
 //                  compares across K (K = 1 runs the one-system kernels of Simulation);
 //                  every K times steps 100 to 600 of the shear; cpu_s is the process's
 //                  user + sys time over them (docs/performance.md, "Batched ensembles")
+// launch/exec_space, launch/serial, launch/step_for: one launch of an empty one-item kernel
+//                  on ExecSpace, on Kokkos::Serial, and as the step launches (kernels/launch.hpp)
 // health/<case> times the run-time health check (kernels/check/health.hpp) and the host copy
 // of the last good state that `tremor run` makes at every output event, against the steps
 // between two events (docs/robustness.md).
@@ -56,6 +58,7 @@
 #include <vector>
 
 #include "kernels/check/health.hpp"
+#include "kernels/launch.hpp"
 #include "kernels/step.hpp"
 #include "src/io/packing_file.hpp"
 #include "src/config/config.hpp"
@@ -559,6 +562,37 @@ void split_loop(Simulation& sim, std::int64_t steps, std::int64_t thermo_every, 
   timed(output, [&] { file.flush(); });
 }
 
+// The cost of one launch of an empty one-item kernel: on ExecSpace, on Kokkos::Serial, and
+// through detail::step_for, which the step uses (kernels/launch.hpp: Serial when the host
+// pool has one thread). docs/performance.md, "Launch overhead".
+enum class LaunchKind { exec_space, serial, step_for };
+
+void bm_launch(benchmark::State& st, LaunchKind kind) {
+  Kokkos::View<double*, tremor::MemSpace> out("bench_launch", 1);
+  for (auto _ : st) {
+    switch (kind) {
+      case LaunchKind::exec_space:
+        Kokkos::parallel_for("bench::launch", Kokkos::RangePolicy<tremor::ExecSpace>(0, 1), KOKKOS_LAMBDA(int i) { out(i) += 1; });
+        break;
+      case LaunchKind::serial:
+#if defined(KOKKOS_ENABLE_SERIAL)
+        if constexpr (tremor::detail::host_backend) {
+          Kokkos::parallel_for("bench::launch", Kokkos::RangePolicy<Kokkos::Serial>(0, 1), [=](int i) { out(i) += 1; });
+          break;
+        }
+#endif
+        st.SkipWithError("no Kokkos::Serial on this backend");
+        return;
+      case LaunchKind::step_for:
+        tremor::detail::step_for("bench::launch", 0, 1, KOKKOS_LAMBDA(int i) { out(i) += 1; });
+        break;
+    }
+  }
+  Kokkos::fence();
+  st.counters["threads"] = tremor::ExecSpace().concurrency();
+  st.SetLabel(tremor::ExecSpace::name());
+}
+
 void bm_split(benchmark::State& st, const Case& c) {
   const Config& cfg = *c.config;
   auto sim = make_sim(c);
@@ -775,6 +809,10 @@ int main(int argc, char** argv) {
           ->Iterations(1)
           ->Unit(benchmark::kMillisecond)
           ->UseRealTime();
+  for (const auto& [name, kind] : {std::make_pair("launch/exec_space", LaunchKind::exec_space),
+                                   std::make_pair("launch/serial", LaunchKind::serial),
+                                   std::make_pair("launch/step_for", LaunchKind::step_for)})
+    benchmark::RegisterBenchmark(name, bm_launch, kind)->Iterations(100000)->Unit(benchmark::kMicrosecond)->UseRealTime();
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   print_splits();
