@@ -3,7 +3,6 @@
 // Forces are evaluated with the half-step velocity, as LAMMPS fix nve/sphere does.
 #include <algorithm>
 #include <type_traits>
-#include <utility>
 
 #include "kernels/integrate/detail/free_grains.hpp"
 #include "kernels/integrate/predicted_velocities.hpp"
@@ -158,15 +157,25 @@ double kick_drift_predict(const State& state, PredictedVelocities& pred, const D
   double largest = 0;
   if constexpr (detail::host_backend) {
     // One launch: the free grains in SIMD chunks (detail::kick_drift_free_grains, the same
-    // expressions), and one more item per system for its wall grains, grain by grain.
+    // expressions), and more items per system for its wall grains (bottom block, then top
+    // block, in chunks of as many), grain by grain.
     const detail::FreeGrainArrays a = detail::free_grain_arrays(state, &pred, x_build);
+    int wall_chunks = 0;
+    for (int s = 0; s < state.systems; ++s) {
+      const SystemParams& sp = state.params_host(s);
+      const int walls = sp.bottom_end - sp.bottom_begin + sp.top_end - sp.top_begin;
+      wall_chunks = std::max(wall_chunks, (walls + detail::free_kick_chunk - 1) / detail::free_kick_chunk);
+    }
     largest = detail::max_over_free_chunks(
         state, "tremor::kick_drift_predict",
         [=](const SystemParams& sp, int b, int e) { return detail::kick_drift_free_grains<Angular>(a, b, e, sp.dt); },
-        1, [=](const SystemParams& sp, int, int) {
+        wall_chunks, [=](const SystemParams& sp, int, int k) {
+          const int bottom = sp.bottom_end - sp.bottom_begin;
+          const int walls = bottom + sp.top_end - sp.top_begin;
+          const int end = std::min((k + 1) * detail::free_kick_chunk, walls);
           double r = 0;
-          for (const auto& [b, e] : {std::pair<int, int>{sp.bottom_begin, sp.bottom_end}, {sp.top_begin, sp.top_end}})
-            for (int i = b; i < e; ++i) r = std::max(r, grain(i));
+          for (int w = k * detail::free_kick_chunk; w < end; ++w)
+            r = std::max(r, grain(w < bottom ? sp.bottom_begin + w : sp.top_begin + (w - bottom)));
           return r;
         });
   } else {
