@@ -160,22 +160,14 @@ double kick_drift_predict(const State& state, PredictedVelocities& pred, const D
     // expressions), and more items per system for its wall grains (bottom block, then top
     // block, in chunks of as many), grain by grain.
     const detail::FreeGrainArrays a = detail::free_grain_arrays(state, &pred, x_build);
-    int wall_chunks = 0;
-    for (int s = 0; s < state.systems; ++s) {
-      const SystemParams& sp = state.params_host(s);
-      const int walls = sp.bottom_end - sp.bottom_begin + sp.top_end - sp.top_begin;
-      wall_chunks = std::max(wall_chunks, (walls + detail::free_kick_chunk - 1) / detail::free_kick_chunk);
-    }
+    const int wall_chunks = detail::chunks_per_system(state, detail::wall_grain_count);
     largest = detail::max_over_free_chunks(
         state, "tremor::kick_drift_predict",
         [=](const SystemParams& sp, int b, int e) { return detail::kick_drift_free_grains<Angular>(a, b, e, sp.dt); },
         wall_chunks, [=](const SystemParams& sp, int, int k) {
-          const int bottom = sp.bottom_end - sp.bottom_begin;
-          const int walls = bottom + sp.top_end - sp.top_begin;
-          const int end = std::min((k + 1) * detail::free_kick_chunk, walls);
+          const int end = std::min((k + 1) * detail::free_kick_chunk, detail::wall_grain_count(sp));
           double r = 0;
-          for (int w = k * detail::free_kick_chunk; w < end; ++w)
-            r = std::max(r, grain(w < bottom ? sp.bottom_begin + w : sp.top_begin + (w - bottom)));
+          for (int w = k * detail::free_kick_chunk; w < end; ++w) r = std::max(r, grain(detail::wall_grain(sp, w)));
           return r;
         });
   } else {

@@ -178,25 +178,33 @@ double max_over_system_items(const State& state, const char* label, int per_syst
   return largest;
 }
 
-// Chunks of free_kick_chunk grains that the largest free block of a system needs (systems
-// are of similar size: each gets as many; a chunk past its block's end does nothing).
-inline int free_chunks_per_system(const State& state) {
+// Chunks of free_kick_chunk grains that the largest block of a system needs, block(sp)
+// giving a system's block size (systems are of similar size: each gets as many items; an
+// item past its block's end does nothing).
+template <class Block>
+int chunks_per_system(const State& state, const Block& block) {
   int largest_block = 0;
-  for (int s = 0; s < state.systems; ++s) {
-    const SystemParams& sp = state.params_host(s);
-    largest_block = std::max(largest_block, sp.free_end - sp.free_begin);
-  }
+  for (int s = 0; s < state.systems; ++s) largest_block = std::max(largest_block, block(state.params_host(s)));
   return (largest_block + free_kick_chunk - 1) / free_kick_chunk;
 }
 
+// A system's wall grains: the bottom block, then the top block.
+KOKKOS_INLINE_FUNCTION int wall_grain_count(const SystemParams& sp) {
+  return sp.bottom_end - sp.bottom_begin + sp.top_end - sp.top_begin;
+}
+KOKKOS_INLINE_FUNCTION int wall_grain(const SystemParams& sp, int w) {
+  const int bottom = sp.bottom_end - sp.bottom_begin;
+  return w < bottom ? sp.bottom_begin + w : sp.top_begin + (w - bottom);
+}
+
 // Calls chunk(sp, begin, end) (host backends) for the free grains of every system, in
-// chunks of free_kick_chunk grains (free_chunks_per_system), the work items of one launch;
+// chunks of free_kick_chunk grains (chunks_per_system), the work items of one launch;
 // extra items k >= those chunks go to extra(sp, s, k - chunks). Returns the largest value
 // a call returned (0 for none).
 template <class Chunk, class Extra>
 double max_over_free_chunks(const State& state, const char* label, const Chunk& chunk, int extra_per_system,
                             const Extra& extra) {
-  const int chunks = free_chunks_per_system(state);
+  const int chunks = chunks_per_system(state, [](const SystemParams& sp) { return sp.free_end - sp.free_begin; });
   return max_over_system_items(state, label, chunks + extra_per_system,
                                [=](const SystemParams& sp, int s, int k) {
                                  if (k >= chunks) return extra(sp, s, k - chunks);
