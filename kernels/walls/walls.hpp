@@ -86,17 +86,33 @@ KOKKOS_INLINE_FUNCTION void wall_state_second_half(const SystemParams& sp, WallS
   ws.vz_top += 0.5 * sp.dt * top_wall_net_force(sp, ws) / sp.top_mass;
 }
 
-// wall_state_first_half for every system (one work item per system on a device).
-inline void advance_wall_states_first_half(const State& state) {
-  if constexpr (detail::host_backend) {
-    for (int s = 0; s < state.systems; ++s) wall_state_first_half(state.params.data()[s], state.walls.data()[s]);
-    return;
+namespace detail {
+// update(params, walls) for every system's wall state: in the calling thread on a host,
+// one work item per system on a device.
+template <class Update>
+void update_wall_states(const State& state, const char* label, const Update& update) {
+  if constexpr (host_backend) {
+    for (int s = 0; s < state.systems; ++s) update(state.params.data()[s], state.walls.data()[s]);
+  } else {
+    auto params = state.params;
+    auto walls = state.walls;
+    Kokkos::parallel_for(
+        label, Kokkos::RangePolicy<ExecSpace>(0, state.systems), KOKKOS_LAMBDA(int s) { update(params(s), walls(s)); });
   }
-  auto params = state.params;
-  auto walls = state.walls;
-  Kokkos::parallel_for(
-      "tremor::walls_first_half", Kokkos::RangePolicy<ExecSpace>(0, state.systems),
-      KOKKOS_LAMBDA(int s) { wall_state_first_half(params(s), walls(s)); });
+}
+
+// The two halves as functors (a device lambda cannot take a host function's address).
+struct WallStateFirstHalf {
+  KOKKOS_INLINE_FUNCTION void operator()(const SystemParams& sp, WallState& ws) const { wall_state_first_half(sp, ws); }
+};
+struct WallStateSecondHalf {
+  KOKKOS_INLINE_FUNCTION void operator()(const SystemParams& sp, WallState& ws) const { wall_state_second_half(sp, ws); }
+};
+}  // namespace detail
+
+// wall_state_first_half for every system.
+inline void advance_wall_states_first_half(const State& state) {
+  detail::update_wall_states(state, "tremor::walls_first_half", detail::WallStateFirstHalf{});
 }
 
 // Position and velocity of a wall grain (type t, not free) at x moved with its wall, after
@@ -137,15 +153,7 @@ inline void advance_walls_first_half(const State& state) {
 // Second half of velocity Verlet for the top wall (wall_state_second_half, every system);
 // its grains then carry the wall's velocity at t+dt like every other grain.
 inline void advance_wall_states_second_half(const State& state) {
-  if constexpr (detail::host_backend) {
-    for (int s = 0; s < state.systems; ++s) wall_state_second_half(state.params.data()[s], state.walls.data()[s]);
-    return;
-  }
-  auto params = state.params;
-  auto walls = state.walls;
-  Kokkos::parallel_for(
-      "tremor::walls_second_half", Kokkos::RangePolicy<ExecSpace>(0, state.systems),
-      KOKKOS_LAMBDA(int s) { wall_state_second_half(params(s), walls(s)); });
+  detail::update_wall_states(state, "tremor::walls_second_half", detail::WallStateSecondHalf{});
 }
 
 // The top-wall grains' velocity at t+dt. Nothing inside a step reads it before the next

@@ -13,9 +13,7 @@
 
 #include <Kokkos_Core.hpp>
 
-#include <cstdint>
 #include <cstdio>
-#include <cstdlib>
 #include <exception>
 #include <sstream>
 #include <stdexcept>
@@ -27,7 +25,6 @@
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
 #include "src/engine/health.hpp"
-#include "src/io/checkpoint.hpp"
 #include "src/sweep/sweep.hpp"
 #include "src/model/model_cli.hpp"
 #include "src/model/validation_cli.hpp"
@@ -75,34 +72,16 @@ int with_kokkos(int threads, Body body) {
   return body();
 }
 
-// Whether the environment sets the thread count (Kokkos then reads it).
-bool threads_from_environment() {
-  return std::getenv("OMP_NUM_THREADS") != nullptr || std::getenv("KOKKOS_NUM_THREADS") != nullptr;
-}
-
 int run_scene(const std::string& scene, const std::vector<std::string>& sets,
               const tremor::RunOptions& options, int threads) {
   // The scene is checked before Kokkos starts: a bad scene fails fast.
   const tremor::Config config = tremor::load_config(scene, sets);
-  if (threads == 0 && !threads_from_environment()) {
-    const std::int64_t grains =
-        static_cast<std::int64_t>(config.grains.count) + 2 * static_cast<std::int64_t>(config.derived.wall_grains_per_wall);
-    if (grains < tremor::one_thread_below_grains) threads = 1;
-  }
+  if (threads == 0) threads = tremor::default_run_threads(config);
   return with_kokkos(threads, [&] { return tremor::run_scene(config, options); });
 }
 
-// Without --threads (nor a thread count in the environment), a resumed run takes the
-// checkpoint's thread count, with which it continues bit for bit.
 int resume_run(const tremor::RunOptions& options, int threads) {
-  if (threads == 0 && !threads_from_environment()) {
-    try {
-      const std::int64_t saved = tremor::read_checkpoint_threads(options.out_dir + "/checkpoint.h5");
-      if (saved > 0 && saved <= 65536) threads = static_cast<int>(saved);
-    } catch (const std::exception&) {
-      // A missing or damaged checkpoint: tremor::resume_run reports it.
-    }
-  }
+  if (threads == 0) threads = tremor::default_resume_threads(options);
   return with_kokkos(threads, [&] { return tremor::resume_run(options); });
 }
 

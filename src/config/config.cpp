@@ -1185,6 +1185,10 @@ std::vector<std::string> config_warnings(const Config& c) {
   return out;
 }
 
+std::int64_t total_grains(const Config& config) {
+  return config.grains.count + 2 * static_cast<std::int64_t>(config.derived.wall_grains_per_wall);
+}
+
 std::string describe_derived(const Config& c) {
   const DerivedConfig& x = c.derived;
   const double rho = c.grains.density;

@@ -171,5 +171,7 @@ std::vector<std::string> config_warnings(const Config& config);
 // The derived numbers as human-readable lines ("dt = ..."), for `tremor check`; ends with
 // the config_warnings() lines prefixed "warning: ".
 std::string describe_derived(const Config& config);
+// Grains of the scene: the free ones and both walls' grains.
+std::int64_t total_grains(const Config& config);
 
 }  // namespace tremor

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cerrno>
 #include <cstring>
+#include <cstdlib>
 #include <filesystem>
 #include <limits>
 #include <memory>
@@ -299,6 +300,10 @@ ThermoRecord shear_thermo(ShearRun& run) {
 
 std::filesystem::path checkpoint_path(const std::filesystem::path& dir) { return dir / "checkpoint.h5"; }
 
+bool threads_from_environment() {
+  return std::getenv("OMP_NUM_THREADS") != nullptr || std::getenv("KOKKOS_NUM_THREADS") != nullptr;
+}
+
 // Writes DIR/checkpoint.h5 (atomically) of the current state; the caller has flushed run.h5
 // and rebuilt the neighbour list.
 CheckpointData checkpoint_data(ShearRun& run) {
@@ -506,7 +511,7 @@ constexpr const char* kRunOutputs[] = {"run.h5",        "run.xdmf",     "packing
 // packings (a checkpoint is written next to the old one, then renamed).
 double estimated_output_bytes(const Config& config) {
   const DerivedConfig& d = config.derived;
-  const double grains = config.grains.count + 2.0 * d.wall_grains_per_wall;
+  const double grains = static_cast<double>(total_grains(config));
   const double steps = static_cast<double>(d.shear_steps);
   const double thermo_rows = steps / static_cast<double>(config.output.thermo_every) + 1e4;
   const double layers = d.gap_estimate / config.sample.layer_thickness + 16;
@@ -575,6 +580,21 @@ void check_loaded_state(Simulation& sim, const Config& config, const std::string
 }
 
 }  // namespace
+
+int default_run_threads(const Config& config) {
+  if (threads_from_environment()) return 0;
+  return total_grains(config) < one_thread_below_grains ? 1 : 0;
+}
+
+int default_resume_threads(const RunOptions& options) {
+  if (threads_from_environment()) return 0;
+  try {
+    const std::int64_t saved = read_checkpoint_threads(checkpoint_path(options.out_dir).string());
+    return saved > 0 && saved <= 65536 ? static_cast<int>(saved) : 0;
+  } catch (const std::exception&) {
+    return 0;  // a missing or damaged checkpoint: resume_run reports it
+  }
+}
 
 int run_scene(const Config& config, const RunOptions& options) {
   namespace fs = std::filesystem;

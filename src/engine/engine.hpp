@@ -57,4 +57,12 @@ int run_scene(const Config& config, const RunOptions& options);
 // missing, truncated or damaged checkpoint.h5 or run.h5, or one that does not fit.
 int resume_run(const RunOptions& options);
 
+// The thread count `tremor run` starts Kokkos with when none is given (0: Kokkos' own
+// choice): none when the environment sets one (OMP_NUM_THREADS, KOKKOS_NUM_THREADS);
+// else for a scene, 1 below one_thread_below_grains; for a resume (options.out_dir), the
+// count in its checkpoint, with which it continues bit for bit (0 if the checkpoint cannot
+// be read: resume_run then reports why). Neither needs Kokkos.
+int default_run_threads(const Config& config);
+int default_resume_threads(const RunOptions& options);
+
 }  // namespace tremor

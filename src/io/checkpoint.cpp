@@ -348,23 +348,24 @@ void write_checkpoint(const std::string& path, const CheckpointData& checkpoint)
   });
 }
 
-CheckpointData read_checkpoint(const std::string& path) {
+// read(path), with HDF5's own error printing off and any error re-thrown naming the file.
+template <class Read>
+auto reading_checkpoint(const std::string& path, const Read& read) {
   disable_hdf5_error_printing();
   try {
-    return read_file(path);
+    return read(path);
   } catch (const std::exception& e) {
     throw std::runtime_error(fmt::format("checkpoint file '{}': {}", path, e.what()));
   }
 }
 
+CheckpointData read_checkpoint(const std::string& path) { return reading_checkpoint(path, read_file); }
+
 std::int64_t read_checkpoint_threads(const std::string& path) {
-  disable_hdf5_error_printing();
-  try {
-    H5File file(io::open_existing_file(path, false));
+  return reading_checkpoint(path, [](const std::string& p) {
+    H5File file(io::open_existing_file(p, false));
     return read_int_attribute(file.get(), "/", "threads");
-  } catch (const std::exception& e) {
-    throw std::runtime_error(fmt::format("checkpoint file '{}': {}", path, e.what()));
-  }
+  });
 }
 
 // ---- ReopenedDataset -----------------------------------------------------------------------

@@ -306,7 +306,7 @@ std::vector<std::string> resolved_values(const Config& config, const std::vector
 
 PointCost point_cost(const Config& config) {
   PointCost cost;
-  cost.grains = config.grains.count + 2 * static_cast<std::int64_t>(config.derived.wall_grains_per_wall);
+  cost.grains = total_grains(config);
   cost.shear_steps = config.derived.shear_steps;
   cost.particle_steps = static_cast<double>(cost.grains) * static_cast<double>(cost.shear_steps);
   return cost;
