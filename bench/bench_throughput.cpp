@@ -383,6 +383,30 @@ void bm_shear(benchmark::State& st, const Case& c) {
   finish(st, *sim);
 }
 
+// One neighbour-list rebuild (NeighborList::build: wrap, bin, list, carry the history over,
+// row schedule) of the warmed-up state, per iteration; the same positions each time, so
+// every rebuild lists the same pairs.
+void bm_rebuild(benchmark::State& st, const Case& c) {
+  auto sim = make_sim(c);
+  sim->advance(c.warmup);
+  Kokkos::fence();
+  const double L = sim->params().L;
+  double seconds = 0;
+  int calls = 0;
+  for (auto _ : st) {
+    const auto t0 = Clock::now();
+    sim->neighbors().build(sim->state().grains, L);
+    Kokkos::fence();
+    seconds += seconds_since(t0);
+    ++calls;
+  }
+  set_common_counters(st, *sim);
+  const double n = sim->state().grains.count;
+  st.counters["rebuild_ms"] = 1e3 * seconds / calls;
+  st.counters["ns_per_grain"] = 1e9 * seconds / calls / n;
+  st.counters["pairs"] = sim->neighbors().contacts().pairs;
+}
+
 // The health check and the last-good copy, per call, and their cost relative to the 1000
 // steps between output events at the default thermo_every / sample.every.
 void bm_health(benchmark::State& st, const Case& c) {
@@ -785,6 +809,12 @@ int main(int argc, char** argv) {
     if (!c.sort && c.kernels == variant)
       benchmark::RegisterBenchmark(("health/" + c.name).c_str(), bm_health, c)
           ->Iterations(10)
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime();
+  for (const Case& c : cases)
+    if (c.kernels == variant)
+      benchmark::RegisterBenchmark(("rebuild/" + c.name).c_str(), bm_rebuild, c)
+          ->Iterations(c.tiles == 1 ? 200 : 5)
           ->Unit(benchmark::kMillisecond)
           ->UseRealTime();
   // name, config, copies, warm-up, timed steps, iterations. Every K times the same window

@@ -284,9 +284,13 @@ class NeighborList {
         });
   }
 
-  // Visits every candidate partner j of i (partner id above i's, not both wall grains,
-  // closer than R_i + R_j + skin) in a fixed stencil order.
+  // Visits every partner j of i (partner id above i's, not both wall grains, closer than
+  // R_i + R_j + skin) in a fixed stencil order.
   // PerSystem: the grid of grain i's system (CellGrid::system_cells), else the one grid.
+  // The test of a candidate has no branch (each of its three parts fails about half the
+  // time in no pattern, so branches on them are mispredicted): `scan` hands every
+  // candidate to its callback with the verdict, and count() and fill() use the verdict
+  // without branching on it.
   template <bool PerSystem>
   struct PairVisitor {
     DeviceView<double* [3]> x;
@@ -298,8 +302,9 @@ class NeighborList {
     DeviceView<int*> sys;
     DeviceView<CellGrid::SystemCells*> system_cells;
 
-    template <class F>
-    KOKKOS_INLINE_FUNCTION void operator()(int i, const F& visit) const {
+    // Every candidate j of the 27 cells around i's, as g(j, listed).
+    template <class G>
+    KOKKOS_INLINE_FUNCTION void scan(int i, const G& g) const {
       int nx = grid_nx, ny = grid_ny, nz = grid_nz, base = 0;
       if constexpr (PerSystem) {
         const CellGrid::SystemCells& sc = system_cells(sys(i));
@@ -313,28 +318,76 @@ class NeighborList {
       const int sx = nx >= 3 ? 1 : 0, sy = ny >= 3 ? 1 : 0;
       const double xi = x(i, 0), yi = x(i, 1), zi = x(i, 2), ri = radius(i);
       const int idi = id(i);
-      const bool wall_i = type(i) != free_grain;
+      const bool free_i = type(i) == free_grain;
+      const double half_L = 0.5 * L;
+      // The grains of cells [first_cell, last_cell] of one x row, which are consecutive in
+      // cell_grains: the three cells of a stencil row are one range (two where it wraps
+      // around x), in the order dx = -1, 0, 1.
+      const auto cells = [&](int first_cell, int last_cell) {
+        for (int k = cell_offset(first_cell), e = cell_offset(last_cell + 1); k < e; ++k) {
+          const int j = cell_grains(k);
+          // minimum_image() as selects (the same numbers: after one correction the other
+          // test cannot hold)
+          double ddx = xi - x(j, 0), ddy = yi - x(j, 1);
+          ddx = ddx > half_L ? ddx - L : ddx;
+          ddx = ddx < -half_L ? ddx + L : ddx;
+          ddy = ddy > half_L ? ddy - L : ddy;
+          ddy = ddy < -half_L ? ddy + L : ddy;
+          const double ddz = zi - x(j, 2);
+          const double cut = ri + radius(j) + skin;
+          const bool listed = (id(j) > idi) & (free_i | (type(j) == free_grain)) &
+                              (ddx * ddx + ddy * ddy + ddz * ddz < cut * cut);
+          g(j, listed);
+        }
+      };
       for (int dz = -1; dz <= 1; ++dz) {
         const int jz = iz + dz;
         if (jz < 0 || jz >= nz) continue;
         for (int dy = -sy; dy <= sy; ++dy) {
-          const int jy = (iy + dy + ny) % ny;
-          for (int dx = -sx; dx <= sx; ++dx) {
-            const int jx = (ix + dx + nx) % nx;
-            const int cj = base + jx + nx * (jy + ny * jz);
-            for (int k = cell_offset(cj); k < cell_offset(cj + 1); ++k) {
-              const int j = cell_grains(k);
-              if (id(j) <= idi) continue;
-              if (wall_i && type(j) != free_grain) continue;
-              const double ddx = minimum_image(xi - x(j, 0), L);
-              const double ddy = minimum_image(yi - x(j, 1), L);
-              const double ddz = zi - x(j, 2);
-              const double cut = ri + radius(j) + skin;
-              if (ddx * ddx + ddy * ddy + ddz * ddz < cut * cut) visit(j);
-            }
+          int jy = iy + dy;  // periodic, without a division
+          jy = jy < 0 ? jy + ny : jy;
+          jy = jy >= ny ? jy - ny : jy;
+          const int row = base + nx * (jy + ny * jz);
+          if (sx == 0) {
+            cells(row + ix, row + ix);
+          } else if (ix == 0) {
+            cells(row + nx - 1, row + nx - 1);
+            cells(row, row + 1);
+          } else if (ix == nx - 1) {
+            cells(row + ix - 1, row + ix);
+            cells(row, row);
+          } else {
+            cells(row + ix - 1, row + ix + 1);
           }
         }
       }
+    }
+
+    // visit(j) for every partner of i, in order.
+    template <class F>
+    KOKKOS_INLINE_FUNCTION void operator()(int i, const F& visit) const {
+      scan(i, [&](int j, bool listed) {
+        if (listed) visit(j);
+      });
+    }
+
+    // The number of partners of i.
+    KOKKOS_INLINE_FUNCTION int count(int i) const {
+      int n = 0;
+      scan(i, [&](int, bool listed) { n += listed; });
+      return n;
+    }
+
+    // Writes i's partners to out(begin .. end), end - begin = count(i). Every candidate is
+    // written at the next free place, which the next partner then overwrites; the test
+    // p < end (false only after the last partner) keeps the writes inside the row.
+    template <class View>
+    KOKKOS_INLINE_FUNCTION void fill(int i, const View& out, int begin, int end) const {
+      int p = begin;
+      scan(i, [&](int j, bool listed) {
+        if (p < end) out(p) = j;
+        p += listed;
+      });
     }
   };
 
@@ -346,21 +399,16 @@ class NeighborList {
     auto off = out.row_offset;
     Kokkos::parallel_for(
         "tremor::neigh_count", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
-          int cnt = 0;
-          visitor(i, [&](int) { ++cnt; });
-          off(i) = cnt;
+          off(i) = visitor.count(i);
         });
     const int total = detail::exclusive_prefix_sum("tremor::neigh_scan", off, off, n);
     out.reserve(total);
     auto first = out.first, second = out.second;
     Kokkos::parallel_for(
         "tremor::neigh_fill", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
-          int p = off(i);
-          visitor(i, [&](int j) {
-            first(p) = i;
-            second(p) = j;
-            ++p;
-          });
+          const int begin = off(i), end = off(i + 1);
+          visitor.fill(i, second, begin, end);
+          for (int p = begin; p < end; ++p) first(p) = i;
         });
     return total;
   }
@@ -464,9 +512,7 @@ class NeighborList {
     Kokkos::parallel_for(
         "tremor::neigh_count_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
           if (mask(sys(i))) {
-            int cnt = 0;
-            visitor(i, [&](int) { ++cnt; });
-            off(i) = cnt;
+            off(i) = visitor.count(i);
           } else {
             off(i) = ooff(i + 1) - ooff(i);
           }
