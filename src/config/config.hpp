@@ -85,7 +85,7 @@ struct PrepareConfig {
 };
 
 struct NeighborConfig {
-  double skin = 0.3;                 // neighbor.skin [d]
+  double skin = 0.2;                 // neighbor.skin [d] (docs/work_precision.md, docs/performance.md)
   // neighbor.sort_every [steps]: grains re-ordered in space (Simulation::sort_spatially)
   // every this many steps, and at every checkpoint; 0 = never.
   std::int64_t sort_every = 10000;
