@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Compares two benchmark results files (Google Benchmark JSON, as bench/run_suite.sh keeps
 them): for every benchmark present in both, the p_steps/s (or, for health/*, the check and
-copy times) of NEW over OLD, with the context of each run.
+copy times, for rebuild/* the time per build) of NEW over OLD, with the context of each run.
 
     bench/compare_results.py OLD.json NEW.json
 
@@ -11,7 +11,7 @@ command line or file.
 import json
 import sys
 
-COUNTERS = ("p_steps/s", "check_ms", "last_good_ms", "step_ms")
+COUNTERS = ("p_steps/s", "check_ms", "last_good_ms", "step_ms", "rebuild_ms")
 
 
 def load(path):
