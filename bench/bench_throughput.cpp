@@ -34,6 +34,8 @@
 //   --tiles=N           tiles per direction of the large cell (default 10)
 //   --packing-cache=FILE  reuse the prepared packing from FILE if it was made from the same
 //                       resolved scene by this build, else prepare and write it there
+//   --write-packing=FILE  write the tiled cell (--tiles) as a packing file and exit, e.g. for
+//                       bench/vs_lammps/compare.py --packing FILE --set cell.L=... at large N
 //   --steps=N           short fixed run for instruction counts (valgrind --tool=callgrind):
 //                       every shear/ case does 100 warm-up steps and one timed iteration of N
 #include <benchmark/benchmark.h>
@@ -730,6 +732,7 @@ int main(int argc, char** argv) {
   const std::vector<std::string> tiles_opt = take_option(argc, argv, "tiles");
   const std::vector<std::string> cache_opt = take_option(argc, argv, "packing-cache");
   const std::vector<std::string> steps_opt = take_option(argc, argv, "steps");
+  const std::vector<std::string> write_packing_opt = take_option(argc, argv, "write-packing");
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
 
   Context ctx;
@@ -783,6 +786,19 @@ int main(int argc, char** argv) {
       {tiled, &ctx.novib, ctx.tiles, false, variant, 50, 200, 2, 500},
       {tiled + "_sorted", &ctx.novib, ctx.tiles, true, variant, 50, 200, 2, 500},
   };
+  if (!write_packing_opt.empty()) {
+    // The tiled cell's state as a packing file (prepare.mode = "file"), e.g. for
+    // bench/vs_lammps/compare.py --packing at N = 1e4 to 1e6; nothing is timed.
+    const Case tiled_case{tiled, &ctx.novib, ctx.tiles, false, variant, 0, 0, 1, 0};
+    auto sim = make_sim(tiled_case);
+    const std::string& path = write_packing_opt.back();
+    sim->neighbors().build(sim->state().grains, sim->params().L);  // as the engine does before saving
+    tremor::write_packing(path, tremor::packing_from_state(sim->state(), sim->contact_history(),
+                                                           ctx.novib.grains.density));
+    std::fprintf(stderr, "bench: wrote %s: the packing tiled %d x %d (L = %g, %d grains)\n", path.c_str(), ctx.tiles,
+                 ctx.tiles, sim->params().L, sim->state().grains.count);
+    return 0;
+  }
   if (!steps_opt.empty()) {
     long steps = 0;
     try {

@@ -243,6 +243,29 @@ TEST_F(Resume, UninterruptedRunHasEverySampleOnce) {
   EXPECT_FALSE(fs::exists(dir_a() / "checkpoint.h5.tmp"));
 }
 
+// A run from another run's packing.h5 (prepare.mode = "file") takes the shear steps that
+// run took, bit for bit: both sort the grains by position before the shear starts, so they
+// start in the same memory order (before session 7 the file run started in id order and
+// only agreed to rounding, then diverged).
+TEST_F(Resume, RunFromAPackingFileFollowsTheRunThatWroteIt) {
+  const std::vector<std::string> shear = {"time.steps=900", "output.thermo_every=300", "sample.every=300",
+                                          "output.checkpoint_every=0", "neighbor.sort_every=" + std::to_string(kSortEvery)};
+  const fs::path writer = *root_ / "packing_writer", reader = *root_ / "packing_reader";
+  ASSERT_EQ(run_scene(load(shear), options(writer)), 0);
+  std::vector<std::string> from_file = shear;
+  from_file.push_back("prepare.mode=\"file\"");
+  from_file.push_back("prepare.packing=\"" + (writer / "packing.h5").string() + "\"");
+  ASSERT_EQ(run_scene(load(from_file), options(reader)), 0);
+  for (const char* group : {"/grains", "/contacts"}) {
+    const auto a = read_group((writer / "final.h5").string(), group);
+    ASSERT_FALSE(a.empty()) << group;
+    EXPECT_TRUE(a == read_group((reader / "final.h5").string(), group)) << "final.h5 " << group;
+  }
+  const auto a = read_group((writer / "run.h5").string(), "/observables");
+  ASSERT_FALSE(a.empty());
+  EXPECT_TRUE(a == read_group((reader / "run.h5").string(), "/observables")) << "run.h5 /observables";
+}
+
 TEST_F(Resume, InterruptedAfterTheSecondCheckpointAndResumedIsBitIdentical) {
   const fs::path dir = *root_ / "b";
   RunOptions b = options(dir);

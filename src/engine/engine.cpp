@@ -624,6 +624,11 @@ int run_scene(const Config& config, const RunOptions& options) {
     prep_steps = compress(sim, config, file, progress, health, dir);
   }
   file.flush();
+  // The shear starts in memory order by position: a packing file holds its grains in id
+  // order, which for a large cell costs 1.5x per step until the first sort_every
+  // (docs/performance.md, "Throughput against N"). The sort depends on positions and ids
+  // only, so a run from this run's packing.h5 starts in the same order as this run.
+  if (config.neighbor.sort_every > 0) sim.sort_spatially();
   const double density = from_file ? packing.density : config.grains.density;
   write_prepared_packing(sim, density, (dir / "packing.h5").string());
 
