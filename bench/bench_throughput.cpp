@@ -793,8 +793,13 @@ int main(int argc, char** argv) {
     auto sim = make_sim(tiled_case);
     const std::string& path = write_packing_opt.back();
     sim->neighbors().build(sim->state().grains, sim->params().L);  // as the engine does before saving
-    tremor::write_packing(path, tremor::packing_from_state(sim->state(), sim->contact_history(),
-                                                           ctx.novib.grains.density));
+    try {
+      tremor::write_packing(path, tremor::packing_from_state(sim->state(), sim->contact_history(),
+                                                             ctx.novib.grains.density));
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "bench: error: --write-packing=%s: %s\n", path.c_str(), e.what());
+      return 1;
+    }
     std::fprintf(stderr, "bench: wrote %s: the packing tiled %d x %d (L = %g, %d grains)\n", path.c_str(), ctx.tiles,
                  ctx.tiles, sim->params().L, sim->state().grains.count);
     return 0;
