@@ -564,7 +564,9 @@ class Sweep {
                              format_duration(elapsed),
                              final ? std::string()
                                    : fmt::format(", ETA {}{}", format_duration(std::max(work, 0.0) / (rate * parallel)),
-                                                 measured ? "" : " (assuming 1e7 particle-steps/s per core)"))
+                                                 measured ? std::string()
+                                                          : fmt::format(" (assuming {:.3g} particle-steps/s per core)",
+                                                                        kParticleStepsPerCoreSecond)))
                      .c_str());
   }
 
