@@ -64,6 +64,7 @@
 #include "kernels/step.hpp"
 #include "src/io/packing_file.hpp"
 #include "src/config/config.hpp"
+#include "src/engine/engine.hpp"
 #include "src/engine/ensemble.hpp"
 #include "src/engine/simulation.hpp"
 #include "src/io/run_file.hpp"
@@ -792,10 +793,8 @@ int main(int argc, char** argv) {
     const Case tiled_case{tiled, &ctx.novib, ctx.tiles, false, variant, 0, 0, 1, 0};
     auto sim = make_sim(tiled_case);
     const std::string& path = write_packing_opt.back();
-    sim->neighbors().build(sim->state().grains, sim->params().L);  // as the engine does before saving
     try {
-      tremor::write_packing(path, tremor::packing_from_state(sim->state(), sim->contact_history(),
-                                                             ctx.novib.grains.density));
+      tremor::write_prepared_packing(*sim, ctx.novib.grains.density, path);
     } catch (const std::exception& e) {
       std::fprintf(stderr, "bench: error: --write-packing=%s: %s\n", path.c_str(), e.what());
       return 1;

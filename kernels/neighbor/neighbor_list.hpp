@@ -287,8 +287,9 @@ class NeighborList {
   // Visits every partner j of i (partner id above i's, not both wall grains, closer than
   // R_i + R_j + skin) in a fixed stencil order.
   // PerSystem: the grid of grain i's system (CellGrid::system_cells), else the one grid.
-  // The test of a candidate has no branch (each of its three parts fails about half the
-  // time in no pattern, so branches on them are mispredicted): `scan` hands every
+  // The test of a candidate has no branch on its three parts (each fails about half the time
+  // in no pattern, so branches on them are mispredicted; the minimum image's branches are
+  // predictable): `scan` hands every
   // candidate to its callback with the verdict, and count() and fill() use the verdict
   // without branching on it.
   template <bool PerSystem>
@@ -319,20 +320,13 @@ class NeighborList {
       const double xi = x(i, 0), yi = x(i, 1), zi = x(i, 2), ri = radius(i);
       const int idi = id(i);
       const bool free_i = type(i) == free_grain;
-      const double half_L = 0.5 * L;
       // The grains of cells [first_cell, last_cell] of one x row, which are consecutive in
       // cell_grains: the three cells of a stencil row are one range (two where it wraps
       // around x), in the order dx = -1, 0, 1.
       const auto cells = [&](int first_cell, int last_cell) {
         for (int k = cell_offset(first_cell), e = cell_offset(last_cell + 1); k < e; ++k) {
           const int j = cell_grains(k);
-          // minimum_image() as selects (the same numbers: after one correction the other
-          // test cannot hold)
-          double ddx = xi - x(j, 0), ddy = yi - x(j, 1);
-          ddx = ddx > half_L ? ddx - L : ddx;
-          ddx = ddx < -half_L ? ddx + L : ddx;
-          ddy = ddy > half_L ? ddy - L : ddy;
-          ddy = ddy < -half_L ? ddy + L : ddy;
+          const double ddx = minimum_image(xi - x(j, 0), L), ddy = minimum_image(yi - x(j, 1), L);
           const double ddz = zi - x(j, 2);
           const double cut = ri + radius(j) + skin;
           const bool listed = (id(j) > idi) & (free_i | (type(j) == free_grain)) &

@@ -231,11 +231,6 @@ std::int64_t compress(Simulation& sim, const Config& config, RunFile& file, Prog
 // agree bit for bit. The run that saves goes on from the rebuilt list too.
 void rebuild_neighbors(Simulation& sim) { sim.neighbors().build(sim.state().grains, sim.params().L); }
 
-// Writes the prepared state, after rebuild_neighbors().
-void write_prepared_packing(Simulation& sim, double density, const std::string& path) {
-  rebuild_neighbors(sim);
-  write_packing(path, packing_from_state(sim.state(), sim.contact_history(), density));
-}
 
 // Appends an H5MD snapshot of every grain, by permanent id, at the shear clock's time.
 void append_snapshot(ParticleSnapshotWriter& writer, Simulation& sim, std::int64_t step) {
@@ -580,6 +575,11 @@ void check_loaded_state(Simulation& sim, const Config& config, const std::string
 }
 
 }  // namespace
+
+void write_prepared_packing(Simulation& sim, double density, const std::string& path) {
+  rebuild_neighbors(sim);
+  write_packing(path, packing_from_state(sim.state(), sim.contact_history(), density));
+}
 
 int default_run_threads(const Config& config) {
   if (threads_from_environment()) return 0;

@@ -65,4 +65,12 @@ int resume_run(const RunOptions& options);
 int default_run_threads(const Config& config);
 int default_resume_threads(const RunOptions& options);
 
+class Simulation;
+
+// Writes the state of `sim` as a packing file (prepare.mode = "file", packing.h5 and
+// final.h5 of a run) after rebuilding its neighbour list from the current positions, so
+// that a simulation restored from the file builds the same list; `sim` goes on from the
+// rebuilt list too. density: the grains' (stored in the file).
+void write_prepared_packing(Simulation& sim, double density, const std::string& path);
+
 }  // namespace tremor
