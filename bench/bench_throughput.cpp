@@ -19,6 +19,11 @@
 //                  compares across K (K = 1 runs the one-system kernels of Simulation);
 //                  every K times steps 100 to 600 of the shear; cpu_s is the process's
 //                  user + sys time over them (docs/performance.md, "Batched ensembles")
+//   batch/SCENE/K  the same K systems as K Simulations in one tremor::SimulationBatch (host
+//                  layout, src/engine/simulation_batch.hpp: one launch over the systems, each
+//                  work item steps a whole system), each sorted in space as `tremor run`
+//                  sorts; same window and counters. batch/SCENE/1 is one lone system on one
+//                  thread, what one process per core runs
 // launch/exec_space, launch/serial, launch/step_for: one launch of an empty one-item kernel
 //                  on ExecSpace, on Kokkos::Serial, and as the step launches (kernels/launch.hpp)
 // health/<case> times the run-time health check (kernels/check/health.hpp) and the host copy
@@ -67,6 +72,7 @@
 #include "src/engine/engine.hpp"
 #include "src/engine/ensemble.hpp"
 #include "src/engine/simulation.hpp"
+#include "src/engine/simulation_batch.hpp"
 #include "src/io/run_file.hpp"
 #include "src/scene/scene.hpp"
 #include "tremor/version.hpp"
@@ -465,9 +471,9 @@ struct EnsembleCase {
   int iterations = 1;
 };
 
-std::unique_ptr<tremor::Ensemble> make_ensemble(const EnsembleCase& c) {
+// K copies of the packing, copy k sheared at v (1 + k / K).
+std::vector<HostScene> ensemble_scenes(const EnsembleCase& c, std::vector<int>& small_of) {
   const Config& cfg = *c.config;
-  std::vector<int> small_of;
   const HostScene one = tiled_scene(g_ctx->packing, cfg, 1, small_of);
   std::vector<HostScene> scenes;
   for (int k = 0; k < c.copies; ++k) {
@@ -476,6 +482,13 @@ std::unique_ptr<tremor::Ensemble> make_ensemble(const EnsembleCase& c) {
     s.walls.vx_top = s.params.wall_speed;
     scenes.push_back(s);
   }
+  return scenes;
+}
+
+std::unique_ptr<tremor::Ensemble> make_ensemble(const EnsembleCase& c) {
+  const Config& cfg = *c.config;
+  std::vector<int> small_of;
+  const std::vector<HostScene> scenes = ensemble_scenes(c, small_of);
   auto ens = std::make_unique<tremor::Ensemble>(scenes, damping_of(cfg), cfg.neighbor.skin);
   ens->initialize();
   std::vector<int> packing_of;  // ensemble index -> packing index
@@ -488,6 +501,66 @@ std::unique_ptr<tremor::Ensemble> make_ensemble(const EnsembleCase& c) {
     std::fprintf(stderr, "bench: %s: restored the tangential history of %zu pairs, expected %zu\n", c.name.c_str(),
                  found, expected);
   return ens;
+}
+
+std::unique_ptr<tremor::SimulationBatch> make_batch(const EnsembleCase& c) {
+  const Config& cfg = *c.config;
+  std::vector<int> small_of;
+  auto batch = std::make_unique<tremor::SimulationBatch>(ensemble_scenes(c, small_of), damping_of(cfg),
+                                                         cfg.neighbor.skin);
+  batch->initialize();
+  std::size_t found = 0;
+  for (int k = 0; k < c.copies; ++k)
+    found += restore_history(batch->system(k).neighbors().contacts(), g_ctx->packing.history, small_of);
+  batch->initialize();  // forces again, with the history
+  for (int k = 0; k < c.copies; ++k) batch->system(k).sort_spatially();
+  const std::size_t expected = g_ctx->packing.history.size() * static_cast<std::size_t>(c.copies);
+  if (found != expected)
+    std::fprintf(stderr, "bench: %s: restored the tangential history of %zu pairs, expected %zu\n", c.name.c_str(),
+                 found, expected);
+  return batch;
+}
+
+void bm_batch(benchmark::State& st, const EnsembleCase& c) {
+  auto batch = make_batch(c);
+  batch->advance(c.warmup);
+  Kokkos::fence();
+  std::int64_t r0 = 0;
+  for (int k = 0; k < c.copies; ++k) r0 += batch->system(k).neighbors().rebuilds();
+  std::int64_t steps = 0;
+  const double cpu0 = process_cpu_seconds();
+  const auto t0 = Clock::now();
+  for (auto _ : st) {
+    batch->advance(c.steps_per_iter);
+    Kokkos::fence();
+    steps += c.steps_per_iter;
+  }
+  const double wall = seconds_since(t0);
+  const double cpu = process_cpu_seconds() - cpu0;
+  const int n = batch->grains();
+  const double psteps = static_cast<double>(n) * static_cast<double>(steps);
+  std::int64_t rebuilds = -r0;
+  for (int k = 0; k < c.copies; ++k) rebuilds += batch->system(k).neighbors().rebuilds();
+  st.counters["K"] = c.copies;
+  st.counters["N"] = n;
+  st.counters["N_per_system"] = batch->system(0).state().grains.count;
+  st.counters["threads"] = tremor::ExecSpace().concurrency();
+  st.counters["dt"] = batch->system(0).params().dt;
+  st.SetLabel(std::string(tremor::ExecSpace::name()) + ", kernels: " + batch->system(0).kernel_variant());
+  st.counters["p_steps/s"] = benchmark::Counter(psteps, benchmark::Counter::kIsRate);
+  st.counters["p_steps/cpu_s"] = psteps / cpu;
+  st.counters["cpu_s"] = cpu;
+  st.counters["steps"] = static_cast<double>(steps);
+  // Rebuilds of all systems together per 1000 steps.
+  st.counters["rebuilds/1k"] = 1000.0 * static_cast<double>(rebuilds) / static_cast<double>(std::max<std::int64_t>(steps, 1));
+  std::fprintf(stderr, "bench: %s: K = %d, N = %d, %lld steps in %.3f s (cpu %.3f s), %.4g p-steps/s, %.4g per cpu-s\n",
+               c.name.c_str(), c.copies, n, static_cast<long long>(steps), wall, cpu, psteps / wall, psteps / cpu);
+  bool ok = true;
+  for (int k = 0; k < c.copies; ++k) {
+    const tremor::ThermoRecord r = batch->system(k).thermo();
+    ok = ok && std::isfinite(r.ke_translational) && std::isfinite(r.z_top) && r.max_overlap < 0.2;
+  }
+  if (!ok) st.SkipWithError("a system is not finite or overlaps above 20% after the run");
 }
 
 void bm_ensemble(benchmark::State& st, const EnsembleCase& c) {
@@ -853,6 +926,25 @@ int main(int argc, char** argv) {
         ->Repetitions(c.copies <= 4 ? 5 : 1)
         ->Unit(benchmark::kMillisecond)
         ->UseRealTime();
+  // The same systems in the host layout (K = 2: one system per thread on two cores).
+  std::vector<EnsembleCase> batches;
+  for (const EnsembleCase& c : ensembles) {
+    if (c.copies == 4) {
+      EnsembleCase two = c;
+      two.copies = 2;
+      two.name = c.name.substr(0, c.name.rfind('/')) + "/2";
+      batches.push_back(two);
+    }
+    batches.push_back(c);
+  }
+  for (EnsembleCase& c : batches) {
+    c.name.replace(0, std::string("ensemble/").size(), "batch/");
+    benchmark::RegisterBenchmark(c.name.c_str(), bm_batch, c)
+        ->Iterations(c.iterations)
+        ->Repetitions(c.copies <= 4 ? 5 : 1)
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime();
+  }
   for (const Case& c : cases)
     if (c.split_steps > 0)
       benchmark::RegisterBenchmark(("split/" + c.name).c_str(), bm_split, c)

@@ -6,9 +6,16 @@
 //  - with a pool of one thread, the step's kernels run on Kokkos::Serial, in the calling
 //    thread (the same memory and the same order, so the same bits; 0.02 us a launch);
 //  - the walls' per-system work (a few operations per system, kernels/walls/walls.hpp)
-//    runs in the calling thread whatever the pool.
+//    runs in the calling thread whatever the pool;
+//  - inside an InlineLaunches scope the launches of this header are plain loops in the
+//    calling thread, with no Kokkos dispatch at all. SimulationBatch
+//    (src/engine/simulation_batch.hpp) uses it to step whole systems in the work items of
+//    one launch over the systems: Kokkos 3.4 refuses a reduction or scan dispatched from
+//    inside a parallel region, and Kokkos::Serial's reductions share one scratch buffer.
 // Device backends launch on ExecSpace as always. Measurements: docs/performance.md,
-// "Launch overhead".
+// "Launch overhead" and "Batched ensembles".
+#include <cstddef>
+#include <string>
 #include <type_traits>
 
 #include "kernels/types.hpp"
@@ -23,6 +30,32 @@ inline constexpr bool serial_launches_possible = host_backend && !std::is_same<E
 #else
 inline constexpr bool serial_launches_possible = false;
 #endif
+
+// The calling thread's InlineLaunches depth (host backends only).
+inline thread_local int inline_launch_depth = 0;
+
+// While one lives, this thread's launches through step_for, step_reduce, step_scan,
+// fill_view and copy_view run as plain loops in the thread (host backends; on a device
+// backend it changes nothing). Same iteration order as Kokkos::Serial, so the same bits.
+class InlineLaunches {
+ public:
+  InlineLaunches() {
+    if constexpr (host_backend) ++inline_launch_depth;
+  }
+  ~InlineLaunches() {
+    if constexpr (host_backend) --inline_launch_depth;
+  }
+  InlineLaunches(const InlineLaunches&) = delete;
+  InlineLaunches& operator=(const InlineLaunches&) = delete;
+};
+
+inline bool launch_inline() {
+  if constexpr (host_backend) {
+    return inline_launch_depth > 0;
+  } else {
+    return false;
+  }
+}
 
 // Whether the step's kernels go to Kokkos::Serial: a host backend whose pool has one thread.
 inline bool launch_serially() {
@@ -40,6 +73,18 @@ using RangeOn = std::conditional_t<std::is_void<Tag>::value, Kokkos::RangePolicy
 // launch_serially() says so.
 template <class Tag = void, class Functor>
 void step_for(const char* label, int begin, int end, const Functor& f) {
+  if constexpr (host_backend) {
+    if (launch_inline()) {
+      for (int i = begin; i < end; ++i) {
+        if constexpr (std::is_void<Tag>::value) {
+          f(i);
+        } else {
+          f(Tag{}, i);
+        }
+      }
+      return;
+    }
+  }
 #if defined(KOKKOS_ENABLE_SERIAL)
   if constexpr (serial_launches_possible) {
     if (launch_serially()) {
@@ -54,6 +99,15 @@ void step_for(const char* label, int begin, int end, const Functor& f) {
 // Kokkos::parallel_reduce over [begin, end) into a host reducer, likewise.
 template <class Functor, class Reducer>
 void step_reduce(const char* label, int begin, int end, const Functor& f, const Reducer& reducer) {
+  if constexpr (host_backend) {
+    if (launch_inline()) {
+      typename Reducer::value_type value;
+      reducer.init(value);
+      for (int i = begin; i < end; ++i) f(i, value);
+      reducer.reference() = value;
+      return;
+    }
+  }
 #if defined(KOKKOS_ENABLE_SERIAL)
   if constexpr (serial_launches_possible) {
     if (launch_serially()) {
@@ -63,6 +117,64 @@ void step_reduce(const char* label, int begin, int end, const Functor& f, const 
   }
 #endif
   Kokkos::parallel_reduce(label, Kokkos::RangePolicy<ExecSpace>(begin, end), f, reducer);
+}
+
+// Kokkos::parallel_scan over [0, n) with an int partial sum, f(i, partial, final); returns
+// the total. Inline: one pass with final = true, as Kokkos::Serial runs it.
+template <class Functor>
+int step_scan(const char* label, int n, const Functor& f) {
+  int total = 0;
+  if constexpr (host_backend) {
+    if (launch_inline()) {
+      for (int i = 0; i < n; ++i) f(i, total, true);
+      return total;
+    }
+  }
+  Kokkos::parallel_scan(label, Kokkos::RangePolicy<ExecSpace>(0, n), f, total);
+  return total;
+}
+
+// Kokkos::deep_copy(ExecSpace(), view, value) and (ExecSpace(), dst, src) of contiguous
+// views, as loops inside an InlineLaunches scope.
+template <class View>
+void fill_view(const View& view, const typename View::non_const_value_type& value) {
+  if constexpr (host_backend) {
+    if (launch_inline() && view.span_is_contiguous()) {
+      auto* p = view.data();
+      for (std::size_t k = 0, e = view.span(); k < e; ++k) p[k] = value;
+      return;
+    }
+  }
+  Kokkos::deep_copy(ExecSpace(), view, value);
+}
+template <class Dst, class Src>
+void copy_view(const Dst& dst, const Src& src) {
+  if constexpr (host_backend) {
+    if (launch_inline() && dst.span_is_contiguous() && src.span_is_contiguous() && dst.span() == src.span()) {
+      auto* d = dst.data();
+      const auto* s = src.data();
+      for (std::size_t k = 0, e = dst.span(); k < e; ++k) d[k] = s[k];
+      return;
+    }
+  }
+  Kokkos::deep_copy(ExecSpace(), dst, src);
+}
+
+// A new view of these extents, every element value-initialised (zero), as View(label,
+// extents...) makes it. Inside an InlineLaunches scope it is allocated without Kokkos's
+// initialising launch, which Kokkos 3.4 refuses in a thread of a parallel region ("with
+// uninitialized execution space"), and zeroed by the calling thread instead.
+template <class View, class... Extents>
+View make_view(const std::string& label, Extents... extents) {
+  if constexpr (host_backend) {
+    if (launch_inline()) {
+      View v(Kokkos::view_alloc(Kokkos::WithoutInitializing, label), extents...);
+      auto* p = v.data();
+      for (std::size_t k = 0, e = v.span(); k < e; ++k) p[k] = typename View::non_const_value_type{};
+      return v;
+    }
+  }
+  return View(label, extents...);
 }
 
 }  // namespace detail

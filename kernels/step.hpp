@@ -24,7 +24,7 @@ namespace detail {
 // (the general path writes them from its first pair kernel on).
 template <class Variant>
 void zero_torques_without_angular_work(State& state) {
-  if constexpr (!Variant::angular) Kokkos::deep_copy(state.grains.torque, 0.0);
+  if constexpr (!Variant::angular) fill_view(state.grains.torque, 0.0);
 }
 }  // namespace detail
 

@@ -26,6 +26,10 @@ tremor_add_test(test_run_file test_run_file.cpp)
 target_link_libraries(test_run_file PRIVATE hdf5::hdf5)
 tremor_add_test(test_neighbor_list test_neighbor_list.cpp KOKKOS)
 tremor_add_test(test_ensemble test_ensemble.cpp KOKKOS)
+# The host batch again with 2 threads, so that two systems step at once in one launch.
+add_test(NAME simulation_batch_2_threads COMMAND test_ensemble --gtest_filter=SimulationBatch.*:InlineLaunches.*)
+set_tests_properties(simulation_batch_2_threads PROPERTIES
+  RUN_SERIAL TRUE ENVIRONMENT "TREMOR_TEST_THREADS=2;OMP_PROC_BIND=false")
 tremor_add_test(test_pair_scatter test_pair_scatter.cpp KOKKOS)
 
 # Backend agreement: the same run with every kernel on Kokkos::Serial and on the default

@@ -1,6 +1,9 @@
 // Batched ensembles (src/engine/ensemble.hpp): K systems in one State, advanced by the same
 // kernel launches, against the same systems advanced alone by Simulation; and the
 // neighbour list of an ensemble against brute force (no pair between systems, ever).
+// The host batch (src/engine/simulation_batch.hpp): K Simulations stepped in the work items
+// of one launch with inline launches, against the same systems alone; ctest runs these
+// also with 2 threads (tests/CMakeLists.txt), so that two systems really step at once.
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -10,8 +13,10 @@
 #include <tuple>
 #include <vector>
 
+#include "kernels/launch.hpp"
 #include "src/engine/ensemble.hpp"
 #include "src/engine/simulation.hpp"
+#include "src/engine/simulation_batch.hpp"
 #include "tests/support/brute_force_pairs.hpp"
 #include "tests/support/packings.hpp"
 #include "tests/support/small_systems.hpp"
@@ -260,6 +265,123 @@ TEST_P(EnsembleNeighbors, NoPairBetweenSystemsAndEachSystemListedAsAlone) {
 INSTANTIATE_TEST_SUITE_P(Cells, EnsembleNeighbors,
                          ::testing::Values(std::make_tuple(8.0, 0.3), std::make_tuple(4.0, 0.3),
                                            std::make_tuple(7.3, 0.6)));
+
+// Six systems (the three above and three more seeds of the vibrated one) in a host batch:
+// each is bit for bit its lone run, through many rebuilds, with its own kernel variant
+// (the frictionless one runs the frictionless kernels, as alone).
+TEST(SimulationBatch, SystemsMatchTheirLoneRunsBitForBit) {
+  const double skin = 0.3;
+  std::vector<HostScene> scenes = three_scenes();
+  for (std::uint64_t seed : {11u, 12u, 13u}) {
+    HostScene extra = scenes[0];
+    extra.grains = wall_scene(seed, extra.params).grains;
+    scenes.push_back(extra);
+  }
+  const int k = static_cast<int>(scenes.size());
+  SimulationBatch batch(scenes, Damping::restitution, skin);
+  batch.initialize();
+  EXPECT_EQ(batch.systems(), k);
+  EXPECT_EQ(batch.system(2).kernel_variant(), "frictionless");
+  EXPECT_EQ(batch.system(0).kernel_variant(), "general");
+  std::vector<Simulation> singles;
+  int total = 0;
+  for (const HostScene& s : scenes) {
+    singles.push_back(alone(s, skin));
+    total += static_cast<int>(s.grains.size());
+  }
+  EXPECT_EQ(batch.grains(), total);
+  const std::int64_t block = 1000, blocks = 4;
+  for (std::int64_t b = 1; b <= blocks; ++b) {
+    batch.advance(block);
+    EXPECT_EQ(batch.step(), b * block);
+    for (int s = 0; s < k; ++s) {
+      Simulation& single = singles[static_cast<std::size_t>(s)];
+      single.advance(block);
+      expect_same_grains(batch.grains(s), download_grains(single.state()), s, b * block);
+      expect_same_walls(batch.system(s).walls(), single.walls(), s);
+      EXPECT_EQ(batch.system(s).neighbors().rebuilds(), single.neighbors().rebuilds()) << "system " << s;
+      EXPECT_TRUE(same_value(batch.mu_wall(s), single.thermo().mu_wall)) << "system " << s;
+    }
+  }
+  for (int s = 0; s < k; ++s) {
+    EXPECT_GE(batch.system(s).neighbors().rebuilds(), 5) << "system " << s;
+    const ThermoRecord a = batch.system(s).thermo(), b = singles[static_cast<std::size_t>(s)].thermo();
+    EXPECT_EQ(a.contacts, b.contacts) << s;
+    EXPECT_GT(a.contacts, 0) << s;
+    EXPECT_TRUE(same_value(a.ke_translational, b.ke_translational)) << s;
+    EXPECT_TRUE(same_value(a.max_overlap, b.max_overlap)) << s;
+  }
+  EXPECT_NE(batch.system(0).walls().z_bottom, -0.5);  // the vibrated wall moved
+}
+
+TEST(SimulationBatch, RejectsAnEmptyListAndBadScenes) {
+  EXPECT_THROW(SimulationBatch({}, Damping::restitution, 0.3), std::invalid_argument);
+  std::vector<HostScene> scenes = {random_scene(50, 6.0, 4.0, 0, 1)};
+  scenes[0].grains[3].radius = -1.0;
+  EXPECT_THROW(SimulationBatch(scenes, Damping::restitution, 0.3), std::runtime_error);  // to_state names the grain
+}
+
+// The launch helpers of kernels/launch.hpp give inside an InlineLaunches scope what they
+// give as Kokkos launches: a reduction, a scan, fills and copies, and a whole neighbour
+// build (cell grid, counting sorts, prefix sums, row schedule) pair for pair.
+TEST(InlineLaunches, GiveWhatKokkosLaunchesGive) {
+  const int n = 1000;
+  DeviceView<int*> counts("counts", n + 1), a("a", n + 1), b("b", n + 1);
+  DeviceView<double*> values("values", n), copied("copied", n);
+  auto c = counts;
+  auto v = values;
+  Kokkos::parallel_for(
+      "fill", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+        c(i) = (i * 7919) % 13;
+        v(i) = 0.001 * ((i * 104729) % 997) - 0.3;
+      });
+  Kokkos::fence();
+  const auto reduce_max = [&] {
+    double m = 0;
+    detail::step_reduce(
+        "max", 0, n, KOKKOS_LAMBDA(int i, double& r) { r = v(i) > r ? v(i) : r; }, Kokkos::Max<double>(m));
+    return m;
+  };
+  const double kokkos_max = reduce_max();
+  const int kokkos_total = detail::exclusive_prefix_sum("scan", counts, a, n);
+  double inline_max = 0;
+  int inline_total = 0;
+  {
+    const detail::InlineLaunches inline_launches;
+    EXPECT_TRUE(detail::launch_inline());
+    inline_max = reduce_max();
+    inline_total = detail::exclusive_prefix_sum("scan", counts, b, n);
+    detail::copy_view(copied, values);
+    detail::fill_view(Kokkos::subview(values, std::make_pair(0, 10)), 2.5);
+  }
+  EXPECT_FALSE(detail::launch_inline());
+  EXPECT_EQ(inline_max, kokkos_max);
+  EXPECT_EQ(inline_total, kokkos_total);
+  const auto ha = Kokkos::create_mirror_view_and_copy(HostSpace(), a);
+  const auto hb = Kokkos::create_mirror_view_and_copy(HostSpace(), b);
+  const auto hv = Kokkos::create_mirror_view_and_copy(HostSpace(), values);
+  const auto hc = Kokkos::create_mirror_view_and_copy(HostSpace(), copied);
+  for (int i = 0; i <= n; ++i) ASSERT_EQ(ha(i), hb(i)) << i;
+  for (int i = 0; i < n; ++i) ASSERT_EQ(hv(i), i < 10 ? 2.5 : hc(i)) << i;
+
+  // A neighbour build inside the scope lists the same pairs in the same order.
+  const HostScene scene = wall_scene(7, base_params(0.5, 0.5, 0.02));
+  State outside = to_state(scene), inside = to_state(scene);
+  NeighborList list_outside(0.3, 2.0 * 0.6), list_inside(0.3, 2.0 * 0.6);
+  list_outside.build(outside.grains, scene.params.L);
+  {
+    const detail::InlineLaunches inline_launches;
+    list_inside.build(inside.grains, scene.params.L);
+  }
+  const std::vector<Pair> expected = listed_pairs(list_outside.contacts());
+  EXPECT_GT(expected.size(), 100u);
+  EXPECT_EQ(listed_pairs(list_inside.contacts()), expected);
+  EXPECT_EQ(list_inside.schedule().slabs_of_system, list_outside.schedule().slabs_of_system);
+  const auto rows_out = Kokkos::create_mirror_view_and_copy(HostSpace(), list_outside.schedule().rows);
+  const auto rows_in = Kokkos::create_mirror_view_and_copy(HostSpace(), list_inside.schedule().rows);
+  ASSERT_EQ(rows_out.extent(0), rows_in.extent(0));
+  for (std::size_t r = 0; r < rows_out.extent(0); ++r) ASSERT_EQ(rows_in(r), rows_out(r)) << r;
+}
 
 TEST(Ensemble, RejectsDifferentPeriodicSidesAndEmptySystems) {
   std::vector<HostScene> scenes = {random_scene(50, 6.0, 4.0, 0, 1), random_scene(50, 7.0, 4.0, 0, 2)};

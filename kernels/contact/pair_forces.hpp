@@ -375,9 +375,9 @@ void launch_pair_forces(const State& state, ContactList& list, const RowSchedule
     if (static_cast<int>(schedule.rows.extent(0)) != list.rows)
       throw std::runtime_error("compute_pair_forces: the row schedule does not match the contact list");
     using Policy = Kokkos::RangePolicy<ExecSpace, ScheduledRows>;
-    if (ExecSpace().concurrency() == 1) {
+    if (ExecSpace().concurrency() == 1 || launch_inline()) {
       // One thread: the phases in order in one launch (the same order as below), on
-      // Kokkos::Serial (kernels/launch.hpp).
+      // Kokkos::Serial or inline (kernels/launch.hpp).
       step_for<ScheduledRows>("tremor::pair_forces", 0, schedule.items, k);
     } else {
       for (int q = 0; q < 3; ++q) {
@@ -465,8 +465,8 @@ DeviceView<double* [3]> stored_pair_forces(const State& state, const ContactList
 // Zero force (and with Angular, torque) of every grain, before the pair kernel adds to them.
 template <bool Angular = true>
 void zero_forces(const State& state) {
-  Kokkos::deep_copy(ExecSpace(), state.grains.force, 0.0);
-  if constexpr (Angular) Kokkos::deep_copy(ExecSpace(), state.grains.torque, 0.0);
+  detail::fill_view(state.grains.force, 0.0);
+  if constexpr (Angular) detail::fill_view(state.grains.torque, 0.0);
 }
 
 namespace detail {

@@ -1,4 +1,5 @@
 #pragma once
+#include "kernels/launch.hpp"
 #include "kernels/types.hpp"
 
 namespace tremor {
@@ -13,8 +14,8 @@ struct PredictedVelocities {
 
   void resize(int n) {
     if (static_cast<int>(v.extent(0)) == n && v.is_allocated()) return;
-    v = DeviceView<double* [3]>("predicted_velocity", n);
-    rw = DeviceView<double* [3]>("predicted_surface_spin", n);
+    v = detail::make_view<DeviceView<double* [3]>>("predicted_velocity", n);
+    rw = detail::make_view<DeviceView<double* [3]>>("predicted_surface_spin", n);
   }
 };
 

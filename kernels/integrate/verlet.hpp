@@ -17,8 +17,8 @@ inline void integrate_first_half(const State& state) {
   auto inv_m = g.inv_mass, inv_i = g.inv_inertia;
   auto type = g.type, sys = g.system;
   auto params = state.params;
-  Kokkos::parallel_for(
-      "tremor::verlet_first_half", Kokkos::RangePolicy<ExecSpace>(0, g.count), KOKKOS_LAMBDA(int i) {
+  detail::step_for(
+      "tremor::verlet_first_half", 0, g.count, KOKKOS_LAMBDA(int i) {
         if (type(i) != free_grain) return;
         const double dt = params(sys(i)).dt;
         const double hm = 0.5 * dt * inv_m(i), hi = 0.5 * dt * inv_i(i);
@@ -67,8 +67,8 @@ void predict_velocities(const State& state, PredictedVelocities& pred) {
   auto params = state.params;
   // Plain `if (Angular)` in the lambdas here (the constant branch folds away): CUDA's
   // extended lambdas cannot first-capture a variable inside `if constexpr`.
-  Kokkos::parallel_for(
-      "tremor::predict_velocities", Kokkos::RangePolicy<ExecSpace>(0, g.count), KOKKOS_LAMBDA(int i) {
+  detail::step_for(
+      "tremor::predict_velocities", 0, g.count, KOKKOS_LAMBDA(int i) {
         if (Angular) {
           predict(i, 0.5 * params(sys(i)).dt, inv_m(i), inv_i(i), rad(i), load3(v, i), load3(w, i), load3(f, i),
                   load3(t, i));
@@ -188,8 +188,8 @@ inline void integrate_second_half(const State& state) {
   auto inv_m = g.inv_mass, inv_i = g.inv_inertia;
   auto type = g.type, sys = g.system;
   auto params = state.params;
-  Kokkos::parallel_for(
-      "tremor::verlet_second_half", Kokkos::RangePolicy<ExecSpace>(0, g.count), KOKKOS_LAMBDA(int i) {
+  detail::step_for(
+      "tremor::verlet_second_half", 0, g.count, KOKKOS_LAMBDA(int i) {
         if (type(i) != free_grain) return;
         const double dt = params(sys(i)).dt;
         const double hm = 0.5 * dt * inv_m(i), hi = 0.5 * dt * inv_i(i);

@@ -15,8 +15,22 @@ namespace tremor {
 // team size.
 inline void system_z_ranges(const DeviceView<double* [3]>& x, const DeviceView<int*>& offsets,
                             const DeviceView<int*>& list, int count, const DeviceView<double* [2]>& out) {
-  using Team = Kokkos::TeamPolicy<ExecSpace>;
   const bool listed = list.is_allocated();
+  if (detail::launch_inline()) {
+    // The same exact minimum and maximum, in the calling thread.
+    for (int r = 0; r < count; ++r) {
+      const int s = listed ? list(r) : r;
+      double lo = Kokkos::reduction_identity<double>::min(), hi = Kokkos::reduction_identity<double>::max();
+      for (int i = offsets(s); i < offsets(s + 1); ++i) {
+        if (x(i, 2) < lo) lo = x(i, 2);
+        if (x(i, 2) > hi) hi = x(i, 2);
+      }
+      out(r, 0) = lo;
+      out(r, 1) = hi;
+    }
+    return;
+  }
+  using Team = Kokkos::TeamPolicy<ExecSpace>;
   Kokkos::parallel_for(
       "tremor::system_zrange", Team(count, Kokkos::AUTO), KOKKOS_LAMBDA(const Team::member_type& team) {
         const int r = team.league_rank();
@@ -63,8 +77,8 @@ struct CellGrid {
     const int n = grains.count;
     auto x = grains.position;
     Kokkos::MinMaxScalar<double> zr;
-    Kokkos::parallel_reduce(
-        "tremor::grid_zrange", Kokkos::RangePolicy<ExecSpace>(0, n),
+    detail::step_reduce(
+        "tremor::grid_zrange", 0, n,
         KOKKOS_LAMBDA(int i, Kokkos::MinMaxScalar<double>& r) {
           const double z = x(i, 2);
           if (z < r.min_val) r.min_val = z;
@@ -89,12 +103,12 @@ struct CellGrid {
 
     const int ncell = cells();
     if (static_cast<int>(cell_count.extent(0)) < ncell) {
-      cell_count = DeviceView<int*>("cell_count", ncell);
-      cell_offset = DeviceView<int*>("cell_offset", ncell + 1);
+      cell_count = detail::make_view<DeviceView<int*>>("cell_count", ncell);
+      cell_offset = detail::make_view<DeviceView<int*>>("cell_offset", ncell + 1);
     }
     if (static_cast<int>(cell_of.extent(0)) < n) {
-      cell_of = DeviceView<int*>("cell_of", n);
-      cell_grains = DeviceView<int*>("cell_grains", n);
+      cell_of = detail::make_view<DeviceView<int*>>("cell_of", n);
+      cell_grains = detail::make_view<DeviceView<int*>>("cell_grains", n);
     }
     auto count = cell_count;
     auto offset = cell_offset;
@@ -102,22 +116,22 @@ struct CellGrid {
     auto sorted = cell_grains;
     const int gnx = nx, gny = ny, gnz = nz;
     const double ihx = 1.0 / hx, ihy = 1.0 / hy, ihz = 1.0 / hz, zlo = z_lo;
-    Kokkos::deep_copy(ExecSpace(), Kokkos::subview(count, std::make_pair(0, ncell)), 0);
-    Kokkos::parallel_for(
-        "tremor::grid_count", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+    detail::fill_view(Kokkos::subview(count, std::make_pair(0, ncell)), 0);
+    detail::step_for(
+        "tremor::grid_count", 0, n, KOKKOS_LAMBDA(int i) {
           const int c = cell_index(x(i, 0) * ihx, x(i, 1) * ihy, (x(i, 2) - zlo) * ihz, gnx, gny, gnz);
           of(i) = c;
           Kokkos::atomic_add(&count(c), 1);
         });
     detail::exclusive_prefix_sum("tremor::grid_scan", count, offset, ncell);
-    Kokkos::deep_copy(ExecSpace(), Kokkos::subview(count, std::make_pair(0, ncell)), 0);
-    Kokkos::parallel_for(
-        "tremor::grid_fill", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+    detail::fill_view(Kokkos::subview(count, std::make_pair(0, ncell)), 0);
+    detail::step_for(
+        "tremor::grid_fill", 0, n, KOKKOS_LAMBDA(int i) {
           const int c = of(i);
           sorted(offset(c) + Kokkos::atomic_fetch_add(&count(c), 1)) = i;
         });
-    Kokkos::parallel_for(
-        "tremor::grid_sort", Kokkos::RangePolicy<ExecSpace>(0, ncell), KOKKOS_LAMBDA(int c) {
+    detail::step_for(
+        "tremor::grid_sort", 0, ncell, KOKKOS_LAMBDA(int c) {
           insertion_sort(sorted, offset(c), offset(c + 1));
         });
   }
@@ -149,13 +163,13 @@ struct CellGrid {
     const int n = grains.count;
     const int k_systems = static_cast<int>(cutoffs.size());
     if (static_cast<int>(system_cells.extent(0)) != k_systems) {
-      system_cells = DeviceView<SystemCells*>("system_cells", k_systems);
-      system_cells_host = Kokkos::View<SystemCells*, HostSpace>("system_cells_host", k_systems);
+      system_cells = detail::make_view<DeviceView<SystemCells*>>("system_cells", k_systems);
+      system_cells_host = detail::make_view<Kokkos::View<SystemCells*, HostSpace>>("system_cells_host", k_systems);
     }
     // z range of each rebuilt system (min and max are exact, so the result is that of the
     // lone system's reduction).
     if (static_cast<int>(system_zrange_.extent(0)) < k_systems) {
-      system_zrange_ = DeviceView<double* [2]>("system_zrange", k_systems);
+      system_zrange_ = detail::make_view<DeviceView<double* [2]>>("system_zrange", k_systems);
       system_zrange_host_ = Kokkos::create_mirror_view(system_zrange_);
     }
     system_z_ranges(grains.position, grain_offsets_device, rebuild_list, rebuilt, system_zrange_);
@@ -196,12 +210,12 @@ struct CellGrid {
     nx = ny = nz = 0;  // no single grid: see system_cells
 
     if (static_cast<int>(cell_count.extent(0)) < ncell) {
-      cell_count = DeviceView<int*>("cell_count", ncell);
-      cell_offset = DeviceView<int*>("cell_offset", ncell + 1);
+      cell_count = detail::make_view<DeviceView<int*>>("cell_count", ncell);
+      cell_offset = detail::make_view<DeviceView<int*>>("cell_offset", ncell + 1);
     }
     if (static_cast<int>(cell_of.extent(0)) < n) {
-      cell_of = DeviceView<int*>("cell_of", n);
-      cell_grains = DeviceView<int*>("cell_grains", n);
+      cell_of = detail::make_view<DeviceView<int*>>("cell_of", n);
+      cell_grains = detail::make_view<DeviceView<int*>>("cell_grains", n);
     }
     auto x = grains.position;
     auto sys = grains.system;
@@ -210,9 +224,9 @@ struct CellGrid {
     auto offset = cell_offset;
     auto of = cell_of;
     auto sorted = cell_grains;
-    Kokkos::deep_copy(ExecSpace(), Kokkos::subview(count, std::make_pair(0, ncell)), 0);
-    Kokkos::parallel_for(
-        "tremor::grid_count_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+    detail::fill_view(Kokkos::subview(count, std::make_pair(0, ncell)), 0);
+    detail::step_for(
+        "tremor::grid_count_systems", 0, n, KOKKOS_LAMBDA(int i) {
           const SystemCells sc = cells(sys(i));
           if (sc.cells == 0) return;
           const int c = sc.base + cell_index(x(i, 0) * sc.ihx, x(i, 1) * sc.ihy, (x(i, 2) - sc.z_lo) * sc.ihz,
@@ -221,15 +235,15 @@ struct CellGrid {
           Kokkos::atomic_add(&count(c), 1);
         });
     detail::exclusive_prefix_sum("tremor::grid_scan_systems", count, offset, ncell);
-    Kokkos::deep_copy(ExecSpace(), Kokkos::subview(count, std::make_pair(0, ncell)), 0);
-    Kokkos::parallel_for(
-        "tremor::grid_fill_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+    detail::fill_view(Kokkos::subview(count, std::make_pair(0, ncell)), 0);
+    detail::step_for(
+        "tremor::grid_fill_systems", 0, n, KOKKOS_LAMBDA(int i) {
           if (cells(sys(i)).cells == 0) return;
           const int c = of(i);
           sorted(offset(c) + Kokkos::atomic_fetch_add(&count(c), 1)) = i;
         });
-    Kokkos::parallel_for(
-        "tremor::grid_sort_systems", Kokkos::RangePolicy<ExecSpace>(0, ncell), KOKKOS_LAMBDA(int c) {
+    detail::step_for(
+        "tremor::grid_sort_systems", 0, ncell, KOKKOS_LAMBDA(int c) {
           insertion_sort(sorted, offset(c), offset(c + 1));
         });
   }

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <utility>
 
+#include "kernels/launch.hpp"
 #include "kernels/types.hpp"
 
 namespace tremor {
@@ -36,22 +37,22 @@ struct ContactList {
   void resize_rows(int n) {
     if (rows != n || !row_offset.is_allocated()) {
       rows = n;
-      row_offset = DeviceView<int*>("row_offset", n + 1);
+      row_offset = detail::make_view<DeviceView<int*>>("row_offset", n + 1);
     }
   }
   // Grows the pair arrays (contents are not kept: only called on the scratch list).
   void reserve(int n) {
     if (n <= capacity) return;
     capacity = n + n / 5 + 64;
-    first = DeviceView<int*>("first", capacity);
-    second = DeviceView<int*>("second", capacity);
-    shear = DeviceView<double* [3]>("shear", capacity);
-    active = DeviceView<std::uint8_t*>("pair_active", capacity);
+    first = detail::make_view<DeviceView<int*>>("first", capacity);
+    second = detail::make_view<DeviceView<int*>>("second", capacity);
+    shear = detail::make_view<DeviceView<double* [3]>>("shear", capacity);
+    active = detail::make_view<DeviceView<std::uint8_t*>>("pair_active", capacity);
   }
   // Marks every pair as possibly non-zero: call after writing shear from outside the pair
   // kernel, so that the next evaluation clears the pairs that do not touch.
   void mark_all_active() const {
-    if (pairs > 0) Kokkos::deep_copy(ExecSpace(), Kokkos::subview(active, std::make_pair(0, pairs)), std::uint8_t{1});
+    if (pairs > 0) detail::fill_view(Kokkos::subview(active, std::make_pair(0, pairs)), std::uint8_t{1});
   }
 };
 

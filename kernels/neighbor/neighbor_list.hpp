@@ -38,12 +38,12 @@ struct HistoryCarry {
   // Copies the non-zero history of `list` (rows = its grains) into the carry.
   void take(const ContactList& list) {
     const int n = list.rows;
-    if (static_cast<int>(offset.extent(0)) != n + 1) offset = DeviceView<int*>("history_carry_offset", n + 1);
+    if (static_cast<int>(offset.extent(0)) != n + 1) offset = detail::make_view<DeviceView<int*>>("history_carry_offset", n + 1);
     auto off = offset;
     auto row = list.row_offset;
     auto sh = list.shear;
-    Kokkos::parallel_for(
-        "tremor::carry_count", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+    detail::step_for(
+        "tremor::carry_count", 0, n, KOKKOS_LAMBDA(int i) {
           int c = 0;
           for (int p = row(i); p < row(i + 1); ++p) c += nonzero(sh(p, 0)) || nonzero(sh(p, 1)) || nonzero(sh(p, 2));
           off(i) = c;
@@ -51,14 +51,14 @@ struct HistoryCarry {
     const int total = detail::exclusive_prefix_sum("tremor::carry_scan", off, off, n);
     if (total > capacity) {
       capacity = total + total / 5 + 64;
-      second = DeviceView<int*>("history_carry_second", capacity);
-      shear = DeviceView<double* [3]>("history_carry_shear", capacity);
+      second = detail::make_view<DeviceView<int*>>("history_carry_second", capacity);
+      shear = detail::make_view<DeviceView<double* [3]>>("history_carry_shear", capacity);
     }
     auto out_second = second;
     auto out_shear = shear;
     auto list_second = list.second;
-    Kokkos::parallel_for(
-        "tremor::carry_fill", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+    detail::step_for(
+        "tremor::carry_fill", 0, n, KOKKOS_LAMBDA(int i) {
           int k = off(i);
           for (int p = row(i); p < row(i + 1); ++p) {
             if (!(nonzero(sh(p, 0)) || nonzero(sh(p, 1)) || nonzero(sh(p, 2)))) continue;
@@ -79,8 +79,8 @@ struct HistoryCarry {
     auto off = offset;
     auto in_second = second;
     auto in_shear = shear;
-    Kokkos::parallel_for(
-        "tremor::carry_give", Kokkos::RangePolicy<ExecSpace>(0, list.rows), KOKKOS_LAMBDA(int i) {
+    detail::step_for(
+        "tremor::carry_give", 0, list.rows, KOKKOS_LAMBDA(int i) {
           for (int p = row(i); p < row(i + 1); ++p) {
             double h0 = 0, h1 = 0, h2 = 0;
             bool found = false;
@@ -140,14 +140,14 @@ class NeighborList {
     for (double d : max_diameters) cutoffs_.push_back(d + skin_);
     const int k = static_cast<int>(max_diameters.size());
     system_rebuilds_.assign(static_cast<std::size_t>(k), 0);
-    rebuild_host_ = Kokkos::View<int*, HostSpace>("system_rebuild_host", k);
-    rebuild_mask_ = DeviceView<int*>("system_rebuild", k);
-    rebuild_list_ = DeviceView<int*>("system_rebuild_list", k);
-    offsets_device_ = DeviceView<int*>("system_grain_offsets", k + 1);
+    rebuild_host_ = detail::make_view<Kokkos::View<int*, HostSpace>>("system_rebuild_host", k);
+    rebuild_mask_ = detail::make_view<DeviceView<int*>>("system_rebuild", k);
+    rebuild_list_ = detail::make_view<DeviceView<int*>>("system_rebuild_list", k);
+    offsets_device_ = detail::make_view<DeviceView<int*>>("system_grain_offsets", k + 1);
     auto off = Kokkos::create_mirror_view(offsets_device_);
     for (int s = 0; s <= k; ++s) off(s) = grain_offsets[static_cast<std::size_t>(s)];
     Kokkos::deep_copy(offsets_device_, off);
-    displacement_ = DeviceView<double*>("system_max_displacement_sq", k);
+    displacement_ = detail::make_view<DeviceView<double*>>("system_max_displacement_sq", k);
   }
   int systems() const { return offsets_.empty() ? 1 : static_cast<int>(offsets_.size()) - 1; }
   // Builds of system s (several systems only; otherwise rebuilds()).
@@ -161,8 +161,8 @@ class NeighborList {
     auto x = grains.position;
     auto x0 = x_build_;
     double m = 0;
-    Kokkos::parallel_reduce(
-        "tremor::max_displacement", Kokkos::RangePolicy<ExecSpace>(0, grains.count),
+    detail::step_reduce(
+        "tremor::max_displacement", 0, grains.count,
         KOKKOS_LAMBDA(int i, double& r) {
           const double dx = x(i, 0) - x0(i, 0), dy = x(i, 1) - x0(i, 1), dz = x(i, 2) - x0(i, 2);
           const double d2 = dx * dx + dy * dy + dz * dz;
@@ -221,8 +221,8 @@ class NeighborList {
     list.resize_rows(n);
     list.pairs = count_and_fill(grains, L, list);
     carry_.give(list, have_old);
-    if (static_cast<int>(x_build_.extent(0)) != n) x_build_ = DeviceView<double* [3]>("x_build", n);
-    Kokkos::deep_copy(ExecSpace(), x_build_, grains.position);
+    if (static_cast<int>(x_build_.extent(0)) != n) x_build_ = detail::make_view<DeviceView<double* [3]>>("x_build", n);
+    detail::copy_view(x_build_, grains.position);
     schedule_.build(x_build_, grains.system, n, L, {cutoff_}, {0, n});
     built_ = true;
     ++rebuilds_;
@@ -236,24 +236,21 @@ class NeighborList {
     ContactList& tmp = lists_[1 - current_];
     const int n = grains.count;
     DeviceView<int*> new_index("new_index", n);
-    Kokkos::parallel_for(
-        "tremor::invert_perm", Kokkos::RangePolicy<ExecSpace>(0, n),
-        KOKKOS_LAMBDA(int i) { new_index(old_index(i)) = i; });
+    detail::step_for(
+        "tremor::invert_perm", 0, n, KOKKOS_LAMBDA(int i) { new_index(old_index(i)) = i; });
     // Rows in the new order; within a row the pairs keep their relative order.
     tmp.resize_rows(n);
     tmp.reserve(cur.pairs);
     auto off = cur.row_offset;
     auto noff = tmp.row_offset;
-    Kokkos::parallel_scan(
-        "tremor::reorder_scan", Kokkos::RangePolicy<ExecSpace>(0, n + 1),
-        KOKKOS_LAMBDA(int i, int& run, bool final) {
-          if (final) noff(i) = run;
-          if (i < n) run += off(old_index(i) + 1) - off(old_index(i));
-        });
+    detail::step_scan("tremor::reorder_scan", n + 1, KOKKOS_LAMBDA(int i, int& run, bool final) {
+      if (final) noff(i) = run;
+      if (i < n) run += off(old_index(i) + 1) - off(old_index(i));
+    });
     auto f = cur.first, s = cur.second, nf = tmp.first, ns = tmp.second;
     auto sh = cur.shear, nsh = tmp.shear;
-    Kokkos::parallel_for(
-        "tremor::reorder_pairs", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+    detail::step_for(
+        "tremor::reorder_pairs", 0, n, KOKKOS_LAMBDA(int i) {
           const int o = old_index(i);
           for (int q = off(o), p = noff(i); q < off(o + 1); ++q, ++p) {
             nf(p) = new_index(f(q));
@@ -271,8 +268,8 @@ class NeighborList {
  // private member functions nor capture a private type (PairVisitor).
   static void wrap_positions(Grains& grains, double L) {
     auto x = grains.position;
-    Kokkos::parallel_for(
-        "tremor::wrap", Kokkos::RangePolicy<ExecSpace>(0, grains.count), KOKKOS_LAMBDA(int i) {
+    detail::step_for(
+        "tremor::wrap", 0, grains.count, KOKKOS_LAMBDA(int i) {
           for (int a = 0; a < 2; ++a) {
             double c = x(i, a);
             if (c < 0 || c >= L) {
@@ -391,15 +388,15 @@ class NeighborList {
                                      grid_.cell_of, grid_.cell_offset, grid_.cell_grains,
                                      grid_.nx, grid_.ny, grid_.nz, L, skin_, grains.system, {}};
     auto off = out.row_offset;
-    Kokkos::parallel_for(
-        "tremor::neigh_count", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+    detail::step_for(
+        "tremor::neigh_count", 0, n, KOKKOS_LAMBDA(int i) {
           off(i) = visitor.count(i);
         });
     const int total = detail::exclusive_prefix_sum("tremor::neigh_scan", off, off, n);
     out.reserve(total);
     auto first = out.first, second = out.second;
-    Kokkos::parallel_for(
-        "tremor::neigh_fill", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+    detail::step_for(
+        "tremor::neigh_fill", 0, n, KOKKOS_LAMBDA(int i) {
           const int begin = off(i), end = off(i + 1);
           visitor.fill(i, second, begin, end);
           for (int p = begin; p < end; ++p) first(p) = i;
@@ -479,8 +476,8 @@ class NeighborList {
     auto sys = grains.system;
     {
       auto x = grains.position;
-      Kokkos::parallel_for(
-          "tremor::wrap_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+      detail::step_for(
+          "tremor::wrap_systems", 0, n, KOKKOS_LAMBDA(int i) {
             if (!mask(sys(i))) return;
             for (int a = 0; a < 2; ++a) {
               double c = x(i, a);
@@ -503,8 +500,8 @@ class NeighborList {
                                     0, 0, 0, L, skin_, sys, grid_.system_cells};
     auto ooff = old_list.row_offset;
     auto off = fresh.row_offset;
-    Kokkos::parallel_for(
-        "tremor::neigh_count_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+    detail::step_for(
+        "tremor::neigh_count_systems", 0, n, KOKKOS_LAMBDA(int i) {
           if (mask(sys(i))) {
             off(i) = visitor.count(i);
           } else {
@@ -521,8 +518,8 @@ class NeighborList {
       auto os = old_list.second;
       auto osh = old_list.shear;
       auto oact = old_list.active;
-      Kokkos::parallel_for(
-          "tremor::neigh_fill_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+      detail::step_for(
+          "tremor::neigh_fill_systems", 0, n, KOKKOS_LAMBDA(int i) {
             int p = off(i);
             if (mask(sys(i))) {
               visitor(i, [&](int j) {
@@ -558,12 +555,12 @@ class NeighborList {
           });
     }
     current_ = 1 - current_;
-    if (static_cast<int>(x_build_.extent(0)) != n) x_build_ = DeviceView<double* [3]>("x_build", n);
+    if (static_cast<int>(x_build_.extent(0)) != n) x_build_ = detail::make_view<DeviceView<double* [3]>>("x_build", n);
     {
       auto x = grains.position;
       auto x0 = x_build_;
-      Kokkos::parallel_for(
-          "tremor::build_positions_systems", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
+      detail::step_for(
+          "tremor::build_positions_systems", 0, n, KOKKOS_LAMBDA(int i) {
             if (!mask(sys(i))) return;
             for (int a = 0; a < 3; ++a) x0(i, a) = x(i, a);
           });

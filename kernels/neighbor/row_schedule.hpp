@@ -68,9 +68,9 @@ struct RowSchedule {
     // (min and max are exact, so an ensemble's system sees the numbers it sees alone).
     if (static_cast<int>(system_zrange_.extent(0)) != k || offsets != offsets_) {
       offsets_ = offsets;
-      system_zrange_ = DeviceView<double* [2]>("schedule_system_zrange", k);
+      system_zrange_ = detail::make_view<DeviceView<double* [2]>>("schedule_system_zrange", k);
       system_zrange_host_ = Kokkos::create_mirror_view(system_zrange_);
-      system_offsets_ = DeviceView<int*>("schedule_system_offsets", k + 1);
+      system_offsets_ = detail::make_view<DeviceView<int*>>("schedule_system_offsets", k + 1);
       auto h = Kokkos::create_mirror_view(system_offsets_);
       for (int q = 0; q <= k; ++q) h(q) = offsets[static_cast<std::size_t>(q)];
       Kokkos::deep_copy(system_offsets_, h);
@@ -92,14 +92,14 @@ struct RowSchedule {
     }
     if (slabs != slabs_of_system || !item_offset.is_allocated()) layout_items(slabs);
     if (static_cast<int>(system_axis_.extent(0)) != k) {
-      system_axis_ = DeviceView<SlabAxis*>("schedule_system_axis", k);
-      system_axis_host_ = Kokkos::View<SlabAxis*, HostSpace>("schedule_system_axis_host", k);
+      system_axis_ = detail::make_view<DeviceView<SlabAxis*>>("schedule_system_axis", k);
+      system_axis_host_ = detail::make_view<Kokkos::View<SlabAxis*, HostSpace>>("schedule_system_axis_host", k);
     }
     for (int s = 0; s < k; ++s) system_axis_host_(s) = axes[static_cast<std::size_t>(s)];
     Kokkos::deep_copy(system_axis_, system_axis_host_);
     if (static_cast<int>(rows.extent(0)) != grains) {
-      rows = DeviceView<int*>("schedule_rows", grains);
-      item_of_ = DeviceView<int*>("schedule_item_of", grains);
+      rows = detail::make_view<DeviceView<int*>>("schedule_rows", grains);
+      item_of_ = detail::make_view<DeviceView<int*>>("schedule_item_of", grains);
     }
     auto x0 = x_build;
     auto sys = system;
@@ -107,9 +107,9 @@ struct RowSchedule {
     auto axis = system_axis_;
     auto item_of = item_of_, offset = item_offset, cursor = item_cursor_, out = rows;
     const int m = items;
-    Kokkos::deep_copy(ExecSpace(), cursor, 0);
-    Kokkos::parallel_for(
-        "tremor::schedule_count", Kokkos::RangePolicy<ExecSpace>(0, grains), KOKKOS_LAMBDA(int i) {
+    detail::fill_view(cursor, 0);
+    detail::step_for(
+        "tremor::schedule_count", 0, grains, KOKKOS_LAMBDA(int i) {
           const int s = sys(i), ns = nslabs(s);
           const SlabAxis a = axis(s);
           const double q = (x0(i, a.axis) - a.origin) * a.scale;
@@ -120,15 +120,14 @@ struct RowSchedule {
           Kokkos::atomic_add(&cursor(item), 1);
         });
     detail::exclusive_prefix_sum("tremor::schedule_scan", cursor, offset, m);
-    Kokkos::deep_copy(ExecSpace(), cursor, 0);
-    Kokkos::parallel_for(
-        "tremor::schedule_fill", Kokkos::RangePolicy<ExecSpace>(0, grains), KOKKOS_LAMBDA(int i) {
+    detail::fill_view(cursor, 0);
+    detail::step_for(
+        "tremor::schedule_fill", 0, grains, KOKKOS_LAMBDA(int i) {
           const int item = item_of(i);
           out(offset(item) + Kokkos::atomic_fetch_add(&cursor(item), 1)) = i;
         });
-    Kokkos::parallel_for(
-        "tremor::schedule_sort", Kokkos::RangePolicy<ExecSpace>(0, m),
-        KOKKOS_LAMBDA(int item) { shell_sort(out, offset(item), offset(item + 1)); });
+    detail::step_for(
+        "tremor::schedule_sort", 0, m, KOKKOS_LAMBDA(int item) { shell_sort(out, offset(item), offset(item + 1)); });
   }
 
   // Ascending order of a(begin..end) (a slab holds up to a few thousand rows).
@@ -168,11 +167,11 @@ struct RowSchedule {
       base[static_cast<std::size_t>(s)] = items;
       items += slabs[static_cast<std::size_t>(s)];
     }
-    system_slabs_ = DeviceView<int*>("schedule_system_slabs", k);
-    system_item_base_ = DeviceView<int*>("schedule_system_item_base", k);
-    item_offset = DeviceView<int*>("schedule_item_offset", items + 1);
-    item_cursor_ = DeviceView<int*>("schedule_item_cursor", items + 1);
-    phase_items = DeviceView<int*>("schedule_phase_items", items);
+    system_slabs_ = detail::make_view<DeviceView<int*>>("schedule_system_slabs", k);
+    system_item_base_ = detail::make_view<DeviceView<int*>>("schedule_system_item_base", k);
+    item_offset = detail::make_view<DeviceView<int*>>("schedule_item_offset", items + 1);
+    item_cursor_ = detail::make_view<DeviceView<int*>>("schedule_item_cursor", items + 1);
+    phase_items = detail::make_view<DeviceView<int*>>("schedule_phase_items", items);
     auto slabs_host = Kokkos::create_mirror_view(system_slabs_);
     auto base_host = Kokkos::create_mirror_view(system_item_base_);
     auto phase_host = Kokkos::create_mirror_view(phase_items);

@@ -5,22 +5,18 @@
 // and a scan's final pass runs after its counting pass.
 #include <Kokkos_Core.hpp>
 
+#include "kernels/launch.hpp"
 #include "kernels/types.hpp"
 
 namespace tremor::detail {
 
 inline int exclusive_prefix_sum(const char* label, const DeviceView<int*>& counts, const DeviceView<int*>& offsets,
                                 int n) {
-  int total = 0;
-  Kokkos::parallel_scan(
-      label, Kokkos::RangePolicy<ExecSpace>(0, n + 1),
-      KOKKOS_LAMBDA(int i, int& run, bool final) {
-        const int c = i < n ? counts(i) : 0;
-        if (final) offsets(i) = run;
-        run += c;
-      },
-      total);
-  return total;
+  return step_scan(label, n + 1, KOKKOS_LAMBDA(int i, int& run, bool final) {
+    const int c = i < n ? counts(i) : 0;
+    if (final) offsets(i) = run;
+    run += c;
+  });
 }
 
 }  // namespace tremor::detail

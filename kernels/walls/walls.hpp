@@ -139,8 +139,8 @@ inline void advance_walls_first_half(const State& state) {
   const Grains& g = state.grains;
   auto x = g.position, v = g.velocity;
   auto type = g.type, sys = g.system;
-  Kokkos::parallel_for(
-      "tremor::move_wall_grains", Kokkos::RangePolicy<ExecSpace>(0, g.count), KOKKOS_LAMBDA(int i) {
+  detail::step_for(
+      "tremor::move_wall_grains", 0, g.count, KOKKOS_LAMBDA(int i) {
         const int t = type(i);
         if (t == free_grain) return;
         Vec3 xi = load3(x, i), vi;
@@ -163,8 +163,8 @@ inline void set_top_wall_grain_velocity(const State& state) {
   const Grains& g = state.grains;
   auto v = g.velocity;
   auto type = g.type, sys = g.system;
-  Kokkos::parallel_for(
-      "tremor::top_wall_grain_velocity", Kokkos::RangePolicy<ExecSpace>(0, g.count), KOKKOS_LAMBDA(int i) {
+  detail::step_for(
+      "tremor::top_wall_grain_velocity", 0, g.count, KOKKOS_LAMBDA(int i) {
         if (type(i) == top_wall_grain) v(i, 2) = walls(sys(i)).vz_top;
       });
 }
