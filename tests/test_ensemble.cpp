@@ -321,6 +321,25 @@ TEST(SimulationBatch, RejectsAnEmptyListAndBadScenes) {
   EXPECT_THROW(SimulationBatch(scenes, Damping::restitution, 0.3), std::runtime_error);  // to_state names the grain
 }
 
+// Counts 0 .. 12 and values in [-0.3, 0.7), in no order (device lambdas cannot live in a
+// TEST body under CUDA).
+void fill_test_values(const DeviceView<int*>& counts, const DeviceView<double*>& values) {
+  Kokkos::parallel_for(
+      "fill", Kokkos::RangePolicy<ExecSpace>(0, static_cast<int>(values.extent(0))), KOKKOS_LAMBDA(int i) {
+        counts(i) = (i * 7919) % 13;
+        values(i) = 0.001 * ((i * 104729) % 997) - 0.3;
+      });
+  Kokkos::fence();
+}
+
+double largest_value(const DeviceView<double*>& values) {
+  double m = 0;
+  detail::step_reduce(
+      "max", 0, static_cast<int>(values.extent(0)),
+      KOKKOS_LAMBDA(int i, double& r) { r = values(i) > r ? values(i) : r; }, Kokkos::Max<double>(m));
+  return m;
+}
+
 // The launch helpers of kernels/launch.hpp give inside an InlineLaunches scope what they
 // give as Kokkos launches: a reduction, a scan, fills and copies, and a whole neighbour
 // build (cell grid, counting sorts, prefix sums, row schedule) pair for pair.
@@ -328,20 +347,8 @@ TEST(InlineLaunches, GiveWhatKokkosLaunchesGive) {
   const int n = 1000;
   DeviceView<int*> counts("counts", n + 1), a("a", n + 1), b("b", n + 1);
   DeviceView<double*> values("values", n), copied("copied", n);
-  auto c = counts;
-  auto v = values;
-  Kokkos::parallel_for(
-      "fill", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(int i) {
-        c(i) = (i * 7919) % 13;
-        v(i) = 0.001 * ((i * 104729) % 997) - 0.3;
-      });
-  Kokkos::fence();
-  const auto reduce_max = [&] {
-    double m = 0;
-    detail::step_reduce(
-        "max", 0, n, KOKKOS_LAMBDA(int i, double& r) { r = v(i) > r ? v(i) : r; }, Kokkos::Max<double>(m));
-    return m;
-  };
+  fill_test_values(counts, values);
+  const auto reduce_max = [&] { return largest_value(values); };
   const double kokkos_max = reduce_max();
   const int kokkos_total = detail::exclusive_prefix_sum("scan", counts, a, n);
   double inline_max = 0;
