@@ -521,87 +521,76 @@ std::unique_ptr<tremor::SimulationBatch> make_batch(const EnsembleCase& c) {
   return batch;
 }
 
-void bm_batch(benchmark::State& st, const EnsembleCase& c) {
-  auto batch = make_batch(c);
-  batch->advance(c.warmup);
+// What the timed window needs of each layout of K systems.
+std::int64_t rebuild_count(tremor::Ensemble& e) { return e.neighbors().rebuilds(); }  // rebuild events
+std::int64_t rebuild_count(tremor::SimulationBatch& b) {  // rebuilds of all systems together
+  std::int64_t r = 0;
+  for (int k = 0; k < b.systems(); ++k) r += b.system(k).neighbors().rebuilds();
+  return r;
+}
+int total_grains(const tremor::Ensemble& e) { return e.state().grains.count; }
+int total_grains(const tremor::SimulationBatch& b) { return b.grains(); }
+int first_system_grains(const tremor::Ensemble& e) { return e.grains_of(0); }
+int first_system_grains(tremor::SimulationBatch& b) { return b.system(0).state().grains.count; }
+double first_system_dt(const tremor::Ensemble& e) { return e.params(0).dt; }
+double first_system_dt(tremor::SimulationBatch& b) { return b.system(0).params().dt; }
+std::string layout_label(const tremor::Ensemble&) { return tremor::ExecSpace::name(); }
+std::string layout_label(tremor::SimulationBatch& b) {
+  return std::string(tremor::ExecSpace::name()) + ", kernels: " + b.system(0).kernel_variant();
+}
+tremor::ThermoRecord system_thermo(tremor::Ensemble& e, int k) { return e.thermo(k); }
+tremor::ThermoRecord system_thermo(tremor::SimulationBatch& b, int k) { return b.system(k).thermo(); }
+
+// The warm-up, the timed window and the counters of bm_ensemble and bm_batch.
+template <class Layout>
+void time_systems(benchmark::State& st, const EnsembleCase& c, Layout& systems) {
+  systems.advance(c.warmup);
   Kokkos::fence();
-  std::int64_t r0 = 0;
-  for (int k = 0; k < c.copies; ++k) r0 += batch->system(k).neighbors().rebuilds();
+  const std::int64_t r0 = rebuild_count(systems);
   std::int64_t steps = 0;
   const double cpu0 = process_cpu_seconds();
   const auto t0 = Clock::now();
   for (auto _ : st) {
-    batch->advance(c.steps_per_iter);
+    systems.advance(c.steps_per_iter);
     Kokkos::fence();
     steps += c.steps_per_iter;
   }
   const double wall = seconds_since(t0);
   const double cpu = process_cpu_seconds() - cpu0;
-  const int n = batch->grains();
+  const int n = total_grains(systems);
   const double psteps = static_cast<double>(n) * static_cast<double>(steps);
-  std::int64_t rebuilds = -r0;
-  for (int k = 0; k < c.copies; ++k) rebuilds += batch->system(k).neighbors().rebuilds();
   st.counters["K"] = c.copies;
   st.counters["N"] = n;
-  st.counters["N_per_system"] = batch->system(0).state().grains.count;
+  st.counters["N_per_system"] = first_system_grains(systems);
   st.counters["threads"] = tremor::ExecSpace().concurrency();
-  st.counters["dt"] = batch->system(0).params().dt;
-  st.SetLabel(std::string(tremor::ExecSpace::name()) + ", kernels: " + batch->system(0).kernel_variant());
+  st.counters["dt"] = first_system_dt(systems);
+  st.SetLabel(layout_label(systems));
   st.counters["p_steps/s"] = benchmark::Counter(psteps, benchmark::Counter::kIsRate);
   st.counters["p_steps/cpu_s"] = psteps / cpu;
   st.counters["cpu_s"] = cpu;
   st.counters["steps"] = static_cast<double>(steps);
-  // Rebuilds of all systems together per 1000 steps.
-  st.counters["rebuilds/1k"] = 1000.0 * static_cast<double>(rebuilds) / static_cast<double>(std::max<std::int64_t>(steps, 1));
+  // Ensemble: rebuild events (one or more systems rebuilt at a step); batch: the rebuilds of
+  // all systems together; per 1000 steps.
+  st.counters["rebuilds/1k"] = 1000.0 * static_cast<double>(rebuild_count(systems) - r0) /
+                               static_cast<double>(std::max<std::int64_t>(steps, 1));
   std::fprintf(stderr, "bench: %s: K = %d, N = %d, %lld steps in %.3f s (cpu %.3f s), %.4g p-steps/s, %.4g per cpu-s\n",
                c.name.c_str(), c.copies, n, static_cast<long long>(steps), wall, cpu, psteps / wall, psteps / cpu);
   bool ok = true;
   for (int k = 0; k < c.copies; ++k) {
-    const tremor::ThermoRecord r = batch->system(k).thermo();
+    const tremor::ThermoRecord r = system_thermo(systems, k);
     ok = ok && std::isfinite(r.ke_translational) && std::isfinite(r.z_top) && r.max_overlap < 0.2;
   }
   if (!ok) st.SkipWithError("a system is not finite or overlaps above 20% after the run");
 }
 
+void bm_batch(benchmark::State& st, const EnsembleCase& c) {
+  auto batch = make_batch(c);
+  time_systems(st, c, *batch);
+}
+
 void bm_ensemble(benchmark::State& st, const EnsembleCase& c) {
   auto ens = make_ensemble(c);
-  ens->advance(c.warmup);
-  Kokkos::fence();
-  const std::int64_t r0 = ens->neighbors().rebuilds();
-  std::int64_t steps = 0;
-  const double cpu0 = process_cpu_seconds();
-  const auto t0 = Clock::now();
-  for (auto _ : st) {
-    ens->advance(c.steps_per_iter);
-    Kokkos::fence();
-    steps += c.steps_per_iter;
-  }
-  const double wall = seconds_since(t0);
-  const double cpu = process_cpu_seconds() - cpu0;
-  const int n = ens->state().grains.count;
-  const double psteps = static_cast<double>(n) * static_cast<double>(steps);
-  const SystemParams p = ens->params(0);
-  st.counters["K"] = c.copies;
-  st.counters["N"] = n;
-  st.counters["N_per_system"] = ens->grains_of(0);
-  st.counters["threads"] = tremor::ExecSpace().concurrency();
-  st.counters["dt"] = p.dt;
-  st.SetLabel(tremor::ExecSpace::name());
-  st.counters["p_steps/s"] = benchmark::Counter(psteps, benchmark::Counter::kIsRate);
-  st.counters["p_steps/cpu_s"] = psteps / cpu;
-  st.counters["cpu_s"] = cpu;
-  st.counters["steps"] = static_cast<double>(steps);
-  // Rebuild events (one or more systems rebuilt at a step) per 1000 steps.
-  st.counters["rebuilds/1k"] =
-      1000.0 * static_cast<double>(ens->neighbors().rebuilds() - r0) / static_cast<double>(std::max<std::int64_t>(steps, 1));
-  std::fprintf(stderr, "bench: %s: K = %d, N = %d, %lld steps in %.3f s (cpu %.3f s), %.4g p-steps/s, %.4g per cpu-s\n",
-               c.name.c_str(), c.copies, n, static_cast<long long>(steps), wall, cpu, psteps / wall, psteps / cpu);
-  bool ok = true;
-  for (int k = 0; k < c.copies; ++k) {
-    const tremor::ThermoRecord r = ens->thermo(k);
-    ok = ok && std::isfinite(r.ke_translational) && std::isfinite(r.z_top) && r.max_overlap < 0.2;
-  }
-  if (!ok) st.SkipWithError("a system is not finite or overlaps above 20% after the run");
+  time_systems(st, c, *ens);
 }
 
 // ---------------------------------------------------------------------------------------
