@@ -314,6 +314,33 @@ TEST(SimulationBatch, SystemsMatchTheirLoneRunsBitForBit) {
   EXPECT_NE(batch.system(0).walls().z_bottom, -0.5);  // the vibrated wall moved
 }
 
+// Systems of different periodic sides (which one Ensemble cannot hold) and overlapping,
+// fast grains, so that each rebuilds at its own steps: each is still its lone run.
+TEST(SimulationBatch, SystemsOfDifferentSidesMatchTheirLoneRuns) {
+  const double skin = 0.3;
+  std::vector<HostScene> scenes = {random_scene(300, 8.0, 6.0, 10, 1), random_scene(120, 4.0, 5.0, 8, 2),
+                                   random_scene(250, 7.3, 7.0, 0, 3)};
+  scenes[1].params.dt = 0.02;
+  SimulationBatch batch(scenes, Damping::restitution, skin);
+  batch.initialize();
+  std::vector<Simulation> singles;
+  for (const HostScene& s : scenes) singles.push_back(alone(s, skin));
+  for (int round = 1; round <= 4; ++round) {
+    batch.advance(40);
+    for (int s = 0; s < 3; ++s) {
+      Simulation& single = singles[static_cast<std::size_t>(s)];
+      single.advance(40);
+      expect_same_grains(batch.grains(s), download_grains(single.state()), s, 40 * round);
+      EXPECT_EQ(listed_pairs(batch.system(s).neighbors().contacts()), listed_pairs(single.neighbors().contacts()))
+          << "round " << round << " system " << s;
+    }
+  }
+  for (int s = 0; s < 3; ++s) {
+    EXPECT_GE(batch.system(s).neighbors().rebuilds(), 3) << s;
+    EXPECT_DOUBLE_EQ(batch.system(s).params().L, scenes[static_cast<std::size_t>(s)].params.L) << s;
+  }
+}
+
 TEST(SimulationBatch, RejectsAnEmptyListAndBadScenes) {
   EXPECT_THROW(SimulationBatch({}, Damping::restitution, 0.3), std::invalid_argument);
   std::vector<HostScene> scenes = {random_scene(50, 6.0, 4.0, 0, 1)};
