@@ -41,6 +41,8 @@
 //                       resolved scene by this build, else prepare and write it there
 //   --write-packing=FILE  write the tiled cell (--tiles) as a packing file and exit, e.g. for
 //                       bench/vs_lammps/compare.py --packing FILE --set cell.L=... at large N
+//   --copies=K1,K2,...  systems per ensemble/ and batch/ case (default 1,4,16,64 and
+//                       1,2,4,16,64), e.g. --copies=256 for the GPU batch of 256
 //   --steps=N           short fixed run for instruction counts (valgrind --tool=callgrind):
 //                       every shear/ case does 100 warm-up steps and one timed iteration of N
 #include <benchmark/benchmark.h>
@@ -796,7 +798,39 @@ int main(int argc, char** argv) {
   const std::vector<std::string> cache_opt = take_option(argc, argv, "packing-cache");
   const std::vector<std::string> steps_opt = take_option(argc, argv, "steps");
   const std::vector<std::string> write_packing_opt = take_option(argc, argv, "write-packing");
+  const std::vector<std::string> copies_opt = take_option(argc, argv, "copies");
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
+  // Systems per ensemble and batch case: --copies=K1,K2,... (default 1, 4, 16, 64 for the
+  // one-State ensemble and 1, 2, 4, 16, 64 for the batch).
+  std::vector<int> ensemble_copies = {1, 4, 16, 64}, batch_copies = {1, 2, 4, 16, 64};
+  if (!copies_opt.empty()) {
+    std::vector<int> list;
+    std::string item;
+    bool ok = true;
+    const std::string text = copies_opt.back() + ",";
+    for (const char ch : text) {
+      if (ch != ',') {
+        item += ch;
+        continue;
+      }
+      std::size_t used = 0;
+      int k = 0;
+      try {
+        k = std::stoi(item, &used);
+      } catch (const std::exception&) {
+        ok = false;
+      }
+      ok = ok && used == item.size() && k > 0;
+      list.push_back(k);
+      item.clear();
+    }
+    if (!ok) {
+      std::fprintf(stderr, "bench: error: --copies=%s is not a comma-separated list of positive integers\n",
+                   copies_opt.back().c_str());
+      return 2;
+    }
+    ensemble_copies = batch_copies = list;
+  }
 
   Context ctx;
   g_ctx = &ctx;
@@ -902,32 +936,27 @@ int main(int argc, char** argv) {
   // name, config, copies, warm-up, timed steps, iterations. Every K times the same window
   // of the shear start-up (steps 100 to 600: the vibrated cell dilates in its first
   // periods, so a later window is a cheaper state), from a fresh ensemble each repetition.
-  std::vector<EnsembleCase> ensembles;
-  for (const auto& [scene_name, config] : {std::make_pair("novib", &ctx.novib), std::make_pair("gamma10", &ctx.vib)})
-    for (int copies : {1, 4, 16, 64})
+  std::vector<EnsembleCase> ensembles, batches;
+  for (const auto& [scene_name, config] : {std::make_pair("novib", &ctx.novib), std::make_pair("gamma10", &ctx.vib)}) {
+    for (int copies : ensemble_copies)
       ensembles.push_back({"ensemble/" + std::string(scene_name) + "/" + std::to_string(copies), config, copies, 100,
                            500, 1});
-  if (!steps_opt.empty())
+    // The same systems in the host layout (K = 2: one system per thread on two cores).
+    for (int copies : batch_copies)
+      batches.push_back({"batch/" + std::string(scene_name) + "/" + std::to_string(copies), config, copies, 100, 500,
+                         1});
+  }
+  if (!steps_opt.empty()) {
     for (EnsembleCase& c : ensembles) c.steps_per_iter = cases.front().steps_per_iter;
+    for (EnsembleCase& c : batches) c.steps_per_iter = cases.front().steps_per_iter;
+  }
   for (const EnsembleCase& c : ensembles)
     benchmark::RegisterBenchmark(c.name.c_str(), bm_ensemble, c)
         ->Iterations(c.iterations)
         ->Repetitions(c.copies <= 4 ? 5 : 1)
         ->Unit(benchmark::kMillisecond)
         ->UseRealTime();
-  // The same systems in the host layout (K = 2: one system per thread on two cores).
-  std::vector<EnsembleCase> batches;
-  for (const EnsembleCase& c : ensembles) {
-    if (c.copies == 4) {
-      EnsembleCase two = c;
-      two.copies = 2;
-      two.name = c.name.substr(0, c.name.rfind('/')) + "/2";
-      batches.push_back(two);
-    }
-    batches.push_back(c);
-  }
-  for (EnsembleCase& c : batches) {
-    c.name.replace(0, std::string("ensemble/").size(), "batch/");
+  for (const EnsembleCase& c : batches) {
     benchmark::RegisterBenchmark(c.name.c_str(), bm_batch, c)
         ->Iterations(c.iterations)
         ->Repetitions(c.copies <= 4 ? 5 : 1)

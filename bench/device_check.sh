@@ -14,6 +14,8 @@
 #   --test-time S       wall-clock limit of the whole ctest run in seconds (default 150;
 #                       0 skips the tests), each test at most 120 s
 #   --tiles LIST        tiles per direction of the large cells (default "10 28": N ~ 1.3e5, 1e6)
+#   (bench_throughput runs the shear cases at each --tiles, then ensemble/novib/256 and
+#   ensemble/gamma10/256: 256 paper cells in one Ensemble, the issue's GPU batch)
 #   --work DIR          build and result folder (default build/device; the Tremor build goes
 #                       to build/cuda as the preset says)
 set -euo pipefail
@@ -31,7 +33,7 @@ while [ $# -gt 0 ]; do
     --test-time) test_time=${2:?}; shift ;;
     --tiles) tiles=${2:?}; shift ;;
     --work) work=${2:?}; shift ;;
-    -h|--help) sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "device_check: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
   shift
@@ -100,6 +102,12 @@ for t in $tiles; do
     --benchmark_filter="$filter" --benchmark_out="$out" --benchmark_out_format=csv || true
   results+=("$out")
 done
+# The issue's batch target: 256 systems (the paper cell, 1300 grains each) in one
+# one-State Ensemble, the device layout (docs/ensemble.md); goal >= 3e8 p-steps/s.
+out="$work/bench_ensemble.csv"
+run_step "bench ensemble K=256" "$bench" --copies=256 --packing-cache="$cache" \
+  --benchmark_filter='^ensemble/(novib|gamma10)/256/' --benchmark_out="$out" --benchmark_out_format=csv || true
+results+=("$out")
 [ -z "$memory_pid" ] || kill "$memory_pid" 2>/dev/null || true
 peak="n/a"
 [ -s "$gpu_log" ] && peak="$(sort -n "$gpu_log" | tail -1) MiB"
@@ -110,16 +118,32 @@ echo "Tremor device check: ${gpu:-no nvidia-smi}, Kokkos at $kokkos_root ($arch)
 for s in "${step_times[@]}"; do echo "  $s"; done
 echo "  tests: $tests"
 echo
-# Google Benchmark's CSV: a header row naming the columns (user counters included).
-awk -F, -v peak="$peak" '
-  /^name,/ { for (i = 1; i <= NF; ++i) col[$i] = i; header = 1; next }
-  header && /^"shear\// {
-    name = $1; gsub(/"/, "", name); sub(/^shear\//, "", name); sub(/\/.*/, "", name)
-    rows[++n] = sprintf("%-16s %9d %12.4g %10.3g %-8s %s", name, $col["N"], $col["p_steps/s"],
-                        $col["dt"], "CUDA", peak)
+# Google Benchmark's CSV: a header row naming the columns (user counters included, quoted),
+# then one row per run; a label may hold commas inside its quotes, so the fields are split
+# here rather than with -F, (plain awk: mawk has no FPAT). Repeated cases: the median row.
+awk -v peak="$peak" '
+  function split_csv(line, out,    n, i, c, field, quoted) {
+    n = 0; field = ""; quoted = 0
+    for (i = 1; i <= length(line); ++i) {
+      c = substr(line, i, 1)
+      if (c == "\"") { quoted = !quoted; continue }
+      if (c == "," && !quoted) { out[++n] = field; field = ""; continue }
+      field = field c
+    }
+    out[++n] = field
+    return n
+  }
+  /^name,/ { m = split_csv($0, h); for (i = 1; i <= m; ++i) col[h[i]] = i; header = 1; next }
+  header && /^"(shear|ensemble)\// {
+    split_csv($0, f)
+    name = f[1]
+    if (name ~ /_(mean|stddev|cv)$/) next
+    if (name ~ /^shear\//) { sub(/^shear\//, "", name); sub(/\/.*/, "", name) } else sub(/\/iterations.*/, "", name)
+    rows[++n] = sprintf("%-20s %9d %12.4g %10.3g %-8s %s", name, f[col["N"]], f[col["p_steps/s"]],
+                        f[col["dt"]], "CUDA", peak)
   }
   END {
-    printf "%-16s %9s %12s %10s %-8s %s\n", "case", "N", "p-steps/s", "dt", "backend", "GPU memory (peak used)"
+    printf "%-20s %9s %12s %10s %-8s %s\n", "case", "N", "p-steps/s", "dt", "backend", "GPU memory (peak used)"
     for (i = 1; i <= n; ++i) print rows[i]
   }' "${results[@]}"
 echo
