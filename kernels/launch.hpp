@@ -141,7 +141,7 @@ void fill_view(const View& view, const typename View::non_const_value_type& valu
   if constexpr (host_backend) {
     if (launch_inline() && view.span_is_contiguous()) {
       auto* p = view.data();
-      for (std::size_t k = 0, e = view.span(); k < e; ++k) p[k] = value;
+      for (std::size_t k = 0, e = view.size(); k < e; ++k) p[k] = value;
       return;
     }
   }
@@ -150,10 +150,10 @@ void fill_view(const View& view, const typename View::non_const_value_type& valu
 template <class Dst, class Src>
 void copy_view(const Dst& dst, const Src& src) {
   if constexpr (host_backend) {
-    if (launch_inline() && dst.span_is_contiguous() && src.span_is_contiguous() && dst.span() == src.span()) {
+    if (launch_inline() && dst.span_is_contiguous() && src.span_is_contiguous() && dst.size() == src.size()) {
       auto* d = dst.data();
       const auto* s = src.data();
-      for (std::size_t k = 0, e = dst.span(); k < e; ++k) d[k] = s[k];
+      for (std::size_t k = 0, e = dst.size(); k < e; ++k) d[k] = s[k];
       return;
     }
   }
@@ -170,7 +170,7 @@ View make_view(const std::string& label, Extents... extents) {
     if (launch_inline()) {
       View v(Kokkos::view_alloc(Kokkos::WithoutInitializing, label), extents...);
       auto* p = v.data();
-      for (std::size_t k = 0, e = v.span(); k < e; ++k) p[k] = typename View::non_const_value_type{};
+      for (std::size_t k = 0, e = v.size(); k < e; ++k) p[k] = typename View::non_const_value_type{};
       return v;
     }
   }
