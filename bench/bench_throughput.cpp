@@ -530,18 +530,10 @@ std::int64_t rebuild_count(tremor::SimulationBatch& b) {  // rebuilds of all sys
   for (int k = 0; k < b.systems(); ++k) r += b.system(k).neighbors().rebuilds();
   return r;
 }
-int total_grains(const tremor::Ensemble& e) { return e.state().grains.count; }
-int total_grains(const tremor::SimulationBatch& b) { return b.grains(); }
-int first_system_grains(const tremor::Ensemble& e) { return e.grains_of(0); }
-int first_system_grains(tremor::SimulationBatch& b) { return b.system(0).state().grains.count; }
-double first_system_dt(const tremor::Ensemble& e) { return e.params(0).dt; }
-double first_system_dt(tremor::SimulationBatch& b) { return b.system(0).params().dt; }
 std::string layout_label(const tremor::Ensemble&) { return tremor::ExecSpace::name(); }
 std::string layout_label(tremor::SimulationBatch& b) {
   return std::string(tremor::ExecSpace::name()) + ", kernels: " + b.system(0).kernel_variant();
 }
-tremor::ThermoRecord system_thermo(tremor::Ensemble& e, int k) { return e.thermo(k); }
-tremor::ThermoRecord system_thermo(tremor::SimulationBatch& b, int k) { return b.system(k).thermo(); }
 
 // The warm-up, the timed window and the counters of bm_ensemble and bm_batch.
 template <class Layout>
@@ -559,13 +551,13 @@ void time_systems(benchmark::State& st, const EnsembleCase& c, Layout& systems) 
   }
   const double wall = seconds_since(t0);
   const double cpu = process_cpu_seconds() - cpu0;
-  const int n = total_grains(systems);
+  const int n = systems.total_grains();
   const double psteps = static_cast<double>(n) * static_cast<double>(steps);
   st.counters["K"] = c.copies;
   st.counters["N"] = n;
-  st.counters["N_per_system"] = first_system_grains(systems);
+  st.counters["N_per_system"] = systems.grains_of(0);
   st.counters["threads"] = tremor::ExecSpace().concurrency();
-  st.counters["dt"] = first_system_dt(systems);
+  st.counters["dt"] = systems.params(0).dt;
   st.SetLabel(layout_label(systems));
   st.counters["p_steps/s"] = benchmark::Counter(psteps, benchmark::Counter::kIsRate);
   st.counters["p_steps/cpu_s"] = psteps / cpu;
@@ -579,7 +571,7 @@ void time_systems(benchmark::State& st, const EnsembleCase& c, Layout& systems) 
                c.name.c_str(), c.copies, n, static_cast<long long>(steps), wall, cpu, psteps / wall, psteps / cpu);
   bool ok = true;
   for (int k = 0; k < c.copies; ++k) {
-    const tremor::ThermoRecord r = system_thermo(systems, k);
+    const tremor::ThermoRecord r = systems.thermo(k);
     ok = ok && std::isfinite(r.ke_translational) && std::isfinite(r.z_top) && r.max_overlap < 0.2;
   }
   if (!ok) st.SkipWithError("a system is not finite or overlaps above 20% after the run");

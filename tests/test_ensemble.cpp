@@ -289,7 +289,7 @@ TEST(SimulationBatch, SystemsMatchTheirLoneRunsBitForBit) {
     singles.push_back(alone(s, skin));
     total += static_cast<int>(s.grains.size());
   }
-  EXPECT_EQ(batch.grains(), total);
+  EXPECT_EQ(batch.total_grains(), total);
   const std::int64_t block = 1000, blocks = 4;
   for (std::int64_t b = 1; b <= blocks; ++b) {
     batch.advance(block);

@@ -11,14 +11,15 @@ namespace tremor {
 
 // z range of the grains of systems: out(r) = (min z, max z) over grains [offsets(s),
 // offsets(s+1)) of system s = list(r), or s = r when `list` is not allocated, for r <
-// count. One team per system; min and max are exact, so the numbers do not depend on the
-// team size.
+// count. One team per system on a device, one work item per system on a host; min and max
+// are exact, so the numbers do not depend on either.
 inline void system_z_ranges(const DeviceView<double* [3]>& x, const DeviceView<int*>& offsets,
                             const DeviceView<int*>& list, int count, const DeviceView<double* [2]>& out) {
   const bool listed = list.is_allocated();
-  if (detail::launch_inline()) {
-    // The same exact minimum and maximum, in the calling thread.
-    for (int r = 0; r < count; ++r) {
+  if constexpr (detail::host_backend) {
+    // One work item per system, its grains in a plain loop (a team buys nothing on a host,
+    // and step_for also runs inside a SimulationBatch work item).
+    detail::step_for("tremor::system_zrange", 0, count, KOKKOS_LAMBDA(int r) {
       const int s = listed ? list(r) : r;
       double lo = Kokkos::reduction_identity<double>::min(), hi = Kokkos::reduction_identity<double>::max();
       for (int i = offsets(s); i < offsets(s + 1); ++i) {
@@ -27,7 +28,7 @@ inline void system_z_ranges(const DeviceView<double* [3]>& x, const DeviceView<i
       }
       out(r, 0) = lo;
       out(r, 1) = hi;
-    }
+    });
     return;
   }
   using Team = Kokkos::TeamPolicy<ExecSpace>;

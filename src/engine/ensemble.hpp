@@ -43,6 +43,7 @@ class Ensemble {
   // offset(s) + k: a scene's grain k has id k alone).
   int offset(int s) const { return offsets_.at(static_cast<std::size_t>(s)); }
   int grains_of(int s) const { return offset(s + 1) - offset(s); }
+  int total_grains() const { return offsets_.back(); }
 
   // Per-system parameters (ranges in State indices) and wall state. set_params keeps the
   // grain ranges; both upload at once (outside the step loop).

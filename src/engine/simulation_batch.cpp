@@ -66,7 +66,7 @@ void SimulationBatch::advance(std::int64_t steps) {
   step_ += steps;
 }
 
-int SimulationBatch::grains() const {
+int SimulationBatch::total_grains() const {
   int n = 0;
   for (const auto& sim : systems_) n += sim->state().grains.count;
   return n;
@@ -74,6 +74,6 @@ int SimulationBatch::grains() const {
 
 std::vector<HostGrain> SimulationBatch::grains(int s) const { return download_grains(system(s).state()); }
 
-double SimulationBatch::mu_wall(int s) { return wall_friction(system(s).walls()); }
+double SimulationBatch::mu_wall(int s) { return wall_friction(walls(s)); }
 
 }  // namespace tremor

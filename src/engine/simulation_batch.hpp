@@ -40,13 +40,17 @@ class SimulationBatch {
   // System s itself: its state, neighbour list, thermo(), contact history, parameters.
   Simulation& system(int s) { return *systems_.at(static_cast<std::size_t>(s)); }
   const Simulation& system(int s) const { return *systems_.at(static_cast<std::size_t>(s)); }
-  // Total grains over all systems.
-  int grains() const;
-
+  // The per-system accessors of Ensemble, under the same names, so code written for one
+  // layout reads the other.
+  int total_grains() const;
+  int grains_of(int s) const { return system(s).state().grains.count; }
+  SystemParams params(int s) const { return system(s).params(); }
+  WallState walls(int s) { return system(s).walls(); }
   // Grains of system s in its State's order (downloads its state).
   std::vector<HostGrain> grains(int s) const;
   // Wall friction -F_top,x / F_top,z of system s, as Simulation::thermo defines it.
   double mu_wall(int s);
+  ThermoRecord thermo(int s) { return system(s).thermo(); }
 
  private:
   template <class Work>
