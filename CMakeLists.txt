@@ -98,6 +98,7 @@ add_library(tremor_core
   src/engine/health.cpp
   src/engine/simulation.cpp
   src/engine/simulation_batch.cpp
+  src/engine/run_system.cpp
   src/engine/layer_observables.cpp
   src/io/run_file.cpp
   src/io/packing_file.cpp

@@ -26,6 +26,9 @@ tremor_add_test(test_run_file test_run_file.cpp)
 target_link_libraries(test_run_file PRIVATE hdf5::hdf5)
 tremor_add_test(test_neighbor_list test_neighbor_list.cpp KOKKOS)
 tremor_add_test(test_ensemble test_ensemble.cpp KOKKOS)
+# Batches of whole runs (run_batch) against lone runs, file for file.
+tremor_add_test(test_batch_run test_batch_run.cpp KOKKOS)
+target_link_libraries(test_batch_run PRIVATE hdf5::hdf5)
 # The host batch again with 2 threads, so that two systems step at once in one launch.
 add_test(NAME simulation_batch_2_threads COMMAND test_ensemble --gtest_filter=SimulationBatch.*:InlineLaunches.*)
 set_tests_properties(simulation_batch_2_threads PROPERTIES

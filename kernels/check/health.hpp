@@ -6,6 +6,7 @@
 #include "kernels/neighbor/contact_list.hpp"
 #include "kernels/reduce/array_reduce.hpp"
 #include "kernels/state/state.hpp"
+#include "kernels/state/system_slice.hpp"
 
 namespace tremor {
 
@@ -76,9 +77,10 @@ struct PairHealth : ArrayReduce {
 
 }  // namespace detail
 
-// Counts of state.grains and the candidate pairs of `contacts` (positions as they are now,
-// walls of each grain's system from state.walls).
-inline HealthCounts check_health(const State& state, const ContactList& contacts, const HealthLimits& limits) {
+// Counts of the grains and candidate pairs of one system (positions as they are now, walls
+// of each grain's system from state.walls).
+inline HealthCounts check_health(const State& state, const ContactList& contacts, const HealthLimits& limits,
+                                 const SystemSlice& slice) {
   namespace hf = detail::health_fields;
   HealthCounts out;
   {
@@ -87,11 +89,11 @@ inline HealthCounts check_health(const State& state, const ContactList& contacts
     f.g = state.grains;
     f.walls = state.walls;
     double sums[hf::grain_fields] = {0, 0};
-    Kokkos::parallel_reduce("tremor::grain_health", Kokkos::RangePolicy<ExecSpace>(0, state.grains.count), f, sums);
+    Kokkos::parallel_reduce("tremor::grain_health", Kokkos::RangePolicy<ExecSpace>(slice.grain_begin, slice.grain_end), f, sums);
     out.non_finite = sums[hf::non_finite];
     out.outside = sums[hf::outside];
   }
-  if (contacts.pairs > 0) {
+  if (slice.pairs() > 0) {
     detail::PairHealth f;
     f.value_count = hf::pair_fields;
     f.x = state.grains.position;
@@ -102,11 +104,11 @@ inline HealthCounts check_health(const State& state, const ContactList& contacts
     f.system = state.grains.system;
     f.max_overlap = limits.max_overlap;
     double sums[hf::pair_fields] = {0};
-    Kokkos::parallel_reduce("tremor::pair_health", Kokkos::RangePolicy<ExecSpace>(0, contacts.pairs), f, sums);
+    Kokkos::parallel_reduce("tremor::pair_health", Kokkos::RangePolicy<ExecSpace>(slice.pair_begin, slice.pair_end), f, sums);
     out.overlapping = sums[hf::overlapping];
     double largest = 0;
     Kokkos::parallel_reduce(
-        "tremor::max_overlap", Kokkos::RangePolicy<ExecSpace>(0, contacts.pairs),
+        "tremor::max_overlap", Kokkos::RangePolicy<ExecSpace>(slice.pair_begin, slice.pair_end),
         KOKKOS_LAMBDA(int p, double& m) {
           const double o = f.overlap_fraction(p);
           if (o > m) m = o;
@@ -115,6 +117,11 @@ inline HealthCounts check_health(const State& state, const ContactList& contacts
     out.max_overlap = largest > 0 ? largest : 0;
   }
   return out;
+}
+
+// The same for a one-system state: every grain and pair.
+inline HealthCounts check_health(const State& state, const ContactList& contacts, const HealthLimits& limits) {
+  return check_health(state, contacts, limits, whole_slice(state, contacts));
 }
 
 }  // namespace tremor

@@ -49,10 +49,10 @@ struct ContactList {
     shear = detail::make_view<DeviceView<double* [3]>>("shear", capacity);
     active = detail::make_view<DeviceView<std::uint8_t*>>("pair_active", capacity);
   }
-  // Marks every pair as possibly non-zero: call after writing shear from outside the pair
-  // kernel, so that the next evaluation clears the pairs that do not touch.
-  void mark_all_active() const {
-    if (pairs > 0) detail::fill_view(Kokkos::subview(active, std::make_pair(0, pairs)), std::uint8_t{1});
+  // Marks the pairs [begin, end) as possibly non-zero: call after writing their shear from
+  // outside the pair kernel, so that the next evaluation clears the pairs that do not touch.
+  void mark_active(int begin, int end) const {
+    if (end > begin) detail::fill_view(Kokkos::subview(active, std::make_pair(begin, end)), std::uint8_t{1});
   }
 };
 

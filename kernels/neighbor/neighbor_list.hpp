@@ -8,6 +8,9 @@
 // is rebuilt (wrapped, binned, listed, its build positions reset) exactly when it would be
 // alone, and the rows of the other systems are copied unchanged. Every system's list is
 // then the one it would have alone, in the same row order, so its forces are bit-identical.
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
 #include <stdexcept>
 #include <vector>
 
@@ -140,6 +143,8 @@ class NeighborList {
     for (double d : max_diameters) cutoffs_.push_back(d + skin_);
     const int k = static_cast<int>(max_diameters.size());
     system_rebuilds_.assign(static_cast<std::size_t>(k), 0);
+    system_overruns_.assign(static_cast<std::size_t>(k), 0);
+    system_largest_overrun_sq_.assign(static_cast<std::size_t>(k), 0.0);
     rebuild_host_ = detail::make_view<Kokkos::View<int*, HostSpace>>("system_rebuild_host", k);
     rebuild_mask_ = detail::make_view<DeviceView<int*>>("system_rebuild", k);
     rebuild_list_ = detail::make_view<DeviceView<int*>>("system_rebuild_list", k);
@@ -200,6 +205,29 @@ class NeighborList {
   void reset_overruns() {
     skin_overruns_ = 0;
     largest_overrun_sq_ = 0;
+    std::fill(system_overruns_.begin(), system_overruns_.end(), 0);
+    std::fill(system_largest_overrun_sq_.begin(), system_largest_overrun_sq_.end(), 0.0);
+  }
+  // The same for system s of several (the counts above are over all systems).
+  std::int64_t skin_overruns_of(int s) const {
+    return offsets_.empty() ? skin_overruns_ : system_overruns_.at(static_cast<std::size_t>(s));
+  }
+  double largest_overrun_of(int s) const {
+    return offsets_.empty() ? largest_overrun() : std::sqrt(system_largest_overrun_sq_.at(static_cast<std::size_t>(s)));
+  }
+  void reset_overruns_of(int s) {
+    if (offsets_.empty()) return reset_overruns();
+    system_overruns_.at(static_cast<std::size_t>(s)) = 0;
+    system_largest_overrun_sq_.at(static_cast<std::size_t>(s)) = 0;
+  }
+
+  // Rebuilds system s of several now, as build() would rebuild it alone (the rows of the
+  // others are kept unchanged): before its state is saved, as a lone run rebuilds then.
+  void build_system(Grains& grains, double L, int s) {
+    if (systems() == 1) return build(grains, L);
+    std::vector<char> one(static_cast<std::size_t>(systems()), 0);
+    one.at(static_cast<std::size_t>(s)) = 1;
+    build_systems(grains, L, one);
   }
 
   // Wraps positions into the periodic cell, bins, builds the new pair list and carries the
@@ -441,6 +469,9 @@ class NeighborList {
         if (q > skin_ * skin_) {
           ++skin_overruns_;
           if (q > largest_overrun_sq_) largest_overrun_sq_ = q;
+          ++system_overruns_[static_cast<std::size_t>(sy)];
+          double& largest = system_largest_overrun_sq_[static_cast<std::size_t>(sy)];
+          if (q > largest) largest = q;
         }
       }
     }
@@ -590,6 +621,8 @@ class NeighborList {
   std::vector<int> offsets_;
   std::vector<double> cutoffs_;
   std::vector<std::int64_t> system_rebuilds_;
+  std::vector<std::int64_t> system_overruns_;        // as skin_overruns_, per system
+  std::vector<double> system_largest_overrun_sq_;
   Kokkos::View<int*, HostSpace> rebuild_host_;
   DeviceView<int*> rebuild_mask_, rebuild_list_, offsets_device_;
   DeviceView<double*> displacement_;

@@ -2,9 +2,11 @@
 // Runs the four layer passes of kernels/sample/layers.hpp on a sample step and returns the
 // raw per-layer sums on the host. Nothing here runs on other steps; the small device
 // arrays it needs between passes are allocated once.
+#include <utility>
 #include <vector>
 
 #include "kernels/sample/layers.hpp"
+#include "kernels/state/system_slice.hpp"
 
 namespace tremor {
 
@@ -32,13 +34,15 @@ class LayerSampler {
 
   // force: p -> the force of pair p at the last evaluation (StoredPairForce,
   // kernels/contact/pair_forces.hpp; Simulation::sample_layers passes the run's law).
+  // slice: the system sampled (whole_slice for a one-system state).
   template <class PairForce>
-  LayerSums sample(const State& state, const ContactList& list, const PairForce& force) {
+  LayerSums sample(const State& state, const ContactList& list, const PairForce& force, const SystemSlice& slice) {
     const int slots = geo_.layers + 1;
     LayerSums out;
     out.layers = geo_.layers;
     const Grains& g = state.grains;
-    const double L = state.params_host(0).L;
+    const double L = state.params_host(slice.system).L;
+    const std::pair<int, int> grains{slice.grain_begin, slice.grain_end}, pairs{slice.pair_begin, slice.pair_end};
 
     GrainPass1 g1;
     g1.value_count = static_cast<unsigned>(slots * layer_fields::grain_pass1);
@@ -48,7 +52,7 @@ class LayerSampler {
     g1.mass = g.mass;
     g1.type = g.type;
     g1.geo = geo_;
-    out.grain1 = reduce(g1, g.count);
+    out.grain1 = reduce(g1, grains);
 
     // Mean velocities, then fluctuations about them.
     auto mean = Kokkos::create_mirror_view(mean_velocity_);
@@ -65,7 +69,7 @@ class LayerSampler {
     g2.type = g.type;
     g2.mean_velocity = mean_velocity_;
     g2.geo = geo_;
-    out.grain2 = reduce(g2, g.count);
+    out.grain2 = reduce(g2, grains);
 
     PairPass1<PairForce> p1(force);
     p1.value_count = static_cast<unsigned>(slots * layer_fields::pair_pass1);
@@ -76,7 +80,7 @@ class LayerSampler {
     p1.second = list.second;
     p1.geo = geo_;
     p1.L = L;
-    out.pair1 = reduce(p1, list.pairs);
+    out.pair1 = reduce(p1, pairs);
 
     // Contact anisotropy a^c = (15/2)(phi - I/3) per slot weights the force fabrics.
     auto ac = Kokkos::create_mirror_view(contact_anisotropy_);
@@ -102,16 +106,17 @@ class LayerSampler {
     p2.contact_count = contact_count_;
     p2.geo = geo_;
     p2.L = L;
-    out.pair2 = reduce(p2, list.pairs);
+    out.pair2 = reduce(p2, pairs);
     return out;
   }
 
  private:
   template <class Functor>
-  static std::vector<double> reduce(const Functor& f, int n) {
+  static std::vector<double> reduce(const Functor& f, std::pair<int, int> range) {
     std::vector<double> sums(f.value_count, 0.0);
     Kokkos::View<double*, HostSpace, Kokkos::MemoryTraits<Kokkos::Unmanaged>> result(sums.data(), sums.size());
-    Kokkos::parallel_reduce("tremor::layer_pass", Kokkos::RangePolicy<ExecSpace>(0, n), f, result);
+    Kokkos::parallel_reduce("tremor::layer_pass", Kokkos::RangePolicy<ExecSpace>(range.first, range.second), f,
+                            result);
     return sums;
   }
 

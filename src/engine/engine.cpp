@@ -1,6 +1,7 @@
 #include "src/engine/engine.hpp"
 
 #include <algorithm>
+#include <exception>
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -18,8 +19,10 @@
 #include <fmt/format.h>
 
 #include "kernels/sample/layer_sampler.hpp"
+#include "src/engine/ensemble.hpp"
 #include "src/engine/health.hpp"
 #include "src/engine/layer_observables.hpp"
+#include "src/engine/run_system.hpp"
 #include "src/engine/simulation.hpp"
 #include "src/io/checkpoint.hpp"
 #include "src/io/observables_file.hpp"
@@ -155,93 +158,126 @@ void check_packing_matches(const Config& config, const PackingData& packing, con
 // The simulation of a packing as it was saved (prepare.mode = "file", or a checkpoint):
 // grains, contact history, forces and walls, with the parameters of the shear phase
 // (shear_params), so that it takes the steps the saved one would have.
-Simulation restored_simulation(const Config& config, const PackingData& packing, const std::string& what,
-                               bool quiet) {
+Simulation packing_simulation(const Config& config, const PackingData& packing, const std::string& what) {
   check_packing_matches(config, packing, what);
-  Simulation sim = new_simulation(packing_scene(packing, shear_params(config)), config);
-  sim.initialize();
-  const std::size_t dropped = sim.set_contact_history(scene_contact_history(packing));
-  restore_packing_forces(sim.state(), packing);
+  return new_simulation(packing_scene(packing, shear_params(config)), config);
+}
+
+// After the first force evaluation of a system built from `packing` (packing_simulation, or
+// a batch's member): its contact history, forces and walls as saved.
+void restore_packing(RunSystem& system, const PackingData& packing, const std::string& what, bool quiet) {
+  const std::size_t dropped = system.set_contact_history(scene_contact_history(packing));
+  system.restore_packing_forces(packing);
   if (dropped > 0 && !quiet)
     std::fprintf(stderr, "%s\n",
                  fmt::format("warning: {}: ignored the history of {} pairs that are not neighbours", what, dropped)
                      .c_str());
+}
+
+Simulation restored_simulation(const Config& config, const PackingData& packing, const std::string& what,
+                               bool quiet) {
+  Simulation sim = packing_simulation(config, packing, what);
+  sim.initialize();
+  LoneSystem system(sim);
+  restore_packing(system, packing, what, quiet);
   return sim;
 }
 
-// prepare.mode = "compress": compress under p with a viscous drag, no shear, no vibration,
-// until the kinetic energy has decayed and the top wall is stationary. Returns the steps.
-std::int64_t compress(Simulation& sim, const Config& config, RunFile& file, Progress& progress,
-                      HealthMonitor& health, const std::filesystem::path& dir) {
-  const DerivedConfig& d = config.derived;
-  const std::int64_t every = config.output.thermo_every;
+// prepare.mode = "compress": under p with a viscous drag, no shear, no vibration.
+SystemParams preparation_params(const Config& config) {
   SystemParams prep = shear_params(config);
   prep.wall_speed = 0;
   prep.amplitude = 0;
   prep.omega_vib = 0;
-  prep.drag = config.prepare.drag > 0 ? config.prepare.drag : 0.1 / d.inertial_time;
-  sim.set_params(prep);
-  sim.initialize();
-  const double ke_scale = std::max(sim.free_grains(), 1) * d.pressure;  // N p d^3
-  {
-    const WallState w = sim.walls();
-    health.start_phase("preparation", w.z_top - w.z_bottom, false);
+  prep.drag = config.prepare.drag > 0 ? config.prepare.drag : 0.1 / config.derived.inertial_time;
+  return prep;
+}
+
+// prepare.mode = "compress": advances in steps of output.thermo_every until the kinetic
+// energy has decayed and the top wall is stationary. The system has the preparation's
+// parameters (preparation_params) and its first force evaluation before start().
+class Preparation {
+ public:
+  Preparation(const Config& config, RunSystem& system, RunFile& file, Progress& progress, HealthMonitor& health,
+              std::filesystem::path dir)
+      : config_(config), sys_(system), file_(file), progress_(progress), health_(health), dir_(std::move(dir)) {}
+
+  void start() {
+    ke_scale_ = std::max(sys_.free_grains(), 1) * config_.derived.pressure;  // N p d^3
+    const WallState w = sys_.walls();
+    health_.start_phase("preparation", w.z_top - w.z_bottom, false);
   }
-  std::int64_t prep_steps = 0;
-  for (;;) {
-    sim.advance(every);
-    prep_steps += every;
+  std::int64_t steps_to_event() const { return config_.output.thermo_every; }
+  std::int64_t steps() const { return steps_; }
+
+  // After steps_to_event() more steps: true once settled. Throws BlowUpError,
+  // InterruptedError, or std::runtime_error past prepare.max_steps.
+  bool after_advance() {
+    const std::int64_t every = config_.output.thermo_every;
+    const DerivedConfig& d = config_.derived;
+    steps_ += every;
     // Memory order by position whenever the preparation passed a multiple of sort_every.
-    if (const std::int64_t se = config.neighbor.sort_every; se > 0 && prep_steps / se != (prep_steps - every) / se)
-      sim.sort_spatially();
-    ThermoRecord r = sim.thermo();
+    if (const std::int64_t se = config_.neighbor.sort_every; se > 0 && steps_ / se != (steps_ - every) / se)
+      sys_.sort_spatially();
+    ThermoRecord r = sys_.thermo();
     r.phase = 0;
-    if (const auto blowup = health.check(sim, prep_steps, &r.ke_translational)) {
-      file.flush();
-      const std::string dump = (dir / "blowup.h5").string();
+    if (const auto blowup = sys_.check_health(health_, steps_, &r.ke_translational)) {
+      file_.flush();
+      const std::string dump = (dir_ / "blowup.h5").string();
       write_blowup_dump(dump, *blowup);
       throw BlowUpError(fmt::format("{}\nwrote {} (the grains above and their contacts); no checkpoint: the shear "
                                     "had not started. run.h5 holds every row before step {}.",
-                                    blowup->summary(), dump, prep_steps));
+                                    blowup->summary(), dump, steps_));
     }
-    file.append_thermo(r);
+    file_.append_thermo(r);
     if (g_signal != 0) {
-      file.flush();
+      file_.flush();
       throw InterruptedError(g_signal, fmt::format("interrupted by {} in the preparation (step {}); run.h5 is "
                                                    "flushed; there is no checkpoint before the shear starts, so "
                                                    "run the scene again (with --overwrite)",
-                                                   signal_name(g_signal), prep_steps));
+                                                   signal_name(g_signal), steps_));
     }
-    progress.report("prepare", prep_steps, 0, r);
-    const bool settled = r.ke_translational / ke_scale < config.prepare.ke_tolerance &&
-                         std::fabs(sim.walls().vz_top) * d.inertial_time < config.prepare.wall_speed_tolerance;
-    if (settled) return prep_steps;
-    if (prep_steps >= config.prepare.max_steps) {
-      file.flush();
+    progress_.report("prepare", steps_, 0, r);
+    const bool settled = r.ke_translational / ke_scale_ < config_.prepare.ke_tolerance &&
+                         std::fabs(sys_.walls().vz_top) * d.inertial_time < config_.prepare.wall_speed_tolerance;
+    if (settled) return true;
+    if (steps_ >= config_.prepare.max_steps) {
+      file_.flush();
       throw std::runtime_error(fmt::format(
           "preparation did not settle within prepare.max_steps = {} (KE/(N p d^3) = {:.3g}, tolerance {:.3g}); "
           "raise prepare.max_steps or prepare.drag",
-          config.prepare.max_steps, r.ke_translational / ke_scale, config.prepare.ke_tolerance));
+          config_.prepare.max_steps, r.ke_translational / ke_scale_, config_.prepare.ke_tolerance));
     }
+    return false;
   }
-}
+
+ private:
+  const Config& config_;
+  RunSystem& sys_;
+  RunFile& file_;
+  Progress& progress_;
+  HealthMonitor& health_;
+  std::filesystem::path dir_;
+  double ke_scale_ = 1;
+  std::int64_t steps_ = 0;
+};
 
 // The neighbour-list rebuild before a state is saved (packing.h5, checkpoint.h5, final.h5):
 // a simulation restored from the file builds its list from these positions, so the two then
 // agree bit for bit. The run that saves goes on from the rebuilt list too.
-void rebuild_neighbors(Simulation& sim) { sim.neighbors().build(sim.state().grains, sim.params().L); }
-
+void write_packing_of(RunSystem& sys, double density, const std::string& path) {
+  sys.rebuild_neighbors();
+  write_packing(path, sys.packing(density));
+}
 
 // Appends an H5MD snapshot of every grain, by permanent id, at the shear clock's time.
-void append_snapshot(ParticleSnapshotWriter& writer, Simulation& sim, std::int64_t step) {
+void append_snapshot(ParticleSnapshotWriter& writer, RunSystem& sim, std::int64_t step) {
   const WallState w = sim.walls();
-  auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), sim.state().grains.id);
-  std::vector<int> ids(id.data(), id.data() + id.extent(0));
-  writer.append(step, w.time, sim.params().L, w.z_bottom, w.z_top, download_grains(sim.state()), ids);
+  writer.append(step, w.time, sim.params().L, w.z_bottom, w.z_top, sim.grains(), sim.ids());
 }
 
 // Shear and vibration: the drive clock and the strain start at zero.
-void start_shear(Simulation& sim, const Config& config) {
+void start_shear(RunSystem& sim, const Config& config) {
   WallState w = sim.walls();
   w.time = 0;
   w.strain = 0;
@@ -254,7 +290,7 @@ void start_shear(Simulation& sim, const Config& config) {
 // The shear phase of a new or a resumed run: the simulation, the open run.h5 with its
 // writers, and the counters a checkpoint saves.
 struct ShearRun {
-  ShearRun(const Config& config_, const RunOptions& options_, std::filesystem::path dir_, Simulation& sim_,
+  ShearRun(const Config& config_, const RunOptions& options_, std::filesystem::path dir_, RunSystem& sim_,
            RunFile& file_, ObservablesWriter& observables_, const LayerGeometry& geometry_)
       : config(config_),
         options(options_),
@@ -267,7 +303,7 @@ struct ShearRun {
   const Config& config;
   const RunOptions& options;
   std::filesystem::path dir;
-  Simulation& sim;
+  RunSystem& sim;
   RunFile& file;
   ObservablesWriter& observables;
   LayerGeometry geometry;
@@ -309,7 +345,7 @@ CheckpointData checkpoint_data(ShearRun& run) {
   c.preparation_steps = run.preparation_steps;
   c.shear_start_gap = run.shear_start_gap;
   c.simulation_step = run.step_offset + run.sim.step();
-  c.neighbor_rebuilds = run.rebuild_offset + run.sim.neighbors().rebuilds();
+  c.neighbor_rebuilds = run.rebuild_offset + run.sim.rebuilds();
   c.backend = backend_name();
   c.threads = ExecSpace().concurrency();
   c.thermo_rows = run.file.thermo_count();
@@ -321,7 +357,7 @@ CheckpointData checkpoint_data(ShearRun& run) {
   }
   c.geometry = {run.geometry.z0,     run.geometry.h,      run.geometry.offset,
                 run.geometry.k_min,  run.geometry.layers, run.geometry.area};
-  c.packing = packing_from_state(run.sim.state(), run.sim.contact_history(), run.density);
+  c.packing = run.sim.packing(run.density);
   return c;
 }
 
@@ -357,7 +393,7 @@ void write_checkpoint_file(ShearRun& run) { write_checkpoint(checkpoint_path(run
 void checkpoint(ShearRun& run) {
   run.file.flush();
   if (run.config.neighbor.sort_every > 0) run.sim.sort_spatially();
-  rebuild_neighbors(run.sim);
+  run.sim.rebuild_neighbors();
   write_checkpoint_file(run);
 }
 
@@ -366,92 +402,78 @@ std::string preparation_text(const ShearRun& run) {
                                                       : fmt::format("{} preparation", run.preparation_steps);
 }
 
-// RunOptions::kick_step (tests): sets the velocity of the free grain with id kick_id.
-void kick_grain(Simulation& sim, const RunOptions& options) {
-  Grains& g = sim.state().grains;
-  auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), g.id);
-  auto v = Kokkos::create_mirror_view_and_copy(HostSpace(), g.velocity);
-  for (int i = 0; i < g.count; ++i)
-    if (id(i) == options.kick_id)
-      for (int a = 0; a < 3; ++a) v(i, a) = options.kick_velocity[a];
-  Kokkos::deep_copy(g.velocity, v);
-}
-
 // The shear loop from run.done to the end, then run.xdmf, final.h5 and the last checkpoint.
 // Every schedule (thermo, samples, snapshots, checkpoints) is on absolute shear steps, so a
-// resumed run takes the same steps as one that was never interrupted.
-int shear_loop(ShearRun& run, Progress& progress) {
-  namespace fs = std::filesystem;
-  const Config& config = run.config;
-  Simulation& sim = run.sim;
-  const LayerGeometry& geometry = run.geometry;
-  LayerSampler sampler(geometry);
-  const std::int64_t every = config.output.thermo_every;
-  const std::int64_t sample_every = config.sample.every;
-  const std::int64_t snapshot_every = config.output.snapshot_every;
-  const std::int64_t checkpoint_every = config.output.checkpoint_every;
-  const std::int64_t check_every = config.check.enabled ? config.check.every : 0;
-  const std::int64_t total = config.derived.shear_steps;
-  const std::int64_t never = std::numeric_limits<std::int64_t>::max();
-  auto next_multiple = [&](std::int64_t period) { return period > 0 ? (run.done / period + 1) * period : never; };
-  const std::int64_t first = run.done;
-  std::int64_t checkpoints = 0;
-  // Test only (RunOptions::stop_after_checkpoints): rows appended since the last checkpoint.
-  bool stopping = false;
-  std::int64_t extra_thermo = 0, extra_samples = 0;
-  ThermoRecord last;
-  const auto t0 = Clock::now();
-  while (run.done < total) {
-    // Advance to the next event (thermo, sample, snapshot, checkpoint) or the end; nothing
-    // else runs between.
-    const std::int64_t next =
-        std::min({next_multiple(every), next_multiple(sample_every), next_multiple(snapshot_every),
-                  next_multiple(checkpoint_every), next_multiple(check_every),
-                  next_multiple(config.neighbor.sort_every), total});
-    sim.advance(next - run.done);
-    run.done = next;
+// resumed run takes the same steps as one that was never interrupted. The caller advances
+// the system by steps_to_event() between the calls of after_advance().
+class ShearLoop {
+ public:
+  ShearLoop(ShearRun& run, Progress& progress)
+      : run_(run), progress_(progress), sampler_(run.geometry), first_(run.done), t0_(Clock::now()) {}
+
+  // True (with the final files written) if there is nothing left to do.
+  bool start() {
+    if (run_.done >= run_.config.derived.shear_steps) return finish();
+    plan_next();
+    return false;
+  }
+  std::int64_t steps_to_event() const { return next_ - run_.done; }
+
+  // The events of the step reached; true when the run is over (finished, or stopped by
+  // RunOptions::stop_after_checkpoints). Throws BlowUpError or InterruptedError.
+  bool after_advance() {
+    ShearRun& run = run_;
+    const Config& config = run.config;
+    RunSystem& sim = run.sim;
+    const std::int64_t every = config.output.thermo_every;
+    const std::int64_t sample_every = config.sample.every;
+    const std::int64_t snapshot_every = config.output.snapshot_every;
+    const std::int64_t checkpoint_every = config.output.checkpoint_every;
+    const std::int64_t total = config.derived.shear_steps;
+    run.done = next_;
     const std::int64_t done = run.done;
     // The health check comes before any output of this step: no row of a bad state is written.
     const bool thermo_step = done % every == 0 || done == total;
-    if (thermo_step) last = shear_thermo(run);
+    if (thermo_step) last_ = shear_thermo(run);
     if (run.health != nullptr)
-      if (const auto blowup = run.health->check(sim, done, thermo_step ? &last.ke_translational : nullptr))
+      if (const auto blowup = sim.check_health(*run.health, done, thermo_step ? &last_.ke_translational : nullptr))
         stop_blown_up(run, *blowup);
     if (done % sample_every == 0) {
       const WallState w = sim.walls();
-      const LayerSums sums = sim.sample_layers(sampler);
-      run.observables.append(sample_record(done, w, derive(sums, geometry, bulk_volumes(config, w))));
-      ++extra_samples;
+      const LayerSums sums = sim.sample_layers(sampler_);
+      run.observables.append(sample_record(done, w, derive(sums, run.geometry, bulk_volumes(config, w))));
+      ++extra_samples_;
     }
     if (run.snapshots && done % snapshot_every == 0) {
       append_snapshot(*run.snapshots, sim, done);
       run.snapshot_steps.push_back(done);
     }
     if (thermo_step) {
-      run.file.append_thermo(last);
-      ++extra_thermo;
-      progress.report("shear", done, total, last, done == total);
+      run.file.append_thermo(last_);
+      ++extra_thermo_;
+      progress_.report("shear", done, total, last_, done == total);
     }
     const bool checkpoint_step = checkpoint_every > 0 && done % checkpoint_every == 0 && done < total;
-    if (stopping) {
+    if (stopping_) {
       // As if killed here: the rows since the checkpoint reach the file, nothing else does.
-      if ((extra_thermo >= 2 && extra_samples >= 2) || checkpoint_step || done == total) {
+      if ((extra_thermo_ >= 2 && extra_samples_ >= 2) || checkpoint_step || done == total) {
         run.file.flush();
         if (!run.options.quiet)
           std::fprintf(stderr, "%s\n",
                        fmt::format("stopped at shear step {} (RunOptions::stop_after_checkpoints = {})", done,
                                    run.options.stop_after_checkpoints)
                            .c_str());
-        return 0;
+        return true;
       }
-      continue;
+      plan_next();
+      return false;
     }
     if (checkpoint_step) {
       checkpoint(run);
-      ++checkpoints;
-      if (run.options.stop_after_checkpoints > 0 && checkpoints == run.options.stop_after_checkpoints) {
-        stopping = true;
-        extra_thermo = extra_samples = 0;
+      ++checkpoints_;
+      if (run.options.stop_after_checkpoints > 0 && checkpoints_ == run.options.stop_after_checkpoints) {
+        stopping_ = true;
+        extra_thermo_ = extra_samples_ = 0;
       }
     }
     if (g_signal != 0) {
@@ -465,37 +487,73 @@ int shear_loop(ShearRun& run, Progress& progress) {
     // Memory order by position (after this step's outputs; a checkpoint step sorted already).
     if (config.neighbor.sort_every > 0 && done % config.neighbor.sort_every == 0 && done < total && !checkpoint_step)
       sim.sort_spatially();
-    if (done == run.options.kick_step) kick_grain(sim, run.options);
+    if (done == run.options.kick_step) sim.set_velocity(run.options.kick_id, run.options.kick_velocity);
+    if (done >= total) return finish();
+    plan_next();
+    return false;
   }
-  const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-  if (run.snapshots) {
-    run.snapshots->close();
-    write_xdmf((run.dir / "run.xdmf").string(), "run.h5", static_cast<int>(run.snapshots->snapshots()),
-               run.snapshots->grain_count(), run.snapshots->times());
+
+ private:
+  // The next event (thermo, sample, snapshot, checkpoint, check, sort) or the end; nothing
+  // else runs between.
+  void plan_next() {
+    const Config& config = run_.config;
+    const std::int64_t never = std::numeric_limits<std::int64_t>::max();
+    auto next_multiple = [&](std::int64_t period) { return period > 0 ? (run_.done / period + 1) * period : never; };
+    const std::int64_t check_every = config.check.enabled ? config.check.every : 0;
+    next_ = std::min({next_multiple(config.output.thermo_every), next_multiple(config.sample.every),
+                      next_multiple(config.output.snapshot_every), next_multiple(config.output.checkpoint_every),
+                      next_multiple(check_every), next_multiple(config.neighbor.sort_every),
+                      config.derived.shear_steps});
   }
-  run.file.flush();
-  // The final state, in the packing format: a later run can continue from it.
-  const fs::path final_path = run.dir / "final.h5";
-  write_prepared_packing(sim, run.density, final_path.string());
-  // The last checkpoint marks the run finished: `tremor run --resume` then does nothing.
-  if (checkpoint_every > 0) write_checkpoint_file(run);
-  if (!run.options.quiet) {
-    const std::int64_t steps = run.done - first;
-    std::string wrote = (run.dir / "run.h5").string();
-    if (first == 0) wrote += ", " + (run.dir / "packing.h5").string();
-    wrote += ", " + final_path.string();
-    if (checkpoint_every > 0) wrote += ", " + checkpoint_path(run.dir).string();
-    std::fprintf(stderr, "%s\n",
-                 fmt::format("done: {} + {} shear steps{}, {} grains, {:.3g} p-steps/s in the shear phase, {} "
-                             "neighbour rebuilds; wrote {}",
-                             preparation_text(run), run.done, first > 0 ? fmt::format(" (resumed at {})", first) : "",
-                             sim.state().grains.count,
-                             seconds > 0 ? static_cast<double>(steps) * sim.state().grains.count / seconds : 0.0,
-                             last.rebuilds, wrote)
-                     .c_str());
+
+  bool finish() {
+    namespace fs = std::filesystem;
+    ShearRun& run = run_;
+    RunSystem& sim = run.sim;
+    const std::int64_t checkpoint_every = run.config.output.checkpoint_every;
+    const double seconds = std::chrono::duration<double>(Clock::now() - t0_).count();
+    if (run.snapshots) {
+      run.snapshots->close();
+      write_xdmf((run.dir / "run.xdmf").string(), "run.h5", static_cast<int>(run.snapshots->snapshots()),
+                 run.snapshots->grain_count(), run.snapshots->times());
+    }
+    run.file.flush();
+    // The final state, in the packing format: a later run can continue from it.
+    const fs::path final_path = run.dir / "final.h5";
+    write_packing_of(sim, run.density, final_path.string());
+    // The last checkpoint marks the run finished: `tremor run --resume` then does nothing.
+    if (checkpoint_every > 0) write_checkpoint_file(run);
+    if (!run.options.quiet) {
+      const std::int64_t steps = run.done - first_;
+      std::string wrote = (run.dir / "run.h5").string();
+      if (first_ == 0) wrote += ", " + (run.dir / "packing.h5").string();
+      wrote += ", " + final_path.string();
+      if (checkpoint_every > 0) wrote += ", " + checkpoint_path(run.dir).string();
+      std::fprintf(stderr, "%s\n",
+                   fmt::format("done: {} + {} shear steps{}, {} grains, {:.3g} p-steps/s in the shear phase, {} "
+                               "neighbour rebuilds; wrote {}",
+                               preparation_text(run), run.done,
+                               first_ > 0 ? fmt::format(" (resumed at {})", first_) : "", sim.grain_count(),
+                               seconds > 0 ? static_cast<double>(steps) * sim.grain_count() / seconds : 0.0,
+                               last_.rebuilds, wrote)
+                       .c_str());
+    }
+    return true;
   }
-  return 0;
-}
+
+  ShearRun& run_;
+  Progress& progress_;
+  LayerSampler sampler_;
+  std::int64_t first_;
+  Clock::time_point t0_;
+  std::int64_t next_ = 0;
+  std::int64_t checkpoints_ = 0;
+  // Test only (RunOptions::stop_after_checkpoints): rows appended since the last checkpoint.
+  bool stopping_ = false;
+  std::int64_t extra_thermo_ = 0, extra_samples_ = 0;
+  ThermoRecord last_;
+};
 
 // The files a run writes into its directory (and `tremor analyze` / `--plot` add).
 constexpr const char* kRunOutputs[] = {"run.h5",        "run.xdmf",     "packing.h5",   "final.h5",
@@ -561,12 +619,12 @@ void prepare_output_directory(const Config& config, const std::filesystem::path&
 
 // A packing read from a file (prepare.packing or a checkpoint) must pass the health check
 // before it is run: no non-finite values, duplicate grains or overlaps above check.max_overlap.
-void check_loaded_state(Simulation& sim, const Config& config, const std::string& what) {
+void check_loaded_state(RunSystem& sys, const Config& config, const std::string& what) {
   HealthMonitor health(config);
   if (!health.enabled()) return;
-  const WallState w = sim.walls();
+  const WallState w = sys.walls();
   health.start_phase("loading", w.z_top - w.z_bottom, false);
-  if (const auto blowup = health.check(sim, 0, nullptr)) {
+  if (const auto blowup = sys.check_health(health, 0, nullptr)) {
     std::string text = fmt::format("{}: the packing is not fit to run: {}", what, blowup->condition);
     for (std::size_t k = 0; k < blowup->grains.size() && k < 4; ++k)
       text += fmt::format("; grain id {} {}", blowup->grains[k].id, blowup->grains[k].reason);
@@ -574,11 +632,126 @@ void check_loaded_state(Simulation& sim, const Config& config, const std::string
   }
 }
 
+// A new run of a scene into its (prepared) output directory: the preparation, then the
+// shear. The caller builds the system (the scene's grains, or the packing's for
+// prepare.mode = "file", with packing_simulation's parameters), calls before_initialize(),
+// evaluates the first forces (Simulation::initialize), calls start(), and then advances
+// the system by steps_to_event() before each after_advance() until finished().
+class RunProgram {
+ public:
+  // packing: prepare.packing as read (prepare.mode = "file"), else nullptr; kept by pointer.
+  RunProgram(const Config& config, const RunOptions& options, RunSystem& system, const PackingData* packing)
+      : config_(config), options_(options), dir_(options.out_dir), sys_(system), packing_(packing), health_(config) {}
+
+  void before_initialize() {
+    if (packing_ == nullptr) sys_.set_params(preparation_params(config_));
+  }
+
+  void start() {
+    if (packing_ != nullptr) {
+      const std::string what = "prepare.packing = " + config_.prepare.packing;
+      restore_packing(sys_, *packing_, what, options_.quiet);
+      check_loaded_state(sys_, config_, what);
+    }
+    file_ = std::make_unique<RunFile>((dir_ / "run.h5").string(), run_file_info(config_));
+    progress_ = std::make_unique<Progress>(config_.output.progress_interval, options_.quiet, sys_.grain_count());
+    if (packing_ != nullptr) {
+      ThermoRecord r = sys_.thermo();  // the one phase-0 record: the packing as read
+      r.phase = 0;
+      file_->append_thermo(r);
+      begin_shear(0);
+    } else {
+      preparation_ = std::make_unique<Preparation>(config_, sys_, *file_, *progress_, health_, dir_);
+      preparation_->start();
+      phase_ = Phase::preparing;
+    }
+  }
+
+  bool finished() const { return phase_ == Phase::finished; }
+  std::int64_t steps_to_event() const {
+    return phase_ == Phase::preparing ? preparation_->steps_to_event() : shear_->steps_to_event();
+  }
+  void after_advance() {
+    if (phase_ == Phase::preparing) {
+      if (preparation_->after_advance()) begin_shear(preparation_->steps());
+    } else if (shear_->after_advance()) {
+      phase_ = Phase::finished;
+    }
+  }
+
+ private:
+  enum class Phase { preparing, shearing, finished };
+
+  void begin_shear(std::int64_t prep_steps) {
+    file_->flush();
+    // The shear starts in memory order by position: a packing file holds its grains in id
+    // order, which for a large cell costs 1.5x per step until the first sort_every
+    // (docs/performance.md, "Throughput against N"). The sort depends on positions and ids
+    // only, so a run from this run's packing.h5 starts in the same order as this run.
+    if (config_.neighbor.sort_every > 0) sys_.sort_spatially();
+    const double density = packing_ != nullptr ? packing_->density : config_.grains.density;
+    write_packing_of(sys_, density, (dir_ / "packing.h5").string());
+
+    start_shear(sys_, config_);
+    // In-situ layer measurements: layers fixed in the lab frame from the walls at the start.
+    const LayerGeometry geometry = layer_geometry(config_, sys_.walls(), config_.derived.amplitude);
+    run_ = std::make_unique<ShearRun>(config_, options_, dir_, sys_, *file_,
+                                      file_->create_observables({config_.sample.every, geometry}), geometry);
+    ShearRun& run = *run_;
+    run.density = density;
+    run.preparation_steps = prep_steps;
+    run.health = &health_;
+    {
+      const WallState w = sys_.walls();
+      run.shear_start_gap = w.z_top - w.z_bottom;
+      health_.start_phase("shear", run.shear_start_gap, true);
+    }
+    // Particle snapshots (output.snapshot_every > 0), from the start of the shear.
+    if (config_.output.snapshot_every > 0) {
+      run.snapshots = std::make_unique<ParticleSnapshotWriter>(file_->file_id());
+      append_snapshot(*run.snapshots, sys_, 0);
+      run.snapshot_steps.push_back(0);
+    }
+    progress_->restart_phase(0);
+    shear_ = std::make_unique<ShearLoop>(run, *progress_);
+    phase_ = shear_->start() ? Phase::finished : Phase::shearing;
+  }
+
+  const Config& config_;
+  const RunOptions& options_;
+  std::filesystem::path dir_;
+  RunSystem& sys_;
+  const PackingData* packing_;
+  HealthMonitor health_;
+  Phase phase_ = Phase::preparing;
+  std::unique_ptr<RunFile> file_;
+  std::unique_ptr<Progress> progress_;
+  std::unique_ptr<Preparation> preparation_;
+  std::unique_ptr<ShearRun> run_;
+  std::unique_ptr<ShearLoop> shear_;
+};
+
+// The configuration's warnings (config_warnings) on stderr, and prepare.packing read: a
+// bad packing fails before run.h5 is created.
+std::optional<PackingData> start_of_run(const Config& config, const RunOptions& options) {
+  if (!options.quiet)
+    for (const std::string& w : config_warnings(config)) std::fprintf(stderr, "tremor: warning: %s\n", w.c_str());
+  if (config.prepare.mode != PrepareMode::file) return std::nullopt;
+  PackingData packing = read_prepared_packing(config);
+  check_packing_matches(config, packing, "prepare.packing = " + config.prepare.packing);
+  return packing;
+}
+
+// The system a run starts from: the scene's grains, or prepare.packing's.
+HostScene initial_scene(const Config& config, const std::optional<PackingData>& packing) {
+  return packing ? packing_scene(*packing, shear_params(config)) : build_scene(config);
+}
+
 }  // namespace
 
 void write_prepared_packing(Simulation& sim, double density, const std::string& path) {
-  rebuild_neighbors(sim);
-  write_packing(path, packing_from_state(sim.state(), sim.contact_history(), density));
+  LoneSystem system(sim);
+  write_packing_of(system, density, path);
 }
 
 int default_run_threads(const Config& config) {
@@ -597,61 +770,139 @@ int default_resume_threads(const RunOptions& options) {
 }
 
 int run_scene(const Config& config, const RunOptions& options) {
-  namespace fs = std::filesystem;
-  const fs::path dir(options.out_dir);
-  prepare_output_directory(config, dir, options.overwrite);
+  prepare_output_directory(config, std::filesystem::path(options.out_dir), options.overwrite);
   SignalGuard signals;
-  HealthMonitor health(config);
-
-  if (!options.quiet)
-    for (const std::string& w : config_warnings(config)) std::fprintf(stderr, "tremor: warning: %s\n", w.c_str());
-  // The packing (prepare.mode = "file") is read before run.h5 is created: a bad one fails fast.
-  const bool from_file = config.prepare.mode == PrepareMode::file;
-  const PackingData packing = from_file ? read_prepared_packing(config) : PackingData{};
-  Simulation sim = from_file ? restored_simulation(config, packing, "prepare.packing = " + config.prepare.packing,
-                                                   options.quiet)
-                             : new_simulation(build_scene(config), config);
-  if (from_file) check_loaded_state(sim, config, "prepare.packing = " + config.prepare.packing);
-  RunFile file((dir / "run.h5").string(), run_file_info(config));
-  Progress progress(config.output.progress_interval, options.quiet, sim.state().grains.count);
-
-  std::int64_t prep_steps = 0;
-  if (from_file) {
-    ThermoRecord r = sim.thermo();  // the one phase-0 record: the packing as read
-    r.phase = 0;
-    file.append_thermo(r);
-  } else {
-    prep_steps = compress(sim, config, file, progress, health, dir);
+  const std::optional<PackingData> packing = start_of_run(config, options);
+  Simulation sim = new_simulation(initial_scene(config, packing), config);
+  LoneSystem system(sim);
+  RunProgram program(config, options, system, packing ? &*packing : nullptr);
+  program.before_initialize();
+  sim.initialize();
+  program.start();
+  while (!program.finished()) {
+    sim.advance(program.steps_to_event());
+    program.after_advance();
   }
-  file.flush();
-  // The shear starts in memory order by position: a packing file holds its grains in id
-  // order, which for a large cell costs 1.5x per step until the first sort_every
-  // (docs/performance.md, "Throughput against N"). The sort depends on positions and ids
-  // only, so a run from this run's packing.h5 starts in the same order as this run.
-  if (config.neighbor.sort_every > 0) sim.sort_spatially();
-  const double density = from_file ? packing.density : config.grains.density;
-  write_prepared_packing(sim, density, (dir / "packing.h5").string());
+  return 0;
+}
 
-  start_shear(sim, config);
-  // In-situ layer measurements: layers fixed in the lab frame from the walls at the start.
-  const LayerGeometry geometry = layer_geometry(config, sim.walls(), config.derived.amplitude);
-  ShearRun run(config, options, dir, sim, file, file.create_observables({config.sample.every, geometry}), geometry);
-  run.density = density;
-  run.preparation_steps = prep_steps;
-  run.health = &health;
-  {
-    const WallState w = sim.walls();
-    run.shear_start_gap = w.z_top - w.z_bottom;
-    health.start_phase("shear", run.shear_start_gap, true);
+namespace {
+
+// The exit status and message of a point's exception, as `tremor run` reports them.
+BatchOutcome outcome_of(const std::exception_ptr& error) {
+  try {
+    std::rethrow_exception(error);
+  } catch (const BlowUpError& e) {
+    return {kExitBlowUp, e.what()};
+  } catch (const InterruptedError& e) {
+    return {128 + e.signal(), e.what()};
+  } catch (const ConfigError& e) {
+    return {2, e.what()};
+  } catch (const std::exception& e) {
+    return {1, e.what()};
   }
-  // Particle snapshots (output.snapshot_every > 0), from the start of the shear.
-  if (config.output.snapshot_every > 0) {
-    run.snapshots = std::make_unique<ParticleSnapshotWriter>(file.file_id());
-    append_snapshot(*run.snapshots, sim, 0);
-    run.snapshot_steps.push_back(0);
+}
+
+void check_batch(const std::vector<BatchPoint>& points) {
+  if (points.empty()) throw ConfigError("batch: no points");
+  const Config& first = points.front().config;
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    const Config& c = points[k].config;
+    const std::string point = fmt::format("batch point {} ({})", k, points[k].options.out_dir);
+    if (c.neighbor.sort_every != 0)
+      throw ConfigError(fmt::format("{}: neighbor.sort_every = {}: a batch needs 0 (its systems share one state, "
+                                    "which is not re-ordered)",
+                                    point, c.neighbor.sort_every));
+    if (c.cell.L != first.cell.L)
+      throw ConfigError(fmt::format("{}: cell.L = {}, point 0 has {}: a batch needs one L", point, c.cell.L,
+                                    first.cell.L));
+    if (c.contact.damping != first.contact.damping)
+      throw ConfigError(fmt::format("{}: contact.damping differs from point 0's: a batch runs one damping mode",
+                                    point));
+    if (c.neighbor.skin != first.neighbor.skin)
+      throw ConfigError(fmt::format("{}: neighbor.skin = {}, point 0 has {}: a batch shares one skin", point,
+                                    c.neighbor.skin, first.neighbor.skin));
+    for (std::size_t j = 0; j < k; ++j)
+      if (std::filesystem::path(points[j].options.out_dir).lexically_normal() ==
+          std::filesystem::path(points[k].options.out_dir).lexically_normal())
+        throw ConfigError(fmt::format("{}: the same output directory as batch point {}", point, j));
   }
-  progress.restart_phase(0);
-  return shear_loop(run, progress);
+}
+
+// A finished or failed system stays in the ensemble, which cannot drop it, but takes no
+// more steps that change it: with dt = 0 no grain, wall or history moves.
+void freeze(Ensemble& ens, int s) {
+  SystemParams p = ens.params(s);
+  p.dt = 0;
+  ens.set_params(s, p);
+}
+
+}  // namespace
+
+std::vector<BatchOutcome> run_batch(const std::vector<BatchPoint>& points) {
+  check_batch(points);
+  SignalGuard signals;
+  std::vector<BatchOutcome> outcomes(points.size());
+  // Each point's output directory and packing, as `tremor run` prepares them; a point that
+  // fails here is left out of the ensemble.
+  std::vector<std::size_t> member_point;
+  std::vector<std::optional<PackingData>> packings;
+  std::vector<HostScene> scenes;
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    const BatchPoint& p = points[k];
+    try {
+      prepare_output_directory(p.config, std::filesystem::path(p.options.out_dir), p.options.overwrite);
+      std::optional<PackingData> packing = start_of_run(p.config, p.options);
+      scenes.push_back(initial_scene(p.config, packing));
+      packings.push_back(std::move(packing));
+      member_point.push_back(k);
+    } catch (...) {
+      outcomes[k] = outcome_of(std::current_exception());
+    }
+  }
+  if (scenes.empty()) return outcomes;
+  const Config& first = points[member_point.front()].config;
+  const Damping damping = first.contact.damping == DampingMode::restitution ? Damping::restitution : Damping::lammps;
+  Ensemble ens(scenes, damping, first.neighbor.skin);
+  scenes.clear();
+  const int members = ens.systems();
+  std::vector<std::unique_ptr<EnsembleMember>> systems;
+  std::vector<std::unique_ptr<RunProgram>> programs;
+  for (int s = 0; s < members; ++s) {
+    const BatchPoint& p = points[member_point[static_cast<std::size_t>(s)]];
+    systems.push_back(std::make_unique<EnsembleMember>(ens, s));
+    const std::optional<PackingData>& packing = packings[static_cast<std::size_t>(s)];
+    programs.push_back(std::make_unique<RunProgram>(p.config, p.options, *systems.back(), packing ? &*packing : nullptr));
+    programs.back()->before_initialize();
+  }
+  ens.initialize();
+  // The ensemble step at which each running system reaches its next event; -1 once it is
+  // over (finished or failed).
+  constexpr std::int64_t over = -1;
+  std::vector<std::int64_t> event_at(static_cast<std::size_t>(members), over);
+  auto handle = [&](int s, auto&& action) {
+    RunProgram& program = *programs[static_cast<std::size_t>(s)];
+    std::int64_t& at = event_at[static_cast<std::size_t>(s)];
+    try {
+      action(program);
+      at = program.finished() ? over : ens.step() + program.steps_to_event();
+    } catch (...) {
+      outcomes[member_point[static_cast<std::size_t>(s)]] = outcome_of(std::current_exception());
+      at = over;
+    }
+    if (at == over) freeze(ens, s);
+  };
+  for (int s = 0; s < members; ++s) handle(s, [](RunProgram& p) { p.start(); });
+  for (;;) {
+    std::int64_t next = std::numeric_limits<std::int64_t>::max();
+    for (const std::int64_t at : event_at)
+      if (at != over) next = std::min(next, at);
+    if (next == std::numeric_limits<std::int64_t>::max()) break;
+    ens.advance(next - ens.step());
+    for (int s = 0; s < members; ++s)
+      if (event_at[static_cast<std::size_t>(s)] == next) handle(s, [](RunProgram& p) { p.after_advance(); });
+  }
+  return outcomes;
 }
 
 int resume_run(const RunOptions& options) {
@@ -700,7 +951,8 @@ int resume_run(const RunOptions& options) {
                                          path.string(), config.output.snapshot_every));
   Simulation sim = restored_simulation(config, c.packing, fmt::format("checkpoint file '{}'", path.string()),
                                        options.quiet);
-  check_loaded_state(sim, config, fmt::format("checkpoint file '{}'", path.string()));
+  LoneSystem system(sim);
+  check_loaded_state(system, config, fmt::format("checkpoint file '{}'", path.string()));
   // The memory order the run had when it wrote the checkpoint (checkpoint() sorted then);
   // before the rebuild offset below, which then absorbs the sort's rebuild.
   if (config.neighbor.sort_every > 0) sim.sort_spatially();
@@ -717,7 +969,7 @@ int resume_run(const RunOptions& options) {
   // run.h5 back to the rows it had at the checkpoint.
   const fs::path run_path = dir / "run.h5";
   RunFile file(run_path.string(), RunFileResume{c.thermo_rows, c.config_toml});
-  ShearRun run(config, options, dir, sim, file,
+  ShearRun run(config, options, dir, system, file,
                file.resume_observables({config.sample.every, geometry}, c.observable_samples), geometry);
   run.density = c.packing.density;
   run.preparation_steps = c.preparation_steps;
@@ -745,7 +997,12 @@ int resume_run(const RunOptions& options) {
                              c.shear_steps_total, sim.walls().strain)
                      .c_str());
   progress.restart_phase(run.done);
-  return shear_loop(run, progress);
+  ShearLoop loop(run, progress);
+  if (loop.start()) return 0;
+  do {
+    sim.advance(loop.steps_to_event());
+  } while (!loop.after_advance());
+  return 0;
 }
 
 }  // namespace tremor

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "src/config/config.hpp"
 
@@ -64,6 +65,33 @@ int resume_run(const RunOptions& options);
 // be read: resume_run then reports why). Neither needs Kokkos.
 int default_run_threads(const Config& config);
 int default_resume_threads(const RunOptions& options);
+
+// One point of a batch (run_batch): its configuration and run options (its own out_dir).
+struct BatchPoint {
+  Config config;
+  RunOptions options;
+};
+
+// How a point of a batch ended: the exit status `tremor run` would have returned (0; 1 for
+// a runtime error; 2 for bad input; kExitBlowUp, src/engine/health.hpp; 128 + the signal
+// number) and the error message (empty on success).
+struct BatchOutcome {
+  int status = 0;
+  std::string message;
+};
+
+// Runs the points as one batch (`tremor batch`, docs/ensemble.md): their systems in one
+// Ensemble, every system advanced by the same kernel launches, each point with the
+// preparation, events, health checks, checkpoints and files of `tremor run` in its own
+// out_dir. On a backend whose reductions do not depend on where a system's grains sit in the
+// state (Serial, one thread), every point's files are bit for bit those `tremor run` writes
+// for it (tests/test_batch_run.cpp). A point that fails, or finishes, has its system frozen
+// (dt = 0) and the others go on. Needs all points with the same cell.L, contact.damping and
+// neighbor.skin, and neighbor.sort_every = 0 (the ensemble does not re-order grains);
+// throws ConfigError naming the point and key otherwise, before anything runs. Returns one
+// outcome per point, in order. SIGINT / SIGTERM: each point stops at its next event as
+// `tremor run` does (a checkpoint in the shear phase).
+std::vector<BatchOutcome> run_batch(const std::vector<BatchPoint>& points);
 
 class Simulation;
 

@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "kernels/step.hpp"
+#include "src/engine/simulation.hpp"
 #include "src/engine/wall_thermo.hpp"
 
 namespace tremor {
@@ -52,7 +53,7 @@ double largest_radius(const HostScene& scene) {
 
 }  // namespace
 
-Ensemble::Ensemble(const std::vector<HostScene>& scenes, Damping damping, double skin) {
+Ensemble::Ensemble(const std::vector<HostScene>& scenes, Damping damping, double skin) : damping_(damping) {
   if (scenes.empty()) throw std::invalid_argument("Ensemble: no systems");
   const int k = static_cast<int>(scenes.size());
   L_ = scenes.front().params.L;
@@ -144,12 +145,79 @@ std::vector<HostGrain> Ensemble::grains(int s) const {
 double Ensemble::mu_wall(int s) { return wall_friction(walls(s)); }
 
 ThermoRecord Ensemble::thermo(int s) {
+  const SystemSlice sl = slice(s);
+  const ThermoSums sums = thermo_sums(state_, neighbors_.contacts(), sl.grain_begin, sl.grain_end, sl.pair_begin,
+                                      sl.pair_end);
+  return thermo_record(step_, walls(s), sums, neighbors_.rebuilds_of(s));
+}
+
+SystemSlice Ensemble::slice(int s) const {
   // The system's grains are one block and its pairs are the rows of those grains.
   const ContactList& list = neighbors_.contacts();
-  const int b = offset(s), e = offset(s + 1);
-  const auto rows = Kokkos::create_mirror_view_and_copy(HostSpace(), Kokkos::subview(list.row_offset, std::make_pair(b, e + 1)));
-  const ThermoSums sums = thermo_sums(state_, list, b, e, rows(0), rows(e - b));
-  return thermo_record(step_, walls(s), sums, neighbors_.rebuilds_of(s));
+  SystemSlice out;
+  out.system = s;
+  out.grain_begin = offset(s);
+  out.grain_end = offset(s + 1);
+  out.id_offset = offset(s);
+  int bounds[2] = {0, 0};
+  for (int k = 0; k < 2; ++k) {
+    const int row = k == 0 ? out.grain_begin : out.grain_end;
+    Kokkos::View<int, HostSpace> host(&bounds[k]);
+    Kokkos::deep_copy(host, Kokkos::subview(list.row_offset, row));
+  }
+  out.pair_begin = bounds[0];
+  out.pair_end = bounds[1];
+  return out;
+}
+
+int Ensemble::free_grains(int s) const {
+  const SystemParams& p = state_.params_host(s);
+  return p.free_end - p.free_begin;
+}
+
+void Ensemble::rebuild(int s) { neighbors_.build_system(state_.grains, L_, s); }
+
+// A frictionless system (mu_g = 0) steps through the frictional law when others have
+// friction: its forces are those of the frictionless law, bit for bit, but the law's Coulomb
+// rescaling leaves a tangential history that only rounds to zero force. What is measured or
+// saved of it therefore comes from the frictionless law, as alone: no history, and pair
+// forces without a tangential part.
+bool Ensemble::frictional(int s) const { return friction_ && state_.params_host(s).contact.friction > 0; }
+
+LayerSums Ensemble::sample_layers(int s, LayerSampler& sampler) const {
+  LayerSums out;
+  with_contact_law(damping_, frictional(s), [&](auto tag) {
+    using Law = typename decltype(tag)::type;
+    const ContactList& list = neighbors_.contacts();
+    out = sampler.sample(state_, list, StoredPairForce<Law>(state_, list, predicted_), slice(s));
+  });
+  return out;
+}
+
+DeviceView<double* [3]> Ensemble::pair_forces(int s) const {
+  DeviceView<double* [3]> out;
+  with_contact_law(damping_, frictional(s), [&](auto tag) {
+    using Law = typename decltype(tag)::type;
+    out = stored_pair_forces<Law>(state_, neighbors_.contacts(), predicted_);
+  });
+  return out;
+}
+
+std::vector<ContactHistoryEntry> Ensemble::contact_history(int s) const {
+  if (!frictional(s)) return {};
+  return tremor::contact_history(state_, neighbors_.contacts(), slice(s));
+}
+
+std::size_t Ensemble::set_contact_history(int s, const std::vector<ContactHistoryEntry>& entries) {
+  return tremor::set_contact_history(state_, neighbors_.contacts(), slice(s), entries);
+}
+
+PackingData Ensemble::packing(int s, double density) const {
+  return packing_from_state(state_, contact_history(s), density, slice(s));
+}
+
+void Ensemble::restore_packing_forces(int s, const PackingData& packing) {
+  tremor::restore_packing_forces(state_, packing, slice(s));
 }
 
 }  // namespace tremor

@@ -5,13 +5,17 @@
 // and rebuilds each exactly when it would be rebuilt alone, so every system's trajectory is
 // bit-identical to the same system run alone by Simulation on the same backend
 // (tests/test_ensemble.cpp). docs/ensemble.md describes the API and its limits.
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
 #include "kernels/integrate/verlet.hpp"
 #include "kernels/neighbor/neighbor_list.hpp"
+#include "kernels/sample/layer_sampler.hpp"
 #include "kernels/sample/thermo.hpp"
 #include "kernels/state/state.hpp"
+#include "kernels/state/system_slice.hpp"
+#include "src/io/packing_file.hpp"
 #include "src/io/run_file.hpp"
 #include "src/scene/scene.hpp"
 
@@ -57,10 +61,35 @@ class Ensemble {
   // Wall friction -F_top,x / F_top,z of system s (0 while F_top,z = 0), as
   // Simulation::thermo defines it.
   double mu_wall(int s);
-  // The diagnostics of Simulation::thermo for system s. Kinetic energies are summed on the
-  // host in grain order, so they may differ in the last bits from the device reduction of a
-  // lone Simulation; the wall values, contacts and max overlap are the same.
+  // The diagnostics of Simulation::thermo for system s: the same reductions over its grains
+  // and pairs (on a backend whose reductions depend on the range's length alone, such as
+  // Serial, bit for bit those of the lone system).
   ThermoRecord thermo(int s);
+
+  // ---- Per-system access for a run of each system (src/engine/run_system.hpp) ----
+  // System s's grains and pairs (reads the two row offsets that bound its rows).
+  SystemSlice slice(int s) const;
+  int free_grains(int s) const;
+  // Rebuilds system s's neighbour list now, as a lone system's build() (the others keep
+  // their rows): before its state is saved, as a lone run rebuilds then.
+  void rebuild(int s);
+  // Whether system s has friction (mu_g > 0). A frictionless one steps through the
+  // frictional law if another has friction (same forces), but is measured and saved with
+  // the frictionless law, as alone: sample_layers, pair_forces and contact_history below.
+  bool frictional(int s) const;
+  // Layer sums of system s (Simulation::sample_layers).
+  LayerSums sample_layers(int s, LayerSampler& sampler) const;
+  // Every listed pair's force at the last evaluation (Simulation::pair_forces) with system
+  // s's law (its rows hold its pairs).
+  DeviceView<double* [3]> pair_forces(int s) const;
+  // Tangential history of system s by its ids alone (none for a frictionless system), and
+  // its replacement (the functions of src/engine/simulation.hpp on its slice).
+  std::vector<ContactHistoryEntry> contact_history(int s) const;
+  std::size_t set_contact_history(int s, const std::vector<ContactHistoryEntry>& entries);
+  // The packing of system s (packing_from_state), and the forces, torques and walls of a
+  // packing put back after initialize() (restore_packing_forces).
+  PackingData packing(int s, double density) const;
+  void restore_packing_forces(int s, const PackingData& packing);
 
  private:
   using AdvanceFn = void (*)(State&, NeighborList&, PredictedVelocities&, double, std::int64_t);
@@ -72,6 +101,7 @@ class Ensemble {
   AdvanceFn advance_ = nullptr;
   ForcesFn forces_ = nullptr;
   bool friction_ = false;
+  Damping damping_ = Damping::restitution;
   double L_ = 0;
   std::int64_t step_ = 0;
 };

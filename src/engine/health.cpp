@@ -34,10 +34,15 @@ template <class DeviceViewType>
 using HostCopy = decltype(Kokkos::create_mirror_view_and_copy(HostSpace(), std::declval<const DeviceViewType&>()));
 
 // Host copies of the grains and the candidate pairs, only made when a check has failed.
+// Indices are those of the state; begin/end and pair_begin/pair_end bound the system's.
 struct HostSnapshot {
-  explicit HostSnapshot(Simulation& sim) {
-    const Grains& g = sim.state().grains;
-    n = g.count;
+  explicit HostSnapshot(const CheckedSystem& c) {
+    const Grains& g = c.state->grains;
+    begin = c.slice.grain_begin;
+    end = c.slice.grain_end;
+    pair_begin = c.slice.pair_begin;
+    pair_end = c.slice.pair_end;
+    id_offset = c.slice.id_offset;
     x = Kokkos::create_mirror_view_and_copy(HostSpace(), g.position);
     v = Kokkos::create_mirror_view_and_copy(HostSpace(), g.velocity);
     w = Kokkos::create_mirror_view_and_copy(HostSpace(), g.omega);
@@ -45,17 +50,16 @@ struct HostSnapshot {
     t = Kokkos::create_mirror_view_and_copy(HostSpace(), g.torque);
     radius = Kokkos::create_mirror_view_and_copy(HostSpace(), g.radius);
     mass = Kokkos::create_mirror_view_and_copy(HostSpace(), g.mass);
-    id = Kokkos::create_mirror_view_and_copy(HostSpace(), g.id);
+    id_ = Kokkos::create_mirror_view_and_copy(HostSpace(), g.id);
     type = Kokkos::create_mirror_view_and_copy(HostSpace(), g.type);
-    const ContactList& list = sim.neighbors().contacts();
-    pairs = list.pairs;
-    first = Kokkos::create_mirror_view_and_copy(HostSpace(), list.first);
-    second = Kokkos::create_mirror_view_and_copy(HostSpace(), list.second);
-    pair_force = Kokkos::create_mirror_view_and_copy(HostSpace(), sim.pair_forces());
-    L = sim.params().L;
-    walls = sim.walls();
+    first = Kokkos::create_mirror_view_and_copy(HostSpace(), c.list->first);
+    second = Kokkos::create_mirror_view_and_copy(HostSpace(), c.list->second);
+    pair_force = Kokkos::create_mirror_view_and_copy(HostSpace(), c.pair_forces());
+    L = c.state->params_host(c.slice.system).L;
+    walls = c.walls;
   }
 
+  int id(int i) const { return id_(i) - id_offset; }  // the id the grain has alone
   bool finite(int i) const {
     for (int a = 0; a < 3; ++a)
       if (!std::isfinite(x(i, a)) || !std::isfinite(v(i, a)) || !std::isfinite(w(i, a)) ||
@@ -72,7 +76,7 @@ struct HostSnapshot {
   }
   OffendingGrain grain(int i, std::string reason) const {
     OffendingGrain o;
-    o.index = i;
+    o.index = i - begin;
     o.id = id(i);
     o.type = type(i);
     o.radius = radius(i);
@@ -88,14 +92,14 @@ struct HostSnapshot {
     return o;
   }
 
-  int n = 0, pairs = 0;
+  int begin = 0, end = 0, pair_begin = 0, pair_end = 0, id_offset = 0;
   double L = 1;
   WallState walls;
   // The host copy keeps the device view's layout (LayoutLeft on CUDA), so its type comes
   // from create_mirror_view_and_copy rather than a plain View<double*[3], HostSpace>.
   HostCopy<DeviceView<double* [3]>> x, v, w, f, t, pair_force;
   Kokkos::View<double*, HostSpace> radius, mass;
-  Kokkos::View<int*, HostSpace> id, type, first, second;
+  Kokkos::View<int*, HostSpace> id_, type, first, second;
 };
 
 }  // namespace
@@ -124,15 +128,35 @@ void HealthMonitor::start_phase(const char* phase, double reference_gap, bool lo
   last_ke_ = -1;
 }
 
+CheckedSystem checked_system(Simulation& sim) {
+  CheckedSystem c;
+  c.state = &sim.state();
+  c.list = &sim.neighbors().contacts();
+  c.slice = whole_slice(sim.state(), sim.neighbors().contacts());
+  c.step = sim.step();
+  c.skin = sim.neighbors().skin();
+  c.skin_overruns = sim.neighbors().skin_overruns();
+  c.largest_overrun = sim.neighbors().largest_overrun();
+  c.pair_forces = [&sim] { return sim.pair_forces(); };
+  return c;
+}
+
 std::optional<BlowUp> HealthMonitor::check(Simulation& sim, std::int64_t phase_step, const double* kinetic_energy) {
   if (!config_.enabled) return std::nullopt;
+  CheckedSystem c = checked_system(sim);
+  sim.neighbors().reset_overruns();
+  c.walls = sim.walls();
+  return check(c, phase_step, kinetic_energy);
+}
+
+std::optional<BlowUp> HealthMonitor::check(const CheckedSystem& sys, std::int64_t phase_step,
+                                           const double* kinetic_energy) {
+  if (!config_.enabled) return std::nullopt;
   ++checks_;
-  const HealthCounts counts = check_health(sim.state(), sim.neighbors().contacts(), HealthLimits{config_.max_overlap});
-  NeighborList& neighbors = sim.neighbors();
-  const std::int64_t overruns = neighbors.skin_overruns();
-  const double overrun = neighbors.largest_overrun();
-  neighbors.reset_overruns();
-  const WallState w = sim.walls();
+  const HealthCounts counts = check_health(*sys.state, *sys.list, HealthLimits{config_.max_overlap}, sys.slice);
+  const std::int64_t overruns = sys.skin_overruns;
+  const double overrun = sys.largest_overrun;
+  const WallState& w = sys.walls;
   const double gap = w.z_top - w.z_bottom;
 
   std::vector<std::string> conditions;
@@ -150,7 +174,7 @@ std::optional<BlowUp> HealthMonitor::check(Simulation& sim, std::int64_t phase_s
   if (overruns > 0)
     conditions.push_back(fmt::format("a grain moved {:.3g} d since the last neighbour-list build, more than the skin "
                                      "{:.3g} d, between two rebuild checks ({} times since the last health check)",
-                                     overrun, neighbors.skin(), overruns));
+                                     overrun, sys.skin, overruns));
   if (!std::isfinite(gap) || !std::isfinite(w.vz_top) || !std::isfinite(w.vx_top))
     conditions.push_back(fmt::format("non-finite wall state (z_top = {}, z_bottom = {}, vz_top = {})", w.z_top,
                                      w.z_bottom, w.vz_top));
@@ -175,13 +199,13 @@ std::optional<BlowUp> HealthMonitor::check(Simulation& sim, std::int64_t phase_s
   if (conditions.empty()) return std::nullopt;
   std::string condition = conditions.front();
   for (std::size_t k = 1; k < conditions.size(); ++k) condition += "; " + conditions[k];
-  BlowUp b = describe(sim, phase_step, condition, counts);
+  BlowUp b = describe(sys, phase_step, condition, counts);
   if (b.grains.empty()) {
     // No grain is at fault by itself (a kinetic-energy jump, a grain that outran the skin,
     // the walls): the fastest grains are the likely culprits.
-    const HostSnapshot h(sim);
-    std::vector<int> order(static_cast<std::size_t>(h.n));
-    std::iota(order.begin(), order.end(), 0);
+    const HostSnapshot h(sys);
+    std::vector<int> order(static_cast<std::size_t>(h.end - h.begin));
+    std::iota(order.begin(), order.end(), h.begin);
     auto speed2 = [&](int i) { return h.v(i, 0) * h.v(i, 0) + h.v(i, 1) * h.v(i, 1) + h.v(i, 2) * h.v(i, 2); };
     const std::size_t k = std::min<std::size_t>(5, order.size());
     std::partial_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k), order.end(),
@@ -192,12 +216,12 @@ std::optional<BlowUp> HealthMonitor::check(Simulation& sim, std::int64_t phase_s
   return b;
 }
 
-BlowUp HealthMonitor::describe(Simulation& sim, std::int64_t phase_step, const std::string& condition,
+BlowUp HealthMonitor::describe(const CheckedSystem& sys, std::int64_t phase_step, const std::string& condition,
                                const HealthCounts& counts) const {
-  const HostSnapshot h(sim);
+  const HostSnapshot h(sys);
   BlowUp b;
   b.phase = phase_;
-  b.step = sim.step();
+  b.step = sys.step;
   b.phase_step = phase_step;
   b.time = h.walls.time;
   b.condition = condition;
@@ -206,20 +230,20 @@ BlowUp HealthMonitor::describe(Simulation& sim, std::int64_t phase_step, const s
     if (b.grains.size() >= BlowUp::kMaxReported || !reported.insert(i).second) return;
     b.grains.push_back(h.grain(i, std::move(reason)));
   };
-  for (int i = 0; i < h.n && counts.non_finite > 0; ++i)
+  for (int i = h.begin; i < h.end && counts.non_finite > 0; ++i)
     if (!h.finite(i)) report(i, "non-finite state");
-  for (int p = 0; p < h.pairs && counts.overlapping > 0; ++p) {
+  for (int p = h.pair_begin; p < h.pair_end && counts.overlapping > 0; ++p) {
     const double o = h.overlap(p);
     if (o > config_.max_overlap) {
       report(h.first(p), fmt::format("overlaps grain id {} by {:.3g} of the mean diameter", h.id(h.second(p)), o));
       report(h.second(p), fmt::format("overlaps grain id {} by {:.3g} of the mean diameter", h.id(h.first(p)), o));
     }
   }
-  for (int i = 0; i < h.n && counts.outside > 0; ++i)
+  for (int i = h.begin; i < h.end && counts.outside > 0; ++i)
     if (h.type(i) == free_grain && !(h.x(i, 2) > h.walls.z_bottom && h.x(i, 2) < h.walls.z_top))
       report(i, fmt::format("outside the walls (z = {:.6g})", h.x(i, 2)));
   // Every candidate pair of a reported grain.
-  for (int p = 0; p < h.pairs; ++p) {
+  for (int p = h.pair_begin; p < h.pair_end; ++p) {
     if (reported.count(h.first(p)) == 0 && reported.count(h.second(p)) == 0) continue;
     const double o = h.overlap(p);
     if (!(o > 0) && std::isfinite(o)) continue;  // apart: not a contact

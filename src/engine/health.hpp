@@ -5,12 +5,15 @@
 // engine then prints it, writes DIR/blowup.h5 (write_blowup_dump) and the last good
 // checkpoint, and exits with kExitBlowUp.
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "kernels/check/health.hpp"
+#include "kernels/neighbor/contact_list.hpp"
+#include "kernels/state/system_slice.hpp"
 #include "src/config/config.hpp"
 
 namespace tremor {
@@ -54,6 +57,22 @@ class BlowUpError : public std::runtime_error {
   explicit BlowUpError(const std::string& what) : std::runtime_error(what) {}
 };
 
+// What the check reads of one system: a lone Simulation (checked_system) or one system of
+// an ensemble (src/engine/run_system.hpp).
+struct CheckedSystem {
+  const State* state = nullptr;
+  const ContactList* list = nullptr;
+  SystemSlice slice;
+  WallState walls;
+  std::int64_t step = 0;             // steps the system has taken (BlowUp::step)
+  double skin = 0;
+  std::int64_t skin_overruns = 0;    // since the last check (NeighborList::skin_overruns)
+  double largest_overrun = 0;
+  std::function<DeviceView<double* [3]>()> pair_forces;  // every listed pair's force, on a failed check
+};
+// A lone simulation's: everything but the walls (the check downloads them).
+CheckedSystem checked_system(Simulation& sim);
+
 class HealthMonitor {
  public:
   explicit HealthMonitor(const Config& config);
@@ -64,13 +83,16 @@ class HealthMonitor {
 
   // Checks the state now (positions, velocities, forces, walls; the kinetic energy if
   // `kinetic_energy` is given, i.e. at a thermo row). nullopt when healthy.
+  // The simulation's skin overruns are reset.
   std::optional<BlowUp> check(Simulation& sim, std::int64_t phase_step, const double* kinetic_energy);
+  // The same for any system; the caller resets the overruns it counted.
+  std::optional<BlowUp> check(const CheckedSystem& system, std::int64_t phase_step, const double* kinetic_energy);
 
   bool enabled() const { return config_.enabled; }
   std::int64_t checks() const { return checks_; }
 
  private:
-  BlowUp describe(Simulation& sim, std::int64_t phase_step, const std::string& condition,
+  BlowUp describe(const CheckedSystem& system, std::int64_t phase_step, const std::string& condition,
                   const HealthCounts& counts) const;
 
   CheckConfig config_;

@@ -124,7 +124,7 @@ LayerSums Simulation::sample_layers(LayerSampler& sampler) const {
   with_contact_law(damping_, friction_, [&](auto tag) {
     using Law = typename decltype(tag)::type;
     const ContactList& list = neighbors_.contacts();
-    out = sampler.sample(state_, list, StoredPairForce<Law>(state_, list, predicted_));
+    out = sampler.sample(state_, list, StoredPairForce<Law>(state_, list, predicted_), whole_slice(state_, list));
   });
   return out;
 }
@@ -181,28 +181,29 @@ bool Simulation::sort_spatially() {
   return true;
 }
 
-std::vector<ContactHistoryEntry> Simulation::contact_history() const {
-  const ContactList& list = neighbors_.contacts();
+std::vector<ContactHistoryEntry> contact_history(const State& state, const ContactList& list,
+                                                 const SystemSlice& slice) {
   std::vector<ContactHistoryEntry> out;
-  if (list.pairs == 0) return out;
-  auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), state_.grains.id);
+  if (slice.pairs() == 0) return out;
+  auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), state.grains.id);
   auto first = Kokkos::create_mirror_view_and_copy(HostSpace(), list.first);
   auto second = Kokkos::create_mirror_view_and_copy(HostSpace(), list.second);
   auto shear = Kokkos::create_mirror_view_and_copy(HostSpace(), list.shear);
   // -0.0 counts as history too, so that a restored list is bit-identical.
   auto nonzero = [](double h) { return HistoryCarry::nonzero(h); };
-  for (int p = 0; p < list.pairs; ++p) {
+  for (int p = slice.pair_begin; p < slice.pair_end; ++p) {
     if (!nonzero(shear(p, 0)) && !nonzero(shear(p, 1)) && !nonzero(shear(p, 2))) continue;
     ContactHistoryEntry e;
-    e.id_a = id(first(p));
-    e.id_b = id(second(p));
+    e.id_a = id(first(p)) - slice.id_offset;
+    e.id_b = id(second(p)) - slice.id_offset;
     for (int a = 0; a < 3; ++a) e.shear[a] = shear(p, a);
     out.push_back(e);
   }
   return out;
 }
 
-std::size_t Simulation::set_contact_history(const std::vector<ContactHistoryEntry>& entries) {
+std::size_t set_contact_history(const State& state, ContactList& list, const SystemSlice& slice,
+                                const std::vector<ContactHistoryEntry>& entries) {
   using Key = std::pair<int, int>;  // (lower id, higher id)
   std::vector<std::pair<Key, std::size_t>> index;
   index.reserve(entries.size());
@@ -216,15 +217,14 @@ std::size_t Simulation::set_contact_history(const std::vector<ContactHistoryEntr
       throw std::invalid_argument("set_contact_history: two entries for the pair (" +
                                   std::to_string(index[k].first.first) + ", " +
                                   std::to_string(index[k].first.second) + ")");
-  ContactList& list = neighbors_.contacts();
-  if (list.pairs == 0) return entries.size();
-  auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), state_.grains.id);
+  if (slice.pairs() == 0) return entries.size();
+  auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), state.grains.id);
   auto first = Kokkos::create_mirror_view_and_copy(HostSpace(), list.first);
   auto second = Kokkos::create_mirror_view_and_copy(HostSpace(), list.second);
   auto shear = Kokkos::create_mirror_view_and_copy(HostSpace(), list.shear);
   std::size_t matched = 0;
-  for (int p = 0; p < list.pairs; ++p) {
-    const int a = id(first(p)), b = id(second(p));
+  for (int p = slice.pair_begin; p < slice.pair_end; ++p) {
+    const int a = id(first(p)) - slice.id_offset, b = id(second(p)) - slice.id_offset;
     const Key key{std::min(a, b), std::max(a, b)};
     const auto it = std::lower_bound(index.begin(), index.end(), std::make_pair(key, std::size_t{0}));
     double h[3] = {0, 0, 0};
@@ -237,8 +237,17 @@ std::size_t Simulation::set_contact_history(const std::vector<ContactHistoryEntr
     for (int c = 0; c < 3; ++c) shear(p, c) = h[c];
   }
   Kokkos::deep_copy(list.shear, shear);
-  list.mark_all_active();
+  list.mark_active(slice.pair_begin, slice.pair_end);
   return entries.size() - matched;
+}
+
+std::vector<ContactHistoryEntry> Simulation::contact_history() const {
+  return tremor::contact_history(state_, neighbors_.contacts(), whole_slice(state_, neighbors_.contacts()));
+}
+
+std::size_t Simulation::set_contact_history(const std::vector<ContactHistoryEntry>& entries) {
+  ContactList& list = neighbors_.contacts();
+  return tremor::set_contact_history(state_, list, whole_slice(state_, list), entries);
 }
 
 int Simulation::free_grains() const {

@@ -13,6 +13,7 @@
 #include "kernels/sample/layer_sampler.hpp"
 #include "kernels/sample/thermo.hpp"
 #include "kernels/state/state.hpp"
+#include "kernels/state/system_slice.hpp"
 #include "src/io/packing_file.hpp"
 #include "src/io/run_file.hpp"
 
@@ -22,6 +23,19 @@ namespace tremor {
 // variant.hpp: frictionless without angular work, monodisperse with launch-constant radii
 // and masses), or the general kernels, which every scene can run (tests, benchmarks).
 enum class KernelChoice { specialised, general };
+
+// The tangential history of a system's pairs (slice: a whole one-system state, or one
+// system of an ensemble), by the ids its grains have alone (id_a < id_b), for the pairs
+// whose history is not zero (every bit of every component), in list order. Copies the list
+// to the host.
+std::vector<ContactHistoryEntry> contact_history(const State& state, const ContactList& list,
+                                                 const SystemSlice& slice);
+// Replaces the history of every pair of the slice by that of the entry with the same two ids
+// (ids alone; either order: (b, a) gets the opposite shear), or by zero if there is none.
+// Entries whose pair is not listed are ignored; returns how many were. Throws
+// std::invalid_argument for two entries of one pair.
+std::size_t set_contact_history(const State& state, ContactList& list, const SystemSlice& slice,
+                                const std::vector<ContactHistoryEntry>& entries);
 
 class Simulation {
  public:

@@ -530,33 +530,40 @@ PackingData read_packing_group(std::int64_t file_id, const std::string& group) {
   return p;
 }
 
-PackingData packing_from_state(const State& state, std::vector<ContactHistoryEntry> contacts, double density) {
-  if (state.systems != 1) throw std::invalid_argument("packing_from_state: the state must hold one system");
+PackingData packing_from_state(const State& state, std::vector<ContactHistoryEntry> contacts, double density,
+                               const SystemSlice& slice) {
   const Grains& g = state.grains;
   const std::vector<HostGrain> grains = download_grains(state);
   auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), g.id);
   auto force = Kokkos::create_mirror_view_and_copy(HostSpace(), g.force);
   auto torque = Kokkos::create_mirror_view_and_copy(HostSpace(), g.torque);
   auto walls = Kokkos::create_mirror_view_and_copy(HostSpace(), state.walls);
-  std::vector<int> order(grains.size());
-  std::iota(order.begin(), order.end(), 0);
+  std::vector<int> order(static_cast<std::size_t>(slice.grains()));
+  std::iota(order.begin(), order.end(), slice.grain_begin);
   std::sort(order.begin(), order.end(), [&](int a, int b) { return id(a) < id(b); });
 
   PackingData p;
-  const SystemParams& params = state.params_host(0);
+  const SystemParams& params = state.params_host(slice.system);
   p.L = params.L;
   p.density = density;
   p.top_mass = params.top_mass;
-  p.walls = walls(0);
+  p.walls = walls(slice.system);
   for (const int i : order) {
     p.grains.push_back(grains[static_cast<std::size_t>(i)]);
-    p.ids.push_back(id(i));
+    p.ids.push_back(id(i) - slice.id_offset);
     p.force.push_back({force(i, 0), force(i, 1), force(i, 2)});
     p.torque.push_back({torque(i, 0), torque(i, 1), torque(i, 2)});
   }
   std::sort(contacts.begin(), contacts.end(), entry_less);
   p.contacts = std::move(contacts);
   return p;
+}
+
+PackingData packing_from_state(const State& state, std::vector<ContactHistoryEntry> contacts, double density) {
+  if (state.systems != 1) throw std::invalid_argument("packing_from_state: the state must hold one system");
+  SystemSlice whole;
+  whole.grain_end = state.grains.count;
+  return packing_from_state(state, std::move(contacts), density, whole);
 }
 
 HostScene packing_scene(const PackingData& packing, const SystemParams& params) {
@@ -595,22 +602,29 @@ std::vector<ContactHistoryEntry> scene_contact_history(const PackingData& packin
   return out;
 }
 
-void restore_packing_forces(State& state, const PackingData& packing) {
+void restore_packing_forces(State& state, const PackingData& packing, const SystemSlice& slice) {
   Grains& g = state.grains;
-  if (static_cast<std::size_t>(g.count) != packing.grains.size())
-    throw std::invalid_argument(
-        fmt::format("restore_packing_forces: the state has {} grains, the packing {}", g.count, packing.grains.size()));
-  auto force = Kokkos::create_mirror_view(g.force);
-  auto torque = Kokkos::create_mirror_view(g.torque);
-  for (int i = 0; i < g.count; ++i)
+  if (static_cast<std::size_t>(slice.grains()) != packing.grains.size())
+    throw std::invalid_argument(fmt::format("restore_packing_forces: the system has {} grains, the packing {}",
+                                            slice.grains(), packing.grains.size()));
+  auto force = Kokkos::create_mirror_view_and_copy(HostSpace(), g.force);
+  auto torque = Kokkos::create_mirror_view_and_copy(HostSpace(), g.torque);
+  for (int k = 0; k < slice.grains(); ++k)
     for (int a = 0; a < 3; ++a) {
-      force(i, a) = packing.force[static_cast<std::size_t>(i)][static_cast<std::size_t>(a)];
-      torque(i, a) = packing.torque[static_cast<std::size_t>(i)][static_cast<std::size_t>(a)];
+      force(slice.grain_begin + k, a) = packing.force[static_cast<std::size_t>(k)][static_cast<std::size_t>(a)];
+      torque(slice.grain_begin + k, a) = packing.torque[static_cast<std::size_t>(k)][static_cast<std::size_t>(a)];
     }
   Kokkos::deep_copy(g.force, force);
   Kokkos::deep_copy(g.torque, torque);
-  state.walls_host(0) = packing.walls;
+  state.download_walls();  // the other systems' current walls
+  state.walls_host(slice.system) = packing.walls;
   state.upload_walls();
+}
+
+void restore_packing_forces(State& state, const PackingData& packing) {
+  SystemSlice whole;
+  whole.grain_end = state.grains.count;
+  restore_packing_forces(state, packing, whole);
 }
 
 }  // namespace tremor

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "kernels/state/state.hpp"
+#include "kernels/state/system_slice.hpp"
 #include "src/scene/scene.hpp"
 
 namespace tremor {
@@ -65,6 +66,10 @@ PackingData read_packing_group(std::int64_t file_id, const std::string& group);
 // forces and torques), walls, L and top_mass from the parameters, and `contacts` (e.g.
 // Simulation::contact_history()), sorted by (id_a, id_b).
 PackingData packing_from_state(const State& state, std::vector<ContactHistoryEntry> contacts, double density);
+// The same for one system of a state of several (src/engine/ensemble.hpp): its grains, by
+// their ids alone (id - slice.id_offset), and its walls and parameters.
+PackingData packing_from_state(const State& state, std::vector<ContactHistoryEntry> contacts, double density,
+                               const SystemSlice& slice);
 
 // The scene of a packing, grains in file order, with `params` (e.g. shear_params(config)).
 // to_state() numbers grains by index, so grain k of the scene gets id k, not ids[k]:
@@ -76,5 +81,7 @@ std::vector<ContactHistoryEntry> scene_contact_history(const PackingData& packin
 // replaces the grain forces and torques that initialize() computed, and the wall state
 // (whose contact forces it also recomputed), by the saved ones.
 void restore_packing_forces(State& state, const PackingData& packing);
+// The same for one system of a state of several, its grains in the packing's order.
+void restore_packing_forces(State& state, const PackingData& packing, const SystemSlice& slice);
 
 }  // namespace tremor
