@@ -29,6 +29,10 @@ tremor_add_test(test_ensemble test_ensemble.cpp KOKKOS)
 # Batches of whole runs (run_batch) against lone runs, file for file.
 tremor_add_test(test_batch_run test_batch_run.cpp KOKKOS)
 target_link_libraries(test_batch_run PRIVATE hdf5::hdf5)
+# Again with 2 threads: the host layout then steps two points at once.
+add_test(NAME batch_run_2_threads COMMAND test_batch_run)
+set_tests_properties(batch_run_2_threads PROPERTIES
+  RUN_SERIAL TRUE ENVIRONMENT "TREMOR_TEST_THREADS=2;OMP_PROC_BIND=false")
 # The host batch again with 2 threads, so that two systems step at once in one launch.
 add_test(NAME simulation_batch_2_threads COMMAND test_ensemble --gtest_filter=SimulationBatch.*:InlineLaunches.*)
 set_tests_properties(simulation_batch_2_threads PROPERTIES

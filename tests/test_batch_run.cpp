@@ -4,9 +4,11 @@
 // final.h5 and checkpoint.h5. The points differ in seed, vibration, friction, e_n, grain
 // count, wall speed (so they finish at different steps) and preparation (compressed, or
 // read from a packing file), so each has its own preparation length and event schedule. A
-// point that blows up or cannot start fails alone; bad batches are refused up front.
+// point that blows up or cannot start fails alone; bad batches are refused up front. Both
+// layouts are tested: the one-State Ensemble (device backends) and the host SimulationBatch.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -46,6 +48,13 @@ Config load(const std::vector<std::string>& overrides) {
   return load_config(std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml", all);
 }
 
+BatchOptions quiet(BatchLayout layout) {
+  BatchOptions o;
+  o.layout = layout;
+  o.quiet = true;
+  return o;
+}
+
 RunOptions options(const fs::path& dir) {
   RunOptions o;
   o.out_dir = dir.string();
@@ -83,11 +92,12 @@ void expect_same_run(const fs::path& lone, const fs::path& batched) {
   EXPECT_EQ(a.config_toml, b.config_toml);
 }
 
-class BatchRun : public ::testing::Test {
+class BatchRun : public ::testing::TestWithParam<BatchLayout> {
  protected:
   void SetUp() override {
-    root_ = fs::temp_directory_path() / ("tremor_test_batch_" + std::to_string(::getpid()) + "_" +
-                                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    std::replace(name.begin(), name.end(), '/', '_');
+    root_ = fs::temp_directory_path() / ("tremor_test_batch_" + std::to_string(::getpid()) + "_" + name);
     fs::remove_all(root_);
     fs::create_directories(root_);
   }
@@ -99,7 +109,7 @@ class BatchRun : public ::testing::Test {
   fs::path root_;
 };
 
-TEST_F(BatchRun, EveryPointWritesTheFilesOfItsLoneRunBitForBit) {
+TEST_P(BatchRun, EveryPointWritesTheFilesOfItsLoneRunBitForBit) {
   // A packing for the point prepared from a file.
   ASSERT_EQ(run_scene(load({"time.steps=1", "output.checkpoint_every=0"}), options(root_ / "prep")), 0);
   const std::string packing = (root_ / "prep" / "packing.h5").string();
@@ -119,7 +129,7 @@ TEST_F(BatchRun, EveryPointWritesTheFilesOfItsLoneRunBitForBit) {
   EXPECT_NE(configs[0].derived.shear_steps, configs[2].derived.shear_steps);
   EXPECT_NE(configs[0].derived.shear_steps, configs[3].derived.shear_steps);
 
-  const std::vector<BatchOutcome> outcomes = run_batch(batch);
+  const std::vector<BatchOutcome> outcomes = run_batch(batch, quiet(GetParam()));
   ASSERT_EQ(outcomes.size(), configs.size());
   for (std::size_t k = 0; k < configs.size(); ++k) {
     EXPECT_EQ(outcomes[k].status, 0) << "point " << k << ": " << outcomes[k].message;
@@ -133,7 +143,7 @@ TEST_F(BatchRun, EveryPointWritesTheFilesOfItsLoneRunBitForBit) {
   EXPECT_GT(a.neighbor_rebuilds, 5);
 }
 
-TEST_F(BatchRun, APointThatFailsStopsAloneAndTheOthersMatchTheirLoneRuns) {
+TEST_P(BatchRun, APointThatFailsStopsAloneAndTheOthersMatchTheirLoneRuns) {
   const Config good = load({"seed=4"});
   ASSERT_EQ(run_scene(good, options(root_ / "lone")), 0);
   // Point 0 blows up: a grain is kicked out of the cell during the shear.
@@ -145,7 +155,8 @@ TEST_F(BatchRun, APointThatFailsStopsAloneAndTheOthersMatchTheirLoneRuns) {
   fs::create_directories(root_ / "occupied");
   { std::FILE* f = std::fopen((root_ / "occupied" / "run.h5").c_str(), "w"); std::fclose(f); }
   BatchPoint occupied{load({"seed=5"}), options(root_ / "occupied")};
-  const std::vector<BatchOutcome> outcomes = run_batch({kicked, occupied, {good, options(root_ / "batch")}});
+  const std::vector<BatchOutcome> outcomes =
+      run_batch({kicked, occupied, {good, options(root_ / "batch")}}, quiet(GetParam()));
   ASSERT_EQ(outcomes.size(), 3u);
   EXPECT_EQ(outcomes[0].status, kExitBlowUp) << outcomes[0].message;
   EXPECT_NE(outcomes[0].message.find("health check"), std::string::npos) << outcomes[0].message;
@@ -158,9 +169,9 @@ TEST_F(BatchRun, APointThatFailsStopsAloneAndTheOthersMatchTheirLoneRuns) {
 }
 
 // The message of the ConfigError that run_batch throws, or "" (with a failure).
-std::string refusal(const std::vector<BatchPoint>& points) {
+std::string refusal(const std::vector<BatchPoint>& points, BatchLayout layout) {
   try {
-    run_batch(points);
+    run_batch(points, quiet(layout));
   } catch (const ConfigError& e) {
     return e.what();
   }
@@ -168,22 +179,52 @@ std::string refusal(const std::vector<BatchPoint>& points) {
   return {};
 }
 
-TEST_F(BatchRun, RefusesBatchesItCannotRunBeforeAnythingRuns) {
+TEST_P(BatchRun, RefusesBatchesItCannotRunBeforeAnythingRuns) {
   const BatchPoint a{load({}), options(root_ / "a")};
-  EXPECT_NE(refusal({}).find("no points"), std::string::npos);
-  const std::string sorted = refusal({a, {load({"neighbor.sort_every=1000"}), options(root_ / "b")}});
-  EXPECT_NE(sorted.find("batch point 1"), std::string::npos) << sorted;
-  EXPECT_NE(sorted.find("neighbor.sort_every = 1000"), std::string::npos) << sorted;
-  const std::string other_l = refusal({a, {load({"cell.L=6.0"}), options(root_ / "b")}});
-  EXPECT_NE(other_l.find("cell.L = 6"), std::string::npos) << other_l;
-  const std::string damping = refusal({a, {load({"contact.damping=\"lammps\""}), options(root_ / "b")}});
-  EXPECT_NE(damping.find("contact.damping"), std::string::npos) << damping;
-  const std::string skin = refusal({a, {load({"neighbor.skin=0.3"}), options(root_ / "b")}});
-  EXPECT_NE(skin.find("neighbor.skin"), std::string::npos) << skin;
-  const std::string same_dir = refusal({a, {load({"seed=2"}), options(root_ / "a")}});
+  EXPECT_NE(refusal({}, GetParam()).find("no points"), std::string::npos);
+  const std::string same_dir = refusal({a, {load({"seed=2"}), options(root_ / "a")}}, GetParam());
   EXPECT_NE(same_dir.find("same output directory"), std::string::npos) << same_dir;
+  if (GetParam() == BatchLayout::ensemble) {
+    const std::string sorted = refusal({a, {load({"neighbor.sort_every=1000"}), options(root_ / "b")}}, GetParam());
+    EXPECT_NE(sorted.find("batch point 1"), std::string::npos) << sorted;
+    EXPECT_NE(sorted.find("neighbor.sort_every = 1000"), std::string::npos) << sorted;
+    const std::string other_l = refusal({a, {load({"cell.L=6.0"}), options(root_ / "b")}}, GetParam());
+    EXPECT_NE(other_l.find("cell.L = 6"), std::string::npos) << other_l;
+    const std::string damping = refusal({a, {load({"contact.damping=\"lammps\""}), options(root_ / "b")}}, GetParam());
+    EXPECT_NE(damping.find("contact.damping"), std::string::npos) << damping;
+    const std::string skin = refusal({a, {load({"neighbor.skin=0.3"}), options(root_ / "b")}}, GetParam());
+    EXPECT_NE(skin.find("neighbor.skin"), std::string::npos) << skin;
+  }
   EXPECT_FALSE(fs::exists(root_ / "a")) << "nothing may run before the batch is accepted";
 }
+
+// The host layout holds any points: its systems are lone Simulations, sorted in space,
+// each with its own L, damping mode and skin.
+TEST(BatchRunHost, TakesPointsTheEnsembleCannotHoldAndMatchesTheirLoneRuns) {
+  const fs::path root = fs::temp_directory_path() / ("tremor_test_batch_host_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  const std::vector<Config> configs = {
+      load({"neighbor.sort_every=700"}),
+      load({"cell.L=6.0", "grains.count=200", "contact.damping=\"lammps\"", "neighbor.skin=0.3"}),
+  };
+  std::vector<BatchPoint> batch;
+  for (std::size_t k = 0; k < configs.size(); ++k) {
+    ASSERT_EQ(run_scene(configs[k], options(root / ("lone" + std::to_string(k)))), 0);
+    batch.push_back({configs[k], options(root / ("batch" + std::to_string(k)))});
+  }
+  const std::vector<BatchOutcome> outcomes = run_batch(batch, quiet(BatchLayout::host));
+  for (std::size_t k = 0; k < configs.size(); ++k) {
+    EXPECT_EQ(outcomes[k].status, 0) << outcomes[k].message;
+    expect_same_run(root / ("lone" + std::to_string(k)), root / ("batch" + std::to_string(k)));
+  }
+  std::error_code ec;
+  if (!std::getenv("TREMOR_KEEP")) fs::remove_all(root, ec);
+}
+
+INSTANTIATE_TEST_SUITE_P(Layouts, BatchRun, ::testing::Values(BatchLayout::ensemble, BatchLayout::host),
+                         [](const ::testing::TestParamInfo<BatchLayout>& param) {
+                           return std::string(param.param == BatchLayout::ensemble ? "Ensemble" : "Host");
+                         });
 
 }  // namespace
 }  // namespace tremor

@@ -4,6 +4,7 @@
 // `tremor collapse CAMPAIGN_DIR` fits the paper's laws over a campaign's runs;
 // `tremor run --resume DIR` continues an interrupted run from DIR/checkpoint.h5;
 // `tremor sweep CAMPAIGN.toml` runs a campaign of scenes (docs/sweep.md).
+// `tremor batch SCENE.toml...` runs several scenes in one process, advanced together (docs/batch.md).
 // `tremor model` predicts Theta(z), I(z), v(z) and mu_wall with the closure (docs/model.md).
 // `tremor validate-model CAMPAIGN_DIR` compares the closure with the runs it was not calibrated on.
 // Exit status: 0 success, 1 runtime failure, 2 bad scene or bad command line, 3 stopped by
@@ -15,9 +16,11 @@
 
 #include <cstdio>
 #include <exception>
+#include <filesystem>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "src/analysis/report.hpp"
@@ -83,6 +86,71 @@ int run_scene(const std::string& scene, const std::vector<std::string>& sets,
 int resume_run(const tremor::RunOptions& options, int threads) {
   if (threads == 0) threads = tremor::default_resume_threads(options);
   return with_kokkos(threads, [&] { return tremor::resume_run(options); });
+}
+
+// `tremor batch` (docs/batch.md).
+struct BatchCommand {
+  std::vector<std::string> scenes;
+  std::vector<std::string> sets;
+  std::string out_dir;
+  bool in_place = false;
+  bool overwrite = false;
+  bool quiet = false;
+  std::string layout = "auto";
+  int threads = 0;
+};
+
+// Each scene's run directory: DIR/<file stem> (--out DIR), or the scene file's own
+// directory (--in-place, the layout of `tremor sweep`'s points).
+std::string batch_run_dir(const BatchCommand& c, const std::string& scene) {
+  namespace fs = std::filesystem;
+  if (c.in_place) {
+    const fs::path parent = fs::path(scene).parent_path();
+    return parent.empty() ? std::string(".") : parent.string();
+  }
+  return (fs::path(c.out_dir) / fs::path(scene).stem()).string();
+}
+
+int batch_command(const BatchCommand& c) {
+  if (c.in_place == !c.out_dir.empty())
+    throw tremor::ConfigError("batch: give exactly one of --out DIR (runs into DIR/<scene name>) and --in-place "
+                              "(runs into each scene file's directory)");
+  // Every scene is checked before Kokkos starts: a bad one fails the batch at once.
+  std::vector<tremor::BatchPoint> points;
+  for (const std::string& scene : c.scenes) {
+    tremor::BatchPoint p;
+    p.config = tremor::load_config(scene, c.sets);
+    p.options.out_dir = batch_run_dir(c, scene);
+    p.options.overwrite = c.overwrite;
+    p.options.quiet = true;  // the batch prints one progress line for all
+    points.push_back(std::move(p));
+  }
+  if (!c.quiet)
+    for (std::size_t k = 0; k < points.size(); ++k)
+      for (const std::string& w : tremor::config_warnings(points[k].config))
+        fmt::print(stderr, "tremor: warning: {}: {}\n", c.scenes[k], w);
+  return with_kokkos(c.threads, [&] {
+    tremor::BatchOptions options;
+    if (c.layout == "host") options.layout = tremor::BatchLayout::host;
+    if (c.layout == "ensemble") options.layout = tremor::BatchLayout::ensemble;
+    options.quiet = c.quiet;
+    const std::vector<tremor::BatchOutcome> outcomes = tremor::run_batch(points, options);
+    int failed = 0, status = 0, signal_status = 0;
+    for (std::size_t k = 0; k < outcomes.size(); ++k) {
+      const tremor::BatchOutcome& o = outcomes[k];
+      if (o.status == 0) continue;
+      fmt::print(stderr, "tremor: batch point {} ({}): {}{}\n", k, points[k].options.out_dir,
+                 o.status >= 128 ? "" : "error: ", o.message);
+      if (o.status >= 128) signal_status = o.status;
+      status = failed == 0 || status == o.status ? o.status : kExitRuntime;
+      ++failed;
+    }
+    if (!c.quiet)
+      fmt::print(stderr, "tremor batch: {} of {} points finished, {} failed or stopped ({} layout)\n",
+                 outcomes.size() - static_cast<std::size_t>(failed), outcomes.size(), failed,
+                 options.layout == tremor::BatchLayout::host ? "host" : "ensemble");
+    return signal_status != 0 ? signal_status : status;
+  });
 }
 
 }  // namespace
@@ -177,6 +245,37 @@ int main(int argc, char** argv) {
   analyze->add_flag("--plot", analyze_options.plot,
                     "Also draw RUN_DIR/profiles.png with scripts/plot_profiles.py (/usr/bin/python3)");
 
+  // `tremor batch` (docs/batch.md).
+  BatchCommand batch_options;
+  CLI::App* batch = app.add_subcommand(
+      "batch", "Run several scenes in one process (docs/batch.md), their systems advanced together: each "
+               "as `tremor run` runs it, with the same files in its own directory; on the same backend bit "
+               "for bit what `tremor run` writes");
+  batch->add_option("scenes", batch_options.scenes, "Scene files (TOML, docs/scene.md)")
+      ->required()
+      ->type_name("SCENE.toml ...");
+  batch->add_option("--set", batch_options.sets, std::string(set_help) + "; applied to every scene")
+      ->type_name("KEY=VALUE")
+      ->allow_extra_args(false);
+  batch->add_option("--out,-o", batch_options.out_dir, "Run each SCENE.toml into DIR/SCENE (its file name without .toml)")
+      ->type_name("DIR");
+  batch->add_flag("--in-place", batch_options.in_place,
+                  "Run each scene into the directory of its file (the point directories of `tremor sweep`)");
+  batch->add_option("--layout", batch_options.layout,
+                    "Where the systems live: host (lone systems, one per thread at a time; any scenes), ensemble "
+                    "(one state, every kernel launch over all systems; same cell.L, contact.damping and "
+                    "neighbor.skin, neighbor.sort_every = 0), auto: host on CPU backends, ensemble on GPUs")
+      ->type_name("auto|host|ensemble")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "host", "ensemble"}));
+  batch->add_option("--threads,-t", batch_options.threads,
+                    "Host threads for Kokkos; default: OMP_NUM_THREADS if set, else all cores (the host layout "
+                    "steps one system per thread)")
+      ->type_name("N")
+      ->check(CLI::Range(1, 65536));
+  batch->add_flag("--quiet,-q", batch_options.quiet, "No progress lines (failed points are still reported)");
+  batch->add_flag("--overwrite", batch_options.overwrite, "Replace the outputs of earlier runs in the run directories");
+
   // `tremor sweep` (docs/sweep.md).
   tremor::sweep::SweepOptions sweep_options;
   std::string sweep_shard = "0/1";
@@ -228,6 +327,7 @@ int main(int argc, char** argv) {
       return tremor::sweep::sweep_command(sweep_options);
     }
     if (analyze->parsed()) return tremor::analysis::analyze_command(analyze_options);
+    if (batch->parsed()) return batch_command(batch_options);
     if (model->parsed()) return tremor::model::model_command(model_options);
     if (collapse->parsed()) return tremor::collapse::collapse_command(collapse_options);
     if (validate_model->parsed()) return tremor::model::validate_model_command(validate_options);

@@ -24,6 +24,7 @@
 #include "src/engine/layer_observables.hpp"
 #include "src/engine/run_system.hpp"
 #include "src/engine/simulation.hpp"
+#include "src/engine/simulation_batch.hpp"
 #include "src/io/checkpoint.hpp"
 #include "src/io/observables_file.hpp"
 #include "src/io/packing_file.hpp"
@@ -803,49 +804,187 @@ BatchOutcome outcome_of(const std::exception_ptr& error) {
   }
 }
 
-void check_batch(const std::vector<BatchPoint>& points) {
+// The one-State layout's requirements (the host layout takes any points).
+void check_batch(const std::vector<BatchPoint>& points, BatchLayout layout) {
   if (points.empty()) throw ConfigError("batch: no points");
   const Config& first = points.front().config;
   for (std::size_t k = 0; k < points.size(); ++k) {
-    const Config& c = points[k].config;
     const std::string point = fmt::format("batch point {} ({})", k, points[k].options.out_dir);
-    if (c.neighbor.sort_every != 0)
-      throw ConfigError(fmt::format("{}: neighbor.sort_every = {}: a batch needs 0 (its systems share one state, "
-                                    "which is not re-ordered)",
-                                    point, c.neighbor.sort_every));
-    if (c.cell.L != first.cell.L)
-      throw ConfigError(fmt::format("{}: cell.L = {}, point 0 has {}: a batch needs one L", point, c.cell.L,
-                                    first.cell.L));
-    if (c.contact.damping != first.contact.damping)
-      throw ConfigError(fmt::format("{}: contact.damping differs from point 0's: a batch runs one damping mode",
-                                    point));
-    if (c.neighbor.skin != first.neighbor.skin)
-      throw ConfigError(fmt::format("{}: neighbor.skin = {}, point 0 has {}: a batch shares one skin", point,
-                                    c.neighbor.skin, first.neighbor.skin));
     for (std::size_t j = 0; j < k; ++j)
       if (std::filesystem::path(points[j].options.out_dir).lexically_normal() ==
           std::filesystem::path(points[k].options.out_dir).lexically_normal())
         throw ConfigError(fmt::format("{}: the same output directory as batch point {}", point, j));
+    if (layout != BatchLayout::ensemble) continue;
+    const Config& c = points[k].config;
+    if (c.neighbor.sort_every != 0)
+      throw ConfigError(fmt::format("{}: neighbor.sort_every = {}: the ensemble layout needs 0 (its systems share "
+                                    "one state, which is not re-ordered)",
+                                    point, c.neighbor.sort_every));
+    if (c.cell.L != first.cell.L)
+      throw ConfigError(fmt::format("{}: cell.L = {}, point 0 has {}: the ensemble layout needs one L", point,
+                                    c.cell.L, first.cell.L));
+    if (c.contact.damping != first.contact.damping)
+      throw ConfigError(fmt::format("{}: contact.damping differs from point 0's: the ensemble layout runs one "
+                                    "damping mode",
+                                    point));
+    if (c.neighbor.skin != first.neighbor.skin)
+      throw ConfigError(fmt::format("{}: neighbor.skin = {}, point 0 has {}: the ensemble layout shares one skin",
+                                    point, c.neighbor.skin, first.neighbor.skin));
   }
 }
 
-// A finished or failed system stays in the ensemble, which cannot drop it, but takes no
-// more steps that change it: with dt = 0 no grain, wall or history moves.
-void freeze(Ensemble& ens, int s) {
-  SystemParams p = ens.params(s);
-  p.dt = 0;
-  ens.set_params(s, p);
+// The batch's systems in one Ensemble (device backends). A finished or failed system stays
+// in the ensemble, which cannot drop it, but takes no more steps that change it: with
+// dt = 0 no grain, wall or history moves.
+class EnsembleLayout {
+ public:
+  EnsembleLayout(const std::vector<HostScene>& scenes, const Config& first)
+      : ens_(scenes, first.contact.damping == DampingMode::restitution ? Damping::restitution : Damping::lammps,
+             first.neighbor.skin) {
+    for (int s = 0; s < ens_.systems(); ++s) members_.push_back(std::make_unique<EnsembleMember>(ens_, s));
+  }
+  RunSystem& member(int s) { return *members_[static_cast<std::size_t>(s)]; }
+  void initialize() { ens_.initialize(); }
+  std::int64_t step() const { return ens_.step(); }
+  void advance(std::int64_t steps) { ens_.advance(steps); }
+  void retire(int s) {
+    SystemParams p = ens_.params(s);
+    p.dt = 0;
+    ens_.set_params(s, p);
+  }
+
+ private:
+  Ensemble ens_;
+  std::vector<std::unique_ptr<EnsembleMember>> members_;
+};
+
+// The batch's systems as lone Simulations in a SimulationBatch (host backends): each as
+// `tremor run` builds it; a finished or failed one takes no more steps.
+class HostLayout {
+ public:
+  HostLayout(const std::vector<HostScene>& scenes, const std::vector<const Config*>& configs)
+      : batch_(simulations(scenes, configs)) {
+    for (int s = 0; s < batch_.systems(); ++s) members_.push_back(std::make_unique<LoneSystem>(batch_.system(s)));
+  }
+  RunSystem& member(int s) { return *members_[static_cast<std::size_t>(s)]; }
+  void initialize() { batch_.initialize(); }
+  std::int64_t step() const { return batch_.step(); }
+  void advance(std::int64_t steps) { batch_.advance(steps); }
+  void retire(int s) { batch_.set_active(s, false); }
+
+ private:
+  static std::vector<Simulation> simulations(const std::vector<HostScene>& scenes,
+                                             const std::vector<const Config*>& configs) {
+    std::vector<Simulation> out;
+    out.reserve(scenes.size());
+    for (std::size_t k = 0; k < scenes.size(); ++k) out.push_back(new_simulation(scenes[k], *configs[k]));
+    return out;
+  }
+  SimulationBatch batch_;
+  std::vector<std::unique_ptr<LoneSystem>> members_;
+};
+
+// Steps the layout's systems through their runs: every advance goes to the nearest event
+// of any running point, which then gets its events; a point that finishes or throws is
+// retired. `points` are the points of the layout's systems, in order.
+// The batch's progress line: steps, points running and over, throughput of the running.
+class BatchProgress {
+ public:
+  BatchProgress(const BatchOptions& options, int points) : options_(options), points_(points) {
+    last_ = Clock::now();
+  }
+  void advanced(std::int64_t steps, std::int64_t running_grains) {
+    particle_steps_ += static_cast<double>(steps) * static_cast<double>(running_grains);
+  }
+  void report(std::int64_t step, int running, int finished, int failed, bool force = false) {
+    if (options_.quiet) return;
+    const auto now = Clock::now();
+    const double since = std::chrono::duration<double>(now - last_).count();
+    if (!force && since < options_.progress_interval) return;
+    std::fprintf(stderr, "%s\n",
+                 fmt::format("batch    step {:>10}  points: {} running, {} finished, {} failed of {}  {:9.3g} p-steps/s",
+                             step, running, finished, failed, points_, particle_steps_ / std::max(since, 1e-9))
+                     .c_str());
+    last_ = now;
+    particle_steps_ = 0;
+  }
+
+ private:
+  const BatchOptions& options_;
+  int points_;
+  Clock::time_point last_;
+  double particle_steps_ = 0;
+};
+
+template <class Layout>
+void drive_batch(Layout& layout, const std::vector<const BatchPoint*>& points,
+                 const std::vector<std::optional<PackingData>>& packings, const std::vector<BatchOutcome*>& outcomes,
+                 BatchProgress& progress) {
+  const int members = static_cast<int>(points.size());
+  std::vector<std::unique_ptr<RunProgram>> programs;
+  for (int s = 0; s < members; ++s) {
+    const BatchPoint& p = *points[static_cast<std::size_t>(s)];
+    const std::optional<PackingData>& packing = packings[static_cast<std::size_t>(s)];
+    programs.push_back(std::make_unique<RunProgram>(p.config, p.options, layout.member(s), packing ? &*packing : nullptr));
+    programs.back()->before_initialize();
+  }
+  layout.initialize();
+  // The layout's step at which each running point reaches its next event; -1 once it is
+  // over (finished or failed).
+  constexpr std::int64_t over = -1;
+  std::vector<std::int64_t> event_at(static_cast<std::size_t>(members), over);
+  auto handle = [&](int s, auto&& action) {
+    RunProgram& program = *programs[static_cast<std::size_t>(s)];
+    std::int64_t& at = event_at[static_cast<std::size_t>(s)];
+    try {
+      action(program);
+      at = program.finished() ? over : layout.step() + program.steps_to_event();
+    } catch (...) {
+      *outcomes[static_cast<std::size_t>(s)] = outcome_of(std::current_exception());
+      at = over;
+    }
+    if (at == over) layout.retire(s);
+  };
+  for (int s = 0; s < members; ++s) handle(s, [](RunProgram& p) { p.start(); });
+  auto report = [&](bool force) {
+    int running = 0, failed = 0;
+    for (int s = 0; s < members; ++s) {
+      if (event_at[static_cast<std::size_t>(s)] != over) ++running;
+      else if (outcomes[static_cast<std::size_t>(s)]->status != 0) ++failed;
+    }
+    progress.report(layout.step(), running, members - running - failed, failed, force);
+  };
+  for (;;) {
+    std::int64_t next = std::numeric_limits<std::int64_t>::max(), running_grains = 0;
+    for (int s = 0; s < members; ++s)
+      if (const std::int64_t at = event_at[static_cast<std::size_t>(s)]; at != over) {
+        next = std::min(next, at);
+        running_grains += layout.member(s).grain_count();
+      }
+    if (next == std::numeric_limits<std::int64_t>::max()) break;
+    progress.advanced(next - layout.step(), running_grains);
+    layout.advance(next - layout.step());
+    for (int s = 0; s < members; ++s)
+      if (event_at[static_cast<std::size_t>(s)] == next) handle(s, [](RunProgram& p) { p.after_advance(); });
+    report(false);
+  }
+  report(true);
 }
 
 }  // namespace
 
-std::vector<BatchOutcome> run_batch(const std::vector<BatchPoint>& points) {
-  check_batch(points);
+BatchLayout default_batch_layout() { return detail::host_backend ? BatchLayout::host : BatchLayout::ensemble; }
+
+std::vector<BatchOutcome> run_batch(const std::vector<BatchPoint>& points, const BatchOptions& options) {
+  const BatchLayout layout = options.layout;
+  check_batch(points, layout);
   SignalGuard signals;
   std::vector<BatchOutcome> outcomes(points.size());
   // Each point's output directory and packing, as `tremor run` prepares them; a point that
-  // fails here is left out of the ensemble.
-  std::vector<std::size_t> member_point;
+  // fails here is left out of the batch.
+  std::vector<const BatchPoint*> members;
+  std::vector<const Config*> configs;
+  std::vector<BatchOutcome*> member_outcomes;
   std::vector<std::optional<PackingData>> packings;
   std::vector<HostScene> scenes;
   for (std::size_t k = 0; k < points.size(); ++k) {
@@ -855,52 +994,23 @@ std::vector<BatchOutcome> run_batch(const std::vector<BatchPoint>& points) {
       std::optional<PackingData> packing = start_of_run(p.config, p.options);
       scenes.push_back(initial_scene(p.config, packing));
       packings.push_back(std::move(packing));
-      member_point.push_back(k);
+      members.push_back(&p);
+      configs.push_back(&p.config);
+      member_outcomes.push_back(&outcomes[k]);
     } catch (...) {
       outcomes[k] = outcome_of(std::current_exception());
     }
   }
-  if (scenes.empty()) return outcomes;
-  const Config& first = points[member_point.front()].config;
-  const Damping damping = first.contact.damping == DampingMode::restitution ? Damping::restitution : Damping::lammps;
-  Ensemble ens(scenes, damping, first.neighbor.skin);
-  scenes.clear();
-  const int members = ens.systems();
-  std::vector<std::unique_ptr<EnsembleMember>> systems;
-  std::vector<std::unique_ptr<RunProgram>> programs;
-  for (int s = 0; s < members; ++s) {
-    const BatchPoint& p = points[member_point[static_cast<std::size_t>(s)]];
-    systems.push_back(std::make_unique<EnsembleMember>(ens, s));
-    const std::optional<PackingData>& packing = packings[static_cast<std::size_t>(s)];
-    programs.push_back(std::make_unique<RunProgram>(p.config, p.options, *systems.back(), packing ? &*packing : nullptr));
-    programs.back()->before_initialize();
-  }
-  ens.initialize();
-  // The ensemble step at which each running system reaches its next event; -1 once it is
-  // over (finished or failed).
-  constexpr std::int64_t over = -1;
-  std::vector<std::int64_t> event_at(static_cast<std::size_t>(members), over);
-  auto handle = [&](int s, auto&& action) {
-    RunProgram& program = *programs[static_cast<std::size_t>(s)];
-    std::int64_t& at = event_at[static_cast<std::size_t>(s)];
-    try {
-      action(program);
-      at = program.finished() ? over : ens.step() + program.steps_to_event();
-    } catch (...) {
-      outcomes[member_point[static_cast<std::size_t>(s)]] = outcome_of(std::current_exception());
-      at = over;
-    }
-    if (at == over) freeze(ens, s);
-  };
-  for (int s = 0; s < members; ++s) handle(s, [](RunProgram& p) { p.start(); });
-  for (;;) {
-    std::int64_t next = std::numeric_limits<std::int64_t>::max();
-    for (const std::int64_t at : event_at)
-      if (at != over) next = std::min(next, at);
-    if (next == std::numeric_limits<std::int64_t>::max()) break;
-    ens.advance(next - ens.step());
-    for (int s = 0; s < members; ++s)
-      if (event_at[static_cast<std::size_t>(s)] == next) handle(s, [](RunProgram& p) { p.after_advance(); });
+  if (members.empty()) return outcomes;
+  BatchProgress progress(options, static_cast<int>(members.size()));
+  if (layout == BatchLayout::ensemble) {
+    EnsembleLayout ensemble(scenes, *configs.front());
+    scenes.clear();
+    drive_batch(ensemble, members, packings, member_outcomes, progress);
+  } else {
+    HostLayout host(scenes, configs);
+    scenes.clear();
+    drive_batch(host, members, packings, member_outcomes, progress);
   }
   return outcomes;
 }

@@ -80,18 +80,34 @@ struct BatchOutcome {
   std::string message;
 };
 
-// Runs the points as one batch (`tremor batch`, docs/ensemble.md): their systems in one
-// Ensemble, every system advanced by the same kernel launches, each point with the
-// preparation, events, health checks, checkpoints and files of `tremor run` in its own
-// out_dir. On a backend whose reductions do not depend on where a system's grains sit in the
-// state (Serial, one thread), every point's files are bit for bit those `tremor run` writes
-// for it (tests/test_batch_run.cpp). A point that fails, or finishes, has its system frozen
-// (dt = 0) and the others go on. Needs all points with the same cell.L, contact.damping and
-// neighbor.skin, and neighbor.sort_every = 0 (the ensemble does not re-order grains);
-// throws ConfigError naming the point and key otherwise, before anything runs. Returns one
+// Where a batch's systems live (docs/ensemble.md):
+// - ensemble: one Ensemble, one State of all grains, every system advanced by the same kernel
+//   launches (device backends). Needs every point with the same cell.L, contact.damping and
+//   neighbor.skin, and neighbor.sort_every = 0 (its state is not re-ordered); a point that
+//   finishes or fails keeps its place with dt = 0 until the batch ends.
+// - host: a SimulationBatch of lone Simulations, one system per thread at a time (host
+//   backends; per core as fast as one process per point). Any points; a finished point
+//   takes no more steps.
+enum class BatchLayout { ensemble, host };
+// host on a host backend (OpenMP, Serial), else ensemble.
+BatchLayout default_batch_layout();
+
+// Runs the points as one batch (`tremor batch`): each point with the preparation, events,
+// health checks, checkpoints and files of `tremor run` in its own out_dir, the systems
+// advanced together to the nearest event of any point. On a backend whose reductions do not
+// depend on where a system's grains sit in the state (Serial, OpenMP; tests at 1 and 2
+// threads), every point's files are bit for bit those `tremor run` writes for it
+// (tests/test_batch_run.cpp). A point that fails stops alone (its outcome says why); the
+// others go on. Throws ConfigError naming the point and key, before anything runs, for no
+// points, two points with one out_dir, or points the layout cannot hold. Returns one
 // outcome per point, in order. SIGINT / SIGTERM: each point stops at its next event as
 // `tremor run` does (a checkpoint in the shear phase).
-std::vector<BatchOutcome> run_batch(const std::vector<BatchPoint>& points);
+struct BatchOptions {
+  BatchLayout layout = default_batch_layout();
+  bool quiet = false;             // no progress lines (the points' own are set by their options)
+  double progress_interval = 10;  // [s] of wall time between progress lines
+};
+std::vector<BatchOutcome> run_batch(const std::vector<BatchPoint>& points, const BatchOptions& options = {});
 
 class Simulation;
 

@@ -5,6 +5,7 @@
 #include <exception>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "kernels/launch.hpp"
 #include "src/engine/wall_thermo.hpp"
@@ -18,6 +19,14 @@ SimulationBatch::SimulationBatch(const std::vector<HostScene>& scenes, Damping d
   for (const HostScene& scene : scenes)
     systems_.push_back(
         std::make_unique<Simulation>(to_state(scene), damping, scene.params.contact.friction > 0, skin, kernels));
+  active_.assign(systems_.size(), 1);
+}
+
+SimulationBatch::SimulationBatch(std::vector<Simulation> systems) {
+  if (systems.empty()) throw std::invalid_argument("SimulationBatch: no systems");
+  systems_.reserve(systems.size());
+  for (Simulation& sim : systems) systems_.push_back(std::make_unique<Simulation>(std::move(sim)));
+  active_.assign(systems_.size(), 1);
 }
 
 template <class Work>
@@ -27,6 +36,7 @@ void SimulationBatch::for_each_system(const char* what, const Work& work) {
   // An exception must not leave a work item (it would end the process inside the parallel
   // region): each is kept and the first rethrown after the launch.
   const auto item = [&](int s) {
+    if (!active_[static_cast<std::size_t>(s)]) return;
     try {
       work(*systems_[static_cast<std::size_t>(s)]);
     } catch (...) {

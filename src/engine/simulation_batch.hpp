@@ -28,12 +28,19 @@ class SimulationBatch {
   SimulationBatch(const std::vector<HostScene>& scenes, Damping damping, double skin,
                   KernelChoice kernels = KernelChoice::specialised);
 
+  // Simulations built by the caller, each with its own damping mode, friction and skin
+  // (run_batch builds each as `tremor run` does). Throws std::invalid_argument if empty.
+  explicit SimulationBatch(std::vector<Simulation> systems);
+
   // Every system's initialize() (neighbour list and first forces), in one launch.
   void initialize();
   // Every system `steps` steps, in one launch over the systems. An exception thrown while a
   // system steps is rethrown here, after the launch, as std::runtime_error naming the
   // system (the first one, if several threw).
   void advance(std::int64_t steps);
+  // An inactive system takes no steps in advance() (a finished run of a batch); all are
+  // active at first.
+  void set_active(int s, bool active) { active_.at(static_cast<std::size_t>(s)) = active ? 1 : 0; }
 
   int systems() const { return static_cast<int>(systems_.size()); }
   std::int64_t step() const { return step_; }
@@ -57,6 +64,7 @@ class SimulationBatch {
   void for_each_system(const char* what, const Work& work);
 
   std::vector<std::unique_ptr<Simulation>> systems_;
+  std::vector<char> active_;
   std::int64_t step_ = 0;
 };
 
