@@ -89,6 +89,7 @@ target_link_libraries(test_resume PRIVATE hdf5::hdf5)
 # The sweep runner starts the tremor executable as child processes.
 tremor_add_test(test_sweep test_sweep.cpp KOKKOS)
 target_compile_definitions(test_sweep PRIVATE TREMOR_EXECUTABLE="$<TARGET_FILE:tremor>")
+target_link_libraries(test_sweep PRIVATE hdf5::hdf5)
 add_dependencies(test_sweep tremor)
 tremor_add_test(test_model test_model.cpp)
 target_link_libraries(test_model PRIVATE hdf5::hdf5)

@@ -15,6 +15,7 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <sys/wait.h>
@@ -25,6 +26,7 @@
 #include "src/sweep/campaign.hpp"
 #include "src/sweep/index.hpp"
 #include "src/sweep/sweep.hpp"
+#include "tests/support/raw_datasets.hpp"
 #include "tests/support/temp_dir.hpp"
 
 namespace tremor::sweep {
@@ -473,6 +475,65 @@ TEST(SweepRun, ShardsShareOneDirectory) {
   EXPECT_EQ(statuses(merged_index(t.campaign, t.dir().string())), std::vector<PointStatus>(3, PointStatus::done));
   for (const fs::directory_entry& e : fs::directory_iterator(t.dir()))
     EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << e.path();
+}
+
+// --batch: new points run K at a time in `tremor batch` children, in either layout; their
+// run files are those of the points run alone, bit for bit; a point whose run fails in a
+// batch fails alone; the ensemble layout refuses points that sort.
+TEST(SweepRun, BatchesRunPointsTogetherWithTheFilesOfLoneRuns) {
+  // kThreePoints and an unsettled point, all without spatial sorts (the ensemble layout).
+  TinyCampaign t(R"(
+[[group]]
+name = "novib"
+set = { "drive.gamma" = 0.0, "drive.amplitude" = 0.0, "neighbor.sort_every" = 0 }
+grid = { "drive.inertial_number" = [0.01, 0.03] }
+[[group]]
+name = "vib"
+set = { "drive.gamma" = 10.0, "drive.amplitude" = 0.05, "neighbor.sort_every" = 0 }
+[[group]]
+name = "unsettled"
+set = { "prepare.max_steps" = 100, "neighbor.sort_every" = 0 }
+)");
+  ASSERT_EQ(t.campaign.points.size(), 4u);
+  const fs::path lone = t.tmp.file("lone"), host = t.tmp.file("host"), ensemble = t.tmp.file("ensemble");
+  SweepOptions alone = t.options;
+  alone.out_dir = lone.string();
+  EXPECT_EQ(run_sweep(t.campaign, alone).failed, (std::vector<std::size_t>{3}));
+  for (const auto& [dir, layout] : {std::pair{host, "host"}, std::pair{ensemble, "ensemble"}}) {
+    SweepOptions batched = t.options;
+    batched.out_dir = dir.string();
+    batched.batch = 4;
+    batched.jobs = 1;
+    batched.layout = layout;
+    const SweepResult r = run_sweep(t.campaign, batched);
+    EXPECT_EQ(r.started, (std::vector<std::size_t>{0, 1, 2, 3})) << layout;
+    EXPECT_EQ(r.failed, (std::vector<std::size_t>{3})) << layout;
+    const Campaign& c = t.campaign;
+    EXPECT_TRUE(fs::exists(dir / "batches" / "batch-0.log")) << layout;  // one batch of the four
+    for (std::size_t k = 0; k < 3; ++k) {
+      const fs::path a = lone / c.points[k].dir, b = dir / c.points[k].dir;
+      EXPECT_EQ(disk_state(b.string()), DiskState::done) << layout << " point " << k;
+      EXPECT_NE(read_text(b / point_files::log).find("run in a batch of 4 points"), std::string::npos);
+      for (const char* group : {"/thermo", "/observables"}) {
+        const auto x = testing::read_group((a / "run.h5").string(), group);
+        const auto y = testing::read_group((b / "run.h5").string(), group);
+        ASSERT_FALSE(x.empty());
+        EXPECT_TRUE(x == y) << layout << " point " << k << " " << group;
+      }
+      const auto x = testing::read_group((a / "analysis.h5").string(), "/");
+      EXPECT_TRUE(x == testing::read_group((b / "analysis.h5").string(), "/")) << layout << " point " << k;
+    }
+    const std::string marker = read_text(dir / c.points[3].dir / point_files::failed);
+    EXPECT_NE(marker.find("stage = \"batch\""), std::string::npos) << marker;
+    EXPECT_NE(marker.find("did not finish"), std::string::npos) << marker;
+    EXPECT_NE(read_text(dir / "batches" / "batch-0.log").find("prepare.max_steps"), std::string::npos);
+  }
+  TinyCampaign sorted(kThreePoints);
+  sorted.options.batch = 2;
+  sorted.options.layout = "ensemble";
+  EXPECT_THROW(run_sweep(sorted.campaign, sorted.options), ConfigError);
+  sorted.options.layout = "host";
+  EXPECT_EQ(run_sweep(sorted.campaign, sorted.options).exit_status(), 0);
 }
 
 // The command line: --dry-run prints the points and their cost; a bad point exits 2 naming it.

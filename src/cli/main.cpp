@@ -305,6 +305,16 @@ int main(int argc, char** argv) {
                   "Merge the shards' indexes into CAMPAIGN_DIR/index.csv and print the counts; run nothing");
   sweep->add_flag("--retry-failed", sweep_options.retry_failed, "Run the points that failed in an earlier sweep again");
   sweep->add_flag("--quiet,-q", sweep_options.quiet, "No progress lines (failed points are still reported)");
+  sweep->add_option("--batch", sweep_options.batch,
+                    "Run new points K at a time in one `tremor batch` process each (docs/batch.md; each batch "
+                    "counts as one job of --threads threads); resumed points still run alone")
+      ->type_name("K")
+      ->check(CLI::Range(1, 1000000));
+  std::string sweep_layout = "auto";
+  sweep->add_option("--layout", sweep_layout, "The batches' layout (tremor batch --layout)")
+      ->type_name("auto|host|ensemble")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "host", "ensemble"}));
   // `tremor model` (src/model, docs/model.md): the closure's prediction from a calibration.
   tremor::model::ModelCommand model_options;
   CLI::App* model = tremor::model::add_model_subcommand(app, model_options);
@@ -324,6 +334,9 @@ int main(int argc, char** argv) {
     if (check->parsed()) return check_scene(scene, sets);
     if (sweep->parsed()) {
       sweep_options.shard = tremor::sweep::parse_shard(sweep_shard);
+      sweep_options.layout = sweep_layout != "auto"                                             ? sweep_layout
+                             : tremor::default_batch_layout() == tremor::BatchLayout::ensemble ? "ensemble"
+                                                                                                : "host";
       return tremor::sweep::sweep_command(sweep_options);
     }
     if (analyze->parsed()) return tremor::analysis::analyze_command(analyze_options);

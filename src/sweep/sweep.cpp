@@ -211,8 +211,15 @@ std::vector<PointStatus> merged_status(const Campaign& c, const std::string& dir
 
 // ---- child processes --------------------------------------------------------------------
 
-enum class Stage { run, resume, analyze };
-const char* stage_command(Stage s) { return s == Stage::analyze ? "tremor analyze" : s == Stage::resume ? "tremor run --resume" : "tremor run"; }
+enum class Stage { run, resume, batch, analyze };
+const char* stage_command(Stage s) {
+  switch (s) {
+    case Stage::analyze: return "tremor analyze";
+    case Stage::resume: return "tremor run --resume";
+    case Stage::batch: return "tremor batch";
+    default: return "tremor run";
+  }
+}
 
 std::string describe_exit(int wait_status) {
   if (WIFEXITED(wait_status)) return fmt::format("exited with status {}", WEXITSTATUS(wait_status));
@@ -295,6 +302,8 @@ struct Child {
   Stage stage = Stage::run;
   pid_t pid = 0;
   Clock::time_point point_start;
+  std::vector<std::size_t> batch;  // Stage::batch: its points (`point` is the first)
+  fs::path batch_log;
 };
 
 class Sweep {
@@ -305,6 +314,7 @@ class Sweep {
     exe_ = o.executable.empty() ? self_executable() : o.executable;
     jobs_ = o.jobs > 0 ? o.jobs : std::max(1, usable_cores() / std::max(1, o.threads));
     env_ = child_environment(o.threads);
+    ensemble_ = o.batch > 1 && o.layout == "ensemble";
   }
 
   SweepResult run() {
@@ -334,15 +344,22 @@ class Sweep {
     for (std::size_t i : todo) remaining_cost_ += cost(i);
     start_ = last_print_ = Clock::now();
     write_index(true);
-    std::size_t next = 0;
     bool changed = true;
-    while (next < todo.size() || !children_.empty()) {
+    while (!todo.empty() || !children_.empty() || !analyze_queue_.empty()) {
       if (g_stop_signal != 0) {
-        stop(todo, next);
+        stop(todo);
         break;
       }
-      while (next < todo.size() && static_cast<int>(children_.size()) < jobs_) {
-        start_point(c_.points[todo[next++]]);
+      while (static_cast<int>(children_.size()) < jobs_ && (!analyze_queue_.empty() || !todo.empty())) {
+        if (!analyze_queue_.empty()) {
+          start_analyze(analyze_queue_.front());
+          analyze_queue_.erase(analyze_queue_.begin());
+        } else if (o_.batch > 1 && disk_state(point_path(dir_, c_.points[todo.front()]).string()) != DiskState::resumable) {
+          start_batch(todo);
+        } else {
+          start_point(c_.points[todo.front()]);
+          todo.erase(todo.begin());
+        }
         changed = true;
       }
       changed = reap() || changed;
@@ -387,6 +404,102 @@ class Sweep {
     children_.push_back(child);
   }
 
+  // Up to --batch points from the front of `todo` that can share a batch (the ensemble
+  // layout needs the same cell.L, damping and skin; resumable points run alone), started
+  // as one `tremor batch --in-place` child; they leave `todo`.
+  void start_batch(std::vector<std::size_t>& todo) {
+    const Config& lead = c_.points[todo.front()].config;
+    std::vector<std::size_t> members;
+    for (std::size_t k = 0; k < todo.size() && members.size() < static_cast<std::size_t>(o_.batch);) {
+      const CampaignPoint& p = c_.points[todo[k]];
+      const bool fits = members.empty() || !ensemble_ || (p.config.cell.L == lead.cell.L &&
+                                                          p.config.contact.damping == lead.contact.damping &&
+                                                          p.config.neighbor.skin == lead.neighbor.skin);
+      if (fits && disk_state(point_path(dir_, p).string()) != DiskState::resumable) {
+        members.push_back(todo[k]);
+        todo.erase(todo.begin() + static_cast<std::ptrdiff_t>(k));
+      } else {
+        ++k;
+      }
+    }
+    Child child;
+    child.point = members.front();
+    child.stage = Stage::batch;
+    child.point_start = Clock::now();
+    child.batch_log = fs::path(dir_) / "batches" / fmt::format("batch-{}.log", members.front());
+    std::vector<std::string> args{exe_, "batch"};
+    std::vector<std::size_t> started;
+    for (const std::size_t i : members) {
+      const CampaignPoint& p = c_.points[i];
+      const fs::path dir = point_path(dir_, p);
+      try {
+        clear_directory(dir);
+        write_text_atomically(dir / point_files::scene, to_toml(p.config), "point scene");
+        std::ofstream log(dir / point_files::log, std::ios::app);
+        log << fmt::format("run in a batch of {} point{} (first point {}); its log: {}\n", members.size(),
+                           members.size() == 1 ? "" : "s", members.front(), child.batch_log.string());
+      } catch (const std::runtime_error& e) {
+        fail(p, Stage::run, e.what());
+        continue;
+      }
+      args.push_back((dir / point_files::scene).string());
+      started.push_back(i);
+    }
+    if (started.empty()) return;
+    args.insert(args.end(), {"--in-place", "--threads", fmt::format("{}", o_.threads), "--quiet", "--layout",
+                             ensemble_ ? "ensemble" : "host"});
+    child.point = started.front();
+    child.batch = started;
+    try {
+      std::error_code ec;
+      fs::create_directories(child.batch_log.parent_path(), ec);
+      if (ec) throw std::runtime_error(fmt::format("cannot create {}: {}", child.batch_log.parent_path().string(), ec.message()));
+      child.pid = spawn(args, child.batch_log, env_);
+    } catch (const std::runtime_error& e) {
+      for (const std::size_t i : started) fail(c_.points[i], Stage::batch, e.what());
+      return;
+    }
+    for (const std::size_t i : started) {
+      result_.started.push_back(i);
+      set_status(i, PointStatus::running);
+    }
+    children_.push_back(child);
+  }
+
+  void start_analyze(std::size_t point) {
+    const CampaignPoint& p = c_.points[point];
+    Child child;
+    child.point = point;
+    child.stage = Stage::analyze;
+    child.point_start = Clock::now();
+    try {
+      child.pid = spawn_stage(p, child.stage);
+    } catch (const std::runtime_error& e) {
+      fail(p, Stage::analyze, e.what());
+      return;
+    }
+    children_.push_back(child);
+  }
+
+  // A batch child ended: its points that finished their runs (final.h5 written) go on to
+  // `tremor analyze`; the others failed (their errors are in the batch's log).
+  void reap_batch(const Child& child, int wait_status) {
+    if (g_stop_signal != 0 && WIFSIGNALED(wait_status)) {
+      for (const std::size_t i : child.batch) interrupted(i);
+      return;
+    }
+    for (const std::size_t i : child.batch) {
+      const CampaignPoint& p = c_.points[i];
+      if (path_exists(point_path(dir_, p) / "final.h5")) {
+        analyze_queue_.push_back(i);
+      } else {
+        fail(p, Stage::batch,
+             fmt::format("tremor batch {}; this point's run did not finish (see the batch log {})",
+                         describe_exit(wait_status), child.batch_log.string()));
+      }
+    }
+  }
+
   pid_t spawn_stage(const CampaignPoint& p, Stage stage) {
     const fs::path dir = point_path(dir_, p);
     std::vector<std::string> args{exe_};
@@ -417,6 +530,15 @@ class Sweep {
       Child child = children_[k];
       children_.erase(children_.begin() + static_cast<std::ptrdiff_t>(k));
       changed = true;
+      if (child.stage == Stage::batch) {
+        if (r < 0) {
+          for (const std::size_t i : child.batch)
+            fail(c_.points[i], child.stage, fmt::format("waitpid failed: {}", std::strerror(errno)));
+        } else {
+          reap_batch(child, wait_status);
+        }
+        continue;
+      }
       const CampaignPoint& p = c_.points[child.point];
       if (r < 0) {
         fail(p, child.stage, fmt::format("waitpid failed: {}", std::strerror(errno)));
@@ -463,7 +585,10 @@ class Sweep {
   void fail(const CampaignPoint& p, Stage stage, const std::string& what) {
     const fs::path dir = point_path(dir_, p);
     const fs::path log = dir / point_files::log;
-    const char* stage_name = stage == Stage::analyze ? "analyze" : stage == Stage::resume ? "resume" : "run";
+    const char* stage_name = stage == Stage::analyze  ? "analyze"
+                             : stage == Stage::resume ? "resume"
+                             : stage == Stage::batch  ? "batch"
+                                                      : "run";
     std::string quoted = what;  // a TOML basic string: no double quotes or backslashes inside
     std::replace(quoted.begin(), quoted.end(), '"', '\'');
     std::replace(quoted.begin(), quoted.end(), '\\', '/');
@@ -502,17 +627,23 @@ class Sweep {
   }
 
   // Terminates the children; they resume from their checkpoints in a later sweep.
-  void stop(const std::vector<std::size_t>& todo, std::size_t next) {
+  void stop(const std::vector<std::size_t>& todo) {
     result_.signal = g_stop_signal;
     for (const Child& child : children_) kill(child.pid, SIGTERM);
     for (const Child& child : children_) {
       int wait_status = 0;
       while (waitpid(child.pid, &wait_status, 0) < 0 && errno == EINTR) {
       }
-      interrupted(child.point);
+      if (child.stage == Stage::batch)
+        for (const std::size_t i : child.batch) interrupted(i);
+      else
+        interrupted(child.point);
     }
     children_.clear();
-    for (std::size_t k = next; k < todo.size(); ++k) result_.interrupted.push_back(todo[k]);
+    // Points whose run finished but whose analysis had not started: analysed next time.
+    for (const std::size_t i : analyze_queue_) interrupted(i);
+    analyze_queue_.clear();
+    for (const std::size_t i : todo) result_.interrupted.push_back(i);
     std::fprintf(stderr, "tremor sweep: stopped by signal %d (%s); run the same command again to continue\n",
                  static_cast<int>(result_.signal), strsignal(result_.signal));
   }
@@ -579,6 +710,8 @@ class Sweep {
   std::vector<std::vector<std::string>> values_;
   std::vector<PointStatus> status_;
   std::vector<Child> children_;
+  std::vector<std::size_t> analyze_queue_;  // points whose batch run finished, to analyse
+  bool ensemble_ = false;                   // --batch: the layout of the batches
   SweepResult result_;
   Clock::time_point start_, last_print_;
   double finished_cost_ = 0, finished_seconds_ = 0, remaining_cost_ = 0;
@@ -627,7 +760,24 @@ int SweepResult::exit_status() const {
   return failed.empty() ? 0 : 1;
 }
 
+namespace {
+void check_batch_options(const Campaign& campaign, const SweepOptions& options) {
+  if (options.batch < 0) throw ConfigError("--batch must be >= 1");
+  if (options.layout != "host" && options.layout != "ensemble")
+    throw ConfigError(fmt::format("--layout {}: must be host or ensemble", options.layout));
+  if (options.batch <= 1 || options.layout != "ensemble") return;
+  // The ensemble layout re-orders no grains: every point needs neighbor.sort_every = 0.
+  for (const CampaignPoint& p : campaign.points)
+    if (p.config.neighbor.sort_every != 0)
+      throw ConfigError(fmt::format("--batch with the ensemble layout: point {} ({}) has neighbor.sort_every = {}; "
+                                    "set \"neighbor.sort_every\" = 0 in the campaign's [set]",
+                                    p.index, p.dir, p.config.neighbor.sort_every));
+}
+
+}  // namespace
+
 SweepResult run_sweep(const Campaign& campaign, const SweepOptions& options) {
+  check_batch_options(campaign, options);
   StopSignals signals;
   return Sweep(campaign, options).run();
 }

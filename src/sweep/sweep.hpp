@@ -32,6 +32,8 @@ struct SweepOptions {
   bool status = false;             // --status: merge and print the index, run nothing
   bool retry_failed = false;       // --retry-failed: run failed points again
   bool quiet = false;              // --quiet: no progress lines (failures are still reported)
+  int batch = 0;                   // --batch K: new points run K at a time in `tremor batch` children
+  std::string layout = "host";     // their --layout: "host" or "ensemble" (the CLI resolves "auto")
   std::string executable;          // tremor binary for the children; empty: this process's own
   double progress_interval = 10;   // [s] between progress lines when nothing changes
 };
