@@ -15,7 +15,8 @@
 #                       0 skips the tests), each test at most 120 s
 #   --tiles LIST        tiles per direction of the large cells (default "10 28": N ~ 1.3e5, 1e6)
 #   (bench_throughput runs the shear cases at each --tiles, then ensemble/novib/256 and
-#   ensemble/gamma10/256: 256 paper cells in one Ensemble, the issue's GPU batch)
+#   ensemble/gamma10/256: 256 paper cells in one Ensemble, the issue's GPU batch; then
+#   `tremor batch` of 256 whole runs of the paper cell, events and files included)
 #   --work DIR          build and result folder (default build/device; the Tremor build goes
 #                       to build/cuda as the preset says)
 set -euo pipefail
@@ -108,6 +109,27 @@ out="$work/bench_ensemble.csv"
 run_step "bench ensemble K=256" "$bench" --copies=256 --packing-cache="$cache" \
   --benchmark_filter='^ensemble/(novib|gamma10)/256/' --benchmark_out="$out" --benchmark_out_format=csv || true
 results+=("$out")
+# Whole runs (docs/batch.md): 256 points of the paper cell, 5000 shear steps each from one
+# packing, through `tremor batch --layout ensemble`: the kernels above plus every point's
+# events (thermo, samples, checks) and files. Its last progress line gives the rate.
+batch_dir="$work/batch"
+rm -rf "$batch_dir"
+mkdir -p "$batch_dir/scenes"
+tremor_exe=build/cuda/tremor
+batch_rate="n/a"
+if run_step "batch: packing" "$tremor_exe" run inputs/paper_novib.toml --set time.steps=1 \
+     --set output.checkpoint_every=0 --out "$batch_dir/prep" --quiet; then
+  for k in $(seq 1 256); do
+    "$tremor_exe" check inputs/paper_novib.toml --set prepare.mode=file \
+      --set "prepare.packing=\"$batch_dir/prep/packing.h5\"" --set time.steps=5000 \
+      --set "drive.inertial_number=$(awk -v k="$k" 'BEGIN { print 1e-3 * (1 + k / 256) }')" \
+      --set neighbor.sort_every=0 --set output.checkpoint_every=0 > "$batch_dir/scenes/p$k.toml"
+  done
+  if run_step "batch: 256 runs" "$tremor_exe" batch "$batch_dir"/scenes/p*.toml --out "$batch_dir/runs" \
+       --layout ensemble; then
+    batch_rate=$(grep '^batch ' "$log" | tail -1 | awk '{ print $(NF-1) }')
+  fi
+fi
 [ -z "$memory_pid" ] || kill "$memory_pid" 2>/dev/null || true
 peak="n/a"
 [ -s "$gpu_log" ] && peak="$(sort -n "$gpu_log" | tail -1) MiB"
@@ -146,5 +168,6 @@ awk -v peak="$peak" '
     printf "%-20s %9s %12s %10s %-8s %s\n", "case", "N", "p-steps/s", "dt", "backend", "GPU memory (peak used)"
     for (i = 1; i <= n; ++i) print rows[i]
   }' "${results[@]}"
+printf "%-20s %9s %12s\n" "batch/256 runs" "332800" "$batch_rate"
 echo
 echo "log: $log"
