@@ -62,6 +62,14 @@ RunOptions options(const fs::path& dir) {
   return o;
 }
 
+// A batch point that resumes the run in `dir` (its configuration comes from the checkpoint).
+BatchPoint resume_point(const fs::path& dir) {
+  BatchPoint p;
+  p.options = options(dir);
+  p.resume = true;
+  return p;
+}
+
 // Every dataset of `file` in directories a and b, bit for bit.
 void expect_same_file(const fs::path& a, const fs::path& b, const std::string& file, const std::string& group = "/") {
   const auto x = testing::read_group((a / file).string(), group);
@@ -166,6 +174,39 @@ TEST_P(BatchRun, APointThatFailsStopsAloneAndTheOthersMatchTheirLoneRuns) {
   EXPECT_NE(outcomes[1].message.find("already holds a run"), std::string::npos) << outcomes[1].message;
   EXPECT_EQ(outcomes[2].status, 0) << outcomes[2].message;
   expect_same_run(root_ / "lone", root_ / "batch");
+}
+
+TEST_P(BatchRun, ResumedPointsContinueAsTheyDoAloneBesideNewOnes) {
+  const Config config = load({"seed=6"});
+  // Two copies of a run stopped after its first checkpoint (rows written past it).
+  RunOptions stop = options(root_ / "stopped");
+  stop.stop_after_checkpoints = 1;
+  ASSERT_EQ(run_scene(config, stop), 0);
+  ASSERT_FALSE(fs::exists(root_ / "stopped" / "final.h5"));
+  fs::copy(root_ / "stopped", root_ / "batch_resumed", fs::copy_options::recursive);
+  ASSERT_EQ(resume_run(options(root_ / "stopped")), 0);
+  const Config fresh = load({"seed=7", "drive.gamma=10.0"});
+  ASSERT_EQ(run_scene(fresh, options(root_ / "lone_fresh")), 0);
+  const BatchPoint resumed = resume_point(root_ / "batch_resumed");
+  // A finished run is done at once, as `tremor run --resume` leaves it.
+  const BatchPoint finished = resume_point(root_ / "lone_fresh");
+  const auto before = testing::read_group((root_ / "lone_fresh" / "run.h5").string(), "/thermo");
+  const std::vector<BatchOutcome> outcomes =
+      run_batch({resumed, {fresh, options(root_ / "batch_fresh")}, finished}, quiet(GetParam()));
+  ASSERT_EQ(outcomes.size(), 3u);
+  for (const BatchOutcome& o : outcomes) EXPECT_EQ(o.status, 0) << o.message;
+  expect_same_run(root_ / "stopped", root_ / "batch_resumed");
+  expect_same_run(root_ / "lone_fresh", root_ / "batch_fresh");
+  EXPECT_TRUE(before == testing::read_group((root_ / "lone_fresh" / "run.h5").string(), "/thermo"));
+  // A resume without a checkpoint fails alone.
+  fs::create_directories(root_ / "empty");
+  const std::vector<BatchOutcome> missing =
+      run_batch({resume_point(root_ / "empty"), {fresh, options(root_ / "batch_fresh2")}}, quiet(GetParam()));
+  EXPECT_EQ(missing[0].status, 1);
+  EXPECT_NE(missing[0].message.find("there is no"), std::string::npos) << missing[0].message;
+  EXPECT_EQ(missing[1].status, 0) << missing[1].message;
+  // ... and the other point, alone in its batch (an ensemble of one system), runs as alone.
+  expect_same_run(root_ / "lone_fresh", root_ / "batch_fresh2");
 }
 
 // The message of the ConfigError that run_batch throws, or "" (with a failure).

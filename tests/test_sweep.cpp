@@ -527,6 +527,26 @@ set = { "prepare.max_steps" = 100, "neighbor.sort_every" = 0 }
     EXPECT_NE(marker.find("stage = \"batch\""), std::string::npos) << marker;
     EXPECT_NE(marker.find("did not finish"), std::string::npos) << marker;
     EXPECT_NE(read_text(dir / "batches" / "batch-0.log").find("prepare.max_steps"), std::string::npos);
+
+    // Point 1 stopped in its shear phase (after its first checkpoint): a later sweep resumes
+    // it in a batch (`tremor batch --resume`) to the lone run's files.
+    const fs::path p1 = dir / c.points[1].dir;
+    for (const char* f : {"run.h5", "analysis.h5", "done", "final.h5", "checkpoint.h5", "packing.h5"}) fs::remove(p1 / f);
+    RunOptions stopped;
+    stopped.out_dir = p1.string();
+    stopped.quiet = true;
+    stopped.stop_after_checkpoints = 1;
+    ASSERT_EQ(run_scene(c.points[1].config, stopped), 0);
+    ASSERT_EQ(disk_state(p1.string()), DiskState::resumable);
+    const SweepResult again = run_sweep(t.campaign, batched);
+    EXPECT_EQ(again.resumed, (std::vector<std::size_t>{1})) << layout;
+    EXPECT_TRUE(again.started.empty()) << layout;
+    EXPECT_EQ(disk_state(p1.string()), DiskState::done) << layout;
+    EXPECT_NE(read_text(p1 / point_files::log).find("resumed in a batch"), std::string::npos);
+    for (const char* group : {"/thermo", "/observables"})
+      EXPECT_TRUE(testing::read_group((lone / c.points[1].dir / "run.h5").string(), group) ==
+                  testing::read_group((p1 / "run.h5").string(), group))
+          << layout << " resumed point 1 " << group;
   }
   TinyCampaign sorted(kThreePoints);
   sorted.options.batch = 2;

@@ -155,9 +155,9 @@ class NeighborList {
     displacement_ = detail::make_view<DeviceView<double*>>("system_max_displacement_sq", k);
   }
   int systems() const { return offsets_.empty() ? 1 : static_cast<int>(offsets_.size()) - 1; }
-  // Builds of system s (several systems only; otherwise rebuilds()).
+  // Builds of system s (rebuilds() for a state of one system, declared or not).
   std::int64_t rebuilds_of(int s) const {
-    return offsets_.empty() ? rebuilds_ : system_rebuilds_.at(static_cast<std::size_t>(s));
+    return systems() == 1 ? rebuilds_ : system_rebuilds_.at(static_cast<std::size_t>(s));
   }
 
   // Largest displacement since the last build, squared.
@@ -209,14 +209,15 @@ class NeighborList {
     std::fill(system_largest_overrun_sq_.begin(), system_largest_overrun_sq_.end(), 0.0);
   }
   // The same for system s of several (the counts above are over all systems).
+  // (A state declared with one system keeps the single-system list and its counts.)
   std::int64_t skin_overruns_of(int s) const {
-    return offsets_.empty() ? skin_overruns_ : system_overruns_.at(static_cast<std::size_t>(s));
+    return systems() == 1 ? skin_overruns_ : system_overruns_.at(static_cast<std::size_t>(s));
   }
   double largest_overrun_of(int s) const {
-    return offsets_.empty() ? largest_overrun() : std::sqrt(system_largest_overrun_sq_.at(static_cast<std::size_t>(s)));
+    return systems() == 1 ? largest_overrun() : std::sqrt(system_largest_overrun_sq_.at(static_cast<std::size_t>(s)));
   }
   void reset_overruns_of(int s) {
-    if (offsets_.empty()) return reset_overruns();
+    if (systems() == 1) return reset_overruns();
     system_overruns_.at(static_cast<std::size_t>(s)) = 0;
     system_largest_overrun_sq_.at(static_cast<std::size_t>(s)) = 0;
   }

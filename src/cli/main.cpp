@@ -91,6 +91,7 @@ int resume_run(const tremor::RunOptions& options, int threads) {
 // `tremor batch` (docs/batch.md).
 struct BatchCommand {
   std::vector<std::string> scenes;
+  std::vector<std::string> resume_dirs;
   std::vector<std::string> sets;
   std::string out_dir;
   bool in_place = false;
@@ -112,7 +113,9 @@ std::string batch_run_dir(const BatchCommand& c, const std::string& scene) {
 }
 
 int batch_command(const BatchCommand& c) {
-  if (c.in_place == !c.out_dir.empty())
+  if (c.scenes.empty() && c.resume_dirs.empty())
+    throw tremor::ConfigError("batch: give SCENE files, or --resume DIR");
+  if (!c.scenes.empty() && c.in_place == !c.out_dir.empty())
     throw tremor::ConfigError("batch: give exactly one of --out DIR (runs into DIR/<scene name>) and --in-place "
                               "(runs into each scene file's directory)");
   // Every scene is checked before Kokkos starts: a bad one fails the batch at once.
@@ -129,6 +132,13 @@ int batch_command(const BatchCommand& c) {
     for (std::size_t k = 0; k < points.size(); ++k)
       for (const std::string& w : tremor::config_warnings(points[k].config))
         fmt::print(stderr, "tremor: warning: {}: {}\n", c.scenes[k], w);
+  for (const std::string& dir : c.resume_dirs) {
+    tremor::BatchPoint p;
+    p.options.out_dir = dir;
+    p.options.quiet = c.quiet;  // its checkpoint's warnings (another backend or thread count)
+    p.resume = true;
+    points.push_back(std::move(p));
+  }
   return with_kokkos(c.threads, [&] {
     tremor::BatchOptions options;
     if (c.layout == "host") options.layout = tremor::BatchLayout::host;
@@ -251,9 +261,12 @@ int main(int argc, char** argv) {
       "batch", "Run several scenes in one process (docs/batch.md), their systems advanced together: each "
                "as `tremor run` runs it, with the same files in its own directory; on the same backend bit "
                "for bit what `tremor run` writes");
-  batch->add_option("scenes", batch_options.scenes, "Scene files (TOML, docs/scene.md)")
-      ->required()
-      ->type_name("SCENE.toml ...");
+  batch->add_option("scenes", batch_options.scenes, "Scene files (TOML, docs/scene.md)")->type_name("SCENE.toml ...");
+  batch->add_option("--resume", batch_options.resume_dirs,
+                    "Also continue the interrupted run in DIR from DIR/checkpoint.h5, as `tremor run --resume DIR` "
+                    "(repeat for more; a finished run is left as it is)")
+      ->type_name("DIR")
+      ->allow_extra_args(false);
   batch->add_option("--set", batch_options.sets, std::string(set_help) + "; applied to every scene")
       ->type_name("KEY=VALUE")
       ->allow_extra_args(false);

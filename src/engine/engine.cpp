@@ -156,16 +156,9 @@ void check_packing_matches(const Config& config, const PackingData& packing, con
                                          what, count[bottom_wall_grain], count[top_wall_grain], per_wall));
 }
 
-// The simulation of a packing as it was saved (prepare.mode = "file", or a checkpoint):
-// grains, contact history, forces and walls, with the parameters of the shear phase
-// (shear_params), so that it takes the steps the saved one would have.
-Simulation packing_simulation(const Config& config, const PackingData& packing, const std::string& what) {
-  check_packing_matches(config, packing, what);
-  return new_simulation(packing_scene(packing, shear_params(config)), config);
-}
-
-// After the first force evaluation of a system built from `packing` (packing_simulation, or
-// a batch's member): its contact history, forces and walls as saved.
+// After the first force evaluation of a system built from a saved packing (prepare.mode =
+// "file", or a checkpoint; packing_scene with shear_params, so that it takes the steps the
+// saved one would have): its contact history, forces and walls as saved.
 void restore_packing(RunSystem& system, const PackingData& packing, const std::string& what, bool quiet) {
   const std::size_t dropped = system.set_contact_history(scene_contact_history(packing));
   system.restore_packing_forces(packing);
@@ -173,15 +166,6 @@ void restore_packing(RunSystem& system, const PackingData& packing, const std::s
     std::fprintf(stderr, "%s\n",
                  fmt::format("warning: {}: ignored the history of {} pairs that are not neighbours", what, dropped)
                      .c_str());
-}
-
-Simulation restored_simulation(const Config& config, const PackingData& packing, const std::string& what,
-                               bool quiet) {
-  Simulation sim = packing_simulation(config, packing, what);
-  sim.initialize();
-  LoneSystem system(sim);
-  restore_packing(system, packing, what, quiet);
-  return sim;
 }
 
 // prepare.mode = "compress": under p with a viscous drag, no shear, no vibration.
@@ -633,22 +617,70 @@ void check_loaded_state(RunSystem& sys, const Config& config, const std::string&
   }
 }
 
-// A new run of a scene into its (prepared) output directory: the preparation, then the
-// shear. The caller builds the system (the scene's grains, or the packing's for
-// prepare.mode = "file", with packing_simulation's parameters), calls before_initialize(),
-// evaluates the first forces (Simulation::initialize), calls start(), and then advances
-// the system by steps_to_event() before each after_advance() until finished().
-class RunProgram {
+// One point's run between the caller's advances: the caller builds the system (the scene's
+// grains, or a packing's or a checkpoint's with shear_params: initial_scene), calls
+// before_initialize(), evaluates the first forces (Simulation::initialize), calls start(),
+// and then advances the system by steps_to_event() before each after_advance() until
+// finished(). NewRun is `tremor run`, ResumedRun `tremor run --resume`.
+class PointRun {
+ public:
+  virtual ~PointRun() = default;
+  PointRun(const PointRun&) = delete;
+  PointRun& operator=(const PointRun&) = delete;
+
+  virtual void before_initialize() {}
+  virtual void start() = 0;
+  bool finished() const { return phase_ == Phase::finished; }
+  std::int64_t steps_to_event() const {
+    return phase_ == Phase::preparing ? preparation_->steps_to_event() : shear_->steps_to_event();
+  }
+  void after_advance() {
+    if (phase_ == Phase::preparing) {
+      if (preparation_->after_advance()) begin_shear(preparation_->steps());
+    } else if (shear_->after_advance()) {
+      phase_ = Phase::finished;
+    }
+  }
+
+ protected:
+  enum class Phase { preparing, shearing, finished };
+
+  PointRun(const Config& config, const RunOptions& options, RunSystem& system)
+      : config_(config), options_(options), dir_(options.out_dir), sys_(system), health_(config) {}
+
+  // The new run's shear phase once prepared (NewRun).
+  virtual void begin_shear(std::int64_t prep_steps) = 0;
+  // The shear loop of run_ from run_->done.
+  void shear_from_here() {
+    shear_ = std::make_unique<ShearLoop>(*run_, *progress_);
+    phase_ = shear_->start() ? Phase::finished : Phase::shearing;
+  }
+
+  const Config& config_;
+  const RunOptions& options_;
+  std::filesystem::path dir_;
+  RunSystem& sys_;
+  HealthMonitor health_;
+  Phase phase_ = Phase::preparing;
+  std::unique_ptr<RunFile> file_;
+  std::unique_ptr<Progress> progress_;
+  std::unique_ptr<Preparation> preparation_;
+  std::unique_ptr<ShearRun> run_;
+  std::unique_ptr<ShearLoop> shear_;
+};
+
+// A new run of a scene into its (prepared) output directory: the preparation, then the shear.
+class NewRun final : public PointRun {
  public:
   // packing: prepare.packing as read (prepare.mode = "file"), else nullptr; kept by pointer.
-  RunProgram(const Config& config, const RunOptions& options, RunSystem& system, const PackingData* packing)
-      : config_(config), options_(options), dir_(options.out_dir), sys_(system), packing_(packing), health_(config) {}
+  NewRun(const Config& config, const RunOptions& options, RunSystem& system, const PackingData* packing)
+      : PointRun(config, options, system), packing_(packing) {}
 
-  void before_initialize() {
+  void before_initialize() override {
     if (packing_ == nullptr) sys_.set_params(preparation_params(config_));
   }
 
-  void start() {
+  void start() override {
     if (packing_ != nullptr) {
       const std::string what = "prepare.packing = " + config_.prepare.packing;
       restore_packing(sys_, *packing_, what, options_.quiet);
@@ -668,22 +700,8 @@ class RunProgram {
     }
   }
 
-  bool finished() const { return phase_ == Phase::finished; }
-  std::int64_t steps_to_event() const {
-    return phase_ == Phase::preparing ? preparation_->steps_to_event() : shear_->steps_to_event();
-  }
-  void after_advance() {
-    if (phase_ == Phase::preparing) {
-      if (preparation_->after_advance()) begin_shear(preparation_->steps());
-    } else if (shear_->after_advance()) {
-      phase_ = Phase::finished;
-    }
-  }
-
  private:
-  enum class Phase { preparing, shearing, finished };
-
-  void begin_shear(std::int64_t prep_steps) {
+  void begin_shear(std::int64_t prep_steps) override {
     file_->flush();
     // The shear starts in memory order by position: a packing file holds its grains in id
     // order, which for a large cell costs 1.5x per step until the first sort_every
@@ -714,22 +732,133 @@ class RunProgram {
       run.snapshot_steps.push_back(0);
     }
     progress_->restart_phase(0);
-    shear_ = std::make_unique<ShearLoop>(run, *progress_);
-    phase_ = shear_->start() ? Phase::finished : Phase::shearing;
+    shear_from_here();
   }
 
-  const Config& config_;
-  const RunOptions& options_;
-  std::filesystem::path dir_;
-  RunSystem& sys_;
   const PackingData* packing_;
-  HealthMonitor health_;
-  Phase phase_ = Phase::preparing;
-  std::unique_ptr<RunFile> file_;
-  std::unique_ptr<Progress> progress_;
-  std::unique_ptr<Preparation> preparation_;
-  std::unique_ptr<ShearRun> run_;
-  std::unique_ptr<ShearLoop> shear_;
+};
+
+// What `tremor run --resume DIR` continues from: DIR/checkpoint.h5 and its configuration.
+struct ResumeData {
+  Config config;
+  CheckpointData checkpoint;
+  std::string what;  // "checkpoint file 'DIR/checkpoint.h5'", for messages
+};
+
+// The checks of a resume, before anything in DIR is touched; nullopt (with a message unless
+// quiet) when the run has already finished. Throws std::runtime_error naming the file.
+std::optional<ResumeData> read_resume(const RunOptions& options) {
+  namespace fs = std::filesystem;
+  const fs::path dir(options.out_dir);
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    throw std::runtime_error(fmt::format("--resume {}: no such directory", dir.string()));
+  const fs::path path = checkpoint_path(dir);
+  if (!fs::exists(path, ec))
+    throw std::runtime_error(fmt::format("--resume {}: there is no {} (the run wrote no checkpoint: it stopped "
+                                         "before its first one, or output.checkpoint_every = 0)",
+                                         dir.string(), path.string()));
+  ResumeData data;
+  data.what = fmt::format("checkpoint file '{}'", path.string());
+  data.checkpoint = read_checkpoint(path.string());
+  const CheckpointData& c = data.checkpoint;
+  try {
+    data.config = parse_config(c.config_toml, path.string() + ":/config/toml");
+  } catch (const ConfigError& e) {
+    throw std::runtime_error(fmt::format("checkpoint file '{}': its configuration is not valid: {}", path.string(),
+                                         e.what()));
+  }
+  const Config& config = data.config;
+  if (config.derived.shear_steps != c.shear_steps_total)
+    throw std::runtime_error(fmt::format("checkpoint file '{}': its configuration resolves to {} shear steps, the "
+                                         "checkpoint recorded {} (written by Tremor {}, this is {})",
+                                         path.string(), config.derived.shear_steps, c.shear_steps_total,
+                                         c.tremor_version, version_string));
+  if (c.shear_steps_done >= c.shear_steps_total) {
+    if (!options.quiet)
+      std::fprintf(stderr, "%s\n",
+                   fmt::format("tremor: the run in {} has already finished ({} of {} shear steps); nothing to do",
+                               dir.string(), c.shear_steps_done, c.shear_steps_total)
+                       .c_str());
+    return std::nullopt;
+  }
+  const int threads = ExecSpace().concurrency();
+  if (!options.quiet && (c.backend != backend_name() || c.threads != threads))
+    std::fprintf(stderr, "%s\n",
+                 fmt::format("tremor: warning: the run was checkpointed on {} with {} threads and resumes on {} with "
+                             "{}: its results will not be bit-identical to an uninterrupted run",
+                             c.backend, c.threads, backend_name(), threads)
+                     .c_str());
+  if (config.output.snapshot_every > 0 && c.snapshots == 0)
+    throw std::runtime_error(fmt::format("checkpoint file '{}': output.snapshot_every = {} but no snapshots were "
+                                         "recorded",
+                                         path.string(), config.output.snapshot_every));
+  check_packing_matches(config, c.packing, data.what);
+  return data;
+}
+
+// A run continued from its checkpoint (read_resume): the shear from the step it had reached,
+// run.h5 back to the rows it had then.
+class ResumedRun final : public PointRun {
+ public:
+  ResumedRun(const RunOptions& options, RunSystem& system, const ResumeData& data)
+      : PointRun(data.config, options, system), data_(data) {}
+
+  void start() override {
+    namespace fs = std::filesystem;
+    const CheckpointData& c = data_.checkpoint;
+    restore_packing(sys_, c.packing, data_.what, options_.quiet);
+    check_loaded_state(sys_, config_, data_.what);
+    // The memory order the run had when it wrote the checkpoint (checkpoint() sorted then);
+    // before the rebuild offset below, which then absorbs the sort's rebuild.
+    if (config_.neighbor.sort_every > 0) sys_.sort_spatially();
+    LayerGeometry geometry;
+    geometry.z0 = c.geometry.z0;
+    geometry.h = c.geometry.h;
+    geometry.offset = c.geometry.offset;
+    geometry.k_min = c.geometry.k_min;
+    geometry.layers = c.geometry.layers;
+    geometry.area = c.geometry.area;
+    // run.h5 back to the rows it had at the checkpoint.
+    const fs::path run_path = dir_ / "run.h5";
+    file_ = std::make_unique<RunFile>(run_path.string(), RunFileResume{c.thermo_rows, c.config_toml});
+    run_ = std::make_unique<ShearRun>(config_, options_, dir_, sys_, *file_,
+                                      file_->resume_observables({config_.sample.every, geometry}, c.observable_samples),
+                                      geometry);
+    ShearRun& run = *run_;
+    run.density = c.packing.density;
+    run.preparation_steps = c.preparation_steps;
+    run.step_offset = c.simulation_step;  // the restored simulation starts at step 0
+    run.rebuild_offset = c.neighbor_rebuilds - sys_.rebuilds();
+    run.done = c.shear_steps_done;
+    run.health = &health_;
+    run.shear_start_gap = c.shear_start_gap;
+    health_.start_phase("shear", c.shear_start_gap, true);
+    if (config_.output.snapshot_every > 0) {
+      run.snapshots = std::make_unique<ParticleSnapshotWriter>(file_->file_id(), c.snapshots, sys_.grain_count());
+      const std::vector<double>& times = run.snapshots->times();
+      const bool same = times.size() == c.snapshot_times.size() &&
+                        std::memcmp(times.data(), c.snapshot_times.data(), times.size() * sizeof(double)) == 0;
+      if (!same)
+        throw std::runtime_error(fmt::format("run file '{}': the snapshot times differ from those of {} (the file "
+                                             "belongs to another run)",
+                                             run_path.string(), checkpoint_path(dir_).string()));
+      run.snapshot_steps = c.snapshot_steps;
+    }
+    progress_ = std::make_unique<Progress>(config_.output.progress_interval, options_.quiet, sys_.grain_count());
+    if (!options_.quiet)
+      std::fprintf(stderr, "%s\n",
+                   fmt::format("tremor: resuming {} at shear step {} of {} (strain {:.4g})", dir_.string(), run.done,
+                               c.shear_steps_total, sys_.walls().strain)
+                       .c_str());
+    progress_->restart_phase(run.done);
+    shear_from_here();
+  }
+
+ private:
+  void begin_shear(std::int64_t) override { throw std::logic_error("ResumedRun: no preparation"); }
+
+  const ResumeData& data_;
 };
 
 // The configuration's warnings (config_warnings) on stderr, and prepare.packing read: a
@@ -776,7 +905,7 @@ int run_scene(const Config& config, const RunOptions& options) {
   const std::optional<PackingData> packing = start_of_run(config, options);
   Simulation sim = new_simulation(initial_scene(config, packing), config);
   LoneSystem system(sim);
-  RunProgram program(config, options, system, packing ? &*packing : nullptr);
+  NewRun program(config, options, system, packing ? &*packing : nullptr);
   program.before_initialize();
   sim.initialize();
   program.start();
@@ -805,31 +934,36 @@ BatchOutcome outcome_of(const std::exception_ptr& error) {
 }
 
 // The one-State layout's requirements (the host layout takes any points).
-void check_batch(const std::vector<BatchPoint>& points, BatchLayout layout) {
+// configs: each point's (a resume's from its checkpoint), nullptr for a point without a
+// system (a resume that failed or is finished).
+void check_batch(const std::vector<BatchPoint>& points, const std::vector<const Config*>& configs,
+                 BatchLayout layout) {
   if (points.empty()) throw ConfigError("batch: no points");
-  const Config& first = points.front().config;
+  const Config* first = nullptr;
+  for (const Config* c : configs)
+    if (first == nullptr) first = c;
   for (std::size_t k = 0; k < points.size(); ++k) {
     const std::string point = fmt::format("batch point {} ({})", k, points[k].options.out_dir);
     for (std::size_t j = 0; j < k; ++j)
       if (std::filesystem::path(points[j].options.out_dir).lexically_normal() ==
           std::filesystem::path(points[k].options.out_dir).lexically_normal())
         throw ConfigError(fmt::format("{}: the same output directory as batch point {}", point, j));
-    if (layout != BatchLayout::ensemble) continue;
-    const Config& c = points[k].config;
+    if (layout != BatchLayout::ensemble || configs[k] == nullptr) continue;
+    const Config& c = *configs[k];
     if (c.neighbor.sort_every != 0)
       throw ConfigError(fmt::format("{}: neighbor.sort_every = {}: the ensemble layout needs 0 (its systems share "
                                     "one state, which is not re-ordered)",
                                     point, c.neighbor.sort_every));
-    if (c.cell.L != first.cell.L)
+    if (c.cell.L != first->cell.L)
       throw ConfigError(fmt::format("{}: cell.L = {}, point 0 has {}: the ensemble layout needs one L", point,
-                                    c.cell.L, first.cell.L));
-    if (c.contact.damping != first.contact.damping)
+                                    c.cell.L, first->cell.L));
+    if (c.contact.damping != first->contact.damping)
       throw ConfigError(fmt::format("{}: contact.damping differs from point 0's: the ensemble layout runs one "
                                     "damping mode",
                                     point));
-    if (c.neighbor.skin != first.neighbor.skin)
+    if (c.neighbor.skin != first->neighbor.skin)
       throw ConfigError(fmt::format("{}: neighbor.skin = {}, point 0 has {}: the ensemble layout shares one skin",
-                                    point, c.neighbor.skin, first.neighbor.skin));
+                                    point, c.neighbor.skin, first->neighbor.skin));
   }
 }
 
@@ -884,9 +1018,6 @@ class HostLayout {
   std::vector<std::unique_ptr<LoneSystem>> members_;
 };
 
-// Steps the layout's systems through their runs: every advance goes to the nearest event
-// of any running point, which then gets its events; a point that finishes or throws is
-// retired. `points` are the points of the layout's systems, in order.
 // The batch's progress line: steps, points running and over, throughput of the running.
 class BatchProgress {
  public:
@@ -916,47 +1047,59 @@ class BatchProgress {
   double particle_steps_ = 0;
 };
 
+// A point of the batch that has a system: what its run starts from.
+struct BatchMember {
+  const Config* config = nullptr;
+  const RunOptions* options = nullptr;
+  const PackingData* packing = nullptr;  // prepare.packing of a new run in file mode
+  const ResumeData* resume = nullptr;    // a resumed run's checkpoint
+  BatchOutcome* outcome = nullptr;
+};
+
+// Steps the layout's systems through their runs: every advance goes to the nearest event
+// of any running point, which then gets its events; a point that finishes or throws is
+// retired. `members` are the points of the layout's systems, in order.
 template <class Layout>
-void drive_batch(Layout& layout, const std::vector<const BatchPoint*>& points,
-                 const std::vector<std::optional<PackingData>>& packings, const std::vector<BatchOutcome*>& outcomes,
-                 BatchProgress& progress) {
-  const int members = static_cast<int>(points.size());
-  std::vector<std::unique_ptr<RunProgram>> programs;
-  for (int s = 0; s < members; ++s) {
-    const BatchPoint& p = *points[static_cast<std::size_t>(s)];
-    const std::optional<PackingData>& packing = packings[static_cast<std::size_t>(s)];
-    programs.push_back(std::make_unique<RunProgram>(p.config, p.options, layout.member(s), packing ? &*packing : nullptr));
-    programs.back()->before_initialize();
+void drive_batch(Layout& layout, const std::vector<BatchMember>& members, BatchProgress& progress) {
+  const int count = static_cast<int>(members.size());
+  std::vector<std::unique_ptr<PointRun>> runs;
+  for (int s = 0; s < count; ++s) {
+    const BatchMember& m = members[static_cast<std::size_t>(s)];
+    if (m.resume != nullptr)
+      runs.push_back(std::make_unique<ResumedRun>(*m.options, layout.member(s), *m.resume));
+    else
+      runs.push_back(std::make_unique<NewRun>(*m.config, *m.options, layout.member(s), m.packing));
+    runs.back()->before_initialize();
   }
   layout.initialize();
   // The layout's step at which each running point reaches its next event; -1 once it is
   // over (finished or failed).
   constexpr std::int64_t over = -1;
-  std::vector<std::int64_t> event_at(static_cast<std::size_t>(members), over);
+  std::vector<std::int64_t> event_at(static_cast<std::size_t>(count), over);
   auto handle = [&](int s, auto&& action) {
-    RunProgram& program = *programs[static_cast<std::size_t>(s)];
+    PointRun& run = *runs[static_cast<std::size_t>(s)];
     std::int64_t& at = event_at[static_cast<std::size_t>(s)];
     try {
-      action(program);
-      at = program.finished() ? over : layout.step() + program.steps_to_event();
+      action(run);
+      at = run.finished() ? over : layout.step() + run.steps_to_event();
     } catch (...) {
-      *outcomes[static_cast<std::size_t>(s)] = outcome_of(std::current_exception());
+      *members[static_cast<std::size_t>(s)].outcome = outcome_of(std::current_exception());
       at = over;
     }
     if (at == over) layout.retire(s);
   };
-  for (int s = 0; s < members; ++s) handle(s, [](RunProgram& p) { p.start(); });
+  for (int s = 0; s < count; ++s) handle(s, [](PointRun& r) { r.start(); });
   auto report = [&](bool force) {
     int running = 0, failed = 0;
-    for (int s = 0; s < members; ++s) {
+    for (int s = 0; s < count; ++s) {
       if (event_at[static_cast<std::size_t>(s)] != over) ++running;
-      else if (outcomes[static_cast<std::size_t>(s)]->status != 0) ++failed;
+      else if (members[static_cast<std::size_t>(s)].outcome->status != 0) ++failed;
     }
-    progress.report(layout.step(), running, members - running - failed, failed, force);
+    progress.report(layout.step(), running, count - running - failed, failed, force);
   };
   for (;;) {
     std::int64_t next = std::numeric_limits<std::int64_t>::max(), running_grains = 0;
-    for (int s = 0; s < members; ++s)
+    for (int s = 0; s < count; ++s)
       if (const std::int64_t at = event_at[static_cast<std::size_t>(s)]; at != over) {
         next = std::min(next, at);
         running_grains += layout.member(s).grain_count();
@@ -964,8 +1107,8 @@ void drive_batch(Layout& layout, const std::vector<const BatchPoint*>& points,
     if (next == std::numeric_limits<std::int64_t>::max()) break;
     progress.advanced(next - layout.step(), running_grains);
     layout.advance(next - layout.step());
-    for (int s = 0; s < members; ++s)
-      if (event_at[static_cast<std::size_t>(s)] == next) handle(s, [](RunProgram& p) { p.after_advance(); });
+    for (int s = 0; s < count; ++s)
+      if (event_at[static_cast<std::size_t>(s)] == next) handle(s, [](PointRun& r) { r.after_advance(); });
     report(false);
   }
   report(true);
@@ -977,141 +1120,89 @@ BatchLayout default_batch_layout() { return detail::host_backend ? BatchLayout::
 
 std::vector<BatchOutcome> run_batch(const std::vector<BatchPoint>& points, const BatchOptions& options) {
   const BatchLayout layout = options.layout;
-  check_batch(points, layout);
-  SignalGuard signals;
   std::vector<BatchOutcome> outcomes(points.size());
-  // Each point's output directory and packing, as `tremor run` prepares them; a point that
-  // fails here is left out of the batch.
-  std::vector<const BatchPoint*> members;
-  std::vector<const Config*> configs;
-  std::vector<BatchOutcome*> member_outcomes;
-  std::vector<std::optional<PackingData>> packings;
-  std::vector<HostScene> scenes;
+  // The configuration of each point: its own, or for a resume its checkpoint's (a point
+  // whose checkpoint cannot be read fails here; a finished one is done).
+  std::vector<std::unique_ptr<ResumeData>> resumes(points.size());
+  std::vector<const Config*> configs(points.size(), nullptr);
   for (std::size_t k = 0; k < points.size(); ++k) {
     const BatchPoint& p = points[k];
+    if (!p.resume) {
+      configs[k] = &p.config;
+      continue;
+    }
     try {
-      prepare_output_directory(p.config, std::filesystem::path(p.options.out_dir), p.options.overwrite);
-      std::optional<PackingData> packing = start_of_run(p.config, p.options);
-      scenes.push_back(initial_scene(p.config, packing));
-      packings.push_back(std::move(packing));
-      members.push_back(&p);
-      configs.push_back(&p.config);
-      member_outcomes.push_back(&outcomes[k]);
+      if (std::optional<ResumeData> data = read_resume(p.options)) {
+        resumes[k] = std::make_unique<ResumeData>(std::move(*data));
+        configs[k] = &resumes[k]->config;
+      }
     } catch (...) {
       outcomes[k] = outcome_of(std::current_exception());
     }
   }
+  check_batch(points, configs, layout);
+  SignalGuard signals;
+  // Each new point's output directory and packing, as `tremor run` prepares them; a point
+  // that fails here is left out of the batch.
+  std::vector<BatchMember> members;
+  std::vector<std::unique_ptr<PackingData>> packings;
+  std::vector<HostScene> scenes;
+  std::vector<const Config*> member_configs;
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    const BatchPoint& p = points[k];
+    if (configs[k] == nullptr) continue;  // a resume that failed or had nothing to do
+    BatchMember m;
+    m.config = configs[k];
+    m.options = &p.options;
+    m.outcome = &outcomes[k];
+    try {
+      if (p.resume) {
+        m.resume = resumes[k].get();
+        scenes.push_back(packing_scene(m.resume->checkpoint.packing, shear_params(*m.config)));
+      } else {
+        prepare_output_directory(p.config, std::filesystem::path(p.options.out_dir), p.options.overwrite);
+        std::optional<PackingData> packing = start_of_run(p.config, p.options);
+        scenes.push_back(initial_scene(p.config, packing));
+        if (packing) {
+          packings.push_back(std::make_unique<PackingData>(std::move(*packing)));
+          m.packing = packings.back().get();
+        }
+      }
+    } catch (...) {
+      outcomes[k] = outcome_of(std::current_exception());
+      continue;
+    }
+    members.push_back(m);
+    member_configs.push_back(m.config);
+  }
   if (members.empty()) return outcomes;
   BatchProgress progress(options, static_cast<int>(members.size()));
   if (layout == BatchLayout::ensemble) {
-    EnsembleLayout ensemble(scenes, *configs.front());
+    EnsembleLayout ensemble(scenes, *member_configs.front());
     scenes.clear();
-    drive_batch(ensemble, members, packings, member_outcomes, progress);
+    drive_batch(ensemble, members, progress);
   } else {
-    HostLayout host(scenes, configs);
+    HostLayout host(scenes, member_configs);
     scenes.clear();
-    drive_batch(host, members, packings, member_outcomes, progress);
+    drive_batch(host, members, progress);
   }
   return outcomes;
 }
 
 int resume_run(const RunOptions& options) {
-  namespace fs = std::filesystem;
-  const fs::path dir(options.out_dir);
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec))
-    throw std::runtime_error(fmt::format("--resume {}: no such directory", dir.string()));
-  const fs::path path = checkpoint_path(dir);
-  if (!fs::exists(path, ec))
-    throw std::runtime_error(fmt::format("--resume {}: there is no {} (the run wrote no checkpoint: it stopped "
-                                         "before its first one, or output.checkpoint_every = 0)",
-                                         dir.string(), path.string()));
   // Everything is checked before run.h5 is touched.
-  const CheckpointData c = read_checkpoint(path.string());
-  Config config;
-  try {
-    config = parse_config(c.config_toml, path.string() + ":/config/toml");
-  } catch (const ConfigError& e) {
-    throw std::runtime_error(fmt::format("checkpoint file '{}': its configuration is not valid: {}", path.string(),
-                                         e.what()));
-  }
-  if (config.derived.shear_steps != c.shear_steps_total)
-    throw std::runtime_error(fmt::format("checkpoint file '{}': its configuration resolves to {} shear steps, the "
-                                         "checkpoint recorded {} (written by Tremor {}, this is {})",
-                                         path.string(), config.derived.shear_steps, c.shear_steps_total,
-                                         c.tremor_version, version_string));
-  if (c.shear_steps_done >= c.shear_steps_total) {
-    if (!options.quiet)
-      std::fprintf(stderr, "%s\n",
-                   fmt::format("tremor: the run in {} has already finished ({} of {} shear steps); nothing to do",
-                               dir.string(), c.shear_steps_done, c.shear_steps_total)
-                       .c_str());
-    return 0;
-  }
-  const int threads = ExecSpace().concurrency();
-  if (!options.quiet && (c.backend != backend_name() || c.threads != threads))
-    std::fprintf(stderr, "%s\n",
-                 fmt::format("tremor: warning: the run was checkpointed on {} with {} threads and resumes on {} with "
-                             "{}: its results will not be bit-identical to an uninterrupted run",
-                             c.backend, c.threads, backend_name(), threads)
-                     .c_str());
-  if (config.output.snapshot_every > 0 && c.snapshots == 0)
-    throw std::runtime_error(fmt::format("checkpoint file '{}': output.snapshot_every = {} but no snapshots were "
-                                         "recorded",
-                                         path.string(), config.output.snapshot_every));
-  Simulation sim = restored_simulation(config, c.packing, fmt::format("checkpoint file '{}'", path.string()),
-                                       options.quiet);
+  const std::optional<ResumeData> data = read_resume(options);
+  if (!data) return 0;
+  Simulation sim = new_simulation(packing_scene(data->checkpoint.packing, shear_params(data->config)), data->config);
   LoneSystem system(sim);
-  check_loaded_state(system, config, fmt::format("checkpoint file '{}'", path.string()));
-  // The memory order the run had when it wrote the checkpoint (checkpoint() sorted then);
-  // before the rebuild offset below, which then absorbs the sort's rebuild.
-  if (config.neighbor.sort_every > 0) sim.sort_spatially();
+  ResumedRun run(options, system, *data);
+  sim.initialize();
   SignalGuard signals;
-  HealthMonitor health(config);
-
-  LayerGeometry geometry;
-  geometry.z0 = c.geometry.z0;
-  geometry.h = c.geometry.h;
-  geometry.offset = c.geometry.offset;
-  geometry.k_min = c.geometry.k_min;
-  geometry.layers = c.geometry.layers;
-  geometry.area = c.geometry.area;
-  // run.h5 back to the rows it had at the checkpoint.
-  const fs::path run_path = dir / "run.h5";
-  RunFile file(run_path.string(), RunFileResume{c.thermo_rows, c.config_toml});
-  ShearRun run(config, options, dir, system, file,
-               file.resume_observables({config.sample.every, geometry}, c.observable_samples), geometry);
-  run.density = c.packing.density;
-  run.preparation_steps = c.preparation_steps;
-  run.step_offset = c.simulation_step;  // the restored simulation starts at step 0
-  run.rebuild_offset = c.neighbor_rebuilds - sim.neighbors().rebuilds();
-  run.done = c.shear_steps_done;
-  run.health = &health;
-  run.shear_start_gap = c.shear_start_gap;
-  health.start_phase("shear", c.shear_start_gap, true);
-  if (config.output.snapshot_every > 0) {
-    run.snapshots = std::make_unique<ParticleSnapshotWriter>(file.file_id(), c.snapshots, sim.state().grains.count);
-    const std::vector<double>& times = run.snapshots->times();
-    const bool same = times.size() == c.snapshot_times.size() &&
-                      std::memcmp(times.data(), c.snapshot_times.data(), times.size() * sizeof(double)) == 0;
-    if (!same)
-      throw std::runtime_error(fmt::format("run file '{}': the snapshot times differ from those of {} (the file "
-                                           "belongs to another run)",
-                                           run_path.string(), path.string()));
-    run.snapshot_steps = c.snapshot_steps;
+  run.start();
+  while (!run.finished()) {
+    sim.advance(run.steps_to_event());
+    run.after_advance();
   }
-  Progress progress(config.output.progress_interval, options.quiet, sim.state().grains.count);
-  if (!options.quiet)
-    std::fprintf(stderr, "%s\n",
-                 fmt::format("tremor: resuming {} at shear step {} of {} (strain {:.4g})", dir.string(), run.done,
-                             c.shear_steps_total, sim.walls().strain)
-                     .c_str());
-  progress.restart_phase(run.done);
-  ShearLoop loop(run, progress);
-  if (loop.start()) return 0;
-  do {
-    sim.advance(loop.steps_to_event());
-  } while (!loop.after_advance());
   return 0;
 }
 

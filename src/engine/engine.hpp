@@ -66,10 +66,13 @@ int resume_run(const RunOptions& options);
 int default_run_threads(const Config& config);
 int default_resume_threads(const RunOptions& options);
 
-// One point of a batch (run_batch): its configuration and run options (its own out_dir).
+// One point of a batch (run_batch): its configuration and run options (its own out_dir);
+// resume = true continues the run in options.out_dir from its checkpoint, as `tremor run
+// --resume` (config is then not used).
 struct BatchPoint {
   Config config;
   RunOptions options;
+  bool resume = false;
 };
 
 // How a point of a batch ended: the exit status `tremor run` would have returned (0; 1 for

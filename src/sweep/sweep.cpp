@@ -354,7 +354,7 @@ class Sweep {
         if (!analyze_queue_.empty()) {
           start_analyze(analyze_queue_.front());
           analyze_queue_.erase(analyze_queue_.begin());
-        } else if (o_.batch > 1 && disk_state(point_path(dir_, c_.points[todo.front()]).string()) != DiskState::resumable) {
+        } else if (o_.batch > 1) {
           start_batch(todo);
         } else {
           start_point(c_.points[todo.front()]);
@@ -405,8 +405,8 @@ class Sweep {
   }
 
   // Up to --batch points from the front of `todo` that can share a batch (the ensemble
-  // layout needs the same cell.L, damping and skin; resumable points run alone), started
-  // as one `tremor batch --in-place` child; they leave `todo`.
+  // layout needs the same cell.L, damping and skin), started as one `tremor batch
+  // --in-place` child, points with a checkpoint as its `--resume DIR`; they leave `todo`.
   void start_batch(std::vector<std::size_t>& todo) {
     const Config& lead = c_.points[todo.front()].config;
     std::vector<std::size_t> members;
@@ -415,7 +415,7 @@ class Sweep {
       const bool fits = members.empty() || !ensemble_ || (p.config.cell.L == lead.cell.L &&
                                                           p.config.contact.damping == lead.contact.damping &&
                                                           p.config.neighbor.skin == lead.neighbor.skin);
-      if (fits && disk_state(point_path(dir_, p).string()) != DiskState::resumable) {
+      if (fits) {
         members.push_back(todo[k]);
         todo.erase(todo.begin() + static_cast<std::ptrdiff_t>(k));
       } else {
@@ -428,21 +428,33 @@ class Sweep {
     child.point_start = Clock::now();
     child.batch_log = fs::path(dir_) / "batches" / fmt::format("batch-{}.log", members.front());
     std::vector<std::string> args{exe_, "batch"};
-    std::vector<std::size_t> started;
+    std::vector<std::size_t> started, resumed;
     for (const std::size_t i : members) {
       const CampaignPoint& p = c_.points[i];
       const fs::path dir = point_path(dir_, p);
+      const bool resume = disk_state(dir.string()) == DiskState::resumable;
       try {
-        clear_directory(dir);
-        write_text_atomically(dir / point_files::scene, to_toml(p.config), "point scene");
+        if (resume) {
+          remove_marker(dir / point_files::failed);
+          remove_marker(dir / point_files::done);
+        } else {
+          clear_directory(dir);
+          write_text_atomically(dir / point_files::scene, to_toml(p.config), "point scene");
+        }
         std::ofstream log(dir / point_files::log, std::ios::app);
-        log << fmt::format("run in a batch of {} point{} (first point {}); its log: {}\n", members.size(),
-                           members.size() == 1 ? "" : "s", members.front(), child.batch_log.string());
+        log << fmt::format("{} in a batch of {} point{} (first point {}); its log: {}\n", resume ? "resumed" : "run",
+                           members.size(), members.size() == 1 ? "" : "s", members.front(),
+                           child.batch_log.string());
       } catch (const std::runtime_error& e) {
-        fail(p, Stage::run, e.what());
+        fail(p, resume ? Stage::resume : Stage::run, e.what());
         continue;
       }
-      args.push_back((dir / point_files::scene).string());
+      if (resume) {
+        args.insert(args.end(), {"--resume", dir.string()});
+        resumed.push_back(i);
+      } else {
+        args.push_back((dir / point_files::scene).string());
+      }
       started.push_back(i);
     }
     if (started.empty()) return;
@@ -460,7 +472,8 @@ class Sweep {
       return;
     }
     for (const std::size_t i : started) {
-      result_.started.push_back(i);
+      const bool resume = std::find(resumed.begin(), resumed.end(), i) != resumed.end();
+      (resume ? result_.resumed : result_.started).push_back(i);
       set_status(i, PointStatus::running);
     }
     children_.push_back(child);
