@@ -377,22 +377,30 @@ class Sweep {
  private:
   double cost(std::size_t i) const { return std::max(point_cost(c_.points[i].config).particle_steps, 1.0); }
 
-  void start_point(const CampaignPoint& p) {
+  // Readies the point's directory for its run: a point with a checkpoint loses its
+  // markers and is resumed; any other starts from an emptied directory with its scene.toml
+  // (`tremor run` would overwrite run.h5 but leave the files of an earlier attempt:
+  // analysis.h5, final.h5, markers). Returns whether it is a resume; throws
+  // std::runtime_error for file-system errors.
+  bool prepare_point_directory(const CampaignPoint& p) {
     const fs::path dir = point_path(dir_, p);
     const bool resume = disk_state(dir.string()) == DiskState::resumable;
+    if (resume) {
+      remove_marker(dir / point_files::failed);
+      remove_marker(dir / point_files::done);
+    } else {
+      clear_directory(dir);
+      write_text_atomically(dir / point_files::scene, to_toml(p.config), "point scene");
+    }
+    return resume;
+  }
+
+  void start_point(const CampaignPoint& p) {
     Child child;
     child.point = p.index;
     child.point_start = Clock::now();
     try {
-      if (resume) {
-        remove_marker(dir / point_files::failed);
-        remove_marker(dir / point_files::done);
-      } else {
-        // `tremor run` would overwrite run.h5 but leave the files of the earlier attempt
-        // (analysis.h5, final.h5, markers): start from an empty directory instead.
-        clear_directory(dir);
-        write_text_atomically(dir / point_files::scene, to_toml(p.config), "point scene");
-      }
+      const bool resume = prepare_point_directory(p);
       (resume ? result_.resumed : result_.started).push_back(p.index);
       child.stage = resume ? Stage::resume : Stage::run;
       child.pid = spawn_stage(p, child.stage);
@@ -432,15 +440,9 @@ class Sweep {
     for (const std::size_t i : members) {
       const CampaignPoint& p = c_.points[i];
       const fs::path dir = point_path(dir_, p);
-      const bool resume = disk_state(dir.string()) == DiskState::resumable;
+      bool resume = disk_state(dir.string()) == DiskState::resumable;
       try {
-        if (resume) {
-          remove_marker(dir / point_files::failed);
-          remove_marker(dir / point_files::done);
-        } else {
-          clear_directory(dir);
-          write_text_atomically(dir / point_files::scene, to_toml(p.config), "point scene");
-        }
+        resume = prepare_point_directory(p);
         std::ofstream log(dir / point_files::log, std::ios::app);
         log << fmt::format("{} in a batch of {} point{} (first point {}); its log: {}\n", resume ? "resumed" : "run",
                            members.size(), members.size() == 1 ? "" : "s", members.front(),
