@@ -302,7 +302,8 @@ int main(int argc, char** argv) {
   sweep->add_option("--out,-o", sweep_options.out_dir,
                     "Campaign directory; default: the campaign's `output`, else its name, next to the campaign file")
       ->type_name("DIR");
-  sweep->add_option("--jobs,-j", sweep_options.jobs, "Points run at once; default: usable cores / --threads")
+  sweep->add_option("--jobs,-j", sweep_options.jobs,
+                    "Points (or batches) run at once; default: usable cores / --threads (1 for ensemble batches)")
       ->type_name("N")
       ->check(CLI::Range(1, 65536));
   sweep->add_option("--threads,-t", sweep_options.threads, "Host threads of each point's `tremor run`")

@@ -295,6 +295,14 @@ class StopSignals {
   std::array<struct sigaction, 3> old_{};
 };
 
+// --jobs, or by default usable cores / --threads; one for ensemble batches, which share
+// one device.
+int default_jobs(const SweepOptions& o) {
+  if (o.jobs > 0) return o.jobs;
+  if (o.batch > 1 && o.layout == "ensemble") return 1;
+  return std::max(1, usable_cores() / std::max(1, o.threads));
+}
+
 // ---- the sweep --------------------------------------------------------------------------
 
 struct Child {
@@ -312,9 +320,9 @@ class Sweep {
       : c_(c), o_(o), dir_(campaign_directory(c, o)), values_(index_values(c)),
         status_(c.points.size(), PointStatus::pending) {
     exe_ = o.executable.empty() ? self_executable() : o.executable;
-    jobs_ = o.jobs > 0 ? o.jobs : std::max(1, usable_cores() / std::max(1, o.threads));
-    env_ = child_environment(o.threads);
     ensemble_ = o.batch > 1 && o.layout == "ensemble";
+    jobs_ = default_jobs(o);
+    env_ = child_environment(o.threads);
   }
 
   SweepResult run() {
@@ -798,7 +806,7 @@ SweepResult run_sweep(const Campaign& campaign, const SweepOptions& options) {
 }
 
 std::string dry_run_report(const Campaign& c, const SweepOptions& o) {
-  const int jobs = o.jobs > 0 ? o.jobs : std::max(1, usable_cores() / std::max(1, o.threads));
+  const int jobs = default_jobs(o);
   std::size_t width = 3;
   for (const CampaignPoint& p : c.points) width = std::max(width, p.dir.size());
   std::string out = fmt::format("campaign {}: {} points, base scene {}, into {}\n", c.name, c.points.size(), c.scene,
