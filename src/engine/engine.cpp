@@ -641,6 +641,11 @@ class PointRun {
       phase_ = Phase::finished;
     }
   }
+  // Steps left that are known: the shear's (all of them while preparing, whose length is not).
+  std::int64_t known_steps_left() const {
+    if (phase_ == Phase::finished) return 0;
+    return config_.derived.shear_steps - (phase_ == Phase::shearing ? run_->done : 0);
+  }
 
  protected:
   enum class Phase { preparing, shearing, finished };
@@ -1026,18 +1031,25 @@ class BatchProgress {
   }
   void advanced(std::int64_t steps, std::int64_t running_grains) {
     particle_steps_ += static_cast<double>(steps) * static_cast<double>(running_grains);
+    steps_ += steps;
   }
-  void report(std::int64_t step, int running, int finished, int failed, bool force = false) {
+  // steps_left: the most known steps any running point has left (PointRun::known_steps_left).
+  void report(std::int64_t step, int running, int finished, int failed, std::int64_t steps_left,
+              bool force = false) {
     if (options_.quiet) return;
     const auto now = Clock::now();
     const double since = std::chrono::duration<double>(now - last_).count();
     if (!force && since < options_.progress_interval) return;
+    const double rate = static_cast<double>(steps_) / std::max(since, 1e-9);
     std::fprintf(stderr, "%s\n",
-                 fmt::format("batch    step {:>10}  points: {} running, {} finished, {} failed of {}  {:9.3g} p-steps/s",
-                             step, running, finished, failed, points_, particle_steps_ / std::max(since, 1e-9))
+                 fmt::format("batch    step {:>10}  points: {} running, {} finished, {} failed of {}  {:9.3g} p-steps/s"
+                             "  ETA {} (shear steps left)",
+                             step, running, finished, failed, points_, particle_steps_ / std::max(since, 1e-9),
+                             format_duration(rate > 0 ? static_cast<double>(steps_left) / rate : NAN))
                      .c_str());
     last_ = now;
     particle_steps_ = 0;
+    steps_ = 0;
   }
 
  private:
@@ -1045,6 +1057,7 @@ class BatchProgress {
   int points_;
   Clock::time_point last_;
   double particle_steps_ = 0;
+  std::int64_t steps_ = 0;
 };
 
 // A point of the batch that has a system: what its run starts from.
@@ -1091,11 +1104,16 @@ void drive_batch(Layout& layout, const std::vector<BatchMember>& members, BatchP
   for (int s = 0; s < count; ++s) handle(s, [](PointRun& r) { r.start(); });
   auto report = [&](bool force) {
     int running = 0, failed = 0;
+    std::int64_t left = 0;
     for (int s = 0; s < count; ++s) {
-      if (event_at[static_cast<std::size_t>(s)] != over) ++running;
-      else if (members[static_cast<std::size_t>(s)].outcome->status != 0) ++failed;
+      if (event_at[static_cast<std::size_t>(s)] != over) {
+        ++running;
+        left = std::max(left, runs[static_cast<std::size_t>(s)]->known_steps_left());
+      } else if (members[static_cast<std::size_t>(s)].outcome->status != 0) {
+        ++failed;
+      }
     }
-    progress.report(layout.step(), running, count - running - failed, failed, force);
+    progress.report(layout.step(), running, count - running - failed, failed, left, force);
   };
   for (;;) {
     std::int64_t next = std::numeric_limits<std::int64_t>::max(), running_grains = 0;
