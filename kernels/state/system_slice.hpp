@@ -3,6 +3,8 @@
 // health checks and packing files read. A lone system's slice is the whole state and list;
 // system s of an ensemble (src/engine/ensemble.hpp) is its grain block and the rows of those
 // grains, which hold its pairs and no other system's.
+#include <utility>
+
 #include "kernels/neighbor/contact_list.hpp"
 #include "kernels/state/state.hpp"
 
@@ -17,6 +19,18 @@ struct SystemSlice {
   int grains() const { return grain_end - grain_begin; }
   int pairs() const { return pair_end - pair_begin; }
 };
+
+// A host copy of rows [begin, end) of a device view (rank 1, or [n][3]): what host code
+// reads of one system, without copying the other systems' rows. Row r of the copy is row
+// begin + r of the view.
+template <class View>
+auto host_rows(const View& view, int begin, int end) {
+  const auto rows = std::make_pair(begin, end);
+  if constexpr (View::rank == 1)
+    return Kokkos::create_mirror_view_and_copy(HostSpace(), Kokkos::subview(view, rows));
+  else
+    return Kokkos::create_mirror_view_and_copy(HostSpace(), Kokkos::subview(view, rows, Kokkos::ALL()));
+}
 
 // The slice of a one-system state: every grain and every pair.
 inline SystemSlice whole_slice(const State& state, const ContactList& list) {

@@ -137,10 +137,7 @@ void Ensemble::set_walls(int s, const WallState& walls) {
   state_.upload_walls();
 }
 
-std::vector<HostGrain> Ensemble::grains(int s) const {
-  const std::vector<HostGrain> all = download_grains(state_);
-  return std::vector<HostGrain>(all.begin() + offset(s), all.begin() + offset(s + 1));
-}
+std::vector<HostGrain> Ensemble::grains(int s) const { return download_grains(state_, offset(s), offset(s + 1)); }
 
 double Ensemble::mu_wall(int s) { return wall_friction(walls(s)); }
 

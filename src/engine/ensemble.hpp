@@ -56,7 +56,7 @@ class Ensemble {
   WallState walls(int s);  // downloads all wall states
   void set_walls(int s, const WallState& walls);
 
-  // Grains of system s, in its scene order (downloads the whole state).
+  // Grains of system s, in its scene order (downloads its rows).
   std::vector<HostGrain> grains(int s) const;
   // Wall friction -F_top,x / F_top,z of system s (0 while F_top,z = 0), as
   // Simulation::thermo defines it.

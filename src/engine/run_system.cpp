@@ -1,6 +1,7 @@
 #include "src/engine/run_system.hpp"
 
 #include <stdexcept>
+#include <utility>
 
 namespace tremor {
 
@@ -8,21 +9,22 @@ namespace {
 
 // The ids of grains [begin, end), less id_offset (the ids the grains have alone).
 std::vector<int> ids_alone(const Grains& g, int begin, int end, int id_offset) {
-  auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), g.id);
+  auto id = host_rows(g.id, begin, end);
   std::vector<int> out;
   out.reserve(static_cast<std::size_t>(end - begin));
-  for (int i = begin; i < end; ++i) out.push_back(id(i) - id_offset);
+  for (int k = 0; k < end - begin; ++k) out.push_back(id(k) - id_offset);
   return out;
 }
 
 // Sets the velocity of the grain among [begin, end) whose id alone is `id`.
 void set_velocity_of(Grains& g, int begin, int end, int id_offset, int id, const double velocity[3]) {
-  auto ids = Kokkos::create_mirror_view_and_copy(HostSpace(), g.id);
-  auto v = Kokkos::create_mirror_view_and_copy(HostSpace(), g.velocity);
-  for (int i = begin; i < end; ++i)
-    if (ids(i) - id_offset == id)
-      for (int a = 0; a < 3; ++a) v(i, a) = velocity[a];
-  Kokkos::deep_copy(g.velocity, v);
+  auto ids = host_rows(g.id, begin, end);
+  const auto rows = Kokkos::subview(g.velocity, std::make_pair(begin, end), Kokkos::ALL());
+  auto v = Kokkos::create_mirror_view_and_copy(HostSpace(), rows);
+  for (int k = 0; k < end - begin; ++k)
+    if (ids(k) - id_offset == id)
+      for (int a = 0; a < 3; ++a) v(k, a) = velocity[a];
+  Kokkos::deep_copy(rows, v);
 }
 
 }  // namespace

@@ -185,17 +185,19 @@ std::vector<ContactHistoryEntry> contact_history(const State& state, const Conta
                                                  const SystemSlice& slice) {
   std::vector<ContactHistoryEntry> out;
   if (slice.pairs() == 0) return out;
-  auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), state.grains.id);
-  auto first = Kokkos::create_mirror_view_and_copy(HostSpace(), list.first);
-  auto second = Kokkos::create_mirror_view_and_copy(HostSpace(), list.second);
-  auto shear = Kokkos::create_mirror_view_and_copy(HostSpace(), list.shear);
+  // The slice's rows only: its pairs join its grains (grain i is row i - grain_begin of id).
+  const int b = slice.grain_begin;
+  auto id = host_rows(state.grains.id, b, slice.grain_end);
+  auto first = host_rows(list.first, slice.pair_begin, slice.pair_end);
+  auto second = host_rows(list.second, slice.pair_begin, slice.pair_end);
+  auto shear = host_rows(list.shear, slice.pair_begin, slice.pair_end);
   // -0.0 counts as history too, so that a restored list is bit-identical.
   auto nonzero = [](double h) { return HistoryCarry::nonzero(h); };
-  for (int p = slice.pair_begin; p < slice.pair_end; ++p) {
+  for (int p = 0; p < slice.pairs(); ++p) {
     if (!nonzero(shear(p, 0)) && !nonzero(shear(p, 1)) && !nonzero(shear(p, 2))) continue;
     ContactHistoryEntry e;
-    e.id_a = id(first(p)) - slice.id_offset;
-    e.id_b = id(second(p)) - slice.id_offset;
+    e.id_a = id(first(p) - b) - slice.id_offset;
+    e.id_b = id(second(p) - b) - slice.id_offset;
     for (int a = 0; a < 3; ++a) e.shear[a] = shear(p, a);
     out.push_back(e);
   }
@@ -218,13 +220,15 @@ std::size_t set_contact_history(const State& state, ContactList& list, const Sys
                                   std::to_string(index[k].first.first) + ", " +
                                   std::to_string(index[k].first.second) + ")");
   if (slice.pairs() == 0) return entries.size();
-  auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), state.grains.id);
-  auto first = Kokkos::create_mirror_view_and_copy(HostSpace(), list.first);
-  auto second = Kokkos::create_mirror_view_and_copy(HostSpace(), list.second);
-  auto shear = Kokkos::create_mirror_view_and_copy(HostSpace(), list.shear);
+  const int g0 = slice.grain_begin;
+  auto id = host_rows(state.grains.id, g0, slice.grain_end);
+  auto first = host_rows(list.first, slice.pair_begin, slice.pair_end);
+  auto second = host_rows(list.second, slice.pair_begin, slice.pair_end);
+  const auto shear_rows = Kokkos::subview(list.shear, std::make_pair(slice.pair_begin, slice.pair_end), Kokkos::ALL());
+  auto shear = Kokkos::create_mirror_view(shear_rows);
   std::size_t matched = 0;
-  for (int p = slice.pair_begin; p < slice.pair_end; ++p) {
-    const int a = id(first(p)) - slice.id_offset, b = id(second(p)) - slice.id_offset;
+  for (int p = 0; p < slice.pairs(); ++p) {
+    const int a = id(first(p) - g0) - slice.id_offset, b = id(second(p) - g0) - slice.id_offset;
     const Key key{std::min(a, b), std::max(a, b)};
     const auto it = std::lower_bound(index.begin(), index.end(), std::make_pair(key, std::size_t{0}));
     double h[3] = {0, 0, 0};
@@ -236,7 +240,7 @@ std::size_t set_contact_history(const State& state, ContactList& list, const Sys
     }
     for (int c = 0; c < 3; ++c) shear(p, c) = h[c];
   }
-  Kokkos::deep_copy(list.shear, shear);
+  Kokkos::deep_copy(shear_rows, shear);
   list.mark_active(slice.pair_begin, slice.pair_end);
   return entries.size() - matched;
 }

@@ -532,15 +532,17 @@ PackingData read_packing_group(std::int64_t file_id, const std::string& group) {
 
 PackingData packing_from_state(const State& state, std::vector<ContactHistoryEntry> contacts, double density,
                                const SystemSlice& slice) {
+  // Only the system's rows are copied (row k of these is state grain grain_begin + k).
   const Grains& g = state.grains;
-  const std::vector<HostGrain> grains = download_grains(state);
-  auto id = Kokkos::create_mirror_view_and_copy(HostSpace(), g.id);
-  auto force = Kokkos::create_mirror_view_and_copy(HostSpace(), g.force);
-  auto torque = Kokkos::create_mirror_view_and_copy(HostSpace(), g.torque);
+  const int b = slice.grain_begin, e = slice.grain_end;
+  const std::vector<HostGrain> grains = download_grains(state, b, e);
+  auto id = host_rows(g.id, b, e);
+  auto force = host_rows(g.force, b, e);
+  auto torque = host_rows(g.torque, b, e);
   auto walls = Kokkos::create_mirror_view_and_copy(HostSpace(), state.walls);
   std::vector<int> order(static_cast<std::size_t>(slice.grains()));
-  std::iota(order.begin(), order.end(), slice.grain_begin);
-  std::sort(order.begin(), order.end(), [&](int a, int b) { return id(a) < id(b); });
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](int x, int y) { return id(x) < id(y); });
 
   PackingData p;
   const SystemParams& params = state.params_host(slice.system);
@@ -607,15 +609,18 @@ void restore_packing_forces(State& state, const PackingData& packing, const Syst
   if (static_cast<std::size_t>(slice.grains()) != packing.grains.size())
     throw std::invalid_argument(fmt::format("restore_packing_forces: the system has {} grains, the packing {}",
                                             slice.grains(), packing.grains.size()));
-  auto force = Kokkos::create_mirror_view_and_copy(HostSpace(), g.force);
-  auto torque = Kokkos::create_mirror_view_and_copy(HostSpace(), g.torque);
+  const auto rows = std::make_pair(slice.grain_begin, slice.grain_end);
+  const auto force_rows = Kokkos::subview(g.force, rows, Kokkos::ALL());
+  const auto torque_rows = Kokkos::subview(g.torque, rows, Kokkos::ALL());
+  auto force = Kokkos::create_mirror_view(force_rows);
+  auto torque = Kokkos::create_mirror_view(torque_rows);
   for (int k = 0; k < slice.grains(); ++k)
     for (int a = 0; a < 3; ++a) {
-      force(slice.grain_begin + k, a) = packing.force[static_cast<std::size_t>(k)][static_cast<std::size_t>(a)];
-      torque(slice.grain_begin + k, a) = packing.torque[static_cast<std::size_t>(k)][static_cast<std::size_t>(a)];
+      force(k, a) = packing.force[static_cast<std::size_t>(k)][static_cast<std::size_t>(a)];
+      torque(k, a) = packing.torque[static_cast<std::size_t>(k)][static_cast<std::size_t>(a)];
     }
-  Kokkos::deep_copy(g.force, force);
-  Kokkos::deep_copy(g.torque, torque);
+  Kokkos::deep_copy(force_rows, force);
+  Kokkos::deep_copy(torque_rows, torque);
   state.download_walls();  // the other systems' current walls
   state.walls_host(slice.system) = packing.walls;
   state.upload_walls();

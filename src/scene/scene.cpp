@@ -1,5 +1,7 @@
 #include "src/scene/scene.hpp"
 
+#include "kernels/state/system_slice.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -272,16 +274,16 @@ State to_state(const HostScene& scene) {
   return state;
 }
 
-std::vector<HostGrain> download_grains(const State& state) {
+std::vector<HostGrain> download_grains(const State& state, int begin, int end) {
   const Grains& g = state.grains;
-  auto x = Kokkos::create_mirror_view_and_copy(HostSpace(), g.position);
-  auto v = Kokkos::create_mirror_view_and_copy(HostSpace(), g.velocity);
-  auto w = Kokkos::create_mirror_view_and_copy(HostSpace(), g.omega);
-  auto rad = Kokkos::create_mirror_view_and_copy(HostSpace(), g.radius);
-  auto mass = Kokkos::create_mirror_view_and_copy(HostSpace(), g.mass);
-  auto type = Kokkos::create_mirror_view_and_copy(HostSpace(), g.type);
-  std::vector<HostGrain> out(static_cast<std::size_t>(g.count));
-  for (int i = 0; i < g.count; ++i) {
+  auto x = host_rows(g.position, begin, end);
+  auto v = host_rows(g.velocity, begin, end);
+  auto w = host_rows(g.omega, begin, end);
+  auto rad = host_rows(g.radius, begin, end);
+  auto mass = host_rows(g.mass, begin, end);
+  auto type = host_rows(g.type, begin, end);
+  std::vector<HostGrain> out(static_cast<std::size_t>(end - begin));
+  for (int i = 0; i < end - begin; ++i) {
     HostGrain& h = out[static_cast<std::size_t>(i)];
     for (int a = 0; a < 3; ++a) {
       h.position[a] = x(i, a);
@@ -294,5 +296,7 @@ std::vector<HostGrain> download_grains(const State& state) {
   }
   return out;
 }
+
+std::vector<HostGrain> download_grains(const State& state) { return download_grains(state, 0, state.grains.count); }
 
 }  // namespace tremor

@@ -37,6 +37,8 @@ State to_state(const HostScene& scene);
 
 // Reads grains back (for tests, checkpoints and output).
 std::vector<HostGrain> download_grains(const State& state);
+// The grains [begin, end) of the state (one system of several), in state order.
+std::vector<HostGrain> download_grains(const State& state, int begin, int end);
 
 // Deterministic random numbers that do not depend on the standard library's distributions.
 class Random {
