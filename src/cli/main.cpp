@@ -135,7 +135,7 @@ int batch_command(const BatchCommand& c) {
   for (const std::string& dir : c.resume_dirs) {
     tremor::BatchPoint p;
     p.options.out_dir = dir;
-    p.options.quiet = c.quiet;  // its checkpoint's warnings (another backend or thread count)
+    p.options.quiet = true;  // as the new points: the batch prints one progress line for all
     p.resume = true;
     points.push_back(std::move(p));
   }

@@ -1159,6 +1159,21 @@ std::string to_toml(const Config& c) {
   return s;
 }
 
+std::string ensemble_mismatch(const Config& first, const Config& c) {
+  if (c.neighbor.sort_every != 0)
+    return fmt::format("neighbor.sort_every = {}: the ensemble layout needs 0 (its systems share one state, which is "
+                       "not re-ordered)",
+                       c.neighbor.sort_every);
+  if (c.cell.L != first.cell.L)
+    return fmt::format("cell.L = {}, the first point has {}: the ensemble layout needs one L", c.cell.L, first.cell.L);
+  if (c.contact.damping != first.contact.damping)
+    return "contact.damping differs from the first point's: the ensemble layout runs one damping mode";
+  if (c.neighbor.skin != first.neighbor.skin)
+    return fmt::format("neighbor.skin = {}, the first point has {}: the ensemble layout shares one skin",
+                       c.neighbor.skin, first.neighbor.skin);
+  return {};
+}
+
 std::vector<std::string> config_warnings(const Config& c) {
   std::vector<std::string> out;
   const DerivedConfig& x = c.derived;

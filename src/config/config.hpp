@@ -168,6 +168,12 @@ std::string toml_double(double x);
 std::string toml_string(std::string_view s);
 // Legal but doubtful settings (e.g. samples commensurate with the vibration), one line each.
 std::vector<std::string> config_warnings(const Config& config);
+
+// Whether `c` can share one Ensemble (a batch's ensemble layout, docs/batch.md) with `first`:
+// "" when it can (same cell.L, contact.damping and neighbor.skin, and neighbor.sort_every =
+// 0, since the ensemble's state is not re-ordered), else what stops it, naming the key.
+// ensemble_mismatch(c, c) checks c alone.
+std::string ensemble_mismatch(const Config& first, const Config& c);
 // The derived numbers as human-readable lines ("dt = ..."), for `tremor check`; ends with
 // the config_warnings() lines prefixed "warning: ".
 std::string describe_derived(const Config& config);

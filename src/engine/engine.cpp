@@ -954,21 +954,8 @@ void check_batch(const std::vector<BatchPoint>& points, const std::vector<const 
           std::filesystem::path(points[k].options.out_dir).lexically_normal())
         throw ConfigError(fmt::format("{}: the same output directory as batch point {}", point, j));
     if (layout != BatchLayout::ensemble || configs[k] == nullptr) continue;
-    const Config& c = *configs[k];
-    if (c.neighbor.sort_every != 0)
-      throw ConfigError(fmt::format("{}: neighbor.sort_every = {}: the ensemble layout needs 0 (its systems share "
-                                    "one state, which is not re-ordered)",
-                                    point, c.neighbor.sort_every));
-    if (c.cell.L != first->cell.L)
-      throw ConfigError(fmt::format("{}: cell.L = {}, point 0 has {}: the ensemble layout needs one L", point,
-                                    c.cell.L, first->cell.L));
-    if (c.contact.damping != first->contact.damping)
-      throw ConfigError(fmt::format("{}: contact.damping differs from point 0's: the ensemble layout runs one "
-                                    "damping mode",
-                                    point));
-    if (c.neighbor.skin != first->neighbor.skin)
-      throw ConfigError(fmt::format("{}: neighbor.skin = {}, point 0 has {}: the ensemble layout shares one skin",
-                                    point, c.neighbor.skin, first->neighbor.skin));
+    if (const std::string why = ensemble_mismatch(*first, *configs[k]); !why.empty())
+      throw ConfigError(fmt::format("{}: {}", point, why));
   }
 }
 

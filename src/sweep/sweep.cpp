@@ -428,9 +428,7 @@ class Sweep {
     std::vector<std::size_t> members;
     for (std::size_t k = 0; k < todo.size() && members.size() < static_cast<std::size_t>(o_.batch);) {
       const CampaignPoint& p = c_.points[todo[k]];
-      const bool fits = members.empty() || !ensemble_ || (p.config.cell.L == lead.cell.L &&
-                                                          p.config.contact.damping == lead.contact.damping &&
-                                                          p.config.neighbor.skin == lead.neighbor.skin);
+      const bool fits = members.empty() || !ensemble_ || ensemble_mismatch(lead, p.config).empty();
       if (fits) {
         members.push_back(todo[k]);
         todo.erase(todo.begin() + static_cast<std::ptrdiff_t>(k));
@@ -789,12 +787,13 @@ void check_batch_options(const Campaign& campaign, const SweepOptions& options) 
   if (options.layout != "host" && options.layout != "ensemble")
     throw ConfigError(fmt::format("--layout {}: must be host or ensemble", options.layout));
   if (options.batch <= 1 || options.layout != "ensemble") return;
-  // The ensemble layout re-orders no grains: every point needs neighbor.sort_every = 0.
+  // What no batch could hold (a point that differs in L, damping or skin from others just
+  // goes into another batch): neighbor.sort_every > 0.
   for (const CampaignPoint& p : campaign.points)
-    if (p.config.neighbor.sort_every != 0)
-      throw ConfigError(fmt::format("--batch with the ensemble layout: point {} ({}) has neighbor.sort_every = {}; "
-                                    "set \"neighbor.sort_every\" = 0 in the campaign's [set]",
-                                    p.index, p.dir, p.config.neighbor.sort_every));
+    if (const std::string why = ensemble_mismatch(p.config, p.config); !why.empty())
+      throw ConfigError(fmt::format("--batch with the ensemble layout: point {} ({}): {}; set "
+                                    "\"neighbor.sort_every\" = 0 in the campaign's [set]",
+                                    p.index, p.dir, why));
 }
 
 }  // namespace
