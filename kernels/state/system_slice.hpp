@@ -32,10 +32,16 @@ auto host_rows(const View& view, int begin, int end) {
     return Kokkos::create_mirror_view_and_copy(HostSpace(), Kokkos::subview(view, rows, Kokkos::ALL()));
 }
 
-// The slice of a one-system state: every grain and every pair.
-inline SystemSlice whole_slice(const State& state, const ContactList& list) {
+// The grains of a one-system state, and no pairs (for what reads no pairs).
+inline SystemSlice whole_grains(const State& state) {
   SystemSlice s;
   s.grain_end = state.grains.count;
+  return s;
+}
+
+// The slice of a one-system state: every grain and every pair.
+inline SystemSlice whole_slice(const State& state, const ContactList& list) {
+  SystemSlice s = whole_grains(state);
   s.pair_end = list.pairs;
   return s;
 }

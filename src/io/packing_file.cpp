@@ -563,9 +563,7 @@ PackingData packing_from_state(const State& state, std::vector<ContactHistoryEnt
 
 PackingData packing_from_state(const State& state, std::vector<ContactHistoryEntry> contacts, double density) {
   if (state.systems != 1) throw std::invalid_argument("packing_from_state: the state must hold one system");
-  SystemSlice whole;
-  whole.grain_end = state.grains.count;
-  return packing_from_state(state, std::move(contacts), density, whole);
+  return packing_from_state(state, std::move(contacts), density, whole_grains(state));
 }
 
 HostScene packing_scene(const PackingData& packing, const SystemParams& params) {
@@ -627,9 +625,7 @@ void restore_packing_forces(State& state, const PackingData& packing, const Syst
 }
 
 void restore_packing_forces(State& state, const PackingData& packing) {
-  SystemSlice whole;
-  whole.grain_end = state.grains.count;
-  restore_packing_forces(state, packing, whole);
+  restore_packing_forces(state, packing, whole_grains(state));
 }
 
 }  // namespace tremor
