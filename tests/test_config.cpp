@@ -536,3 +536,26 @@ TEST(Config, CheckSectionKeysAreValidated) {
     }
   }
 }
+
+namespace tremor {
+namespace {
+
+// Which points can share one Ensemble (the batches' ensemble layout, docs/batch.md).
+TEST(EnsembleMismatch, NamesTheKeyThatKeepsAPointOut) {
+  const std::string quick = std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml";
+  const Config a = load_config(quick, {"neighbor.sort_every=0"});
+  EXPECT_EQ(ensemble_mismatch(a, a), "");
+  EXPECT_EQ(ensemble_mismatch(a, load_config(quick, {"neighbor.sort_every=0", "seed=2", "drive.gamma=10"})), "");
+  EXPECT_NE(ensemble_mismatch(a, load_config(quick, {})).find("neighbor.sort_every = "), std::string::npos);
+  EXPECT_NE(ensemble_mismatch(a, load_config(quick, {"neighbor.sort_every=0", "cell.L=6.0"})).find("cell.L = 6"),
+            std::string::npos);
+  EXPECT_NE(ensemble_mismatch(a, load_config(quick, {"neighbor.sort_every=0", "contact.damping=lammps"}))
+                .find("contact.damping"),
+            std::string::npos);
+  EXPECT_NE(ensemble_mismatch(a, load_config(quick, {"neighbor.sort_every=0", "neighbor.skin=0.3"}))
+                .find("neighbor.skin = 0.3"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace tremor

@@ -580,5 +580,45 @@ TEST(SweepCli, DryRunAndBadCampaign) {
   EXPECT_EQ(WEXITSTATUS(status), 2);
 }
 
+// `tremor batch` on the command line: --out DIR/NAME, one error line per failed point and
+// the failed points' exit status, usage errors with 2 before anything runs.
+TEST(BatchCli, RunsScenesIntoDirectoriesAndReportsFailedPoints) {
+  TempDir tmp{"tremor_batch_cli"};
+  const std::string tiny = "--set grains.count=40 --set cell.L=5.0 --set time.steps=400 --set prepare.ke_tolerance=1e-5 "
+                           "--set prepare.wall_speed_tolerance=1e-3";
+  // Two scene files: the quick scene, and one that cannot settle in 100 preparation steps.
+  write_text(tmp.file("a.toml"), read_text(kQuickScene));
+  write_text(tmp.file("b.toml"), read_text(kQuickScene) + "\n[prepare]\nmax_steps = 100\n");
+  auto run = [&](const std::string& args, std::string* out) {
+    const std::string command = std::string(TREMOR_EXECUTABLE) + " batch " + args + " --threads 1 2>&1";
+    std::FILE* pipe = popen(command.c_str(), "r");
+    EXPECT_NE(pipe, nullptr);
+    char buffer[4096];
+    while (pipe != nullptr && std::fgets(buffer, sizeof buffer, pipe) != nullptr) *out += buffer;
+    return pipe != nullptr ? WEXITSTATUS(pclose(pipe)) : -1;
+  };
+  std::string out;
+  EXPECT_EQ(run(tmp.file("a.toml") + " " + tiny, &out), 2) << out;  // neither --out nor --in-place
+  EXPECT_NE(out.find("give exactly one of --out DIR"), std::string::npos) << out;
+  out.clear();
+  EXPECT_EQ(run(tmp.file("a.toml") + " " + tmp.file("b.toml") + " --out " + tmp.file("runs") + " --quiet " + tiny,
+                &out),
+            1)
+      << out;
+  EXPECT_TRUE(fs::exists(fs::path(tmp.file("runs")) / "a" / "final.h5")) << out;
+  EXPECT_FALSE(fs::exists(fs::path(tmp.file("runs")) / "b" / "final.h5")) << out;
+  EXPECT_NE(out.find("batch point 1 (" + (fs::path(tmp.file("runs")) / "b").string() + "): error: preparation did not "
+                     "settle within prepare.max_steps = 100"),
+            std::string::npos)
+      << out;
+  // Both directories now hold runs: refused per point (status 2 each) without --overwrite.
+  out.clear();
+  EXPECT_EQ(run(tmp.file("a.toml") + " " + tmp.file("b.toml") + " --out " + tmp.file("runs") + " --quiet " + tiny,
+                &out),
+            2)
+      << out;
+  EXPECT_NE(out.find("already holds a run"), std::string::npos) << out;
+}
+
 }  // namespace
 }  // namespace tremor::sweep
