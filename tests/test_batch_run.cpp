@@ -72,15 +72,7 @@ BatchPoint resume_point(const fs::path& dir) {
 
 // Every dataset of `file` in directories a and b, bit for bit.
 void expect_same_file(const fs::path& a, const fs::path& b, const std::string& file, const std::string& group = "/") {
-  const auto x = testing::read_group((a / file).string(), group);
-  const auto y = testing::read_group((b / file).string(), group);
-  ASSERT_FALSE(x.empty()) << a / file;
-  ASSERT_EQ(x.size(), y.size()) << file;
-  for (const auto& [name, data] : x) {
-    const auto it = y.find(name);
-    ASSERT_NE(it, y.end()) << file << ": " << name;
-    EXPECT_TRUE(data == it->second) << file << ": " << name << " differs";
-  }
+  testing::expect_same_datasets((a / file).string(), (b / file).string(), group);
 }
 
 void expect_same_run(const fs::path& lone, const fs::path& batched) {

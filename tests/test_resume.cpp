@@ -136,18 +136,8 @@ class Resume : public ::testing::Test {
 
   // run.h5 and final.h5 of `dir` against those of run A, bit for bit.
   static void expect_same_as_a(const fs::path& dir) {
-    for (const char* group : {"/thermo", "/observables", "/particles"}) {
-      const auto a = read_group((dir_a() / "run.h5").string(), group);
-      const auto b = read_group((dir / "run.h5").string(), group);
-      ASSERT_FALSE(a.empty()) << group;
-      ASSERT_EQ(a.size(), b.size()) << group;
-      for (const auto& [name, data] : a) {
-        const auto it = b.find(name);
-        ASSERT_NE(it, b.end()) << name;
-        EXPECT_EQ(it->second.dims, data.dims) << name;
-        EXPECT_TRUE(it->second == data) << name << " differs";
-      }
-    }
+    for (const char* group : {"/thermo", "/observables", "/particles"})
+      testing::expect_same_datasets((dir_a() / "run.h5").string(), (dir / "run.h5").string(), group);
     expect_same_packing(read_packing((dir_a() / "final.h5").string()), read_packing((dir / "final.h5").string()));
     EXPECT_EQ(file_bytes(dir_a() / "run.xdmf"), file_bytes(dir / "run.xdmf"));
   }

@@ -514,14 +514,9 @@ set = { "prepare.max_steps" = 100, "neighbor.sort_every" = 0 }
       const fs::path a = lone / c.points[k].dir, b = dir / c.points[k].dir;
       EXPECT_EQ(disk_state(b.string()), DiskState::done) << layout << " point " << k;
       EXPECT_NE(read_text(b / point_files::log).find("run in a batch of 4 points"), std::string::npos);
-      for (const char* group : {"/thermo", "/observables"}) {
-        const auto x = testing::read_group((a / "run.h5").string(), group);
-        const auto y = testing::read_group((b / "run.h5").string(), group);
-        ASSERT_FALSE(x.empty());
-        EXPECT_TRUE(x == y) << layout << " point " << k << " " << group;
-      }
-      const auto x = testing::read_group((a / "analysis.h5").string(), "/");
-      EXPECT_TRUE(x == testing::read_group((b / "analysis.h5").string(), "/")) << layout << " point " << k;
+      for (const char* group : {"/thermo", "/observables"})
+        testing::expect_same_datasets((a / "run.h5").string(), (b / "run.h5").string(), group);
+      testing::expect_same_datasets((a / "analysis.h5").string(), (b / "analysis.h5").string(), "/");
     }
     const std::string marker = read_text(dir / c.points[3].dir / point_files::failed);
     EXPECT_NE(marker.find("stage = \"batch\""), std::string::npos) << marker;
@@ -544,9 +539,7 @@ set = { "prepare.max_steps" = 100, "neighbor.sort_every" = 0 }
     EXPECT_EQ(disk_state(p1.string()), DiskState::done) << layout;
     EXPECT_NE(read_text(p1 / point_files::log).find("resumed in a batch"), std::string::npos);
     for (const char* group : {"/thermo", "/observables"})
-      EXPECT_TRUE(testing::read_group((lone / c.points[1].dir / "run.h5").string(), group) ==
-                  testing::read_group((p1 / "run.h5").string(), group))
-          << layout << " resumed point 1 " << group;
+      testing::expect_same_datasets((lone / c.points[1].dir / "run.h5").string(), (p1 / "run.h5").string(), group);
   }
   TinyCampaign sorted(kThreePoints);
   sorted.options.batch = 2;

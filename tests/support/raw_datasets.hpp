@@ -72,4 +72,19 @@ std::vector<T> as(const RawDataset& r) {
   return v;
 }
 
+// Every dataset below `group` of file_b equals that of file_a, bit for bit and shape for
+// shape, and file_a has some (the comparisons of test_resume.cpp and test_batch_run.cpp).
+inline void expect_same_datasets(const std::string& file_a, const std::string& file_b, const std::string& group) {
+  const auto a = read_group(file_a, group);
+  const auto b = read_group(file_b, group);
+  ASSERT_FALSE(a.empty()) << file_a << " " << group;
+  ASSERT_EQ(a.size(), b.size()) << file_b << " " << group;
+  for (const auto& [name, data] : a) {
+    const auto it = b.find(name);
+    ASSERT_NE(it, b.end()) << file_b << ": " << name;
+    EXPECT_EQ(it->second.dims, data.dims) << file_b << ": " << name;
+    EXPECT_TRUE(it->second == data) << file_b << ": " << name << " differs";
+  }
+}
+
 }  // namespace tremor::testing
