@@ -16,6 +16,8 @@
 // params(sys(i)) for every row. The kernel variants of kernels/contact/variant.hpp
 // (frictionless without angular work, monodisperse with launch-constant R_i + R_j and
 // m_eff) are template parameters too.
+#include <cmath>
+#include <cstdlib>
 #include <stdexcept>
 #include <type_traits>
 
@@ -77,7 +79,7 @@ struct PairForceKernel {
   DeviceView<double*> rad, inv_m;
   DeviceView<int*> sys;
   DeviceView<SystemParams*> params;
-  DeviceView<int*> row_offset, second;
+  DeviceView<int*> row_offset, first, second;
   DeviceView<double* [3]> shear;
   DeviceView<std::uint8_t*> active;
   DeviceView<int*> phase_items, item_offset, rows;  // RowSchedule (host launches)
@@ -89,13 +91,26 @@ struct PairForceKernel {
   // (kernels/contact/detail/pair_batch.hpp); a device runs the scheduled rows one by one.
   static constexpr bool host_batches = std::is_same<MemSpace, HostSpace>::value;
   bool batched = true;  // false: the scalar rows on a host too (tests compare the two)
+  // Near pairs (ContactList::NearPairs): none, build them in this walk, or walk them alone.
+  enum class NearMode { none, build, use };
+  NearMode near_mode = NearMode::none;
+  double near_skin = 0;
+  int* near_pairs = nullptr;
+  const int* near_begin = nullptr;
+  int* near_end = nullptr;
 
   KOKKOS_FORCEINLINE_FUNCTION void operator()(ScheduledRows, int k) const {
     const int item = phase_items(k);
     const int end = item_offset(item + 1);
     if constexpr (host_batches) {
       if (batched) {
-        batched_rows(item_offset(item), end);
+        if (near_mode == NearMode::use) {
+          near_rows(item);
+        } else if (near_mode == NearMode::build) {
+          batched_rows<true>(item_offset(item), end, item);
+        } else {
+          batched_rows<false>(item_offset(item), end, item);
+        }
         return;
       }
     }
@@ -118,7 +133,9 @@ struct PairForceKernel {
   // a touching one is queued, and each full batch is evaluated at once and then scattered
   // in row order. Rows without a touching pair add nothing, as in row() (whose zero sum
   // leaves a grain's force and torque bit for bit as they were).
-  void batched_rows(int rb, int re) const {
+  template <bool BuildNear>
+  void batched_rows(int rb, int re, int item) const {
+    if constexpr (BuildNear) near_end[item] = near_begin[item];
     if (rb == re) return;
     Law law;
     double L, dt;
@@ -155,6 +172,12 @@ struct PairForceKernel {
     // The slot count is a local, so that it can stay in a register; b.n is set for the
     // batch calls only. (No gain could be measured on this noisy host.)
     int n = 0;
+    int* __restrict near_p = nullptr;
+    int near_n = 0;
+    if constexpr (BuildNear) {
+      near_p = near_pairs;
+      near_n = near_begin[item];
+    }
     for (int r = rb; r < re; ++r) {
       const int i = rows_p[r];
       const int begin = row_offset_p[i], end = row_offset_p[i + 1];
@@ -178,6 +201,11 @@ struct PairForceKernel {
         // touching one keeps. Written as row()'s test, so that a NaN distance counts as
         // touching there too and its NaN force reaches the health check the same way.
         const bool touch = !(rsq >= radsum * radsum);
+        if constexpr (BuildNear) {
+          const double near_cut = radsum + near_skin;
+          near_p[near_n] = p;
+          near_n += !(rsq >= near_cut * near_cut);
+        }
         if (n == pair_batch_size) {
           b.n = n;
           flush_batch(a, law, dt, b, sums);
@@ -198,6 +226,77 @@ struct PairForceKernel {
         active_p[p] = touch;
         if (was > static_cast<std::uint8_t>(touch)) shear_p[3 * p] = shear_p[3 * p + 1] = shear_p[3 * p + 2] = 0.0;
       }
+    }
+    if (n > 0) {
+      b.n = n;
+      flush_batch(a, law, dt, b, sums);
+    }
+    flush_row(sums);
+    if constexpr (BuildNear) near_end[item] = near_n;
+  }
+
+  // batched_rows over item's near pairs alone (ContactList::NearPairs): the same pairs
+  // in the same order, less those that cannot touch, so the same sums.
+  void near_rows(int item) const {
+    const int kb = near_begin[item], ke = near_end[item];
+    if (kb == ke) return;
+    Law law;
+    double L, dt;
+    if constexpr (OneSystem) {
+      L = one_L;
+      dt = one_dt;
+      law = one_law;
+    } else {
+      const SystemParams& sp = params(sys(first(near_pairs[kb])));
+      L = sp.L;
+      dt = sp.dt;
+      law = Law{sp.contact};
+    }
+    PairArrays a;
+    a.pv = pv.data();
+    a.prw = prw.data();
+    a.inv_m = inv_m.data();
+    a.rad = rad.data();
+    a.shear = shear.data();
+    const double* __restrict xp = x.data();
+    const double* __restrict radp = rad.data();
+    const int* __restrict first_p = first.data();
+    const int* __restrict second_p = second.data();
+    const int* __restrict near_p = near_pairs;
+    std::uint8_t* __restrict active_p = active.data();
+    double* __restrict shear_p = shear.data();
+    PairBatch b;
+    RowSums sums;
+    int n = 0;
+    for (int k = kb; k < ke; ++k) {
+      const int p = near_p[k];
+      const int i = first_p[p], j = second_p[p];
+      const Vec3 xi = row3(xp, i);
+      const Vec3 xj = row3(xp, j);
+      const Vec3 delta{minimum_image(xi.x - xj.x, L), minimum_image(xi.y - xj.y, L), xi.z - xj.z};
+      const double rsq = norm2(delta);
+      double radsum;
+      if constexpr (monodisperse) {
+        radsum = uniform.radsum(i, j);
+      } else {
+        radsum = radp[i] + radp[j];
+      }
+      const bool touch = !(rsq >= radsum * radsum);
+      if (n == pair_batch_size) {
+        b.n = n;
+        flush_batch(a, law, dt, b, sums);
+        n = 0;
+      }
+      b.i[n] = i;
+      b.j[n] = j;
+      b.p[n] = p;
+      b.d[0][n] = delta.x;
+      b.d[1][n] = delta.y;
+      b.d[2][n] = delta.z;
+      n += touch;
+      const std::uint8_t was = active_p[p];
+      active_p[p] = touch;
+      if (was > static_cast<std::uint8_t>(touch)) shear_p[3 * p] = shear_p[3 * p + 1] = shear_p[3 * p + 2] = 0.0;
     }
     if (n > 0) {
       b.n = n;
@@ -327,6 +426,70 @@ struct PairForceKernel {
   }
 };
 
+// Chooses the kernel's near mode (ContactList::NearPairs): walk the near pairs if no grain
+// has moved near_skin/2 since they were found, else find them in this launch's walk.
+// Returns whether they are built in this launch.
+template <class Kernel>
+bool prepare_near_pairs(const State& state, const ContactList& list, const RowSchedule& schedule, bool host_walk,
+                        Kernel& k) {
+  ContactList::NearPairs& nr = list.near;
+  const double skin = nr.skin;
+  if (!host_backend || !host_walk || skin <= 0) return false;
+  const int n = state.grains.count;
+  k.near_skin = skin;
+  if (nr.valid && static_cast<int>(nr.x_ref.extent(0)) == n) {
+    // (a NaN position rebuilds them, and the full walk passes its NaN on)
+    if (largest_near_displacement_sq(state.grains.position.data(), nr.x_ref.data(), n) < nr.bound_sq) {
+      k.near_mode = Kernel::NearMode::use;
+      k.near_pairs = nr.pairs.data();
+      k.near_begin = nr.item_begin.data();
+      k.near_end = nr.item_end.data();
+      return false;
+    }
+  }
+  // Build: item m's segment starts after the listed pairs of the items before it.
+  const int items = schedule.items;
+  nr.item_begin.assign(static_cast<std::size_t>(items), 0);
+  nr.item_end.assign(static_cast<std::size_t>(items), 0);
+  const int* off = list.row_offset.data();
+  const int* item_offset = schedule.item_offset.data();
+  const int* rows = schedule.rows.data();
+  int total = 0;
+  for (int m = 0; m < items; ++m) {
+    nr.item_begin[static_cast<std::size_t>(m)] = total;
+    for (int r = item_offset[m]; r < item_offset[m + 1]; ++r) total += off[rows[r] + 1] - off[rows[r]];
+    ++total;  // the walk writes one slot past its last near pair
+  }
+  if (static_cast<int>(nr.pairs.extent(0)) < total)
+    nr.pairs = make_view<DeviceView<int*>>("near_pairs", total + total / 5 + 64);
+  if (static_cast<int>(nr.x_ref.extent(0)) != n) nr.x_ref = make_view<DeviceView<float* [3]>>("near_x_ref", n);
+  k.near_mode = Kernel::NearMode::build;
+  k.near_pairs = nr.pairs.data();
+  k.near_begin = nr.item_begin.data();
+  k.near_end = nr.item_end.data();
+  return true;
+}
+
+// After a near build: the reference positions (as float, with their rounding taken off the
+// bound) and the bound.
+inline void finish_near_pairs(const State& state, const ContactList& list, double skin) {
+  ContactList::NearPairs& nr = list.near;
+  const int n = state.grains.count;
+  const double* x = state.grains.position.data();
+  float* x0 = nr.x_ref.data();
+  double largest = 0;
+  for (int c = 0; c < 3 * n; ++c) {
+    x0[c] = static_cast<float>(x[c]);
+    const double a = std::fabs(x[c]);
+    largest = a > largest ? a : largest;
+  }
+  // |x - float(x)| <= |x| 2^-24 per component; 2^-22 sqrt(3) |x|max covers all three with room.
+  const double margin = 1.7320508075688772 * std::ldexp(largest, -22);
+  const double r = 0.5 * skin - margin;
+  nr.bound_sq = r > 0 ? r * r : 0.0;
+  nr.valid = true;
+}
+
 template <class Variant, bool OneSystem, bool Atomic>
 void launch_pair_forces(const State& state, ContactList& list, const RowSchedule& schedule,
                         const PredictedVelocities& pred, const UniformGrains& uniform, bool batched) {
@@ -344,6 +507,7 @@ void launch_pair_forces(const State& state, ContactList& list, const RowSchedule
   k.sys = g.system;
   k.params = state.params;
   k.row_offset = list.row_offset;
+  k.first = list.first;
   k.second = list.second;
   k.shear = list.shear;
   k.active = list.active;
@@ -369,6 +533,7 @@ void launch_pair_forces(const State& state, ContactList& list, const RowSchedule
     u.eta_free = k.one_law.normal_damping(1.0 / (im + im));
     u.eta_wall = k.one_law.normal_damping(1.0 / (0.0 + im));
   }
+  const bool near_built = prepare_near_pairs(state, list, schedule, batched && !Atomic, k);
   if constexpr (Atomic) {
     Kokkos::parallel_for("tremor::pair_forces", Kokkos::RangePolicy<ExecSpace>(0, list.rows), k);
   } else {
@@ -387,6 +552,7 @@ void launch_pair_forces(const State& state, ContactList& list, const RowSchedule
       }
     }
   }
+  if (near_built) finish_near_pairs(state, list, k.near_skin);
 }
 
 }  // namespace detail

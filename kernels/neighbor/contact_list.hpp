@@ -6,6 +6,7 @@
 // adds each pair's force to both grains (kernels/contact/pair_forces.hpp).
 #include <cstdint>
 #include <utility>
+#include <vector>
 
 #include "kernels/launch.hpp"
 #include "kernels/types.hpp"
@@ -17,6 +18,10 @@ KOKKOS_INLINE_FUNCTION double minimum_image(double d, double L) {
   if (d < -0.5 * L) return d + L;
   return d;
 }
+
+// The default skin of the near pairs (ContactList::NearPairs), in units of the length scale
+// d: measured in docs/performance.md, "Near pairs". The scene key neighbor.near_skin.
+inline constexpr double default_near_skin = 0.01;
 
 struct ContactList {
   int rows = 0;      // grains
@@ -34,7 +39,23 @@ struct ContactList {
   // for it; every consumer still sees exact zeros for non-touching pairs.
   DeviceView<std::uint8_t*> active;    // [capacity]
 
+  // The listed pairs near contact, for the host pair kernel (kernels/contact/pair_forces.hpp,
+  // "near pairs" in docs/performance.md): at its last near build, every listed pair closer
+  // than R_i + R_j + skin, by schedule item in walk order. While no grain has moved skin/2
+  // from x_ref, no other listed pair can touch, and none of them holds an active flag, so the
+  // kernel walks these alone. Any change to the list or to its flags makes it stale.
+  struct NearPairs {
+    DeviceView<int*> pairs;                  // item m's: [item_begin[m], item_end[m])
+    std::vector<int> item_begin, item_end;   // [items]
+    DeviceView<float* [3]> x_ref;            // positions at the near build
+    double bound_sq = 0;                     // valid while max |x - x_ref|^2 < bound_sq
+    double skin = 0;                         // 0: not used (NeighborList sets it per build)
+    bool valid = false;
+  };
+  mutable NearPairs near;
+
   void resize_rows(int n) {
+    near.valid = false;
     if (rows != n || !row_offset.is_allocated()) {
       rows = n;
       row_offset = detail::make_view<DeviceView<int*>>("row_offset", n + 1);
@@ -52,6 +73,7 @@ struct ContactList {
   // Marks the pairs [begin, end) as possibly non-zero: call after writing their shear from
   // outside the pair kernel, so that the next evaluation clears the pairs that do not touch.
   void mark_active(int begin, int end) const {
+    near.valid = false;
     if (end > begin) detail::fill_view(Kokkos::subview(active, std::make_pair(begin, end)), std::uint8_t{1});
   }
 };

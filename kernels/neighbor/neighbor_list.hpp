@@ -111,7 +111,9 @@ struct HistoryCarry {
 class NeighborList {
  public:
   NeighborList() = default;
-  NeighborList(double skin, double max_diameter) : skin_(skin), cutoff_(max_diameter + skin) {}
+  // near_skin: the near pairs' skin (ContactList::NearPairs); used when 0 < near_skin < skin.
+  NeighborList(double skin, double max_diameter, double near_skin = 0)
+      : skin_(skin), cutoff_(max_diameter + skin), near_skin_(near_skin > 0 && near_skin < skin ? near_skin : 0) {}
 
   ContactList& contacts() { return lists_[current_]; }
   const ContactList& contacts() const { return lists_[current_]; }
@@ -120,6 +122,8 @@ class NeighborList {
   const RowSchedule& schedule() const { return schedule_; }
   double skin() const { return skin_; }
   double cutoff() const { return cutoff_; }
+  // The near pairs' skin in use (0: the pair kernel walks every listed pair).
+  double near_skin() const { return near_skin_; }
   // Builds (of any system, for a state of several systems).
   std::int64_t rebuilds() const { return rebuilds_; }
   const CellGrid& grid() const { return grid_; }
@@ -245,6 +249,7 @@ class NeighborList {
     // One list, rebuilt in place: the history that is not zero waits in carry_ meanwhile
     // (about a third of the pairs touch), instead of in a second full list.
     ContactList& list = lists_[current_];
+    list.near.skin = near_skin_;
     const bool have_old = list.rows == n && list.pairs > 0;
     if (have_old) carry_.take(list);
     list.resize_rows(n);
@@ -526,6 +531,7 @@ class NeighborList {
     ContactList& old_list = lists_[current_];
     ContactList& fresh = lists_[1 - current_];
     fresh.resize_rows(n);
+    fresh.near.skin = near_skin_;
     const bool have_old = built_ && old_list.rows == n;
     const PairVisitor<true> visitor{grains.position, grains.radius, grains.id, grains.type,
                                     grid_.cell_of, grid_.cell_offset, grid_.cell_grains,
@@ -610,6 +616,7 @@ class NeighborList {
   std::int64_t skin_overruns_ = 0;
   double largest_overrun_sq_ = 0;
   double cutoff_ = 1.5;
+  double near_skin_ = 0;
   CellGrid grid_;
   ContactList lists_[2];  // one system: lists_[current_] only; several: the old and the new
   HistoryCarry carry_;

@@ -445,6 +445,7 @@ Config read_document(const toml::table& root, const Reader& reader) {
     Section s(reader, section_table(reader, root, "neighbor"), "neighbor");
     s.number("skin", c.neighbor.skin);
     s.integer("sort_every", c.neighbor.sort_every, 0, std::numeric_limits<std::int64_t>::max());
+    s.number("near_skin", c.neighbor.near_skin);
     s.finish();
   }
   {
@@ -905,6 +906,10 @@ void resolve(Config& c) {
   }
 
   require("neighbor.skin", c.neighbor.skin, 0, true, 1, false);
+  if (!(c.neighbor.near_skin >= 0 && c.neighbor.near_skin <= c.neighbor.skin)) {
+    throw ConfigError(fmt::format("neighbor.near_skin = {}: must be in [0, neighbor.skin = {}]",
+                                  num(c.neighbor.near_skin), num(c.neighbor.skin)));
+  }
 
   if (c.output.thermo_every < 1) {
     throw ConfigError(
@@ -1136,6 +1141,7 @@ std::string to_toml(const Config& c) {
   s += "\n[neighbor]\n";
   dbl("skin", c.neighbor.skin);
   integer("sort_every", c.neighbor.sort_every);
+  dbl("near_skin", c.neighbor.near_skin);
 
   s += "\n[output]\n";
   integer("thermo_every", c.output.thermo_every);
@@ -1171,6 +1177,9 @@ std::string ensemble_mismatch(const Config& first, const Config& c) {
   if (c.neighbor.skin != first.neighbor.skin)
     return fmt::format("neighbor.skin = {}, the first point has {}: the ensemble layout shares one skin",
                        c.neighbor.skin, first.neighbor.skin);
+  if (c.neighbor.near_skin != first.neighbor.near_skin)
+    return fmt::format("neighbor.near_skin = {}, the first point has {}: the ensemble layout shares one neighbour list",
+                       c.neighbor.near_skin, first.neighbor.near_skin);
   return {};
 }
 

@@ -89,6 +89,11 @@ struct NeighborConfig {
   // neighbor.sort_every [steps]: grains re-ordered in space (Simulation::sort_spatially)
   // every this many steps, and at every checkpoint; 0 = never.
   std::int64_t sort_every = 10000;
+  // neighbor.near_skin [d]: the pair kernel walks only the listed pairs closer than
+  // R_i + R_j + near_skin, found again whenever a grain has moved near_skin / 2 (host
+  // backends; same results bit for bit; docs/performance.md, "Near pairs"). 0 = every
+  // listed pair each step. At most neighbor.skin.
+  double near_skin = 0.01;
 };
 
 struct OutputConfig {

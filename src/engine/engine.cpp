@@ -116,7 +116,8 @@ const char* signal_name(int signal) { return signal == SIGINT ? "SIGINT" : signa
 Simulation new_simulation(const HostScene& scene, const Config& config) {
   const bool friction = config.contact.friction > 0;
   const Damping damping = config.contact.damping == DampingMode::restitution ? Damping::restitution : Damping::lammps;
-  return Simulation(to_state(scene), damping, friction, config.neighbor.skin);
+  return Simulation(to_state(scene), damping, friction, config.neighbor.skin, KernelChoice::specialised,
+                    config.neighbor.near_skin);
 }
 
 RunFileInfo run_file_info(const Config& config) {
@@ -966,7 +967,7 @@ class EnsembleLayout {
  public:
   EnsembleLayout(const std::vector<HostScene>& scenes, const Config& first)
       : ens_(scenes, first.contact.damping == DampingMode::restitution ? Damping::restitution : Damping::lammps,
-             first.neighbor.skin) {
+             first.neighbor.skin, first.neighbor.near_skin) {
     for (int s = 0; s < ens_.systems(); ++s) members_.push_back(std::make_unique<EnsembleMember>(ens_, s));
   }
   RunSystem& member(int s) { return *members_[static_cast<std::size_t>(s)]; }

@@ -53,7 +53,8 @@ double largest_radius(const HostScene& scene) {
 
 }  // namespace
 
-Ensemble::Ensemble(const std::vector<HostScene>& scenes, Damping damping, double skin) : damping_(damping) {
+Ensemble::Ensemble(const std::vector<HostScene>& scenes, Damping damping, double skin, double near_skin)
+    : damping_(damping) {
   if (scenes.empty()) throw std::invalid_argument("Ensemble: no systems");
   const int k = static_cast<int>(scenes.size());
   L_ = scenes.front().params.L;
@@ -94,7 +95,7 @@ Ensemble::Ensemble(const std::vector<HostScene>& scenes, Damping damping, double
 
   double largest = 0;
   for (double d : max_diameters) largest = std::max(largest, d);
-  neighbors_ = NeighborList(skin, largest);
+  neighbors_ = NeighborList(skin, largest, near_skin);
   neighbors_.set_systems(offsets_, max_diameters);
   with_contact_law(damping, friction_, [&](auto tag) {
     using Law = typename decltype(tag)::type;

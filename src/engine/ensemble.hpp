@@ -29,8 +29,9 @@ class Ensemble {
   // mode `damping`, frictional if any system has mu_g > 0 (a frictionless system then runs
   // the frictional law with mu_g = 0, which gives the same forces). skin: of the shared
   // neighbour list; each system's cutoff is its own largest diameter + skin, as alone.
+  // near_skin: of the pair kernel's near pairs, as for Simulation.
   // Throws std::invalid_argument for an empty list, an empty scene or different L.
-  Ensemble(const std::vector<HostScene>& scenes, Damping damping, double skin);
+  Ensemble(const std::vector<HostScene>& scenes, Damping damping, double skin, double near_skin = default_near_skin);
 
   // Builds the neighbour list and evaluates forces, so the first step starts from them.
   void initialize();

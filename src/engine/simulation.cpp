@@ -74,11 +74,12 @@ UniformGrains find_uniform_grains(const State& state) {
 }
 }  // namespace
 
-Simulation::Simulation(State state, Damping damping, bool friction, double skin, KernelChoice kernels)
+Simulation::Simulation(State state, Damping damping, bool friction, double skin, KernelChoice kernels,
+                       double near_skin)
     : state_(std::move(state)),
       damping_(damping),
       friction_(friction),
-      neighbors_(skin, 2.0 * max_radius(state_.grains)) {
+      neighbors_(skin, 2.0 * max_radius(state_.grains), near_skin) {
   const bool specialised = kernels == KernelChoice::specialised;
   if (specialised) uniform_ = find_uniform_grains(state_);
   flags_.angular = !(specialised && !friction);

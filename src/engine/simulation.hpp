@@ -41,9 +41,10 @@ class Simulation {
  public:
   // friction = false selects the frictionless law (no tangential force, no torques).
   // The kernel variant is chosen here, once, from the scene: `kernels` = general forces the
-  // general kernels.
+  // general kernels. near_skin: of the pair kernel's near pairs (ContactList::NearPairs;
+  // 0 = walk every listed pair; the results are the same bit for bit).
   Simulation(State state, Damping damping, bool friction, double skin,
-             KernelChoice kernels = KernelChoice::specialised);
+             KernelChoice kernels = KernelChoice::specialised, double near_skin = default_near_skin);
 
   // Builds the neighbour list and evaluates forces, so the first step starts from them.
   void initialize();

@@ -169,5 +169,30 @@ TREMOR_HOST_SIMD void evaluate_pair_batch(const PairArrays& a, const typename Va
   }
 }
 
+// The largest squared distance of grains [0, n) from their float reference positions x0
+// (ContactList::NearPairs), infinity if any is NaN. SIMD loops over chunks, as
+// kick_drift_free_grains finds its displacement.
+TREMOR_HOST_SIMD inline double largest_near_displacement_sq(const double* x_in, const float* x0_in, int n) {
+  const double* __restrict x = x_in;
+  const float* __restrict x0 = x0_in;
+  constexpr int chunk = 256;
+  double d2[chunk];
+  double largest = 0;
+  for (int b = 0; b < n; b += chunk) {
+    const int m = n - b < chunk ? n - b : chunk;
+    TREMOR_SIMD_LOOP
+    for (int k = 0; k < m; ++k) {
+      const std::int64_t c = 3 * static_cast<std::int64_t>(b + k);
+      const double dx = x[c] - static_cast<double>(x0[c]), dy = x[c + 1] - static_cast<double>(x0[c + 1]),
+                   dz = x[c + 2] - static_cast<double>(x0[c + 2]);
+      d2[k] = dx * dx + dy * dy + dz * dz;
+    }
+    for (int k = 0; k < m; ++k) {
+      if (!(d2[k] <= largest)) largest = d2[k] != d2[k] ? __builtin_inf() : d2[k];
+    }
+  }
+  return largest;
+}
+
 }  // namespace detail
 }  // namespace tremor
