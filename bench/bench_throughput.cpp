@@ -125,7 +125,7 @@ Packing prepare(const Config& config) {
     throw std::runtime_error("bench: prepare.mode = \"file\" is not supported; use \"compress\"");
   const auto t0 = Clock::now();
   Simulation sim(tremor::to_state(tremor::build_scene(config)), damping_of(config), friction_of(config),
-                 config.neighbor.skin);
+                 config.neighbor.skin, tremor::KernelChoice::specialised, config.neighbor.near_skin);
   SystemParams prep = tremor::shear_params(config);
   prep.wall_speed = 0;
   prep.amplitude = 0;
@@ -333,7 +333,7 @@ std::unique_ptr<Simulation> make_sim(const Case& c) {
     // counts the engine's own storage (docs/performance.md, "Memory per grain").
     const HostScene scene = tiled_scene(g_ctx->packing, cfg, c.tiles, small_of);
     sim = std::make_unique<Simulation>(tremor::to_state(scene), damping_of(cfg), friction_of(cfg), cfg.neighbor.skin,
-                                       c.kernels);
+                                       c.kernels, cfg.neighbor.near_skin);
   }
   sim->initialize();
   const std::size_t found = restore_history(sim->neighbors().contacts(), g_ctx->packing.history, small_of);
@@ -361,6 +361,7 @@ void set_common_counters(benchmark::State& st, const Simulation& sim) {
 void finish(benchmark::State& st, Simulation& sim) {
   const tremor::ThermoRecord r = sim.thermo();
   st.counters["pairs"] = sim.neighbors().contacts().pairs;
+  st.counters["near"] = sim.neighbors().contacts().near.count();
   st.counters["contacts"] = static_cast<double>(r.contacts);
   // All digits of the final state, so that two builds can be checked for bit-identical runs.
   std::fprintf(stderr, "bench: final state: KE %.17g, KE_rot %.17g, z_top %.17g, F_top (%.17g, %.17g, %.17g)\n",
@@ -374,6 +375,7 @@ void bm_shear(benchmark::State& st, const Case& c) {
   sim->advance(c.warmup);
   Kokkos::fence();
   const std::int64_t r0 = sim->neighbors().rebuilds();
+  const std::int64_t n0 = sim->neighbors().contacts().near.builds;
   std::int64_t steps = 0;
   const auto t0 = Clock::now();
   for (auto _ : st) {
@@ -388,6 +390,9 @@ void bm_shear(benchmark::State& st, const Case& c) {
   st.counters["p_steps/s"] = benchmark::Counter(psteps, benchmark::Counter::kIsRate);
   st.counters["steps"] = static_cast<double>(steps);
   st.counters["rebuilds/1k"] = 1000.0 * static_cast<double>(rebuilds) / static_cast<double>(std::max<std::int64_t>(steps, 1));
+  // Launches that found the near pairs again (ContactList::NearPairs), per 1000 steps.
+  st.counters["near_builds/1k"] = 1000.0 * static_cast<double>(sim->neighbors().contacts().near.builds - n0) /
+                                  static_cast<double>(std::max<std::int64_t>(steps, 1));
   std::fprintf(stderr, "bench: %s (kernels: %s): %lld steps in %.3f s, %.4g p-steps/s (chrono), %lld rebuilds\n",
                c.name.c_str(), sim->kernel_variant().c_str(), static_cast<long long>(steps), wall, psteps / wall,
                static_cast<long long>(rebuilds));
@@ -491,7 +496,7 @@ std::unique_ptr<tremor::Ensemble> make_ensemble(const EnsembleCase& c) {
   const Config& cfg = *c.config;
   std::vector<int> small_of;
   const std::vector<HostScene> scenes = ensemble_scenes(c, small_of);
-  auto ens = std::make_unique<tremor::Ensemble>(scenes, damping_of(cfg), cfg.neighbor.skin);
+  auto ens = std::make_unique<tremor::Ensemble>(scenes, damping_of(cfg), cfg.neighbor.skin, cfg.neighbor.near_skin);
   ens->initialize();
   std::vector<int> packing_of;  // ensemble index -> packing index
   for (int k = 0; k < c.copies; ++k)
@@ -509,7 +514,8 @@ std::unique_ptr<tremor::SimulationBatch> make_batch(const EnsembleCase& c) {
   const Config& cfg = *c.config;
   std::vector<int> small_of;
   auto batch = std::make_unique<tremor::SimulationBatch>(ensemble_scenes(c, small_of), damping_of(cfg),
-                                                         cfg.neighbor.skin);
+                                                         cfg.neighbor.skin, tremor::KernelChoice::specialised,
+                                                         cfg.neighbor.near_skin);
   batch->initialize();
   std::size_t found = 0;
   for (int k = 0; k < c.copies; ++k)

@@ -38,6 +38,11 @@ add_test(NAME simulation_batch_2_threads COMMAND test_ensemble --gtest_filter=Si
 set_tests_properties(simulation_batch_2_threads PROPERTIES
   RUN_SERIAL TRUE ENVIRONMENT "TREMOR_TEST_THREADS=2;OMP_PROC_BIND=false")
 tremor_add_test(test_pair_scatter test_pair_scatter.cpp KOKKOS)
+tremor_add_test(test_near_pairs test_near_pairs.cpp KOKKOS)
+# Again with 2 threads: two slabs of a phase find and walk their near pairs at once.
+add_test(NAME near_pairs_2_threads COMMAND test_near_pairs)
+set_tests_properties(near_pairs_2_threads PROPERTIES
+  RUN_SERIAL TRUE ENVIRONMENT "TREMOR_TEST_THREADS=2;OMP_PROC_BIND=false")
 
 # Backend agreement: the same run with every kernel on Kokkos::Serial and on the default
 # space (OpenMP, 2 threads); a third test compares the two final states.

@@ -81,6 +81,7 @@ void expect_same(const Config& a, const Config& b) {
   EXPECT_EQ(a.prepare.wall_speed_tolerance, b.prepare.wall_speed_tolerance);
   EXPECT_EQ(a.prepare.max_steps, b.prepare.max_steps);
   EXPECT_EQ(a.neighbor.skin, b.neighbor.skin);
+  EXPECT_EQ(a.neighbor.near_skin, b.neighbor.near_skin);
   EXPECT_EQ(a.output.thermo_every, b.output.thermo_every);
   EXPECT_EQ(a.output.progress_interval, b.output.progress_interval);
   EXPECT_EQ(a.output.snapshot_every, b.output.snapshot_every);
@@ -231,6 +232,11 @@ TEST(Config, BadInputsNameTheKey) {
       {"initial fraction", kShear + "[prepare]\ninitial_fraction = 0.6\n", {},
        {"prepare.initial_fraction"}},
       {"skin", kShear + "[neighbor]\nskin = 0\n", {}, {"neighbor.skin"}},
+      {"near skin negative", kShear + "[neighbor]\nnear_skin = -0.01\n", {},
+       {"neighbor.near_skin = -0.01: must be in [0, neighbor.skin = 0.2]"}},
+      {"near skin above the skin", kShear + "[neighbor]\nskin = 0.1\nnear_skin = 0.2\n", {},
+       {"neighbor.near_skin = 0.2: must be in [0, neighbor.skin = 0.1]"}},
+      {"near skin NaN", kShear + "[neighbor]\nnear_skin = nan\n", {}, {"neighbor.near_skin"}},
       {"thermo_every", kShear + "[output]\nthermo_every = 0\n", {}, {"output.thermo_every"}},
       {"snapshot_every", kShear + "[output]\nsnapshot_every = -5\n", {}, {"output.snapshot_every"}},
       {"checkpoint_every", kShear + "[output]\ncheckpoint_every = -1\n", {}, {"output.checkpoint_every"}},
@@ -554,6 +560,9 @@ TEST(EnsembleMismatch, NamesTheKeyThatKeepsAPointOut) {
             std::string::npos);
   EXPECT_NE(ensemble_mismatch(a, load_config(quick, {"neighbor.sort_every=0", "neighbor.skin=0.3"}))
                 .find("neighbor.skin = 0.3"),
+            std::string::npos);
+  EXPECT_NE(ensemble_mismatch(a, load_config(quick, {"neighbor.sort_every=0", "neighbor.near_skin=0.0"}))
+                .find("neighbor.near_skin = 0,"),
             std::string::npos);
 }
 

@@ -441,6 +441,7 @@ bool prepare_near_pairs(const State& state, const ContactList& list, const RowSc
     // (a NaN position rebuilds them, and the full walk passes its NaN on)
     if (largest_near_displacement_sq(state.grains.position.data(), nr.x_ref.data(), n) < nr.bound_sq) {
       k.near_mode = Kernel::NearMode::use;
+      ++nr.walks;
       k.near_pairs = nr.pairs.data();
       k.near_begin = nr.item_begin.data();
       k.near_end = nr.item_end.data();
@@ -464,6 +465,7 @@ bool prepare_near_pairs(const State& state, const ContactList& list, const RowSc
     nr.pairs = make_view<DeviceView<int*>>("near_pairs", total + total / 5 + 64);
   if (static_cast<int>(nr.x_ref.extent(0)) != n) nr.x_ref = make_view<DeviceView<float* [3]>>("near_x_ref", n);
   k.near_mode = Kernel::NearMode::build;
+  ++nr.builds;
   k.near_pairs = nr.pairs.data();
   k.near_begin = nr.item_begin.data();
   k.near_end = nr.item_end.data();

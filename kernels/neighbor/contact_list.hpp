@@ -51,6 +51,13 @@ struct ContactList {
     double bound_sq = 0;                     // valid while max |x - x_ref|^2 < bound_sq
     double skin = 0;                         // 0: not used (NeighborList sets it per build)
     bool valid = false;
+    std::int64_t builds = 0, walks = 0;      // launches that found them, that walked them alone
+    // How many there are (after a launch that found or walked them).
+    int count() const {
+      int c = 0;
+      for (std::size_t m = 0; m < item_begin.size(); ++m) c += item_end[m] - item_begin[m];
+      return c;
+    }
   };
   mutable NearPairs near;
 

@@ -13,12 +13,13 @@
 namespace tremor {
 
 SimulationBatch::SimulationBatch(const std::vector<HostScene>& scenes, Damping damping, double skin,
-                                 KernelChoice kernels) {
+                                 KernelChoice kernels, double near_skin) {
   if (scenes.empty()) throw std::invalid_argument("SimulationBatch: no systems");
   systems_.reserve(scenes.size());
   for (const HostScene& scene : scenes)
     systems_.push_back(
-        std::make_unique<Simulation>(to_state(scene), damping, scene.params.contact.friction > 0, skin, kernels));
+        std::make_unique<Simulation>(to_state(scene), damping, scene.params.contact.friction > 0, skin, kernels,
+                                     near_skin));
   active_.assign(systems_.size(), 1);
 }
 

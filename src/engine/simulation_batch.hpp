@@ -21,12 +21,12 @@ namespace tremor {
 class SimulationBatch {
  public:
   // One Simulation per scene, in this order, each as a lone run builds it:
-  // Simulation(to_state(scene), damping, mu_g > 0, skin, kernels). Unlike the Ensemble, the
+  // Simulation(to_state(scene), damping, mu_g > 0, skin, kernels, near_skin). Unlike the Ensemble, the
   // scenes may differ in L and each system runs its own kernel variant. Throws
   // std::invalid_argument for an empty list, and to_state's std::runtime_error (naming the
   // grain) for a bad scene.
   SimulationBatch(const std::vector<HostScene>& scenes, Damping damping, double skin,
-                  KernelChoice kernels = KernelChoice::specialised);
+                  KernelChoice kernels = KernelChoice::specialised, double near_skin = default_near_skin);
 
   // Simulations built by the caller, each with its own damping mode, friction and skin
   // (run_batch builds each as `tremor run` does). Throws std::invalid_argument if empty.

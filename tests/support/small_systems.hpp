@@ -34,8 +34,10 @@ inline HostGrain grain(double x, double y, double z, double radius, int type = f
 }
 
 // grains must be ordered bottom-wall, top-wall, free.
+// near_skin: of the pair kernel's near pairs (ContactList::NearPairs; 0 = every listed pair).
 inline Simulation make_simulation(const std::vector<HostGrain>& grains, const SystemParams& params,
-                                  Damping mode, bool friction, double skin = 0.3) {
+                                  Damping mode, bool friction, double skin = 0.3,
+                                  double near_skin = default_near_skin) {
   HostScene scene;
   scene.grains = grains;
   scene.params = params;
@@ -45,7 +47,7 @@ inline Simulation make_simulation(const std::vector<HostGrain>& grains, const Sy
     if (g.type == bottom_wall_grain) scene.walls.z_bottom_mean = scene.walls.z_bottom = g.position[2];
     if (g.type == top_wall_grain) scene.walls.z_top = g.position[2];
   }
-  Simulation sim(to_state(scene), mode, friction, skin);
+  Simulation sim(to_state(scene), mode, friction, skin, KernelChoice::specialised, near_skin);
   sim.initialize();
   return sim;
 }
