@@ -128,6 +128,61 @@ struct PairForceKernel {
     }
   }
 
+  // The law, periodic side and time step of the system of `grain` (one per schedule item).
+  void item_constants(int grain, Law& law, double& L, double& dt) const {
+    if constexpr (OneSystem) {
+      (void)grain;
+      L = one_L;
+      dt = one_dt;
+      law = one_law;
+    } else {
+      const SystemParams& sp = params(sys(grain));
+      L = sp.L;
+      dt = sp.dt;
+      law = Law{sp.contact};
+    }
+  }
+
+  PairArrays pair_arrays() const {
+    static_assert(!std::is_same<MemSpace, HostSpace>::value ||  // a device build has LayoutLeft
+                    std::is_same<typename DeviceView<double* [3]>::array_layout, Kokkos::LayoutRight>::value,
+                  "PairArrays indexes [n][3] views as 3 i + c");
+    PairArrays a;
+    a.pv = pv.data();
+    a.prw = prw.data();
+    a.inv_m = inv_m.data();
+    a.rad = rad.data();
+    a.shear = shear.data();
+    return a;
+  }
+
+  // Writes listed pair p = (i, j), x_i - x_j = delta, into batch slot n (after flush()
+  // evaluated and scattered a full batch), which only a touching pair keeps: no branch on contact (a third of the listed pairs touch, in no
+  // pattern a predictor could learn). A pair that came apart (active 1, touch 0: the one
+  // case was > touch) forgets its history. Rare, so a well-predicted branch; written as one
+  // comparison because GCC compiled `!touch & active` as a branch on the active flag first,
+  // which is as unpredictable as the contact test.
+  template <class Flush>
+  KOKKOS_FORCEINLINE_FUNCTION static void queue_pair(PairBatch& b, int& n, const Flush& flush, int i, int j, int p,
+                                                     const Vec3& delta, bool touch, std::uint8_t* __restrict active_p,
+                                                     double* __restrict shear_p) {
+    if (n == pair_batch_size) {
+      b.n = n;
+      flush();
+      n = 0;
+    }
+    b.i[n] = i;
+    b.j[n] = j;
+    b.p[n] = p;
+    b.d[0][n] = delta.x;
+    b.d[1][n] = delta.y;
+    b.d[2][n] = delta.z;
+    n += touch;
+    const std::uint8_t was = active_p[p];
+    active_p[p] = touch;
+    if (was > static_cast<std::uint8_t>(touch)) shear_p[3 * p] = shear_p[3 * p + 1] = shear_p[3 * p + 2] = 0.0;
+  }
+
   // Rows schedule.rows[rb, re) (one item, so one system). Each listed pair is tested for
   // contact here; a pair apart is done at once (its history cleared as row() clears it),
   // a touching one is queued, and each full batch is evaluated at once and then scattered
@@ -139,25 +194,8 @@ struct PairForceKernel {
     if (rb == re) return;
     Law law;
     double L, dt;
-    if constexpr (OneSystem) {
-      L = one_L;
-      dt = one_dt;
-      law = one_law;
-    } else {
-      const SystemParams& sp = params(sys(rows(rb)));
-      L = sp.L;
-      dt = sp.dt;
-      law = Law{sp.contact};
-    }
-    static_assert(!std::is_same<MemSpace, HostSpace>::value ||  // a device build has LayoutLeft
-                    std::is_same<typename DeviceView<double* [3]>::array_layout, Kokkos::LayoutRight>::value,
-                  "PairArrays indexes [n][3] views as 3 i + c");
-    PairArrays a;
-    a.pv = pv.data();
-    a.prw = prw.data();
-    a.inv_m = inv_m.data();
-    a.rad = rad.data();
-    a.shear = shear.data();
+    item_constants(rows(rb), law, L, dt);
+    const PairArrays a = pair_arrays();
     // Raw pointers in locals: the batch's stores could otherwise alias the views' data
     // pointers, which the compiler would then reload for every pair.
     const double* __restrict xp = x.data();
@@ -172,6 +210,7 @@ struct PairForceKernel {
     // The slot count is a local, so that it can stay in a register; b.n is set for the
     // batch calls only. (No gain could be measured on this noisy host.)
     int n = 0;
+    const auto flush = [&] { flush_batch(a, law, dt, b, sums); };
     int* __restrict near_p = nullptr;
     int near_n = 0;
     if constexpr (BuildNear) {
@@ -206,32 +245,10 @@ struct PairForceKernel {
           near_p[near_n] = p;
           near_n += !(rsq >= near_cut * near_cut);
         }
-        if (n == pair_batch_size) {
-          b.n = n;
-          flush_batch(a, law, dt, b, sums);
-          n = 0;
-        }
-        b.i[n] = i;
-        b.j[n] = j;
-        b.p[n] = p;
-        b.d[0][n] = delta.x;
-        b.d[1][n] = delta.y;
-        b.d[2][n] = delta.z;
-        n += touch;
-        // A pair that came apart (active 1, touch 0: the one case was > touch) forgets its
-        // history. Rare, so a well-predicted branch; written as one comparison because GCC
-        // compiled `!touch & active` as a branch on the active flag first, which is as
-        // unpredictable as the contact test.
-        const std::uint8_t was = active_p[p];
-        active_p[p] = touch;
-        if (was > static_cast<std::uint8_t>(touch)) shear_p[3 * p] = shear_p[3 * p + 1] = shear_p[3 * p + 2] = 0.0;
+        queue_pair(b, n, flush, i, j, p, delta, touch, active_p, shear_p);
       }
     }
-    if (n > 0) {
-      b.n = n;
-      flush_batch(a, law, dt, b, sums);
-    }
-    flush_row(sums);
+    finish_walk(a, law, dt, b, n, sums);
     if constexpr (BuildNear) near_end[item] = near_n;
   }
 
@@ -242,22 +259,8 @@ struct PairForceKernel {
     if (kb == ke) return;
     Law law;
     double L, dt;
-    if constexpr (OneSystem) {
-      L = one_L;
-      dt = one_dt;
-      law = one_law;
-    } else {
-      const SystemParams& sp = params(sys(first(near_pairs[kb])));
-      L = sp.L;
-      dt = sp.dt;
-      law = Law{sp.contact};
-    }
-    PairArrays a;
-    a.pv = pv.data();
-    a.prw = prw.data();
-    a.inv_m = inv_m.data();
-    a.rad = rad.data();
-    a.shear = shear.data();
+    item_constants(first(near_pairs[kb]), law, L, dt);
+    const PairArrays a = pair_arrays();
     const double* __restrict xp = x.data();
     const double* __restrict radp = rad.data();
     const int* __restrict first_p = first.data();
@@ -268,6 +271,7 @@ struct PairForceKernel {
     PairBatch b;
     RowSums sums;
     int n = 0;
+    const auto flush = [&] { flush_batch(a, law, dt, b, sums); };
     for (int k = kb; k < ke; ++k) {
       const int p = near_p[k];
       const int i = first_p[p], j = second_p[p];
@@ -282,27 +286,9 @@ struct PairForceKernel {
         radsum = radp[i] + radp[j];
       }
       const bool touch = !(rsq >= radsum * radsum);
-      if (n == pair_batch_size) {
-        b.n = n;
-        flush_batch(a, law, dt, b, sums);
-        n = 0;
-      }
-      b.i[n] = i;
-      b.j[n] = j;
-      b.p[n] = p;
-      b.d[0][n] = delta.x;
-      b.d[1][n] = delta.y;
-      b.d[2][n] = delta.z;
-      n += touch;
-      const std::uint8_t was = active_p[p];
-      active_p[p] = touch;
-      if (was > static_cast<std::uint8_t>(touch)) shear_p[3 * p] = shear_p[3 * p + 1] = shear_p[3 * p + 2] = 0.0;
+      queue_pair(b, n, flush, i, j, p, delta, touch, active_p, shear_p);
     }
-    if (n > 0) {
-      b.n = n;
-      flush_batch(a, law, dt, b, sums);
-    }
-    flush_row(sums);
+    finish_walk(a, law, dt, b, n, sums);
   }
 
   // The force and the n x F_t sum of the row in progress (row < 0: none), carried from
@@ -311,6 +297,15 @@ struct PairForceKernel {
     PairBatch::Index row = -1;
     Vec3 f, tt;
   };
+
+  // The end of a walk: the last batch, then the last row's sums.
+  void finish_walk(const PairArrays& a, const Law& law, double dt, PairBatch& b, int n, RowSums& sums) const {
+    if (n > 0) {
+      b.n = n;
+      flush_batch(a, law, dt, b, sums);
+    }
+    flush_row(sums);
+  }
 
   // Adds a row's sums to its grain (row() does it at the end of the row; doing it before
   // the next row's first write is the same order, since the pairs between add nothing).
