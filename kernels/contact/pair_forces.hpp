@@ -16,6 +16,7 @@
 // params(sys(i)) for every row. The kernel variants of kernels/contact/variant.hpp
 // (frictionless without angular work, monodisperse with launch-constant R_i + R_j and
 // m_eff) are template parameters too.
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <stdexcept>
@@ -429,62 +430,82 @@ bool prepare_near_pairs(const State& state, const ContactList& list, const RowSc
                         Kernel& k) {
   ContactList::NearPairs& nr = list.near;
   const double skin = nr.skin;
-  if (!host_backend || !host_walk || skin <= 0) return false;
-  const int n = state.grains.count;
-  k.near_skin = skin;
-  if (nr.valid && static_cast<int>(nr.x_ref.extent(0)) == n) {
-    // (a NaN position rebuilds them, and the full walk passes its NaN on)
-    if (largest_near_displacement_sq(state.grains.position.data(), nr.x_ref.data(), n) < nr.bound_sq) {
-      k.near_mode = Kernel::NearMode::use;
-      ++nr.walks;
-      k.near_pairs = nr.pairs.data();
-      k.near_begin = nr.item_begin.data();
-      k.near_end = nr.item_end.data();
-      return false;
+  if constexpr (!host_backend) {  // a device walks every listed pair
+    return false;
+  } else {
+    if (!host_walk || skin <= 0) return false;
+    const int n = state.grains.count;
+    k.near_skin = skin;
+    if (nr.valid && static_cast<int>(nr.x_ref.extent(0)) == n) {
+      // (a NaN position rebuilds them, and the full walk passes its NaN on)
+      const double* x = state.grains.position.data();
+      const float* x0 = nr.x_ref.data();
+      double largest = 0;
+      step_reduce(
+          "tremor::near_displacement", 0, (n + near_chunk - 1) / near_chunk,
+          [=](int c, double& m) {
+            const double d2 = largest_near_displacement_sq(x, x0, c * near_chunk, std::min(n, (c + 1) * near_chunk));
+            if (!(d2 <= m)) m = d2;
+          },
+          Kokkos::Max<double>(largest));
+      if (largest < nr.bound_sq) {
+        k.near_mode = Kernel::NearMode::use;
+        ++nr.walks;
+        k.near_pairs = nr.pairs.data();
+        k.near_begin = nr.item_begin.data();
+        k.near_end = nr.item_end.data();
+        return false;
+      }
     }
+    // Build: item m's segment starts after the listed pairs of the items before it.
+    const int items = schedule.items;
+    nr.item_begin.assign(static_cast<std::size_t>(items), 0);
+    nr.item_end.assign(static_cast<std::size_t>(items), 0);
+    const int* off = list.row_offset.data();
+    const int* item_offset = schedule.item_offset.data();
+    const int* rows = schedule.rows.data();
+    int total = 0;
+    for (int m = 0; m < items; ++m) {
+      nr.item_begin[static_cast<std::size_t>(m)] = total;
+      for (int r = item_offset[m]; r < item_offset[m + 1]; ++r) total += off[rows[r] + 1] - off[rows[r]];
+      ++total;  // the walk writes one slot past its last near pair
+    }
+    if (static_cast<int>(nr.pairs.extent(0)) < total)
+      nr.pairs = make_view<DeviceView<int*>>("near_pairs", total + total / 5 + 64);
+    if (static_cast<int>(nr.x_ref.extent(0)) != n) nr.x_ref = make_view<DeviceView<float* [3]>>("near_x_ref", n);
+    k.near_mode = Kernel::NearMode::build;
+    ++nr.builds;
+    k.near_pairs = nr.pairs.data();
+    k.near_begin = nr.item_begin.data();
+    k.near_end = nr.item_end.data();
+    return true;
   }
-  // Build: item m's segment starts after the listed pairs of the items before it.
-  const int items = schedule.items;
-  nr.item_begin.assign(static_cast<std::size_t>(items), 0);
-  nr.item_end.assign(static_cast<std::size_t>(items), 0);
-  const int* off = list.row_offset.data();
-  const int* item_offset = schedule.item_offset.data();
-  const int* rows = schedule.rows.data();
-  int total = 0;
-  for (int m = 0; m < items; ++m) {
-    nr.item_begin[static_cast<std::size_t>(m)] = total;
-    for (int r = item_offset[m]; r < item_offset[m + 1]; ++r) total += off[rows[r] + 1] - off[rows[r]];
-    ++total;  // the walk writes one slot past its last near pair
-  }
-  if (static_cast<int>(nr.pairs.extent(0)) < total)
-    nr.pairs = make_view<DeviceView<int*>>("near_pairs", total + total / 5 + 64);
-  if (static_cast<int>(nr.x_ref.extent(0)) != n) nr.x_ref = make_view<DeviceView<float* [3]>>("near_x_ref", n);
-  k.near_mode = Kernel::NearMode::build;
-  ++nr.builds;
-  k.near_pairs = nr.pairs.data();
-  k.near_begin = nr.item_begin.data();
-  k.near_end = nr.item_end.data();
-  return true;
 }
 
 // After a near build: the reference positions (as float, with their rounding taken off the
 // bound) and the bound.
-inline void finish_near_pairs(const State& state, const ContactList& list, double skin) {
-  ContactList::NearPairs& nr = list.near;
-  const int n = state.grains.count;
-  const double* x = state.grains.position.data();
-  float* x0 = nr.x_ref.data();
-  double largest = 0;
-  for (int c = 0; c < 3 * n; ++c) {
-    x0[c] = static_cast<float>(x[c]);
-    const double a = std::fabs(x[c]);
-    largest = a > largest ? a : largest;
+template <class Kernel>
+void finish_near_pairs(const State& state, const ContactList& list, const Kernel& k) {
+  if constexpr (host_backend) {
+    const double skin = k.near_skin;
+    ContactList::NearPairs& nr = list.near;
+    const int n = state.grains.count;
+    const double* x = state.grains.position.data();
+    float* x0 = nr.x_ref.data();
+    double largest = 0;
+    step_reduce(
+        "tremor::near_reference", 0, (n + near_chunk - 1) / near_chunk,
+        [=](int c, double& m) {
+          const double a = store_near_reference(x, x0, c * near_chunk, std::min(n, (c + 1) * near_chunk));
+          if (a > m) m = a;
+        },
+        Kokkos::Max<double>(largest));
+    // |x - float(x)| <= |x| 2^-24 per component; 2^-22 sqrt(3) |x|max covers all three with room.
+    const double margin = 1.7320508075688772 * std::ldexp(largest, -22);
+    const double r = 0.5 * skin - margin;
+    nr.bound_sq = r > 0 ? r * r : 0.0;
+    nr.valid = true;
   }
-  // |x - float(x)| <= |x| 2^-24 per component; 2^-22 sqrt(3) |x|max covers all three with room.
-  const double margin = 1.7320508075688772 * std::ldexp(largest, -22);
-  const double r = 0.5 * skin - margin;
-  nr.bound_sq = r > 0 ? r * r : 0.0;
-  nr.valid = true;
 }
 
 template <class Variant, bool OneSystem, bool Atomic>
@@ -549,7 +570,7 @@ void launch_pair_forces(const State& state, ContactList& list, const RowSchedule
       }
     }
   }
-  if (near_built) finish_near_pairs(state, list, k.near_skin);
+  if (near_built) finish_near_pairs(state, list, k);
 }
 
 }  // namespace detail

@@ -169,27 +169,41 @@ TREMOR_HOST_SIMD void evaluate_pair_batch(const PairArrays& a, const typename Va
   }
 }
 
-// The largest squared distance of grains [0, n) from their float reference positions x0
-// (ContactList::NearPairs), infinity if any is NaN. SIMD loops over chunks, as
-// kick_drift_free_grains finds its displacement.
-TREMOR_HOST_SIMD inline double largest_near_displacement_sq(const double* x_in, const float* x0_in, int n) {
+// Near pairs (ContactList::NearPairs) work in chunks of this many grains, one work item each.
+inline constexpr int near_chunk = 256;
+
+// The largest squared distance of grains [b, e) (at most near_chunk) from their float
+// reference positions x0, infinity if any is NaN: a SIMD loop, as kick_drift_free_grains
+// finds its displacement.
+TREMOR_HOST_SIMD inline double largest_near_displacement_sq(const double* x_in, const float* x0_in, int b, int e) {
   const double* __restrict x = x_in;
   const float* __restrict x0 = x0_in;
-  constexpr int chunk = 256;
-  double d2[chunk];
+  double d2[near_chunk];
+  const int m = e - b;
+  TREMOR_SIMD_LOOP
+  for (int k = 0; k < m; ++k) {
+    const std::int64_t c = 3 * static_cast<std::int64_t>(b + k);
+    const double dx = x[c] - static_cast<double>(x0[c]), dy = x[c + 1] - static_cast<double>(x0[c + 1]),
+                 dz = x[c + 2] - static_cast<double>(x0[c + 2]);
+    d2[k] = dx * dx + dy * dy + dz * dz;
+  }
   double largest = 0;
-  for (int b = 0; b < n; b += chunk) {
-    const int m = n - b < chunk ? n - b : chunk;
-    TREMOR_SIMD_LOOP
-    for (int k = 0; k < m; ++k) {
-      const std::int64_t c = 3 * static_cast<std::int64_t>(b + k);
-      const double dx = x[c] - static_cast<double>(x0[c]), dy = x[c + 1] - static_cast<double>(x0[c + 1]),
-                   dz = x[c + 2] - static_cast<double>(x0[c + 2]);
-      d2[k] = dx * dx + dy * dy + dz * dz;
-    }
-    for (int k = 0; k < m; ++k) {
-      if (!(d2[k] <= largest)) largest = d2[k] != d2[k] ? __builtin_inf() : d2[k];
-    }
+  for (int k = 0; k < m; ++k) {
+    if (!(d2[k] <= largest)) largest = d2[k] != d2[k] ? __builtin_inf() : d2[k];
+  }
+  return largest;
+}
+
+// Stores grains [b, e) as float reference positions x0; returns their largest |coordinate|.
+TREMOR_HOST_SIMD inline double store_near_reference(const double* x_in, float* x0_in, int b, int e) {
+  const double* __restrict x = x_in;
+  float* __restrict x0 = x0_in;
+  double largest = 0;
+  TREMOR_SIMD_LOOP
+  for (std::int64_t c = 3 * static_cast<std::int64_t>(b); c < 3 * static_cast<std::int64_t>(e); ++c) {
+    x0[c] = static_cast<float>(x[c]);
+    const double a = x[c] < 0 ? -x[c] : x[c];
+    largest = a > largest ? a : largest;
   }
   return largest;
 }
