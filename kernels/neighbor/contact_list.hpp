@@ -77,8 +77,9 @@ struct ContactList {
     shear = detail::make_view<DeviceView<double* [3]>>("shear", capacity);
     active = detail::make_view<DeviceView<std::uint8_t*>>("pair_active", capacity);
   }
-  // Marks the pairs [begin, end) as possibly non-zero: call after writing their shear from
-  // outside the pair kernel, so that the next evaluation clears the pairs that do not touch.
+  // Marks the pairs [begin, end) as possibly non-zero: call after writing their shear or
+  // flags from outside the pair kernel, so that the next evaluation clears the pairs that
+  // do not touch (it also makes the near pairs stale, so that it walks every listed pair).
   void mark_active(int begin, int end) const {
     near.valid = false;
     if (end > begin) detail::fill_view(Kokkos::subview(active, std::make_pair(begin, end)), std::uint8_t{1});
