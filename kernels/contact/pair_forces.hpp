@@ -551,12 +551,12 @@ void launch_pair_forces(const State& state, ContactList& list, const RowSchedule
     u.eta_free = k.one_law.normal_damping(1.0 / (im + im));
     u.eta_wall = k.one_law.normal_damping(1.0 / (0.0 + im));
   }
-  const bool near_built = prepare_near_pairs(state, list, schedule, batched && !Atomic, k);
   if constexpr (Atomic) {
     Kokkos::parallel_for("tremor::pair_forces", Kokkos::RangePolicy<ExecSpace>(0, list.rows), k);
   } else {
     if (static_cast<int>(schedule.rows.extent(0)) != list.rows)
       throw std::runtime_error("compute_pair_forces: the row schedule does not match the contact list");
+    const bool near_built = prepare_near_pairs(state, list, schedule, batched, k);
     using Policy = Kokkos::RangePolicy<ExecSpace, ScheduledRows>;
     if (ExecSpace().concurrency() == 1 || launch_inline()) {
       // One thread: the phases in order in one launch (the same order as below), on
@@ -569,8 +569,8 @@ void launch_pair_forces(const State& state, ContactList& list, const RowSchedule
         if (e > b) Kokkos::parallel_for("tremor::pair_forces", Policy(b, e), k);
       }
     }
+    if (near_built) finish_near_pairs(state, list, k);
   }
-  if (near_built) finish_near_pairs(state, list, k);
 }
 
 }  // namespace detail
