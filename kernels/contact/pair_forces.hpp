@@ -18,7 +18,6 @@
 // m_eff) are template parameters too.
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <stdexcept>
 #include <type_traits>
 
@@ -157,9 +156,19 @@ struct PairForceKernel {
     return a;
   }
 
+  // R_i + R_j of listed pair (i, j); ri: R_i (the general variant; the monodisperse one
+  // looks up the pair's class).
+  KOKKOS_FORCEINLINE_FUNCTION double radius_sum(int i, double ri, int j, const double* __restrict radp) const {
+    if constexpr (monodisperse) {
+      return uniform.radsum(i, j);
+    } else {
+      return ri + radp[j];
+    }
+  }
+
   // Writes listed pair p = (i, j), x_i - x_j = delta, into batch slot n (after flush()
-  // evaluated and scattered a full batch), which only a touching pair keeps: no branch on contact (a third of the listed pairs touch, in no
-  // pattern a predictor could learn). A pair that came apart (active 1, touch 0: the one
+  // evaluated and scattered a full batch), which only a touching pair keeps: no branch on
+  // contact (a third of the listed pairs touch, in no pattern a predictor could learn). A pair that came apart (active 1, touch 0: the one
   // case was > touch) forgets its history. Rare, so a well-predicted branch; written as one
   // comparison because GCC compiled `!touch & active` as a branch on the active flag first,
   // which is as unpredictable as the contact test.
@@ -227,15 +236,9 @@ struct PairForceKernel {
       if constexpr (!monodisperse) ri = radp[i];
       for (int p = begin; p < end; ++p) {
         const int j = second_p[p];
-        const Vec3 xj = row3(xp, j);
-        const Vec3 delta{minimum_image(xi.x - xj.x, L), minimum_image(xi.y - xj.y, L), xi.z - xj.z};
+        const Vec3 delta = pair_separation(xi, row3(xp, j), L);
         const double rsq = norm2(delta);
-        double radsum;
-        if constexpr (monodisperse) {
-          radsum = uniform.radsum(i, j);
-        } else {
-          radsum = ri + radp[j];
-        }
+        const double radsum = radius_sum(i, ri, j, radp);
         // Without a branch on contact (a third of the listed pairs touch, in no pattern
         // a predictor could learn): every pair is written to the next slot, which only a
         // touching one keeps. Written as row()'s test, so that a NaN distance counts as
@@ -276,16 +279,9 @@ struct PairForceKernel {
     for (int k = kb; k < ke; ++k) {
       const int p = near_p[k];
       const int i = first_p[p], j = second_p[p];
-      const Vec3 xi = row3(xp, i);
-      const Vec3 xj = row3(xp, j);
-      const Vec3 delta{minimum_image(xi.x - xj.x, L), minimum_image(xi.y - xj.y, L), xi.z - xj.z};
+      const Vec3 delta = pair_separation(row3(xp, i), row3(xp, j), L);
       const double rsq = norm2(delta);
-      double radsum;
-      if constexpr (monodisperse) {
-        radsum = uniform.radsum(i, j);
-      } else {
-        radsum = radp[i] + radp[j];
-      }
+      const double radsum = radius_sum(i, monodisperse ? 0.0 : radp[i], j, radp);
       const bool touch = !(rsq >= radsum * radsum);
       queue_pair(b, n, flush, i, j, p, delta, touch, active_p, shear_p);
     }
@@ -370,7 +366,7 @@ struct PairForceKernel {
     Vec3 fi, tti;  // sums over the row: force on i, and of n x F_t
     for (int p = begin; p < end; ++p) {
       const int j = second(p);
-      const Vec3 delta{minimum_image(xi.x - x(j, 0), L), minimum_image(xi.y - x(j, 1), L), xi.z - x(j, 2)};
+      const Vec3 delta = pair_separation(xi, get3(x, j), L);
       const double rsq = norm2(delta);
       double radsum, rj;
       if constexpr (monodisperse) {
@@ -622,7 +618,7 @@ struct StoredPairForce {
     const int i = first(p), j = second(p);
     const SystemParams& sp = params(sys(i));
     const double L = sp.L;
-    const Vec3 delta{minimum_image(x(i, 0) - x(j, 0), L), minimum_image(x(i, 1) - x(j, 1), L), x(i, 2) - x(j, 2)};
+    const Vec3 delta = pair_separation(load3(x, i), load3(x, j), L);
     const double rsq = norm2(delta);
     const double radsum = rad(i) + rad(j);
     if (rsq >= radsum * radsum) return Vec3{};

@@ -19,6 +19,11 @@ KOKKOS_INLINE_FUNCTION double minimum_image(double d, double L) {
   return d;
 }
 
+// x_i - x_j of a pair: the minimum image in the periodic x and y, plain in z.
+KOKKOS_INLINE_FUNCTION Vec3 pair_separation(const Vec3& xi, const Vec3& xj, double L) {
+  return {minimum_image(xi.x - xj.x, L), minimum_image(xi.y - xj.y, L), xi.z - xj.z};
+}
+
 // The default skin of the near pairs (ContactList::NearPairs), in units of the length scale
 // d: measured in docs/performance.md, "Near pairs". The scene key neighbor.near_skin.
 inline constexpr double default_near_skin = 0.01;

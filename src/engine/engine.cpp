@@ -113,6 +113,9 @@ class SignalGuard {
 
 const char* signal_name(int signal) { return signal == SIGINT ? "SIGINT" : signal == SIGTERM ? "SIGTERM" : "a signal"; }
 
+// The scene key's default is the library's (written in config.hpp, which knows no kernels).
+static_assert(NeighborConfig{}.near_skin == default_near_skin, "neighbor.near_skin default differs from the kernels'");
+
 Simulation new_simulation(const HostScene& scene, const Config& config) {
   const bool friction = config.contact.friction > 0;
   const Damping damping = config.contact.damping == DampingMode::restitution ? Damping::restitution : Damping::lammps;
