@@ -158,16 +158,30 @@ double kick_drift_predict(const State& state, PredictedVelocities& pred, const D
   if constexpr (detail::host_backend) {
     // One launch: the free grains in SIMD chunks (detail::kick_drift_free_grains, the same
     // expressions), and more items per system for its wall grains (bottom block, then top
-    // block, in chunks of as many), grain by grain.
+    // block, in chunks of as many; detail::move_wall_grains, move_wall_grain's expressions).
     const detail::FreeGrainArrays a = detail::free_grain_arrays(state, &pred, x_build);
     const int wall_chunks = detail::chunks_per_system(state, detail::wall_grain_count);
+    const WallState* walls = state.walls.data();
     largest = detail::max_over_free_chunks(
         state, "tremor::kick_drift_predict",
         [=](const SystemParams& sp, int b, int e) { return detail::kick_drift_free_grains<Angular>(a, b, e, sp.dt); },
-        wall_chunks, [=](const SystemParams& sp, int, int k) {
-          const int end = std::min((k + 1) * detail::free_kick_chunk, detail::wall_grain_count(sp));
+        wall_chunks, [=](const SystemParams& sp, int s, int k) {
+          // Wall grains [lo, hi) of the bottom-then-top order (detail::wall_grain).
+          const int lo = k * detail::free_kick_chunk;
+          const int hi = std::min(lo + detail::free_kick_chunk, detail::wall_grain_count(sp));
+          const int bottom = sp.bottom_end - sp.bottom_begin;
           double r = 0;
-          for (int w = k * detail::free_kick_chunk; w < end; ++w) r = std::max(r, grain(detail::wall_grain(sp, w)));
+          if (lo < bottom) {
+            const WallGrainMotion m = wall_grain_motion(bottom_wall_grain, sp, walls[s]);
+            r = detail::move_wall_grains<Angular, false>(a, sp.bottom_begin + lo, sp.bottom_begin + std::min(hi, bottom),
+                                                         sp.dt, m.dx, m.z, m.v);
+          }
+          if (hi > bottom) {
+            const WallGrainMotion m = wall_grain_motion(top_wall_grain, sp, walls[s]);
+            r = std::max(r, detail::move_wall_grains<Angular, true>(a, sp.top_begin + std::max(lo - bottom, 0),
+                                                                    sp.top_begin + (hi - bottom), sp.dt, m.dx, m.z,
+                                                                    m.v));
+          }
           return r;
         });
   } else {

@@ -115,19 +115,37 @@ inline void advance_wall_states_first_half(const State& state) {
   detail::update_wall_states(state, "tremor::walls_first_half", detail::WallStateFirstHalf{});
 }
 
+// How the grains of one wall move in the first half of a step, after
+// advance_wall_states_first_half: the top wall's grains advance by dx in x, every wall
+// grain gets height z and velocity v (the bottom wall's have dx = 0 and do not add it).
+struct WallGrainMotion {
+  double dx = 0, z = 0;
+  Vec3 v;
+};
+
+// The motion of the grains of type t (a wall's).
+KOKKOS_INLINE_FUNCTION WallGrainMotion wall_grain_motion(int t, const SystemParams& sp, const WallState& ws) {
+  WallGrainMotion m;
+  if (t == bottom_wall_grain) {
+    m.z = ws.z_bottom;
+    m.v = Vec3{0, 0, ws.vz_bottom};
+  } else {
+    m.dx = sp.dt * ws.vx_top;
+    m.z = ws.z_top;
+    // The wall's velocity predicted at t+dt, as the pair kernel predicts the free
+    // grains' (kernels/contact/pair_forces.hpp); the second half sets the final one.
+    m.v = Vec3{ws.vx_top, 0, ws.vz_top + 0.5 * sp.dt * top_wall_net_force(sp, ws) / sp.top_mass};
+  }
+  return m;
+}
+
 // Position and velocity of a wall grain (type t, not free) at x moved with its wall, after
 // advance_wall_states_first_half.
 KOKKOS_INLINE_FUNCTION void move_wall_grain(int t, const SystemParams& sp, const WallState& ws, Vec3& x, Vec3& v) {
-  if (t == bottom_wall_grain) {
-    x.z = ws.z_bottom;
-    v = Vec3{0, 0, ws.vz_bottom};
-  } else {
-    x.x += sp.dt * ws.vx_top;
-    x.z = ws.z_top;
-    // The wall's velocity predicted at t+dt, as the pair kernel predicts the free
-    // grains' (kernels/contact/pair_forces.hpp); the second half sets the final one.
-    v = Vec3{ws.vx_top, 0, ws.vz_top + 0.5 * sp.dt * top_wall_net_force(sp, ws) / sp.top_mass};
-  }
+  const WallGrainMotion m = wall_grain_motion(t, sp, ws);
+  if (t != bottom_wall_grain) x.x += m.dx;
+  x.z = m.z;
+  v = m.v;
 }
 
 // First half of velocity Verlet for the walls: the wall states, then every wall grain moved

@@ -44,6 +44,26 @@ KOKKOS_FORCEINLINE_FUNCTION void put_row3(double* a, std::int64_t i, const Vec3&
   a[3 * i + 2] = v.z;
 }
 
+// The largest squared distance of grains [begin, end) (at most free_kick_chunk) from
+// x0, their positions at the last neighbour build.
+KOKKOS_FORCEINLINE_FUNCTION double largest_build_displacement_sq(const double* x_in, const double* x0_in,
+                                                                 std::int64_t begin, std::int64_t end) {
+  const double* __restrict x = x_in;
+  const double* __restrict x0 = x0_in;
+  double d2[free_kick_chunk];
+  const std::int64_t n = end - begin;
+  TREMOR_SIMD_LOOP
+  for (std::int64_t k = 0; k < n; ++k) {
+    const std::int64_t i = begin + k;
+    const double dx = x[3 * i] - x0[3 * i], dy = x[3 * i + 1] - x0[3 * i + 1], dz = x[3 * i + 2] - x0[3 * i + 2];
+    d2[k] = dx * dx + dy * dy + dz * dz;
+  }
+  double largest = 0;
+  for (std::int64_t k = 0; k < n; ++k)
+    if (d2[k] > largest) largest = d2[k];
+  return largest;
+}
+
 // Half-kick, drift and predicted velocities of free grains [begin, end) (at most
 // free_kick_chunk of them) of a system with time step dt; their forces (and torques) are
 // zeroed. Returns the largest squared displacement from x_build (0 without a build).
@@ -62,7 +82,6 @@ TREMOR_HOST_SIMD double kick_drift_free_grains(const FreeGrainArrays& a, std::in
   const double* __restrict rad = a.rad;
   const double* __restrict x0 = a.x_build;
   const bool built = x0 != nullptr;
-  double d2[free_kick_chunk];
   const std::int64_t n = end - begin;
   TREMOR_SIMD_LOOP
   for (std::int64_t k = 0; k < n; ++k) {
@@ -88,17 +107,44 @@ TREMOR_HOST_SIMD double kick_drift_free_grains(const FreeGrainArrays& a, std::in
       put_row3(t, i, Vec3{});
     }
   }
-  if (!built) return 0;
+  return built ? largest_build_displacement_sq(x, x0, begin, end) : 0.0;
+}
+
+// Wall grains [begin, end) of one wall (at most free_kick_chunk of them), moved with it as
+// move_wall_grain moves one (kernels/walls/walls.hpp; Top: the top wall's, which advance
+// by dx in x): height z, velocity v; then, as for the free grains, their predicted
+// velocities and zeroed force (and torque). Returns the largest squared displacement from
+// x_build (0 without a build).
+template <bool Angular, bool Top>
+TREMOR_HOST_SIMD double move_wall_grains(const FreeGrainArrays& a, std::int64_t begin, std::int64_t end, double dt,
+                                         double dx, double z, const Vec3& v) {
+  double* __restrict x = a.x;
+  double* __restrict vel = a.v;
+  const double* __restrict w = a.w;
+  double* __restrict f = a.f;
+  double* __restrict t = a.t;
+  double* __restrict pv = a.pv;
+  double* __restrict prw = a.prw;
+  const double* __restrict inv_m = a.inv_m;
+  const double* __restrict inv_i = a.inv_i;
+  const double* __restrict rad = a.rad;
+  const Vec3 vw = v;
+  const std::int64_t n = end - begin;
   TREMOR_SIMD_LOOP
   for (std::int64_t k = 0; k < n; ++k) {
     const std::int64_t i = begin + k;
-    const double dx = x[3 * i] - x0[3 * i], dy = x[3 * i + 1] - x0[3 * i + 1], dz = x[3 * i + 2] - x0[3 * i + 2];
-    d2[k] = dx * dx + dy * dy + dz * dz;
+    if constexpr (Top) x[3 * i] += dx;
+    x[3 * i + 2] = z;
+    put_row3(vel, i, vw);
+    const double hdt = 0.5 * dt;
+    put_row3(pv, i, vw + row3(f, i) * (hdt * inv_m[i]));  // Predictor's expression
+    put_row3(f, i, Vec3{});
+    if constexpr (Angular) {
+      put_row3(prw, i, (row3(w, i) + row3(t, i) * (hdt * inv_i[i])) * rad[i]);
+      put_row3(t, i, Vec3{});
+    }
   }
-  double largest = 0;
-  for (std::int64_t k = 0; k < n; ++k)
-    if (d2[k] > largest) largest = d2[k];
-  return largest;
+  return a.x_build ? largest_build_displacement_sq(x, a.x_build, begin, end) : 0.0;
 }
 
 // Body forces (gravity, drag) on free grains [begin, end) of a system; with Kick, then
