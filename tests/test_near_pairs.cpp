@@ -5,12 +5,14 @@
 // pair, bit for bit, in a sheared cell with a vibrating wall and in the frictionless and
 // monodisperse variants; after every step no pair outside the near pairs touches or holds
 // an active flag (brute force over the list); outside writes of history and rebuilds make
-// them stale; a NaN position makes the kernel walk every pair again, as without them.
+// them stale; a NaN position makes the kernel walk every pair again, as without them; the
+// SIMD maxima of the displacement checks match scalar loops.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <utility>
 #include <vector>
 
 #include "kernels/step.hpp"
@@ -204,6 +206,56 @@ TEST(NearPairs, NanPositionIsSeenAsWithoutThem) {
   EXPECT_GT(nan_a, 0);
   EXPECT_EQ(nan_a, nan_b);
   EXPECT_TRUE(same_bits(fa, fb));
+}
+
+// The largest displacements the kick (from the build positions) and the near check (from
+// the float reference) take in one SIMD loop each, as integer maxima of the bit patterns
+// (detail::ordered_bits), against plain scalar loops: zeros, tiny and huge values, an
+// infinity and NaNs (skipped by the build check, infinity for the near check), at ranges
+// that start and end anywhere.
+TEST(NearPairs, DisplacementMaximaMatchScalarLoops) {
+  const int n = 700;
+  std::vector<double> x(3 * n), x0(3 * n);
+  std::vector<float> xf(3 * n);
+  std::uint64_t state = 12345;
+  const auto uniform = [&state] {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(state >> 11) * 0x1.0p-53;
+  };
+  for (int c = 0; c < 3 * n; ++c) {
+    x0[static_cast<std::size_t>(c)] = 100 * uniform();
+    xf[static_cast<std::size_t>(c)] = static_cast<float>(x0[static_cast<std::size_t>(c)]);
+    const double scale = std::ldexp(1.0, -static_cast<int>(40 * uniform()));
+    x[static_cast<std::size_t>(c)] = x0[static_cast<std::size_t>(c)] + scale * (uniform() - 0.5);
+  }
+  for (int i = 0; i < 40; ++i) x[static_cast<std::size_t>(3 * (5 * i))] = x0[static_cast<std::size_t>(3 * (5 * i))];
+  const auto check = [&](const char* what) {
+    for (const auto& r : std::vector<std::pair<int, int>>{{0, 256}, {3, 259}, {0, 1}, {699, 700}, {17, 200}, {444, 700}}) {
+      double build = 0, near = 0;
+      for (int i = r.first; i < r.second; ++i) {
+        double b2 = 0, n2 = 0;
+        for (int a = 0; a < 3; ++a) {
+          const std::size_t c = static_cast<std::size_t>(3 * i + a);
+          b2 += (x[c] - x0[c]) * (x[c] - x0[c]);
+          n2 += (x[c] - static_cast<double>(xf[c])) * (x[c] - static_cast<double>(xf[c]));
+        }
+        if (b2 > build) build = b2;
+        if (!(n2 <= near)) near = std::isnan(n2) ? HUGE_VAL : n2;
+      }
+      const double got_build = detail::largest_build_displacement_sq(x.data(), x0.data(), r.first, r.second);
+      const double got_near = detail::largest_near_displacement_sq(x.data(), xf.data(), r.first, r.second);
+      EXPECT_TRUE(std::memcmp(&got_build, &build, sizeof build) == 0)
+          << what << " [" << r.first << ", " << r.second << "): " << got_build << " against " << build;
+      EXPECT_TRUE(std::memcmp(&got_near, &near, sizeof near) == 0)
+          << what << " [" << r.first << ", " << r.second << "): " << got_near << " against " << near;
+    }
+  };
+  check("finite");
+  x[3 * 600 + 1] = std::nan("");
+  x[3 * 20 + 2] = std::nan("");
+  check("two NaN");
+  x[3 * 100] = HUGE_VAL;
+  check("NaN and infinity");
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 // which keeps every grain's sum bit for bit what it was. Measurements: docs/performance.md,
 // "Vectorised pair batches".
 #include <cstdint>
+#include <cstring>
 
 #include "kernels/contact/variant.hpp"
 #include "kernels/types.hpp"
@@ -169,29 +170,41 @@ TREMOR_HOST_SIMD void evaluate_pair_batch(const PairArrays& a, const typename Va
   }
 }
 
+// A squared distance (>= 0, or NaN) as an integer that orders as the distances do: for
+// non-negative doubles the order of the bit patterns is the order of the values, so a SIMD
+// loop can take the largest with an integer max, which vectorises (a floating-point
+// `a > b ? a : b` reduction does not, under IEEE rules). A NaN counts as the bits nan_as.
+KOKKOS_FORCEINLINE_FUNCTION std::int64_t ordered_bits(double d2, std::int64_t nan_as) {
+  std::int64_t b;
+  std::memcpy(&b, &d2, sizeof b);
+  return d2 != d2 ? nan_as : b;
+}
+KOKKOS_FORCEINLINE_FUNCTION double from_ordered_bits(std::int64_t b) {
+  double d;
+  std::memcpy(&d, &b, sizeof d);
+  return d;
+}
+inline constexpr std::int64_t infinity_bits = 0x7ff0000000000000;  // +infinity
+
 // Near pairs (ContactList::NearPairs) work in chunks of this many grains, one work item each.
 inline constexpr int near_chunk = 256;
 
 // The largest squared distance of grains [b, e) (at most near_chunk) from their float
-// reference positions x0, infinity if any is NaN: a SIMD loop, as kick_drift_free_grains
-// finds its displacement.
+// reference positions x0, infinity if any is NaN: one SIMD loop (ordered_bits).
 TREMOR_HOST_SIMD inline double largest_near_displacement_sq(const double* x_in, const float* x0_in, int b, int e) {
   const double* __restrict x = x_in;
   const float* __restrict x0 = x0_in;
-  double d2[near_chunk];
-  const int m = e - b;
+  const std::int64_t end = e;
+  std::int64_t largest = 0;
   TREMOR_SIMD_LOOP
-  for (int k = 0; k < m; ++k) {
-    const std::int64_t c = 3 * static_cast<std::int64_t>(b + k);
+  for (std::int64_t i = b; i < end; ++i) {
+    const std::int64_t c = 3 * i;
     const double dx = x[c] - static_cast<double>(x0[c]), dy = x[c + 1] - static_cast<double>(x0[c + 1]),
                  dz = x[c + 2] - static_cast<double>(x0[c + 2]);
-    d2[k] = dx * dx + dy * dy + dz * dz;
+    const std::int64_t d2 = ordered_bits(dx * dx + dy * dy + dz * dz, infinity_bits);
+    largest = d2 > largest ? d2 : largest;
   }
-  double largest = 0;
-  for (int k = 0; k < m; ++k) {
-    if (!(d2[k] <= largest)) largest = d2[k] != d2[k] ? __builtin_inf() : d2[k];
-  }
-  return largest;
+  return from_ordered_bits(largest);
 }
 
 // Stores grains [b, e) as float reference positions x0; returns their largest |coordinate|.

@@ -44,24 +44,20 @@ KOKKOS_FORCEINLINE_FUNCTION void put_row3(double* a, std::int64_t i, const Vec3&
   a[3 * i + 2] = v.z;
 }
 
-// The largest squared distance of grains [begin, end) (at most free_kick_chunk) from
-// x0, their positions at the last neighbour build.
+// The largest squared distance of grains [begin, end) from x0, their positions at the last
+// neighbour build: one SIMD loop (ordered_bits).
 KOKKOS_FORCEINLINE_FUNCTION double largest_build_displacement_sq(const double* x_in, const double* x0_in,
                                                                  std::int64_t begin, std::int64_t end) {
   const double* __restrict x = x_in;
   const double* __restrict x0 = x0_in;
-  double d2[free_kick_chunk];
-  const std::int64_t n = end - begin;
+  std::int64_t largest = 0;  // a NaN is passed over (the health check reports it)
   TREMOR_SIMD_LOOP
-  for (std::int64_t k = 0; k < n; ++k) {
-    const std::int64_t i = begin + k;
+  for (std::int64_t i = begin; i < end; ++i) {
     const double dx = x[3 * i] - x0[3 * i], dy = x[3 * i + 1] - x0[3 * i + 1], dz = x[3 * i + 2] - x0[3 * i + 2];
-    d2[k] = dx * dx + dy * dy + dz * dz;
+    const std::int64_t d2 = ordered_bits(dx * dx + dy * dy + dz * dz, 0);
+    largest = d2 > largest ? d2 : largest;
   }
-  double largest = 0;
-  for (std::int64_t k = 0; k < n; ++k)
-    if (d2[k] > largest) largest = d2[k];
-  return largest;
+  return from_ordered_bits(largest);
 }
 
 // Half-kick, drift and predicted velocities of free grains [begin, end) (at most
