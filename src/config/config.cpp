@@ -8,6 +8,7 @@
 #include <toml++/toml.h>
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
@@ -801,11 +802,15 @@ Config load_config(const std::string& path, const std::vector<std::string>& over
     throw ConfigError(
         fmt::format("cannot open scene file '{}': {}", path, std::strerror(errno)));
   }
-  // At most one byte more than the limit, so that endless input (/dev/zero) is refused too.
-  std::string text(kMaxSceneBytes + 1, '\0');
-  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  // In blocks, up to one block past the limit, so that endless input (/dev/zero) is refused
+  // too; a scene is a few kB, so no buffer of the limit's size is filled first.
+  std::string text;
+  std::array<char, 1 << 16> block;
+  while (in && text.size() <= kMaxSceneBytes) {
+    in.read(block.data(), static_cast<std::streamsize>(block.size()));
+    text.append(block.data(), static_cast<std::size_t>(in.gcount()));
+  }
   if (in.bad()) throw ConfigError(fmt::format("cannot read scene file '{}'", path));
-  text.resize(static_cast<std::size_t>(in.gcount()));
   return parse_config(text, path, overrides);
 }
 
