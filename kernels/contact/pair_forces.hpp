@@ -307,39 +307,50 @@ struct PairForceKernel {
   // Adds a row's sums to its grain (row() does it at the end of the row; doing it before
   // the next row's first write is the same order, since the pairs between add nothing).
   void flush_row(RowSums& s) const {
-    if (s.row < 0) return;
-    add_row3(f.data(), s.row, s.f);
-    if constexpr (angular) {
-      const double ri = monodisperse ? uniform.radius(s.row) : rad.data()[s.row];
-      add_row3(t.data(), s.row, s.tt * (-ri));
-    }
+    add_row_sums(s.row, s.f, s.tt);
     s = RowSums{};
+  }
+  KOKKOS_FORCEINLINE_FUNCTION void add_row_sums(PairBatch::Index row, const Vec3& sf, const Vec3& stt) const {
+    if (row < 0) return;
+    add_row3(f.data(), row, sf);
+    if constexpr (angular) {
+      const double ri = monodisperse ? uniform.radius(row) : rad.data()[row];
+      add_row3(t.data(), row, stt * (-ri));
+    }
   }
 
   // Adds the batch's forces and torques to the grains, and stores the histories, in the
-  // order row() adds them.
+  // order row() adds them. The row's sums are locals for the batch: in `sums` (memory, as
+  // flush_row takes it by reference) each pair's add waited for the last one's store.
   void scatter_batch(const PairBatch& b, RowSums& sums) const {
     double* __restrict fp = f.data();
     double* __restrict tp = t.data();
     double* __restrict shear_p = shear.data();
+    PairBatch::Index row = sums.row;
+    Vec3 sf = sums.f, stt = sums.tt;
     for (int k = 0; k < b.n; ++k) {
-      if (b.i[k] != sums.row) {
-        flush_row(sums);
-        sums.row = b.i[k];
+      if (b.i[k] != row) {
+        add_row_sums(row, sf, stt);
+        row = b.i[k];
+        sf = Vec3{};
+        stt = Vec3{};
       }
       const PairBatch::Index j = b.j[k];
       const Vec3 fk{b.f[0][k], b.f[1][k], b.f[2][k]};
-      sums.f += fk;
+      sf += fk;
       add_row3(fp, j, -fk);
       if constexpr (angular) {
         double* h = shear_p + 3 * b.p[k];
         h[0] = b.h[0][k];
         h[1] = b.h[1][k];
         h[2] = b.h[2][k];
-        sums.tt += Vec3{b.tt[0][k], b.tt[1][k], b.tt[2][k]};
+        stt += Vec3{b.tt[0][k], b.tt[1][k], b.tt[2][k]};
         add_row3(tp, j, Vec3{b.tj[0][k], b.tj[1][k], b.tj[2][k]});
       }
     }
+    sums.row = row;
+    sums.f = sf;
+    sums.tt = stt;
   }
 
   // Evaluates and scatters a batch. Not inlined into the walk: inlined, its code made GCC
