@@ -344,6 +344,10 @@ def main():
                     help="skip the untimed LAMMPS replica without spatial sort (the yardstick of the physics check)")
     ap.add_argument("--wait-idle", type=float, default=0, metavar="SECONDS",
                     help="before each timed run, wait up to SECONDS for 3 s without other runnable tasks (default 0)")
+    ap.add_argument("--cpus", metavar="LIST",
+                    help="run every timed run on these CPUs only (e.g. 0, or 0,1; default: wherever the kernel "
+                         "puts them). The virtual CPUs of a shared machine can differ in speed by 1.5x, so "
+                         "1-core comparisons should pin both codes to the same one")
     ap.add_argument("--work", help="directory for the runs (default: a fresh one under /tmp)")
     ap.add_argument("--out", help="results JSON (default bench/vs_lammps/results/<date>.json)")
     ap.add_argument("--report", metavar="JSON", help="only print the table of an earlier results file")
@@ -351,6 +355,15 @@ def main():
     if a.report:
         return report(a.report)
 
+    cpus = None
+    if a.cpus:
+        try:
+            cpus = sorted({int(c) for c in a.cpus.split(",")})
+            os.sched_setaffinity(0, cpus)  # inherited by every run started from here
+        except (ValueError, OSError) as e:
+            fail(f"--cpus {a.cpus}: {e}")
+        if any(c > len(cpus) for c in [int(t) for t in a.threads.split(",") if t.strip().isdigit()]):
+            print(f"compare: note: --threads {a.threads} on --cpus {a.cpus}: more threads than CPUs", file=sys.stderr)
     tremor = shutil.which(a.tremor) or fail(f"--tremor {a.tremor}: not found (cmake --build build/openmp --target tremor)")
     lmp = shutil.which(a.lmp) or fail(f"--lmp {a.lmp}: not found (scripts/setup_lammps.sh installs it)")
     cores = [int(c) for c in a.threads.split(",")]
@@ -433,7 +446,7 @@ def main():
     lammps_version = next((r["lammps_version"] for r in runs if r["code"] == "lammps"), None)
     result = {
         "format": "tremor-lammps-comparison", "format_version": 1, "date": date.isoformat(timespec="seconds"),
-        "machine": {"nproc": os.cpu_count(), "cpu": cpu_model()},
+        "machine": {"nproc": os.cpu_count(), "cpu": cpu_model(), "cpus_pinned": cpus},
         "tremor_version": run_checked([tremor, "--version"]).stdout.strip(), "lammps_version": lammps_version,
         "scene": str(a.scene), "overrides": sets, "packing": str(packing), "history_pairs_dropped":
             0 if a.keep_history else history_pairs,
