@@ -478,7 +478,7 @@ bool prepare_near_pairs(const State& state, const ContactList& list, const RowSc
       ++total;  // the walk writes one slot past its last near pair
     }
     if (static_cast<int>(nr.pairs.extent(0)) < total)
-      nr.pairs = make_view<DeviceView<int*>>("near_pairs", total + total / 5 + 64);
+      nr.pairs = make_view<DeviceView<int*>>("near_pairs", pair_capacity_for(total));
     if (static_cast<int>(nr.x_ref.extent(0)) != n) nr.x_ref = make_view<DeviceView<float* [3]>>("near_x_ref", n);
     k.near_mode = Kernel::NearMode::build;
     ++nr.builds;

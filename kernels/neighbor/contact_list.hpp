@@ -28,6 +28,11 @@ KOKKOS_INLINE_FUNCTION Vec3 pair_separation(const Vec3& xi, const Vec3& xj, doub
 // d: measured in docs/performance.md, "Near pairs". The scene key neighbor.near_skin.
 inline constexpr double default_near_skin = 0.01;
 
+// The size a pair array is given for n pairs: room for 10% more, so that the counts of the
+// next rebuilds rarely reallocate it (in a steady flow they vary by about 1%). The slack is
+// a part of the memory per grain (docs/performance.md, "Memory per grain at N = 1e6").
+inline int pair_capacity_for(int n) { return n + n / 10 + 64; }
+
 struct ContactList {
   int rows = 0;      // grains
   int pairs = 0;
@@ -76,7 +81,7 @@ struct ContactList {
   // Grows the pair arrays (contents are not kept: only called on the scratch list).
   void reserve(int n) {
     if (n <= capacity) return;
-    capacity = n + n / 5 + 64;
+    capacity = pair_capacity_for(n);
     first = detail::make_view<DeviceView<int*>>("first", capacity);
     second = detail::make_view<DeviceView<int*>>("second", capacity);
     shear = detail::make_view<DeviceView<double* [3]>>("shear", capacity);

@@ -53,7 +53,7 @@ struct HistoryCarry {
         });
     const int total = detail::exclusive_prefix_sum("tremor::carry_scan", off, off, n);
     if (total > capacity) {
-      capacity = total + total / 5 + 64;
+      capacity = pair_capacity_for(total);
       second = detail::make_view<DeviceView<int*>>("history_carry_second", capacity);
       shear = detail::make_view<DeviceView<double* [3]>>("history_carry_shear", capacity);
     }
