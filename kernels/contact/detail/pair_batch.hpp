@@ -40,14 +40,16 @@
 // per-lane arrays before inlining, which stops the vectoriser.
 #if defined(__GNUC__) && !defined(__clang__) && !defined(__CUDACC__)
 #define TREMOR_SIMD_LOOP _Pragma("GCC ivdep")
+#define TREMOR_UNROLL_2 _Pragma("GCC unroll 2")
 #else
 #define TREMOR_SIMD_LOOP
+#define TREMOR_UNROLL_2
 #endif
 
 namespace tremor {
 namespace detail {
 
-inline constexpr int pair_batch_size = 64;
+inline constexpr int pair_batch_size = 128;
 
 // The touching pairs of one batch, what the contact test found for them, and what the law
 // leaves for the scatter. Every array the SIMD loop reads or writes has 8-byte elements,
@@ -130,7 +132,10 @@ TREMOR_HOST_SIMD void evaluate_pair_batch(const PairArrays& a, const typename Va
   const Law law_k = law;
   const UniformPairs uk = u;
   const int n = b.n;
+  // Two vectors per iteration: two independent chains of the law's latency (square roots,
+  // divides) for the core to overlap (docs/performance.md, "Session 11").
   TREMOR_SIMD_LOOP
+  TREMOR_UNROLL_2
   for (int k = 0; k < n; ++k) {
     const PairBatch::Index i = b.i[k], j = b.j[k];
     const Vec3 delta{b.d[0][k], b.d[1][k], b.d[2][k]};
