@@ -60,12 +60,10 @@ KOKKOS_FORCEINLINE_FUNCTION double largest_build_displacement_sq(const double* x
   return from_ordered_bits(largest);
 }
 
-// Half-kick, drift and predicted velocities of free grains [begin, end) (at most
-// free_kick_chunk of them) of a system with time step dt; their forces (and torques) are
-// zeroed. Returns the largest squared displacement from x_build (0 without a build).
-template <bool Angular>
-TREMOR_HOST_SIMD double kick_drift_free_grains(const FreeGrainArrays& a, std::int64_t begin, std::int64_t end,
-                                               double dt) {
+// kick_drift_free_grains with the build positions x_build (Built) or without.
+template <bool Angular, bool Built>
+TREMOR_HOST_SIMD double kick_drift_free_grains_as(const FreeGrainArrays& a, std::int64_t begin, std::int64_t end,
+                                                  double dt) {
   double* __restrict x = a.x;
   double* __restrict v = a.v;
   double* __restrict w = a.w;
@@ -77,11 +75,9 @@ TREMOR_HOST_SIMD double kick_drift_free_grains(const FreeGrainArrays& a, std::in
   const double* __restrict inv_i = a.inv_i;
   const double* __restrict rad = a.rad;
   const double* __restrict x0 = a.x_build;
-  const bool built = x0 != nullptr;
-  const std::int64_t n = end - begin;
+  std::int64_t largest = 0;  // ordered_bits of the largest displacement; a NaN is passed over
   TREMOR_SIMD_LOOP
-  for (std::int64_t k = 0; k < n; ++k) {
-    const std::int64_t i = begin + k;
+  for (std::int64_t i = begin; i < end; ++i) {
     const double im = inv_m[i];
     const Vec3 fi = row3(f, i);
     Vec3 xi = row3(x, i), vi = row3(v, i);
@@ -102,8 +98,22 @@ TREMOR_HOST_SIMD double kick_drift_free_grains(const FreeGrainArrays& a, std::in
       put_row3(prw, i, (wi + ti * (hdt * ii)) * rad[i]);
       put_row3(t, i, Vec3{});
     }
+    if constexpr (Built) {  // largest_build_displacement_sq's expression, on the new x in registers
+      const double dx = xi.x - x0[3 * i], dy = xi.y - x0[3 * i + 1], dz = xi.z - x0[3 * i + 2];
+      const std::int64_t d2 = ordered_bits(dx * dx + dy * dy + dz * dz, 0);
+      largest = d2 > largest ? d2 : largest;
+    }
   }
-  return built ? largest_build_displacement_sq(x, x0, begin, end) : 0.0;
+  return from_ordered_bits(largest);
+}
+
+// Half-kick, drift and predicted velocities of free grains [begin, end) of a system with
+// time step dt; their forces (and torques) are zeroed. Returns the largest squared
+// displacement from x_build (0 without a build).
+template <bool Angular>
+double kick_drift_free_grains(const FreeGrainArrays& a, std::int64_t begin, std::int64_t end, double dt) {
+  return a.x_build ? kick_drift_free_grains_as<Angular, true>(a, begin, end, dt)
+                   : kick_drift_free_grains_as<Angular, false>(a, begin, end, dt);
 }
 
 // Wall grains [begin, end) of one wall (at most free_kick_chunk of them), moved with it as
