@@ -2,10 +2,10 @@
 // The per-grain passes of the step over the free grains on host backends, each as one SIMD
 // loop over a contiguous range of them (a system's free grains are one block of the
 // State): the free part of kick_drift_predict (kernels/integrate/verlet.hpp) and the body
-// forces with the second half-kick (finish, kernels/contact/pair_forces.hpp). Wall grains
-// (a tenth of the paper cell) keep the per-grain kernel. The expressions are those of the
-// per-grain kernels, in their order, so the results are the same bits. Measurements:
-// docs/performance.md, "Vectorised pair batches".
+// forces with the second half-kick (finish, kernels/contact/pair_forces.hpp), and the wall
+// grains' part of the kick, one SIMD loop per wall block (session 11). The expressions are
+// those of the per-grain kernels, in their order, so the results are the same bits.
+// Measurements: docs/performance.md, "Vectorised pair batches" and "Session 11".
 #include <algorithm>
 #include <cstdint>
 #include <type_traits>
@@ -19,7 +19,7 @@
 namespace tremor {
 namespace detail {
 
-// Grains per call: the squared displacements wait in a stack array of this size.
+// Grains per work item of the host launches here.
 inline constexpr int free_kick_chunk = 256;
 
 // Raw host arrays ([n][3] views are LayoutRight: component c of grain i at 3 i + c).
@@ -116,7 +116,7 @@ double kick_drift_free_grains(const FreeGrainArrays& a, std::int64_t begin, std:
                    : kick_drift_free_grains_as<Angular, false>(a, begin, end, dt);
 }
 
-// Wall grains [begin, end) of one wall (at most free_kick_chunk of them), moved with it as
+// Wall grains [begin, end) of one wall, moved with it as
 // move_wall_grain moves one (kernels/walls/walls.hpp; Top: the top wall's, which advance
 // by dx in x): height z, velocity v; then, as for the free grains, their predicted
 // velocities and zeroed force (and torque). Returns the largest squared displacement from
