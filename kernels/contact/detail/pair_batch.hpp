@@ -194,7 +194,7 @@ inline constexpr std::int64_t infinity_bits = 0x7ff0000000000000;  // +infinity
 // Near pairs (ContactList::NearPairs) work in chunks of this many grains, one work item each.
 inline constexpr int near_chunk = 256;
 
-// The largest squared distance of grains [b, e) (at most near_chunk) from their float
+// The largest squared distance of grains [b, e) from their float
 // reference positions x0, infinity if any is NaN: one SIMD loop (ordered_bits).
 TREMOR_HOST_SIMD inline double largest_near_displacement_sq(const double* x_in, const float* x0_in, int b, int e) {
   const double* __restrict x = x_in;
