@@ -191,6 +191,14 @@ KOKKOS_FORCEINLINE_FUNCTION double from_ordered_bits(std::int64_t b) {
 }
 inline constexpr std::int64_t infinity_bits = 0x7ff0000000000000;  // +infinity
 
+// largest = the larger of itself and ordered_bits(dx^2 + dy^2 + dz^2, nan_as): the step of
+// every displacement maximum in a SIMD loop (start from 0; from_ordered_bits at the end).
+KOKKOS_FORCEINLINE_FUNCTION void keep_largest_sq(std::int64_t& largest, double dx, double dy, double dz,
+                                                 std::int64_t nan_as) {
+  const std::int64_t d2 = ordered_bits(dx * dx + dy * dy + dz * dz, nan_as);
+  largest = d2 > largest ? d2 : largest;
+}
+
 // Near pairs (ContactList::NearPairs) work in chunks of this many grains, one work item each.
 inline constexpr int near_chunk = 256;
 
@@ -206,8 +214,7 @@ TREMOR_HOST_SIMD inline double largest_near_displacement_sq(const double* x_in, 
     const std::int64_t c = 3 * i;
     const double dx = x[c] - static_cast<double>(x0[c]), dy = x[c + 1] - static_cast<double>(x0[c + 1]),
                  dz = x[c + 2] - static_cast<double>(x0[c + 2]);
-    const std::int64_t d2 = ordered_bits(dx * dx + dy * dy + dz * dz, infinity_bits);
-    largest = d2 > largest ? d2 : largest;
+    keep_largest_sq(largest, dx, dy, dz, infinity_bits);
   }
   return from_ordered_bits(largest);
 }

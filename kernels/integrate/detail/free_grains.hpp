@@ -54,8 +54,7 @@ KOKKOS_FORCEINLINE_FUNCTION double largest_build_displacement_sq(const double* x
   TREMOR_SIMD_LOOP
   for (std::int64_t i = begin; i < end; ++i) {
     const double dx = x[3 * i] - x0[3 * i], dy = x[3 * i + 1] - x0[3 * i + 1], dz = x[3 * i + 2] - x0[3 * i + 2];
-    const std::int64_t d2 = ordered_bits(dx * dx + dy * dy + dz * dz, 0);
-    largest = d2 > largest ? d2 : largest;
+    keep_largest_sq(largest, dx, dy, dz, 0);
   }
   return from_ordered_bits(largest);
 }
@@ -100,8 +99,7 @@ TREMOR_HOST_SIMD double kick_drift_free_grains_as(const FreeGrainArrays& a, std:
     }
     if constexpr (Built) {  // largest_build_displacement_sq's expression, on the new x in registers
       const double dx = xi.x - x0[3 * i], dy = xi.y - x0[3 * i + 1], dz = xi.z - x0[3 * i + 2];
-      const std::int64_t d2 = ordered_bits(dx * dx + dy * dy + dz * dz, 0);
-      largest = d2 > largest ? d2 : largest;
+      keep_largest_sq(largest, dx, dy, dz, 0);
     }
   }
   return from_ordered_bits(largest);
