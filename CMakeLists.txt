@@ -126,3 +126,10 @@ endif()
 if(TREMOR_ENABLE_BENCH)
   add_subdirectory(bench)
 endif()
+
+# ---- For other tools: export (docs/export.md), install and the CMake package (docs/install.md)
+# `tremor export` is host code (HDF5, no Kokkos).
+target_sources(tremor_host PRIVATE src/io/export.cpp)
+if(TREMOR_ENABLE_TESTS)
+  add_subdirectory(tests/ecosystem)
+endif()

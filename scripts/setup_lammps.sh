@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs Debian's LAMMPS for the side-by-side benchmark (bench/vs_lammps/compare.py,
-# docs/performance.md "Tremor vs LAMMPS"). Not part of scripts/setup.sh: Tremor itself
-# does not need LAMMPS.
+# docs/performance.md "Tremor vs LAMMPS"), and checks that it has what the comparison needs.
+# scripts/setup.sh installs the package too, for the test that LAMMPS reads `tremor export`.
 #
 #   scripts/setup_lammps.sh     install the package if missing, then check what it offers
 #

@@ -7,6 +7,7 @@
 // `tremor batch SCENE.toml...` runs several scenes in one process, advanced together (docs/batch.md).
 // `tremor model` predicts Theta(z), I(z), v(z) and mu_wall with the closure (docs/model.md).
 // `tremor validate-model CAMPAIGN_DIR` compares the closure with the runs it was not calibrated on.
+// `tremor export RUN_DIR` writes the particle snapshots as extended XYZ or a LAMMPS dump (docs/export.md).
 // Exit status: 0 success, 1 runtime failure, 2 bad scene or bad command line, 3 stopped by
 // the health check (docs/robustness.md), 128 + signal when SIGINT/SIGTERM stopped a run.
 #include <CLI/CLI.hpp>
@@ -28,6 +29,7 @@
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
 #include "src/engine/health.hpp"
+#include "src/io/export_cli.hpp"
 #include "src/sweep/sweep.hpp"
 #include "src/model/model_cli.hpp"
 #include "src/model/validation_cli.hpp"
@@ -336,6 +338,8 @@ int main(int argc, char** argv) {
   CLI::App* validate_model = tremor::model::add_validate_model_subcommand(app, validate_options);
   tremor::collapse::CollapseCommand collapse_options;
   CLI::App* collapse = tremor::collapse::add_collapse_subcommand(app, collapse_options);
+  tremor::io::ExportCommand export_options;
+  CLI::App* export_run = tremor::io::add_export_subcommand(app, export_options);
 
   try {
     app.parse(argc, argv);
@@ -358,6 +362,7 @@ int main(int argc, char** argv) {
     if (model->parsed()) return tremor::model::model_command(model_options);
     if (collapse->parsed()) return tremor::collapse::collapse_command(collapse_options);
     if (validate_model->parsed()) return tremor::model::validate_model_command(validate_options);
+    if (export_run->parsed()) return tremor::io::export_command(export_options);
     if (resume_option->count() > 0) {
       const char* conflict = scene_option->count() > 0 ? "SCENE file"
                              : set_option->count() > 0 ? "--set"

@@ -1,0 +1,27 @@
+# Tremor in other tools' hands: `tremor export` read back by ASE and LAMMPS, the
+# tremor_io Python package (pytest, pip install), the installed CMake package
+# (find_package(Tremor CONFIG)) and campaigns on a real one-node Slurm cluster.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+tremor_add_test(test_export test_export.cpp)
+target_link_libraries(test_export PRIVATE hdf5::hdf5)
+
+# The Python side runs with Debian's interpreter, which has numpy, h5py, ASE and pytest.
+set(TREMOR_PYTHON /usr/bin/python3)
+set(_tiny ${CMAKE_CURRENT_BINARY_DIR}/tiny_campaign)
+set(_env "TREMOR_EXECUTABLE=$<TARGET_FILE:tremor>;TREMOR_TINY_CAMPAIGN=${_tiny};TREMOR_VERSION=${PROJECT_VERSION}")
+set(_env "${_env};OMP_PROC_BIND=false;PYTHONPATH=${PROJECT_SOURCE_DIR}/python;PYTHON=${TREMOR_PYTHON}")
+set(_pytest ${TREMOR_PYTHON} -m pytest -q -p no:cacheprovider)
+if(EXISTS ${TREMOR_PYTHON})
+  # Fixture: a two-point campaign with particle snapshots (tiny_campaign.toml, about a second).
+  add_test(NAME eco_tiny_campaign
+           COMMAND /bin/sh -c "rm -rf '${_tiny}' && exec '$<TARGET_FILE:tremor>' sweep '${CMAKE_CURRENT_SOURCE_DIR}/tiny_campaign.toml' --out '${_tiny}' --quiet")
+  set_tests_properties(eco_tiny_campaign PROPERTIES FIXTURES_SETUP eco_tiny ENVIRONMENT "OMP_PROC_BIND=false")
+  # tremor export read back by ASE (extxyz) and by LAMMPS read_dump (lammps-dump); each is
+  # reported as skipped where its reader is not installed.
+  add_test(NAME export_ase COMMAND ${_pytest} -k "ase or final_state" ${CMAKE_CURRENT_SOURCE_DIR}/test_export_readers.py)
+  add_test(NAME export_lammps COMMAND ${_pytest} -k lammps ${CMAKE_CURRENT_SOURCE_DIR}/test_export_readers.py)
+  set_tests_properties(export_ase export_lammps PROPERTIES FIXTURES_REQUIRED eco_tiny ENVIRONMENT "${_env}"
+                                                           SKIP_REGULAR_EXPRESSION "[0-9]+ skipped")
+endif()
