@@ -37,6 +37,8 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO / "python"))
+import tremor_io  # noqa: E402  Tremor's files, read with the package of this source tree
 DT_RATIOS = [0.1, 0.05, 0.02, 0.01, 0.005]          # dt / t_c,min: t_c/10 .. t_c/200
 DEFAULT_RATIO = 0.02                                 # the code's default, t_c/50
 SKINS = [0.1, 0.2, 0.3, 0.5]
@@ -85,22 +87,20 @@ def tremor_run(args, name, scene, sets, threads):
     rc, wall, cpu, text = run_timed(cmd, out / "log.txt")
     if rc != 0:
         sys.exit(f"work_precision.py: {name}: tremor run exited with {rc}; see {out / 'log.txt'}")
-    import h5py
-    with h5py.File(out / "run.h5", "r") as f:
-        phase = f["thermo/phase"][()]
-        step = f["thermo/step"][()]
-        rebuilds = f["thermo/rebuilds"][()]
-        shear = phase == 1
-        if shear.any():
-            # The last preparation row (the packing as read, for prepare.mode = "file") is the
-            # start of the shear phase.
-            first = int(np.argmax(shear))
-            shear_steps = int(step[-1] - step[first - 1])
-            shear_rebuilds = int(rebuilds[-1] - rebuilds[first - 1])
-        else:
-            shear_steps = shear_rebuilds = 0
-        threads_used = int(f.attrs["threads"])
-        backend = str(f.attrs["backend"])
+    run = tremor_io.load_run(out / "run.h5")
+    step = np.asarray(run.thermo["step"])
+    rebuilds = np.asarray(run.thermo["rebuilds"])
+    shear = run.shear
+    if shear.any():
+        # The last preparation row (the packing as read, for prepare.mode = "file") is the
+        # start of the shear phase.
+        first = int(np.argmax(shear))
+        shear_steps = int(step[-1] - step[first - 1])
+        shear_rebuilds = int(rebuilds[-1] - rebuilds[first - 1])
+    else:
+        shear_steps = shear_rebuilds = 0
+    threads_used = int(run.attrs["threads"])
+    backend = str(run.attrs["backend"])
     done = [line for line in text.splitlines() if line.startswith("done:")]
     match = re.search(r"([0-9.e+]+) grains, ([0-9.e+]+) p-steps/s in the shear phase", done[-1]) if done else None
     grains = int(match.group(1)) if match else None
@@ -176,10 +176,9 @@ def part_paper(args):
 
 
 def final_state(path):
-    import h5py
-    with h5py.File(path, "r") as f:
-        order = np.argsort(f["grains/id"][()])
-        return (f["grains/position"][()][order], f["grains/velocity"][()][order], float(f.attrs["L"]))
+    packing = tremor_io.load_packing(path)
+    order = np.argsort(np.asarray(packing.grains["id"]))
+    return (np.asarray(packing.grains["position"])[order], np.asarray(packing.grains["velocity"])[order], packing.L)
 
 
 def state_difference(a, b):

@@ -13,21 +13,33 @@ Exit status 3 if numpy, h5py or matplotlib is missing; 2 for a bad command line.
 import os
 import sys
 
+def import_tremor_io():
+    """tremor_io: the copy shipped with this script (the source tree's python/, or
+    share/tremor/python of an installed Tremor), else an installed package."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    for candidate in (os.path.join(here, "..", "python"), os.path.join(here, "python")):
+        if os.path.isfile(os.path.join(candidate, "tremor_io", "__init__.py")):
+            sys.path.insert(0, os.path.abspath(candidate))
+            break
+    import tremor_io
+    return tremor_io
+
+
 try:
     import numpy as np
-    import h5py
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.colors import LogNorm
+    tremor_io = import_tremor_io()
 except ImportError as error:  # the caller reports exit status 3 as "modules missing"
     print(f"plot_collapse.py: {error}", file=sys.stderr)
     sys.exit(3)
 
 
 def attrs(group):
-    return {k: (v.decode() if isinstance(v, bytes) else v) for k, v in group.attrs.items()}
+    return dict(group.attrs)
 
 
 def ok(group):
@@ -45,7 +57,12 @@ def main(argv):
         return 2
     path, outdir = argv[1], argv[2]
     os.makedirs(outdir, exist_ok=True)
-    with h5py.File(path, "r") as f:
+    try:
+        collapse = tremor_io.load_collapse(path)
+    except (OSError, tremor_io.TremorFileError) as e:
+        print(f"plot_collapse.py: {e}", file=sys.stderr)
+        return 2
+    with collapse as f:
         runs = {k: f["runs"][k][()] for k in f["runs"]}
         rec = {k: f["records"][k][()] for k in f["records"]}
         friction = float(f.attrs["friction"])

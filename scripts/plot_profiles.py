@@ -19,11 +19,11 @@ def main(argv):
         return 2
     try:
         import numpy as np
-        import h5py
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+        tremor_io = import_tremor_io()
     except ImportError as e:
         print(f"plot_profiles.py: {e}", file=sys.stderr)
         return 3
@@ -31,14 +31,15 @@ def main(argv):
     source = argv[1]
     out = argv[2] if len(argv) == 3 else os.path.join(os.path.dirname(os.path.abspath(source)), "profiles.png")
 
-    with h5py.File(source, "r") as f:
-        if f.attrs.get("format") != "tremor-analysis":
-            print(f"plot_profiles.py: {source} is not a tremor analysis file", file=sys.stderr)
-            return 1
-        prof = {name: ds[()] for name, ds in f["profiles"].items()}
-        glob = dict(f["global"].attrs)
-        window = dict(f["window"].attrs)
-        fits = {name: dict(g.attrs) for name, g in f["fits"].items()}
+    try:
+        analysis = tremor_io.load_analysis(source)
+    except (OSError, tremor_io.TremorFileError) as e:
+        print(f"plot_profiles.py: {e}", file=sys.stderr)
+        return 1
+    prof = analysis.profiles
+    glob = analysis.global_
+    window = analysis.window
+    fits = analysis.fits
 
     z = prof["z"]
     bulk = prof["bulk"].astype(bool)
@@ -114,6 +115,18 @@ def main(argv):
     fig.savefig(out, dpi=120)
     print(f"plot_profiles.py: wrote {out}", file=sys.stderr)
     return 0
+
+
+def import_tremor_io():
+    """tremor_io: the copy shipped with this script (the source tree's python/, or
+    share/tremor/python of an installed Tremor), else an installed package."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    for candidate in (os.path.join(here, "..", "python"), os.path.join(here, "python")):
+        if os.path.isfile(os.path.join(candidate, "tremor_io", "__init__.py")):
+            sys.path.insert(0, os.path.abspath(candidate))
+            break
+    import tremor_io
+    return tremor_io
 
 
 def theta_positive(values):

@@ -8,15 +8,28 @@ panels per point (at most 12 rows): Theta(z) on a log scale and u_x(z)/v, DEM la
 with their block errors as symbols, the closure as a line. Exit status 3 when numpy,
 h5py or matplotlib is missing (so the caller can print a note), 2 for bad arguments.
 """
+import os
 import sys
 
+def import_tremor_io():
+    """tremor_io: the copy shipped with this script (the source tree's python/, or
+    share/tremor/python of an installed Tremor), else an installed package."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    for candidate in (os.path.join(here, "..", "python"), os.path.join(here, "python")):
+        if os.path.isfile(os.path.join(candidate, "tremor_io", "__init__.py")):
+            sys.path.insert(0, os.path.abspath(candidate))
+            break
+    import tremor_io
+    return tremor_io
+
+
 try:
-    import h5py
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
+    import numpy as np  # noqa: F401
+    tremor_io = import_tremor_io()
 except ImportError as e:  # pragma: no cover - depends on the machine
     print(f"plot_validation.py: {e}", file=sys.stderr)
     sys.exit(3)
@@ -25,8 +38,7 @@ MAX_ROWS = 12
 
 
 def attr(group, name, default=float("nan")):
-    value = group.attrs.get(name, default)
-    return value.decode() if isinstance(value, bytes) else value
+    return group.attrs.get(name, default)
 
 
 def main(argv):
@@ -35,11 +47,13 @@ def main(argv):
         return 2
     path = argv[1]
     out = argv[2] if len(argv) == 3 else path.rsplit(".", 1)[0] + ".png"
-    with h5py.File(path, "r") as f:
-        if attr(f, "format", "") != "tremor-validation":
-            print(f"plot_validation.py: {path} is not a tremor-validation file", file=sys.stderr)
-            return 2
-        order = [s.decode() if isinstance(s, bytes) else s for s in f["point_order"][()]]
+    try:
+        validation = tremor_io.load_validation(path)
+    except (OSError, tremor_io.TremorFileError) as e:
+        print(f"plot_validation.py: {e}", file=sys.stderr)
+        return 2
+    with validation as f:
+        order = list(f["point_order"])
         shown = order[:MAX_ROWS]
         fig, axes = plt.subplots(len(shown), 2, figsize=(9, 2.6 * max(1, len(shown))), squeeze=False)
         for row, name in enumerate(shown):

@@ -39,6 +39,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import tremor_to_lammps  # noqa: E402
+import tremor_io  # noqa: E402  (python/ of this source tree, put on the path by tremor_to_lammps)
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE.parent.parent
@@ -258,13 +259,12 @@ def run_lammps(lmp, mpirun, input_dir, steps, ranks, log, extra=()):
 
 
 def tremor_physics(run_h5):
-    with h5py.File(run_h5, "r") as f:
-        t = f["thermo"]
-        shear = t["phase"][()] == 1
-        return {"step": t["step"][()][shear] - t["step"][()][~shear][-1],
-                "fx": t["force_top"][()][shear, 0], "fz": t["force_top"][()][shear, 2],
-                "ke": t["ke_translational"][()][shear], "ke_rot": t["ke_rotational"][()][shear],
-                "z_top": t["z_top"][()][shear]}
+    run = tremor_io.load_run(run_h5)
+    t, shear = run.thermo, run.shear
+    step = np.asarray(t["step"])
+    return {"step": step[shear] - step[~shear][-1],
+            "fx": t["force_top"].component("x")[shear], "fz": t["force_top"].component("z")[shear],
+            "ke": t["ke_translational"][shear], "ke_rot": t["ke_rotational"][shear], "z_top": t["z_top"][shear]}
 
 
 def lammps_physics(log_text):

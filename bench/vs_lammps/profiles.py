@@ -54,6 +54,7 @@ SOURCE = HERE.parent.parent
 sys.path.insert(0, str(HERE))
 import compare  # noqa: E402
 import tremor_to_lammps  # noqa: E402
+import tremor_io  # noqa: E402  (python/ of this source tree, put on the path by tremor_to_lammps)
 
 # The scenes: overrides of inputs/quick.toml (on top of --inertial-number and --set).
 SCENES = {
@@ -86,9 +87,8 @@ class Layers:
 
     @classmethod
     def from_run(cls, run_h5):
-        with h5py.File(run_h5, "r") as f:
-            a = f["observables"].attrs
-            return cls(a["z0"], a["layer_thickness"], a["layer_offset"], a["k_min"], a["layers"])
+        a = tremor_io.load_run(run_h5).observables.attrs
+        return cls(a["z0"], a["layer_thickness"], a["layer_offset"], a["k_min"], a["layers"])
 
     def centres(self):
         return self.offset + (self.k_min + np.arange(self.count) + 0.5) * self.h
@@ -223,38 +223,33 @@ def read_lammps_dump(path):
 def read_tremor_snapshots(run_h5, packing_h5):
     """Tremor's particle snapshots (free grains only, species 2) with the packing's masses:
     a list of (step, z, velocity, mass)."""
-    with h5py.File(packing_h5, "r") as f:
-        mass_of = dict(zip(f["grains/id"][()].tolist(), f["grains/mass"][()].tolist()))
+    grains = tremor_io.load_packing(packing_h5).grains
+    mass_of = dict(zip(np.asarray(grains["id"]).tolist(), np.asarray(grains["mass"]).tolist()))
+    snapshots = tremor_io.load_run(run_h5).snapshots
+    if snapshots is None:
+        raise ProfileError(f"{run_h5}: no /particles/all (output.snapshot_every = 0?)")
     out = []
-    with h5py.File(run_h5, "r") as f:
-        if "particles/all" not in f:
-            raise ProfileError(f"{run_h5}: no /particles/all (output.snapshot_every = 0?)")
-        p = f["particles/all"]
-        steps = p["position/step"][()]
-        for s, step in enumerate(steps):
-            free = p["species/value"][s] == 2
-            ids = p["id/value"][s][free]
-            out.append((int(step), p["position/value"][s][free, 2], p["velocity/value"][s][free],
-                        np.array([mass_of[int(i)] for i in ids])))
+    for s in range(len(snapshots)):
+        frame = snapshots.frame(s)
+        free = frame["species"] == 2
+        ids = frame["id"][free]
+        out.append((frame["step"], frame["position"][free, 2], frame["velocity"][free],
+                    np.array([mass_of[int(i)] for i in ids])))
     return out
 
 
 def read_tremor_observables(run_h5):
-    with h5py.File(run_h5, "r") as f:
-        o = f["observables"]
-        return {"step": o["step"][()], "strain": o["strain"][()], "force_top": o["walls/force_top"][()],
-                "z_top": o["walls/z_top"][()], "count": o["layers/count"][()], "velocity": o["layers/velocity"][()],
-                "temperature": o["layers/temperature"][()]}
+    o = tremor_io.load_run(run_h5).observables
+    return {name: np.asarray(o[path]) for name, path in (
+        ("step", "step"), ("strain", "strain"), ("force_top", "walls/force_top"), ("z_top", "walls/z_top"),
+        ("count", "layers/count"), ("velocity", "layers/velocity"), ("temperature", "layers/temperature"))}
 
 
 def read_tremor_analysis(analysis_h5):
-    with h5py.File(analysis_h5, "r") as f:
-        prof = {k: f["profiles"][k][()] for k in ("z", "count", "count_error", "u_x", "u_x_error", "T_yy",
-                                                    "T_yy_error", "Theta", "Theta_error")}
-        g = dict(f["global"].attrs)
-        w = dict(f["window"].attrs)
-        sample_index = f["window/sample_index"][()]
-    return prof, g, w, sample_index
+    a = tremor_io.load_analysis(analysis_h5)
+    prof = {k: np.asarray(a.profiles[k]) for k in ("z", "count", "count_error", "u_x", "u_x_error", "T_yy",
+                                                     "T_yy_error", "Theta", "Theta_error")}
+    return prof, dict(a.global_), dict(a.window), np.asarray(a.groups["window/sample_index"])
 
 
 # ---------------------------------------------------------------- runs

@@ -31,8 +31,11 @@ import sys
 import tomllib
 from pathlib import Path
 
-import h5py
 import numpy as np
+
+# Tremor's files are read with tremor_io (python/ of this source tree).
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "python"))
+import tremor_io  # noqa: E402
 
 # Type numbers in the LAMMPS data file for Tremor's grain types 0, 1, 2.
 LAMMPS_TYPE = {0: 1, 1: 2, 2: 3}
@@ -70,17 +73,13 @@ def read_resolved_scene(path):
 def read_packing(path):
     """Grains and wall state of a Tremor packing file (docs/output.md)."""
     try:
-        f = h5py.File(path, "r")
-    except OSError as e:
-        raise InputError(f"{path}: cannot open the packing file ({e})") from None
-    with f:
-        if f.attrs.get("format") != "tremor-packing":
-            raise InputError(f"{path}: not a Tremor packing file (format = {f.attrs.get('format')!r})")
-        g = {name: f["grains"][name][()] for name in ("id", "type", "radius", "mass", "position", "velocity", "omega")}
-        walls = {k: np.asarray(v) for k, v in f["walls"].attrs.items()}
-        packing = {"L": float(f.attrs["L"]), "density": float(f.attrs["density"]), "grains": g, "walls": walls,
-                   "history_pairs": int(f["contacts/pair"].shape[0])}
-    return packing
+        p = tremor_io.load_packing(path)
+    except (OSError, tremor_io.TremorFileError) as e:
+        raise InputError(f"{path}: cannot read the packing file ({e})") from None
+    g = {name: np.asarray(p.grains[name]) for name in ("id", "type", "radius", "mass", "position", "velocity", "omega")}
+    walls = {k: np.asarray(v) for k, v in p.walls.items()}
+    return {"L": p.L, "density": float(p.attrs["density"]), "grains": g, "walls": walls,
+            "history_pairs": int(np.shape(p.contacts["pair"])[0])}
 
 
 def scalar(scene, key, path):

@@ -25,3 +25,13 @@ if(EXISTS ${TREMOR_PYTHON})
   set_tests_properties(export_ase export_lammps PROPERTIES FIXTURES_REQUIRED eco_tiny ENVIRONMENT "${_env}"
                                                            SKIP_REGULAR_EXPRESSION "[0-9]+ skipped")
 endif()
+
+if(EXISTS ${TREMOR_PYTHON})
+  # The tremor_io package from the source tree, and installed by pip into a fresh venv; the
+  # plot scripts, which read through it.
+  add_test(NAME tremor_io_pytest COMMAND ${_pytest} ${PROJECT_SOURCE_DIR}/python/tests)
+  add_test(NAME tremor_io_pip_install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/pip_install.sh ${PROJECT_SOURCE_DIR} ${_tiny})
+  add_test(NAME plot_scripts COMMAND ${_pytest} ${CMAKE_CURRENT_SOURCE_DIR}/test_plot_scripts.py)
+  set_tests_properties(tremor_io_pytest tremor_io_pip_install plot_scripts PROPERTIES
+                       FIXTURES_REQUIRED eco_tiny ENVIRONMENT "${_env}")
+endif()

@@ -1,0 +1,162 @@
+"""run.h5 (thermo, observables, H5MD snapshots), packing.h5 and final.h5 (docs/output.md)."""
+import os
+
+import numpy as np
+
+from ._arrays import Quantity, VECTOR
+from ._h5 import Group, TremorFileError, attributes, decode, open_file, quantity, read_group
+
+try:
+    import tomllib as _toml
+except ImportError:  # Python < 3.11
+    try:
+        import tomli as _toml
+    except ImportError:
+        _toml = None
+
+GRAIN_TYPES = {0: "bottom wall", 1: "top wall", 2: "free"}
+
+
+def _file_in(path, name):
+    """`path` itself if it is a file, else path/name."""
+    path = os.fspath(path)
+    return path if os.path.isfile(path) else os.path.join(path, name)
+
+
+def parse_toml(text, source):
+    if _toml is None:
+        raise RuntimeError(f"{source}: reading TOML needs Python >= 3.11 (tomllib) or the tomli module")
+    try:
+        return _toml.loads(text)
+    except Exception as e:  # tomllib.TOMLDecodeError
+        raise TremorFileError(f"{source}: not valid TOML: {e}") from None
+
+
+class Snapshots:
+    """The H5MD particle snapshots of a run.h5 (/particles/all), read one at a time.
+
+    ``step``, ``time`` [S] and ``edges`` [S][3] (L, L, gap) are in memory; ``frame(k)`` reads
+    snapshot k (negative from the end) as a dict of Quantity: position, velocity, omega [N][3],
+    radius, id, species [N] (0 bottom wall, 1 top wall, 2 free)."""
+
+    ELEMENTS = ("position", "velocity", "omega", "radius", "id", "species")
+
+    def __init__(self, path, h5):
+        self.path = path
+        p = h5["particles/all"]
+        self.step = quantity(p["position/step"], "step")
+        self.time = quantity(p["position/time"], "time")
+        self.edges = quantity(p["box/edges/value"], "edges")
+        self.boundary = decode(p["box"].attrs["boundary"])
+        self.grains = int(p["position/value"].shape[1])
+        self.ids = p["id/value"][0] if len(self.step) else np.zeros(0, dtype=np.int32)
+        self.species = p["species/value"][0] if len(self.step) else np.zeros(0, dtype=np.int32)
+
+    def __len__(self):
+        return len(self.step)
+
+    def frame(self, k):
+        n = len(self)
+        index = k + n if k < 0 else k
+        if not 0 <= index < n:
+            raise IndexError(f"{self.path}: snapshot {k} of {n}")
+        with open_file(self.path) as f:
+            p = f["particles/all"]
+            out = {}
+            for name in self.ELEMENTS:
+                d = p[name + "/value"]
+                out[name] = Quantity(d[index], unit=decode(d.attrs.get("unit", "")),
+                                     components=VECTOR if d.ndim == 3 else None,
+                                     description=decode(d.attrs.get("description", "")), name=d.name)
+            out["step"] = int(self.step[index])
+            out["time"] = float(self.time[index])
+            out["edges"] = self.edges[index]
+            return out
+
+    def __repr__(self):
+        return f"Snapshots({len(self)} of {self.grains} grains in {self.path})"
+
+
+class Run:
+    """A run directory's run.h5, read into memory (snapshots stay on disk until asked for).
+
+    ``thermo`` and ``observables`` are Groups of Quantity (each with ``unit`` and, for vectors
+    and tensors, ``components``); ``parameters`` is the resolved scene as a dict, and
+    ``parameters_toml`` its text; ``snapshots`` is a Snapshots or None."""
+
+    def __init__(self, path):
+        self.path = _file_in(path, "run.h5")
+        self.dir = os.path.dirname(os.path.abspath(self.path))
+        with open_file(self.path, "tremor-run") as f:
+            self.attrs = attributes(f)
+            self.format_version = int(self.attrs.get("format_version", 0))
+            if "parameters/toml" not in f:
+                raise TremorFileError(f"{self.path}: missing dataset /parameters/toml")
+            self.parameters_toml = f["parameters/toml"].asstr()[()]
+            self.thermo = read_group(f["thermo"]) if "thermo" in f else Group(name="/thermo")
+            self.observables = read_group(f["observables"]) if "observables" in f else None
+            self.snapshots = Snapshots(self.path, f) if "particles/all/position/value" in f else None
+        self._parameters = None
+
+    @property
+    def parameters(self):
+        if self._parameters is None:
+            self._parameters = parse_toml(self.parameters_toml, self.path + ":/parameters/toml")
+        return self._parameters
+
+    @property
+    def shear(self):
+        """Boolean mask of the thermo rows of the shear phase (phase == 1)."""
+        return np.asarray(self.thermo["phase"]) == 1
+
+    def packing(self):
+        return load_packing(os.path.join(self.dir, "packing.h5"))
+
+    def final(self):
+        return load_packing(os.path.join(self.dir, "final.h5"))
+
+    def analysis(self):
+        from .analysis import load_analysis
+        return load_analysis(self.dir)
+
+    def __repr__(self):
+        n = len(self.thermo.get("step", ()))
+        samples = len(self.observables["time"]) if self.observables is not None and "time" in self.observables else 0
+        return (f"Run({self.path}: {n} thermo rows, {samples} samples, "
+                f"{len(self.snapshots) if self.snapshots else 0} snapshots)")
+
+
+def load_run(path):
+    """Reads RUN_DIR/run.h5 (or the run.h5 given)."""
+    return Run(path)
+
+
+class Packing:
+    """packing.h5, final.h5 or a checkpoint's /packing: ``grains`` (id, type, radius, mass,
+    position, velocity, omega, force, torque), ``walls`` (the wall state as a dict),
+    ``contacts`` (pair, shear) and the root attributes (L, density, top_mass, ...)."""
+
+    def __init__(self, path, group="/"):
+        self.path = os.fspath(path)
+        with open_file(self.path) as f:
+            g = f[group]
+            fmt = decode(g.attrs.get("format", ""))
+            if fmt != "tremor-packing":
+                raise TremorFileError(f"{self.path}: format of {group} is {fmt!r}, expected 'tremor-packing'")
+            self.attrs = attributes(g)
+            self.grains = read_group(g["grains"])
+            self.walls = attributes(g["walls"])
+            self.contacts = read_group(g["contacts"]) if "contacts" in g else Group(name="contacts")
+        self.L = float(self.attrs["L"])
+
+    @property
+    def free(self):
+        return np.asarray(self.grains["type"]) == 2
+
+    def __repr__(self):
+        return f"Packing({self.path}: {len(self.grains['id'])} grains, L = {self.L:g})"
+
+
+def load_packing(path):
+    """Reads packing.h5 or final.h5 (a file, or a run directory's packing.h5)."""
+    return Packing(_file_in(path, "packing.h5"))
