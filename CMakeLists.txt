@@ -130,6 +130,49 @@ endif()
 # ---- For other tools: export (docs/export.md), install and the CMake package (docs/install.md)
 # `tremor export` is host code (HDF5, no Kokkos).
 target_sources(tremor_host PRIVATE src/io/export.cpp)
+
+# `cmake --install` puts the executable in bin/, the libraries in lib/, the headers under
+# include/tremor/ (keeping the src/ and kernels/ paths they include each other by), the plot
+# scripts and the tremor_io package they use in share/tremor/ (where `tremor analyze --plot`
+# looks next to the executable), and TremorConfig.cmake with the targets Tremor::core,
+# Tremor::host and Tremor::tremor.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+set(TREMOR_INSTALL_INCLUDEDIR "${CMAKE_INSTALL_INCLUDEDIR}/tremor")
+set(TREMOR_INSTALL_CMAKEDIR "${CMAKE_INSTALL_LIBDIR}/cmake/Tremor")
+foreach(_target tremor_host tremor_core)
+  target_include_directories(${_target} PUBLIC $<INSTALL_INTERFACE:${TREMOR_INSTALL_INCLUDEDIR}>)
+endforeach()
+set_target_properties(tremor_host PROPERTIES EXPORT_NAME host)
+set_target_properties(tremor_core PROPERTIES EXPORT_NAME core)
+set_target_properties(tremor_warnings PROPERTIES EXPORT_NAME warnings)
+set_target_properties(tremor_fp_model PROPERTIES EXPORT_NAME fp_model)
+add_library(Tremor::host ALIAS tremor_host)
+install(TARGETS tremor tremor_host tremor_core tremor_warnings tremor_fp_model
+        EXPORT TremorTargets
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+# The *_cli.hpp headers are the command line's (CLI11) and stay out.
+foreach(_dir src kernels)
+  install(DIRECTORY ${_dir}/ DESTINATION ${TREMOR_INSTALL_INCLUDEDIR}/${_dir}
+          FILES_MATCHING PATTERN "*.hpp" PATTERN "*_cli.hpp" EXCLUDE)
+endforeach()
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/generated/tremor/version.hpp DESTINATION ${TREMOR_INSTALL_INCLUDEDIR}/tremor)
+install(PROGRAMS scripts/plot_profiles.py scripts/plot_collapse.py scripts/plot_validation.py
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/tremor)
+# The plot scripts read through tremor_io, which they look for next to themselves.
+install(DIRECTORY python/tremor_io DESTINATION ${CMAKE_INSTALL_DATADIR}/tremor/python FILES_MATCHING PATTERN "*.py")
+install(EXPORT TremorTargets NAMESPACE Tremor:: DESTINATION ${TREMOR_INSTALL_CMAKEDIR})
+set(TREMOR_HDF5_LINK_LIBRARIES ${HDF5_C_LIBRARIES})
+set(TREMOR_HDF5_INCLUDE_DIRS ${HDF5_C_INCLUDE_DIRS})
+configure_package_config_file(cmake/TremorConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/TremorConfig.cmake
+                              INSTALL_DESTINATION ${TREMOR_INSTALL_CMAKEDIR})
+# 0.x: a new minor version may change the API, so only the same minor version is compatible.
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/TremorConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/TremorConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/TremorConfigVersion.cmake
+        DESTINATION ${TREMOR_INSTALL_CMAKEDIR})
 if(TREMOR_ENABLE_TESTS)
   add_subdirectory(tests/ecosystem)
 endif()

@@ -35,3 +35,12 @@ if(EXISTS ${TREMOR_PYTHON})
   set_tests_properties(tremor_io_pytest tremor_io_pip_install plot_scripts PROPERTIES
                        FIXTURES_REQUIRED eco_tiny ENVIRONMENT "${_env}")
 endif()
+
+# The installed package: cmake --install into a temporary prefix, then a project outside the
+# tree configured with find_package(Tremor CONFIG) against it, built and run.
+add_test(NAME cmake_package
+         COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/cmake_package
+                 -DSOURCE_DIR=${PROJECT_SOURCE_DIR} "-DGENERATOR=${CMAKE_GENERATOR}"
+                 -DCXX_COMPILER=${CMAKE_CXX_COMPILER} -DBUILD_TYPE=${CMAKE_BUILD_TYPE}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake_package.cmake)
+set_tests_properties(cmake_package PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OMP_PROC_BIND=false")
