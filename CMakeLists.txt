@@ -128,8 +128,8 @@ if(TREMOR_ENABLE_BENCH)
 endif()
 
 # ---- For other tools: export (docs/export.md), install and the CMake package (docs/install.md)
-# `tremor export` is host code (HDF5, no Kokkos).
-target_sources(tremor_host PRIVATE src/io/export.cpp)
+# `tremor export` and the shards' progress files of `tremor sweep --status` are host code.
+target_sources(tremor_host PRIVATE src/io/export.cpp src/sweep/progress.cpp)
 
 # `cmake --install` puts the executable in bin/, the libraries in lib/, the headers under
 # include/tremor/ (keeping the src/ and kernels/ paths they include each other by), the plot

@@ -29,6 +29,7 @@
 #include <thread>
 
 #include "src/io/detail/atomic_write.hpp"
+#include "src/sweep/progress.hpp"
 
 extern char** environ;
 
@@ -82,6 +83,12 @@ int usable_cores() {
   if (sched_getaffinity(0, sizeof set, &set) == 0 && CPU_COUNT(&set) > 0) return CPU_COUNT(&set);
   const unsigned n = std::thread::hardware_concurrency();
   return n > 0 ? static_cast<int>(n) : 1;
+}
+
+std::string host_name() {
+  char host[256] = {};
+  if (gethostname(host, sizeof host - 1) != 0) std::strcpy(host, "host");
+  return host;
 }
 
 std::string self_executable() {
@@ -323,6 +330,18 @@ class Sweep {
     ensemble_ = o.batch > 1 && o.layout == "ensemble";
     jobs_ = default_jobs(o);
     env_ = child_environment(o.threads);
+    progress_.shard = o.shard;
+    progress_.host = host_name();
+    progress_.pid = static_cast<long long>(getpid());
+    progress_.started = unix_now();
+    progress_.jobs = jobs_;
+    progress_.threads = o.threads;
+    // Until a point finishes, the rate this shard measured in an earlier sweep.
+    try {
+      const auto earlier = read_progress((fs::path(dir_) / progress_file_name(o.shard)).string());
+      if (earlier && earlier->threads == o.threads) earlier_rate_ = earlier->rate;
+    } catch (const std::runtime_error&) {
+    }
   }
 
   SweepResult run() {
@@ -372,10 +391,13 @@ class Sweep {
       }
       changed = reap() || changed;
       print_progress(changed, false);
+      if (std::chrono::duration<double>(Clock::now() - last_progress_).count() >= o_.progress_interval)
+        write_progress_file("running");
       changed = false;
       if (!children_.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
     write_index(true);
+    write_progress_file(result_.signal != 0 ? "stopped" : "finished");
     print_progress(true, true);
     for (auto* list : {&result_.started, &result_.resumed, &result_.failed, &result_.interrupted})
       std::sort(list->begin(), list->end());
@@ -687,6 +709,21 @@ class Sweep {
       const fs::path path = fs::path(dir_) / "index.csv";
       write_index_file(path.string(), unique_tmp(path), make_index(c_, values_, all, nullptr));
     }
+    write_progress_file("running");
+  }
+
+  // progress.shard-I-of-N.toml for `tremor sweep --status` (src/sweep/progress.hpp); a failed
+  // write costs only the status report its ETA, so it is reported and the sweep goes on.
+  void write_progress_file(const char* state) {
+    last_progress_ = Clock::now();
+    progress_.updated = unix_now();
+    progress_.rate = finished_seconds_ > 0 ? finished_cost_ / finished_seconds_ : earlier_rate_;
+    progress_.state = state;
+    try {
+      write_progress(dir_, progress_);
+    } catch (const std::runtime_error& e) {
+      std::fprintf(stderr, "tremor sweep: warning: %s\n", e.what());
+    }
   }
 
   void print_progress(bool changed, bool final) {
@@ -734,7 +771,9 @@ class Sweep {
   std::vector<std::size_t> analyze_queue_;  // points whose batch run finished, to analyse
   bool ensemble_ = false;                   // --batch: the layout of the batches
   SweepResult result_;
-  Clock::time_point start_, last_print_;
+  Clock::time_point start_, last_print_, last_progress_;
+  ShardProgress progress_;
+  double earlier_rate_ = 0;  // particle-steps/s per job of this shard's earlier sweep, 0 if none
   double finished_cost_ = 0, finished_seconds_ = 0, remaining_cost_ = 0;
 };
 
@@ -855,21 +894,13 @@ int sweep_command(const SweepOptions& options) {
   const std::string dir = campaign_directory(campaign, options);
   if (options.status) {
     const Index index = merged_index(campaign, dir);
-    std::size_t counts[4] = {0, 0, 0, 0};
-    for (const IndexRow& row : index.rows) ++counts[static_cast<int>(row.status)];
     std::error_code ec;
     if (fs::is_directory(dir, ec)) {
       const fs::path path = fs::path(dir) / "index.csv";
       write_index_file(path.string(), unique_tmp(path), index);
     }
-    std::printf("%s\n", fmt::format("campaign {} in {}: {} points: {} done, {} running, {} failed, {} pending", campaign.name,
-                                    dir, index.rows.size(), counts[2], counts[1], counts[3], counts[0])
-                            .c_str());
-    for (const IndexRow& row : index.rows)
-      if (row.status == PointStatus::failed)
-        std::printf("%s\n", fmt::format("failed: point {}: {}", row.point,
-                                        (fs::path(dir) / row.dir / point_files::log).string())
-                                .c_str());
+    std::fputs(status_report(campaign, dir, index).c_str(), stdout);
+    std::fflush(stdout);
     return 0;
   }
   const SweepResult result = run_sweep(campaign, options);

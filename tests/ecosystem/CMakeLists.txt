@@ -44,3 +44,22 @@ add_test(NAME cmake_package
                  -DCXX_COMPILER=${CMAKE_CXX_COMPILER} -DBUILD_TYPE=${CMAKE_BUILD_TYPE}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake_package.cmake)
 set_tests_properties(cmake_package PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OMP_PROC_BIND=false")
+
+# `tremor sweep --status`: progress files and the report, on a campaign directory made by hand.
+tremor_add_test(test_sweep_status test_sweep_status.cpp)
+target_link_libraries(test_sweep_status PRIVATE hdf5::hdf5)
+
+# scripts/slurm/sweep.sbatch on a one-node Slurm cluster that the test starts and stops
+# (munged, slurmctld, slurmd as root); skipped (status 77) without slurm-wlm and munge. Points
+# of a few seconds each, so that the SIGTERM reaches one between its checkpoints: fewer steps
+# in the sanitizer build, which runs about 25 times slower.
+if(EXISTS ${TREMOR_PYTHON})
+  set(_slurm_steps 400000)
+  if(CMAKE_BUILD_TYPE STREQUAL "Debug")
+    set(_slurm_steps 20000)
+  endif()
+  add_test(NAME slurm_sweep COMMAND ${TREMOR_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_slurm_sweep.py
+                                    $<TARGET_FILE:tremor> ${PROJECT_SOURCE_DIR} --steps ${_slurm_steps})
+  set_tests_properties(slurm_sweep PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 900
+                                              ENVIRONMENT "OMP_PROC_BIND=false")
+endif()
