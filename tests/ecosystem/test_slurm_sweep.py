@@ -142,7 +142,16 @@ PartitionName=tremortest Nodes={self.host} Default=YES MaxTime=INFINITE State=UP
         return r
 
     def stop(self):
-        # slurmd first, so that no job step outlives it; each daemon by its own pid.
+        # Jobs left by a failed check are cancelled first (their steps would outlive slurmd);
+        # then slurmd, slurmctld and munged, each by its own pid.
+        if any(name == "slurmctld" and p.poll() is None for name, p in self.processes):
+            subprocess.run(["scancel", "--full", "--user", "root"], env=self.env, capture_output=True)
+            end = time.monotonic() + 40
+            while time.monotonic() < end:
+                r = subprocess.run(["squeue", "-h"], env=self.env, capture_output=True, text=True)
+                if r.returncode != 0 or r.stdout.strip() == "":
+                    break
+                time.sleep(0.5)
         for name, p in reversed(self.processes):
             if p.poll() is None:
                 p.send_signal(signal.SIGTERM)
