@@ -113,8 +113,9 @@ struct RowSchedule {
           const int s = sys(i), ns = nslabs(s);
           const SlabAxis a = axis(s);
           const double q = (x0(i, a.axis) - a.origin) * a.scale;
-          int slab = q >= 0 ? static_cast<int>(q) : 0;  // false for NaN: slab 0
-          if (slab >= ns) slab = ns - 1;
+          // Clamped in double before the conversion: a coordinate of a blown-up grain (inf, or
+          // far beyond the slabs) is out of int's range, and converting it is undefined.
+          const int slab = q >= 0 ? (q < ns ? static_cast<int>(q) : ns - 1) : 0;  // false for NaN: slab 0
           const int item = base(s) + slab;
           item_of(i) = item;
           Kokkos::atomic_add(&cursor(item), 1);
