@@ -21,6 +21,7 @@
 
 #include "src/analysis/profiles.hpp"
 #include "src/analysis/run_data.hpp"
+#include "src/config/config.hpp"
 #include "src/io/detail/h5_handle.hpp"
 #include "src/io/detail/h5_writer.hpp"
 #include "tremor/version.hpp"
@@ -516,6 +517,10 @@ std::string find_script(const std::string& file_name) {
 std::string find_plot_script() { return find_script("plot_profiles.py"); }
 
 int analyze_command(const AnalyzeCommand& command) {
+  // A bad argument is a usage error (exit 2), before any file is read.
+  if (!(std::isfinite(command.from_strain) && command.from_strain >= 0))
+    throw ConfigError(fmt::format("--from-strain {}: must be a finite number >= 0", command.from_strain));
+  if (command.blocks < 2) throw ConfigError(fmt::format("--blocks {}: must be >= 2", command.blocks));
   std::error_code ec;
   fs::path run_h5 = command.run_dir;
   fs::path dir = command.run_dir;

@@ -468,7 +468,7 @@ Config read_document(const toml::table& root, const Reader& reader) {
   {
     Section s(reader, section_table(reader, root, "check"), "check");
     s.boolean("enabled", c.check.enabled);
-    s.integer("every", c.check.every, 0, std::numeric_limits<std::int64_t>::max());
+    s.integer("every", c.check.every, 1, std::numeric_limits<std::int64_t>::max());
     s.number("max_overlap", c.check.max_overlap);
     s.number("ke_jump", c.check.ke_jump);
     s.number("gap_min", c.check.gap_min);
@@ -781,13 +781,21 @@ Config parse_config(const std::string& toml_text, const std::string& source_name
                                   source_name.empty() ? std::string("scene") : source_name));
   }
   std::map<std::string, Override> applied = apply_overrides(root, overrides);
+  std::map<std::string, std::string> set_texts;  // key -> the --set that gave its value
+  for (const auto& [key, o] : applied) set_texts[key] = o.text;
   const Reader reader(source_name, std::move(applied));
   Config config = read_document(root, reader);
   try {
     resolve(config);
   } catch (const ConfigError& e) {
+    // resolve()'s messages start with the key they blame ("drive.pressure = 5: ..."): a key
+    // given by --set is blamed on that --set, not on the scene file.
+    const std::string message = e.what();
+    const std::string key = message.substr(0, std::min(message.find(" = "), message.find(": ")));
+    if (const auto it = set_texts.find(key); it != set_texts.end())
+      throw ConfigError(fmt::format("--set {}: {}", it->second, message));
     if (source_name.empty()) throw;
-    throw ConfigError(source_name + ": " + e.what());
+    throw ConfigError(source_name + ": " + message);
   }
   return config;
 }
@@ -851,7 +859,12 @@ void resolve(Config& c) {
   }
 
   require("contact.kn", k.kn, kMinUnitScale, false, kMaxUnitScale, false);
-  require("contact.kt_over_kn", k.kt_over_kn, 0, false, 1, false);
+  // k_t > 0: a sliding contact's history is reset to the one that gives the capped force,
+  // xi = -(F_cap + eta_t v_t) / k_t (LAMMPS' gran/hooke/history), which k_t = 0 makes NaN.
+  if (!(k.kt_over_kn >= kMinUnitScale && k.kt_over_kn <= 1))
+    bad("contact.kt_over_kn", k.kt_over_kn,
+        fmt::format("must be {}in [{}, 1] (k_t = 0 leaves the sliding history undefined: it is divided by k_t)",
+                    std::isfinite(k.kt_over_kn) ? "" : "a finite number ", num(kMinUnitScale)));
   require("contact.restitution", k.restitution, 0, true, 1, false);
   require_nonnegative("contact.gamma_n", k.gamma_n);
   require("contact.gammat_over_gamman", k.gammat_over_gamman, 0, false, 1, false);
@@ -936,8 +949,10 @@ void resolve(Config& c) {
     throw ConfigError(fmt::format("sample.layer_offset = {}: must be in [0, sample.layer_thickness = {})",
                                   num(c.sample.layer_offset), num(c.sample.layer_thickness)));
 
-  if (c.check.every < 0)
-    throw ConfigError(fmt::format("check.every = {}: must be >= 0 (0 = at output events only)", c.check.every));
+  if (c.check.every < 1)
+    throw ConfigError(fmt::format("check.every = {}: must be >= 1 (the check runs every this many steps, and at "
+                                  "every output event)",
+                                  c.check.every));
   require("check.max_overlap", c.check.max_overlap, 0, true, 1, false);
   require("check.ke_jump", c.check.ke_jump, 1, true, std::numeric_limits<double>::infinity(), false);
   require("check.gap_min", c.check.gap_min, 0, false, 1, true);

@@ -114,7 +114,7 @@ struct SampleConfig {
 // The run-time health check (docs/robustness.md): what counts as a run gone wrong.
 struct CheckConfig {
   bool enabled = true;               // check.enabled
-  std::int64_t every = 0;            // check.every [steps]: extra checks (0: at output events only)
+  std::int64_t every = 1000;         // check.every [steps]: checks between the output events too
   double max_overlap = 0.1;          // check.max_overlap: of the pair's mean diameter
   double ke_jump = 100.0;            // check.ke_jump: KE factor within one thermo interval
   double gap_min = 0.5;              // check.gap_min, gap_max: the wall gap's range, as
