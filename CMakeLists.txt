@@ -28,6 +28,7 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(fmt CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(tomlplusplus CONFIG REQUIRED)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # SHA-256 of a run's scene (src/io/checkpoint.cpp)
 message(STATUS "Tremor: Kokkos ${Kokkos_VERSION} devices: ${Kokkos_DEVICES}")
 # fmt 9 turns its constexpr off under nvcc (every source goes through Kokkos' nvcc_wrapper
 # in a CUDA build) but keeps its C++20 consteval format-string check, which then cannot be
@@ -113,7 +114,7 @@ target_include_directories(tremor_core PUBLIC
 target_compile_definitions(tremor_core PUBLIC ${TREMOR_CUDA_DEFINITIONS})
 target_link_libraries(tremor_core
   PUBLIC tremor_host Kokkos::kokkos fmt::fmt tremor_fp_model
-  PRIVATE tremor_warnings tomlplusplus::tomlplusplus hdf5::hdf5 Eigen3::Eigen)
+  PRIVATE tremor_warnings tomlplusplus::tomlplusplus hdf5::hdf5 Eigen3::Eigen OpenSSL::Crypto)
 target_include_directories(tremor_core SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 
 add_executable(tremor src/cli/main.cpp)

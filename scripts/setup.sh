@@ -12,7 +12,7 @@ kokkos_prefix="$deps/kokkos-3.4.1-openmp"
 sudo=""; [ "$(id -u)" = 0 ] || sudo="sudo"
 
 packages=(build-essential cmake ninja-build pkg-config dpkg-dev xz-utils
-          libeigen3-dev libhdf5-dev hdf5-tools libtomlplusplus-dev libcli11-dev libfmt-dev
+          libeigen3-dev libhdf5-dev hdf5-tools libssl-dev libtomlplusplus-dev libcli11-dev libfmt-dev
           libgtest-dev libgmock-dev libbenchmark-dev
           python3 python3-numpy python3-h5py python3-matplotlib)
 

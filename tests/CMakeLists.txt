@@ -52,7 +52,7 @@ add_library(tremor_core_serial STATIC ${_core_sources})
 target_compile_definitions(tremor_core_serial PUBLIC TREMOR_SERIAL_ONLY ${TREMOR_CUDA_DEFINITIONS})
 target_include_directories(tremor_core_serial PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(tremor_core_serial PUBLIC tremor_host Kokkos::kokkos fmt::fmt tremor_fp_model
-  PRIVATE tremor_warnings tomlplusplus::tomlplusplus hdf5::hdf5 Eigen3::Eigen)
+  PRIVATE tremor_warnings tomlplusplus::tomlplusplus hdf5::hdf5 Eigen3::Eigen OpenSSL::Crypto)
 foreach(_backend default serial)
   add_executable(backend_trajectory_${_backend} backend_trajectory_fixture.cpp)
   if(_backend STREQUAL "serial")
@@ -124,3 +124,9 @@ endif()
 # Hostile input (issue 4): damaged, huge, nested, mistyped scene files and HDF5 inputs.
 tremor_add_test(test_hostile_input test_hostile_input.cpp)
 target_link_libraries(test_hostile_input PRIVATE hdf5::hdf5)
+# Faults of accepted input that used to crash or hang `tremor run` (thread counts, huge drive
+# values, signals and limits tied to output events, argument checks); runs the executable.
+tremor_add_test(test_run_faults test_run_faults.cpp)
+target_compile_definitions(test_run_faults PRIVATE TREMOR_EXECUTABLE="$<TARGET_FILE:tremor>")
+target_link_libraries(test_run_faults PRIVATE hdf5::hdf5)
+add_dependencies(test_run_faults tremor)

@@ -421,9 +421,9 @@ TEST_F(PackingFileRefusal, MissingFormatAttribute) {
 
 TEST_F(PackingFileRefusal, WrongFormatVersion) {
   edit_file(path_, [](hid_t f) {
-    replace_attribute(f, "format_version", [f] { write_int_attribute(f, "format_version", 2, "/"); });
+    replace_attribute(f, "format_version", [f] { write_int_attribute(f, "format_version", 3, "/"); });
   });
-  expect_refused("format_version 2 is not supported");
+  expect_refused("format_version 3 is not supported");
 }
 
 TEST_F(PackingFileRefusal, PositionRowsDifferFromIdRows) {

@@ -28,6 +28,7 @@
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
 #include "src/engine/health.hpp"
+#include "src/io/run_file.hpp"
 #include "src/sweep/sweep.hpp"
 #include "src/model/model_cli.hpp"
 #include "src/model/validation_cli.hpp"
@@ -60,9 +61,11 @@ int check_scene(const std::string& scene, const std::vector<std::string>& sets) 
   return 0;
 }
 
-// Runs `body` with Kokkos initialised (threads > 0: that many host threads).
+// Runs `body` with Kokkos initialised (threads > 0: that many host threads). A count above
+// what the backend runs (given, or from the environment) is refused before Kokkos starts.
 template <class Body>
 int with_kokkos(int threads, Body body) {
+  threads = tremor::checked_kokkos_threads(threads);
 #if KOKKOS_VERSION >= 40000
   Kokkos::InitializationSettings settings;
   if (threads > 0) settings.set_num_threads(threads);
@@ -166,6 +169,7 @@ int batch_command(const BatchCommand& c) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  tremor::prepare_process_for_file_errors();
   CLI::App app{
       "Tremor: discrete-element simulation of sheared, vibrated dense granular flows.\n"
       "A scene file (TOML, keys in docs/scene.md) sets grains, contacts, walls, driving and\n"
@@ -174,9 +178,10 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", version_text(), "Print the version and exit");
   app.require_subcommand(1);
   app.footer(
-      "Exit status: 0 success, 1 run failed, 2 bad scene or command line, 3 run stopped by\n"
-      "the health check (DIR/blowup.h5, docs/robustness.md), 130/143 stopped by SIGINT/SIGTERM\n"
-      "(checkpoint written in the shear phase).\n"
+      "Exit status: 0 success, 1 run failed (a full disk included), 2 bad scene or command line\n"
+      "(or its directory in use by another tremor process), 3 run stopped by the health check\n"
+      "(DIR/blowup.h5, docs/robustness.md), 130/143 stopped by SIGINT/SIGTERM (checkpoint written\n"
+      "in the shear phase).\n"
       "Run `tremor SUBCOMMAND --help` for the options of each subcommand.");
 
   std::string scene;
@@ -218,8 +223,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 65536));
   run->add_flag("--quiet,-q", options.quiet, "Print no progress lines (errors still go to stderr)");
   run->add_flag("--overwrite", options.overwrite,
-                "Replace the outputs of an earlier run in --out DIR (run.h5, checkpoint.h5, ...); without it "
-                "such a DIR is refused");
+                "Replace the outputs of an earlier run in --out DIR (run.h5, checkpoint.h5, ...) once every check "
+                "of the new run has passed; they are kept in DIR/.tremor-overwritten until the new run's first "
+                "checkpoint. Without it such a DIR is refused");
   bool force = false;
   run->add_flag("--force", force,
                 "Allow a time step above t_c,min/5 (the same as --set time.force_dt=true); the health check "
@@ -347,6 +353,7 @@ int main(int argc, char** argv) {
   try {
     if (check->parsed()) return check_scene(scene, sets);
     if (sweep->parsed()) {
+      tremor::check_host_threads(sweep_options.threads, "--threads");  // before any point's child is started
       sweep_options.shard = tremor::sweep::parse_shard(sweep_shard);
       sweep_options.layout = sweep_layout != "auto"                                             ? sweep_layout
                              : tremor::default_batch_layout() == tremor::BatchLayout::ensemble ? "ensemble"

@@ -16,6 +16,8 @@
 #include <optional>
 #include <utility>
 
+#include <sched.h>
+
 #include <fmt/format.h>
 
 #include "kernels/sample/layer_sampler.hpp"
@@ -26,6 +28,7 @@
 #include "src/engine/simulation.hpp"
 #include "src/engine/simulation_batch.hpp"
 #include "src/io/checkpoint.hpp"
+#include "src/io/detail/dir_lock.hpp"
 #include "src/io/observables_file.hpp"
 #include "src/io/packing_file.hpp"
 #include "src/io/particle_snapshots.hpp"
@@ -66,6 +69,10 @@ class Progress {
                              phase, done, total > 0 ? fmt::format("{}", total) : std::string("?"), r.strain, rate,
                              rate * particles_, format_duration(eta), r.mu_wall, r.ke_translational)
                      .c_str());
+  }
+  // Whether report() would print now: the caller computes the record only then.
+  bool due() const {
+    return !quiet_ && std::chrono::duration<double>(Clock::now() - last_).count() >= interval_;
   }
   void restart_phase(std::int64_t done) {
     last_ = Clock::now();
@@ -113,6 +120,46 @@ class SignalGuard {
 
 const char* signal_name(int signal) { return signal == SIGINT ? "SIGINT" : signal == SIGTERM ? "SIGTERM" : "a signal"; }
 
+// The steps between two events are taken in pieces of about kPollSeconds of wall time, and
+// between the pieces the run looks at signals and progress: so a signal is acted on within
+// a second, and progress lines appear, whatever the output intervals. A piece boundary
+// changes nothing in the trajectory (Simulation::advance(a) then advance(b) is advance(a + b)
+// bit for bit), so the pieces may follow the clock.
+class StepPacer {
+ public:
+  static constexpr double kPollSeconds = 0.2;
+  // max_piece > 0: pieces of at most that many steps (RunOptions::poll_every_steps).
+  explicit StepPacer(std::int64_t max_piece) : max_piece_(max_piece) {}
+  std::int64_t piece(std::int64_t left) const {
+    const std::int64_t n = max_piece_ > 0 ? std::min(steps_, max_piece_) : steps_;
+    return std::max<std::int64_t>(1, std::min(n, left));
+  }
+  // `steps` took `seconds`: the next pieces aim at kPollSeconds (growing at most 4x a piece).
+  void took(std::int64_t steps, double seconds) {
+    const double rate = static_cast<double>(steps) / std::max(seconds, 1e-6);
+    const double target = std::min(rate * kPollSeconds, 4.0 * static_cast<double>(steps_));
+    steps_ = static_cast<std::int64_t>(std::clamp(target, 1.0, 1e12));
+  }
+
+ private:
+  std::int64_t max_piece_;
+  std::int64_t steps_ = 1;
+};
+
+// Advances `system` (anything with advance(steps)) by `steps` in the pacer's pieces, calling
+// poll(left) between them with the steps still to go.
+template <class System, class Poll>
+void run_between_events(System& system, std::int64_t steps, StepPacer& pacer, Poll&& poll) {
+  for (std::int64_t left = steps; left > 0;) {
+    const std::int64_t n = pacer.piece(left);
+    const auto t0 = Clock::now();
+    system.advance(n);
+    pacer.took(n, std::chrono::duration<double>(Clock::now() - t0).count());
+    left -= n;
+    if (left > 0) poll(left);
+  }
+}
+
 // The scene key's default is the library's (written in config.hpp, which knows no kernels).
 static_assert(NeighborConfig{}.near_skin == default_near_skin, "neighbor.near_skin default differs from the kernels'");
 
@@ -123,9 +170,11 @@ Simulation new_simulation(const HostScene& scene, const Config& config) {
                     config.neighbor.near_skin);
 }
 
-RunFileInfo run_file_info(const Config& config) {
+RunFileInfo run_file_info(const Config& config, const std::string& run_id) {
   RunFileInfo info;
   info.parameters_toml = to_toml(config);
+  info.run_id = run_id;
+  info.scene_hash = scene_hash_of(info.parameters_toml);
   info.tremor_version = version_string;
   info.kokkos_version = fmt::format("{}.{}.{}", KOKKOS_VERSION / 10000, (KOKKOS_VERSION / 100) % 100, KOKKOS_VERSION % 100);
   info.backend = backend_name();
@@ -158,6 +207,39 @@ void check_packing_matches(const Config& config, const PackingData& packing, con
     throw std::runtime_error(fmt::format("{}: the packing has {} bottom-wall and {} top-wall grains, "
                                          "the scene has {} per wall ((cell.L / walls.spacing)^2)",
                                          what, count[bottom_wall_grain], count[top_wall_grain], per_wall));
+  // The grains themselves must be the scene's: its density, its size distribution, its wall
+  // grains (the run and run.h5 take these from the scene, so a packing that contradicts
+  // them would run silently as something else).
+  const GrainsConfig& g = config.grains;
+  const auto same = [](double a, double b) { return std::fabs(a - b) <= 1e-9 * std::fabs(b); };
+  if (!same(packing.density, g.density))
+    throw std::runtime_error(fmt::format("{}: the packing's grains have density {}, the scene has grains.density = {}",
+                                         what, packing.density, g.density));
+  for (std::size_t k = 0; k < packing.grains.size(); ++k) {
+    const HostGrain& grain = packing.grains[k];
+    const int id = k < packing.ids.size() ? packing.ids[k] : static_cast<int>(k);
+    const double d = 2 * grain.radius;
+    const double mass = g.density * 4.0 / 3.0 * pi * grain.radius * grain.radius * grain.radius;
+    if (!same(grain.mass, mass))
+      throw std::runtime_error(fmt::format("{}: grain id {} has mass {}, but its diameter {} and grains.density = {} "
+                                           "give {}",
+                                           what, id, grain.mass, d, g.density, mass));
+    std::string expected;
+    if (grain.type != free_grain) {
+      if (!same(d, config.walls.diameter)) expected = fmt::format("walls.diameter = {}", config.walls.diameter);
+    } else if (g.distribution == SizeDistribution::monodisperse) {
+      if (!same(d, 1.0)) expected = "1 (grains.distribution = \"monodisperse\")";
+    } else if (g.distribution == SizeDistribution::bidisperse) {
+      if (!same(d, g.diameter_small) && !same(d, g.diameter_large))
+        expected = fmt::format("grains.diameter_small = {} or grains.diameter_large = {}", g.diameter_small,
+                               g.diameter_large);
+    } else if (!(d >= g.diameter_min * (1 - 1e-9) && d <= g.diameter_max * (1 + 1e-9))) {
+      expected = fmt::format("in [grains.diameter_min, grains.diameter_max] = [{}, {}]", g.diameter_min, g.diameter_max);
+    }
+    if (!expected.empty())
+      throw std::runtime_error(fmt::format("{}: {} grain id {} has diameter {}; the scene's are {}", what,
+                                           grain.type == free_grain ? "free" : "wall", id, d, expected));
+  }
 }
 
 // After the first force evaluation of a system built from a saved packing (prepare.mode =
@@ -196,39 +278,50 @@ class Preparation {
     const WallState w = sys_.walls();
     health_.start_phase("preparation", w.z_top - w.z_bottom, false);
   }
-  std::int64_t steps_to_event() const { return config_.output.thermo_every; }
+  // Events: every thermo row (with the settling test), every check.every steps (the health
+  // check alone), and prepare.max_steps, where the preparation ends one way or the other.
+  std::int64_t steps_to_event() const {
+    const auto next_multiple = [&](std::int64_t period) {  // saturating: periods go up to INT64_MAX
+      const std::int64_t k = steps_ / period + 1;
+      return k > std::numeric_limits<std::int64_t>::max() / period ? std::numeric_limits<std::int64_t>::max()
+                                                                   : k * period;
+    };
+    const std::int64_t check_every = config_.check.enabled ? config_.check.every : config_.output.thermo_every;
+    return std::min({next_multiple(config_.output.thermo_every), next_multiple(check_every),
+                     config_.prepare.max_steps}) -
+           steps_;
+  }
   std::int64_t steps() const { return steps_; }
 
+  // Between events, `left` steps before the next (run_between_events): a signal stops the
+  // preparation here, a progress line is printed when due.
+  void poll(std::int64_t left) {
+    const std::int64_t at = steps_ + steps_to_event() - left;
+    if (g_signal != 0) interrupted(at);
+    if (progress_.due()) progress_.report("prepare", at, 0, sys_.thermo());
+  }
+
   // After steps_to_event() more steps: true once settled. Throws BlowUpError,
-  // InterruptedError, or std::runtime_error past prepare.max_steps.
+  // InterruptedError, or std::runtime_error at prepare.max_steps.
   bool after_advance() {
-    const std::int64_t every = config_.output.thermo_every;
+    const std::int64_t taken = steps_to_event();
     const DerivedConfig& d = config_.derived;
-    steps_ += every;
+    steps_ += taken;
     // Memory order by position whenever the preparation passed a multiple of sort_every.
-    if (const std::int64_t se = config_.neighbor.sort_every; se > 0 && steps_ / se != (steps_ - every) / se)
+    if (const std::int64_t se = config_.neighbor.sort_every; se > 0 && steps_ / se != (steps_ - taken) / se)
       sys_.sort_spatially();
+    // Settling is tested at every event; a thermo row is written at the thermo steps, and at
+    // the last step of the preparation (settled, or at max_steps).
+    const bool thermo_step = steps_ % config_.output.thermo_every == 0 || steps_ >= config_.prepare.max_steps;
     ThermoRecord r = sys_.thermo();
     r.phase = 0;
-    if (const auto blowup = sys_.check_health(health_, steps_, &r.ke_translational)) {
-      file_.flush();
-      const std::string dump = (dir_ / "blowup.h5").string();
-      write_blowup_dump(dump, *blowup);
-      throw BlowUpError(fmt::format("{}\nwrote {} (the grains above and their contacts); no checkpoint: the shear "
-                                    "had not started. run.h5 holds every row before step {}.",
-                                    blowup->summary(), dump, steps_));
-    }
-    file_.append_thermo(r);
-    if (g_signal != 0) {
-      file_.flush();
-      throw InterruptedError(g_signal, fmt::format("interrupted by {} in the preparation (step {}); run.h5 is "
-                                                   "flushed; there is no checkpoint before the shear starts, so "
-                                                   "run the scene again (with --overwrite)",
-                                                   signal_name(g_signal), steps_));
-    }
-    progress_.report("prepare", steps_, 0, r);
+    if (const auto blowup = sys_.check_health(health_, steps_, thermo_step ? &r.ke_translational : nullptr))
+      blown_up(*blowup);
     const bool settled = r.ke_translational / ke_scale_ < config_.prepare.ke_tolerance &&
                          std::fabs(sys_.walls().vz_top) * d.inertial_time < config_.prepare.wall_speed_tolerance;
+    if (thermo_step || settled) file_.append_thermo(r);
+    if (g_signal != 0) interrupted(steps_);
+    progress_.report("prepare", steps_, 0, r);
     if (settled) return true;
     if (steps_ >= config_.prepare.max_steps) {
       file_.flush();
@@ -241,6 +334,22 @@ class Preparation {
   }
 
  private:
+  [[noreturn]] void blown_up(const BlowUp& blowup) {
+    file_.flush();
+    const std::string dump = (dir_ / "blowup.h5").string();
+    write_blowup_dump(dump, blowup);
+    throw BlowUpError(fmt::format("{}\nwrote {} (the grains above and their contacts); no checkpoint: the shear "
+                                  "had not started. run.h5 holds every row before step {}.",
+                                  blowup.summary(), dump, steps_));
+  }
+  [[noreturn]] void interrupted(std::int64_t at) {
+    file_.flush();
+    throw InterruptedError(g_signal, fmt::format("interrupted by {} in the preparation (step {}); run.h5 is "
+                                                 "flushed; there is no checkpoint before the shear starts, so "
+                                                 "run the scene again (with --overwrite)",
+                                                 signal_name(g_signal), at));
+  }
+
   const Config& config_;
   RunSystem& sys_;
   RunFile& file_;
@@ -254,9 +363,13 @@ class Preparation {
 // The neighbour-list rebuild before a state is saved (packing.h5, checkpoint.h5, final.h5):
 // a simulation restored from the file builds its list from these positions, so the two then
 // agree bit for bit. The run that saves goes on from the rebuilt list too.
-void write_packing_of(RunSystem& sys, double density, const std::string& path) {
+void write_packing_of(RunSystem& sys, double density, const std::string& path, const std::string& run_id = {},
+                      const std::string& scene_hash = {}) {
   sys.rebuild_neighbors();
-  write_packing(path, sys.packing(density));
+  PackingData packing = sys.packing(density);
+  packing.run_id = run_id;
+  packing.scene_hash = scene_hash;
+  write_packing(path, packing);
 }
 
 // Appends an H5MD snapshot of every grain, by permanent id, at the shear clock's time.
@@ -275,6 +388,57 @@ void start_shear(RunSystem& sim, const Config& config) {
   sim.set_walls(w);
   sim.set_params(shear_params(config));
 }
+
+// `--overwrite`: the earlier run's files, moved into DIR/.tremor-overwritten once every check
+// of the new run has passed, and deleted once the new run has written its first checkpoint
+// (or finished without any). A new run that fails before that leaves them there, and says so.
+class OverwrittenRun {
+ public:
+  static constexpr const char* kAside = ".tremor-overwritten";
+
+  OverwrittenRun() = default;
+  OverwrittenRun(const std::filesystem::path& dir, const std::vector<std::string>& names, bool quiet)
+      : aside_(dir / kAside), quiet_(quiet) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    // Files already aside are the last complete earlier run: the outputs now in DIR are then
+    // those of an overwrite that failed before its first checkpoint, which are dropped.
+    const bool kept = fs::exists(aside_, ec);
+    if (!kept) fs::create_directories(aside_, ec);
+    if (ec) throw std::runtime_error(fmt::format("--overwrite: cannot create {}: {}", aside_.string(), ec.message()));
+    for (const std::string& name : names) {
+      if (name == kAside) continue;
+      if (kept)
+        fs::remove(dir / name, ec);
+      else
+        fs::rename(dir / name, aside_ / name, ec);
+      if (ec)
+        throw std::runtime_error(fmt::format("--overwrite: cannot move {} aside: {}", (dir / name).string(), ec.message()));
+    }
+    active_ = true;
+  }
+  OverwrittenRun(OverwrittenRun&&) = default;
+  OverwrittenRun& operator=(OverwrittenRun&&) = default;
+  ~OverwrittenRun() {
+    if (active_ && !quiet_)
+      std::fprintf(stderr, "%s\n",
+                   fmt::format("tremor: note: the earlier run's files are kept in {} (move them back to restore it)",
+                               aside_.string())
+                       .c_str());
+  }
+  // The new run has a checkpoint (or has finished): the earlier one is no longer needed.
+  void discard() {
+    if (!active_) return;
+    std::error_code ec;
+    std::filesystem::remove_all(aside_, ec);
+    active_ = false;
+  }
+
+ private:
+  std::filesystem::path aside_;
+  bool quiet_ = false;
+  bool active_ = false;
+};
 
 // The shear phase of a new or a resumed run: the simulation, the open run.h5 with its
 // writers, and the counters a checkpoint saves.
@@ -308,6 +472,8 @@ struct ShearRun {
   HealthMonitor* health = nullptr;
   std::optional<CheckpointData> last_good;  // the state at the last passed check (check.keep_last_good)
   double shear_start_gap = 0;               // z_top - z_bottom when the shear started
+  OverwrittenRun* overwritten = nullptr;    // --overwrite: the earlier run, until the first checkpoint
+  std::string run_id;                       // the run's identity ("" for a run resumed from a version-2 checkpoint)
 };
 
 ThermoRecord shear_thermo(ShearRun& run) {
@@ -320,8 +486,13 @@ ThermoRecord shear_thermo(ShearRun& run) {
 
 std::filesystem::path checkpoint_path(const std::filesystem::path& dir) { return dir / "checkpoint.h5"; }
 
+std::optional<std::int64_t> environment_count(const char* name, bool& valid);
+
+// A thread count the environment sets (a malformed OMP_NUM_THREADS, which OpenMP ignores, sets none).
 bool threads_from_environment() {
-  return std::getenv("OMP_NUM_THREADS") != nullptr || std::getenv("KOKKOS_NUM_THREADS") != nullptr;
+  bool valid = true;
+  const bool omp = environment_count("OMP_NUM_THREADS", valid).has_value() && valid;
+  return omp || std::getenv("KOKKOS_NUM_THREADS") != nullptr;
 }
 
 // Writes DIR/checkpoint.h5 (atomically) of the current state; the caller has flushed run.h5
@@ -347,15 +518,21 @@ CheckpointData checkpoint_data(ShearRun& run) {
   c.geometry = {run.geometry.z0,     run.geometry.h,      run.geometry.offset,
                 run.geometry.k_min,  run.geometry.layers, run.geometry.area};
   c.packing = run.sim.packing(run.density);
+  c.run_id = c.packing.run_id = run.run_id;
+  c.scene_hash = c.packing.scene_hash = scene_hash_of(c.config_toml);
   return c;
 }
 
-void write_checkpoint_file(ShearRun& run) { write_checkpoint(checkpoint_path(run.dir).string(), checkpoint_data(run)); }
+void write_checkpoint_file(ShearRun& run) {
+  write_checkpoint(checkpoint_path(run.dir).string(), checkpoint_data(run));
+  if (run.overwritten != nullptr) run.overwritten->discard();
+}
 
 // The health check of a shear event failed: run.h5 gets every row written so far (all of
 // them from passed checks), DIR/blowup.h5 the offending grains, DIR/checkpoint.h5 the state
 // of the last passed check; then BlowUpError.
-[[noreturn]] void stop_blown_up(ShearRun& run, const BlowUp& blowup) {
+[[noreturn]] void stop_blown_up(ShearRun& run, BlowUp blowup) {
+  blowup.step += run.step_offset;  // a resumed simulation counts from 0: the run's step, as /thermo/step
   run.file.flush();
   const std::string dump = (run.dir / "blowup.h5").string();
   write_blowup_dump(dump, blowup);
@@ -407,6 +584,15 @@ class ShearLoop {
     return false;
   }
   std::int64_t steps_to_event() const { return next_ - run_.done; }
+
+  // Between events, `left` steps before the next (run_between_events): a signal stops the
+  // run here with a checkpoint of this step, a progress line is printed when due.
+  void poll(std::int64_t left) {
+    if (g_signal == 0 && !progress_.due()) return;
+    run_.done = next_ - left;
+    if (g_signal != 0) interrupted(false);
+    progress_.report("shear", run_.done, run_.config.derived.shear_steps, shear_thermo(run_));
+  }
 
   // The events of the step reached; true when the run is over (finished, or stopped by
   // RunOptions::stop_after_checkpoints). Throws BlowUpError or InterruptedError.
@@ -465,13 +651,7 @@ class ShearLoop {
         extra_thermo_ = extra_samples_ = 0;
       }
     }
-    if (g_signal != 0) {
-      if (!checkpoint_step) checkpoint(run);
-      throw InterruptedError(g_signal, fmt::format("interrupted by {} at shear step {} of {}; wrote {}; `tremor run "
-                                                   "--resume {}` continues the run",
-                                                   signal_name(g_signal), done, total,
-                                                   checkpoint_path(run.dir).string(), run.dir.string()));
-    }
+    if (g_signal != 0) interrupted(checkpoint_step);
     if (run.health != nullptr && config.check.keep_last_good && done < total) run.last_good = checkpoint_data(run);
     // Memory order by position (after this step's outputs; a checkpoint step sorted already).
     if (config.neighbor.sort_every > 0 && done % config.neighbor.sort_every == 0 && done < total && !checkpoint_step)
@@ -488,12 +668,26 @@ class ShearLoop {
   void plan_next() {
     const Config& config = run_.config;
     const std::int64_t never = std::numeric_limits<std::int64_t>::max();
-    auto next_multiple = [&](std::int64_t period) { return period > 0 ? (run_.done / period + 1) * period : never; };
+    auto next_multiple = [&](std::int64_t period) {  // saturating: periods go up to INT64_MAX
+      if (period <= 0) return never;
+      const std::int64_t k = run_.done / period + 1;
+      return k > never / period ? never : k * period;
+    };
     const std::int64_t check_every = config.check.enabled ? config.check.every : 0;
     next_ = std::min({next_multiple(config.output.thermo_every), next_multiple(config.sample.every),
                       next_multiple(config.output.snapshot_every), next_multiple(config.output.checkpoint_every),
                       next_multiple(check_every), next_multiple(config.neighbor.sort_every),
                       config.derived.shear_steps});
+  }
+
+  // A signal arrived: a checkpoint of this step (unless one was just written), then the error.
+  [[noreturn]] void interrupted(bool checkpoint_written) {
+    ShearRun& run = run_;
+    if (!checkpoint_written) checkpoint(run);
+    throw InterruptedError(g_signal, fmt::format("interrupted by {} at shear step {} of {}; wrote {}; `tremor run "
+                                                 "--resume {}` continues the run",
+                                                 signal_name(g_signal), run.done, run.config.derived.shear_steps,
+                                                 checkpoint_path(run.dir).string(), run.dir.string()));
   }
 
   bool finish() {
@@ -510,9 +704,10 @@ class ShearLoop {
     run.file.flush();
     // The final state, in the packing format: a later run can continue from it.
     const fs::path final_path = run.dir / "final.h5";
-    write_packing_of(sim, run.density, final_path.string());
+    write_packing_of(sim, run.density, final_path.string(), run.run_id, scene_hash_of(to_toml(run.config)));
     // The last checkpoint marks the run finished: `tremor run --resume` then does nothing.
     if (checkpoint_every > 0) write_checkpoint_file(run);
+    if (run.overwritten != nullptr) run.overwritten->discard();
     if (!run.options.quiet) {
       const std::int64_t steps = run.done - first_;
       std::string wrote = (run.dir / "run.h5").string();
@@ -544,10 +739,11 @@ class ShearLoop {
   ThermoRecord last_;
 };
 
-// The files a run writes into its directory (and `tremor analyze` / `--plot` add).
-constexpr const char* kRunOutputs[] = {"run.h5",        "run.xdmf",     "packing.h5",   "final.h5",
-                                       "checkpoint.h5", "checkpoint.h5.tmp", "blowup.h5", "analysis.h5",
-                                       "profiles.png"};
+// The files a run writes into its directory (and `tremor analyze` / `--plot` add), and the
+// earlier run that an unfinished --overwrite set aside.
+constexpr const char* kRunOutputs[] = {"run.h5",        "run.xdmf",          "packing.h5", "final.h5",
+                                       "checkpoint.h5", "checkpoint.h5.tmp", "blowup.h5",  "analysis.h5",
+                                       "profiles.png",  OverwrittenRun::kAside};
 
 // Bytes a run will write, roughly: thermo rows, samples, snapshots, and two checkpoints and
 // packings (a checkpoint is written next to the old one, then renamed).
@@ -564,9 +760,24 @@ double estimated_output_bytes(const Config& config) {
          4 * grains * (per_grain_state + per_grain_contacts);
 }
 
+// DIR owned by this process for `owner` ("tremor run"): created if missing, then locked;
+// another process writing into DIR is refused at once (ConfigError naming its pid).
+io::detail::DirectoryLock lock_run_directory(const std::filesystem::path& dir, const std::string& owner) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+    throw ConfigError(fmt::format("--out {}: exists and is not a directory", dir.string()));
+  fs::create_directories(dir, ec);
+  if (ec) throw std::runtime_error(fmt::format("cannot create output directory {}: {}", dir.string(), ec.message()));
+  return io::detail::DirectoryLock(dir, owner);
+}
+
 // Creates DIR, refuses one that holds an earlier run unless `overwrite` (then removes those
 // outputs), and checks before the run starts that DIR is writable and has room.
-void prepare_output_directory(const Config& config, const std::filesystem::path& dir, bool overwrite) {
+// Returns the earlier run's files that --overwrite replaces; nothing is removed here (the
+// caller moves them aside once every check of the new run has passed: OverwrittenRun).
+std::vector<std::string> prepare_output_directory(const Config& config, const std::filesystem::path& dir,
+                                                  bool overwrite) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
@@ -580,10 +791,6 @@ void prepare_output_directory(const Config& config, const std::filesystem::path&
     throw ConfigError(fmt::format("--out {} already holds a run ({}); pass --overwrite to replace it, or `tremor run "
                                   "--resume {}` to continue it",
                                   dir.string(), list, dir.string()));
-  }
-  for (const std::string& name : found) {
-    fs::remove(dir / name, ec);
-    if (ec) throw std::runtime_error(fmt::format("--overwrite: cannot remove {}: {}", (dir / name).string(), ec.message()));
   }
   fs::create_directories(dir, ec);
   if (ec) throw std::runtime_error(fmt::format("cannot create output directory {}: {}", dir.string(), ec.message()));
@@ -602,8 +809,11 @@ void prepare_output_directory(const Config& config, const std::filesystem::path&
   const double need = estimated_output_bytes(config);
   if (!ec && static_cast<double>(space.available) < need)
     throw std::runtime_error(fmt::format("the output directory {} has {:.3g} MB free; the run will write about {:.3g} MB "
-                                         "(thermo rows, samples, snapshots, checkpoints)",
-                                         dir.string(), static_cast<double>(space.available) / 1e6, need / 1e6));
+                                         "(thermo rows, samples, snapshots, checkpoints){}",
+                                         dir.string(), static_cast<double>(space.available) / 1e6, need / 1e6,
+                                         found.empty() ? "" : "; --overwrite keeps the earlier run until the new "
+                                                              "one's first checkpoint: remove it first to make room"));
+  return found;
 }
 
 // A packing read from a file (prepare.packing or a checkpoint) must pass the health check
@@ -645,6 +855,14 @@ class PointRun {
       phase_ = Phase::finished;
     }
   }
+  // Between two events, `left` steps before the next: signals and progress (see
+  // run_between_events); throws InterruptedError.
+  void poll(std::int64_t left) {
+    if (phase_ == Phase::preparing)
+      preparation_->poll(left);
+    else if (phase_ == Phase::shearing)
+      shear_->poll(left);
+  }
   // Steps left that are known: the shear's (all of them while preparing, whose length is not).
   std::int64_t known_steps_left() const {
     if (phase_ == Phase::finished) return 0;
@@ -676,14 +894,17 @@ class PointRun {
   std::unique_ptr<Preparation> preparation_;
   std::unique_ptr<ShearRun> run_;
   std::unique_ptr<ShearLoop> shear_;
+  std::string run_id_;  // the run's identity, in run.h5, packing.h5, checkpoint.h5 and final.h5
 };
 
 // A new run of a scene into its (prepared) output directory: the preparation, then the shear.
 class NewRun final : public PointRun {
  public:
   // packing: prepare.packing as read (prepare.mode = "file"), else nullptr; kept by pointer.
-  NewRun(const Config& config, const RunOptions& options, RunSystem& system, const PackingData* packing)
-      : PointRun(config, options, system), packing_(packing) {}
+  // overwritten: the earlier run of --overwrite (nullptr: none), discarded at the first checkpoint.
+  NewRun(const Config& config, const RunOptions& options, RunSystem& system, const PackingData* packing,
+         OverwrittenRun* overwritten = nullptr)
+      : PointRun(config, options, system), packing_(packing), overwritten_(overwritten) {}
 
   void before_initialize() override {
     if (packing_ == nullptr) sys_.set_params(preparation_params(config_));
@@ -695,7 +916,8 @@ class NewRun final : public PointRun {
       restore_packing(sys_, *packing_, what, options_.quiet);
       check_loaded_state(sys_, config_, what);
     }
-    file_ = std::make_unique<RunFile>((dir_ / "run.h5").string(), run_file_info(config_));
+    run_id_ = new_run_id();
+    file_ = std::make_unique<RunFile>((dir_ / "run.h5").string(), run_file_info(config_, run_id_));
     progress_ = std::make_unique<Progress>(config_.output.progress_interval, options_.quiet, sys_.grain_count());
     if (packing_ != nullptr) {
       ThermoRecord r = sys_.thermo();  // the one phase-0 record: the packing as read
@@ -718,7 +940,7 @@ class NewRun final : public PointRun {
     // only, so a run from this run's packing.h5 starts in the same order as this run.
     if (config_.neighbor.sort_every > 0) sys_.sort_spatially();
     const double density = packing_ != nullptr ? packing_->density : config_.grains.density;
-    write_packing_of(sys_, density, (dir_ / "packing.h5").string());
+    write_packing_of(sys_, density, (dir_ / "packing.h5").string(), run_id_, scene_hash_of(to_toml(config_)));
 
     start_shear(sys_, config_);
     // In-situ layer measurements: layers fixed in the lab frame from the walls at the start.
@@ -729,6 +951,8 @@ class NewRun final : public PointRun {
     run.density = density;
     run.preparation_steps = prep_steps;
     run.health = &health_;
+    run.overwritten = overwritten_;
+    run.run_id = run_id_;
     {
       const WallState w = sys_.walls();
       run.shear_start_gap = w.z_top - w.z_bottom;
@@ -745,6 +969,7 @@ class NewRun final : public PointRun {
   }
 
   const PackingData* packing_;
+  OverwrittenRun* overwritten_;
 };
 
 // What `tremor run --resume DIR` continues from: DIR/checkpoint.h5 and its configuration.
@@ -783,6 +1008,22 @@ std::optional<ResumeData> read_resume(const RunOptions& options) {
                                          "checkpoint recorded {} (written by Tremor {}, this is {})",
                                          path.string(), config.derived.shear_steps, c.shear_steps_total,
                                          c.tremor_version, version_string));
+  // The checkpoint and run.h5 must be of one run, finished or not (a checkpoint copied in
+  // from another run is refused, never taken as this run's).
+  if (c.format_version >= 3) {
+    const std::string run_h5 = (dir / "run.h5").string();
+    const std::string id = read_run_id(run_h5);
+    if (id != c.run_id)
+      throw std::runtime_error(fmt::format("--resume {}: {} belongs to run {}, {} to run {}: they are not of one run "
+                                           "(was a file copied in from another run?)",
+                                           dir.string(), path.string(), c.run_id, run_h5, id.empty() ? "none" : id));
+  } else if (!options.quiet) {
+    std::fprintf(stderr, "%s\n",
+                 fmt::format("tremor: warning: {} was written by Tremor {} without checksums or a run identity "
+                             "(format_version {}): it cannot be checked for damage, nor against run.h5",
+                             path.string(), c.tremor_version, c.format_version)
+                     .c_str());
+  }
   if (c.shear_steps_done >= c.shear_steps_total) {
     if (!options.quiet)
       std::fprintf(stderr, "%s\n",
@@ -830,7 +1071,8 @@ class ResumedRun final : public PointRun {
     geometry.area = c.geometry.area;
     // run.h5 back to the rows it had at the checkpoint.
     const fs::path run_path = dir_ / "run.h5";
-    file_ = std::make_unique<RunFile>(run_path.string(), RunFileResume{c.thermo_rows, c.config_toml});
+    file_ = std::make_unique<RunFile>(run_path.string(),
+                                      RunFileResume{c.thermo_rows, c.config_toml, c.run_id, c.simulation_step});
     run_ = std::make_unique<ShearRun>(config_, options_, dir_, sys_, *file_,
                                       file_->resume_observables({config_.sample.every, geometry}, c.observable_samples),
                                       geometry);
@@ -841,6 +1083,7 @@ class ResumedRun final : public PointRun {
     run.rebuild_offset = c.neighbor_rebuilds - sys_.rebuilds();
     run.done = c.shear_steps_done;
     run.health = &health_;
+    run.run_id = c.run_id;
     run.shear_start_gap = c.shear_start_gap;
     health_.start_phase("shear", c.shear_start_gap, true);
     if (config_.output.snapshot_every > 0) {
@@ -878,6 +1121,12 @@ std::optional<PackingData> start_of_run(const Config& config, const RunOptions& 
   if (config.prepare.mode != PrepareMode::file) return std::nullopt;
   PackingData packing = read_prepared_packing(config);
   check_packing_matches(config, packing, "prepare.packing = " + config.prepare.packing);
+  if (packing.format_version < 2 && !options.quiet)
+    std::fprintf(stderr, "%s\n",
+                 fmt::format("tremor: warning: prepare.packing = {} was written by Tremor {} without checksums "
+                             "(format_version 1): damage to it cannot be detected",
+                             config.prepare.packing, packing.tremor_version)
+                     .c_str());
   return packing;
 }
 
@@ -893,6 +1142,75 @@ void write_prepared_packing(Simulation& sim, double density, const std::string& 
   write_packing_of(system, density, path);
 }
 
+int max_host_threads() {
+#if defined(KOKKOS_ENABLE_OPENMP)
+#if KOKKOS_VERSION < 40000
+  static_assert(Kokkos::Impl::OpenMPExec::MAX_THREAD_COUNT == 512, "Kokkos' OpenMP pool size changed");
+#endif
+  return 512;
+#else
+  return 1;  // Kokkos' Serial host backend runs one thread, whatever it is asked for
+#endif
+}
+
+void check_host_threads(std::int64_t threads, const std::string& source) {
+  const int limit = max_host_threads();
+  if (threads < 1 || threads > limit)
+    throw ConfigError(fmt::format("{} = {}: must be in [1, {}], the host threads of Kokkos {}.{}.{}'s {} backend",
+                                  source, threads, limit, KOKKOS_VERSION / 10000, KOKKOS_VERSION / 100 % 100,
+                                  KOKKOS_VERSION % 100, Kokkos::DefaultHostExecutionSpace::name()));
+}
+
+namespace {
+
+// The leading integer of an environment variable (OMP_NUM_THREADS may list one count per
+// nesting level, "8,2"); nullopt when unset; `valid` false when it does not start with one.
+std::optional<std::int64_t> environment_count(const char* name, bool& valid) {
+  valid = true;
+  const char* text = std::getenv(name);
+  if (text == nullptr) return std::nullopt;
+  char* end = nullptr;
+  errno = 0;
+  const long long value = std::strtoll(text, &end, 10);
+  if (end == text || errno == ERANGE) {
+    valid = false;
+    return std::nullopt;
+  }
+  while (*end == ' ' || *end == '\t') ++end;
+  if (*end != '\0' && *end != ',') valid = false;
+  return value;
+}
+
+int usable_cores() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof set, &set) == 0) return std::max(1, CPU_COUNT(&set));
+  return 1;
+}
+
+}  // namespace
+
+int checked_kokkos_threads(int requested) {
+  if (requested != 0) {
+    check_host_threads(requested, "--threads");
+    return requested;
+  }
+  bool valid = true;
+  // Kokkos reads KOKKOS_NUM_THREADS (and refuses a bad one itself, by aborting): checked here.
+  if (const auto kokkos = environment_count("KOKKOS_NUM_THREADS", valid); kokkos || !valid) {
+    if (!valid)
+      throw ConfigError(fmt::format("KOKKOS_NUM_THREADS = \"{}\": not a thread count", std::getenv("KOKKOS_NUM_THREADS")));
+    check_host_threads(*kokkos, "KOKKOS_NUM_THREADS");
+    return 0;
+  }
+  // OpenMP ignores a malformed OMP_NUM_THREADS (then the cores count, as without it).
+  if (const auto omp = environment_count("OMP_NUM_THREADS", valid); omp && valid) {
+    check_host_threads(*omp, "OMP_NUM_THREADS");
+    return 0;
+  }
+  return usable_cores() > max_host_threads() ? max_host_threads() : 0;
+}
+
 int default_run_threads(const Config& config) {
   if (threads_from_environment()) return 0;
   return total_grains(config) < one_thread_below_grains ? 1 : 0;
@@ -902,24 +1220,32 @@ int default_resume_threads(const RunOptions& options) {
   if (threads_from_environment()) return 0;
   try {
     const std::int64_t saved = read_checkpoint_threads(checkpoint_path(options.out_dir).string());
-    return saved > 0 && saved <= 65536 ? static_cast<int>(saved) : 0;
+    // A count this build cannot run (another backend's): the default, and resume_run warns.
+    return saved > 0 && saved <= max_host_threads() ? static_cast<int>(saved) : 0;
   } catch (const std::exception&) {
     return 0;  // a missing or damaged checkpoint: resume_run reports it
   }
 }
 
 int run_scene(const Config& config, const RunOptions& options) {
-  prepare_output_directory(config, std::filesystem::path(options.out_dir), options.overwrite);
+  const io::detail::DirectoryLock lock = lock_run_directory(options.out_dir, "tremor run");
+  // Every check first (the directory, its room, the scene's packing, which may lie in the
+  // earlier run's directory); only then is an earlier run moved aside.
+  const std::vector<std::string> earlier =
+      prepare_output_directory(config, std::filesystem::path(options.out_dir), options.overwrite);
   SignalGuard signals;
   const std::optional<PackingData> packing = start_of_run(config, options);
   Simulation sim = new_simulation(initial_scene(config, packing), config);
+  OverwrittenRun overwritten;
+  if (!earlier.empty()) overwritten = OverwrittenRun(options.out_dir, earlier, options.quiet);
   LoneSystem system(sim);
-  NewRun program(config, options, system, packing ? &*packing : nullptr);
+  NewRun program(config, options, system, packing ? &*packing : nullptr, earlier.empty() ? nullptr : &overwritten);
   program.before_initialize();
   sim.initialize();
   program.start();
+  StepPacer pacer(options.poll_every_steps);
   while (!program.finished()) {
-    sim.advance(program.steps_to_event());
+    run_between_events(sim, program.steps_to_event(), pacer, [&](std::int64_t left) { program.poll(left); });
     program.after_advance();
   }
   return 0;
@@ -1057,6 +1383,7 @@ struct BatchMember {
   const RunOptions* options = nullptr;
   const PackingData* packing = nullptr;  // prepare.packing of a new run in file mode
   const ResumeData* resume = nullptr;    // a resumed run's checkpoint
+  OverwrittenRun* overwritten = nullptr;  // --overwrite: the earlier run, set aside
   BatchOutcome* outcome = nullptr;
 };
 
@@ -1066,13 +1393,14 @@ struct BatchMember {
 template <class Layout>
 void drive_batch(Layout& layout, const std::vector<BatchMember>& members, BatchProgress& progress) {
   const int count = static_cast<int>(members.size());
+  StepPacer pacer(0);
   std::vector<std::unique_ptr<PointRun>> runs;
   for (int s = 0; s < count; ++s) {
     const BatchMember& m = members[static_cast<std::size_t>(s)];
     if (m.resume != nullptr)
       runs.push_back(std::make_unique<ResumedRun>(*m.options, layout.member(s), *m.resume));
     else
-      runs.push_back(std::make_unique<NewRun>(*m.config, *m.options, layout.member(s), m.packing));
+      runs.push_back(std::make_unique<NewRun>(*m.config, *m.options, layout.member(s), m.packing, m.overwritten));
     runs.back()->before_initialize();
   }
   layout.initialize();
@@ -1115,7 +1443,20 @@ void drive_batch(Layout& layout, const std::vector<BatchMember>& members, BatchP
       }
     if (next == std::numeric_limits<std::int64_t>::max()) break;
     progress.advanced(next - layout.step(), running_grains);
-    layout.advance(next - layout.step());
+    run_between_events(layout, next - layout.step(), pacer, [&](std::int64_t left) {
+      // Every running point polls with its own steps to go (its next event may be later).
+      for (int s = 0; s < count; ++s) {
+        std::int64_t& at = event_at[static_cast<std::size_t>(s)];
+        if (at == over) continue;
+        try {
+          runs[static_cast<std::size_t>(s)]->poll(at - (next - left));
+        } catch (...) {
+          *members[static_cast<std::size_t>(s)].outcome = outcome_of(std::current_exception());
+          at = over;
+          layout.retire(s);
+        }
+      }
+    });
     for (int s = 0; s < count; ++s)
       if (event_at[static_cast<std::size_t>(s)] == next) handle(s, [](PointRun& r) { r.after_advance(); });
     report(false);
@@ -1134,8 +1475,28 @@ std::vector<BatchOutcome> run_batch(const std::vector<BatchPoint>& points, const
   // whose checkpoint cannot be read fails here; a finished one is done).
   std::vector<std::unique_ptr<ResumeData>> resumes(points.size());
   std::vector<const Config*> configs(points.size(), nullptr);
+  // What can be refused without a directory (no points, two points in one directory, new
+  // points the layout cannot hold) is refused before any directory is made for the locks.
+  {
+    std::vector<const Config*> new_configs(points.size(), nullptr);
+    for (std::size_t k = 0; k < points.size(); ++k)
+      if (!points[k].resume) new_configs[k] = &points[k].config;
+    check_batch(points, new_configs, layout);
+  }
+  // Every point's directory owned for the whole batch; a point whose directory another
+  // process writes fails alone (exit status 2), as `tremor run` would.
+  std::vector<io::detail::DirectoryLock> locks(points.size());
   for (std::size_t k = 0; k < points.size(); ++k) {
     const BatchPoint& p = points[k];
+    try {
+      if (!p.resume)
+        locks[k] = lock_run_directory(p.options.out_dir, "tremor batch");
+      else if (std::error_code ec; std::filesystem::is_directory(p.options.out_dir, ec))
+        locks[k] = io::detail::DirectoryLock(p.options.out_dir, "tremor batch --resume");
+    } catch (...) {
+      outcomes[k] = outcome_of(std::current_exception());
+      continue;
+    }
     if (!p.resume) {
       configs[k] = &p.config;
       continue;
@@ -1155,6 +1516,7 @@ std::vector<BatchOutcome> run_batch(const std::vector<BatchPoint>& points, const
   // that fails here is left out of the batch.
   std::vector<BatchMember> members;
   std::vector<std::unique_ptr<PackingData>> packings;
+  std::vector<std::unique_ptr<OverwrittenRun>> overwritten;
   std::vector<HostScene> scenes;
   std::vector<const Config*> member_configs;
   for (std::size_t k = 0; k < points.size(); ++k) {
@@ -1169,9 +1531,14 @@ std::vector<BatchOutcome> run_batch(const std::vector<BatchPoint>& points, const
         m.resume = resumes[k].get();
         scenes.push_back(packing_scene(m.resume->checkpoint.packing, shear_params(*m.config)));
       } else {
-        prepare_output_directory(p.config, std::filesystem::path(p.options.out_dir), p.options.overwrite);
+        const std::vector<std::string> earlier =
+            prepare_output_directory(p.config, std::filesystem::path(p.options.out_dir), p.options.overwrite);
         std::optional<PackingData> packing = start_of_run(p.config, p.options);
         scenes.push_back(initial_scene(p.config, packing));
+        if (!earlier.empty()) {
+          overwritten.push_back(std::make_unique<OverwrittenRun>(p.options.out_dir, earlier, p.options.quiet));
+          m.overwritten = overwritten.back().get();
+        }
         if (packing) {
           packings.push_back(std::make_unique<PackingData>(std::move(*packing)));
           m.packing = packings.back().get();
@@ -1199,7 +1566,10 @@ std::vector<BatchOutcome> run_batch(const std::vector<BatchPoint>& points, const
 }
 
 int resume_run(const RunOptions& options) {
-  // Everything is checked before run.h5 is touched.
+  // DIR is locked, then everything is checked before run.h5 is touched.
+  io::detail::DirectoryLock lock;
+  if (std::error_code ec; std::filesystem::is_directory(options.out_dir, ec))
+    lock = io::detail::DirectoryLock(options.out_dir, "tremor run --resume");
   const std::optional<ResumeData> data = read_resume(options);
   if (!data) return 0;
   Simulation sim = new_simulation(packing_scene(data->checkpoint.packing, shear_params(data->config)), data->config);
@@ -1208,8 +1578,9 @@ int resume_run(const RunOptions& options) {
   sim.initialize();
   SignalGuard signals;
   run.start();
+  StepPacer pacer(options.poll_every_steps);
   while (!run.finished()) {
-    sim.advance(run.steps_to_event());
+    run_between_events(sim, run.steps_to_event(), pacer, [&](std::int64_t left) { run.poll(left); });
     run.after_advance();
   }
   return 0;

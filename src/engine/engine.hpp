@@ -30,6 +30,9 @@ struct RunOptions {
   std::int64_t kick_step = -1;
   int kick_id = 0;
   double kick_velocity[3] = {0, 0, 0};
+  // Tests only: at most this many steps between two looks at signals and progress (0: about
+  // every 0.2 s of wall time); the trajectory does not depend on it.
+  std::int64_t poll_every_steps = 0;
 };
 
 // Thrown when SIGINT or SIGTERM stopped a run; the engine has flushed run.h5 and, in the
@@ -65,6 +68,18 @@ int resume_run(const RunOptions& options);
 // be read: resume_run then reports why). Neither needs Kokkos.
 int default_run_threads(const Config& config);
 int default_resume_threads(const RunOptions& options);
+
+// The most host threads Kokkos can run here: the OpenMP backend's thread pool has this many
+// slots (Kokkos 3.4 to 4.x; a larger count overruns it and crashes), the Serial backend one.
+int max_host_threads();
+// Throws ConfigError, naming `source` ("--threads", "OMP_NUM_THREADS", "the checkpoint") and
+// the limit, when `threads` is not in [1, max_host_threads()].
+void check_host_threads(std::int64_t threads, const std::string& source);
+// The thread count to start Kokkos with for `requested` (0: the default): `requested`
+// checked; else, when the environment sets a count (KOKKOS_NUM_THREADS, OMP_NUM_THREADS's
+// first level), that count checked and 0 returned (Kokkos reads it); else 0, or
+// max_host_threads() where the usable cores are more. Throws ConfigError as above.
+int checked_kokkos_threads(int requested);
 
 // One point of a batch (run_batch): its configuration and run options (its own out_dir);
 // resume = true continues the run in options.out_dir from its checkpoint, as `tremor run

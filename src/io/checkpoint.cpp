@@ -8,9 +8,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <exception>
 #include <filesystem>
 #include <limits>
+#include <random>
 #include <stdexcept>
 #include <string>
 #include <system_error>
@@ -18,11 +20,13 @@
 #include <vector>
 
 #include <fmt/format.h>
+#include <openssl/evp.h>
 
 #include "src/io/detail/h5_appendable.hpp"
 #include "src/io/detail/h5_handle.hpp"
 #include "src/io/detail/h5_read.hpp"
 #include "src/io/detail/h5_scalar.hpp"
+#include "src/io/detail/h5_space.hpp"
 #include "tremor/version.hpp"
 
 namespace tremor {
@@ -36,7 +40,10 @@ using namespace io::detail;
 namespace fs = std::filesystem;
 
 constexpr const char* checkpoint_format = "tremor-checkpoint";
-constexpr std::int64_t checkpoint_format_version = 2;  // 2: /layers@layer_offset, /@shear_start_gap
+// 2: /layers@layer_offset, /@shear_start_gap; 3: the checksummed format (h5_scalar.hpp), run_id
+// and scene_hash. Version 2 is still read (a run checkpointed before is resumed, unverified).
+constexpr std::int64_t checkpoint_format_version = 3;
+constexpr std::int64_t oldest_checkpoint_format_version = 2;
 constexpr const char* packing_group = "/packing";
 
 // ---- small attribute and dataset helpers --------------------------------------------
@@ -129,10 +136,19 @@ std::string read_vlen_string(hid_t object_id, bool is_attribute, const std::stri
   if (H5Tget_class(type.get()) != H5T_STRING) throw std::runtime_error(what + " is not a string");
   const htri_t variable = H5Tis_variable_str(type.get());
   h5_check(variable, "H5Tis_variable_str", what);
-  if (variable == 0) throw std::runtime_error(what + " is not a variable-length string");
   const auto space = h5_take<H5Dataspace>(is_attribute ? H5Aget_space(object_id) : H5Dget_space(object_id),
                                           "H5Aget_space/H5Dget_space", what);
   if (H5Sget_simple_extent_npoints(space.get()) != 1) throw std::runtime_error(what + " is not a scalar");
+  if (variable == 0) {  // fixed length (the checksummed format), NUL-padded
+    const std::size_t size = H5Tget_size(type.get());
+    const H5Datatype memory = fixed_string_type(size + 1, what);
+    h5_check(H5Tset_cset(memory.get(), H5Tget_cset(type.get())), "H5Tset_cset", what);  // HDF5 converts no cset
+    std::vector<char> buffer(size + 1, '\0');
+    h5_check(is_attribute ? H5Aread(object_id, memory.get(), buffer.data())
+                          : H5Dread(object_id, memory.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()),
+             "H5Aread/H5Dread", what);
+    return std::string(buffer.data(), ::strnlen(buffer.data(), size));
+  }
   const H5Datatype memory = utf8_string_type(what);
   char* text = nullptr;
   h5_check(is_attribute ? H5Aread(object_id, memory.get(), &text)
@@ -246,13 +262,18 @@ void validate(const CheckpointData& c) {
 // ---- writing -----------------------------------------------------------------------------
 
 void write_file(const std::string& path, const CheckpointData& c) {
-  auto file = h5_take<H5File>(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "H5Fcreate",
+  const H5PropertyList access = checksummed_file_access("the file");
+  auto file = h5_take<H5File>(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get()), "H5Fcreate",
                               "the file");
+  SpaceGuard space(file.get(), path);  // room on disk before each write: a full disk is refused before HDF5 writes
+  space.reserve(c.config_toml.size());
   const hid_t root = file.get();
-  write_string_attribute(root, "format", checkpoint_format, "/");
+  write_fixed_string_attribute(root, "format", checkpoint_format, "/");
   write_int_attribute(root, "format_version", checkpoint_format_version, "/");
-  write_string_attribute(root, "tremor_version", version_string, "/");
-  write_string_attribute(root, "backend", c.backend, "/");
+  write_fixed_string_attribute(root, "tremor_version", version_string, "/");
+  write_fixed_string_attribute(root, "backend", c.backend, "/");
+  write_fixed_string_attribute(root, "run_id", c.run_id, "/");
+  write_fixed_string_attribute(root, "scene_hash", scene_hash_of(c.config_toml), "/");
   write_int_attribute(root, "threads", c.threads, "/");
   write_int_attribute(root, "shear_steps_done", c.shear_steps_done, "/");
   write_int_attribute(root, "shear_steps_total", c.shear_steps_total, "/");
@@ -262,7 +283,7 @@ void write_file(const std::string& path, const CheckpointData& c) {
   write_double_attribute(root, "shear_start_gap", c.shear_start_gap, "/");
   {
     const H5Group config = create_group(root, "/config");
-    write_string_dataset(config.get(), "toml", c.config_toml, "/config/toml");
+    write_fixed_string_dataset(config.get(), "toml", c.config_toml, "/config/toml");
   }
   {
     const H5Group run = create_group(root, "/run_file");
@@ -283,7 +304,7 @@ void write_file(const std::string& path, const CheckpointData& c) {
     write_double_attribute(layers.get(), "area", g.area, "/layers");
   }
   write_packing_group(root, packing_group, c.packing);
-  h5_check(file.close(), "H5Fclose", "the file");
+  h5_check(close_trimmed(file, path), "H5Fclose", "the file");
 }
 
 // ---- reading -----------------------------------------------------------------------------
@@ -297,10 +318,15 @@ CheckpointData read_file(const std::string& path) {
     throw std::runtime_error(
         fmt::format("format attribute is \"{}\", expected \"{}\" (not a checkpoint)", format, checkpoint_format));
   const std::int64_t version = read_int_attribute(root, "/", "format_version");
-  if (version != checkpoint_format_version)
-    throw std::runtime_error(fmt::format("format_version {} is not supported (this Tremor reads version {})", version,
-                                         checkpoint_format_version));
+  if (version < oldest_checkpoint_format_version || version > checkpoint_format_version)
+    throw std::runtime_error(fmt::format("format_version {} is not supported (this Tremor reads versions {} to {})",
+                                         version, oldest_checkpoint_format_version, checkpoint_format_version));
+  c.format_version = version;
   c.tremor_version = read_string_attribute(root, "/", "tremor_version");
+  if (version >= 3) {
+    c.run_id = read_string_attribute(root, "/", "run_id");
+    c.scene_hash = read_string_attribute(root, "/", "scene_hash");
+  }
   c.backend = read_string_attribute(root, "/", "backend");
   c.threads = read_int_attribute(root, "/", "threads");
   c.shear_steps_done = read_int_attribute(root, "/", "shear_steps_done");
@@ -335,10 +361,29 @@ CheckpointData read_file(const std::string& path) {
   }
   c.packing = read_packing_group(root, packing_group);
   validate(c);
+  if (version >= 3 && scene_hash_of(c.config_toml) != c.scene_hash)
+    throw std::runtime_error("/config/toml is damaged: its SHA-256 is not the scene_hash the file was written with");
   return c;
 }
 
 }  // namespace
+
+std::string scene_hash_of(const std::string& config_toml) {
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int length = 0;
+  if (EVP_Digest(config_toml.data(), config_toml.size(), digest, &length, EVP_sha256(), nullptr) != 1)
+    throw std::runtime_error("SHA-256 of the configuration failed (OpenSSL)");
+  std::string hex;
+  for (unsigned int k = 0; k < length; ++k) hex += fmt::format("{:02x}", digest[k]);
+  return hex;
+}
+
+std::string new_run_id() {
+  std::random_device entropy;
+  std::string hex;
+  for (int k = 0; k < 4; ++k) hex += fmt::format("{:08x}", static_cast<std::uint32_t>(entropy()));
+  return hex;
+}
 
 void write_checkpoint(const std::string& path, const CheckpointData& checkpoint) {
   disable_hdf5_error_printing();
@@ -415,6 +460,9 @@ ReopenedDataset<T>::ReopenedDataset(std::int64_t file, const std::string& path, 
       dims[0] = keep;
       h5_check(H5Dset_extent(id, dims.data()), "H5Dset_extent", object_);
     }
+    const auto create = h5_take<H5PropertyList>(H5Dget_create_plist(id), "H5Dget_create_plist", object_);
+    std::vector<hsize_t> chunk(static_cast<std::size_t>(rank), 1);
+    if (H5Pget_chunk(create.get(), rank, chunk.data()) > 0) chunk_rows_ = chunk[0];
   } catch (...) {
     static_cast<void>(H5Dclose(id));
     dataset_ = -1;
@@ -422,6 +470,13 @@ ReopenedDataset<T>::ReopenedDataset(std::int64_t file, const std::string& path, 
   }
   written_ = keep_rows;
 }
+
+template <class T>
+std::uint64_t ReopenedDataset<T>::pending_bytes() const {
+  return bytes_for_rows(static_cast<std::uint64_t>(written_), buffered_rows(), chunk_rows_, row_size_ * sizeof(T));
+}
+
+void prepay_file_space(std::int64_t object, std::uint64_t bytes) { prepay_space(static_cast<hid_t>(object), bytes); }
 
 template <class T>
 ReopenedDataset<T>::~ReopenedDataset() {
@@ -440,6 +495,7 @@ void ReopenedDataset<T>::write_buffered() {
     extent.push_back(e);
   }
   const int rank = static_cast<int>(count.size());
+  reserve_rows(dataset_, written, rows, chunk_rows_, row_size_ * sizeof(T));
   h5_check(H5Dset_extent(dataset_, extent.data()), "H5Dset_extent", object_);
   const auto file_space = h5_take<H5Dataspace>(H5Dget_space(dataset_), "H5Dget_space", object_);
   h5_check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr),

@@ -57,7 +57,17 @@ struct CheckpointData {
   CheckpointLayers geometry;           // the layers of /observables
   PackingData packing;                 // grains, forces, walls, contact history
   std::string tremor_version;          // of the program that wrote the file; set on reading
+  // The run's identity (format_version 3): its id, shared with its run.h5, packing.h5 and
+  // final.h5, and the SHA-256 of config_toml (checked on reading). Empty in a version-2 file.
+  std::string run_id;
+  std::string scene_hash;
+  std::int64_t format_version = 3;     // set on reading: 2 = written without checksums or identity
 };
+
+// The SHA-256 of a resolved scene's text (to_toml), as 64 hex digits: a run's scene_hash.
+std::string scene_hash_of(const std::string& config_toml);
+// A new run's id: 128 random bits as 32 hex digits.
+std::string new_run_id();
 
 // Writes `path` atomically (path + ".tmp", then renamed over `path`). Throws
 // std::runtime_error naming the file if the data are inconsistent or writing fails.
@@ -110,6 +120,8 @@ class ReopenedDataset {
   std::int64_t written_rows() const { return written_; }
   // Extends the dataset by the buffered rows and writes them; the buffer is then empty.
   void write_buffered();
+  // The bytes on disk write_buffered() may allocate (src/io/detail/h5_space.hpp).
+  std::uint64_t pending_bytes() const;
   // Reads rows [0, written_rows()) (row-major), e.g. the snapshot times to continue from.
   std::vector<T> read_all() const;
 
@@ -119,8 +131,12 @@ class ReopenedDataset {
   std::string object_;
   std::size_t row_size_ = 1;
   std::int64_t written_ = 0;
+  std::uint64_t chunk_rows_ = 1;
   std::vector<T> buffer_;
 };
+
+// Prepays room in the file of `object` (an hid_t) for writes that must all happen or none.
+void prepay_file_space(std::int64_t object, std::uint64_t bytes);
 
 // The reopened counterpart of io::detail::RecordTable: the group `path` of a file, each
 // column reopened (and shortened to keep_rows rows) by add_column, which takes the same
@@ -145,18 +161,28 @@ class ReopenedTable {
     auto dataset = std::make_shared<ReopenedDataset<T>>(file_, path, row_shape, keep_rows_, path + " in " + file_name_);
     ReopenedDataset<T>* target = dataset.get();
     columns_.push_back({[target, get](const Record& r) { target->push(get(r)); },
-                        [target] { target->write_buffered(); }, std::move(dataset)});
+                        [target] { target->write_buffered(); }, [target] { return target->pending_bytes(); },
+                        std::move(dataset)});
   }
 
   void append(const Record& record) {
     for (auto& column : columns_) column.push(record);
     ++rows_;
-    if (++buffered_ >= rows_per_write_) write_buffered();
+    if (++buffered_ >= rows_per_write_ && auto_write_) write_buffered();
   }
+  // Every column or none: the room for all of them is reserved first.
   void write_buffered() {
+    prepay_file_space(file_, pending_bytes());
     for (auto& column : columns_) column.write();
     buffered_ = 0;
   }
+  std::uint64_t pending_bytes() const {
+    std::uint64_t bytes = 0;
+    for (const auto& column : columns_) bytes += column.pending();
+    return bytes;
+  }
+  std::size_t buffered_rows() const { return buffered_; }
+  void set_auto_write(bool on) { auto_write_ = on; }
   std::int64_t rows() const { return rows_; }  // kept + appended
   // Closes the datasets (after write_buffered(); buffered rows are dropped).
   void close() { columns_.clear(); }
@@ -165,6 +191,7 @@ class ReopenedTable {
   struct Column {
     std::function<void(const Record&)> push;
     std::function<void()> write;
+    std::function<std::uint64_t()> pending;
     std::shared_ptr<void> dataset;  // owns the ReopenedDataset<T>
   };
   std::int64_t file_;
@@ -175,6 +202,7 @@ class ReopenedTable {
   std::size_t buffered_ = 0;
   std::int64_t rows_;
   std::vector<Column> columns_;
+  bool auto_write_ = true;
 };
 
 }  // namespace io

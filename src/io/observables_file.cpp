@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <iostream>
+#include <exception>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -92,14 +93,26 @@ void add_columns(Table& top, Table& walls, Table& layers, Table& bulk, int K) {
 template <class Table>
 struct Tables {
   std::unique_ptr<Table> top, walls, layers, bulk;
+  hid_t file = -1;              // the file they are in
+  std::size_t rows_per_write = 1;
   bool valid() const { return top != nullptr; }
+  // After create/reopen: the tables are written together (write_buffered), never one alone.
+  void write_together(hid_t in_file, std::size_t rows) {
+    file = in_file;
+    rows_per_write = rows;
+    for (Table* t : {top.get(), walls.get(), layers.get(), bulk.get()}) t->set_auto_write(false);
+  }
   void append(const SampleRecord& r) {
     top->append(r);
     walls->append(r);
     layers->append(r);
     bulk->append(r);
+    if (top->buffered_rows() >= rows_per_write) write_buffered();
   }
+  // The four tables together or not at all (a sample is a row of each): room for all first.
   void write_buffered() {
+    io::detail::prepay_space(file, top->pending_bytes() + walls->pending_bytes() + layers->pending_bytes() +
+                                       bulk->pending_bytes());
     top->write_buffered();
     walls->write_buffered();
     layers->write_buffered();
@@ -156,6 +169,7 @@ struct ObservablesWriter::Impl {
     }
     t.bulk = std::make_unique<RecordTable<R>>(file, obs::bulk_group, rows, file_name);
     add_columns(*t.top, *t.walls, *t.layers, *t.bulk, K);
+    t.write_together(file, rows);
     link_walls(file);
     open = true;
   }
@@ -198,6 +212,7 @@ struct ObservablesWriter::Impl {
     t.layers = std::make_unique<T>(file, obs::layers_group, keep, rows, file_name);
     t.bulk = std::make_unique<T>(file, obs::bulk_group, keep, rows, file_name);
     add_columns(*t.top, *t.walls, *t.layers, *t.bulk, geo.layers);
+    t.write_together(file, rows);
     open = true;
   }
 
@@ -222,12 +237,19 @@ struct ObservablesWriter::Impl {
     if (resumed.valid()) resumed.write_buffered();
   }
 
+  // The datasets are closed even when the buffered samples cannot be written (then dropped).
   void close() {
     if (!open) return;
-    flush();
+    std::exception_ptr error;
+    try {
+      flush();
+    } catch (...) {
+      error = std::current_exception();
+    }
     open = false;
     if (created.valid()) created.close();
     if (resumed.valid()) resumed.close();
+    if (error) std::rethrow_exception(error);
   }
 };
 
@@ -268,10 +290,14 @@ ObservablesWriter::~ObservablesWriter() {
 void ObservablesWriter::append(const SampleRecord& record) {
   if (!impl_->open) throw std::logic_error("observables: append after close (" + impl_->file_name + ")");
   impl_->check(record);
-  if (impl_->created.valid())
-    impl_->created.append(record);
-  else
-    impl_->resumed.append(record);
+  try {
+    if (impl_->created.valid())
+      impl_->created.append(record);
+    else
+      impl_->resumed.append(record);
+  } catch (const io::detail::SpaceError& e) {
+    throw std::runtime_error("cannot write run file '" + impl_->file_name + "': " + e.what());
+  }
 }
 
 void ObservablesWriter::flush() { impl_->flush(); }

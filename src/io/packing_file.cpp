@@ -23,6 +23,7 @@
 #include "src/io/detail/h5_handle.hpp"
 #include "src/io/detail/h5_read.hpp"
 #include "src/io/detail/h5_scalar.hpp"
+#include "src/io/detail/h5_space.hpp"
 #include "tremor/version.hpp"
 
 namespace tremor {
@@ -33,7 +34,10 @@ using namespace io::detail;
 namespace fs = std::filesystem;
 
 constexpr const char* packing_format = "tremor-packing";
-constexpr std::int64_t packing_format_version = 1;
+// 2: the checksummed format (h5_scalar.hpp) with run_id and scene_hash; version 1 files (a
+// user's earlier packings) are still read.
+constexpr std::int64_t packing_format_version = 2;
+constexpr std::int64_t oldest_packing_format_version = 1;
 
 // ---- WallState fields, one /walls attribute each -------------------------------------
 
@@ -179,12 +183,14 @@ void write_layout(hid_t file, const std::string& base, const PackingData& p) {
   const hid_t root = base.empty() ? file : base_group.get();
   const std::string root_name = base.empty() ? "/" : base;
   const std::string grains_name = base + "/grains", walls_name = base + "/walls", contacts_name = base + "/contacts";
-  write_string_attribute(root, "format", packing_format, root_name);
+  write_fixed_string_attribute(root, "format", packing_format, root_name);
   write_int_attribute(root, "format_version", packing_format_version, root_name);
   write_double_attribute(root, "L", p.L, root_name);
   write_double_attribute(root, "density", p.density, root_name);
   write_double_attribute(root, "top_mass", p.top_mass, root_name);
-  write_string_attribute(root, "tremor_version", version_string, root_name);
+  write_fixed_string_attribute(root, "tremor_version", version_string, root_name);
+  write_fixed_string_attribute(root, "run_id", p.run_id, root_name);
+  write_fixed_string_attribute(root, "scene_hash", p.scene_hash, root_name);
   {
     const H5Group grains = create_group(root, grains_name.c_str());
     const hid_t g = grains.get();
@@ -221,10 +227,12 @@ void write_layout(hid_t file, const std::string& base, const PackingData& p) {
 }
 
 void write_file(const std::string& file_path, const PackingData& p) {
+  const H5PropertyList access = checksummed_file_access("the file");
   auto file =
-      h5_take<H5File>(H5Fcreate(file_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "H5Fcreate", "the file");
+      h5_take<H5File>(H5Fcreate(file_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get()), "H5Fcreate", "the file");
+  const SpaceGuard space(file.get(), file_path);  // room on disk before each write (h5_space.hpp)
   write_layout(file.get(), "", p);
-  h5_check(file.close(), "H5Fclose", "the file");
+  h5_check(close_trimmed(file, file_path), "H5Fclose", "the file");
 }
 
 // ---- reading ---------------------------------------------------------------------------
@@ -298,6 +306,7 @@ std::string read_string_attribute(hid_t owner, const char* name, const std::stri
   const std::size_t size = H5Tget_size(file_type.get());
   auto memory = h5_take<H5Datatype>(H5Tcopy(H5T_C_S1), "H5Tcopy", what);
   h5_check(H5Tset_size(memory.get(), size + 1), "H5Tset_size", what);
+  h5_check(H5Tset_cset(memory.get(), H5Tget_cset(file_type.get())), "H5Tset_cset", what);  // HDF5 converts no cset
   std::vector<char> buffer(size + 1, '\0');
   h5_check(H5Aread(attr.get(), memory.get(), buffer.data()), "H5Aread", what);
   return std::string(buffer.data());
@@ -398,9 +407,14 @@ PackingData read_layout(hid_t file, const std::string& base) {
     throw std::runtime_error(
         fmt::format("format attribute is \"{}\", expected \"{}\" (not a packing file)", format, packing_format));
   const std::int64_t version = read_int_attribute(root, "format_version", root_name);
-  if (version != packing_format_version)
-    throw std::runtime_error(fmt::format("format_version {} is not supported (this Tremor reads version {})", version,
-                                         packing_format_version));
+  if (version < oldest_packing_format_version || version > packing_format_version)
+    throw std::runtime_error(fmt::format("format_version {} is not supported (this Tremor reads versions {} to {})",
+                                         version, oldest_packing_format_version, packing_format_version));
+  p.format_version = version;
+  if (version >= 2) {
+    p.run_id = read_string_attribute(root, "run_id", root_name);
+    p.scene_hash = read_string_attribute(root, "scene_hash", root_name);
+  }
   p.L = read_double_attribute(root, "L", root_name);
   p.density = read_double_attribute(root, "density", root_name);
   p.top_mass = read_double_attribute(root, "top_mass", root_name);

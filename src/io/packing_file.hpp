@@ -42,6 +42,11 @@ struct PackingData {
   WallState walls;                            // every field, forces included
   std::vector<ContactHistoryEntry> contacts;  // id_a < id_b, both in `ids`
   std::string tremor_version;                 // of the program that wrote the file; set by read_packing
+  // The run that wrote it (packing.h5, final.h5 and a checkpoint's /packing; empty for a
+  // packing written otherwise, or by format_version 1): checkpoint.h5's run_id and scene_hash.
+  std::string run_id;
+  std::string scene_hash;
+  std::int64_t format_version = 2;            // set by read_packing: 1 = written without checksums
 };
 
 // Writes `path` atomically (to path + ".tmp", then renamed over `path`). Throws

@@ -27,6 +27,7 @@
 #include "src/io/checkpoint.hpp"
 #include "src/io/detail/h5_appendable.hpp"
 #include "src/io/detail/h5_handle.hpp"
+#include "src/io/detail/h5_space.hpp"
 #include "src/io/detail/h5_scalar.hpp"
 #include "tremor/version.hpp"
 
@@ -439,6 +440,9 @@ void ParticleSnapshotWriter::append(std::int64_t step, double time, double L, do
   const double box[3] = {L, L, z_top - z_bottom};
 
   try {
+    // Room for the whole snapshot first, so that a full disk leaves no element a row ahead.
+    if (io::detail::SpaceGuard* guard = io::detail::space_guard_of(m.file))
+      guard->reserve(static_cast<std::uint64_t>(count) * 16 * sizeof(double) + 4096);
     if (m.resumed.valid()) {
       m.write_snapshot(m.resumed, step, time, box);
     } else {
@@ -448,6 +452,9 @@ void ParticleSnapshotWriter::append(std::int64_t step, double time, double L, do
       }
       m.write_snapshot(m.created, step, time, box);
     }
+  } catch (const io::detail::SpaceError& e) {
+    m.failed = true;
+    throw std::runtime_error("cannot write run file '" + m.file_name + "': " + e.what());
   } catch (...) {
     m.failed = true;
     throw;
@@ -459,6 +466,7 @@ void ParticleSnapshotWriter::append(std::int64_t step, double time, double L, do
 void ParticleSnapshotWriter::flush() {
   if (!impl_->open) return;
   h5_check(H5Fflush(impl_->file, H5F_SCOPE_GLOBAL), "H5Fflush", impl_->file_name);
+  if (io::detail::SpaceGuard* guard = io::detail::space_guard_of(impl_->file)) guard->flushed();
 }
 
 void ParticleSnapshotWriter::close() {

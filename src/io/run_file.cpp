@@ -3,6 +3,7 @@
 
 #include <hdf5.h>
 
+#include <csignal>
 #include <cstdint>
 #include <exception>
 #include <iostream>
@@ -14,6 +15,7 @@
 #include "src/io/detail/h5_handle.hpp"
 #include "src/io/detail/h5_record_table.hpp"
 #include "src/io/detail/h5_scalar.hpp"
+#include "src/io/detail/h5_space.hpp"
 #include "src/io/observables_file.hpp"
 
 namespace tremor {
@@ -71,12 +73,19 @@ void add_thermo_columns(Table& t) {
 
 }  // namespace
 
+void prepare_process_for_file_errors() {
+  static_cast<void>(H5dont_atexit());
+  std::signal(SIGXFSZ, SIG_IGN);
+}
+
 struct RunFile::Impl {
   std::string path;
   H5File file;
   std::unique_ptr<RecordTable<ThermoRecord>> thermo;              // a new file
   std::unique_ptr<io::ReopenedTable<ThermoRecord>> thermo_resumed;  // a reopened one
   std::unique_ptr<ObservablesWriter> observables;  // closed before the file
+  std::unique_ptr<SpaceGuard> space;               // room on disk before every write (h5_space.hpp)
+  bool space_failed = false;                       // a write found no room: reported when it happened
 
   std::string where(const std::string& object) const { return object + " in " + path; }
 
@@ -89,6 +98,8 @@ struct RunFile::Impl {
     write_string_attribute(root, "kokkos_version", info.kokkos_version, root_name);
     write_string_attribute(root, "backend", info.backend, root_name);
     write_int_attribute(root, "threads", info.threads, root_name);
+    write_string_attribute(root, "run_id", info.run_id, root_name);
+    write_string_attribute(root, "scene_hash", info.scene_hash, root_name);
 
     const auto parameters = h5_take<H5Group>(
         H5Gcreate2(root, "/parameters", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "H5Gcreate2",
@@ -103,17 +114,38 @@ struct RunFile::Impl {
   }
 
   void flush() {
-    write_thermo();
-    if (observables) observables->flush();
+    try {
+      write_thermo();
+      if (observables) observables->flush();
+    } catch (const SpaceError& e) {
+      space_failed = true;
+      throw std::runtime_error("cannot write run file '" + path + "': " + e.what());
+    }
     h5_check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "H5Fflush", path);
+    if (space) space->flushed();
   }
 
+  // Closes every dataset and the file even when the last rows cannot be written (a full
+  // disk: they are dropped, and what HDF5 already holds fits the room reserved), then
+  // reports the first failure.
   void close() {
-    flush();
-    if (observables) observables->close();
+    std::exception_ptr error;
+    try {
+      flush();
+    } catch (...) {
+      error = std::current_exception();
+    }
+    try {
+      if (observables) observables->close();
+    } catch (...) {
+      if (!error) error = std::current_exception();
+    }
     if (thermo) thermo->close();
     if (thermo_resumed) thermo_resumed->close();
-    h5_check(file.close(), "H5Fclose", path);
+    space.reset();
+    const herr_t closed = close_trimmed(file, path);
+    if (error) std::rethrow_exception(error);
+    h5_check(closed, "H5Fclose", path);
   }
 };
 
@@ -123,10 +155,16 @@ RunFile::RunFile(const std::string& path, const RunFileInfo& info)
   impl_->path = path;
   impl_->file = h5_take<H5File>(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT),
                                 "H5Fcreate", "run file '" + path + "'");
-  impl_->write_header(info);
-  impl_->thermo = std::make_unique<RecordTable<ThermoRecord>>(impl_->file.get(), "/thermo",
-                                                              thermo_rows_per_write, path);
-  add_thermo_columns(*impl_->thermo);
+  impl_->space = std::make_unique<SpaceGuard>(impl_->file.get(), path);
+  try {
+    impl_->space->reserve(info.parameters_toml.size());
+    impl_->write_header(info);
+    impl_->thermo = std::make_unique<RecordTable<ThermoRecord>>(impl_->file.get(), "/thermo",
+                                                                thermo_rows_per_write, path);
+    add_thermo_columns(*impl_->thermo);
+  } catch (const SpaceError& e) {
+    throw std::runtime_error("cannot write run file '" + path + "': " + e.what());
+  }
 }
 
 RunFile::RunFile(const std::string& path, const RunFileResume& resume) : impl_(std::make_unique<Impl>()) {
@@ -135,6 +173,8 @@ RunFile::RunFile(const std::string& path, const RunFileResume& resume) : impl_(s
   try {
     impl_->file = H5File(io::open_existing_file(path, true));
     const hid_t file = impl_->file.get();
+    impl_->space = std::make_unique<SpaceGuard>(file, path);
+    impl_->space->reserve(0);  // a SpaceError is named with the file below
     const std::string format = io::read_string_attribute(file, "/", "format");
     if (format != run_format)
       throw std::runtime_error("format attribute is \"" + format + "\", expected \"" + run_format + "\" (not a run file)");
@@ -144,6 +184,34 @@ RunFile::RunFile(const std::string& path, const RunFileResume& resume) : impl_(s
     if (io::read_string_dataset(file, "/parameters/toml") != resume.parameters_toml)
       throw std::runtime_error("/parameters/toml differs from the checkpoint's configuration (the file belongs to "
                                "another run)");
+    if (!resume.run_id.empty()) {
+      const htri_t has_id = H5Aexists(file, "run_id");
+      const std::string id = has_id > 0 ? io::read_string_attribute(file, "/", "run_id") : std::string("none");
+      if (id != resume.run_id)
+        throw std::runtime_error("it belongs to run " + id + ", the checkpoint to run " + resume.run_id +
+                                 " (a file of another run was copied in?)");
+    }
+    // The rows kept must be those written before the checkpoint's step.
+    if (resume.thermo_rows > 0) {
+      const auto steps = h5_take<H5Dataset>(H5Dopen2(file, "/thermo/step", H5P_DEFAULT), "H5Dopen2", "/thermo/step");
+      const auto space = h5_take<H5Dataspace>(H5Dget_space(steps.get()), "H5Dget_space", "/thermo/step");
+      hsize_t rows = 0;
+      h5_check(H5Sget_simple_extent_dims(space.get(), &rows, nullptr), "H5Sget_simple_extent_dims", "/thermo/step");
+      if (rows >= static_cast<hsize_t>(resume.thermo_rows)) {
+        const hsize_t start = static_cast<hsize_t>(resume.thermo_rows) - 1, count = 1;
+        auto file_space = h5_take<H5Dataspace>(H5Dget_space(steps.get()), "H5Dget_space", "/thermo/step");
+        h5_check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, &start, nullptr, &count, nullptr),
+                 "H5Sselect_hyperslab", "/thermo/step");
+        const auto memory = h5_take<H5Dataspace>(H5Screate_simple(1, &count, nullptr), "H5Screate_simple", "/thermo/step");
+        std::int64_t last = 0;
+        h5_check(H5Dread(steps.get(), H5T_NATIVE_INT64, memory.get(), file_space.get(), H5P_DEFAULT, &last), "H5Dread",
+                 "/thermo/step");
+        if (last > resume.step)
+          throw std::runtime_error("/thermo/step of row " + std::to_string(start) + " is " + std::to_string(last) +
+                                   ", after the checkpoint's step " + std::to_string(resume.step) +
+                                   " (the rows are not those of this checkpoint)");
+      }
+    }
     impl_->thermo_resumed = std::make_unique<io::ReopenedTable<ThermoRecord>>(file, "/thermo", resume.thermo_rows,
                                                                               thermo_rows_per_write, path);
     add_thermo_columns(*impl_->thermo_resumed);
@@ -154,10 +222,23 @@ RunFile::RunFile(const std::string& path, const RunFileResume& resume) : impl_(s
   }
 }
 
+std::string read_run_id(const std::string& path) {
+  disable_hdf5_error_printing();
+  try {
+    const H5File file(io::open_existing_file(path, false));
+    const htri_t has_id = H5Aexists(file.get(), "run_id");
+    h5_check(has_id, "H5Aexists", "attribute 'run_id' of /");
+    return has_id > 0 ? io::read_string_attribute(file.get(), "/", "run_id") : std::string();
+  } catch (const std::exception& e) {
+    throw std::runtime_error("run file '" + path + "': " + e.what());
+  }
+}
+
 RunFile::~RunFile() {
   try {
     if (impl_->file.valid()) impl_->close();
   } catch (const std::exception& e) {
+    if (impl_->space_failed || (impl_->space && impl_->space->failed())) return;  // reported by the write that failed
     std::cerr << "tremor: error closing " << impl_->path << ": " << e.what() << '\n';
   } catch (...) {
     std::cerr << "tremor: unknown error closing " << impl_->path << '\n';
@@ -165,10 +246,15 @@ RunFile::~RunFile() {
 }
 
 void RunFile::append_thermo(const ThermoRecord& record) {
-  if (impl_->thermo)
-    impl_->thermo->append(record);
-  else
-    impl_->thermo_resumed->append(record);
+  try {
+    if (impl_->thermo)
+      impl_->thermo->append(record);
+    else
+      impl_->thermo_resumed->append(record);
+  } catch (const SpaceError& e) {
+    impl_->space_failed = true;
+    throw std::runtime_error("cannot write run file '" + impl_->path + "': " + e.what());
+  }
 }
 
 void RunFile::flush() { impl_->flush(); }
@@ -183,7 +269,11 @@ std::int64_t RunFile::file_id() const { return impl_->file.get(); }
 
 ObservablesWriter& RunFile::create_observables(const ObservablesHeader& header) {
   if (impl_->observables) throw std::logic_error("/observables already created in " + impl_->path);
-  impl_->observables = std::make_unique<ObservablesWriter>(impl_->file.get(), impl_->path, header);
+  try {
+    impl_->observables = std::make_unique<ObservablesWriter>(impl_->file.get(), impl_->path, header);
+  } catch (const SpaceError& e) {
+    throw std::runtime_error("cannot write run file '" + impl_->path + "': " + e.what());
+  }
   return *impl_->observables;
 }
 

@@ -38,13 +38,27 @@ struct RunFileInfo {
   std::string kokkos_version;     // e.g. "3.4.1"
   std::string backend;            // e.g. "OpenMP"
   int threads = 1;
+  std::string run_id;             // the run's identity (root attributes run_id, scene_hash)
+  std::string scene_hash;
 };
 
 // How a resumed run (`tremor run --resume DIR`, docs/output.md) continues an existing file.
 struct RunFileResume {
   std::int64_t thermo_rows = 0;  // /thermo rows to keep (the checkpoint's); later rows are dropped
   std::string parameters_toml;   // the checkpoint's configuration: must equal /parameters/toml
+  std::string run_id;            // the checkpoint's run_id: must equal the file's (empty: a version-2 checkpoint)
+  std::int64_t step = 0;         // the checkpoint's simulation step: the kept rows must end at or before it
 };
+
+// The run_id root attribute of the run file `path` ("" for a file written without one).
+// Throws std::runtime_error naming the file if it is missing or cannot be read.
+std::string read_run_id(const std::string& path);
+
+// Once, first thing in `main`: HDF5 runs no exit-time close of files left open (after an I/O
+// error a file whose close failed stays in HDF5's tables, and closing it again at exit
+// crashed), and a file-size limit (`ulimit -f`) makes writes fail with EFBIG instead of
+// killing the process with SIGXFSZ, so that it is reported like a full disk.
+void prepare_process_for_file_errors();
 
 class RunFile {
  public:

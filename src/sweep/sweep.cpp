@@ -29,6 +29,7 @@
 #include <thread>
 
 #include "src/io/detail/atomic_write.hpp"
+#include "src/io/detail/dir_lock.hpp"
 
 extern char** environ;
 
@@ -146,6 +147,7 @@ void clear_directory(const fs::path& dir) {
   fs::create_directories(dir, ec);
   if (ec) throw std::runtime_error(fmt::format("cannot create {}: {}", dir.string(), ec.message()));
   for (const fs::directory_entry& entry : fs::directory_iterator(dir)) {
+    if (entry.path().filename() == io::detail::kLockFile) continue;  // held by this sweep: never removed
     fs::remove_all(entry.path(), ec);
     if (ec) throw std::runtime_error(fmt::format("cannot remove {}: {}", entry.path().string(), ec.message()));
   }
@@ -244,7 +246,17 @@ std::vector<std::string> child_environment(int threads) {
 
 // Starts `args` (args[0] the executable) with stdin from /dev/null and stdout and stderr
 // appended to `log`. Returns the pid; throws std::runtime_error if it cannot start.
-pid_t spawn(const std::vector<std::string>& args, const fs::path& log, const std::vector<std::string>& env) {
+// `locks`: locked descriptors (io::detail::DirectoryLock) the child inherits, as fds 200, 201,
+// ... named in TREMOR_LOCK_FDS, so that it owns those directories with this process.
+pid_t spawn(const std::vector<std::string>& args, const fs::path& log, std::vector<std::string> env,
+            const std::vector<int>& locks = {}) {
+  constexpr int kFirstInheritedFd = 200;
+  std::string inherited;
+  for (std::size_t k = 0; k < locks.size(); ++k) {
+    if (locks[k] >= kFirstInheritedFd) throw std::logic_error("spawn: lock descriptor above the inherited range");
+    inherited += fmt::format("{}{}", k == 0 ? "" : ",", kFirstInheritedFd + static_cast<int>(k));
+  }
+  if (!inherited.empty()) env.push_back(fmt::format("{}={}", io::detail::kInheritedLocksVariable, inherited));
   {
     std::ofstream header(log, std::ios::app);
     std::string line = "$";
@@ -263,6 +275,8 @@ pid_t spawn(const std::vector<std::string>& args, const fs::path& log, const std
   posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
   posix_spawn_file_actions_addopen(&actions, 1, log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
   posix_spawn_file_actions_adddup2(&actions, 1, 2);
+  for (std::size_t k = 0; k < locks.size(); ++k)  // dup2 clears close-on-exec on the copy only
+    posix_spawn_file_actions_adddup2(&actions, locks[k], kFirstInheritedFd + static_cast<int>(k));
   pid_t pid = 0;
   const int error = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), envp.data());
   posix_spawn_file_actions_destroy(&actions);
@@ -329,6 +343,10 @@ class Sweep {
     std::error_code ec;
     fs::create_directories(dir_, ec);
     if (ec) throw std::runtime_error(fmt::format("cannot create the campaign directory {}: {}", dir_, ec.message()));
+    // One sweep per shard of a campaign directory: a second is refused at once (shards of
+    // another split may run beside it; the point locks keep them off each other's points).
+    const std::string shard_lock = fmt::format(".tremor-sweep-{}-of-{}.lock", o_.shard.index, o_.shard.count);
+    const io::detail::DirectoryLock lock(dir_, "tremor sweep", shard_lock.c_str());
     std::vector<std::size_t> todo;
     for (const CampaignPoint& p : c_.points) {
       if (!in_shard(p.index, o_.shard)) continue;
@@ -408,6 +426,7 @@ class Sweep {
     child.point = p.index;
     child.point_start = Clock::now();
     try {
+      if (!own_point(p)) return;
       const bool resume = prepare_point_directory(p);
       (resume ? result_.resumed : result_.started).push_back(p.index);
       child.stage = resume ? Stage::resume : Stage::run;
@@ -448,6 +467,7 @@ class Sweep {
       const fs::path dir = point_path(dir_, p);
       bool resume = disk_state(dir.string()) == DiskState::resumable;
       try {
+        if (!own_point(p)) continue;
         resume = prepare_point_directory(p);
         std::ofstream log(dir / point_files::log, std::ios::app);
         log << fmt::format("{} in a batch of {} point{} (first point {}); its log: {}\n", resume ? "resumed" : "run",
@@ -474,7 +494,9 @@ class Sweep {
       std::error_code ec;
       fs::create_directories(child.batch_log.parent_path(), ec);
       if (ec) throw std::runtime_error(fmt::format("cannot create {}: {}", child.batch_log.parent_path().string(), ec.message()));
-      child.pid = spawn(args, child.batch_log, env_);
+      std::vector<int> held;
+      for (const std::size_t i : started) held.push_back(point_locks_.at(i).fd());
+      child.pid = spawn(args, child.batch_log, env_, held);
     } catch (const std::runtime_error& e) {
       for (const std::size_t i : started) fail(c_.points[i], Stage::batch, e.what());
       return;
@@ -535,7 +557,28 @@ class Sweep {
       args.insert(args.end(), {"analyze", dir.string(), "--from-strain", fmt::format("{}", c_.analysis.from_strain),
                                "--blocks", fmt::format("{}", c_.analysis.blocks)});
     }
-    return spawn(args, dir / point_files::log, env_);
+    std::vector<int> held;
+    if (const auto it = point_locks_.find(p.index); it != point_locks_.end()) held.push_back(it->second.fd());
+    return spawn(args, dir / point_files::log, env_, held);
+  }
+
+  // Locks the point's directory for this sweep (and its children) until the point is over;
+  // false, with a note, when another process writes into it (the point is left to it).
+  bool own_point(const CampaignPoint& p) {
+    const fs::path dir = point_path(dir_, p);
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec) throw std::runtime_error(fmt::format("cannot create {}: {}", dir.string(), ec.message()));
+    try {
+      point_locks_.insert_or_assign(p.index, io::detail::DirectoryLock(dir, "tremor sweep"));
+      return true;
+    } catch (const ConfigError& e) {
+      result_.busy.push_back(p.index);
+      status_[p.index] = PointStatus::running;
+      std::fprintf(stderr, "%s\n",
+                   fmt::format("tremor sweep: point {} ({}) left alone: {}", p.index, p.dir, e.what()).c_str());
+      return false;
+    }
   }
 
   // Collects finished children and starts their next stage. Returns whether anything changed.
@@ -671,6 +714,7 @@ class Sweep {
 
   void set_status(std::size_t point, PointStatus status) {
     status_[point] = status;
+    if (status != PointStatus::running) point_locks_.erase(point);  // over: the directory is free again
     write_index(false);
   }
 
@@ -735,6 +779,7 @@ class Sweep {
   bool ensemble_ = false;                   // --batch: the layout of the batches
   SweepResult result_;
   Clock::time_point start_, last_print_;
+  std::map<std::size_t, io::detail::DirectoryLock> point_locks_;  // the points this sweep runs
   double finished_cost_ = 0, finished_seconds_ = 0, remaining_cost_ = 0;
 };
 
@@ -778,6 +823,7 @@ Index merged_index(const Campaign& campaign, const std::string& campaign_dir) {
 
 int SweepResult::exit_status() const {
   if (signal != 0) return 128 + signal;
+  if (!busy.empty()) return 1;  // not all of the shard's points were run or are done
   return failed.empty() ? 0 : 1;
 }
 

@@ -72,8 +72,9 @@ struct SweepResult {
   std::vector<std::size_t> skipped_done;   // done before this sweep
   std::vector<std::size_t> failed;         // failed in this sweep, or earlier without --retry-failed
   std::vector<std::size_t> interrupted;    // stopped by a signal to the sweep
+  std::vector<std::size_t> busy;           // left alone: another process writes into their directories
   int signal = 0;                          // that signal (0: none)
-  int exit_status() const;                 // 0 all done, 1 some failed, 128 + signal if interrupted
+  int exit_status() const;                 // 0 all done, 1 some failed or busy, 128 + signal if interrupted
 };
 
 // Runs (or resumes) the shard's points. Throws ConfigError for a campaign directory that

@@ -1,6 +1,6 @@
 #pragma once
 // Appendable HDF5 dataset: shape [n, row_shape...] with n growing without limit, chunked by
-// rows. Rows are buffered in memory and written (H5Dset_extent + hyperslab write) by
+// rows, each chunk Fletcher32-checksummed. Rows are buffered in memory and written (H5Dset_extent + hyperslab write) by
 // write_buffered(). AppendableColumn is the type-erased interface used to flush many.
 #include <hdf5.h>
 
@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "src/io/detail/h5_handle.hpp"
+#include "src/io/detail/h5_space.hpp"
 
 namespace tremor::io::detail {
 
@@ -47,6 +48,8 @@ class AppendableColumn {
   virtual std::int64_t written_rows() const = 0;
   // Extends the dataset by the buffered rows and writes them; the buffer is then empty.
   virtual void write_buffered() = 0;
+  // The bytes on disk write_buffered() may allocate (h5_space.hpp).
+  virtual std::uint64_t pending_bytes() const = 0;
 };
 
 template <class T>
@@ -72,10 +75,13 @@ class AppendableDataset final : public AppendableColumn {
     const auto create = h5_take<H5PropertyList>(H5Pcreate(H5P_DATASET_CREATE), "H5Pcreate",
                                                 object_);
     h5_check(H5Pset_chunk(create.get(), rank, chunk.data()), "H5Pset_chunk", object_);
+    // Every chunk carries a checksum: a damaged row is refused when read, not used.
+    h5_check(H5Pset_fletcher32(create.get()), "H5Pset_fletcher32", object_);
     dataset_ = h5_take<H5Dataset>(H5Dcreate2(parent, name.c_str(), H5Types<T>::file(),
                                              space.get(), H5P_DEFAULT, create.get(), H5P_DEFAULT),
                                   "H5Dcreate2", object_);
     buffer_.reserve(static_cast<std::size_t>(chunk_rows) * row_size_);
+    chunk_rows_ = chunk_rows;
   }
 
   hid_t id() const override { return dataset_.get(); }
@@ -90,6 +96,9 @@ class AppendableDataset final : public AppendableColumn {
 
   std::size_t buffered_rows() const override { return buffer_.size() / row_size_; }
   std::int64_t written_rows() const override { return static_cast<std::int64_t>(written_); }
+  std::uint64_t pending_bytes() const override {
+    return bytes_for_rows(written_, buffered_rows(), chunk_rows_, row_size_ * sizeof(T));
+  }
 
   void write_buffered() override {
     const auto rows = static_cast<hsize_t>(buffered_rows());
@@ -101,6 +110,7 @@ class AppendableDataset final : public AppendableColumn {
       extent.push_back(e);
     }
     const int rank = static_cast<int>(count.size());
+    reserve_rows(dataset_.get(), written_, rows, chunk_rows_, row_size_ * sizeof(T));  // before HDF5 sees the rows
     h5_check(H5Dset_extent(dataset_.get(), extent.data()), "H5Dset_extent", object_);
     const auto file_space =
         h5_take<H5Dataspace>(H5Dget_space(dataset_.get()), "H5Dget_space", object_);
@@ -122,6 +132,7 @@ class AppendableDataset final : public AppendableColumn {
   std::string object_;
   std::size_t row_size_ = 1;
   hsize_t written_ = 0;
+  hsize_t chunk_rows_ = 1;
   std::vector<T> buffer_;
 };
 

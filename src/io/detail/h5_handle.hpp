@@ -76,6 +76,10 @@ inline std::string hdf5_error_message() {
   std::string message = std::string("HDF5 ") + call + " failed for " + object;
   const std::string detail = hdf5_error_message();
   if (!detail.empty()) message += ": " + detail;
+  // A checksum that does not match (a dataset's Fletcher32, or the metadata's): the bytes
+  // on disk are not those written.
+  if (detail.find("checksum") != std::string::npos || detail.find("Fletcher32") != std::string::npos)
+    message = object + " is damaged (its checksum does not match: " + detail + ")";
   static_cast<void>(H5Eclear2(H5E_DEFAULT));
   throw std::runtime_error(message);
 }

@@ -41,7 +41,16 @@ inline std::uint64_t checked_element_count(hid_t dataset, const std::string& obj
   const auto create = h5_take<H5PropertyList>(H5Dget_create_plist(dataset), "H5Dget_create_plist", object);
   const int filters = H5Pget_nfilters(create.get());
   if (filters < 0) throw_hdf5_error("H5Pget_nfilters", object);
-  if (filters > 0) {
+  // A checksum (Fletcher32) does not shrink the data: such a dataset is checked as an
+  // unfiltered one. Only compression makes the storage smaller than the elements.
+  bool compressed = false;
+  for (int k = 0; k < filters; ++k) {
+    unsigned flags = 0;
+    std::size_t values = 0;
+    compressed |= H5Pget_filter2(create.get(), static_cast<unsigned>(k), &flags, &values, nullptr, 0, nullptr,
+                                 nullptr) != H5Z_FILTER_FLETCHER32;
+  }
+  if (compressed) {
     if (elements > kMaxFilteredElements)
       throw std::runtime_error(fmt::format("{} has {} elements, more than the {} read from a compressed dataset",
                                            object, elements, kMaxFilteredElements));

@@ -176,6 +176,7 @@ struct H5Reader {
     const std::size_t size = H5Tget_size(type);
     auto memory = h5_take<H5Datatype>(H5Tcopy(H5T_C_S1), "H5Tcopy", object);
     h5_check(H5Tset_size(memory.get(), size + 1), "H5Tset_size", object);
+    h5_check(H5Tset_cset(memory.get(), H5Tget_cset(type)), "H5Tset_cset", object);  // HDF5 converts no cset
     std::vector<char> buffer(size + 1, '\0');
     h5_check(read(memory.get(), static_cast<void*>(buffer.data())), call, object);
     return std::string(buffer.data());

@@ -14,6 +14,7 @@
 #include "src/io/detail/h5_appendable.hpp"
 #include "src/io/detail/h5_handle.hpp"
 #include "src/io/detail/h5_scalar.hpp"
+#include "src/io/detail/h5_space.hpp"
 
 namespace tremor::io::detail {
 
@@ -51,13 +52,23 @@ class RecordTable {
   void append(const Record& record) {
     for (auto& column : columns_) column.push(record);
     ++rows_;
-    if (!columns_.empty() && columns_.front().data->buffered_rows() >= rows_per_write_)
+    if (auto_write_ && !columns_.empty() && columns_.front().data->buffered_rows() >= rows_per_write_)
       write_buffered();
   }
 
+  // Every column or none: the room for all of them is reserved first (h5_space.hpp).
   void write_buffered() {
+    prepay_space(group_.get(), pending_bytes());
     for (auto& column : columns_) column.data->write_buffered();
   }
+  std::uint64_t pending_bytes() const {
+    std::uint64_t bytes = 0;
+    for (const auto& column : columns_) bytes += column.data->pending_bytes();
+    return bytes;
+  }
+  std::size_t buffered_rows() const { return columns_.empty() ? 0 : columns_.front().data->buffered_rows(); }
+  // false: append() never writes; the owner writes several tables together.
+  void set_auto_write(bool on) { auto_write_ = on; }
 
   std::int64_t rows() const { return rows_; }  // written or buffered
 
@@ -80,6 +91,7 @@ class RecordTable {
   hsize_t rows_per_write_;
   std::vector<Column> columns_;
   std::int64_t rows_ = 0;
+  bool auto_write_ = true;
 };
 
 }  // namespace tremor::io::detail

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "src/io/detail/h5_handle.hpp"
+#include "src/io/detail/h5_space.hpp"
 
 namespace tremor::io::detail {
 
@@ -42,6 +43,60 @@ inline void write_string_attribute(hid_t owner, const std::string& name,
   const char* text = value.c_str();
   h5_check(H5Awrite(attr.get(), type.get(), &text), "H5Awrite", what);
   h5_check(attr.close(), "H5Aclose", what);
+}
+
+// ---- checksummed files (packing.h5, checkpoint.h5, final.h5) ----------------------------
+// Written in HDF5's 1.10 file format, whose superblock, object headers and chunk indexes
+// carry checksums (a damaged one is refused when read), with every dataset chunked and
+// Fletcher32-checksummed, and strings of fixed length, which live in the checksummed object
+// headers rather than in the global heap (which has no checksum, and whose damage libhdf5
+// 1.10 does not always survive: docs/robustness.md).
+
+// A file-access property list for the checksummed format.
+inline H5PropertyList checksummed_file_access(const std::string& object) {
+  auto fapl = h5_take<H5PropertyList>(H5Pcreate(H5P_FILE_ACCESS), "H5Pcreate", object);
+  h5_check(H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V110, H5F_LIBVER_LATEST), "H5Pset_libver_bounds", object);
+  return fapl;
+}
+
+// Fixed-length UTF-8 string type of `size` bytes (at least 1).
+inline H5Datatype fixed_string_type(std::size_t size, const std::string& object) {
+  auto type = h5_take<H5Datatype>(H5Tcopy(H5T_C_S1), "H5Tcopy", object);
+  h5_check(H5Tset_size(type.get(), size > 0 ? size : 1), "H5Tset_size", object);
+  h5_check(H5Tset_strpad(type.get(), H5T_STR_NULLPAD), "H5Tset_strpad", object);
+  h5_check(H5Tset_cset(type.get(), H5T_CSET_UTF8), "H5Tset_cset", object);
+  return type;
+}
+
+inline void write_fixed_string_attribute(hid_t owner, const std::string& name, const std::string& value,
+                                         const std::string& object) {
+  const std::string what = "attribute '" + name + "' of " + object;
+  check_no_nul(value, what);
+  const H5Datatype type = fixed_string_type(value.size(), what);
+  const H5Dataspace space = scalar_space(what);
+  auto attr = h5_take<H5Attribute>(H5Acreate2(owner, name.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                                   "H5Acreate2", what);
+  const std::string padded = value.empty() ? std::string(1, '\0') : value;
+  h5_check(H5Awrite(attr.get(), type.get(), padded.data()), "H5Awrite", what);
+  h5_check(attr.close(), "H5Aclose", what);
+}
+
+// A scalar fixed-length string dataset; compact (inside its checksummed object header) when
+// it fits there, else contiguous (then only the writer's own hash of it guards it).
+inline void write_fixed_string_dataset(hid_t parent, const std::string& name, const std::string& value,
+                                       const std::string& object) {
+  check_no_nul(value, object);
+  const H5Datatype type = fixed_string_type(value.size(), object);
+  const H5Dataspace space = scalar_space(object);
+  auto create = h5_take<H5PropertyList>(H5Pcreate(H5P_DATASET_CREATE), "H5Pcreate", object);
+  if (value.size() < 48 * 1024) h5_check(H5Pset_layout(create.get(), H5D_COMPACT), "H5Pset_layout", object);
+  auto dataset = h5_take<H5Dataset>(
+      H5Dcreate2(parent, name.c_str(), type.get(), space.get(), H5P_DEFAULT, create.get(), H5P_DEFAULT), "H5Dcreate2",
+      object);
+  if (SpaceGuard* guard = space_guard_of(dataset.get())) guard->reserve(value.size());
+  const std::string padded = value.empty() ? std::string(1, '\0') : value;
+  h5_check(H5Dwrite(dataset.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, padded.data()), "H5Dwrite", object);
+  h5_check(dataset.close(), "H5Dclose", object);
 }
 
 // The file and memory types of the numbers stored: little-endian 64-bit in the file.
@@ -93,6 +148,7 @@ inline void write_string_dataset(hid_t parent, const std::string& name, const st
                                                H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
                                     "H5Dcreate2", object);
   const char* text = value.c_str();
+  if (SpaceGuard* guard = space_guard_of(dataset.get())) guard->reserve(value.size());
   h5_check(H5Dwrite(dataset.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, &text), "H5Dwrite",
            object);
   h5_check(dataset.close(), "H5Dclose", object);

@@ -8,6 +8,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -15,6 +16,7 @@
 
 #include "src/io/detail/h5_handle.hpp"
 #include "src/io/detail/h5_scalar.hpp"
+#include "src/io/detail/h5_space.hpp"
 
 namespace tremor::io::detail {
 
@@ -30,9 +32,12 @@ class H5Writer {
   explicit H5Writer(const std::string& path, std::string file_name = {})
       : H5Writer(h5_take<H5File>(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "H5Fcreate",
                                  path),
-                 file_name.empty() ? path : std::move(file_name)) {}
+                 file_name.empty() ? path : std::move(file_name)) {
+    path_ = path;
+  }
   // Takes over a file created by the caller.
-  H5Writer(H5File file, std::string file_name) : file_(std::move(file)), file_name_(std::move(file_name)) {}
+  H5Writer(H5File file, std::string file_name)
+      : file_(std::move(file)), file_name_(std::move(file_name)), space_(std::make_unique<SpaceGuard>(file_.get(), file_name_)) {}
 
   const std::string& file_name() const { return file_name_; }
   std::string where(const std::string& object) const { return object + " in " + file_name_; }
@@ -94,7 +99,10 @@ class H5Writer {
   }
 
   // Closes the file, checked: the last step of a successful write.
-  void close() { h5_check(file_.close(), "H5Fclose", file_name_); }
+  void close() {
+    space_.reset();
+    h5_check(path_.empty() ? file_.close() : close_trimmed(file_, path_), "H5Fclose", file_name_);
+  }
 
  private:
   H5Object open(const std::string& path) const {
@@ -108,8 +116,12 @@ class H5Writer {
     auto ds = h5_take<H5Dataset>(
         H5Dcreate2(file_.get(), path.c_str(), file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
         "H5Dcreate2", where(path));
-    if (data != nullptr)
+    if (data != nullptr) {
+      hsize_t count = 1;
+      for (const hsize_t d : dims) count *= d;
+      if (space_) space_->reserve(count * H5Tget_size(file_type));
       h5_check(H5Dwrite(ds.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "H5Dwrite", where(path));
+    }
     if (!unit.empty()) write_string_attribute(ds.get(), "unit", unit, where(path));
     if (!description.empty()) write_string_attribute(ds.get(), "description", description, where(path));
     h5_check(ds.close(), "H5Dclose", where(path));
@@ -117,6 +129,8 @@ class H5Writer {
 
   H5File file_;
   std::string file_name_;
+  std::string path_;                   // where the file is, if this writer created it
+  std::unique_ptr<SpaceGuard> space_;  // room on disk before each write (h5_space.hpp)
 };
 
 }  // namespace tremor::io::detail
