@@ -575,11 +575,28 @@ TEST(RunFuzzCases, EachRunsToAnExitStatusWithAMessage) {
     const auto [status, log] = tremor({"run", entry.path().string(), "--out", out, "--quiet", "--threads", "1"}, dir);
     SCOPED_TRACE(name + ": " + log);
     EXPECT_TRUE(status == 0 || status == 1 || status == 2 || status == 3) << status;
-    if (status != 0) EXPECT_EQ(log.rfind("tremor: error: ", 0), 0u);
+    if (status != 0) {
+      EXPECT_EQ(log.rfind("tremor: error: ", 0), 0u);
+    }
     EXPECT_EQ(log.find("Sanitizer"), std::string::npos);
     if (fs::exists(out + "/run.h5")) EXPECT_EQ(unreadable_rows(out + "/run.h5"), "");
   }
   EXPECT_GE(cases, 4);
+}
+
+// With every output, check and preparation interval at INT64_MAX the preparation still tests
+// settling (every 1000 steps) and ends.
+TEST(OwnCadence, PreparationSettlesWhateverTheIntervals) {
+  TempDir dir("tremor_test_cadence_settle");
+  const std::string huge = "9223372036854775807";
+  const auto [status, log] =
+      tremor(run_args(dir.file("run"), {"--set", "time.steps=100", "--set", "output.thermo_every=" + huge, "--set",
+                                        "check.every=" + huge, "--set", "prepare.max_steps=" + huge, "--set",
+                                        "prepare.ke_tolerance=1e30", "--set", "prepare.wall_speed_tolerance=1e30",
+                                        "--threads", "1"}),
+             dir);
+  EXPECT_EQ(status, 0) << log;
+  EXPECT_TRUE(fs::exists(dir.file("run/final.h5")));
 }
 
 TEST(AnalyzeArguments, NonFiniteFromStrainIsAUsageError) {

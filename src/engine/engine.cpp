@@ -278,8 +278,10 @@ class Preparation {
     const WallState w = sys_.walls();
     health_.start_phase("preparation", w.z_top - w.z_bottom, false);
   }
-  // Events: every thermo row (with the settling test), every check.every steps (the health
-  // check alone), and prepare.max_steps, where the preparation ends one way or the other.
+  // Events: every thermo row, every check.every steps, every kSettleEvery steps (whatever the
+  // output and check intervals: the settling test has its own cadence), and
+  // prepare.max_steps, where the preparation ends one way or the other.
+  static constexpr std::int64_t kSettleEvery = 1000;
   std::int64_t steps_to_event() const {
     const auto next_multiple = [&](std::int64_t period) {  // saturating: periods go up to INT64_MAX
       const std::int64_t k = steps_ / period + 1;
@@ -288,7 +290,7 @@ class Preparation {
     };
     const std::int64_t check_every = config_.check.enabled ? config_.check.every : config_.output.thermo_every;
     return std::min({next_multiple(config_.output.thermo_every), next_multiple(check_every),
-                     config_.prepare.max_steps}) -
+                     next_multiple(kSettleEvery), config_.prepare.max_steps}) -
            steps_;
   }
   std::int64_t steps() const { return steps_; }
