@@ -179,3 +179,9 @@ endif()
 # Hostile input (issue 4): damaged, huge, nested, mistyped scene files and HDF5 inputs.
 tremor_add_test(test_hostile_input test_hostile_input.cpp)
 target_link_libraries(test_hostile_input PRIVATE hdf5::hdf5)
+# Faults of accepted input that used to crash or hang `tremor run` (thread counts, huge drive
+# values, signals and limits tied to output events, argument checks); runs the executable.
+tremor_add_test(test_run_faults test_run_faults.cpp)
+target_compile_definitions(test_run_faults PRIVATE TREMOR_EXECUTABLE="$<TARGET_FILE:tremor>")
+target_link_libraries(test_run_faults PRIVATE hdf5::hdf5)
+add_dependencies(test_run_faults tremor)
