@@ -2,6 +2,7 @@
 // Execution/memory spaces and a small 3-vector usable on host and device.
 #include <Kokkos_Core.hpp>
 #include <cmath>
+#include <utility>
 
 namespace tremor {
 
@@ -24,18 +25,19 @@ using Kokkos::Experimental::sqrt;
 #endif
 }  // namespace math
 
-// TREMOR_SERIAL_ONLY builds every kernel for Kokkos::Serial (the backend-agreement test
-// links one such copy of the library); otherwise the default execution space.
-#ifdef TREMOR_SERIAL_ONLY
-using ExecSpace = Kokkos::Serial;
-#else
+// The build's default execution space and its memory, where the State lives. Kernels take
+// the space they launch on from their kernel set (kernels/kernel_set.hpp).
 using ExecSpace = Kokkos::DefaultExecutionSpace;
-#endif
 using MemSpace = ExecSpace::memory_space;
 using HostSpace = Kokkos::HostSpace;
 
 template <class DataType>
 using DeviceView = Kokkos::View<DataType, MemSpace>;
+
+// The type of create_mirror_view(v) for a view type V (View::HostMirror in Kokkos 3.4 and 4,
+// host_mirror_type in 5).
+template <class V>
+using HostMirrorOf = decltype(Kokkos::create_mirror_view(std::declval<const V&>()));
 
 struct Vec3 {
   double x = 0, y = 0, z = 0;

@@ -23,6 +23,7 @@
 #include "src/io/checkpoint.hpp"
 #include "src/io/packing_file.hpp"
 #include "tests/support/raw_datasets.hpp"
+#include "tests/support/kernel_sets.hpp"
 
 namespace tremor {
 namespace {
@@ -86,6 +87,18 @@ std::string error_of(F f) {
   return {};
 }
 
+// The scene of the runs: sheared from the packing in `root`/prep, every output on. (A free
+// function: built inline in SetUpTestSuite, this made nvcc 13's device front end abort.)
+Config resumed_scene(const fs::path& root) {
+  return load({"prepare.mode=\"file\"", "prepare.packing=\"" + (root / "prep/packing.h5").string() + "\"",
+               "time.strain=0.05", "output.thermo_every=" + std::to_string(kThermoEvery),
+               "sample.every=" + std::to_string(kSampleEvery),
+               "output.snapshot_every=" + std::to_string(kSnapshotEvery),
+               "output.checkpoint_every=" + std::to_string(kCheckpointEvery),
+               // spatial sorts between checkpoints too (checkpoints sort anyway)
+               "neighbor.sort_every=" + std::to_string(kSortEvery)});
+}
+
 class Resume : public ::testing::Test {
  protected:
   // Once for the suite: a packing (compression of the small scene), run A to the end, and
@@ -95,16 +108,11 @@ class Resume : public ::testing::Test {
     fs::remove_all(*root_);
     fs::create_directories(*root_);
     RunOptions prep;
+    prep.kernels = testing::kernels();
     prep.out_dir = (*root_ / "prep").string();
     prep.quiet = true;
     ASSERT_EQ(run_scene(load({"time.steps=1", "output.checkpoint_every=0"}), prep), 0);
-    config_ = new Config(load({"prepare.mode=\"file\"", "prepare.packing=\"" + (*root_ / "prep/packing.h5").string() + "\"",
-                               "time.strain=0.05", "output.thermo_every=" + std::to_string(kThermoEvery),
-                               "sample.every=" + std::to_string(kSampleEvery),
-                               "output.snapshot_every=" + std::to_string(kSnapshotEvery),
-                               "output.checkpoint_every=" + std::to_string(kCheckpointEvery),
-                               // spatial sorts between checkpoints too (checkpoints sort anyway)
-                               "neighbor.sort_every=" + std::to_string(kSortEvery)}));
+    config_ = new Config(resumed_scene(*root_));
     ASSERT_EQ(run_scene(*config_, options(dir_a())), 0);
     RunOptions c = options(dir_c());
     c.stop_after_checkpoints = 1;
@@ -121,6 +129,7 @@ class Resume : public ::testing::Test {
 
   static RunOptions options(const fs::path& dir) {
     RunOptions o;
+    o.kernels = testing::kernels();
     o.out_dir = dir.string();
     o.quiet = true;
     return o;
@@ -179,9 +188,10 @@ TEST_F(Resume, UninterruptedRunHasEverySampleOnce) {
 
 // A run from another run's packing.h5 (prepare.mode = "file") takes the shear steps that
 // run took, bit for bit: both sort the grains by position before the shear starts, so they
-// start in the same memory order (before session 7 the file run started in id order and
-// only agreed to rounding, then diverged).
+// start in the same memory order (a file run that started in the file's id order would
+// agree only to rounding, then diverge).
 TEST_F(Resume, RunFromAPackingFileFollowsTheRunThatWroteIt) {
+  TREMOR_SKIP_UNLESS_DETERMINISTIC_SUMS();
   const std::vector<std::string> shear = {"time.steps=900", "output.thermo_every=300", "sample.every=300",
                                           "output.checkpoint_every=0", "neighbor.sort_every=" + std::to_string(kSortEvery)};
   const fs::path writer = *root_ / "packing_writer", reader = *root_ / "packing_reader";
@@ -201,6 +211,7 @@ TEST_F(Resume, RunFromAPackingFileFollowsTheRunThatWroteIt) {
 }
 
 TEST_F(Resume, InterruptedAfterTheSecondCheckpointAndResumedIsBitIdentical) {
+  TREMOR_SKIP_UNLESS_DETERMINISTIC_SUMS();
   const fs::path dir = *root_ / "b";
   RunOptions b = options(dir);
   b.stop_after_checkpoints = 2;
@@ -230,6 +241,7 @@ TEST_F(Resume, InterruptedAfterTheSecondCheckpointAndResumedIsBitIdentical) {
 }
 
 TEST_F(Resume, ResumedFromTheFirstCheckpointIsBitIdentical) {
+  TREMOR_SKIP_UNLESS_DETERMINISTIC_SUMS();
   const fs::path dir = copy_of_c("c1");
   EXPECT_EQ(read_checkpoint((dir / "checkpoint.h5").string()).shear_steps_done, kCheckpointEvery);
   ASSERT_EQ(resume_run(options(dir)), 0);

@@ -28,8 +28,10 @@
 #include "src/collapse/collapse_cli.hpp"
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
+#include "kernels/kernel_set.hpp"
 #include "src/engine/health.hpp"
 #include "src/io/export_cli.hpp"
+#include "src/io/run_file.hpp"
 #include "src/sweep/sweep.hpp"
 #include "src/model/model_cli.hpp"
 #include "src/model/validation_cli.hpp"
@@ -54,17 +56,38 @@ std::string as_comments(const std::string& text) {
   return out;
 }
 
-int check_scene(const std::string& scene, const std::vector<std::string>& sets) {
+// The kernel set named on the command line ("" = the build's default), checked against what
+// the build can run: a ConfigError (exit 2) naming --kernels otherwise.
+tremor::KernelSetName kernels_option(const std::string& name) {
+  try {
+    const tremor::KernelSetName k = name.empty() ? tremor::default_kernel_set() : tremor::parse_kernel_set(name);
+    tremor::check_kernel_set_available(k);
+    return k;
+  } catch (const std::invalid_argument& e) {
+    throw tremor::ConfigError(name.empty() || std::string(e.what()).rfind("--kernels", 0) == 0
+                                  ? e.what()
+                                  : fmt::format("--kernels {}: must be host or portable", name));
+  }
+}
+
+int check_scene(const std::string& scene, const std::vector<std::string>& sets, const std::string& kernels) {
   const tremor::Config config = tremor::load_config(scene, sets);
-  fmt::print("{}\n# Derived numbers (simulation units: d = rho = kn/d = 1):\n{}",
-             tremor::to_toml(config), as_comments(tremor::describe_derived(config)));
+  const tremor::KernelSetName k = kernels_option(kernels);
+  fmt::print("{}\n# Derived numbers (simulation units: d = rho = kn/d = 1):\n{}"
+             "# Kernels: {} ({}; this build: {} backend, {})\n",
+             tremor::to_toml(config), as_comments(tremor::describe_derived(config)), tremor::kernel_set_label(k),
+             kernels.empty() ? "the default, tremor run --kernels host|portable" : "--kernels",
+             tremor::ExecSpace::name(),
+             tremor::host_tuned_kernels_available ? "host and portable kernels" : "portable kernels only");
   std::fflush(stdout);
   return 0;
 }
 
-// Runs `body` with Kokkos initialised (threads > 0: that many host threads).
+// Runs `body` with Kokkos initialised (threads > 0: that many host threads). A count above
+// what the backend runs (given, or from the environment) is refused before Kokkos starts.
 template <class Body>
 int with_kokkos(int threads, Body body) {
+  threads = tremor::checked_kokkos_threads(threads);
 #if KOKKOS_VERSION >= 40000
   Kokkos::InitializationSettings settings;
   if (threads > 0) settings.set_num_threads(threads);
@@ -100,6 +123,7 @@ struct BatchCommand {
   bool overwrite = false;
   bool quiet = false;
   std::string layout = "auto";
+  std::string kernels;  // --kernels; empty: the build's default
   int threads = 0;
 };
 
@@ -141,8 +165,11 @@ int batch_command(const BatchCommand& c) {
     p.resume = true;
     points.push_back(std::move(p));
   }
+  const tremor::KernelSetName kernels = kernels_option(c.kernels);
   return with_kokkos(c.threads, [&] {
     tremor::BatchOptions options;
+    options.kernels = kernels;
+    options.layout = tremor::default_batch_layout(kernels);
     if (c.layout == "host") options.layout = tremor::BatchLayout::host;
     if (c.layout == "ensemble") options.layout = tremor::BatchLayout::ensemble;
     options.quiet = c.quiet;
@@ -168,6 +195,7 @@ int batch_command(const BatchCommand& c) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  tremor::prepare_process_for_file_errors();
   CLI::App app{
       "Tremor: discrete-element simulation of sheared, vibrated dense granular flows.\n"
       "A scene file (TOML, keys in docs/scene.md) sets grains, contacts, walls, driving and\n"
@@ -176,9 +204,10 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", version_text(), "Print the version and exit");
   app.require_subcommand(1);
   app.footer(
-      "Exit status: 0 success, 1 run failed, 2 bad scene or command line, 3 run stopped by\n"
-      "the health check (DIR/blowup.h5, docs/robustness.md), 130/143 stopped by SIGINT/SIGTERM\n"
-      "(checkpoint written in the shear phase).\n"
+      "Exit status: 0 success, 1 run failed (a full disk included), 2 bad scene or command line\n"
+      "(or its directory in use by another tremor process), 3 run stopped by the health check\n"
+      "(DIR/blowup.h5, docs/robustness.md), 130/143 stopped by SIGINT/SIGTERM (checkpoint written\n"
+      "in the shear phase).\n"
       "Run `tremor SUBCOMMAND --help` for the options of each subcommand.");
 
   std::string scene;
@@ -186,6 +215,11 @@ int main(int argc, char** argv) {
   tremor::RunOptions options;
   int threads = 0;
   std::string resume_dir;
+  std::string kernels;
+  const char* kernels_help =
+      "Kernel set: host (tuned for CPU cores: row schedule, SIMD pair batches, near pairs) or portable "
+      "(the kernels a GPU runs, here on the host backend); default: host on CPU backends, portable on a "
+      "device backend (which has no other). Recorded in run.h5 /parameters (docs/gpu.md)";
 
   const char* scene_help = "Scene file (TOML); every key is described in docs/scene.md";
   const char* set_help =
@@ -218,10 +252,13 @@ int main(int argc, char** argv) {
                   "down), else all cores; with --resume, the checkpoint's count")
       ->type_name("N")
       ->check(CLI::Range(1, 65536));
+  run->add_option("--kernels", kernels, std::string(kernels_help) + "; with --resume, the checkpoint's unless given")
+      ->type_name("host|portable");
   run->add_flag("--quiet,-q", options.quiet, "Print no progress lines (errors still go to stderr)");
   run->add_flag("--overwrite", options.overwrite,
-                "Replace the outputs of an earlier run in --out DIR (run.h5, checkpoint.h5, ...); without it "
-                "such a DIR is refused");
+                "Replace the outputs of an earlier run in --out DIR (run.h5, checkpoint.h5, ...) once every check "
+                "of the new run has passed; they are kept in DIR/.tremor-overwritten until the new run's first "
+                "checkpoint. Without it such a DIR is refused");
   bool force = false;
   run->add_flag("--force", force,
                 "Allow a time step above t_c,min/5 (the same as --set time.force_dt=true); the health check "
@@ -233,6 +270,9 @@ int main(int argc, char** argv) {
                "comments; runs nothing");
   check->add_option("scene", scene, scene_help)->required()->type_name("SCENE.toml");
   check->add_option("--set", sets, set_help)->type_name("KEY=VALUE")->allow_extra_args(false);
+  check->add_option("--kernels", kernels, "The kernel set a run would use (see `tremor run --help`); checked against "
+                                          "this build")
+      ->type_name("host|portable");
 
   tremor::analysis::AnalyzeCommand analyze_options;
   CLI::App* analyze = app.add_subcommand(
@@ -279,7 +319,7 @@ int main(int argc, char** argv) {
   batch->add_option("--layout", batch_options.layout,
                     "Where the systems live: host (lone systems, one per thread at a time; any scenes), ensemble "
                     "(one state, every kernel launch over all systems; same cell.L, contact.damping and "
-                    "neighbor.skin, neighbor.sort_every = 0), auto: host on CPU backends, ensemble on GPUs")
+                    "neighbor.skin, neighbor.sort_every = 0), auto: host with the host kernels, else ensemble")
       ->type_name("auto|host|ensemble")
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "host", "ensemble"}));
@@ -288,6 +328,8 @@ int main(int argc, char** argv) {
                     "steps one system per thread)")
       ->type_name("N")
       ->check(CLI::Range(1, 65536));
+  batch->add_option("--kernels", batch_options.kernels, std::string(kernels_help) + "; every point's")
+      ->type_name("host|portable");
   batch->add_flag("--quiet,-q", batch_options.quiet, "No progress lines (failed points are still reported)");
   batch->add_flag("--overwrite", batch_options.overwrite, "Replace the outputs of earlier runs in the run directories");
 
@@ -320,6 +362,8 @@ int main(int argc, char** argv) {
   sweep->add_flag("--status", sweep_options.status,
                   "Merge the shards' indexes into CAMPAIGN_DIR/index.csv and print the counts; run nothing");
   sweep->add_flag("--retry-failed", sweep_options.retry_failed, "Run the points that failed in an earlier sweep again");
+  sweep->add_option("--kernels", sweep_options.kernels, std::string(kernels_help) + "; every point's")
+      ->type_name("host|portable");
   sweep->add_flag("--quiet,-q", sweep_options.quiet, "No progress lines (failed points are still reported)");
   sweep->add_option("--batch", sweep_options.batch,
                     "Run new points K at a time in one `tremor batch` process each (docs/batch.md; each batch "
@@ -349,12 +393,15 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (check->parsed()) return check_scene(scene, sets);
+    if (check->parsed()) return check_scene(scene, sets, kernels);
     if (sweep->parsed()) {
+      tremor::check_host_threads(sweep_options.threads, "--threads");  // before any point's child is started
       sweep_options.shard = tremor::sweep::parse_shard(sweep_shard);
-      sweep_options.layout = sweep_layout != "auto"                                             ? sweep_layout
-                             : tremor::default_batch_layout() == tremor::BatchLayout::ensemble ? "ensemble"
-                                                                                                : "host";
+      const tremor::KernelSetName sweep_kernels = kernels_option(sweep_options.kernels);
+      sweep_options.layout = sweep_layout != "auto" ? sweep_layout
+                             : tremor::default_batch_layout(sweep_kernels) == tremor::BatchLayout::ensemble
+                                 ? "ensemble"
+                                 : "host";
       return tremor::sweep::sweep_command(sweep_options);
     }
     if (analyze->parsed()) return tremor::analysis::analyze_command(analyze_options);
@@ -371,7 +418,7 @@ int main(int argc, char** argv) {
       if (conflict != nullptr) {
         fmt::print(stderr,
                    "tremor: error: --resume takes no {}: the scene comes from DIR/checkpoint.h5 and the "
-                   "output stays in DIR (only --threads and --quiet may be given)\n",
+                   "output stays in DIR (only --threads, --kernels and --quiet may be given)\n",
                    conflict);
         return kExitUsage;
       }
@@ -380,6 +427,7 @@ int main(int argc, char** argv) {
         return kExitUsage;
       }
       options.out_dir = resume_dir;
+      if (!kernels.empty()) options.kernels = kernels_option(kernels);
       return resume_run(options, threads);
     }
     if (scene_option->count() == 0) {
@@ -388,6 +436,7 @@ int main(int argc, char** argv) {
       return kExitUsage;
     }
     if (force) sets.push_back("time.force_dt=true");
+    options.kernels = kernels_option(kernels);
     return run_scene(scene, sets, options, threads);
   } catch (const tremor::BlowUpError& e) {
     fmt::print(stderr, "tremor: error: {}\n", e.what());

@@ -2,22 +2,27 @@
 // Run phases of `tremor run`: build the scene, prepare (compress under p with drag),
 // shear and vibrate, write thermo to DIR/run.h5 and print progress.
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "kernels/kernel_set.hpp"
 #include "src/config/config.hpp"
 
 namespace tremor {
 
 // `tremor run` without --threads (nor OMP_NUM_THREADS or KOKKOS_NUM_THREADS) uses one thread
-// for a cell of fewer grains (free + wall) than this: there a second thread slows the step
-// down on the 2-core machine (0.4x at 1300 grains, 1.0x at 5200, 1.37x at 11700;
-// docs/performance.md, "Threads for small cells"). Larger cells get Kokkos' own choice.
+// for a cell of fewer grains (free + wall) than this: there the launches and the cache lines
+// shared between threads cost more than a second thread gains (docs/performance.md,
+// "Threads for small cells"). Larger cells get Kokkos' own choice.
 inline constexpr std::int64_t one_thread_below_grains = 8000;
 
 struct RunOptions {
   std::string out_dir = "out";   // --out DIR (--resume DIR)
+  // --kernels (kernels/kernel_set.hpp); unset: default_kernel_set() for a new run, the set
+  // recorded in the checkpoint for a resume.
+  std::optional<KernelSetName> kernels;
   bool quiet = false;            // no progress lines
   bool overwrite = false;        // --overwrite: replace the run outputs already in DIR
   // Tests only: after this many checkpoints (0 = never) the run appends two more thermo rows
@@ -30,6 +35,9 @@ struct RunOptions {
   std::int64_t kick_step = -1;
   int kick_id = 0;
   double kick_velocity[3] = {0, 0, 0};
+  // Tests only: at most this many steps between two looks at signals and progress (0: about
+  // every 0.2 s of wall time); the trajectory does not depend on it.
+  std::int64_t poll_every_steps = 0;
 };
 
 // Thrown when SIGINT or SIGTERM stopped a run; the engine has flushed run.h5 and, in the
@@ -66,6 +74,18 @@ int resume_run(const RunOptions& options);
 int default_run_threads(const Config& config);
 int default_resume_threads(const RunOptions& options);
 
+// The most host threads Kokkos can run here: the OpenMP backend's thread pool has this many
+// slots (Kokkos 3.4 to 4.x; a larger count overruns it and crashes), the Serial backend one.
+int max_host_threads();
+// Throws ConfigError, naming `source` ("--threads", "OMP_NUM_THREADS", "the checkpoint") and
+// the limit, when `threads` is not in [1, max_host_threads()].
+void check_host_threads(std::int64_t threads, const std::string& source);
+// The thread count to start Kokkos with for `requested` (0: the default): `requested`
+// checked; else, when the environment sets a count (KOKKOS_NUM_THREADS, OMP_NUM_THREADS's
+// first level), that count checked and 0 returned (Kokkos reads it); else 0, or
+// max_host_threads() where the usable cores are more. Throws ConfigError as above.
+int checked_kokkos_threads(int requested);
+
 // One point of a batch (run_batch): its configuration and run options (its own out_dir);
 // resume = true continues the run in options.out_dir from its checkpoint, as `tremor run
 // --resume` (config is then not used).
@@ -93,7 +113,8 @@ struct BatchOutcome {
 //   takes no more steps.
 enum class BatchLayout { ensemble, host };
 // host on a host backend (OpenMP, Serial), else ensemble.
-BatchLayout default_batch_layout();
+// host for the host-tuned kernels (SimulationBatch), ensemble for the portable ones.
+BatchLayout default_batch_layout(KernelSetName kernels = default_kernel_set());
 
 // Runs the points as one batch (`tremor batch`): each point with the preparation, events,
 // health checks, checkpoints and files of `tremor run` in its own out_dir, the systems
@@ -106,6 +127,7 @@ BatchLayout default_batch_layout();
 // outcome per point, in order. SIGINT / SIGTERM: each point stops at its next event as
 // `tremor run` does (a checkpoint in the shear phase).
 struct BatchOptions {
+  KernelSetName kernels = default_kernel_set();  // of every point
   BatchLayout layout = default_batch_layout();
   bool quiet = false;             // no progress lines (the points' own are set by their options)
   double progress_interval = 10;  // [s] of wall time between progress lines

@@ -34,6 +34,7 @@ struct SweepOptions {
   bool quiet = false;              // --quiet: no progress lines (failures are still reported)
   int batch = 0;                   // --batch K: new points run K at a time in `tremor batch` children
   std::string layout = "host";     // their --layout: "host" or "ensemble" (the CLI resolves "auto")
+  std::string kernels;             // --kernels of every child ("host", "portable"); empty: their default
   std::string executable;          // tremor binary for the children; empty: this process's own
   double progress_interval = 10;   // [s] between progress lines when nothing changes
 };
@@ -72,8 +73,9 @@ struct SweepResult {
   std::vector<std::size_t> skipped_done;   // done before this sweep
   std::vector<std::size_t> failed;         // failed in this sweep, or earlier without --retry-failed
   std::vector<std::size_t> interrupted;    // stopped by a signal to the sweep
+  std::vector<std::size_t> busy;           // left alone: another process writes into their directories
   int signal = 0;                          // that signal (0: none)
-  int exit_status() const;                 // 0 all done, 1 some failed, 128 + signal if interrupted
+  int exit_status() const;                 // 0 all done, 1 some failed or busy, 128 + signal if interrupted
 };
 
 // Runs (or resumes) the shard's points. Throws ConfigError for a campaign directory that
