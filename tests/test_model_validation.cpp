@@ -193,6 +193,18 @@ TEST(ModelValidation, TheTrueCalibrationReproducesItsOwnProfiles) {
   EXPECT_FALSE(point(r, "p0").vibrated);
   EXPECT_TRUE(point(r, "p1").vibrated);
   EXPECT_LT(r.mean_abs_mu_wall_error, 1e-4);
+  // Each half alone, fed with the other's "measured" field, also reproduces the profiles; what
+  // is left is the layers' sampling (Theta and I known at the layer centres only, held constant
+  // over the half layer next to each wall).
+  for (const PointValidation& v : r.points) {
+    ASSERT_TRUE(v.rheology_ok) << v.dir << ": " << v.rheology_message;
+    ASSERT_TRUE(v.temperature_ok) << v.dir << ": " << v.temperature_message;
+    EXPECT_LT(std::abs(v.rheology_mu_wall_relative_error), 5e-3) << v.dir;
+    EXPECT_LT(v.rheology_velocity_rms_error, 5e-3) << v.dir;
+    EXPECT_LT(v.temperature_theta_rms_log_error, 5e-3) << v.dir;
+    EXPECT_EQ(v.rheology_u.size(), v.z.size());
+    EXPECT_EQ(v.temperature_theta.size(), v.z.size());
+  }
 }
 
 TEST(ModelValidation, AWrongDecayLengthShowsInTheVibratedProfilesOnly) {
@@ -209,7 +221,28 @@ TEST(ModelValidation, AWrongDecayLengthShowsInTheVibratedProfilesOnly) {
   for (const char* dir : {"p1", "p2"}) {
     EXPECT_GT(point(r, dir).theta_rms_log_error, 0.1) << dir;
     EXPECT_GT(std::abs(point(r, dir).mu_wall_relative_error), 1e-3) << dir;
+    // The diagnostics put the error where it is: in the temperature equation, not in F.
+    EXPECT_GT(point(r, dir).temperature_theta_rms_log_error, 0.1) << dir;
+    EXPECT_LT(std::abs(point(r, dir).rheology_mu_wall_relative_error), 0.02) << dir;
   }
+}
+
+TEST(ModelValidation, AWrongFrictionLawShowsInTheRheologyAlone) {
+  TempDir tmp("tremor_test_validation");
+  write_campaign(tmp.path(), true_closure());
+  collapse::Closure wrong = true_closure();
+  wrong.F_coefficients[0] += 0.2;  // F 22% too high at every I
+  write_closure(tmp.path() / "closure.toml", wrong);
+  const ValidationReport r = validate_model(command_for(tmp.path(), tmp.path() / "closure.toml"));
+  ASSERT_EQ(r.points.size(), 3u);
+  for (const PointValidation& v : r.points) {
+    ASSERT_TRUE(v.rheology_ok) << v.dir << ": " << v.rheology_message;
+    // mu_wall Theta^alpha = F(I) with the DEM's Theta and the same mean I: mu_wall scales with F.
+    EXPECT_NEAR(v.rheology_mu_wall_relative_error, std::exp(0.2) - 1, 0.02) << v.dir;
+    // The temperature equation does not contain F: its error stays at the sampling level.
+    EXPECT_LT(v.temperature_theta_rms_log_error, 0.02) << v.dir;
+  }
+  EXPECT_NE(format_validation_table(r).find("rheology alone"), std::string::npos);
 }
 
 TEST(ModelValidation, ChoosesPointsAndSaysWhenTheCheckIsInSample) {

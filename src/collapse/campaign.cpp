@@ -198,6 +198,15 @@ RunInfo read_point(const std::string& campaign_dir, const std::string& point, co
   const bool has_u_x = r.exists("/profiles/u_x") && r.exists("/profiles/u_x_error");
   p["u_x"] = has_u_x ? profile(r, "u_x", K) : std::vector<double>(z.size(), nan);
   p["u_x_error"] = has_u_x ? profile(r, "u_x_error", K) : std::vector<double>(z.size(), nan);
+  run.layers.z = z;
+  run.layers.count = r.exists("/profiles/count") ? profile(r, "count", K) : std::vector<double>(z.size(), nan);
+  run.layers.theta = p["Theta"];
+  run.layers.theta_error = p["Theta_error"];
+  run.layers.I = p["I"];
+  run.layers.I_error = p["I_error"];
+  run.layers.u_x = p["u_x"];
+  run.layers.u_x_error = p["u_x_error"];
+  for (double b : bulk) run.layers.bulk.push_back(b != 0 ? 1 : 0);
   for (std::size_t k = 0; k < z.size(); ++k) {
     Record rec;
     rec.run = run_index;

@@ -34,6 +34,12 @@ struct RunInfo {
   std::string exponential_message;
   Estimate theta0, z0, T0;      // T0 = Theta0 p / rho
   double T0_reference = nan;    // (A 2 pi f)^2
+  // Every layer of analysis.h5's profiles, the walls' layers included (the records keep only
+  // the bulk and the paper's layers): for the closure's diagnostics and the wall layers.
+  struct Layers {
+    std::vector<double> z, count, theta, theta_error, I, I_error, u_x, u_x_error;
+    std::vector<int> bulk;
+  } layers;
 };
 
 // One layer of one run: the paper's layers (z = 2, 4, 6 d) and every bulk layer.

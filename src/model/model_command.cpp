@@ -38,12 +38,6 @@ void require(bool ok, const std::string& message) {
   if (!ok) throw ConfigError(message);
 }
 
-TopBoundary top_boundary(const std::string& name) {
-  if (name == "flux") return TopBoundary::zero_flux;
-  if (name == "equilibrium") return TopBoundary::equilibrium;
-  throw ConfigError(fmt::format("--top-bc = \"{}\": must be \"flux\" or \"equilibrium\"", name));
-}
-
 void check_command(const ModelCommand& c) {
   auto finite = [](double x) { return std::isfinite(x); };
   require(finite(c.pressure) && c.pressure > 0, fmt::format("--pressure = {}: p~ must be > 0", c.pressure));
@@ -62,7 +56,7 @@ void check_command(const ModelCommand& c) {
   require(finite(c.tolerance) && c.tolerance > 0 && c.tolerance < 1,
           fmt::format("--tolerance = {}: must be in (0, 1)", c.tolerance));
   require(c.max_iterations > 0, fmt::format("--max-iterations = {}: must be > 0", c.max_iterations));
-  static_cast<void>(top_boundary(c.top_boundary));
+  static_cast<void>(parse_top_boundary(c.top_boundary));
   if (c.transient) {
     require(finite(c.t_end) && c.t_end > 0, fmt::format("--t-end = {}: the transient needs t_end > 0 (in t_p)", c.t_end));
     require(finite(c.dt) && c.dt >= 0 && c.dt <= c.t_end,
@@ -173,6 +167,12 @@ double max_relative_difference(const std::vector<double>& a, const std::vector<d
 
 }  // namespace
 
+TopBoundary parse_top_boundary(const std::string& name) {
+  if (name == "flux") return TopBoundary::zero_flux;
+  if (name == "equilibrium") return TopBoundary::equilibrium;
+  throw ConfigError(fmt::format("--top-bc = \"{}\": must be \"flux\" or \"equilibrium\"", name));
+}
+
 std::optional<double> wall_temperature(const ClosureCalibration& cal, double gamma, double amplitude,
                                        double pressure) {
   if (!vibrated(gamma, amplitude)) return std::nullopt;
@@ -227,7 +227,7 @@ ModelPrediction predict(const ClosureCalibration& calibration, const ModelComman
   problem.height = c.height;
   problem.points = c.points;
   problem.wall_theta = p.theta0;
-  problem.top = top_boundary(c.top_boundary);
+  problem.top = parse_top_boundary(c.top_boundary);
   problem.wall_inertial_number = p.wall_inertial_number;
   problem.newton.tolerance = c.tolerance;
   problem.newton.max_iterations = c.max_iterations;

@@ -34,6 +34,9 @@ struct ModelCommand {
   std::string out;                 // --out: profile.h5 or profile.csv
 };
 
+// "flux" or "equilibrium" (--top-bc); throws ConfigError naming the option otherwise.
+TopBoundary parse_top_boundary(const std::string& name);
+
 // Theta0 = rho T0 / p with T0 = k ((A 2 pi f)^2)^s and (A 2 pi f)^2 = Gamma p A / (rho d);
 // none without vibration (Gamma = 0 or A = 0).
 std::optional<double> wall_temperature(const ClosureCalibration& calibration, double gamma, double amplitude,

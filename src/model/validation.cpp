@@ -43,6 +43,110 @@ double interpolate(const std::vector<double>& x, const std::vector<double>& y, d
   return (1 - w) * y[j - 1] + w * y[j];
 }
 
+// The layers of a run inside the gap [0, H] where `field` is positive and finite (the
+// layers the walls' grains occupy lie outside it).
+struct GapSamples {
+  std::vector<double> z, ln_value;
+};
+GapSamples gap_samples(const collapse::RunInfo& run, const std::vector<double>& field) {
+  GapSamples s;
+  const collapse::RunInfo::Layers& l = run.layers;
+  for (std::size_t k = 0; k < l.z.size() && k < field.size(); ++k) {
+    const bool occupied = !std::isfinite(l.count[k]) || l.count[k] > 0;
+    if (l.z[k] < -1e-9 || l.z[k] > run.gap.value + 1e-9 || !occupied) continue;
+    if (!(std::isfinite(field[k]) && field[k] > 0)) continue;
+    s.z.push_back(l.z[k]);
+    s.ln_value.push_back(std::log(field[k]));
+  }
+  return s;
+}
+
+// Rheology alone: the DEM's Theta(z) through the friction law (docs/model.md, "Which term fails").
+void diagnose_rheology(const ClosureLaw& law, const collapse::RunInfo& run, std::size_t points, PointValidation& v) {
+  const GapSamples theta = gap_samples(run, run.layers.theta);
+  if (theta.z.size() < 2) {
+    v.rheology_message = "fewer than 2 layers with Theta > 0 inside the gap";
+    return;
+  }
+  const double H = v.gap.value, sqrt_p = std::sqrt(v.pressure), alpha = law.friction.alpha();
+  const double I_wall = v.wall_speed / (H * sqrt_p);
+  std::vector<double> z(points), ln_theta(points);
+  double lo = -1e300, hi = 1e300;
+  for (std::size_t j = 0; j < points; ++j) {
+    z[j] = H * static_cast<double>(j) / static_cast<double>(points - 1);
+    ln_theta[j] = interpolate(theta.z, theta.ln_value, z[j]);
+    lo = std::max(lo, law.friction.ln_F_min() - alpha * ln_theta[j]);
+    hi = std::min(hi, law.friction.ln_F_max() - alpha * ln_theta[j]);
+  }
+  auto inertial_numbers = [&](double y) {
+    std::vector<double> I(points);
+    for (std::size_t j = 0; j < points; ++j) I[j] = std::exp(law.friction.inverse_ln_I(y + alpha * ln_theta[j]).value());
+    return I;
+  };
+  auto mean_I = [&](double y) { return cumulative_trapezoid(z, inertial_numbers(y)).back() / H; };
+  if (!(lo <= hi) || !(mean_I(lo) <= I_wall && mean_I(hi) >= I_wall)) {
+    v.rheology_message = fmt::format("the DEM's Theta(z) with I_wall = {:.4g} needs I outside the range of F, I in "
+                                     "[{:.4g}, {:.4g}]",
+                                     I_wall, law.friction.I_min(), law.friction.I_max());
+    return;
+  }
+  for (int i = 0; i < 200 && hi - lo > 1e-14 * (1 + std::abs(lo)); ++i) {
+    const double mid = 0.5 * (lo + hi);
+    if (mean_I(mid) < I_wall) lo = mid; else hi = mid;
+  }
+  const double y = 0.5 * (lo + hi);
+  std::vector<double> rate = inertial_numbers(y);
+  for (double& r : rate) r *= sqrt_p;
+  const std::vector<double> u = cumulative_trapezoid(z, rate);
+  v.rheology_ok = true;
+  v.rheology_mu_wall = std::exp(y);
+  v.rheology_mu_wall_relative_error = v.rheology_mu_wall / v.mu_wall_dem.value - 1.0;
+  double sum = 0;
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < v.z.size(); ++k) {
+    v.rheology_u.push_back(interpolate(z, u, v.z[k]));
+    if (!std::isfinite(v.u_dem[k])) continue;
+    const double du = (v.rheology_u.back() - v.u_dem[k]) / v.wall_speed;
+    sum += du * du;
+    ++n;
+  }
+  if (n > 0) v.rheology_velocity_rms_error = std::sqrt(sum / static_cast<double>(n));
+}
+
+// Temperature equation alone: the DEM's I(z) as its source, the calibration's walls.
+void diagnose_temperature(const ClosureCalibration& calibration, const ClosureLaw& law,
+                          const ValidationCommand& command, const collapse::RunInfo& run, PointValidation& v) {
+  const GapSamples shear = gap_samples(run, run.layers.I);
+  if (shear.z.size() < 2) {
+    v.temperature_message = "fewer than 2 layers with I > 0 inside the gap";
+    return;
+  }
+  ClosureProblem problem;
+  problem.height = v.gap.value;
+  problem.points = command.grid_points;
+  problem.top = parse_top_boundary(command.top_boundary);
+  problem.wall_theta = v.vibrated ? wall_temperature(calibration, v.gamma, v.amplitude, v.pressure) : std::nullopt;
+  problem.prescribed_I = [&](double z) { return std::exp(interpolate(shear.z, shear.ln_value, z)); };
+  SteadySolution s;
+  try {
+    s = solve_steady(law, problem);
+  } catch (const std::exception& e) {  // ClosureError, or invalid_argument for an ill-posed problem
+    v.temperature_message = e.what();
+    return;
+  }
+  v.temperature_ok = true;
+  double sum = 0;
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < v.z.size(); ++k) {
+    v.temperature_theta.push_back(interpolate(s.z, s.theta, v.z[k]));
+    if (!(v.theta_dem[k] > 0 && v.temperature_theta.back() > 0)) continue;
+    const double l = std::log(v.temperature_theta.back() / v.theta_dem[k]);
+    sum += l * l;
+    ++n;
+  }
+  if (n > 0) v.temperature_theta_rms_log_error = std::sqrt(sum / static_cast<double>(n));
+}
+
 bool same_friction(double a, double b) { return std::abs(a - b) <= 1e-12 * std::max(1.0, std::abs(b)); }
 
 // The closure for one point and the comparison with its bulk layers.
@@ -209,6 +313,15 @@ ValidationReport validate_model(const ValidationCommand& command) {
     v.vibrated = run.vibrated;
     v.mu_wall_dem = run.mu_wall;
     predict_point(calibration, command, campaign.records, i, v);
+    if (v.gap.value > 0 && v.wall_speed > 0 && v.pressure > 0) {
+      try {
+        const ClosureLaw law = closure_law(calibration, command.extrapolate);
+        diagnose_rheology(law, run, command.grid_points, v);
+        diagnose_temperature(calibration, law, command, run, v);
+      } catch (const ConfigError& e) {  // F does not increase over the widened range
+        v.rheology_message = v.temperature_message = e.what();
+      }
+    }
     report.points.push_back(std::move(v));
   }
   double sum_mu = 0, sum_theta = 0, sum_u = 0;
@@ -229,6 +342,26 @@ ValidationReport validate_model(const ValidationCommand& command) {
       ++n_u;
     }
   }
+  double rheology_mu = 0, rheology_u = 0, temperature_theta = 0;
+  std::size_t n_rheology = 0, n_rheology_u = 0, n_temperature = 0;
+  for (const PointValidation& v : report.points) {
+    if (v.rheology_ok) {
+      rheology_mu += std::abs(v.rheology_mu_wall_relative_error);
+      ++n_rheology;
+      if (std::isfinite(v.rheology_velocity_rms_error)) {
+        rheology_u += v.rheology_velocity_rms_error * v.rheology_velocity_rms_error;
+        ++n_rheology_u;
+      }
+    }
+    if (v.temperature_ok && std::isfinite(v.temperature_theta_rms_log_error)) {
+      temperature_theta += v.temperature_theta_rms_log_error * v.temperature_theta_rms_log_error;
+      ++n_temperature;
+    }
+  }
+  if (n_rheology > 0) report.rheology_mean_abs_mu_wall_error = rheology_mu / static_cast<double>(n_rheology);
+  if (n_rheology_u > 0) report.rheology_rms_velocity_error = std::sqrt(rheology_u / static_cast<double>(n_rheology_u));
+  if (n_temperature > 0)
+    report.temperature_rms_theta_log_error = std::sqrt(temperature_theta / static_cast<double>(n_temperature));
   if (report.solved > 0) report.mean_abs_mu_wall_error = sum_mu / static_cast<double>(report.solved);
   if (n_theta > 0) report.rms_theta_log_error = std::sqrt(sum_theta / static_cast<double>(n_theta));
   if (n_u > 0) report.rms_velocity_error = std::sqrt(sum_u / static_cast<double>(n_u));
@@ -259,6 +392,26 @@ std::string format_validation_table(const ValidationReport& r) {
       r.rms_velocity_error);
   out += "# Theta rms: sqrt(mean over the bulk layers of ln^2(Theta_model/Theta_DEM)); v rms: the same for "
          "(u_model - u_DEM)/v\n";
+  out += "# which term fails: the friction law fed with the DEM's Theta(z) (rheology alone), and the temperature\n"
+         "# equation fed with the DEM's I(z) (temperature alone)\n";
+  out += fmt::format("{:<40} {:>10} {:>9} {:>9} {:>12}\n", "point", "rheo mu", "rel.err", "v rms", "temp Theta");
+  for (const PointValidation& v : r.points) {
+    out += fmt::format("{:<40}", v.dir);
+    out += v.rheology_ok ? fmt::format(" {:>10.4f} {:>+9.3f} {:>9.3f}", v.rheology_mu_wall,
+                                       v.rheology_mu_wall_relative_error, v.rheology_velocity_rms_error)
+                         : fmt::format(" {:>30}", "not solved");
+    out += v.temperature_ok ? fmt::format(" {:>12.3f}", v.temperature_theta_rms_log_error)
+                            : fmt::format(" {:>12}", "not solved");
+    out += "\n";
+    if (!v.rheology_ok && !v.rheology_message.empty()) out += "#   rheology alone: " + v.rheology_message + "\n";
+    if (!v.temperature_ok && !v.temperature_message.empty())
+      out += "#   temperature alone: " + v.temperature_message + "\n";
+  }
+  out += fmt::format(
+      "# rheology alone: mean |mu_wall error| {:.3f}, RMS of (u - u_DEM)/v {:.3f}; temperature alone: RMS of "
+      "ln(Theta/Theta_DEM) {:.3f} (a factor {:.2f})\n",
+      r.rheology_mean_abs_mu_wall_error, r.rheology_rms_velocity_error, r.temperature_rms_theta_log_error,
+      std::exp(r.temperature_rms_theta_log_error));
   for (const std::string& n : r.notes) out += "note: " + n + "\n";
   return out;
 }
@@ -276,6 +429,9 @@ std::string format_validation_json(const ValidationReport& r) {
   root.number("mean_abs_mu_wall_error", r.mean_abs_mu_wall_error);
   root.number("rms_theta_log_error", r.rms_theta_log_error);
   root.number("rms_velocity_error", r.rms_velocity_error);
+  root.number("rheology_mean_abs_mu_wall_error", r.rheology_mean_abs_mu_wall_error);
+  root.number("rheology_rms_velocity_error", r.rheology_rms_velocity_error);
+  root.number("temperature_rms_theta_log_error", r.temperature_rms_theta_log_error);
   std::vector<std::string> points;
   for (const PointValidation& v : r.points) {
     JsonObject o;
@@ -305,6 +461,20 @@ std::string format_validation_json(const ValidationReport& r) {
     o.array("u_dem", v.u_dem);
     o.array("u_dem_error", v.u_dem_error);
     o.array("u_model", v.u_model);
+    JsonObject rheology;
+    rheology.boolean("ok", v.rheology_ok);
+    rheology.string("message", v.rheology_message);
+    rheology.number("mu_wall", v.rheology_mu_wall);
+    rheology.number("mu_wall_relative_error", v.rheology_mu_wall_relative_error);
+    rheology.number("velocity_rms_error", v.rheology_velocity_rms_error);
+    rheology.array("u", v.rheology_u);
+    o.raw("rheology_alone", rheology.str());
+    JsonObject temperature;
+    temperature.boolean("ok", v.temperature_ok);
+    temperature.string("message", v.temperature_message);
+    temperature.number("theta_rms_log_error", v.temperature_theta_rms_log_error);
+    temperature.array("theta", v.temperature_theta);
+    o.raw("temperature_alone", temperature.str());
     points.push_back(o.str());
   }
   root.raw("points", analysis::json_list(points));
@@ -326,6 +496,9 @@ void write_validation_file(const ValidationReport& r, const std::string& path) {
     w.attribute("/", "mean_abs_mu_wall_error", r.mean_abs_mu_wall_error);
     w.attribute("/", "rms_theta_log_error", r.rms_theta_log_error);
     w.attribute("/", "rms_velocity_error", r.rms_velocity_error);
+    w.attribute("/", "rheology_mean_abs_mu_wall_error", r.rheology_mean_abs_mu_wall_error);
+    w.attribute("/", "rheology_rms_velocity_error", r.rheology_rms_velocity_error);
+    w.attribute("/", "temperature_rms_theta_log_error", r.temperature_rms_theta_log_error);
     w.attribute("/", "notes", joined(r.notes));
     w.group("/points");
     std::vector<std::string> order;
@@ -362,6 +535,14 @@ void write_validation_file(const ValidationReport& r, const std::string& path) {
         w.dataset(g + "/model_theta", v.model_theta, {}, "1", "closure Theta on its grid");
         w.dataset(g + "/model_velocity", v.model_velocity, {}, "d/t", "closure velocity on its grid");
       }
+      w.attribute(g, "rheology_mu_wall", v.rheology_mu_wall);
+      w.attribute(g, "rheology_velocity_rms_error", v.rheology_velocity_rms_error);
+      w.attribute(g, "temperature_theta_rms_log_error", v.temperature_theta_rms_log_error);
+      if (v.rheology_ok)
+        w.dataset(g + "/rheology_u", v.rheology_u, {}, "d/t", "velocity from the DEM's Theta(z) through F (bulk layers)");
+      if (v.temperature_ok)
+        w.dataset(g + "/temperature_theta", v.temperature_theta, {}, "1",
+                  "Theta from the DEM's I(z) through the temperature equation (bulk layers)");
     }
     w.string_dataset("/point_order", order);
     w.close();

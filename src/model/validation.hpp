@@ -58,6 +58,25 @@ struct PointValidation {
   double velocity_rms_error = analysis::nan;      // sqrt(mean ((u_model - u_DEM)/v)^2)
   // The closure's own grid, for the figures.
   std::vector<double> model_z, model_theta, model_velocity;
+
+  // Diagnostics: each half of the closure alone, fed with the DEM's measurement of the other
+  // half's field, so that an error can be traced to the friction law or to the temperature
+  // equation (docs/model.md, "Which term fails").
+  // Rheology alone: Theta(z) as the DEM measured it in every layer inside the gap (ln Theta
+  // interpolated linearly between layer centres, constant beyond the outermost ones),
+  // I(z) = F^(-1)(mu_wall Theta^alpha), mu_wall from the wall speed.
+  bool rheology_ok = false;
+  std::string rheology_message;
+  double rheology_mu_wall = analysis::nan;
+  double rheology_mu_wall_relative_error = analysis::nan;
+  double rheology_velocity_rms_error = analysis::nan;
+  std::vector<double> rheology_u;                 // at the bulk layers
+  // Temperature equation alone: its source c I^a from the DEM's I(z) (linear between layer
+  // centres), with the calibration's wall conditions.
+  bool temperature_ok = false;
+  std::string temperature_message;
+  double temperature_theta_rms_log_error = analysis::nan;
+  std::vector<double> temperature_theta;          // at the bulk layers
 };
 
 struct ValidationReport {
@@ -71,6 +90,10 @@ struct ValidationReport {
   double mean_abs_mu_wall_error = analysis::nan;
   double rms_theta_log_error = analysis::nan;
   double rms_velocity_error = analysis::nan;
+  // The same over the diagnostics (NaN when none was solved).
+  double rheology_mean_abs_mu_wall_error = analysis::nan;
+  double rheology_rms_velocity_error = analysis::nan;
+  double temperature_rms_theta_log_error = analysis::nan;
   std::size_t solved = 0, failed = 0;
 };
 
