@@ -27,6 +27,8 @@
 #include "src/collapse/fits.hpp"
 #include "src/config/config.hpp"
 #include "src/io/run_file.hpp"
+#include "src/model/calibration.hpp"
+#include "src/model/model_command.hpp"
 #include "tests/support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
@@ -566,4 +568,130 @@ TEST(Collapse, LogPolynomialFitWithErrorsInBothCoordinates) {
   const Summary one = fit_log_polynomial(x, y, std::vector<std::size_t>(8, 0), 1);
   EXPECT_FALSE(one.ok);
   EXPECT_NE(one.message.find("1 runs"), std::string::npos) << one.message;
+}
+
+TEST(Collapse, PowerCrossoverFitRecoversItsLaw) {
+  // ln mu = ln k + s0 ln I + (s1 - s0) ln(1 + I/I_c) - alpha ln Theta with 1% noise; 12 "runs"
+  // of 8 records each, Theta varying independently of I within and across runs.
+  const double k = 0.6, s0 = 0.25, s1 = 0.45, I_c = 3e-3, alpha = 0.2;
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  CollapseData d;
+  for (std::size_t run = 0; run < 12; ++run) {
+    for (int j = 0; j < 8; ++j) {
+      const double ln_I = std::log(1e-5) + std::log(1e4) * (static_cast<double>(run) * 8.0 + j) / 95.0;
+      const double ln_theta = std::log(1e-5) + 0.9 * static_cast<double>(run % 4) + 0.3 * j;
+      const double ln_F = std::log(k) + s0 * ln_I + (s1 - s0) * std::log1p(std::exp(ln_I) / I_c);
+      d.ln_I.push_back(ln_I);
+      d.ln_theta.push_back(ln_theta);
+      d.ln_q.push_back(ln_F - alpha * ln_theta + 0.01 * normal(rng));
+      d.run.push_back(run);
+      d.vibrated.push_back(run % 4 != 0 ? 1 : 0);
+    }
+  }
+  const Summary s = fit_collapse_crossover(d, CollapseOptions{50, 1, analysis::nan});
+  ASSERT_TRUE(s.ok) << s.message;
+  EXPECT_NEAR(s.estimate("alpha").value, alpha, 0.01);
+  EXPECT_NEAR(s.estimate("F_exponent_small").value, s0, 0.02);
+  EXPECT_NEAR(s.estimate("F_exponent_large").value, s1, 0.03);
+  EXPECT_NEAR(std::log(s.estimate("F_crossover_I").value / I_c), 0.0, 0.5);
+  EXPECT_NEAR(std::log(s.estimate("F_prefactor").value / k), 0.0, 0.15);
+  EXPECT_LT(s.number("scatter_after"), 0.012);
+  EXPECT_GT(s.estimate("alpha").error, 0.0);  // from the bootstrap
+  // The small-I exponent held: it is reported as held and the others still come out.
+  const Summary held = fit_collapse_crossover(d, CollapseOptions{0, 1, analysis::nan}, 0.25);
+  ASSERT_TRUE(held.ok) << held.message;
+  EXPECT_DOUBLE_EQ(held.estimate("F_exponent_small").value, 0.25);
+  EXPECT_NEAR(held.estimate("F_exponent_large").value, s1, 0.03);
+  EXPECT_NEAR(held.estimate("alpha").value, alpha, 0.01);
+}
+
+TEST(Collapse, SlipFitAndTheVersionTwoClosureFile) {
+  std::vector<double> slip, mu, theta;
+  for (int i = 0; i < 6; ++i) {
+    mu.push_back(0.1 + 0.05 * i);
+    theta.push_back(1e-5 * std::pow(3.0, i % 4) * (1 + 0.1 * i));
+    slip.push_back(std::exp(1.5 + 2.0 * std::log(mu.back()) + 0.7 * std::log(theta.back())));
+  }
+  const Summary s = fit_slip(slip, mu, theta);
+  ASSERT_TRUE(s.ok) << s.message;
+  EXPECT_NEAR(s.estimate("g0").value, 1.5, 1e-9);
+  EXPECT_NEAR(s.estimate("g1").value, 2.0, 1e-9);
+  EXPECT_NEAR(s.estimate("g2").value, 0.7, 1e-9);
+  EXPECT_FALSE(fit_slip({1, 2, 3}, {0.1, 0.2, 0.3}, {1e-4, 1e-3, 1e-2}).ok);  // 3 runs: too few
+
+  Closure c;
+  c.ok = true;
+  c.friction = 0.5;
+  c.F_form = "power_crossover";
+  c.alpha = 0.2;
+  c.alpha_error = 0.01;
+  c.F_prefactor = 0.6;
+  c.F_exponent_small = 0.25;
+  c.F_exponent_large = 0.45;
+  c.F_crossover_I = 3e-3;
+  c.I_range = {1e-5, 0.1};
+  c.c = 0.2;
+  c.c_error = 0.01;
+  c.b = 1.5;
+  c.b_error = 0.02;
+  c.T0_prefactor = 0.02;
+  c.T0_prefactor_error = 0.002;
+  c.T0_exponent = 1.0;
+  c.T0_exponent_error = 0.0;
+  c.z0 = 2.0;
+  c.z0_error = 0.1;
+  c.has_slip = true;
+  c.slip_bottom = {1.5, 2.0, 0.7};
+  c.slip_top = {-2.0, 1.0, 0.1};
+  const std::string text = format_closure(c, "campaign");
+  EXPECT_NE(text.find("format_version = 2"), std::string::npos);
+  const model::ClosureCalibration cal = model::parse_calibration(text, "closure.toml");
+  EXPECT_EQ(cal.form, model::FrictionForm::power_crossover);
+  EXPECT_DOUBLE_EQ(cal.F_crossover.crossover_I, 3e-3);
+  EXPECT_DOUBLE_EQ(cal.F_crossover.exponent_large, 0.45);
+  ASSERT_TRUE(cal.slip.has_value());
+  EXPECT_DOUBLE_EQ(cal.slip->bottom[2], 0.7);
+  EXPECT_DOUBLE_EQ(cal.slip->top[0], -2.0);
+  // Without the version-2 features the file stays version 1, as before.
+  c.F_form = "log_quadratic";
+  c.F_coefficients = {-0.5, 0.25, 0.0};
+  c.has_slip = false;
+  EXPECT_NE(format_closure(c, "campaign").find("format_version = 1"), std::string::npos);
+}
+
+TEST(Collapse, WallRelationsAndTheClosureChoices) {
+  TempDir tmp("tremor_test_collapse");
+  write_campaign(tmp.path(), paper_like_points(), Laws{});
+  CollapseSettings s;
+  s.wall_form = "drive_power";
+  s.T0_exponent = 1.0;
+  s.F_form = "power_crossover";
+  s.slip = true;
+  s.bootstrap = 0;
+  CollapseResult r = run_collapse(tmp.path(), s);
+  // Theta0 = 0.8 Gamma A~ (T0 = 0.8 (A 2 pi f)^2): the drive-power fit finds m = q = 1.
+  ASSERT_TRUE(r.theta0_drive.ok) << r.theta0_drive.message;
+  EXPECT_NEAR(r.theta0_drive.estimate("gamma_exponent").value, 1.0, 0.02);
+  EXPECT_NEAR(r.theta0_drive.estimate("amplitude_exponent").value, 1.0, 0.02);
+  EXPECT_NEAR(r.theta0_drive.estimate("prefactor").value, 0.8, 0.05);
+  // The velocity-power relation with s held at 1: k is the geometric mean of T0/x.
+  ASSERT_TRUE(r.T0.ok) << r.T0.message;
+  EXPECT_DOUBLE_EQ(r.T0.estimate("exponent").value, 1.0);
+  EXPECT_NEAR(r.T0.estimate("prefactor").value, 0.8, 0.04);
+  EXPECT_NEAR(r.T0.estimate("fitted_exponent").value, 1.0, 0.02);
+  // These synthetic analyses have no u_x profile: no slip can be fitted, and --slip then
+  // keeps closure.toml from being written, saying why.
+  EXPECT_FALSE(r.slip_bottom.ok);
+  EXPECT_FALSE(r.closure.ok);
+  EXPECT_NE(r.closure.message.find("slip"), std::string::npos) << r.closure.message;
+  s.slip = false;
+  r = run_collapse(tmp.path(), s);
+  ASSERT_TRUE(r.closure.ok) << r.closure.message;
+  const model::ClosureCalibration cal = model::parse_calibration(format_closure(r.closure, "c"), "closure.toml");
+  EXPECT_EQ(cal.format_version, 2);
+  EXPECT_EQ(cal.form, model::FrictionForm::power_crossover);
+  EXPECT_EQ(cal.wall_form, model::ClosureCalibration::WallForm::drive_power);
+  const double theta0 = *model::wall_temperature(cal, 10.0, 0.01, 1e-3);
+  EXPECT_NEAR(theta0 / (0.8 * 10.0 * 0.01), 1.0, 0.06);
 }

@@ -510,7 +510,9 @@ TEST(Calibration, BadFilesNameTheKey) {
       {"I_range = [1e-4, 1e-1]", "I_range = [1e-1, 1e-4]", "rheology.I_range"},
       {"I_range = [1e-4, 1e-1]", "I_range = [0, 1e-1]", "rheology.I_range"},
       {"format = \"tremor-closure\"", "format = \"tremor-analysis\"", "format"},
-      {"format_version = 1", "format_version = 2", "format_version"},
+      {"format_version = 1", "format_version = 3", "format_version"},
+      {"alpha = 0.1667\n", "form = \"log_quadratic\"\nalpha = 0.1667\n", "rheology.form"},  // version 1 has no form
+      {"[provenance]", "[slip]\nbottom = [0, 1, 0]\ntop = [0, 1, 0]\n[provenance]", "slip"},
       {"format_version = 1", "format_version = 1\nextra = 3", "extra"},
       {"[source]", "source = 1\n[other]", "source"},
       {"[wall]", "[wal]", "[wall]"},
@@ -533,6 +535,158 @@ TEST(Calibration, BadFilesNameTheKey) {
     EXPECT_NE(std::string(e.what()).find("closure.toml:18:"), std::string::npos) << e.what();
   }
   EXPECT_THROW(read_calibration("/nonexistent/closure.toml"), ConfigError);
+}
+
+// Version 2: the power-crossover F and the slip law.
+const char* kCrossoverCalibration = R"(format = "tremor-closure"
+format_version = 2
+[rheology]
+form = "power_crossover"
+alpha = 0.2
+F_prefactor = 0.5
+F_exponent_small = 0.3
+F_exponent_large = 0.6
+F_crossover_I = 0.01
+I_range = [1e-5, 1e-1]
+[source]
+c = 0.2
+b = 1.5
+[wall]
+T0_prefactor = 0.01
+T0_exponent = 1
+z0 = 2.0
+[slip]
+bottom = [-1.0, 2.0, 0.5]
+top = [-3.0, 1.0, 0.0]
+)";
+
+TEST(Calibration, ReadsTheCrossoverFormAndTheSlip) {
+  const ClosureCalibration c = parse_calibration(kCrossoverCalibration, "closure.toml");
+  EXPECT_EQ(c.format_version, 2);
+  EXPECT_EQ(c.form, FrictionForm::power_crossover);
+  EXPECT_DOUBLE_EQ(c.F_crossover.prefactor, 0.5);
+  EXPECT_DOUBLE_EQ(c.F_crossover.exponent_small, 0.3);
+  EXPECT_DOUBLE_EQ(c.F_crossover.exponent_large, 0.6);
+  EXPECT_DOUBLE_EQ(c.F_crossover.crossover_I, 0.01);
+  ASSERT_TRUE(c.slip.has_value());
+  EXPECT_DOUBLE_EQ(c.slip->bottom[1], 2.0);
+  EXPECT_DOUBLE_EQ(c.slip->top[0], -3.0);
+  // Version 2 without the new keys is the version-1 content.
+  std::string plain = kGoodCalibration;
+  plain.replace(plain.find("format_version = 1"), 18, "format_version = 2");
+  const ClosureCalibration d = parse_calibration(plain, "closure.toml");
+  EXPECT_EQ(d.form, FrictionForm::log_quadratic);
+  EXPECT_FALSE(d.slip.has_value());
+
+  struct Case {
+    std::string from, to, expected;
+  };
+  const std::vector<Case> cases = {
+      {"form = \"power_crossover\"", "form = \"cubic\"", "rheology.form"},
+      {"F_exponent_small = 0.3", "F_exponent_small = -0.1", "rheology.F_exponent_small"},
+      {"F_exponent_large = 0.6", "F_exponent_large = 0", "rheology.F_exponent_large"},
+      {"F_crossover_I = 0.01", "F_crossover_I = 0", "rheology.F_crossover_I"},
+      {"F_prefactor = 0.5\n", "", "rheology.F_prefactor"},
+      {"F_prefactor = 0.5", "F_prefactor = 0.5\nF_coefficients = [0, 1, 0]", "rheology.F_coefficients"},
+      {"bottom = [-1.0, 2.0, 0.5]", "bottom = [-1.0, 2.0]", "slip.bottom"},
+      {"top = [-3.0, 1.0, 0.0]\n", "", "slip.top"},
+      {"top = [-3.0, 1.0, 0.0]", "top = [-3.0, 1.0, 0.0]\nmiddle = 1", "slip.middle"},
+  };
+  for (const Case& k : cases) {
+    std::string text = kCrossoverCalibration;
+    const auto at = text.find(k.from);
+    ASSERT_NE(at, std::string::npos) << k.from;
+    text.replace(at, k.from.size(), k.to);
+    try {
+      parse_calibration(text, "closure.toml");
+      ADD_FAILURE() << "accepted: " << k.to;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(k.expected), std::string::npos) << k.to << " -> " << e.what();
+    }
+  }
+}
+
+TEST(Calibration, TheDrivePowerWallRelation) {
+  std::string text = kCrossoverCalibration;
+  const std::string from = "T0_prefactor = 0.01\nT0_exponent = 1\n";
+  text.replace(text.find(from), from.size(),
+               "form = \"drive_power\"\ntheta0_prefactor = 0.03\ntheta0_gamma_exponent = 0.1\n"
+               "theta0_amplitude_exponent = 0.6\n");
+  const ClosureCalibration c = parse_calibration(text, "closure.toml");
+  EXPECT_EQ(c.wall_form, ClosureCalibration::WallForm::drive_power);
+  // Theta0 = k Gamma^m A~^q, whatever p~ is.
+  for (double p : {1e-5, 1e-4})
+    EXPECT_NEAR(*wall_temperature(c, 30.0, 0.01, p), 0.03 * std::pow(30.0, 0.1) * std::pow(0.01, 0.6), 1e-15);
+  EXPECT_FALSE(wall_temperature(c, 0.0, 0.01, 1e-4).has_value());
+  std::string bad = text;
+  bad.replace(bad.find("theta0_prefactor = 0.03"), 23, "theta0_prefactor = -1");
+  EXPECT_THROW(parse_calibration(bad, "closure.toml"), ConfigError);
+  bad = text;
+  bad.replace(bad.find("form = \"drive_power\""), 20, "form = \"drive\"");
+  try {
+    parse_calibration(bad, "closure.toml");
+    ADD_FAILURE() << "accepted wall.form = drive";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("wall.form"), std::string::npos) << e.what();
+  }
+}
+
+TEST(FrictionLawForms, PowerCrossoverHasItsTwoSlopesAndAnExactInverse) {
+  const PowerCrossover p{0.5, 0.25, 0.5, 1e-2};
+  const FrictionLaw F(0.2, p, 1e-8, 10.0);
+  EXPECT_EQ(F.form(), FrictionForm::power_crossover);
+  // ln F = ln k + s0 ln I + (s1 - s0) ln(1 + I/I_c), written out at three points.
+  for (double I : {1e-7, 1e-2, 3.0}) {
+    const double expected = std::log(0.5) + 0.25 * std::log(I) + 0.25 * std::log(1 + I / 1e-2);
+    EXPECT_NEAR(F.ln_F(std::log(I)), expected, 1e-12) << I;
+    EXPECT_NEAR(power_crossover_ln_F(p, std::log(I)), expected, 1e-12) << I;
+  }
+  EXPECT_NEAR(F.slope(std::log(1e-8)), 0.25, 1e-6);  // the small-I exponent
+  EXPECT_NEAR(F.slope(std::log(1e-2)), 0.375, 1e-12);  // half way at I_c
+  EXPECT_NEAR(F.slope(std::log(10.0)), 0.5, 1e-3);    // the large-I exponent
+  for (double I : {2e-8, 1e-5, 1e-2, 0.7, 9.0}) {
+    const auto x = F.inverse_ln_I(F.ln_F(std::log(I)));
+    ASSERT_TRUE(x.has_value()) << I;
+    EXPECT_NEAR(std::exp(*x) / I, 1.0, 1e-12) << I;
+  }
+  EXPECT_FALSE(F.inverse_ln_I(F.ln_F(std::log(20.0))).has_value());
+  EXPECT_THROW(FrictionLaw(0.2, PowerCrossover{0.5, -0.1, 0.5, 1e-2}, 1e-8, 10.0), std::invalid_argument);
+  EXPECT_THROW(FrictionLaw(0.2, PowerCrossover{0.0, 0.25, 0.5, 1e-2}, 1e-8, 10.0), std::invalid_argument);
+}
+
+TEST(ClosureSlip, TheHomogeneousStateSharesTheWallSpeedWithTheSlip) {
+  // No vibration, zero flux at both walls: Theta = c I_b^a and I = I_b everywhere, and the
+  // speed splits into the slip at both walls and the shear of the gap,
+  //   H I_wall = H I_b + I_s(bottom) + I_s(top),  ln I_s = g0 + g1 ln mu + g2 ln Theta.
+  ClosureLaw law = curved_law(1.0 / 6.0);
+  law.slip = SlipLaw{{-2.0, 1.0, 0.3}, {-4.0, 0.5, 0.0}};
+  ClosureProblem problem;
+  problem.height = 10;
+  problem.points = 101;
+  problem.wall_inertial_number = 1e-3;
+  const SteadySolution s = solve_steady(law, problem);
+  const double I_b = s.inertial_number[50];
+  const double theta = law.source_prefactor * std::pow(I_b, law.source_exponent);
+  for (std::size_t j = 0; j < s.z.size(); ++j) {
+    EXPECT_NEAR(s.inertial_number[j] / I_b, 1.0, 1e-9) << j;
+    EXPECT_NEAR(s.theta[j] / theta, 1.0, 1e-9) << j;
+  }
+  EXPECT_NEAR(s.mu_wall, law.friction.mu(I_b, theta), 1e-12);
+  const double bottom = std::exp(-2.0 + std::log(s.mu_wall) + 0.3 * std::log(theta));
+  const double top = std::exp(-4.0 + 0.5 * std::log(s.mu_wall));
+  EXPECT_NEAR(s.slip_bottom / bottom, 1.0, 1e-12);
+  EXPECT_NEAR(s.slip_top / top, 1.0, 1e-12);
+  EXPECT_NEAR((10 * I_b + bottom + top) / (10 * 1e-3), 1.0, 1e-10);
+  EXPECT_GT(bottom + top, 0.05 * 10 * 1e-3);  // the slip is a real part of the speed here
+  // Vibrated: the Newton system with the slip's row agrees with a continuation solve.
+  problem.wall_theta = 30 * theta;
+  const SteadySolution v = solve_steady(law, problem);
+  double integral = 0;
+  for (std::size_t j = 1; j < v.z.size(); ++j)
+    integral += 0.5 * (v.z[j] - v.z[j - 1]) * (v.inertial_number[j] + v.inertial_number[j - 1]);
+  EXPECT_NEAR((integral + v.slip_bottom + v.slip_top) / (10 * 1e-3), 1.0, 1e-9);
+  EXPECT_NEAR(v.slip_bottom, std::exp(-2.0 + std::log(v.mu_wall) + 0.3 * std::log(30 * theta)), 1e-12);
+  EXPECT_LT(v.mu_wall, s.mu_wall);  // the hot wall lowers the friction
 }
 
 TEST(ModelCommand, OutOfRangeInputsNameTheOption) {

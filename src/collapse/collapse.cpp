@@ -17,6 +17,7 @@
 #include <fmt/format.h>
 
 #include "src/analysis/report.hpp"
+#include "src/analysis/statistics.hpp"
 #include "src/config/config.hpp"
 #include "src/io/detail/atomic_write.hpp"
 #include "tremor/version.hpp"
@@ -163,9 +164,36 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
   collapse_options.seed = settings.seed;
   collapse_options.reference_alpha = 1.0 / 6.0;
   r.collapse = fit_collapse(data, collapse_options);
+  r.collapse_crossover = fit_collapse_crossover(data, collapse_options, settings.F_small_exponent);
+
+  // The wall slip, one value per run of the analysed friction: the grains of the layer next to
+  // each wall (the first and last occupied layers inside the gap) slide by u_s = I_s d sqrt(p/rho).
+  {
+    std::vector<double> bottom, top, mu, theta_bottom, theta_top;
+    for (const RunInfo& run : c.runs) {
+      if (!same_value(run.friction, r.friction) || !positive(run.pressure) || !positive(run.gap.value)) continue;
+      const RunInfo::Layers& l = run.layers;
+      std::vector<std::size_t> inside;
+      for (std::size_t k = 0; k < l.z.size(); ++k) {
+        const bool occupied = !std::isfinite(l.count[k]) || l.count[k] > 0;
+        const bool in_gap = l.z[k] >= -1e-9 && l.z[k] <= run.gap.value + 1e-9;
+        if (in_gap && occupied && std::isfinite(l.u_x[k])) inside.push_back(k);
+      }
+      if (inside.size() < 2) continue;
+      const std::size_t k0 = inside.front(), k1 = inside.back();
+      const double sqrt_p = std::sqrt(run.pressure / run.density);
+      bottom.push_back(l.u_x[k0] / sqrt_p);
+      top.push_back((run.wall_speed - l.u_x[k1]) / sqrt_p);
+      mu.push_back(run.mu_wall.value);
+      theta_bottom.push_back(l.theta[k0]);
+      theta_top.push_back(l.theta[k1]);
+    }
+    r.slip_bottom = fit_slip(bottom, mu, theta_bottom);
+    r.slip_top = fit_slip(top, mu, theta_top);
+  }
 
   // The vibrating wall: T0 against (A 2 pi f)^2, z0 against the run parameters.
-  std::vector<double> T0_x, z0_all, z0_all_error, gamma_all;
+  std::vector<double> T0_x, z0_all, z0_all_error, gamma_all, drive_gamma, drive_amplitude, drive_theta0;
   std::vector<Estimate> T0_y;
   std::vector<const RunInfo*> z0_runs;
   std::size_t failed = 0;
@@ -177,9 +205,13 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
       if (failed_example.empty()) failed_example = fmt::format("point {}: {}", run.point, run.exponential_message);
       continue;
     }
-    if (positive(run.T0.value) && positive(run.T0_reference)) {
+    if (positive(run.T0.value) && positive(run.T0_reference) &&
+        run.gamma >= settings.wall_gamma_min * (1 - 1e-9)) {
       T0_x.push_back(run.T0_reference);
       T0_y.push_back(run.T0);
+      drive_gamma.push_back(std::log(run.gamma));
+      drive_amplitude.push_back(std::log(run.amplitude));  // A~ = A/d, d = 1
+      drive_theta0.push_back(std::log(run.theta0.value));
     }
     if (positive(run.z0.value)) {
       z0_runs.push_back(&run);
@@ -193,9 +225,50 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
                                   "and z0 (e.g. {})",
                                   failed, failed_example));
   r.T0 = fit_power_law_xy(T0_x, T0_y);
+  // Theta0 = k Gamma^m A~^q: a power law in the two dimensionless drive parameters, for wall
+  // temperatures that do not follow (A 2 pi f)^2 = Gamma A p / (rho d) alone.
+  if (drive_theta0.size() >= 4) {
+    const analysis::FitResult fit = analysis::weighted_least_squares(
+        {std::vector<double>(drive_theta0.size(), 1.0), drive_gamma, drive_amplitude}, drive_theta0, {},
+        {"ln_k", "m", "q"});
+    if (fit.ok) {
+      r.theta0_drive.ok = true;
+      const double k = std::exp(fit.values[0]);
+      r.theta0_drive.add("prefactor", Estimate{k, k * fit.error(0)});
+      r.theta0_drive.add("gamma_exponent", Estimate{fit.values[1], fit.error(1)});
+      r.theta0_drive.add("amplitude_exponent", Estimate{fit.values[2], fit.error(2)});
+      r.theta0_drive.add("points", static_cast<double>(drive_theta0.size()));
+      r.theta0_drive.add("rms", std::sqrt(fit.chi2 / static_cast<double>(drive_theta0.size())));
+    } else {
+      r.theta0_drive.message = "least squares failed: " + fit.message;
+    }
+  } else {
+    r.theta0_drive.message = fmt::format("too few data: {} vibrated runs with a wall fit (4 needed)", drive_theta0.size());
+  }
+  if (std::isfinite(settings.T0_exponent) && r.T0.ok) {
+    // The exponent held (the paper: T0 parallel to A^2 (2 pi f)^2, s = 1): the prefactor is
+    // the geometric mean of T0 / x^s, its error the spread over sqrt(n).
+    std::vector<double> ln_k;
+    for (std::size_t i = 0; i < T0_x.size(); ++i)
+      ln_k.push_back(std::log(T0_y[i].value) - settings.T0_exponent * std::log(T0_x[i]));
+    const Summary m = mean_summary(ln_k);
+    const double k = std::exp(m.estimate("mean").value);
+    Summary fixed;
+    fixed.ok = true;
+    fixed.message = fmt::format("exponent held at {} (--T0-exponent)", settings.T0_exponent);
+    fixed.add("prefactor", Estimate{k, k * m.estimate("mean").error});
+    fixed.add("exponent", Estimate{settings.T0_exponent, 0.0});
+    fixed.add("ln_prefactor", m.estimate("mean"));
+    fixed.add("spread_ln", m.number("spread"));
+    fixed.add("fitted_exponent", r.T0.estimate("exponent"));
+    for (const char* name : {"points", "ratio_geometric_mean", "ratio_spread", "x_min", "x_max"})
+      fixed.add(name, r.T0.number(name));
+    r.T0 = fixed;
+  }
   std::vector<const RunInfo*> z0_set;
   for (const RunInfo* run : z0_runs)
-    if (run->gamma >= settings.gamma_min) z0_set.push_back(run);
+    // Gamma comes back from f and A with rounding (10 can read 9.999999999999998).
+    if (run->gamma >= settings.gamma_min * (1 - 1e-9)) z0_set.push_back(run);
   r.z0_set = fmt::format("vibrated runs with Gamma >= {}", settings.gamma_min);
   if (z0_set.empty()) {
     z0_set = z0_runs;
@@ -263,25 +336,57 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
   for (const FrictionFits& f : r.no_vibration)
     if (same_value(f.friction, r.friction)) source = &f;
   std::vector<std::string> missing;
-  if (!r.collapse.ok) missing.push_back("collapse: " + r.collapse.message);
+  const bool crossover = settings.F_form == "power_crossover";
+  if (!crossover && !r.collapse.ok) missing.push_back("collapse: " + r.collapse.message);
+  if (crossover && !r.collapse_crossover.ok)
+    missing.push_back("power-crossover collapse: " + r.collapse_crossover.message);
+  if (settings.slip && !r.slip_bottom.ok) missing.push_back("bottom slip: " + r.slip_bottom.message);
+  if (settings.slip && !r.slip_top.ok) missing.push_back("top slip: " + r.slip_top.message);
   if (source == nullptr) missing.push_back(fmt::format("source: no no-vibration run with mu_g = {}", r.friction));
   else if (!source->theta_power.ok) missing.push_back("source: " + source->theta_power.message);
-  if (!r.T0.ok) missing.push_back("wall T0: " + r.T0.message);
+  const bool drive_wall = settings.wall_form == "drive_power";
+  if (!drive_wall && !r.T0.ok) missing.push_back("wall T0: " + r.T0.message);
+  if (drive_wall && !r.theta0_drive.ok) missing.push_back("wall Theta0: " + r.theta0_drive.message);
   if (!r.z0.ok) missing.push_back("wall z0: " + r.z0.message);
   if (!missing.empty()) {
     cl.message = "not written: ";
     for (std::size_t i = 0; i < missing.size(); ++i) cl.message += (i ? "; " : "") + missing[i];
   } else {
     cl.ok = true;
-    const Estimate alpha = r.collapse.estimate("alpha");
+    cl.F_form = crossover ? "power_crossover" : "log_quadratic";
+    const Summary& col = crossover ? r.collapse_crossover : r.collapse;
+    const Estimate alpha = col.estimate("alpha");
     cl.alpha = alpha.value;
     cl.alpha_error = alpha.error;
-    for (std::size_t j = 0; j < 3; ++j) cl.F_coefficients[j] = r.collapse.estimate(fmt::format("c{}", j)).value;
-    cl.I_range = {r.collapse.number("I_min"), r.collapse.number("I_max")};
+    if (crossover) {
+      cl.F_prefactor = col.estimate("F_prefactor").value;
+      cl.F_exponent_small = col.estimate("F_exponent_small").value;
+      cl.F_exponent_large = col.estimate("F_exponent_large").value;
+      cl.F_crossover_I = col.estimate("F_crossover_I").value;
+    } else {
+      for (std::size_t j = 0; j < 3; ++j) cl.F_coefficients[j] = col.estimate(fmt::format("c{}", j)).value;
+    }
+    cl.I_range = {col.number("I_min"), col.number("I_max")};
+    if (settings.slip) {
+      cl.has_slip = true;
+      for (std::size_t j = 0; j < 3; ++j) {
+        cl.slip_bottom[j] = r.slip_bottom.estimate(fmt::format("g{}", j)).value;
+        cl.slip_top[j] = r.slip_top.estimate(fmt::format("g{}", j)).value;
+      }
+    }
     cl.c = source->theta_power.estimate("c").value;
     cl.c_error = source->theta_power.estimate("c").error;
     cl.b = source->theta_power.estimate("b").value;
     cl.b_error = source->theta_power.estimate("b").error;
+    cl.wall_form = drive_wall ? "drive_power" : "velocity_power";
+    if (drive_wall) {
+      cl.theta0_prefactor = r.theta0_drive.estimate("prefactor").value;
+      cl.theta0_prefactor_error = r.theta0_drive.estimate("prefactor").error;
+      cl.theta0_gamma_exponent = r.theta0_drive.estimate("gamma_exponent").value;
+      cl.theta0_gamma_exponent_error = r.theta0_drive.estimate("gamma_exponent").error;
+      cl.theta0_amplitude_exponent = r.theta0_drive.estimate("amplitude_exponent").value;
+      cl.theta0_amplitude_exponent_error = r.theta0_drive.estimate("amplitude_exponent").error;
+    }
     cl.T0_prefactor = r.T0.estimate("prefactor").value;
     cl.T0_prefactor_error = r.T0.estimate("prefactor").error;
     cl.T0_exponent = r.T0.estimate("exponent").value;
@@ -300,19 +405,52 @@ std::string format_closure(const Closure& cl, const std::string& campaign_dir) {
                      campaign_dir);
   out += fmt::format("# grain friction mu_g = {}; details in collapse.h5 / collapse.json (docs/collapse.md)\n",
                      cl.friction);
-  out += "format = \"tremor-closure\"\nformat_version = 1\n\n";
-  out += "[rheology]                 # mu = F(I) * Theta^(-alpha),  ln F = c0 + c1 ln I + c2 (ln I)^2\n";
-  out += fmt::format("alpha = {}\nalpha_error = {}\n", f(cl.alpha), f(cl.alpha_error));
-  out += fmt::format("F_coefficients = [{}, {}, {}]\n", f(cl.F_coefficients[0]), f(cl.F_coefficients[1]),
-                     f(cl.F_coefficients[2]));
+  const bool crossover = cl.F_form == "power_crossover";
+  const bool drive_wall = cl.wall_form == "drive_power";
+  const bool version_2 = crossover || cl.has_slip || drive_wall;
+  // Version 1 unless a version-2 feature is used, so that older readers keep reading the rest.
+  out += fmt::format("format = \"tremor-closure\"\nformat_version = {}\n\n", version_2 ? 2 : 1);
+  if (crossover) {
+    out += "[rheology]                 # mu = F(I) * Theta^(-alpha),  F = k I^s0 (1 + I/I_c)^(s1 - s0)\n";
+    out += "form = \"power_crossover\"\n";
+  } else {
+    out += "[rheology]                 # mu = F(I) * Theta^(-alpha),  ln F = c0 + c1 ln I + c2 (ln I)^2\n";
+    if (version_2) out += "form = \"log_quadratic\"\n";
+  }
+  // A value and its error; an error that was not determined (NaN) is left out, which the
+  // reader takes as "not given" (a written nan would be refused).
+  auto fitted = [&](const char* key, double value, double error) {
+    std::string text = fmt::format("{} = {}\n", key, f(value));
+    if (std::isfinite(error)) text += fmt::format("{}_error = {}\n", key, f(error));
+    return text;
+  };
+  out += fitted("alpha", cl.alpha, cl.alpha_error);
+  if (crossover)
+    out += fmt::format("F_prefactor = {}\nF_exponent_small = {}\nF_exponent_large = {}\nF_crossover_I = {}\n",
+                       f(cl.F_prefactor), f(cl.F_exponent_small), f(cl.F_exponent_large), f(cl.F_crossover_I));
+  else
+    out += fmt::format("F_coefficients = [{}, {}, {}]\n", f(cl.F_coefficients[0]), f(cl.F_coefficients[1]),
+                       f(cl.F_coefficients[2]));
   out += fmt::format("I_range = [{}, {}]\n\n", f(cl.I_range[0]), f(cl.I_range[1]));
   out += "[source]                   # no-vibration homogeneous state: Theta = c I^b\n";
-  out += fmt::format("c = {}\nc_error = {}\nb = {}\nb_error = {}\n\n", f(cl.c), f(cl.c_error), f(cl.b),
-                     f(cl.b_error));
-  out += "[wall]                     # vibrating wall: T0 = k * ((A 2 pi f)^2)^s, Theta0 = rho T0 / p\n";
-  out += fmt::format("T0_prefactor = {}\nT0_prefactor_error = {}\nT0_exponent = {}\nT0_exponent_error = {}\n",
-                     f(cl.T0_prefactor), f(cl.T0_prefactor_error), f(cl.T0_exponent), f(cl.T0_exponent_error));
-  out += fmt::format("z0 = {}\nz0_error = {}\n", f(cl.z0), f(cl.z0_error));
+  out += fitted("c", cl.c, cl.c_error) + fitted("b", cl.b, cl.b_error) + "\n";
+  if (drive_wall) {
+    out += "[wall]                     # vibrating wall: Theta0 = k Gamma^m A~^q\n";
+    out += "form = \"drive_power\"\n";
+    out += fitted("theta0_prefactor", cl.theta0_prefactor, cl.theta0_prefactor_error);
+    out += fitted("theta0_gamma_exponent", cl.theta0_gamma_exponent, cl.theta0_gamma_exponent_error);
+    out += fitted("theta0_amplitude_exponent", cl.theta0_amplitude_exponent, cl.theta0_amplitude_exponent_error);
+  } else {
+    out += "[wall]                     # vibrating wall: T0 = k * ((A 2 pi f)^2)^s, Theta0 = rho T0 / p\n";
+    out += fitted("T0_prefactor", cl.T0_prefactor, cl.T0_prefactor_error);
+    out += fitted("T0_exponent", cl.T0_exponent, cl.T0_exponent_error);
+  }
+  out += fitted("z0", cl.z0, cl.z0_error);
+  if (cl.has_slip) {
+    out += "\n[slip]                     # u_s = I_s d sqrt(p/rho), ln I_s = g0 + g1 ln mu_wall + g2 ln Theta(wall)\n";
+    out += fmt::format("bottom = [{}, {}, {}]\ntop = [{}, {}, {}]\n", f(cl.slip_bottom[0]), f(cl.slip_bottom[1]),
+                       f(cl.slip_bottom[2]), f(cl.slip_top[0]), f(cl.slip_top[1]), f(cl.slip_top[2]));
+  }
   // Read by `tremor validate-model` (the points it checks by default); ignored by `tremor model`.
   out += "\n[provenance]\n";
   out += fmt::format("campaign = {}\n", toml_string(campaign_dir));

@@ -29,6 +29,18 @@ struct CollapseSettings {
   double gamma_min = 10;        // z0 for the closure: mean over Gamma >= gamma_min
   std::size_t bootstrap = 200;  // bootstrap replicas over runs for the collapse errors
   std::uint64_t seed = 1;
+  // The closure's choices (closure.toml): F's form, "log_quadratic" or "power_crossover";
+  // s0 of the power-crossover F held at this value (NaN: fitted); the wall relation's
+  // exponent s held at this value (NaN: fitted); a slip law fitted and written ([slip]).
+  std::string F_form = "log_quadratic";
+  double F_small_exponent = nan;
+  double T0_exponent = nan;
+  bool slip = false;
+  // The wall relation in closure.toml: "velocity_power" (T0 = k ((A 2 pi f)^2)^s) or
+  // "drive_power" (Theta0 = k Gamma^m A~^q); both are fitted over the vibrated runs with
+  // Gamma >= wall_gamma_min.
+  std::string wall_form = "velocity_power";
+  double wall_gamma_min = 0;
 };
 
 // The no-vibration fits of one grain friction.
@@ -52,11 +64,21 @@ struct Closure {
   bool ok = false;
   std::string message;          // why not written
   double friction = nan;        // the mu_g they belong to
+  std::string F_form = "log_quadratic";  // or "power_crossover" (then format_version 2)
   double alpha = nan, alpha_error = nan;
   std::array<double, 3> F_coefficients{nan, nan, nan};
+  // power_crossover: F = k I^s0 (1 + I/I_c)^(s1 - s0)
+  double F_prefactor = nan, F_exponent_small = nan, F_exponent_large = nan, F_crossover_I = nan;
+  // [slip] (format_version 2): ln I_s = g0 + g1 ln mu_wall + g2 ln Theta(wall) at each wall.
+  bool has_slip = false;
+  std::array<double, 3> slip_bottom{nan, nan, nan}, slip_top{nan, nan, nan};
   std::array<double, 2> I_range{nan, nan};
   double c = nan, c_error = nan, b = nan, b_error = nan;
   double T0_prefactor = nan, T0_prefactor_error = nan, T0_exponent = nan, T0_exponent_error = nan;
+  std::string wall_form = "velocity_power";  // or "drive_power" (then format_version 2)
+  double theta0_prefactor = nan, theta0_prefactor_error = nan;
+  double theta0_gamma_exponent = nan, theta0_gamma_exponent_error = nan;
+  double theta0_amplitude_exponent = nan, theta0_amplitude_exponent_error = nan;
   double z0 = nan, z0_error = nan;
   std::vector<std::string> held_out;  // directories of the points kept out of the fits
 };
@@ -69,7 +91,10 @@ struct CollapseResult {
   std::vector<int> in_collapse;          // [records] used by the mu collapse
   std::vector<FrictionFits> no_vibration;
   Summary collapse;
+  Summary collapse_crossover;            // the same with the power-crossover F
+  Summary slip_bottom, slip_top;         // the wall slip laws (ln I_s on ln mu_wall, ln Theta_w)
   Summary T0;                            // T0 = k ((A 2 pi f)^2)^s
+  Summary theta0_drive;                  // Theta0 = k Gamma^m A~^q
   Summary z0;                            // mean z0 over z0_set
   std::string z0_set;                    // which runs the z0 mean covers
   std::vector<GroupMeans> z0_groups;     // by gamma (all vibrated), pressure, restitution, amplitude

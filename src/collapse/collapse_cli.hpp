@@ -54,6 +54,35 @@ inline CLI::App* add_collapse_subcommand(CLI::App& app, CollapseCommand& command
       ->capture_default_str()
       ->check(CLI::Range(0, 100000));
   sub->add_option("--seed", s.seed, "Seed of the bootstrap")->type_name("N")->capture_default_str();
+  sub->add_option("--F-form", s.F_form,
+                  "Form of F in closure.toml: log_quadratic (ln F quadratic in ln I) or power_crossover "
+                  "(F = k I^s0 (1 + I/I_c)^(s1 - s0)); both are fitted and reported")
+      ->type_name("FORM")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"log_quadratic", "power_crossover"}));
+  sub->add_option("--F-small-exponent", s.F_small_exponent,
+                  "Hold s0, the small-I exponent of the power-crossover F, at this value (default: fitted)")
+      ->type_name("S0")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--T0-exponent", s.T0_exponent,
+                  "Hold the exponent s of the wall relation T0 = k ((A 2 pi f)^2)^s at this value (the paper: 1; "
+                  "default: fitted)")
+      ->type_name("S")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--wall-form", s.wall_form,
+                  "Wall relation in closure.toml: velocity_power (T0 = k ((A 2 pi f)^2)^s) or drive_power "
+                  "(Theta0 = k Gamma^m A~^q); both are fitted and reported")
+      ->type_name("FORM")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"velocity_power", "drive_power"}));
+  sub->add_option("--wall-gamma-min", s.wall_gamma_min,
+                  "The wall relations are fitted over the vibrated runs with Gamma >= this (0: all)")
+      ->type_name("GAMMA")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  sub->add_flag("--slip", s.slip,
+                "Fit the wall slip (ln I_s = g0 + g1 ln mu_wall + g2 ln Theta of the layer next to each wall) and "
+                "write it to closure.toml ([slip])");
   sub->add_option("--hold-out", command.hold_out,
                   "Points (index.csv point numbers or directory names, comma-separated) kept out of every fit; "
                   "closure.toml lists them and `tremor validate-model` checks the model on them")
@@ -61,7 +90,7 @@ inline CLI::App* add_collapse_subcommand(CLI::App& app, CollapseCommand& command
       ->type_name("POINT,...");
   sub->add_flag("--json", command.json, "Print the JSON summary instead of the table (notes go to stderr)");
   sub->add_flag("--plot", command.plot,
-                "Also draw collapse_fig2..5.png into CAMPAIGN_DIR with scripts/plot_collapse.py (/usr/bin/python3)");
+                "Also draw collapse_fig1b..5.png into CAMPAIGN_DIR with scripts/plot_collapse.py (/usr/bin/python3)");
   return sub;
 }
 

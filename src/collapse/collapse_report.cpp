@@ -186,8 +186,13 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
       write_summary(w, g + "/mu_of_I", f.mu_of_I);
     }
     write_summary(w, "/collapse", r.collapse);
+    write_summary(w, "/collapse_crossover", r.collapse_crossover);
+    w.group("/slip");
+    write_summary(w, "/slip/bottom", r.slip_bottom);
+    write_summary(w, "/slip/top", r.slip_top);
     w.group("/walls");
     write_summary(w, "/walls/T0", r.T0);
+    write_summary(w, "/walls/theta0_drive", r.theta0_drive);
     write_summary(w, "/walls/z0", r.z0);
     w.attribute("/walls/z0", "set", r.z0_set);
     for (const GroupMeans& g : r.z0_groups) {
@@ -221,6 +226,23 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
         {"T0_exponent_error", cl.T0_exponent_error},   {"z0", cl.z0},
         {"z0_error", cl.z0_error}};
     for (const auto& [name, v] : closure_values) w.attribute("/closure", name, v);
+    w.attribute("/closure", "F_form", cl.F_form);
+    w.attribute("/closure", "wall_form", cl.wall_form);
+    if (cl.wall_form == "drive_power") {
+      w.attribute("/closure", "theta0_prefactor", cl.theta0_prefactor);
+      w.attribute("/closure", "theta0_gamma_exponent", cl.theta0_gamma_exponent);
+      w.attribute("/closure", "theta0_amplitude_exponent", cl.theta0_amplitude_exponent);
+    }
+    if (cl.F_form == "power_crossover") {
+      w.attribute("/closure", "F_prefactor", cl.F_prefactor);
+      w.attribute("/closure", "F_exponent_small", cl.F_exponent_small);
+      w.attribute("/closure", "F_exponent_large", cl.F_exponent_large);
+      w.attribute("/closure", "F_crossover_I", cl.F_crossover_I);
+    }
+    if (cl.has_slip) {
+      w.dataset("/closure/slip_bottom", std::vector<double>(cl.slip_bottom.begin(), cl.slip_bottom.end()));
+      w.dataset("/closure/slip_top", std::vector<double>(cl.slip_top.begin(), cl.slip_top.end()));
+    }
     w.dataset("/closure/F_coefficients", std::vector<double>(cl.F_coefficients.begin(), cl.F_coefficients.end()));
     w.dataset("/closure/I_range", std::vector<double>(cl.I_range.begin(), cl.I_range.end()));
     w.close();
@@ -284,9 +306,17 @@ std::string format_collapse_json(const CollapseResult& r) {
   }
   root.raw("no_vibration", json_list(nv));
   root.raw("collapse", summary_json(r.collapse));
+  root.raw("collapse_crossover", summary_json(r.collapse_crossover));
+  {
+    Json o;
+    o.raw("bottom", summary_json(r.slip_bottom));
+    o.raw("top", summary_json(r.slip_top));
+    root.raw("slip", o.str());
+  }
   {
     Json o;
     o.raw("T0", summary_json(r.T0));
+    o.raw("theta0_drive", summary_json(r.theta0_drive));
     o.raw("z0", summary_json(r.z0));
     o.string("z0_set", r.z0_set);
     Json g;
@@ -378,6 +408,24 @@ std::string format_collapse_table(const CollapseResult& r) {
   } else {
     line("  " + status(col));
   }
+  const Summary& cc = r.collapse_crossover;
+  line("  power-crossover F = k I^s0 (1 + I/I_c)^(s1 - s0):");
+  line("  " + (cc.ok ? fmt::format("alpha = {}, k = {}, s0 = {}{}, s1 = {}, I_c = {}; scatter {} (log-quadratic {})",
+                                 pm(cc.estimate("alpha")), pm(cc.estimate("F_prefactor")),
+                                 pm(cc.estimate("F_exponent_small")),
+                                 std::isfinite(cc.number("fixed_small_exponent")) ? " (held)" : "",
+                                 pm(cc.estimate("F_exponent_large")), pm(cc.estimate("F_crossover_I")),
+                                 num(cc.number("scatter_after"), 3), num(cc.number("scatter_log_quadratic"), 3))
+                     : status(cc)));
+  line("");
+  line("Wall slip, ln I_s = g0 + g1 ln mu_wall + g2 ln Theta (layer next to the wall; u_s = I_s d sqrt(p/rho)):");
+  for (const auto& [name, sl] : {std::pair<const char*, const Summary*>{"bottom", &r.slip_bottom},
+                                 std::pair<const char*, const Summary*>{"top", &r.slip_top}})
+    line(fmt::format("  {}: {}", name,
+                     sl->ok ? fmt::format("g0 = {}, g1 = {}, g2 = {} ({} runs, rms of ln I_s {})",
+                                          pm(sl->estimate("g0")), pm(sl->estimate("g1")), pm(sl->estimate("g2")),
+                                          sl->number("points"), num(sl->number("rms"), 3))
+                            : status(*sl)));
   line("");
   line("Vibrating wall:");
   const Summary& T0 = r.T0;
@@ -386,6 +434,13 @@ std::string format_collapse_table(const CollapseResult& r) {
                                        pm(T0.estimate("prefactor")), pm(T0.estimate("exponent")), T0.number("points"),
                                        num(T0.number("ratio_geometric_mean"), 3), num(T0.number("ratio_spread"), 3))
                          : status(T0)));
+  const Summary& td = r.theta0_drive;
+  line(fmt::format("  Theta0 = k Gamma^m A~^q: {}",
+                   td.ok ? fmt::format("k = {}, m = {}, q = {} ({} runs, rms of ln Theta0 {})",
+                                       pm(td.estimate("prefactor")), pm(td.estimate("gamma_exponent")),
+                                       pm(td.estimate("amplitude_exponent")), td.number("points"),
+                                       num(td.number("rms"), 3))
+                         : status(td)));
   const Summary& z0 = r.z0;
   line(fmt::format("  z0 over {}: {}", r.z0_set,
                    z0.ok ? fmt::format("mean {} (spread {}, {} runs)", pm(z0.estimate("mean")), num(z0.number("spread"), 3),

@@ -303,6 +303,171 @@ Summary fit_collapse(const CollapseData& d, const CollapseOptions& options) {
   return s;
 }
 
+namespace {
+
+double softplus(double u) { return u > 0 ? u + std::log1p(std::exp(-u)) : std::log1p(std::exp(u)); }
+
+// The crossover collapse at one ln I_c: values (ln k, s0, s1 - s0, alpha) and the RMS residual.
+struct CrossoverFit {
+  bool ok = false;
+  double ln_I_c = 0, rms = nan;
+  std::vector<double> values;  // ln k, s0, delta, alpha
+};
+
+CrossoverFit crossover_at(const CollapseData& d, double ln_I_c, double fixed_s0) {
+  const std::size_t n = d.size();
+  const bool fixed = std::isfinite(fixed_s0);
+  std::vector<std::vector<double>> basis;
+  basis.emplace_back(n, 1.0);
+  if (!fixed) basis.push_back(d.ln_I);
+  std::vector<double> bend(n), minus_theta(n), y(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    bend[i] = softplus(d.ln_I[i] - ln_I_c);
+    minus_theta[i] = -d.ln_theta[i];
+    y[i] = d.ln_q[i] - (fixed ? fixed_s0 * d.ln_I[i] : 0.0);
+  }
+  basis.push_back(std::move(bend));
+  basis.push_back(std::move(minus_theta));
+  std::vector<std::string> names;
+  for (std::size_t j = 0; j < basis.size(); ++j) names.push_back(fmt::format("p{}", j));
+  const FitResult fit = weighted_least_squares(basis, y, {}, names);
+  CrossoverFit out;
+  out.ln_I_c = ln_I_c;
+  if (!fit.ok) return out;
+  out.ok = true;
+  out.rms = std::sqrt(fit.chi2 / static_cast<double>(n));
+  if (fixed) out.values = {fit.values[0], fixed_s0, fit.values[1], fit.values[2]};
+  else out.values = {fit.values[0], fit.values[1], fit.values[2], fit.values[3]};
+  return out;
+}
+
+// The best ln I_c over [lo, hi]: a scan in steps of 0.2, then golden-section search around the
+// minimum to 1e-4 in ln I_c (far below its bootstrap error).
+CrossoverFit best_crossover(const CollapseData& d, double lo, double hi, double fixed_s0) {
+  CrossoverFit best;
+  const int steps = std::max(2, static_cast<int>(std::ceil((hi - lo) / 0.2)));
+  int best_k = -1;
+  for (int k = 0; k <= steps; ++k) {
+    const CrossoverFit f = crossover_at(d, lo + (hi - lo) * k / steps, fixed_s0);
+    if (f.ok && (!best.ok || f.rms < best.rms)) {
+      best = f;
+      best_k = k;
+    }
+  }
+  if (!best.ok) return best;
+  double a = lo + (hi - lo) * std::max(0, best_k - 1) / steps, b = lo + (hi - lo) * std::min(steps, best_k + 1) / steps;
+  const double ratio = 0.5 * (std::sqrt(5.0) - 1);
+  for (int i = 0; i < 40 && b - a > 1e-4; ++i) {
+    const double c = b - ratio * (b - a), e = a + ratio * (b - a);
+    const CrossoverFit fc = crossover_at(d, c, fixed_s0), fe = crossover_at(d, e, fixed_s0);
+    if (!fc.ok || !fe.ok) break;
+    if (fc.rms < fe.rms) b = e; else a = c;
+    const CrossoverFit& better = fc.rms < fe.rms ? fc : fe;
+    if (better.rms < best.rms) best = better;
+  }
+  return best;
+}
+
+}  // namespace
+
+Summary fit_collapse_crossover(const CollapseData& d, const CollapseOptions& options, double fixed_small_exponent) {
+  Summary s;
+  const std::size_t n = d.size(), n_runs = distinct(d.run);
+  s.add("points", static_cast<double>(n));
+  s.add("runs", static_cast<double>(n_runs));
+  s.add("fixed_small_exponent", fixed_small_exponent);
+  // The same guards as the log-quadratic collapse (alpha must be determined).
+  const Summary quadratic = fit_collapse(d, CollapseOptions{0, options.seed, nan});
+  if (!quadratic.ok) {
+    s.message = quadratic.message;
+    return s;
+  }
+  const double lo = *std::min_element(d.ln_I.begin(), d.ln_I.end());
+  const double hi = *std::max_element(d.ln_I.begin(), d.ln_I.end());
+  const CrossoverFit best = best_crossover(d, lo, hi, fixed_small_exponent);
+  if (!best.ok) {
+    s.message = "least squares failed";
+    return s;
+  }
+  const double s0 = best.values[1], s1 = best.values[1] + best.values[2];
+  if (!(s0 > 0 && s1 > 0)) {
+    s.message = fmt::format("the best power-crossover F does not increase (s0 = {:.4g}, s1 = {:.4g}, I_c = {:.4g})", s0,
+                            s1, std::exp(best.ln_I_c));
+    return s;
+  }
+  // Bootstrap over runs, as fit_collapse.
+  std::vector<std::vector<double>> samples(5);
+  std::size_t replicas_used = 0;
+  if (options.bootstrap > 0) {
+    std::map<std::size_t, std::vector<std::size_t>> rows_of_run;
+    for (std::size_t i = 0; i < n; ++i) rows_of_run[d.run[i]].push_back(i);
+    std::vector<const std::vector<std::size_t>*> groups;
+    for (const auto& [label, rows] : rows_of_run) groups.push_back(&rows);
+    std::mt19937_64 rng(options.seed);
+    for (std::size_t b = 0; b < options.bootstrap; ++b) {
+      std::vector<std::size_t> rows;
+      std::set<std::size_t> drawn;
+      for (std::size_t k = 0; k < groups.size(); ++k) {
+        const std::size_t g = static_cast<std::size_t>(rng() % groups.size());
+        drawn.insert(g);
+        rows.insert(rows.end(), groups[g]->begin(), groups[g]->end());
+      }
+      if (drawn.size() < 3 || rows.size() < 6) continue;
+      const CrossoverFit r = best_crossover(subset(d, rows), lo, hi, fixed_small_exponent);
+      if (!r.ok) continue;
+      samples[0].push_back(r.values[3]);
+      samples[1].push_back(std::exp(r.values[0]));
+      samples[2].push_back(r.values[1]);
+      samples[3].push_back(r.values[1] + r.values[2]);
+      samples[4].push_back(r.ln_I_c);
+      ++replicas_used;
+    }
+  }
+  const bool from_bootstrap = replicas_used >= 10;
+  auto err = [&](std::size_t j) { return from_bootstrap ? std_of(samples[j]) : nan; };
+  s.add("alpha", Estimate{best.values[3], err(0)});
+  s.add("F_prefactor", Estimate{std::exp(best.values[0]), err(1)});
+  s.add("F_exponent_small", Estimate{s0, std::isfinite(fixed_small_exponent) ? 0.0 : err(2)});
+  s.add("F_exponent_large", Estimate{s1, err(3)});
+  const double ln_I_c_error = err(4);
+  s.add("F_crossover_I", Estimate{std::exp(best.ln_I_c), std::exp(best.ln_I_c) * ln_I_c_error});
+  s.add("scatter_after", best.rms);
+  s.add("scatter_log_quadratic", quadratic.number("scatter_after"));
+  s.add("bootstrap", static_cast<double>(replicas_used));
+  s.add("I_min", std::exp(lo));
+  s.add("I_max", std::exp(hi));
+  s.message = from_bootstrap ? "errors: bootstrap over runs" : "no errors (too few bootstrap replicas)";
+  s.ok = true;
+  return s;
+}
+
+Summary fit_slip(const std::vector<double>& slip, const std::vector<double>& mu_wall,
+                 const std::vector<double>& theta_wall) {
+  Summary s;
+  std::vector<double> y, one, ln_mu, ln_theta;
+  for (std::size_t i = 0; i < std::min({slip.size(), mu_wall.size(), theta_wall.size()}); ++i) {
+    if (!positive_finite(slip[i]) || !positive_finite(mu_wall[i]) || !positive_finite(theta_wall[i])) continue;
+    y.push_back(std::log(slip[i]));
+    one.push_back(1.0);
+    ln_mu.push_back(std::log(mu_wall[i]));
+    ln_theta.push_back(std::log(theta_wall[i]));
+  }
+  s.add("points", static_cast<double>(y.size()));
+  if (y.size() < 4) {
+    s.message = fmt::format("too few data: {} runs with a positive slip, mu_wall and wall Theta (4 needed)", y.size());
+    return s;
+  }
+  const FitResult fit = weighted_least_squares({one, ln_mu, ln_theta}, y, {}, {"g0", "g1", "g2"});
+  if (!fit.ok) {
+    s.message = "least squares failed: " + fit.message;
+    return s;
+  }
+  for (std::size_t j = 0; j < 3; ++j) s.add(fmt::format("g{}", j), Estimate{fit.values[j], fit.error(j)});
+  s.add("rms", std::sqrt(fit.chi2 / static_cast<double>(y.size())));
+  s.ok = true;
+  return s;
+}
+
 Summary fit_power_law_xy(const std::vector<double>& x, const std::vector<Estimate>& y) {
   std::vector<Estimate> xe;
   std::vector<std::size_t> label;

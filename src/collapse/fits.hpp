@@ -78,6 +78,24 @@ struct CollapseOptions {
 // function of ln I (e.g. only no-vibration runs): alpha is then not determined.
 Summary fit_collapse(const CollapseData& data, const CollapseOptions& options);
 
+// The collapse with the power-crossover F (docs/collapse.md): ln q + alpha ln Theta =
+// ln k + s0 ln I + (s1 - s0) ln(1 + I/I_c), unweighted least squares. For each I_c the
+// problem is linear in (ln k, s0, s1 - s0, alpha); ln I_c is scanned over the data's range
+// of ln I in steps of 0.2 and refined by golden-section search to 1e-4. With a finite
+// `fixed_small_exponent` s0 is held there (the small-I asymptote of physics.md section 5,
+// F ~ I^(b alpha)). Estimates: alpha, F_prefactor, F_exponent_small, F_exponent_large,
+// F_crossover_I (errors: the bootstrap over runs, as fit_collapse); numbers scatter_after,
+// scatter_log_quadratic, points, runs, I_min, I_max, bootstrap. Not ok as fit_collapse, or
+// when the best fit has s0 <= 0 or s1 <= 0 (F would not increase).
+Summary fit_collapse_crossover(const CollapseData& data, const CollapseOptions& options,
+                               double fixed_small_exponent = nan);
+
+// The wall slip: ln I_s = g0 + g1 ln mu_wall + g2 ln Theta_w over one value per run
+// (unweighted least squares). Estimates g0, g1, g2 (errors scaled by the scatter); numbers
+// points, rms (the RMS of the residuals of ln I_s). Needs 4 runs.
+Summary fit_slip(const std::vector<double>& slip, const std::vector<double>& mu_wall,
+                 const std::vector<double>& theta_wall);
+
 // ln y = ln k + s ln x, weighted by dy/y (errors scaled by sqrt(chi2/dof) when > 1).
 // Estimates "prefactor" (k), "exponent" (s), "ln_prefactor"; numbers points, chi2, dof,
 // error_scale, and "ratio_geometric_mean" (exp of the mean of ln(y/x): k at s = 1) with

@@ -22,8 +22,8 @@ namespace tremor::model {
 namespace {
 
 constexpr const char* kFormat = "tremor-closure";
-constexpr std::int64_t kFormatVersion = 1;
-constexpr const char* kSections[] = {"rheology", "source", "wall"};
+constexpr std::int64_t kFormatVersionMin = 1, kFormatVersionMax = 2;
+constexpr const char* kSections[] = {"rheology", "source", "wall", "slip"};
 
 // "FILE:LINE:COL: " for a key, or "" where the location is unknown.
 using Locator = std::function<std::string(const std::string& key)>;
@@ -66,6 +66,16 @@ class SectionReader {
     if (const toml::node* n = find(error_key)) f.error = as_number(*n, full(error_key));
     return f;
   }
+
+  bool has(const char* key) const { return table_.get(key) != nullptr; }
+
+  std::string text(const char* key) {
+    const toml::node& n = required(key);
+    if (n.as_string() == nullptr) fail(n, fmt::format("{}: expected a string, got {}", full(key), describe(n)));
+    return n.as_string()->get();
+  }
+
+  [[noreturn]] void fail_key(const char* key, const std::string& message) const { fail(*table_.get(key), message); }
 
   template <std::size_t N>
   std::array<double, N> numbers(const char* key) {
@@ -148,24 +158,55 @@ void check_values(const ClosureCalibration& cal, const Locator& where) {
   if (!(std::isfinite(cal.alpha.value) && cal.alpha.value >= 0 && cal.alpha.value <= 1))
     fail("rheology.alpha", fmt::format("= {}: must be in [0, 1]", cal.alpha.value));
   check_error("rheology.alpha", cal.alpha);
-  for (double coefficient : cal.F_coefficients)
-    if (!std::isfinite(coefficient)) fail("rheology.F_coefficients", "must hold 3 finite numbers");
   const double I_lo = cal.I_range[0], I_hi = cal.I_range[1];
   if (!(std::isfinite(I_lo) && std::isfinite(I_hi) && I_lo > 0 && I_lo < I_hi))
     fail("rheology.I_range", fmt::format("= [{}, {}]: must be [I_min, I_max] with 0 < I_min < I_max", I_lo, I_hi));
-  // d ln F / d ln I is linear in ln I: positive at both ends means F increases throughout.
-  for (double I : {I_lo, I_hi}) {
-    const double slope = cal.F_coefficients[1] + 2 * cal.F_coefficients[2] * std::log(I);
-    if (!(slope > 0))
-      fail("rheology.F_coefficients",
-           fmt::format("= [{}, {}, {}]: F(I) must increase over rheology.I_range (d ln F/d ln I = {} at I = {})",
-                       cal.F_coefficients[0], cal.F_coefficients[1], cal.F_coefficients[2], slope, I));
+  if (cal.form == FrictionForm::log_quadratic) {
+    for (double coefficient : cal.F_coefficients)
+      if (!std::isfinite(coefficient)) fail("rheology.F_coefficients", "must hold 3 finite numbers");
+    // d ln F / d ln I is linear in ln I: positive at both ends means F increases throughout.
+    for (double I : {I_lo, I_hi}) {
+      const double slope = cal.F_coefficients[1] + 2 * cal.F_coefficients[2] * std::log(I);
+      if (!(slope > 0))
+        fail("rheology.F_coefficients",
+             fmt::format("= [{}, {}, {}]: F(I) must increase over rheology.I_range (d ln F/d ln I = {} at I = {})",
+                         cal.F_coefficients[0], cal.F_coefficients[1], cal.F_coefficients[2], slope, I));
+    }
+  } else {
+    const PowerCrossover& p = cal.F_crossover;
+    if (!(std::isfinite(p.prefactor) && p.prefactor > 0))
+      fail("rheology.F_prefactor", fmt::format("= {}: must be > 0", p.prefactor));
+    if (!(std::isfinite(p.crossover_I) && p.crossover_I > 0))
+      fail("rheology.F_crossover_I", fmt::format("= {}: must be > 0", p.crossover_I));
+    // The slope runs monotonically from s0 (I -> 0) to s1 (I -> infinity): both > 0 means F
+    // increases at every I, inside I_range and beyond it.
+    if (!(std::isfinite(p.exponent_small) && p.exponent_small > 0))
+      fail("rheology.F_exponent_small", fmt::format("= {}: must be > 0 (F must increase)", p.exponent_small));
+    if (!(std::isfinite(p.exponent_large) && p.exponent_large > 0))
+      fail("rheology.F_exponent_large", fmt::format("= {}: must be > 0 (F must increase)", p.exponent_large));
   }
   check_positive("source.c", cal.c);
   check_positive("source.b", cal.b);
-  check_positive("wall.T0_prefactor", cal.T0_prefactor);
-  check_positive("wall.T0_exponent", cal.T0_exponent);
+  if (cal.wall_form == ClosureCalibration::WallForm::velocity_power) {
+    check_positive("wall.T0_prefactor", cal.T0_prefactor);
+    check_positive("wall.T0_exponent", cal.T0_exponent);
+  } else {
+    check_positive("wall.theta0_prefactor", cal.theta0_prefactor);
+    for (const auto& [key, f] : {std::pair<const char*, const Fitted&>{"wall.theta0_gamma_exponent",
+                                                                       cal.theta0_gamma_exponent},
+                                 std::pair<const char*, const Fitted&>{"wall.theta0_amplitude_exponent",
+                                                                       cal.theta0_amplitude_exponent}}) {
+      if (!std::isfinite(f.value)) fail(key, fmt::format("= {}: must be a finite number", f.value));
+      check_error(key, f);
+    }
+  }
   check_positive("wall.z0", cal.z0);
+  if (cal.slip) {
+    for (const auto& [key, g] : {std::pair<const char*, const std::array<double, 3>&>{"slip.bottom", cal.slip->bottom},
+                                 std::pair<const char*, const std::array<double, 3>&>{"slip.top", cal.slip->top}})
+      for (double x : g)
+        if (!std::isfinite(x)) fail(key, "must hold 3 finite numbers");
+  }
 }
 
 toml::table parse_document(std::string_view text, const std::string& source_name) {
@@ -201,9 +242,11 @@ ClosureCalibration parse_calibration(std::string_view text, const std::string& s
     throw ConfigError(fmt::format("{}format: expected \"{}\", got {}", at(*format), kFormat, describe(*format)));
   const toml::node* version = root.get("format_version");
   if (version == nullptr) throw ConfigError(fmt::format("{}: missing key format_version", source_name));
-  if (version->as_integer() == nullptr || version->as_integer()->get() != kFormatVersion)
-    throw ConfigError(fmt::format("{}format_version: expected {} (the version this Tremor reads), got {}", at(*version),
-                                  kFormatVersion, describe(*version)));
+  if (version->as_integer() == nullptr || version->as_integer()->get() < kFormatVersionMin ||
+      version->as_integer()->get() > kFormatVersionMax)
+    throw ConfigError(fmt::format("{}format_version: expected {} or {} (the versions this Tremor reads), got {}",
+                                  at(*version), kFormatVersionMin, kFormatVersionMax, describe(*version)));
+  const auto format_version = static_cast<int>(version->as_integer()->get());
   // Other top-level tables (provenance, say) are ignored; other top-level keys are errors.
   for (const auto& [k, node] : root) {
     const std::string key(k.str());
@@ -214,9 +257,12 @@ ClosureCalibration parse_calibration(std::string_view text, const std::string& s
       throw ConfigError(fmt::format("{}{}: expected a table [{}], got {}", at(node), key, key, describe(node)));
     if (node.is_table()) continue;
     throw ConfigError(fmt::format("{}unknown key {} (top-level keys: format, format_version; sections: [rheology], "
-                                  "[source], [wall])",
+                                  "[source], [wall], [slip])",
                                   at(node), key));
   }
+  if (format_version == 1)
+    if (const toml::node* slip = root.get("slip"))
+      throw ConfigError(fmt::format("{}slip: the section [slip] needs format_version = 2", at(*slip)));
 
   std::vector<std::pair<std::string, toml::source_region>> locations;
   auto section = [&](const char* name) -> const toml::table& {
@@ -225,10 +271,27 @@ ClosureCalibration parse_calibration(std::string_view text, const std::string& s
     return *n->as_table();
   };
   ClosureCalibration cal;
+  cal.format_version = format_version;
   {
     SectionReader r(source_name, section(kSections[0]), kSections[0], locations);
+    if (r.has("form")) {
+      if (format_version == 1) r.fail_key("form", "rheology.form: needs format_version = 2 (version 1 has one form)");
+      const std::string form = r.text("form");
+      if (form == "log_quadratic") cal.form = FrictionForm::log_quadratic;
+      else if (form == "power_crossover") cal.form = FrictionForm::power_crossover;
+      else
+        r.fail_key("form",
+                   fmt::format("rheology.form = \"{}\": must be \"log_quadratic\" or \"power_crossover\"", form));
+    }
     cal.alpha = r.fitted("alpha");
-    cal.F_coefficients = r.numbers<3>("F_coefficients");
+    if (cal.form == FrictionForm::log_quadratic) {
+      cal.F_coefficients = r.numbers<3>("F_coefficients");
+    } else {
+      cal.F_crossover.prefactor = r.number("F_prefactor");
+      cal.F_crossover.exponent_small = r.number("F_exponent_small");
+      cal.F_crossover.exponent_large = r.number("F_exponent_large");
+      cal.F_crossover.crossover_I = r.number("F_crossover_I");
+    }
     cal.I_range = r.numbers<2>("I_range");
     r.finish();
   }
@@ -240,9 +303,28 @@ ClosureCalibration parse_calibration(std::string_view text, const std::string& s
   }
   {
     SectionReader r(source_name, section(kSections[2]), kSections[2], locations);
-    cal.T0_prefactor = r.fitted("T0_prefactor");
-    cal.T0_exponent = r.fitted("T0_exponent");
+    if (r.has("form")) {
+      if (format_version == 1) r.fail_key("form", "wall.form: needs format_version = 2 (version 1 has one form)");
+      const std::string form = r.text("form");
+      if (form == "velocity_power") cal.wall_form = ClosureCalibration::WallForm::velocity_power;
+      else if (form == "drive_power") cal.wall_form = ClosureCalibration::WallForm::drive_power;
+      else
+        r.fail_key("form", fmt::format("wall.form = \"{}\": must be \"velocity_power\" or \"drive_power\"", form));
+    }
+    if (cal.wall_form == ClosureCalibration::WallForm::velocity_power) {
+      cal.T0_prefactor = r.fitted("T0_prefactor");
+      cal.T0_exponent = r.fitted("T0_exponent");
+    } else {
+      cal.theta0_prefactor = r.fitted("theta0_prefactor");
+      cal.theta0_gamma_exponent = r.fitted("theta0_gamma_exponent");
+      cal.theta0_amplitude_exponent = r.fitted("theta0_amplitude_exponent");
+    }
     cal.z0 = r.fitted("z0");
+    r.finish();
+  }
+  if (const toml::node* slip = root.get("slip"); slip != nullptr && slip->is_table()) {
+    SectionReader r(source_name, *slip->as_table(), kSections[3], locations);
+    cal.slip = SlipLaw{r.numbers<3>("bottom"), r.numbers<3>("top")};
     r.finish();
   }
   check_values(cal, [&](const std::string& key) {

@@ -1,11 +1,15 @@
 #pragma once
-// The closure calibration file (format "tremor-closure", version 1), written by
+// The closure calibration file (format "tremor-closure", versions 1 and 2), written by
 // `tremor collapse` and read by `tremor model`. docs/model.md lists every key; simulation
 // units d = rho = 1 and E = k_n/d = 1, so p = p~.
 #include <array>
 #include <limits>
+#include <optional>
 #include <string>
 #include <string_view>
+
+#include "src/model/closure_solver.hpp"
+#include "src/model/friction_law.hpp"
 
 namespace tremor::model {
 
@@ -16,17 +20,29 @@ struct Fitted {
 };
 
 struct ClosureCalibration {
-  // [rheology]: mu = F(I) Theta^(-alpha), ln F = c0 + c1 ln I + c2 (ln I)^2.
+  int format_version = 1;                  // 2: `form`, the power-crossover F or [slip] present
+  // [rheology]: mu = F(I) Theta^(-alpha); F of the given form (friction_law.hpp).
+  FrictionForm form = FrictionForm::log_quadratic;
   Fitted alpha;
-  std::array<double, 3> F_coefficients{};  // c0, c1, c2
+  std::array<double, 3> F_coefficients{};  // log_quadratic: c0, c1, c2
+  PowerCrossover F_crossover{};            // power_crossover: k, s0, s1, I_c
   std::array<double, 2> I_range{};         // range of I the F fit covered
   // [source]: no-vibration homogeneous state Theta = c I^b, i.e. A_s/B = c and a = b.
   Fitted c;
   Fitted b;
-  // [wall]: T0 = k ((A 2 pi f)^2)^s and Theta0 = rho T0 / p; z0 = sqrt(D/B) [d].
+  // [wall], form "velocity_power" (version 1): T0 = k ((A 2 pi f)^2)^s and Theta0 = rho T0 / p;
+  // form "drive_power" (version 2): Theta0 = k_Theta Gamma^m A~^q, the dimensionless drive
+  // parameters; z0 = sqrt(D/B) [d] in both.
+  enum class WallForm { velocity_power, drive_power } wall_form = WallForm::velocity_power;
   Fitted T0_prefactor;  // k
   Fitted T0_exponent;   // s
+  Fitted theta0_prefactor;          // k_Theta
+  Fitted theta0_gamma_exponent;     // m
+  Fitted theta0_amplitude_exponent; // q
   Fitted z0;
+  // [slip] (version 2): none (no slip) or the calibrated slip at both walls, ln I_s =
+  // g0 + g1 ln mu_wall + g2 ln Theta(wall) (closure_solver.hpp).
+  std::optional<SlipLaw> slip;
 };
 
 // Reads and validates a calibration file. Any problem (unreadable file, TOML syntax,

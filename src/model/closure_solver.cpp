@@ -121,6 +121,19 @@ class System {
     return true;
   }
 
+  // The slip of one wall and its derivatives (Theta_wall > 0 is checked by shear_at first).
+  struct Slip {
+    double I = 0, dI_dy = 0, dI_dtheta = 0;
+  };
+  static Slip slip_at(const std::array<double, 3>& g, double y, double theta_wall) {
+    const double I = std::exp(g[0] + g[1] * y + g[2] * std::log(theta_wall));
+    return {I, g[1] * I, g[2] * I / theta_wall};
+  }
+  double total_slip(const Vector& theta, double y) const {
+    if (!law_.slip) return 0;
+    return slip_at(law_.slip->bottom, y, theta(0)).I + slip_at(law_.slip->top, y, theta(nodes_ - 1)).I;
+  }
+
   // Residual (and Jacobian if `jacobian` is non-null); false if u is not admissible.
   bool evaluate(const Vector& u, Vector& residual, SparseMatrix* jacobian) const {
     const Index n = nodes_;
@@ -185,8 +198,23 @@ class System {
     }
     if (coupled_) {
       const double scale = theta_scale_ / (problem_.height * problem_.wall_inertial_number);
-      residual(n) = scale * (integral - problem_.height * problem_.wall_inertial_number);
-      if (jacobian != nullptr) entries.emplace_back(n, n, scale * d_integral_dy);
+      double slip = 0, d_slip_dy = 0, d_slip_bottom = 0, d_slip_top = 0;
+      if (law_.slip) {
+        // I_s = exp(g0 + g1 y + g2 ln Theta_wall) at each wall, times d = 1.
+        const Slip bottom = slip_at(law_.slip->bottom, y, u(0)), top = slip_at(law_.slip->top, y, u(n - 1));
+        slip = bottom.I + top.I;
+        d_slip_dy = bottom.dI_dy + top.dI_dy;
+        d_slip_bottom = bottom.dI_dtheta;
+        d_slip_top = top.dI_dtheta;
+      }
+      residual(n) = scale * (integral + slip - problem_.height * problem_.wall_inertial_number);
+      if (jacobian != nullptr) {
+        entries.emplace_back(n, n, scale * (d_integral_dy + d_slip_dy));
+        if (law_.slip) {
+          entries.emplace_back(n, 0, scale * d_slip_bottom);
+          entries.emplace_back(n, n - 1, scale * d_slip_top);
+        }
+      }
     }
     if (jacobian != nullptr) {
       jacobian->resize(size(), size());
@@ -203,7 +231,7 @@ class System {
       if (!shear_at(static_cast<std::size_t>(j), theta(j), y, shear)) return std::nan("");
       integral += ((j == 0 || j == nodes_ - 1) ? 0.5 * h_ : h_) * shear.I;
     }
-    return integral / problem_.height;
+    return (integral + total_slip(theta, y)) / problem_.height;
   }
 
   // ln mu_wall that gives I_wall for this Theta (bisection; mean I increases with mu_wall).
@@ -243,7 +271,13 @@ class System {
       if (!shear_at(j, s.theta[j], y, shear)) throw ClosureError("closure state outside F's range: " + failure_);
       s.inertial_number[j] = shear.I;
     }
-    if (coupled_) s.mu_wall = std::exp(y);
+    if (coupled_) {
+      s.mu_wall = std::exp(y);
+      if (law_.slip) {
+        s.slip_bottom = slip_at(law_.slip->bottom, y, s.theta.front()).I;
+        s.slip_top = slip_at(law_.slip->top, y, s.theta.back()).I;
+      }
+    }
     return s;
   }
 

@@ -8,6 +8,7 @@
 // differences on a uniform grid, Newton's method with Eigen's sparse LU for the steady
 // state, backward Euler with a Newton solve per step for the transient. docs/model.md
 // gives the equations, the boundary conditions and the convergence criterion.
+#include <array>
 #include <cstddef>
 #include <functional>
 #include <limits>
@@ -26,12 +27,21 @@ class ClosureError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Slip at the walls: the grains next to a wall slide over it by u_s = I_s d sqrt(p/rho),
+// ln I_s = g0 + g1 ln mu_wall + g2 ln Theta(wall), with Theta(wall) the closure's Theta at
+// that wall (docs/model.md, "Wall slip").
+struct SlipLaw {
+  std::array<double, 3> bottom{};  // the vibrating wall, z = 0
+  std::array<double, 3> top{};     // the sheared wall, z = H
+};
+
 // The closure's constitutive numbers in the units of the model (d, t_p).
 struct ClosureLaw {
   double z0 = 1;                // sqrt(D/B) [d]
   double source_prefactor = 1;  // c = A_s/B
   double source_exponent = 1.5; // a
-  FrictionLaw friction{0.0, {0.0, 1.0, 0.0}, 1e-6, 1.0};
+  FrictionLaw friction{0.0, std::array<double, 3>{0.0, 1.0, 0.0}, 1e-6, 1.0};
+  std::optional<SlipLaw> slip = std::nullopt;  // none: no slip, u(0) = 0 and u(H) = v
 };
 
 // Condition at the sheared (top) wall z = H.
@@ -53,7 +63,8 @@ struct ClosureProblem {
   // Theta(0) = wall_theta at the vibrating wall; none (no vibration): dTheta/dz = 0 at z = 0.
   std::optional<double> wall_theta;
   TopBoundary top = TopBoundary::zero_flux;
-  // Coupled mode: I_wall = (1/H) integral of I(z) dz = v d / (H sqrt(p/rho)) (> 0).
+  // Coupled mode: I_wall = v d / (H sqrt(p/rho)) (> 0) = ((1/H) integral of I(z) dz plus the
+  // slip I_s at both walls times d/H, with a slip law).
   double wall_inertial_number = 1e-3;
   // If set, I(z) is prescribed and there is no coupling (no mu_wall): the linear problem,
   // for tests and for studies of the temperature equation alone.
@@ -69,6 +80,8 @@ struct ClosureState {
   std::vector<double> theta;            // Theta(z_j)
   std::vector<double> inertial_number;  // I(z_j)
   double mu_wall = std::numeric_limits<double>::quiet_NaN();  // NaN when I is prescribed
+  // The slip at each wall as I_s (u_s = I_s d sqrt(p/rho)); 0 without a slip law.
+  double slip_bottom = 0, slip_top = 0;
 };
 
 struct SteadySolution : ClosureState {

@@ -116,6 +116,10 @@ void write_h5(const std::string& file_name, const ModelCommand& c, const ModelPr
       {"height", c.height},             {"wall_speed", p.wall_speed},
       {"inertial_number_wall", p.wall_inertial_number}};
   for (const auto& [name, value] : numbers) write_double_attribute(root, name, value, "/");
+  if (p.has_slip) {
+    write_double_attribute(root, "slip_bottom", p.state.slip_bottom * std::sqrt(c.pressure), "/");
+    write_double_attribute(root, "slip_top", p.state.slip_top * std::sqrt(c.pressure), "/");
+  }
   const hsize_t n = p.state.z.size();
   std::vector<double> mu(n, p.state.mu_wall);
   write_doubles(root, "/z", p.state.z, {n}, "d", "distance from the vibrating wall");
@@ -176,6 +180,9 @@ TopBoundary parse_top_boundary(const std::string& name) {
 std::optional<double> wall_temperature(const ClosureCalibration& cal, double gamma, double amplitude,
                                        double pressure) {
   if (!vibrated(gamma, amplitude)) return std::nullopt;
+  if (cal.wall_form == ClosureCalibration::WallForm::drive_power)
+    return cal.theta0_prefactor.value * std::pow(gamma, cal.theta0_gamma_exponent.value) *
+           std::pow(amplitude, cal.theta0_amplitude_exponent.value);
   const double wall_velocity_squared = gamma * pressure * amplitude;  // (A 2 pi f)^2 with rho = d = 1
   const double T0 = cal.T0_prefactor.value * std::pow(wall_velocity_squared, cal.T0_exponent.value);
   return T0 / pressure;
@@ -189,10 +196,17 @@ double vibration_frequency(double gamma, double amplitude, double pressure) {
 ClosureLaw closure_law(const ClosureCalibration& cal, double extrapolate_decades) {
   const double widen = std::pow(10.0, extrapolate_decades);
   try {
-    return ClosureLaw{cal.z0.value, cal.c.value, cal.b.value,
-                      FrictionLaw(cal.alpha.value, cal.F_coefficients, cal.I_range[0] / widen, cal.I_range[1] * widen)};
+    const double I_min = cal.I_range[0] / widen, I_max = cal.I_range[1] * widen;
+    ClosureLaw law{cal.z0.value, cal.c.value, cal.b.value,
+                   cal.form == FrictionForm::power_crossover
+                       ? FrictionLaw(cal.alpha.value, cal.F_crossover, I_min, I_max)
+                       : FrictionLaw(cal.alpha.value, cal.F_coefficients, I_min, I_max),
+                   cal.slip};
+    return law;
   } catch (const std::invalid_argument& e) {
-    throw ConfigError(fmt::format("rheology.F_coefficients with --extrapolate {}: {}", extrapolate_decades, e.what()));
+    throw ConfigError(fmt::format("rheology.{} with --extrapolate {}: {}",
+                                  cal.form == FrictionForm::power_crossover ? "F_prefactor" : "F_coefficients",
+                                  extrapolate_decades, e.what()));
   }
 }
 
@@ -200,6 +214,7 @@ ModelPrediction predict(const ClosureCalibration& calibration, const ModelComman
   check_command(c);
   const ClosureLaw law = closure_law(calibration, c.extrapolate);
   ModelPrediction p;
+  p.has_slip = law.slip.has_value();
   const double sqrt_p = std::sqrt(c.pressure);  // sqrt(p/rho) with rho = 1
   p.wall_inertial_number = c.inertial_number > 0 ? c.inertial_number : c.wall_speed / (c.height * sqrt_p);
   p.wall_speed = p.wall_inertial_number * c.height * sqrt_p;
@@ -251,6 +266,8 @@ ModelPrediction predict(const ClosureCalibration& calibration, const ModelComman
   p.shear_rate.resize(p.state.z.size());
   for (std::size_t j = 0; j < p.state.z.size(); ++j) p.shear_rate[j] = p.state.inertial_number[j] * sqrt_p;
   p.velocity = cumulative_trapezoid(p.state.z, p.shear_rate);
+  // The grains next to the vibrating wall slide by u_s = I_s d sqrt(p/rho) (0 without slip).
+  for (double& u : p.velocity) u += p.state.slip_bottom * sqrt_p;
   return p;
 }
 
@@ -266,6 +283,9 @@ std::string format_model_table(const ModelCommand& c, const ModelPrediction& p) 
                      c.top_boundary == "flux" ? "zero flux" : "Theta = c I^a (local equilibrium)");
   for (const std::string& note : p.notes) out += "# note: " + note + "\n";
   out += fmt::format("I_wall = {:.6g}\nwall_speed = {:.6g} d/t\n", p.wall_inertial_number, p.wall_speed);
+  if (p.has_slip)
+    out += fmt::format("slip_bottom = {:.6g} d/t\nslip_top = {:.6g} d/t\n", p.state.slip_bottom * std::sqrt(c.pressure),
+                       p.state.slip_top * std::sqrt(c.pressure));
   if (p.steady) {
     out += fmt::format("mu_wall{} = {:.6g}\n", p.transient ? "_steady" : "", p.steady->mu_wall);
     out += fmt::format("# steady: Newton converged in {} iterations (last update {:.2g} <= {}){}\n",
@@ -307,6 +327,9 @@ std::string format_model_json(const ModelCommand& c, const ModelPrediction& p) {
                      json_string(p.theta0 ? "wall_temperature" : "zero_flux"), json_string(c.top_boundary));
   out += fmt::format("\"inertial_number_wall\": {}, \"wall_speed\": {}, \"mu_wall\": {}, ",
                      num(p.wall_inertial_number), num(p.wall_speed), num(p.state.mu_wall));
+  out += fmt::format("\"slip_bottom\": {}, \"slip_top\": {}, ",
+                     p.has_slip ? num(p.state.slip_bottom * std::sqrt(c.pressure)) : "null",
+                     p.has_slip ? num(p.state.slip_top * std::sqrt(c.pressure)) : "null");
   if (p.steady)
     out += fmt::format("\"steady\": {{\"mu_wall\": {}, \"newton_iterations\": {}, \"continuation_steps\": {}, "
                        "\"last_update\": {}}}, ",

@@ -37,8 +37,9 @@ struct ModelCommand {
 // "flux" or "equilibrium" (--top-bc); throws ConfigError naming the option otherwise.
 TopBoundary parse_top_boundary(const std::string& name);
 
-// Theta0 = rho T0 / p with T0 = k ((A 2 pi f)^2)^s and (A 2 pi f)^2 = Gamma p A / (rho d);
-// none without vibration (Gamma = 0 or A = 0).
+// Theta0 = rho T0 / p with T0 = k ((A 2 pi f)^2)^s and (A 2 pi f)^2 = Gamma p A / (rho d)
+// (wall form velocity_power), or Theta0 = k_Theta Gamma^m A~^q (drive_power); none without
+// vibration (Gamma = 0 or A = 0).
 std::optional<double> wall_temperature(const ClosureCalibration& calibration, double gamma, double amplitude,
                                        double pressure);
 
@@ -52,7 +53,9 @@ ClosureLaw closure_law(const ClosureCalibration& calibration, double extrapolate
 
 struct ModelPrediction {
   ClosureState state;               // Theta(z), I(z), mu_wall: the steady state, or the transient's end
-  std::vector<double> velocity;     // v(z) [d/t], v(0) = 0 (frame of the vibrating wall)
+  std::vector<double> velocity;     // v(z) [d/t] in the frame of the vibrating wall: v(0) = its slip
+                                    // (0 without a slip law), v(H) = v minus the top wall's slip
+  bool has_slip = false;            // the calibration has a slip law
   std::vector<double> shear_rate;   // gammadot(z) = I sqrt(p/rho)/d [1/t]
   std::optional<double> theta0;     // wall temperature; none: no vibration
   double frequency = 0;             // NaN without vibration

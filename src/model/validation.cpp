@@ -83,7 +83,15 @@ void diagnose_rheology(const ClosureLaw& law, const collapse::RunInfo& run, std:
     for (std::size_t j = 0; j < points; ++j) I[j] = std::exp(law.friction.inverse_ln_I(y + alpha * ln_theta[j]).value());
     return I;
   };
-  auto mean_I = [&](double y) { return cumulative_trapezoid(z, inertial_numbers(y)).back() / H; };
+  // With a slip law the walls' slip takes its share of the speed, from the DEM's Theta at each wall.
+  auto slip = [&](double y) {
+    if (!law.slip) return 0.0;
+    auto one = [&](const std::array<double, 3>& g, double ln_theta_wall) {
+      return std::exp(g[0] + g[1] * y + g[2] * ln_theta_wall);
+    };
+    return one(law.slip->bottom, ln_theta.front()) + one(law.slip->top, ln_theta.back());
+  };
+  auto mean_I = [&](double y) { return (cumulative_trapezoid(z, inertial_numbers(y)).back() + slip(y)) / H; };
   if (!(lo <= hi) || !(mean_I(lo) <= I_wall && mean_I(hi) >= I_wall)) {
     v.rheology_message = fmt::format("the DEM's Theta(z) with I_wall = {:.4g} needs I outside the range of F, I in "
                                      "[{:.4g}, {:.4g}]",
@@ -97,7 +105,11 @@ void diagnose_rheology(const ClosureLaw& law, const collapse::RunInfo& run, std:
   const double y = 0.5 * (lo + hi);
   std::vector<double> rate = inertial_numbers(y);
   for (double& r : rate) r *= sqrt_p;
-  const std::vector<double> u = cumulative_trapezoid(z, rate);
+  std::vector<double> u = cumulative_trapezoid(z, rate);
+  if (law.slip) {
+    const double bottom = std::exp(law.slip->bottom[0] + law.slip->bottom[1] * y + law.slip->bottom[2] * ln_theta.front());
+    for (double& value : u) value += bottom * sqrt_p;
+  }
   v.rheology_ok = true;
   v.rheology_mu_wall = std::exp(y);
   v.rheology_mu_wall_relative_error = v.rheology_mu_wall / v.mu_wall_dem.value - 1.0;

@@ -64,7 +64,8 @@ struct PointValidation {
   // equation (docs/model.md, "Which term fails").
   // Rheology alone: Theta(z) as the DEM measured it in every layer inside the gap (ln Theta
   // interpolated linearly between layer centres, constant beyond the outermost ones),
-  // I(z) = F^(-1)(mu_wall Theta^alpha), mu_wall from the wall speed.
+  // I(z) = F^(-1)(mu_wall Theta^alpha), mu_wall from the wall speed (less the walls' slip, with
+  // a slip law, from the DEM's Theta at the walls).
   bool rheology_ok = false;
   std::string rheology_message;
   double rheology_mu_wall = analysis::nan;
