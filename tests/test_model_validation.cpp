@@ -123,7 +123,16 @@ void write_point(const fs::path& dir, const SyntheticPoint& pt, const fs::path& 
                 profile("a_t", fabric, 0.01), profile("mu_fabric", mu, 0.0),
                 profile("sigma_zz_over_p", std::vector<double>(a.z.size(), 1.0), 0.0),
                 profile("sigma_xz_over_mu_wall_p", std::vector<double>(a.z.size(), 1.0), 0.0)};
-  a.exponential.message = "not fitted (synthetic)";
+  if (p.theta0) {
+    // The wall fit as `tremor analyze` would report it, with the closure's own wall value (its
+    // z0 is not used by the tests).
+    a.exponential.ok = true;
+    a.exponential.names = {"Theta0", "z0"};
+    a.exponential.values = {*p.theta0, 3.0};
+    a.exponential.covariance = {1e-6 * *p.theta0 * *p.theta0, 0.0, 0.0, 1e-4};
+  } else {
+    a.exponential.message = "no vibration (synthetic)";
+  }
   a.T0_reference = std::pow(2 * kPi * a.frequency * pt.amplitude, 2);
   analysis::write_analysis_file(a, (dir / "analysis.h5").string());
 }
@@ -309,6 +318,28 @@ TEST(ModelValidation, ReportsAndFile) {
   const std::vector<double> theta = reader.read_shaped("/points/p1/theta_model", {9}, "[9]");
   for (std::size_t k = 0; k < theta.size(); ++k) EXPECT_DOUBLE_EQ(theta[k], point(r, "p1").theta_model[k]);
   EXPECT_EQ(reader.root_string_attribute("format").value_or(""), "tremor-validation");
+}
+
+TEST(CollapseFitTemperature, RecoversZ0AndCFromTheClosuresOwnProfiles) {
+  // The closure's profiles (z0 = 3, c = 0.19) with a second no-vibration point for the source
+  // fit: the temperature equation fitted to them, each run with its own I(z) and wall value,
+  // gives back z0 and c (to the sampling of the layers and the fit's 61-node grid).
+  TempDir tmp("tremor_test_validation");
+  const collapse::Closure truth = true_closure();
+  write_campaign(tmp.path(), truth);
+  SyntheticPoint slow;
+  slow.wall_speed = 0.004;
+  write_point(tmp.path() / "p3", slow, tmp.path() / "truth.toml");
+  std::ofstream(tmp.path() / "index.csv", std::ios::app) << "3,p3,done,0,0,0.5\n";
+  collapse::CollapseSettings settings;
+  settings.fit_temperature = true;
+  settings.bootstrap = 0;
+  const collapse::CollapseResult r = collapse::analyze_campaign(collapse::read_campaign(tmp.path().string()), settings);
+  ASSERT_TRUE(r.temperature_fit.ok) << r.temperature_fit.message;
+  EXPECT_EQ(r.temperature_fit.number("runs"), 4.0);
+  EXPECT_NEAR(r.temperature_fit.estimate("z0").value / truth.z0, 1.0, 0.03);
+  EXPECT_NEAR(r.temperature_fit.estimate("c").value / truth.c, 1.0, 0.05);
+  EXPECT_LT(r.temperature_fit.number("rms"), 0.02);
 }
 
 TEST(CollapseHoldOut, HeldOutPointsLeaveEveryFitAndAreListedInTheCalibration) {

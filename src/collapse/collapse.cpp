@@ -8,7 +8,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <limits>
 #include <map>
+#include <optional>
 #include <string>
 #include <system_error>
 #include <utility>
@@ -20,6 +23,7 @@
 #include "src/analysis/statistics.hpp"
 #include "src/config/config.hpp"
 #include "src/io/detail/atomic_write.hpp"
+#include "src/model/closure_solver.hpp"
 #include "tremor/version.hpp"
 
 namespace tremor::collapse {
@@ -100,6 +104,130 @@ Summary stress_fabric_check(const CollapseResult& r) {
     s.add("spread", m.number("spread"));
   }
   s.add("theta_max", r.settings.theta_max);
+  return s;
+}
+
+// One run for the fit of the temperature equation: its I(z) (the source), its wall value
+// and the Theta of its bulk layers.
+struct TemperatureCase {
+  double height = 0;
+  std::optional<double> wall_theta;
+  std::vector<double> I_z, ln_I, z, ln_theta;
+};
+
+// Linear interpolation of y(x) at t, x increasing, held constant beyond the ends.
+double interpolate_held(const std::vector<double>& x, const std::vector<double>& y, double t) {
+  if (t <= x.front()) return y.front();
+  if (t >= x.back()) return y.back();
+  const auto j = static_cast<std::size_t>(std::upper_bound(x.begin(), x.end(), t) - x.begin());
+  const double w = (t - x[j - 1]) / (x[j] - x[j - 1]);
+  return (1 - w) * y[j - 1] + w * y[j];
+}
+
+// Sum over the cases' bulk layers of ln^2(Theta_model / Theta_DEM) for (z0, c); +inf if a
+// solve fails. `count` receives the number of layers.
+double temperature_cost(const std::vector<TemperatureCase>& cases, double z0, double c, double a,
+                        std::size_t& count) {
+  double sum = 0;
+  count = 0;
+  for (const TemperatureCase& tc : cases) {
+    model::ClosureLaw law;
+    law.z0 = z0;
+    law.source_prefactor = c;
+    law.source_exponent = a;
+    model::ClosureProblem problem;
+    problem.height = tc.height;
+    problem.points = 61;  // h = H/60: the fit's discretisation error is far below the scatter
+    problem.wall_theta = tc.wall_theta;
+    problem.prescribed_I = [&](double z) { return std::exp(interpolate_held(tc.I_z, tc.ln_I, z)); };
+    try {
+      const model::SteadySolution solution = model::solve_steady(law, problem);
+      for (std::size_t k = 0; k < tc.z.size(); ++k) {
+        const double r = std::log(interpolate_held(solution.z, solution.theta, tc.z[k])) - tc.ln_theta[k];
+        sum += r * r;
+        ++count;
+      }
+    } catch (const std::exception&) {
+      return std::numeric_limits<double>::infinity();
+    }
+  }
+  return sum;
+}
+
+// The (z0, c) that minimise temperature_cost: a 12 x 12 grid in ln z0 over [ln 0.3, ln 10]
+// and ln c over [ln(c_source / 1000), ln(3 c_source)], then golden-section searches along
+// each coordinate in turn (3 rounds) from the best node.
+Summary fit_temperature_equation(const std::vector<TemperatureCase>& cases, double c_source, double a) {
+  Summary s;
+  s.add("runs", static_cast<double>(cases.size()));
+  if (cases.size() < 3) {
+    s.message = fmt::format("too few data: {} runs with Theta and I profiles (3 needed)", cases.size());
+    return s;
+  }
+  std::size_t count = 0;
+  auto cost = [&](double ln_z0, double ln_c) { return temperature_cost(cases, std::exp(ln_z0), std::exp(ln_c), a, count); };
+  const double z_lo = std::log(0.3), z_hi = std::log(10.0);
+  const double c_lo = std::log(c_source / 1000), c_hi = std::log(3 * c_source);
+  double best = std::numeric_limits<double>::infinity(), best_z = 0, best_c = 0;
+  for (int i = 0; i < 12; ++i)
+    for (int j = 0; j < 12; ++j) {
+      const double lz = z_lo + (z_hi - z_lo) * i / 11.0, lc = c_lo + (c_hi - c_lo) * j / 11.0;
+      const double v = cost(lz, lc);
+      if (v < best) {
+        best = v;
+        best_z = lz;
+        best_c = lc;
+      }
+    }
+  if (!std::isfinite(best)) {
+    s.message = "the temperature equation could not be solved for any (z0, c) of the grid";
+    return s;
+  }
+  auto golden = [&](double lo, double hi, const std::function<double(double)>& f) {
+    const double ratio = 0.5 * (std::sqrt(5.0) - 1);
+    double x1 = hi - ratio * (hi - lo), x2 = lo + ratio * (hi - lo), f1 = f(x1), f2 = f(x2);
+    for (int k = 0; k < 30 && hi - lo > 1e-4; ++k) {
+      if (f1 < f2) {
+        hi = x2;
+        x2 = x1;
+        f2 = f1;
+        x1 = hi - ratio * (hi - lo);
+        f1 = f(x1);
+      } else {
+        lo = x1;
+        x1 = x2;
+        f1 = f2;
+        x2 = lo + ratio * (hi - lo);
+        f2 = f(x2);
+      }
+    }
+    return f1 < f2 ? x1 : x2;
+  };
+  const double step_z = (z_hi - z_lo) / 11.0, step_c = (c_hi - c_lo) / 11.0;
+  for (int round = 0; round < 3; ++round) {
+    const double z_try = golden(std::max(z_lo, best_z - step_z), std::min(z_hi, best_z + step_z),
+                                [&](double lz) { return cost(lz, best_c); });
+    if (const double v = cost(z_try, best_c); v < best) {
+      best = v;
+      best_z = z_try;
+    }
+    const double c_try = golden(std::max(c_lo, best_c - step_c), std::min(c_hi, best_c + step_c),
+                                [&](double lc) { return cost(best_z, lc); });
+    if (const double v = cost(best_z, c_try); v < best) {
+      best = v;
+      best_c = c_try;
+    }
+  }
+  cost(best_z, best_c);
+  s.ok = true;
+  s.add("z0", Estimate{std::exp(best_z), nan});
+  s.add("c", Estimate{std::exp(best_c), nan});
+  s.add("a", a);
+  s.add("layers", static_cast<double>(count));
+  s.add("rms", std::sqrt(best / static_cast<double>(count)));
+  s.add("c_source", c_source);
+  s.add("c_lower_bound", c_source / 1000);
+  s.message = std::exp(best_c) <= 1.01 * c_source / 1000 ? "c at the lower end of its search range" : "";
   return s;
 }
 
@@ -335,6 +463,36 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
   const FrictionFits* source = nullptr;
   for (const FrictionFits& f : r.no_vibration)
     if (same_value(f.friction, r.friction)) source = &f;
+
+  if (settings.fit_temperature) {
+    if (source == nullptr || !source->theta_power.ok) {
+      r.temperature_fit.message = "needs the no-vibration source fit (c, b) of the analysed friction";
+    } else {
+      std::vector<TemperatureCase> cases;
+      for (const RunInfo& run : c.runs) {
+        if (!same_value(run.friction, r.friction) || !positive(run.gap.value)) continue;
+        if (run.vibrated && !(run.exponential_ok && positive(run.theta0.value))) continue;
+        TemperatureCase tc;
+        tc.height = run.gap.value;
+        if (run.vibrated) tc.wall_theta = run.theta0.value;
+        const RunInfo::Layers& l = run.layers;
+        for (std::size_t k = 0; k < l.z.size(); ++k) {
+          const bool occupied = !std::isfinite(l.count[k]) || l.count[k] > 0;
+          if (l.z[k] >= -1e-9 && l.z[k] <= run.gap.value + 1e-9 && occupied && positive(l.I[k])) {
+            tc.I_z.push_back(l.z[k]);
+            tc.ln_I.push_back(std::log(l.I[k]));
+          }
+          if (l.bulk[k] && positive(l.theta[k])) {
+            tc.z.push_back(l.z[k]);
+            tc.ln_theta.push_back(std::log(l.theta[k]));
+          }
+        }
+        if (tc.I_z.size() >= 2 && !tc.z.empty()) cases.push_back(std::move(tc));
+      }
+      r.temperature_fit = fit_temperature_equation(cases, source->theta_power.estimate("c").value,
+                                                   source->theta_power.estimate("b").value);
+    }
+  }
   std::vector<std::string> missing;
   const bool crossover = settings.F_form == "power_crossover";
   if (!crossover && !r.collapse.ok) missing.push_back("collapse: " + r.collapse.message);
@@ -348,6 +506,8 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
   if (!drive_wall && !r.T0.ok) missing.push_back("wall T0: " + r.T0.message);
   if (drive_wall && !r.theta0_drive.ok) missing.push_back("wall Theta0: " + r.theta0_drive.message);
   if (!r.z0.ok) missing.push_back("wall z0: " + r.z0.message);
+  if (settings.fit_temperature && !r.temperature_fit.ok)
+    missing.push_back("temperature equation: " + r.temperature_fit.message);
   if (!missing.empty()) {
     cl.message = "not written: ";
     for (std::size_t i = 0; i < missing.size(); ++i) cl.message += (i ? "; " : "") + missing[i];
@@ -376,6 +536,10 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
     }
     cl.c = source->theta_power.estimate("c").value;
     cl.c_error = source->theta_power.estimate("c").error;
+    if (settings.fit_temperature) {
+      cl.c = r.temperature_fit.estimate("c").value;
+      cl.c_error = nan;
+    }
     cl.b = source->theta_power.estimate("b").value;
     cl.b_error = source->theta_power.estimate("b").error;
     cl.wall_form = drive_wall ? "drive_power" : "velocity_power";
@@ -393,6 +557,10 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
     cl.T0_exponent_error = r.T0.estimate("exponent").error;
     cl.z0 = r.z0.estimate("mean").value;
     cl.z0_error = r.z0.estimate("mean").error;
+    if (settings.fit_temperature) {
+      cl.z0 = r.temperature_fit.estimate("z0").value;
+      cl.z0_error = nan;
+    }
   }
   r.notes.insert(r.notes.begin(), c.notes.begin(), c.notes.end());
   return r;

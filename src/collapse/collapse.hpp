@@ -41,6 +41,10 @@ struct CollapseSettings {
   // Gamma >= wall_gamma_min.
   std::string wall_form = "velocity_power";
   double wall_gamma_min = 0;
+  // closure.toml's z0 and c from the fit of the temperature equation to the runs' Theta(z)
+  // (temperature_fit below) instead of the mean exponential decay length and the
+  // no-vibration c.
+  bool fit_temperature = false;
 };
 
 // The no-vibration fits of one grain friction.
@@ -95,6 +99,10 @@ struct CollapseResult {
   Summary slip_bottom, slip_top;         // the wall slip laws (ln I_s on ln mu_wall, ln Theta_w)
   Summary T0;                            // T0 = k ((A 2 pi f)^2)^s
   Summary theta0_drive;                  // Theta0 = k Gamma^m A~^q
+  // The temperature equation z0^2 Theta'' - Theta + c I^a = 0 fitted to Theta(z) of every
+  // run of the analysed friction, with each run's own I(z) as the source and its own wall
+  // value Theta0 (the exponential fit; zero flux without vibration): z0, c, rms of ln Theta.
+  Summary temperature_fit;
   Summary z0;                            // mean z0 over z0_set
   std::string z0_set;                    // which runs the z0 mean covers
   std::vector<GroupMeans> z0_groups;     // by gamma (all vibrated), pressure, restitution, amplitude

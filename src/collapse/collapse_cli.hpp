@@ -83,6 +83,10 @@ inline CLI::App* add_collapse_subcommand(CLI::App& app, CollapseCommand& command
   sub->add_flag("--slip", s.slip,
                 "Fit the wall slip (ln I_s = g0 + g1 ln mu_wall + g2 ln Theta of the layer next to each wall) and "
                 "write it to closure.toml ([slip])");
+  sub->add_flag("--fit-temperature", s.fit_temperature,
+                "Take closure.toml's z0 and c from a fit of the temperature equation to every run's Theta(z), each "
+                "with its own I(z) as the source and its own wall value, instead of the mean decay length and the "
+                "no-vibration c");
   sub->add_option("--hold-out", command.hold_out,
                   "Points (index.csv point numbers or directory names, comma-separated) kept out of every fit; "
                   "closure.toml lists them and `tremor validate-model` checks the model on them")

@@ -193,6 +193,7 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
     w.group("/walls");
     write_summary(w, "/walls/T0", r.T0);
     write_summary(w, "/walls/theta0_drive", r.theta0_drive);
+    write_summary(w, "/temperature_fit", r.temperature_fit);
     write_summary(w, "/walls/z0", r.z0);
     w.attribute("/walls/z0", "set", r.z0_set);
     for (const GroupMeans& g : r.z0_groups) {
@@ -317,6 +318,7 @@ std::string format_collapse_json(const CollapseResult& r) {
     Json o;
     o.raw("T0", summary_json(r.T0));
     o.raw("theta0_drive", summary_json(r.theta0_drive));
+    o.raw("temperature_fit", summary_json(r.temperature_fit));
     o.raw("z0", summary_json(r.z0));
     o.string("z0_set", r.z0_set);
     Json g;
@@ -441,6 +443,15 @@ std::string format_collapse_table(const CollapseResult& r) {
                                        pm(td.estimate("amplitude_exponent")), td.number("points"),
                                        num(td.number("rms"), 3))
                          : status(td)));
+  if (r.settings.fit_temperature) {
+    const Summary& tf = r.temperature_fit;
+    line(fmt::format("  temperature equation fitted to Theta(z) of {} runs: {}", tf.number("runs"),
+                     tf.ok ? fmt::format("z0 = {}, c = {} (no-vibration c {}), rms of ln Theta {} over {} layers{}",
+                                         num(tf.estimate("z0").value, 4), num(tf.estimate("c").value, 4),
+                                         num(tf.number("c_source"), 4), num(tf.number("rms"), 3),
+                                         tf.number("layers"), tf.message.empty() ? "" : "; " + tf.message)
+                           : status(tf)));
+  }
   const Summary& z0 = r.z0;
   line(fmt::format("  z0 over {}: {}", r.z0_set,
                    z0.ok ? fmt::format("mean {} (spread {}, {} runs)", pm(z0.estimate("mean")), num(z0.number("spread"), 3),
