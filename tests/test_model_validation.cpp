@@ -123,7 +123,16 @@ void write_point(const fs::path& dir, const SyntheticPoint& pt, const fs::path& 
                 profile("a_t", fabric, 0.01), profile("mu_fabric", mu, 0.0),
                 profile("sigma_zz_over_p", std::vector<double>(a.z.size(), 1.0), 0.0),
                 profile("sigma_xz_over_mu_wall_p", std::vector<double>(a.z.size(), 1.0), 0.0)};
-  a.exponential.message = "not fitted (synthetic)";
+  if (p.theta0) {
+    // The wall fit as `tremor analyze` would report it, with the closure's own wall value (its
+    // z0 is not used by the tests).
+    a.exponential.ok = true;
+    a.exponential.names = {"Theta0", "z0"};
+    a.exponential.values = {*p.theta0, 3.0};
+    a.exponential.covariance = {1e-6 * *p.theta0 * *p.theta0, 0.0, 0.0, 1e-4};
+  } else {
+    a.exponential.message = "no vibration (synthetic)";
+  }
   a.T0_reference = std::pow(2 * kPi * a.frequency * pt.amplitude, 2);
   analysis::write_analysis_file(a, (dir / "analysis.h5").string());
 }
@@ -193,6 +202,18 @@ TEST(ModelValidation, TheTrueCalibrationReproducesItsOwnProfiles) {
   EXPECT_FALSE(point(r, "p0").vibrated);
   EXPECT_TRUE(point(r, "p1").vibrated);
   EXPECT_LT(r.mean_abs_mu_wall_error, 1e-4);
+  // Each half alone, fed with the other's "measured" field, also reproduces the profiles; what
+  // is left is the layers' sampling (Theta and I known at the layer centres only, held constant
+  // over the half layer next to each wall).
+  for (const PointValidation& v : r.points) {
+    ASSERT_TRUE(v.rheology_ok) << v.dir << ": " << v.rheology_message;
+    ASSERT_TRUE(v.temperature_ok) << v.dir << ": " << v.temperature_message;
+    EXPECT_LT(std::abs(v.rheology_mu_wall_relative_error), 5e-3) << v.dir;
+    EXPECT_LT(v.rheology_velocity_rms_error, 5e-3) << v.dir;
+    EXPECT_LT(v.temperature_theta_rms_log_error, 5e-3) << v.dir;
+    EXPECT_EQ(v.rheology_u.size(), v.z.size());
+    EXPECT_EQ(v.temperature_theta.size(), v.z.size());
+  }
 }
 
 TEST(ModelValidation, AWrongDecayLengthShowsInTheVibratedProfilesOnly) {
@@ -209,7 +230,28 @@ TEST(ModelValidation, AWrongDecayLengthShowsInTheVibratedProfilesOnly) {
   for (const char* dir : {"p1", "p2"}) {
     EXPECT_GT(point(r, dir).theta_rms_log_error, 0.1) << dir;
     EXPECT_GT(std::abs(point(r, dir).mu_wall_relative_error), 1e-3) << dir;
+    // The diagnostics put the error where it is: in the temperature equation, not in F.
+    EXPECT_GT(point(r, dir).temperature_theta_rms_log_error, 0.1) << dir;
+    EXPECT_LT(std::abs(point(r, dir).rheology_mu_wall_relative_error), 0.02) << dir;
   }
+}
+
+TEST(ModelValidation, AWrongFrictionLawShowsInTheRheologyAlone) {
+  TempDir tmp("tremor_test_validation");
+  write_campaign(tmp.path(), true_closure());
+  collapse::Closure wrong = true_closure();
+  wrong.F_coefficients[0] += 0.2;  // F 22% too high at every I
+  write_closure(tmp.path() / "closure.toml", wrong);
+  const ValidationReport r = validate_model(command_for(tmp.path(), tmp.path() / "closure.toml"));
+  ASSERT_EQ(r.points.size(), 3u);
+  for (const PointValidation& v : r.points) {
+    ASSERT_TRUE(v.rheology_ok) << v.dir << ": " << v.rheology_message;
+    // mu_wall Theta^alpha = F(I) with the DEM's Theta and the same mean I: mu_wall scales with F.
+    EXPECT_NEAR(v.rheology_mu_wall_relative_error, std::exp(0.2) - 1, 0.02) << v.dir;
+    // The temperature equation does not contain F: its error stays at the sampling level.
+    EXPECT_LT(v.temperature_theta_rms_log_error, 0.02) << v.dir;
+  }
+  EXPECT_NE(format_validation_table(r).find("rheology alone"), std::string::npos);
 }
 
 TEST(ModelValidation, ChoosesPointsAndSaysWhenTheCheckIsInSample) {
@@ -276,6 +318,28 @@ TEST(ModelValidation, ReportsAndFile) {
   const std::vector<double> theta = reader.read_shaped("/points/p1/theta_model", {9}, "[9]");
   for (std::size_t k = 0; k < theta.size(); ++k) EXPECT_DOUBLE_EQ(theta[k], point(r, "p1").theta_model[k]);
   EXPECT_EQ(reader.root_string_attribute("format").value_or(""), "tremor-validation");
+}
+
+TEST(CollapseFitTemperature, RecoversZ0AndCFromTheClosuresOwnProfiles) {
+  // The closure's profiles (z0 = 3, c = 0.19) with a second no-vibration point for the source
+  // fit: the temperature equation fitted to them, each run with its own I(z) and wall value,
+  // gives back z0 and c (to the sampling of the layers and the fit's 61-node grid).
+  TempDir tmp("tremor_test_validation");
+  const collapse::Closure truth = true_closure();
+  write_campaign(tmp.path(), truth);
+  SyntheticPoint slow;
+  slow.wall_speed = 0.004;
+  write_point(tmp.path() / "p3", slow, tmp.path() / "truth.toml");
+  std::ofstream(tmp.path() / "index.csv", std::ios::app) << "3,p3,done,0,0,0.5\n";
+  collapse::CollapseSettings settings;
+  settings.fit_temperature = true;
+  settings.bootstrap = 0;
+  const collapse::CollapseResult r = collapse::analyze_campaign(collapse::read_campaign(tmp.path().string()), settings);
+  ASSERT_TRUE(r.temperature_fit.ok) << r.temperature_fit.message;
+  EXPECT_EQ(r.temperature_fit.number("runs"), 4.0);
+  EXPECT_NEAR(r.temperature_fit.estimate("z0").value / truth.z0, 1.0, 0.03);
+  EXPECT_NEAR(r.temperature_fit.estimate("c").value / truth.c, 1.0, 0.05);
+  EXPECT_LT(r.temperature_fit.number("rms"), 0.02);
 }
 
 TEST(CollapseHoldOut, HeldOutPointsLeaveEveryFitAndAreListedInTheCalibration) {
