@@ -81,6 +81,7 @@ set(TREMOR_HOST_SOURCES
   src/collapse/fits.cpp
   src/collapse/collapse.cpp
   src/collapse/collapse_report.cpp
+  src/io/run_log.cpp
 )
 add_library(tremor_host ${TREMOR_HOST_SOURCES})
 target_include_directories(tremor_host PUBLIC
@@ -108,6 +109,8 @@ add_library(tremor_core
   src/io/packing_file.cpp
   src/io/checkpoint.cpp
   src/io/particle_snapshots.cpp
+  src/io/h5md.cpp
+  src/io/run_warnings.cpp
   src/io/observables_file.cpp
 )
 add_library(Tremor::core ALIAS tremor_core)

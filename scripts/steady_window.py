@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Where a run's steady state starts: mu_wall, the wall gap and Theta in a few layers, in bins
-of strain, from run.h5's /observables.
+of strain, from run.h5's layer samples (/samples; read through python/tremor_io).
 
     scripts/steady_window.py RUN_DIR [RUN_DIR ...] [--bin 0.25] [--layers 1,3,5,8]
 
@@ -10,10 +10,21 @@ the --from-strain to give `tremor analyze` (or `[analysis] from_strain` of a cam
 """
 import argparse
 import os
-import re
+import sys
 
-import h5py
 import numpy as np
+
+
+def import_tremor_io():
+    """tremor_io: the source tree's python/ (or share/tremor/python beside an installed copy),
+    else an installed package."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    for candidate in (os.path.join(here, "..", "python"), os.path.join(here, "python")):
+        if os.path.isfile(os.path.join(candidate, "tremor_io", "__init__.py")):
+            sys.path.insert(0, os.path.abspath(candidate))
+            break
+    import tremor_io
+    return tremor_io
 
 
 def main():
@@ -23,17 +34,16 @@ def main():
     parser.add_argument("--layers", default="1,3,5,8", help="layer centres z [d] to show (default 1,3,5,8)")
     args = parser.parse_args()
     wanted = [float(v) for v in args.layers.split(",")]
+    tremor_io = import_tremor_io()
     for run in args.runs:
-        path = run if run.endswith(".h5") else os.path.join(run, "run.h5")
-        with h5py.File(path, "r") as f:
-            toml = f["parameters/toml"][()].decode()
-            pressure = float(re.search(r"^pressure = ([0-9.eE+-]+)", toml, re.M).group(1))
-            o = f["observables"]
-            strain = o["strain"][()]
-            force = o["walls/force_top"][()]
-            gap = o["walls/z_top"][()] - o["walls/z_bottom"][()]
-            T = o["layers/temperature"][()][:, :, 1]  # components xx yy zz xy xz yz
-            z = o["layers/z"][()]
+        r = tremor_io.load_run(run)
+        pressure = float(r.parameters["drive"]["pressure"])
+        o = r.samples
+        strain = np.asarray(o["strain"])
+        force = np.asarray(o["walls/force_top"])
+        gap = np.asarray(o["walls/z_top"]) - np.asarray(o["walls/z_bottom"])
+        T = np.asarray(o["layers/temperature"].component("yy"))
+        z = np.asarray(o["layers/z"])
         columns = [int(np.argmin(np.abs(z - w))) for w in wanted]
         print(f"{run}: p = {pressure:g}, {len(strain)} samples to strain {strain.max():.3f}")
         print(f"{'strain':>13} {'mu_wall':>8} {'gap':>7} " + " ".join(f"{f'Theta z={z[k]:g}':>12}" for k in columns))

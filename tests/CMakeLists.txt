@@ -146,6 +146,18 @@ tremor_add_test(test_particle_snapshots test_particle_snapshots.cpp)
 target_link_libraries(test_particle_snapshots PRIVATE hdf5::hdf5)
 tremor_add_test(test_resume test_resume.cpp KOKKOS PORTABLE)
 target_link_libraries(test_resume PRIVATE hdf5::hdf5)
+# One step and one clock in run.h5; a format-1 file (tests/fixtures/run_format1) still read.
+tremor_add_test(test_run_clock test_run_clock.cpp KOKKOS)
+target_link_libraries(test_run_clock PRIVATE hdf5::hdf5)
+# run.h5 as H5MD 1.1 with the units module; units and components on every file's datasets.
+tremor_add_test(test_h5md_units test_h5md_units.cpp KOKKOS)
+target_link_libraries(test_h5md_units PRIVATE hdf5::hdf5)
+# DIR/run.log and /warnings: header, warnings, progress, the end; a resume appends; a log on a
+# full disk loses nothing of the run (one test runs the executable).
+tremor_add_test(test_run_log test_run_log.cpp KOKKOS)
+target_link_libraries(test_run_log PRIVATE hdf5::hdf5)
+target_compile_definitions(test_run_log PRIVATE TREMOR_EXECUTABLE="$<TARGET_FILE:tremor>")
+add_dependencies(test_run_log tremor)
 # The sweep runner starts the tremor executable as child processes.
 tremor_add_test(test_sweep test_sweep.cpp KOKKOS)
 target_compile_definitions(test_sweep PRIVATE TREMOR_EXECUTABLE="$<TARGET_FILE:tremor>")

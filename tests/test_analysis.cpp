@@ -582,7 +582,7 @@ TEST(AnalysisProfiles, FitSkippedWithFewBulkLayersOrNonPositiveTheta) {
 TEST(AnalysisProfiles, MissingGeometryAttributesFallBack) {
   Truth t;
   SyntheticRun r = build(t);
-  r.omit = {"/observables@area", "/observables@z0", "/observables@layer_thickness"};
+  r.omit = {"/samples@area", "/samples@z0", "/samples@layer_thickness"};
   const Analysis a = analyze_synthetic(r, test_dir());
   EXPECT_NEAR(a.area, t.L * t.L, 1e-12);
   EXPECT_NEAR(a.layer_thickness, 1.0, 1e-12);
@@ -612,12 +612,28 @@ TEST(AnalysisRunData, ReadsWhatWasWritten) {
   EXPECT_EQ(d.observables.k_min, -2.0);
 }
 
+// A run file of format 1 (the samples in /observables) is read as well, to the same numbers.
+TEST(AnalysisRunData, ReadsFormat1) {
+  Truth t;
+  SyntheticRun r = build(t);
+  const fs::path now = test_dir() / "run.h5", old = test_dir() / "run_format1.h5";
+  tremor::testing::write_synthetic_run(now.string(), r);
+  r.format_version = 1;
+  tremor::testing::write_synthetic_run(old.string(), r);
+  const RunData a = read_run(now.string()), b = read_run(old.string());
+  EXPECT_EQ(b.format_version, 1);
+  EXPECT_EQ(a.format_version, tremor::run_file_format_version);
+  EXPECT_EQ(b.observables.time, a.observables.time);
+  EXPECT_EQ(b.observables.layer("stress_contact").data, a.observables.layer("stress_contact").data);
+  EXPECT_EQ(b.observables.bulk_series("stress_kinetic").data, a.observables.bulk_series("stress_kinetic").data);
+}
+
 TEST(AnalysisRunData, MissingDatasetsAreNamed) {
   const Truth t;
   const fs::path dir = test_dir();
-  for (const char* name : {"/observables/layers/temperature", "/observables/walls/force_top",
-                           "/observables/bulk/stress_contact", "/thermo/force_top", "/parameters/toml",
-                           "/observables", "/observables/layers/z"}) {
+  for (const char* name : {"/samples/layers/temperature", "/samples/walls/force_top",
+                           "/samples/bulk/stress_contact", "/thermo/force_top", "/parameters/toml",
+                           "/samples", "/samples/layers/z"}) {
     const std::string missing = name;
     SyntheticRun r = build(t);
     r.omit = {missing};
@@ -634,18 +650,18 @@ TEST(AnalysisRunData, WrongShapesAreNamed) {
   const Truth t;
   const fs::path path = test_dir() / "run.h5";
   SyntheticRun r = build(t);
-  r.omit = {"/observables/layers/velocity"};
+  r.omit = {"/samples/layers/velocity"};
   tremor::testing::write_synthetic_run(path.string(), r);
   {  // velocity with 2 instead of 3 components
     const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
     ASSERT_GE(f, 0);
     const std::vector<double> v(r.S * r.K * 2, 0.0);
-    tremor::testing::synthetic_detail::write_doubles(f, "/observables/layers/velocity", v,
+    tremor::testing::synthetic_detail::write_doubles(f, "/samples/layers/velocity", v,
                                              {static_cast<hsize_t>(r.S), static_cast<hsize_t>(r.K), 2});
     H5Fclose(f);
   }
   const std::string message = error_of([&] { static_cast<void>(read_run(path.string())); });
-  EXPECT_NE(message.find("/observables/layers/velocity has shape [400][14][2]"), std::string::npos) << message;
+  EXPECT_NE(message.find("/samples/layers/velocity has shape [400][14][2]"), std::string::npos) << message;
   EXPECT_NE(message.find("[S][K][3]"), std::string::npos) << message;
 }
 
@@ -659,7 +675,7 @@ TEST(AnalysisRunData, EmptyWindowSaysHowMuchStrainTheRunHas) {
   const std::string message = error_of([&] { static_cast<void>(analyze(d, options)); });
   EXPECT_NE(message.find("strain >= 10"), std::string::npos) << message;
   EXPECT_NE(message.find("reaching strain 3.99"), std::string::npos) << message;
-  EXPECT_NE(message.find("/observables/strain"), std::string::npos) << message;
+  EXPECT_NE(message.find("/samples/strain"), std::string::npos) << message;
 }
 
 TEST(AnalysisRunData, TruncatedFileIsRefused) {

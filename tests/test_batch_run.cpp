@@ -80,7 +80,7 @@ void expect_same_file(const fs::path& a, const fs::path& b, const std::string& f
 
 void expect_same_run(const fs::path& lone, const fs::path& batched) {
   SCOPED_TRACE(batched.string());
-  for (const char* group : {"/thermo", "/observables", "/particles"}) expect_same_file(lone, batched, "run.h5", group);
+  for (const char* group : {"/thermo", "/samples", "/particles"}) expect_same_file(lone, batched, "run.h5", group);
   expect_same_file(lone, batched, "packing.h5");
   expect_same_file(lone, batched, "final.h5");
   expect_same_file(lone, batched, "checkpoint.h5");

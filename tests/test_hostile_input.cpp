@@ -828,8 +828,8 @@ std::vector<H5Case> run_cases() {
        {"format attribute is \"tremor-packing\""}},
       {"no format attribute", [](hid_t f) { h5_check(H5Adelete(f, "format"), "H5Adelete", "format"); },
        {"missing attribute 'format'"}},
-      {"format_version 2", [](hid_t f) { put_int_attribute(f, "/", "format_version", 2); },
-       {"format_version 2 is not supported"}},
+      {"format_version 3", [](hid_t f) { put_int_attribute(f, "/", "format_version", 3); },
+       {"format_version 3 is not supported"}},
       {"format_version 1.5", [](hid_t f) { put_double_attribute(f, "/", "format_version", 1.5); },
        {"format_version 1.5 is not supported"}},
       {"format_version NaN", [=](hid_t f) { put_double_attribute(f, "/", "format_version", nan); },
@@ -837,15 +837,15 @@ std::vector<H5Case> run_cases() {
       {"no format_version", [](hid_t f) { h5_check(H5Adelete(f, "format_version"), "H5Adelete", "v"); },
        {"missing attribute 'format_version'"}},
       {"NaN sample time",
-       [=](hid_t f) { change_values<double>(f, "/observables/time", [=](auto& v) { v[2] = nan; }); },
-       {"dataset /observables/time has the non-finite value nan at element 2"}},
-      {"Inf strain", [=](hid_t f) { change_values<double>(f, "/observables/strain", [=](auto& v) { v[5] = inf; }); },
-       {"dataset /observables/strain has the non-finite value inf at element 5"}},
+       [=](hid_t f) { change_values<double>(f, "/samples/time", [=](auto& v) { v[2] = nan; }); },
+       {"dataset /samples/time has the non-finite value nan at element 2"}},
+      {"Inf strain", [=](hid_t f) { change_values<double>(f, "/samples/strain", [=](auto& v) { v[5] = inf; }); },
+       {"dataset /samples/strain has the non-finite value inf at element 5"}},
       {"NaN wall force",
-       [=](hid_t f) { change_values<double>(f, "/observables/walls/force_top", [=](auto& v) { v[4] = nan; }); },
-       {"/observables/walls/force_top has the non-finite value"}},
-      {"NaN layer position", [=](hid_t f) { change_values<double>(f, "/observables/layers/z", [=](auto& v) { v[0] = nan; }); },
-       {"/observables/layers/z has the non-finite value"}},
+       [=](hid_t f) { change_values<double>(f, "/samples/walls/force_top", [=](auto& v) { v[4] = nan; }); },
+       {"/samples/walls/force_top has the non-finite value"}},
+      {"NaN layer position", [=](hid_t f) { change_values<double>(f, "/samples/layers/z", [=](auto& v) { v[0] = nan; }); },
+       {"/samples/layers/z has the non-finite value"}},
       {"NaN thermo phase", [=](hid_t f) {
          const std::vector<double> phase = {0, nan, 1, 1};
          put_dataset(f, "/thermo/phase", H5T_IEEE_F64LE, {4}, H5T_NATIVE_DOUBLE, phase.data());
@@ -855,24 +855,24 @@ std::vector<H5Case> run_cases() {
        [](hid_t f) {
          const H5Datatype type = utf8_string_type("time");
          const char* text[6] = {"a", "b", "c", "d", "e", "f"};
-         put_dataset(f, "/observables/time", type.get(), {6}, type.get(), text);
+         put_dataset(f, "/samples/time", type.get(), {6}, type.get(), text);
        },
-       {"dataset /observables/time is not numeric"}},
+       {"dataset /samples/time is not numeric"}},
       {"time of rank 2",
        [](hid_t f) {
          const std::vector<double> t(6, 0.0);
-         put_dataset(f, "/observables/time", H5T_IEEE_F64LE, {2, 3}, H5T_NATIVE_DOUBLE, t.data());
+         put_dataset(f, "/samples/time", H5T_IEEE_F64LE, {2, 3}, H5T_NATIVE_DOUBLE, t.data());
        },
-       {"dataset /observables/time has shape [2][3], expected [S]"}},
+       {"dataset /samples/time has shape [2][3], expected [S]"}},
       {"2^64 layers claimed in a 2-D dataset",
        [](hid_t f) {
-         put_dataset(f, "/observables/layers/count", H5T_STD_I64LE, {hsize_t{1} << 32, hsize_t{1} << 33}, -1, nullptr,
+         put_dataset(f, "/samples/layers/count", H5T_STD_I64LE, {hsize_t{1} << 32, hsize_t{1} << 33}, -1, nullptr,
                      true);
        },
-       {"/observables/layers/count in", "more elements than can be counted"}},
+       {"/samples/layers/count in", "more elements than can be counted"}},
       {"10^12 samples never written",
-       [](hid_t f) { put_dataset(f, "/observables/time", H5T_IEEE_F64LE, {hsize_t{1} << 40}, -1, nullptr, true); },
-       {"/observables/time", "damaged or incomplete file"}},
+       [](hid_t f) { put_dataset(f, "/samples/time", H5T_IEEE_F64LE, {hsize_t{1} << 40}, -1, nullptr, true); },
+       {"/samples/time", "damaged or incomplete file"}},
       {"invalid scene in /parameters/toml",
        [](hid_t f) {
          remove(f, "/parameters/toml");

@@ -324,9 +324,17 @@ std::vector<T> read_all(hid_t file, const std::string& name) {
   return out;
 }
 
+// A unit is a fixed-length ASCII string (the H5MD units module), a description variable-length.
 std::string string_attribute(hid_t owner, const char* name) {
   const auto attr = h5_take<H5Attribute>(H5Aopen(owner, name, H5P_DEFAULT), "H5Aopen", name);
   const auto type = h5_take<H5Datatype>(H5Aget_type(attr.get()), "H5Aget_type", name);
+  if (std::string(name) == "unit") {
+    EXPECT_EQ(H5Tis_variable_str(type.get()), 0) << name;
+    EXPECT_EQ(H5Tget_cset(type.get()), H5T_CSET_ASCII) << name;
+    std::string out(H5Tget_size(type.get()), '\0');
+    h5_check(H5Aread(attr.get(), type.get(), out.data()), "H5Aread", name);
+    return out.substr(0, out.find('\0'));
+  }
   EXPECT_TRUE(H5Tis_variable_str(type.get()) > 0) << name;
   char* text = nullptr;
   h5_check(H5Aread(attr.get(), type.get(), &text), "H5Aread", name);
@@ -404,10 +412,10 @@ void expect_file_matches(const std::string& path, const ObservablesHeader& heade
     double (*get)(const SampleRecord&);
   };
   const Scalar scalars[] = {
-      {"/observables/time", "tau", [](const SampleRecord& r) { return r.time; }},
-      {"/observables/strain", "1", [](const SampleRecord& r) { return r.strain; }},
-      {"/observables/walls/z_top", "d", [](const SampleRecord& r) { return r.z_top; }},
-      {"/observables/walls/z_bottom", "d", [](const SampleRecord& r) { return r.z_bottom; }},
+      {"/samples/time", "tau", [](const SampleRecord& r) { return r.time; }},
+      {"/samples/strain", "1", [](const SampleRecord& r) { return r.strain; }},
+      {"/samples/walls/z_top", "d", [](const SampleRecord& r) { return r.z_top; }},
+      {"/samples/walls/z_bottom", "d", [](const SampleRecord& r) { return r.z_bottom; }},
   };
   for (const Scalar& sc : scalars) {
     SCOPED_TRACE(sc.name);
@@ -420,7 +428,7 @@ void expect_file_matches(const std::string& path, const ObservablesHeader& heade
     EXPECT_FALSE(dataset_string_attribute(f, sc.name, "description").empty());
   }
   {
-    const std::string name = "/observables/step";
+    const std::string name = "/samples/step";
     EXPECT_EQ(shape_of(f, name), std::vector<hsize_t>{S});
     EXPECT_TRUE(has_type(f, name, H5T_STD_I64LE));
     const std::vector<std::int64_t> v = read_all<std::int64_t>(f, name);
@@ -452,7 +460,7 @@ void expect_file_matches(const std::string& path, const ObservablesHeader& heade
       EXPECT_TRUE(same(std::string(obs::walls_alias) + "/" + series, std::string(obs::group) + "/" + series));
       EXPECT_EQ(shape_of(f, std::string(obs::walls_alias) + "/" + series), std::vector<hsize_t>{S}) << series;
     }
-    EXPECT_EQ(read_all<double>(f, "/walls/z_top"), read_all<double>(f, "/observables/walls/z_top"));
+    EXPECT_EQ(read_all<double>(f, "/walls/z_top"), read_all<double>(f, "/samples/walls/z_top"));
   }
   for (const char* which : {"force_top", "force_bottom"}) {
     const std::string name = std::string(obs::walls_group) + "/" + which;

@@ -92,6 +92,7 @@ RunFileInfo make_info() {
   info.kokkos_version = "3.4.1";
   info.backend = "OpenMP";
   info.threads = 1;
+  info.author = "Test Author";  // RunFile writes /h5md (output.author)
   return info;
 }
 
@@ -474,10 +475,14 @@ TEST(ParticleSnapshots, InvalidSnapshotsThrow) {
   EXPECT_THROW(writer.append(12, 2.0, kL, 0.0, 1.0, grains, ids), std::logic_error);
 }
 
-TEST(ParticleSnapshots, RefusesFileWithH5mdOrBadIdentifier) {
+// A file that has snapshots already is refused; its /h5md (RunFile's, or the first writer's)
+// is kept.
+TEST(ParticleSnapshots, RefusesFileWithSnapshotsOrBadIdentifier) {
   TempDir dir("tremor_test_particle_snapshots");
   H5File file = create_file(dir.file("run.h5"));
   ParticleSnapshotWriter first(file.get(), "Test Author");
+  EXPECT_NO_THROW(ParticleSnapshotWriter(file.get(), "Another Author"));  // no /particles yet
+  append_snapshot(first, 0);
   EXPECT_THROW(ParticleSnapshotWriter(file.get(), "Test Author"), std::runtime_error);
   EXPECT_THROW(ParticleSnapshotWriter(-1), std::invalid_argument);
 }

@@ -145,7 +145,7 @@ class Resume : public ::testing::Test {
 
   // run.h5 and final.h5 of `dir` against those of run A, bit for bit.
   static void expect_same_as_a(const fs::path& dir) {
-    for (const char* group : {"/thermo", "/observables", "/particles"})
+    for (const char* group : {"/thermo", "/samples", "/particles"})
       testing::expect_same_datasets((dir_a() / "run.h5").string(), (dir / "run.h5").string(), group);
     expect_same_packing(read_packing((dir_a() / "final.h5").string()), read_packing((dir / "final.h5").string()));
     EXPECT_EQ(file_bytes(dir_a() / "run.xdmf"), file_bytes(dir / "run.xdmf"));
@@ -168,10 +168,10 @@ TEST_F(Resume, UninterruptedRunHasEverySampleOnce) {
   expected.push_back(total);
   EXPECT_EQ(step, expected);
   EXPECT_EQ(phase.front(), 0);
-  const auto observables = read_group((dir_a() / "run.h5").string(), "/observables");
+  const auto observables = read_group((dir_a() / "run.h5").string(), "/samples");
   std::vector<std::int64_t> samples;
   for (std::int64_t s = kSampleEvery; s <= total; s += kSampleEvery) samples.push_back(s);
-  EXPECT_EQ(as<std::int64_t>(observables.at("/observables/step")), samples);
+  EXPECT_EQ(as<std::int64_t>(observables.at("/samples/step")), samples);
   const auto particles = read_group((dir_a() / "run.h5").string(), "/particles");
   std::vector<std::int64_t> snapshots;
   for (std::int64_t s = 0; s <= total; s += kSnapshotEvery) snapshots.push_back(s);
@@ -205,9 +205,24 @@ TEST_F(Resume, RunFromAPackingFileFollowsTheRunThatWroteIt) {
     ASSERT_FALSE(a.empty()) << group;
     EXPECT_TRUE(a == read_group((reader / "final.h5").string(), group)) << "final.h5 " << group;
   }
-  const auto a = read_group((writer / "run.h5").string(), "/observables");
+  // The samples' values are the same; their steps and times differ by the writer's
+  // preparation, which the reader's clock does not count (it starts with the shear).
+  auto a = read_group((writer / "run.h5").string(), "/samples");
+  auto b = read_group((reader / "run.h5").string(), "/samples");
   ASSERT_FALSE(a.empty());
-  EXPECT_TRUE(a == read_group((reader / "run.h5").string(), "/observables")) << "run.h5 /observables";
+  const auto writer_steps = as<std::int64_t>(a.at("/samples/step"));
+  const auto reader_steps = as<std::int64_t>(b.at("/samples/step"));
+  ASSERT_EQ(writer_steps.size(), reader_steps.size());
+  ASSERT_FALSE(writer_steps.empty());
+  const std::int64_t preparation = writer_steps.front() - reader_steps.front();
+  EXPECT_GT(preparation, 0);
+  for (std::size_t k = 0; k < writer_steps.size(); ++k) EXPECT_EQ(writer_steps[k] - reader_steps[k], preparation);
+  for (const char* clock :
+       {"/samples/step", "/samples/time", "/samples/walls/step", "/samples/walls/time"}) {
+    EXPECT_EQ(a.erase(clock), 1u) << clock;
+    b.erase(clock);
+  }
+  EXPECT_TRUE(a == b) << "run.h5 /observables";
 }
 
 TEST_F(Resume, InterruptedAfterTheSecondCheckpointAndResumedIsBitIdentical) {
@@ -222,10 +237,10 @@ TEST_F(Resume, InterruptedAfterTheSecondCheckpointAndResumedIsBitIdentical) {
   EXPECT_EQ(c.shear_steps_done, 2 * kCheckpointEvery);
   // run.h5 holds rows past the checkpoint, which the resume must drop.
   const auto thermo = read_group((dir / "run.h5").string(), "/thermo");
-  const auto observables = read_group((dir / "run.h5").string(), "/observables");
+  const auto observables = read_group((dir / "run.h5").string(), "/samples");
   const auto particles = read_group((dir / "run.h5").string(), "/particles");
   EXPECT_EQ(static_cast<std::int64_t>(as<std::int64_t>(thermo.at("/thermo/step")).size()), c.thermo_rows + 2);
-  EXPECT_EQ(static_cast<std::int64_t>(as<std::int64_t>(observables.at("/observables/step")).size()),
+  EXPECT_EQ(static_cast<std::int64_t>(as<std::int64_t>(observables.at("/samples/step")).size()),
             c.observable_samples + 3);
   EXPECT_EQ(static_cast<std::int64_t>(as<std::int64_t>(particles.at("/particles/all/position/step")).size()),
             c.snapshots + 1);

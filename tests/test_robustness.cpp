@@ -210,11 +210,11 @@ TEST(BlowUp, KickedGrainStopsTheRunWithDumpAndLastGoodCheckpoint) {
   const CheckpointData last_good = read_checkpoint(dir.file("checkpoint.h5"));
   EXPECT_EQ(last_good.shear_steps_done, 1500);
   // run.h5 has every row up to step 1500 and nothing after, all finite.
-  const std::vector<double> strain = read_doubles(dir.file("run.h5"), "/observables/strain");
+  const std::vector<double> strain = read_doubles(dir.file("run.h5"), "/samples/strain");
   EXPECT_EQ(strain.size(), 15u);
   for (const char* column : {"/thermo/ke_translational", "/thermo/z_top", "/thermo/mu_wall"})
     for (double v : read_doubles(dir.file("run.h5"), column)) ASSERT_TRUE(std::isfinite(v)) << column;
-  for (double v : read_doubles(dir.file("run.h5"), "/observables/layers/stress_contact"))
+  for (double v : read_doubles(dir.file("run.h5"), "/samples/layers/stress_contact"))
     ASSERT_TRUE(std::isfinite(v));
   // Resuming from the last good state (no kick this time) finishes the run.
   RunOptions resume;
@@ -222,7 +222,7 @@ TEST(BlowUp, KickedGrainStopsTheRunWithDumpAndLastGoodCheckpoint) {
   resume.out_dir = options.out_dir;
   resume.quiet = true;
   EXPECT_EQ(resume_run(resume), 0);
-  EXPECT_EQ(read_doubles(dir.file("run.h5"), "/observables/strain").size(), 30u);
+  EXPECT_EQ(read_doubles(dir.file("run.h5"), "/samples/strain").size(), 30u);
 }
 
 // check.every adds checks between the output events: a run kicked at step 1000 with thermo
@@ -442,14 +442,14 @@ TEST(Signals, SigkillAtARandomStepThenResumeMatchesAnUninterruptedRun) {
   ASSERT_EQ(wait_status(spawn_tremor({"run", "--resume", killed, "--threads", "1", "--quiet"})), 0);
   for (const char* name :
        {"/thermo/step", "/thermo/time", "/thermo/strain", "/thermo/z_top", "/thermo/mu_wall", "/thermo/ke_translational",
-        "/thermo/rebuilds", "/observables/step", "/observables/time", "/observables/walls/force_top",
-        "/observables/layers/velocity", "/observables/layers/stress_contact", "/observables/layers/fabric_normal",
-        "/observables/bulk/stress_contact"}) {
+        "/thermo/rebuilds", "/samples/step", "/samples/time", "/samples/walls/force_top",
+        "/samples/layers/velocity", "/samples/layers/stress_contact", "/samples/layers/fabric_normal",
+        "/samples/bulk/stress_contact"}) {
     const std::vector<double> a = read_doubles(reference + "/run.h5", name), b = read_doubles(killed + "/run.h5", name);
     ASSERT_EQ(a.size(), b.size()) << name;
     EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(double)), 0) << name << " differs";
   }
-  EXPECT_EQ(read_doubles(killed + "/run.h5", "/observables/step").size(), 500u);
+  EXPECT_EQ(read_doubles(killed + "/run.h5", "/samples/step").size(), 500u);
 }
 
 }  // namespace

@@ -328,7 +328,7 @@ std::string unreadable_rows(const std::string& path) {
   if (file < 0) return path + " cannot be opened";
   std::string why;
   std::vector<hsize_t> thermo_rows;
-  for (const char* group : {"/thermo", "/observables", "/observables/walls", "/observables/layers", "/observables/bulk"}) {
+  for (const char* group : {"/thermo", "/samples", "/samples/walls", "/samples/layers", "/samples/bulk"}) {
     if (H5Lexists(file, group, H5P_DEFAULT) <= 0) continue;
     const hid_t g = H5Gopen2(file, group, H5P_DEFAULT);
     H5G_info_t info{};
@@ -349,7 +349,7 @@ std::string unreadable_rows(const std::string& path) {
         std::vector<double> values(n);
         if (n > 0 && H5Dread(object, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) < 0)
           why = std::string(group) + "/" + name + " cannot be read";
-        const bool layer_quantity = std::string(group) == "/observables/layers" || std::string(group) == "/observables/bulk";
+        const bool layer_quantity = std::string(group) == "/samples/layers" || std::string(group) == "/samples/bulk";
         for (const double v : values)
           if (!layer_quantity && !std::isfinite(v)) why = std::string(group) + "/" + name + " holds " + std::to_string(v);
         if (std::string(group) == "/thermo") thermo_rows.push_back(dims[0]);
@@ -409,7 +409,7 @@ TEST(FullDisk, FileSizeLimitAtRandomMomentsLosesNothing) {
     EXPECT_NO_THROW(read_checkpoint(out + "/checkpoint.h5"));
     std::tie(status, log) = tremor({"run", "--resume", out, "--quiet", "--threads", "1"}, dir);
     ASSERT_EQ(status, 0) << log;
-    for (const char* group : {"/thermo", "/observables"}) testing::expect_same_datasets(reference + "/run.h5", out + "/run.h5", group);
+    for (const char* group : {"/thermo", "/samples"}) testing::expect_same_datasets(reference + "/run.h5", out + "/run.h5", group);
   }
   std::printf("%d of 20 trials hit the limit\n", hit);
   EXPECT_GE(hit, 10);

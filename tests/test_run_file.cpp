@@ -109,6 +109,18 @@ std::string read_string_attribute(hid_t owner, const std::string& name) {
   return value;
 }
 
+// Checks the stored type is a scalar fixed-length ASCII string (an H5MD unit), then reads it.
+std::string read_unit_attribute(hid_t owner) {
+  const auto attr = h5_take<H5Attribute>(H5Aopen(owner, "unit", H5P_DEFAULT), "H5Aopen", "unit");
+  const auto stored = h5_take<H5Datatype>(H5Aget_type(attr.get()), "H5Aget_type", "unit");
+  if (H5Tget_class(stored.get()) != H5T_STRING || H5Tis_variable_str(stored.get()) != 0 ||
+      H5Tget_cset(stored.get()) != H5T_CSET_ASCII)
+    throw std::runtime_error("attribute unit is not a fixed-length ASCII string");
+  std::string value(H5Tget_size(stored.get()), '\0');
+  h5_check(H5Aread(attr.get(), stored.get(), value.data()), "H5Aread", "unit");
+  return value.substr(0, value.find('\0'));
+}
+
 std::int64_t read_int_attribute(hid_t owner, const std::string& name) {
   const auto attr = h5_take<H5Attribute>(H5Aopen(owner, name.c_str(), H5P_DEFAULT), "H5Aopen",
                                          name);
@@ -164,7 +176,7 @@ const std::map<std::string, ColumnSpec>& thermo_columns() {
       {"strain", {f64, 0, "1"}},        {"z_top", {f64, 0, "d"}},
       {"z_bottom", {f64, 0, "d"}},      {"force_top", {f64, 3, "kn d"}},
       {"force_bottom", {f64, 3, "kn d"}}, {"mu_wall", {f64, 0, "1"}},
-      {"ke_translational", {f64, 0, "kn d^2"}}, {"ke_rotational", {f64, 0, "kn d^2"}},
+      {"ke_translational", {f64, 0, "kn d+2"}}, {"ke_rotational", {f64, 0, "kn d+2"}},
       {"contacts", {i64, 0, "1"}},      {"max_overlap", {f64, 0, "1"}},
       {"rebuilds", {i64, 0, "1"}},      {"phase", {i32, 0, "1"}},
   };
@@ -194,7 +206,7 @@ void expect_thermo(hid_t file, std::int64_t n) {
       EXPECT_EQ(chunk_of(dataset.get()), (std::vector<hsize_t>{1024, spec.width}));
     }
     EXPECT_TRUE(has_file_type(dataset.get(), spec.file_type));
-    EXPECT_EQ(read_string_attribute(dataset.get(), "unit"), spec.unit);
+    EXPECT_EQ(read_unit_attribute(dataset.get()), spec.unit);
     EXPECT_FALSE(read_string_attribute(dataset.get(), "description").empty());
   }
 
@@ -274,13 +286,13 @@ TEST(RunFile, RootAttributesAndParametersText) {
   const auto file = open_read_only(path);
   const hid_t root = file.get();
   EXPECT_EQ(read_string_attribute(root, "format"), "tremor-run");
-  EXPECT_EQ(read_int_attribute(root, "format_version"), 1);
+  EXPECT_EQ(read_int_attribute(root, "format_version"), 2);
   EXPECT_EQ(read_string_attribute(root, "tremor_version"), "0.1.0");
   EXPECT_EQ(read_string_attribute(root, "kokkos_version"), "3.4.1");
   EXPECT_EQ(read_string_attribute(root, "backend"), "OpenMP");
   EXPECT_EQ(read_int_attribute(root, "threads"), 2);
   EXPECT_EQ(read_string_dataset(root, "/parameters/toml"), info.parameters_toml);
-  EXPECT_EQ(member_names(root, "/"), (std::set<std::string>{"parameters", "thermo"}));
+  EXPECT_EQ(member_names(root, "/"), (std::set<std::string>{"h5md", "parameters", "thermo", "warnings"}));
   EXPECT_EQ(member_names(root, "/parameters"), (std::set<std::string>{"toml"}));
   expect_thermo(root, 0);  // columns exist, empty
 }

@@ -390,7 +390,8 @@ TEST(SweepRun, ResumeSkipsDonePointsAndContinuesOnlyInterruptedOnes) {
   // Point 2 stopped in the middle of its shear phase (after its first checkpoint, with rows
   // written past it): the sweep continues it from the checkpoint to the end.
   const fs::path p2 = t.point(2);
-  for (const char* f : {"run.h5", "analysis.h5", "done", "final.h5", "checkpoint.h5", "packing.h5"}) fs::remove(p2 / f);
+  for (const char* f : {"run.h5", "analysis.h5", "done", "final.h5", "checkpoint.h5", "packing.h5", "run.log"})
+    fs::remove(p2 / f);
   RunOptions stopped;
   stopped.out_dir = p2.string();
   stopped.quiet = true;
@@ -514,7 +515,7 @@ set = { "prepare.max_steps" = 100, "neighbor.sort_every" = 0 }
       const fs::path a = lone / c.points[k].dir, b = dir / c.points[k].dir;
       EXPECT_EQ(disk_state(b.string()), DiskState::done) << layout << " point " << k;
       EXPECT_NE(read_text(b / point_files::log).find("run in a batch of 4 points"), std::string::npos);
-      for (const char* group : {"/thermo", "/observables"})
+      for (const char* group : {"/thermo", "/samples"})
         testing::expect_same_datasets((a / "run.h5").string(), (b / "run.h5").string(), group);
       testing::expect_same_datasets((a / "analysis.h5").string(), (b / "analysis.h5").string(), "/");
     }
@@ -526,7 +527,8 @@ set = { "prepare.max_steps" = 100, "neighbor.sort_every" = 0 }
     // Point 1 stopped in its shear phase (after its first checkpoint): a later sweep resumes
     // it in a batch (`tremor batch --resume`) to the lone run's files.
     const fs::path p1 = dir / c.points[1].dir;
-    for (const char* f : {"run.h5", "analysis.h5", "done", "final.h5", "checkpoint.h5", "packing.h5"}) fs::remove(p1 / f);
+    for (const char* f : {"run.h5", "analysis.h5", "done", "final.h5", "checkpoint.h5", "packing.h5", "run.log"})
+      fs::remove(p1 / f);
     RunOptions stopped;
     stopped.out_dir = p1.string();
     stopped.quiet = true;
@@ -538,7 +540,7 @@ set = { "prepare.max_steps" = 100, "neighbor.sort_every" = 0 }
     EXPECT_TRUE(again.started.empty()) << layout;
     EXPECT_EQ(disk_state(p1.string()), DiskState::done) << layout;
     EXPECT_NE(read_text(p1 / point_files::log).find("resumed in a batch"), std::string::npos);
-    for (const char* group : {"/thermo", "/observables"})
+    for (const char* group : {"/thermo", "/samples"})
       testing::expect_same_datasets((lone / c.points[1].dir / "run.h5").string(), (p1 / "run.h5").string(), group);
   }
   TinyCampaign sorted(kThreePoints);

@@ -17,6 +17,11 @@ from tremor_io import FULL, SYMMETRIC, VECTOR, Quantity, TremorFileError
 CAMPAIGN = os.environ.get("TREMOR_TINY_CAMPAIGN", "")
 
 
+def text(value):
+    """An attribute as h5py gives it (bytes for a fixed-length string) as str."""
+    return value.decode() if isinstance(value, bytes) else value
+
+
 @pytest.fixture(scope="module")
 def campaign():
     if not os.path.isfile(os.path.join(CAMPAIGN, "index.csv")):
@@ -59,7 +64,7 @@ def test_load_run_thermo_and_parameters(point_dir):
         assert set(run.thermo) == set(f["thermo"])
         for name, ds in f["thermo"].items():
             np.testing.assert_array_equal(run.thermo[name], ds[()])
-            assert run.thermo[name].unit == ds.attrs["unit"]
+            assert run.thermo[name].unit == text(ds.attrs["unit"])
             assert run.thermo[name].description == ds.attrs["description"]
         assert run.parameters_toml == f["parameters/toml"].asstr()[()]
     assert run.thermo["time"].unit == "tau"
@@ -74,14 +79,16 @@ def test_load_run_thermo_and_parameters(point_dir):
 
 def test_load_run_observables(point_dir):
     run = tremor_io.load_run(point_dir)
-    o = run.observables
+    o = run.samples
     with h5py.File(os.path.join(point_dir, "run.h5"), "r") as f:
         for path in ("layers/velocity", "layers/stress_contact", "bulk/temperature", "walls/force_top", "time",
                      "layers/z", "layers/count"):
-            np.testing.assert_array_equal(o[path], f["observables/" + path][()])
-            assert o[path].unit == f["observables/" + path].attrs["unit"]
-        assert o.attrs["layers"] == f["observables"].attrs["layers"]
-    assert o["layers/velocity"].unit == "d/tau"
+            np.testing.assert_array_equal(o[path], f["samples/" + path][()])
+            assert o[path].unit == text(f["samples/" + path].attrs["unit"])
+        assert o.attrs["layers"] == f["samples"].attrs["layers"]
+        assert "observables" not in f  # H5MD's reserved name
+    assert run.observables is o  # the name of format 1
+    assert o["layers/velocity"].unit == "d tau-1"
     assert o["layers/velocity"].components == VECTOR
     assert o["layers/temperature"].components == SYMMETRIC
     assert o["layers/stress_contact"].components == FULL
@@ -92,21 +99,60 @@ def test_load_run_observables(point_dir):
 
 
 def test_load_run_snapshots(point_dir):
-    snaps = tremor_io.load_run(point_dir).snapshots
+    run = tremor_io.load_run(point_dir)
+    snaps = run.snapshots
     assert len(snaps) == 5
-    np.testing.assert_array_equal(snaps.step, [0, 100, 200, 300, 400])
+    start_step, start_time = run.shear_start
+    assert start_step > 0 and start_time > 0  # the preparation came first, on the same clock
+    np.testing.assert_array_equal(snaps.step, start_step + np.array([0, 100, 200, 300, 400]))
     assert snaps.boundary == ["periodic", "periodic", "none"]
     last = snaps.frame(-1)
     with h5py.File(os.path.join(point_dir, "run.h5"), "r") as f:
         p = f["particles/all"]
         for name in ("position", "velocity", "omega", "radius", "id", "species"):
             np.testing.assert_array_equal(last[name], p[name + "/value"][4])
-        assert last["position"].unit == p["position/value"].attrs["unit"]
-    assert last["position"].components == VECTOR and last["step"] == 400
+        assert last["position"].unit == text(p["position/value"].attrs["unit"])
+    assert last["position"].components == VECTOR and last["step"] == start_step + 400
     assert np.all(np.diff(snaps.ids) > 0)
     assert set(np.unique(snaps.species)) == {0, 1, 2}
     with pytest.raises(IndexError, match="snapshot 5 of 5"):
         snaps.frame(5)
+
+
+def test_one_step_and_one_clock(point_dir):
+    run = tremor_io.load_run(point_dir)
+    assert run.format_version >= 2
+    step, time = np.asarray(run.thermo["step"]), np.asarray(run.thermo["time"])
+    assert np.all(np.diff(step) > 0) and np.all(np.diff(time) > 0)
+    last_prep = np.flatnonzero(~run.shear)[-1]
+    assert run.shear_start == (step[last_prep], time[last_prep])
+    on_thermo = dict(zip(step.tolist(), time.tolist()))
+    for s, t in zip(np.asarray(run.observables["step"]), np.asarray(run.observables["time"])):
+        if s in on_thermo:
+            assert t == on_thermo[s]
+
+
+# The source tree's tests/fixtures (TREMOR_FIXTURES where the tests run from a copy).
+FORMAT1 = os.path.join(os.environ.get("TREMOR_FIXTURES") or os.path.join(os.path.dirname(__file__), "..", "..",
+                                                                         "tests", "fixtures"), "run_format1")
+
+
+def test_format1_file_is_read_on_one_clock():
+    # Written by Tremor before format 2: its samples and snapshots counted from the shear start.
+    run = tremor_io.load_run(FORMAT1)
+    assert run.format_version == 1
+    with h5py.File(os.path.join(FORMAT1, "run.h5"), "r") as f:
+        phase = f["thermo/phase"][()]
+        last_prep = np.flatnonzero(phase == 0)[-1]
+        start = (int(f["thermo/step"][last_prep]), float(f["thermo/time"][last_prep]))
+        assert run.shear_start == start
+        np.testing.assert_array_equal(run.observables["step"], f["observables/step"][()] + start[0])
+        np.testing.assert_array_equal(run.observables["time"], f["observables/time"][()] + start[1])
+        np.testing.assert_array_equal(run.snapshots.step, f["particles/all/position/step"][()] + start[0])
+        np.testing.assert_array_equal(run.thermo["time"][phase == 1], f["thermo/time"][()][phase == 1] + start[1])
+    assert np.all(np.diff(np.asarray(run.thermo["time"])) > 0)
+    assert np.all(np.diff(np.asarray(run.snapshots.time)) > 0)
+    assert run.observables["time"].unit == "tau"
 
 
 def test_packing_and_final(point_dir):
@@ -125,7 +171,7 @@ def test_load_analysis(point_dir):
         theta, theta_error = a.profile("Theta")
         np.testing.assert_array_equal(theta, f["profiles/Theta"][()])
         np.testing.assert_array_equal(theta_error, f["profiles/Theta_error"][()])
-        assert theta.unit == f["profiles/Theta"].attrs["unit"]
+        assert theta.unit == text(f["profiles/Theta"].attrs["unit"])
         assert a.global_["mu_wall"] == f["global"].attrs["mu_wall"]
         assert a.window["samples"] == f["window"].attrs["samples"]
         np.testing.assert_array_equal(a.z, f["profiles/z"][()])

@@ -1,4 +1,4 @@
-"""run.h5 (thermo, observables, H5MD snapshots), packing.h5 and final.h5 (docs/output.md)."""
+"""run.h5 (thermo, layer samples, H5MD snapshots), packing.h5 and final.h5 (docs/output.md)."""
 import os
 
 import numpy as np
@@ -41,11 +41,12 @@ class Snapshots:
 
     ELEMENTS = ("position", "velocity", "omega", "radius", "id", "species")
 
-    def __init__(self, path, h5):
+    def __init__(self, path, h5, clock=(0, 0.0)):
         self.path = path
         p = h5["particles/all"]
-        self.step = quantity(p["position/step"], "step")
-        self.time = quantity(p["position/time"], "time")
+        # clock: what a format-1 file's shear-phase steps and times lack (Run._shear_start).
+        self.step = _shifted(quantity(p["position/step"], "step"), clock[0])
+        self.time = _shifted(quantity(p["position/time"], "time"), clock[1])
         self.edges = quantity(p["box/edges/value"], "edges")
         self.boundary = decode(p["box"].attrs["boundary"])
         self.grains = int(p["position/value"].shape[1])
@@ -77,12 +78,27 @@ class Snapshots:
         return f"Snapshots({len(self)} of {self.grains} grains in {self.path})"
 
 
+def _shifted(q, offset):
+    """Quantity `q` plus `offset`, keeping its metadata (q itself when offset is 0)."""
+    if not offset:
+        return q
+    return Quantity(np.asarray(q) + offset, unit=q.unit, components=q.components, description=q.description,
+                    name=q.name)
+
+
 class Run:
     """A run directory's run.h5, read into memory (snapshots stay on disk until asked for).
 
-    ``thermo`` and ``observables`` are Groups of Quantity (each with ``unit`` and, for vectors
-    and tensors, ``components``); ``parameters`` is the resolved scene as a dict, and
-    ``parameters_toml`` its text; ``snapshots`` is a Snapshots or None."""
+    ``thermo`` and ``samples`` (the layer samples of /samples, /observables in format 1;
+    also ``observables``) are Groups of Quantity (each with ``unit`` and, for vectors and
+    tensors, ``components``); ``parameters`` is the resolved scene as a dict, and
+    ``parameters_toml`` its text; ``snapshots`` is a Snapshots or None.
+
+    Every ``step`` counts from the start of the run and every ``time`` is the run's one clock
+    (docs/output.md); ``shear_start`` is the (step, time) at which the shear started, None
+    before it. A file of format 1, whose samples, snapshots and shear-phase thermo times
+    counted from the shear start, is read in the same terms: its shear start is its last
+    preparation row."""
 
     def __init__(self, path):
         self.path = _file_in(path, "run.h5")
@@ -94,9 +110,42 @@ class Run:
                 raise TremorFileError(f"{self.path}: missing dataset /parameters/toml")
             self.parameters_toml = f["parameters/toml"].asstr()[()]
             self.thermo = read_group(f["thermo"]) if "thermo" in f else Group(name="/thermo")
-            self.observables = read_group(f["observables"]) if "observables" in f else None
-            self.snapshots = Snapshots(self.path, f) if "particles/all/position/value" in f else None
+            self.shear_start = self._shear_start()
+            # Format 1: the samples, snapshots and shear-phase thermo times lack the shear start.
+            clock = self.shear_start if self.format_version < 2 and self.shear_start is not None else (0, 0.0)
+            if clock != (0, 0.0) and "time" in self.thermo and "phase" in self.thermo:
+                shear = np.asarray(self.thermo["phase"]) == 1
+                t = self.thermo["time"]
+                self.thermo["time"] = Quantity(np.where(shear, np.asarray(t) + clock[1], t), unit=t.unit,
+                                               description=t.description, name=t.name)
+            # The layer samples: /samples, called /observables in format 1.
+            group = "samples" if self.format_version >= 2 else "observables"
+            self.samples = read_group(f[group]) if group in f else None
+            if self.samples is not None:
+                for name, offset in (("step", clock[0]), ("time", clock[1])):
+                    if name in self.samples:
+                        self.samples[name] = _shifted(self.samples[name], offset)
+            self.snapshots = Snapshots(self.path, f, clock) if "particles/all/position/value" in f else None
         self._parameters = None
+
+    @property
+    def observables(self):
+        """The layer samples (``samples``), by their name in format 1."""
+        return self.samples
+
+    def _shear_start(self):
+        """(step, time) of the shear start: the root attributes (format 2 on), else the last
+        preparation row of /thermo; None before the shear."""
+        if "shear_start_step" in self.attrs and "shear_start_time" in self.attrs:
+            return int(self.attrs["shear_start_step"]), float(self.attrs["shear_start_time"])
+        if self.format_version >= 2 or not {"phase", "step", "time"} <= set(self.thermo):
+            return None
+        phase = np.asarray(self.thermo["phase"])
+        prep = np.flatnonzero(phase == 0)
+        if len(prep) == 0 or not np.any(phase == 1):
+            return None
+        last = prep[-1]
+        return int(np.asarray(self.thermo["step"])[last]), float(np.asarray(self.thermo["time"])[last])
 
     @property
     def parameters(self):
@@ -121,7 +170,7 @@ class Run:
 
     def __repr__(self):
         n = len(self.thermo.get("step", ()))
-        samples = len(self.observables["time"]) if self.observables is not None and "time" in self.observables else 0
+        samples = len(self.samples["time"]) if self.samples is not None and "time" in self.samples else 0
         return (f"Run({self.path}: {n} thermo rows, {samples} samples, "
                 f"{len(self.snapshots) if self.snapshots else 0} snapshots)")
 

@@ -373,23 +373,24 @@ Analysis analyze(const RunData& run, const AnalysisOptions& options) {
   a.T0_reference = a.amplitude * a.amplitude * omega * omega;
   a.z = o.z;
 
-  // Layer geometry: /observables attributes, with fallbacks.
+  // Layer geometry: the samples' attributes, with fallbacks.
+  const std::string& g = o.group;
   a.area = o.has_area ? o.area : a.L * a.L;
-  if (!o.has_area) a.notes.push_back("/observables has no 'area' attribute: using L^2 from /parameters");
+  if (!o.has_area) a.notes.push_back(g + " has no 'area' attribute: using L^2 from /parameters");
   if (o.has_layer_thickness) {
     a.layer_thickness = o.layer_thickness;
   } else if (K >= 2) {
     a.layer_thickness = (o.z.back() - o.z.front()) / static_cast<double>(K - 1);
-    a.notes.push_back("/observables has no 'layer_thickness' attribute: using the spacing of /observables/layers/z");
+    a.notes.push_back(g + " has no 'layer_thickness' attribute: using the spacing of " + g + "/layers/z");
   } else {
     a.layer_thickness = 1.0;
-    a.notes.push_back("/observables has no 'layer_thickness' attribute: assuming h = 1 d");
+    a.notes.push_back(g + " has no 'layer_thickness' attribute: assuming h = 1 d");
   }
   if (o.has_z0) {
     a.z_origin = o.z0;
   } else {
     a.z_origin = mean(o.z_bottom) + 0.5 * a.wall_diameter;
-    a.notes.push_back("/observables has no 'z0' attribute: using mean(z_bottom) + wall diameter / 2");
+    a.notes.push_back(g + " has no 'z0' attribute: using mean(z_bottom) + wall diameter / 2");
   }
 
   // Steady-state window.
@@ -403,14 +404,13 @@ Analysis analyze(const RunData& run, const AnalysisOptions& options) {
     if (o.strain[s] >= options.from_strain - tol) w.samples.push_back(s);
   }
   if (S == 0)
-    throw std::runtime_error(fmt::format("{}: the run has no samples (/observables/strain is empty): nothing to "
-                                         "analyse",
-                                         run.path));
+    throw std::runtime_error(fmt::format("{}: the run has no samples ({}/strain is empty): nothing to analyse",
+                                         run.path, g));
   if (w.samples.empty())
     throw std::runtime_error(fmt::format(
         "{}: no samples in the steady-state window strain >= {} (--from-strain): the run has {} samples in "
-        "/observables/strain, reaching strain {:.6g} at most; use a smaller --from-strain or a longer run",
-        run.path, options.from_strain, S, w.run_strain_max));
+        "{}/strain, reaching strain {:.6g} at most; use a smaller --from-strain or a longer run",
+        run.path, options.from_strain, S, g, w.run_strain_max));
   const std::size_t n = w.samples.size();
   w.strain_first = o.strain[w.samples.front()];
   w.strain_last = o.strain[w.samples.back()];

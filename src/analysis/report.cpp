@@ -171,7 +171,7 @@ void write_analysis_file(const Analysis& a, const std::string& path) {
     w.attribute("/window", "correlation_window", static_cast<std::int64_t>(a.correlation.tau.window));
     w.attribute("/window", "correlation_reliable", static_cast<std::int64_t>(a.correlation.tau.reliable ? 1 : 0));
     w.dataset("/window/sample_index", to_int64(win.samples), {}, "1",
-              "indices into /observables of run.h5 of the samples averaged over");
+              "indices into the samples of run.h5 (/samples; /observables in format 1) of those averaged over");
   }
   {
     w.group("/global");

@@ -21,6 +21,7 @@
 #include "src/io/detail/h5_reader.hpp"
 #include "src/io/detail/h5_scalar.hpp"
 #include "src/io/observables_layout.hpp"
+#include "src/io/run_file.hpp"
 
 namespace tremor::analysis {
 
@@ -30,15 +31,19 @@ using namespace io::detail;
 
 using Reader = H5Reader;
 
-constexpr std::int64_t kRunFormatVersion = 1;  // docs/output.md
+// Every format so far: 1 counted the samples' steps and times from the shear start and called
+// them /observables; 2 counts from the start of the run (src/io/run_file.hpp, ShearStart) and
+// calls them /samples. The analysis takes differences of the steps and times, and reads both.
+constexpr std::int64_t kOldestRunFormatVersion = 1;
 
 void open_run(Reader& reader, const std::string& path) { open_hdf5_file(reader, path); }
 
-void read_observables(const Reader& r, ObservablesData& o) {
+// `group`: /samples, or /observables in a file of format 1.
+void read_observables(const Reader& r, ObservablesData& o, const std::string& group) {
   namespace obs = tremor::observables;
-  const std::string group = obs::group;
   r.require(group, "group");
-  const std::string walls = obs::walls_group, layers = obs::layers_group, bulk = obs::bulk_group;
+  o.group = group;
+  const std::string walls = group + "/walls", layers = group + "/layers", bulk = group + "/bulk";
 
   auto attr = [&](const char* name, double& value, bool& has) {
     if (const auto v = r.numeric_attribute(group, name)) {
@@ -176,10 +181,11 @@ RunData read_run(const std::string& path) {
     reader.fail(fmt::format("format attribute is \"{}\", expected \"tremor-run\" (not a run file)", *format));
   const auto version = reader.numeric_attribute("/", "format_version");
   if (!version) reader.fail("missing attribute 'format_version' of /");
-  if (*version != static_cast<double>(kRunFormatVersion))
-    reader.fail(fmt::format("format_version {} is not supported (this Tremor reads version {})", *version,
-                            kRunFormatVersion));
-  run.format_version = kRunFormatVersion;
+  if (!(*version >= static_cast<double>(kOldestRunFormatVersion) &&
+        *version <= static_cast<double>(run_file_format_version) && *version == std::floor(*version)))
+    reader.fail(fmt::format("format_version {} is not supported (this Tremor reads versions {} to {})", *version,
+                            kOldestRunFormatVersion, run_file_format_version));
+  run.format_version = static_cast<std::int64_t>(*version);
   run.tremor_version = reader.root_string_attribute("tremor_version").value_or("");
   run.parameters_toml = reader.read_string_dataset("/parameters/toml");
   try {
@@ -187,7 +193,9 @@ RunData read_run(const std::string& path) {
   } catch (const ConfigError& e) {
     reader.fail(fmt::format("/parameters/toml is not a valid scene: {}", e.what()));
   }
-  read_observables(reader, run.observables);
+  read_observables(reader, run.observables,
+                   run.format_version < observables::legacy_group_before_format ? observables::legacy_group
+                                                                                 : observables::group);
   read_thermo(reader, run.thermo);
   return run;
 }

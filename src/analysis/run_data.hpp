@@ -27,6 +27,7 @@ struct Series {
 
 // /observables: samples of the shear phase, S samples and K layers.
 struct ObservablesData {
+  std::string group = "/samples";  // where they are: /samples, or /observables in a run file of format 1
   // Group attributes; `has_*` is false where the attribute is absent (the reader then uses
   // the fallbacks documented in docs/analysis.md).
   double every = 0;             // sample interval [steps]

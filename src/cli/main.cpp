@@ -32,6 +32,7 @@
 #include "src/engine/health.hpp"
 #include "src/io/export_cli.hpp"
 #include "src/io/run_file.hpp"
+#include "src/io/run_log.hpp"
 #include "src/sweep/sweep.hpp"
 #include "src/model/model_cli.hpp"
 #include "src/model/validation_cli.hpp"
@@ -196,6 +197,7 @@ int batch_command(const BatchCommand& c) {
 
 int main(int argc, char** argv) {
   tremor::prepare_process_for_file_errors();
+  tremor::set_command_line(argc, argv);  // for the run.log of `tremor run` and `tremor batch`
   CLI::App app{
       "Tremor: discrete-element simulation of sheared, vibrated dense granular flows.\n"
       "A scene file (TOML, keys in docs/scene.md) sets grains, contacts, walls, driving and\n"

@@ -456,6 +456,7 @@ Config read_document(const toml::table& root, const Reader& reader) {
     s.number("progress_interval", c.output.progress_interval);
     s.integer("snapshot_every", c.output.snapshot_every, 0, std::numeric_limits<std::int64_t>::max());
     s.integer("checkpoint_every", c.output.checkpoint_every, 0, std::numeric_limits<std::int64_t>::max());
+    s.string("author", c.output.author);
     s.finish();
   }
   {
@@ -1168,6 +1169,7 @@ std::string to_toml(const Config& c) {
   dbl("progress_interval", c.output.progress_interval);
   integer("snapshot_every", c.output.snapshot_every);
   integer("checkpoint_every", c.output.checkpoint_every);
+  line("author", toml_string(c.output.author));
 
   s += "\n[sample]\n";
   integer("every", c.sample.every);

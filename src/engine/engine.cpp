@@ -33,6 +33,7 @@
 #include "src/io/packing_file.hpp"
 #include "src/io/particle_snapshots.hpp"
 #include "src/io/run_file.hpp"
+#include "src/io/run_log.hpp"
 #include "src/scene/scene.hpp"
 #include "tremor/version.hpp"
 
@@ -48,14 +49,96 @@ std::string format_duration(double seconds) {
   return fmt::format("{}:{:02}:{:02}", s / 3600, (s / 60) % 60, s % 60);
 }
 
+// What a run says: on stderr (unless quiet) and in its run.log (src/io/run_log.hpp), and its
+// warnings also in run.h5 /warnings. What is said before the log and run.h5 are open (the
+// checks of the scene, the packing, the checkpoint) is kept and written when they open.
+class RunMessages {
+ public:
+  explicit RunMessages(bool quiet) : quiet_(quiet) {}
+
+  // Opens DIR/run.log (appending), writes the header lines, then what was said before.
+  void open_log(const std::filesystem::path& path, const std::vector<std::string>& header) {
+    log_ = RunLog(path.string());
+    for (const std::string& h : header) log(h);
+    const std::vector<std::string> pending = std::move(pending_log_);
+    pending_log_.clear();
+    for (const std::string& l : pending) log(l);
+  }
+  // The run file from now on: the warnings so far are written to it.
+  void attach(RunFile* file) {
+    file_ = file;
+    if (file_ == nullptr) return;
+    for (const auto& [step, text] : pending_warnings_) file_->append_warning(step, text);
+    pending_warnings_.clear();
+  }
+  // A warning, at the run's step `step` (-1 before the first).
+  void warning(const std::string& text, std::int64_t step = -1) {
+    if (!quiet_) std::fprintf(stderr, "tremor: warning: %s\n", text.c_str());
+    log("warning: " + text);
+    if (file_ != nullptr)
+      file_->append_warning(step, text);
+    else
+      pending_warnings_.emplace_back(step, text);
+  }
+  // A line for the user (stderr unless quiet) and the log.
+  void say(const std::string& text) {
+    if (!quiet_) std::fprintf(stderr, "%s\n", text.c_str());
+    log(text);
+  }
+  // A line for the log alone (progress lines of a quiet run, the error that ended the run).
+  void log(const std::string& text) {
+    if (log_.path().empty()) {
+      pending_log_.push_back(text);
+      return;
+    }
+    log_.line(text);
+    // A log that could not be written (RunLog said so on stderr) is a warning of the run too.
+    if (log_.failed() && !log_failure_stored_) {
+      log_failure_stored_ = true;
+      const std::string warning =
+          fmt::format("cannot write {}: {}; the run goes on without it", log_.path(), log_.failure());
+      if (file_ != nullptr)
+        file_->append_warning(-1, warning);
+      else
+        pending_warnings_.emplace_back(-1, warning);
+    }
+  }
+  bool quiet() const { return quiet_; }
+
+ private:
+  bool quiet_;
+  RunLog log_;
+  bool log_failure_stored_ = false;
+  RunFile* file_ = nullptr;
+  std::vector<std::string> pending_log_;
+  std::vector<std::pair<std::int64_t, std::string>> pending_warnings_;
+};
+
+// How a run ended, for its run.log: the message of the exception that ended it.
+std::string end_text(const std::exception_ptr& error) {
+  try {
+    std::rethrow_exception(error);
+  } catch (const BlowUpError& e) {
+    return std::string("stopped by the health check: ") + e.what();
+  } catch (const InterruptedError& e) {
+    return std::string("stopped: ") + e.what();
+  } catch (const std::exception& e) {
+    return std::string("error: ") + e.what();
+  } catch (...) {
+    return "error: an unknown exception";
+  }
+}
+
 class Progress {
  public:
-  Progress(double interval, bool quiet, int particles) : interval_(interval), quiet_(quiet), particles_(particles) {
+  // messages: the run's, whose log gets every progress line (quiet or not); nullptr: none.
+  Progress(double interval, bool quiet, int particles, RunMessages* messages = nullptr)
+      : interval_(interval), quiet_(quiet), particles_(particles), messages_(messages) {
     last_ = Clock::now();
   }
   // Prints at most once per interval of wall time.
   void report(const char* phase, std::int64_t done, std::int64_t total, const ThermoRecord& r, bool force = false) {
-    if (quiet_) return;
+    if (quiet_ && messages_ == nullptr) return;
     const auto now = Clock::now();
     const double since = std::chrono::duration<double>(now - last_).count();
     if (!force && since < interval_) return;
@@ -63,16 +146,18 @@ class Progress {
     last_ = now;
     last_done_ = done;
     const double eta = total > 0 && rate > 0 ? static_cast<double>(total - done) / rate : NAN;
-    std::fprintf(stderr, "%s\n",
-                 fmt::format("{:8} step {:>10}/{:<10} strain {:8.4f}  {:9.3g} steps/s  {:9.3g} p-steps/s  ETA {}  "
-                             "mu_wall {:7.4f}  KE {:9.3e}",
-                             phase, done, total > 0 ? fmt::format("{}", total) : std::string("?"), r.strain, rate,
-                             rate * particles_, format_duration(eta), r.mu_wall, r.ke_translational)
-                     .c_str());
+    const std::string text =
+        fmt::format("{:8} step {:>10}/{:<10} strain {:8.4f}  {:9.3g} steps/s  {:9.3g} p-steps/s  ETA {}  "
+                    "mu_wall {:7.4f}  KE {:9.3e}",
+                    phase, done, total > 0 ? fmt::format("{}", total) : std::string("?"), r.strain, rate,
+                    rate * particles_, format_duration(eta), r.mu_wall, r.ke_translational);
+    if (!quiet_) std::fprintf(stderr, "%s\n", text.c_str());
+    if (messages_ != nullptr) messages_->log(text);
   }
   // Whether report() would print now: the caller computes the record only then.
   bool due() const {
-    return !quiet_ && std::chrono::duration<double>(Clock::now() - last_).count() >= interval_;
+    return (!quiet_ || messages_ != nullptr) &&
+           std::chrono::duration<double>(Clock::now() - last_).count() >= interval_;
   }
   void restart_phase(std::int64_t done) {
     last_ = Clock::now();
@@ -83,6 +168,7 @@ class Progress {
   double interval_;
   bool quiet_;
   int particles_;
+  RunMessages* messages_;
   Clock::time_point last_;
   std::int64_t last_done_ = 0;
 };
@@ -186,6 +272,7 @@ RunFileInfo run_file_info(const Config& config, const std::string& run_id, Kerne
   info.backend = backend_name();
   info.threads = ExecSpace().concurrency();
   info.kernels = kernel_set_label(kernels);
+  info.author = config.output.author;
   return info;
 }
 
@@ -252,13 +339,11 @@ void check_packing_matches(const Config& config, const PackingData& packing, con
 // After the first force evaluation of a system built from a saved packing (prepare.mode =
 // "file", or a checkpoint; packing_scene with shear_params, so that it takes the steps the
 // saved one would have): its contact history, forces and walls as saved.
-void restore_packing(RunSystem& system, const PackingData& packing, const std::string& what, bool quiet) {
+void restore_packing(RunSystem& system, const PackingData& packing, const std::string& what, RunMessages& messages) {
   const std::size_t dropped = system.set_contact_history(scene_contact_history(packing));
   system.restore_packing_forces(packing);
-  if (dropped > 0 && !quiet)
-    std::fprintf(stderr, "%s\n",
-                 fmt::format("warning: {}: ignored the history of {} pairs that are not neighbours", what, dropped)
-                     .c_str());
+  if (dropped > 0)
+    messages.warning(fmt::format("{}: ignored the history of {} pairs that are not neighbours", what, dropped));
 }
 
 // prepare.mode = "compress": under p with a viscous drag, no shear, no vibration.
@@ -381,10 +466,11 @@ void write_packing_of(RunSystem& sys, double density, const std::string& path, c
   write_packing(path, packing);
 }
 
-// Appends an H5MD snapshot of every grain, by permanent id, at the shear clock's time.
-void append_snapshot(ParticleSnapshotWriter& writer, RunSystem& sim, std::int64_t step) {
+// Appends an H5MD snapshot of every grain, by permanent id, at the run's step and time
+// (the shear start's plus the drive clock's).
+void append_snapshot(ParticleSnapshotWriter& writer, RunSystem& sim, std::int64_t step, const ShearStart& start) {
   const WallState w = sim.walls();
-  writer.append(step, w.time, sim.params().L, w.z_bottom, w.z_top, sim.grains(), sim.ids());
+  writer.append(step, start.time + w.time, sim.params().L, w.z_bottom, w.z_top, sim.grains(), sim.ids());
 }
 
 // Shear and vibration: the drive clock and the strain start at zero.
@@ -477,17 +563,20 @@ struct ShearRun {
   // and /thermo/rebuilds continue those of the run that wrote the checkpoint.
   std::int64_t step_offset = 0;
   std::int64_t rebuild_offset = 0;
+  ShearStart shear_start;  // the run's step and time when the shear started (run_file.hpp)
   std::int64_t done = 0;  // shear steps taken
   HealthMonitor* health = nullptr;
   std::optional<CheckpointData> last_good;  // the state at the last passed check (check.keep_last_good)
   double shear_start_gap = 0;               // z_top - z_bottom when the shear started
   OverwrittenRun* overwritten = nullptr;    // --overwrite: the earlier run, until the first checkpoint
   std::string run_id;                       // the run's identity ("" for a run resumed from a version-2 checkpoint)
+  RunMessages* messages = nullptr;          // the run's stderr lines, run.log and /warnings
 };
 
 ThermoRecord shear_thermo(ShearRun& run) {
   ThermoRecord r = run.sim.thermo();
   r.step += run.step_offset;
+  r.time += run.shear_start.time;  // the drive clock restarted at zero with the shear
   r.rebuilds += run.rebuild_offset;
   r.phase = 1;
   return r;
@@ -626,12 +715,15 @@ class ShearLoop {
     if (done % sample_every == 0) {
       const WallState w = sim.walls();
       const LayerSums sums = sim.sample_layers(sampler_);
-      run.observables.append(sample_record(done, w, derive(sums, run.geometry, bulk_volumes(config, w))));
+      SampleRecord sample =
+          sample_record(run.shear_start.step + done, w, derive(sums, run.geometry, bulk_volumes(config, w)));
+      sample.time += run.shear_start.time;  // the run's clock (the drive clock restarted with the shear)
+      run.observables.append(sample);
       ++extra_samples_;
     }
     if (run.snapshots && done % snapshot_every == 0) {
-      append_snapshot(*run.snapshots, sim, done);
-      run.snapshot_steps.push_back(done);
+      append_snapshot(*run.snapshots, sim, run.shear_start.step + done, run.shear_start);
+      run.snapshot_steps.push_back(run.shear_start.step + done);
     }
     if (thermo_step) {
       run.file.append_thermo(last_);
@@ -643,11 +735,8 @@ class ShearLoop {
       // As if killed here: the rows since the checkpoint reach the file, nothing else does.
       if ((extra_thermo_ >= 2 && extra_samples_ >= 2) || checkpoint_step || done == total) {
         run.file.flush();
-        if (!run.options.quiet)
-          std::fprintf(stderr, "%s\n",
-                       fmt::format("stopped at shear step {} (RunOptions::stop_after_checkpoints = {})", done,
-                                   run.options.stop_after_checkpoints)
-                           .c_str());
+        run.messages->say(fmt::format("stopped at shear step {} (RunOptions::stop_after_checkpoints = {})", done,
+                                      run.options.stop_after_checkpoints));
         return true;
       }
       plan_next();
@@ -718,20 +807,18 @@ class ShearLoop {
     // The last checkpoint marks the run finished: `tremor run --resume` then does nothing.
     if (checkpoint_every > 0) write_checkpoint_file(run);
     if (run.overwritten != nullptr) run.overwritten->discard();
-    if (!run.options.quiet) {
+    {
       const std::int64_t steps = run.done - first_;
       std::string wrote = (run.dir / "run.h5").string();
       if (first_ == 0) wrote += ", " + (run.dir / "packing.h5").string();
       wrote += ", " + final_path.string();
       if (checkpoint_every > 0) wrote += ", " + checkpoint_path(run.dir).string();
-      std::fprintf(stderr, "%s\n",
-                   fmt::format("done: {} + {} shear steps{}, {} grains, {:.3g} p-steps/s in the shear phase, {} "
-                               "neighbour rebuilds; wrote {}",
-                               preparation_text(run), run.done,
-                               first_ > 0 ? fmt::format(" (resumed at {})", first_) : "", sim.grain_count(),
-                               seconds > 0 ? static_cast<double>(steps) * sim.grain_count() / seconds : 0.0,
-                               last_.rebuilds, wrote)
-                       .c_str());
+      run.messages->say(fmt::format("done: {} + {} shear steps{}, {} grains, {:.3g} p-steps/s in the shear phase, {} "
+                                    "neighbour rebuilds; wrote {}",
+                                    preparation_text(run), run.done,
+                                    first_ > 0 ? fmt::format(" (resumed at {})", first_) : "", sim.grain_count(),
+                                    seconds > 0 ? static_cast<double>(steps) * sim.grain_count() / seconds : 0.0,
+                                    last_.rebuilds, wrote));
     }
     return true;
   }
@@ -751,9 +838,9 @@ class ShearLoop {
 
 // The files a run writes into its directory (and `tremor analyze` / `--plot` add), and the
 // earlier run that an unfinished --overwrite set aside.
-constexpr const char* kRunOutputs[] = {"run.h5",        "run.xdmf",          "packing.h5", "final.h5",
-                                       "checkpoint.h5", "checkpoint.h5.tmp", "blowup.h5",  "analysis.h5",
-                                       "profiles.png",  OverwrittenRun::kAside};
+constexpr const char* kRunOutputs[] = {"run.h5",      "run.xdmf",      "run.log",           "packing.h5",
+                                       "final.h5",    "checkpoint.h5", "checkpoint.h5.tmp", "blowup.h5",
+                                       "analysis.h5", "profiles.png",  OverwrittenRun::kAside};
 
 // Bytes a run will write, roughly: thermo rows, samples, snapshots, and two checkpoints and
 // packings (a checkpoint is written next to the old one, then renamed).
@@ -878,12 +965,39 @@ class PointRun {
     if (phase_ == Phase::finished) return 0;
     return config_.derived.shear_steps - (phase_ == Phase::shearing ? run_->done : 0);
   }
+  // The error that ended the run, for its run.log (the caller reports it on stderr).
+  void log_end(const std::string& what) { messages_.log(what); }
 
  protected:
   enum class Phase { preparing, shearing, finished };
 
-  PointRun(const Config& config, const RunOptions& options, RunSystem& system)
-      : config_(config), options_(options), dir_(options.out_dir), sys_(system), health_(config) {}
+  // warnings: what the checks before the run found (start_of_run, read_resume), said in start().
+  PointRun(const Config& config, const RunOptions& options, RunSystem& system, std::vector<std::string> warnings)
+      : config_(config),
+        options_(options),
+        dir_(options.out_dir),
+        sys_(system),
+        health_(config),
+        messages_(options.quiet),
+        warnings_(std::move(warnings)) {}
+
+  // The log's header (the command line, the version and kernels, the scene's hash and the
+  // run's id), then the warnings of the checks (kept for run.h5 until attach_file()).
+  void open_log(const std::string& first_line) {
+    const std::string kokkos =
+        fmt::format("{}.{}.{}", KOKKOS_VERSION / 10000, (KOKKOS_VERSION / 100) % 100, KOKKOS_VERSION % 100);
+    messages_.open_log(dir_ / "run.log",
+                       {first_line,
+                        "command: " + (command_line().empty() ? std::string("(the engine called as a library)")
+                                                              : command_line()),
+                        fmt::format("tremor {} (Kokkos {}), {}", version_string, kokkos, kernels_line(sys_.kernels())),
+                        fmt::format("scene_hash {}, run_id {}", scene_hash_of(to_toml(config_)),
+                                    run_id_.empty() ? std::string("none") : run_id_)});
+    for (const std::string& w : warnings_) messages_.warning(w, warning_step_);
+    warnings_.clear();
+  }
+  // run.h5 from now on gets the warnings, those said before included.
+  void attach_file() { messages_.attach(file_.get()); }
 
   // The new run's shear phase once prepared (NewRun).
   virtual void begin_shear(std::int64_t prep_steps) = 0;
@@ -905,6 +1019,9 @@ class PointRun {
   std::unique_ptr<ShearRun> run_;
   std::unique_ptr<ShearLoop> shear_;
   std::string run_id_;  // the run's identity, in run.h5, packing.h5, checkpoint.h5 and final.h5
+  RunMessages messages_;
+  std::vector<std::string> warnings_;  // of the checks before start(), until said
+  std::int64_t warning_step_ = -1;     // the run's step of those warnings (-1: before its first)
 };
 
 // A new run of a scene into its (prepared) output directory: the preparation, then the shear.
@@ -912,9 +1029,10 @@ class NewRun final : public PointRun {
  public:
   // packing: prepare.packing as read (prepare.mode = "file"), else nullptr; kept by pointer.
   // overwritten: the earlier run of --overwrite (nullptr: none), discarded at the first checkpoint.
+  // warnings: start_of_run's.
   NewRun(const Config& config, const RunOptions& options, RunSystem& system, const PackingData* packing,
-         OverwrittenRun* overwritten = nullptr)
-      : PointRun(config, options, system), packing_(packing), overwritten_(overwritten) {}
+         OverwrittenRun* overwritten, std::vector<std::string> warnings)
+      : PointRun(config, options, system, std::move(warnings)), packing_(packing), overwritten_(overwritten) {}
 
   void before_initialize() override {
     if (packing_ == nullptr) sys_.set_params(preparation_params(config_));
@@ -923,16 +1041,19 @@ class NewRun final : public PointRun {
   void start() override {
     if (packing_ != nullptr) {
       const std::string what = "prepare.packing = " + config_.prepare.packing;
-      restore_packing(sys_, *packing_, what, options_.quiet);
+      restore_packing(sys_, *packing_, what, messages_);
       check_loaded_state(sys_, config_, what);
     }
     run_id_ = new_run_id();
     file_ = std::make_unique<RunFile>((dir_ / "run.h5").string(), run_file_info(config_, run_id_, sys_.kernels()));
-    progress_ = std::make_unique<Progress>(config_.output.progress_interval, options_.quiet, sys_.grain_count());
-    if (!options_.quiet)
-      std::fprintf(stderr, "tremor: %d grains, %s\n", sys_.grain_count(), kernels_line(sys_.kernels()).c_str());
+    open_log("tremor run: a new run in " + dir_.string());
+    attach_file();
+    progress_ = std::make_unique<Progress>(config_.output.progress_interval, options_.quiet, sys_.grain_count(),
+                                           &messages_);
+    messages_.say(fmt::format("tremor: {} grains, {}", sys_.grain_count(), kernels_line(sys_.kernels())));
     if (packing_ != nullptr) {
       ThermoRecord r = sys_.thermo();  // the one phase-0 record: the packing as read
+      r.time = 0;                      // at the start of this run (the packing's clock is its own run's)
       r.phase = 0;
       file_->append_thermo(r);
       begin_shear(0);
@@ -954,6 +1075,10 @@ class NewRun final : public PointRun {
     const double density = packing_ != nullptr ? packing_->density : config_.grains.density;
     write_packing_of(sys_, density, (dir_ / "packing.h5").string(), run_id_, scene_hash_of(to_toml(config_)));
 
+    // The shear starts where the preparation ended, on the run's one clock; a run from a
+    // packing starts its clock with the shear.
+    const ShearStart shear_start{prep_steps, packing_ != nullptr ? 0.0 : sys_.walls().time};
+    file_->record_shear_start(shear_start);
     start_shear(sys_, config_);
     // In-situ layer measurements: layers fixed in the lab frame from the walls at the start.
     const LayerGeometry geometry = layer_geometry(config_, sys_.walls(), config_.derived.amplitude);
@@ -965,6 +1090,8 @@ class NewRun final : public PointRun {
     run.health = &health_;
     run.overwritten = overwritten_;
     run.run_id = run_id_;
+    run.shear_start = shear_start;
+    run.messages = &messages_;
     {
       const WallState w = sys_.walls();
       run.shear_start_gap = w.z_top - w.z_bottom;
@@ -973,8 +1100,8 @@ class NewRun final : public PointRun {
     // Particle snapshots (output.snapshot_every > 0), from the start of the shear.
     if (config_.output.snapshot_every > 0) {
       run.snapshots = std::make_unique<ParticleSnapshotWriter>(file_->file_id());
-      append_snapshot(*run.snapshots, sys_, 0);
-      run.snapshot_steps.push_back(0);
+      append_snapshot(*run.snapshots, sys_, shear_start.step, shear_start);
+      run.snapshot_steps.push_back(shear_start.step);
     }
     progress_->restart_phase(0);
     shear_from_here();
@@ -989,6 +1116,7 @@ struct ResumeData {
   Config config;
   CheckpointData checkpoint;
   std::string what;  // "checkpoint file 'DIR/checkpoint.h5'", for messages
+  std::vector<std::string> warnings;  // of the checks, said when the run starts
 };
 
 // The checks of a resume, before anything in DIR is touched; nullopt (with a message unless
@@ -1029,12 +1157,10 @@ std::optional<ResumeData> read_resume(const RunOptions& options) {
       throw std::runtime_error(fmt::format("--resume {}: {} belongs to run {}, {} to run {}: they are not of one run "
                                            "(was a file copied in from another run?)",
                                            dir.string(), path.string(), c.run_id, run_h5, id.empty() ? "none" : id));
-  } else if (!options.quiet) {
-    std::fprintf(stderr, "%s\n",
-                 fmt::format("tremor: warning: {} was written by Tremor {} without checksums or a run identity "
-                             "(format_version {}): it cannot be checked for damage, nor against run.h5",
-                             path.string(), c.tremor_version, c.format_version)
-                     .c_str());
+  } else {
+    data.warnings.push_back(fmt::format("{} was written by Tremor {} without checksums or a run identity "
+                                        "(format_version {}): it cannot be checked for damage, nor against run.h5",
+                                        path.string(), c.tremor_version, c.format_version));
   }
   if (c.shear_steps_done >= c.shear_steps_total) {
     if (!options.quiet)
@@ -1045,18 +1171,14 @@ std::optional<ResumeData> read_resume(const RunOptions& options) {
     return std::nullopt;
   }
   const int threads = ExecSpace().concurrency();
-  if (!options.quiet && options.kernels && c.kernels != kernel_set_label(*options.kernels))
-    std::fprintf(stderr, "%s\n",
-                 fmt::format("tremor: warning: the run was checkpointed with --kernels {} and resumes with --kernels "
-                             "{}: its results will not be bit-identical to an uninterrupted run",
-                             c.kernels, kernel_set_label(*options.kernels))
-                     .c_str());
-  if (!options.quiet && (c.backend != backend_name() || c.threads != threads))
-    std::fprintf(stderr, "%s\n",
-                 fmt::format("tremor: warning: the run was checkpointed on {} with {} threads and resumes on {} with "
-                             "{}: its results will not be bit-identical to an uninterrupted run",
-                             c.backend, c.threads, backend_name(), threads)
-                     .c_str());
+  if (options.kernels && c.kernels != kernel_set_label(*options.kernels))
+    data.warnings.push_back(fmt::format("the run was checkpointed with --kernels {} and resumes with --kernels {}: its "
+                                        "results will not be bit-identical to an uninterrupted run",
+                                        c.kernels, kernel_set_label(*options.kernels)));
+  if (c.backend != backend_name() || c.threads != threads)
+    data.warnings.push_back(fmt::format("the run was checkpointed on {} with {} threads and resumes on {} with {}: its "
+                                        "results will not be bit-identical to an uninterrupted run",
+                                        c.backend, c.threads, backend_name(), threads));
   if (config.output.snapshot_every > 0 && c.snapshots == 0)
     throw std::runtime_error(fmt::format("checkpoint file '{}': output.snapshot_every = {} but no snapshots were "
                                          "recorded",
@@ -1070,12 +1192,16 @@ std::optional<ResumeData> read_resume(const RunOptions& options) {
 class ResumedRun final : public PointRun {
  public:
   ResumedRun(const RunOptions& options, RunSystem& system, const ResumeData& data)
-      : PointRun(data.config, options, system), data_(data) {}
+      : PointRun(data.config, options, system, data.warnings), data_(data) {}
 
   void start() override {
     namespace fs = std::filesystem;
     const CheckpointData& c = data_.checkpoint;
-    restore_packing(sys_, c.packing, data_.what, options_.quiet);
+    run_id_ = c.run_id;
+    warning_step_ = c.simulation_step;
+    open_log(fmt::format("tremor run --resume: the run in {} resumed at shear step {} of {}", dir_.string(),
+                         c.shear_steps_done, c.shear_steps_total));
+    restore_packing(sys_, c.packing, data_.what, messages_);
     check_loaded_state(sys_, config_, data_.what);
     // The memory order the run had when it wrote the checkpoint (checkpoint() sorted then);
     // before the rebuild offset below, which then absorbs the sort's rebuild.
@@ -1100,8 +1226,11 @@ class ResumedRun final : public PointRun {
     run.step_offset = c.simulation_step;  // the restored simulation starts at step 0
     run.rebuild_offset = c.neighbor_rebuilds - sys_.rebuilds();
     run.done = c.shear_steps_done;
+    run.shear_start = *file_->shear_start();  // RunFile's resume read it (or refused the file)
     run.health = &health_;
     run.run_id = c.run_id;
+    run.messages = &messages_;
+    attach_file();
     run.shear_start_gap = c.shear_start_gap;
     health_.start_phase("shear", c.shear_start_gap, true);
     if (config_.output.snapshot_every > 0) {
@@ -1115,12 +1244,10 @@ class ResumedRun final : public PointRun {
                                              run_path.string(), checkpoint_path(dir_).string()));
       run.snapshot_steps = c.snapshot_steps;
     }
-    progress_ = std::make_unique<Progress>(config_.output.progress_interval, options_.quiet, sys_.grain_count());
-    if (!options_.quiet)
-      std::fprintf(stderr, "%s\n",
-                   fmt::format("tremor: resuming {} at shear step {} of {} (strain {:.4g}), {}", dir_.string(), run.done,
-                               c.shear_steps_total, sys_.walls().strain, kernels_line(sys_.kernels()))
-                       .c_str());
+    progress_ = std::make_unique<Progress>(config_.output.progress_interval, options_.quiet, sys_.grain_count(),
+                                           &messages_);
+    messages_.say(fmt::format("tremor: resuming {} at shear step {} of {} (strain {:.4g}), {}", dir_.string(),
+                              run.done, c.shear_steps_total, sys_.walls().strain, kernels_line(sys_.kernels())));
     progress_->restart_phase(run.done);
     shear_from_here();
   }
@@ -1131,20 +1258,17 @@ class ResumedRun final : public PointRun {
   const ResumeData& data_;
 };
 
-// The configuration's warnings (config_warnings) on stderr, and prepare.packing read: a
-// bad packing fails before run.h5 is created.
-std::optional<PackingData> start_of_run(const Config& config, const RunOptions& options) {
-  if (!options.quiet)
-    for (const std::string& w : config_warnings(config)) std::fprintf(stderr, "tremor: warning: %s\n", w.c_str());
+// The configuration's warnings (config_warnings), appended to `warnings` (NewRun says them),
+// and prepare.packing read: a bad packing fails before run.h5 is created.
+std::optional<PackingData> start_of_run(const Config& config, std::vector<std::string>& warnings) {
+  for (const std::string& w : config_warnings(config)) warnings.push_back(w);
   if (config.prepare.mode != PrepareMode::file) return std::nullopt;
   PackingData packing = read_prepared_packing(config);
   check_packing_matches(config, packing, "prepare.packing = " + config.prepare.packing);
-  if (packing.format_version < 2 && !options.quiet)
-    std::fprintf(stderr, "%s\n",
-                 fmt::format("tremor: warning: prepare.packing = {} was written by Tremor {} without checksums "
-                             "(format_version 1): damage to it cannot be detected",
-                             config.prepare.packing, packing.tremor_version)
-                     .c_str());
+  if (packing.format_version < 2)
+    warnings.push_back(fmt::format("prepare.packing = {} was written by Tremor {} without checksums "
+                                   "(format_version 1): damage to it cannot be detected",
+                                   config.prepare.packing, packing.tremor_version));
   return packing;
 }
 
@@ -1252,19 +1376,26 @@ int run_scene(const Config& config, const RunOptions& options) {
   const std::vector<std::string> earlier =
       prepare_output_directory(config, std::filesystem::path(options.out_dir), options.overwrite);
   SignalGuard signals;
-  const std::optional<PackingData> packing = start_of_run(config, options);
+  std::vector<std::string> warnings;
+  const std::optional<PackingData> packing = start_of_run(config, warnings);
   Simulation sim = new_simulation(initial_scene(config, packing), config, options.kernels.value_or(default_kernel_set()));
   OverwrittenRun overwritten;
   if (!earlier.empty()) overwritten = OverwrittenRun(options.out_dir, earlier, options.quiet);
   LoneSystem system(sim);
-  NewRun program(config, options, system, packing ? &*packing : nullptr, earlier.empty() ? nullptr : &overwritten);
+  NewRun program(config, options, system, packing ? &*packing : nullptr, earlier.empty() ? nullptr : &overwritten,
+                 std::move(warnings));
   program.before_initialize();
   sim.initialize();
-  program.start();
-  StepPacer pacer(options.poll_every_steps);
-  while (!program.finished()) {
-    run_between_events(sim, program.steps_to_event(), pacer, [&](std::int64_t left) { program.poll(left); });
-    program.after_advance();
+  try {
+    program.start();
+    StepPacer pacer(options.poll_every_steps);
+    while (!program.finished()) {
+      run_between_events(sim, program.steps_to_event(), pacer, [&](std::int64_t left) { program.poll(left); });
+      program.after_advance();
+    }
+  } catch (...) {
+    program.log_end(end_text(std::current_exception()));
+    throw;
   }
   return 0;
 }
@@ -1403,6 +1534,7 @@ struct BatchMember {
   const ResumeData* resume = nullptr;    // a resumed run's checkpoint
   OverwrittenRun* overwritten = nullptr;  // --overwrite: the earlier run, set aside
   BatchOutcome* outcome = nullptr;
+  std::vector<std::string> warnings;      // start_of_run's, for a new run
 };
 
 // Steps the layout's systems through their runs: every advance goes to the nearest event
@@ -1418,7 +1550,8 @@ void drive_batch(Layout& layout, const std::vector<BatchMember>& members, BatchP
     if (m.resume != nullptr)
       runs.push_back(std::make_unique<ResumedRun>(*m.options, layout.member(s), *m.resume));
     else
-      runs.push_back(std::make_unique<NewRun>(*m.config, *m.options, layout.member(s), m.packing, m.overwritten));
+      runs.push_back(
+          std::make_unique<NewRun>(*m.config, *m.options, layout.member(s), m.packing, m.overwritten, m.warnings));
     runs.back()->before_initialize();
   }
   layout.initialize();
@@ -1434,6 +1567,7 @@ void drive_batch(Layout& layout, const std::vector<BatchMember>& members, BatchP
       at = run.finished() ? over : layout.step() + run.steps_to_event();
     } catch (...) {
       *members[static_cast<std::size_t>(s)].outcome = outcome_of(std::current_exception());
+      run.log_end(end_text(std::current_exception()));
       at = over;
     }
     if (at == over) layout.retire(s);
@@ -1470,6 +1604,7 @@ void drive_batch(Layout& layout, const std::vector<BatchMember>& members, BatchP
           runs[static_cast<std::size_t>(s)]->poll(at - (next - left));
         } catch (...) {
           *members[static_cast<std::size_t>(s)].outcome = outcome_of(std::current_exception());
+          runs[static_cast<std::size_t>(s)]->log_end(end_text(std::current_exception()));
           at = over;
           layout.retire(s);
         }
@@ -1553,7 +1688,7 @@ std::vector<BatchOutcome> run_batch(const std::vector<BatchPoint>& points, const
       } else {
         const std::vector<std::string> earlier =
             prepare_output_directory(p.config, std::filesystem::path(p.options.out_dir), p.options.overwrite);
-        std::optional<PackingData> packing = start_of_run(p.config, p.options);
+        std::optional<PackingData> packing = start_of_run(p.config, m.warnings);
         scenes.push_back(initial_scene(p.config, packing));
         if (!earlier.empty()) {
           overwritten.push_back(std::make_unique<OverwrittenRun>(p.options.out_dir, earlier, p.options.quiet));
@@ -1599,11 +1734,16 @@ int resume_run(const RunOptions& options) {
   ResumedRun run(options, system, *data);
   sim.initialize();
   SignalGuard signals;
-  run.start();
-  StepPacer pacer(options.poll_every_steps);
-  while (!run.finished()) {
-    run_between_events(sim, run.steps_to_event(), pacer, [&](std::int64_t left) { run.poll(left); });
-    run.after_advance();
+  try {
+    run.start();
+    StepPacer pacer(options.poll_every_steps);
+    while (!run.finished()) {
+      run_between_events(sim, run.steps_to_event(), pacer, [&](std::int64_t left) { run.poll(left); });
+      run.after_advance();
+    }
+  } catch (...) {
+    run.log_end(end_text(std::current_exception()));
+    throw;
   }
   return 0;
 }

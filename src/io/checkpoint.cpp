@@ -27,6 +27,7 @@
 #include "src/io/detail/h5_read.hpp"
 #include "src/io/detail/h5_scalar.hpp"
 #include "src/io/detail/h5_space.hpp"
+#include "src/io/detail/h5_units.hpp"
 #include "tremor/version.hpp"
 
 namespace tremor {
@@ -72,9 +73,11 @@ H5Group create_group(hid_t file, const std::string& path) {
 
 // A 1-D dataset of `values` (chunked, like every dataset Tremor writes).
 template <class T>
-void write_series(hid_t group, const char* name, const std::vector<T>& values, const std::string& object) {
+void write_series(hid_t group, const char* name, const std::vector<T>& values, const char* unit,
+                  const std::string& object) {
   const auto chunk = static_cast<hsize_t>(std::clamp<std::size_t>(values.size(), 1, 1u << 16));
   AppendableDataset<T> dataset(group, name, {}, chunk, object);
+  io::detail::write_unit_attribute(dataset.id(), unit, object);
   for (const T& v : values) dataset.push(v);
   dataset.write_buffered();
 }
@@ -291,8 +294,8 @@ void write_file(const std::string& path, const CheckpointData& c) {
     write_int_attribute(run.get(), "thermo_rows", c.thermo_rows, "/run_file");
     write_int_attribute(run.get(), "observable_samples", c.observable_samples, "/run_file");
     write_int_attribute(run.get(), "snapshots", c.snapshots, "/run_file");
-    write_series<std::int64_t>(run.get(), "snapshot_step", c.snapshot_steps, "/run_file/snapshot_step");
-    write_series<double>(run.get(), "snapshot_time", c.snapshot_times, "/run_file/snapshot_time");
+    write_series<std::int64_t>(run.get(), "snapshot_step", c.snapshot_steps, "1", "/run_file/snapshot_step");
+    write_series<double>(run.get(), "snapshot_time", c.snapshot_times, "tau", "/run_file/snapshot_time");
   }
   {
     const H5Group layers = create_group(root, "/layers");

@@ -141,7 +141,7 @@ void prepay_file_space(std::int64_t object, std::uint64_t bytes);
 
 // The reopened counterpart of io::detail::RecordTable: the group `path` of a file, each
 // column reopened (and shortened to keep_rows rows) by add_column, which takes the same
-// arguments as RecordTable::add_column (unit and description are already in the file).
+// arguments as RecordTable::add_column (unit, description, components are already in the file).
 template <class Record>
 class ReopenedTable {
  public:
@@ -157,7 +157,7 @@ class ReopenedTable {
 
   template <class T, class Get>
   void add_column(const std::string& name, const Extents& row_shape, const std::string& /*unit*/,
-                  const std::string& /*description*/, Get get) {
+                  const std::string& /*description*/, Get get, std::size_t /*components*/ = 0) {
     const std::string path = path_ + "/" + name;
     auto dataset = std::make_shared<ReopenedDataset<T>>(file_, path, row_shape, keep_rows_, path + " in " + file_name_);
     ReopenedDataset<T>* target = dataset.get();

@@ -111,15 +111,29 @@ void check_frame(const ExportFrame& f, const std::string& where) {
   }
 }
 
-// The step of final.h5: the run's shear steps, from the scene in run.h5 next to it.
-std::optional<std::int64_t> final_step(const fs::path& final_path) {
+// The step of final.h5 and what its walls' (drive) clock lacks of the run's time, from
+// run.h5 next to it: the scene's shear steps after the shear start (run.h5 root attributes;
+// a file of format 1, without them, counted the snapshots from the shear start, as here).
+struct FinalClock {
+  std::int64_t step = 0;
+  double time_offset = 0;
+};
+std::optional<FinalClock> final_clock(const fs::path& final_path) {
   const fs::path run = final_path.parent_path() / "run.h5";
   if (!is_file(run)) return std::nullopt;
   H5Reader r;
   r.file_name = run.string();
   detail::open_hdf5_file(r, r.file_name);
   const Config config = parse_config(r.read_string_dataset("/parameters/toml"), r.file_name + ":/parameters/toml");
-  return config.derived.shear_steps;
+  FinalClock clock;
+  clock.step = config.derived.shear_steps;
+  const std::optional<double> start_step = r.numeric_attribute("/", "shear_start_step");
+  const std::optional<double> start_time = r.numeric_attribute("/", "shear_start_time");
+  if (start_step && start_time) {
+    clock.step += static_cast<std::int64_t>(*start_step);
+    clock.time_offset = *start_time;
+  }
+  return clock;
 }
 
 bool has_snapshots(const H5Reader& r) { return r.exists(std::string(kParticles) + "/position/value"); }
@@ -332,14 +346,14 @@ ExportFrame read_export_frame(const ExportSource& source, std::size_t index) {
   r.require("/walls", "group");
   const std::optional<double> time = r.numeric_attribute("/walls", "time");
   if (!time) r.fail("missing attribute time of /walls");
-  f.time = *time;
-  const std::optional<std::int64_t> step = final_step(fs::path(source.path));
-  if (!step)
+  const std::optional<FinalClock> clock = final_clock(fs::path(source.path));
+  if (!clock)
     throw std::runtime_error(
         fmt::format("{}: the step of the final state comes from the run's run.h5, which is not next "
                     "to it",
                     source.path));
-  f.step = *step;
+  f.step = clock->step;
+  f.time = clock->time_offset + *time;
   check_frame(f, source.path);
   return f;
 }

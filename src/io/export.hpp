@@ -24,8 +24,8 @@ std::vector<std::size_t> select_frames(const std::string& selection, std::size_t
 
 // One snapshot of every grain, rows in file order (by permanent id).
 struct ExportFrame {
-  std::int64_t step = 0;  // time-step index of the shear phase
-  double time = 0;        // shear-phase time [tau]
+  std::int64_t step = 0;  // time-step index from the start of the run (format 1: of the shear phase)
+  double time = 0;        // time since the start of the run [tau] (format 1: since the shear start)
   double L = 0;           // periodic side in x and y [d]
   std::vector<int> id;    // permanent ids
   std::vector<int> type;  // 0 bottom wall, 1 top wall, 2 free

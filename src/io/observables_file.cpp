@@ -57,9 +57,10 @@ void add_columns(Table& top, Table& walls, Table& layers, Table& bulk, int K) {
   using R = SampleRecord;
   using I64 = std::int64_t;
   const auto k = static_cast<hsize_t>(K);
-  top.template add_column<double>("time", {}, "tau", "time since the shear started",
+  top.template add_column<double>("time", {}, "tau", "time since the start of the run",
                                   [](const R& r) { return r.time; });
-  top.template add_column<I64>("step", {}, "1", "time step index", [](const R& r) { return r.step; });
+  top.template add_column<I64>("step", {}, "1", "time-step index from the start of the run",
+                               [](const R& r) { return r.step; });
   top.template add_column<double>("strain", {}, "1", "shear strain of the shear phase",
                                   [](const R& r) { return r.strain; });
   walls.template add_column<double>("z_top", {}, "d", "top-wall grain-centre height",
@@ -69,10 +70,10 @@ void add_columns(Table& top, Table& walls, Table& layers, Table& bulk, int K) {
   walls.template add_column<double>("force_top", {3}, "kn d",
                                     "total contact force (x, y, z) of the grains on the top wall, "
                                     "external load excluded",
-                                    [](const R& r) { return r.force_top; });
+                                    [](const R& r) { return r.force_top; }, 3);
   walls.template add_column<double>("force_bottom", {3}, "kn d",
                                     "total contact force (x, y, z) of the grains on the bottom wall",
-                                    [](const R& r) { return r.force_bottom; });
+                                    [](const R& r) { return r.force_bottom; }, 3);
   for (std::size_t q = 0; q < LayerProfile::quantity_count; ++q) {
     const obs::Quantity& quantity = obs::quantities[q];
     const auto c = static_cast<hsize_t>(quantity.components);
@@ -82,11 +83,13 @@ void add_columns(Table& top, Table& walls, Table& layers, Table& bulk, int K) {
       bulk_shape.push_back(c);
     }
     const std::size_t bulk_offset = static_cast<std::size_t>(K) * static_cast<std::size_t>(c);
+    const std::size_t components = c > 1 ? static_cast<std::size_t>(c) : 0;
     layers.template add_column<double>(quantity.name, layer_shape, quantity.unit, quantity.description,
-                                       [q](const R& r) { return r.profile.values(q).data(); });
+                                       [q](const R& r) { return r.profile.values(q).data(); }, components);
     bulk.template add_column<double>(quantity.name, bulk_shape, quantity.unit,
                                      std::string(quantity.description) + ", whole system",
-                                     [q, bulk_offset](const R& r) { return r.profile.values(q).data() + bulk_offset; });
+                                     [q, bulk_offset](const R& r) { return r.profile.values(q).data() + bulk_offset; },
+                                     components);
   }
 }
 
@@ -161,7 +164,7 @@ struct ObservablesWriter::Impl {
     {
       const std::string object = where(std::string(obs::layers_group) + "/z");
       AppendableDataset<double> z(t.layers->group(), "z", {}, static_cast<hsize_t>(K), object);
-      write_string_attribute(z.id(), "unit", "d", object);
+      write_unit_attribute(z.id(), "d", object);
       write_string_attribute(z.id(), "description",
                              "layer centres, relative to z0 (the mean bottom-wall surface)", object);
       for (int i = 0; i < K; ++i) z.push(geo.centre(i));

@@ -18,10 +18,11 @@
 
 namespace tremor {
 
-// One sample: the time since the shear started, the walls and the layer profile.
+// One sample: the run's step and time (ShearStart, src/io/run_file.hpp), the walls and the
+// layer profile.
 struct SampleRecord {
-  std::int64_t step = 0;          // time step index
-  double time = 0;                // since the shear started (WallState::time)
+  std::int64_t step = 0;          // time-step index from the start of the run
+  double time = 0;                // time since the start of the run
   double strain = 0;
   double z_top = 0;               // top-wall grain-centre height
   double z_bottom = 0;            // bottom-wall grain-centre height
@@ -30,7 +31,8 @@ struct SampleRecord {
   LayerProfile profile;           // derive(): the writer's K layers plus the bulk
 };
 
-// The record of a sample at `step` with wall state `walls` (time, strain, heights, forces).
+// The record of a sample at `step` with wall state `walls` (time, strain, heights, forces);
+// its time is the drive clock's, to which the run adds the shear start's time.
 SampleRecord sample_record(std::int64_t step, const WallState& walls, LayerProfile profile);
 
 // The header attributes of /observables.

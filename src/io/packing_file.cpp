@@ -23,6 +23,7 @@
 #include "src/io/detail/h5_handle.hpp"
 #include "src/io/detail/h5_read.hpp"
 #include "src/io/detail/h5_scalar.hpp"
+#include "src/io/detail/h5_units.hpp"
 #include "src/io/detail/h5_space.hpp"
 #include "tremor/version.hpp"
 
@@ -159,15 +160,18 @@ H5Group create_group(hid_t file, const char* name) {
   return h5_take<H5Group>(H5Gcreate2(file, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "H5Gcreate2", name);
 }
 
-// A dataset [rows, width] (width 0: [rows]) filled by row(k, out) for k < rows.
+// A dataset [rows, width] (width 0: [rows]) filled by row(k, out) for k < rows, with its
+// `unit` (h5_units.hpp) and, for a vector (`vector`: width 3, x y z), its `components`.
 template <class T, class Row>
 void write_rows(hid_t group, const std::string& group_name, const char* name, std::size_t rows, hsize_t width,
-                Row row) {
+                const char* unit, bool vector, Row row) {
   const std::string object = group_name + "/" + name;
   std::vector<hsize_t> shape;
   if (width > 0) shape.push_back(width);
   const auto chunk = static_cast<hsize_t>(std::clamp<std::size_t>(rows, 1, 1u << 16));
   AppendableDataset<T> dataset(group, name, shape, chunk, object);
+  io::detail::write_unit_attribute(dataset.id(), unit, object);
+  if (vector) io::detail::write_components_attribute(dataset.id(), 3, object);
   std::vector<T> buffer(std::max<hsize_t>(width, 1));
   for (std::size_t k = 0; k < rows; ++k) {
     row(k, buffer.data());
@@ -199,18 +203,24 @@ void write_layout(hid_t file, const std::string& base, const PackingData& p) {
     const H5Group grains = create_group(root, grains_name.c_str());
     const hid_t g = grains.get();
     const std::size_t n = p.grains.size();
-    write_rows<std::int32_t>(g, grains_name, "id", n, 0, [&](std::size_t k, std::int32_t* o) { *o = p.ids[k]; });
-    write_rows<std::int32_t>(g, grains_name, "type", n, 0,
+    write_rows<std::int32_t>(g, grains_name, "id", n, 0, "1", false,
+                             [&](std::size_t k, std::int32_t* o) { *o = p.ids[k]; });
+    write_rows<std::int32_t>(g, grains_name, "type", n, 0, "1", false,
                              [&](std::size_t k, std::int32_t* o) { *o = p.grains[k].type; });
-    write_rows<double>(g, grains_name, "radius", n, 0, [&](std::size_t k, double* o) { *o = p.grains[k].radius; });
-    write_rows<double>(g, grains_name, "mass", n, 0, [&](std::size_t k, double* o) { *o = p.grains[k].mass; });
-    write_rows<double>(g, grains_name, "position", n, 3,
+    write_rows<double>(g, grains_name, "radius", n, 0, "d", false,
+                       [&](std::size_t k, double* o) { *o = p.grains[k].radius; });
+    write_rows<double>(g, grains_name, "mass", n, 0, "rho d+3", false,
+                       [&](std::size_t k, double* o) { *o = p.grains[k].mass; });
+    write_rows<double>(g, grains_name, "position", n, 3, "d", true,
                        [&](std::size_t k, double* o) { copy3(p.grains[k].position, o); });
-    write_rows<double>(g, grains_name, "velocity", n, 3,
+    write_rows<double>(g, grains_name, "velocity", n, 3, "d tau-1", true,
                        [&](std::size_t k, double* o) { copy3(p.grains[k].velocity, o); });
-    write_rows<double>(g, grains_name, "omega", n, 3, [&](std::size_t k, double* o) { copy3(p.grains[k].omega, o); });
-    write_rows<double>(g, grains_name, "force", n, 3, [&](std::size_t k, double* o) { copy3(p.force[k].data(), o); });
-    write_rows<double>(g, grains_name, "torque", n, 3, [&](std::size_t k, double* o) { copy3(p.torque[k].data(), o); });
+    write_rows<double>(g, grains_name, "omega", n, 3, "tau-1", true,
+                       [&](std::size_t k, double* o) { copy3(p.grains[k].omega, o); });
+    write_rows<double>(g, grains_name, "force", n, 3, "kn d", true,
+                       [&](std::size_t k, double* o) { copy3(p.force[k].data(), o); });
+    write_rows<double>(g, grains_name, "torque", n, 3, "kn d+2", true,
+                       [&](std::size_t k, double* o) { copy3(p.torque[k].data(), o); });
   }
   {
     const H5Group walls = create_group(root, walls_name.c_str());
@@ -222,11 +232,12 @@ void write_layout(hid_t file, const std::string& base, const PackingData& p) {
     const H5Group contacts = create_group(root, contacts_name.c_str());
     const hid_t c = contacts.get();
     const std::size_t m = p.contacts.size();
-    write_rows<std::int32_t>(c, contacts_name, "pair", m, 2, [&](std::size_t k, std::int32_t* o) {
+    write_rows<std::int32_t>(c, contacts_name, "pair", m, 2, "1", false, [&](std::size_t k, std::int32_t* o) {
       o[0] = p.contacts[k].id_a;
       o[1] = p.contacts[k].id_b;
     });
-    write_rows<double>(c, contacts_name, "shear", m, 3, [&](std::size_t k, double* o) { copy3(p.contacts[k].shear, o); });
+    write_rows<double>(c, contacts_name, "shear", m, 3, "d", true,
+                       [&](std::size_t k, double* o) { copy3(p.contacts[k].shear, o); });
   }
 }
 

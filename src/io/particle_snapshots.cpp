@@ -8,7 +8,6 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
-#include <cstdlib>
 #include <exception>
 #include <filesystem>
 #include <fstream>
@@ -29,7 +28,8 @@
 #include "src/io/detail/h5_handle.hpp"
 #include "src/io/detail/h5_space.hpp"
 #include "src/io/detail/h5_scalar.hpp"
-#include "tremor/version.hpp"
+#include "src/io/detail/h5_units.hpp"
+#include "src/io/h5md.hpp"
 
 namespace tremor {
 
@@ -46,48 +46,7 @@ constexpr hsize_t value_chunk_rows = 1;    // one snapshot per chunk for [S][N](
 constexpr hsize_t series_chunk_rows = 256; // step, time [S] and box/edges/value [S][3]
 
 // ---------------------------------------------------------------------------------------
-// Attributes H5MD mandates with fixed-length strings and Integer arrays.
-
-bool is_ascii(const std::string& text) {
-  return std::all_of(text.begin(), text.end(),
-                     [](char c) { return static_cast<unsigned char>(c) < 0x80; });
-}
-
-// Fixed-length, NUL-terminated strings (size: the longest value + 1), of scalar dataspace
-// when `scalar`, else [values.size()]. ASCII character set unless a value is not ASCII.
-void write_fixed_string_attribute(hid_t owner, const std::string& name,
-                                  const std::vector<std::string>& values, bool scalar,
-                                  const std::string& object) {
-  const std::string what = "attribute '" + name + "' of " + object;
-  if (values.empty() || (scalar && values.size() != 1))
-    throw std::logic_error("bad value count for " + what);
-  std::size_t longest = 0;
-  bool ascii = true;
-  for (const std::string& v : values) {
-    check_no_nul(v, what);
-    longest = std::max(longest, v.size());
-    ascii = ascii && is_ascii(v);
-  }
-  const std::size_t size = longest + 1;
-  const auto type = h5_take<H5Datatype>(H5Tcopy(H5T_C_S1), "H5Tcopy", what);
-  h5_check(H5Tset_size(type.get(), size), "H5Tset_size", what);
-  h5_check(H5Tset_strpad(type.get(), H5T_STR_NULLTERM), "H5Tset_strpad", what);
-  h5_check(H5Tset_cset(type.get(), ascii ? H5T_CSET_ASCII : H5T_CSET_UTF8), "H5Tset_cset",
-           what);
-  const hsize_t count = values.size();
-  const auto space = scalar ? scalar_space(what)
-                            : h5_take<H5Dataspace>(H5Screate_simple(1, &count, nullptr),
-                                                   "H5Screate_simple", what);
-  std::vector<char> buffer(values.size() * size, '\0');
-  for (std::size_t i = 0; i < values.size(); ++i)
-    std::copy(values[i].begin(), values[i].end(),
-              buffer.begin() + static_cast<std::ptrdiff_t>(i * size));
-  auto attr = h5_take<H5Attribute>(
-      H5Acreate2(owner, name.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
-      "H5Acreate2", what);
-  h5_check(H5Awrite(attr.get(), type.get(), buffer.data()), "H5Awrite", what);
-  h5_check(attr.close(), "H5Aclose", what);
-}
+// Attributes H5MD mandates with Integer arrays (its fixed-length strings: h5_units.hpp).
 
 // Little-endian int32, of scalar dataspace when `scalar`, else [values.size()].
 void write_int32_attribute(hid_t owner, const std::string& name,
@@ -127,12 +86,6 @@ std::string hdf5_file_name(hid_t file) {
     throw_hdf5_error("H5Fget_name", "an HDF5 file");
   name.resize(static_cast<std::size_t>(length));
   return name;
-}
-
-std::string default_author() {
-  const char* user = std::getenv("USER");
-  if (user != nullptr && *user != '\0') return user;
-  return "unknown";
 }
 
 // ---------------------------------------------------------------------------------------
@@ -181,34 +134,17 @@ struct ParticleSnapshotWriter::Impl {
 
   std::string where(const std::string& object) const { return object + " in " + file_name; }
 
-  void write_metadata(const std::string& author) {
-    const std::string h5md_name = where("/h5md");
-    const H5Group h5md = create_group(file, "/h5md", h5md_name);
-    write_int32_attribute(h5md.get(), "version", {1, 1}, false, h5md_name);
-    {
-      const std::string object = where("/h5md/author");
-      const H5Group g = create_group(h5md.get(), "author", object);
-      write_fixed_string_attribute(g.get(), "name", {author.empty() ? default_author() : author},
-                                   true, object);
-    }
-    {
-      const std::string object = where("/h5md/creator");
-      const H5Group g = create_group(h5md.get(), "creator", object);
-      write_fixed_string_attribute(g.get(), "name", {"tremor"}, true, object);
-      write_fixed_string_attribute(g.get(), "version", {version_string}, true, object);
-    }
-  }
-
   template <class T>
   std::unique_ptr<AppendableDataset<T>> create_value(hid_t group, const std::string& path,
                                                      std::vector<hsize_t> row_shape,
                                                      hsize_t chunk_rows, const char* unit,
-                                                     const std::string& description) {
+                                                     const std::string& description, bool vector) {
     const std::string object = where(path + "/value");
     auto value = std::make_unique<AppendableDataset<T>>(group, "value", std::move(row_shape),
                                                         chunk_rows, object);
-    if (unit != nullptr) write_string_attribute(value->id(), "unit", unit, object);
+    if (unit != nullptr) write_unit_attribute(value->id(), unit, object);
     write_string_attribute(value->id(), "description", description, object);
+    if (vector) write_components_attribute(value->id(), 3, object);
     return value;
   }
 
@@ -227,12 +163,13 @@ struct ParticleSnapshotWriter::Impl {
   std::unique_ptr<AppendableDataset<T>> create_element(hid_t all, const std::string& name,
                                                        std::vector<hsize_t> row_shape,
                                                        const char* unit,
-                                                       const std::string& description) {
+                                                       const std::string& description,
+                                                       bool vector = false) {
     const std::string path = std::string(group_path) + "/" + name;
     const H5Group g = create_group(all, name, where(path));
     link_series(g.get(), path);
     return create_value<T>(g.get(), path, std::move(row_shape), value_chunk_rows, unit,
-                           description);
+                           description, vector);
   }
 
   // /particles/all with every element, 0 rows.
@@ -245,33 +182,34 @@ struct ParticleSnapshotWriter::Impl {
       const H5Group g = create_group(all.get(), "position", where(path));
       created.step = std::make_unique<AppendableDataset<std::int64_t>>(
           g.get(), "step", std::vector<hsize_t>{}, series_chunk_rows, where(path + "/step"));
-      write_string_attribute(created.step->id(), "description", "time step index of each snapshot",
+      write_string_attribute(created.step->id(), "description",
+                             "time-step index of each snapshot from the start of the run",
                              where(path + "/step"));
       created.time = std::make_unique<AppendableDataset<double>>(
           g.get(), "time", std::vector<hsize_t>{}, series_chunk_rows, where(path + "/time"));
-      write_string_attribute(created.time->id(), "unit", "tau", where(path + "/time"));
-      write_string_attribute(created.time->id(), "description", "simulation time of each snapshot",
+      write_unit_attribute(created.time->id(), "tau", where(path + "/time"));
+      write_string_attribute(created.time->id(), "description", "the run's time of each snapshot",
                              where(path + "/time"));
       created.position = create_value<double>(g.get(), path, {rows, 3}, value_chunk_rows, "d",
-                                              "grain centres (x, y wrapped into [0, L))");
+                                              "grain centres (x, y wrapped into [0, L))", true);
     }
     {
       const std::string path = std::string(group_path) + "/box";
       const H5Group box = create_group(all.get(), "box", where(path));
       write_int32_attribute(box.get(), "dimension", {3}, true, where(path));
-      write_fixed_string_attribute(box.get(), "boundary", {"periodic", "periodic", "none"},
-                                   false, where(path));
+      write_ascii_attribute(box.get(), "boundary", {"periodic", "periodic", "none"}, false,
+                            where(path));
       const std::string edges_path = path + "/edges";
       const H5Group g = create_group(box.get(), "edges", where(edges_path));
       link_series(g.get(), edges_path);
       created.edges = create_value<double>(g.get(), edges_path, {3}, series_chunk_rows, "d",
                                            "L, L, z_top - z_bottom (the wall grain-centre gap; z is "
-                                           "not periodic, so this is a placeholder for H5MD)");
+                                           "not periodic, so this is a placeholder for H5MD)", true);
     }
     created.velocity = create_element<double>(all.get(), "velocity", {rows, 3}, "d tau-1",
-                                              "grain velocities");
+                                              "grain velocities", true);
     created.omega = create_element<double>(all.get(), "omega", {rows, 3}, "tau-1",
-                                           "angular velocities (0 for wall grains)");
+                                           "angular velocities (0 for wall grains)", true);
     created.radius = create_element<double>(all.get(), "radius", {rows}, "d", "grain radii");
     created.id = create_element<std::int32_t>(all.get(), "id", {rows}, nullptr,
                                               "permanent grain ids, increasing along each row");
@@ -365,11 +303,11 @@ ParticleSnapshotWriter::ParticleSnapshotWriter(std::int64_t file_id, const std::
                                 " is not an open HDF5 file identifier");
   impl_->file = file;
   impl_->file_name = hdf5_file_name(file);
-  for (const char* path : {"/h5md", particles_path})
-    if (link_exists(file, path, impl_->where(path)))
-      throw std::runtime_error("cannot write H5MD particle snapshots: " + impl_->where(path) +
-                               " already exists");
-  impl_->write_metadata(author);
+  if (link_exists(file, particles_path, impl_->where(particles_path)))
+    throw std::runtime_error("cannot write H5MD particle snapshots: " +
+                             impl_->where(particles_path) + " already exists");
+  // run.h5 has its /h5md from the start (RunFile); a file of another writer gets it here.
+  if (!link_exists(file, "/h5md", impl_->where("/h5md"))) write_h5md_metadata(file_id, author);
 }
 
 ParticleSnapshotWriter::ParticleSnapshotWriter(std::int64_t file_id, std::int64_t keep_snapshots, int grain_count)

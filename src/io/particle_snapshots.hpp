@@ -20,11 +20,12 @@ namespace tremor {
 
 class ParticleSnapshotWriter {
  public:
-  // Creates /h5md in the open, writable HDF5 file `file_id` (an hid_t, e.g.
-  // RunFile::file_id()); the file must outlive the writer. /particles/all is created by the
-  // first append(), when N is known. `author` goes to /h5md/author:name; empty means the
-  // USER environment variable, or "unknown". Throws std::runtime_error naming the object on
-  // an HDF5 failure, or if the file already has /h5md.
+  // Writes particle snapshots into the open, writable HDF5 file `file_id` (an hid_t, e.g.
+  // RunFile::file_id(), whose /h5md RunFile wrote); the file must outlive the writer. A file
+  // without /h5md gets it (write_h5md_metadata, src/io/h5md.hpp: `author`, empty for the
+  // login name). /particles/all is created by the first append(), when N is known. Throws
+  // std::runtime_error naming the object on an HDF5 failure, or if the file already has
+  // /particles.
   explicit ParticleSnapshotWriter(std::int64_t file_id, const std::string& author = {});
   // Continues the snapshots of an existing file (a resumed run): reopens every element of
   // /particles/all, checks that it holds `grain_count` grains per snapshot, and shortens it

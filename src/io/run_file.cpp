@@ -8,6 +8,7 @@
 #include <exception>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -16,7 +17,9 @@
 #include "src/io/detail/h5_record_table.hpp"
 #include "src/io/detail/h5_scalar.hpp"
 #include "src/io/detail/h5_space.hpp"
+#include "src/io/h5md.hpp"
 #include "src/io/observables_file.hpp"
+#include "src/io/run_warnings.hpp"
 
 namespace tremor {
 
@@ -25,19 +28,20 @@ namespace {
 using namespace io::detail;
 
 constexpr const char* run_format = "tremor-run";
-constexpr std::int64_t run_format_version = 1;
+constexpr std::int64_t run_format_version = run_file_format_version;
 constexpr hsize_t thermo_rows_per_write = 1024;  // also the chunk size in rows
 
-// Units are simulation units: lengths in d, forces in kn d, energies in kn d^2, time in
-// tau = sqrt(rho d^3 / kn); "1" is dimensionless.
+// Units are simulation units in the H5MD units module's notation (h5_units.hpp): lengths in
+// d, forces in "kn d", energies in "kn d+2", time in tau = sqrt(rho d^3 / kn); "1" is
+// dimensionless.
 // Table: RecordTable (a new file) or io::ReopenedTable (a resumed one).
 template <class Table>
 void add_thermo_columns(Table& t) {
   using R = ThermoRecord;
   using I64 = std::int64_t;
-  t.template add_column<I64>("step", {}, "1", "time step index",
+  t.template add_column<I64>("step", {}, "1", "time-step index from the start of the run",
                              [](const R& r) { return r.step; });
-  t.template add_column<double>("time", {}, "tau", "simulation time",
+  t.template add_column<double>("time", {}, "tau", "time since the start of the run",
                                 [](const R& r) { return r.time; });
   t.template add_column<double>("strain", {}, "1", "shear strain of the shear phase",
                                 [](const R& r) { return r.strain; });
@@ -48,16 +52,16 @@ void add_thermo_columns(Table& t) {
   t.template add_column<double>("force_top", {3}, "kn d",
                                 "total contact force (x, y, z) of the grains on the top wall, "
                                 "external load excluded",
-                                [](const R& r) { return r.force_top; });
+                                [](const R& r) { return r.force_top; }, 3);
   t.template add_column<double>("force_bottom", {3}, "kn d",
                                 "total contact force (x, y, z) of the grains on the bottom wall",
-                                [](const R& r) { return r.force_bottom; });
+                                [](const R& r) { return r.force_bottom; }, 3);
   t.template add_column<double>("mu_wall", {}, "1", "-F_x / F_z on the top wall, instantaneous",
                                 [](const R& r) { return r.mu_wall; });
-  t.template add_column<double>("ke_translational", {}, "kn d^2",
+  t.template add_column<double>("ke_translational", {}, "kn d+2",
                                 "translational kinetic energy of the free grains",
                                 [](const R& r) { return r.ke_translational; });
-  t.template add_column<double>("ke_rotational", {}, "kn d^2",
+  t.template add_column<double>("ke_rotational", {}, "kn d+2",
                                 "rotational kinetic energy of the free grains",
                                 [](const R& r) { return r.ke_rotational; });
   t.template add_column<I64>("contacts", {}, "1",
@@ -84,8 +88,10 @@ struct RunFile::Impl {
   std::unique_ptr<RecordTable<ThermoRecord>> thermo;              // a new file
   std::unique_ptr<io::ReopenedTable<ThermoRecord>> thermo_resumed;  // a reopened one
   std::unique_ptr<ObservablesWriter> observables;  // closed before the file
+  std::unique_ptr<io::WarningsTable> warnings;     // /warnings
   std::unique_ptr<SpaceGuard> space;               // room on disk before every write (h5_space.hpp)
   bool space_failed = false;                       // a write found no room: reported when it happened
+  std::optional<ShearStart> shear_start;
 
   std::string where(const std::string& object) const { return object + " in " + path; }
 
@@ -108,6 +114,7 @@ struct RunFile::Impl {
                          where("/parameters/toml"));
     // How the run ran, beside what it ran: the kernel set (kernels/kernel_set.hpp).
     write_string_attribute(parameters.get(), "kernels", info.kernels, where("/parameters"));
+    write_h5md_metadata(root, info.author);
   }
 
   void write_thermo() {
@@ -144,6 +151,7 @@ struct RunFile::Impl {
     }
     if (thermo) thermo->close();
     if (thermo_resumed) thermo_resumed->close();
+    if (warnings) warnings->close();
     space.reset();
     const herr_t closed = close_trimmed(file, path);
     if (error) std::rethrow_exception(error);
@@ -164,6 +172,7 @@ RunFile::RunFile(const std::string& path, const RunFileInfo& info)
     impl_->thermo = std::make_unique<RecordTable<ThermoRecord>>(impl_->file.get(), "/thermo",
                                                                 thermo_rows_per_write, path);
     add_thermo_columns(*impl_->thermo);
+    impl_->warnings = std::make_unique<io::WarningsTable>(impl_->file.get(), path, false);
   } catch (const SpaceError& e) {
     throw std::runtime_error("cannot write run file '" + path + "': " + e.what());
   }
@@ -181,8 +190,19 @@ RunFile::RunFile(const std::string& path, const RunFileResume& resume) : impl_(s
     if (format != run_format)
       throw std::runtime_error("format attribute is \"" + format + "\", expected \"" + run_format + "\" (not a run file)");
     const std::int64_t version = io::read_int_attribute(file, "/", "format_version");
+    if (version < run_format_version)
+      throw std::runtime_error("format_version " + std::to_string(version) +
+                               " was written by an earlier Tremor, in a layout this one does not continue (docs/"
+                               "output.md, \"Older files\"); finish the run with that Tremor, or run its scene again "
+                               "with --overwrite");
     if (version != run_format_version)
-      throw std::runtime_error("format_version " + std::to_string(version) + " is not supported");
+      throw std::runtime_error("format_version " + std::to_string(version) + " is not supported (this Tremor writes " +
+                               std::to_string(run_format_version) + ")");
+    // A checkpoint exists only in the shear phase, which wrote the shear start.
+    ShearStart shear_start;
+    shear_start.step = io::read_int_attribute(file, "/", "shear_start_step");
+    shear_start.time = io::read_double_attribute(file, "/", "shear_start_time");
+    impl_->shear_start = shear_start;
     if (io::read_string_dataset(file, "/parameters/toml") != resume.parameters_toml)
       throw std::runtime_error("/parameters/toml differs from the checkpoint's configuration (the file belongs to "
                                "another run)");
@@ -217,7 +237,9 @@ RunFile::RunFile(const std::string& path, const RunFileResume& resume) : impl_(s
     impl_->thermo_resumed = std::make_unique<io::ReopenedTable<ThermoRecord>>(file, "/thermo", resume.thermo_rows,
                                                                               thermo_rows_per_write, path);
     add_thermo_columns(*impl_->thermo_resumed);
+    impl_->warnings = std::make_unique<io::WarningsTable>(file, path, true);
   } catch (const std::exception& e) {
+    impl_->warnings.reset();
     impl_->thermo_resumed.reset();
     impl_->file.reset();
     throw std::runtime_error("run file '" + path + "': " + e.what());
@@ -266,6 +288,30 @@ std::int64_t RunFile::thermo_count() const {
 }
 
 const std::string& RunFile::path() const { return impl_->path; }
+
+void RunFile::record_shear_start(const ShearStart& start) {
+  if (impl_->shear_start) throw std::logic_error("the shear start of " + impl_->path + " is already recorded");
+  const std::string root = impl_->where("/");
+  try {
+    write_int_attribute(impl_->file.get(), "shear_start_step", start.step, root);
+    write_double_attribute(impl_->file.get(), "shear_start_time", start.time, root);
+  } catch (const SpaceError& e) {
+    impl_->space_failed = true;
+    throw std::runtime_error("cannot write run file '" + impl_->path + "': " + e.what());
+  }
+  impl_->shear_start = start;
+}
+
+std::optional<ShearStart> RunFile::shear_start() const { return impl_->shear_start; }
+
+void RunFile::append_warning(std::int64_t step, const std::string& message) {
+  try {
+    impl_->warnings->append(step, message);
+  } catch (const SpaceError& e) {
+    impl_->space_failed = true;
+    throw std::runtime_error("cannot write run file '" + impl_->path + "': " + e.what());
+  }
+}
 
 std::int64_t RunFile::file_id() const { return impl_->file.get(); }
 

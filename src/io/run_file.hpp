@@ -1,11 +1,14 @@
 #pragma once
 // run.h5 writer (HDF5 C API). Layout in docs/output.md:
+//   /h5md                H5MD 1.1 metadata (author, creator, the units module)
 //   /parameters          resolved scene TOML as a string dataset `toml`, plus attributes
 //   /thermo/<column>     1-D appendable datasets, one entry per thermo sample
-//   /observables         layer measurements of the shear phase (create_observables())
-// Root attributes: tremor_version, kokkos_version, backend (execution space name), threads.
+//   /samples             layer measurements of the shear phase (create_observables())
+// Root attributes: tremor_version, kokkos_version, backend (execution space name), threads,
+// and from the start of the shear on, shear_start_step and shear_start_time.
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 
 namespace tremor {
@@ -13,11 +16,25 @@ namespace tremor {
 class ObservablesWriter;    // src/io/observables_file.hpp
 struct ObservablesHeader;
 
+// The format_version of the run files this Tremor writes (docs/output.md); the readers
+// (tremor analyze, export, python/tremor_io) also read every earlier one.
+inline constexpr std::int64_t run_file_format_version = 2;
+
+// One step counter and one clock for the whole run: the step index counts from the run's
+// first step (the first of the preparation), the time from that step's start, through the
+// preparation and the shear alike. The shear starts at this step and time (root attributes
+// shear_start_step, shear_start_time of run.h5); the drive clock of the walls (the phase of
+// the vibration, WallState::time) is the run time minus shear_start_time.
+struct ShearStart {
+  std::int64_t step = 0;
+  double time = 0;
+};
+
 // One thermo sample (every output.thermo_every steps). Forces are the total contact forces
 // exerted by grains on each wall (the top-wall external load -p L^2 is not included).
 struct ThermoRecord {
-  std::int64_t step = 0;
-  double time = 0;
+  std::int64_t step = 0;          // the run's step index (ShearStart)
+  double time = 0;                // the run's time (ShearStart)
   double strain = 0;
   double z_top = 0;               // top-wall grain-centre height
   double z_bottom = 0;            // bottom-wall grain-centre height
@@ -41,6 +58,7 @@ struct RunFileInfo {
   std::string kernels = "host";   // the kernel set, "host" or "portable" (--kernels)
   std::string run_id;             // the run's identity (root attributes run_id, scene_hash)
   std::string scene_hash;
+  std::string author;             // /h5md/author (output.author); empty: the login name
 };
 
 // How a resumed run (`tremor run --resume DIR`, docs/output.md) continues an existing file.
@@ -63,11 +81,13 @@ void prepare_process_for_file_errors();
 
 class RunFile {
  public:
-  // Creates (truncates) the file and writes /parameters and the root attributes.
+  // Creates (truncates) the file and writes /parameters, the root attributes and the H5MD
+  // metadata /h5md (src/io/h5md.hpp).
   // Throws std::runtime_error with the path on failure.
   RunFile(const std::string& path, const RunFileInfo& info);
   // Reopens the existing file read-write to continue it: checks format "tremor-run",
-  // format_version 1 and /parameters/toml, and shortens every /thermo dataset to
+  // format_version run_file_format_version and /parameters/toml, reads the shear start, and
+  // shortens every /thermo dataset to
   // resume.thermo_rows rows. Throws std::runtime_error naming the file if it is missing,
   // damaged or truncated, has fewer rows, or belongs to another configuration.
   RunFile(const std::string& path, const RunFileResume& resume);
@@ -82,6 +102,16 @@ class RunFile {
   void flush();
   std::int64_t thermo_count() const;  // records appended so far (written or buffered)
   const std::string& path() const;
+
+  // Writes the root attributes shear_start_step and shear_start_time (once, when the shear
+  // starts). std::logic_error for a second call or a reopened file.
+  void record_shear_start(const ShearStart& start);
+  // The shear start written or, for a reopened file, read (nullopt before the shear).
+  std::optional<ShearStart> shear_start() const;
+
+  // Appends a warning to /warnings (src/io/run_warnings.hpp) at once, with the run's step
+  // (-1 before the first).
+  void append_warning(std::int64_t step, const std::string& message);
 
   // The open HDF5 file (an hid_t), for writers of further groups.
   std::int64_t file_id() const;

@@ -22,4 +22,4 @@ export PIP_DISABLE_PIP_VERSION_CHECK=1 PIP_NO_INPUT=1 PIP_NO_CACHE_DIR=1
 rm -rf "$work/src/tremor_io"
 cd "$work"
 "$work/venv/bin/python" -c "import tremor_io, sys; assert tremor_io.__file__.startswith('$work/venv/'), tremor_io.__file__; print('imported', tremor_io.__file__)"
-TREMOR_TINY_CAMPAIGN=$campaign "$work/venv/bin/python" -m pytest -q -p no:cacheprovider "$work/src/tests"
+TREMOR_TINY_CAMPAIGN=$campaign TREMOR_FIXTURES=$source_dir/tests/fixtures "$work/venv/bin/python" -m pytest -q -p no:cacheprovider "$work/src/tests"

@@ -16,6 +16,7 @@
 
 #include "src/config/config.hpp"
 #include "src/io/observables_layout.hpp"
+#include "src/io/run_file.hpp"
 
 namespace tremor::testing {
 
@@ -29,6 +30,8 @@ struct SyntheticThermoRow {
 // Everything a synthetic run.h5 holds; allocate() sizes the arrays (zero-filled).
 struct SyntheticRun {
   Config config;                   // written as to_toml(config) to /parameters/toml
+  // The layout: the current one, or 1 (the samples in /observables: docs/output.md, "Older files").
+  std::int64_t format_version = run_file_format_version;
   // /observables attributes
   std::int64_t every = 100;
   double layer_thickness = 1.0;
@@ -43,7 +46,7 @@ struct SyntheticRun {
   std::map<std::string, std::vector<double>> layers;        // [S][K][C]
   std::map<std::string, std::vector<double>> bulk;          // [S][C]
   std::vector<SyntheticThermoRow> thermo;
-  // Absolute paths of datasets/groups/attributes ("/observables@area") not to write.
+  // Absolute paths of datasets/groups/attributes ("/samples@area") not to write.
   std::set<std::string> omit;
 
   static std::size_t components(const std::string& name) {
@@ -154,7 +157,7 @@ inline void write_synthetic_run(const std::string& path, const SyntheticRun& run
   Id file{check_id(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), path), H5Fclose};
   const hid_t f = file.id;
   string_attribute(f, "format", "tremor-run");
-  int_attribute(f, "format_version", 1);
+  int_attribute(f, "format_version", run.format_version);
   string_attribute(f, "tremor_version", "synthetic");
   string_attribute(f, "kokkos_version", "none");
   string_attribute(f, "backend", "none");
@@ -215,7 +218,8 @@ inline void write_synthetic_run(const std::string& path, const SyntheticRun& run
     if (keep("/thermo/phase")) write_array(g.id, "phase", H5T_STD_I32LE, H5T_NATIVE_INT32, phase.data(), {n});
   }
 
-  const std::string obs = observables::group;
+  const std::string obs =
+      run.format_version < observables::legacy_group_before_format ? observables::legacy_group : observables::group;
   if (!keep(obs)) return;
   Id og{group(f, obs), H5Gclose};
   if (keep(obs + "@every")) int_attribute(og.id, "every", run.every);
@@ -234,8 +238,7 @@ inline void write_synthetic_run(const std::string& path, const SyntheticRun& run
     write_array(f, obs + "/step", H5T_STD_I64LE, H5T_NATIVE_INT64, step.data(), {S});
   }
   d(obs + "/strain", run.strain, {S});
-  const std::string walls = observables::walls_group, layers = observables::layers_group,
-                    bulk = observables::bulk_group;
+  const std::string walls = obs + "/walls", layers = obs + "/layers", bulk = obs + "/bulk";
   if (keep(walls)) {
     Id g{group(f, walls), H5Gclose};
     d(walls + "/z_top", run.z_top, {S});

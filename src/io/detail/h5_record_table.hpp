@@ -1,7 +1,9 @@
 #pragma once
 // A group of appendable datasets ("columns") filled from one record struct per row, e.g.
 // /thermo from ThermoRecord. Rows are buffered and written every `rows_per_write` rows or on
-// write_buffered(). Each column carries string attributes `unit` and `description`.
+// write_buffered(). Each column carries the attributes `unit` (fixed-length ASCII, as the
+// H5MD units module has it: h5_units.hpp) and `description`, and a vector or tensor column
+// its `components`.
 #include <hdf5.h>
 
 #include <cstdint>
@@ -15,6 +17,7 @@
 #include "src/io/detail/h5_handle.hpp"
 #include "src/io/detail/h5_scalar.hpp"
 #include "src/io/detail/h5_space.hpp"
+#include "src/io/detail/h5_units.hpp"
 
 namespace tremor::io::detail {
 
@@ -33,15 +36,17 @@ class RecordTable {
   hid_t group() const { return group_.get(); }
 
   // Adds column `name` of element type T; `get(record)` returns the T value (scalar rows)
-  // or a pointer to the row's values (row_shape given, e.g. {3}).
+  // or a pointer to the row's values (row_shape given, e.g. {3}). components > 0: the last
+  // axis holds that many components of a vector or tensor (component_labels).
   template <class T, class Get>
   void add_column(const std::string& name, std::vector<hsize_t> row_shape,
-                  const std::string& unit, const std::string& description, Get get) {
+                  const std::string& unit, const std::string& description, Get get, std::size_t components = 0) {
     const std::string object = where(path_ + "/" + name);
     auto dataset = std::make_unique<AppendableDataset<T>>(group_.get(), name, std::move(row_shape),
                                                           rows_per_write_, object);
-    write_string_attribute(dataset->id(), "unit", unit, object);
+    write_unit_attribute(dataset->id(), unit, object);
     write_string_attribute(dataset->id(), "description", description, object);
+    if (components > 0) write_components_attribute(dataset->id(), components, object);
     AppendableDataset<T>* target = dataset.get();
     columns_.push_back({std::move(dataset), [target, get](const Record& record) {
                           target->push(get(record));
