@@ -82,6 +82,7 @@ set(TREMOR_HOST_SOURCES
   src/collapse/collapse.cpp
   src/collapse/collapse_report.cpp
   src/io/run_log.cpp
+  src/io/contact_snapshots.cpp
 )
 add_library(tremor_host ${TREMOR_HOST_SOURCES})
 target_include_directories(tremor_host PUBLIC

@@ -152,6 +152,10 @@ target_link_libraries(test_run_clock PRIVATE hdf5::hdf5)
 # run.h5 as H5MD 1.1 with the units module; units and components on every file's datasets.
 tremor_add_test(test_h5md_units test_h5md_units.cpp KOKKOS)
 target_link_libraries(test_h5md_units PRIVATE hdf5::hdf5)
+# Per-contact frames: branch x force over the contacts is the sampled contact stress; export
+# --contacts (dump local); both kernel sets.
+tremor_add_test(test_contacts test_contacts.cpp KOKKOS PORTABLE)
+target_link_libraries(test_contacts PRIVATE hdf5::hdf5)
 # DIR/run.log and /warnings: header, warnings, progress, the end; a resume appends; a log on a
 # full disk loses nothing of the run (one test runs the executable).
 tremor_add_test(test_run_log test_run_log.cpp KOKKOS)

@@ -41,6 +41,7 @@ const std::vector<std::string> kSmall = {"grains.count=150",
                                          "output.thermo_every=500",
                                          "sample.every=300",
                                          "output.snapshot_every=2000",
+                                         "output.contacts_every=2000",
                                          "output.checkpoint_every=1500"};
 
 Config load(const std::vector<std::string>& overrides) {
@@ -80,7 +81,8 @@ void expect_same_file(const fs::path& a, const fs::path& b, const std::string& f
 
 void expect_same_run(const fs::path& lone, const fs::path& batched) {
   SCOPED_TRACE(batched.string());
-  for (const char* group : {"/thermo", "/samples", "/particles"}) expect_same_file(lone, batched, "run.h5", group);
+  for (const char* group : {"/thermo", "/samples", "/particles", "/connectivity", "/contacts"})
+    expect_same_file(lone, batched, "run.h5", group);
   expect_same_file(lone, batched, "packing.h5");
   expect_same_file(lone, batched, "final.h5");
   expect_same_file(lone, batched, "checkpoint.h5");

@@ -94,6 +94,7 @@ Config resumed_scene(const fs::path& root) {
                "time.strain=0.05", "output.thermo_every=" + std::to_string(kThermoEvery),
                "sample.every=" + std::to_string(kSampleEvery),
                "output.snapshot_every=" + std::to_string(kSnapshotEvery),
+               "output.contacts_every=" + std::to_string(kSnapshotEvery),
                "output.checkpoint_every=" + std::to_string(kCheckpointEvery),
                // spatial sorts between checkpoints too (checkpoints sort anyway)
                "neighbor.sort_every=" + std::to_string(kSortEvery)});
@@ -145,7 +146,7 @@ class Resume : public ::testing::Test {
 
   // run.h5 and final.h5 of `dir` against those of run A, bit for bit.
   static void expect_same_as_a(const fs::path& dir) {
-    for (const char* group : {"/thermo", "/samples", "/particles"})
+    for (const char* group : {"/thermo", "/samples", "/particles", "/connectivity", "/contacts"})
       testing::expect_same_datasets((dir_a() / "run.h5").string(), (dir / "run.h5").string(), group);
     expect_same_packing(read_packing((dir_a() / "final.h5").string()), read_packing((dir / "final.h5").string()));
     EXPECT_EQ(file_bytes(dir_a() / "run.xdmf"), file_bytes(dir / "run.xdmf"));
@@ -183,6 +184,7 @@ TEST_F(Resume, UninterruptedRunHasEverySampleOnce) {
   EXPECT_EQ(c.thermo_rows, static_cast<std::int64_t>(step.size()));
   EXPECT_EQ(c.observable_samples, static_cast<std::int64_t>(samples.size()));
   EXPECT_EQ(c.snapshot_steps, snapshots);
+  EXPECT_EQ(c.contact_frames, static_cast<std::int64_t>(snapshots.size()));  // output.contacts_every = snapshot_every
   EXPECT_FALSE(fs::exists(dir_a() / "checkpoint.h5.tmp"));
 }
 

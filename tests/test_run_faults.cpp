@@ -368,7 +368,8 @@ std::string unreadable_rows(const std::string& path) {
 // A file-size limit hit at random moments of a run (>= 20 trials): every time the run ends
 // with exit 1 naming the file and errno (or finishes, if the limit was not reached), run.h5
 // stays readable with finite rows, checkpoint.h5 stays valid, and `tremor run --resume`
-// without the limit finishes the run bit for bit as an uninterrupted one.
+// without the limit finishes the run bit for bit as an uninterrupted one, its snapshots and
+// contact frames included.
 TEST(FullDisk, FileSizeLimitAtRandomMomentsLosesNothing) {
   TempDir dir("tremor_test_full_disk");
   // A packing made once, so that each trial is only a short shear.
@@ -380,7 +381,8 @@ TEST(FullDisk, FileSizeLimitAtRandomMomentsLosesNothing) {
                                           "prepare.packing=\"" + dir.file("prep/packing.h5") + "\"", "--set",
                                           "time.steps=3000", "--set", "output.thermo_every=50", "--set",
                                           "sample.every=100", "--set", "output.checkpoint_every=500", "--set",
-                                          "output.snapshot_every=1000", "--threads", "1"};
+                                          "output.snapshot_every=1000", "--set", "output.contacts_every=1000",
+                                          "--threads", "1"};
   const std::string reference = dir.file("reference");
   std::tie(status, log) = tremor(run_args(reference, shear), dir);
   ASSERT_EQ(status, 0) << log;
@@ -409,7 +411,8 @@ TEST(FullDisk, FileSizeLimitAtRandomMomentsLosesNothing) {
     EXPECT_NO_THROW(read_checkpoint(out + "/checkpoint.h5"));
     std::tie(status, log) = tremor({"run", "--resume", out, "--quiet", "--threads", "1"}, dir);
     ASSERT_EQ(status, 0) << log;
-    for (const char* group : {"/thermo", "/samples"}) testing::expect_same_datasets(reference + "/run.h5", out + "/run.h5", group);
+    for (const char* group : {"/thermo", "/samples", "/particles", "/connectivity", "/contacts"})
+      testing::expect_same_datasets(reference + "/run.h5", out + "/run.h5", group);
   }
   std::printf("%d of 20 trials hit the limit\n", hit);
   EXPECT_GE(hit, 10);

@@ -119,6 +119,21 @@ def test_load_run_snapshots(point_dir):
         snaps.frame(5)
 
 
+def test_load_run_contacts(point_dir):
+    contacts = tremor_io.load_run(point_dir).contacts
+    assert len(contacts) == 3  # shear steps 0, 200, 400 (output.contacts_every = 200)
+    last = contacts.frame(-1)
+    with h5py.File(os.path.join(point_dir, "run.h5"), "r") as f:
+        n = int(f["contacts/count/value"][2])
+        np.testing.assert_array_equal(last["pair"], f["connectivity/contacts/value"][2, :n])
+        np.testing.assert_array_equal(last["branch"], f["contacts/branch/value"][2, :n])
+        assert last["step"] == f["connectivity/contacts/step"][2]
+    assert last["force_normal"].unit == "kn d" and last["force_normal"].components == VECTOR
+    assert last["overlap"].shape == (n,) and np.all(np.asarray(last["overlap"]) > 0)
+    with pytest.raises(IndexError, match="contact frame 3 of 3"):
+        contacts.frame(3)
+
+
 def test_one_step_and_one_clock(point_dir):
     run = tremor_io.load_run(point_dir)
     assert run.format_version >= 2

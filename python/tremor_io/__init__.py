@@ -13,13 +13,14 @@ from ._arrays import FULL, SYMMETRIC, VECTOR, Quantity
 from ._h5 import Group, TremorFileError
 from .analysis import Analysis, load_analysis
 from .campaign import Campaign, Point, load_campaign, read_index
+from .dump_local import LocalFrame, read_dump_local
 from .results import load_collapse, load_validation
-from .run import GRAIN_TYPES, Packing, Run, Snapshots, load_packing, load_run
+from .run import GRAIN_TYPES, Contacts, Packing, Run, Snapshots, load_packing, load_run
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "Analysis", "Campaign", "FULL", "GRAIN_TYPES", "Group", "Packing", "Point", "Quantity", "Run", "SYMMETRIC",
-    "Snapshots", "TremorFileError", "VECTOR", "__version__", "load_analysis", "load_campaign", "load_collapse",
-    "load_packing", "load_run", "load_validation", "read_index",
+    "Analysis", "Campaign", "Contacts", "FULL", "GRAIN_TYPES", "Group", "LocalFrame", "Packing", "Point", "Quantity",
+    "Run", "SYMMETRIC", "Snapshots", "TremorFileError", "VECTOR", "__version__", "load_analysis", "load_campaign",
+    "load_collapse", "load_packing", "load_run", "load_validation", "read_dump_local", "read_index",
 ]

@@ -86,13 +86,56 @@ def _shifted(q, offset):
                     name=q.name)
 
 
+class Contacts:
+    """The per-contact frames of a run.h5 (output.contacts_every: /connectivity/contacts and
+    /contacts), read one at a time. ``step``, ``time`` and ``count`` [F] are in memory;
+    ``frame(k)`` reads frame k (negative from the end) as a dict of Quantity, each of the
+    frame's count rows: pair [n][2] (permanent ids, lower first), force_normal,
+    force_tangential, branch [n][3] and overlap [n]."""
+
+    ELEMENTS = ("force_normal", "force_tangential", "branch", "overlap")
+
+    def __init__(self, path, h5):
+        self.path = path
+        self.step = quantity(h5["connectivity/contacts/step"], "step")
+        self.time = quantity(h5["connectivity/contacts/time"], "time")
+        self.count = quantity(h5["contacts/count/value"], "count")
+
+    def __len__(self):
+        return len(self.step)
+
+    def frame(self, k):
+        n = len(self)
+        index = k + n if k < 0 else k
+        if not 0 <= index < n:
+            raise IndexError(f"{self.path}: contact frame {k} of {n}")
+        rows = int(self.count[index])
+        with open_file(self.path) as f:
+            pairs = f["connectivity/contacts/value"]
+            out = {"pair": Quantity(pairs[index, :rows], description=decode(pairs.attrs.get("description", "")),
+                                    name=pairs.name)}
+            for name in self.ELEMENTS:
+                d = f["contacts/" + name + "/value"]
+                stored = d.attrs.get("components")
+                out[name] = Quantity(d[index, :rows], unit=decode(d.attrs.get("unit", "")),
+                                     components=None if stored is None else decode(stored),
+                                     description=decode(d.attrs.get("description", "")), name=d.name)
+            out["step"] = int(self.step[index])
+            out["time"] = float(self.time[index])
+            return out
+
+    def __repr__(self):
+        return f"Contacts({len(self)} frames in {self.path})"
+
+
 class Run:
     """A run directory's run.h5, read into memory (snapshots stay on disk until asked for).
 
     ``thermo`` and ``samples`` (the layer samples of /samples, /observables in format 1;
     also ``observables``) are Groups of Quantity (each with ``unit`` and, for vectors and
     tensors, ``components``); ``parameters`` is the resolved scene as a dict, and
-    ``parameters_toml`` its text; ``snapshots`` is a Snapshots or None.
+    ``parameters_toml`` its text; ``snapshots`` is a Snapshots or None, ``contacts`` a
+    Contacts (output.contacts_every) or None.
 
     Every ``step`` counts from the start of the run and every ``time`` is the run's one clock
     (docs/output.md); ``shear_start`` is the (step, time) at which the shear started, None
@@ -126,6 +169,7 @@ class Run:
                     if name in self.samples:
                         self.samples[name] = _shifted(self.samples[name], offset)
             self.snapshots = Snapshots(self.path, f, clock) if "particles/all/position/value" in f else None
+            self.contacts = Contacts(self.path, f) if "connectivity/contacts/step" in f else None
         self._parameters = None
 
     @property

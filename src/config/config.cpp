@@ -456,6 +456,7 @@ Config read_document(const toml::table& root, const Reader& reader) {
     s.number("progress_interval", c.output.progress_interval);
     s.integer("snapshot_every", c.output.snapshot_every, 0, std::numeric_limits<std::int64_t>::max());
     s.integer("checkpoint_every", c.output.checkpoint_every, 0, std::numeric_limits<std::int64_t>::max());
+    s.integer("contacts_every", c.output.contacts_every, 0, std::numeric_limits<std::int64_t>::max());
     s.string("author", c.output.author);
     s.finish();
   }
@@ -940,6 +941,14 @@ void resolve(Config& c) {
   if (c.output.checkpoint_every < 0)
     throw ConfigError(fmt::format("output.checkpoint_every = {}: must be >= 0 (0 = no checkpoints)",
                                   c.output.checkpoint_every));
+  // The contacts go with the particle snapshots: each contact frame has its snapshot.
+  if (c.output.contacts_every < 0)
+    throw ConfigError(fmt::format("output.contacts_every = {}: must be >= 0 (0 = no contacts)", c.output.contacts_every));
+  if (c.output.contacts_every > 0 &&
+      (c.output.snapshot_every == 0 || c.output.contacts_every % c.output.snapshot_every != 0))
+    throw ConfigError(fmt::format("output.contacts_every = {}: must be a multiple of output.snapshot_every = {} (the "
+                                  "contacts are written with the particle snapshots)",
+                                  c.output.contacts_every, c.output.snapshot_every));
 
   if (c.sample.every < 1) {
     throw ConfigError(fmt::format("sample.every = {}: must be >= 1", c.sample.every));
@@ -1169,6 +1178,7 @@ std::string to_toml(const Config& c) {
   dbl("progress_interval", c.output.progress_interval);
   integer("snapshot_every", c.output.snapshot_every);
   integer("checkpoint_every", c.output.checkpoint_every);
+  integer("contacts_every", c.output.contacts_every);
   line("author", toml_string(c.output.author));
 
   s += "\n[sample]\n";

@@ -102,6 +102,7 @@ struct OutputConfig {
   double progress_interval = 1.0;    // output.progress_interval [s] of wall time
   std::int64_t snapshot_every = 0;   // output.snapshot_every [steps]: H5MD particle snapshots; 0 = none
   std::int64_t checkpoint_every = 100000;  // output.checkpoint_every [shear steps]: checkpoint.h5; 0 = none
+  std::int64_t contacts_every = 0;   // output.contacts_every [shear steps]: per-contact frames in run.h5; 0 = none
   std::string author;                // output.author: /h5md/author of run.h5; empty = the login name
 };
 

@@ -28,6 +28,7 @@
 #include "src/engine/simulation.hpp"
 #include "src/engine/simulation_batch.hpp"
 #include "src/io/checkpoint.hpp"
+#include "src/io/contact_snapshots.hpp"
 #include "src/io/detail/dir_lock.hpp"
 #include "src/io/observables_file.hpp"
 #include "src/io/packing_file.hpp"
@@ -557,6 +558,7 @@ struct ShearRun {
   LayerGeometry geometry;
   std::unique_ptr<ParticleSnapshotWriter> snapshots;  // output.snapshot_every > 0
   std::vector<std::int64_t> snapshot_steps;           // of every snapshot in run.h5
+  std::unique_ptr<ContactSnapshotWriter> contacts;    // output.contacts_every > 0
   double density = 1;                                 // of the grains (packing files)
   std::int64_t preparation_steps = 0;
   // A resumed simulation counts its steps and rebuilds from zero: these make /thermo/step
@@ -580,6 +582,12 @@ ThermoRecord shear_thermo(ShearRun& run) {
   r.rebuilds += run.rebuild_offset;
   r.phase = 1;
   return r;
+}
+
+// The contact frame of shear step `done` (output.contacts_every), on the run's step and clock:
+// gathered where the state lives, copied to the host here, at the output event only.
+void append_contacts(ShearRun& run, std::int64_t done) {
+  run.contacts->append(run.shear_start.step + done, run.shear_start.time + run.sim.walls().time, run.sim.contacts());
 }
 
 std::filesystem::path checkpoint_path(const std::filesystem::path& dir) { return dir / "checkpoint.h5"; }
@@ -614,6 +622,7 @@ CheckpointData checkpoint_data(ShearRun& run) {
     c.snapshot_steps = run.snapshot_steps;
     c.snapshot_times = run.snapshots->times();
   }
+  if (run.contacts) c.contact_frames = run.contacts->frames();
   c.geometry = {run.geometry.z0,     run.geometry.h,      run.geometry.offset,
                 run.geometry.k_min,  run.geometry.layers, run.geometry.area};
   c.packing = run.sim.packing(run.density);
@@ -725,6 +734,7 @@ class ShearLoop {
       append_snapshot(*run.snapshots, sim, run.shear_start.step + done, run.shear_start);
       run.snapshot_steps.push_back(run.shear_start.step + done);
     }
+    if (run.contacts && done % config.output.contacts_every == 0) append_contacts(run, done);
     if (thermo_step) {
       run.file.append_thermo(last_);
       ++extra_thermo_;
@@ -774,7 +784,8 @@ class ShearLoop {
     };
     const std::int64_t check_every = config.check.enabled ? config.check.every : 0;
     next_ = std::min({next_multiple(config.output.thermo_every), next_multiple(config.sample.every),
-                      next_multiple(config.output.snapshot_every), next_multiple(config.output.checkpoint_every),
+                      next_multiple(config.output.snapshot_every), next_multiple(config.output.contacts_every),
+                      next_multiple(config.output.checkpoint_every),
                       next_multiple(check_every), next_multiple(config.neighbor.sort_every),
                       config.derived.shear_steps});
   }
@@ -795,6 +806,7 @@ class ShearLoop {
     RunSystem& sim = run.sim;
     const std::int64_t checkpoint_every = run.config.output.checkpoint_every;
     const double seconds = std::chrono::duration<double>(Clock::now() - t0_).count();
+    if (run.contacts) run.contacts->close();
     if (run.snapshots) {
       run.snapshots->close();
       write_xdmf((run.dir / "run.xdmf").string(), "run.h5", static_cast<int>(run.snapshots->snapshots()),
@@ -1103,6 +1115,11 @@ class NewRun final : public PointRun {
       append_snapshot(*run.snapshots, sys_, shear_start.step, shear_start);
       run.snapshot_steps.push_back(shear_start.step);
     }
+    // Per-contact frames (output.contacts_every), beside the snapshots, from the start too.
+    if (config_.output.contacts_every > 0) {
+      run.contacts = std::make_unique<ContactSnapshotWriter>(file_->file_id());
+      append_contacts(run, 0);
+    }
     progress_->restart_phase(0);
     shear_from_here();
   }
@@ -1244,6 +1261,8 @@ class ResumedRun final : public PointRun {
                                              run_path.string(), checkpoint_path(dir_).string()));
       run.snapshot_steps = c.snapshot_steps;
     }
+    if (config_.output.contacts_every > 0)
+      run.contacts = std::make_unique<ContactSnapshotWriter>(file_->file_id(), c.contact_frames);
     progress_ = std::make_unique<Progress>(config_.output.progress_interval, options_.quiet, sys_.grain_count(),
                                            &messages_);
     messages_.say(fmt::format("tremor: resuming {} at shear step {} of {} (strain {:.4g}), {}", dir_.string(),

@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <utility>
 
+#include "kernels/sample/contacts.hpp"
 #include "kernels/step.hpp"
 #include "src/engine/simulation.hpp"
 #include "src/engine/wall_thermo.hpp"
@@ -213,6 +214,19 @@ DeviceView<double* [3]> Ensemble::pair_forces(int s) const {
     with_contact_law(damping_, frictional(s), [&](auto tag) {
       using Law = typename decltype(tag)::type;
       out = stored_pair_forces<Law, Space>(state_, neighbors_.contacts(), predicted_);
+    });
+  });
+  return out;
+}
+
+ContactFrame Ensemble::contacts(int s) const {
+  ContactFrame out;
+  with_kernel_set(kernels_, [&](auto set_tag) {
+    using Set = typename decltype(set_tag)::type;
+    with_contact_law(damping_, frictional(s), [&](auto tag) {
+      using Law = typename decltype(tag)::type;
+      const ContactList& list = neighbors_.contacts();
+      out = gather_contacts<Set>(state_, list, StoredPairForce<Law>(state_, list, predicted_), slice(s));
     });
   });
   return out;

@@ -11,6 +11,7 @@
 
 #include "kernels/integrate/verlet.hpp"
 #include "kernels/neighbor/neighbor_list.hpp"
+#include "kernels/sample/contact_frame.hpp"
 #include "kernels/sample/layer_sampler.hpp"
 #include "kernels/sample/thermo.hpp"
 #include "kernels/state/state.hpp"
@@ -86,6 +87,8 @@ class Ensemble {
   // Every listed pair's force at the last evaluation (Simulation::pair_forces) with system
   // s's law (its rows hold its pairs).
   DeviceView<double* [3]> pair_forces(int s) const;
+  // The touching pairs of system s with its law, by its ids alone (Simulation::contacts).
+  ContactFrame contacts(int s) const;
   // Tangential history of system s by its ids alone (none for a frictionless system), and
   // its replacement (the functions of src/engine/simulation.hpp on its slice).
   std::vector<ContactHistoryEntry> contact_history(int s) const;

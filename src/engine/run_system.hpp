@@ -9,6 +9,7 @@
 #include <optional>
 #include <vector>
 
+#include "kernels/sample/contact_frame.hpp"
 #include "kernels/sample/layer_sampler.hpp"
 #include "src/engine/ensemble.hpp"
 #include "src/engine/health.hpp"
@@ -48,6 +49,9 @@ class RunSystem {
   virtual std::size_t set_contact_history(const std::vector<ContactHistoryEntry>& entries) = 0;
   virtual void restore_packing_forces(const PackingData& packing) = 0;
 
+  // The touching pairs at the last evaluation, gathered where the state lives and copied to
+  // the host (output.contacts_every; kernels/sample/contacts.hpp).
+  virtual ContactFrame contacts() const = 0;
   // The grains in the state's order, and their ids alone (snapshots).
   virtual std::vector<HostGrain> grains() = 0;
   virtual std::vector<int> ids() = 0;
@@ -86,6 +90,7 @@ class LoneSystem final : public RunSystem {
   void restore_packing_forces(const PackingData& packing) override {
     tremor::restore_packing_forces(sim_.state(), packing);
   }
+  ContactFrame contacts() const override { return sim_.contacts(); }
   std::vector<HostGrain> grains() override { return download_grains(sim_.state()); }
   std::vector<int> ids() override;
   void set_velocity(int id, const double velocity[3]) override;
@@ -120,6 +125,7 @@ class EnsembleMember final : public RunSystem {
     return ens_.set_contact_history(s_, entries);
   }
   void restore_packing_forces(const PackingData& packing) override { ens_.restore_packing_forces(s_, packing); }
+  ContactFrame contacts() const override { return ens_.contacts(s_); }
   std::vector<HostGrain> grains() override { return ens_.grains(s_); }
   std::vector<int> ids() override;
   void set_velocity(int id, const double velocity[3]) override;

@@ -7,6 +7,7 @@
 #include <string>
 #include <utility>
 
+#include "kernels/sample/contacts.hpp"
 #include "kernels/state/permute.hpp"
 #include "kernels/step.hpp"
 #include "src/engine/wall_thermo.hpp"
@@ -153,6 +154,19 @@ DeviceView<double* [3]> Simulation::pair_forces() const {
     with_contact_law(damping_, friction_, [&](auto tag) {
       using Law = typename decltype(tag)::type;
       out = stored_pair_forces<Law, Space>(state_, neighbors_.contacts(), predicted_);
+    });
+  });
+  return out;
+}
+
+ContactFrame Simulation::contacts() const {
+  ContactFrame out;
+  with_kernel_set(kernels_, [&](auto set_tag) {
+    using Set = typename decltype(set_tag)::type;
+    with_contact_law(damping_, friction_, [&](auto tag) {
+      using Law = typename decltype(tag)::type;
+      const ContactList& list = neighbors_.contacts();
+      out = gather_contacts<Set>(state_, list, StoredPairForce<Law>(state_, list, predicted_), whole_slice(state_, list));
     });
   });
   return out;

@@ -10,6 +10,7 @@
 #include "kernels/integrate/verlet.hpp"
 #include "kernels/kernel_set.hpp"
 #include "kernels/neighbor/neighbor_list.hpp"
+#include "kernels/sample/contact_frame.hpp"
 #include "kernels/sample/layer_sampler.hpp"
 #include "kernels/sample/thermo.hpp"
 #include "kernels/state/state.hpp"
@@ -86,6 +87,9 @@ class Simulation {
   // pairs apart), in a new device view of contacts().pairs rows (StoredPairForce): for the
   // health check and tests; the step itself stores no per-pair force.
   DeviceView<double* [3]> pair_forces() const;
+  // The touching pairs with their forces (this run's law), branch vectors and overlaps,
+  // gathered by the run's kernel set and copied to the host (kernels/sample/contacts.hpp).
+  ContactFrame contacts() const;
 
   State& state() { return state_; }
   const State& state() const { return state_; }

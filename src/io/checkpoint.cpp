@@ -236,7 +236,8 @@ void validate(const CheckpointData& c) {
         {"threads", c.threads},
         {"thermo_rows", c.thermo_rows},
         {"observable_samples", c.observable_samples},
-        {"snapshots", c.snapshots}})
+        {"snapshots", c.snapshots},
+        {"contact_frames", c.contact_frames}})
     require_count(name, value);
   if (c.shear_steps_done > c.shear_steps_total)
     throw std::runtime_error(fmt::format("shear_steps_done = {} exceeds shear_steps_total = {}", c.shear_steps_done,
@@ -294,6 +295,7 @@ void write_file(const std::string& path, const CheckpointData& c) {
     write_int_attribute(run.get(), "thermo_rows", c.thermo_rows, "/run_file");
     write_int_attribute(run.get(), "observable_samples", c.observable_samples, "/run_file");
     write_int_attribute(run.get(), "snapshots", c.snapshots, "/run_file");
+    write_int_attribute(run.get(), "contact_frames", c.contact_frames, "/run_file");
     write_series<std::int64_t>(run.get(), "snapshot_step", c.snapshot_steps, "1", "/run_file/snapshot_step");
     write_series<double>(run.get(), "snapshot_time", c.snapshot_times, "tau", "/run_file/snapshot_time");
   }
@@ -353,6 +355,10 @@ CheckpointData read_file(const std::string& path) {
     c.thermo_rows = read_int_attribute(root, "/run_file", "thermo_rows");
     c.observable_samples = read_int_attribute(root, "/run_file", "observable_samples");
     c.snapshots = read_int_attribute(root, "/run_file", "snapshots");
+    // Checkpoints written before output.contacts_every have none.
+    const htri_t frames = H5Aexists_by_name(root, "/run_file", "contact_frames", H5P_DEFAULT);
+    h5_check(frames, "H5Aexists_by_name", "attribute 'contact_frames' of /run_file");
+    c.contact_frames = frames > 0 ? read_int_attribute(root, "/run_file", "contact_frames") : 0;
     c.snapshot_steps = read_series<std::int64_t>(root, "/run_file/snapshot_step");
     c.snapshot_times = read_series<double>(root, "/run_file/snapshot_time");
   }

@@ -6,7 +6,7 @@
 //                backend, threads, kernels, shear_steps_done, shear_steps_total, preparation_steps,
 //                simulation_step, neighbor_rebuilds, shear_start_gap
 //   /config/toml          the resolved scene (string dataset)
-//   /run_file             attributes thermo_rows, observable_samples, snapshots: the rows of
+//   /run_file             attributes thermo_rows, observable_samples, snapshots, contact_frames: the rows of
 //                         run.h5's appendable datasets when the checkpoint was written
 //   /run_file/snapshot_step [S], snapshot_time [S]   the snapshot writer's steps and times
 //   /layers               attributes z0, layer_thickness, layer_offset, k_min, layers, area (/observables)
@@ -53,6 +53,7 @@ struct CheckpointData {
   std::int64_t thermo_rows = 0;        // /thermo
   std::int64_t observable_samples = 0; // /observables
   std::int64_t snapshots = 0;          // /particles/all (0: none, or output.snapshot_every = 0)
+  std::int64_t contact_frames = 0;     // /connectivity/contacts and /contacts (output.contacts_every)
   std::vector<std::int64_t> snapshot_steps;  // of each snapshot (snapshots entries)
   std::vector<double> snapshot_times;
   CheckpointLayers geometry;           // the layers of /observables

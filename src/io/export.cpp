@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "src/config/config.hpp"
+#include "src/io/contact_snapshots.hpp"
 #include "src/io/detail/atomic_write.hpp"
 #include "src/io/detail/h5_handle.hpp"
 #include "src/io/detail/h5_reader.hpp"
@@ -393,7 +394,89 @@ void append_lammps_dump_frame(std::string& out, const ExportFrame& f) {
   }
 }
 
+void append_dump_local_frame(std::string& out, const ContactFrameRead& frame, const ExportFrame& snapshot) {
+  auto it = std::back_inserter(out);
+  const ContactFrame& c = frame.contacts;
+  fmt::format_to(it, "ITEM: TIME\n{}\nITEM: TIMESTEP\n{}\nITEM: NUMBER OF ENTRIES\n{}\n", frame.time, frame.step,
+                 c.size());
+  fmt::format_to(it, "ITEM: BOX BOUNDS pp pp ff\n0 {}\n0 {}\n{} {}\n", snapshot.L, snapshot.L, snapshot.z_low(),
+                 snapshot.z_high());
+  out += "ITEM: ENTRIES index id1 id2 fnx fny fnz ftx fty ftz bx by bz overlap\n";
+  for (std::size_t k = 0; k < c.size(); ++k) {
+    const double* fn = &c.force_normal[3 * k];
+    const double* ft = &c.force_tangential[3 * k];
+    const double* b = &c.branch[3 * k];
+    fmt::format_to(it, "{} {} {} {} {} {} {} {} {} {} {} {} {}\n", k + 1, static_cast<long long>(c.id_first[k]) + 1,
+                   static_cast<long long>(c.id_second[k]) + 1, fn[0], fn[1], fn[2], ft[0], ft[1], ft[2], b[0], b[1], b[2],
+                   c.overlap[k]);
+  }
+}
+
+namespace {
+
+// `tremor export --contacts`: every selected contact frame of run.h5, each with the box of the
+// snapshot at its step.
+ExportSummary export_contacts(const ExportCommand& c) {
+  if (!c.format.empty() && c.format != "lammps-dump")
+    throw ConfigError(fmt::format("--format {}: --contacts writes a LAMMPS dump local file (--format lammps-dump, or "
+                                  "none)",
+                                  c.format));
+  const ExportSource source = find_export_source(c.run_dir);
+  if (!source.snapshots)
+    throw std::runtime_error(fmt::format("{}: no particle snapshots, hence no contacts (output.contacts_every needs "
+                                         "output.snapshot_every)",
+                                         source.path));
+  const std::int64_t count = contact_frame_count(source.path);
+  if (count == 0)
+    throw std::runtime_error(fmt::format("{} has no contact frames (output.contacts_every = 0, or none written yet)",
+                                         source.path));
+  const std::vector<std::size_t> frames = select_frames(c.frames, static_cast<std::size_t>(count));
+  // The snapshot of each contact frame, by step.
+  H5Reader r;
+  r.file_name = source.path;
+  detail::open_hdf5_file(r, r.file_name);
+  const std::vector<double> snapshot_steps =
+      r.read_shaped(std::string(kParticles) + "/position/step", {static_cast<hsize_t>(source.frames)}, "[S]");
+  ExportSummary summary;
+  summary.source = source.path + ":/connectivity/contacts";
+  summary.out = !c.out.empty() ? c.out : (fs::path(source.path).parent_path() / "contacts.dump").string();
+  detail::write_atomically(summary.out, "export", [&](const std::string& tmp) {
+    std::FILE* file = std::fopen(tmp.c_str(), "wb");
+    if (file == nullptr) throw std::runtime_error(fmt::format("cannot create '{}': {}", tmp, std::strerror(errno)));
+    std::string text;
+    bool ok = true;
+    try {
+      for (std::size_t k = 0; k < frames.size() && ok; ++k) {
+        const ContactFrameRead frame = read_contact_frame(source.path, static_cast<std::int64_t>(frames[k]));
+        const auto at = std::find(snapshot_steps.begin(), snapshot_steps.end(), static_cast<double>(frame.step));
+        if (at == snapshot_steps.end())
+          throw std::runtime_error(fmt::format("{}: contact frame {} (step {}) has no particle snapshot at its step",
+                                               source.path, frames[k], frame.step));
+        const ExportFrame snapshot = read_export_frame(source, static_cast<std::size_t>(at - snapshot_steps.begin()));
+        if (k == 0) summary.first_step = frame.step;
+        summary.last_step = frame.step;
+        summary.contacts += frame.contacts.size();
+        text.clear();
+        append_dump_local_frame(text, frame, snapshot);
+        ok = std::fwrite(text.data(), 1, text.size(), file) == text.size();
+      }
+    } catch (...) {
+      std::fclose(file);
+      throw;
+    }
+    const int saved = errno;
+    if (std::fclose(file) != 0 || !ok)
+      throw std::runtime_error(fmt::format("cannot write '{}': {}", tmp, std::strerror(ok ? errno : saved)));
+  });
+  summary.frames = frames.size();
+  return summary;
+}
+
+}  // namespace
+
 ExportSummary export_run(const ExportCommand& c) {
+  if (c.contacts) return export_contacts(c);
+  if (c.format.empty()) throw ConfigError("--format is required: extxyz or lammps-dump (or --contacts)");
   const ExportFormat format = parse_export_format(c.format);
   const ExportSource source = find_export_source(c.run_dir);
   const std::vector<std::size_t> frames = select_frames(c.frames, source.frames);
@@ -435,6 +518,13 @@ ExportSummary export_run(const ExportCommand& c) {
 
 int export_command(const ExportCommand& c) {
   const ExportSummary s = export_run(c);
+  if (c.contacts) {
+    std::fprintf(stderr, "%s\n",
+                 fmt::format("tremor export: wrote {} ({} frame{}, {} contacts in all, steps {} to {}) from {}", s.out,
+                             s.frames, s.frames == 1 ? "" : "s", s.contacts, s.first_step, s.last_step, s.source)
+                     .c_str());
+    return 0;
+  }
   std::fprintf(stderr, "%s\n",
                fmt::format("tremor export: wrote {} ({} frame{} of {} grains, steps {} to {}) from {}", s.out, s.frames,
                            s.frames == 1 ? "" : "s", s.grains, s.first_step, s.last_step, s.source)

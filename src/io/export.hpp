@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "src/io/contact_snapshots.hpp"
+
 namespace tremor::io {
 
 enum class ExportFormat { extxyz, lammps_dump };
@@ -63,13 +65,22 @@ struct ExportCommand {
   std::string format;          // --format
   std::string frames = "all";  // --frames
   std::string out;             // --out FILE; empty: RUN_DIR/particles.xyz or particles.lammpstrj
+  bool contacts = false;       // --contacts: the contact frames as a LAMMPS dump local file
 };
+
+// The text of one contact frame (output.contacts_every, src/io/contact_snapshots.hpp) as
+// LAMMPS `dump local` writes it (docs/export.md): the box of the snapshot at the same step,
+// then one line per contact: index, the two ids (+ 1, as the atom dump numbers them), the
+// normal and tangential force on the first from the second, the branch vector and the
+// overlap.
+void append_dump_local_frame(std::string& out, const ContactFrameRead& contacts, const ExportFrame& snapshot);
 
 struct ExportSummary {
   std::string out;
   std::string source;
   std::size_t frames = 0;
   std::size_t grains = 0;
+  std::size_t contacts = 0;  // --contacts: over every frame written
   std::int64_t first_step = 0, last_step = 0;
 };
 

@@ -18,10 +18,13 @@ inline CLI::App* add_export_subcommand(CLI::App& app, ExportCommand& command) {
       ->type_name("RUN_DIR");
   sub->add_option("--format", command.format,
                   "extxyz: one XYZ frame per snapshot with Lattice, Origin and pbc; lammps-dump: a LAMMPS text "
-                  "dump (ids and types from 1: 1 bottom wall, 2 top wall, 3 free)")
-      ->required()
+                  "dump (ids and types from 1: 1 bottom wall, 2 top wall, 3 free); required unless --contacts")
       ->type_name("extxyz|lammps-dump")
       ->check(CLI::IsMember({"extxyz", "lammps-dump"}));
+  sub->add_flag("--contacts", command.contacts,
+                "Write the contact frames (output.contacts_every) instead, as a LAMMPS dump local file: per contact "
+                "the two ids, the normal and tangential force, the branch vector and the overlap; default file "
+                "RUN_DIR/contacts.dump");
   sub->add_option("--frames", command.frames,
                   "Snapshots to write: all, last, N, or N:M:K as a Python slice (0-based, M excluded, negative "
                   "from the end, e.g. ::10 or -5:)")

@@ -22,7 +22,9 @@ if(EXISTS ${TREMOR_PYTHON})
   # reported as skipped where its reader is not installed.
   add_test(NAME export_ase COMMAND ${_pytest} -k "ase or final_state" ${CMAKE_CURRENT_SOURCE_DIR}/test_export_readers.py)
   add_test(NAME export_lammps COMMAND ${_pytest} -k lammps ${CMAKE_CURRENT_SOURCE_DIR}/test_export_readers.py)
-  set_tests_properties(export_ase export_lammps PROPERTIES FIXTURES_REQUIRED eco_tiny ENVIRONMENT "${_env}"
+  # tremor export --contacts (a LAMMPS dump local file) read back by tremor_io's reader.
+  add_test(NAME export_contacts COMMAND ${_pytest} -k contacts ${CMAKE_CURRENT_SOURCE_DIR}/test_export_readers.py)
+  set_tests_properties(export_ase export_lammps export_contacts PROPERTIES FIXTURES_REQUIRED eco_tiny ENVIRONMENT "${_env}"
                                                            SKIP_REGULAR_EXPRESSION "[0-9]+ skipped")
 endif()
 

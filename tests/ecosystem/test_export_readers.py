@@ -177,3 +177,42 @@ def test_final_state_when_a_run_has_no_snapshots(tmp_path):
     np.testing.assert_array_equal(data[:, 3:6], g["position"])
     np.testing.assert_array_equal(data[:, 6:9], g["velocity"])
     np.testing.assert_array_equal(data[:, 9:12], g["omega"])
+
+
+def test_contacts_dump_local_reads_back(tmp_path):
+    # LAMMPS reads no dump local file back (read_dump takes atom dumps only): tremor_io's reader
+    # of the documented format reads it, and every value equals run.h5's, read by h5py.
+    from tremor_io import read_dump_local
+    for run_dir in run_dirs():
+        out = str(tmp_path / (os.path.basename(run_dir) + ".dump"))
+        result = subprocess.run([TREMOR, "export", run_dir, "--contacts", "--out", out], capture_output=True, text=True)
+        assert result.returncode == 0, result.stderr
+        frames = read_dump_local(out)
+        with h5py.File(os.path.join(run_dir, "run.h5"), "r") as f:
+            pairs = f["connectivity/contacts"]
+            c = f["contacts"]
+            assert pairs.attrs["particles_group"] is not None
+            assert f[pairs.attrs["particles_group"]].name == "/particles/all"
+            steps = pairs["step"][()]
+            assert len(frames) == len(steps) == 3  # shear steps 0, 200, 400
+            particle_steps = list(f["particles/all/position/step"][()])
+            for k, frame in enumerate(frames):
+                n = int(c["count/value"][k])
+                assert frame.step == steps[k] and frame.time == pairs["time"][k]
+                assert len(frame) == n and n > 0
+                assert frame.boundary == ["pp", "pp", "ff"]
+                edges = f["particles/all/box/edges/value"][particle_steps.index(frame.step)]
+                assert frame.bounds[0].tolist() == [0.0, edges[0]] and frame.bounds[1].tolist() == [0.0, edges[1]]
+                np.testing.assert_array_equal(frame["index"], np.arange(1, n + 1))
+                ids = pairs["value"][k, :n]
+                np.testing.assert_array_equal(frame["id1"], ids[:, 0] + 1)
+                np.testing.assert_array_equal(frame["id2"], ids[:, 1] + 1)
+                for name, columns in (("force_normal", ("fnx", "fny", "fnz")), ("force_tangential", ("ftx", "fty", "ftz")),
+                                      ("branch", ("bx", "by", "bz"))):
+                    stored = c[name + "/value"][k, :n]
+                    assert c[name + "/value"].attrs["components"].tolist() == [b"x", b"y", b"z"]
+                    for a, column in enumerate(columns):
+                        np.testing.assert_array_equal(frame[column], stored[:, a])
+                np.testing.assert_array_equal(frame["overlap"], c["overlap/value"][k, :n])
+                # Past the frame's count: the fill values.
+                assert np.all(pairs["value"][k, n:] == -1) and np.all(np.isnan(c["overlap/value"][k, n:]))
