@@ -103,8 +103,6 @@ void copy_path(char* out, std::size_t size, const std::string& path) {
 
 // ---- the run fuzzer (--runs) ---------------------------------------------------------------
 
-extern "C" char** environ;
-
 // The extremes of every range of docs/scene.md that a run can take in a few hundred steps.
 struct Extreme {
   const char* key;
