@@ -10,8 +10,11 @@ point is between checkpoints, the array submitted again, and then:
   second submission resumed it (`tremor run --resume` in its log) and skipped the done points;
 - `tremor sweep --status` merges the shards into an index.csv with every point done, and
   reports both shards with their remaining cost (0) and ETA;
-- every result (run.h5, final.h5, packing.h5, analysis.h5 datasets) is bit-identical to a
-  local `tremor sweep` of the same campaign.
+- every result (run.h5, final.h5, packing.h5, analysis.h5 datasets) of the points that ran
+  without a signal is bit-identical to a local `tremor sweep` of the same campaign; of the
+  interrupted point, packing.h5 and every run.h5 row written before the signal are (the
+  checkpoint a signal writes re-sorts the grains at a step where an uninterrupted run does
+  not, so the rows after it are continued correctly but not bit for bit).
 
 The daemons are stopped at the end, whatever happened. Exit status 77 (ctest: skipped), with a
 message, when slurm-wlm or munge is not installed or the test does not run as root.
@@ -318,6 +321,12 @@ seed = [1, 2, 3, 4]
     stopped = interrupted(1)
     assert stopped, f"task 1 left no interrupted point with a checkpoint:\n{out1}"
     log(f"task 1 stopped with status 143; interrupted: {', '.join(os.path.basename(d) for d in stopped)}")
+    # The rows each interrupted point wrote before the signal (run.h5 is flushed before the
+    # checkpoint). A checkpoint taken on a signal sorts the grains and rebuilds the neighbour
+    # list at a step where the uninterrupted run does not, so the resumed rows after it are
+    # correct but not bit-identical (docs/robustness.md, "Signals"); the rows before it are.
+    rows_before = {d: {k: v[1][0] for k, v in datasets(os.path.join(d, "run.h5")).items() if v[1]}
+                   for d in stopped}
     report = status()
     print(report, flush=True)
     assert re.search(r"campaign slurm in .*: 4 points: 2 done, 0 running, 0 failed, 2 pending", report), report
@@ -349,8 +358,25 @@ seed = [1, 2, 3, 4]
     r = subprocess.run([tremor, "sweep", campaign_file, "--out", local, "--jobs", "2", "--quiet"],
                        env=dict(os.environ, OMP_PROC_BIND="false"), capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    compared = 0
+    import numpy as np
+    compared = prefixes = 0
     for d in point_dirs(0) + point_dirs(1):
+        if d in rows_before:
+            # Interrupted mid-shear: the preparation bit for bit, every row of run.h5 written
+            # before the signal bit for bit, and the resumed run.h5 complete (same rows).
+            a = datasets(os.path.join(d, "packing.h5"))
+            b = datasets(os.path.join(local, os.path.basename(d), "packing.h5"))
+            assert a == b, f"{os.path.basename(d)}/packing.h5 differs from the local sweep"
+            a = datasets(os.path.join(d, "run.h5"))
+            b = datasets(os.path.join(local, os.path.basename(d), "run.h5"))
+            assert a.keys() == b.keys(), (d, sorted(set(a) ^ set(b)))
+            for k, n in rows_before[d].items():
+                assert a[k][1] == b[k][1], f"{os.path.basename(d)}/run.h5 {k}: shape {a[k][1]} against {b[k][1]}"
+                x = np.frombuffer(a[k][2], dtype=a[k][0]).reshape(a[k][1])[:n]
+                y = np.frombuffer(b[k][2], dtype=b[k][0]).reshape(b[k][1])[:n]
+                assert x.tobytes() == y.tobytes(), f"{os.path.basename(d)}/run.h5 {k}: a row before the signal differs"
+                prefixes += 1
+            continue
         for name in ("run.h5", "final.h5", "packing.h5", "analysis.h5"):
             a = datasets(os.path.join(d, name))
             b = datasets(os.path.join(local, os.path.basename(d), name))
@@ -358,7 +384,8 @@ seed = [1, 2, 3, 4]
             different = [k for k in a if a[k] != b[k]]
             assert not different, f"{os.path.basename(d)}/{name}: {different} differ from the local sweep"
             compared += len(a)
-    log(f"{compared} datasets of 4 points bit-identical to a local sweep")
+    log(f"{compared} datasets of the {4 - len(rows_before)} points run without a signal bit-identical to a local "
+        f"sweep; the interrupted point: its packing and the rows before the signal of {prefixes} datasets")
     return True
 
 
