@@ -328,6 +328,15 @@ class Preparation {
       blown_up(*blowup);
     const bool settled = r.ke_translational / ke_scale_ < config_.prepare.ke_tolerance &&
                          std::fabs(sys_.walls().vz_top) * d.inertial_time < config_.prepare.wall_speed_tolerance;
+    // A non-finite state never settles (and no row of it is written); the health check stops it
+    // first unless it is off.
+    if (!std::isfinite(r.ke_translational) || !std::isfinite(r.ke_rotational) || !std::isfinite(sys_.walls().vz_top)) {
+      file_.flush();
+      throw std::runtime_error(fmt::format(
+          "the preparation cannot settle: its state is not finite at step {} (KE/(N p d^3) = {:.3g}, top wall "
+          "speed {:.3g}) and check.enabled = false lets nothing else stop it",
+          steps_, r.ke_translational / ke_scale_, sys_.walls().vz_top));
+    }
     if (thermo_step || settled) file_.append_thermo(r);
     if (g_signal != 0) interrupted(steps_);
     progress_.report("prepare", steps_, 0, r);
