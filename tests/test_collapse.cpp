@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <hdf5.h>
 
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -694,4 +695,134 @@ TEST(Collapse, WallRelationsAndTheClosureChoices) {
   EXPECT_EQ(cal.wall_form, model::ClosureCalibration::WallForm::drive_power);
   const double theta0 = *model::wall_temperature(cal, 10.0, 0.01, 1e-3);
   EXPECT_NEAR(theta0 / (0.8 * 10.0 * 0.01), 1.0, 0.06);
+}
+
+TEST(Collapse, Theta0AgainstTheFitRangeAndTheWallLayer) {
+  // Noise-free Theta = Theta0 exp(-z/z0): the exponential fit over every range gives back the
+  // same Theta0 and z0, so the wall relations and the z0 mean do not depend on the range; the
+  // layer next to the wall (centre z = 0.5) holds Theta0 exp(-0.5/z0).
+  TempDir tmp("tremor_test_collapse");
+  Laws laws;
+  laws.noise_theta = laws.noise_mu = laws.noise_I = 0;
+  std::vector<Point> points;
+  for (const Point& p : paper_like_points())
+    if (p.I == 1e-3) points.push_back(p);  // 2 without vibration, 12 vibrated (9 with Gamma >= 10)
+  write_campaign(tmp.path(), points, laws);
+  CollapseSettings s;
+  s.bootstrap = 0;
+  s.wall_gamma_min = 10;
+  const CollapseResult r = run_collapse(tmp.path(), s);
+  ASSERT_TRUE(r.theta0_ranges.ok) << r.theta0_ranges.message;
+  const std::vector<double> z_min = r.theta0_ranges.array("z_min"), runs = r.theta0_ranges.array("runs");
+  ASSERT_EQ(z_min.size(), 4u);
+  for (std::size_t j = 0; j < z_min.size(); ++j) {
+    EXPECT_EQ(runs[j], 9.0) << j;  // Gamma = 10, 30, 100 times 3 amplitudes
+    EXPECT_NEAR(r.theta0_ranges.array("T0_exponent")[j], 1.0, 1e-9) << j;
+    EXPECT_NEAR(r.theta0_ranges.array("gamma_exponent")[j], 1.0, 1e-9) << j;
+    EXPECT_NEAR(r.theta0_ranges.array("amplitude_exponent")[j], 1.0, 1e-9) << j;
+    EXPECT_NEAR(r.theta0_ranges.array("z0_mean")[j], 2.0, 1e-9) << j;
+  }
+  for (std::size_t i = 0; i < r.campaign.runs.size(); ++i) {
+    const RunInfo& run = r.campaign.runs[i];
+    EXPECT_DOUBLE_EQ(run.wall_layer_z, 0.5) << run.point;
+    if (!run.vibrated) {
+      EXPECT_TRUE(std::isnan(r.theta0_by_range[i][0])) << run.point;
+      continue;
+    }
+    const double z0 = run.gamma >= 10 ? 2.0 : 1.4;
+    EXPECT_NEAR(run.theta_wall_layer.value / run.theta0.value, std::exp(-0.5 / z0), 1e-9) << run.point;
+    for (std::size_t j = 0; j < z_min.size(); ++j) {
+      EXPECT_NEAR(r.theta0_by_range[i][j] / run.theta0.value, 1.0, 1e-9) << run.point;
+      EXPECT_NEAR(r.z0_by_range[i][j], z0, 1e-9) << run.point;
+    }
+  }
+  // The wall layer in place of Theta0: the same slope, the prefactor times exp(-0.5/z0).
+  ASSERT_TRUE(r.theta0_wall_layer.ok) << r.theta0_wall_layer.message;
+  EXPECT_NEAR(r.theta0_wall_layer.estimate("exponent").value, 1.0, 1e-9);
+  EXPECT_NEAR(r.theta0_wall_layer.estimate("prefactor").value, 0.8 * std::exp(-0.25), 1e-9);
+  EXPECT_NEAR(r.theta0_wall_layer.number("ratio_to_theta0_geometric_mean"), std::exp(-0.25), 1e-9);
+
+  // --wall-values layer: the wall relations are fitted to the wall layer's Theta, the same
+  // as theta0_wall_layer; fitted values need the temperature fit.
+  CollapseSettings layer = s;
+  layer.wall_values = "layer";
+  const CollapseResult rl = run_collapse(tmp.path(), layer);
+  ASSERT_TRUE(rl.T0.ok) << rl.T0.message;
+  EXPECT_NEAR(rl.T0.estimate("exponent").value, 1.0, 1e-9);
+  EXPECT_NEAR(rl.T0.estimate("prefactor").value, 0.8 * std::exp(-0.25), 1e-9);
+  EXPECT_NE(rl.T0.message.find("layer"), std::string::npos) << rl.T0.message;
+  for (std::size_t i = 0; i < rl.campaign.runs.size(); ++i) {
+    if (rl.campaign.runs[i].vibrated) {
+      EXPECT_DOUBLE_EQ(rl.wall_value[i], rl.campaign.runs[i].theta_wall_layer.value);
+    }
+  }
+  CollapseSettings fitted = s;
+  fitted.wall_values = "fitted";
+  EXPECT_THROW(run_collapse(tmp.path(), fitted), ConfigError);
+  fitted.wall_values = "extrapolated";
+  EXPECT_THROW(run_collapse(tmp.path(), fitted), ConfigError);
+
+  // A range with too few layers leaves that range without runs, not the others.
+  CollapseSettings narrow = s;
+  narrow.theta0_ranges = {{2.0, 8.0}, {4.0, 5.0}};
+  const CollapseResult rn = run_collapse(tmp.path(), narrow);
+  EXPECT_EQ(rn.theta0_ranges.array("runs")[0], 9.0);
+  EXPECT_EQ(rn.theta0_ranges.array("runs")[1], 0.0);
+  EXPECT_TRUE(std::isnan(rn.theta0_ranges.array("T0_exponent")[1]));
+
+  // collapse.h5 and the JSON carry them.
+  CollapseCommand command;
+  command.campaign_dir = tmp.path().string();
+  command.settings = s;
+  command.theta0_ranges = {"1:4", "2.5:8"};
+  ASSERT_EQ(collapse_command(command), 0);
+  EXPECT_NEAR(h5_attribute(tmp.path() / "collapse.h5", "/walls/theta0_wall_layer", "exponent"), 1.0, 1e-9);
+  const std::string json = read_text(tmp.path() / "collapse.json");
+  EXPECT_NE(json.find("\"theta0_ranges\": [[1, 4], [2.5, 8]]"), std::string::npos);
+  EXPECT_NE(json.find("\"Theta_wall_layer\""), std::string::npos);
+  EXPECT_NE(json.find("\"Theta0_by_range\""), std::string::npos);
+}
+
+TEST(Collapse, Theta0RangeOptionIsChecked) {
+  EXPECT_EQ(parse_theta0_range("2:8"), (std::array<double, 2>{2.0, 8.0}));
+  EXPECT_EQ(parse_theta0_range("-0.5:1e1"), (std::array<double, 2>{-0.5, 10.0}));
+  for (const char* bad : {"8:2", "2:2", "2", "a:3", "2:3x", ":3", "2:", "nan:3"}) {
+    try {
+      parse_theta0_range(bad);
+      ADD_FAILURE() << bad << " accepted";
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("--theta0-ranges"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(Collapse, FrictionFromTheSceneOfAnOlderRun) {
+  // Only contact.friction and contact.restitution are read from run.h5's scene: a key that a
+  // newer scene check refuses (check.every = 0) does not make the point unreadable; a scene
+  // without contact.friction is an error naming the key and the file.
+  TempDir tmp("tremor_test_collapse");
+  std::mt19937_64 rng(5);
+  Point pt;
+  pt.write_run_h5 = false;
+  write_point(tmp.path() / "p0", pt, Laws{}, rng);
+  auto write_scene = [&](const std::string& toml) {
+    fs::remove(tmp.path() / "p0" / "run.h5");
+    RunFileInfo info;
+    info.parameters_toml = toml;
+    info.tremor_version = "test";
+    const RunFile run((tmp.path() / "p0" / "run.h5").string(), info);
+  };
+  write_scene("[contact]\nfriction = 0.3\nrestitution = 0.4\n[check]\nevery = 0\n");
+  std::vector<Record> records;
+  const RunInfo run = read_point(tmp.path().string(), "0", "p0", {}, records, 0);
+  EXPECT_DOUBLE_EQ(run.friction, 0.3);
+  EXPECT_DOUBLE_EQ(run.restitution, 0.4);
+  write_scene("[contact]\nrestitution = 0.4\n");
+  try {
+    read_point(tmp.path().string(), "0", "p0", {}, records, 0);
+    ADD_FAILURE() << "a scene without contact.friction was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("contact.friction"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("run.h5"), std::string::npos) << e.what();
+  }
 }

@@ -69,7 +69,10 @@ analysis::Profile profile(const std::string& name, std::vector<double> value, do
 
 // DIR/analysis.h5 holding the closure's solution (2001 grid nodes) at layer centres
 // z = 0.5, 1.5, ... inside the gap, as a DEM run would report it.
-void write_point(const fs::path& dir, const SyntheticPoint& pt, const fs::path& calibration) {
+// `reported_theta0_factor` scales the wall fit's Theta0 written to analysis.h5 (an
+// extrapolation that misses the wall value).
+void write_point(const fs::path& dir, const SyntheticPoint& pt, const fs::path& calibration,
+                 double reported_theta0_factor = 1.0) {
   fs::create_directories(dir);
   ModelCommand m;
   m.calibration = calibration.string();
@@ -128,7 +131,7 @@ void write_point(const fs::path& dir, const SyntheticPoint& pt, const fs::path& 
     // z0 is not used by the tests).
     a.exponential.ok = true;
     a.exponential.names = {"Theta0", "z0"};
-    a.exponential.values = {*p.theta0, 3.0};
+    a.exponential.values = {reported_theta0_factor * *p.theta0, 3.0};
     a.exponential.covariance = {1e-6 * *p.theta0 * *p.theta0, 0.0, 0.0, 1e-4};
   } else {
     a.exponential.message = "no vibration (synthetic)";
@@ -340,6 +343,66 @@ TEST(CollapseFitTemperature, RecoversZ0AndCFromTheClosuresOwnProfiles) {
   EXPECT_NEAR(r.temperature_fit.estimate("z0").value / truth.z0, 1.0, 0.03);
   EXPECT_NEAR(r.temperature_fit.estimate("c").value / truth.c, 1.0, 0.05);
   EXPECT_LT(r.temperature_fit.number("rms"), 0.02);
+}
+
+TEST(CollapseFitTemperature, FittedWallValuesRecoverTheWallTemperatureTheExtrapolationMissed) {
+  // The analyses report Theta0 at 1.6 times the closure's wall value (as an exponential fit
+  // through a profile that the shear source lifts would): with the reported values the fitted
+  // (z0, c) and the wall relation are off; with --wall-values fitted each run's wall value is
+  // fitted too, and the wall relation is fitted to those.
+  TempDir tmp("tremor_test_validation");
+  const collapse::Closure truth = true_closure();
+  write_closure(tmp.path() / "truth.toml", truth);
+  std::vector<SyntheticPoint> points(6);
+  points[1].wall_speed = 0.004;
+  for (std::size_t i = 2; i < points.size(); ++i) {
+    points[i].gamma = i % 2 == 0 ? 10.0 : 30.0;
+    points[i].amplitude = i < 4 ? 0.1 : 0.02;
+  }
+  std::ofstream index(tmp.path() / "index.csv");
+  index << "point,dir,status,drive.gamma,drive.amplitude,contact.friction\n";
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    write_point(tmp.path() / ("p" + std::to_string(i)), points[i], tmp.path() / "truth.toml", 1.6);
+    index << i << ",p" << i << ",done," << points[i].gamma << "," << points[i].amplitude << ",0.5\n";
+  }
+  index.close();
+  collapse::CollapseSettings settings;
+  settings.fit_temperature = true;
+  settings.bootstrap = 0;
+  const collapse::CollapseResult reported =
+      collapse::analyze_campaign(collapse::read_campaign(tmp.path().string()), settings);
+  ASSERT_TRUE(reported.temperature_fit.ok) << reported.temperature_fit.message;
+  EXPECT_GT(reported.temperature_fit.number("rms"), 0.05);
+  settings.wall_values = "fitted";
+  const collapse::CollapseResult r = collapse::analyze_campaign(collapse::read_campaign(tmp.path().string()), settings);
+  ASSERT_TRUE(r.temperature_fit.ok) << r.temperature_fit.message;
+  EXPECT_EQ(r.temperature_fit.number("fitted_wall_values"), 4.0);
+  EXPECT_NEAR(r.temperature_fit.estimate("z0").value / truth.z0, 1.0, 0.03);
+  EXPECT_NEAR(r.temperature_fit.estimate("c").value / truth.c, 1.0, 0.05);
+  EXPECT_LT(r.temperature_fit.number("rms"), 0.02);
+  for (std::size_t i = 0; i < r.campaign.runs.size(); ++i) {
+    const collapse::RunInfo& run = r.campaign.runs[i];
+    if (!run.vibrated) {
+      EXPECT_TRUE(std::isnan(r.theta0_equation[i])) << run.point;
+      continue;
+    }
+    // Theta0 = rho T0 / p with T0 = k ((A 2 pi f)^2)^s, (A 2 pi f)^2 = Gamma p A / (rho d).
+    const double theta0 = truth.T0_prefactor * std::pow(run.gamma * run.pressure * run.amplitude, truth.T0_exponent) /
+                          run.pressure;
+    EXPECT_NEAR(r.theta0_equation[i] / theta0, 1.0, 0.03) << run.point;
+    EXPECT_NEAR(run.theta0.value / theta0, 1.6, 1e-9) << run.point;
+  }
+  // The wall relation from the fitted values has the closure's exponent and prefactor.
+  ASSERT_TRUE(r.T0.ok) << r.T0.message;
+  EXPECT_NE(r.T0.message.find("--wall-values fitted"), std::string::npos) << r.T0.message;
+  EXPECT_NEAR(r.T0.estimate("exponent").value, truth.T0_exponent, 0.02);
+  EXPECT_NEAR(r.T0.estimate("prefactor").value / truth.T0_prefactor, 1.0, 0.1);
+  ASSERT_TRUE(r.closure.ok) << r.closure.message;
+  EXPECT_NEAR(r.closure.T0_exponent, truth.T0_exponent, 0.02);
+  EXPECT_NEAR(r.closure.z0 / truth.z0, 1.0, 0.03);
+  // The reported extrapolations still drive the exponential-fit wall relation without the option.
+  ASSERT_TRUE(reported.T0.ok);
+  EXPECT_NEAR(reported.T0.estimate("prefactor").value / truth.T0_prefactor, 1.6, 0.05);
 }
 
 TEST(CollapseHoldOut, HeldOutPointsLeaveEveryFitAndAreListedInTheCalibration) {

@@ -17,6 +17,7 @@
 
 #include <fmt/format.h>
 #include <toml++/toml.h>
+#include <toml++/toml.h>
 
 #include "src/config/config.hpp"
 #include "src/io/detail/h5_handle.hpp"
@@ -111,7 +112,9 @@ std::vector<double> profile(const H5Reader& r, const std::string& name, hsize_t 
   return r.read_shaped("/profiles/" + name, {K}, "[K]");
 }
 
-// Friction and restitution of the scene stored in run.h5 (nullopt if no run.h5 exists).
+// Friction and restitution of the scene stored in run.h5 (nullopt if no run.h5 exists). Only
+// these two keys are read, not the whole scene: a run written by an older Tremor keeps
+// counting when a newer scene check refuses one of its other keys.
 std::optional<std::pair<double, double>> scene_contact(const fs::path& run_h5) {
   std::error_code ec;
   if (!fs::is_regular_file(run_h5, ec)) return std::nullopt;
@@ -119,12 +122,25 @@ std::optional<std::pair<double, double>> scene_contact(const fs::path& run_h5) {
   r.file_name = run_h5.string();
   io::detail::open_hdf5_file(r, run_h5.string());
   const std::string text = r.read_string_dataset("/parameters/toml");
+  toml::table scene;
+#if TOML_EXCEPTIONS
   try {
-    const Config config = parse_config(text, run_h5.string() + ":/parameters/toml");
-    return std::make_pair(config.contact.friction, config.contact.restitution);
-  } catch (const ConfigError& e) {
-    r.fail(fmt::format("/parameters/toml is not a valid scene: {}", e.what()));
+    scene = toml::parse(text, run_h5.string() + ":/parameters/toml");
+  } catch (const toml::parse_error& e) {
+    r.fail(fmt::format("/parameters/toml is not TOML: {}", e.description()));
   }
+#else
+  toml::parse_result parsed = toml::parse(text, run_h5.string() + ":/parameters/toml");
+  if (!parsed) r.fail(fmt::format("/parameters/toml is not TOML: {}", parsed.error().description()));
+  scene = std::move(parsed).table();
+#endif
+  auto number = [&](const char* key) {
+    const std::optional<double> value = scene["contact"][key].value<double>();
+    if (!value || !std::isfinite(*value))
+      r.fail(fmt::format("/parameters/toml has no numeric contact.{} (the resolved scene names every key)", key));
+    return *value;
+  };
+  return std::make_pair(number("friction"), number("restitution"));
 }
 
 }  // namespace
@@ -207,6 +223,15 @@ RunInfo read_point(const std::string& campaign_dir, const std::string& point, co
   run.layers.u_x = p["u_x"];
   run.layers.u_x_error = p["u_x_error"];
   for (double b : bulk) run.layers.bulk.push_back(b != 0 ? 1 : 0);
+  for (std::size_t k = 0; k < z.size(); ++k) {
+    const bool occupied = !std::isfinite(run.layers.count[k]) || run.layers.count[k] > 0;
+    const bool in_gap = z[k] >= -1e-9 && (!std::isfinite(run.gap.value) || z[k] <= run.gap.value + 1e-9);
+    if (in_gap && occupied && std::isfinite(run.layers.theta[k])) {
+      run.wall_layer_z = z[k];
+      run.theta_wall_layer = {run.layers.theta[k], run.layers.theta_error[k]};
+      break;
+    }
+  }
   for (std::size_t k = 0; k < z.size(); ++k) {
     Record rec;
     rec.run = run_index;

@@ -34,6 +34,10 @@ struct RunInfo {
   std::string exponential_message;
   Estimate theta0, z0, T0;      // T0 = Theta0 p / rho
   double T0_reference = nan;    // (A 2 pi f)^2
+  // The layer next to the vibrating wall (the first occupied layer inside the gap): its
+  // centre and measured Theta, to set beside Theta0, which the fit extrapolates to z = 0.
+  double wall_layer_z = nan;
+  Estimate theta_wall_layer;
   // Every layer of analysis.h5's profiles, the walls' layers included (the records keep only
   // the bulk and the paper's layers): for the closure's diagnostics and the wall layers.
   struct Layers {

@@ -108,10 +108,12 @@ Summary stress_fabric_check(const CollapseResult& r) {
 }
 
 // One run for the fit of the temperature equation: its I(z) (the source), its wall value
-// and the Theta of its bulk layers.
+// (given, fitted from `wall_guess`, or none for zero flux) and the Theta of its bulk layers.
 struct TemperatureCase {
+  std::size_t run = 0;          // index into the campaign's runs
   double height = 0;
   std::optional<double> wall_theta;
+  bool fit_wall = false;        // the wall value is a free parameter (wall_theta is its start)
   std::vector<double> I_z, ln_I, z, ln_theta;
 };
 
@@ -124,42 +126,110 @@ double interpolate_held(const std::vector<double>& x, const std::vector<double>&
   return (1 - w) * y[j - 1] + w * y[j];
 }
 
+// Theta of the steady temperature equation with a prescribed source at the case's layers.
+std::vector<double> temperature_at_layers(const TemperatureCase& tc, double z0, double c, double a,
+                                          std::optional<double> wall_theta) {
+  model::ClosureLaw law;
+  law.z0 = z0;
+  law.source_prefactor = c;
+  law.source_exponent = a;
+  model::ClosureProblem problem;
+  problem.height = tc.height;
+  problem.points = 61;  // h = H/60: the fit's discretisation error is far below the scatter
+  problem.wall_theta = wall_theta;
+  problem.prescribed_I = [&](double z) { return std::exp(interpolate_held(tc.I_z, tc.ln_I, z)); };
+  const model::SteadySolution solution = model::solve_steady(law, problem);
+  std::vector<double> theta;
+  for (double z : tc.z) theta.push_back(interpolate_held(solution.z, solution.theta, z));
+  return theta;
+}
+
+// Golden-section minimum of f on [lo, hi] (to 1e-4 in the argument).
+double golden_minimum(double lo, double hi, const std::function<double(double)>& f) {
+  const double ratio = 0.5 * (std::sqrt(5.0) - 1);
+  double x1 = hi - ratio * (hi - lo), x2 = lo + ratio * (hi - lo), f1 = f(x1), f2 = f(x2);
+  for (int k = 0; k < 60 && hi - lo > 1e-4; ++k) {
+    if (f1 < f2) {
+      hi = x2;
+      x2 = x1;
+      f2 = f1;
+      x1 = hi - ratio * (hi - lo);
+      f1 = f(x1);
+    } else {
+      lo = x1;
+      x1 = x2;
+      f1 = f2;
+      x2 = lo + ratio * (hi - lo);
+      f2 = f(x2);
+    }
+  }
+  return f1 < f2 ? x1 : x2;
+}
+
 // Sum over the cases' bulk layers of ln^2(Theta_model / Theta_DEM) for (z0, c); +inf if a
-// solve fails. `count` receives the number of layers.
+// solve fails. `count` receives the number of layers; `wall_values` (if given) each case's
+// wall value (NaN for zero flux). A fitted wall value costs no more solves: with I
+// prescribed the equation is linear, so Theta = s + t g (t the wall value) follows from
+// two solves, and t minimises the case's sum along that line (golden section in ln t over
+// e^-6 .. e^6 times the start).
 double temperature_cost(const std::vector<TemperatureCase>& cases, double z0, double c, double a,
-                        std::size_t& count) {
+                        std::size_t& count, std::vector<double>* wall_values = nullptr) {
   double sum = 0;
   count = 0;
-  for (const TemperatureCase& tc : cases) {
-    model::ClosureLaw law;
-    law.z0 = z0;
-    law.source_prefactor = c;
-    law.source_exponent = a;
-    model::ClosureProblem problem;
-    problem.height = tc.height;
-    problem.points = 61;  // h = H/60: the fit's discretisation error is far below the scatter
-    problem.wall_theta = tc.wall_theta;
-    problem.prescribed_I = [&](double z) { return std::exp(interpolate_held(tc.I_z, tc.ln_I, z)); };
+  if (wall_values != nullptr) wall_values->assign(cases.size(), nan);
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const TemperatureCase& tc = cases[i];
     try {
-      const model::SteadySolution solution = model::solve_steady(law, problem);
-      for (std::size_t k = 0; k < tc.z.size(); ++k) {
-        const double r = std::log(interpolate_held(solution.z, solution.theta, tc.z[k])) - tc.ln_theta[k];
-        sum += r * r;
-        ++count;
+      if (tc.fit_wall) {
+        const double t1 = *tc.wall_theta;
+        const std::vector<double> theta1 = temperature_at_layers(tc, z0, c, a, t1);
+        const std::vector<double> theta2 = temperature_at_layers(tc, z0, c, a, 2 * t1);
+        std::vector<double> g(theta1.size()), s(theta1.size());
+        for (std::size_t k = 0; k < theta1.size(); ++k) {
+          g[k] = (theta2[k] - theta1[k]) / t1;
+          s[k] = theta1[k] - t1 * g[k];
+        }
+        auto case_sum = [&](double ln_t) {
+          double total = 0;
+          for (std::size_t k = 0; k < g.size(); ++k) {
+            const double theta = s[k] + std::exp(ln_t) * g[k];
+            if (!(theta > 0)) return std::numeric_limits<double>::infinity();
+            const double r = std::log(theta) - tc.ln_theta[k];
+            total += r * r;
+          }
+          return total;
+        };
+        const double ln_t = golden_minimum(std::log(t1) - 6, std::log(t1) + 6, case_sum);
+        const double best = case_sum(ln_t);
+        if (!std::isfinite(best)) return std::numeric_limits<double>::infinity();
+        sum += best;
+        count += g.size();
+        if (wall_values != nullptr) (*wall_values)[i] = std::exp(ln_t);
+      } else {
+        const std::vector<double> theta = temperature_at_layers(tc, z0, c, a, tc.wall_theta);
+        for (std::size_t k = 0; k < theta.size(); ++k) {
+          const double r = std::log(theta[k]) - tc.ln_theta[k];
+          sum += r * r;
+          ++count;
+        }
+        if (wall_values != nullptr && tc.wall_theta) (*wall_values)[i] = *tc.wall_theta;
       }
     } catch (const std::exception&) {
       return std::numeric_limits<double>::infinity();
     }
   }
-  return sum;
+  return std::isfinite(sum) ? sum : std::numeric_limits<double>::infinity();
 }
 
 // The (z0, c) that minimise temperature_cost: a 12 x 12 grid in ln z0 over [ln 0.3, ln 10]
 // and ln c over [ln(c_source / 1000), ln(3 c_source)], then golden-section searches along
-// each coordinate in turn (3 rounds) from the best node.
-Summary fit_temperature_equation(const std::vector<TemperatureCase>& cases, double c_source, double a) {
+// each coordinate in turn (3 rounds) from the best node. `wall_values` receives each
+// case's wall value at the optimum.
+Summary fit_temperature_equation(const std::vector<TemperatureCase>& cases, double c_source, double a,
+                                 std::vector<double>& wall_values) {
   Summary s;
   s.add("runs", static_cast<double>(cases.size()));
+  wall_values.assign(cases.size(), nan);
   if (cases.size() < 3) {
     s.message = fmt::format("too few data: {} runs with Theta and I profiles (3 needed)", cases.size());
     return s;
@@ -183,42 +253,24 @@ Summary fit_temperature_equation(const std::vector<TemperatureCase>& cases, doub
     s.message = "the temperature equation could not be solved for any (z0, c) of the grid";
     return s;
   }
-  auto golden = [&](double lo, double hi, const std::function<double(double)>& f) {
-    const double ratio = 0.5 * (std::sqrt(5.0) - 1);
-    double x1 = hi - ratio * (hi - lo), x2 = lo + ratio * (hi - lo), f1 = f(x1), f2 = f(x2);
-    for (int k = 0; k < 30 && hi - lo > 1e-4; ++k) {
-      if (f1 < f2) {
-        hi = x2;
-        x2 = x1;
-        f2 = f1;
-        x1 = hi - ratio * (hi - lo);
-        f1 = f(x1);
-      } else {
-        lo = x1;
-        x1 = x2;
-        f1 = f2;
-        x2 = lo + ratio * (hi - lo);
-        f2 = f(x2);
-      }
-    }
-    return f1 < f2 ? x1 : x2;
-  };
   const double step_z = (z_hi - z_lo) / 11.0, step_c = (c_hi - c_lo) / 11.0;
   for (int round = 0; round < 3; ++round) {
-    const double z_try = golden(std::max(z_lo, best_z - step_z), std::min(z_hi, best_z + step_z),
-                                [&](double lz) { return cost(lz, best_c); });
+    const double z_try = golden_minimum(std::max(z_lo, best_z - step_z), std::min(z_hi, best_z + step_z),
+                                        [&](double lz) { return cost(lz, best_c); });
     if (const double v = cost(z_try, best_c); v < best) {
       best = v;
       best_z = z_try;
     }
-    const double c_try = golden(std::max(c_lo, best_c - step_c), std::min(c_hi, best_c + step_c),
-                                [&](double lc) { return cost(best_z, lc); });
+    const double c_try = golden_minimum(std::max(c_lo, best_c - step_c), std::min(c_hi, best_c + step_c),
+                                        [&](double lc) { return cost(best_z, lc); });
     if (const double v = cost(best_z, c_try); v < best) {
       best = v;
       best_c = c_try;
     }
   }
-  cost(best_z, best_c);
+  temperature_cost(cases, std::exp(best_z), std::exp(best_c), a, count, &wall_values);
+  std::size_t fitted_walls = 0;
+  for (const TemperatureCase& tc : cases) fitted_walls += tc.fit_wall ? 1 : 0;
   s.ok = true;
   s.add("z0", Estimate{std::exp(best_z), nan});
   s.add("c", Estimate{std::exp(best_c), nan});
@@ -227,8 +279,143 @@ Summary fit_temperature_equation(const std::vector<TemperatureCase>& cases, doub
   s.add("rms", std::sqrt(best / static_cast<double>(count)));
   s.add("c_source", c_source);
   s.add("c_lower_bound", c_source / 1000);
+  s.add("fitted_wall_values", static_cast<double>(fitted_walls));
   s.message = std::exp(best_c) <= 1.01 * c_source / 1000 ? "c at the lower end of its search range" : "";
   return s;
+}
+
+// Theta0 = k Gamma^m A~^q by unweighted least squares in logs (4 runs needed): a power law
+// in the two dimensionless drive parameters, for wall temperatures that do not follow
+// (A 2 pi f)^2 = Gamma A p / (rho d) alone.
+Summary fit_drive_power(const std::vector<double>& ln_gamma, const std::vector<double>& ln_amplitude,
+                        const std::vector<double>& ln_theta0) {
+  Summary s;
+  if (ln_theta0.size() < 4) {
+    s.message = fmt::format("too few data: {} vibrated runs with a wall value (4 needed)", ln_theta0.size());
+    return s;
+  }
+  const analysis::FitResult fit = analysis::weighted_least_squares(
+      {std::vector<double>(ln_theta0.size(), 1.0), ln_gamma, ln_amplitude}, ln_theta0, {}, {"ln_k", "m", "q"});
+  if (!fit.ok) {
+    s.message = "least squares failed: " + fit.message;
+    return s;
+  }
+  s.ok = true;
+  const double k = std::exp(fit.values[0]);
+  s.add("prefactor", Estimate{k, k * fit.error(0)});
+  s.add("gamma_exponent", Estimate{fit.values[1], fit.error(1)});
+  s.add("amplitude_exponent", Estimate{fit.values[2], fit.error(2)});
+  s.add("points", static_cast<double>(ln_theta0.size()));
+  s.add("rms", std::sqrt(fit.chi2 / static_cast<double>(ln_theta0.size())));
+  return s;
+}
+
+// The wall values of one choice (Theta0 of some fit, or a measured layer) over the vibrated
+// runs of the analysed friction with Gamma >= wall_gamma_min: the inputs of both wall relations.
+struct WallValues {
+  std::vector<double> x;                // (A 2 pi f)^2
+  std::vector<Estimate> T0;             // Theta0 p / rho
+  std::vector<double> ln_gamma, ln_amplitude, ln_theta0;
+  void add(const RunInfo& run, Estimate theta0) {
+    if (!positive(theta0.value) || !positive(run.T0_reference)) return;
+    const double scale = run.pressure / run.density;
+    x.push_back(run.T0_reference);
+    T0.push_back(Estimate{theta0.value * scale, theta0.error * scale});
+    ln_gamma.push_back(std::log(run.gamma));
+    ln_amplitude.push_back(std::log(run.amplitude));  // A~ = A/d, d = 1
+    ln_theta0.push_back(std::log(theta0.value));
+  }
+};
+
+bool in_wall_set(const RunInfo& run, double friction, double wall_gamma_min) {
+  return run.vibrated && same_value(run.friction, friction) && run.gamma >= wall_gamma_min * (1 - 1e-9);
+}
+
+// The wall fits again with Theta0 and z0 from the exponential fit of Theta(z) over each of
+// settings.theta0_ranges, and with the wall layer's measured Theta as Theta0: how much the
+// wall relation and z0 owe to the extrapolation and its range.
+void wall_sensitivity(CollapseResult& r) {
+  const Campaign& c = r.campaign;
+  const CollapseSettings& settings = r.settings;
+  const std::size_t n_ranges = settings.theta0_ranges.size();
+  r.theta0_by_range.assign(c.runs.size(), std::vector<double>(n_ranges, nan));
+  r.z0_by_range.assign(c.runs.size(), std::vector<double>(n_ranges, nan));
+  std::vector<double> z_min, z_max, runs, s, s_error, m, m_error, q, q_error, drive_rms, z0_mean, z0_error, z0_spread;
+  for (std::size_t j = 0; j < n_ranges; ++j) {
+    const auto [lo, hi] = settings.theta0_ranges[j];
+    WallValues walls;
+    std::vector<double> z0_values;
+    for (std::size_t i = 0; i < c.runs.size(); ++i) {
+      const RunInfo& run = c.runs[i];
+      if (!run.vibrated || !same_value(run.friction, r.friction)) continue;
+      const RunInfo::Layers& l = run.layers;
+      std::vector<double> z, theta, sigma;
+      for (std::size_t k = 0; k < l.z.size(); ++k)
+        if (l.z[k] >= lo - 1e-9 && l.z[k] <= hi + 1e-9 && std::isfinite(l.theta[k])) {
+          z.push_back(l.z[k]);
+          theta.push_back(l.theta[k]);
+          sigma.push_back(l.theta_error[k]);
+        }
+      const analysis::FitResult fit = analysis::fit_exponential(z, theta, sigma);
+      if (!fit.ok || !positive(fit.value(1))) continue;
+      r.theta0_by_range[i][j] = fit.value(0);
+      r.z0_by_range[i][j] = fit.value(1);
+      if (in_wall_set(run, r.friction, settings.wall_gamma_min)) walls.add(run, fit.estimate(0));
+      if (run.gamma >= settings.gamma_min * (1 - 1e-9)) z0_values.push_back(fit.value(1));
+    }
+    const Summary T0 = fit_power_law_xy(walls.x, walls.T0);
+    const Summary drive = fit_drive_power(walls.ln_gamma, walls.ln_amplitude, walls.ln_theta0);
+    const Summary z0 = mean_summary(z0_values);
+    z_min.push_back(lo);
+    z_max.push_back(hi);
+    runs.push_back(static_cast<double>(walls.x.size()));
+    s.push_back(T0.estimate("exponent").value);
+    s_error.push_back(T0.estimate("exponent").error);
+    m.push_back(drive.estimate("gamma_exponent").value);
+    m_error.push_back(drive.estimate("gamma_exponent").error);
+    q.push_back(drive.estimate("amplitude_exponent").value);
+    q_error.push_back(drive.estimate("amplitude_exponent").error);
+    drive_rms.push_back(drive.number("rms"));
+    z0_mean.push_back(z0.estimate("mean").value);
+    z0_error.push_back(z0.estimate("mean").error);
+    z0_spread.push_back(z0.number("spread"));
+  }
+  Summary& sr = r.theta0_ranges;
+  sr.ok = n_ranges > 0;
+  sr.message = sr.ok ? fmt::format("z0 means over the vibrated runs with Gamma >= {}; wall relations over Gamma >= {}",
+                                   settings.gamma_min, settings.wall_gamma_min)
+                     : "no ranges";
+  for (auto& [name, v] : std::vector<std::pair<const char*, std::vector<double>*>>{
+           {"z_min", &z_min}, {"z_max", &z_max}, {"runs", &runs}, {"T0_exponent", &s}, {"T0_exponent_error", &s_error},
+           {"gamma_exponent", &m}, {"gamma_exponent_error", &m_error}, {"amplitude_exponent", &q},
+           {"amplitude_exponent_error", &q_error}, {"drive_rms", &drive_rms}, {"z0_mean", &z0_mean},
+           {"z0_mean_error", &z0_error}, {"z0_spread", &z0_spread}})
+    sr.add(name, *v);
+
+  // The wall layer's Theta in place of Theta0.
+  WallValues walls;
+  std::vector<double> ln_ratio;
+  for (const RunInfo& run : c.runs) {
+    if (!in_wall_set(run, r.friction, settings.wall_gamma_min)) continue;
+    walls.add(run, run.theta_wall_layer);
+    if (run.exponential_ok && positive(run.theta0.value) && positive(run.theta_wall_layer.value))
+      ln_ratio.push_back(std::log(run.theta_wall_layer.value / run.theta0.value));
+  }
+  const Summary T0 = fit_power_law_xy(walls.x, walls.T0);
+  const Summary drive = fit_drive_power(walls.ln_gamma, walls.ln_amplitude, walls.ln_theta0);
+  Summary& sw = r.theta0_wall_layer;
+  sw.ok = T0.ok || drive.ok;
+  sw.message = sw.ok ? "" : T0.message;
+  sw.add("points", static_cast<double>(walls.x.size()));
+  sw.add("exponent", T0.estimate("exponent"));
+  sw.add("prefactor", T0.estimate("prefactor"));
+  sw.add("gamma_exponent", drive.estimate("gamma_exponent"));
+  sw.add("amplitude_exponent", drive.estimate("amplitude_exponent"));
+  sw.add("drive_rms", drive.number("rms"));
+  const Summary ratio = mean_summary(ln_ratio);
+  sw.add("ratio_to_theta0_geometric_mean", ratio.ok ? std::exp(ratio.estimate("mean").value) : nan);
+  sw.add("ratio_to_theta0_min", ratio.ok ? std::exp(ratio.number("min")) : nan);
+  sw.add("ratio_to_theta0_max", ratio.ok ? std::exp(ratio.number("max")) : nan);
 }
 
 }  // namespace
@@ -294,52 +481,95 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
   r.collapse = fit_collapse(data, collapse_options);
   r.collapse_crossover = fit_collapse_crossover(data, collapse_options, settings.F_small_exponent);
 
-  // The wall slip, one value per run of the analysed friction: the grains of the layer next to
-  // each wall (the first and last occupied layers inside the gap) slide by u_s = I_s d sqrt(p/rho).
-  {
-    std::vector<double> bottom, top, mu, theta_bottom, theta_top;
-    for (const RunInfo& run : c.runs) {
-      if (!same_value(run.friction, r.friction) || !positive(run.pressure) || !positive(run.gap.value)) continue;
-      const RunInfo::Layers& l = run.layers;
-      std::vector<std::size_t> inside;
-      for (std::size_t k = 0; k < l.z.size(); ++k) {
-        const bool occupied = !std::isfinite(l.count[k]) || l.count[k] > 0;
-        const bool in_gap = l.z[k] >= -1e-9 && l.z[k] <= run.gap.value + 1e-9;
-        if (in_gap && occupied && std::isfinite(l.u_x[k])) inside.push_back(k);
+  const FrictionFits* source = nullptr;
+  for (const FrictionFits& f : r.no_vibration)
+    if (same_value(f.friction, r.friction)) source = &f;
+
+  // The temperature equation fitted to the runs' Theta(z) (before the wall relations, which
+  // use its wall values with --fit-wall-values).
+  if (settings.wall_values != "exponential" && settings.wall_values != "layer" && settings.wall_values != "fitted")
+    throw ConfigError(fmt::format("--wall-values {}: expected exponential, layer or fitted", settings.wall_values));
+  if (settings.wall_values == "fitted" && !settings.fit_temperature)
+    throw ConfigError("--wall-values fitted needs --fit-temperature (the wall values are fitted with z0 and c)");
+  const bool fit_wall_values = settings.wall_values == "fitted";
+  // The wall value of each vibrated run of the analysed friction, before any fit ("fitted":
+  // filled in by the temperature fit below).
+  r.theta0_equation.assign(c.runs.size(), nan);
+  r.wall_value.assign(c.runs.size(), nan);
+  for (std::size_t i = 0; i < c.runs.size(); ++i) {
+    const RunInfo& run = c.runs[i];
+    if (!run.vibrated || !same_value(run.friction, r.friction)) continue;
+    if (settings.wall_values == "exponential" && run.exponential_ok && positive(run.theta0.value))
+      r.wall_value[i] = run.theta0.value;
+    if (settings.wall_values == "layer" && positive(run.theta_wall_layer.value))
+      r.wall_value[i] = run.theta_wall_layer.value;
+  }
+  if (settings.fit_temperature) {
+    if (source == nullptr || !source->theta_power.ok) {
+      r.temperature_fit.message = "needs the no-vibration source fit (c, b) of the analysed friction";
+    } else {
+      std::vector<TemperatureCase> cases;
+      for (std::size_t i = 0; i < c.runs.size(); ++i) {
+        const RunInfo& run = c.runs[i];
+        if (!same_value(run.friction, r.friction) || !positive(run.gap.value)) continue;
+        TemperatureCase tc;
+        tc.run = i;
+        tc.height = run.gap.value;
+        if (run.vibrated) {
+          if (fit_wall_values) {
+            // The start of the fitted wall value: the extrapolation, else the wall layer's Theta.
+            const bool exponential = run.exponential_ok && positive(run.theta0.value);
+            const double start = exponential ? run.theta0.value : run.theta_wall_layer.value;
+            if (!positive(start)) continue;
+            tc.wall_theta = start;
+            tc.fit_wall = true;
+          } else {
+            if (!positive(r.wall_value[i])) continue;
+            tc.wall_theta = r.wall_value[i];
+          }
+        }
+        const RunInfo::Layers& l = run.layers;
+        for (std::size_t k = 0; k < l.z.size(); ++k) {
+          const bool occupied = !std::isfinite(l.count[k]) || l.count[k] > 0;
+          if (l.z[k] >= -1e-9 && l.z[k] <= run.gap.value + 1e-9 && occupied && positive(l.I[k])) {
+            tc.I_z.push_back(l.z[k]);
+            tc.ln_I.push_back(std::log(l.I[k]));
+          }
+          if (l.bulk[k] && positive(l.theta[k])) {
+            tc.z.push_back(l.z[k]);
+            tc.ln_theta.push_back(std::log(l.theta[k]));
+          }
+        }
+        if (tc.I_z.size() >= 2 && !tc.z.empty()) cases.push_back(std::move(tc));
       }
-      if (inside.size() < 2) continue;
-      const std::size_t k0 = inside.front(), k1 = inside.back();
-      const double sqrt_p = std::sqrt(run.pressure / run.density);
-      bottom.push_back(l.u_x[k0] / sqrt_p);
-      top.push_back((run.wall_speed - l.u_x[k1]) / sqrt_p);
-      mu.push_back(run.mu_wall.value);
-      theta_bottom.push_back(l.theta[k0]);
-      theta_top.push_back(l.theta[k1]);
+      std::vector<double> wall_values;
+      r.temperature_fit = fit_temperature_equation(cases, source->theta_power.estimate("c").value,
+                                                   source->theta_power.estimate("b").value, wall_values);
+      if (fit_wall_values && r.temperature_fit.ok)
+        for (std::size_t i = 0; i < cases.size(); ++i)
+          if (cases[i].fit_wall) r.theta0_equation[cases[i].run] = r.wall_value[cases[i].run] = wall_values[i];
     }
-    r.slip_bottom = fit_slip(bottom, mu, theta_bottom);
-    r.slip_top = fit_slip(top, mu, theta_top);
   }
 
-  // The vibrating wall: T0 against (A 2 pi f)^2, z0 against the run parameters.
-  std::vector<double> T0_x, z0_all, z0_all_error, gamma_all, drive_gamma, drive_amplitude, drive_theta0;
-  std::vector<Estimate> T0_y;
+  // The vibrating wall: T0 against (A 2 pi f)^2 and Theta0 against (Gamma, A~), from the
+  // chosen wall values; z0 against the run parameters.
+  WallValues walls;
+  std::vector<double> z0_all, z0_all_error, gamma_all;
   std::vector<const RunInfo*> z0_runs;
   std::size_t failed = 0;
   std::string failed_example;
-  for (const RunInfo& run : c.runs) {
+  for (std::size_t i = 0; i < c.runs.size(); ++i) {
+    const RunInfo& run = c.runs[i];
     if (!run.vibrated || !same_value(run.friction, r.friction)) continue;
+    if (in_wall_set(run, r.friction, settings.wall_gamma_min)) {
+      // The exponential fit's Theta0 carries its error (the weights of the T0 fit).
+      const bool exponential = settings.wall_values == "exponential";
+      walls.add(run, exponential ? run.theta0 : Estimate{r.wall_value[i], nan});
+    }
     if (!run.exponential_ok) {
       ++failed;
       if (failed_example.empty()) failed_example = fmt::format("point {}: {}", run.point, run.exponential_message);
       continue;
-    }
-    if (positive(run.T0.value) && positive(run.T0_reference) &&
-        run.gamma >= settings.wall_gamma_min * (1 - 1e-9)) {
-      T0_x.push_back(run.T0_reference);
-      T0_y.push_back(run.T0);
-      drive_gamma.push_back(std::log(run.gamma));
-      drive_amplitude.push_back(std::log(run.amplitude));  // A~ = A/d, d = 1
-      drive_theta0.push_back(std::log(run.theta0.value));
     }
     if (positive(run.z0.value)) {
       z0_runs.push_back(&run);
@@ -349,36 +579,23 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
     }
   }
   if (failed > 0)
-    r.notes.push_back(fmt::format("{} vibrated run(s) without an ok exponential fit of Theta(z), not used for T0 "
-                                  "and z0 (e.g. {})",
-                                  failed, failed_example));
-  r.T0 = fit_power_law_xy(T0_x, T0_y);
-  // Theta0 = k Gamma^m A~^q: a power law in the two dimensionless drive parameters, for wall
-  // temperatures that do not follow (A 2 pi f)^2 = Gamma A p / (rho d) alone.
-  if (drive_theta0.size() >= 4) {
-    const analysis::FitResult fit = analysis::weighted_least_squares(
-        {std::vector<double>(drive_theta0.size(), 1.0), drive_gamma, drive_amplitude}, drive_theta0, {},
-        {"ln_k", "m", "q"});
-    if (fit.ok) {
-      r.theta0_drive.ok = true;
-      const double k = std::exp(fit.values[0]);
-      r.theta0_drive.add("prefactor", Estimate{k, k * fit.error(0)});
-      r.theta0_drive.add("gamma_exponent", Estimate{fit.values[1], fit.error(1)});
-      r.theta0_drive.add("amplitude_exponent", Estimate{fit.values[2], fit.error(2)});
-      r.theta0_drive.add("points", static_cast<double>(drive_theta0.size()));
-      r.theta0_drive.add("rms", std::sqrt(fit.chi2 / static_cast<double>(drive_theta0.size())));
-    } else {
-      r.theta0_drive.message = "least squares failed: " + fit.message;
-    }
-  } else {
-    r.theta0_drive.message = fmt::format("too few data: {} vibrated runs with a wall fit (4 needed)", drive_theta0.size());
+    r.notes.push_back(fmt::format("{} vibrated run(s) without an ok exponential fit of Theta(z), not used for z0{} "
+                                  "(e.g. {})",
+                                  failed, settings.wall_values == "exponential" ? " and T0" : "", failed_example));
+  r.T0 = fit_power_law_xy(walls.x, walls.T0);
+  r.theta0_drive = fit_drive_power(walls.ln_gamma, walls.ln_amplitude, walls.ln_theta0);
+  if (settings.wall_values != "exponential") {
+    const std::string why = settings.wall_values == "layer" ? "wall values: the layer next to the wall (--wall-values layer)"
+                                                            : "wall values of the temperature equation (--wall-values fitted)";
+    r.T0.message = r.T0.ok ? why : r.T0.message;
+    r.theta0_drive.message = r.theta0_drive.ok ? why : r.theta0_drive.message;
   }
   if (std::isfinite(settings.T0_exponent) && r.T0.ok) {
     // The exponent held (the paper: T0 parallel to A^2 (2 pi f)^2, s = 1): the prefactor is
     // the geometric mean of T0 / x^s, its error the spread over sqrt(n).
     std::vector<double> ln_k;
-    for (std::size_t i = 0; i < T0_x.size(); ++i)
-      ln_k.push_back(std::log(T0_y[i].value) - settings.T0_exponent * std::log(T0_x[i]));
+    for (std::size_t i = 0; i < walls.x.size(); ++i)
+      ln_k.push_back(std::log(walls.T0[i].value) - settings.T0_exponent * std::log(walls.x[i]));
     const Summary m = mean_summary(ln_k);
     const double k = std::exp(m.estimate("mean").value);
     Summary fixed;
@@ -392,6 +609,39 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
     for (const char* name : {"points", "ratio_geometric_mean", "ratio_spread", "x_min", "x_max"})
       fixed.add(name, r.T0.number(name));
     r.T0 = fixed;
+  }
+  wall_sensitivity(r);
+
+  // The wall slip, one value per run of the analysed friction: the grains of the layer next to
+  // each wall (the first and last occupied layers inside the gap) slide by u_s = I_s d sqrt(p/rho).
+  // The bottom law's Theta is the one the closure will give it, Theta(0): a vibrated run's
+  // wall value, else (no vibration: the homogeneous state) the layer's Theta.
+  {
+    std::vector<double> bottom, top, mu, theta_bottom, theta_top;
+    for (std::size_t i = 0; i < c.runs.size(); ++i) {
+      const RunInfo& run = c.runs[i];
+      if (!same_value(run.friction, r.friction) || !positive(run.pressure) || !positive(run.gap.value)) continue;
+      const RunInfo::Layers& l = run.layers;
+      std::vector<std::size_t> inside;
+      for (std::size_t k = 0; k < l.z.size(); ++k) {
+        const bool occupied = !std::isfinite(l.count[k]) || l.count[k] > 0;
+        const bool in_gap = l.z[k] >= -1e-9 && l.z[k] <= run.gap.value + 1e-9;
+        if (in_gap && occupied && std::isfinite(l.u_x[k])) inside.push_back(k);
+      }
+      if (inside.size() < 2) continue;
+      if (run.vibrated && !positive(r.wall_value[i])) continue;
+      const std::size_t k0 = inside.front(), k1 = inside.back();
+      const double sqrt_p = std::sqrt(run.pressure / run.density);
+      bottom.push_back(l.u_x[k0] / sqrt_p);
+      top.push_back((run.wall_speed - l.u_x[k1]) / sqrt_p);
+      mu.push_back(run.mu_wall.value);
+      theta_bottom.push_back(run.vibrated ? r.wall_value[i] : l.theta[k0]);
+      theta_top.push_back(l.theta[k1]);
+    }
+    r.slip_bottom = fit_slip(bottom, mu, theta_bottom);
+    r.slip_top = fit_slip(top, mu, theta_top);
+    r.slip_bottom.message = fmt::format("bottom Theta: the {} wall value of vibrated runs", settings.wall_values) +
+                            (r.slip_bottom.message.empty() ? "" : "; " + r.slip_bottom.message);
   }
   std::vector<const RunInfo*> z0_set;
   for (const RunInfo* run : z0_runs)
@@ -460,39 +710,6 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
   // The closure of the chosen friction.
   Closure& cl = r.closure;
   cl.friction = r.friction;
-  const FrictionFits* source = nullptr;
-  for (const FrictionFits& f : r.no_vibration)
-    if (same_value(f.friction, r.friction)) source = &f;
-
-  if (settings.fit_temperature) {
-    if (source == nullptr || !source->theta_power.ok) {
-      r.temperature_fit.message = "needs the no-vibration source fit (c, b) of the analysed friction";
-    } else {
-      std::vector<TemperatureCase> cases;
-      for (const RunInfo& run : c.runs) {
-        if (!same_value(run.friction, r.friction) || !positive(run.gap.value)) continue;
-        if (run.vibrated && !(run.exponential_ok && positive(run.theta0.value))) continue;
-        TemperatureCase tc;
-        tc.height = run.gap.value;
-        if (run.vibrated) tc.wall_theta = run.theta0.value;
-        const RunInfo::Layers& l = run.layers;
-        for (std::size_t k = 0; k < l.z.size(); ++k) {
-          const bool occupied = !std::isfinite(l.count[k]) || l.count[k] > 0;
-          if (l.z[k] >= -1e-9 && l.z[k] <= run.gap.value + 1e-9 && occupied && positive(l.I[k])) {
-            tc.I_z.push_back(l.z[k]);
-            tc.ln_I.push_back(std::log(l.I[k]));
-          }
-          if (l.bulk[k] && positive(l.theta[k])) {
-            tc.z.push_back(l.z[k]);
-            tc.ln_theta.push_back(std::log(l.theta[k]));
-          }
-        }
-        if (tc.I_z.size() >= 2 && !tc.z.empty()) cases.push_back(std::move(tc));
-      }
-      r.temperature_fit = fit_temperature_equation(cases, source->theta_power.estimate("c").value,
-                                                   source->theta_power.estimate("b").value);
-    }
-  }
   std::vector<std::string> missing;
   const bool crossover = settings.F_form == "power_crossover";
   if (!crossover && !r.collapse.ok) missing.push_back("collapse: " + r.collapse.message);
@@ -630,9 +847,31 @@ std::string format_closure(const Closure& cl, const std::string& campaign_dir) {
   return out;
 }
 
+std::array<double, 2> parse_theta0_range(const std::string& text) {
+  const std::size_t colon = text.find(':');
+  auto number = [&](const std::string& part, double& value) {
+    std::size_t used = 0;
+    try {
+      value = std::stod(part, &used);
+    } catch (const std::exception&) {
+      return false;
+    }
+    return used == part.size() && std::isfinite(value);
+  };
+  double lo = nan, hi = nan;
+  if (colon == std::string::npos || !number(text.substr(0, colon), lo) || !number(text.substr(colon + 1), hi) ||
+      !(lo < hi))
+    throw ConfigError(fmt::format("--theta0-ranges {}: expected ZMIN:ZMAX with numbers ZMIN < ZMAX (e.g. 2:8)", text));
+  return {lo, hi};
+}
+
 int collapse_command(const CollapseCommand& command) {
   CollapseSettings settings = command.settings;
   settings.layers = parse_layer_choice(command.layers);
+  if (!command.theta0_ranges.empty()) {
+    settings.theta0_ranges.clear();
+    for (const std::string& text : command.theta0_ranges) settings.theta0_ranges.push_back(parse_theta0_range(text));
+  }
   std::vector<std::string> held_out;
   Campaign campaign = read_campaign(command.campaign_dir);
   if (!command.hold_out.empty()) campaign = without_points(campaign, command.hold_out, held_out);

@@ -45,6 +45,14 @@ struct CollapseSettings {
   // (temperature_fit below) instead of the mean exponential decay length and the
   // no-vibration c.
   bool fit_temperature = false;
+  // Each vibrated run's wall value Theta(0), which the wall relations, the temperature fit and
+  // the bottom slip law use: "exponential" (Theta0 of its exponential fit, an extrapolation to
+  // z = 0), "layer" (the measured Theta of the layer next to the wall) or "fitted" (fitted with
+  // (z0, c) by the temperature fit; needs fit_temperature).
+  std::string wall_values = "exponential";
+  // The z ranges [z_min, z_max] of layer centres [d] over which the exponential fit of
+  // Theta(z) is repeated, to show how Theta0, T0's slope and z0 depend on the fit's range.
+  std::vector<std::array<double, 2>> theta0_ranges{{1.0, 4.0}, {2.0, 5.0}, {2.0, 8.0}, {4.0, 8.0}};
 };
 
 // The no-vibration fits of one grain friction.
@@ -103,6 +111,18 @@ struct CollapseResult {
   // run of the analysed friction, with each run's own I(z) as the source and its own wall
   // value Theta0 (the exponential fit; zero flux without vibration): z0, c, rms of ln Theta.
   Summary temperature_fit;
+  // [runs]: the wall value fitted with the temperature equation (wall_values "fitted"; NaN
+  // for the runs without one), and the wall value used (settings.wall_values; NaN without).
+  std::vector<double> theta0_equation, wall_value;
+  // The wall fits repeated over settings.theta0_ranges (arrays per range: z_min, z_max,
+  // runs, T0_exponent, gamma_exponent, amplitude_exponent with errors, drive_rms,
+  // z0_mean with its error, z0_spread), and [runs][ranges] the Theta0 and z0 of each run.
+  Summary theta0_ranges;
+  std::vector<std::vector<double>> theta0_by_range, z0_by_range;
+  // Both wall relations with the measured Theta of the layer next to the wall in place of
+  // Theta0 (exponent, gamma_exponent, amplitude_exponent with errors, drive_rms, and the
+  // geometric mean of Theta_wall_layer / Theta0 over the runs with both).
+  Summary theta0_wall_layer;
   Summary z0;                            // mean z0 over z0_set
   std::string z0_set;                    // which runs the z0 mean covers
   std::vector<GroupMeans> z0_groups;     // by gamma (all vibrated), pressure, restitution, amplitude
@@ -130,7 +150,11 @@ struct CollapseCommand {
   bool json = false;
   bool plot = false;
   std::vector<std::string> hold_out;  // --hold-out: points kept out of every fit (validation set)
+  std::vector<std::string> theta0_ranges;  // --theta0-ranges: "ZMIN:ZMAX" each (empty: the default)
 };
+
+// "ZMIN:ZMAX" with finite ZMIN < ZMAX; throws ConfigError naming --theta0-ranges otherwise.
+std::array<double, 2> parse_theta0_range(const std::string& text);
 
 // `tremor collapse`: reads the campaign, writes collapse.h5, collapse.json and (when every
 // fit it needs succeeded) closure.toml into CAMPAIGN_DIR, prints the table or the JSON,

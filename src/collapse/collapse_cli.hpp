@@ -87,6 +87,19 @@ inline CLI::App* add_collapse_subcommand(CLI::App& app, CollapseCommand& command
                 "Take closure.toml's z0 and c from a fit of the temperature equation to every run's Theta(z), each "
                 "with its own I(z) as the source and its own wall value, instead of the mean decay length and the "
                 "no-vibration c");
+  sub->add_option("--wall-values", s.wall_values,
+                  "Each vibrated run's wall value Theta(0) for the wall relations, the temperature fit and the bottom "
+                  "slip law: exponential (Theta0 of the exponential fit, extrapolated to z = 0), layer (the measured "
+                  "Theta of the layer next to the wall) or fitted (fitted with z0 and c; needs --fit-temperature)")
+      ->type_name("WHICH")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"exponential", "layer", "fitted"}));
+  sub->add_option("--theta0-ranges", command.theta0_ranges,
+                  "z ranges (layer centres, d; ZMIN:ZMAX, comma-separated) over which the exponential fit of "
+                  "Theta(z) is repeated to show how Theta0, the wall relations and z0 depend on the range "
+                  "(default 1:4,2:5,2:8,4:8)")
+      ->delimiter(',')
+      ->type_name("ZMIN:ZMAX,...");
   sub->add_option("--hold-out", command.hold_out,
                   "Points (index.csv point numbers or directory names, comma-separated) kept out of every fit; "
                   "closure.toml lists them and `tremor validate-model` checks the model on them")

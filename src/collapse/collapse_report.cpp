@@ -117,6 +117,8 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
     w.attribute("/options", "gamma_min", s.gamma_min);
     w.attribute("/options", "bootstrap", static_cast<std::int64_t>(s.bootstrap));
     w.attribute("/options", "seed", static_cast<std::int64_t>(s.seed));
+    w.attribute("/options", "fit_temperature", static_cast<std::int64_t>(s.fit_temperature ? 1 : 0));
+    w.attribute("/options", "wall_values", s.wall_values);
 
     w.group("/runs");
     {
@@ -138,15 +140,32 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
             {"mu_wall_error", run.mu_wall.error}, {"Theta0", run.theta0.value},
             {"Theta0_error", run.theta0.error},   {"z0", run.z0.value},
             {"z0_error", run.z0.error},       {"T0", run.T0.value},
-            {"T0_error", run.T0.error},       {"T0_reference", run.T0_reference}};
+            {"T0_error", run.T0.error},       {"T0_reference", run.T0_reference},
+            {"wall_layer_z", run.wall_layer_z}, {"Theta_wall_layer", run.theta_wall_layer.value},
+            {"Theta_wall_layer_error", run.theta_wall_layer.error}};
         for (const auto& [name, v] : values) columns[name].push_back(v);
       }
+      columns["Theta0_equation"] = r.theta0_equation;
+      columns["wall_value"] = r.wall_value;
       w.string_dataset("/runs/point", point, "index.csv point (or the directory name)");
       w.string_dataset("/runs/dir", dir, "point directory relative to the campaign");
       w.dataset("/runs/vibrated", vibrated, {}, "", "1: A, f and Gamma > 0");
       w.dataset("/runs/selected", selected, {}, "", "1: the friction analysed");
       w.dataset("/runs/exponential_ok", exp_ok, {}, "", "ok flag of /fits/exponential of its analysis.h5");
       for (const auto& [name, v] : columns) w.dataset("/runs/" + name, v);
+      // [runs][ranges] of /walls/theta0_ranges.
+      const auto n_ranges = static_cast<hsize_t>(s.theta0_ranges.size());
+      std::vector<double> theta0_by_range, z0_by_range;
+      for (std::size_t i = 0; i < c.runs.size(); ++i)
+        for (std::size_t j = 0; j < s.theta0_ranges.size(); ++j) {
+          theta0_by_range.push_back(i < r.theta0_by_range.size() ? r.theta0_by_range[i][j] : nan);
+          z0_by_range.push_back(i < r.z0_by_range.size() ? r.z0_by_range[i][j] : nan);
+        }
+      if (n_ranges > 0) {
+        const auto n_runs = static_cast<hsize_t>(c.runs.size());
+        w.dataset("/runs/Theta0_by_range", theta0_by_range, {n_runs, n_ranges});
+        w.dataset("/runs/z0_by_range", z0_by_range, {n_runs, n_ranges});
+      }
     }
     w.group("/records");
     {
@@ -194,6 +213,8 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
     write_summary(w, "/walls/T0", r.T0);
     write_summary(w, "/walls/theta0_drive", r.theta0_drive);
     write_summary(w, "/temperature_fit", r.temperature_fit);
+    write_summary(w, "/walls/theta0_ranges", r.theta0_ranges);
+    write_summary(w, "/walls/theta0_wall_layer", r.theta0_wall_layer);
     write_summary(w, "/walls/z0", r.z0);
     w.attribute("/walls/z0", "set", r.z0_set);
     for (const GroupMeans& g : r.z0_groups) {
@@ -268,6 +289,11 @@ std::string format_collapse_json(const CollapseResult& r) {
     o.number("gamma_min", s.gamma_min);
     o.number("bootstrap", static_cast<double>(s.bootstrap));
     o.number("seed", static_cast<double>(s.seed));
+    o.boolean("fit_temperature", s.fit_temperature);
+    o.string("wall_values", s.wall_values);
+    std::vector<std::string> ranges;
+    for (const auto& range : s.theta0_ranges) ranges.push_back(analysis::json_array({range[0], range[1]}));
+    o.raw("theta0_ranges", json_list(ranges, ", "));
     root.raw("options", o.str());
   }
   std::vector<std::string> runs;
@@ -290,6 +316,14 @@ std::string format_collapse_json(const CollapseResult& r) {
     o.estimate("z0", run.z0);
     o.estimate("T0", run.T0);
     o.number("T0_reference", run.T0_reference);
+    o.number("wall_layer_z", run.wall_layer_z);
+    o.estimate("Theta_wall_layer", run.theta_wall_layer);
+    o.number("Theta0_equation", i < r.theta0_equation.size() ? r.theta0_equation[i] : nan);
+    o.number("wall_value", i < r.wall_value.size() ? r.wall_value[i] : nan);
+    if (i < r.theta0_by_range.size()) {
+      o.array("Theta0_by_range", r.theta0_by_range[i]);
+      o.array("z0_by_range", r.z0_by_range[i]);
+    }
     double records = 0;
     for (const Record& rec : c.records) records += rec.run == i ? 1 : 0;
     o.number("records", records);
@@ -319,6 +353,8 @@ std::string format_collapse_json(const CollapseResult& r) {
     o.raw("T0", summary_json(r.T0));
     o.raw("theta0_drive", summary_json(r.theta0_drive));
     o.raw("temperature_fit", summary_json(r.temperature_fit));
+    o.raw("theta0_ranges", summary_json(r.theta0_ranges));
+    o.raw("theta0_wall_layer", summary_json(r.theta0_wall_layer));
     o.raw("z0", summary_json(r.z0));
     o.string("z0_set", r.z0_set);
     Json g;
@@ -370,13 +406,14 @@ std::string format_collapse_table(const CollapseResult& r) {
                    c.dir, c.runs.size(), c.source, vibrated, c.runs.size() - vibrated, c.records.size()));
   line(fmt::format("analysed friction mu_g = {}; layers: {}", num(r.friction), layer_choice_name(r.settings.layers)));
   line("");
-  line(fmt::format("{:>10} {:>6} {:>5} {:>9} {:>9} {:>8} {:>9} {:>17} {:>17} {:>17}", "point", "mu_g", "e_n", "p",
-                   "A", "Gamma", "v", "mu_wall", "Theta0", "z0"));
+  line(fmt::format("{:>10} {:>6} {:>5} {:>9} {:>9} {:>8} {:>9} {:>17} {:>17} {:>17} {:>19}", "point", "mu_g", "e_n", "p",
+                   "A", "Gamma", "v", "mu_wall", "Theta0", "z0", "Theta(wall layer)"));
   for (const RunInfo& run : c.runs)
-    line(fmt::format("{:>10} {:>6} {:>5} {:>9} {:>9} {:>8} {:>9} {:>17} {:>17} {:>17}", run.point, num(run.friction, 3),
-                     num(run.restitution, 3), num(run.pressure, 3), num(run.amplitude, 3), num(run.gamma, 3),
-                     num(run.wall_speed, 3), pm(run.mu_wall, 3), run.vibrated && run.exponential_ok ? pm(run.theta0, 3) : "-",
-                     run.vibrated && run.exponential_ok ? pm(run.z0, 3) : "-"));
+    line(fmt::format("{:>10} {:>6} {:>5} {:>9} {:>9} {:>8} {:>9} {:>17} {:>17} {:>17} {:>19}", run.point,
+                     num(run.friction, 3), num(run.restitution, 3), num(run.pressure, 3), num(run.amplitude, 3),
+                     num(run.gamma, 3), num(run.wall_speed, 3), pm(run.mu_wall, 3),
+                     run.vibrated && run.exponential_ok ? pm(run.theta0, 3) : "-",
+                     run.vibrated && run.exponential_ok ? pm(run.z0, 3) : "-", pm(run.theta_wall_layer, 3)));
   line("");
   auto status = [](const Summary& s) { return s.ok ? std::string() : "not fitted: " + s.message; };
   line("No vibration:");
@@ -451,6 +488,30 @@ std::string format_collapse_table(const CollapseResult& r) {
                                          num(tf.number("c_source"), 4), num(tf.number("rms"), 3),
                                          tf.number("layers"), tf.message.empty() ? "" : "; " + tf.message)
                            : status(tf)));
+    if (r.settings.wall_values == "fitted" && tf.ok) {
+      std::string values;
+      for (std::size_t i = 0; i < c.runs.size(); ++i)
+        if (std::isfinite(r.theta0_equation[i]))
+          values += fmt::format("{}{}: {}", values.empty() ? "" : ", ", c.runs[i].point, num(r.theta0_equation[i], 3));
+      line("  its wall values (the wall relations above are fitted to them): " + values);
+    }
+  }
+  const Summary& tw = r.theta0_wall_layer;
+  line(fmt::format("  with the wall layer's Theta in place of Theta0 ({} runs; Theta_wall_layer/Theta0 = {}, {} .. {}): "
+                   "s = {}, m = {}, q = {} (rms {})",
+                   tw.number("points"), num(tw.number("ratio_to_theta0_geometric_mean"), 3),
+                   num(tw.number("ratio_to_theta0_min"), 3), num(tw.number("ratio_to_theta0_max"), 3),
+                   pm(tw.estimate("exponent"), 3), pm(tw.estimate("gamma_exponent"), 3),
+                   pm(tw.estimate("amplitude_exponent"), 3), num(tw.number("drive_rms"), 3)));
+  const Summary& ranges = r.theta0_ranges;
+  const std::vector<double> z_min = ranges.array("z_min"), z_max = ranges.array("z_max");
+  for (std::size_t j = 0; j < z_min.size(); ++j) {
+    auto at = [&](const char* name) { return ranges.array(name).at(j); };
+    line(fmt::format("  exponential fit over z = {} .. {} d ({} runs): s = {}, m = {}, q = {}, z0 mean {} (spread {})",
+                     num(z_min[j]), num(z_max[j]), at("runs"), pm(Estimate{at("T0_exponent"), at("T0_exponent_error")}, 3),
+                     pm(Estimate{at("gamma_exponent"), at("gamma_exponent_error")}, 3),
+                     pm(Estimate{at("amplitude_exponent"), at("amplitude_exponent_error")}, 3),
+                     pm(Estimate{at("z0_mean"), at("z0_mean_error")}, 3), num(at("z0_spread"), 3)));
   }
   const Summary& z0 = r.z0;
   line(fmt::format("  z0 over {}: {}", r.z0_set,
