@@ -219,6 +219,41 @@ TEST(ModelValidation, TheTrueCalibrationReproducesItsOwnProfiles) {
   }
 }
 
+TEST(ModelValidation, TheFlowDiagnosticsDescribeTheProfiles) {
+  TempDir tmp("tremor_test_validation");
+  const collapse::Closure truth = true_closure();
+  write_campaign(tmp.path(), truth);
+  write_closure(tmp.path() / "closure.toml", truth);
+  const ValidationReport r = validate_model(command_for(tmp.path(), tmp.path() / "closure.toml"));
+  // No vibration: the homogeneous state, sheared uniformly without slip (u = v z/H, H = 9).
+  const PointValidation& still = point(r, "p0");
+  ASSERT_TRUE(still.flow_ok);
+  EXPECT_NEAR(still.bottom_slip, 0.5 / 9.0, 1e-3);
+  EXPECT_NEAR(still.top_slip, 0.5 / 9.0, 1e-3);
+  EXPECT_NEAR(still.z_half_speed, 4.5, 1e-2);
+  EXPECT_NEAR(still.bulk_I_ratio, 1.0, 1e-3);
+  EXPECT_NEAR(still.bulk_theta_over_source, 1.0, 1e-3);
+  EXPECT_NEAR(still.homogeneous_mu / still.mu_wall_dem.value, 1.0, 1e-3);
+  const double ln_I = std::log(still.bulk_I);
+  EXPECT_NEAR(still.degeneracy_slope, truth.F_coefficients[1] + 2 * truth.F_coefficients[2] * ln_I - truth.b * truth.alpha,
+              1e-12);
+  EXPECT_LE(r.homogeneous_mu_min, still.mu_wall_dem.value);
+  EXPECT_GE(r.homogeneous_mu_max, still.mu_wall_dem.value);
+  // Vibrated: the wall's heat lifts the bulk above the shear source, so the friction falls
+  // below the homogeneous state's and the shear gathers near the hot wall.
+  for (const char* dir : {"p1", "p2"}) {
+    const PointValidation& v = point(r, dir);
+    ASSERT_TRUE(v.flow_ok) << dir;
+    EXPECT_GT(v.bulk_theta_over_source, 1.05) << dir;
+    EXPECT_LT(v.mu_wall_dem.value / v.homogeneous_mu, 1.0) << dir;
+    EXPECT_LT(v.z_half_speed, 4.5) << dir;
+    EXPECT_LT(v.bulk_I_ratio, 1.0) << dir;
+  }
+  const std::string json = format_validation_json(r);
+  EXPECT_NE(json.find("\"degeneracy_slope\""), std::string::npos);
+  EXPECT_NE(format_validation_table(r).find("mu_hom"), std::string::npos);
+}
+
 TEST(ModelValidation, AWrongDecayLengthShowsInTheVibratedProfilesOnly) {
   TempDir tmp("tremor_test_validation");
   write_campaign(tmp.path(), true_closure());

@@ -159,6 +159,54 @@ void diagnose_temperature(const ClosureCalibration& calibration, const ClosureLa
   if (n > 0) v.temperature_theta_rms_log_error = std::sqrt(sum / static_cast<double>(n));
 }
 
+// Where the DEM's shear localises and where its bulk sits relative to the calibration's
+// homogeneous state (PointValidation, "flow").
+void diagnose_flow(const ClosureLaw& law, const collapse::RunInfo& run, PointValidation& v) {
+  const collapse::RunInfo::Layers& l = run.layers;
+  std::vector<std::size_t> inside;
+  for (std::size_t k = 0; k < l.z.size(); ++k) {
+    const bool occupied = !std::isfinite(l.count[k]) || l.count[k] > 0;
+    if (l.z[k] >= -1e-9 && l.z[k] <= v.gap.value + 1e-9 && occupied && std::isfinite(l.u_x[k])) inside.push_back(k);
+  }
+  std::vector<double> z_bulk;
+  for (std::size_t k = 0; k < l.z.size(); ++k)
+    if (l.bulk[k] && l.I[k] > 0 && l.theta[k] > 0) z_bulk.push_back(l.z[k]);
+  if (inside.size() < 2 || z_bulk.empty()) return;
+  const double v_top = v.wall_speed;
+  v.bottom_slip = l.u_x[inside.front()] / v_top;
+  v.top_slip = 1.0 - l.u_x[inside.back()] / v_top;
+  v.z_half_speed = l.z[inside.front()];
+  for (std::size_t j = 0; j < inside.size(); ++j) {
+    const std::size_t k = inside[j];
+    if (l.u_x[k] / v_top < 0.5) continue;
+    if (j > 0) {
+      const std::size_t p = inside[j - 1];
+      const double w = (0.5 - l.u_x[p] / v_top) / ((l.u_x[k] - l.u_x[p]) / v_top);
+      v.z_half_speed = l.z[p] + w * (l.z[k] - l.z[p]);
+    }
+    break;
+  }
+  std::sort(z_bulk.begin(), z_bulk.end());
+  const double z_median = z_bulk[(z_bulk.size() - 1) / 2];
+  const double c = law.source_prefactor, a = law.source_exponent, alpha = law.friction.alpha();
+  const double sqrt_p = std::sqrt(v.pressure), I_wall = v.wall_speed / (v.gap.value * sqrt_p);
+  double ln_I = 0, ln_ratio = 0;
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < l.z.size(); ++k) {
+    if (!l.bulk[k] || !(l.I[k] > 0) || !(l.theta[k] > 0) || l.z[k] < z_median - 1e-9) continue;
+    ln_I += std::log(l.I[k]);
+    ln_ratio += std::log(l.theta[k] / (c * std::pow(l.I[k], a)));
+    ++n;
+  }
+  ln_I /= static_cast<double>(n);
+  v.flow_ok = true;
+  v.bulk_I = std::exp(ln_I);
+  v.bulk_I_ratio = v.bulk_I / I_wall;
+  v.bulk_theta_over_source = std::exp(ln_ratio / static_cast<double>(n));
+  v.homogeneous_mu = std::exp(law.friction.ln_F(ln_I) - alpha * (std::log(c) + a * ln_I));
+  v.degeneracy_slope = law.friction.slope(ln_I) - a * alpha;
+}
+
 bool same_friction(double a, double b) { return std::abs(a - b) <= 1e-12 * std::max(1.0, std::abs(b)); }
 
 // The closure for one point and the comparison with its bulk layers.
@@ -330,11 +378,22 @@ ValidationReport validate_model(const ValidationCommand& command) {
         const ClosureLaw law = closure_law(calibration, command.extrapolate);
         diagnose_rheology(law, run, command.grid_points, v);
         diagnose_temperature(calibration, law, command, run, v);
+        diagnose_flow(law, run, v);
       } catch (const ConfigError& e) {  // F does not increase over the widened range
         v.rheology_message = v.temperature_message = e.what();
       }
     }
     report.points.push_back(std::move(v));
+  }
+  {
+    const ClosureLaw law = closure_law(calibration, 0.0);
+    const double alpha = law.friction.alpha(), c = law.source_prefactor, a = law.source_exponent;
+    for (int j = 0; j < 200; ++j) {
+      const double ln_I = law.friction.ln_I_min() + (law.friction.ln_I_max() - law.friction.ln_I_min()) * j / 199.0;
+      const double mu = std::exp(law.friction.ln_F(ln_I) - alpha * (std::log(c) + a * ln_I));
+      report.homogeneous_mu_min = j == 0 ? mu : std::min(report.homogeneous_mu_min, mu);
+      report.homogeneous_mu_max = j == 0 ? mu : std::max(report.homogeneous_mu_max, mu);
+    }
   }
   double sum_mu = 0, sum_theta = 0, sum_u = 0;
   std::size_t n_theta = 0, n_u = 0;
@@ -424,6 +483,19 @@ std::string format_validation_table(const ValidationReport& r) {
       "ln(Theta/Theta_DEM) {:.3f} (a factor {:.2f})\n",
       r.rheology_mean_abs_mu_wall_error, r.rheology_rms_velocity_error, r.temperature_rms_theta_log_error,
       std::exp(r.temperature_rms_theta_log_error));
+  out += fmt::format(
+      "# the DEM's flow: slip at each wall (/v), z where u_x = v/2, and over the upper half of the bulk I/I_wall and\n"
+      "# Theta/(c I^a); the homogeneous state's friction F(I)(c I^a)^-alpha there (over the calibrated I: {:.4f} .. "
+      "{:.4f}) and its slope in ln I\n",
+      r.homogeneous_mu_min, r.homogeneous_mu_max);
+  out += fmt::format("{:<40} {:>7} {:>7} {:>7} {:>9} {:>11} {:>9} {:>9} {:>8}\n", "point", "bot.sl", "top.sl", "z(v/2)",
+                     "I/I_wall", "Th/(cI^a)", "mu_hom", "mu/mu_h", "slope");
+  for (const PointValidation& v : r.points) {
+    if (!v.flow_ok) continue;
+    out += fmt::format("{:<40} {:>7.3f} {:>7.3f} {:>7.2f} {:>9.3f} {:>11.3g} {:>9.4f} {:>9.3f} {:>+8.4f}\n", v.dir,
+                       v.bottom_slip, v.top_slip, v.z_half_speed, v.bulk_I_ratio, v.bulk_theta_over_source,
+                       v.homogeneous_mu, v.mu_wall_dem.value / v.homogeneous_mu, v.degeneracy_slope);
+  }
   for (const std::string& n : r.notes) out += "note: " + n + "\n";
   return out;
 }
@@ -444,6 +516,8 @@ std::string format_validation_json(const ValidationReport& r) {
   root.number("rheology_mean_abs_mu_wall_error", r.rheology_mean_abs_mu_wall_error);
   root.number("rheology_rms_velocity_error", r.rheology_rms_velocity_error);
   root.number("temperature_rms_theta_log_error", r.temperature_rms_theta_log_error);
+  root.number("homogeneous_mu_min", r.homogeneous_mu_min);
+  root.number("homogeneous_mu_max", r.homogeneous_mu_max);
   std::vector<std::string> points;
   for (const PointValidation& v : r.points) {
     JsonObject o;
@@ -487,6 +561,17 @@ std::string format_validation_json(const ValidationReport& r) {
     temperature.number("theta_rms_log_error", v.temperature_theta_rms_log_error);
     temperature.array("theta", v.temperature_theta);
     o.raw("temperature_alone", temperature.str());
+    JsonObject flow;
+    flow.boolean("ok", v.flow_ok);
+    flow.number("bottom_slip", v.bottom_slip);
+    flow.number("top_slip", v.top_slip);
+    flow.number("z_half_speed", v.z_half_speed);
+    flow.number("bulk_I", v.bulk_I);
+    flow.number("bulk_I_ratio", v.bulk_I_ratio);
+    flow.number("bulk_theta_over_source", v.bulk_theta_over_source);
+    flow.number("homogeneous_mu", v.homogeneous_mu);
+    flow.number("degeneracy_slope", v.degeneracy_slope);
+    o.raw("flow", flow.str());
     points.push_back(o.str());
   }
   root.raw("points", analysis::json_list(points));
@@ -511,6 +596,8 @@ void write_validation_file(const ValidationReport& r, const std::string& path) {
     w.attribute("/", "rheology_mean_abs_mu_wall_error", r.rheology_mean_abs_mu_wall_error);
     w.attribute("/", "rheology_rms_velocity_error", r.rheology_rms_velocity_error);
     w.attribute("/", "temperature_rms_theta_log_error", r.temperature_rms_theta_log_error);
+    w.attribute("/", "homogeneous_mu_min", r.homogeneous_mu_min);
+    w.attribute("/", "homogeneous_mu_max", r.homogeneous_mu_max);
     w.attribute("/", "notes", joined(r.notes));
     w.group("/points");
     std::vector<std::string> order;
@@ -550,6 +637,11 @@ void write_validation_file(const ValidationReport& r, const std::string& path) {
       w.attribute(g, "rheology_mu_wall", v.rheology_mu_wall);
       w.attribute(g, "rheology_velocity_rms_error", v.rheology_velocity_rms_error);
       w.attribute(g, "temperature_theta_rms_log_error", v.temperature_theta_rms_log_error);
+      const std::pair<const char*, double> flow[] = {
+          {"bottom_slip", v.bottom_slip}, {"top_slip", v.top_slip}, {"z_half_speed", v.z_half_speed},
+          {"bulk_I", v.bulk_I}, {"bulk_I_ratio", v.bulk_I_ratio}, {"bulk_theta_over_source", v.bulk_theta_over_source},
+          {"homogeneous_mu", v.homogeneous_mu}, {"degeneracy_slope", v.degeneracy_slope}};
+      for (const auto& [name, value] : flow) w.attribute(g, std::string("flow_") + name, value);
       if (v.rheology_ok)
         w.dataset(g + "/rheology_u", v.rheology_u, {}, "d/t", "velocity from the DEM's Theta(z) through F (bulk layers)");
       if (v.temperature_ok)

@@ -78,6 +78,23 @@ struct PointValidation {
   std::string temperature_message;
   double temperature_theta_rms_log_error = analysis::nan;
   std::vector<double> temperature_theta;          // at the bulk layers
+
+  // The DEM's flow against the closure's assumptions (docs/model.md, "Why the closure can
+  // fail"): where the shear localises, and where the bulk sits relative to the homogeneous
+  // no-vibration state Theta = c I^a of the calibration.
+  bool flow_ok = false;
+  double bottom_slip = analysis::nan;     // u_x of the layer next to the vibrating wall / v
+  double top_slip = analysis::nan;        // 1 - u_x of the layer next to the sheared wall / v
+  double z_half_speed = analysis::nan;    // z [d] where u_x first reaches v/2 (linear between layer centres)
+  // Over the upper half of the bulk layers (z >= their median), geometric means:
+  double bulk_I_ratio = analysis::nan;            // I / I_wall
+  double bulk_theta_over_source = analysis::nan;  // Theta / (c I^a)
+  double bulk_I = analysis::nan;                  // I
+  // The friction of the homogeneous state at that I, F(I) (c I^a)^(-alpha), and its slope
+  // in ln I, d ln F/d ln I - a alpha: near zero the bulk equation is degenerate (mu hardly
+  // depends on I along Theta = c I^a, so small errors in F or c move I by decades).
+  double homogeneous_mu = analysis::nan;
+  double degeneracy_slope = analysis::nan;
 };
 
 struct ValidationReport {
@@ -96,6 +113,10 @@ struct ValidationReport {
   double rheology_rms_velocity_error = analysis::nan;
   double temperature_rms_theta_log_error = analysis::nan;
   std::size_t solved = 0, failed = 0;
+  // The homogeneous state's friction F(I) (c I^a)^(-alpha) over the calibrated range of I
+  // (its lowest and highest value, 200 points in ln I): a DEM mu_wall below the lowest
+  // admits no homogeneous bulk, and no sheared-wall condition Theta(H) = c I(H)^a.
+  double homogeneous_mu_min = analysis::nan, homogeneous_mu_max = analysis::nan;
 };
 
 // Reads the calibration and the campaign, predicts every chosen point, compares. Throws
