@@ -45,6 +45,8 @@
 //                       1,2,4,16,64), e.g. --copies=256 for the GPU batch of 256
 //   --steps=N           short fixed run for instruction counts (valgrind --tool=callgrind):
 //                       every shear/ case does 100 warm-up steps and one timed iteration of N
+//   --warmup=N          warm-up steps of every shear/ case instead (with --steps: the cache
+//                       simulator's runs of the 1e6-grain cell, where each step is slow)
 //   --kernels=host|portable  the kernel set of every case (kernels/kernel_set.hpp; default:
 //                       the build's, host on CPU backends); the label of each row names it
 #include <benchmark/benchmark.h>
@@ -814,6 +816,7 @@ int main(int argc, char** argv) {
   const std::vector<std::string> tiles_opt = take_option(argc, argv, "tiles");
   const std::vector<std::string> cache_opt = take_option(argc, argv, "packing-cache");
   const std::vector<std::string> steps_opt = take_option(argc, argv, "steps");
+  const std::vector<std::string> warmup_opt = take_option(argc, argv, "warmup");
   const std::vector<std::string> write_packing_opt = take_option(argc, argv, "write-packing");
   const std::vector<std::string> copies_opt = take_option(argc, argv, "copies");
   const std::vector<std::string> kernels_opt = take_option(argc, argv, "kernels");
@@ -944,6 +947,21 @@ int main(int argc, char** argv) {
       c.steps_per_iter = steps;
       c.iterations = 1;
     }
+  }
+  if (!warmup_opt.empty()) {
+    long warmup = -1;
+    try {
+      std::size_t used = 0;
+      warmup = std::stol(warmup_opt.back(), &used);
+      if (used != warmup_opt.back().size()) warmup = -1;
+    } catch (const std::exception&) {
+      warmup = -1;
+    }
+    if (warmup < 0) {
+      std::fprintf(stderr, "bench: error: --warmup=%s is not a non-negative integer\n", warmup_opt.back().c_str());
+      return 2;
+    }
+    for (Case& c : cases) c.warmup = warmup;
   }
   for (const Case& c : cases)
     benchmark::RegisterBenchmark(("shear/" + c.name).c_str(), bm_shear, c)
