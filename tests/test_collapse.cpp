@@ -620,6 +620,21 @@ TEST(Collapse, SlipFitAndTheVersionTwoClosureFile) {
   EXPECT_NEAR(s.estimate("g1").value, 2.0, 1e-9);
   EXPECT_NEAR(s.estimate("g2").value, 0.7, 1e-9);
   EXPECT_FALSE(fit_slip({1, 2, 3}, {0.1, 0.2, 0.3}, {1e-4, 1e-3, 1e-2}).ok);  // 3 runs: too few
+  // With a ln Gamma term (the vibrated runs' law): 4 coefficients, 5 runs needed.
+  std::vector<double> gamma, slip_v;
+  for (int i = 0; i < 6; ++i) {
+    gamma.push_back(std::pow(3.0, (i * 5) % 4));
+    slip_v.push_back(std::exp(-2.5 + 0.1 * std::log(mu[i]) + 0.2 * std::log(theta[i]) + 0.25 * std::log(gamma[i])));
+  }
+  const Summary sv = fit_slip(slip_v, mu, theta, &gamma);
+  ASSERT_TRUE(sv.ok) << sv.message;
+  EXPECT_NEAR(sv.estimate("g0").value, -2.5, 1e-9);
+  EXPECT_NEAR(sv.estimate("g1").value, 0.1, 1e-9);
+  EXPECT_NEAR(sv.estimate("g2").value, 0.2, 1e-9);
+  EXPECT_NEAR(sv.estimate("g3").value, 0.25, 1e-9);
+  const std::vector<double> four(gamma.begin(), gamma.begin() + 4);
+  EXPECT_FALSE(fit_slip({slip_v.begin(), slip_v.begin() + 4}, {mu.begin(), mu.begin() + 4},
+                        {theta.begin(), theta.begin() + 4}, &four).ok);
 
   Closure c;
   c.ok = true;

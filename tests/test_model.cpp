@@ -631,6 +631,94 @@ TEST(Calibration, TheDrivePowerWallRelation) {
   }
 }
 
+TEST(Calibration, TheDrivePowerDecayLength) {
+  std::string text = kCrossoverCalibration;
+  const std::string from = "z0 = 2.0\n";
+  text.replace(text.find(from), from.size(), "z0 = 2.0\nz0_gamma_exponent = -0.1\nz0_amplitude_exponent = 0.08\n");
+  const ClosureCalibration c = parse_calibration(text, "closure.toml");
+  ASSERT_TRUE(c.z0_drive_exponents.has_value());
+  // z0 Gamma^m_z A~^q_z at a vibrated point, z0 itself without vibration.
+  EXPECT_NEAR(decay_length(c, 30.0, 0.01), 2.0 * std::pow(30.0, -0.1) * std::pow(0.01, 0.08), 1e-14);
+  EXPECT_DOUBLE_EQ(decay_length(c, 0.0, 0.01), 2.0);
+  EXPECT_DOUBLE_EQ(decay_length(parse_calibration(kCrossoverCalibration, "closure.toml"), 30.0, 0.01), 2.0);
+  // The prediction is the one of a constant z0 equal to that value.
+  ModelCommand m;
+  m.gamma = 30;
+  m.amplitude = 0.01;
+  m.pressure = 1e-4;
+  m.inertial_number = 1e-2;
+  m.height = 10;
+  ClosureCalibration constant = c;
+  constant.z0_drive_exponents.reset();
+  constant.z0.value = decay_length(c, 30.0, 0.01);
+  const ModelPrediction a = predict(c, m), b = predict(constant, m);
+  EXPECT_DOUBLE_EQ(a.z0, constant.z0.value);
+  EXPECT_DOUBLE_EQ(a.state.mu_wall, b.state.mu_wall);
+  for (std::size_t j = 0; j < a.state.theta.size(); ++j) EXPECT_DOUBLE_EQ(a.state.theta[j], b.state.theta[j]);
+  EXPECT_NE(format_model_table(m, a).find("z0 = "), std::string::npos);
+  // Both exponents or none, and only in version 2.
+  struct Bad {
+    std::string from, to, expected;
+  } cases[] = {{"z0_amplitude_exponent = 0.08\n", "", "wall.z0_gamma_exponent without wall.z0_amplitude_exponent"},
+               {"z0_gamma_exponent = -0.1\n", "", "wall.z0_amplitude_exponent without wall.z0_gamma_exponent"},
+               {"z0_gamma_exponent = -0.1", "z0_gamma_exponent = \"x\"", "wall.z0_gamma_exponent: expected a number"}};
+  for (const Bad& k : cases) {
+    std::string bad = text;
+    bad.replace(bad.find(k.from), k.from.size(), k.to);
+    try {
+      parse_calibration(bad, "closure.toml");
+      ADD_FAILURE() << "accepted: " << k.expected;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(k.expected), std::string::npos) << e.what();
+    }
+  }
+  try {
+    parse_calibration(replaced("z0 = 2.0\n", "z0 = 2.0\nz0_gamma_exponent = -0.1\nz0_amplitude_exponent = 0.08\n"),
+                      "closure.toml");
+    ADD_FAILURE() << "a version-1 file with z0 exponents was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("version 1 has a constant z0"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Calibration, TheVibratedBottomSlip) {
+  std::string text = kCrossoverCalibration;
+  const std::string from = "top = [-3.0, 1.0, 0.0]\n";
+  text.replace(text.find(from), from.size(), from + "bottom_vibrated = [-2.0, 0.5, 0.2, 0.25]\n");
+  const ClosureCalibration c = parse_calibration(text, "closure.toml");
+  ASSERT_TRUE(c.slip_bottom_vibrated.has_value());
+  // At a vibrated point the ln Gamma term joins g0; without vibration slip.bottom holds.
+  const ClosureLaw vibrated = point_law(c, 0.0, 30.0, 0.01), still = point_law(c, 0.0, 0.0, 0.0);
+  ASSERT_TRUE(vibrated.slip.has_value());
+  EXPECT_DOUBLE_EQ(vibrated.slip->bottom[0], -2.0 + 0.25 * std::log(30.0));
+  EXPECT_DOUBLE_EQ(vibrated.slip->bottom[1], 0.5);
+  EXPECT_DOUBLE_EQ(vibrated.slip->bottom[2], 0.2);
+  EXPECT_DOUBLE_EQ(vibrated.slip->top[0], -3.0);
+  EXPECT_DOUBLE_EQ(still.slip->bottom[0], -1.0);
+  // The prediction is the one of a calibration whose slip.bottom is the folded law.
+  ModelCommand m;
+  m.gamma = 30;
+  m.amplitude = 0.01;
+  m.pressure = 1e-4;
+  m.inertial_number = 1e-2;
+  m.height = 10;
+  ClosureCalibration folded = c;
+  folded.slip_bottom_vibrated.reset();
+  folded.slip->bottom = vibrated.slip->bottom;
+  const ModelPrediction a = predict(c, m), b = predict(folded, m);
+  EXPECT_DOUBLE_EQ(a.state.mu_wall, b.state.mu_wall);
+  EXPECT_DOUBLE_EQ(a.velocity.front(), b.velocity.front());
+  std::string bad = text;
+  bad.replace(bad.find(", 0.25]"), 7, "]");
+  try {
+    parse_calibration(bad, "closure.toml");
+    ADD_FAILURE() << "accepted 3 numbers for slip.bottom_vibrated";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("slip.bottom_vibrated: expected an array of 4 numbers"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(FrictionLawForms, PowerCrossoverHasItsTwoSlopesAndAnExactInverse) {
   const PowerCrossover p{0.5, 0.25, 0.5, 1e-2};
   const FrictionLaw F(0.2, p, 1e-8, 10.0);

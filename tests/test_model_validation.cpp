@@ -67,12 +67,12 @@ analysis::Profile profile(const std::string& name, std::vector<double> value, do
   return p;
 }
 
-// DIR/analysis.h5 holding the closure's solution (2001 grid nodes) at layer centres
+// DIR/analysis.h5 holding the closure's solution (2001 grid nodes unless told) at layer centres
 // z = 0.5, 1.5, ... inside the gap, as a DEM run would report it.
 // `reported_theta0_factor` scales the wall fit's Theta0 written to analysis.h5 (an
 // extrapolation that misses the wall value).
 void write_point(const fs::path& dir, const SyntheticPoint& pt, const fs::path& calibration,
-                 double reported_theta0_factor = 1.0) {
+                 double reported_theta0_factor = 1.0, std::size_t grid_points = 2001) {
   fs::create_directories(dir);
   ModelCommand m;
   m.calibration = calibration.string();
@@ -81,7 +81,7 @@ void write_point(const fs::path& dir, const SyntheticPoint& pt, const fs::path& 
   m.pressure = pt.pressure;
   m.wall_speed = pt.wall_speed;
   m.height = pt.gap;
-  m.points = 2001;
+  m.points = grid_points;
   const ModelPrediction p = predict(read_calibration(calibration.string()), m);
 
   analysis::Analysis a;
@@ -106,7 +106,7 @@ void write_point(const fs::path& dir, const SyntheticPoint& pt, const fs::path& 
     a.bulk_layers.push_back(a.z.size() - 1);
     // Nearest node of the fine grid (spacing gap/2000): a "measurement" independent of the
     // validation's own interpolation on its coarser grid.
-    const auto j = static_cast<std::size_t>(std::lround(z / pt.gap * 2000.0));
+    const auto j = static_cast<std::size_t>(std::lround(z / pt.gap * static_cast<double>(grid_points - 1)));
     theta.push_back(p.state.theta[j]);
     I.push_back(p.state.inertial_number[j]);
     u.push_back(p.velocity[j]);
@@ -438,6 +438,58 @@ TEST(CollapseFitTemperature, FittedWallValuesRecoverTheWallTemperatureTheExtrapo
   // The reported extrapolations still drive the exponential-fit wall relation without the option.
   ASSERT_TRUE(reported.T0.ok);
   EXPECT_NEAR(reported.T0.estimate("prefactor").value / truth.T0_prefactor, 1.6, 0.05);
+}
+
+TEST(CollapseFitTemperature, TheDrivePowerDecayLengthRecoversItsLaw) {
+  // The closure's profiles with z0 = 2 Gamma^-0.1 A~^0.1: each vibrated run's own z0 of the
+  // temperature equation, and the law fitted to them, come back; the calibration written
+  // reads back as format version 2 with that decay length.
+  TempDir tmp("tremor_test_validation");
+  collapse::Closure truth = true_closure();
+  truth.z0 = 2.0;
+  truth.has_z0_drive = true;
+  truth.z0_gamma_exponent = -0.1;
+  truth.z0_amplitude_exponent = 0.1;
+  write_closure(tmp.path() / "truth.toml", truth);
+  const ClosureCalibration truth_cal = read_calibration((tmp.path() / "truth.toml").string());
+  std::vector<SyntheticPoint> points(6);
+  points[1].wall_speed = 0.004;
+  for (std::size_t i = 2; i < points.size(); ++i) {
+    points[i].gamma = i % 2 == 0 ? 10.0 : 30.0;
+    points[i].amplitude = i < 4 ? 0.05 : 0.01;
+    points[i].wall_speed = 0.005;
+  }
+  std::ofstream index(tmp.path() / "index.csv");
+  index << "point,dir,status,drive.gamma,drive.amplitude,contact.friction\n";
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    // 401 nodes: the short decay lengths make the 2001-node solves slow, and h = 0.0225 d keeps
+    // the discretisation error near 1e-4 relative.
+    write_point(tmp.path() / ("p" + std::to_string(i)), points[i], tmp.path() / "truth.toml", 1.0, 401);
+    index << i << ",p" << i << ",done," << points[i].gamma << "," << points[i].amplitude << ",0.5\n";
+  }
+  index.close();
+  collapse::CollapseSettings settings;
+  settings.fit_temperature = true;
+  settings.z0_form = "drive_power";
+  settings.bootstrap = 0;
+  const collapse::CollapseResult r = collapse::analyze_campaign(collapse::read_campaign(tmp.path().string()), settings);
+  ASSERT_TRUE(r.z0_drive.ok) << r.z0_drive.message;
+  for (std::size_t i = 0; i < r.campaign.runs.size(); ++i) {
+    const collapse::RunInfo& run = r.campaign.runs[i];
+    if (!run.vibrated) continue;
+    EXPECT_NEAR(r.z0_equation[i] / decay_length(truth_cal, run.gamma, run.amplitude), 1.0, 0.03) << run.point;
+  }
+  EXPECT_NEAR(r.z0_drive.estimate("gamma_exponent").value, -0.1, 0.03);
+  EXPECT_NEAR(r.z0_drive.estimate("amplitude_exponent").value, 0.1, 0.03);
+  EXPECT_NEAR(r.z0_drive.estimate("prefactor").value / 2.0, 1.0, 0.1);
+  ASSERT_TRUE(r.closure.ok) << r.closure.message;
+  const ClosureCalibration cal = parse_calibration(collapse::format_closure(r.closure, "c"), "closure.toml");
+  EXPECT_EQ(cal.format_version, 2);
+  ASSERT_TRUE(cal.z0_drive_exponents.has_value());
+  EXPECT_NEAR(decay_length(cal, 30.0, 0.05) / decay_length(truth_cal, 30.0, 0.05), 1.0, 0.03);
+  // It needs the temperature fit.
+  settings.fit_temperature = false;
+  EXPECT_THROW(collapse::analyze_campaign(collapse::read_campaign(tmp.path().string()), settings), ConfigError);
 }
 
 TEST(CollapseHoldOut, HeldOutPointsLeaveEveryFitAndAreListedInTheCalibration) {

@@ -331,6 +331,29 @@ bool in_wall_set(const RunInfo& run, double friction, double wall_gamma_min) {
   return run.vibrated && same_value(run.friction, friction) && run.gamma >= wall_gamma_min * (1 - 1e-9);
 }
 
+// z0 = k Gamma^m A~^q: each vibrated case's own decay length of the temperature equation at
+// the fitted c (golden section in ln z0 over [0.3, 10] d, its wall value as in the fit),
+// then ln z0 regressed on ln Gamma and ln A~ over the runs with Gamma >= wall_gamma_min.
+void fit_decay_lengths(CollapseResult& r, const std::vector<TemperatureCase>& cases, double c, double a) {
+  std::vector<double> ln_gamma, ln_amplitude, ln_z0;
+  for (const TemperatureCase& tc : cases) {
+    const RunInfo& run = r.campaign.runs[tc.run];
+    if (!run.vibrated) continue;
+    const std::vector<TemperatureCase> one{tc};
+    std::size_t count = 0;
+    auto cost = [&](double ln_z) { return temperature_cost(one, std::exp(ln_z), c, a, count); };
+    const double ln_z = golden_minimum(std::log(0.3), std::log(10.0), cost);
+    if (!std::isfinite(cost(ln_z))) continue;
+    r.z0_equation[tc.run] = std::exp(ln_z);
+    if (!in_wall_set(run, r.friction, r.settings.wall_gamma_min)) continue;
+    ln_gamma.push_back(std::log(run.gamma));
+    ln_amplitude.push_back(std::log(run.amplitude));
+    ln_z0.push_back(ln_z);
+  }
+  r.z0_drive = fit_drive_power(ln_gamma, ln_amplitude, ln_z0);
+  r.z0_drive.message = r.z0_drive.ok ? fmt::format("each run's z0 at the temperature fit's c = {}", c) : r.z0_drive.message;
+}
+
 // The wall fits again with Theta0 and z0 from the exponential fit of Theta(z) over each of
 // settings.theta0_ranges, and with the wall layer's measured Theta as Theta0: how much the
 // wall relation and z0 owe to the extrapolation and its range.
@@ -492,9 +515,14 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
   if (settings.wall_values == "fitted" && !settings.fit_temperature)
     throw ConfigError("--wall-values fitted needs --fit-temperature (the wall values are fitted with z0 and c)");
   const bool fit_wall_values = settings.wall_values == "fitted";
+  if (settings.z0_form != "constant" && settings.z0_form != "drive_power")
+    throw ConfigError(fmt::format("--z0-form {}: expected constant or drive_power", settings.z0_form));
+  if (settings.z0_form == "drive_power" && !settings.fit_temperature)
+    throw ConfigError("--z0-form drive_power needs --fit-temperature (each run's z0 is fitted with the equation's c)");
   // The wall value of each vibrated run of the analysed friction, before any fit ("fitted":
   // filled in by the temperature fit below).
   r.theta0_equation.assign(c.runs.size(), nan);
+  r.z0_equation.assign(c.runs.size(), nan);
   r.wall_value.assign(c.runs.size(), nan);
   for (std::size_t i = 0; i < c.runs.size(); ++i) {
     const RunInfo& run = c.runs[i];
@@ -548,8 +576,12 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
       if (fit_wall_values && r.temperature_fit.ok)
         for (std::size_t i = 0; i < cases.size(); ++i)
           if (cases[i].fit_wall) r.theta0_equation[cases[i].run] = r.wall_value[cases[i].run] = wall_values[i];
+      if (settings.z0_form == "drive_power" && r.temperature_fit.ok)
+        fit_decay_lengths(r, cases, r.temperature_fit.estimate("c").value, r.temperature_fit.number("a"));
     }
   }
+  if (settings.z0_form == "drive_power" && !r.temperature_fit.ok && r.z0_drive.message.empty())
+    r.z0_drive.message = "needs the temperature fit: " + r.temperature_fit.message;
 
   // The vibrating wall: T0 against (A 2 pi f)^2 and Theta0 against (Gamma, A~), from the
   // chosen wall values; z0 against the run parameters.
@@ -618,6 +650,7 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
   // wall value, else (no vibration: the homogeneous state) the layer's Theta.
   {
     std::vector<double> bottom, top, mu, theta_bottom, theta_top;
+    std::vector<double> bottom_v, mu_v, theta_v, gamma_v;  // the vibrated runs
     for (std::size_t i = 0; i < c.runs.size(); ++i) {
       const RunInfo& run = c.runs[i];
       if (!same_value(run.friction, r.friction) || !positive(run.pressure) || !positive(run.gap.value)) continue;
@@ -637,9 +670,18 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
       mu.push_back(run.mu_wall.value);
       theta_bottom.push_back(run.vibrated ? r.wall_value[i] : l.theta[k0]);
       theta_top.push_back(l.theta[k1]);
+      if (run.vibrated) {
+        bottom_v.push_back(bottom.back());
+        mu_v.push_back(mu.back());
+        theta_v.push_back(theta_bottom.back());
+        gamma_v.push_back(run.gamma);
+      }
     }
     r.slip_bottom = fit_slip(bottom, mu, theta_bottom);
     r.slip_top = fit_slip(top, mu, theta_top);
+    // Vibrated and unvibrated runs slip differently (the vibration breaks contacts at the wall
+    // at a rate set by Gamma): the vibrated runs' own law.
+    r.slip_bottom_vibrated = fit_slip(bottom_v, mu_v, theta_v, &gamma_v);
     r.slip_bottom.message = fmt::format("bottom Theta: the {} wall value of vibrated runs", settings.wall_values) +
                             (r.slip_bottom.message.empty() ? "" : "; " + r.slip_bottom.message);
   }
@@ -717,6 +759,10 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
     missing.push_back("power-crossover collapse: " + r.collapse_crossover.message);
   if (settings.slip && !r.slip_bottom.ok) missing.push_back("bottom slip: " + r.slip_bottom.message);
   if (settings.slip && !r.slip_top.ok) missing.push_back("top slip: " + r.slip_top.message);
+  if (settings.slip_vibrated && !settings.slip)
+    throw ConfigError("--slip-vibrated needs --slip (the law without vibration stays the slip.bottom of [slip])");
+  if (settings.slip_vibrated && !r.slip_bottom_vibrated.ok)
+    missing.push_back("bottom slip of the vibrated runs: " + r.slip_bottom_vibrated.message);
   if (source == nullptr) missing.push_back(fmt::format("source: no no-vibration run with mu_g = {}", r.friction));
   else if (!source->theta_power.ok) missing.push_back("source: " + source->theta_power.message);
   const bool drive_wall = settings.wall_form == "drive_power";
@@ -725,6 +771,7 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
   if (!r.z0.ok) missing.push_back("wall z0: " + r.z0.message);
   if (settings.fit_temperature && !r.temperature_fit.ok)
     missing.push_back("temperature equation: " + r.temperature_fit.message);
+  if (settings.z0_form == "drive_power" && !r.z0_drive.ok) missing.push_back("z0 drive power: " + r.z0_drive.message);
   if (!missing.empty()) {
     cl.message = "not written: ";
     for (std::size_t i = 0; i < missing.size(); ++i) cl.message += (i ? "; " : "") + missing[i];
@@ -749,6 +796,11 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
       for (std::size_t j = 0; j < 3; ++j) {
         cl.slip_bottom[j] = r.slip_bottom.estimate(fmt::format("g{}", j)).value;
         cl.slip_top[j] = r.slip_top.estimate(fmt::format("g{}", j)).value;
+      }
+      if (settings.slip_vibrated) {
+        cl.has_slip_vibrated = true;
+        for (std::size_t j = 0; j < 4; ++j)
+          cl.slip_bottom_vibrated[j] = r.slip_bottom_vibrated.estimate(fmt::format("g{}", j)).value;
       }
     }
     cl.c = source->theta_power.estimate("c").value;
@@ -778,6 +830,13 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
       cl.z0 = r.temperature_fit.estimate("z0").value;
       cl.z0_error = nan;
     }
+    if (settings.z0_form == "drive_power") {
+      cl.has_z0_drive = true;
+      cl.z0 = r.z0_drive.estimate("prefactor").value;
+      cl.z0_error = r.z0_drive.estimate("prefactor").error;
+      cl.z0_gamma_exponent = r.z0_drive.estimate("gamma_exponent").value;
+      cl.z0_amplitude_exponent = r.z0_drive.estimate("amplitude_exponent").value;
+    }
   }
   r.notes.insert(r.notes.begin(), c.notes.begin(), c.notes.end());
   return r;
@@ -792,7 +851,7 @@ std::string format_closure(const Closure& cl, const std::string& campaign_dir) {
                      cl.friction);
   const bool crossover = cl.F_form == "power_crossover";
   const bool drive_wall = cl.wall_form == "drive_power";
-  const bool version_2 = crossover || cl.has_slip || drive_wall;
+  const bool version_2 = crossover || cl.has_slip || drive_wall || cl.has_z0_drive;
   // Version 1 unless a version-2 feature is used, so that older readers keep reading the rest.
   out += fmt::format("format = \"tremor-closure\"\nformat_version = {}\n\n", version_2 ? 2 : 1);
   if (crossover) {
@@ -830,11 +889,23 @@ std::string format_closure(const Closure& cl, const std::string& campaign_dir) {
     out += fitted("T0_prefactor", cl.T0_prefactor, cl.T0_prefactor_error);
     out += fitted("T0_exponent", cl.T0_exponent, cl.T0_exponent_error);
   }
-  out += fitted("z0", cl.z0, cl.z0_error);
+  if (cl.has_z0_drive) {
+    out += "# decay length of a vibrated point: z0 Gamma^z0_gamma_exponent A~^z0_amplitude_exponent\n";
+    out += fitted("z0", cl.z0, cl.z0_error);
+    out += fmt::format("z0_gamma_exponent = {}\nz0_amplitude_exponent = {}\n", f(cl.z0_gamma_exponent),
+                       f(cl.z0_amplitude_exponent));
+  } else {
+    out += fitted("z0", cl.z0, cl.z0_error);
+  }
   if (cl.has_slip) {
     out += "\n[slip]                     # u_s = I_s d sqrt(p/rho), ln I_s = g0 + g1 ln mu_wall + g2 ln Theta(wall)\n";
     out += fmt::format("bottom = [{}, {}, {}]\ntop = [{}, {}, {}]\n", f(cl.slip_bottom[0]), f(cl.slip_bottom[1]),
                        f(cl.slip_bottom[2]), f(cl.slip_top[0]), f(cl.slip_top[1]), f(cl.slip_top[2]));
+    if (cl.has_slip_vibrated)
+      out += fmt::format("# at a vibrated point: ln I_s = g0 + g1 ln mu_wall + g2 ln Theta(0) + g3 ln Gamma\n"
+                         "bottom_vibrated = [{}, {}, {}, {}]\n",
+                         f(cl.slip_bottom_vibrated[0]), f(cl.slip_bottom_vibrated[1]), f(cl.slip_bottom_vibrated[2]),
+                         f(cl.slip_bottom_vibrated[3]));
   }
   // Read by `tremor validate-model` (the points it checks by default); ignored by `tremor model`.
   out += "\n[provenance]\n";

@@ -36,6 +36,9 @@ struct CollapseSettings {
   double F_small_exponent = nan;
   double T0_exponent = nan;
   bool slip = false;
+  // With slip: also a bottom slip law for vibrated points, fitted over the vibrated runs alone
+  // with a ln Gamma term (closure.toml slip.bottom_vibrated).
+  bool slip_vibrated = false;
   // The wall relation in closure.toml: "velocity_power" (T0 = k ((A 2 pi f)^2)^s) or
   // "drive_power" (Theta0 = k Gamma^m A~^q); both are fitted over the vibrated runs with
   // Gamma >= wall_gamma_min.
@@ -50,6 +53,9 @@ struct CollapseSettings {
   // z = 0), "layer" (the measured Theta of the layer next to the wall) or "fitted" (fitted with
   // (z0, c) by the temperature fit; needs fit_temperature).
   std::string wall_values = "exponential";
+  // The decay length in closure.toml: "constant" (the paper) or "drive_power" (z0 = k Gamma^m
+  // A~^q from each vibrated run's own z0 at the temperature fit's c; needs fit_temperature).
+  std::string z0_form = "constant";
   // The z ranges [z_min, z_max] of layer centres [d] over which the exponential fit of
   // Theta(z) is repeated, to show how Theta0, T0's slope and z0 depend on the fit's range.
   std::vector<std::array<double, 2>> theta0_ranges{{1.0, 4.0}, {2.0, 5.0}, {2.0, 8.0}, {4.0, 8.0}};
@@ -84,6 +90,9 @@ struct Closure {
   // [slip] (format_version 2): ln I_s = g0 + g1 ln mu_wall + g2 ln Theta(wall) at each wall.
   bool has_slip = false;
   std::array<double, 3> slip_bottom{nan, nan, nan}, slip_top{nan, nan, nan};
+  // slip.bottom_vibrated: ln I_s = g0 + g1 ln mu_wall + g2 ln Theta(0) + g3 ln Gamma at vibrated points.
+  bool has_slip_vibrated = false;
+  std::array<double, 4> slip_bottom_vibrated{nan, nan, nan, nan};
   std::array<double, 2> I_range{nan, nan};
   double c = nan, c_error = nan, b = nan, b_error = nan;
   double T0_prefactor = nan, T0_prefactor_error = nan, T0_exponent = nan, T0_exponent_error = nan;
@@ -92,6 +101,9 @@ struct Closure {
   double theta0_gamma_exponent = nan, theta0_gamma_exponent_error = nan;
   double theta0_amplitude_exponent = nan, theta0_amplitude_exponent_error = nan;
   double z0 = nan, z0_error = nan;
+  // z0 = z0 Gamma^m_z A~^q_z at a vibrated point (format_version 2) instead of a constant.
+  bool has_z0_drive = false;
+  double z0_gamma_exponent = nan, z0_amplitude_exponent = nan;
   std::vector<std::string> held_out;  // directories of the points kept out of the fits
 };
 
@@ -105,6 +117,7 @@ struct CollapseResult {
   Summary collapse;
   Summary collapse_crossover;            // the same with the power-crossover F
   Summary slip_bottom, slip_top;         // the wall slip laws (ln I_s on ln mu_wall, ln Theta_w)
+  Summary slip_bottom_vibrated;          // the bottom law over the vibrated runs, with ln Gamma
   Summary T0;                            // T0 = k ((A 2 pi f)^2)^s
   Summary theta0_drive;                  // Theta0 = k Gamma^m A~^q
   // The temperature equation z0^2 Theta'' - Theta + c I^a = 0 fitted to Theta(z) of every
@@ -114,6 +127,10 @@ struct CollapseResult {
   // [runs]: the wall value fitted with the temperature equation (wall_values "fitted"; NaN
   // for the runs without one), and the wall value used (settings.wall_values; NaN without).
   std::vector<double> theta0_equation, wall_value;
+  // [runs]: each vibrated run's own z0 of the temperature equation (z0_form "drive_power"),
+  // and their law z0 = k Gamma^m A~^q (prefactor, gamma_exponent, amplitude_exponent, rms).
+  std::vector<double> z0_equation;
+  Summary z0_drive;
   // The wall fits repeated over settings.theta0_ranges (arrays per range: z_min, z_max,
   // runs, T0_exponent, gamma_exponent, amplitude_exponent with errors, drive_rms,
   // z0_mean with its error, z0_spread), and [runs][ranges] the Theta0 and z0 of each run.

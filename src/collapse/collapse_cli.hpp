@@ -83,6 +83,9 @@ inline CLI::App* add_collapse_subcommand(CLI::App& app, CollapseCommand& command
   sub->add_flag("--slip", s.slip,
                 "Fit the wall slip (ln I_s = g0 + g1 ln mu_wall + g2 ln Theta of the layer next to each wall) and "
                 "write it to closure.toml ([slip])");
+  sub->add_flag("--slip-vibrated", s.slip_vibrated,
+                "With --slip: also write the bottom slip law of the vibrated runs alone, with a ln Gamma term "
+                "(slip.bottom_vibrated), which the closure uses at vibrated points");
   sub->add_flag("--fit-temperature", s.fit_temperature,
                 "Take closure.toml's z0 and c from a fit of the temperature equation to every run's Theta(z), each "
                 "with its own I(z) as the source and its own wall value, instead of the mean decay length and the "
@@ -94,6 +97,12 @@ inline CLI::App* add_collapse_subcommand(CLI::App& app, CollapseCommand& command
       ->type_name("WHICH")
       ->capture_default_str()
       ->check(CLI::IsMember({"exponential", "layer", "fitted"}));
+  sub->add_option("--z0-form", s.z0_form,
+                  "Decay length in closure.toml: constant (the paper) or drive_power (z0 = k Gamma^m A~^q, from each "
+                  "vibrated run's own z0 at the temperature fit's c; needs --fit-temperature)")
+      ->type_name("FORM")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"constant", "drive_power"}));
   sub->add_option("--theta0-ranges", command.theta0_ranges,
                   "z ranges (layer centres, d; ZMIN:ZMAX, comma-separated) over which the exponential fit of "
                   "Theta(z) is repeated to show how Theta0, the wall relations and z0 depend on the range "

@@ -119,6 +119,7 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
     w.attribute("/options", "seed", static_cast<std::int64_t>(s.seed));
     w.attribute("/options", "fit_temperature", static_cast<std::int64_t>(s.fit_temperature ? 1 : 0));
     w.attribute("/options", "wall_values", s.wall_values);
+    w.attribute("/options", "z0_form", s.z0_form);
 
     w.group("/runs");
     {
@@ -147,6 +148,7 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
       }
       columns["Theta0_equation"] = r.theta0_equation;
       columns["wall_value"] = r.wall_value;
+      columns["z0_equation"] = r.z0_equation;
       w.string_dataset("/runs/point", point, "index.csv point (or the directory name)");
       w.string_dataset("/runs/dir", dir, "point directory relative to the campaign");
       w.dataset("/runs/vibrated", vibrated, {}, "", "1: A, f and Gamma > 0");
@@ -209,12 +211,14 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
     w.group("/slip");
     write_summary(w, "/slip/bottom", r.slip_bottom);
     write_summary(w, "/slip/top", r.slip_top);
+    write_summary(w, "/slip/bottom_vibrated", r.slip_bottom_vibrated);
     w.group("/walls");
     write_summary(w, "/walls/T0", r.T0);
     write_summary(w, "/walls/theta0_drive", r.theta0_drive);
     write_summary(w, "/temperature_fit", r.temperature_fit);
     write_summary(w, "/walls/theta0_ranges", r.theta0_ranges);
     write_summary(w, "/walls/theta0_wall_layer", r.theta0_wall_layer);
+    write_summary(w, "/walls/z0_drive", r.z0_drive);
     write_summary(w, "/walls/z0", r.z0);
     w.attribute("/walls/z0", "set", r.z0_set);
     for (const GroupMeans& g : r.z0_groups) {
@@ -250,6 +254,10 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
     for (const auto& [name, v] : closure_values) w.attribute("/closure", name, v);
     w.attribute("/closure", "F_form", cl.F_form);
     w.attribute("/closure", "wall_form", cl.wall_form);
+    if (cl.has_z0_drive) {
+      w.attribute("/closure", "z0_gamma_exponent", cl.z0_gamma_exponent);
+      w.attribute("/closure", "z0_amplitude_exponent", cl.z0_amplitude_exponent);
+    }
     if (cl.wall_form == "drive_power") {
       w.attribute("/closure", "theta0_prefactor", cl.theta0_prefactor);
       w.attribute("/closure", "theta0_gamma_exponent", cl.theta0_gamma_exponent);
@@ -264,6 +272,9 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
     if (cl.has_slip) {
       w.dataset("/closure/slip_bottom", std::vector<double>(cl.slip_bottom.begin(), cl.slip_bottom.end()));
       w.dataset("/closure/slip_top", std::vector<double>(cl.slip_top.begin(), cl.slip_top.end()));
+      if (cl.has_slip_vibrated)
+        w.dataset("/closure/slip_bottom_vibrated",
+                  std::vector<double>(cl.slip_bottom_vibrated.begin(), cl.slip_bottom_vibrated.end()));
     }
     w.dataset("/closure/F_coefficients", std::vector<double>(cl.F_coefficients.begin(), cl.F_coefficients.end()));
     w.dataset("/closure/I_range", std::vector<double>(cl.I_range.begin(), cl.I_range.end()));
@@ -291,6 +302,7 @@ std::string format_collapse_json(const CollapseResult& r) {
     o.number("seed", static_cast<double>(s.seed));
     o.boolean("fit_temperature", s.fit_temperature);
     o.string("wall_values", s.wall_values);
+    o.string("z0_form", s.z0_form);
     std::vector<std::string> ranges;
     for (const auto& range : s.theta0_ranges) ranges.push_back(analysis::json_array({range[0], range[1]}));
     o.raw("theta0_ranges", json_list(ranges, ", "));
@@ -320,6 +332,7 @@ std::string format_collapse_json(const CollapseResult& r) {
     o.estimate("Theta_wall_layer", run.theta_wall_layer);
     o.number("Theta0_equation", i < r.theta0_equation.size() ? r.theta0_equation[i] : nan);
     o.number("wall_value", i < r.wall_value.size() ? r.wall_value[i] : nan);
+    o.number("z0_equation", i < r.z0_equation.size() ? r.z0_equation[i] : nan);
     if (i < r.theta0_by_range.size()) {
       o.array("Theta0_by_range", r.theta0_by_range[i]);
       o.array("z0_by_range", r.z0_by_range[i]);
@@ -346,6 +359,7 @@ std::string format_collapse_json(const CollapseResult& r) {
     Json o;
     o.raw("bottom", summary_json(r.slip_bottom));
     o.raw("top", summary_json(r.slip_top));
+    o.raw("bottom_vibrated", summary_json(r.slip_bottom_vibrated));
     root.raw("slip", o.str());
   }
   {
@@ -355,6 +369,7 @@ std::string format_collapse_json(const CollapseResult& r) {
     o.raw("temperature_fit", summary_json(r.temperature_fit));
     o.raw("theta0_ranges", summary_json(r.theta0_ranges));
     o.raw("theta0_wall_layer", summary_json(r.theta0_wall_layer));
+    o.raw("z0_drive", summary_json(r.z0_drive));
     o.raw("z0", summary_json(r.z0));
     o.string("z0_set", r.z0_set);
     Json g;
@@ -465,6 +480,12 @@ std::string format_collapse_table(const CollapseResult& r) {
                                           pm(sl->estimate("g0")), pm(sl->estimate("g1")), pm(sl->estimate("g2")),
                                           sl->number("points"), num(sl->number("rms"), 3))
                             : status(*sl)));
+  const Summary& sv = r.slip_bottom_vibrated;
+  line(fmt::format("  bottom, vibrated runs, + g3 ln Gamma: {}",
+                   sv.ok ? fmt::format("g0 = {}, g1 = {}, g2 = {}, g3 = {} ({} runs, rms of ln I_s {})",
+                                       pm(sv.estimate("g0")), pm(sv.estimate("g1")), pm(sv.estimate("g2")),
+                                       pm(sv.estimate("g3")), sv.number("points"), num(sv.number("rms"), 3))
+                         : status(sv)));
   line("");
   line("Vibrating wall:");
   const Summary& T0 = r.T0;
@@ -488,6 +509,15 @@ std::string format_collapse_table(const CollapseResult& r) {
                                          num(tf.number("c_source"), 4), num(tf.number("rms"), 3),
                                          tf.number("layers"), tf.message.empty() ? "" : "; " + tf.message)
                            : status(tf)));
+    if (r.settings.z0_form == "drive_power") {
+      const Summary& zd = r.z0_drive;
+      line(fmt::format("  z0 = k Gamma^m A~^q from each run's own z0: {}",
+                       zd.ok ? fmt::format("k = {}, m = {}, q = {} ({} runs, rms of ln z0 {})",
+                                           pm(zd.estimate("prefactor")), pm(zd.estimate("gamma_exponent")),
+                                           pm(zd.estimate("amplitude_exponent")), zd.number("points"),
+                                           num(zd.number("rms"), 3))
+                             : status(zd)));
+    }
     if (r.settings.wall_values == "fitted" && tf.ok) {
       std::string values;
       for (std::size_t i = 0; i < c.runs.size(); ++i)

@@ -442,27 +442,37 @@ Summary fit_collapse_crossover(const CollapseData& d, const CollapseOptions& opt
 }
 
 Summary fit_slip(const std::vector<double>& slip, const std::vector<double>& mu_wall,
-                 const std::vector<double>& theta_wall) {
+                 const std::vector<double>& theta_wall, const std::vector<double>* gamma) {
   Summary s;
-  std::vector<double> y, one, ln_mu, ln_theta;
+  std::vector<double> y, one, ln_mu, ln_theta, ln_gamma;
   for (std::size_t i = 0; i < std::min({slip.size(), mu_wall.size(), theta_wall.size()}); ++i) {
     if (!positive_finite(slip[i]) || !positive_finite(mu_wall[i]) || !positive_finite(theta_wall[i])) continue;
+    if (gamma != nullptr && !(i < gamma->size() && positive_finite((*gamma)[i]))) continue;
     y.push_back(std::log(slip[i]));
     one.push_back(1.0);
     ln_mu.push_back(std::log(mu_wall[i]));
     ln_theta.push_back(std::log(theta_wall[i]));
+    if (gamma != nullptr) ln_gamma.push_back(std::log((*gamma)[i]));
   }
+  const std::size_t parameters = gamma != nullptr ? 4 : 3;
   s.add("points", static_cast<double>(y.size()));
-  if (y.size() < 4) {
-    s.message = fmt::format("too few data: {} runs with a positive slip, mu_wall and wall Theta (4 needed)", y.size());
+  if (y.size() < parameters + 1) {
+    s.message = fmt::format("too few data: {} runs with a positive slip, mu_wall{} and wall Theta ({} needed)", y.size(),
+                            gamma != nullptr ? ", Gamma" : "", parameters + 1);
     return s;
   }
-  const FitResult fit = weighted_least_squares({one, ln_mu, ln_theta}, y, {}, {"g0", "g1", "g2"});
+  std::vector<std::vector<double>> basis{one, ln_mu, ln_theta};
+  std::vector<std::string> names{"g0", "g1", "g2"};
+  if (gamma != nullptr) {
+    basis.push_back(ln_gamma);
+    names.push_back("g3");
+  }
+  const FitResult fit = weighted_least_squares(basis, y, {}, names);
   if (!fit.ok) {
     s.message = "least squares failed: " + fit.message;
     return s;
   }
-  for (std::size_t j = 0; j < 3; ++j) s.add(fmt::format("g{}", j), Estimate{fit.values[j], fit.error(j)});
+  for (std::size_t j = 0; j < parameters; ++j) s.add(fmt::format("g{}", j), Estimate{fit.values[j], fit.error(j)});
   s.add("rms", std::sqrt(fit.chi2 / static_cast<double>(y.size())));
   s.ok = true;
   return s;

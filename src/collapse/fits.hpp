@@ -93,8 +93,10 @@ Summary fit_collapse_crossover(const CollapseData& data, const CollapseOptions& 
 // The wall slip: ln I_s = g0 + g1 ln mu_wall + g2 ln Theta_w over one value per run
 // (unweighted least squares). Estimates g0, g1, g2 (errors scaled by the scatter); numbers
 // points, rms (the RMS of the residuals of ln I_s). Needs 4 runs.
+// With `gamma` (vibrated runs only): ln I_s = g0 + g1 ln mu_wall + g2 ln Theta_w + g3 ln Gamma,
+// estimates g0 .. g3, 5 runs needed.
 Summary fit_slip(const std::vector<double>& slip, const std::vector<double>& mu_wall,
-                 const std::vector<double>& theta_wall);
+                 const std::vector<double>& theta_wall, const std::vector<double>* gamma = nullptr);
 
 // ln y = ln k + s ln x, weighted by dy/y (errors scaled by sqrt(chi2/dof) when > 1).
 // Estimates "prefactor" (k), "exponent" (s), "ln_prefactor"; numbers points, chi2, dof,

@@ -201,11 +201,21 @@ void check_values(const ClosureCalibration& cal, const Locator& where) {
     }
   }
   check_positive("wall.z0", cal.z0);
+  if (cal.z0_drive_exponents)
+    for (const auto& [key, x] : {std::pair<const char*, double>{"wall.z0_gamma_exponent", (*cal.z0_drive_exponents)[0]},
+                                 std::pair<const char*, double>{"wall.z0_amplitude_exponent",
+                                                                (*cal.z0_drive_exponents)[1]}})
+      if (!std::isfinite(x)) fail(key, fmt::format("= {}: must be a finite number", x));
   if (cal.slip) {
     for (const auto& [key, g] : {std::pair<const char*, const std::array<double, 3>&>{"slip.bottom", cal.slip->bottom},
                                  std::pair<const char*, const std::array<double, 3>&>{"slip.top", cal.slip->top}})
       for (double x : g)
         if (!std::isfinite(x)) fail(key, "must hold 3 finite numbers");
+  }
+  if (cal.slip_bottom_vibrated) {
+    if (!cal.slip) fail("slip.bottom_vibrated", "needs slip.bottom and slip.top (the laws without vibration)");
+    for (double x : *cal.slip_bottom_vibrated)
+      if (!std::isfinite(x)) fail("slip.bottom_vibrated", "must hold 4 finite numbers");
   }
 }
 
@@ -320,11 +330,22 @@ ClosureCalibration parse_calibration(std::string_view text, const std::string& s
       cal.theta0_amplitude_exponent = r.fitted("theta0_amplitude_exponent");
     }
     cal.z0 = r.fitted("z0");
+    const bool z0_gamma = r.has("z0_gamma_exponent"), z0_amplitude = r.has("z0_amplitude_exponent");
+    if (z0_gamma || z0_amplitude) {
+      const char* given = z0_gamma ? "z0_gamma_exponent" : "z0_amplitude_exponent";
+      if (format_version == 1)
+        r.fail_key(given, fmt::format("wall.{}: needs format_version = 2 (version 1 has a constant z0)", given));
+      if (!(z0_gamma && z0_amplitude))
+        r.fail_key(given, fmt::format("wall.{} without wall.{}: the decay length z0 Gamma^m_z A~^q_z needs both",
+                                      given, z0_gamma ? "z0_amplitude_exponent" : "z0_gamma_exponent"));
+      cal.z0_drive_exponents = std::array<double, 2>{r.number("z0_gamma_exponent"), r.number("z0_amplitude_exponent")};
+    }
     r.finish();
   }
   if (const toml::node* slip = root.get("slip"); slip != nullptr && slip->is_table()) {
     SectionReader r(source_name, *slip->as_table(), kSections[3], locations);
     cal.slip = SlipLaw{r.numbers<3>("bottom"), r.numbers<3>("top")};
+    if (r.has("bottom_vibrated")) cal.slip_bottom_vibrated = r.numbers<4>("bottom_vibrated");
     r.finish();
   }
   check_values(cal, [&](const std::string& key) {

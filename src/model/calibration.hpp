@@ -40,9 +40,16 @@ struct ClosureCalibration {
   Fitted theta0_gamma_exponent;     // m
   Fitted theta0_amplitude_exponent; // q
   Fitted z0;
+  // Version 2, both keys z0_gamma_exponent and z0_amplitude_exponent given: the decay length
+  // of a vibrated point is z0 Gamma^m_z A~^q_z (z0 is then the prefactor), a calibrated
+  // alternative to the paper's constant z0; none: z0 at every point.
+  std::optional<std::array<double, 2>> z0_drive_exponents;
   // [slip] (version 2): none (no slip) or the calibrated slip at both walls, ln I_s =
   // g0 + g1 ln mu_wall + g2 ln Theta(wall) (closure_solver.hpp).
   std::optional<SlipLaw> slip;
+  // [slip] bottom_vibrated (optional): at a vibrated point the bottom slip is ln I_s = g0 + g1
+  // ln mu_wall + g2 ln Theta(0) + g3 ln Gamma instead of slip.bottom.
+  std::optional<std::array<double, 4>> slip_bottom_vibrated;
 };
 
 // Reads and validates a calibration file. Any problem (unreadable file, TOML syntax,

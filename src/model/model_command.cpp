@@ -114,6 +114,7 @@ void write_h5(const std::string& file_name, const ModelCommand& c, const ModelPr
       {"gamma", c.gamma},               {"amplitude", c.amplitude},
       {"frequency", p.frequency},       {"pressure", c.pressure},
       {"height", c.height},             {"wall_speed", p.wall_speed},
+      {"z0", p.z0},
       {"inertial_number_wall", p.wall_inertial_number}};
   for (const auto& [name, value] : numbers) write_double_attribute(root, name, value, "/");
   if (p.has_slip) {
@@ -210,10 +211,27 @@ ClosureLaw closure_law(const ClosureCalibration& cal, double extrapolate_decades
   }
 }
 
+double decay_length(const ClosureCalibration& cal, double gamma, double amplitude) {
+  if (!cal.z0_drive_exponents || !vibrated(gamma, amplitude)) return cal.z0.value;
+  return cal.z0.value * std::pow(gamma, (*cal.z0_drive_exponents)[0]) *
+         std::pow(amplitude, (*cal.z0_drive_exponents)[1]);
+}
+
+ClosureLaw point_law(const ClosureCalibration& cal, double extrapolate_decades, double gamma, double amplitude) {
+  ClosureLaw law = closure_law(cal, extrapolate_decades);
+  law.z0 = decay_length(cal, gamma, amplitude);
+  if (law.slip && cal.slip_bottom_vibrated && vibrated(gamma, amplitude)) {
+    const std::array<double, 4>& g = *cal.slip_bottom_vibrated;
+    law.slip->bottom = {g[0] + g[3] * std::log(gamma), g[1], g[2]};
+  }
+  return law;
+}
+
 ModelPrediction predict(const ClosureCalibration& calibration, const ModelCommand& c) {
   check_command(c);
-  const ClosureLaw law = closure_law(calibration, c.extrapolate);
+  const ClosureLaw law = point_law(calibration, c.extrapolate, c.gamma, c.amplitude);
   ModelPrediction p;
+  p.z0 = law.z0;
   p.has_slip = law.slip.has_value();
   const double sqrt_p = std::sqrt(c.pressure);  // sqrt(p/rho) with rho = 1
   p.wall_inertial_number = c.inertial_number > 0 ? c.inertial_number : c.wall_speed / (c.height * sqrt_p);
@@ -279,8 +297,8 @@ std::string format_model_table(const ModelCommand& c, const ModelPrediction& p) 
   else
     out += fmt::format("# no vibration (Gamma = {}, A~ = {}), p~ = {}: zero flux at z = 0\n", c.gamma, c.amplitude,
                        c.pressure);
-  out += fmt::format("# H = {} d, {} points, top wall: {}\n", c.height, c.points,
-                     c.top_boundary == "flux" ? "zero flux" : "Theta = c I^a (local equilibrium)");
+  out += fmt::format("# H = {} d, {} points, top wall: {}; z0 = {:.6g} d\n", c.height, c.points,
+                     c.top_boundary == "flux" ? "zero flux" : "Theta = c I^a (local equilibrium)", p.z0);
   for (const std::string& note : p.notes) out += "# note: " + note + "\n";
   out += fmt::format("I_wall = {:.6g}\nwall_speed = {:.6g} d/t\n", p.wall_inertial_number, p.wall_speed);
   if (p.has_slip)
@@ -322,8 +340,8 @@ std::string format_model_json(const ModelCommand& c, const ModelPrediction& p) {
   out += fmt::format("\"state\": {}, ", json_string(p.transient ? "transient_end" : "steady"));
   out += fmt::format("\"gamma\": {}, \"amplitude\": {}, \"pressure\": {}, \"height\": {}, \"points\": {}, ",
                      num(c.gamma), num(c.amplitude), num(c.pressure), num(c.height), c.points);
-  out += fmt::format("\"frequency\": {}, \"theta0\": {}, \"bottom_boundary\": {}, \"top_boundary\": {}, ",
-                     num(p.frequency), p.theta0 ? num(*p.theta0) : "null",
+  out += fmt::format("\"frequency\": {}, \"z0\": {}, \"theta0\": {}, \"bottom_boundary\": {}, \"top_boundary\": {}, ",
+                     num(p.frequency), num(p.z0), p.theta0 ? num(*p.theta0) : "null",
                      json_string(p.theta0 ? "wall_temperature" : "zero_flux"), json_string(c.top_boundary));
   out += fmt::format("\"inertial_number_wall\": {}, \"wall_speed\": {}, \"mu_wall\": {}, ",
                      num(p.wall_inertial_number), num(p.wall_speed), num(p.state.mu_wall));

@@ -51,6 +51,15 @@ double vibration_frequency(double gamma, double amplitude, double pressure);
 // rheology.F_coefficients) if F does not increase over that range.
 ClosureLaw closure_law(const ClosureCalibration& calibration, double extrapolate_decades);
 
+// The decay length z0 [d] of a point: the calibration's z0, or z0 Gamma^m_z A~^q_z for a
+// vibrated point when the calibration has the drive exponents.
+double decay_length(const ClosureCalibration& calibration, double gamma, double amplitude);
+
+// The closure law of one point: closure_law with that point's decay length and, at a vibrated
+// point with slip.bottom_vibrated, its bottom slip (the ln Gamma term folded into g0).
+ClosureLaw point_law(const ClosureCalibration& calibration, double extrapolate_decades, double gamma,
+                     double amplitude);
+
 struct ModelPrediction {
   ClosureState state;               // Theta(z), I(z), mu_wall: the steady state, or the transient's end
   std::vector<double> velocity;     // v(z) [d/t] in the frame of the vibrating wall: v(0) = its slip
@@ -59,6 +68,7 @@ struct ModelPrediction {
   std::vector<double> shear_rate;   // gammadot(z) = I sqrt(p/rho)/d [1/t]
   std::optional<double> theta0;     // wall temperature; none: no vibration
   double frequency = 0;             // NaN without vibration
+  double z0 = 0;                    // the decay length used [d] (decay_length)
   double wall_inertial_number = 0;  // I_wall
   double wall_speed = 0;            // v [d/t]
   std::optional<SteadySolution> steady;  // absent only if a transient was asked and the steady solve failed

@@ -375,7 +375,8 @@ ValidationReport validate_model(const ValidationCommand& command) {
     predict_point(calibration, command, campaign.records, i, v);
     if (v.gap.value > 0 && v.wall_speed > 0 && v.pressure > 0) {
       try {
-        const ClosureLaw law = closure_law(calibration, command.extrapolate);
+        const ClosureLaw law = point_law(calibration, command.extrapolate, v.vibrated ? v.gamma : 0.0,
+                                         v.vibrated ? v.amplitude : 0.0);
         diagnose_rheology(law, run, command.grid_points, v);
         diagnose_temperature(calibration, law, command, run, v);
         diagnose_flow(law, run, v);
