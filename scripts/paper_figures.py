@@ -409,10 +409,10 @@ def fig5(data, path):
 
 
 def main(argv):
-    parser = argparse.ArgumentParser(description="The paper's Figs. 1b-5 from a campaign (see the module text).")
-    parser.add_argument("campaign")
-    parser.add_argument("--out", default="docs/figures")
-    parser.add_argument("--prefix", default="paper")
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("campaign", help="campaign directory (index.csv and the points)")
+    parser.add_argument("--out", default="docs/figures", help="directory of the figures (default docs/figures)")
+    parser.add_argument("--prefix", default="paper", help="file names PREFIX_fig*.png (default paper)")
     parser.add_argument("--tremor", default=None, help="tremor binary (default: build/openmp/tremor, else PATH)")
     parser.add_argument("--no-collapse", action="store_true", help="use the campaign's collapse.h5 as it is")
     args, collapse_options = parser.parse_known_args(argv[1:])
