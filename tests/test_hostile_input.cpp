@@ -29,8 +29,8 @@
 #include "src/analysis/run_data.hpp"
 #include "src/config/config.hpp"
 #include "src/io/checkpoint.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_scalar.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/scalar.hpp"
 #include "src/io/packing_file.hpp"
 #include "tests/support/packing_files.hpp"
 #include "tests/support/synthetic_run.hpp"
@@ -459,7 +459,7 @@ TEST(HostileScene, MutantsOfTheCorpusAreConfigsOrOneLineErrors) {
 
 // ---- HDF5 inputs: packing.h5, checkpoint.h5, run.h5 -------------------------------------
 
-using namespace io::detail;
+using namespace h5;
 
 
 CheckpointData small_checkpoint() {

@@ -17,7 +17,7 @@
 #include "src/collapse/campaign.hpp"
 #include "src/collapse/collapse.hpp"
 #include "src/config/config.hpp"
-#include "src/io/detail/h5_reader.hpp"
+#include "src/h5/reader.hpp"
 #include "src/model/model_command.hpp"
 #include "src/model/validation.hpp"
 #include "tests/support/temp_dir.hpp"
@@ -312,9 +312,9 @@ TEST(ModelValidation, ReportsAndFile) {
   EXPECT_NE(table.find("p2"), std::string::npos);
   const fs::path h5 = tmp.path() / "validation.h5";
   write_validation_file(r, h5.string());
-  io::detail::H5Reader reader;
+  h5::H5Reader reader;
   reader.file_name = h5.string();
-  io::detail::open_hdf5_file(reader, h5.string());
+  h5::open_hdf5_file(reader, h5.string());
   const std::vector<double> theta = reader.read_shaped("/points/p1/theta_model", {9}, "[9]");
   for (std::size_t k = 0; k < theta.size(); ++k) EXPECT_DOUBLE_EQ(theta[k], point(r, "p1").theta_model[k]);
   EXPECT_EQ(reader.root_string_attribute("format").value_or(""), "tremor-validation");

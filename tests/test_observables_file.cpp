@@ -18,8 +18,8 @@
 #include "kernels/sample/layer_sampler.hpp"
 #include "src/config/config.hpp"
 #include "src/engine/layer_observables.hpp"
-#include "src/io/detail/h5_appendable.hpp"
-#include "src/io/detail/h5_handle.hpp"
+#include "src/h5/appendable.hpp"
+#include "src/h5/handle.hpp"
 #include "src/io/observables_file.hpp"
 #include "src/io/observables_layout.hpp"
 #include "src/io/run_file.hpp"
@@ -31,7 +31,7 @@ namespace fs = std::filesystem;
 namespace tremor {
 namespace {
 
-using namespace io::detail;
+using namespace h5;
 namespace lf = layer_fields;
 namespace obs = observables;
 

@@ -19,9 +19,9 @@
 #include <utility>
 #include <vector>
 
-#include "src/io/detail/h5_appendable.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_scalar.hpp"
+#include "src/h5/appendable.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/scalar.hpp"
 #include "src/io/packing_file.hpp"
 #include "tests/support/contacts.hpp"
 #include "tests/support/packing_files.hpp"
@@ -33,7 +33,7 @@ namespace tremor {
 namespace {
 
 namespace fs = std::filesystem;
-using namespace io::detail;
+using namespace h5;
 
 using tremor::testing::TempDir;
 using tremor::testing::edit_file;

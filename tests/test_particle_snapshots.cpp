@@ -22,7 +22,7 @@
 #include <string>
 #include <vector>
 
-#include "src/io/detail/h5_handle.hpp"
+#include "src/h5/handle.hpp"
 #include "src/io/particle_snapshots.hpp"
 #include "src/io/run_file.hpp"
 #include "src/scene/scene.hpp"
@@ -32,7 +32,7 @@
 
 namespace fs = std::filesystem;
 using namespace tremor;
-using namespace tremor::io::detail;
+using namespace tremor::h5;
 
 namespace {
 

@@ -18,14 +18,14 @@
 #include <string>
 #include <vector>
 
-#include "src/io/detail/h5_handle.hpp"
+#include "src/h5/handle.hpp"
 #include "src/io/run_file.hpp"
 #include "tests/support/h5_inspect.hpp"
 #include "tests/support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace tremor;
-using namespace tremor::io::detail;
+using namespace tremor::h5;
 
 namespace {
 

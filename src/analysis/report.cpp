@@ -22,15 +22,15 @@
 #include "src/analysis/profiles.hpp"
 #include "src/analysis/run_data.hpp"
 #include "src/config/config.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_writer.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/writer.hpp"
 #include "tremor/version.hpp"
 
 namespace tremor::analysis {
 
 namespace {
 
-using namespace io::detail;
+using namespace h5;
 namespace fs = std::filesystem;
 
 constexpr const char* analysis_format = "tremor-analysis";

@@ -17,16 +17,16 @@
 #include <fmt/format.h>
 
 #include "src/config/config.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_reader.hpp"
-#include "src/io/detail/h5_scalar.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/reader.hpp"
+#include "src/h5/scalar.hpp"
 #include "src/io/observables_layout.hpp"
 
 namespace tremor::analysis {
 
 namespace {
 
-using namespace io::detail;
+using namespace h5;
 
 using Reader = H5Reader;
 

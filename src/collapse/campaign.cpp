@@ -19,15 +19,15 @@
 #include <toml++/toml.h>
 
 #include "src/config/config.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_reader.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/reader.hpp"
 
 namespace tremor::collapse {
 
 namespace {
 
 namespace fs = std::filesystem;
-using io::detail::H5Reader;
+using h5::H5Reader;
 
 std::string trim(const std::string& s) {
   const std::size_t a = s.find_first_not_of(" \t\r");
@@ -117,7 +117,7 @@ std::optional<std::pair<double, double>> scene_contact(const fs::path& run_h5) {
   if (!fs::is_regular_file(run_h5, ec)) return std::nullopt;
   H5Reader r;
   r.file_name = run_h5.string();
-  io::detail::open_hdf5_file(r, run_h5.string());
+  h5::open_hdf5_file(r, run_h5.string());
   const std::string text = r.read_string_dataset("/parameters/toml");
   try {
     const Config config = parse_config(text, run_h5.string() + ":/parameters/toml");
@@ -132,7 +132,7 @@ std::optional<std::pair<double, double>> scene_contact(const fs::path& run_h5) {
 RunInfo read_point(const std::string& campaign_dir, const std::string& point, const std::string& dir,
                    const std::vector<std::pair<std::string, std::string>>& index_values,
                    std::vector<Record>& records, std::size_t run_index) {
-  io::detail::disable_hdf5_error_printing();
+  h5::disable_hdf5_error_printing();
   const fs::path point_dir = fs::path(campaign_dir) / dir;
   RunInfo run;
   run.point = point;
@@ -141,7 +141,7 @@ RunInfo read_point(const std::string& campaign_dir, const std::string& point, co
 
   H5Reader r;
   r.file_name = run.analysis_path;
-  io::detail::open_hdf5_file(r, run.analysis_path);
+  h5::open_hdf5_file(r, run.analysis_path);
   if (const auto format = r.root_string_attribute("format"); !format || *format != "tremor-analysis")
     r.fail(fmt::format("format attribute is {}, expected \"tremor-analysis\" (not written by tremor analyze)",
                        format ? "\"" + *format + "\"" : std::string("missing")));

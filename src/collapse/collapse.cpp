@@ -22,7 +22,7 @@
 #include "src/analysis/report.hpp"
 #include "src/analysis/statistics.hpp"
 #include "src/config/config.hpp"
-#include "src/io/detail/atomic_write.hpp"
+#include "src/files/atomic_write.hpp"
 #include "src/model/closure_solver.hpp"
 #include "tremor/version.hpp"
 
@@ -642,7 +642,7 @@ int collapse_command(const CollapseCommand& command) {
   const fs::path h5 = dir / "collapse.h5", json = dir / "collapse.json", closure = dir / "closure.toml";
   write_collapse_file(result, h5.string());
   const std::string json_text = format_collapse_json(result);
-  io::detail::write_atomically(json.string(), "JSON summary", [&](const std::string& tmp) {
+  files::write_atomically(json.string(), "JSON summary", [&](const std::string& tmp) {
     std::ofstream out(tmp);
     out << json_text;
     if (!out.flush()) throw std::runtime_error("write failed");
@@ -651,7 +651,7 @@ int collapse_command(const CollapseCommand& command) {
   std::string closure_note;
   if (result.closure.ok) {
     const std::string text = format_closure(result.closure, command.campaign_dir);
-    io::detail::write_atomically(closure.string(), "closure", [&](const std::string& tmp) {
+    files::write_atomically(closure.string(), "closure", [&](const std::string& tmp) {
       std::ofstream out(tmp);
       out << text;
       if (!out.flush()) throw std::runtime_error("write failed");

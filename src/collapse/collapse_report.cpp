@@ -14,15 +14,15 @@
 #include "src/analysis/json_object.hpp"
 #include "src/analysis/report.hpp"
 #include "src/collapse/collapse.hpp"
-#include "src/io/detail/atomic_write.hpp"
-#include "src/io/detail/h5_writer.hpp"
+#include "src/files/atomic_write.hpp"
+#include "src/h5/writer.hpp"
 #include "tremor/version.hpp"
 
 namespace tremor::collapse {
 
 namespace {
 
-using namespace io::detail;
+using namespace h5;
 using analysis::json_number;
 using analysis::json_string;
 
@@ -94,7 +94,7 @@ std::string pm(Estimate e, int digits = 4) {
 
 void write_collapse_file(const CollapseResult& r, const std::string& path) {
   disable_hdf5_error_printing();
-  write_atomically(path, "collapse", [&](const std::string& tmp) {
+  files::write_atomically(path, "collapse", [&](const std::string& tmp) {
     H5Writer w(tmp);
     const Campaign& c = r.campaign;
     const CollapseSettings& s = r.settings;

@@ -28,7 +28,7 @@
 #include "src/engine/simulation.hpp"
 #include "src/engine/simulation_batch.hpp"
 #include "src/io/checkpoint.hpp"
-#include "src/io/detail/dir_lock.hpp"
+#include "src/files/directory_lock.hpp"
 #include "src/io/observables_file.hpp"
 #include "src/io/packing_file.hpp"
 #include "src/io/particle_snapshots.hpp"
@@ -772,14 +772,14 @@ double estimated_output_bytes(const Config& config) {
 
 // DIR owned by this process for `owner` ("tremor run"): created if missing, then locked;
 // another process writing into DIR is refused at once (ConfigError naming its pid).
-io::detail::DirectoryLock lock_run_directory(const std::filesystem::path& dir, const std::string& owner) {
+files::DirectoryLock lock_run_directory(const std::filesystem::path& dir, const std::string& owner) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
     throw ConfigError(fmt::format("--out {}: exists and is not a directory", dir.string()));
   fs::create_directories(dir, ec);
   if (ec) throw std::runtime_error(fmt::format("cannot create output directory {}: {}", dir.string(), ec.message()));
-  return io::detail::DirectoryLock(dir, owner);
+  return files::DirectoryLock(dir, owner);
 }
 
 // Creates DIR, refuses one that holds an earlier run unless `overwrite` (then removes those
@@ -1246,7 +1246,7 @@ int default_resume_threads(const RunOptions& options) {
 }
 
 int run_scene(const Config& config, const RunOptions& options) {
-  const io::detail::DirectoryLock lock = lock_run_directory(options.out_dir, "tremor run");
+  const files::DirectoryLock lock = lock_run_directory(options.out_dir, "tremor run");
   // Every check first (the directory, its room, the scene's packing, which may lie in the
   // earlier run's directory); only then is an earlier run moved aside.
   const std::vector<std::string> earlier =
@@ -1505,14 +1505,14 @@ std::vector<BatchOutcome> run_batch(const std::vector<BatchPoint>& points, const
   }
   // Every point's directory owned for the whole batch; a point whose directory another
   // process writes fails alone (exit status 2), as `tremor run` would.
-  std::vector<io::detail::DirectoryLock> locks(points.size());
+  std::vector<files::DirectoryLock> locks(points.size());
   for (std::size_t k = 0; k < points.size(); ++k) {
     const BatchPoint& p = points[k];
     try {
       if (!p.resume)
         locks[k] = lock_run_directory(p.options.out_dir, "tremor batch");
       else if (std::error_code ec; std::filesystem::is_directory(p.options.out_dir, ec))
-        locks[k] = io::detail::DirectoryLock(p.options.out_dir, "tremor batch --resume");
+        locks[k] = files::DirectoryLock(p.options.out_dir, "tremor batch --resume");
     } catch (...) {
       outcomes[k] = outcome_of(std::current_exception());
       continue;
@@ -1587,9 +1587,9 @@ std::vector<BatchOutcome> run_batch(const std::vector<BatchPoint>& points, const
 
 int resume_run(const RunOptions& options) {
   // DIR is locked, then everything is checked before run.h5 is touched.
-  io::detail::DirectoryLock lock;
+  files::DirectoryLock lock;
   if (std::error_code ec; std::filesystem::is_directory(options.out_dir, ec))
-    lock = io::detail::DirectoryLock(options.out_dir, "tremor run --resume");
+    lock = files::DirectoryLock(options.out_dir, "tremor run --resume");
   const std::optional<ResumeData> data = read_resume(options);
   if (!data) return 0;
   const KernelSetName kernels = options.kernels ? *options.kernels : parse_kernel_set(data->checkpoint.kernels);

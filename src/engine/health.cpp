@@ -11,14 +11,14 @@
 #include <fmt/format.h>
 
 #include "src/engine/simulation.hpp"
-#include "src/io/detail/atomic_write.hpp"
-#include "src/io/detail/h5_writer.hpp"
+#include "src/files/atomic_write.hpp"
+#include "src/h5/writer.hpp"
 
 namespace tremor {
 
 namespace {
 
-using namespace io::detail;
+using namespace h5;
 
 std::string vec(const double* v) { return fmt::format("({:.6g}, {:.6g}, {:.6g})", v[0], v[1], v[2]); }
 
@@ -262,7 +262,7 @@ BlowUp HealthMonitor::describe(const CheckedSystem& sys, std::int64_t phase_step
 }
 
 void write_blowup_dump(const std::string& path, const BlowUp& b) {
-  write_atomically(path, "blow-up dump", [&](const std::string& tmp) {
+  files::write_atomically(path, "blow-up dump", [&](const std::string& tmp) {
     disable_hdf5_error_printing();
     H5Writer w(tmp, path);  // messages name the final file, which write_atomically renames tmp to
     w.attribute("/", "format", std::string("tremor-blowup"));

@@ -1,6 +1,6 @@
 // checkpoint.h5 reader and writer, and the reopened appendable datasets of a resumed
 // run.h5; the layout is documented in docs/output.md ("Checkpoints: checkpoint.h5").
-#include "src/io/detail/atomic_write.hpp"
+#include "src/files/atomic_write.hpp"
 #include "src/io/checkpoint.hpp"
 
 #include <hdf5.h>
@@ -22,11 +22,11 @@
 #include <fmt/format.h>
 #include <openssl/evp.h>
 
-#include "src/io/detail/h5_appendable.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_read.hpp"
-#include "src/io/detail/h5_scalar.hpp"
-#include "src/io/detail/h5_space.hpp"
+#include "src/h5/appendable.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/read.hpp"
+#include "src/h5/scalar.hpp"
+#include "src/h5/space.hpp"
 #include "tremor/version.hpp"
 
 namespace tremor {
@@ -36,11 +36,11 @@ static_assert(std::is_same_v<hsize_t, unsigned long long>, "ReopenedDataset::Ext
 
 namespace {
 
-using namespace io::detail;
+using namespace h5;
 namespace fs = std::filesystem;
 
 constexpr const char* checkpoint_format = "tremor-checkpoint";
-// 2: /layers@layer_offset, /@shear_start_gap; 3: the checksummed format (h5_scalar.hpp), run_id
+// 2: /layers@layer_offset, /@shear_start_gap; 3: the checksummed format (src/h5/scalar.hpp), run_id
 // and scene_hash. Version 2 is still read (a run checkpointed before is resumed, unverified).
 constexpr std::int64_t checkpoint_format_version = 3;
 constexpr std::int64_t oldest_checkpoint_format_version = 2;
@@ -395,7 +395,7 @@ std::string new_run_id() {
 
 void write_checkpoint(const std::string& path, const CheckpointData& checkpoint) {
   disable_hdf5_error_printing();
-  io::detail::write_atomically(path, "checkpoint", [&](const std::string& tmp) {
+  files::write_atomically(path, "checkpoint", [&](const std::string& tmp) {
     validate(checkpoint);
     write_file(tmp, checkpoint);
   });

@@ -14,7 +14,7 @@
 //
 // Also here: ReopenedDataset / ReopenedTable, the appendable datasets of an existing file
 // (run.h5 on a resume), truncated to the checkpoint's rows and then appended to like
-// io::detail::AppendableDataset / RecordTable. The run.h5 writers use them.
+// h5::AppendableDataset / RecordTable. The run.h5 writers use them.
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -121,7 +121,7 @@ class ReopenedDataset {
   std::int64_t written_rows() const { return written_; }
   // Extends the dataset by the buffered rows and writes them; the buffer is then empty.
   void write_buffered();
-  // The bytes on disk write_buffered() may allocate (src/io/detail/h5_space.hpp).
+  // The bytes on disk write_buffered() may allocate (src/h5/space.hpp).
   std::uint64_t pending_bytes() const;
   // Reads rows [0, written_rows()) (row-major), e.g. the snapshot times to continue from.
   std::vector<T> read_all() const;
@@ -139,7 +139,7 @@ class ReopenedDataset {
 // Prepays room in the file of `object` (an hid_t) for writes that must all happen or none.
 void prepay_file_space(std::int64_t object, std::uint64_t bytes);
 
-// The reopened counterpart of io::detail::RecordTable: the group `path` of a file, each
+// The reopened counterpart of h5::RecordTable: the group `path` of a file, each
 // column reopened (and shortened to keep_rows rows) by add_column, which takes the same
 // arguments as RecordTable::add_column (unit and description are already in the file).
 template <class Record>

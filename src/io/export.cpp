@@ -20,18 +20,18 @@
 #include <vector>
 
 #include "src/config/config.hpp"
-#include "src/io/detail/atomic_write.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_reader.hpp"
+#include "src/files/atomic_write.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/reader.hpp"
 
 namespace tremor::io {
 namespace {
 
 namespace fs = std::filesystem;
-using detail::h5_check;
-using detail::h5_take;
-using detail::H5Dataspace;
-using detail::H5Reader;
+using h5::h5_check;
+using h5::h5_take;
+using h5::H5Dataspace;
+using h5::H5Reader;
 
 constexpr const char* kParticles = "/particles/all";
 
@@ -42,10 +42,10 @@ bool is_file(const fs::path& path) {
 
 // The extents of a dataset, refused unless its rank is `rank`.
 std::vector<hsize_t> extents(const H5Reader& r, const std::string& path, int rank) {
-  const detail::H5Dataset dataset = r.open_dataset(path);
+  const h5::H5Dataset dataset = r.open_dataset(path);
   const auto space = h5_take<H5Dataspace>(H5Dget_space(dataset.get()), "H5Dget_space", r.where(path));
   const int found = H5Sget_simple_extent_ndims(space.get());
-  if (found < 0) detail::throw_hdf5_error("H5Sget_simple_extent_ndims", r.where(path));
+  if (found < 0) h5::throw_hdf5_error("H5Sget_simple_extent_ndims", r.where(path));
   std::vector<hsize_t> dims(static_cast<std::size_t>(std::max(found, 0)));
   if (found > 0)
     h5_check(H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr), "H5Sget_simple_extent_dims", r.where(path));
@@ -57,12 +57,12 @@ std::vector<hsize_t> extents(const H5Reader& r, const std::string& path, int ran
 // Row `row` of a dataset [S][...] (every trailing element of that row), converted to `T`.
 template <class T>
 std::vector<T> read_row(const H5Reader& r, const std::string& path, std::size_t row, hid_t memory_type) {
-  const detail::H5Dataset dataset = r.open_dataset(path);
-  const auto type = h5_take<detail::H5Datatype>(H5Dget_type(dataset.get()), "H5Dget_type", r.where(path));
+  const h5::H5Dataset dataset = r.open_dataset(path);
+  const auto type = h5_take<h5::H5Datatype>(H5Dget_type(dataset.get()), "H5Dget_type", r.where(path));
   const H5T_class_t cls = H5Tget_class(type.get());
   if (cls != H5T_FLOAT && cls != H5T_INTEGER) r.fail(fmt::format("dataset {} is not numeric", path));
   // The storage must hold what the extent claims (a damaged file could claim more).
-  static_cast<void>(detail::checked_element_count(dataset.get(), r.where(path)));
+  static_cast<void>(h5::checked_element_count(dataset.get(), r.where(path)));
   const auto space = h5_take<H5Dataspace>(H5Dget_space(dataset.get()), "H5Dget_space", r.where(path));
   const int rank = H5Sget_simple_extent_ndims(space.get());
   if (rank < 1) r.fail(fmt::format("dataset {} is not an array of snapshots", path));
@@ -117,7 +117,7 @@ std::optional<std::int64_t> final_step(const fs::path& final_path) {
   if (!is_file(run)) return std::nullopt;
   H5Reader r;
   r.file_name = run.string();
-  detail::open_hdf5_file(r, r.file_name);
+  h5::open_hdf5_file(r, r.file_name);
   const Config config = parse_config(r.read_string_dataset("/parameters/toml"), r.file_name + ":/parameters/toml");
   return config.derived.shear_steps;
 }
@@ -193,7 +193,7 @@ double ExportFrame::z_high() const {
 }
 
 ExportSource find_export_source(const std::string& run_dir) {
-  detail::disable_hdf5_error_printing();
+  h5::disable_hdf5_error_printing();
   const fs::path given(run_dir);
   std::error_code ec;
   ExportSource source;
@@ -212,7 +212,7 @@ ExportSource find_export_source(const std::string& run_dir) {
   if (!run.empty() && is_file(run)) {
     H5Reader r;
     r.file_name = run.string();
-    detail::open_hdf5_file(r, r.file_name);
+    h5::open_hdf5_file(r, r.file_name);
     if (has_snapshots(r)) {
       const std::string position = std::string(kParticles) + "/position/value";
       const std::vector<hsize_t> dims = extents(r, position, 3);
@@ -237,7 +237,7 @@ ExportSource find_export_source(const std::string& run_dir) {
   }
   H5Reader r;
   r.file_name = final_file.string();
-  detail::open_hdf5_file(r, r.file_name);
+  h5::open_hdf5_file(r, r.file_name);
   const std::optional<std::string> format = r.root_string_attribute("format");
   if (format != "tremor-packing")
     r.fail(fmt::format("root attribute format is {}, expected \"tremor-packing\"",
@@ -251,12 +251,12 @@ ExportSource find_export_source(const std::string& run_dir) {
 }
 
 ExportFrame read_export_frame(const ExportSource& source, std::size_t index) {
-  detail::disable_hdf5_error_printing();
+  h5::disable_hdf5_error_printing();
   if (index >= source.frames)
     throw std::runtime_error(fmt::format("{}: snapshot {} requested of {}", source.path, index, source.frames));
   H5Reader r;
   r.file_name = source.path;
-  detail::open_hdf5_file(r, r.file_name);
+  h5::open_hdf5_file(r, r.file_name);
   ExportFrame f;
   if (source.snapshots) {
     const std::string p = kParticles;
@@ -395,7 +395,7 @@ ExportSummary export_run(const ExportCommand& c) {
     summary.out = c.out;
   }
   if (!source.note.empty()) std::fprintf(stderr, "tremor export: note: %s\n", source.note.c_str());
-  detail::write_atomically(summary.out, "export", [&](const std::string& tmp) {
+  files::write_atomically(summary.out, "export", [&](const std::string& tmp) {
     std::FILE* file = std::fopen(tmp.c_str(), "wb");
     if (file == nullptr) throw std::runtime_error(fmt::format("cannot create '{}': {}", tmp, std::strerror(errno)));
     std::string text;

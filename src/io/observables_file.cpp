@@ -17,10 +17,10 @@
 
 #include "src/engine/wall_thermo.hpp"
 #include "src/io/checkpoint.hpp"
-#include "src/io/detail/h5_appendable.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_record_table.hpp"
-#include "src/io/detail/h5_scalar.hpp"
+#include "src/h5/appendable.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/record_table.hpp"
+#include "src/h5/scalar.hpp"
 #include "src/io/observables_layout.hpp"
 
 namespace tremor {
@@ -29,7 +29,7 @@ static_assert(std::is_same_v<hid_t, std::int64_t>, "ObservablesWriter passes HDF
 
 namespace {
 
-using namespace io::detail;
+using namespace h5;
 namespace obs = observables;
 
 // Rows (samples) per chunk and per write: at most 256, and chunks of at most 1 MiB for the
@@ -111,7 +111,7 @@ struct Tables {
   }
   // The four tables together or not at all (a sample is a row of each): room for all first.
   void write_buffered() {
-    io::detail::prepay_space(file, top->pending_bytes() + walls->pending_bytes() + layers->pending_bytes() +
+    h5::prepay_space(file, top->pending_bytes() + walls->pending_bytes() + layers->pending_bytes() +
                                        bulk->pending_bytes());
     top->write_buffered();
     walls->write_buffered();
@@ -295,7 +295,7 @@ void ObservablesWriter::append(const SampleRecord& record) {
       impl_->created.append(record);
     else
       impl_->resumed.append(record);
-  } catch (const io::detail::SpaceError& e) {
+  } catch (const h5::SpaceError& e) {
     throw std::runtime_error("cannot write run file '" + impl_->file_name + "': " + e.what());
   }
 }

@@ -1,5 +1,5 @@
 // packing.h5 reader and writer; the layout is documented in docs/output.md.
-#include "src/io/detail/atomic_write.hpp"
+#include "src/files/atomic_write.hpp"
 #include "src/io/packing_file.hpp"
 
 #include <hdf5.h>
@@ -19,22 +19,22 @@
 
 #include <fmt/format.h>
 
-#include "src/io/detail/h5_appendable.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_read.hpp"
-#include "src/io/detail/h5_scalar.hpp"
-#include "src/io/detail/h5_space.hpp"
+#include "src/h5/appendable.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/read.hpp"
+#include "src/h5/scalar.hpp"
+#include "src/h5/space.hpp"
 #include "tremor/version.hpp"
 
 namespace tremor {
 
 namespace {
 
-using namespace io::detail;
+using namespace h5;
 namespace fs = std::filesystem;
 
 constexpr const char* packing_format = "tremor-packing";
-// 2: the checksummed format (h5_scalar.hpp) with run_id and scene_hash; version 1 files (a
+// 2: the checksummed format (src/h5/scalar.hpp) with run_id and scene_hash; version 1 files (a
 // user's earlier packings) are still read.
 constexpr std::int64_t packing_format_version = 2;
 constexpr std::int64_t oldest_packing_format_version = 1;
@@ -143,7 +143,7 @@ void validate(const PackingData& p) {
 // ---- writing ---------------------------------------------------------------------------
 
 // An array attribute (count values; count = 0: a scalar), beside the scalar one of h5_scalar.hpp.
-using io::detail::write_double_attribute;
+using h5::write_double_attribute;
 void write_double_attribute(hid_t owner, const std::string& name, const double* values, hsize_t count,
                             const std::string& object) {
   const std::string what = "attribute '" + name + "' of " + object;
@@ -234,7 +234,7 @@ void write_file(const std::string& file_path, const PackingData& p) {
   const H5PropertyList access = checksummed_file_access("the file");
   auto file =
       h5_take<H5File>(H5Fcreate(file_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get()), "H5Fcreate", "the file");
-  const SpaceGuard space(file.get(), file_path);  // room on disk before each write (h5_space.hpp)
+  const SpaceGuard space(file.get(), file_path);  // room on disk before each write (src/h5/space.hpp)
   write_layout(file.get(), "", p);
   h5_check(close_trimmed(file, file_path), "H5Fclose", "the file");
 }
@@ -515,7 +515,7 @@ bool entry_less(const ContactHistoryEntry& a, const ContactHistoryEntry& b) {
 
 void write_packing(const std::string& path, const PackingData& packing) {
   disable_hdf5_error_printing();
-  io::detail::write_atomically(path, "packing", [&](const std::string& tmp) {
+  files::write_atomically(path, "packing", [&](const std::string& tmp) {
     validate(packing);
     write_file(tmp, packing);
   });

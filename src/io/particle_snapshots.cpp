@@ -25,10 +25,10 @@
 #include <vector>
 
 #include "src/io/checkpoint.hpp"
-#include "src/io/detail/h5_appendable.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_space.hpp"
-#include "src/io/detail/h5_scalar.hpp"
+#include "src/h5/appendable.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/space.hpp"
+#include "src/h5/scalar.hpp"
 #include "tremor/version.hpp"
 
 namespace tremor {
@@ -38,7 +38,7 @@ static_assert(std::is_same_v<hid_t, std::int64_t>,
 
 namespace {
 
-using namespace io::detail;
+using namespace h5;
 
 constexpr const char* particles_path = "/particles";
 constexpr const char* group_path = "/particles/all";
@@ -137,7 +137,7 @@ std::string default_author() {
 
 // ---------------------------------------------------------------------------------------
 
-// The datasets of /particles/all: io::detail::AppendableDataset (a new file) or
+// The datasets of /particles/all: h5::AppendableDataset (a new file) or
 // io::ReopenedDataset (a resumed one). position owns step and time; every other element
 // hard-links them.
 template <template <class> class D>
@@ -441,7 +441,7 @@ void ParticleSnapshotWriter::append(std::int64_t step, double time, double L, do
 
   try {
     // Room for the whole snapshot first, so that a full disk leaves no element a row ahead.
-    if (io::detail::SpaceGuard* guard = io::detail::space_guard_of(m.file))
+    if (h5::SpaceGuard* guard = h5::space_guard_of(m.file))
       guard->reserve(static_cast<std::uint64_t>(count) * 16 * sizeof(double) + 4096);
     if (m.resumed.valid()) {
       m.write_snapshot(m.resumed, step, time, box);
@@ -452,7 +452,7 @@ void ParticleSnapshotWriter::append(std::int64_t step, double time, double L, do
       }
       m.write_snapshot(m.created, step, time, box);
     }
-  } catch (const io::detail::SpaceError& e) {
+  } catch (const h5::SpaceError& e) {
     m.failed = true;
     throw std::runtime_error("cannot write run file '" + m.file_name + "': " + e.what());
   } catch (...) {
@@ -466,7 +466,7 @@ void ParticleSnapshotWriter::append(std::int64_t step, double time, double L, do
 void ParticleSnapshotWriter::flush() {
   if (!impl_->open) return;
   h5_check(H5Fflush(impl_->file, H5F_SCOPE_GLOBAL), "H5Fflush", impl_->file_name);
-  if (io::detail::SpaceGuard* guard = io::detail::space_guard_of(impl_->file)) guard->flushed();
+  if (h5::SpaceGuard* guard = h5::space_guard_of(impl_->file)) guard->flushed();
 }
 
 void ParticleSnapshotWriter::close() {

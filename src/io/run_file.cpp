@@ -12,17 +12,17 @@
 #include <string>
 
 #include "src/io/checkpoint.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_record_table.hpp"
-#include "src/io/detail/h5_scalar.hpp"
-#include "src/io/detail/h5_space.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/record_table.hpp"
+#include "src/h5/scalar.hpp"
+#include "src/h5/space.hpp"
 #include "src/io/observables_file.hpp"
 
 namespace tremor {
 
 namespace {
 
-using namespace io::detail;
+using namespace h5;
 
 constexpr const char* run_format = "tremor-run";
 constexpr std::int64_t run_format_version = 1;
@@ -84,7 +84,7 @@ struct RunFile::Impl {
   std::unique_ptr<RecordTable<ThermoRecord>> thermo;              // a new file
   std::unique_ptr<io::ReopenedTable<ThermoRecord>> thermo_resumed;  // a reopened one
   std::unique_ptr<ObservablesWriter> observables;  // closed before the file
-  std::unique_ptr<SpaceGuard> space;               // room on disk before every write (h5_space.hpp)
+  std::unique_ptr<SpaceGuard> space;               // room on disk before every write (src/h5/space.hpp)
   bool space_failed = false;                       // a write found no room: reported when it happened
 
   std::string where(const std::string& object) const { return object + " in " + path; }

@@ -19,9 +19,9 @@
 #include "src/analysis/json_object.hpp"
 #include "src/analysis/report.hpp"
 #include "src/config/config.hpp"
-#include "src/io/detail/atomic_write.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_scalar.hpp"
+#include "src/files/atomic_write.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/scalar.hpp"
 #include "tremor/version.hpp"
 
 namespace tremor::model {
@@ -71,7 +71,7 @@ std::string num(double v) { return analysis::json_number(v); }
 
 // ---- HDF5 ------------------------------------------------------------------------------
 
-using namespace io::detail;
+using namespace h5;
 
 void write_double_attribute(hid_t owner, const std::string& name, double value, const std::string& where) {
   const std::string what = fmt::format("attribute '{}' of {}", name, where);
@@ -362,9 +362,9 @@ std::string format_model_json(const ModelCommand& c, const ModelPrediction& p) {
 
 void write_model_output(const std::string& path, const ModelCommand& command, const ModelPrediction& prediction) {
   if (ends_with(path, ".h5")) {
-    io::detail::write_atomically(path, "model profile", [&](const std::string& tmp) { write_h5(tmp, command, prediction); });
+    files::write_atomically(path, "model profile", [&](const std::string& tmp) { write_h5(tmp, command, prediction); });
   } else if (ends_with(path, ".csv")) {
-    io::detail::write_atomically(path, "model profile", [&](const std::string& tmp) { write_csv(tmp, prediction); });
+    files::write_atomically(path, "model profile", [&](const std::string& tmp) { write_csv(tmp, prediction); });
   } else {
     throw ConfigError(fmt::format("--out {}: the file name must end in .h5 or .csv", path));
   }

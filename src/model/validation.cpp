@@ -19,8 +19,8 @@
 #include "src/analysis/report.hpp"
 #include "src/collapse/campaign.hpp"
 #include "src/config/config.hpp"
-#include "src/io/detail/atomic_write.hpp"
-#include "src/io/detail/h5_writer.hpp"
+#include "src/files/atomic_write.hpp"
+#include "src/h5/writer.hpp"
 #include "src/model/closure_solver.hpp"
 #include "src/model/model_command.hpp"
 #include "tremor/version.hpp"
@@ -497,8 +497,8 @@ std::string format_validation_json(const ValidationReport& r) {
 }
 
 void write_validation_file(const ValidationReport& r, const std::string& path) {
-  io::detail::write_atomically(path, "validation file", [&](const std::string& tmp) {
-    io::detail::H5Writer w(tmp, path);
+  files::write_atomically(path, "validation file", [&](const std::string& tmp) {
+    h5::H5Writer w(tmp, path);
     w.attribute("/", "format", std::string("tremor-validation"));
     w.attribute("/", "format_version", static_cast<std::int64_t>(1));
     w.attribute("/", "tremor_version", std::string(version_string));

@@ -9,7 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "src/io/detail/atomic_write.hpp"
+#include "src/files/atomic_write.hpp"
 
 namespace tremor::sweep {
 namespace {
@@ -147,7 +147,7 @@ Index parse_index_csv(const std::string& text, const std::string& source) {
 
 void write_index_file(const std::string& path, const std::string& tmp_path, const Index& index) {
   const std::string text = format_index_csv(index);
-  io::detail::write_atomically(path, tmp_path, "index", [&](const std::string& tmp) {
+  files::write_atomically(path, tmp_path, "index", [&](const std::string& tmp) {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw std::runtime_error(fmt::format("cannot create '{}': {}", tmp, std::strerror(errno)));
     out << text;

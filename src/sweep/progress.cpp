@@ -19,8 +19,8 @@
 #include <system_error>
 #include <vector>
 
-#include "src/io/detail/atomic_write.hpp"
-#include "src/io/detail/h5_reader.hpp"
+#include "src/files/atomic_write.hpp"
+#include "src/h5/reader.hpp"
 
 namespace tremor::sweep {
 namespace {
@@ -48,10 +48,10 @@ double checkpoint_fraction(const fs::path& point_dir) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) return 0;
   try {
-    io::detail::disable_hdf5_error_printing();
-    io::detail::H5Reader r;
+    h5::disable_hdf5_error_printing();
+    h5::H5Reader r;
     r.file_name = path.string();
-    io::detail::open_hdf5_file(r, r.file_name);
+    h5::open_hdf5_file(r, r.file_name);
     const std::optional<double> done = r.numeric_attribute("/", "shear_steps_done");
     const std::optional<double> total = r.numeric_attribute("/", "shear_steps_total");
     if (!done || !total || !(*total > 0)) return 0;
@@ -90,7 +90,7 @@ void write_progress(const std::string& campaign_dir, const ShardProgress& p) {
       "state = \"{}\"\n",
       p.shard.index, p.shard.count, p.shard.index, p.shard.count, p.host, p.pid, p.started, p.updated, p.jobs,
       p.threads, toml_double(p.rate), p.state);
-  io::detail::write_atomically(path.string(), tmp, "shard progress", [&](const std::string& t) {
+  files::write_atomically(path.string(), tmp, "shard progress", [&](const std::string& t) {
     std::ofstream out(t, std::ios::binary | std::ios::trunc);
     if (!out) throw std::runtime_error(fmt::format("cannot create '{}': {}", t, std::strerror(errno)));
     out << text;

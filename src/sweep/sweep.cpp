@@ -28,9 +28,9 @@
 #include <stdexcept>
 #include <thread>
 
-#include "src/io/detail/atomic_write.hpp"
+#include "src/files/atomic_write.hpp"
 #include "src/sweep/progress.hpp"
-#include "src/io/detail/dir_lock.hpp"
+#include "src/files/directory_lock.hpp"
 
 extern char** environ;
 
@@ -58,7 +58,7 @@ std::string unique_tmp(const fs::path& path) {
 }
 
 void write_text_atomically(const fs::path& path, const std::string& text, const char* what) {
-  io::detail::write_atomically(path.string(), unique_tmp(path), what, [&](const std::string& tmp) {
+  files::write_atomically(path.string(), unique_tmp(path), what, [&](const std::string& tmp) {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw std::runtime_error(fmt::format("cannot create '{}': {}", tmp, std::strerror(errno)));
     out << text;
@@ -154,7 +154,7 @@ void clear_directory(const fs::path& dir) {
   fs::create_directories(dir, ec);
   if (ec) throw std::runtime_error(fmt::format("cannot create {}: {}", dir.string(), ec.message()));
   for (const fs::directory_entry& entry : fs::directory_iterator(dir)) {
-    if (entry.path().filename() == io::detail::kLockFile) continue;  // held by this sweep: never removed
+    if (entry.path().filename() == files::kLockFile) continue;  // held by this sweep: never removed
     fs::remove_all(entry.path(), ec);
     if (ec) throw std::runtime_error(fmt::format("cannot remove {}: {}", entry.path().string(), ec.message()));
   }
@@ -253,7 +253,7 @@ std::vector<std::string> child_environment(int threads) {
 
 // Starts `args` (args[0] the executable) with stdin from /dev/null and stdout and stderr
 // appended to `log`. Returns the pid; throws std::runtime_error if it cannot start.
-// `locks`: locked descriptors (io::detail::DirectoryLock) the child inherits, as fds 200, 201,
+// `locks`: locked descriptors (files::DirectoryLock) the child inherits, as fds 200, 201,
 // ... named in TREMOR_LOCK_FDS, so that it owns those directories with this process.
 pid_t spawn(const std::vector<std::string>& args, const fs::path& log, std::vector<std::string> env,
             const std::vector<int>& locks = {}) {
@@ -263,7 +263,7 @@ pid_t spawn(const std::vector<std::string>& args, const fs::path& log, std::vect
     if (locks[k] >= kFirstInheritedFd) throw std::logic_error("spawn: lock descriptor above the inherited range");
     inherited += fmt::format("{}{}", k == 0 ? "" : ",", kFirstInheritedFd + static_cast<int>(k));
   }
-  if (!inherited.empty()) env.push_back(fmt::format("{}={}", io::detail::kInheritedLocksVariable, inherited));
+  if (!inherited.empty()) env.push_back(fmt::format("{}={}", files::kInheritedLocksVariable, inherited));
   {
     std::ofstream header(log, std::ios::app);
     std::string line = "$";
@@ -365,7 +365,7 @@ class Sweep {
     // One sweep per shard of a campaign directory: a second is refused at once (shards of
     // another split may run beside it; the point locks keep them off each other's points).
     const std::string shard_lock = fmt::format(".tremor-sweep-{}-of-{}.lock", o_.shard.index, o_.shard.count);
-    const io::detail::DirectoryLock lock(dir_, "tremor sweep", shard_lock.c_str());
+    const files::DirectoryLock lock(dir_, "tremor sweep", shard_lock.c_str());
     std::vector<std::size_t> todo;
     for (const CampaignPoint& p : c_.points) {
       if (!in_shard(p.index, o_.shard)) continue;
@@ -595,7 +595,7 @@ class Sweep {
     fs::create_directories(dir, ec);
     if (ec) throw std::runtime_error(fmt::format("cannot create {}: {}", dir.string(), ec.message()));
     try {
-      point_locks_.insert_or_assign(p.index, io::detail::DirectoryLock(dir, "tremor sweep"));
+      point_locks_.insert_or_assign(p.index, files::DirectoryLock(dir, "tremor sweep"));
       return true;
     } catch (const ConfigError& e) {
       result_.busy.push_back(p.index);
@@ -821,7 +821,7 @@ class Sweep {
   Clock::time_point start_, last_print_, last_progress_;
   ShardProgress progress_;
   double earlier_rate_ = 0;  // particle-steps/s per job of this shard's earlier sweep, 0 if none
-  std::map<std::size_t, io::detail::DirectoryLock> point_locks_;  // the points this sweep runs
+  std::map<std::size_t, files::DirectoryLock> point_locks_;  // the points this sweep runs
   double finished_cost_ = 0, finished_seconds_ = 0, remaining_cost_ = 0;
 };
 

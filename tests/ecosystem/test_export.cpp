@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "src/config/config.hpp"
-#include "src/io/detail/h5_handle.hpp"
+#include "src/h5/handle.hpp"
 #include "src/io/export.hpp"
 #include "src/io/packing_file.hpp"
 #include "src/io/particle_snapshots.hpp"
@@ -293,7 +293,7 @@ TEST(Export, BadInputIsRefusedNamingTheFile) {
   TempDir nan_dir("tremor_export");
   write_run(nan_dir.path(), 2);
   {
-    io::detail::disable_hdf5_error_printing();
+    h5::disable_hdf5_error_printing();
     const hid_t file = H5Fopen((nan_dir.path() / "run.h5").c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
     ASSERT_GE(file, 0);
     const hid_t ds = H5Dopen2(file, "/particles/all/velocity/value", H5P_DEFAULT);

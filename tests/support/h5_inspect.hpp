@@ -7,12 +7,12 @@
 #include <stdexcept>
 #include <vector>
 
-#include "src/io/detail/h5_handle.hpp"
+#include "src/h5/handle.hpp"
 
 namespace tremor::testing {
 
 inline std::vector<hsize_t> dims_of(hid_t dataset, std::vector<hsize_t>* max_dims = nullptr) {
-  using namespace io::detail;
+  using namespace h5;
   const auto space = h5_take<H5Dataspace>(H5Dget_space(dataset), "H5Dget_space", "dataset");
   const int rank = H5Sget_simple_extent_ndims(space.get());
   if (rank < 0) throw std::runtime_error("H5Sget_simple_extent_ndims");
@@ -24,7 +24,7 @@ inline std::vector<hsize_t> dims_of(hid_t dataset, std::vector<hsize_t>* max_dim
 
 // Chunk dimensions, or empty for a dataset that is not chunked.
 inline std::vector<hsize_t> chunk_of(hid_t dataset) {
-  using namespace io::detail;
+  using namespace h5;
   const auto plist = h5_take<H5PropertyList>(H5Dget_create_plist(dataset), "H5Dget_create_plist", "dataset");
   if (H5Pget_layout(plist.get()) != H5D_CHUNKED) return {};
   std::vector<hsize_t> chunk(8);
@@ -35,7 +35,7 @@ inline std::vector<hsize_t> chunk_of(hid_t dataset) {
 }
 
 inline bool has_file_type(hid_t dataset, hid_t expected) {
-  using namespace io::detail;
+  using namespace h5;
   const auto type = h5_take<H5Datatype>(H5Dget_type(dataset), "H5Dget_type", "dataset");
   return H5Tequal(type.get(), expected) > 0;
 }
@@ -46,7 +46,7 @@ std::vector<T> read_all(hid_t dataset, hid_t memory_type) {
   for (hsize_t d : dims_of(dataset)) n *= static_cast<std::size_t>(d);
   std::vector<T> values(n);
   if (n > 0)
-    io::detail::h5_check(H5Dread(dataset, memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "H5Dread",
+    h5::h5_check(H5Dread(dataset, memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "H5Dread",
                          "dataset");
   return values;
 }

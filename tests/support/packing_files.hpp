@@ -6,7 +6,7 @@
 #include <functional>
 #include <string>
 
-#include "src/io/detail/h5_handle.hpp"
+#include "src/h5/handle.hpp"
 #include "src/io/packing_file.hpp"
 
 namespace tremor::testing {
@@ -49,7 +49,7 @@ inline PackingData small_packing() {
 
 // Opens `path` read-write, lets `edit` change it, closes it (checked).
 inline void edit_file(const std::string& path, const std::function<void(hid_t)>& edit) {
-  using namespace io::detail;
+  using namespace h5;
   disable_hdf5_error_printing();
   auto file = h5_take<H5File>(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), "H5Fopen", path);
   edit(file.get());

@@ -11,10 +11,10 @@
 #include <utility>
 #include <vector>
 
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_space.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/space.hpp"
 
-namespace tremor::io::detail {
+namespace tremor::h5 {
 
 // Memory (native) and file (little-endian, fixed-size) HDF5 types of an element type.
 template <class T>
@@ -136,4 +136,4 @@ class AppendableDataset final : public AppendableColumn {
   std::vector<T> buffer_;
 };
 
-}  // namespace tremor::io::detail
+}  // namespace tremor::h5

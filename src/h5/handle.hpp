@@ -8,7 +8,7 @@
 #include <string>
 #include <utility>
 
-namespace tremor::io::detail {
+namespace tremor::h5 {
 
 // Owns one identifier and closes it with Close (H5Fclose, H5Dclose, ...).
 template <herr_t (*Close)(hid_t)>
@@ -96,4 +96,4 @@ Handle h5_take(hid_t id, const char* call, const std::string& object) {
   return Handle(id);
 }
 
-}  // namespace tremor::io::detail
+}  // namespace tremor::h5

@@ -28,7 +28,7 @@
 
 #include <fmt/format.h>
 
-namespace tremor::io::detail {
+namespace tremor::h5 {
 
 class SpaceError : public std::runtime_error {
  public:
@@ -180,4 +180,4 @@ inline void prepay_space(hid_t object, std::uint64_t bytes) {
   if (SpaceGuard* guard = space_guard_of(object); guard != nullptr && bytes > 0) guard->prepay(bytes);
 }
 
-}  // namespace tremor::io::detail
+}  // namespace tremor::h5

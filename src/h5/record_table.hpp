@@ -11,12 +11,12 @@
 #include <utility>
 #include <vector>
 
-#include "src/io/detail/h5_appendable.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_scalar.hpp"
-#include "src/io/detail/h5_space.hpp"
+#include "src/h5/appendable.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/scalar.hpp"
+#include "src/h5/space.hpp"
 
-namespace tremor::io::detail {
+namespace tremor::h5 {
 
 template <class Record>
 class RecordTable {
@@ -94,4 +94,4 @@ class RecordTable {
   bool auto_write_ = true;
 };
 
-}  // namespace tremor::io::detail
+}  // namespace tremor::h5

@@ -10,7 +10,7 @@
 
 #include <fmt/format.h>
 
-namespace tremor::io::detail {
+namespace tremor::files {
 
 // As below, through the temporary `tmp`: for a file that several processes may rewrite at
 // once, each through its own temporary (a shared one could be renamed half-written).
@@ -31,4 +31,4 @@ void write_atomically(const std::string& path, const char* what, Write&& write) 
   write_atomically(path, path + ".tmp", what, std::forward<Write>(write));
 }
 
-}  // namespace tremor::io::detail
+}  // namespace tremor::files

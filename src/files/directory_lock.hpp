@@ -26,7 +26,7 @@
 
 #include "src/config/config.hpp"
 
-namespace tremor::io::detail {
+namespace tremor::files {
 
 inline constexpr const char* kLockFile = ".tremor.lock";
 inline constexpr const char* kInheritedLocksVariable = "TREMOR_LOCK_FDS";
@@ -137,4 +137,4 @@ class DirectoryLock {
   std::filesystem::path path_;
 };
 
-}  // namespace tremor::io::detail
+}  // namespace tremor::files

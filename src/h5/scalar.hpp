@@ -8,10 +8,10 @@
 #include <stdexcept>
 #include <string>
 
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_space.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/space.hpp"
 
-namespace tremor::io::detail {
+namespace tremor::h5 {
 
 // Variable-length UTF-8 string type.
 inline H5Datatype utf8_string_type(const std::string& object) {
@@ -154,4 +154,4 @@ inline void write_string_dataset(hid_t parent, const std::string& name, const st
   h5_check(dataset.close(), "H5Dclose", object);
 }
 
-}  // namespace tremor::io::detail
+}  // namespace tremor::h5

@@ -17,11 +17,11 @@
 
 #include <fmt/format.h>
 
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_read.hpp"
-#include "src/io/detail/h5_scalar.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/read.hpp"
+#include "src/h5/scalar.hpp"
 
-namespace tremor::io::detail {
+namespace tremor::h5 {
 
 struct H5Reader {
   std::string file_name;
@@ -209,4 +209,4 @@ inline void open_hdf5_file(H5Reader& reader, const std::string& path) {
   reader.file = H5File(id);
 }
 
-}  // namespace tremor::io::detail
+}  // namespace tremor::h5

@@ -14,11 +14,11 @@
 #include <utility>
 #include <vector>
 
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_scalar.hpp"
-#include "src/io/detail/h5_space.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/scalar.hpp"
+#include "src/h5/space.hpp"
 
-namespace tremor::io::detail {
+namespace tremor::h5 {
 
 // Any object opened by path (group or dataset), closed with H5Oclose.
 using H5Object = H5Handle<H5Oclose>;
@@ -133,4 +133,4 @@ class H5Writer {
   std::unique_ptr<SpaceGuard> space_;  // room on disk before each write (h5_space.hpp)
 };
 
-}  // namespace tremor::io::detail
+}  // namespace tremor::h5

@@ -13,9 +13,9 @@
 
 #include <fmt/format.h>
 
-#include "src/io/detail/h5_handle.hpp"
+#include "src/h5/handle.hpp"
 
-namespace tremor::io::detail {
+namespace tremor::h5 {
 
 inline constexpr std::uint64_t kMaxFilteredElements = std::uint64_t{1} << 32;
 
@@ -65,4 +65,4 @@ inline std::uint64_t checked_element_count(hid_t dataset, const std::string& obj
   return elements;
 }
 
-}  // namespace tremor::io::detail
+}  // namespace tremor::h5
