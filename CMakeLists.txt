@@ -58,13 +58,23 @@ endif()
 
 configure_file(src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/tremor/version.hpp @ONLY)
 
-# Host code that includes no Kokkos header (configuration, analysis, campaigns, the closure
-# model and the collapse): a library of its own that does not link Kokkos, so that in a
-# CUDA build only tremor_core's sources go through nvcc (Kokkos' launch compiler redirects
-# the targets that link Kokkos) and the rest, e.g. toml++'s templates, stay with the host
-# compiler.
+# Host code that includes no Kokkos header (configuration, scenes, observables, the run files,
+# analysis, campaigns, the closure model and the collapse): a library of its own that does not
+# link Kokkos, so that in a CUDA build only tremor_core's sources go through nvcc (Kokkos'
+# launch compiler redirects the targets that link Kokkos) and the rest, e.g. toml++'s
+# templates, stay with the host compiler. It gets no Kokkos include directory, and
+# scripts/module_graph.py checks that none of its files reaches a Kokkos header. The
+# kernels' floating-point rules apply here too: the scene builder and the observables
+# compute with the same rules as the code they feed.
 set(TREMOR_HOST_SOURCES
   src/config/config.cpp
+  src/scene/scene.cpp
+  src/observables/layer_profile.cpp
+  src/io/run_file.cpp
+  src/io/packing_file.cpp
+  src/io/checkpoint.cpp
+  src/io/particle_snapshots.cpp
+  src/io/observables_file.cpp
   src/analysis/run_data.cpp
   src/analysis/statistics.cpp
   src/analysis/profiles.cpp
@@ -88,27 +98,21 @@ target_include_directories(tremor_host PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)
 target_link_libraries(tremor_host
   PUBLIC fmt::fmt
-  PRIVATE tremor_warnings tomlplusplus::tomlplusplus hdf5::hdf5 Eigen3::Eigen)
+  PRIVATE tremor_warnings tremor_fp_model tomlplusplus::tomlplusplus hdf5::hdf5 Eigen3::Eigen OpenSSL::Crypto)
 # Where the plot scripts are found first (src/analysis/report.cpp, find_script): __FILE__ is
 # relative under a compiler launcher that rewrites paths (ccache's base_dir).
 target_compile_definitions(tremor_host PRIVATE TREMOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(tremor_host SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 
-# The engine: scenes, kernels, the step, and the run files (Kokkos).
+# The engine: kernels, the step, the runs and batches (Kokkos).
 add_library(tremor_core
-  src/scene/scene.cpp
   src/engine/engine.cpp
   src/engine/ensemble.cpp
   src/engine/health.cpp
   src/engine/simulation.cpp
   src/engine/simulation_batch.cpp
   src/engine/run_system.cpp
-  src/engine/layer_observables.cpp
-  src/io/run_file.cpp
-  src/io/packing_file.cpp
-  src/io/checkpoint.cpp
-  src/io/particle_snapshots.cpp
-  src/io/observables_file.cpp
+  src/engine/state_transfer.cpp
 )
 add_library(Tremor::core ALIAS tremor_core)
 target_include_directories(tremor_core PUBLIC
@@ -117,7 +121,7 @@ target_include_directories(tremor_core PUBLIC
 target_compile_definitions(tremor_core PUBLIC ${TREMOR_CUDA_DEFINITIONS})
 target_link_libraries(tremor_core
   PUBLIC tremor_host Kokkos::kokkos fmt::fmt tremor_fp_model
-  PRIVATE tremor_warnings tomlplusplus::tomlplusplus hdf5::hdf5 Eigen3::Eigen OpenSSL::Crypto)
+  PRIVATE tremor_warnings tomlplusplus::tomlplusplus hdf5::hdf5 Eigen3::Eigen)
 target_include_directories(tremor_core SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 
 add_executable(tremor src/cli/main.cpp)

@@ -74,6 +74,7 @@
 #include "src/io/packing_file.hpp"
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
+#include "src/engine/state_transfer.hpp"
 #include "src/engine/ensemble.hpp"
 #include "src/engine/simulation.hpp"
 #include "src/engine/simulation_batch.hpp"

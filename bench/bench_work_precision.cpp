@@ -38,6 +38,7 @@
 
 #include "kernels/contact/hooke_history.hpp"
 #include "src/engine/simulation.hpp"
+#include "src/engine/state_transfer.hpp"
 #include "src/scene/scene.hpp"
 #include "tests/support/pair_data.hpp"
 #include "tests/support/small_systems.hpp"

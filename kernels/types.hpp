@@ -4,9 +4,9 @@
 #include <cmath>
 #include <utility>
 
-namespace tremor {
+#include "kernels/constants.hpp"
 
-inline constexpr double pi = 3.14159265358979323846;
+namespace tremor {
 
 // Device-callable math: Kokkos 3.x keeps it in Kokkos::Experimental, 4.x in Kokkos.
 namespace math {

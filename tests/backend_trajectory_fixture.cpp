@@ -9,6 +9,7 @@
 
 #include "src/config/config.hpp"
 #include "src/engine/simulation.hpp"
+#include "src/engine/state_transfer.hpp"
 #include "src/scene/scene.hpp"
 
 int main(int argc, char** argv) {

@@ -1,6 +1,6 @@
 // `tremor analyze` (src/analysis): statistics, the physics of the profiles and fits, the
 // reader's refusals, and the reports. Synthetic run.h5 files with known profiles are
-// written by tests/support/synthetic_run.hpp, which follows src/io/observables_layout.hpp.
+// written by tests/support/synthetic_run.hpp, which follows src/observables/layout.hpp.
 #include <gtest/gtest.h>
 #include <hdf5.h>
 #include <unistd.h>

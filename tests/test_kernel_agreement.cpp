@@ -22,6 +22,7 @@
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
 #include "src/engine/simulation.hpp"
+#include "src/engine/state_transfer.hpp"
 #include "src/io/packing_file.hpp"
 #include "src/scene/scene.hpp"
 #include "tests/support/packings.hpp"

@@ -54,7 +54,8 @@ Reference reference(const std::vector<HostGrain>& g, const ContactList& list, co
     }
     r.g1[geo.layers * lf::grain_pass1 + lf::solid_volume] += 4.0 / 3.0 * pi * std::pow(h.radius, 3);
     for (int k = 0; k < geo.layers; ++k)
-      r.g1[k * lf::grain_pass1 + lf::solid_volume] += slab(h.position[2], h.radius, geo.lower(k), geo.lower(k) + geo.h);
+      r.g1[k * lf::grain_pass1 + lf::solid_volume] +=
+          slab(h.position[2], h.radius, layer_lower(geo, k), layer_lower(geo, k) + geo.h);
   }
   for (const HostGrain& h : g) {
     if (h.type != free_grain) continue;
@@ -93,7 +94,7 @@ Reference reference(const std::vector<HostGrain>& g, const ContactList& list, co
     // stress: split by length, by brute force over all layers
     const double zlo = std::min(a.position[2], b.position[2]), zhi = std::max(a.position[2], b.position[2]);
     for (int k = 0; k < geo.layers; ++k) {
-      const double lo = std::max(zlo, geo.lower(k)), hi = std::min(zhi, geo.lower(k) + geo.h);
+      const double lo = std::max(zlo, layer_lower(geo, k)), hi = std::min(zhi, layer_lower(geo, k) + geo.h);
       const double frac = zhi > zlo ? std::max(0.0, hi - lo) / (zhi - zlo) : (layer(zlo) == k ? 1.0 : 0.0);
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) r.p1[k * lf::pair_pass1 + lf::rF + 3 * i + j] += frac * ct.r[i] * ct.F[j];

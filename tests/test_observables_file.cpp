@@ -17,11 +17,11 @@
 
 #include "kernels/sample/layer_sampler.hpp"
 #include "src/config/config.hpp"
-#include "src/engine/layer_observables.hpp"
+#include "src/observables/layer_profile.hpp"
 #include "src/h5/appendable.hpp"
 #include "src/h5/handle.hpp"
 #include "src/io/observables_file.hpp"
-#include "src/io/observables_layout.hpp"
+#include "src/observables/layout.hpp"
 #include "src/io/run_file.hpp"
 #include "tests/support/packings.hpp"
 #include "tests/support/temp_dir.hpp"
@@ -207,17 +207,17 @@ TEST(LayerObservables, GeometryFormula) {
         EXPECT_EQ(geo.offset, c.sample.layer_offset);
         EXPECT_DOUBLE_EQ(geo.z0, zbm + 0.5);
         // The lowest bottom-wall grain bottom is at least one layer above the first layer.
-        EXPECT_LE(geo.lower(0), zbm - A - 0.5 - h + 1e-9);
-        EXPECT_GT(geo.lower(1), zbm - A - 0.5 - 2 * h - 1e-9);
+        EXPECT_LE(layer_lower(geo, 0), zbm - A - 0.5 - h + 1e-9);
+        EXPECT_GT(layer_lower(geo, 1), zbm - A - 0.5 - 2 * h - 1e-9);
         // The top-wall grains' tops plus 2 d are inside, with less than one layer to spare.
-        EXPECT_GE(geo.lower(geo.layers), ws.z_top + 0.5 + 2.0 - 1e-9);
-        EXPECT_LT(geo.lower(geo.layers - 1), ws.z_top + 0.5 + 2.0);
+        EXPECT_GE(layer_lower(geo, geo.layers), ws.z_top + 0.5 + 2.0 - 1e-9);
+        EXPECT_LT(layer_lower(geo, geo.layers - 1), ws.z_top + 0.5 + 2.0);
         // Layer edges sit at z0 + offset + k h; the centres written to /observables/layers/z
         // are relative to z0, and a grain at a centre is in that layer.
-        EXPECT_NEAR(geo.lower(0) - geo.z0, geo.offset + geo.k_min * h, 1e-9);
+        EXPECT_NEAR(layer_lower(geo, 0) - geo.z0, geo.offset + geo.k_min * h, 1e-9);
         for (int k : {0, 1, geo.layers - 1}) {
-          EXPECT_NEAR(geo.centre(k), geo.lower(k) + 0.5 * h - geo.z0, 1e-9);
-          EXPECT_EQ(geo.index(geo.z0 + geo.centre(k)), k);
+          EXPECT_NEAR(geo.centre(k), layer_lower(geo, k) + 0.5 * h - geo.z0, 1e-9);
+          EXPECT_EQ(layer_index(geo, geo.z0 + geo.centre(k)), k);
         }
       }
   EXPECT_THROW(layer_geometry(geometry_config(0.0), w, 0.0), std::invalid_argument);
@@ -247,8 +247,8 @@ TEST(LayerObservables, GeometryCoversWallContacts) {
         if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= (a.radius + b.radius) * (a.radius + b.radius)) continue;
         auto z = [&](const HostGrain& e) { return e.position[2] + (e.type == bottom_wall_grain ? shift : 0.0); };
         const double lo = std::min(z(a), z(b)), hi = std::max(z(a), z(b));
-        EXPECT_GE(lo, geo.lower(0)) << "pair " << p;
-        EXPECT_LE(hi, geo.lower(geo.layers)) << "pair " << p;
+        EXPECT_GE(lo, layer_lower(geo, 0)) << "pair " << p;
+        EXPECT_LE(hi, layer_lower(geo, geo.layers)) << "pair " << p;
         if (shift == 0.0) {
           ++touching;
           if (a.type != free_grain || b.type != free_grain) ++wall_contacts;
@@ -615,15 +615,15 @@ TEST(LayerObservables, StaticPackingCarriesThePressure) {
   // Layers fully between the wall surfaces, less the first one next to each wall.
   std::vector<int> bulk;
   for (int k = 0; k < geo.layers; ++k)
-    if (geo.lower(k) >= w.z_bottom + r_w - 1e-9 && geo.lower(k) + geo.h <= w.z_top - r_w + 1e-9) bulk.push_back(k);
+    if (layer_lower(geo, k) >= w.z_bottom + r_w - 1e-9 && layer_lower(geo, k) + geo.h <= w.z_top - r_w + 1e-9) bulk.push_back(k);
   ASSERT_GE(bulk.size(), 4u);
   bulk.erase(bulk.begin());
   bulk.pop_back();
   for (int k = 0; k < geo.layers; ++k) {
     const double szz = prof.at(sk, k)[2] + prof.at(sc, k)[8];
     const bool in_bulk = std::find(bulk.begin(), bulk.end(), k) != bulk.end();
-    std::printf("  layer %2d z %6.2f..%6.2f  count %4.0f  phi %.3f  sigma_zz/p %.5f%s\n", k, geo.lower(k) - geo.z0,
-                geo.lower(k) + geo.h - geo.z0, prof.count[static_cast<std::size_t>(k)],
+    std::printf("  layer %2d z %6.2f..%6.2f  count %4.0f  phi %.3f  sigma_zz/p %.5f%s\n", k, layer_lower(geo, k) - geo.z0,
+                layer_lower(geo, k) + geo.h - geo.z0, prof.count[static_cast<std::size_t>(k)],
                 prof.packing_fraction[static_cast<std::size_t>(k)], szz / p, in_bulk ? "  (bulk)" : "");
     if (in_bulk) {
       EXPECT_NEAR(szz / p, 1.0, 0.01) << "layer " << k;

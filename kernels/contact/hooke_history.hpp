@@ -4,21 +4,10 @@
 // pair gran/hooke/history (dampflag 1): the history displacement grows by v_t dt, is
 // projected onto the current tangent plane, and is reset on sliding so that
 // k_t xi + m_eff gamma_t v_t equals the capped force.
+#include "kernels/contact/hooke_params.hpp"
 #include "kernels/types.hpp"
 
 namespace tremor {
-
-enum class Damping { restitution, lammps };
-
-struct HookeHistoryParams {
-  double kn = 1;              // normal stiffness
-  double kt = 2.0 / 7.0;      // tangential stiffness
-  // restitution mode: eta_n = damping * sqrt(kn m_eff) with damping = 2(-ln e)/sqrt(pi^2+ln^2 e),
-  // which gives every pair the same e_n; lammps mode: eta_n = damping * m_eff (damping = gamma_n).
-  double damping = 0;
-  double gammat_over_gamman = 0.5;
-  double friction = 0.5;      // mu_g
-};
 
 // What one contact exerts on grain i (the partner j gets -force).
 struct ContactForce {
@@ -109,17 +98,5 @@ struct HookeHistory {
     return force;
   }
 };
-
-// Damping constant of the restitution mode: 2(-ln e)/sqrt(pi^2 + ln^2 e).
-inline double restitution_damping(double e) {
-  const double le = std::log(e);
-  return 2.0 * (-le) / std::sqrt(pi * pi + le * le);
-}
-
-// Analytic contact time of a damped Hookean pair: pi / sqrt(w0^2 - gamma_n^2/4).
-inline double contact_time(double kn, double gamma_n, double meff) {
-  const double w0sq = kn / meff;
-  return pi / std::sqrt(w0sq - 0.25 * gamma_n * gamma_n);
-}
 
 }  // namespace tremor

@@ -10,17 +10,6 @@
 
 namespace tremor {
 
-// Raw sums of one sample: slot-major arrays of (layers + 1) x fields (slot `layers` = bulk).
-struct LayerSums {
-  int layers = 0;
-  std::vector<double> grain1, grain2, pair1, pair2;
-
-  const double* grain_pass1(int slot) const { return grain1.data() + slot * layer_fields::grain_pass1; }
-  const double* grain_pass2(int slot) const { return grain2.data() + slot * layer_fields::grain_pass2; }
-  const double* pair_pass1(int slot) const { return pair1.data() + slot * layer_fields::pair_pass1; }
-  const double* pair_pass2(int slot) const { return pair2.data() + slot * layer_fields::pair_pass2; }
-};
-
 class LayerSampler {
  public:
   LayerSampler() = default;

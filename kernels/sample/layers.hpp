@@ -11,42 +11,21 @@
 // the summation order is fixed for a given backend and thread count (no atomics).
 #include "kernels/neighbor/contact_list.hpp"
 #include "kernels/reduce/array_reduce.hpp"
+#include "kernels/sample/sample_data.hpp"
 #include "kernels/state/state.hpp"
 
 namespace tremor {
 
-struct LayerGeometry {
-  double z0 = 0;      // z of the layer origin (mean bottom-wall surface)
-  double h = 1;       // layer thickness
-  double offset = 0;  // shift of the layer edges above z0 (sample.layer_offset)
-  int k_min = -2;     // index of the first layer relative to z0, in layers
-  int layers = 1;     // number of layers
-  double area = 1;    // L^2
+// The lower edge of layer k, and the layer of height z: -1 for a non-finite z or one far
+// outside the layers (no out-of-range int conversion).
+KOKKOS_INLINE_FUNCTION double layer_lower(const LayerGeometry& geo, int k) {
+  return geo.z0 + geo.offset + (geo.k_min + k) * geo.h;
+}
+KOKKOS_INLINE_FUNCTION int layer_index(const LayerGeometry& geo, double z) {
+  const double k = math::floor((z - geo.z0 - geo.offset) / geo.h) - geo.k_min;
+  return k >= 0 && k < 1e9 ? static_cast<int>(k) : -1;
+}
 
-  KOKKOS_INLINE_FUNCTION double lower(int k) const { return z0 + offset + (k_min + k) * h; }
-  // -1 for a non-finite z or one far outside the layers (no out-of-range int conversion).
-  KOKKOS_INLINE_FUNCTION int index(double z) const {
-    const double k = math::floor((z - z0 - offset) / h) - k_min;
-    return k >= 0 && k < 1e9 ? static_cast<int>(k) : -1;
-  }
-  // Centre of layer k relative to z0 (the /observables/layers/z values).
-  KOKKOS_INLINE_FUNCTION double centre(int k) const { return offset + (k_min + k + 0.5) * h; }
-  KOKKOS_INLINE_FUNCTION double volume() const { return area * h; }
-};
-
-// Field offsets of each pass (per slot).
-namespace layer_fields {
-// pass 1, grains: count, mass, momentum (3), solid volume inside the layer
-inline constexpr int count = 0, mass = 1, momentum = 2, solid_volume = 5, grain_pass1 = 6;
-// pass 2, grains: sum dv_a dv_b (6, xx yy zz xy xz yz) and sum m dv_a dv_b (6)
-inline constexpr int dvdv = 0, m_dvdv = 6, grain_pass2 = 12;
-// pass 1, pairs: contact stress sum r_a F_b (9, row-major a,b), contact ends on free grains,
-// contacts (midpoint), sum n_a n_b (6)
-inline constexpr int rF = 0, contact_ends = 9, contacts = 10, nn = 11, pair_pass1 = 17;
-// pass 2, pairs (weighted by 1/(N_c(1 + a^c:nn))): sum w f_n nn (6), sum w |f_t| nn (6),
-// sum w sym(f_t n) (6)
-inline constexpr int fn_nn = 0, ft_nn = 6, ft_n = 12, pair_pass2 = 18;
-}  // namespace layer_fields
 namespace lf = layer_fields;
 
 namespace detail {
@@ -104,7 +83,7 @@ struct GrainPass1 : detail::ArrayReduce {
     if (type(i) != free_grain) return;
     const double m = mass(i), z = x(i, 2), R = rad(i);
     double* bulk = sums + geo.layers * lf::grain_pass1;
-    const int k = geo.index(z);
+    const int k = layer_index(geo, z);
     for (int pass = 0; pass < 2; ++pass) {
       const int sl = detail::slot_of(pass, k, geo.layers);
       if (sl < 0) continue;
@@ -114,10 +93,11 @@ struct GrainPass1 : detail::ArrayReduce {
       for (int a = 0; a < 3; ++a) slot[lf::momentum + a] += m * v(i, a);
     }
     bulk[lf::solid_volume] += 4.0 / 3.0 * pi * R * R * R;
-    const int k_lo = geo.index(z - R) < 0 ? 0 : geo.index(z - R);
-    const int k_hi = geo.index(z + R) >= geo.layers ? geo.layers - 1 : geo.index(z + R);
+    const int k_lo = layer_index(geo, z - R) < 0 ? 0 : layer_index(geo, z - R);
+    const int k_hi = layer_index(geo, z + R) >= geo.layers ? geo.layers - 1 : layer_index(geo, z + R);
     for (int kk = k_lo; kk <= k_hi; ++kk)
-      sums[kk * lf::grain_pass1 + lf::solid_volume] += detail::sphere_slab_volume(z, R, geo.lower(kk), geo.lower(kk) + geo.h);
+      sums[kk * lf::grain_pass1 + lf::solid_volume] +=
+          detail::sphere_slab_volume(z, R, layer_lower(geo, kk), layer_lower(geo, kk) + geo.h);
   }
 };
 
@@ -130,7 +110,7 @@ struct GrainPass2 : detail::ArrayReduce {
 
   KOKKOS_INLINE_FUNCTION void operator()(int i, double* sums) const {
     if (type(i) != free_grain) return;
-    const int k = geo.index(x(i, 2));
+    const int k = layer_index(geo, x(i, 2));
     const double m = mass(i);
     for (int pass = 0; pass < 2; ++pass) {
       const int slot = detail::slot_of(pass, k, geo.layers);
@@ -170,15 +150,15 @@ struct PairPass1 : detail::ArrayReduce {
     const double zi = x(i, 2), zj = x(j, 2);
     const double lo = zi < zj ? zi : zj, hi = zi < zj ? zj : zi;
     if (hi - lo < 1e-12 * geo.h) {
-      const int k = geo.index(0.5 * (zi + zj));
+      const int k = layer_index(geo, 0.5 * (zi + zj));
       if (k >= 0 && k < geo.layers)
         for (int c = 0; c < 9; ++c) sums[k * lf::pair_pass1 + lf::rF + c] += rF_[c];
     } else {
-      const int k_lo = geo.index(lo) < 0 ? 0 : geo.index(lo);
-      const int k_hi = geo.index(hi) >= geo.layers ? geo.layers - 1 : geo.index(hi);
+      const int k_lo = layer_index(geo, lo) < 0 ? 0 : layer_index(geo, lo);
+      const int k_hi = layer_index(geo, hi) >= geo.layers ? geo.layers - 1 : layer_index(geo, hi);
       for (int k = k_lo; k <= k_hi; ++k) {
-        const double a = geo.lower(k) > lo ? geo.lower(k) : lo;
-        const double b = geo.lower(k) + geo.h < hi ? geo.lower(k) + geo.h : hi;
+        const double a = layer_lower(geo, k) > lo ? layer_lower(geo, k) : lo;
+        const double b = layer_lower(geo, k) + geo.h < hi ? layer_lower(geo, k) + geo.h : hi;
         if (b <= a) continue;
         const double frac = (b - a) / (hi - lo);
         for (int c = 0; c < 9; ++c) sums[k * lf::pair_pass1 + lf::rF + c] += frac * rF_[c];
@@ -188,12 +168,12 @@ struct PairPass1 : detail::ArrayReduce {
     for (int end = 0; end < 2; ++end) {
       const int e = end == 0 ? i : j;
       if (type(e) != free_grain) continue;
-      const int k = geo.index(x(e, 2));
+      const int k = layer_index(geo, x(e, 2));
       if (k >= 0 && k < geo.layers) sums[k * lf::pair_pass1 + lf::contact_ends] += 1;
       bulk[lf::contact_ends] += 1;
     }
     // Fabric: contacts whose branch midpoint lies in the layer.
-    const int km = geo.index(zj + 0.5 * g.r.z);
+    const int km = layer_index(geo, zj + 0.5 * g.r.z);
     for (int pass = 0; pass < 2; ++pass) {
       const int slot = detail::slot_of(pass, km, geo.layers);
       if (slot < 0) continue;
@@ -227,7 +207,7 @@ struct PairPass2 : detail::ArrayReduce {
     const double fn = dot(F, n);
     const Vec3 ft = F - n * fn;
     const double ft_mag = math::sqrt(norm2(ft));
-    const int km = geo.index(x(j, 2) + 0.5 * g.r.z);
+    const int km = layer_index(geo, x(j, 2) + 0.5 * g.r.z);
     for (int pass = 0; pass < 2; ++pass) {
       const int slot = detail::slot_of(pass, km, geo.layers);
       if (slot < 0) continue;

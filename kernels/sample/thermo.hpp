@@ -1,16 +1,10 @@
 #pragma once
 // Whole-system diagnostics for the thermo time series (thermo steps only).
 #include "kernels/neighbor/contact_list.hpp"
+#include "kernels/sample/sample_data.hpp"
 #include "kernels/state/state.hpp"
 
 namespace tremor {
-
-struct ThermoSums {
-  double ke_translational = 0;
-  double ke_rotational = 0;
-  long contacts = 0;
-  double max_overlap = 0;   // overlap / mean pair diameter
-};
 
 // Over the grains [grain_begin, grain_end) and the pairs [pair_begin, pair_end); the
 // defaults (end < 0) take every grain and pair. One system of an ensemble is its grain

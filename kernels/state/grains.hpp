@@ -1,12 +1,10 @@
 #pragma once
 // Device state of all grains, free and wall, as a structure of arrays. Wall grains are
 // rigid: they carry the wall's motion, do not rotate and never interact with each other.
+#include "kernels/state/grain_type.hpp"
 #include "kernels/types.hpp"
 
 namespace tremor {
-
-// Values give the storage order within a system: bottom wall, top wall, free grains.
-enum GrainType : int { bottom_wall_grain = 0, top_wall_grain = 1, free_grain = 2 };
 
 struct Grains {
   int count = 0;

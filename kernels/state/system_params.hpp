@@ -1,8 +1,8 @@
 #pragma once
 // Per-system parameters and wall state, held in device arrays indexed by system id so
-// that many independent systems can later share one kernel launch (ensembles).
-#include "kernels/contact/hooke_history.hpp"
-#include "kernels/types.hpp"
+// that many independent systems can later share one kernel launch (ensembles). Plain structs
+// (no Kokkos): host code reads and writes them too (scenes, packing files).
+#include "kernels/contact/hooke_params.hpp"
 
 namespace tremor {
 

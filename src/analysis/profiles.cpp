@@ -15,7 +15,7 @@
 
 #include "src/analysis/run_data.hpp"
 #include "src/analysis/statistics.hpp"
-#include "src/io/observables_layout.hpp"
+#include "src/observables/layout.hpp"
 
 namespace tremor::analysis {
 
@@ -23,7 +23,7 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// Component indices (src/io/observables_layout.hpp).
+// Component indices (src/observables/layout.hpp).
 namespace sym {
 constexpr std::size_t xx = 0, yy = 1, zz = 2, xz = 4;
 }

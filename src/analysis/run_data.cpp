@@ -1,4 +1,4 @@
-// run.h5 reader for `tremor analyze` (docs/analysis.md, src/io/observables_layout.hpp).
+// run.h5 reader for `tremor analyze` (docs/analysis.md, src/observables/layout.hpp).
 #include "src/analysis/run_data.hpp"
 
 #include <hdf5.h>
@@ -20,7 +20,7 @@
 #include "src/h5/handle.hpp"
 #include "src/h5/reader.hpp"
 #include "src/h5/scalar.hpp"
-#include "src/io/observables_layout.hpp"
+#include "src/observables/layout.hpp"
 
 namespace tremor::analysis {
 

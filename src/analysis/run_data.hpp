@@ -1,5 +1,5 @@
 #pragma once
-// Reads a run.h5 (docs/output.md; /observables as in src/io/observables_layout.hpp) into
+// Reads a run.h5 (docs/output.md; /observables as in src/observables/layout.hpp) into
 // plain structs for `tremor analyze`. Every dataset is checked for presence, numeric type
 // and shape; errors are std::runtime_error naming the dataset and the file.
 #include <cstddef>

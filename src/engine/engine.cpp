@@ -23,10 +23,11 @@
 #include "kernels/sample/layer_sampler.hpp"
 #include "src/engine/ensemble.hpp"
 #include "src/engine/health.hpp"
-#include "src/engine/layer_observables.hpp"
+#include "src/observables/layer_profile.hpp"
 #include "src/engine/run_system.hpp"
 #include "src/engine/simulation.hpp"
 #include "src/engine/simulation_batch.hpp"
+#include "src/engine/state_transfer.hpp"
 #include "src/io/checkpoint.hpp"
 #include "src/files/directory_lock.hpp"
 #include "src/io/observables_file.hpp"
@@ -525,8 +526,7 @@ CheckpointData checkpoint_data(ShearRun& run) {
     c.snapshot_steps = run.snapshot_steps;
     c.snapshot_times = run.snapshots->times();
   }
-  c.geometry = {run.geometry.z0,     run.geometry.h,      run.geometry.offset,
-                run.geometry.k_min,  run.geometry.layers, run.geometry.area};
+  c.geometry = run.geometry;
   c.packing = run.sim.packing(run.density);
   c.run_id = c.packing.run_id = run.run_id;
   c.scene_hash = c.packing.scene_hash = scene_hash_of(c.config_toml);
@@ -1080,13 +1080,7 @@ class ResumedRun final : public PointRun {
     // The memory order the run had when it wrote the checkpoint (checkpoint() sorted then);
     // before the rebuild offset below, which then absorbs the sort's rebuild.
     if (config_.neighbor.sort_every > 0) sys_.sort_spatially();
-    LayerGeometry geometry;
-    geometry.z0 = c.geometry.z0;
-    geometry.h = c.geometry.h;
-    geometry.offset = c.geometry.offset;
-    geometry.k_min = c.geometry.k_min;
-    geometry.layers = c.geometry.layers;
-    geometry.area = c.geometry.area;
+    const LayerGeometry geometry = c.geometry;
     // run.h5 back to the rows it had at the checkpoint.
     const fs::path run_path = dir_ / "run.h5";
     file_ = std::make_unique<RunFile>(run_path.string(),

@@ -16,8 +16,8 @@
 #include "kernels/state/state.hpp"
 #include "kernels/state/system_slice.hpp"
 #include "src/io/packing_file.hpp"
-#include "src/io/run_file.hpp"
-#include "src/scene/scene.hpp"
+#include "src/observables/records.hpp"
+#include "src/engine/state_transfer.hpp"
 
 namespace tremor {
 

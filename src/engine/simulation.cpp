@@ -9,7 +9,7 @@
 
 #include "kernels/state/permute.hpp"
 #include "kernels/step.hpp"
-#include "src/engine/wall_thermo.hpp"
+#include "src/observables/records.hpp"
 
 namespace tremor {
 

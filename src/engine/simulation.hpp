@@ -15,7 +15,7 @@
 #include "kernels/state/state.hpp"
 #include "kernels/state/system_slice.hpp"
 #include "src/io/packing_file.hpp"
-#include "src/io/run_file.hpp"
+#include "src/observables/records.hpp"
 
 namespace tremor {
 

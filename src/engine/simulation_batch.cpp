@@ -1,4 +1,5 @@
 #include "src/engine/simulation_batch.hpp"
+#include "src/engine/state_transfer.hpp"
 
 #include <fmt/format.h>
 
@@ -8,7 +9,7 @@
 #include <utility>
 
 #include "kernels/launch.hpp"
-#include "src/engine/wall_thermo.hpp"
+#include "src/observables/records.hpp"
 
 namespace tremor {
 

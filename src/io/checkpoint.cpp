@@ -251,7 +251,7 @@ void validate(const CheckpointData& c) {
     if (!std::isfinite(c.snapshot_times[k]) || (k > 0 && !(c.snapshot_times[k] >= c.snapshot_times[k - 1])))
       throw std::runtime_error(fmt::format("snapshot times are not finite and non-decreasing at snapshot {}", k));
   }
-  const CheckpointLayers& g = c.geometry;
+  const LayerGeometry& g = c.geometry;
   if (!(g.layers >= 1) || !(g.h > 0) || !(g.area > 0) || !std::isfinite(g.z0) || !std::isfinite(g.h) || !std::isfinite(g.offset) ||
       !std::isfinite(g.area))
     throw std::runtime_error(fmt::format("bad layer geometry: z0 = {}, layer_thickness = {}, k_min = {}, layers = {}, "
@@ -296,7 +296,7 @@ void write_file(const std::string& path, const CheckpointData& c) {
   }
   {
     const H5Group layers = create_group(root, "/layers");
-    const CheckpointLayers& g = c.geometry;
+    const LayerGeometry& g = c.geometry;
     write_double_attribute(layers.get(), "z0", g.z0, "/layers");
     write_double_attribute(layers.get(), "layer_thickness", g.h, "/layers");
     write_double_attribute(layers.get(), "layer_offset", g.offset, "/layers");
@@ -354,7 +354,7 @@ CheckpointData read_file(const std::string& path) {
     c.snapshot_times = read_series<double>(root, "/run_file/snapshot_time");
   }
   {
-    CheckpointLayers& g = c.geometry;
+    LayerGeometry& g = c.geometry;
     g.z0 = read_double_attribute(root, "/layers", "z0");
     g.h = read_double_attribute(root, "/layers", "layer_thickness");
     g.offset = read_double_attribute(root, "/layers", "layer_offset");

@@ -23,20 +23,10 @@
 #include <utility>
 #include <vector>
 
+#include "kernels/sample/sample_data.hpp"
 #include "src/io/packing_file.hpp"
 
 namespace tremor {
-
-// The layers of /observables (LayerGeometry of kernels/sample/layers.hpp, whose Kokkos
-// reductions this header does without).
-struct CheckpointLayers {
-  double z0 = 0;     // layer origin
-  double h = 1;      // layer thickness
-  double offset = 0; // shift of the layer edges above z0 (sample.layer_offset)
-  int k_min = 0;     // index of the first layer relative to z0
-  int layers = 1;    // K
-  double area = 1;   // L^2
-};
 
 struct CheckpointData {
   std::string config_toml;             // to_toml() of the run's resolved configuration
@@ -55,7 +45,7 @@ struct CheckpointData {
   std::int64_t snapshots = 0;          // /particles/all (0: none, or output.snapshot_every = 0)
   std::vector<std::int64_t> snapshot_steps;  // of each snapshot (snapshots entries)
   std::vector<double> snapshot_times;
-  CheckpointLayers geometry;           // the layers of /observables
+  LayerGeometry geometry{0, 1, 0, 0, 1, 1};  // the layers of /observables (z0, h, offset, k_min, layers, area)
   PackingData packing;                 // grains, forces, walls, contact history
   std::string tremor_version;          // of the program that wrote the file; set on reading
   // The run's identity (format_version 3): its id, shared with its run.h5, packing.h5 and

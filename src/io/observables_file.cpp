@@ -1,4 +1,4 @@
-// /observables writer; the layout is documented in src/io/observables_layout.hpp and
+// /observables writer; the layout is documented in src/observables/layout.hpp and
 // docs/output.md.
 #include "src/io/observables_file.hpp"
 
@@ -15,13 +15,12 @@
 #include <utility>
 #include <vector>
 
-#include "src/engine/wall_thermo.hpp"
 #include "src/io/checkpoint.hpp"
 #include "src/h5/appendable.hpp"
 #include "src/h5/handle.hpp"
 #include "src/h5/record_table.hpp"
 #include "src/h5/scalar.hpp"
-#include "src/io/observables_layout.hpp"
+#include "src/observables/layout.hpp"
 
 namespace tremor {
 
@@ -38,17 +37,6 @@ hsize_t rows_per_write(int layers) {
   const auto per_row = static_cast<hsize_t>(layers) * 9 * sizeof(double);
   return std::clamp<hsize_t>((hsize_t{1} << 20) / per_row, 1, 256);
 }
-
-}  // namespace
-
-SampleRecord sample_record(std::int64_t step, const WallState& walls, LayerProfile profile) {
-  SampleRecord r;
-  set_wall_columns(r, step, walls);
-  r.profile = std::move(profile);
-  return r;
-}
-
-namespace {
 
 // The columns of /observables, added to `top`, `walls`, `layers` and `bulk`: RecordTables
 // (a new file) or io::ReopenedTables (a resumed one).
@@ -154,7 +142,7 @@ struct ObservablesWriter::Impl {
     write_int_attribute(g, "layers", geo.layers, name);
     write_double_attribute(g, "area", geo.area, name);
     // Bulk stresses are divided by L^2 (z_top - z_bottom), the wall-grain-centre span
-    // (layer_observables.hpp, BulkVolumes); files without it used the gap volume.
+    // (src/observables/layer_profile.hpp, BulkVolumes); files without it used the gap volume.
     write_int_attribute(g, "bulk_stress_span", 1, name);
     t.walls = std::make_unique<RecordTable<R>>(file, obs::walls_group, rows, file_name);
     t.layers = std::make_unique<RecordTable<R>>(file, obs::layers_group, rows, file_name);

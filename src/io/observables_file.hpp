@@ -1,6 +1,6 @@
 #pragma once
 // /observables in run.h5: the layer measurements of the shear phase, one sample every
-// sample.every steps. Layout (names, shapes, units) in src/io/observables_layout.hpp and
+// sample.every steps. Layout (names, shapes, units) in src/observables/layout.hpp and
 // docs/output.md:
 //   /observables           attributes every, layer_thickness, z0, k_min, layers, area
 //   /observables/time, step, strain                         [S]
@@ -12,26 +12,10 @@
 #include <memory>
 #include <string>
 
-#include "kernels/sample/layers.hpp"
-#include "kernels/state/system_params.hpp"
-#include "src/engine/layer_observables.hpp"
+#include "kernels/sample/sample_data.hpp"
+#include "src/observables/records.hpp"
 
 namespace tremor {
-
-// One sample: the time since the shear started, the walls and the layer profile.
-struct SampleRecord {
-  std::int64_t step = 0;          // time step index
-  double time = 0;                // since the shear started (WallState::time)
-  double strain = 0;
-  double z_top = 0;               // top-wall grain-centre height
-  double z_bottom = 0;            // bottom-wall grain-centre height
-  double force_top[3] = {0, 0, 0};     // contact force of the grains on the top wall
-  double force_bottom[3] = {0, 0, 0};  // and on the bottom wall
-  LayerProfile profile;           // derive(): the writer's K layers plus the bulk
-};
-
-// The record of a sample at `step` with wall state `walls` (time, strain, heights, forces).
-SampleRecord sample_record(std::int64_t step, const WallState& walls, LayerProfile profile);
 
 // The header attributes of /observables.
 struct ObservablesHeader {

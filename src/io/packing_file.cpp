@@ -507,11 +507,11 @@ PackingData read_file(const std::string& path) {
   return p;
 }
 
-bool entry_less(const ContactHistoryEntry& a, const ContactHistoryEntry& b) {
+}  // namespace
+
+bool contact_entry_less(const ContactHistoryEntry& a, const ContactHistoryEntry& b) {
   return a.id_a != b.id_a ? a.id_a < b.id_a : a.id_b < b.id_b;
 }
-
-}  // namespace
 
 void write_packing(const std::string& path, const PackingData& packing) {
   disable_hdf5_error_printing();
@@ -548,42 +548,6 @@ PackingData read_packing_group(std::int64_t file_id, const std::string& group) {
   return p;
 }
 
-PackingData packing_from_state(const State& state, std::vector<ContactHistoryEntry> contacts, double density,
-                               const SystemSlice& slice) {
-  // Only the system's rows are copied (row k of these is state grain grain_begin + k).
-  const Grains& g = state.grains;
-  const int b = slice.grain_begin, e = slice.grain_end;
-  const std::vector<HostGrain> grains = download_grains(state, b, e);
-  auto id = host_rows(g.id, b, e);
-  auto force = host_rows(g.force, b, e);
-  auto torque = host_rows(g.torque, b, e);
-  auto walls = Kokkos::create_mirror_view_and_copy(HostSpace(), state.walls);
-  std::vector<int> order(static_cast<std::size_t>(slice.grains()));
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](int x, int y) { return id(x) < id(y); });
-
-  PackingData p;
-  const SystemParams& params = state.params_host(slice.system);
-  p.L = params.L;
-  p.density = density;
-  p.top_mass = params.top_mass;
-  p.walls = walls(slice.system);
-  for (const int i : order) {
-    p.grains.push_back(grains[static_cast<std::size_t>(i)]);
-    p.ids.push_back(id(i) - slice.id_offset);
-    p.force.push_back({force(i, 0), force(i, 1), force(i, 2)});
-    p.torque.push_back({torque(i, 0), torque(i, 1), torque(i, 2)});
-  }
-  std::sort(contacts.begin(), contacts.end(), entry_less);
-  p.contacts = std::move(contacts);
-  return p;
-}
-
-PackingData packing_from_state(const State& state, std::vector<ContactHistoryEntry> contacts, double density) {
-  if (state.systems != 1) throw std::invalid_argument("packing_from_state: the state must hold one system");
-  return packing_from_state(state, std::move(contacts), density, whole_grains(state));
-}
-
 HostScene packing_scene(const PackingData& packing, const SystemParams& params) {
   HostScene scene;
   scene.grains = packing.grains;
@@ -616,34 +580,8 @@ std::vector<ContactHistoryEntry> scene_contact_history(const PackingData& packin
     }
     out.push_back(s);
   }
-  std::sort(out.begin(), out.end(), entry_less);
+  std::sort(out.begin(), out.end(), contact_entry_less);
   return out;
-}
-
-void restore_packing_forces(State& state, const PackingData& packing, const SystemSlice& slice) {
-  Grains& g = state.grains;
-  if (static_cast<std::size_t>(slice.grains()) != packing.grains.size())
-    throw std::invalid_argument(fmt::format("restore_packing_forces: the system has {} grains, the packing {}",
-                                            slice.grains(), packing.grains.size()));
-  const auto rows = std::make_pair(slice.grain_begin, slice.grain_end);
-  const auto force_rows = Kokkos::subview(g.force, rows, Kokkos::ALL());
-  const auto torque_rows = Kokkos::subview(g.torque, rows, Kokkos::ALL());
-  auto force = Kokkos::create_mirror_view(force_rows);
-  auto torque = Kokkos::create_mirror_view(torque_rows);
-  for (int k = 0; k < slice.grains(); ++k)
-    for (int a = 0; a < 3; ++a) {
-      force(k, a) = packing.force[static_cast<std::size_t>(k)][static_cast<std::size_t>(a)];
-      torque(k, a) = packing.torque[static_cast<std::size_t>(k)][static_cast<std::size_t>(a)];
-    }
-  Kokkos::deep_copy(force_rows, force);
-  Kokkos::deep_copy(torque_rows, torque);
-  state.download_walls();  // the other systems' current walls
-  state.walls_host(slice.system) = packing.walls;
-  state.upload_walls();
-}
-
-void restore_packing_forces(State& state, const PackingData& packing) {
-  restore_packing_forces(state, packing, whole_grains(state));
 }
 
 }  // namespace tremor

@@ -8,15 +8,14 @@
 //   /walls       one float64 attribute per WallState field
 //   /contacts/   pair [m][2] (permanent ids, first < second), shear [m][3]
 // A simulation restored from the file (packing_scene, Simulation::set_contact_history,
-// restore_packing_forces) takes the same next steps, bit for bit, as the one that was
+// restore_packing_forces of src/engine/state_transfer.hpp) takes the same next steps, bit for bit, as the one that was
 // saved, provided that one's neighbour list was rebuilt just before it was saved.
 #include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
 
-#include "kernels/state/state.hpp"
-#include "kernels/state/system_slice.hpp"
+#include "kernels/state/system_params.hpp"
 #include "src/scene/scene.hpp"
 
 namespace tremor {
@@ -67,26 +66,12 @@ PackingData read_packing(const std::string& path);
 void write_packing_group(std::int64_t file_id, const std::string& group, const PackingData& packing);
 PackingData read_packing_group(std::int64_t file_id, const std::string& group);
 
-// The packing of a one-system state: grains sorted by permanent id (downloaded with their
-// forces and torques), walls, L and top_mass from the parameters, and `contacts` (e.g.
-// Simulation::contact_history()), sorted by (id_a, id_b).
-PackingData packing_from_state(const State& state, std::vector<ContactHistoryEntry> contacts, double density);
-// The same for one system of a state of several (src/engine/ensemble.hpp): its grains, by
-// their ids alone (id - slice.id_offset), and its walls and parameters.
-PackingData packing_from_state(const State& state, std::vector<ContactHistoryEntry> contacts, double density,
-                               const SystemSlice& slice);
-
 // The scene of a packing, grains in file order, with `params` (e.g. shear_params(config)).
 // to_state() numbers grains by index, so grain k of the scene gets id k, not ids[k]:
 // scene_contact_history() gives the history with those ids.
 HostScene packing_scene(const PackingData& packing, const SystemParams& params);
 std::vector<ContactHistoryEntry> scene_contact_history(const PackingData& packing);
-
-// For a state built by to_state(packing_scene(packing, ...)) after Simulation::initialize():
-// replaces the grain forces and torques that initialize() computed, and the wall state
-// (whose contact forces it also recomputed), by the saved ones.
-void restore_packing_forces(State& state, const PackingData& packing);
-// The same for one system of a state of several, its grains in the packing's order.
-void restore_packing_forces(State& state, const PackingData& packing, const SystemSlice& slice);
+// The order of PackingData::contacts: by id_a, then id_b.
+bool contact_entry_less(const ContactHistoryEntry& a, const ContactHistoryEntry& b);
 
 }  // namespace tremor

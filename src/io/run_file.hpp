@@ -8,29 +8,12 @@
 #include <memory>
 #include <string>
 
+#include "src/observables/records.hpp"
+
 namespace tremor {
 
 class ObservablesWriter;    // src/io/observables_file.hpp
 struct ObservablesHeader;
-
-// One thermo sample (every output.thermo_every steps). Forces are the total contact forces
-// exerted by grains on each wall (the top-wall external load -p L^2 is not included).
-struct ThermoRecord {
-  std::int64_t step = 0;
-  double time = 0;
-  double strain = 0;
-  double z_top = 0;               // top-wall grain-centre height
-  double z_bottom = 0;            // bottom-wall grain-centre height
-  double force_top[3] = {0, 0, 0};
-  double force_bottom[3] = {0, 0, 0};
-  double mu_wall = 0;             // -F_x / F_z on the top wall, instantaneous
-  double ke_translational = 0;    // free grains only
-  double ke_rotational = 0;
-  std::int64_t contacts = 0;      // touching pairs (overlap > 0), wall contacts included
-  double max_overlap = 0;         // max overlap / mean diameter of the pair
-  std::int64_t rebuilds = 0;      // neighbour-list rebuilds so far
-  int phase = 0;                  // 0 = preparation, 1 = shear
-};
 
 struct RunFileInfo {
   std::string parameters_toml;    // resolved configuration text

@@ -1,14 +1,13 @@
 #include "src/scene/scene.hpp"
 
-#include "kernels/state/system_slice.hpp"
-
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
-#include "kernels/contact/hooke_history.hpp"
+#include "kernels/constants.hpp"
+#include "kernels/contact/hooke_params.hpp"
 
 namespace tremor {
 
@@ -22,8 +21,6 @@ std::uint64_t splitmix64(std::uint64_t& x) {
 }
 
 std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-
-double sphere_mass(double radius, double density) { return density * 4.0 / 3.0 * pi * radius * radius * radius; }
 
 // Uniform hash grid on the host, for the insertion's overlap test.
 class InsertionGrid {
@@ -91,6 +88,8 @@ void add_wall(HostScene& scene, const Config& c, Random& rng, double z, int type
 }
 
 }  // namespace
+
+double sphere_mass(double radius, double density) { return density * 4.0 / 3.0 * pi * radius * radius * radius; }
 
 Random::Random(std::uint64_t seed) {
   std::uint64_t x = seed;
@@ -207,96 +206,5 @@ HostScene build_scene(const Config& c) {
   scene.walls.z_top = z_lo + height + wall_r;
   return scene;
 }
-
-State to_state(const HostScene& scene) {
-  State state;
-  state.allocate_systems(1);
-  const int n = static_cast<int>(scene.grains.size());
-  state.grains.allocate(n);
-  Grains& g = state.grains;
-  auto x = Kokkos::create_mirror_view(g.position);
-  auto v = Kokkos::create_mirror_view(g.velocity);
-  auto w = Kokkos::create_mirror_view(g.omega);
-  auto rad = Kokkos::create_mirror_view(g.radius);
-  auto mass = Kokkos::create_mirror_view(g.mass);
-  auto inv_m = Kokkos::create_mirror_view(g.inv_mass);
-  auto inv_i = Kokkos::create_mirror_view(g.inv_inertia);
-  auto id = Kokkos::create_mirror_view(g.id);
-  auto type = Kokkos::create_mirror_view(g.type);
-  auto sys = Kokkos::create_mirror_view(g.system);
-  SystemParams p = scene.params;
-  p.grain_begin = 0;
-  p.grain_end = n;
-  p.bottom_begin = p.bottom_end = p.top_begin = p.top_end = p.free_begin = p.free_end = -1;
-  int last_type = -1;
-  for (int i = 0; i < n; ++i) {
-    const HostGrain& h = scene.grains[static_cast<std::size_t>(i)];
-    if (h.type < last_type) throw std::runtime_error("scene: grains must be ordered bottom wall, top wall, free");
-    last_type = h.type;
-    if (!(h.radius > 0)) throw std::runtime_error(fmt::format("scene: grain {} has radius {}", i, h.radius));
-    for (int a = 0; a < 3; ++a) {
-      x(i, a) = h.position[a];
-      v(i, a) = h.velocity[a];
-      w(i, a) = h.type == free_grain ? h.omega[a] : 0.0;
-    }
-    rad(i) = h.radius;
-    mass(i) = h.mass > 0 ? h.mass : sphere_mass(h.radius, scene.density);
-    const bool free = h.type == free_grain;
-    inv_m(i) = free ? 1.0 / mass(i) : 0.0;
-    inv_i(i) = free ? 1.0 / (0.4 * mass(i) * h.radius * h.radius) : 0.0;
-    id(i) = i;
-    type(i) = h.type;
-    sys(i) = 0;
-  }
-  auto range = [&](int t, int& b, int& e) {
-    b = 0;
-    while (b < n && type(b) < t) ++b;
-    e = b;
-    while (e < n && type(e) == t) ++e;
-  };
-  range(bottom_wall_grain, p.bottom_begin, p.bottom_end);
-  range(top_wall_grain, p.top_begin, p.top_end);
-  range(free_grain, p.free_begin, p.free_end);
-  Kokkos::deep_copy(g.position, x);
-  Kokkos::deep_copy(g.velocity, v);
-  Kokkos::deep_copy(g.omega, w);
-  Kokkos::deep_copy(g.radius, rad);
-  Kokkos::deep_copy(g.mass, mass);
-  Kokkos::deep_copy(g.inv_mass, inv_m);
-  Kokkos::deep_copy(g.inv_inertia, inv_i);
-  Kokkos::deep_copy(g.id, id);
-  Kokkos::deep_copy(g.type, type);
-  Kokkos::deep_copy(g.system, sys);
-  state.params_host(0) = p;
-  state.walls_host(0) = scene.walls;
-  state.upload_params();
-  state.upload_walls();
-  return state;
-}
-
-std::vector<HostGrain> download_grains(const State& state, int begin, int end) {
-  const Grains& g = state.grains;
-  auto x = host_rows(g.position, begin, end);
-  auto v = host_rows(g.velocity, begin, end);
-  auto w = host_rows(g.omega, begin, end);
-  auto rad = host_rows(g.radius, begin, end);
-  auto mass = host_rows(g.mass, begin, end);
-  auto type = host_rows(g.type, begin, end);
-  std::vector<HostGrain> out(static_cast<std::size_t>(end - begin));
-  for (int i = 0; i < end - begin; ++i) {
-    HostGrain& h = out[static_cast<std::size_t>(i)];
-    for (int a = 0; a < 3; ++a) {
-      h.position[a] = x(i, a);
-      h.velocity[a] = v(i, a);
-      h.omega[a] = w(i, a);
-    }
-    h.radius = rad(i);
-    h.mass = mass(i);
-    h.type = type(i);
-  }
-  return out;
-}
-
-std::vector<HostGrain> download_grains(const State& state) { return download_grains(state, 0, state.grains.count); }
 
 }  // namespace tremor

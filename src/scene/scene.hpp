@@ -1,11 +1,13 @@
 #pragma once
-// Scene builders: host-side descriptions of grains and walls, turned into a device State.
+// Scene builders: host-side descriptions of grains and walls (plain data; to_state of
+// src/engine/state_transfer.hpp turns one into a device State).
 // Grain order within a system: bottom-wall grains, top-wall grains, free grains; the id of
 // a grain is its index at construction and never changes.
 #include <cstdint>
 #include <vector>
 
-#include "kernels/state/state.hpp"
+#include "kernels/state/grain_type.hpp"
+#include "kernels/state/system_params.hpp"
 #include "src/config/config.hpp"
 
 namespace tremor {
@@ -32,13 +34,8 @@ HostScene build_scene(const Config& config);
 // System parameters from the config for the shear phase (drive on, no drag).
 SystemParams shear_params(const Config& config);
 
-// Uploads one scene as a one-system State (ranges, inverse masses and inertia filled in).
-State to_state(const HostScene& scene);
-
-// Reads grains back (for tests, checkpoints and output).
-std::vector<HostGrain> download_grains(const State& state);
-// The grains [begin, end) of the state (one system of several), in state order.
-std::vector<HostGrain> download_grains(const State& state, int begin, int end);
+// The mass of a grain of radius R and density rho: rho (4/3) pi R^3.
+double sphere_mass(double radius, double density);
 
 // Deterministic random numbers that do not depend on the standard library's distributions.
 class Random {

@@ -11,6 +11,7 @@
 
 #include "src/config/config.hpp"
 #include "src/engine/simulation.hpp"
+#include "src/engine/state_transfer.hpp"
 #include "src/scene/scene.hpp"
 #include "tests/support/small_systems.hpp"
 #include "tests/support/kernel_sets.hpp"

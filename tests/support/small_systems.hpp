@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "src/engine/simulation.hpp"
+#include "src/engine/state_transfer.hpp"
 #include "src/scene/scene.hpp"
 #include "tests/support/kernel_sets.hpp"
 

@@ -1,6 +1,6 @@
 #pragma once
 // A small, independent HDF5 writer of synthetic run.h5 files for the `tremor analyze`
-// tests. It follows src/io/observables_layout.hpp (names, shapes [S][K](c), component
+// tests. It follows src/observables/layout.hpp (names, shapes [S][K](c), component
 // order) and docs/output.md (/parameters/toml, /thermo columns, root attributes) exactly,
 // without using the production writers, so that the reader is tested against the spec.
 #include <hdf5.h>
@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "src/config/config.hpp"
-#include "src/io/observables_layout.hpp"
+#include "src/observables/layout.hpp"
 
 namespace tremor::testing {
 

@@ -1,5 +1,5 @@
-// Layer geometry and derived per-layer quantities; formulas in layer_observables.hpp.
-#include "src/engine/layer_observables.hpp"
+// Layer geometry and derived per-layer quantities; formulas in layer_profile.hpp.
+#include "src/observables/layer_profile.hpp"
 
 #include <fmt/format.h>
 

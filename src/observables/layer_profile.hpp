@@ -1,16 +1,16 @@
 #pragma once
 // The layers of a run and the physical quantities of one sample (physics.md section 4),
-// from the raw per-layer sums of kernels/sample/layer_sampler.hpp. Names, shapes, component
-// orders and units are those of src/io/observables_layout.hpp (docs/output.md).
+// from the raw per-layer sums of the layer sampler (kernels/sample/sample_data.hpp). Names, shapes, component
+// orders and units are those of src/observables/layout.hpp (docs/output.md).
 #include <cstddef>
 #include <iterator>
 #include <string_view>
 #include <vector>
 
-#include "kernels/sample/layer_sampler.hpp"
+#include "kernels/sample/sample_data.hpp"
 #include "kernels/state/system_params.hpp"
 #include "src/config/config.hpp"
-#include "src/io/observables_layout.hpp"
+#include "src/observables/layout.hpp"
 
 namespace tremor {
 
@@ -41,7 +41,7 @@ BulkVolumes bulk_volumes(const Config& config, const WallState& walls);
 
 // Quantities of one sample: one flat vector per quantity of observables::quantities, of
 // (layers + 1) x components values, slot-major (slot `layers` is the whole system, the
-// "bulk"); components in the orders of observables_layout.hpp. Empty layers give 0.
+// "bulk"); components in the orders of src/observables/layout.hpp. Empty layers give 0.
 struct LayerProfile {
   int layers = 0;  // K
   std::vector<double> count;                     // [1]
