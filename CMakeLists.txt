@@ -86,7 +86,7 @@ set(TREMOR_HOST_SOURCES
   src/model/friction_law.cpp
   src/model/closure_solver.cpp
   src/model/model_command.cpp
-  src/model/validation.cpp
+  src/model_validation/validation.cpp
   src/collapse/campaign.cpp
   src/collapse/fits.cpp
   src/collapse/collapse.cpp

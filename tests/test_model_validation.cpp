@@ -1,4 +1,4 @@
-// `tremor validate-model` (src/model/validation) and `tremor collapse --hold-out`: synthetic
+// `tremor validate-model` (src/model_validation/validation) and `tremor collapse --hold-out`: synthetic
 // campaigns whose "DEM" profiles are the closure's own solution on a fine grid, so the
 // validation must find (almost) no error with the true calibration and a clear one with a
 // perturbed calibration; plus the choice of points, the held-out bookkeeping and the reports.
@@ -19,7 +19,7 @@
 #include "src/config/config.hpp"
 #include "src/h5/reader.hpp"
 #include "src/model/model_command.hpp"
-#include "src/model/validation.hpp"
+#include "src/model_validation/validation.hpp"
 #include "tests/support/temp_dir.hpp"
 
 namespace fs = std::filesystem;

@@ -34,7 +34,7 @@
 #include "src/io/run_file.hpp"
 #include "src/sweep/sweep.hpp"
 #include "src/model/model_cli.hpp"
-#include "src/model/validation_cli.hpp"
+#include "src/model_validation/validation_cli.hpp"
 #include "tremor/version.hpp"
 
 namespace {

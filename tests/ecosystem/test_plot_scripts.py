@@ -75,7 +75,7 @@ def test_plot_collapse_every_figure_of_a_two_point_campaign(collapse_h5):
 def test_plot_validation(tmp_path):
     path = tmp_path / "validation.h5"
     z = np.array([1.5, 2.5, 3.5])
-    with h5py.File(path, "w") as f:  # as write_validation_file (src/model/validation.cpp) lays it out
+    with h5py.File(path, "w") as f:  # as write_validation_file (src/model_validation/validation.cpp) lays it out
         f.attrs["format"] = "tremor-validation"
         f.attrs["format_version"] = 1
         for k, (name, ok) in enumerate((("p0000_a", True), ("p0001_b", False))):

@@ -3,7 +3,7 @@
 // the command line in src/cli/main.cpp. Header-only: only the executable links CLI11.
 #include <CLI/CLI.hpp>
 
-#include "src/model/validation.hpp"
+#include "src/model_validation/validation.hpp"
 
 namespace tremor::model {
 

@@ -1,5 +1,5 @@
 // `tremor validate-model`: the closure against DEM runs it was not calibrated on (docs/model.md).
-#include "src/model/validation.hpp"
+#include "src/model_validation/validation.hpp"
 
 #include <algorithm>
 #include <cmath>
