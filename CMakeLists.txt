@@ -106,12 +106,21 @@ target_include_directories(tremor_host SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 
 # The engine: kernels, the step, the runs and batches (Kokkos).
 add_library(tremor_core
-  src/engine/engine.cpp
+  src/engine/batch_run.cpp
   src/engine/ensemble.cpp
   src/engine/health.cpp
+  src/engine/loaded_packing.cpp
+  src/engine/point_run.cpp
+  src/engine/preparation.cpp
+  src/engine/run_directory.cpp
+  src/engine/run_progress.cpp
+  src/engine/run_scene.cpp
+  src/engine/run_signals.cpp
+  src/engine/run_system.cpp
+  src/engine/run_threads.cpp
+  src/engine/shear_loop.cpp
   src/engine/simulation.cpp
   src/engine/simulation_batch.cpp
-  src/engine/run_system.cpp
   src/engine/state_transfer.cpp
 )
 add_library(Tremor::core ALIAS tremor_core)

@@ -29,7 +29,7 @@
 // health/<case> times the run-time health check (kernels/check/health.hpp) and the host copy
 // of the last good state that `tremor run` makes at every output event, against the steps
 // between two events (docs/robustness.md).
-// The preparation copies the loop of src/engine/engine.cpp (compress under p with a viscous
+// The preparation copies the loop of src/engine/preparation.cpp (compress under p with a viscous
 // drag until KE and the top-wall speed have decayed). The shear then starts as there:
 // shear_params(config), drive clock and strain zeroed, top-wall speed v.
 //
@@ -108,7 +108,7 @@ tremor::Damping damping_of(const Config& c) {
 bool friction_of(const Config& c) { return c.contact.friction > 0; }
 
 // ---------------------------------------------------------------------------------------
-// Preparation (a copy of the loop in src/engine/engine.cpp) and the prepared packing.
+// Preparation (a copy of the loop in src/engine/preparation.cpp) and the prepared packing.
 
 // Tangential history by pair of grain ids (first id < second id), as ContactList stores it.
 using HistoryMap = std::unordered_map<std::uint64_t, Vec3>;
@@ -237,7 +237,7 @@ bool load_packing(const std::string& path, const std::string& key, Packing& pk) 
   return ok && static_cast<std::size_t>(pk.bottom + pk.top + pk.free) == pk.grains.size();
 }
 
-// The wall state at the start of the shear phase (as engine.cpp sets it).
+// The wall state at the start of the shear phase (as start_shear, src/engine/shear_loop.cpp, sets it).
 WallState shear_walls(const Packing& pk, const Config& c) {
   WallState w = pk.walls;
   w.time = 0;

@@ -20,6 +20,7 @@
 
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
+#include "src/engine/run_faults.hpp"
 #include "src/engine/health.hpp"
 #include "src/io/checkpoint.hpp"
 #include "tests/support/raw_datasets.hpp"
@@ -153,15 +154,16 @@ TEST_P(BatchRun, APointThatFailsStopsAloneAndTheOthersMatchTheirLoneRuns) {
   ASSERT_EQ(run_scene(good, options(root_ / "lone")), 0);
   // Point 0 blows up: a grain is kicked out of the cell during the shear.
   BatchPoint kicked{load({}), options(root_ / "kicked")};
-  kicked.options.kick_step = 1500;  // a thermo and sample step
-  kicked.options.kick_id = 2 * kicked.config.derived.wall_grains_per_wall + 7;  // a free grain (walls come first)
-  kicked.options.kick_velocity[2] = -50.0;  // through the bottom wall within a few steps
+  RunFaults kick;
+  kick.kick_step = 1500;  // a thermo and sample step
+  kick.kick_id = 2 * kicked.config.derived.wall_grains_per_wall + 7;  // a free grain (walls come first)
+  kick.kick_velocity[2] = -50.0;  // through the bottom wall within a few steps
   // Point 1 cannot start: its directory holds a run.
   fs::create_directories(root_ / "occupied");
   { std::FILE* f = std::fopen((root_ / "occupied" / "run.h5").c_str(), "w"); std::fclose(f); }
   BatchPoint occupied{load({"seed=5"}), options(root_ / "occupied")};
   const std::vector<BatchOutcome> outcomes =
-      run_batch({kicked, occupied, {good, options(root_ / "batch")}}, quiet(GetParam()));
+      run_batch({kicked, occupied, {good, options(root_ / "batch")}}, quiet(GetParam()), {kick, {}, {}});
   ASSERT_EQ(outcomes.size(), 3u);
   EXPECT_EQ(outcomes[0].status, kExitBlowUp) << outcomes[0].message;
   EXPECT_NE(outcomes[0].message.find("health check"), std::string::npos) << outcomes[0].message;
@@ -177,9 +179,9 @@ TEST_P(BatchRun, ResumedPointsContinueAsTheyDoAloneBesideNewOnes) {
   TREMOR_SKIP_UNLESS_DETERMINISTIC_SUMS();
   const Config config = load({"seed=6"});
   // Two copies of a run stopped after its first checkpoint (rows written past it).
-  RunOptions stop = options(root_ / "stopped");
+  RunFaults stop;
   stop.stop_after_checkpoints = 1;
-  ASSERT_EQ(run_scene(config, stop), 0);
+  ASSERT_EQ(run_scene(config, options(root_ / "stopped"), stop), 0);
   ASSERT_FALSE(fs::exists(root_ / "stopped" / "final.h5"));
   fs::copy(root_ / "stopped", root_ / "batch_resumed", fs::copy_options::recursive);
   ASSERT_EQ(resume_run(options(root_ / "stopped")), 0);

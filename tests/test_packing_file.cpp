@@ -103,7 +103,7 @@ Simulation sheared_cell() {
   return sim;
 }
 
-// The state a restored simulation starts from (what engine.cpp does for prepare.mode = "file").
+// The state a restored simulation starts from (what a run does for prepare.mode = "file").
 Simulation restore(const PackingData& packing, const SystemParams& params, bool with_history = true) {
   Simulation sim = cell_simulation(packing_scene(packing, params));
   sim.initialize();

@@ -20,6 +20,7 @@
 
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
+#include "src/engine/run_faults.hpp"
 #include "src/io/checkpoint.hpp"
 #include "src/io/packing_file.hpp"
 #include "tests/support/raw_datasets.hpp"
@@ -114,9 +115,9 @@ class Resume : public ::testing::Test {
     ASSERT_EQ(run_scene(load({"time.steps=1", "output.checkpoint_every=0"}), prep), 0);
     config_ = new Config(resumed_scene(*root_));
     ASSERT_EQ(run_scene(*config_, options(dir_a())), 0);
-    RunOptions c = options(dir_c());
-    c.stop_after_checkpoints = 1;
-    ASSERT_EQ(run_scene(*config_, c), 0);
+    RunFaults stop;
+    stop.stop_after_checkpoints = 1;
+    ASSERT_EQ(run_scene(*config_, options(dir_c()), stop), 0);
   }
   static void TearDownTestSuite() {
     std::error_code ec;
@@ -213,9 +214,9 @@ TEST_F(Resume, RunFromAPackingFileFollowsTheRunThatWroteIt) {
 TEST_F(Resume, InterruptedAfterTheSecondCheckpointAndResumedIsBitIdentical) {
   TREMOR_SKIP_UNLESS_DETERMINISTIC_SUMS();
   const fs::path dir = *root_ / "b";
-  RunOptions b = options(dir);
-  b.stop_after_checkpoints = 2;
-  ASSERT_EQ(run_scene(*config_, b), 0);
+  RunFaults stop;
+  stop.stop_after_checkpoints = 2;
+  ASSERT_EQ(run_scene(*config_, options(dir), stop), 0);
   EXPECT_FALSE(fs::exists(dir / "final.h5"));
   EXPECT_FALSE(fs::exists(dir / "run.xdmf"));
   const CheckpointData c = read_checkpoint((dir / "checkpoint.h5").string());

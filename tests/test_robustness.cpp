@@ -24,6 +24,7 @@
 #include "kernels/check/health.hpp"
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
+#include "src/engine/run_faults.hpp"
 #include "src/engine/health.hpp"
 #include "src/engine/simulation.hpp"
 #include "src/io/checkpoint.hpp"
@@ -188,24 +189,25 @@ TEST(BlowUp, KickedGrainStopsTheRunWithDumpAndLastGoodCheckpoint) {
   options.kernels = testing::kernels();
   options.out_dir = dir.path().string();
   options.quiet = true;
-  options.kick_step = 1500;  // a thermo and sample step
-  options.kick_id = 2 * config.derived.wall_grains_per_wall + 7;  // a free grain (walls come first)
-  options.kick_velocity[2] = -50.0;  // through the bottom wall within a few steps
+  RunFaults kick;
+  kick.kick_step = 1500;  // a thermo and sample step
+  kick.kick_id = 2 * config.derived.wall_grains_per_wall + 7;  // a free grain (walls come first)
+  kick.kick_velocity[2] = -50.0;  // through the bottom wall within a few steps
   std::string message;
   try {
-    run_scene(config, options);
+    run_scene(config, options, kick);
   } catch (const BlowUpError& e) {
     message = e.what();
   }
   ASSERT_FALSE(message.empty()) << "the run did not stop";
   EXPECT_NE(message.find("shear phase at step"), std::string::npos) << message;
-  EXPECT_NE(message.find(fmt::format("grain id {}", options.kick_id)), std::string::npos) << message;
+  EXPECT_NE(message.find(fmt::format("grain id {}", kick.kick_id)), std::string::npos) << message;
 
   // blowup.h5 names the grain, at the first check after the kick.
   const std::string dump = dir.file("blowup.h5");
   ASSERT_TRUE(fs::exists(dump));
   const std::vector<double> ids = read_doubles(dump, "/grains/id");
-  EXPECT_NE(std::find(ids.begin(), ids.end(), static_cast<double>(options.kick_id)), ids.end());
+  EXPECT_NE(std::find(ids.begin(), ids.end(), static_cast<double>(kick.kick_id)), ids.end());
   // The last good state is that of step 1500, before the kick.
   const CheckpointData last_good = read_checkpoint(dir.file("checkpoint.h5"));
   EXPECT_EQ(last_good.shear_steps_done, 1500);
@@ -234,11 +236,12 @@ TEST(BlowUp, CheckEveryStopsBetweenOutputEvents) {
   options.kernels = testing::kernels();
   options.out_dir = dir.path().string();
   options.quiet = true;
-  options.kick_step = 1000;
-  options.kick_id = 2 * config.derived.wall_grains_per_wall + 3;
-  options.kick_velocity[2] = -50.0;
+  RunFaults kick;
+  kick.kick_step = 1000;
+  kick.kick_id = 2 * config.derived.wall_grains_per_wall + 3;
+  kick.kick_velocity[2] = -50.0;
   try {
-    run_scene(config, options);
+    run_scene(config, options, kick);
     FAIL() << "the run did not stop";
   } catch (const BlowUpError& e) {
     EXPECT_NE(std::string(e.what()).find("(1050 steps of the phase"), std::string::npos) << e.what();

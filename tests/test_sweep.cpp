@@ -22,6 +22,7 @@
 
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
+#include "src/engine/run_faults.hpp"
 #include "src/io/checkpoint.hpp"
 #include "src/sweep/campaign.hpp"
 #include "src/sweep/index.hpp"
@@ -394,8 +395,9 @@ TEST(SweepRun, ResumeSkipsDonePointsAndContinuesOnlyInterruptedOnes) {
   RunOptions stopped;
   stopped.out_dir = p2.string();
   stopped.quiet = true;
-  stopped.stop_after_checkpoints = 1;
-  ASSERT_EQ(run_scene(t.campaign.points[2].config, stopped), 0);
+  RunFaults stop;
+  stop.stop_after_checkpoints = 1;
+  ASSERT_EQ(run_scene(t.campaign.points[2].config, stopped, stop), 0);
   const CheckpointData mid = read_checkpoint((p2 / point_files::checkpoint).string());
   ASSERT_LT(mid.shear_steps_done, mid.shear_steps_total);
   r = run_sweep(t.campaign, t.options);
@@ -530,8 +532,9 @@ set = { "prepare.max_steps" = 100, "neighbor.sort_every" = 0 }
     RunOptions stopped;
     stopped.out_dir = p1.string();
     stopped.quiet = true;
-    stopped.stop_after_checkpoints = 1;
-    ASSERT_EQ(run_scene(c.points[1].config, stopped), 0);
+    RunFaults stop;
+    stop.stop_after_checkpoints = 1;
+    ASSERT_EQ(run_scene(c.points[1].config, stopped, stop), 0);
     ASSERT_EQ(disk_state(p1.string()), DiskState::resumable);
     const SweepResult again = run_sweep(t.campaign, batched);
     EXPECT_EQ(again.resumed, (std::vector<std::size_t>{1})) << layout;

@@ -168,8 +168,8 @@ def write_data_file(path, packing, params, source):
     x[:, 1][x[:, 1] >= L] = 0.0
     v = g["velocity"].copy()
     omega = g["omega"].copy()
-    # The walls as the shear phase starts them (engine.cpp start_shear): the top wall moves at
-    # the wall speed in x and keeps its vertical velocity; no wall grain rotates.
+    # The walls as the shear phase starts them (start_shear, src/engine/shear_loop.cpp): the top
+    # wall moves at the wall speed in x and keeps its vertical velocity; no wall grain rotates.
     top, bottom = types == 2, types == 1
     v[top] = [params["wall_speed"], 0.0, float(walls["vz_top"])]
     x[top, 2] = float(walls["z_top"])

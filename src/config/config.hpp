@@ -93,7 +93,7 @@ struct NeighborConfig {
   // R_i + R_j + near_skin, found again whenever a grain has moved near_skin / 2 (host
   // backends; same results bit for bit; docs/performance.md, "Near pairs"). 0 = every
   // listed pair each step, as is near_skin = skin. At most neighbor.skin. The same default
-  // as default_near_skin (kernels/neighbor/contact_list.hpp; engine.cpp asserts it).
+  // as default_near_skin (kernels/neighbor/contact_list.hpp; src/engine/point_run.cpp asserts it).
   double near_skin = 0.01;
 };
 

@@ -25,20 +25,8 @@ struct RunOptions {
   std::optional<KernelSetName> kernels;
   bool quiet = false;            // no progress lines
   bool overwrite = false;        // --overwrite: replace the run outputs already in DIR
-  // Tests only: after this many checkpoints (0 = never) the run appends two more thermo rows
-  // and two more samples (stopping earlier at the next checkpoint step or the end), flushes
-  // run.h5 and returns 0 as if it had been killed there: no final.h5, no run.xdmf, no
-  // further checkpoint. `resume_run` then has rows to drop.
-  std::int64_t stop_after_checkpoints = 0;
-  // Tests only: right after shear step `kick_step` (an output event; -1 = never) the free
-  // grain with permanent id `kick_id` gets velocity `kick_velocity`, to make a run go wrong.
-  std::int64_t kick_step = -1;
-  int kick_id = 0;
-  double kick_velocity[3] = {0, 0, 0};
-  // Tests only: at most this many steps between two looks at signals and progress (0: about
-  // every 0.2 s of wall time); the trajectory does not depend on it.
-  std::int64_t poll_every_steps = 0;
 };
+// (Tests make runs stop or go wrong through the test seam of src/engine/run_faults.hpp.)
 
 // Thrown when SIGINT or SIGTERM stopped a run; the engine has flushed run.h5 and, in the
 // shear phase, written DIR/checkpoint.h5. `signal` is the signal number (exit 128 + signal).

@@ -1,5 +1,5 @@
 #pragma once
-// The system a run's phases (src/engine/engine.cpp) act on between two advances: a lone
+// The system a run's phases (src/engine/point_run.hpp) act on between two advances: a lone
 // Simulation (`tremor run`) or one system of an Ensemble (`tremor run --batch`, every
 // system advanced by the same kernel launches). The caller advances it; at each event the
 // run reads its diagnostics, samples its layers, checks its health and saves it through this

@@ -1,7 +1,7 @@
 #pragma once
 // Packings between two walls for the measurement tests: a dense random packing a few
 // hundred steps in, and a scene compressed under its pressure
-// until static (the preparation of src/engine/engine.cpp).
+// until static (the preparation of src/engine/preparation.cpp).
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
