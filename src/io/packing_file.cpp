@@ -1,5 +1,5 @@
 // packing.h5 reader and writer; the layout is documented in docs/output.md.
-#include "src/io/detail/atomic_write.hpp"
+#include "src/files/atomic_write.hpp"
 #include "src/io/packing_file.hpp"
 
 #include <hdf5.h>
@@ -19,22 +19,22 @@
 
 #include <fmt/format.h>
 
-#include "src/io/detail/h5_appendable.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_read.hpp"
-#include "src/io/detail/h5_scalar.hpp"
-#include "src/io/detail/h5_space.hpp"
+#include "src/h5/appendable.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/read.hpp"
+#include "src/h5/scalar.hpp"
+#include "src/h5/space.hpp"
 #include "tremor/version.hpp"
 
 namespace tremor {
 
 namespace {
 
-using namespace io::detail;
+using namespace h5;
 namespace fs = std::filesystem;
 
 constexpr const char* packing_format = "tremor-packing";
-// 2: the checksummed format (h5_scalar.hpp) with run_id and scene_hash; version 1 files (a
+// 2: the checksummed format (src/h5/scalar.hpp) with run_id and scene_hash; version 1 files (a
 // user's earlier packings) are still read.
 constexpr std::int64_t packing_format_version = 2;
 constexpr std::int64_t oldest_packing_format_version = 1;
@@ -143,7 +143,7 @@ void validate(const PackingData& p) {
 // ---- writing ---------------------------------------------------------------------------
 
 // An array attribute (count values; count = 0: a scalar), beside the scalar one of h5_scalar.hpp.
-using io::detail::write_double_attribute;
+using h5::write_double_attribute;
 void write_double_attribute(hid_t owner, const std::string& name, const double* values, hsize_t count,
                             const std::string& object) {
   const std::string what = "attribute '" + name + "' of " + object;
@@ -234,7 +234,7 @@ void write_file(const std::string& file_path, const PackingData& p) {
   const H5PropertyList access = checksummed_file_access("the file");
   auto file =
       h5_take<H5File>(H5Fcreate(file_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get()), "H5Fcreate", "the file");
-  const SpaceGuard space(file.get(), file_path);  // room on disk before each write (h5_space.hpp)
+  const SpaceGuard space(file.get(), file_path);  // room on disk before each write (src/h5/space.hpp)
   write_layout(file.get(), "", p);
   h5_check(close_trimmed(file, file_path), "H5Fclose", "the file");
 }
@@ -507,15 +507,15 @@ PackingData read_file(const std::string& path) {
   return p;
 }
 
-bool entry_less(const ContactHistoryEntry& a, const ContactHistoryEntry& b) {
+}  // namespace
+
+bool contact_entry_less(const ContactHistoryEntry& a, const ContactHistoryEntry& b) {
   return a.id_a != b.id_a ? a.id_a < b.id_a : a.id_b < b.id_b;
 }
 
-}  // namespace
-
 void write_packing(const std::string& path, const PackingData& packing) {
   disable_hdf5_error_printing();
-  io::detail::write_atomically(path, "packing", [&](const std::string& tmp) {
+  files::write_atomically(path, "packing", [&](const std::string& tmp) {
     validate(packing);
     write_file(tmp, packing);
   });
@@ -546,42 +546,6 @@ PackingData read_packing_group(std::int64_t file_id, const std::string& group) {
   validate(p);
   validate_geometry(p);
   return p;
-}
-
-PackingData packing_from_state(const State& state, std::vector<ContactHistoryEntry> contacts, double density,
-                               const SystemSlice& slice) {
-  // Only the system's rows are copied (row k of these is state grain grain_begin + k).
-  const Grains& g = state.grains;
-  const int b = slice.grain_begin, e = slice.grain_end;
-  const std::vector<HostGrain> grains = download_grains(state, b, e);
-  auto id = host_rows(g.id, b, e);
-  auto force = host_rows(g.force, b, e);
-  auto torque = host_rows(g.torque, b, e);
-  auto walls = Kokkos::create_mirror_view_and_copy(HostSpace(), state.walls);
-  std::vector<int> order(static_cast<std::size_t>(slice.grains()));
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](int x, int y) { return id(x) < id(y); });
-
-  PackingData p;
-  const SystemParams& params = state.params_host(slice.system);
-  p.L = params.L;
-  p.density = density;
-  p.top_mass = params.top_mass;
-  p.walls = walls(slice.system);
-  for (const int i : order) {
-    p.grains.push_back(grains[static_cast<std::size_t>(i)]);
-    p.ids.push_back(id(i) - slice.id_offset);
-    p.force.push_back({force(i, 0), force(i, 1), force(i, 2)});
-    p.torque.push_back({torque(i, 0), torque(i, 1), torque(i, 2)});
-  }
-  std::sort(contacts.begin(), contacts.end(), entry_less);
-  p.contacts = std::move(contacts);
-  return p;
-}
-
-PackingData packing_from_state(const State& state, std::vector<ContactHistoryEntry> contacts, double density) {
-  if (state.systems != 1) throw std::invalid_argument("packing_from_state: the state must hold one system");
-  return packing_from_state(state, std::move(contacts), density, whole_grains(state));
 }
 
 HostScene packing_scene(const PackingData& packing, const SystemParams& params) {
@@ -616,34 +580,8 @@ std::vector<ContactHistoryEntry> scene_contact_history(const PackingData& packin
     }
     out.push_back(s);
   }
-  std::sort(out.begin(), out.end(), entry_less);
+  std::sort(out.begin(), out.end(), contact_entry_less);
   return out;
-}
-
-void restore_packing_forces(State& state, const PackingData& packing, const SystemSlice& slice) {
-  Grains& g = state.grains;
-  if (static_cast<std::size_t>(slice.grains()) != packing.grains.size())
-    throw std::invalid_argument(fmt::format("restore_packing_forces: the system has {} grains, the packing {}",
-                                            slice.grains(), packing.grains.size()));
-  const auto rows = std::make_pair(slice.grain_begin, slice.grain_end);
-  const auto force_rows = Kokkos::subview(g.force, rows, Kokkos::ALL());
-  const auto torque_rows = Kokkos::subview(g.torque, rows, Kokkos::ALL());
-  auto force = Kokkos::create_mirror_view(force_rows);
-  auto torque = Kokkos::create_mirror_view(torque_rows);
-  for (int k = 0; k < slice.grains(); ++k)
-    for (int a = 0; a < 3; ++a) {
-      force(k, a) = packing.force[static_cast<std::size_t>(k)][static_cast<std::size_t>(a)];
-      torque(k, a) = packing.torque[static_cast<std::size_t>(k)][static_cast<std::size_t>(a)];
-    }
-  Kokkos::deep_copy(force_rows, force);
-  Kokkos::deep_copy(torque_rows, torque);
-  state.download_walls();  // the other systems' current walls
-  state.walls_host(slice.system) = packing.walls;
-  state.upload_walls();
-}
-
-void restore_packing_forces(State& state, const PackingData& packing) {
-  restore_packing_forces(state, packing, whole_grains(state));
 }
 
 }  // namespace tremor
