@@ -29,7 +29,7 @@
 // health/<case> times the run-time health check (kernels/check/health.hpp) and the host copy
 // of the last good state that `tremor run` makes at every output event, against the steps
 // between two events (docs/robustness.md).
-// The preparation copies the loop of src/engine/engine.cpp (compress under p with a viscous
+// The preparation copies the loop of src/engine/preparation.cpp (compress under p with a viscous
 // drag until KE and the top-wall speed have decayed). The shear then starts as there:
 // shear_params(config), drive clock and strain zeroed, top-wall speed v.
 //
@@ -45,6 +45,8 @@
 //                       1,2,4,16,64), e.g. --copies=256 for the GPU batch of 256
 //   --steps=N           short fixed run for instruction counts (valgrind --tool=callgrind):
 //                       every shear/ case does 100 warm-up steps and one timed iteration of N
+//   --warmup=N          warm-up steps of every shear/ case instead (with --steps: the cache
+//                       simulator's runs of the 1e6-grain cell, where each step is slow)
 //   --kernels=host|portable  the kernel set of every case (kernels/kernel_set.hpp; default:
 //                       the build's, host on CPU backends); the label of each row names it
 #include <benchmark/benchmark.h>
@@ -74,6 +76,7 @@
 #include "src/io/packing_file.hpp"
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
+#include "src/engine/state_transfer.hpp"
 #include "src/engine/ensemble.hpp"
 #include "src/engine/simulation.hpp"
 #include "src/engine/simulation_batch.hpp"
@@ -107,7 +110,7 @@ tremor::Damping damping_of(const Config& c) {
 bool friction_of(const Config& c) { return c.contact.friction > 0; }
 
 // ---------------------------------------------------------------------------------------
-// Preparation (a copy of the loop in src/engine/engine.cpp) and the prepared packing.
+// Preparation (a copy of the loop in src/engine/preparation.cpp) and the prepared packing.
 
 // Tangential history by pair of grain ids (first id < second id), as ContactList stores it.
 using HistoryMap = std::unordered_map<std::uint64_t, Vec3>;
@@ -236,7 +239,7 @@ bool load_packing(const std::string& path, const std::string& key, Packing& pk) 
   return ok && static_cast<std::size_t>(pk.bottom + pk.top + pk.free) == pk.grains.size();
 }
 
-// The wall state at the start of the shear phase (as engine.cpp sets it).
+// The wall state at the start of the shear phase (as start_shear, src/engine/shear_loop.cpp, sets it).
 WallState shear_walls(const Packing& pk, const Config& c) {
   WallState w = pk.walls;
   w.time = 0;
@@ -814,6 +817,7 @@ int main(int argc, char** argv) {
   const std::vector<std::string> tiles_opt = take_option(argc, argv, "tiles");
   const std::vector<std::string> cache_opt = take_option(argc, argv, "packing-cache");
   const std::vector<std::string> steps_opt = take_option(argc, argv, "steps");
+  const std::vector<std::string> warmup_opt = take_option(argc, argv, "warmup");
   const std::vector<std::string> write_packing_opt = take_option(argc, argv, "write-packing");
   const std::vector<std::string> copies_opt = take_option(argc, argv, "copies");
   const std::vector<std::string> kernels_opt = take_option(argc, argv, "kernels");
@@ -944,6 +948,21 @@ int main(int argc, char** argv) {
       c.steps_per_iter = steps;
       c.iterations = 1;
     }
+  }
+  if (!warmup_opt.empty()) {
+    long warmup = -1;
+    try {
+      std::size_t used = 0;
+      warmup = std::stol(warmup_opt.back(), &used);
+      if (used != warmup_opt.back().size()) warmup = -1;
+    } catch (const std::exception&) {
+      warmup = -1;
+    }
+    if (warmup < 0) {
+      std::fprintf(stderr, "bench: error: --warmup=%s is not a non-negative integer\n", warmup_opt.back().c_str());
+      return 2;
+    }
+    for (Case& c : cases) c.warmup = warmup;
   }
   for (const Case& c : cases)
     benchmark::RegisterBenchmark(("shear/" + c.name).c_str(), bm_shear, c)

@@ -20,7 +20,7 @@
 
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
-#include "src/io/detail/h5_units.hpp"
+#include "src/h5/units.hpp"
 #include "src/io/h5md.hpp"
 #include "tests/support/kernel_sets.hpp"
 
@@ -178,7 +178,7 @@ void expect_units_everywhere(const fs::path& path) {
     if (!text && is_vector_or_tensor(name)) {
       ASSERT_TRUE(components.found) << name << " in " << path << " has no components";
       EXPECT_TRUE(components.fixed && components.ascii) << name;
-      EXPECT_EQ(components.values, io::detail::component_labels(last)) << name << " in " << path;
+      EXPECT_EQ(components.values, h5::component_labels(last)) << name << " in " << path;
     } else {
       EXPECT_FALSE(components.found) << name << " in " << path << " has components";
     }

@@ -1,4 +1,4 @@
-// `tremor validate-model` (src/model/validation) and `tremor collapse --hold-out`: synthetic
+// `tremor validate-model` (src/model_validation/validation) and `tremor collapse --hold-out`: synthetic
 // campaigns whose "DEM" profiles are the closure's own solution on a fine grid, so the
 // validation must find (almost) no error with the true calibration and a clear one with a
 // perturbed calibration; plus the choice of points, the held-out bookkeeping and the reports.
@@ -17,9 +17,9 @@
 #include "src/collapse/campaign.hpp"
 #include "src/collapse/collapse.hpp"
 #include "src/config/config.hpp"
-#include "src/io/detail/h5_reader.hpp"
+#include "src/h5/reader.hpp"
 #include "src/model/model_command.hpp"
-#include "src/model/validation.hpp"
+#include "src/model_validation/validation.hpp"
 #include "tests/support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
@@ -67,9 +67,12 @@ analysis::Profile profile(const std::string& name, std::vector<double> value, do
   return p;
 }
 
-// DIR/analysis.h5 holding the closure's solution (2001 grid nodes) at layer centres
+// DIR/analysis.h5 holding the closure's solution (2001 grid nodes unless told) at layer centres
 // z = 0.5, 1.5, ... inside the gap, as a DEM run would report it.
-void write_point(const fs::path& dir, const SyntheticPoint& pt, const fs::path& calibration) {
+// `reported_theta0_factor` scales the wall fit's Theta0 written to analysis.h5 (an
+// extrapolation that misses the wall value).
+void write_point(const fs::path& dir, const SyntheticPoint& pt, const fs::path& calibration,
+                 double reported_theta0_factor = 1.0, std::size_t grid_points = 2001) {
   fs::create_directories(dir);
   ModelCommand m;
   m.calibration = calibration.string();
@@ -78,7 +81,7 @@ void write_point(const fs::path& dir, const SyntheticPoint& pt, const fs::path& 
   m.pressure = pt.pressure;
   m.wall_speed = pt.wall_speed;
   m.height = pt.gap;
-  m.points = 2001;
+  m.points = grid_points;
   const ModelPrediction p = predict(read_calibration(calibration.string()), m);
 
   analysis::Analysis a;
@@ -103,7 +106,7 @@ void write_point(const fs::path& dir, const SyntheticPoint& pt, const fs::path& 
     a.bulk_layers.push_back(a.z.size() - 1);
     // Nearest node of the fine grid (spacing gap/2000): a "measurement" independent of the
     // validation's own interpolation on its coarser grid.
-    const auto j = static_cast<std::size_t>(std::lround(z / pt.gap * 2000.0));
+    const auto j = static_cast<std::size_t>(std::lround(z / pt.gap * static_cast<double>(grid_points - 1)));
     theta.push_back(p.state.theta[j]);
     I.push_back(p.state.inertial_number[j]);
     u.push_back(p.velocity[j]);
@@ -128,7 +131,7 @@ void write_point(const fs::path& dir, const SyntheticPoint& pt, const fs::path& 
     // z0 is not used by the tests).
     a.exponential.ok = true;
     a.exponential.names = {"Theta0", "z0"};
-    a.exponential.values = {*p.theta0, 3.0};
+    a.exponential.values = {reported_theta0_factor * *p.theta0, 3.0};
     a.exponential.covariance = {1e-6 * *p.theta0 * *p.theta0, 0.0, 0.0, 1e-4};
   } else {
     a.exponential.message = "no vibration (synthetic)";
@@ -214,6 +217,41 @@ TEST(ModelValidation, TheTrueCalibrationReproducesItsOwnProfiles) {
     EXPECT_EQ(v.rheology_u.size(), v.z.size());
     EXPECT_EQ(v.temperature_theta.size(), v.z.size());
   }
+}
+
+TEST(ModelValidation, TheFlowDiagnosticsDescribeTheProfiles) {
+  TempDir tmp("tremor_test_validation");
+  const collapse::Closure truth = true_closure();
+  write_campaign(tmp.path(), truth);
+  write_closure(tmp.path() / "closure.toml", truth);
+  const ValidationReport r = validate_model(command_for(tmp.path(), tmp.path() / "closure.toml"));
+  // No vibration: the homogeneous state, sheared uniformly without slip (u = v z/H, H = 9).
+  const PointValidation& still = point(r, "p0");
+  ASSERT_TRUE(still.flow_ok);
+  EXPECT_NEAR(still.bottom_slip, 0.5 / 9.0, 1e-3);
+  EXPECT_NEAR(still.top_slip, 0.5 / 9.0, 1e-3);
+  EXPECT_NEAR(still.z_half_speed, 4.5, 1e-2);
+  EXPECT_NEAR(still.bulk_I_ratio, 1.0, 1e-3);
+  EXPECT_NEAR(still.bulk_theta_over_source, 1.0, 1e-3);
+  EXPECT_NEAR(still.homogeneous_mu / still.mu_wall_dem.value, 1.0, 1e-3);
+  const double ln_I = std::log(still.bulk_I);
+  EXPECT_NEAR(still.degeneracy_slope, truth.F_coefficients[1] + 2 * truth.F_coefficients[2] * ln_I - truth.b * truth.alpha,
+              1e-12);
+  EXPECT_LE(r.homogeneous_mu_min, still.mu_wall_dem.value);
+  EXPECT_GE(r.homogeneous_mu_max, still.mu_wall_dem.value);
+  // Vibrated: the wall's heat lifts the bulk above the shear source, so the friction falls
+  // below the homogeneous state's and the shear gathers near the hot wall.
+  for (const char* dir : {"p1", "p2"}) {
+    const PointValidation& v = point(r, dir);
+    ASSERT_TRUE(v.flow_ok) << dir;
+    EXPECT_GT(v.bulk_theta_over_source, 1.05) << dir;
+    EXPECT_LT(v.mu_wall_dem.value / v.homogeneous_mu, 1.0) << dir;
+    EXPECT_LT(v.z_half_speed, 4.5) << dir;
+    EXPECT_LT(v.bulk_I_ratio, 1.0) << dir;
+  }
+  const std::string json = format_validation_json(r);
+  EXPECT_NE(json.find("\"degeneracy_slope\""), std::string::npos);
+  EXPECT_NE(format_validation_table(r).find("mu_hom"), std::string::npos);
 }
 
 TEST(ModelValidation, AWrongDecayLengthShowsInTheVibratedProfilesOnly) {
@@ -312,9 +350,9 @@ TEST(ModelValidation, ReportsAndFile) {
   EXPECT_NE(table.find("p2"), std::string::npos);
   const fs::path h5 = tmp.path() / "validation.h5";
   write_validation_file(r, h5.string());
-  io::detail::H5Reader reader;
+  h5::H5Reader reader;
   reader.file_name = h5.string();
-  io::detail::open_hdf5_file(reader, h5.string());
+  h5::open_hdf5_file(reader, h5.string());
   const std::vector<double> theta = reader.read_shaped("/points/p1/theta_model", {9}, "[9]");
   for (std::size_t k = 0; k < theta.size(); ++k) EXPECT_DOUBLE_EQ(theta[k], point(r, "p1").theta_model[k]);
   EXPECT_EQ(reader.root_string_attribute("format").value_or(""), "tremor-validation");
@@ -340,6 +378,118 @@ TEST(CollapseFitTemperature, RecoversZ0AndCFromTheClosuresOwnProfiles) {
   EXPECT_NEAR(r.temperature_fit.estimate("z0").value / truth.z0, 1.0, 0.03);
   EXPECT_NEAR(r.temperature_fit.estimate("c").value / truth.c, 1.0, 0.05);
   EXPECT_LT(r.temperature_fit.number("rms"), 0.02);
+}
+
+TEST(CollapseFitTemperature, FittedWallValuesRecoverTheWallTemperatureTheExtrapolationMissed) {
+  // The analyses report Theta0 at 1.6 times the closure's wall value (as an exponential fit
+  // through a profile that the shear source lifts would): with the reported values the fitted
+  // (z0, c) and the wall relation are off; with --wall-values fitted each run's wall value is
+  // fitted too, and the wall relation is fitted to those.
+  TempDir tmp("tremor_test_validation");
+  const collapse::Closure truth = true_closure();
+  write_closure(tmp.path() / "truth.toml", truth);
+  std::vector<SyntheticPoint> points(6);
+  points[1].wall_speed = 0.004;
+  for (std::size_t i = 2; i < points.size(); ++i) {
+    points[i].gamma = i % 2 == 0 ? 10.0 : 30.0;
+    points[i].amplitude = i < 4 ? 0.1 : 0.02;
+  }
+  std::ofstream index(tmp.path() / "index.csv");
+  index << "point,dir,status,drive.gamma,drive.amplitude,contact.friction\n";
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    write_point(tmp.path() / ("p" + std::to_string(i)), points[i], tmp.path() / "truth.toml", 1.6);
+    index << i << ",p" << i << ",done," << points[i].gamma << "," << points[i].amplitude << ",0.5\n";
+  }
+  index.close();
+  collapse::CollapseSettings settings;
+  settings.fit_temperature = true;
+  settings.bootstrap = 0;
+  const collapse::CollapseResult reported =
+      collapse::analyze_campaign(collapse::read_campaign(tmp.path().string()), settings);
+  ASSERT_TRUE(reported.temperature_fit.ok) << reported.temperature_fit.message;
+  EXPECT_GT(reported.temperature_fit.number("rms"), 0.05);
+  settings.wall_values = "fitted";
+  const collapse::CollapseResult r = collapse::analyze_campaign(collapse::read_campaign(tmp.path().string()), settings);
+  ASSERT_TRUE(r.temperature_fit.ok) << r.temperature_fit.message;
+  EXPECT_EQ(r.temperature_fit.number("fitted_wall_values"), 4.0);
+  EXPECT_NEAR(r.temperature_fit.estimate("z0").value / truth.z0, 1.0, 0.03);
+  EXPECT_NEAR(r.temperature_fit.estimate("c").value / truth.c, 1.0, 0.05);
+  EXPECT_LT(r.temperature_fit.number("rms"), 0.02);
+  for (std::size_t i = 0; i < r.campaign.runs.size(); ++i) {
+    const collapse::RunInfo& run = r.campaign.runs[i];
+    if (!run.vibrated) {
+      EXPECT_TRUE(std::isnan(r.theta0_equation[i])) << run.point;
+      continue;
+    }
+    // Theta0 = rho T0 / p with T0 = k ((A 2 pi f)^2)^s, (A 2 pi f)^2 = Gamma p A / (rho d).
+    const double theta0 = truth.T0_prefactor * std::pow(run.gamma * run.pressure * run.amplitude, truth.T0_exponent) /
+                          run.pressure;
+    EXPECT_NEAR(r.theta0_equation[i] / theta0, 1.0, 0.03) << run.point;
+    EXPECT_NEAR(run.theta0.value / theta0, 1.6, 1e-9) << run.point;
+  }
+  // The wall relation from the fitted values has the closure's exponent and prefactor.
+  ASSERT_TRUE(r.T0.ok) << r.T0.message;
+  EXPECT_NE(r.T0.message.find("--wall-values fitted"), std::string::npos) << r.T0.message;
+  EXPECT_NEAR(r.T0.estimate("exponent").value, truth.T0_exponent, 0.02);
+  EXPECT_NEAR(r.T0.estimate("prefactor").value / truth.T0_prefactor, 1.0, 0.1);
+  ASSERT_TRUE(r.closure.ok) << r.closure.message;
+  EXPECT_NEAR(r.closure.T0_exponent, truth.T0_exponent, 0.02);
+  EXPECT_NEAR(r.closure.z0 / truth.z0, 1.0, 0.03);
+  // The reported extrapolations still drive the exponential-fit wall relation without the option.
+  ASSERT_TRUE(reported.T0.ok);
+  EXPECT_NEAR(reported.T0.estimate("prefactor").value / truth.T0_prefactor, 1.6, 0.05);
+}
+
+TEST(CollapseFitTemperature, TheDrivePowerDecayLengthRecoversItsLaw) {
+  // The closure's profiles with z0 = 2 Gamma^-0.1 A~^0.1: each vibrated run's own z0 of the
+  // temperature equation, and the law fitted to them, come back; the calibration written
+  // reads back as format version 2 with that decay length.
+  TempDir tmp("tremor_test_validation");
+  collapse::Closure truth = true_closure();
+  truth.z0 = 2.0;
+  truth.has_z0_drive = true;
+  truth.z0_gamma_exponent = -0.1;
+  truth.z0_amplitude_exponent = 0.1;
+  write_closure(tmp.path() / "truth.toml", truth);
+  const ClosureCalibration truth_cal = read_calibration((tmp.path() / "truth.toml").string());
+  std::vector<SyntheticPoint> points(6);
+  points[1].wall_speed = 0.004;
+  for (std::size_t i = 2; i < points.size(); ++i) {
+    points[i].gamma = i % 2 == 0 ? 10.0 : 30.0;
+    points[i].amplitude = i < 4 ? 0.05 : 0.01;
+    points[i].wall_speed = 0.005;
+  }
+  std::ofstream index(tmp.path() / "index.csv");
+  index << "point,dir,status,drive.gamma,drive.amplitude,contact.friction\n";
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    // 401 nodes: the short decay lengths make the 2001-node solves slow, and h = 0.0225 d keeps
+    // the discretisation error near 1e-4 relative.
+    write_point(tmp.path() / ("p" + std::to_string(i)), points[i], tmp.path() / "truth.toml", 1.0, 401);
+    index << i << ",p" << i << ",done," << points[i].gamma << "," << points[i].amplitude << ",0.5\n";
+  }
+  index.close();
+  collapse::CollapseSettings settings;
+  settings.fit_temperature = true;
+  settings.z0_form = "drive_power";
+  settings.bootstrap = 0;
+  const collapse::CollapseResult r = collapse::analyze_campaign(collapse::read_campaign(tmp.path().string()), settings);
+  ASSERT_TRUE(r.z0_drive.ok) << r.z0_drive.message;
+  for (std::size_t i = 0; i < r.campaign.runs.size(); ++i) {
+    const collapse::RunInfo& run = r.campaign.runs[i];
+    if (!run.vibrated) continue;
+    EXPECT_NEAR(r.z0_equation[i] / decay_length(truth_cal, run.gamma, run.amplitude), 1.0, 0.03) << run.point;
+  }
+  EXPECT_NEAR(r.z0_drive.estimate("gamma_exponent").value, -0.1, 0.03);
+  EXPECT_NEAR(r.z0_drive.estimate("amplitude_exponent").value, 0.1, 0.03);
+  EXPECT_NEAR(r.z0_drive.estimate("prefactor").value / 2.0, 1.0, 0.1);
+  ASSERT_TRUE(r.closure.ok) << r.closure.message;
+  const ClosureCalibration cal = parse_calibration(collapse::format_closure(r.closure, "c"), "closure.toml");
+  EXPECT_EQ(cal.format_version, 2);
+  ASSERT_TRUE(cal.z0_drive_exponents.has_value());
+  EXPECT_NEAR(decay_length(cal, 30.0, 0.05) / decay_length(truth_cal, 30.0, 0.05), 1.0, 0.03);
+  // It needs the temperature fit.
+  settings.fit_temperature = false;
+  EXPECT_THROW(collapse::analyze_campaign(collapse::read_campaign(tmp.path().string()), settings), ConfigError);
 }
 
 TEST(CollapseHoldOut, HeldOutPointsLeaveEveryFitAndAreListedInTheCalibration) {

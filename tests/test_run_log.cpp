@@ -21,6 +21,7 @@
 
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
+#include "src/engine/run_faults.hpp"
 #include "src/io/checkpoint.hpp"
 #include "src/io/run_log.hpp"
 #include "tests/support/kernel_sets.hpp"
@@ -123,8 +124,9 @@ std::vector<std::pair<std::int64_t, std::string>> warnings_of(const fs::path& ru
 
 TEST_F(RunLogTest, HoldsTheHeaderTheProgressAndTheEndAndAResumeAppends) {
   RunOptions first = options("interrupted");
-  first.stop_after_checkpoints = 1;
-  ASSERT_EQ(run_scene(shear_scene(packing()), first), 0);
+  RunFaults stop;
+  stop.stop_after_checkpoints = 1;
+  ASSERT_EQ(run_scene(shear_scene(packing()), first, stop), 0);
   const fs::path log = fs::path(first.out_dir) / "run.log";
   const std::string before = text_of(log);
   // Every line starts with its UTC time.
@@ -164,8 +166,9 @@ TEST_F(RunLogTest, HoldsTheHeaderTheProgressAndTheEndAndAResumeAppends) {
 TEST_F(RunLogTest, AFullDiskForTheLogLosesNothingOfTheRun) {
   if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
   RunOptions first = options("full_disk");
-  first.stop_after_checkpoints = 1;
-  ASSERT_EQ(run_scene(shear_scene(packing()), first), 0);
+  RunFaults stop;
+  stop.stop_after_checkpoints = 1;
+  ASSERT_EQ(run_scene(shear_scene(packing()), first, stop), 0);
   // Every write to the log now fails with ENOSPC, as on a full disk.
   const fs::path log = fs::path(first.out_dir) / "run.log";
   fs::remove(log);

@@ -35,7 +35,7 @@
 #include "src/io/run_log.hpp"
 #include "src/sweep/sweep.hpp"
 #include "src/model/model_cli.hpp"
-#include "src/model/validation_cli.hpp"
+#include "src/model_validation/validation_cli.hpp"
 #include "tremor/version.hpp"
 
 namespace {

@@ -14,15 +14,15 @@
 #include "src/analysis/json_object.hpp"
 #include "src/analysis/report.hpp"
 #include "src/collapse/collapse.hpp"
-#include "src/io/detail/atomic_write.hpp"
-#include "src/io/detail/h5_writer.hpp"
+#include "src/files/atomic_write.hpp"
+#include "src/h5/writer.hpp"
 #include "tremor/version.hpp"
 
 namespace tremor::collapse {
 
 namespace {
 
-using namespace io::detail;
+using namespace h5;
 using analysis::json_number;
 using analysis::json_string;
 
@@ -94,7 +94,7 @@ std::string pm(Estimate e, int digits = 4) {
 
 void write_collapse_file(const CollapseResult& r, const std::string& path) {
   disable_hdf5_error_printing();
-  write_atomically(path, "collapse", [&](const std::string& tmp) {
+  files::write_atomically(path, "collapse", [&](const std::string& tmp) {
     H5Writer w(tmp);
     const Campaign& c = r.campaign;
     const CollapseSettings& s = r.settings;
@@ -117,6 +117,9 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
     w.attribute("/options", "gamma_min", s.gamma_min);
     w.attribute("/options", "bootstrap", static_cast<std::int64_t>(s.bootstrap));
     w.attribute("/options", "seed", static_cast<std::int64_t>(s.seed));
+    w.attribute("/options", "fit_temperature", static_cast<std::int64_t>(s.fit_temperature ? 1 : 0));
+    w.attribute("/options", "wall_values", s.wall_values);
+    w.attribute("/options", "z0_form", s.z0_form);
 
     w.group("/runs");
     {
@@ -138,15 +141,33 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
             {"mu_wall_error", run.mu_wall.error}, {"Theta0", run.theta0.value},
             {"Theta0_error", run.theta0.error},   {"z0", run.z0.value},
             {"z0_error", run.z0.error},       {"T0", run.T0.value},
-            {"T0_error", run.T0.error},       {"T0_reference", run.T0_reference}};
+            {"T0_error", run.T0.error},       {"T0_reference", run.T0_reference},
+            {"wall_layer_z", run.wall_layer_z}, {"Theta_wall_layer", run.theta_wall_layer.value},
+            {"Theta_wall_layer_error", run.theta_wall_layer.error}};
         for (const auto& [name, v] : values) columns[name].push_back(v);
       }
+      columns["Theta0_equation"] = r.theta0_equation;
+      columns["wall_value"] = r.wall_value;
+      columns["z0_equation"] = r.z0_equation;
       w.string_dataset("/runs/point", point, "index.csv point (or the directory name)");
       w.string_dataset("/runs/dir", dir, "point directory relative to the campaign");
       w.dataset("/runs/vibrated", vibrated, {}, "", "1: A, f and Gamma > 0");
       w.dataset("/runs/selected", selected, {}, "", "1: the friction analysed");
       w.dataset("/runs/exponential_ok", exp_ok, {}, "", "ok flag of /fits/exponential of its analysis.h5");
       for (const auto& [name, v] : columns) w.dataset("/runs/" + name, v);
+      // [runs][ranges] of /walls/theta0_ranges.
+      const auto n_ranges = static_cast<hsize_t>(s.theta0_ranges.size());
+      std::vector<double> theta0_by_range, z0_by_range;
+      for (std::size_t i = 0; i < c.runs.size(); ++i)
+        for (std::size_t j = 0; j < s.theta0_ranges.size(); ++j) {
+          theta0_by_range.push_back(i < r.theta0_by_range.size() ? r.theta0_by_range[i][j] : nan);
+          z0_by_range.push_back(i < r.z0_by_range.size() ? r.z0_by_range[i][j] : nan);
+        }
+      if (n_ranges > 0) {
+        const auto n_runs = static_cast<hsize_t>(c.runs.size());
+        w.dataset("/runs/Theta0_by_range", theta0_by_range, {n_runs, n_ranges});
+        w.dataset("/runs/z0_by_range", z0_by_range, {n_runs, n_ranges});
+      }
     }
     w.group("/records");
     {
@@ -190,10 +211,14 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
     w.group("/slip");
     write_summary(w, "/slip/bottom", r.slip_bottom);
     write_summary(w, "/slip/top", r.slip_top);
+    write_summary(w, "/slip/bottom_vibrated", r.slip_bottom_vibrated);
     w.group("/walls");
     write_summary(w, "/walls/T0", r.T0);
     write_summary(w, "/walls/theta0_drive", r.theta0_drive);
     write_summary(w, "/temperature_fit", r.temperature_fit);
+    write_summary(w, "/walls/theta0_ranges", r.theta0_ranges);
+    write_summary(w, "/walls/theta0_wall_layer", r.theta0_wall_layer);
+    write_summary(w, "/walls/z0_drive", r.z0_drive);
     write_summary(w, "/walls/z0", r.z0);
     w.attribute("/walls/z0", "set", r.z0_set);
     for (const GroupMeans& g : r.z0_groups) {
@@ -229,6 +254,10 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
     for (const auto& [name, v] : closure_values) w.attribute("/closure", name, v);
     w.attribute("/closure", "F_form", cl.F_form);
     w.attribute("/closure", "wall_form", cl.wall_form);
+    if (cl.has_z0_drive) {
+      w.attribute("/closure", "z0_gamma_exponent", cl.z0_gamma_exponent);
+      w.attribute("/closure", "z0_amplitude_exponent", cl.z0_amplitude_exponent);
+    }
     if (cl.wall_form == "drive_power") {
       w.attribute("/closure", "theta0_prefactor", cl.theta0_prefactor);
       w.attribute("/closure", "theta0_gamma_exponent", cl.theta0_gamma_exponent);
@@ -243,6 +272,9 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
     if (cl.has_slip) {
       w.dataset("/closure/slip_bottom", std::vector<double>(cl.slip_bottom.begin(), cl.slip_bottom.end()));
       w.dataset("/closure/slip_top", std::vector<double>(cl.slip_top.begin(), cl.slip_top.end()));
+      if (cl.has_slip_vibrated)
+        w.dataset("/closure/slip_bottom_vibrated",
+                  std::vector<double>(cl.slip_bottom_vibrated.begin(), cl.slip_bottom_vibrated.end()));
     }
     w.dataset("/closure/F_coefficients", std::vector<double>(cl.F_coefficients.begin(), cl.F_coefficients.end()));
     w.dataset("/closure/I_range", std::vector<double>(cl.I_range.begin(), cl.I_range.end()));
@@ -268,6 +300,12 @@ std::string format_collapse_json(const CollapseResult& r) {
     o.number("gamma_min", s.gamma_min);
     o.number("bootstrap", static_cast<double>(s.bootstrap));
     o.number("seed", static_cast<double>(s.seed));
+    o.boolean("fit_temperature", s.fit_temperature);
+    o.string("wall_values", s.wall_values);
+    o.string("z0_form", s.z0_form);
+    std::vector<std::string> ranges;
+    for (const auto& range : s.theta0_ranges) ranges.push_back(analysis::json_array({range[0], range[1]}));
+    o.raw("theta0_ranges", json_list(ranges, ", "));
     root.raw("options", o.str());
   }
   std::vector<std::string> runs;
@@ -290,6 +328,15 @@ std::string format_collapse_json(const CollapseResult& r) {
     o.estimate("z0", run.z0);
     o.estimate("T0", run.T0);
     o.number("T0_reference", run.T0_reference);
+    o.number("wall_layer_z", run.wall_layer_z);
+    o.estimate("Theta_wall_layer", run.theta_wall_layer);
+    o.number("Theta0_equation", i < r.theta0_equation.size() ? r.theta0_equation[i] : nan);
+    o.number("wall_value", i < r.wall_value.size() ? r.wall_value[i] : nan);
+    o.number("z0_equation", i < r.z0_equation.size() ? r.z0_equation[i] : nan);
+    if (i < r.theta0_by_range.size()) {
+      o.array("Theta0_by_range", r.theta0_by_range[i]);
+      o.array("z0_by_range", r.z0_by_range[i]);
+    }
     double records = 0;
     for (const Record& rec : c.records) records += rec.run == i ? 1 : 0;
     o.number("records", records);
@@ -312,6 +359,7 @@ std::string format_collapse_json(const CollapseResult& r) {
     Json o;
     o.raw("bottom", summary_json(r.slip_bottom));
     o.raw("top", summary_json(r.slip_top));
+    o.raw("bottom_vibrated", summary_json(r.slip_bottom_vibrated));
     root.raw("slip", o.str());
   }
   {
@@ -319,6 +367,9 @@ std::string format_collapse_json(const CollapseResult& r) {
     o.raw("T0", summary_json(r.T0));
     o.raw("theta0_drive", summary_json(r.theta0_drive));
     o.raw("temperature_fit", summary_json(r.temperature_fit));
+    o.raw("theta0_ranges", summary_json(r.theta0_ranges));
+    o.raw("theta0_wall_layer", summary_json(r.theta0_wall_layer));
+    o.raw("z0_drive", summary_json(r.z0_drive));
     o.raw("z0", summary_json(r.z0));
     o.string("z0_set", r.z0_set);
     Json g;
@@ -370,13 +421,14 @@ std::string format_collapse_table(const CollapseResult& r) {
                    c.dir, c.runs.size(), c.source, vibrated, c.runs.size() - vibrated, c.records.size()));
   line(fmt::format("analysed friction mu_g = {}; layers: {}", num(r.friction), layer_choice_name(r.settings.layers)));
   line("");
-  line(fmt::format("{:>10} {:>6} {:>5} {:>9} {:>9} {:>8} {:>9} {:>17} {:>17} {:>17}", "point", "mu_g", "e_n", "p",
-                   "A", "Gamma", "v", "mu_wall", "Theta0", "z0"));
+  line(fmt::format("{:>10} {:>6} {:>5} {:>9} {:>9} {:>8} {:>9} {:>17} {:>17} {:>17} {:>19}", "point", "mu_g", "e_n", "p",
+                   "A", "Gamma", "v", "mu_wall", "Theta0", "z0", "Theta(wall layer)"));
   for (const RunInfo& run : c.runs)
-    line(fmt::format("{:>10} {:>6} {:>5} {:>9} {:>9} {:>8} {:>9} {:>17} {:>17} {:>17}", run.point, num(run.friction, 3),
-                     num(run.restitution, 3), num(run.pressure, 3), num(run.amplitude, 3), num(run.gamma, 3),
-                     num(run.wall_speed, 3), pm(run.mu_wall, 3), run.vibrated && run.exponential_ok ? pm(run.theta0, 3) : "-",
-                     run.vibrated && run.exponential_ok ? pm(run.z0, 3) : "-"));
+    line(fmt::format("{:>10} {:>6} {:>5} {:>9} {:>9} {:>8} {:>9} {:>17} {:>17} {:>17} {:>19}", run.point,
+                     num(run.friction, 3), num(run.restitution, 3), num(run.pressure, 3), num(run.amplitude, 3),
+                     num(run.gamma, 3), num(run.wall_speed, 3), pm(run.mu_wall, 3),
+                     run.vibrated && run.exponential_ok ? pm(run.theta0, 3) : "-",
+                     run.vibrated && run.exponential_ok ? pm(run.z0, 3) : "-", pm(run.theta_wall_layer, 3)));
   line("");
   auto status = [](const Summary& s) { return s.ok ? std::string() : "not fitted: " + s.message; };
   line("No vibration:");
@@ -428,6 +480,12 @@ std::string format_collapse_table(const CollapseResult& r) {
                                           pm(sl->estimate("g0")), pm(sl->estimate("g1")), pm(sl->estimate("g2")),
                                           sl->number("points"), num(sl->number("rms"), 3))
                             : status(*sl)));
+  const Summary& sv = r.slip_bottom_vibrated;
+  line(fmt::format("  bottom, vibrated runs, + g3 ln Gamma: {}",
+                   sv.ok ? fmt::format("g0 = {}, g1 = {}, g2 = {}, g3 = {} ({} runs, rms of ln I_s {})",
+                                       pm(sv.estimate("g0")), pm(sv.estimate("g1")), pm(sv.estimate("g2")),
+                                       pm(sv.estimate("g3")), sv.number("points"), num(sv.number("rms"), 3))
+                         : status(sv)));
   line("");
   line("Vibrating wall:");
   const Summary& T0 = r.T0;
@@ -451,6 +509,39 @@ std::string format_collapse_table(const CollapseResult& r) {
                                          num(tf.number("c_source"), 4), num(tf.number("rms"), 3),
                                          tf.number("layers"), tf.message.empty() ? "" : "; " + tf.message)
                            : status(tf)));
+    if (r.settings.z0_form == "drive_power") {
+      const Summary& zd = r.z0_drive;
+      line(fmt::format("  z0 = k Gamma^m A~^q from each run's own z0: {}",
+                       zd.ok ? fmt::format("k = {}, m = {}, q = {} ({} runs, rms of ln z0 {})",
+                                           pm(zd.estimate("prefactor")), pm(zd.estimate("gamma_exponent")),
+                                           pm(zd.estimate("amplitude_exponent")), zd.number("points"),
+                                           num(zd.number("rms"), 3))
+                             : status(zd)));
+    }
+    if (r.settings.wall_values == "fitted" && tf.ok) {
+      std::string values;
+      for (std::size_t i = 0; i < c.runs.size(); ++i)
+        if (std::isfinite(r.theta0_equation[i]))
+          values += fmt::format("{}{}: {}", values.empty() ? "" : ", ", c.runs[i].point, num(r.theta0_equation[i], 3));
+      line("  its wall values (the wall relations above are fitted to them): " + values);
+    }
+  }
+  const Summary& tw = r.theta0_wall_layer;
+  line(fmt::format("  with the wall layer's Theta in place of Theta0 ({} runs; Theta_wall_layer/Theta0 = {}, {} .. {}): "
+                   "s = {}, m = {}, q = {} (rms {})",
+                   tw.number("points"), num(tw.number("ratio_to_theta0_geometric_mean"), 3),
+                   num(tw.number("ratio_to_theta0_min"), 3), num(tw.number("ratio_to_theta0_max"), 3),
+                   pm(tw.estimate("exponent"), 3), pm(tw.estimate("gamma_exponent"), 3),
+                   pm(tw.estimate("amplitude_exponent"), 3), num(tw.number("drive_rms"), 3)));
+  const Summary& ranges = r.theta0_ranges;
+  const std::vector<double> z_min = ranges.array("z_min"), z_max = ranges.array("z_max");
+  for (std::size_t j = 0; j < z_min.size(); ++j) {
+    auto at = [&](const char* name) { return ranges.array(name).at(j); };
+    line(fmt::format("  exponential fit over z = {} .. {} d ({} runs): s = {}, m = {}, q = {}, z0 mean {} (spread {})",
+                     num(z_min[j]), num(z_max[j]), at("runs"), pm(Estimate{at("T0_exponent"), at("T0_exponent_error")}, 3),
+                     pm(Estimate{at("gamma_exponent"), at("gamma_exponent_error")}, 3),
+                     pm(Estimate{at("amplitude_exponent"), at("amplitude_exponent_error")}, 3),
+                     pm(Estimate{at("z0_mean"), at("z0_mean_error")}, 3), num(at("z0_spread"), 3)));
   }
   const Summary& z0 = r.z0;
   line(fmt::format("  z0 over {}: {}", r.z0_set,

@@ -10,7 +10,7 @@
 #include "kernels/sample/contacts.hpp"
 #include "kernels/step.hpp"
 #include "src/engine/simulation.hpp"
-#include "src/engine/wall_thermo.hpp"
+#include "src/observables/records.hpp"
 
 namespace tremor {
 

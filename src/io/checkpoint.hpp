@@ -14,7 +14,7 @@
 //
 // Also here: ReopenedDataset / ReopenedTable, the appendable datasets of an existing file
 // (run.h5 on a resume), truncated to the checkpoint's rows and then appended to like
-// io::detail::AppendableDataset / RecordTable. The run.h5 writers use them.
+// h5::AppendableDataset / RecordTable. The run.h5 writers use them.
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -23,20 +23,10 @@
 #include <utility>
 #include <vector>
 
+#include "kernels/sample/sample_data.hpp"
 #include "src/io/packing_file.hpp"
 
 namespace tremor {
-
-// The layers of /observables (LayerGeometry of kernels/sample/layers.hpp, whose Kokkos
-// reductions this header does without).
-struct CheckpointLayers {
-  double z0 = 0;     // layer origin
-  double h = 1;      // layer thickness
-  double offset = 0; // shift of the layer edges above z0 (sample.layer_offset)
-  int k_min = 0;     // index of the first layer relative to z0
-  int layers = 1;    // K
-  double area = 1;   // L^2
-};
 
 struct CheckpointData {
   std::string config_toml;             // to_toml() of the run's resolved configuration
@@ -56,7 +46,7 @@ struct CheckpointData {
   std::int64_t contact_frames = 0;     // /connectivity/contacts and /contacts (output.contacts_every)
   std::vector<std::int64_t> snapshot_steps;  // of each snapshot (snapshots entries)
   std::vector<double> snapshot_times;
-  CheckpointLayers geometry;           // the layers of /observables
+  LayerGeometry geometry{0, 1, 0, 0, 1, 1};  // the layers of /observables (z0, h, offset, k_min, layers, area)
   PackingData packing;                 // grains, forces, walls, contact history
   std::string tremor_version;          // of the program that wrote the file; set on reading
   // The run's identity (format_version 3): its id, shared with its run.h5, packing.h5 and
@@ -122,7 +112,7 @@ class ReopenedDataset {
   std::int64_t written_rows() const { return written_; }
   // Extends the dataset by the buffered rows and writes them; the buffer is then empty.
   void write_buffered();
-  // The bytes on disk write_buffered() may allocate (src/io/detail/h5_space.hpp).
+  // The bytes on disk write_buffered() may allocate (src/h5/space.hpp).
   std::uint64_t pending_bytes() const;
   // Reads rows [0, written_rows()) (row-major), e.g. the snapshot times to continue from.
   std::vector<T> read_all() const;
@@ -140,7 +130,7 @@ class ReopenedDataset {
 // Prepays room in the file of `object` (an hid_t) for writes that must all happen or none.
 void prepay_file_space(std::int64_t object, std::uint64_t bytes);
 
-// The reopened counterpart of io::detail::RecordTable: the group `path` of a file, each
+// The reopened counterpart of h5::RecordTable: the group `path` of a file, each
 // column reopened (and shortened to keep_rows rows) by add_column, which takes the same
 // arguments as RecordTable::add_column (unit, description, components are already in the file).
 template <class Record>

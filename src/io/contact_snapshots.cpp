@@ -15,17 +15,17 @@
 
 #include <fmt/format.h>
 
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_reader.hpp"
-#include "src/io/detail/h5_scalar.hpp"
-#include "src/io/detail/h5_space.hpp"
-#include "src/io/detail/h5_units.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/reader.hpp"
+#include "src/h5/scalar.hpp"
+#include "src/h5/space.hpp"
+#include "src/h5/units.hpp"
 
 namespace tremor {
 
 namespace {
 
-using namespace io::detail;
+using namespace h5;
 
 constexpr const char* kPairs = "/connectivity/contacts";
 constexpr const char* kContacts = "/contacts";

@@ -13,16 +13,16 @@
 #include <string>
 #include <vector>
 
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_scalar.hpp"
-#include "src/io/detail/h5_units.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/scalar.hpp"
+#include "src/h5/units.hpp"
 #include "tremor/version.hpp"
 
 namespace tremor {
 
 namespace {
 
-using namespace io::detail;
+using namespace h5;
 
 void write_version(hid_t owner, int major, int minor, const std::string& object) {
   const std::string what = "attribute 'version' of " + object;

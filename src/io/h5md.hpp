@@ -1,7 +1,7 @@
 #pragma once
 // The H5MD 1.1 metadata of run.h5 (docs/output.md, "H5MD"): /h5md with the specification's
 // version, the author, the creator (Tremor and its version) and the units module, whose
-// `system` names Tremor's simulation units (src/io/detail/h5_units.hpp).
+// `system` names Tremor's simulation units (src/h5/units.hpp).
 #include <cstdint>
 #include <string>
 

@@ -1,4 +1,4 @@
-// /observables writer; the layout is documented in src/io/observables_layout.hpp and
+// /observables writer; the layout is documented in src/observables/layout.hpp and
 // docs/output.md.
 #include "src/io/observables_file.hpp"
 
@@ -15,13 +15,12 @@
 #include <utility>
 #include <vector>
 
-#include "src/engine/wall_thermo.hpp"
 #include "src/io/checkpoint.hpp"
-#include "src/io/detail/h5_appendable.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_record_table.hpp"
-#include "src/io/detail/h5_scalar.hpp"
-#include "src/io/observables_layout.hpp"
+#include "src/h5/appendable.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/record_table.hpp"
+#include "src/h5/scalar.hpp"
+#include "src/observables/layout.hpp"
 
 namespace tremor {
 
@@ -29,7 +28,7 @@ static_assert(std::is_same_v<hid_t, std::int64_t>, "ObservablesWriter passes HDF
 
 namespace {
 
-using namespace io::detail;
+using namespace h5;
 namespace obs = observables;
 
 // Rows (samples) per chunk and per write: at most 256, and chunks of at most 1 MiB for the
@@ -38,17 +37,6 @@ hsize_t rows_per_write(int layers) {
   const auto per_row = static_cast<hsize_t>(layers) * 9 * sizeof(double);
   return std::clamp<hsize_t>((hsize_t{1} << 20) / per_row, 1, 256);
 }
-
-}  // namespace
-
-SampleRecord sample_record(std::int64_t step, const WallState& walls, LayerProfile profile) {
-  SampleRecord r;
-  set_wall_columns(r, step, walls);
-  r.profile = std::move(profile);
-  return r;
-}
-
-namespace {
 
 // The columns of /observables, added to `top`, `walls`, `layers` and `bulk`: RecordTables
 // (a new file) or io::ReopenedTables (a resumed one).
@@ -114,7 +102,7 @@ struct Tables {
   }
   // The four tables together or not at all (a sample is a row of each): room for all first.
   void write_buffered() {
-    io::detail::prepay_space(file, top->pending_bytes() + walls->pending_bytes() + layers->pending_bytes() +
+    h5::prepay_space(file, top->pending_bytes() + walls->pending_bytes() + layers->pending_bytes() +
                                        bulk->pending_bytes());
     top->write_buffered();
     walls->write_buffered();
@@ -157,7 +145,7 @@ struct ObservablesWriter::Impl {
     write_int_attribute(g, "layers", geo.layers, name);
     write_double_attribute(g, "area", geo.area, name);
     // Bulk stresses are divided by L^2 (z_top - z_bottom), the wall-grain-centre span
-    // (layer_observables.hpp, BulkVolumes); files without it used the gap volume.
+    // (src/observables/layer_profile.hpp, BulkVolumes); files without it used the gap volume.
     write_int_attribute(g, "bulk_stress_span", 1, name);
     t.walls = std::make_unique<RecordTable<R>>(file, obs::walls_group, rows, file_name);
     t.layers = std::make_unique<RecordTable<R>>(file, obs::layers_group, rows, file_name);
@@ -298,7 +286,7 @@ void ObservablesWriter::append(const SampleRecord& record) {
       impl_->created.append(record);
     else
       impl_->resumed.append(record);
-  } catch (const io::detail::SpaceError& e) {
+  } catch (const h5::SpaceError& e) {
     throw std::runtime_error("cannot write run file '" + impl_->file_name + "': " + e.what());
   }
 }

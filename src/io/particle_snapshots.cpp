@@ -24,12 +24,13 @@
 #include <vector>
 
 #include "src/io/checkpoint.hpp"
-#include "src/io/detail/h5_appendable.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_space.hpp"
-#include "src/io/detail/h5_scalar.hpp"
-#include "src/io/detail/h5_units.hpp"
+#include "src/h5/appendable.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/scalar.hpp"
+#include "src/h5/space.hpp"
+#include "src/h5/units.hpp"
 #include "src/io/h5md.hpp"
+#include "tremor/version.hpp"
 
 namespace tremor {
 
@@ -38,7 +39,7 @@ static_assert(std::is_same_v<hid_t, std::int64_t>,
 
 namespace {
 
-using namespace io::detail;
+using namespace h5;
 
 constexpr const char* particles_path = "/particles";
 constexpr const char* group_path = "/particles/all";
@@ -46,7 +47,7 @@ constexpr hsize_t value_chunk_rows = 1;    // one snapshot per chunk for [S][N](
 constexpr hsize_t series_chunk_rows = 256; // step, time [S] and box/edges/value [S][3]
 
 // ---------------------------------------------------------------------------------------
-// Attributes H5MD mandates with Integer arrays (its fixed-length strings: h5_units.hpp).
+// Attributes H5MD mandates with Integer arrays (its fixed-length strings: src/h5/units.hpp).
 
 // Little-endian int32, of scalar dataspace when `scalar`, else [values.size()].
 void write_int32_attribute(hid_t owner, const std::string& name,
@@ -90,7 +91,7 @@ std::string hdf5_file_name(hid_t file) {
 
 // ---------------------------------------------------------------------------------------
 
-// The datasets of /particles/all: io::detail::AppendableDataset (a new file) or
+// The datasets of /particles/all: h5::AppendableDataset (a new file) or
 // io::ReopenedDataset (a resumed one). position owns step and time; every other element
 // hard-links them.
 template <template <class> class D>
@@ -379,7 +380,7 @@ void ParticleSnapshotWriter::append(std::int64_t step, double time, double L, do
 
   try {
     // Room for the whole snapshot first, so that a full disk leaves no element a row ahead.
-    if (io::detail::SpaceGuard* guard = io::detail::space_guard_of(m.file))
+    if (h5::SpaceGuard* guard = h5::space_guard_of(m.file))
       guard->reserve(static_cast<std::uint64_t>(count) * 16 * sizeof(double) + 4096);
     if (m.resumed.valid()) {
       m.write_snapshot(m.resumed, step, time, box);
@@ -390,7 +391,7 @@ void ParticleSnapshotWriter::append(std::int64_t step, double time, double L, do
       }
       m.write_snapshot(m.created, step, time, box);
     }
-  } catch (const io::detail::SpaceError& e) {
+  } catch (const h5::SpaceError& e) {
     m.failed = true;
     throw std::runtime_error("cannot write run file '" + m.file_name + "': " + e.what());
   } catch (...) {
@@ -404,7 +405,7 @@ void ParticleSnapshotWriter::append(std::int64_t step, double time, double L, do
 void ParticleSnapshotWriter::flush() {
   if (!impl_->open) return;
   h5_check(H5Fflush(impl_->file, H5F_SCOPE_GLOBAL), "H5Fflush", impl_->file_name);
-  if (io::detail::SpaceGuard* guard = io::detail::space_guard_of(impl_->file)) guard->flushed();
+  if (h5::SpaceGuard* guard = h5::space_guard_of(impl_->file)) guard->flushed();
 }
 
 void ParticleSnapshotWriter::close() {

@@ -13,10 +13,10 @@
 #include <string>
 
 #include "src/io/checkpoint.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_record_table.hpp"
-#include "src/io/detail/h5_scalar.hpp"
-#include "src/io/detail/h5_space.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/record_table.hpp"
+#include "src/h5/scalar.hpp"
+#include "src/h5/space.hpp"
 #include "src/io/h5md.hpp"
 #include "src/io/observables_file.hpp"
 #include "src/io/run_warnings.hpp"
@@ -25,13 +25,13 @@ namespace tremor {
 
 namespace {
 
-using namespace io::detail;
+using namespace h5;
 
 constexpr const char* run_format = "tremor-run";
 constexpr std::int64_t run_format_version = run_file_format_version;
 constexpr hsize_t thermo_rows_per_write = 1024;  // also the chunk size in rows
 
-// Units are simulation units in the H5MD units module's notation (h5_units.hpp): lengths in
+// Units are simulation units in the H5MD units module's notation (src/h5/units.hpp): lengths in
 // d, forces in "kn d", energies in "kn d+2", time in tau = sqrt(rho d^3 / kn); "1" is
 // dimensionless.
 // Table: RecordTable (a new file) or io::ReopenedTable (a resumed one).
@@ -89,7 +89,7 @@ struct RunFile::Impl {
   std::unique_ptr<io::ReopenedTable<ThermoRecord>> thermo_resumed;  // a reopened one
   std::unique_ptr<ObservablesWriter> observables;  // closed before the file
   std::unique_ptr<io::WarningsTable> warnings;     // /warnings
-  std::unique_ptr<SpaceGuard> space;               // room on disk before every write (h5_space.hpp)
+  std::unique_ptr<SpaceGuard> space;               // room on disk before every write (src/h5/space.hpp)
   bool space_failed = false;                       // a write found no room: reported when it happened
   std::optional<ShearStart> shear_start;
 

@@ -8,16 +8,16 @@
 #include <stdexcept>
 #include <string>
 
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_scalar.hpp"
-#include "src/io/detail/h5_space.hpp"
-#include "src/io/detail/h5_units.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/scalar.hpp"
+#include "src/h5/space.hpp"
+#include "src/h5/units.hpp"
 
 namespace tremor::io {
 
 namespace {
 
-using namespace detail;
+using namespace h5;
 
 constexpr const char* kGroup = "/warnings";
 constexpr hsize_t kChunkRows = 16;

@@ -19,7 +19,7 @@ class WarningsTable {
   WarningsTable(const WarningsTable&) = delete;
   WarningsTable& operator=(const WarningsTable&) = delete;
 
-  // Appends one row at once (room on disk reserved first: src/io/detail/h5_space.hpp).
+  // Appends one row at once (room on disk reserved first: src/h5/space.hpp).
   void append(std::int64_t step, const std::string& message);
   std::int64_t rows() const;
   void close();
