@@ -2,7 +2,8 @@
 // the author (output.author, else the login name), the creator and modules/units; every
 // numeric dataset of run.h5, packing.h5, final.h5 and checkpoint.h5 with a `unit` of fixed
 // length and ASCII in the module's notation, and every vector or tensor with its
-// `components`; the layer samples out of H5MD's reserved /observables.
+// `components`; the layer samples out of H5MD's reserved /observables; no variable-length
+// string in the checksummed files.
 #include <gtest/gtest.h>
 
 #include <hdf5.h>
@@ -248,6 +249,65 @@ TEST_F(H5mdLayout, EveryDatasetOfEveryFileHasItsUnit) {
   for (const char* file : {"run.h5", "packing.h5", "final.h5", "checkpoint.h5"}) {
     SCOPED_TRACE(file);
     expect_units_everywhere(*root_ / "named" / file);
+  }
+}
+
+// Every variable-length string of a file (the attributes of every object, the string
+// datasets), as "OBJECT@ATTRIBUTE" or "DATASET".
+struct VariableStrings {
+  hid_t file = -1;
+  std::string object;  // the one whose attributes are iterated
+  std::vector<std::string> found;
+};
+
+bool is_variable_string(hid_t type) { return H5Tget_class(type) == H5T_STRING && H5Tis_variable_str(type) > 0; }
+
+herr_t check_attribute(hid_t owner, const char* name, const H5A_info_t*, void* data) {
+  auto& v = *static_cast<VariableStrings*>(data);
+  const hid_t a = H5Aopen(owner, name, H5P_DEFAULT);
+  const hid_t type = H5Aget_type(a);
+  if (is_variable_string(type)) v.found.push_back(v.object + "@" + name);
+  H5Tclose(type);
+  H5Aclose(a);
+  return 0;
+}
+
+herr_t check_object(hid_t, const char* name, const H5O_info_t* info, void* data) {
+  auto& v = *static_cast<VariableStrings*>(data);
+  v.object = std::string(name) == "." ? "/" : std::string("/") + name;
+  const hid_t o = H5Oopen(v.file, v.object.c_str(), H5P_DEFAULT);
+  if (info->type == H5O_TYPE_DATASET) {
+    const hid_t type = H5Dget_type(o);
+    if (is_variable_string(type)) v.found.push_back(v.object);
+    H5Tclose(type);
+  }
+  hsize_t at = 0;
+  H5Aiterate2(o, H5_INDEX_NAME, H5_ITER_NATIVE, &at, check_attribute, &v);
+  H5Oclose(o);
+  return 0;
+}
+
+std::vector<std::string> variable_length_strings(const fs::path& path) {
+  VariableStrings v;
+  v.file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  EXPECT_GE(v.file, 0) << path;
+  if (v.file < 0) return {"(cannot open)"};
+#if H5_VERSION_GE(1, 12, 0)
+  H5Ovisit3(v.file, H5_INDEX_NAME, H5_ITER_NATIVE, check_object, &v, H5O_INFO_BASIC);
+#else
+  H5Ovisit2(v.file, H5_INDEX_NAME, H5_ITER_NATIVE, check_object, &v, H5O_INFO_BASIC);
+#endif
+  H5Fclose(v.file);
+  return v.found;
+}
+
+// The checksummed files keep every string in a checksummed object header: none in HDF5's
+// global heap, which has no checksum and whose damage libhdf5 does not survive (a damaged
+// checkpoint must be refused, not hang the reader: docs/robustness.md).
+TEST_F(H5mdLayout, TheChecksummedFilesHoldNoVariableLengthString) {
+  for (const char* file : {"packing.h5", "final.h5", "checkpoint.h5"}) {
+    const std::vector<std::string> found = variable_length_strings(*root_ / "named" / file);
+    EXPECT_TRUE(found.empty()) << file << ": " << ::testing::PrintToString(found);
   }
 }
 

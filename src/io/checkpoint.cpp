@@ -279,7 +279,7 @@ void write_file(const std::string& path, const CheckpointData& c) {
   write_fixed_string_attribute(root, "run_id", c.run_id, "/");
   write_fixed_string_attribute(root, "scene_hash", scene_hash_of(c.config_toml), "/");
   write_int_attribute(root, "threads", c.threads, "/");
-  write_string_attribute(root, "kernels", c.kernels, "/");
+  write_fixed_string_attribute(root, "kernels", c.kernels, "/");
   write_int_attribute(root, "shear_steps_done", c.shear_steps_done, "/");
   write_int_attribute(root, "shear_steps_total", c.shear_steps_total, "/");
   write_int_attribute(root, "preparation_steps", c.preparation_steps, "/");
