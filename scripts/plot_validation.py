@@ -3,7 +3,7 @@
 
     scripts/plot_validation.py VALIDATION.h5 [OUT.png]
 
-validation.h5 is written by `tremor validate-model --out` (or --plot). One row of two
+validation.h5 is written by `tremor validate-model --out DIR` (or --plot). One row of two
 panels per point (at most 12 rows): Theta(z) on a log scale and u_x(z)/v, DEM layers
 with their block errors as symbols, the closure as a line. Exit status 3 when numpy,
 h5py or matplotlib is missing (so the caller can print a note), 2 for bad arguments.

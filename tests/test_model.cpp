@@ -270,7 +270,7 @@ ModelCommand vibrated_command() {
   c.pressure = 1e-4;
   c.height = 12;
   c.wall_speed = 1e-3 * 12 * 1e-2;  // I_wall = 1e-3 at p~ = 1e-4 (sqrt(p) = 1e-2)
-  c.points = 121;
+  c.grid_points = 121;
   return c;
 }
 
@@ -788,7 +788,7 @@ TEST(ModelCommand, OutOfRangeInputsNameTheOption) {
       {[](ModelCommand& c) { c.gamma = -1; }, "--gamma"},
       {[](ModelCommand& c) { c.amplitude = -0.1; }, "--amplitude"},
       {[](ModelCommand& c) { c.height = 0; }, "--height"},
-      {[](ModelCommand& c) { c.points = 2; }, "--points"},
+      {[](ModelCommand& c) { c.grid_points = 2; }, "--grid-points"},
       {[](ModelCommand& c) { c.inertial_number = 1e-3; }, "--wall-speed / --inertial-number"},
       {[](ModelCommand& c) { c.wall_speed = 0; }, "--wall-speed / --inertial-number"},
       {[](ModelCommand& c) { c.wall_speed = 10; }, "--wall-speed"},
@@ -848,7 +848,7 @@ TEST(ModelCommand, WallRelationAndFrequency) {
 TEST(ModelCommand, ReportsAndOutputFiles) {
   const ClosureCalibration cal = test_calibration();
   ModelCommand command = vibrated_command();
-  command.points = 31;
+  command.grid_points = 31;
   command.transient = true;
   command.t_end = 50;
   command.dt = 0.5;

@@ -81,7 +81,7 @@ void write_point(const fs::path& dir, const SyntheticPoint& pt, const fs::path& 
   m.pressure = pt.pressure;
   m.wall_speed = pt.wall_speed;
   m.height = pt.gap;
-  m.points = grid_points;
+  m.grid_points = grid_points;
   const ModelPrediction p = predict(read_calibration(calibration.string()), m);
 
   analysis::Analysis a;
@@ -356,6 +356,31 @@ TEST(ModelValidation, ReportsAndFile) {
   const std::vector<double> theta = reader.read_shaped("/points/p1/theta_model", {9}, "[9]");
   for (std::size_t k = 0; k < theta.size(); ++k) EXPECT_DOUBLE_EQ(theta[k], point(r, "p1").theta_model[k]);
   EXPECT_EQ(reader.root_string_attribute("format").value_or(""), "tremor-validation");
+}
+
+// --out names a directory: DIR/validation.h5, DIR created; a file name or a file in the way
+// is refused before anything is solved. (stdout gets the table; the test does not read it.)
+TEST(ModelValidation, OutIsADirectory) {
+  TempDir tmp("tremor_test_validation");
+  write_campaign(tmp.path(), true_closure());
+  write_closure(tmp.path() / "closure.toml", true_closure());
+  ValidationCommand c = command_for(tmp.path(), tmp.path() / "closure.toml");
+  c.out = (tmp.path() / "checks" / "holdout").string();
+  ::testing::internal::CaptureStdout();
+  const int status = validate_model_command(c);
+  ::testing::internal::GetCapturedStdout();
+  EXPECT_EQ(status, 0);
+  EXPECT_TRUE(fs::is_regular_file(tmp.path() / "checks" / "holdout" / "validation.h5"));
+  EXPECT_FALSE(fs::exists(tmp.path() / "validation.h5"));
+  for (const std::string& bad : {(tmp.path() / "validation.h5").string(), (tmp.path() / "closure.toml").string()}) {
+    c.out = bad;
+    try {
+      validate_model_command(c);
+      ADD_FAILURE() << bad << " accepted as --out";
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("--out " + bad + ": "), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(CollapseFitTemperature, RecoversZ0AndCFromTheClosuresOwnProfiles) {

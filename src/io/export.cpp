@@ -439,7 +439,7 @@ ExportSummary export_contacts(const ExportCommand& c) {
       r.read_shaped(std::string(kParticles) + "/position/step", {static_cast<hsize_t>(source.frames)}, "[S]");
   ExportSummary summary;
   summary.source = source.path + ":/connectivity/contacts";
-  summary.out = !c.out.empty() ? c.out : (fs::path(source.path).parent_path() / "contacts.dump").string();
+  summary.out = !c.file.empty() ? c.file : (fs::path(source.path).parent_path() / "contacts.dump").string();
   files::write_atomically(summary.out, "export", [&](const std::string& tmp) {
     std::FILE* file = std::fopen(tmp.c_str(), "wb");
     if (file == nullptr) throw std::runtime_error(fmt::format("cannot create '{}': {}", tmp, std::strerror(errno)));
@@ -483,13 +483,13 @@ ExportSummary export_run(const ExportCommand& c) {
   ExportSummary summary;
   summary.source = source.snapshots ? source.path + ":" + kParticles : source.path;
   summary.grains = source.grains;
-  if (c.out.empty()) {
+  if (c.file.empty()) {
     std::error_code ec;
     const fs::path dir =
         fs::is_directory(fs::path(c.run_dir), ec) ? fs::path(c.run_dir) : fs::path(source.path).parent_path();
     summary.out = (dir / (format == ExportFormat::extxyz ? "particles.xyz" : "particles.lammpstrj")).string();
   } else {
-    summary.out = c.out;
+    summary.out = c.file;
   }
   if (!source.note.empty()) std::fprintf(stderr, "tremor export: note: %s\n", source.note.c_str());
   files::write_atomically(summary.out, "export", [&](const std::string& tmp) {

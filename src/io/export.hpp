@@ -64,7 +64,7 @@ struct ExportCommand {
   std::string run_dir;
   std::string format;          // --format
   std::string frames = "all";  // --frames
-  std::string out;             // --out FILE; empty: RUN_DIR/particles.xyz or particles.lammpstrj
+  std::string file;            // --file FILE; empty: RUN_DIR/particles.xyz, particles.lammpstrj or contacts.dump
   bool contacts = false;       // --contacts: the contact frames as a LAMMPS dump local file
 };
 

@@ -30,8 +30,9 @@ inline CLI::App* add_export_subcommand(CLI::App& app, ExportCommand& command) {
                   "from the end, e.g. ::10 or -5:)")
       ->type_name("all|last|N:M:K")
       ->capture_default_str();
-  sub->add_option("--out,-o", command.out,
-                  "Output file; default RUN_DIR/particles.xyz (extxyz) or RUN_DIR/particles.lammpstrj (lammps-dump)")
+  sub->add_option("--file", command.file,
+                  "The file to write; default RUN_DIR/particles.xyz (extxyz), RUN_DIR/particles.lammpstrj "
+                  "(lammps-dump) or RUN_DIR/contacts.dump (--contacts)")
       ->type_name("FILE");
   return sub;
 }

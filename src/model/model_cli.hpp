@@ -31,7 +31,7 @@ inline CLI::App* add_model_subcommand(CLI::App& app, ModelCommand& options) {
                               ->type_name("I");
   speed->excludes(inertial);
   model->add_option("--height", options.height, "Gap H between the walls [d]")->required()->type_name("H");
-  model->add_option("--points", options.points, "Grid nodes, both walls included")
+  model->add_option("--grid-points", options.grid_points, "Grid nodes, both walls included")
       ->type_name("N")
       ->capture_default_str()
       ->check(CLI::Range(3, 10000000));
@@ -60,7 +60,7 @@ inline CLI::App* add_model_subcommand(CLI::App& app, ModelCommand& options) {
       ->type_name("B")
       ->capture_default_str();
   model->add_flag("--json", options.json, "Print one JSON object instead of the table");
-  model->add_option("--out,-o", options.out, "Also write the profile to FILE: .h5 (HDF5) or .csv")
+  model->add_option("--file", options.file, "Also write the profile to FILE: .h5 (HDF5) or .csv")
       ->type_name("FILE");
   return model;
 }

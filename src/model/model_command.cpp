@@ -45,7 +45,7 @@ void check_command(const ModelCommand& c) {
   require(finite(c.amplitude) && c.amplitude >= 0,
           fmt::format("--amplitude = {}: must be >= 0 (0: no vibration)", c.amplitude));
   require(finite(c.height) && c.height > 0, fmt::format("--height = {}: H must be > 0", c.height));
-  require(c.points >= 3, fmt::format("--points = {}: must be >= 3", c.points));
+  require(c.grid_points >= 3, fmt::format("--grid-points = {}: must be >= 3", c.grid_points));
   require(finite(c.wall_speed) && c.wall_speed >= 0, fmt::format("--wall-speed = {}: must be > 0", c.wall_speed));
   require(finite(c.inertial_number) && c.inertial_number >= 0,
           fmt::format("--inertial-number = {}: must be > 0", c.inertial_number));
@@ -258,7 +258,7 @@ ModelPrediction predict(const ClosureCalibration& calibration, const ModelComman
 
   ClosureProblem problem;
   problem.height = c.height;
-  problem.points = c.points;
+  problem.points = c.grid_points;
   problem.wall_theta = p.theta0;
   problem.top = parse_top_boundary(c.top_boundary);
   problem.wall_inertial_number = p.wall_inertial_number;
@@ -297,7 +297,7 @@ std::string format_model_table(const ModelCommand& c, const ModelPrediction& p) 
   else
     out += fmt::format("# no vibration (Gamma = {}, A~ = {}), p~ = {}: zero flux at z = 0\n", c.gamma, c.amplitude,
                        c.pressure);
-  out += fmt::format("# H = {} d, {} points, top wall: {}; z0 = {:.6g} d\n", c.height, c.points,
+  out += fmt::format("# H = {} d, {} grid points, top wall: {}; z0 = {:.6g} d\n", c.height, c.grid_points,
                      c.top_boundary == "flux" ? "zero flux" : "Theta = c I^a (local equilibrium)", p.z0);
   for (const std::string& note : p.notes) out += "# note: " + note + "\n";
   out += fmt::format("I_wall = {:.6g}\nwall_speed = {:.6g} d/t\n", p.wall_inertial_number, p.wall_speed);
@@ -338,8 +338,8 @@ std::string format_model_json(const ModelCommand& c, const ModelPrediction& p) {
   std::string out = "{";
   out += fmt::format("\"format\": {}, \"calibration\": {}, ", json_string(kFormat), json_string(c.calibration));
   out += fmt::format("\"state\": {}, ", json_string(p.transient ? "transient_end" : "steady"));
-  out += fmt::format("\"gamma\": {}, \"amplitude\": {}, \"pressure\": {}, \"height\": {}, \"points\": {}, ",
-                     num(c.gamma), num(c.amplitude), num(c.pressure), num(c.height), c.points);
+  out += fmt::format("\"gamma\": {}, \"amplitude\": {}, \"pressure\": {}, \"height\": {}, \"grid_points\": {}, ",
+                     num(c.gamma), num(c.amplitude), num(c.pressure), num(c.height), c.grid_points);
   out += fmt::format("\"frequency\": {}, \"z0\": {}, \"theta0\": {}, \"bottom_boundary\": {}, \"top_boundary\": {}, ",
                      num(p.frequency), num(p.z0), p.theta0 ? num(*p.theta0) : "null",
                      json_string(p.theta0 ? "wall_temperature" : "zero_flux"), json_string(c.top_boundary));
@@ -384,16 +384,16 @@ void write_model_output(const std::string& path, const ModelCommand& command, co
   } else if (ends_with(path, ".csv")) {
     files::write_atomically(path, "model profile", [&](const std::string& tmp) { write_csv(tmp, prediction); });
   } else {
-    throw ConfigError(fmt::format("--out {}: the file name must end in .h5 or .csv", path));
+    throw ConfigError(fmt::format("--file {}: the file name must end in .h5 or .csv", path));
   }
 }
 
 int model_command(const ModelCommand& command) {
-  if (!command.out.empty() && !ends_with(command.out, ".h5") && !ends_with(command.out, ".csv"))
-    throw ConfigError(fmt::format("--out {}: the file name must end in .h5 or .csv", command.out));
+  if (!command.file.empty() && !ends_with(command.file, ".h5") && !ends_with(command.file, ".csv"))
+    throw ConfigError(fmt::format("--file {}: the file name must end in .h5 or .csv", command.file));
   const ClosureCalibration calibration = read_calibration(command.calibration);
   const ModelPrediction prediction = predict(calibration, command);
-  if (!command.out.empty()) write_model_output(command.out, command, prediction);
+  if (!command.file.empty()) write_model_output(command.file, command, prediction);
   const std::string report =
       command.json ? format_model_json(command, prediction) : format_model_table(command, prediction);
   std::fwrite(report.data(), 1, report.size(), stdout);

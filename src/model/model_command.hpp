@@ -21,7 +21,7 @@ struct ModelCommand {
   double wall_speed = 0;           // --wall-speed: top-wall speed v [d/t] ...
   double inertial_number = 0;      // --inertial-number: ... or I_wall = v d / (H sqrt(p/rho))
   double height = 0;               // --height: gap H [d]
-  std::size_t points = 201;        // --points: grid nodes, both walls included
+  std::size_t grid_points = 201;   // --grid-points: grid nodes, both walls included
   std::string top_boundary = "flux";  // --top-bc: "flux" or "equilibrium"
   double extrapolate = 0;          // --extrapolate: decades of I beyond rheology.I_range on each side
   double tolerance = 1e-10;        // --tolerance: Newton convergence (relative update)
@@ -31,7 +31,7 @@ struct ModelCommand {
   double dt = 0;                   // --dt [t_p]; 0: t_end / 1000
   double rate = 1;                 // --rate: B [1/t_p]
   bool json = false;               // --json
-  std::string out;                 // --out: profile.h5 or profile.csv
+  std::string file;                // --file: profile.h5 or profile.csv
 };
 
 // "flux" or "equilibrium" (--top-bc); throws ConfigError naming the option otherwise.
@@ -87,7 +87,7 @@ std::string format_model_json(const ModelCommand& command, const ModelPrediction
 // The profile (and the transient, if any) as HDF5 (.h5) or CSV (.csv), chosen by the extension.
 void write_model_output(const std::string& path, const ModelCommand& command, const ModelPrediction& prediction);
 
-// `tremor model`: reads the calibration, predicts, prints, writes --out. Returns 0; throws
+// `tremor model`: reads the calibration, predicts, prints, writes --file. Returns 0; throws
 // ConfigError for bad input, ClosureError when the solver fails.
 int model_command(const ModelCommand& command);
 

@@ -232,7 +232,7 @@ void predict_point(const ClosureCalibration& calibration, const ValidationComman
   m.pressure = v.pressure;
   m.wall_speed = v.wall_speed;
   m.height = v.gap.value;
-  m.points = command.grid_points;
+  m.grid_points = command.grid_points;
   m.top_boundary = command.top_boundary;
   m.extrapolate = command.extrapolate;
   ModelPrediction p;
@@ -655,10 +655,23 @@ void write_validation_file(const ValidationReport& r, const std::string& path) {
 }
 
 int validate_model_command(const ValidationCommand& command) {
+  // The files go into --out DIR (with --plot and no --out, the campaign directory): checked
+  // and created before the closure is solved, so that a bad DIR fails at once.
+  const bool writes = !command.out.empty() || command.plot;
+  const fs::path dir = command.out.empty() ? fs::path(command.campaign_dir) : fs::path(command.out);
+  if (!command.out.empty()) {
+    std::error_code ec;
+    if (dir.extension() == ".h5")
+      throw ConfigError(fmt::format("--out {}: names a directory (validation.h5 and, with --plot, validation.png are "
+                                    "written into it), not the file",
+                                    command.out));
+    if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+      throw ConfigError(fmt::format("--out {}: exists and is not a directory", command.out));
+    fs::create_directories(dir, ec);
+    if (ec) throw std::runtime_error(fmt::format("--out {}: cannot create the directory: {}", command.out, ec.message()));
+  }
   const ValidationReport report = validate_model(command);
-  const std::string h5 = command.out.empty() && command.plot
-                             ? (fs::path(command.campaign_dir) / "validation.h5").string()
-                             : command.out;
+  const std::string h5 = writes ? (dir / "validation.h5").string() : std::string();
   if (!h5.empty()) write_validation_file(report, h5);
   const std::string text = command.json ? format_validation_json(report) : format_validation_table(report);
   std::fwrite(text.data(), 1, text.size(), stdout);
@@ -668,7 +681,7 @@ int validate_model_command(const ValidationCommand& command) {
   int status = report.solved > 0 ? 0 : 1;
   if (report.solved == 0) fmt::print(stderr, "tremor: error: the closure could not be solved for any point\n");
   if (!command.plot) return status;
-  const std::string png = (fs::path(command.campaign_dir) / "validation.png").string();
+  const std::string png = (dir / "validation.png").string();
   return std::max(status, analysis::run_plot_script("plot_validation.py", {h5, png}, png, notes));
 }
 

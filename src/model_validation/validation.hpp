@@ -24,8 +24,8 @@ struct ValidationCommand {
   double extrapolate = 0;             // --extrapolate, as `tremor model`
   std::size_t grid_points = 201;      // --grid-points: nodes of the closure's grid
   bool json = false;                  // --json
-  std::string out;                    // --out: validation.h5
-  bool plot = false;                  // --plot: CAMPAIGN_DIR/validation.png
+  std::string out;                    // --out DIR: DIR/validation.h5 (and validation.png); "": none
+  bool plot = false;                  // --plot: validation.png in --out DIR, else CAMPAIGN_DIR
 };
 
 // What [provenance] of a closure.toml says (written by `tremor collapse`); fields absent
@@ -128,7 +128,7 @@ std::string format_validation_table(const ValidationReport& report);
 std::string format_validation_json(const ValidationReport& report);
 void write_validation_file(const ValidationReport& report, const std::string& path);
 
-// `tremor validate-model`: validate, print, write --out, draw --plot. Returns the exit
+// `tremor validate-model`: validate, print, write into --out, draw --plot. Returns the exit
 // status (0; 1 when no point could be solved or the plot script failed).
 int validate_model_command(const ValidationCommand& command);
 

@@ -36,10 +36,12 @@ inline CLI::App* add_validate_model_subcommand(CLI::App& app, ValidationCommand&
       ->capture_default_str()
       ->check(CLI::Range(3, 100000));
   sub->add_flag("--json", options.json, "Print one JSON object instead of the table");
-  sub->add_option("--out", options.out, "Also write the comparison as HDF5 (validation.h5)")->type_name("FILE.h5");
+  sub->add_option("--out,-o", options.out,
+                  "Also write the comparison as HDF5 into DIR (DIR/validation.h5; created if missing)")
+      ->type_name("DIR");
   sub->add_flag("--plot", options.plot,
-                "Draw CAMPAIGN_DIR/validation.png with scripts/plot_validation.py (writes CAMPAIGN_DIR/validation.h5 "
-                "unless --out is given)");
+                "Draw validation.png with scripts/plot_validation.py, beside validation.h5 in --out DIR (default "
+                "CAMPAIGN_DIR)");
   return sub;
 }
 

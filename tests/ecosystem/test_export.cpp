@@ -223,7 +223,7 @@ TEST(Export, LammpsDumpFromSnapshotsValueForValue) {
   ExportCommand c;
   c.run_dir = (tmp.path() / "run.h5").string();  // the file itself also works
   c.format = "lammps-dump";
-  c.out = tmp.file("out.dump");
+  c.file = tmp.file("out.dump");
   const io::ExportSummary s = io::export_run(c);
   EXPECT_EQ(s.frames, 3u);
   const std::vector<std::string> lines = lines_of(read_text(s.out));
@@ -321,7 +321,7 @@ TEST(Export, BadInputIsRefusedNamingTheFile) {
 
   // An output that cannot be written: the error names it, and no file is left behind.
   n.frames = "0";
-  n.out = (nan_dir.path() / "no" / "such" / "dir" / "x.xyz").string();
-  EXPECT_NE(error_of(n).find(n.out), std::string::npos) << error_of(n);
-  EXPECT_FALSE(fs::exists(n.out + ".tmp"));
+  n.file = (nan_dir.path() / "no" / "such" / "dir" / "x.xyz").string();
+  EXPECT_NE(error_of(n).find(n.file), std::string::npos) << error_of(n);
+  EXPECT_FALSE(fs::exists(n.file + ".tmp"));
 }

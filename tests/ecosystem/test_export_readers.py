@@ -51,7 +51,7 @@ def z_extent(s):
 
 
 def export(run_dir, fmt, out, frames="all"):
-    result = subprocess.run([TREMOR, "export", run_dir, "--format", fmt, "--frames", frames, "--out", out],
+    result = subprocess.run([TREMOR, "export", run_dir, "--format", fmt, "--frames", frames, "--file", out],
                             capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     assert "tremor export: wrote " + out in result.stderr
@@ -185,7 +185,7 @@ def test_contacts_dump_local_reads_back(tmp_path):
     from tremor_io import read_dump_local
     for run_dir in run_dirs():
         out = str(tmp_path / (os.path.basename(run_dir) + ".dump"))
-        result = subprocess.run([TREMOR, "export", run_dir, "--contacts", "--out", out], capture_output=True, text=True)
+        result = subprocess.run([TREMOR, "export", run_dir, "--contacts", "--file", out], capture_output=True, text=True)
         assert result.returncode == 0, result.stderr
         frames = read_dump_local(out)
         with h5py.File(os.path.join(run_dir, "run.h5"), "r") as f:
