@@ -201,6 +201,10 @@ tremor_add_test(test_run_faults test_run_faults.cpp)
 target_compile_definitions(test_run_faults PRIVATE TREMOR_EXECUTABLE="$<TARGET_FILE:tremor>")
 target_link_libraries(test_run_faults PRIVATE hdf5::hdf5)
 add_dependencies(test_run_faults tremor)
+# The command line as typed (runs the executable): Kokkos' start-up advice kept off stdout.
+tremor_add_test(test_cli test_cli.cpp)
+target_compile_definitions(test_cli PRIVATE TREMOR_EXECUTABLE="$<TARGET_FILE:tremor>")
+add_dependencies(test_cli tremor)
 # The module graph from the includes (scripts/module_graph.py): no include cycle between
 # modules, no file of the host library's modules reaching a Kokkos header, kernels/ including
 # nothing of src/, nothing including src/cli; and the script's own rules on made-up trees.

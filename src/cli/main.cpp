@@ -15,9 +15,13 @@
 
 #include <Kokkos_Core.hpp>
 
+#include <unistd.h>
+
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <iostream>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -84,20 +88,51 @@ int check_scene(const std::string& scene, const std::vector<std::string>& sets, 
   return 0;
 }
 
+// While it lives, what is written to stdout goes to stderr. Kokkos' OpenMP backend prints
+// its OMP_PROC_BIND advice on stdout when it starts; stdout holds results (TOML, JSON, tables)
+// that scripts read, so the advice goes to stderr with the other notes.
+class StdoutToStderr {
+ public:
+  StdoutToStderr() {
+    std::cout.flush();
+    std::fflush(stdout);
+    saved_ = ::dup(STDOUT_FILENO);
+    if (saved_ >= 0 && ::dup2(STDERR_FILENO, STDOUT_FILENO) < 0) {
+      ::close(saved_);
+      saved_ = -1;
+    }
+  }
+  ~StdoutToStderr() {
+    std::cout.flush();
+    std::fflush(stdout);
+    if (saved_ < 0) return;
+    ::dup2(saved_, STDOUT_FILENO);
+    ::close(saved_);
+  }
+  StdoutToStderr(const StdoutToStderr&) = delete;
+  StdoutToStderr& operator=(const StdoutToStderr&) = delete;
+
+ private:
+  int saved_ = -1;
+};
+
 // Runs `body` with Kokkos initialised (threads > 0: that many host threads). A count above
 // what the backend runs (given, or from the environment) is refused before Kokkos starts.
 template <class Body>
 int with_kokkos(int threads, Body body) {
   threads = tremor::checked_kokkos_threads(threads);
+  std::optional<Kokkos::ScopeGuard> kokkos;
 #if KOKKOS_VERSION >= 40000
   Kokkos::InitializationSettings settings;
   if (threads > 0) settings.set_num_threads(threads);
-  Kokkos::ScopeGuard kokkos(settings);
 #else
   Kokkos::InitArguments settings;
   if (threads > 0) settings.num_threads = threads;
-  Kokkos::ScopeGuard kokkos(settings);
 #endif
+  {
+    const StdoutToStderr redirect;  // Kokkos' start-up warnings
+    kokkos.emplace(settings);
+  }
   return body();
 }
 
