@@ -201,7 +201,8 @@ tremor_add_test(test_run_faults test_run_faults.cpp)
 target_compile_definitions(test_run_faults PRIVATE TREMOR_EXECUTABLE="$<TARGET_FILE:tremor>")
 target_link_libraries(test_run_faults PRIVATE hdf5::hdf5)
 add_dependencies(test_run_faults tremor)
-# The command line as typed (runs the executable): Kokkos' start-up advice kept off stdout.
+# The command line as typed (runs the executable): suggestions for mistyped or renamed names,
+# Kokkos' start-up advice kept off stdout.
 tremor_add_test(test_cli test_cli.cpp)
 target_compile_definitions(test_cli PRIVATE TREMOR_EXECUTABLE="$<TARGET_FILE:tremor>")
 add_dependencies(test_cli tremor)

@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "src/analysis/report.hpp"
+#include "src/cli/suggest.hpp"
 #include "src/collapse/collapse_cli.hpp"
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
@@ -426,7 +427,10 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int status = app.exit(e);
-    return status == 0 ? 0 : kExitUsage;
+    if (status == 0) return 0;
+    // CLI11 names what it did not expect; the names meant, when one is near.
+    for (const std::string& line : tremor::cli::suggestions(app, argc, argv)) fmt::print(stderr, "{}\n", line);
+    return kExitUsage;
   }
 
   try {
