@@ -636,7 +636,6 @@ void split_loop(Simulation& sim, std::int64_t steps, std::int64_t thermo_every, 
     Kokkos::fence();
     t[s] += seconds_since(t0);
   };
-  const tremor::UniformGrains& uniform = sim.uniform_grains();
   const Set set;
   // As advance<Set, Variant> does: without angular work nothing else writes the torques.
   if constexpr (!Variant::angular) Kokkos::deep_copy(state.grains.torque, 0.0);
@@ -646,7 +645,7 @@ void split_loop(Simulation& sim, std::int64_t steps, std::int64_t thermo_every, 
     double d2 = 0;
     timed(integration, [&] { d2 = tremor::kick_drift_predict<Variant::angular>(set, state, pred, nl.build_positions()); });
     timed(neighbour, [&] { nl.update_after_check<Set>(state.grains, L, d2); });
-    timed(pair_forces, [&] { tremor::compute_pair_forces<Variant>(set, state, nl.contacts(), nl.schedule(), pred, uniform); });
+    timed(pair_forces, [&] { tremor::compute_pair_forces<Variant>(set, state, nl.contacts(), nl.schedule(), pred); });
     timed(body_and_kick, [&] { tremor::finish_forces_and_kick<Variant::angular>(set, state); });
     timed(walls, [&] { tremor::reduce_wall_forces(set, state); });
     timed(walls, [&] { tremor::advance_wall_states_second_half(set, state); });

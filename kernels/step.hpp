@@ -32,17 +32,15 @@ void zero_torques_without_angular_work(State& state) {
 }  // namespace detail
 
 // Forces of the current state from scratch (before the first step): predicted velocities
-// (from the forces the state holds), pair forces, body forces, wall forces. uniform: the
-// monodisperse variant's constants.
+// (from the forces the state holds), pair forces, body forces, wall forces.
 template <class Set, class V>
-void compute_forces(State& state, NeighborList& neighbors, PredictedVelocities& pred,
-                    const UniformGrains& uniform = {}) {
+void compute_forces(State& state, NeighborList& neighbors, PredictedVelocities& pred) {
   using Variant = variant_of_t<V>;
   const Set set;
   detail::zero_torques_without_angular_work<Variant, Set>(state);
   predict_velocities<Variant::angular>(set, state, pred);
   zero_forces<Variant::angular>(set, state);
-  compute_pair_forces<Variant>(set, state, neighbors.contacts(), neighbors.schedule(), pred, uniform);
+  compute_pair_forces<Variant>(set, state, neighbors.contacts(), neighbors.schedule(), pred);
   finish_forces<Variant::angular>(set, state);
   reduce_wall_forces(set, state);
 }
@@ -50,8 +48,7 @@ void compute_forces(State& state, NeighborList& neighbors, PredictedVelocities& 
 // L: periodic side used for binning (every system of a state shares the grid).
 // pred: the predicted velocities (sized here; StoredPairForce reads them after the step).
 template <class Set, class V>
-void advance(State& state, NeighborList& neighbors, PredictedVelocities& pred, double L, std::int64_t steps,
-             const UniformGrains& uniform = {}) {
+void advance(State& state, NeighborList& neighbors, PredictedVelocities& pred, double L, std::int64_t steps) {
   using Variant = variant_of_t<V>;
   const Set set;
   detail::zero_torques_without_angular_work<Variant, Set>(state);
@@ -59,7 +56,7 @@ void advance(State& state, NeighborList& neighbors, PredictedVelocities& pred, d
     advance_wall_states_first_half(set, state);
     const double d2 = kick_drift_predict<Variant::angular>(set, state, pred, neighbors.build_positions());
     neighbors.update_after_check<Set>(state.grains, L, d2);
-    compute_pair_forces<Variant>(set, state, neighbors.contacts(), neighbors.schedule(), pred, uniform);
+    compute_pair_forces<Variant>(set, state, neighbors.contacts(), neighbors.schedule(), pred);
     finish_forces_and_kick<Variant::angular>(set, state);
     reduce_wall_forces(set, state);
     advance_wall_states_second_half(set, state);

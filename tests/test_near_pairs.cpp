@@ -2,8 +2,8 @@
 // walks only the listed pairs that were within R_i + R_j + near_skin when last found, until
 // a grain has moved near_skin / 2. Checked here: runs with near pairs (several skins, so
 // that they are found again often or seldom) give the states of runs that walk every listed
-// pair, bit for bit, in a sheared cell with a vibrating wall and in the frictionless and
-// monodisperse variants; after every step no pair outside the near pairs touches or holds
+// pair, bit for bit, in a sheared cell with a vibrating wall, in the frictionless variant
+// and in a monodisperse cell; after every step no pair outside the near pairs touches or holds
 // an active flag (brute force over the list); outside writes of history and rebuilds make
 // them stale; a NaN position makes the kernel walk every pair again, as without them; the
 // SIMD maxima of the displacement checks match scalar loops.
@@ -31,7 +31,7 @@ constexpr bool host_backend = host_tuned_kernels_available;
 
 struct CellOptions {
   bool friction = true;
-  double radius_spread = 0.04;  // 0: monodisperse (the specialised variant)
+  double radius_spread = 0.04;  // 0: monodisperse grains
   double near_skin = default_near_skin;
 };
 

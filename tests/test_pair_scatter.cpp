@@ -233,15 +233,12 @@ TEST(PairScatter, PortableAtomicRowsOnOpenMPAgreeWithTheScheduledOnes) {
 
 // The host batches (kernels/contact/detail/pair_batch.hpp) against the scalar row loop in
 // the same schedule: forces, torques, histories and active flags bit for bit, for the
-// general frictional law (both damping modes), the frictionless variant and the
-// monodisperse variant (frictional and frictionless), on one thread and on all (the
-// 2-thread run has 2 slabs per phase).
+// general frictional law (both damping modes) and the frictionless variant, in cells of
+// grains of a spread of radii (radius_spread) and of one radius (0), on one thread and on
+// all (the 2-thread run has 2 slabs per phase).
 template <class V>
-void expect_batches_match_scalar_rows(std::uint64_t seed) {
-  constexpr bool monodisperse = variant_of_t<V>::monodisperse;
-  Simulation sim = packed_cell(seed, 12.0, 5, monodisperse ? 0.0 : 0.04);
-  const UniformGrains uniform = sim.uniform_grains();
-  ASSERT_EQ(uniform.uniform, monodisperse);
+void expect_batches_match_scalar_rows(std::uint64_t seed, double radius_spread = 0.04) {
+  Simulation sim = packed_cell(seed, 12.0, 5, radius_spread);
   State& state = sim.state();
   NeighborList& nl = sim.neighbors();
   ContactList& list = nl.contacts();
@@ -271,7 +268,7 @@ void expect_batches_match_scalar_rows(std::uint64_t seed) {
   };
   auto run = [&](bool batched) {
     restore();
-    compute_pair_forces<V>(HostTuned{}, state, list, nl.schedule(), pred, uniform, batched);
+    compute_pair_forces<V>(HostTuned{}, state, list, nl.schedule(), pred, batched);
     Result r{host_rows(state.grains.force), host_rows(state.grains.torque), host_rows(list.shear), {}};
     auto a = Kokkos::create_mirror_view_and_copy(HostSpace(), list.active);
     r.active.assign(a.data(), a.data() + list.pairs);
@@ -306,9 +303,9 @@ void expect_batches_match_scalar_rows(std::uint64_t seed) {
 TEST(PairBatches, MatchTheScalarRowsBitForBit) {
   expect_batches_match_scalar_rows<HookeHistory<Damping::restitution, true>>(11);
   expect_batches_match_scalar_rows<HookeHistory<Damping::lammps, true>>(12);
-  expect_batches_match_scalar_rows<KernelVariant<HookeHistory<Damping::restitution, false>, false, false>>(13);
-  expect_batches_match_scalar_rows<KernelVariant<HookeHistory<Damping::restitution, true>, true, true>>(14);
-  expect_batches_match_scalar_rows<KernelVariant<HookeHistory<Damping::lammps, false>, false, true>>(15);
+  expect_batches_match_scalar_rows<KernelVariant<HookeHistory<Damping::restitution, false>, false>>(13);
+  expect_batches_match_scalar_rows<HookeHistory<Damping::restitution, true>>(14, 0.0);
+  expect_batches_match_scalar_rows<KernelVariant<HookeHistory<Damping::lammps, false>, false>>(15, 0.0);
 }
 
 }  // namespace

@@ -1,8 +1,8 @@
 // Kernel variants (kernels/contact/variant.hpp) change no physics: each scene runs once with
 // the variant the Simulation picks and once with the general kernels forced
 // (KernelChoice::general), and the final states are compared. The variants skip loads,
-// stores and arithmetic whose results are known (zero torques, unchanged history, equal
-// radii and masses) and compute what is left with the same expressions in the same order,
+// stores and arithmetic whose results are known (zero torques, unchanged history) and
+// compute what is left with the same expressions in the same order,
 // so the tolerance is exact equality, every component of every grain: positions,
 // velocities, angular velocities, forces, torques, the tangential history and the walls.
 // (A torque of the general path is -0.0 where the frictionless variant keeps +0.0; == treats
@@ -152,48 +152,17 @@ TEST(KernelVariants, FrictionlessSkipsTheAngularWorkWithTheSameTrajectory) {
   EXPECT_TRUE(a.history.empty());
 }
 
-TEST(KernelVariants, MonodisperseUsesLaunchConstantsWithTheSameTrajectory) {
+TEST(KernelVariants, FrictionlessMonodisperseCellSkipsTheAngularWorkAlone) {
   TREMOR_SKIP_UNLESS_DETERMINISTIC_SUMS();
-  const Config c = small_cell(0.5, SizeDistribution::monodisperse);
-  const Final a = compare_with_general(c, "monodisperse");
-  EXPECT_FALSE(a.history.empty());  // friction on: the history path is exercised too
+  compare_with_general(small_cell(0.0, SizeDistribution::monodisperse), "frictionless");
 }
 
-TEST(KernelVariants, MonodisperseInLammpsDampingMode) {
-  TREMOR_SKIP_UNLESS_DETERMINISTIC_SUMS();
-  compare_with_general(small_cell(0.5, SizeDistribution::monodisperse, DampingMode::lammps), "monodisperse");
-}
-
-TEST(KernelVariants, FrictionlessAndMonodisperseTogether) {
-  TREMOR_SKIP_UNLESS_DETERMINISTIC_SUMS();
-  compare_with_general(small_cell(0.0, SizeDistribution::monodisperse), "frictionless+monodisperse");
-}
-
-TEST(KernelVariants, PolydisperseFrictionalSceneRunsTheGeneralKernels) {
-  const Config c = small_cell(0.5, SizeDistribution::uniform);
-  Simulation sim = simulation(c, moving_scene(c), KernelChoice::specialised);
-  EXPECT_EQ(sim.kernel_variant(), "general");
-  EXPECT_FALSE(sim.uniform_grains().uniform);
-}
-
-TEST(KernelVariants, OneDifferentMassOrRadiusRulesOutTheMonodisperseVariant) {
-  const Config c = small_cell(0.5, SizeDistribution::monodisperse);
-  const HostScene scene = moving_scene(c);
-  {
-    Simulation sim = simulation(c, scene, KernelChoice::specialised);
-    ASSERT_TRUE(sim.uniform_grains().uniform);
-    EXPECT_EQ(sim.uniform_grains().free_radius, 0.5);
-    EXPECT_EQ(sim.uniform_grains().wall_end, 2 * c.derived.wall_grains_per_wall);
+TEST(KernelVariants, FrictionalScenesRunTheGeneralKernels) {
+  for (const SizeDistribution d : {SizeDistribution::uniform, SizeDistribution::monodisperse}) {
+    const Config c = small_cell(0.5, d);
+    Simulation sim = simulation(c, moving_scene(c), KernelChoice::specialised);
+    EXPECT_EQ(sim.kernel_variant(), "general");
   }
-  HostScene heavier = scene;
-  HostGrain& last = heavier.grains.back();
-  ASSERT_EQ(last.type, free_grain);
-  last.mass = 1.0000000001 * (1.0 / 6.0) * pi;  // density 1, diameter 1: m = pi / 6, off in the 10th digit
-  EXPECT_EQ(simulation(c, heavier, KernelChoice::specialised).kernel_variant(), "general");
-  HostScene wider_wall = scene;
-  wider_wall.grains.front().radius = 0.5000000001;
-  ASSERT_NE(wider_wall.grains.front().type, free_grain);
-  EXPECT_EQ(simulation(c, wider_wall, KernelChoice::specialised).kernel_variant(), "general");
 }
 
 }  // namespace

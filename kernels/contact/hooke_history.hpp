@@ -38,8 +38,8 @@ struct HookeHistory {
     return evaluate_damped(delta, rsq, radsum, vrel, wsum, normal_damping(meff), dt, shear);
   }
 
-  // evaluate() with eta_n = normal_damping(m_eff) given: the monodisperse kernel variant
-  // computes it once per launch for each of its two pair classes (kernels/contact/variant.hpp).
+  // evaluate() with eta_n = normal_damping(m_eff) given: the host pair kernel's SIMD batches
+  // compute it in their own loop (kernels/contact/detail/pair_batch.hpp).
   KOKKOS_INLINE_FUNCTION ContactForce evaluate_damped(const Vec3& delta, double rsq, double radsum,
                                                       const Vec3& vrel, const Vec3& wsum, double eta_n,
                                                       double dt, Vec3& shear) const {

@@ -10,9 +10,8 @@
 //
 // Variants chosen once per launch, not per pair: with one system in the state, its
 // parameters and the contact law are captured by value instead of being read through
-// params(sys(i)) for every row. The kernel variants of kernels/contact/variant.hpp
-// (frictionless without angular work, monodisperse with launch-constant R_i + R_j and
-// m_eff) are template parameters too.
+// params(sys(i)) for every row. The kernel variant of kernels/contact/variant.hpp
+// (frictionless without angular work) is a template parameter too.
 #include "kernels/contact/detail/host_pair_forces.hpp"
 #include "kernels/contact/detail/pair_force_rows.hpp"
 #include "kernels/contact/variant.hpp"
@@ -30,17 +29,17 @@ namespace tremor {
 // constructible from HookeHistoryParams (e.g. HookeHistory<Damping::restitution>: the
 // general kernels); the law is built from the system's parameters.
 // pred: the predicted velocities of the current state (kick_drift_predict or
-// predict_velocities). uniform: the monodisperse variant's constants (ignored otherwise).
+// predict_velocities).
 // The portable form: one work item per row, on Space; the schedule is the host-tuned
 // form's (its overload on HostTuned is in detail/host_pair_forces.hpp) and is not read.
 template <class V, class Space>
 void compute_pair_forces(Portable<Space>, const State& state, ContactList& list, const RowSchedule&,
-                         const PredictedVelocities& pred, const UniformGrains& uniform = {}) {
+                         const PredictedVelocities& pred) {
   using Variant = variant_of_t<V>;
-  detail::with_system_count<Variant>(state, uniform, [&](auto one_system) {
+  detail::with_system_count(state, [&](auto one_system) {
     const auto rows =
         detail::pair_force_rows<Variant, decltype(one_system)::value, Portable<Space>::atomic_scatter>(state, list,
-                                                                                                       pred, uniform);
+                                                                                                       pred);
     Kokkos::parallel_for("tremor::pair_forces", Kokkos::RangePolicy<Space>(0, list.rows), rows);
   });
 }

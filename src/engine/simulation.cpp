@@ -26,52 +26,6 @@ double max_radius(const Grains& g) {
   return m;
 }
 
-// The monodisperse variant's constants, if the state allows it: one system laid out as wall
-// grains [0, free_begin) then free grains [free_begin, count); every free grain of the same
-// radius, mass and inverse mass (exact equality), every wall grain of the same radius and
-// inverse mass 0. Read once on the host: this runs at construction, not in the step loop.
-UniformGrains find_uniform_grains(const State& state) {
-  UniformGrains u;
-  if (state.systems != 1) return u;
-  const Grains& g = state.grains;
-  const SystemParams& sp = state.params_host(0);
-  if (sp.bottom_begin != 0 || sp.free_end != g.count || sp.free_begin > g.count) return u;
-  auto type = Kokkos::create_mirror_view_and_copy(HostSpace(), g.type);
-  auto radius = Kokkos::create_mirror_view_and_copy(HostSpace(), g.radius);
-  auto mass = Kokkos::create_mirror_view_and_copy(HostSpace(), g.mass);
-  auto inv_mass = Kokkos::create_mirror_view_and_copy(HostSpace(), g.inv_mass);
-  const int free_begin = sp.free_begin;
-  bool have_free = false, have_wall = false;
-  double free_radius = 0, free_mass = 0, free_inv_mass = 0, wall_radius = 0;
-  for (int i = 0; i < g.count; ++i) {
-    const bool free = type(i) == free_grain;
-    if (free != (i >= free_begin)) return u;  // not in blocks: grain indices cannot tell the class
-    if (free) {
-      if (!have_free) {
-        have_free = true;
-        free_radius = radius(i);
-        free_mass = mass(i);
-        free_inv_mass = inv_mass(i);
-      } else if (radius(i) != free_radius || mass(i) != free_mass || inv_mass(i) != free_inv_mass) {
-        return u;
-      }
-    } else {
-      if (inv_mass(i) != 0.0) return u;
-      if (!have_wall) {
-        have_wall = true;
-        wall_radius = radius(i);
-      } else if (radius(i) != wall_radius) {
-        return u;
-      }
-    }
-  }
-  u.uniform = have_free;
-  u.wall_end = free_begin;
-  u.free_radius = free_radius;
-  u.wall_radius = have_wall ? wall_radius : free_radius;
-  u.free_inv_mass = free_inv_mass;
-  return u;
-}
 }  // namespace
 
 Simulation::Simulation(State state, Damping damping, bool friction, double skin, KernelChoice variant,
@@ -82,26 +36,21 @@ Simulation::Simulation(State state, Damping damping, bool friction, double skin,
       kernels_(kernels),
       neighbors_(skin, 2.0 * max_radius(state_.grains), near_skin) {
   const bool specialised = variant == KernelChoice::specialised;
-  if (specialised) uniform_ = find_uniform_grains(state_);
   flags_.angular = !(specialised && !friction);
-  flags_.monodisperse = specialised && uniform_.uniform;
   with_kernel_set(kernels_, [&](auto set_tag) {
     using Set = typename decltype(set_tag)::type;
     with_kernel_variant(damping, friction, flags_, [&](auto tag) {
       using Variant = typename decltype(tag)::type;
       advance_ = &tremor::advance<Set, Variant>;
       forces_ = &tremor::compute_forces<Set, Variant>;
-      std::string name;
-      if (!Variant::angular) name = "frictionless";
-      if (Variant::monodisperse) name += name.empty() ? "monodisperse" : "+monodisperse";
-      variant_name_ = name.empty() ? "general" : name;
+      variant_name_ = Variant::angular ? "general" : "frictionless";
     });
   });
 }
 
 void Simulation::initialize() {
   rebuild_neighbors();
-  forces_(state_, neighbors_, predicted_, uniform_);
+  forces_(state_, neighbors_, predicted_);
 }
 
 void Simulation::rebuild_neighbors() {
@@ -111,7 +60,7 @@ void Simulation::rebuild_neighbors() {
 }
 
 void Simulation::advance(std::int64_t steps) {
-  advance_(state_, neighbors_, predicted_, state_.params_host(0).L, steps, uniform_);
+  advance_(state_, neighbors_, predicted_, state_.params_host(0).L, steps);
   step_ += steps;
 }
 

@@ -20,8 +20,8 @@
 namespace tremor {
 
 // Which step kernels a Simulation runs: the variant the scene allows (kernels/contact/
-// variant.hpp: frictionless without angular work, monodisperse with launch-constant radii
-// and masses), or the general kernels, which every scene can run (tests, benchmarks).
+// variant.hpp: frictionless without angular work), or the general kernels, which every
+// scene can run (tests, benchmarks).
 enum class KernelChoice { specialised, general };
 
 // The tangential history of a system's pairs (slice: a whole one-system state, or one
@@ -104,21 +104,15 @@ class Simulation {
   KernelSetName kernels() const { return kernels_; }
   std::string kernel_space() const { return kernel_set_space(kernels_); }
 
-  // The kernel variant in use: "general", or the skipped work joined by '+'
-  // ("frictionless", "monodisperse", "frictionless+monodisperse").
+  // The kernel variant in use: "general" or "frictionless".
   const std::string& kernel_variant() const { return variant_name_; }
-  // The uniform-grain constants found in the state at construction (uniform = false if the
-  // grains are not monodisperse or the state holds several systems).
-  const UniformGrains& uniform_grains() const { return uniform_; }
   // The flags the variant was chosen from (with_kernel_variant(damping, friction, flags)).
   const VariantFlags& kernel_flags() const { return flags_; }
 
  private:
-  using AdvanceFn = void (*)(State&, NeighborList&, PredictedVelocities&, double, std::int64_t,
-                             const UniformGrains&);
-  using ForcesFn = void (*)(State&, NeighborList&, PredictedVelocities&, const UniformGrains&);
+  using AdvanceFn = void (*)(State&, NeighborList&, PredictedVelocities&, double, std::int64_t);
+  using ForcesFn = void (*)(State&, NeighborList&, PredictedVelocities&);
   State state_;
-  UniformGrains uniform_;  // monodisperse variant's constants (the grains' radii and masses)
   VariantFlags flags_;
   std::string variant_name_;
   Damping damping_;

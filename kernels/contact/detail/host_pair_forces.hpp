@@ -32,7 +32,6 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
   using Rows = PairForceRows<Variant, OneSystem, false>;
   using Law = typename Rows::Law;
   using Rows::angular;
-  using Rows::monodisperse;
   using Rows::x;
   using Rows::pv;
   using Rows::prw;
@@ -50,7 +49,6 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
   using Rows::one_L;
   using Rows::one_dt;
   using Rows::one_law;
-  using Rows::uniform;
 
   explicit HostPairForceKernel(const Rows& rows_kernel) : Rows(rows_kernel) {}
 
@@ -106,16 +104,6 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
     a.rad = rad.data();
     a.shear = shear.data();
     return a;
-  }
-
-  // R_i + R_j of listed pair (i, j); ri: R_i (the general variant; the monodisperse one
-  // looks up the pair's class).
-  TREMOR_HOST_FORCEINLINE double radius_sum(int i, double ri, int j, const double* __restrict radp) const {
-    if constexpr (monodisperse) {
-      return uniform.radsum(i, j);
-    } else {
-      return ri + radp[j];
-    }
   }
 
   // Writes listed pair p = (i, j), x_i - x_j = delta, into batch slot n (after flush()
@@ -184,13 +172,12 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
       const int begin = row_offset_p[i], end = row_offset_p[i + 1];
       if (begin == end) continue;
       const Vec3 xi = row3(xp, i);
-      double ri = 0;  // the general variant's R_i
-      if constexpr (!monodisperse) ri = radp[i];
+      const double ri = radp[i];
       for (int p = begin; p < end; ++p) {
         const int j = second_p[p];
         const Vec3 delta = pair_separation(xi, row3(xp, j), L);
         const double rsq = norm2(delta);
-        const double radsum = radius_sum(i, ri, j, radp);
+        const double radsum = ri + radp[j];
         // Without a branch on contact (a third of the listed pairs touch, in no pattern
         // a predictor could learn): every pair is written to the next slot, which only a
         // touching one keeps. Written as row()'s test, so that a NaN distance counts as
@@ -233,7 +220,7 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
       const int i = first_p[p], j = second_p[p];
       const Vec3 delta = pair_separation(row3(xp, i), row3(xp, j), L);
       const double rsq = norm2(delta);
-      const double radsum = radius_sum(i, monodisperse ? 0.0 : radp[i], j, radp);
+      const double radsum = radp[i] + radp[j];
       const bool touch = !(rsq >= radsum * radsum);
       queue_pair(b, n, flush, i, j, p, delta, touch, active_p, shear_p);
     }
@@ -266,7 +253,7 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
     if (row < 0) return;
     add_row3(f.data(), row, sf);
     if constexpr (angular) {
-      const double ri = monodisperse ? uniform.radius(row) : rad.data()[row];
+      const double ri = rad.data()[row];
       add_row3(t.data(), row, stt * (-ri));
     }
   }
@@ -310,7 +297,7 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
   // reload them for every listed pair.
   TREMOR_NOINLINE void flush_batch(const PairArrays& a, const Law& law, double dt, PairBatch& b,
                                    RowSums& sums) const {
-    evaluate_pair_batch<Variant>(a, law, dt, uniform, b);
+    evaluate_pair_batch<Variant>(a, law, dt, b);
     scatter_batch(b, sums);
   }
 };
@@ -397,10 +384,10 @@ void finish_near_pairs(const State& state, const ContactList& list, const Kernel
 
 template <class Variant, bool OneSystem>
 void launch_host_pair_forces(const State& state, ContactList& list, const RowSchedule& schedule,
-                             const PredictedVelocities& pred, const UniformGrains& uniform, bool batched) {
+                             const PredictedVelocities& pred, bool batched) {
   if (static_cast<int>(schedule.rows.extent(0)) != list.rows)
     throw std::runtime_error("compute_pair_forces: the row schedule does not match the contact list");
-  HostPairForceKernel<Variant, OneSystem> k(pair_force_rows<Variant, OneSystem, false>(state, list, pred, uniform));
+  HostPairForceKernel<Variant, OneSystem> k(pair_force_rows<Variant, OneSystem, false>(state, list, pred));
   k.batched = batched;
   k.phase_items = schedule.phase_items;
   k.item_offset = schedule.item_offset;
@@ -429,11 +416,10 @@ void launch_host_pair_forces(const State& state, ContactList& list, const RowSch
 // sums, bit for bit).
 template <class V>
 void compute_pair_forces(HostTuned, const State& state, ContactList& list, const RowSchedule& schedule,
-                         const PredictedVelocities& pred, const UniformGrains& uniform = {}, bool batched = true) {
+                         const PredictedVelocities& pred, bool batched = true) {
   using Variant = variant_of_t<V>;
-  detail::with_system_count<Variant>(state, uniform, [&](auto one_system) {
-    detail::launch_host_pair_forces<Variant, decltype(one_system)::value>(state, list, schedule, pred, uniform,
-                                                                           batched);
+  detail::with_system_count(state, [&](auto one_system) {
+    detail::launch_host_pair_forces<Variant, decltype(one_system)::value>(state, list, schedule, pred, batched);
   });
 }
 

@@ -82,34 +82,6 @@ struct PairArrays {
   const double* shear = nullptr;  // pair histories, [pairs][3]
 };
 
-// The monodisperse variant's launch constants (kernels/contact/variant.hpp): grains below
-// wall_end are wall grains; R_i + R_j and eta_n of the free-free and the free-wall pairs
-// (wall-wall pairs are never listed), and the two radii. The scalar rows, the batches and
-// the scatter all look a grain's class up here. Index: int or PairBatch::Index.
-struct UniformPairs {
-  int wall_end = 0;
-  double radsum_free = 0, radsum_wall = 0, eta_free = 0, eta_wall = 0;
-  double free_radius = 0, wall_radius = 0;
-
-  // A free-wall pair (no branch: both comparisons are cheap).
-  template <class Index>
-  KOKKOS_FORCEINLINE_FUNCTION bool wall_pair(Index i, Index j) const {
-    return (i < wall_end) | (j < wall_end);
-  }
-  template <class Index>
-  KOKKOS_FORCEINLINE_FUNCTION double radius(Index i) const {
-    return i < wall_end ? wall_radius : free_radius;
-  }
-  template <class Index>
-  KOKKOS_FORCEINLINE_FUNCTION double radsum(Index i, Index j) const {
-    return wall_pair(i, j) ? radsum_wall : radsum_free;
-  }
-  template <class Index>
-  KOKKOS_FORCEINLINE_FUNCTION double eta(Index i, Index j) const {
-    return wall_pair(i, j) ? eta_wall : eta_free;
-  }
-};
-
 KOKKOS_FORCEINLINE_FUNCTION Vec3 row3(const double* a, std::int64_t i) {
   return {a[3 * i], a[3 * i + 1], a[3 * i + 2]};
 }
@@ -122,10 +94,10 @@ KOKKOS_FORCEINLINE_FUNCTION void add_row3(double* a, std::int64_t i, const Vec3&
 // The contact law on every pair of b: fills b.f and, with angular work, b.tt, b.tj and
 // b.h (the scatter stores the history: a store per pair here would be a scatter, which GCC
 // does not vectorise). The same expressions as PairForceRows::row (pair_force_rows.hpp), so the same numbers.
-// dt: the time step of the batch's system; u: the monodisperse variant's constants.
+// dt: the time step of the batch's system.
 template <class Variant>
 TREMOR_HOST_SIMD void evaluate_pair_batch(const PairArrays& a, const typename Variant::law& law, double dt,
-                                          const UniformPairs& u, PairBatch& b) {
+                                          PairBatch& b) {
   using Law = typename Variant::law;
   // Locals, so that the loop sees no store that could change them.
   const double* __restrict pv = a.pv;
@@ -134,7 +106,6 @@ TREMOR_HOST_SIMD void evaluate_pair_batch(const PairArrays& a, const typename Va
   const double* __restrict rad = a.rad;
   const double* __restrict shear = a.shear;
   const Law law_k = law;
-  const UniformPairs uk = u;
   const int n = b.n;
   // Two vectors per iteration: two independent chains of the law's latency (square roots,
   // divides) for the core to overlap (docs/performance.md, "Where the time goes").
@@ -144,16 +115,9 @@ TREMOR_HOST_SIMD void evaluate_pair_batch(const PairArrays& a, const typename Va
     const PairBatch::Index i = b.i[k], j = b.j[k];
     const Vec3 delta{b.d[0][k], b.d[1][k], b.d[2][k]};
     const double rsq = norm2(delta);  // the expression the contact test used, so the same bits
-    double radsum, rj, eta_n;
-    if constexpr (Variant::monodisperse) {
-      radsum = uk.radsum(i, j);
-      rj = uk.radius(j);
-      eta_n = uk.eta(i, j);
-    } else {
-      rj = rad[j];
-      radsum = rad[i] + rj;
-      eta_n = law_k.normal_damping(1.0 / (inv_m[i] + inv_m[j]));
-    }
+    const double rj = rad[j];
+    const double radsum = rad[i] + rj;
+    const double eta_n = law_k.normal_damping(1.0 / (inv_m[i] + inv_m[j]));
     const Vec3 vrel = row3(pv, i) - row3(pv, j);
     Vec3 wsum, h;
     if constexpr (Variant::angular) {

@@ -6,10 +6,8 @@
 // host-tuned kernel's scalar rows, detail/host_pair_forces.hpp, which derive from this).
 // Equations: docs/physics.md.
 #include <cstdint>
-#include <stdexcept>
 #include <type_traits>
 
-#include "kernels/contact/detail/pair_batch.hpp"  // UniformPairs
 #include "kernels/contact/variant.hpp"
 #include "kernels/integrate/predicted_velocities.hpp"
 #include "kernels/neighbor/contact_list.hpp"
@@ -34,14 +32,12 @@ KOKKOS_FORCEINLINE_FUNCTION void add3(const DeviceView<double* [3]>& v, int i, c
 // One row of the half list per call: grain i and its partners. OneSystem: every grain
 // belongs to system 0, whose parameters are captured by value (one_L, one_dt, one_law:
 // from state.params_host(0)) instead of being read through params(sys(i)) for every row.
-// Variant: a KernelVariant (kernels/contact/variant.hpp); the monodisperse one needs
-// OneSystem. Atomic: the partner's share (and the row's own) is added atomically.
+// Variant: a KernelVariant (kernels/contact/variant.hpp). Atomic: the partner's share (and
+// the row's own) is added atomically.
 template <class Variant, bool OneSystem, bool Atomic>
 struct PairForceRows {
   using Law = typename Variant::law;
   static constexpr bool angular = Variant::angular;
-  static constexpr bool monodisperse = Variant::monodisperse;
-  static_assert(OneSystem || !monodisperse, "the monodisperse variant is for one system");
 
   DeviceView<double* [3]> x, pv, prw;  // positions, predicted v and R w (PredictedVelocities)
   DeviceView<double* [3]> f, t;        // grain forces and torques, zero before the launch
@@ -53,7 +49,6 @@ struct PairForceRows {
   DeviceView<std::uint8_t*> active;
   double one_L = 0, one_dt = 0;
   Law one_law{};
-  UniformPairs uniform;  // monodisperse only
 
   KOKKOS_FORCEINLINE_FUNCTION void operator()(int i) const {
     const int begin = row_offset(i), end = row_offset(i + 1);
@@ -71,26 +66,14 @@ struct PairForceRows {
     const Vec3 xi = load3(x, i), vi = load3(pv, i);
     Vec3 rwi;
     if constexpr (angular) rwi = load3(prw, i);
-    double ri = 0, imi = 0;
-    if constexpr (monodisperse) {
-      ri = uniform.radius(i);
-    } else {
-      ri = rad(i);
-      imi = inv_m(i);
-    }
+    const double ri = rad(i), imi = inv_m(i);
     Vec3 fi, tti;  // sums over the row: force on i, and of n x F_t
     for (int p = begin; p < end; ++p) {
       const int j = second(p);
       const Vec3 delta = pair_separation(xi, load3(x, j), L);
       const double rsq = norm2(delta);
-      double radsum, rj;
-      if constexpr (monodisperse) {
-        radsum = uniform.radsum(i, j);
-        rj = uniform.radius(j);
-      } else {
-        rj = rad(j);
-        radsum = ri + rj;
-      }
+      const double rj = rad(j);
+      const double radsum = ri + rj;
       if (rsq >= radsum * radsum) {
         // Apart: the history is forgotten and the pair contributes nothing. Its history is
         // already zero unless it touched (or was written) since the last evaluation.
@@ -113,12 +96,7 @@ struct PairForceRows {
         wsum = rwi + load3(prw, j);
         h = load3(shear, p);
       }
-      ContactForce c;
-      if constexpr (monodisperse) {
-        c = law.evaluate_damped(delta, rsq, radsum, vrel, wsum, uniform.eta(i, j), dt, h);
-      } else {
-        c = law.evaluate(delta, rsq, radsum, vrel, wsum, 1.0 / (imi + inv_m(j)), dt, h);
-      }
+      const ContactForce c = law.evaluate(delta, rsq, radsum, vrel, wsum, 1.0 / (imi + inv_m(j)), dt, h);
       fi += c.force;
       add3<Atomic>(f, j, -c.force);
       if constexpr (angular) {
@@ -136,8 +114,7 @@ struct PairForceRows {
 // The row kernel for this state and list (the per-launch constants filled in).
 template <class Variant, bool OneSystem, bool Atomic>
 PairForceRows<Variant, OneSystem, Atomic> pair_force_rows(const State& state, const ContactList& list,
-                                                          const PredictedVelocities& pred,
-                                                          const UniformGrains& uniform) {
+                                                          const PredictedVelocities& pred) {
   using Law = typename Variant::law;
   const Grains& g = state.grains;
   PairForceRows<Variant, OneSystem, Atomic> k;
@@ -161,31 +138,13 @@ PairForceRows<Variant, OneSystem, Atomic> pair_force_rows(const State& state, co
     k.one_dt = sp.dt;
     k.one_law = Law{sp.contact};
   }
-  if constexpr (Variant::monodisperse) {
-    // The same expressions as the general path's, so the constants are bit for bit the
-    // values it computes per pair (the wall grains' inverse mass is 0).
-    const double r = uniform.free_radius, im = uniform.free_inv_mass;
-    UniformPairs& u = k.uniform;
-    u.wall_end = uniform.wall_end;
-    u.free_radius = r;
-    u.wall_radius = uniform.wall_radius;
-    u.radsum_free = r + r;
-    u.radsum_wall = uniform.wall_radius + r;
-    u.eta_free = k.one_law.normal_damping(1.0 / (im + im));
-    u.eta_wall = k.one_law.normal_damping(1.0 / (0.0 + im));
-  }
   return k;
 }
 
-// Calls f.template operator()<OneSystem>() with OneSystem = one system in the state (always
-// for the monodisperse variant, which throws otherwise).
-template <class Variant, class F>
-void with_system_count(const State& state, const UniformGrains& uniform, const F& f) {
-  if constexpr (Variant::monodisperse) {
-    if (state.systems != 1 || !uniform.uniform)
-      throw std::runtime_error("compute_pair_forces: the monodisperse variant needs one system of uniform grains");
-    f(std::true_type{});
-  } else if (state.systems == 1) {
+// Calls f(std::integral_constant<bool, OneSystem>) with OneSystem = one system in the state.
+template <class F>
+void with_system_count(const State& state, const F& f) {
+  if (state.systems == 1) {
     f(std::true_type{});
   } else {
     f(std::false_type{});
