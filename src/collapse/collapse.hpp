@@ -36,6 +36,9 @@ struct CollapseSettings {
   double F_small_exponent = nan;
   double T0_exponent = nan;
   bool slip = false;
+  // With slip: also a bottom slip law for vibrated points, fitted over the vibrated runs alone
+  // with a ln Gamma term (closure.toml slip.bottom_vibrated).
+  bool slip_vibrated = false;
   // The wall relation in closure.toml: "velocity_power" (T0 = k ((A 2 pi f)^2)^s) or
   // "drive_power" (Theta0 = k Gamma^m A~^q); both are fitted over the vibrated runs with
   // Gamma >= wall_gamma_min.
@@ -45,6 +48,17 @@ struct CollapseSettings {
   // (temperature_fit below) instead of the mean exponential decay length and the
   // no-vibration c.
   bool fit_temperature = false;
+  // Each vibrated run's wall value Theta(0), which the wall relations, the temperature fit and
+  // the bottom slip law use: "exponential" (Theta0 of its exponential fit, an extrapolation to
+  // z = 0), "layer" (the measured Theta of the layer next to the wall) or "fitted" (fitted with
+  // (z0, c) by the temperature fit; needs fit_temperature).
+  std::string wall_values = "exponential";
+  // The decay length in closure.toml: "constant" (the paper) or "drive_power" (z0 = k Gamma^m
+  // A~^q from each vibrated run's own z0 at the temperature fit's c; needs fit_temperature).
+  std::string z0_form = "constant";
+  // The z ranges [z_min, z_max] of layer centres [d] over which the exponential fit of
+  // Theta(z) is repeated, to show how Theta0, T0's slope and z0 depend on the fit's range.
+  std::vector<std::array<double, 2>> theta0_ranges{{1.0, 4.0}, {2.0, 5.0}, {2.0, 8.0}, {4.0, 8.0}};
 };
 
 // The no-vibration fits of one grain friction.
@@ -76,6 +90,9 @@ struct Closure {
   // [slip] (format_version 2): ln I_s = g0 + g1 ln mu_wall + g2 ln Theta(wall) at each wall.
   bool has_slip = false;
   std::array<double, 3> slip_bottom{nan, nan, nan}, slip_top{nan, nan, nan};
+  // slip.bottom_vibrated: ln I_s = g0 + g1 ln mu_wall + g2 ln Theta(0) + g3 ln Gamma at vibrated points.
+  bool has_slip_vibrated = false;
+  std::array<double, 4> slip_bottom_vibrated{nan, nan, nan, nan};
   std::array<double, 2> I_range{nan, nan};
   double c = nan, c_error = nan, b = nan, b_error = nan;
   double T0_prefactor = nan, T0_prefactor_error = nan, T0_exponent = nan, T0_exponent_error = nan;
@@ -84,6 +101,9 @@ struct Closure {
   double theta0_gamma_exponent = nan, theta0_gamma_exponent_error = nan;
   double theta0_amplitude_exponent = nan, theta0_amplitude_exponent_error = nan;
   double z0 = nan, z0_error = nan;
+  // z0 = z0 Gamma^m_z A~^q_z at a vibrated point (format_version 2) instead of a constant.
+  bool has_z0_drive = false;
+  double z0_gamma_exponent = nan, z0_amplitude_exponent = nan;
   std::vector<std::string> held_out;  // directories of the points kept out of the fits
 };
 
@@ -97,12 +117,29 @@ struct CollapseResult {
   Summary collapse;
   Summary collapse_crossover;            // the same with the power-crossover F
   Summary slip_bottom, slip_top;         // the wall slip laws (ln I_s on ln mu_wall, ln Theta_w)
+  Summary slip_bottom_vibrated;          // the bottom law over the vibrated runs, with ln Gamma
   Summary T0;                            // T0 = k ((A 2 pi f)^2)^s
   Summary theta0_drive;                  // Theta0 = k Gamma^m A~^q
   // The temperature equation z0^2 Theta'' - Theta + c I^a = 0 fitted to Theta(z) of every
   // run of the analysed friction, with each run's own I(z) as the source and its own wall
   // value Theta0 (the exponential fit; zero flux without vibration): z0, c, rms of ln Theta.
   Summary temperature_fit;
+  // [runs]: the wall value fitted with the temperature equation (wall_values "fitted"; NaN
+  // for the runs without one), and the wall value used (settings.wall_values; NaN without).
+  std::vector<double> theta0_equation, wall_value;
+  // [runs]: each vibrated run's own z0 of the temperature equation (z0_form "drive_power"),
+  // and their law z0 = k Gamma^m A~^q (prefactor, gamma_exponent, amplitude_exponent, rms).
+  std::vector<double> z0_equation;
+  Summary z0_drive;
+  // The wall fits repeated over settings.theta0_ranges (arrays per range: z_min, z_max,
+  // runs, T0_exponent, gamma_exponent, amplitude_exponent with errors, drive_rms,
+  // z0_mean with its error, z0_spread), and [runs][ranges] the Theta0 and z0 of each run.
+  Summary theta0_ranges;
+  std::vector<std::vector<double>> theta0_by_range, z0_by_range;
+  // Both wall relations with the measured Theta of the layer next to the wall in place of
+  // Theta0 (exponent, gamma_exponent, amplitude_exponent with errors, drive_rms, and the
+  // geometric mean of Theta_wall_layer / Theta0 over the runs with both).
+  Summary theta0_wall_layer;
   Summary z0;                            // mean z0 over z0_set
   std::string z0_set;                    // which runs the z0 mean covers
   std::vector<GroupMeans> z0_groups;     // by gamma (all vibrated), pressure, restitution, amplitude
@@ -130,7 +167,11 @@ struct CollapseCommand {
   bool json = false;
   bool plot = false;
   std::vector<std::string> hold_out;  // --hold-out: points kept out of every fit (validation set)
+  std::vector<std::string> theta0_ranges;  // --theta0-ranges: "ZMIN:ZMAX" each (empty: the default)
 };
+
+// "ZMIN:ZMAX" with finite ZMIN < ZMAX; throws ConfigError naming --theta0-ranges otherwise.
+std::array<double, 2> parse_theta0_range(const std::string& text);
 
 // `tremor collapse`: reads the campaign, writes collapse.h5, collapse.json and (when every
 // fit it needs succeeded) closure.toml into CAMPAIGN_DIR, prints the table or the JSON,
