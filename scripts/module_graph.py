@@ -178,15 +178,38 @@ def layers(edges):
     return [sorted(by_layer[k]) for k in sorted(by_layer)]
 
 
+def reachable(edges, start):
+    """The modules reachable from start by one or more edges."""
+    seen, todo = set(), list(edges.get(start, {}))
+    while todo:
+        v = todo.pop()
+        if v not in seen:
+            seen.add(v)
+            todo.extend(edges.get(v, {}))
+    return seen
+
+
+def direct_edges(edges):
+    """{module: [included modules]} without the edges a longer path implies (the transitive
+    reduction, for a picture that can be read; the table lists every edge)."""
+    out = {}
+    for a in sorted(edges):
+        implied = set()
+        for b in edges[a]:
+            implied |= reachable(edges, b)
+        out[a] = [b for b in sorted(edges[a]) if b not in implied]
+    return out
+
+
 def markdown(edges):
     lines = [BEGIN, "", "| module | includes |", "|---|---|"]
     for layer in reversed(layers(edges)):
         for a in layer:
             targets = sorted(edges.get(a, {}))
             lines.append(f"| `{a}` | {', '.join(f'`{b}`' for b in targets) if targets else '-'} |")
-    lines += ["", "```mermaid", "graph TD"]
-    for a in sorted(edges):
-        for b in sorted(edges[a]):
+    lines += ["", "Every edge that no longer path implies (A --> B: A includes B):", "", "```mermaid", "graph TD"]
+    for a, targets in direct_edges(edges).items():
+        for b in targets:
             lines.append(f"  {a} --> {b}")
     lines += ["```", "", END]
     return "\n".join(lines)

@@ -187,8 +187,10 @@ target_link_libraries(test_run_faults PRIVATE hdf5::hdf5)
 add_dependencies(test_run_faults tremor)
 # The module graph from the includes (scripts/module_graph.py): no include cycle between
 # modules, no file of the host library's modules reaching a Kokkos header, kernels/ including
-# nothing of src/, nothing including src/cli; and the script's own rules on made-up trees.
+# nothing of src/, nothing including src/cli, and docs/architecture.md showing this graph; and
+# the script's own rules on made-up trees.
 if(EXISTS /usr/bin/python3)
-  add_test(NAME module_graph COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/module_graph.py --check)
+  add_test(NAME module_graph COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/module_graph.py --check
+           --doc ${PROJECT_SOURCE_DIR}/docs/architecture.md)
   add_test(NAME module_graph_rules COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_module_graph.py)
 endif()
