@@ -104,9 +104,7 @@ tremor::KernelSetName g_kernels = tremor::default_kernel_set();
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-tremor::Damping damping_of(const Config& c) {
-  return c.contact.damping == tremor::DampingMode::restitution ? tremor::Damping::restitution : tremor::Damping::lammps;
-}
+tremor::Damping damping_of(const Config& c) { return c.contact.damping; }
 bool friction_of(const Config& c) { return c.contact.friction > 0; }
 
 // ---------------------------------------------------------------------------------------

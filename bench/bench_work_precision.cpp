@@ -76,7 +76,7 @@ class Stopwatch {
 // t_c of the lightest pair of the scenes (two grains of diameter 0.8) at restitution e.
 double scene_tc_min(double restitution) {
   const double meff = 0.5 * sphere_mass(0.4);
-  return contact_time(1.0, std::sqrt(1.0 / meff) * restitution_damping(restitution), meff);
+  return contact_time(1.0, restitution_gamma_n(1.0, restitution, meff), meff);
 }
 
 struct ImpactCase {
@@ -309,7 +309,7 @@ int main(int argc, char** argv) {
       const ImpactCase& c = impacts[k];
       const double m_upper = sphere_mass(c.r_upper), m_lower = sphere_mass(c.r_lower);
       const double meff = c.wall ? m_upper : m_upper * m_lower / (m_upper + m_lower);
-      const double tc_pair = contact_time(1.0, std::sqrt(1.0 / meff) * restitution_damping(c.restitution), meff);
+      const double tc_pair = contact_time(1.0, restitution_gamma_n(1.0, c.restitution, meff), meff);
       json += fmt::format("  {{\"label\": \"{}\", \"restitution_target\": {:.17g}, \"contact_time_target\": {:.17g}, "
                           "\"points\": [\n",
                           c.label, c.restitution, tc_pair);

@@ -186,7 +186,7 @@ TEST(Config, VibrationAndOtherDerivedPaths) {
 
 TEST(Config, LammpsDampingContactTime) {
   const Config c = parse_config(kShear, "l.toml", {"contact.damping=lammps", "contact.gamma_n=0.845"});
-  EXPECT_EQ(c.contact.damping, tremor::DampingMode::lammps);
+  EXPECT_EQ(c.contact.damping, tremor::Damping::lammps);
   const double m_eff = kPi / 6 * 0.512 / 2;
   const double w0sq = 1.0 / m_eff;
   expect_near_rel(c.derived.tc_min, kPi / std::sqrt(w0sq - 0.845 * 0.845 / 4));
@@ -390,7 +390,7 @@ TEST(Config, SetOverrides) {
   EXPECT_EQ(c.drive.gamma, 10.0);
   EXPECT_EQ(c.drive.amplitude, 0.1);
   EXPECT_EQ(c.contact.friction, 0.3);
-  EXPECT_EQ(c.contact.damping, tremor::DampingMode::lammps);
+  EXPECT_EQ(c.contact.damping, tremor::Damping::lammps);
   EXPECT_EQ(c.contact.gamma_n, 0.5);
   EXPECT_EQ(c.name, "2024");
   EXPECT_EQ(c.seed, 42u);
@@ -400,7 +400,7 @@ TEST(Config, SetOverrides) {
   c = parse_config(text, "o.toml",
                    {"contact.damping=\"lammps\"", "prepare.mode=file",
                     "prepare.packing=/data/pack.h5", "name=\"with spaces\""});
-  EXPECT_EQ(c.contact.damping, tremor::DampingMode::lammps);
+  EXPECT_EQ(c.contact.damping, tremor::Damping::lammps);
   EXPECT_EQ(c.prepare.mode, tremor::PrepareMode::file);
   EXPECT_EQ(c.prepare.packing, "/data/pack.h5");
   EXPECT_EQ(c.name, "with spaces");

@@ -30,7 +30,7 @@ double mass_of(double r) { return 4.0 / 3.0 * pi * r * r * r; }
 
 // dt = t_c / 50 for a restitution-mode pair of effective mass meff (physics.md section 2).
 double step_for(double e, double meff) {
-  const double gamma_n = std::sqrt(1.0 / meff) * restitution_damping(e);
+  const double gamma_n = restitution_gamma_n(1.0, e, meff);
   return contact_time(1.0, gamma_n, meff) / 50.0;
 }
 

@@ -24,14 +24,14 @@ namespace {
 
 // A small sheared, vibrated cell with gravity (as tests/backend_trajectory_fixture.cpp):
 // 300 free grains, L = 5, random initial velocities and spins.
-Config small_cell(double friction, SizeDistribution distribution, DampingMode damping = DampingMode::restitution) {
+Config small_cell(double friction, SizeDistribution distribution, Damping damping = Damping::restitution) {
   Config c;
   c.grains.count = 300;
   c.grains.distribution = distribution;
   c.cell.L = 5;
   c.contact.friction = friction;
   c.contact.damping = damping;
-  if (damping == DampingMode::lammps) {
+  if (damping == Damping::lammps) {
     c.contact.gamma_n = 0.1;
   }
   c.drive.pressure = 1e-3;
@@ -59,8 +59,7 @@ HostScene moving_scene(const Config& c) {
 }
 
 Simulation simulation(const Config& c, const HostScene& scene, KernelChoice kernels) {
-  const Damping damping = c.contact.damping == DampingMode::restitution ? Damping::restitution : Damping::lammps;
-  Simulation sim(to_state(scene), damping, c.contact.friction > 0, c.neighbor.skin, kernels, c.neighbor.near_skin,
+  Simulation sim(to_state(scene), c.contact.damping, c.contact.friction > 0, c.neighbor.skin, kernels, c.neighbor.near_skin,
                  testing::kernels());
   sim.initialize();
   return sim;

@@ -27,7 +27,6 @@
 namespace tremor {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 // Packing fraction assumed for the gap estimate H.
 constexpr double kGapPackingFraction = 0.6;
 // Largest allowed number of free grains (grains.count) and of wall grains per wall.
@@ -59,8 +58,8 @@ constexpr EnumName<SizeDistribution> kDistributionNames[] = {
     {SizeDistribution::uniform, "uniform"},
     {SizeDistribution::monodisperse, "monodisperse"},
     {SizeDistribution::bidisperse, "bidisperse"}};
-constexpr EnumName<DampingMode> kDampingNames[] = {{DampingMode::restitution, "restitution"},
-                                                   {DampingMode::lammps, "lammps"}};
+constexpr EnumName<Damping> kDampingNames[] = {{Damping::restitution, "restitution"},
+                                                   {Damping::lammps, "lammps"}};
 constexpr EnumName<PrepareMode> kPrepareNames[] = {{PrepareMode::compress, "compress"},
                                                    {PrepareMode::file, "file"}};
 
@@ -671,7 +670,7 @@ void require_finite(const std::string& key, double v) {
 }
 
 double grain_mass(double density, double diameter) {
-  return density * kPi * diameter * diameter * diameter / 6.0;
+  return density * pi * diameter * diameter * diameter / 6.0;
 }
 
 // Smallest, largest and mean-cube diameters of the size distribution (d).
@@ -705,31 +704,11 @@ Sizes grain_sizes(const GrainsConfig& g) {
   return s;
 }
 
-// Normal contact of effective mass m_eff: natural frequency, damping rate, duration and
-// coefficient of restitution.
-struct ContactTime {
-  double w0 = 0, gamma_n = 0, tc = 0, e = 0;
-};
-
-ContactTime contact_time(const ContactConfig& k, double m_eff) {
-  ContactTime ct;
-  ct.w0 = std::sqrt(k.kn / m_eff);
-  if (k.damping == DampingMode::restitution) {
-    const double ln_e = std::log(k.restitution);
-    const double c = -ln_e / std::sqrt(kPi * kPi + ln_e * ln_e);
-    ct.gamma_n = 2.0 * ct.w0 * c;
-  } else {
-    ct.gamma_n = k.gamma_n;
-  }
-  const double w2 = ct.w0 * ct.w0 - 0.25 * ct.gamma_n * ct.gamma_n;
-  if (w2 > 0) {
-    ct.tc = kPi / std::sqrt(w2);
-    ct.e = std::exp(-0.5 * ct.gamma_n * ct.tc);
-  } else {
-    ct.tc = kInf;  // overdamped: no rebound
-    ct.e = 0;
-  }
-  return ct;
+// The normal contact of effective mass m_eff under the scene's damping
+// (kernels/contact/hooke_params.hpp): gamma_n from contact.restitution, or contact.gamma_n.
+NormalContact contact_of(const ContactConfig& k, double m_eff) {
+  const double gamma_n = k.damping == Damping::restitution ? restitution_gamma_n(k.kn, k.restitution, m_eff) : k.gamma_n;
+  return normal_contact(k.kn, gamma_n, m_eff);
 }
 
 std::string bool_text(bool b) { return b ? "true" : "false"; }
@@ -869,7 +848,7 @@ void resolve(Config& c) {
   require_nonnegative("contact.gamma_n", k.gamma_n);
   require("contact.gammat_over_gamman", k.gammat_over_gamman, 0, false, 1, false);
   require("contact.friction", k.friction, 0, false, 10, false);
-  if (k.damping == DampingMode::restitution && k.gamma_n != 0) {
+  if (k.damping == Damping::restitution && k.gamma_n != 0) {
     bad("contact.gamma_n", k.gamma_n,
         "only used with contact.damping = \"lammps\" (\"restitution\" computes it per pair "
         "from contact.restitution); remove it or set it to 0");
@@ -1014,7 +993,7 @@ void resolve(Config& c) {
   const double rho = g.density;
   out.pressure = d.pressure * k.kn;  // p = p~ E, E = kn/d, d = 1
   out.inertial_time = std::sqrt(rho / out.pressure);
-  const double mean_volume = kPi / 6.0 * sizes.mean_d3;
+  const double mean_volume = pi / 6.0 * sizes.mean_d3;
   out.gap_estimate = static_cast<double>(g.count) * mean_volume /
                      (kGapPackingFraction * c.cell.L * c.cell.L);
   if (d.wall_speed > 0) {
@@ -1024,15 +1003,15 @@ void resolve(Config& c) {
   }
   out.amplitude = d.amplitude;
   if (d.gamma > 0) {
-    out.frequency = std::sqrt(d.gamma * out.pressure / (rho * out.amplitude)) / (2.0 * kPi);
+    out.frequency = std::sqrt(d.gamma * out.pressure / (rho * out.amplitude)) / (2.0 * pi);
   } else {
     out.frequency = d.frequency;
   }
 
   // --- contact time and time step ------------------------------------------------------
   const double m_eff_min = 0.5 * grain_mass(rho, sizes.d_min);  // the two smallest grains
-  const ContactTime lightest = contact_time(k, m_eff_min);
-  if (k.damping == DampingMode::lammps && !(k.gamma_n < 2.0 * lightest.w0)) {
+  const NormalContact lightest = contact_of(k, m_eff_min);
+  if (k.damping == Damping::lammps && !(k.gamma_n < 2.0 * lightest.w0)) {
     bad("contact.gamma_n", k.gamma_n,
         fmt::format("must be < 2 sqrt(kn/m_eff) = {} (critical damping of the lightest pair, "
                     "m_eff = {})",
@@ -1251,7 +1230,7 @@ std::string describe_derived(const Config& c) {
   line("I_wall", g(i_wall), "v t_p / H");
   line("A", g(x.amplitude), "bottom-wall amplitude");
   line("f", g(x.frequency), "bottom-wall frequency");
-  const double omega = 2.0 * kPi * x.frequency;
+  const double omega = 2.0 * pi * x.frequency;
   const double big_gamma = x.pressure > 0 ? rho * x.amplitude * omega * omega / x.pressure : 0;
   line("Gamma", g(big_gamma), "rho d A (2 pi f)^2 / p");
   line("A (2 pi f)", g(x.amplitude * omega), "peak bottom-wall speed");
@@ -1260,11 +1239,11 @@ std::string describe_derived(const Config& c) {
   const double m_light = 0.5 * grain_mass(rho, sizes.d_min);
   const double m_heavy = 0.5 * grain_mass(rho, sizes.d_max);
   const double m_wall = grain_mass(rho, sizes.d_max);
-  const ContactTime light = contact_time(c.contact, m_light);
-  const ContactTime heavy = contact_time(c.contact, m_heavy);
-  const ContactTime wall = contact_time(c.contact, m_wall);
+  const NormalContact light = contact_of(c.contact, m_light);
+  const NormalContact heavy = contact_of(c.contact, m_heavy);
+  const NormalContact wall = contact_of(c.contact, m_wall);
   line("t_c,min", g(x.tc_min), "contact time of the two smallest grains");
-  if (c.contact.damping == DampingMode::restitution) {
+  if (c.contact.damping == Damping::restitution) {
     line("gamma_n (lightest)", g(light.gamma_n), "from e_n, 2 w0 (-ln e)/sqrt(pi^2+ln^2 e)");
   } else {
     line("e_n grain pairs",

@@ -10,6 +10,8 @@
 #include <string_view>
 #include <vector>
 
+#include "kernels/contact/hooke_params.hpp"  // Damping
+
 namespace tremor {
 
 // Bad input: the message names the key (or grain and step) and the allowed values.
@@ -19,7 +21,6 @@ class ConfigError : public std::runtime_error {
 };
 
 enum class SizeDistribution { uniform, monodisperse, bidisperse };
-enum class DampingMode { restitution, lammps };
 enum class PrepareMode { compress, file };
 
 struct GrainsConfig {
@@ -36,7 +37,7 @@ struct GrainsConfig {
 struct ContactConfig {
   double kn = 1.0;                   // contact.kn [E d]
   double kt_over_kn = 2.0 / 7.0;     // contact.kt_over_kn
-  DampingMode damping = DampingMode::restitution;  // contact.damping
+  Damping damping = Damping::restitution;  // contact.damping (kernels/contact/hooke_params.hpp)
   double restitution = 0.5;          // contact.restitution (e_n), restitution mode
   double gamma_n = 0.0;              // contact.gamma_n [1/time], lammps mode (required there)
   double gammat_over_gamman = 0.5;   // contact.gammat_over_gamman

@@ -74,8 +74,7 @@ void check_batch(const std::vector<BatchPoint>& points, const std::vector<const 
 class EnsembleLayout {
  public:
   EnsembleLayout(const std::vector<HostScene>& scenes, const Config& first, KernelSetName kernels)
-      : ens_(scenes, first.contact.damping == DampingMode::restitution ? Damping::restitution : Damping::lammps,
-             first.neighbor.skin, first.neighbor.near_skin, kernels) {
+      : ens_(scenes, first.contact.damping, first.neighbor.skin, first.neighbor.near_skin, kernels) {
     for (int s = 0; s < ens_.systems(); ++s) members_.push_back(std::make_unique<EnsembleMember>(ens_, s));
   }
   RunSystem& member(int s) { return *members_[static_cast<std::size_t>(s)]; }

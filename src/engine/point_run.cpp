@@ -45,8 +45,7 @@ static_assert(NeighborConfig{}.near_skin == default_near_skin, "neighbor.near_sk
 
 Simulation new_simulation(const HostScene& scene, const Config& config, KernelSetName kernels) {
   const bool friction = config.contact.friction > 0;
-  const Damping damping = config.contact.damping == DampingMode::restitution ? Damping::restitution : Damping::lammps;
-  return Simulation(to_state(scene), damping, friction, config.neighbor.skin, KernelChoice::specialised,
+  return Simulation(to_state(scene), config.contact.damping, friction, config.neighbor.skin, KernelChoice::specialised,
                     config.neighbor.near_skin, kernels);
 }
 

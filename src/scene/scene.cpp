@@ -126,7 +126,7 @@ SystemParams shear_params(const Config& c) {
   p.dt = d.dt;
   p.contact.kn = c.contact.kn;
   p.contact.kt = c.contact.kn * c.contact.kt_over_kn;
-  p.contact.damping = c.contact.damping == DampingMode::restitution ? restitution_damping(c.contact.restitution)
+  p.contact.damping = c.contact.damping == Damping::restitution ? restitution_damping(c.contact.restitution)
                                                                     : c.contact.gamma_n;
   p.contact.gammat_over_gamman = c.contact.gammat_over_gamman;
   p.contact.friction = c.contact.friction;

@@ -26,7 +26,7 @@ inline ImpactResult head_on(Damping mode, double e_or_gamma, double r1, double r
   const double meff = wall ? m1 : m1 * m2 / (m1 + m2);
   // restitution mode: restitution_damping(e) = eta_n / sqrt(kn meff) = gamma_n / w0
   const double gamma_n =
-      mode == Damping::restitution ? std::sqrt(1.0 / meff) * restitution_damping(e_or_gamma) : e_or_gamma;
+      mode == Damping::restitution ? restitution_gamma_n(1.0, e_or_gamma, meff) : e_or_gamma;
   const double tc = contact_time(1.0, gamma_n, meff);
   if (tc_out) *tc_out = tc;
   const double dt = tc * dt_over_tc;

@@ -66,8 +66,7 @@ inline Simulation random_packing(std::uint64_t seed) {
 // prepare.max_steps. `steps` receives the steps taken.
 inline Simulation compressed_packing(const Config& config, std::int64_t every, std::int64_t* steps = nullptr) {
   const bool friction = config.contact.friction > 0;
-  const Damping damping = config.contact.damping == DampingMode::restitution ? Damping::restitution : Damping::lammps;
-  Simulation sim(to_state(build_scene(config)), damping, friction, config.neighbor.skin, KernelChoice::specialised,
+  Simulation sim(to_state(build_scene(config)), config.contact.damping, friction, config.neighbor.skin, KernelChoice::specialised,
                  config.neighbor.near_skin, kernels());
   const DerivedConfig& d = config.derived;
   SystemParams prep = shear_params(config);
