@@ -68,6 +68,7 @@ configure_file(src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/tremor/v
 # compute with the same rules as the code they feed.
 set(TREMOR_HOST_SOURCES
   src/config/config.cpp
+  src/config/scene_keys.cpp
   src/scene/scene.cpp
   src/observables/layer_profile.cpp
   src/io/run_file.cpp

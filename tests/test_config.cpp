@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "src/config/config.hpp"
+#include "src/config/scene_keys.hpp"
 
 namespace {
 
@@ -300,6 +301,21 @@ TEST(Config, BadInputsNameTheKey) {
       {"override: sample.every", kShear, {"sample.every=-3"}, {"sample.every"}},
       {"override: sample.layer_thickness", kShear, {"sample.layer_thickness=0"},
        {"sample.layer_thickness"}},
+      // The messages of the declared ranges (src/config/scene_keys.hpp).
+      {"integer below its range", kShear + "[output]\nthermo_every = 0\n", {},
+       {"scene.toml:4:16: output.thermo_every = 0: must be >= 1"}},
+      {"integer range with its reason", kShear + "[output]\nsnapshot_every = -5\n", {},
+       {"output.snapshot_every = -5: must be >= 0 (0 = no snapshots)"}},
+      {"integer range with an upper end", kShear + "[grains]\ncount = 0\n", {},
+       {"grains.count = 0: must be in [1, 100000000]"}},
+      {"amplitude above its range", "[drive]\ninertial_number = 1e-3\ngamma = 3\namplitude = 11\n", {},
+       {"drive.amplitude = 11: must be 0 (no vibration) or in [1e-09, 10]"}},
+      {"amplitude below its range but not 0", "[drive]\ninertial_number = 1e-3\ngamma = 3\namplitude = 1e-10\n", {},
+       {"drive.amplitude = 1e-10: must be 0 (no vibration) or in [1e-09, 10]"}},
+      {"jitter above half the spacing", kShear + "[walls]\njitter = 0.5\n", {},
+       {"walls.jitter = 0.5: must be in [0, 0.5 walls.spacing) = [0, 0.5)"}},
+      {"kt_over_kn zero", kShear + "[contact]\nkt_over_kn = 0\n", {},
+       {"contact.kt_over_kn = 0: must be in [1e-06, 1] (k_t = 0 leaves the sliding history undefined"}},
   };
   for (const BadCase& bc : cases) {
     SCOPED_TRACE(bc.what);
@@ -357,6 +373,61 @@ TEST(Config, SampleSectionValidatedByResolve) {
     offset.sample.layer_offset = s;
     EXPECT_NO_THROW(tremor::resolve(offset)) << s;
   }
+}
+
+// Every declared key (src/config/scene_keys.hpp) is read, written back by to_toml and
+// checked against its range: a value just outside it is refused with the key's name, in a
+// file and through --set, and by resolve() on a Config set directly.
+TEST(SceneKeys, EveryDeclaredRangeIsCheckedWhereverTheValueComesFrom) {
+  const std::string defaults = tremor::to_toml(parse_config(kShear, "min.toml"));
+  int checked = 0;
+  for (const tremor::DeclaredKey& d : tremor::scene_keys()) {
+    const tremor::SceneKey& k = d.key;
+    const std::string full = k.full_name();
+    SCOPED_TRACE(full);
+    // to_toml writes the key once, under its table.
+    const std::string header = k.table.empty() ? std::string() : "[" + std::string(k.table) + "]\n";
+    const std::size_t table_at = header.empty() ? 0 : defaults.find(header);
+    ASSERT_NE(table_at, std::string::npos);
+    const std::size_t next_table = defaults.find("\n[", table_at + 1);
+    const std::string block = defaults.substr(table_at, next_table == std::string::npos ? std::string::npos
+                                                                                        : next_table - table_at);
+    EXPECT_NE(block.find("\n" + std::string(k.name) + " = "), std::string::npos) << block;
+    if (d.type != tremor::KeyType::integer && d.type != tremor::KeyType::number) continue;
+    if (!k.range.hi_key.empty() || std::isinf(k.range.lo)) continue;
+    // Below the lower end (at it, for an open end), as a file's value and as a --set.
+    const double below = k.range.lo_open ? k.range.lo : k.range.lo - 1;
+    if (k.range.or_zero && below == 0) continue;
+    const std::string text = d.type == tremor::KeyType::integer
+                                 ? std::to_string(static_cast<std::int64_t>(below))
+                                 : tremor::toml_double(below);
+    // A drive key in a scene without a shear, where it is the only [drive] key.
+    const std::string base = k.table == "drive" ? "[time]\nstrain = 0\n" : kShear;
+    const std::string doc = k.table.empty() ? std::string(k.name) + " = " + text + "\n" + base
+                                            : base + header + std::string(k.name) + " = " + text + "\n";
+    const std::string from_file = error_of(doc);
+    EXPECT_NE(from_file.find(full + " = "), std::string::npos) << from_file;
+    EXPECT_NE(from_file.find("must be"), std::string::npos) << from_file;
+    const std::string from_set = error_of(kShear, {full + "=" + text});
+    EXPECT_NE(from_set.find("--set " + full + "="), std::string::npos) << from_set;
+    ++checked;
+  }
+  EXPECT_GE(checked, 40);  // every numeric key but those bounded by another key's value
+}
+
+TEST(SceneKeys, ResolveChecksTheRangesOfAConfigSetDirectly) {
+  Config c;
+  c.drive.inertial_number = 1e-3;
+  c.neighbor.sort_every = -1;  // no scene file can say this: its integer is checked as it is read
+  EXPECT_NE(resolve_error_of(c).find("neighbor.sort_every = -1: must be >= 0"), std::string::npos);
+  c.neighbor.sort_every = 0;
+  c.seed = std::uint64_t{1} << 63;  // above what a scene file's integer holds
+  EXPECT_NE(resolve_error_of(c).find("seed = 9223372036854775808: must be in [0, 9223372036854775807]"),
+            std::string::npos);
+  c.seed = 1;
+  c.neighbor.near_skin = 0.3;  // above neighbor.skin = 0.2
+  EXPECT_NE(resolve_error_of(c).find("neighbor.near_skin = 0.3: must be in [0, neighbor.skin = 0.2]"),
+            std::string::npos);
 }
 
 TEST(Config, ParseErrorsGiveFileLineAndColumn) {

@@ -1,6 +1,7 @@
 // Scene files: parsing (toml++), --set overrides, validation, derived numbers, and the
-// resolved configuration written back as TOML. physics.md sections 1-3 give the formulas;
-// docs/scene.md documents every key.
+// resolved configuration written back as TOML, each walking the declared keys
+// (src/config/scene_keys.hpp). physics.md sections 1-3 give the formulas; docs/scene.md
+// documents every key.
 #include "src/config/config.hpp"
 
 #include <fmt/format.h>
@@ -18,19 +19,22 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <optional>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <utility>
 #include <vector>
+
+#include "src/config/scene_keys.hpp"
 
 namespace tremor {
 namespace {
 
 // Packing fraction assumed for the gap estimate H.
 constexpr double kGapPackingFraction = 0.6;
-// Largest allowed number of free grains (grains.count) and of wall grains per wall.
-constexpr std::int64_t kMaxGrains = 100000000;
 // Scene text above this size is refused before parsing: a scene has a few dozen keys, so a
 // bigger file is a mistake (a log, a binary, /dev/zero), and it bounds time and memory.
 constexpr std::size_t kMaxSceneBytes = std::size_t{16} << 20;
@@ -38,46 +42,22 @@ constexpr std::size_t kMaxSceneBytes = std::size_t{16} << 20;
 // one level per '.', and toml++ recurses over the nesting (a 10^6-level key overflows the
 // stack); Tremor's keys have one dot, and no key or value spans lines.
 constexpr std::size_t kMaxDotsPerLine = 1000;
-// Ranges of the dimensional keys (docs/scene.md), in units of d, rho and E.
-constexpr double kMinDiameter = 1e-3, kMaxDiameter = 1e3;     // grain and wall diameters [d]
-constexpr double kMinUnitScale = 1e-6, kMaxUnitScale = 1e6;   // grains.density [rho], contact.kn [E d]
-constexpr double kMaxCellSide = 1e5;                          // cell.L [d]
-constexpr double kMinPressure = 1e-12;                        // drive.pressure (p~)
-constexpr double kMinAmplitude = 1e-9;                        // drive.amplitude when not 0 [d]
 
 // ---------------------------------------------------------------------------------------
-// Enum names
+// Choices
 
+// The name of a choice key's value, "?" for a value outside its enum.
 template <typename E>
-struct EnumName {
-  E value;
-  const char* name;
-};
-
-constexpr EnumName<SizeDistribution> kDistributionNames[] = {
-    {SizeDistribution::uniform, "uniform"},
-    {SizeDistribution::monodisperse, "monodisperse"},
-    {SizeDistribution::bidisperse, "bidisperse"}};
-constexpr EnumName<Damping> kDampingNames[] = {{Damping::restitution, "restitution"},
-                                                   {Damping::lammps, "lammps"}};
-constexpr EnumName<PrepareMode> kPrepareNames[] = {{PrepareMode::compress, "compress"},
-                                                   {PrepareMode::file, "file"}};
-
-template <typename E, std::size_t N>
-const char* enum_name(const EnumName<E> (&names)[N], E value) {
-  for (const auto& entry : names) {
-    if (entry.value == value) return entry.name;
-  }
-  return "?";
+std::string_view choice_name(const SceneKey& key, E value) {
+  const auto index = static_cast<std::size_t>(value);
+  return index < key.choice_count ? key.choice_names[index] : std::string_view("?");
 }
 
-template <typename E, std::size_t N>
-std::string enum_choices(const EnumName<E> (&names)[N]) {
+// "\"a\", \"b\"": a choice key's names for messages.
+std::string choice_list(const SceneKey& key) {
   std::string out;
-  for (std::size_t i = 0; i < N; ++i) {
-    if (i > 0) out += ", ";
-    out += fmt::format("\"{}\"", names[i].name);
-  }
+  for (std::size_t i = 0; i < key.choice_count; ++i)
+    out += fmt::format("{}\"{}\"", i > 0 ? ", " : "", key.choice_names[i]);
   return out;
 }
 
@@ -169,13 +149,77 @@ class Reader {
   std::map<std::string, Override> overrides_;
 };
 
+// What a numeric key's range allows, as said after "KEY = VALUE: ": "must be in [0, 1]",
+// "must be >= 1", "must be in [0, neighbor.skin = 0.2]"; then the key's reason, if it has
+// one (for a range that also allows 0, what 0 means: "must be 0 (no vibration) or in ...").
+// hi: the upper bound (for hi_key, that key's value times hi_scale). integer: the bounds
+// are written as integers.
+std::string range_text(const SceneKey& key, double hi, bool integer) {
+  const KeyRange& r = key.range;
+  auto bound = [integer](double x) { return integer ? fmt::format("{}", static_cast<std::int64_t>(x)) : num(x); };
+  std::string text;
+  if (!r.hi_key.empty()) {
+    const std::string lo = fmt::format("{}{}, ", r.lo_open ? "(" : "[", bound(r.lo));
+    text = r.hi_scale == 1 ? fmt::format("must be in {}{} = {}{}", lo, r.hi_key, num(hi), r.hi_open ? ")" : "]")
+                           : fmt::format("must be in {}{} {}{} = {}{}{}", lo, num(r.hi_scale), r.hi_key,
+                                         r.hi_open ? ")" : "]", lo, num(hi), r.hi_open ? ")" : "]");
+  } else if (std::isinf(r.hi)) {
+    text = fmt::format("must be {} {}", r.lo_open ? ">" : ">=", bound(r.lo));
+  } else if (r.or_zero) {
+    // The reason says what 0 means: "must be 0 (no vibration) or in [1e-09, 10]".
+    return fmt::format("must be 0{} or in {}{}, {}{}", key.why.empty() ? "" : fmt::format(" ({})", key.why),
+                       r.lo_open ? "(" : "[", bound(r.lo), bound(r.hi), r.hi_open ? ")" : "]");
+  } else {
+    text = fmt::format("must be in {}{}, {}{}", r.lo_open ? "(" : "[", bound(r.lo), bound(r.hi), r.hi_open ? ")" : "]");
+  }
+  if (!key.why.empty()) text += fmt::format(" ({})", key.why);
+  return text;
+}
+
+// Whether x lies in the key's range (hi as for range_text); NaN never does.
+bool in_range(const KeyRange& r, double x, double hi) {
+  if (r.or_zero && x == 0) return true;
+  return (r.lo_open ? x > r.lo : x >= r.lo) && (r.hi_open ? x < hi : x <= hi);
+}
+
 class Section {
  public:
   // `table` may be null (section absent: every key keeps its default).
   Section(const Reader& reader, const toml::table* table, std::string name)
       : reader_(reader), table_(table), name_(std::move(name)) {}
 
-  void number(const char* key, double& out) {
+  // Reads `key` into `member`, if the table has it; a value of the wrong type (or, for an
+  // integer key, outside its range: it may not fit the member) is refused, naming the key.
+  void read(const SceneKey& key, double& out) { number(key, out); }
+  void read(const SceneKey& key, bool& out) { boolean(key, out); }
+  void read(const SceneKey& key, std::string& out) { string(key, out); }
+  void read(const SceneKey& key, std::array<double, 3>& out) { vector3(key, out); }
+  template <typename T>
+  void read(const SceneKey& key, T& out) {
+    if constexpr (std::is_enum_v<T>) {
+      enumeration(key, out);
+    } else {
+      static_assert(std::is_integral_v<T>, "a scene key's member is a number, bool, string, enum or 3-vector");
+      integer(key, out);
+    }
+  }
+
+  // Rejects every key of the table that no read() asked for.
+  void finish() const {
+    if (table_ == nullptr) return;
+    for (const auto& [k, node] : *table_) {
+      const std::string key(k.str());
+      if (std::find(known_.begin(), known_.end(), key) != known_.end()) continue;
+      std::string list;
+      for (const auto& known : known_) list += (list.empty() ? "" : ", ") + known;
+      const std::string full_key = name_ + "." + key_text(key);
+      reader_.fail(full_key, &node,
+                   fmt::format("unknown key {} (keys of [{}]: {})", full_key, name_, list));
+    }
+  }
+
+ private:
+  void number(const SceneKey& key, double& out) {
     const toml::node* n = find(key);
     if (n == nullptr) return;
     double value = 0;
@@ -192,9 +236,9 @@ class Section {
     out = value;
   }
 
-  // An integer key; values outside [lo, hi] are rejected here (they may not fit `out`).
+  // Values outside the key's range are refused here: they may not fit `out`.
   template <typename T>
-  void integer(const char* key, T& out, std::int64_t lo, std::int64_t hi) {
+  void integer(const SceneKey& key, T& out) {
     const toml::node* n = find(key);
     if (n == nullptr) return;
     const auto* i = n->as_integer();
@@ -203,13 +247,23 @@ class Section {
            fmt::format("{}: expected an integer, got {}", full(key), describe_node(*n)));
     }
     const std::int64_t value = i->get();
-    if (value < lo || value > hi) {
-      fail(key, n, fmt::format("{} = {}: must be in [{}, {}]", full(key), value, lo, hi));
+    const KeyRange& r = key.range;
+    if (!in_range(r, static_cast<double>(value), r.hi)) {
+      fail(key, n, fmt::format("{} = {}: {}", full(key), value, range_text(key, r.hi, true)));
+    }
+    // A range that lets through values the member cannot hold is a declaration's mistake;
+    // still refused, with the member's limits.
+    const bool fits = std::is_signed_v<T> ? value >= static_cast<std::int64_t>(std::numeric_limits<T>::min()) &&
+                                                value <= static_cast<std::int64_t>(std::numeric_limits<T>::max())
+                                          : value >= 0;
+    if (!fits) {
+      fail(key, n, fmt::format("{} = {}: must be in [{}, {}]", full(key), value, std::numeric_limits<T>::min(),
+                               std::numeric_limits<T>::max()));
     }
     out = static_cast<T>(value);
   }
 
-  void boolean(const char* key, bool& out) {
+  void boolean(const SceneKey& key, bool& out) {
     const toml::node* n = find(key);
     if (n == nullptr) return;
     const auto* b = n->as_boolean();
@@ -220,7 +274,7 @@ class Section {
     out = b->get();
   }
 
-  void string(const char* key, std::string& out) {
+  void string(const SceneKey& key, std::string& out) {
     const toml::node* n = find(key);
     if (n == nullptr) return;
     std::string value = string_value(key, n, "");
@@ -230,23 +284,21 @@ class Section {
     out = std::move(value);
   }
 
-  template <typename E, std::size_t N>
-  void enumeration(const char* key, E& out, const EnumName<E> (&names)[N]) {
+  template <typename E>
+  void enumeration(const SceneKey& key, E& out) {
     const toml::node* n = find(key);
     if (n == nullptr) return;
-    const std::string value = string_value(key, n, " (one of " + enum_choices(names) + ")");
-    for (const auto& entry : names) {
-      if (value == entry.name) {
-        out = entry.value;
+    const std::string value = string_value(key, n, " (one of " + choice_list(key) + ")");
+    for (std::size_t i = 0; i < key.choice_count; ++i) {
+      if (value == key.choice_names[i]) {
+        out = static_cast<E>(i);
         return;
       }
     }
-    fail(key, n,
-         fmt::format("{} = {}: must be one of {}", full(key), toml_string(value),
-                     enum_choices(names)));
+    fail(key, n, fmt::format("{} = {}: must be one of {}", full(key), toml_string(value), choice_list(key)));
   }
 
-  void vector3(const char* key, std::array<double, 3>& out) {
+  void vector3(const SceneKey& key, std::array<double, 3>& out) {
     const toml::node* n = find(key);
     if (n == nullptr) return;
     const auto* a = n->as_array();
@@ -275,35 +327,18 @@ class Section {
     out = value;
   }
 
-  // Rejects every key of the table that no reader function asked for.
-  void finish() const {
-    if (table_ == nullptr) return;
-    for (const auto& [k, node] : *table_) {
-      const std::string key(k.str());
-      if (std::find(known_.begin(), known_.end(), key) != known_.end()) continue;
-      std::string list;
-      for (const auto& known : known_) list += (list.empty() ? "" : ", ") + known;
-      const std::string full_key = name_ + "." + key_text(key);
-      reader_.fail(full_key, &node,
-                   fmt::format("unknown key {} (keys of [{}]: {})", full_key, name_, list));
-    }
+  const toml::node* find(const SceneKey& key) {
+    known_.emplace_back(key.name);
+    return table_ == nullptr ? nullptr : table_->get(key.name);
   }
 
- private:
-  const toml::node* find(const char* key) {
-    known_.emplace_back(key);
-    return table_ == nullptr ? nullptr : table_->get(key);
-  }
+  std::string full(const SceneKey& key) const { return key.full_name(); }
 
-  std::string full(const char* key) const {
-    return name_.empty() ? std::string(key) : name_ + "." + key;
-  }
-
-  [[noreturn]] void fail(const char* key, const toml::node* n, const std::string& msg) const {
+  [[noreturn]] void fail(const SceneKey& key, const toml::node* n, const std::string& msg) const {
     reader_.fail(full(key), n, msg);
   }
 
-  std::string string_value(const char* key, const toml::node* n, const std::string& hint) {
+  std::string string_value(const SceneKey& key, const toml::node* n, const std::string& hint) {
     if (const auto* s = n->as_string()) return s->get();
     // --set name=2024: the value is TOML for an integer, but the key wants a string.
     if (const Override* o = reader_.override_for(full(key))) return o->raw_value;
@@ -317,32 +352,42 @@ class Section {
   std::vector<std::string> known_;
 };
 
-constexpr const char* kSections[] = {"grains", "contact", "cell",     "walls",  "drive",
-                                     "time",   "prepare", "neighbor", "output", "sample", "check"};
-constexpr const char* kTopLevelKeys[] = {"seed", "name"};
-
 bool is_section(std::string_view name) {
-  return std::any_of(std::begin(kSections), std::end(kSections),
-                     [&](const char* s) { return name == s; });
+  if (name.empty()) return false;
+  const std::vector<std::string_view> tables = scene_tables();
+  return std::find(tables.begin(), tables.end(), name) != tables.end();
 }
 bool is_top_level_key(std::string_view name) {
-  return std::any_of(std::begin(kTopLevelKeys), std::end(kTopLevelKeys),
-                     [&](const char* s) { return name == s; });
+  for (const DeclaredKey& k : scene_keys()) {
+    if (k.key.table.empty() && k.key.name == name) return true;
+  }
+  return false;
 }
 
 std::string section_list() {
   std::string out;
-  for (const char* s : kSections) out += fmt::format("{}[{}]", out.empty() ? "" : ", ", s);
+  for (std::string_view s : scene_tables()) {
+    if (!s.empty()) out += fmt::format("{}[{}]", out.empty() ? "" : ", ", s);
+  }
+  return out;
+}
+
+// "seed, name": the top-level keys, for messages.
+std::string top_level_key_list() {
+  std::string out;
+  for (const DeclaredKey& k : scene_keys()) {
+    if (k.key.table.empty()) out += fmt::format("{}{}", out.empty() ? "" : ", ", k.key.name);
+  }
   return out;
 }
 
 const toml::table* section_table(const Reader& reader, const toml::table& root,
-                                 const char* name) {
+                                 std::string_view name) {
   const toml::node* n = root.get(name);
   if (n == nullptr) return nullptr;
   const toml::table* t = n->as_table();
   if (t == nullptr) {
-    reader.fail(name, n,
+    reader.fail(std::string(name), n,
                 fmt::format("{}: expected a table [{}], got {}", name, name, describe_node(*n)));
   }
   return t;
@@ -358,123 +403,24 @@ Config read_document(const toml::table& root, const Reader& reader) {
                   fmt::format("unknown section [{}] (sections: {})", key_text(key), section_list()));
     }
     reader.fail(key, &node,
-                fmt::format("unknown key {} (top-level keys: seed, name; sections: {})", key_text(key),
-                            section_list()));
+                fmt::format("unknown key {} (top-level keys: {}; sections: {})", key_text(key),
+                            top_level_key_list(), section_list()));
   }
 
+  // Table by table, each key in its declared order; a table's unknown keys are refused once
+  // its keys are read (the top level's were above).
   Config c;
-  {
-    Section s(reader, &root, "");
-    s.integer("seed", c.seed, 0, std::numeric_limits<std::int64_t>::max());
-    s.string("name", c.name);
-  }
-  {
-    Section s(reader, section_table(reader, root, "grains"), "grains");
-    auto& g = c.grains;
-    s.integer("count", g.count, 1, kMaxGrains);
-    s.enumeration("distribution", g.distribution, kDistributionNames);
-    s.number("diameter_min", g.diameter_min);
-    s.number("diameter_max", g.diameter_max);
-    s.number("diameter_small", g.diameter_small);
-    s.number("diameter_large", g.diameter_large);
-    s.number("fraction_large", g.fraction_large);
-    s.number("density", g.density);
-    s.finish();
-  }
-  {
-    Section s(reader, section_table(reader, root, "contact"), "contact");
-    auto& k = c.contact;
-    s.number("kn", k.kn);
-    s.number("kt_over_kn", k.kt_over_kn);
-    s.enumeration("damping", k.damping, kDampingNames);
-    s.number("restitution", k.restitution);
-    s.number("gamma_n", k.gamma_n);
-    s.number("gammat_over_gamman", k.gammat_over_gamman);
-    s.number("friction", k.friction);
-    s.finish();
-  }
-  {
-    Section s(reader, section_table(reader, root, "cell"), "cell");
-    s.number("L", c.cell.L);
-    s.finish();
-  }
-  {
-    Section s(reader, section_table(reader, root, "walls"), "walls");
-    auto& w = c.walls;
-    s.number("diameter", w.diameter);
-    s.number("spacing", w.spacing);
-    s.number("jitter", w.jitter);
-    s.number("top_mass", w.top_mass);
-    s.finish();
-  }
-  {
-    Section s(reader, section_table(reader, root, "drive"), "drive");
-    auto& d = c.drive;
-    s.number("pressure", d.pressure);
-    s.number("wall_speed", d.wall_speed);
-    s.number("inertial_number", d.inertial_number);
-    s.number("gamma", d.gamma);
-    s.number("amplitude", d.amplitude);
-    s.number("frequency", d.frequency);
-    s.vector3("gravity", d.gravity);
-    s.finish();
-  }
-  {
-    Section s(reader, section_table(reader, root, "time"), "time");
-    auto& t = c.time;
-    s.number("dt", t.dt);
-    s.number("dt_over_tc", t.dt_over_tc);
-    s.boolean("force_dt", t.force_dt);
-    s.number("strain", t.strain);
-    s.integer("steps", t.steps, 0, std::numeric_limits<std::int64_t>::max());
-    s.finish();
-  }
-  {
-    Section s(reader, section_table(reader, root, "prepare"), "prepare");
-    auto& p = c.prepare;
-    s.enumeration("mode", p.mode, kPrepareNames);
-    s.string("packing", p.packing);
-    s.number("initial_fraction", p.initial_fraction);
-    s.number("drag", p.drag);
-    s.number("ke_tolerance", p.ke_tolerance);
-    s.number("wall_speed_tolerance", p.wall_speed_tolerance);
-    s.integer("max_steps", p.max_steps, 1, std::numeric_limits<std::int64_t>::max());
-    s.finish();
-  }
-  {
-    Section s(reader, section_table(reader, root, "neighbor"), "neighbor");
-    s.number("skin", c.neighbor.skin);
-    s.integer("sort_every", c.neighbor.sort_every, 0, std::numeric_limits<std::int64_t>::max());
-    s.number("near_skin", c.neighbor.near_skin);
-    s.finish();
-  }
-  {
-    Section s(reader, section_table(reader, root, "output"), "output");
-    s.integer("thermo_every", c.output.thermo_every, 1,
-              std::numeric_limits<std::int64_t>::max());
-    s.number("progress_interval", c.output.progress_interval);
-    s.integer("snapshot_every", c.output.snapshot_every, 0, std::numeric_limits<std::int64_t>::max());
-    s.integer("checkpoint_every", c.output.checkpoint_every, 0, std::numeric_limits<std::int64_t>::max());
-    s.finish();
-  }
-  {
-    Section s(reader, section_table(reader, root, "sample"), "sample");
-    s.integer("every", c.sample.every, 1, std::numeric_limits<std::int64_t>::max());
-    s.number("layer_thickness", c.sample.layer_thickness);
-    s.number("layer_offset", c.sample.layer_offset);
-    s.finish();
-  }
-  {
-    Section s(reader, section_table(reader, root, "check"), "check");
-    s.boolean("enabled", c.check.enabled);
-    s.integer("every", c.check.every, 1, std::numeric_limits<std::int64_t>::max());
-    s.number("max_overlap", c.check.max_overlap);
-    s.number("ke_jump", c.check.ke_jump);
-    s.number("gap_min", c.check.gap_min);
-    s.number("gap_max", c.check.gap_max);
-    s.boolean("keep_last_good", c.check.keep_last_good);
-    s.finish();
-  }
+  std::optional<Section> section;
+  std::string_view table;
+  for_each_scene_key(c, [&](const SceneKey& key, auto& member) {
+    if (!section || key.table != table) {
+      if (section && !table.empty()) section->finish();
+      table = key.table;
+      section.emplace(reader, table.empty() ? &root : section_table(reader, root, table), std::string(table));
+    }
+    section->read(key, member);
+  });
+  if (section && !table.empty()) section->finish();
   return c;
 }
 
@@ -604,7 +550,7 @@ std::map<std::string, Override> apply_overrides(toml::table& root,
       }
       if (!is_top_level_key(key)) {
         throw ConfigError(fmt::format(
-            "--set {}: unknown key {} (top-level keys: seed, name; sections: {})", text, key,
+            "--set {}: unknown key {} (top-level keys: {}; sections: {})", text, key, top_level_key_list(),
             section_list()));
       }
       root.insert_or_assign(key, std::move(node));
@@ -642,31 +588,104 @@ std::map<std::string, Override> apply_overrides(toml::table& root,
   throw ConfigError(fmt::format("{} = {}: {}", key, num(value), what));
 }
 
-// lo/hi with open (exclusive) or closed ends; hi = +inf for none. NaN and Inf always fail.
-void require(const std::string& key, double value, double lo, bool lo_open, double hi,
-             bool hi_open) {
-  const bool ok = std::isfinite(value) && (lo_open ? value > lo : value >= lo) &&
-                  (hi_open ? value < hi : value <= hi);
-  if (ok) return;
-  std::string range;
-  if (std::isinf(hi)) {
-    range = fmt::format("must be {} {}", lo_open ? ">" : ">=", num(lo));
-  } else {
-    range = fmt::format("must be in {}{}, {}{}", lo_open ? "(" : "[", num(lo), num(hi),
-                        hi_open ? ")" : "]");
+// The value of the number key named `full_name` ("neighbor.skin") in `c`.
+double number_key(const Config& c, std::string_view full_name) {
+  double value = std::nan("");
+  bool found = false;
+  for_each_scene_key(c, [&](const SceneKey& key, const auto& member) {
+    if constexpr (std::is_same_v<std::decay_t<decltype(member)>, double>) {
+      if (key.full_name() == full_name) {
+        value = member;
+        found = true;
+      }
+    }
+  });
+  if (!found) throw std::logic_error(fmt::format("scene key {} is not a declared number key", full_name));
+  return value;
+}
+
+// The upper bound of `key`'s range in `c`: hi, or hi_scale times the hi_key's value.
+double upper_bound(const Config& c, const SceneKey& key) {
+  return key.range.hi_key.empty() ? key.range.hi : key.range.hi_scale * number_key(c, key.range.hi_key);
+}
+
+// The range of one key (scene_keys.hpp); a number must be finite too (NaN and Inf always fail).
+void check_range(const Config& c, const SceneKey& key, double value) {
+  const double hi = upper_bound(c, key);
+  if (std::isfinite(value) && in_range(key.range, value, hi)) return;
+  const bool bounded = !std::isinf(key.range.lo) || !std::isinf(hi) || !key.range.hi_key.empty();
+  if (!bounded) bad(key.full_name(), value, "must be a finite number");
+  const std::string text = range_text(key, hi, false);
+  bad(key.full_name(), value, std::isfinite(value) ? text : "must be a finite number and " + text.substr(5));
+}
+void check_range(const Config&, const SceneKey& key, const std::array<double, 3>& value) {
+  for (std::size_t i = 0; i < value.size(); ++i) {
+    if (!std::isfinite(value[i])) bad(fmt::format("{}[{}]", key.full_name(), i), value[i], "must be a finite number");
   }
-  if (!std::isfinite(value)) range = "must be a finite number and " + range.substr(5);
-  bad(key, value, range);
+}
+template <typename T>
+void check_range(const Config& c, const SceneKey& key, const T& value) {
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+    // A scene file holds 64-bit signed integers: a larger unsigned value cannot be written back.
+    constexpr auto kMaxInteger = std::numeric_limits<std::int64_t>::max();
+    if constexpr (std::is_unsigned_v<T>) {
+      if (value > static_cast<std::make_unsigned_t<std::int64_t>>(kMaxInteger))
+        throw ConfigError(fmt::format("{} = {}: must be in [{}, {}]", key.full_name(), value,
+                                      static_cast<std::int64_t>(key.range.lo), kMaxInteger));
+    }
+    if (!in_range(key.range, static_cast<double>(value), upper_bound(c, key)))
+      throw ConfigError(fmt::format("{} = {}: {}", key.full_name(), value, range_text(key, upper_bound(c, key), true)));
+  }
+  // Booleans, strings and choices have no range.
 }
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
-
-void require_positive(const std::string& key, double v) { require(key, v, 0, true, kInf, false); }
-void require_nonnegative(const std::string& key, double v) {
-  require(key, v, 0, false, kInf, false);
+// The rules of a table that involve other keys, checked once its keys' ranges have passed.
+void check_table_rules(const Config& c, std::string_view table) {
+  const auto& g = c.grains;
+  const auto& k = c.contact;
+  const auto& p = c.prepare;
+  if (table == "grains") {
+    if (g.diameter_min > g.diameter_max) {
+      bad("grains.diameter_min", g.diameter_min,
+          fmt::format("must be <= grains.diameter_max = {}", num(g.diameter_max)));
+    }
+    if (g.diameter_small >= g.diameter_large) {
+      bad("grains.diameter_small", g.diameter_small,
+          fmt::format("must be < grains.diameter_large = {}", num(g.diameter_large)));
+    }
+  } else if (table == "contact") {
+    if (k.damping == Damping::restitution && k.gamma_n != 0) {
+      bad("contact.gamma_n", k.gamma_n,
+          "only used with contact.damping = \"lammps\" (\"restitution\" computes it per pair "
+          "from contact.restitution); remove it or set it to 0");
+    }
+  } else if (table == "prepare") {
+    if (p.mode == PrepareMode::file && p.packing.empty()) {
+      throw ConfigError(
+          "prepare.packing: prepare.mode = \"file\" needs a packing file (prepare.packing = "
+          "\"PATH\")");
+    }
+    if (p.mode == PrepareMode::compress && !p.packing.empty()) {
+      throw ConfigError(fmt::format(
+          "prepare.packing = {}: only used with prepare.mode = \"file\" (mode is \"compress\")",
+          toml_string(p.packing)));
+    }
+  }
 }
-void require_finite(const std::string& key, double v) {
-  if (!std::isfinite(v)) bad(key, v, "must be a finite number");
+
+// Every key's range and every table's rules, in the declared order.
+void check_keys(const Config& c) {
+  std::string_view table;
+  bool first = true;
+  for_each_scene_key(c, [&](const SceneKey& key, const auto& member) {
+    if (first || key.table != table) {
+      if (!first) check_table_rules(c, table);
+      table = key.table;
+      first = false;
+    }
+    check_range(c, key, member);
+  });
+  check_table_rules(c, table);
 }
 
 double grain_mass(double density, double diameter) {
@@ -707,7 +726,8 @@ Sizes grain_sizes(const GrainsConfig& g) {
 // The normal contact of effective mass m_eff under the scene's damping
 // (kernels/contact/hooke_params.hpp): gamma_n from contact.restitution, or contact.gamma_n.
 NormalContact contact_of(const ContactConfig& k, double m_eff) {
-  const double gamma_n = k.damping == Damping::restitution ? restitution_gamma_n(k.kn, k.restitution, m_eff) : k.gamma_n;
+  const double gamma_n =
+      k.damping == Damping::restitution ? restitution_gamma_n(k.kn, k.restitution, m_eff) : k.gamma_n;
   return normal_contact(k.kn, gamma_n, m_eff);
 }
 
@@ -807,135 +827,10 @@ void resolve(Config& c) {
   const auto& w = c.walls;
   const auto& d = c.drive;
   const auto& t = c.time;
-  const auto& p = c.prepare;
   DerivedConfig out;
 
-  // --- per-key ranges ------------------------------------------------------------------
-  if (c.seed > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())) {
-    throw ConfigError(fmt::format("seed = {}: must be in [0, {}]", c.seed,
-                                  std::numeric_limits<std::int64_t>::max()));
-  }
-  if (g.count < 1 || g.count > kMaxGrains) {
-    throw ConfigError(
-        fmt::format("grains.count = {}: must be in [1, {}]", g.count, kMaxGrains));
-  }
-  // Lengths, densities and stiffnesses are in units of d, rho and E (physics.md): bounded
-  // to a range around 1 wide enough for any scene, so that masses, contact times and the
-  // other derived numbers stay finite and positive (5e-324 or 1e300 would not).
-  require("grains.diameter_min", g.diameter_min, kMinDiameter, false, kMaxDiameter, false);
-  require("grains.diameter_max", g.diameter_max, kMinDiameter, false, kMaxDiameter, false);
-  require("grains.diameter_small", g.diameter_small, kMinDiameter, false, kMaxDiameter, false);
-  require("grains.diameter_large", g.diameter_large, kMinDiameter, false, kMaxDiameter, false);
-  require("grains.fraction_large", g.fraction_large, 0, false, 1, false);
-  require("grains.density", g.density, kMinUnitScale, false, kMaxUnitScale, false);
-  if (g.diameter_min > g.diameter_max) {
-    bad("grains.diameter_min", g.diameter_min,
-        fmt::format("must be <= grains.diameter_max = {}", num(g.diameter_max)));
-  }
-  if (g.diameter_small >= g.diameter_large) {
-    bad("grains.diameter_small", g.diameter_small,
-        fmt::format("must be < grains.diameter_large = {}", num(g.diameter_large)));
-  }
-
-  require("contact.kn", k.kn, kMinUnitScale, false, kMaxUnitScale, false);
-  // k_t > 0: a sliding contact's history is reset to the one that gives the capped force,
-  // xi = -(F_cap + eta_t v_t) / k_t (LAMMPS' gran/hooke/history), which k_t = 0 makes NaN.
-  if (!(k.kt_over_kn >= kMinUnitScale && k.kt_over_kn <= 1))
-    bad("contact.kt_over_kn", k.kt_over_kn,
-        fmt::format("must be {}in [{}, 1] (k_t = 0 leaves the sliding history undefined: it is divided by k_t)",
-                    std::isfinite(k.kt_over_kn) ? "" : "a finite number ", num(kMinUnitScale)));
-  require("contact.restitution", k.restitution, 0, true, 1, false);
-  require_nonnegative("contact.gamma_n", k.gamma_n);
-  require("contact.gammat_over_gamman", k.gammat_over_gamman, 0, false, 1, false);
-  require("contact.friction", k.friction, 0, false, 10, false);
-  if (k.damping == Damping::restitution && k.gamma_n != 0) {
-    bad("contact.gamma_n", k.gamma_n,
-        "only used with contact.damping = \"lammps\" (\"restitution\" computes it per pair "
-        "from contact.restitution); remove it or set it to 0");
-  }
-
-  require("cell.L", c.cell.L, 0, true, kMaxCellSide, false);
-
-  require("walls.diameter", w.diameter, kMinDiameter, false, kMaxDiameter, false);
-  require_positive("walls.spacing", w.spacing);
-  if (!(w.jitter >= 0 && w.jitter < 0.5 * w.spacing)) {
-    bad("walls.jitter", w.jitter,
-        fmt::format("must be in [0, 0.5 walls.spacing) = [0, {})", num(0.5 * w.spacing)));
-  }
-  require_nonnegative("walls.top_mass", w.top_mass);
-
-  require("drive.pressure", d.pressure, kMinPressure, false, 0.1, false);
-  require_nonnegative("drive.wall_speed", d.wall_speed);
-  require("drive.inertial_number", d.inertial_number, 0, false, 1, false);
-  require_nonnegative("drive.gamma", d.gamma);
-  require("drive.amplitude", d.amplitude, 0, false, 10, false);
-  if (d.amplitude > 0 && d.amplitude < kMinAmplitude) {
-    bad("drive.amplitude", d.amplitude, fmt::format("must be 0 (no vibration) or in [{}, 10]", num(kMinAmplitude)));
-  }
-  require_nonnegative("drive.frequency", d.frequency);
-  for (std::size_t i = 0; i < 3; ++i) {
-    require_finite(fmt::format("drive.gravity[{}]", i), d.gravity[i]);
-  }
-
-  require_nonnegative("time.dt", t.dt);
-  require("time.dt_over_tc", t.dt_over_tc, 0, true, 1, false);
-  require_nonnegative("time.strain", t.strain);
-  if (t.steps < 0) {
-    throw ConfigError(fmt::format("time.steps = {}: must be >= 0", t.steps));
-  }
-
-  require("prepare.initial_fraction", p.initial_fraction, 0, true, 0.5, false);
-  require_nonnegative("prepare.drag", p.drag);
-  require_positive("prepare.ke_tolerance", p.ke_tolerance);
-  require_positive("prepare.wall_speed_tolerance", p.wall_speed_tolerance);
-  if (p.max_steps < 1) {
-    throw ConfigError(fmt::format("prepare.max_steps = {}: must be >= 1", p.max_steps));
-  }
-  if (p.mode == PrepareMode::file && p.packing.empty()) {
-    throw ConfigError(
-        "prepare.packing: prepare.mode = \"file\" needs a packing file (prepare.packing = "
-        "\"PATH\")");
-  }
-  if (p.mode == PrepareMode::compress && !p.packing.empty()) {
-    throw ConfigError(fmt::format(
-        "prepare.packing = {}: only used with prepare.mode = \"file\" (mode is \"compress\")",
-        toml_string(p.packing)));
-  }
-
-  require("neighbor.skin", c.neighbor.skin, 0, true, 1, false);
-  if (!(c.neighbor.near_skin >= 0 && c.neighbor.near_skin <= c.neighbor.skin)) {
-    throw ConfigError(fmt::format("neighbor.near_skin = {}: must be in [0, neighbor.skin = {}]",
-                                  num(c.neighbor.near_skin), num(c.neighbor.skin)));
-  }
-
-  if (c.output.thermo_every < 1) {
-    throw ConfigError(
-        fmt::format("output.thermo_every = {}: must be >= 1", c.output.thermo_every));
-  }
-  require_nonnegative("output.progress_interval", c.output.progress_interval);
-  if (c.output.snapshot_every < 0)
-    throw ConfigError(fmt::format("output.snapshot_every = {}: must be >= 0 (0 = no snapshots)", c.output.snapshot_every));
-  if (c.output.checkpoint_every < 0)
-    throw ConfigError(fmt::format("output.checkpoint_every = {}: must be >= 0 (0 = no checkpoints)",
-                                  c.output.checkpoint_every));
-
-  if (c.sample.every < 1) {
-    throw ConfigError(fmt::format("sample.every = {}: must be >= 1", c.sample.every));
-  }
-  require("sample.layer_thickness", c.sample.layer_thickness, 0.05, false, 10, false);
-  if (!(std::isfinite(c.sample.layer_offset) && c.sample.layer_offset >= 0 &&
-        c.sample.layer_offset < c.sample.layer_thickness))
-    throw ConfigError(fmt::format("sample.layer_offset = {}: must be in [0, sample.layer_thickness = {})",
-                                  num(c.sample.layer_offset), num(c.sample.layer_thickness)));
-
-  if (c.check.every < 1)
-    throw ConfigError(fmt::format("check.every = {}: must be >= 1 (the check runs every this many steps, and at "
-                                  "every output event)",
-                                  c.check.every));
-  require("check.max_overlap", c.check.max_overlap, 0, true, 1, false);
-  require("check.ke_jump", c.check.ke_jump, 1, true, std::numeric_limits<double>::infinity(), false);
-  require("check.gap_min", c.check.gap_min, 0, false, 1, true);
-  require("check.gap_max", c.check.gap_max, 1, true, std::numeric_limits<double>::infinity(), false);
+  // --- each key's range (src/config/scene_keys.hpp), then the rules between keys ------
+  check_keys(c);
 
   // --- geometry ------------------------------------------------------------------------
   const Sizes sizes = grain_sizes(g);
@@ -1065,102 +960,36 @@ void resolve(Config& c) {
   c.derived = out;
 }
 
+namespace {
+
+// One key's value as TOML.
+std::string toml_value(const SceneKey&, double v) { return toml_double(v); }
+std::string toml_value(const SceneKey&, bool v) { return bool_text(v); }
+std::string toml_value(const SceneKey&, const std::string& v) { return toml_string(v); }
+std::string toml_value(const SceneKey&, const std::array<double, 3>& v) {
+  return fmt::format("[{}, {}, {}]", toml_double(v[0]), toml_double(v[1]), toml_double(v[2]));
+}
+template <typename T>
+std::string toml_value(const SceneKey& key, const T& v) {
+  if constexpr (std::is_enum_v<T>) {
+    return toml_string(choice_name(key, v));
+  } else {
+    return fmt::format("{}", v);
+  }
+}
+
+}  // namespace
+
 std::string to_toml(const Config& c) {
-  std::string s;
-  auto line = [&s](const char* key, const std::string& value) {
-    s += fmt::format("{} = {}\n", key, value);
-  };
-  auto dbl = [&line](const char* key, double v) { line(key, toml_double(v)); };
-  auto integer = [&line](const char* key, auto v) { line(key, fmt::format("{}", v)); };
-
-  s += "# Tremor scene, resolved: every key with its value (defaults filled in).\n";
-  integer("seed", c.seed);
-  line("name", toml_string(c.name));
-
-  const auto& g = c.grains;
-  s += "\n[grains]\n";
-  integer("count", g.count);
-  line("distribution", toml_string(enum_name(kDistributionNames, g.distribution)));
-  dbl("diameter_min", g.diameter_min);
-  dbl("diameter_max", g.diameter_max);
-  dbl("diameter_small", g.diameter_small);
-  dbl("diameter_large", g.diameter_large);
-  dbl("fraction_large", g.fraction_large);
-  dbl("density", g.density);
-
-  const auto& k = c.contact;
-  s += "\n[contact]\n";
-  dbl("kn", k.kn);
-  dbl("kt_over_kn", k.kt_over_kn);
-  line("damping", toml_string(enum_name(kDampingNames, k.damping)));
-  dbl("restitution", k.restitution);
-  dbl("gamma_n", k.gamma_n);
-  dbl("gammat_over_gamman", k.gammat_over_gamman);
-  dbl("friction", k.friction);
-
-  s += "\n[cell]\n";
-  dbl("L", c.cell.L);
-
-  const auto& w = c.walls;
-  s += "\n[walls]\n";
-  dbl("diameter", w.diameter);
-  dbl("spacing", w.spacing);
-  dbl("jitter", w.jitter);
-  dbl("top_mass", w.top_mass);
-
-  const auto& d = c.drive;
-  s += "\n[drive]\n";
-  dbl("pressure", d.pressure);
-  dbl("wall_speed", d.wall_speed);
-  dbl("inertial_number", d.inertial_number);
-  dbl("gamma", d.gamma);
-  dbl("amplitude", d.amplitude);
-  dbl("frequency", d.frequency);
-  line("gravity", fmt::format("[{}, {}, {}]", toml_double(d.gravity[0]),
-                              toml_double(d.gravity[1]), toml_double(d.gravity[2])));
-
-  const auto& t = c.time;
-  s += "\n[time]\n";
-  dbl("dt", t.dt);
-  dbl("dt_over_tc", t.dt_over_tc);
-  line("force_dt", bool_text(t.force_dt));
-  dbl("strain", t.strain);
-  integer("steps", t.steps);
-
-  const auto& p = c.prepare;
-  s += "\n[prepare]\n";
-  line("mode", toml_string(enum_name(kPrepareNames, p.mode)));
-  line("packing", toml_string(p.packing));
-  dbl("initial_fraction", p.initial_fraction);
-  dbl("drag", p.drag);
-  dbl("ke_tolerance", p.ke_tolerance);
-  dbl("wall_speed_tolerance", p.wall_speed_tolerance);
-  integer("max_steps", p.max_steps);
-
-  s += "\n[neighbor]\n";
-  dbl("skin", c.neighbor.skin);
-  integer("sort_every", c.neighbor.sort_every);
-  dbl("near_skin", c.neighbor.near_skin);
-
-  s += "\n[output]\n";
-  integer("thermo_every", c.output.thermo_every);
-  dbl("progress_interval", c.output.progress_interval);
-  integer("snapshot_every", c.output.snapshot_every);
-  integer("checkpoint_every", c.output.checkpoint_every);
-
-  s += "\n[sample]\n";
-  integer("every", c.sample.every);
-  dbl("layer_thickness", c.sample.layer_thickness);
-  dbl("layer_offset", c.sample.layer_offset);
-
-  s += "\n[check]\n";
-  line("enabled", bool_text(c.check.enabled));
-  integer("every", c.check.every);
-  dbl("max_overlap", c.check.max_overlap);
-  dbl("ke_jump", c.check.ke_jump);
-  dbl("gap_min", c.check.gap_min);
-  dbl("gap_max", c.check.gap_max);
-  line("keep_last_good", bool_text(c.check.keep_last_good));
+  std::string s = "# Tremor scene, resolved: every key with its value (defaults filled in).\n";
+  std::string_view table;
+  for_each_scene_key(c, [&](const SceneKey& key, const auto& member) {
+    if (key.table != table) {
+      table = key.table;
+      s += fmt::format("\n[{}]\n", table);
+    }
+    s += fmt::format("{} = {}\n", key.name, toml_value(key, member));
+  });
   return s;
 }
 
