@@ -831,6 +831,12 @@ void resolve(Config& c) {
 
   // --- each key's range (src/config/scene_keys.hpp), then the rules between keys ------
   check_keys(c);
+  // The contacts go with the particle snapshots: each contact frame has its snapshot.
+  if (c.output.contacts_every > 0 &&
+      (c.output.snapshot_every == 0 || c.output.contacts_every % c.output.snapshot_every != 0))
+    throw ConfigError(fmt::format("output.contacts_every = {}: must be a multiple of output.snapshot_every = {} (the "
+                                  "contacts are written with the particle snapshots)",
+                                  c.output.contacts_every, c.output.snapshot_every));
 
   // --- geometry ------------------------------------------------------------------------
   const Sizes sizes = grain_sizes(g);

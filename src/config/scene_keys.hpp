@@ -233,8 +233,17 @@ void for_each_scene_key(C& c, F&& f) {
         .describe("shear steps between checkpoints, `DIR/checkpoint.h5` (0 = none); `tremor run --resume DIR` "
                   "continues from the last one (docs/output.md, \"Checkpoints\")"),
     c.output.checkpoint_every);
+  f(key("output", "contacts_every").unit("steps").at_least(0).because("0 = no contacts")
+        .describe("shear steps between per-contact frames in run.h5, written with the snapshots of those steps (0 = "
+                  "none): each touching pair's ids, normal and tangential force, branch vector and overlap "
+                  "(docs/output.md, \"Contacts\"; `tremor export --contacts`)"),
+    c.output.contacts_every);
+  f(key("output", "author")
+        .describe("the author of the run, `/h5md/author@name` of run.h5 (docs/output.md, \"H5MD\"); `\"\"` = the "
+                  "login name"),
+    c.output.author);
 
-  f(key("sample", "every").unit("steps").at_least(1).describe("steps between samples of `/observables` in run.h5"),
+  f(key("sample", "every").unit("steps").at_least(1).describe("steps between samples of `/samples` in run.h5"),
     c.sample.every);
   f(key("sample", "layer_thickness").unit("d").in(0.05, 10)
         .describe("thickness h of the layers, stacked from z = 0 at the mean bottom-wall surface"),

@@ -2,13 +2,13 @@
 
 #include <cmath>
 #include <cstdint>
-#include <cstdio>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
 #include "kernels/constants.hpp"
 #include "src/engine/health.hpp"
+#include "src/engine/run_messages.hpp"
 
 namespace tremor {
 
@@ -70,13 +70,11 @@ void check_packing_matches(const Config& config, const PackingData& packing, con
   }
 }
 
-void restore_packing(RunSystem& system, const PackingData& packing, const std::string& what, bool quiet) {
+void restore_packing(RunSystem& system, const PackingData& packing, const std::string& what, RunMessages& messages) {
   const std::size_t dropped = system.set_contact_history(scene_contact_history(packing));
   system.restore_packing_forces(packing);
-  if (dropped > 0 && !quiet)
-    std::fprintf(stderr, "%s\n",
-                 fmt::format("warning: {}: ignored the history of {} pairs that are not neighbours", what, dropped)
-                     .c_str());
+  if (dropped > 0)
+    messages.warning(fmt::format("{}: ignored the history of {} pairs that are not neighbours", what, dropped));
 }
 
 void check_loaded_state(RunSystem& sys, const Config& config, const std::string& what) {

@@ -9,6 +9,7 @@
 
 #include "src/engine/loaded_packing.hpp"
 #include "src/engine/state_transfer.hpp"
+#include "src/io/run_log.hpp"
 #include "src/observables/layer_profile.hpp"
 #include "tremor/version.hpp"
 
@@ -35,6 +36,7 @@ RunFileInfo run_file_info(const Config& config, const std::string& run_id, Kerne
   info.backend = backend_name();
   info.threads = ExecSpace().concurrency();
   info.kernels = kernel_set_label(kernels);
+  info.author = config.output.author;
   return info;
 }
 
@@ -87,12 +89,10 @@ std::optional<ResumeData> read_resume(const RunOptions& options) {
       throw std::runtime_error(fmt::format("--resume {}: {} belongs to run {}, {} to run {}: they are not of one run "
                                            "(was a file copied in from another run?)",
                                            dir.string(), path.string(), c.run_id, run_h5, id.empty() ? "none" : id));
-  } else if (!options.quiet) {
-    std::fprintf(stderr, "%s\n",
-                 fmt::format("tremor: warning: {} was written by Tremor {} without checksums or a run identity "
-                             "(format_version {}): it cannot be checked for damage, nor against run.h5",
-                             path.string(), c.tremor_version, c.format_version)
-                     .c_str());
+  } else {
+    data.warnings.push_back(fmt::format("{} was written by Tremor {} without checksums or a run identity "
+                                        "(format_version {}): it cannot be checked for damage, nor against run.h5",
+                                        path.string(), c.tremor_version, c.format_version));
   }
   if (c.shear_steps_done >= c.shear_steps_total) {
     if (!options.quiet)
@@ -103,18 +103,14 @@ std::optional<ResumeData> read_resume(const RunOptions& options) {
     return std::nullopt;
   }
   const int threads = ExecSpace().concurrency();
-  if (!options.quiet && options.kernels && c.kernels != kernel_set_label(*options.kernels))
-    std::fprintf(stderr, "%s\n",
-                 fmt::format("tremor: warning: the run was checkpointed with --kernels {} and resumes with --kernels "
-                             "{}: its results will not be bit-identical to an uninterrupted run",
-                             c.kernels, kernel_set_label(*options.kernels))
-                     .c_str());
-  if (!options.quiet && (c.backend != backend_name() || c.threads != threads))
-    std::fprintf(stderr, "%s\n",
-                 fmt::format("tremor: warning: the run was checkpointed on {} with {} threads and resumes on {} with "
-                             "{}: its results will not be bit-identical to an uninterrupted run",
-                             c.backend, c.threads, backend_name(), threads)
-                     .c_str());
+  if (options.kernels && c.kernels != kernel_set_label(*options.kernels))
+    data.warnings.push_back(fmt::format("the run was checkpointed with --kernels {} and resumes with --kernels {}: its "
+                                        "results will not be bit-identical to an uninterrupted run",
+                                        c.kernels, kernel_set_label(*options.kernels)));
+  if (c.backend != backend_name() || c.threads != threads)
+    data.warnings.push_back(fmt::format("the run was checkpointed on {} with {} threads and resumes on {} with {}: its "
+                                        "results will not be bit-identical to an uninterrupted run",
+                                        c.backend, c.threads, backend_name(), threads));
   if (config.output.snapshot_every > 0 && c.snapshots == 0)
     throw std::runtime_error(fmt::format("checkpoint file '{}': output.snapshot_every = {} but no snapshots were "
                                          "recorded",
@@ -123,24 +119,35 @@ std::optional<ResumeData> read_resume(const RunOptions& options) {
   return data;
 }
 
-std::optional<PackingData> start_of_run(const Config& config, const RunOptions& options) {
-  if (!options.quiet)
-    for (const std::string& w : config_warnings(config)) std::fprintf(stderr, "tremor: warning: %s\n", w.c_str());
+std::optional<PackingData> start_of_run(const Config& config, std::vector<std::string>& warnings) {
+  for (const std::string& w : config_warnings(config)) warnings.push_back(w);
   if (config.prepare.mode != PrepareMode::file) return std::nullopt;
   PackingData packing = read_prepared_packing(config);
   check_packing_matches(config, packing, "prepare.packing = " + config.prepare.packing);
-  if (packing.format_version < 2 && !options.quiet)
-    std::fprintf(stderr, "%s\n",
-                 fmt::format("tremor: warning: prepare.packing = {} was written by Tremor {} without checksums "
-                             "(format_version 1): damage to it cannot be detected",
-                             config.prepare.packing, packing.tremor_version)
-                     .c_str());
+  if (packing.format_version < 2)
+    warnings.push_back(fmt::format("prepare.packing = {} was written by Tremor {} without checksums "
+                                   "(format_version 1): damage to it cannot be detected",
+                                   config.prepare.packing, packing.tremor_version));
   return packing;
 }
 
 // The system a run starts from: the scene's grains, or prepare.packing's.
 HostScene initial_scene(const Config& config, const std::optional<PackingData>& packing) {
   return packing ? packing_scene(*packing, shear_params(config)) : build_scene(config);
+}
+
+void PointRun::open_log(const std::string& first_line) {
+  const std::string kokkos =
+      fmt::format("{}.{}.{}", KOKKOS_VERSION / 10000, (KOKKOS_VERSION / 100) % 100, KOKKOS_VERSION % 100);
+  messages_.open_log(dir_ / "run.log",
+                     {first_line,
+                      "command: " + (command_line().empty() ? std::string("(the engine called as a library)")
+                                                            : command_line()),
+                      fmt::format("tremor {} (Kokkos {}), {}", version_string, kokkos, kernels_line(sys_.kernels())),
+                      fmt::format("scene_hash {}, run_id {}", scene_hash_of(to_toml(config_)),
+                                  run_id_.empty() ? std::string("none") : run_id_)});
+  for (const std::string& w : warnings_) messages_.warning(w, warning_step_);
+  warnings_.clear();
 }
 
 void NewRun::before_initialize() {
@@ -150,16 +157,19 @@ void NewRun::before_initialize() {
 void NewRun::start() {
   if (packing_ != nullptr) {
     const std::string what = "prepare.packing = " + config_.prepare.packing;
-    restore_packing(sys_, *packing_, what, options_.quiet);
+    restore_packing(sys_, *packing_, what, messages_);
     check_loaded_state(sys_, config_, what);
   }
   run_id_ = new_run_id();
   file_ = std::make_unique<RunFile>((dir_ / "run.h5").string(), run_file_info(config_, run_id_, sys_.kernels()));
-  progress_ = std::make_unique<Progress>(config_.output.progress_interval, options_.quiet, sys_.grain_count());
-  if (!options_.quiet)
-    std::fprintf(stderr, "tremor: %d grains, %s\n", sys_.grain_count(), kernels_line(sys_.kernels()).c_str());
+  open_log("tremor run: a new run in " + dir_.string());
+  attach_file();
+  progress_ = std::make_unique<Progress>(config_.output.progress_interval, options_.quiet, sys_.grain_count(),
+                                         &messages_);
+  messages_.say(fmt::format("tremor: {} grains, {}", sys_.grain_count(), kernels_line(sys_.kernels())));
   if (packing_ != nullptr) {
     ThermoRecord r = sys_.thermo();  // the one phase-0 record: the packing as read
+    r.time = 0;                      // at the start of this run (the packing's clock is its own run's)
     r.phase = 0;
     file_->append_thermo(r);
     begin_shear(0);
@@ -180,6 +190,10 @@ void NewRun::begin_shear(std::int64_t prep_steps) {
   const double density = packing_ != nullptr ? packing_->density : config_.grains.density;
   write_packing_of(sys_, density, (dir_ / "packing.h5").string(), run_id_, scene_hash_of(to_toml(config_)));
 
+  // The shear starts where the preparation ended, on the run's one clock; a run from a
+  // packing starts its clock with the shear.
+  const ShearStart shear_start{prep_steps, packing_ != nullptr ? 0.0 : sys_.walls().time};
+  file_->record_shear_start(shear_start);
   start_shear(sys_, config_);
   // In-situ layer measurements: layers fixed in the lab frame from the walls at the start.
   const LayerGeometry geometry = layer_geometry(config_, sys_.walls(), config_.derived.amplitude);
@@ -191,6 +205,8 @@ void NewRun::begin_shear(std::int64_t prep_steps) {
   run.health = &health_;
   run.overwritten = overwritten_;
   run.run_id = run_id_;
+  run.shear_start = shear_start;
+  run.messages = &messages_;
   {
     const WallState w = sys_.walls();
     run.shear_start_gap = w.z_top - w.z_bottom;
@@ -199,8 +215,13 @@ void NewRun::begin_shear(std::int64_t prep_steps) {
   // Particle snapshots (output.snapshot_every > 0), from the start of the shear.
   if (config_.output.snapshot_every > 0) {
     run.snapshots = std::make_unique<ParticleSnapshotWriter>(file_->file_id());
-    append_snapshot(*run.snapshots, sys_, 0);
-    run.snapshot_steps.push_back(0);
+    append_snapshot(*run.snapshots, sys_, shear_start.step, shear_start);
+    run.snapshot_steps.push_back(shear_start.step);
+  }
+  // Per-contact frames (output.contacts_every), beside the snapshots, from the start too.
+  if (config_.output.contacts_every > 0) {
+    run.contacts = std::make_unique<ContactSnapshotWriter>(file_->file_id());
+    append_contacts(run, 0);
   }
   progress_->restart_phase(0);
   shear_from_here();
@@ -209,7 +230,11 @@ void NewRun::begin_shear(std::int64_t prep_steps) {
 void ResumedRun::start() {
   namespace fs = std::filesystem;
   const CheckpointData& c = data_.checkpoint;
-  restore_packing(sys_, c.packing, data_.what, options_.quiet);
+  run_id_ = c.run_id;
+  warning_step_ = c.simulation_step;
+  open_log(fmt::format("tremor run --resume: the run in {} resumed at shear step {} of {}", dir_.string(),
+                       c.shear_steps_done, c.shear_steps_total));
+  restore_packing(sys_, c.packing, data_.what, messages_);
   check_loaded_state(sys_, config_, data_.what);
   // The memory order the run had when it wrote the checkpoint (checkpoint() sorted then);
   // before the rebuild offset below, which then absorbs the sort's rebuild.
@@ -228,8 +253,11 @@ void ResumedRun::start() {
   run.step_offset = c.simulation_step;  // the restored simulation starts at step 0
   run.rebuild_offset = c.neighbor_rebuilds - sys_.rebuilds();
   run.done = c.shear_steps_done;
+  run.shear_start = *file_->shear_start();  // RunFile's resume read it (or refused the file)
   run.health = &health_;
   run.run_id = c.run_id;
+  run.messages = &messages_;
+  attach_file();
   run.shear_start_gap = c.shear_start_gap;
   health_.start_phase("shear", c.shear_start_gap, true);
   if (config_.output.snapshot_every > 0) {
@@ -243,12 +271,12 @@ void ResumedRun::start() {
                                            run_path.string(), checkpoint_path(dir_).string()));
     run.snapshot_steps = c.snapshot_steps;
   }
-  progress_ = std::make_unique<Progress>(config_.output.progress_interval, options_.quiet, sys_.grain_count());
-  if (!options_.quiet)
-    std::fprintf(stderr, "%s\n",
-                 fmt::format("tremor: resuming {} at shear step {} of {} (strain {:.4g}), {}", dir_.string(), run.done,
-                             c.shear_steps_total, sys_.walls().strain, kernels_line(sys_.kernels()))
-                     .c_str());
+  if (config_.output.contacts_every > 0)
+    run.contacts = std::make_unique<ContactSnapshotWriter>(file_->file_id(), c.contact_frames);
+  progress_ = std::make_unique<Progress>(config_.output.progress_interval, options_.quiet, sys_.grain_count(),
+                                         &messages_);
+  messages_.say(fmt::format("tremor: resuming {} at shear step {} of {} (strain {:.4g}), {}", dir_.string(),
+                            run.done, c.shear_steps_total, sys_.walls().strain, kernels_line(sys_.kernels())));
   progress_->restart_phase(run.done);
   shear_from_here();
 }

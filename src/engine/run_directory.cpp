@@ -14,9 +14,9 @@ namespace {
 
 // The files a run writes into its directory (and `tremor analyze` / `--plot` add), and the
 // earlier run that an unfinished --overwrite set aside.
-constexpr const char* kRunOutputs[] = {"run.h5",        "run.xdmf",          "packing.h5", "final.h5",
-                                       "checkpoint.h5", "checkpoint.h5.tmp", "blowup.h5",  "analysis.h5",
-                                       "profiles.png",  OverwrittenRun::kAside};
+constexpr const char* kRunOutputs[] = {"run.h5",      "run.xdmf",      "run.log",           "packing.h5",
+                                       "final.h5",    "checkpoint.h5", "checkpoint.h5.tmp", "blowup.h5",
+                                       "analysis.h5", "profiles.png",  OverwrittenRun::kAside};
 
 // Bytes a run will write, roughly: thermo rows, samples, snapshots, and two checkpoints and
 // packings (a checkpoint is written next to the old one, then renamed).

@@ -6,6 +6,8 @@
 
 #include <fmt/format.h>
 
+#include "src/engine/run_messages.hpp"
+
 namespace tremor {
 
 namespace {
@@ -18,11 +20,11 @@ std::string format_duration(double seconds) {
   return fmt::format("{}:{:02}:{:02}", s / 3600, (s / 60) % 60, s % 60);
 }
 
-Progress::Progress(double interval, bool quiet, int particles)
-    : interval_(interval), quiet_(quiet), particles_(particles), last_(Clock::now()) {}
+Progress::Progress(double interval, bool quiet, int particles, RunMessages* messages)
+    : interval_(interval), quiet_(quiet), particles_(particles), messages_(messages), last_(Clock::now()) {}
 
 void Progress::report(const char* phase, std::int64_t done, std::int64_t total, const ThermoRecord& r, bool force) {
-  if (quiet_) return;
+  if (quiet_ && messages_ == nullptr) return;
   const auto now = Clock::now();
   const double since = std::chrono::duration<double>(now - last_).count();
   if (!force && since < interval_) return;
@@ -30,16 +32,17 @@ void Progress::report(const char* phase, std::int64_t done, std::int64_t total, 
   last_ = now;
   last_done_ = done;
   const double eta = total > 0 && rate > 0 ? static_cast<double>(total - done) / rate : NAN;
-  std::fprintf(stderr, "%s\n",
-               fmt::format("{:8} step {:>10}/{:<10} strain {:8.4f}  {:9.3g} steps/s  {:9.3g} p-steps/s  ETA {}  "
-                           "mu_wall {:7.4f}  KE {:9.3e}",
-                           phase, done, total > 0 ? fmt::format("{}", total) : std::string("?"), r.strain, rate,
-                           rate * particles_, format_duration(eta), r.mu_wall, r.ke_translational)
-                   .c_str());
+  const std::string text =
+      fmt::format("{:8} step {:>10}/{:<10} strain {:8.4f}  {:9.3g} steps/s  {:9.3g} p-steps/s  ETA {}  "
+                  "mu_wall {:7.4f}  KE {:9.3e}",
+                  phase, done, total > 0 ? fmt::format("{}", total) : std::string("?"), r.strain, rate,
+                  rate * particles_, format_duration(eta), r.mu_wall, r.ke_translational);
+  if (!quiet_) std::fprintf(stderr, "%s\n", text.c_str());
+  if (messages_ != nullptr) messages_->log(text);
 }
 
 bool Progress::due() const {
-  return !quiet_ && std::chrono::duration<double>(Clock::now() - last_).count() >= interval_;
+  return (!quiet_ || messages_ != nullptr) && std::chrono::duration<double>(Clock::now() - last_).count() >= interval_;
 }
 
 void Progress::restart_phase(std::int64_t done) {

@@ -1,7 +1,7 @@
 #pragma once
 // The progress lines of runs on stderr: one run's (Progress: phase, step, strain, speed,
-// ETA, mu_wall, KE) and a batch's (BatchProgress: points running, finished and failed,
-// speed, ETA), each at most once per interval of wall time.
+// ETA, mu_wall, KE; also in its run.log, quiet or not) and a batch's (BatchProgress: points
+// running, finished and failed, speed, ETA), each at most once per interval of wall time.
 #include <chrono>
 #include <cstdint>
 #include <string>
@@ -10,13 +10,16 @@
 
 namespace tremor {
 
+class RunMessages;  // src/engine/run_messages.hpp
+
 // "H:MM:SS", or "--:--:--" for a negative or non-finite time.
 std::string format_duration(double seconds);
 
 class Progress {
  public:
-  // interval: [s] of wall time between lines; particles: grains, for the p-steps/s.
-  Progress(double interval, bool quiet, int particles);
+  // interval: [s] of wall time between lines; particles: grains, for the p-steps/s;
+  // messages: the run's, whose log gets every progress line (quiet or not); nullptr: none.
+  Progress(double interval, bool quiet, int particles, RunMessages* messages = nullptr);
   // Prints at most once per interval of wall time (force: now).
   void report(const char* phase, std::int64_t done, std::int64_t total, const ThermoRecord& r, bool force = false);
   // Whether report() would print now: the caller computes the record only then.
@@ -27,6 +30,7 @@ class Progress {
   double interval_;
   bool quiet_;
   int particles_;
+  RunMessages* messages_;
   std::chrono::steady_clock::time_point last_;
   std::int64_t last_done_ = 0;
 };

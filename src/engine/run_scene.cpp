@@ -1,16 +1,19 @@
 // `tremor run` and `tremor run --resume` (src/engine/engine.hpp): one point's run in this
 // process, a lone Simulation advanced between its events.
 #include <cstdint>
+#include <exception>
 #include <filesystem>
 #include <optional>
 #include <string>
 #include <system_error>
+#include <utility>
 #include <vector>
 
 #include "src/engine/engine.hpp"
 #include "src/engine/point_run.hpp"
 #include "src/engine/run_directory.hpp"
 #include "src/engine/run_faults.hpp"
+#include "src/engine/run_messages.hpp"
 #include "src/engine/run_signals.hpp"
 #include "src/engine/run_system.hpp"
 #include "src/engine/simulation.hpp"
@@ -28,20 +31,26 @@ int run_scene(const Config& config, const RunOptions& options, const RunFaults& 
   const std::vector<std::string> earlier =
       prepare_output_directory(config, std::filesystem::path(options.out_dir), options.overwrite);
   SignalGuard signals;
-  const std::optional<PackingData> packing = start_of_run(config, options);
+  std::vector<std::string> warnings;
+  const std::optional<PackingData> packing = start_of_run(config, warnings);
   Simulation sim = new_simulation(initial_scene(config, packing), config, options.kernels.value_or(default_kernel_set()));
   OverwrittenRun overwritten;
   if (!earlier.empty()) overwritten = OverwrittenRun(options.out_dir, earlier, options.quiet);
   LoneSystem system(sim);
   NewRun program(config, options, faults, system, packing ? &*packing : nullptr,
-                 earlier.empty() ? nullptr : &overwritten);
+                 earlier.empty() ? nullptr : &overwritten, std::move(warnings));
   program.before_initialize();
   sim.initialize();
-  program.start();
-  StepPacer pacer(faults.poll_every_steps);
-  while (!program.finished()) {
-    run_between_events(sim, program.steps_to_event(), pacer, [&](std::int64_t left) { program.poll(left); });
-    program.after_advance();
+  try {
+    program.start();
+    StepPacer pacer(faults.poll_every_steps);
+    while (!program.finished()) {
+      run_between_events(sim, program.steps_to_event(), pacer, [&](std::int64_t left) { program.poll(left); });
+      program.after_advance();
+    }
+  } catch (...) {
+    program.log_end(end_text(std::current_exception()));
+    throw;
   }
   return 0;
 }
@@ -62,11 +71,16 @@ int resume_run(const RunOptions& options, const RunFaults& faults) {
   ResumedRun run(options, faults, system, *data);
   sim.initialize();
   SignalGuard signals;
-  run.start();
-  StepPacer pacer(faults.poll_every_steps);
-  while (!run.finished()) {
-    run_between_events(sim, run.steps_to_event(), pacer, [&](std::int64_t left) { run.poll(left); });
-    run.after_advance();
+  try {
+    run.start();
+    StepPacer pacer(faults.poll_every_steps);
+    while (!run.finished()) {
+      run_between_events(sim, run.steps_to_event(), pacer, [&](std::int64_t left) { run.poll(left); });
+      run.after_advance();
+    }
+  } catch (...) {
+    run.log_end(end_text(std::current_exception()));
+    throw;
   }
   return 0;
 }

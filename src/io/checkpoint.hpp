@@ -6,7 +6,7 @@
 //                backend, threads, kernels, shear_steps_done, shear_steps_total, preparation_steps,
 //                simulation_step, neighbor_rebuilds, shear_start_gap
 //   /config/toml          the resolved scene (string dataset)
-//   /run_file             attributes thermo_rows, observable_samples, snapshots: the rows of
+//   /run_file             attributes thermo_rows, observable_samples, snapshots, contact_frames: the rows of
 //                         run.h5's appendable datasets when the checkpoint was written
 //   /run_file/snapshot_step [S], snapshot_time [S]   the snapshot writer's steps and times
 //   /layers               attributes z0, layer_thickness, layer_offset, k_min, layers, area (/observables)
@@ -43,6 +43,7 @@ struct CheckpointData {
   std::int64_t thermo_rows = 0;        // /thermo
   std::int64_t observable_samples = 0; // /observables
   std::int64_t snapshots = 0;          // /particles/all (0: none, or output.snapshot_every = 0)
+  std::int64_t contact_frames = 0;     // /connectivity/contacts and /contacts (output.contacts_every)
   std::vector<std::int64_t> snapshot_steps;  // of each snapshot (snapshots entries)
   std::vector<double> snapshot_times;
   LayerGeometry geometry{0, 1, 0, 0, 1, 1};  // the layers of /observables (z0, h, offset, k_min, layers, area)
@@ -131,7 +132,7 @@ void prepay_file_space(std::int64_t object, std::uint64_t bytes);
 
 // The reopened counterpart of h5::RecordTable: the group `path` of a file, each
 // column reopened (and shortened to keep_rows rows) by add_column, which takes the same
-// arguments as RecordTable::add_column (unit and description are already in the file).
+// arguments as RecordTable::add_column (unit, description, components are already in the file).
 template <class Record>
 class ReopenedTable {
  public:
@@ -147,7 +148,7 @@ class ReopenedTable {
 
   template <class T, class Get>
   void add_column(const std::string& name, const Extents& row_shape, const std::string& /*unit*/,
-                  const std::string& /*description*/, Get get) {
+                  const std::string& /*description*/, Get get, std::size_t /*components*/ = 0) {
     const std::string path = path_ + "/" + name;
     auto dataset = std::make_shared<ReopenedDataset<T>>(file_, path, row_shape, keep_rows_, path + " in " + file_name_);
     ReopenedDataset<T>* target = dataset.get();
