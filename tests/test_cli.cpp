@@ -112,9 +112,11 @@ TEST(CliOutput, TheOmpProcBindAdviceNeverReachesStdout) {
   TempDir dir("tremor_test_cli");
   const std::string scene = std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml";
   const Result r = tremor(dir,
-                          "run '" + scene + "' --set grains.count=40 --set cell.L=5.0 --set time.steps=20 "
-                          "--set prepare.ke_tolerance=1 --set prepare.wall_speed_tolerance=1 --threads 1 --quiet "
-                          "--out '" + dir.file("run") + "'",
+                          "run '" + scene +
+                              "' --set grains.count=40 --set cell.L=5.0 --set time.steps=20 "
+                              "--set prepare.ke_tolerance=1 --set prepare.wall_speed_tolerance=1 --threads 1 --quiet "
+                              "--out '" +
+                              dir.file("run") + "'",
                           "env -u OMP_PROC_BIND -u OMP_PLACES");
   EXPECT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(r.out, "");

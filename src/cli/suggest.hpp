@@ -104,9 +104,9 @@ inline std::vector<std::string> suggestions(const CLI::App& app, int argc, const
       if (s->get_name() == token) sub = s;
     if (sub == nullptr) {
       const std::string near = closest_name(token, subcommand_names);
-      out.push_back(near.empty() ? fmt::format("tremor: '{}' is not a subcommand: `tremor --help` lists them", token)
-                                 : fmt::format("tremor: '{}' is not a subcommand; did you mean `tremor {}`?", token,
-                                               near));
+      out.push_back(near.empty()
+                        ? fmt::format("tremor: '{}' is not a subcommand: `tremor --help` lists them", token)
+                        : fmt::format("tremor: '{}' is not a subcommand; did you mean `tremor {}`?", token, near));
       return out;
     }
     break;
@@ -129,10 +129,10 @@ inline std::vector<std::string> suggestions(const CLI::App& app, int argc, const
     if (renamed) continue;
     // One letter is too little to guess from: an unknown short option gets the list.
     const std::string near = token[1] == '-' ? closest_name(name, names) : std::string();
-    out.push_back(near.empty() ? fmt::format("tremor {}: {} is not an option: `tremor {} --help` lists them",
-                                             sub->get_name(), name, sub->get_name())
-                               : fmt::format("tremor {}: {} is not an option; did you mean {}?", sub->get_name(),
-                                             name, near));
+    out.push_back(near.empty()
+                      ? fmt::format("tremor {}: {} is not an option: `tremor {} --help` lists them", sub->get_name(),
+                                    name, sub->get_name())
+                      : fmt::format("tremor {}: {} is not an option; did you mean {}?", sub->get_name(), name, near));
   }
   return out;
 }
