@@ -193,4 +193,8 @@ if(EXISTS /usr/bin/python3)
   add_test(NAME module_graph COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/module_graph.py --check
            --doc ${PROJECT_SOURCE_DIR}/docs/architecture.md)
   add_test(NAME module_graph_rules COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_module_graph.py)
+  # docs/scene.md's key tables are the declared keys' (`tremor check --keys`, scripts/scene_doc.py).
+  add_test(NAME scene_doc COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/scene_doc.py --check
+           --tremor $<TARGET_FILE:tremor> ${PROJECT_SOURCE_DIR}/docs/scene.md)
+  add_test(NAME scene_doc_rules COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_scene_doc.py)
 endif()

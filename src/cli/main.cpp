@@ -27,6 +27,7 @@
 #include "src/analysis/report.hpp"
 #include "src/collapse/collapse_cli.hpp"
 #include "src/config/config.hpp"
+#include "src/config/scene_keys.hpp"
 #include "src/engine/engine.hpp"
 #include "kernels/kernel_set.hpp"
 #include "src/engine/health.hpp"
@@ -268,8 +269,13 @@ int main(int argc, char** argv) {
       "check", "Validate a scene and print it resolved (every key, defaults filled in) as "
                "TOML, followed by the derived numbers (dt, steps, frequency, ...) as "
                "comments; runs nothing");
-  check->add_option("scene", scene, scene_help)->required()->type_name("SCENE.toml");
+  CLI::Option* check_scene_option = check->add_option("scene", scene, scene_help)->type_name("SCENE.toml");
   check->add_option("--set", sets, set_help)->type_name("KEY=VALUE")->allow_extra_args(false);
+  bool list_keys = false;
+  check->add_flag("--keys", list_keys,
+                  "Print every scene key instead (type, unit, default, allowed values, meaning; the key tables of "
+                  "docs/scene.md), as a table per section; needs no SCENE")
+      ->excludes(check_scene_option);
   check->add_option("--kernels", kernels, "The kernel set a run would use (see `tremor run --help`); checked against "
                                           "this build")
       ->type_name("host|portable");
@@ -393,7 +399,18 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (check->parsed()) return check_scene(scene, sets, kernels);
+    if (check->parsed()) {
+      if (list_keys) {
+        fmt::print("{}", tremor::scene_key_tables());
+        return 0;
+      }
+      if (check_scene_option->count() == 0) {
+        fmt::print(stderr, "tremor: error: check: a SCENE file is required (or --keys)\nRun with --help for more "
+                           "information.\n");
+        return kExitUsage;
+      }
+      return check_scene(scene, sets, kernels);
+    }
     if (sweep->parsed()) {
       tremor::check_host_threads(sweep_options.threads, "--threads");  // before any point's child is started
       sweep_options.shard = tremor::sweep::parse_shard(sweep_shard);
