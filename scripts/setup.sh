@@ -11,9 +11,10 @@ deps=${TREMOR_DEPS:-${XDG_CACHE_HOME:-$HOME/.cache}/tremor}
 kokkos_prefix="$deps/kokkos-3.4.1-openmp"
 sudo=""; [ "$(id -u)" = 0 ] || sudo="sudo"
 
-# The last two lines are for the tests of the ecosystem (tests/ecosystem): readers of
-# `tremor export` (ASE, LAMMPS), tremor_io's pytest and pip install, and a one-node Slurm.
-packages=(build-essential cmake ninja-build pkg-config dpkg-dev xz-utils
+# clang-format-14: scripts/check_format.sh. The last two lines are for the tests of the
+# ecosystem (tests/ecosystem): readers of `tremor export` (ASE, LAMMPS), tremor_io's pytest
+# and pip install, and a one-node Slurm.
+packages=(build-essential cmake ninja-build pkg-config dpkg-dev xz-utils clang-format-14
           libeigen3-dev libhdf5-dev hdf5-tools libssl-dev libtomlplusplus-dev libcli11-dev libfmt-dev
           libgtest-dev libgmock-dev libbenchmark-dev
           python3 python3-numpy python3-h5py python3-matplotlib

@@ -198,3 +198,6 @@ if(EXISTS /usr/bin/python3)
            --tremor $<TARGET_FILE:tremor> ${PROJECT_SOURCE_DIR}/docs/scene.md)
   add_test(NAME scene_doc_rules COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_scene_doc.py)
 endif()
+# scripts/check_format.sh on made-up files (skipped without clang-format 14).
+add_test(NAME check_format_rules COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_check_format.sh)
+set_tests_properties(check_format_rules PROPERTIES SKIP_RETURN_CODE 77)
