@@ -29,12 +29,12 @@
 namespace tremor {
 
 struct RowSchedule {
-  int items = 0;                       // slabs over all systems
-  std::array<int, 4> phase_offset{};   // items of phase q: phase_items[phase_offset[q], phase_offset[q+1])
-  DeviceView<int*> phase_items;        // [items]: item ids, phase-major
-  DeviceView<int*> item_offset;        // [items + 1]: rows of item m: rows[item_offset(m), item_offset(m+1))
-  DeviceView<int*> rows;               // [grains]: grain indices, by item, ascending within one
-  std::vector<int> slabs_of_system;    // host: slabs of each system (along x, or z: see build)
+  int items = 0;                      // slabs over all systems
+  std::array<int, 4> phase_offset{};  // items of phase q: phase_items[phase_offset[q], phase_offset[q+1])
+  DeviceView<int*> phase_items;       // [items]: item ids, phase-major
+  DeviceView<int*> item_offset;       // [items + 1]: rows of item m: rows[item_offset(m), item_offset(m+1))
+  DeviceView<int*> rows;              // [grains]: grain indices, by item, ascending within one
+  std::vector<int> slabs_of_system;   // host: slabs of each system (along x, or z: see build)
 
   // Slabs of a periodic side L for a pair cutoff: the largest multiple of 3 with
   // L / slabs >= cutoff, or 1 when there is none.

@@ -247,13 +247,12 @@ template <class Chunk, class Extra>
 double max_over_free_chunks(const State& state, const char* label, const Chunk& chunk, int extra_per_system,
                             const Extra& extra) {
   const int chunks = chunks_per_system(state, [](const SystemParams& sp) { return sp.free_end - sp.free_begin; });
-  return max_over_system_items(state, label, chunks + extra_per_system,
-                               [=](const SystemParams& sp, int s, int k) {
-                                 if (k >= chunks) return extra(sp, s, k - chunks);
-                                 const int begin = sp.free_begin + k * free_kick_chunk;
-                                 const int end = std::min(begin + free_kick_chunk, sp.free_end);
-                                 return begin < end ? chunk(sp, begin, end) : 0.0;
-                               });
+  return max_over_system_items(state, label, chunks + extra_per_system, [=](const SystemParams& sp, int s, int k) {
+    if (k >= chunks) return extra(sp, s, k - chunks);
+    const int begin = sp.free_begin + k * free_kick_chunk;
+    const int end = std::min(begin + free_kick_chunk, sp.free_end);
+    return begin < end ? chunk(sp, begin, end) : 0.0;
+  });
 }
 
 template <class Chunk>
@@ -288,7 +287,8 @@ double kick_drift_predict(HostTuned, const State& state, PredictedVelocities& pr
   const double largest = detail::max_over_free_chunks(
       state, "tremor::kick_drift_predict",
       [=](const SystemParams& sp, int b, int e) { return detail::kick_drift_free_grains<Angular>(a, b, e, sp.dt); },
-      wall_chunks, [=](const SystemParams& sp, int s, int k) {
+      wall_chunks,
+      [=](const SystemParams& sp, int s, int k) {
         // Wall grains [lo, hi) of the bottom-then-top order (detail::wall_grain).
         const int lo = k * detail::free_kick_chunk;
         const int hi = std::min(lo + detail::free_kick_chunk, detail::wall_grain_count(sp));
