@@ -18,7 +18,7 @@ packages=(build-essential cmake ninja-build pkg-config dpkg-dev xz-utils
           libgtest-dev libgmock-dev libbenchmark-dev
           python3 python3-numpy python3-h5py python3-matplotlib
           python3-pytest python3-ase lammps python3-pip python3-venv python3-setuptools python3-wheel
-          slurm-wlm munge)
+          slurm-wlm munge clang-format-14)
 
 missing=()
 for p in "${packages[@]}"; do
