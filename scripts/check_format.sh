@@ -7,9 +7,9 @@
 #   scripts/check_format.sh --fix [FILE...]    rewrite them instead (clang-format -i)
 # CLANG_FORMAT=PATH picks the program; another version than 14 may format differently.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+root=$(cd "$(dirname "$0")/.." && pwd)
 # The repository's style, wherever the files are.
-style="file:$PWD/.clang-format"
+style="file:$root/.clang-format"
 fix=0
 if [[ "${1:-}" == "--fix" ]]; then
   fix=1
@@ -35,6 +35,7 @@ fi
 if [[ $# -gt 0 ]]; then
   files=("$@")
 else
+  cd "$root"
   mapfile -t files < <(git ls-files -- 'src/*.hpp' 'src/*.cpp' 'kernels/*.hpp' 'tests/*.hpp' 'tests/*.cpp' \
                                        'bench/*.hpp' 'bench/*.cpp')
 fi

@@ -20,11 +20,11 @@
 
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
-#include "src/engine/run_faults.hpp"
 #include "src/engine/health.hpp"
+#include "src/engine/run_faults.hpp"
 #include "src/io/checkpoint.hpp"
-#include "tests/support/raw_datasets.hpp"
 #include "tests/support/kernel_sets.hpp"
+#include "tests/support/raw_datasets.hpp"
 
 namespace tremor {
 namespace {
@@ -42,6 +42,7 @@ const std::vector<std::string> kSmall = {"grains.count=150",
                                          "output.thermo_every=500",
                                          "sample.every=300",
                                          "output.snapshot_every=2000",
+                                         "output.contacts_every=2000",
                                          "output.checkpoint_every=1500"};
 
 Config load(const std::vector<std::string>& overrides) {
@@ -81,7 +82,8 @@ void expect_same_file(const fs::path& a, const fs::path& b, const std::string& f
 
 void expect_same_run(const fs::path& lone, const fs::path& batched) {
   SCOPED_TRACE(batched.string());
-  for (const char* group : {"/thermo", "/observables", "/particles"}) expect_same_file(lone, batched, "run.h5", group);
+  for (const char* group : {"/thermo", "/samples", "/particles", "/connectivity", "/contacts"})
+    expect_same_file(lone, batched, "run.h5", group);
   expect_same_file(lone, batched, "packing.h5");
   expect_same_file(lone, batched, "final.h5");
   expect_same_file(lone, batched, "checkpoint.h5");
@@ -155,12 +157,15 @@ TEST_P(BatchRun, APointThatFailsStopsAloneAndTheOthersMatchTheirLoneRuns) {
   // Point 0 blows up: a grain is kicked out of the cell during the shear.
   BatchPoint kicked{load({}), options(root_ / "kicked")};
   RunFaults kick;
-  kick.kick_step = 1500;  // a thermo and sample step
+  kick.kick_step = 1500;                                              // a thermo and sample step
   kick.kick_id = 2 * kicked.config.derived.wall_grains_per_wall + 7;  // a free grain (walls come first)
-  kick.kick_velocity[2] = -50.0;  // through the bottom wall within a few steps
+  kick.kick_velocity[2] = -50.0;                                      // through the bottom wall within a few steps
   // Point 1 cannot start: its directory holds a run.
   fs::create_directories(root_ / "occupied");
-  { std::FILE* f = std::fopen((root_ / "occupied" / "run.h5").c_str(), "w"); std::fclose(f); }
+  {
+    std::FILE* f = std::fopen((root_ / "occupied" / "run.h5").c_str(), "w");
+    std::fclose(f);
+  }
   BatchPoint occupied{load({"seed=5"}), options(root_ / "occupied")};
   const std::vector<BatchOutcome> outcomes =
       run_batch({kicked, occupied, {good, options(root_ / "batch")}}, quiet(GetParam()), {kick, {}, {}});

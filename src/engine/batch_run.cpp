@@ -20,6 +20,7 @@
 #include "src/engine/point_run.hpp"
 #include "src/engine/run_directory.hpp"
 #include "src/engine/run_faults.hpp"
+#include "src/engine/run_messages.hpp"
 #include "src/engine/run_progress.hpp"
 #include "src/engine/run_signals.hpp"
 #include "src/engine/run_system.hpp"
@@ -50,8 +51,7 @@ BatchOutcome outcome_of(const std::exception_ptr& error) {
 // The one-State layout's requirements (the host layout takes any points).
 // configs: each point's (a resume's from its checkpoint), nullptr for a point without a
 // system (a resume that failed or is finished).
-void check_batch(const std::vector<BatchPoint>& points, const std::vector<const Config*>& configs,
-                 BatchLayout layout) {
+void check_batch(const std::vector<BatchPoint>& points, const std::vector<const Config*>& configs, BatchLayout layout) {
   if (points.empty()) throw ConfigError("batch: no points");
   const Config* first = nullptr;
   for (const Config* c : configs)
@@ -123,10 +123,11 @@ struct BatchMember {
   const Config* config = nullptr;
   const RunOptions* options = nullptr;
   const RunFaults* faults = nullptr;
-  const PackingData* packing = nullptr;  // prepare.packing of a new run in file mode
-  const ResumeData* resume = nullptr;    // a resumed run's checkpoint
+  const PackingData* packing = nullptr;   // prepare.packing of a new run in file mode
+  const ResumeData* resume = nullptr;     // a resumed run's checkpoint
   OverwrittenRun* overwritten = nullptr;  // --overwrite: the earlier run, set aside
   BatchOutcome* outcome = nullptr;
+  std::vector<std::string> warnings;  // start_of_run's, for a new run
 };
 
 // Steps the layout's systems through their runs: every advance goes to the nearest event
@@ -143,7 +144,7 @@ void drive_batch(Layout& layout, const std::vector<BatchMember>& members, BatchP
       runs.push_back(std::make_unique<ResumedRun>(*m.options, *m.faults, layout.member(s), *m.resume));
     else
       runs.push_back(std::make_unique<NewRun>(*m.config, *m.options, *m.faults, layout.member(s), m.packing,
-                                                m.overwritten));
+                                              m.overwritten, m.warnings));
     runs.back()->before_initialize();
   }
   layout.initialize();
@@ -159,6 +160,7 @@ void drive_batch(Layout& layout, const std::vector<BatchMember>& members, BatchP
       at = run.finished() ? over : layout.step() + run.steps_to_event();
     } catch (...) {
       *members[static_cast<std::size_t>(s)].outcome = outcome_of(std::current_exception());
+      run.log_end(end_text(std::current_exception()));
       at = over;
     }
     if (at == over) layout.retire(s);
@@ -195,6 +197,7 @@ void drive_batch(Layout& layout, const std::vector<BatchMember>& members, BatchP
           runs[static_cast<std::size_t>(s)]->poll(at - (next - left));
         } catch (...) {
           *members[static_cast<std::size_t>(s)].outcome = outcome_of(std::current_exception());
+          runs[static_cast<std::size_t>(s)]->log_end(end_text(std::current_exception()));
           at = over;
           layout.retire(s);
         }
@@ -287,7 +290,7 @@ std::vector<BatchOutcome> run_batch(const std::vector<BatchPoint>& points, const
       } else {
         const std::vector<std::string> earlier =
             prepare_output_directory(p.config, std::filesystem::path(p.options.out_dir), p.options.overwrite);
-        std::optional<PackingData> packing = start_of_run(p.config, p.options);
+        std::optional<PackingData> packing = start_of_run(p.config, m.warnings);
         scenes.push_back(initial_scene(p.config, packing));
         if (!earlier.empty()) {
           overwritten.push_back(std::make_unique<OverwrittenRun>(p.options.out_dir, earlier, p.options.quiet));

@@ -10,6 +10,8 @@
 
 namespace tremor {
 
+class RunMessages;  // src/engine/run_messages.hpp
+
 // prepare.packing read; errors name the key.
 PackingData read_prepared_packing(const Config& config);
 
@@ -20,8 +22,9 @@ void check_packing_matches(const Config& config, const PackingData& packing, con
 
 // After the first force evaluation of a system built from a saved packing (prepare.mode =
 // "file", or a checkpoint; packing_scene with shear_params, so that it takes the steps the
-// saved one would have): its contact history, forces and walls as saved.
-void restore_packing(RunSystem& system, const PackingData& packing, const std::string& what, bool quiet);
+// saved one would have): its contact history, forces and walls as saved; pairs of the saved
+// history that are not neighbours are a warning of the run.
+void restore_packing(RunSystem& system, const PackingData& packing, const std::string& what, RunMessages& messages);
 
 // A packing read from a file must pass the health check before it is run: no non-finite
 // values, duplicate grains or overlaps above check.max_overlap. Throws std::runtime_error.

@@ -1,7 +1,6 @@
 #include "src/engine/shear_loop.hpp"
 
 #include <algorithm>
-#include <cstdio>
 #include <limits>
 #include <utility>
 
@@ -21,6 +20,7 @@ using Clock = std::chrono::steady_clock;
 ThermoRecord shear_thermo(ShearRun& run) {
   ThermoRecord r = run.sim.thermo();
   r.step += run.step_offset;
+  r.time += run.shear_start.time;  // the drive clock restarted at zero with the shear
   r.rebuilds += run.rebuild_offset;
   r.phase = 1;
   return r;
@@ -47,6 +47,7 @@ CheckpointData checkpoint_data(ShearRun& run) {
     c.snapshot_steps = run.snapshot_steps;
     c.snapshot_times = run.snapshots->times();
   }
+  if (run.contacts) c.contact_frames = run.contacts->frames();
   c.geometry = run.geometry;
   c.packing = run.sim.packing(run.density);
   c.run_id = c.packing.run_id = run.run_id;
@@ -70,16 +71,19 @@ void write_checkpoint_file(ShearRun& run) {
   std::string saved;
   if (run.last_good) {
     write_checkpoint(checkpoint_path(run.dir).string(), *run.last_good);
-    saved = fmt::format("{} holds the state at shear step {}, the last passed check (`tremor run --resume {}` "
-                        "continues from it; not bit-identical to an uninterrupted run)",
-                        checkpoint_path(run.dir).string(), run.last_good->shear_steps_done, run.dir.string());
+    saved = fmt::format(
+        "{} holds the state at shear step {}, the last passed check (`tremor run --resume {}` "
+        "continues from it; not bit-identical to an uninterrupted run)",
+        checkpoint_path(run.dir).string(), run.last_good->shear_steps_done, run.dir.string());
   } else {
-    saved = "no last-good state was kept (check.keep_last_good = false, or the first check failed); "
-            "checkpoint.h5, if any, is the last regular one";
+    saved =
+        "no last-good state was kept (check.keep_last_good = false, or the first check failed); "
+        "checkpoint.h5, if any, is the last regular one";
   }
-  throw BlowUpError(fmt::format("{}\nwrote {} (the grains above and their contacts); {}. run.h5 holds every row "
-                                "before shear step {}.",
-                                blowup.summary(), dump, saved, run.done));
+  throw BlowUpError(
+      fmt::format("{}\nwrote {} (the grains above and their contacts); {}. run.h5 holds every row "
+                  "before shear step {}.",
+                  blowup.summary(), dump, saved, run.done));
 }
 
 // A checkpoint in the shear loop: run.h5 on disk up to this step, then the same rebuild as
@@ -110,9 +114,13 @@ void write_packing_of(RunSystem& sys, double density, const std::string& path, c
   write_packing(path, packing);
 }
 
-void append_snapshot(ParticleSnapshotWriter& writer, RunSystem& sim, std::int64_t step) {
+void append_snapshot(ParticleSnapshotWriter& writer, RunSystem& sim, std::int64_t step, const ShearStart& start) {
   const WallState w = sim.walls();
-  writer.append(step, w.time, sim.params().L, w.z_bottom, w.z_top, sim.grains(), sim.ids());
+  writer.append(step, start.time + w.time, sim.params().L, w.z_bottom, w.z_top, sim.grains(), sim.ids());
+}
+
+void append_contacts(ShearRun& run, std::int64_t done) {
+  run.contacts->append(run.shear_start.step + done, run.shear_start.time + run.sim.walls().time, run.sim.contacts());
 }
 
 void start_shear(RunSystem& sim, const Config& config) {
@@ -161,13 +169,17 @@ bool ShearLoop::after_advance() {
   if (done % sample_every == 0) {
     const WallState w = sim.walls();
     const LayerSums sums = sim.sample_layers(sampler_);
-    run.observables.append(sample_record(done, w, derive(sums, run.geometry, bulk_volumes(config, w))));
+    SampleRecord sample =
+        sample_record(run.shear_start.step + done, w, derive(sums, run.geometry, bulk_volumes(config, w)));
+    sample.time += run.shear_start.time;  // the run's clock (the drive clock restarted with the shear)
+    run.observables.append(sample);
     ++extra_samples_;
   }
   if (run.snapshots && done % snapshot_every == 0) {
-    append_snapshot(*run.snapshots, sim, done);
-    run.snapshot_steps.push_back(done);
+    append_snapshot(*run.snapshots, sim, run.shear_start.step + done, run.shear_start);
+    run.snapshot_steps.push_back(run.shear_start.step + done);
   }
+  if (run.contacts && done % config.output.contacts_every == 0) append_contacts(run, done);
   if (thermo_step) {
     run.file.append_thermo(last_);
     ++extra_thermo_;
@@ -178,11 +190,8 @@ bool ShearLoop::after_advance() {
     // As if killed here: the rows since the checkpoint reach the file, nothing else does.
     if ((extra_thermo_ >= 2 && extra_samples_ >= 2) || checkpoint_step || done == total) {
       run.file.flush();
-      if (!run.options.quiet)
-        std::fprintf(stderr, "%s\n",
-                     fmt::format("stopped at shear step {} (RunFaults::stop_after_checkpoints = {})", done,
-                                 run.faults.stop_after_checkpoints)
-                         .c_str());
+      run.messages->say(fmt::format("stopped at shear step {} (RunFaults::stop_after_checkpoints = {})", done,
+                                    run.faults.stop_after_checkpoints));
       return true;
     }
     plan_next();
@@ -217,9 +226,9 @@ void ShearLoop::plan_next() {
   };
   const std::int64_t check_every = config.check.enabled ? config.check.every : 0;
   next_ = std::min({next_multiple(config.output.thermo_every), next_multiple(config.sample.every),
-                    next_multiple(config.output.snapshot_every), next_multiple(config.output.checkpoint_every),
-                    next_multiple(check_every), next_multiple(config.neighbor.sort_every),
-                    config.derived.shear_steps});
+                    next_multiple(config.output.snapshot_every), next_multiple(config.output.contacts_every),
+                    next_multiple(config.output.checkpoint_every), next_multiple(check_every),
+                    next_multiple(config.neighbor.sort_every), config.derived.shear_steps});
 }
 
 void ShearLoop::interrupted(bool checkpoint_written) {
@@ -238,6 +247,7 @@ bool ShearLoop::finish() {
   RunSystem& sim = run.sim;
   const std::int64_t checkpoint_every = run.config.output.checkpoint_every;
   const double seconds = std::chrono::duration<double>(Clock::now() - t0_).count();
+  if (run.contacts) run.contacts->close();
   if (run.snapshots) {
     run.snapshots->close();
     write_xdmf((run.dir / "run.xdmf").string(), "run.h5", static_cast<int>(run.snapshots->snapshots()),
@@ -250,21 +260,16 @@ bool ShearLoop::finish() {
   // The last checkpoint marks the run finished: `tremor run --resume` then does nothing.
   if (checkpoint_every > 0) write_checkpoint_file(run);
   if (run.overwritten != nullptr) run.overwritten->discard();
-  if (!run.options.quiet) {
-    const std::int64_t steps = run.done - first_;
-    std::string wrote = (run.dir / "run.h5").string();
-    if (first_ == 0) wrote += ", " + (run.dir / "packing.h5").string();
-    wrote += ", " + final_path.string();
-    if (checkpoint_every > 0) wrote += ", " + checkpoint_path(run.dir).string();
-    std::fprintf(stderr, "%s\n",
-                 fmt::format("done: {} + {} shear steps{}, {} grains, {:.3g} p-steps/s in the shear phase, {} "
-                             "neighbour rebuilds; wrote {}",
-                             preparation_text(run), run.done,
-                             first_ > 0 ? fmt::format(" (resumed at {})", first_) : "", sim.grain_count(),
-                             seconds > 0 ? static_cast<double>(steps) * sim.grain_count() / seconds : 0.0,
-                             last_.rebuilds, wrote)
-                     .c_str());
-  }
+  const std::int64_t steps = run.done - first_;
+  std::string wrote = (run.dir / "run.h5").string();
+  if (first_ == 0) wrote += ", " + (run.dir / "packing.h5").string();
+  wrote += ", " + final_path.string();
+  if (checkpoint_every > 0) wrote += ", " + checkpoint_path(run.dir).string();
+  run.messages->say(fmt::format(
+      "done: {} + {} shear steps{}, {} grains, {:.3g} p-steps/s in the shear phase, {} "
+      "neighbour rebuilds; wrote {}",
+      preparation_text(run), run.done, first_ > 0 ? fmt::format(" (resumed at {})", first_) : "", sim.grain_count(),
+      seconds > 0 ? static_cast<double>(steps) * sim.grain_count() / seconds : 0.0, last_.rebuilds, wrote));
   return true;
 }
 

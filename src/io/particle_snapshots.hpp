@@ -20,11 +20,12 @@ namespace tremor {
 
 class ParticleSnapshotWriter {
  public:
-  // Creates /h5md in the open, writable HDF5 file `file_id` (an hid_t, e.g.
-  // RunFile::file_id()); the file must outlive the writer. /particles/all is created by the
-  // first append(), when N is known. `author` goes to /h5md/author:name; empty means the
-  // USER environment variable, or "unknown". Throws std::runtime_error naming the object on
-  // an HDF5 failure, or if the file already has /h5md.
+  // Writes particle snapshots into the open, writable HDF5 file `file_id` (an hid_t, e.g.
+  // RunFile::file_id(), whose /h5md RunFile wrote); the file must outlive the writer. A file
+  // without /h5md gets it (write_h5md_metadata, src/io/h5md.hpp: `author`, empty for the
+  // login name). /particles/all is created by the first append(), when N is known. Throws
+  // std::runtime_error naming the object on an HDF5 failure, or if the file already has
+  // /particles.
   explicit ParticleSnapshotWriter(std::int64_t file_id, const std::string& author = {});
   // Continues the snapshots of an existing file (a resumed run): reopens every element of
   // /particles/all, checks that it holds `grain_count` grains per snapshot, and shortens it
@@ -55,10 +56,10 @@ class ParticleSnapshotWriter {
   // nothing). Does not flush.
   void close();
 
-  std::int64_t snapshots() const;             // written so far (S)
-  int grain_count() const;                    // N, 0 before the first snapshot
-  const std::vector<double>& times() const;   // time of each snapshot, for write_xdmf()
-  const std::string& file_name() const;       // the HDF5 file's name, as HDF5 reports it
+  std::int64_t snapshots() const;            // written so far (S)
+  int grain_count() const;                   // N, 0 before the first snapshot
+  const std::vector<double>& times() const;  // time of each snapshot, for write_xdmf()
+  const std::string& file_name() const;      // the HDF5 file's name, as HDF5 reports it
 
  private:
   struct Impl;
@@ -74,7 +75,7 @@ class ParticleSnapshotWriter {
 // negative snapshots, N < 1 with snapshots > 0, times.size() != snapshots, a non-finite
 // time, or an empty, absolute or ':'-containing h5 file name; std::runtime_error with the
 // path if the file cannot be written.
-void write_xdmf(const std::string& xdmf_path, const std::string& h5_file_name_relative,
-                int snapshots, int N, const std::vector<double>& times);
+void write_xdmf(const std::string& xdmf_path, const std::string& h5_file_name_relative, int snapshots, int N,
+                const std::vector<double>& times);
 
 }  // namespace tremor
