@@ -80,6 +80,7 @@ set(TREMOR_HOST_SOURCES
   src/analysis/statistics.cpp
   src/analysis/profiles.cpp
   src/analysis/report.cpp
+  src/files/csv.cpp
   src/sweep/campaign.cpp
   src/sweep/index.cpp
   src/sweep/sweep.cpp

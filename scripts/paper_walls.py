@@ -14,7 +14,6 @@ For each finished vibrated point (index.csv, status done) it reads analysis.h5 a
 Prints a table; --json writes every number (docs/validation.md quotes them).
 """
 import argparse
-import csv
 import json
 import math
 import os
@@ -24,6 +23,17 @@ import h5py
 import numpy as np
 
 RANGES = [(1.0, 3.0), (2.0, 5.0), (2.0, 8.0), (3.0, 8.0)]
+
+
+def import_tremor_io():
+    """tremor_io: the copy in the source tree's python/ next to this script, else an installed one."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    for candidate in (os.path.join(here, "..", "python"), os.path.join(here, "python")):
+        if os.path.isfile(os.path.join(candidate, "tremor_io", "__init__.py")):
+            sys.path.insert(0, os.path.abspath(candidate))
+            break
+    import tremor_io
+    return tremor_io
 
 
 def exponential_fit(z, theta, error):
@@ -75,17 +85,16 @@ def main():
     parser.add_argument("campaign")
     parser.add_argument("--json")
     args = parser.parse_args()
-    index = os.path.join(args.campaign, "index.csv")
-    if not os.path.isfile(index):
-        sys.exit(f"{index}: no such file (run `tremor sweep` first)")
+    tremor_io = import_tremor_io()
+    try:
+        campaign = tremor_io.load_campaign(args.campaign)  # index.csv, RFC 4180 (quoted names)
+    except (OSError, tremor_io.TremorFileError) as e:
+        sys.exit(f"paper_walls.py: {e}")
     rows = []
-    with open(index) as f:
-        for row in csv.DictReader(f):
-            if row["status"] != "done":
-                continue
-            w = point_walls(os.path.join(args.campaign, row["dir"]))
-            if w is not None:
-                rows.append({"point": row["point"], "dir": row["dir"], **w})
+    for point in campaign.done:
+        w = point_walls(point.dir)
+        if w is not None:
+            rows.append({"point": str(point.index), "dir": os.path.relpath(point.dir, campaign.dir), **w})
     head = f"{'point':<36} {'Gamma':>6} {'A~':>6} {'p~':>7} {'Theta0 fit':>10} {'z0':>5} {'wall layer':>10} {'next':>9}"
     for lo, hi in RANGES:
         head += f" {f'Th0,z0 [{lo:g},{hi:g}]':>16}"

@@ -169,6 +169,8 @@ target_link_libraries(test_sweep PRIVATE hdf5::hdf5)
 add_dependencies(test_sweep tremor)
 tremor_add_test(test_model test_model.cpp HOST_COMPILER)
 target_link_libraries(test_model PRIVATE hdf5::hdf5)
+# The RFC 4180 CSV of the index files.
+tremor_add_test(test_csv test_csv.cpp HOST_COMPILER)
 tremor_add_test(test_collapse test_collapse.cpp HOST_COMPILER)
 target_link_libraries(test_collapse PRIVATE hdf5::hdf5 tomlplusplus::tomlplusplus)
 tremor_add_test(test_model_validation test_model_validation.cpp HOST_COMPILER)

@@ -534,6 +534,47 @@ TEST(Collapse, IndexStatusFrictionColumnAndMissingAnalyses) {
   }
 }
 
+// index.csv as `tremor sweep` writes a campaign whose point names hold commas, quotes and a
+// line break (a `name` column, RFC 4180 quoted): read field for field, and a malformed row is
+// refused naming the file and the line.
+TEST(Collapse, QuotedFieldsOfTheIndex) {
+  TempDir tmp("tremor_test_collapse");
+  std::vector<Point> points = paper_like_points();
+  points.resize(12);  // without and with vibration: few enough to stay fast
+  points.erase(points.begin() + 4, points.begin() + 10);
+  write_campaign(tmp.path(), points, Laws{});
+  std::string index = "point,dir,status,drive.gamma,drive.amplitude,contact.friction,name\r\n";
+  for (std::size_t i = 0; i < points.size(); ++i)
+    index += fmt::format("{},p{},done,{},{},{},\"\"\"point {}, \"\"the\"\"\nname\"\"\"\r\n", i, i, points[i].gamma,
+                         points[i].amplitude, points[i].friction, i);
+  std::ofstream(tmp.path() / "index.csv", std::ios::binary) << index;
+  const Campaign c = read_campaign(tmp.path().string());
+  ASSERT_EQ(c.runs.size(), points.size());
+  EXPECT_EQ(c.runs[3].point, "3");
+  EXPECT_EQ(c.runs[3].dir, "p3");
+  EXPECT_DOUBLE_EQ(c.runs[1].friction, 0.0);
+  CollapseCommand command;  // what `tremor collapse DIR` runs
+  command.campaign_dir = tmp.path().string();
+  ASSERT_EQ(collapse_command(command), 0);
+
+  std::ofstream(tmp.path() / "index.csv", std::ios::binary)
+      << "point,dir,status,contact.friction,name\n0,p0,done,0.5,\"a, b\"\n1,p1,done,0.5,a, b\n";
+  try {
+    read_campaign(tmp.path().string());
+    FAIL() << "no exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("index.csv:3: 6 fields, the header has 5"), std::string::npos) << e.what();
+  }
+  std::ofstream(tmp.path() / "index.csv", std::ios::binary)
+      << "point,dir,status,contact.friction,name\n0,p0,done,0.5,\"a, b\n1,p1,done,0.5,c\n";
+  try {
+    read_campaign(tmp.path().string());
+    FAIL() << "no exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("index.csv:2: unterminated quoted field"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Collapse, FrictionSelection) {
   TempDir tmp("tremor_test_collapse");
   write_campaign(tmp.path(), paper_like_points(), Laws{});

@@ -253,6 +253,16 @@ TEST(Index, CsvRoundTripWithQuoting) {
     EXPECT_NE(std::string(e.what()).find("x.csv:3: unknown status 'finished'"), std::string::npos) << e.what();
   }
   EXPECT_THROW(parse_index_csv("point,dir,status,seed\n0,p0,done\n", "x.csv"), std::runtime_error);
+  for (const char* point : {"-1", " 1", "+1", "1x"}) {
+    try {
+      parse_index_csv(std::string("point,dir,status\n") + point + ",p0,done\n", "x.csv");
+      ADD_FAILURE() << point;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(std::string("x.csv:2: point '") + point + "' is not a number"),
+                std::string::npos)
+          << e.what();
+    }
+  }
 }
 
 // ---- sharding -----------------------------------------------------------------------------

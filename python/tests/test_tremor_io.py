@@ -241,6 +241,16 @@ def test_index_csv_rfc4180(tmp_path):
     (tmp_path / "index.csv").write_text("point,dir,status,name\n0,p0,done,a,b\n")
     with pytest.raises(TremorFileError, match="index.csv: line 2: 5 fields, the header has 4"):
         tremor_io.load_campaign(tmp_path)
+    # Malformed: each refused with the line its record starts on.
+    (tmp_path / "index.csv").write_text('point,dir,status,name\n0,p0,done,"a\nb"\n1,p1,done,a,b\n', newline="")
+    with pytest.raises(TremorFileError, match="index.csv: line 4: 5 fields, the header has 4"):
+        tremor_io.load_campaign(tmp_path)
+    (tmp_path / "index.csv").write_text('point,dir,status,name\n0,p0,done,"open\n1,p1,done,x\n', newline="")
+    with pytest.raises(TremorFileError, match="index.csv: line 2: unterminated quoted field"):
+        tremor_io.load_campaign(tmp_path)
+    (tmp_path / "index.csv").write_text('point,dir,status,name\n0,p0,done,"a"b\n', newline="")
+    with pytest.raises(TremorFileError, match="index.csv: line 2: .* expected after"):
+        tremor_io.load_campaign(tmp_path)
     (tmp_path / "index.csv").write_text("point,dir,status\n0,p0,finished\n")
     with pytest.raises(TremorFileError, match="status 'finished' is not one of"):
         tremor_io.load_campaign(tmp_path)

@@ -39,32 +39,44 @@ class Point:
 
 
 def read_index(path):
-    """Parses an index.csv (RFC 4180: quoted fields may hold commas, quotes and line breaks)
-    into (keys, rows of dicts). Refuses a file whose rows do not fit its header, naming the
-    file and the line."""
+    """Parses an index.csv (RFC 4180, as Tremor's src/files/csv.hpp writes it: quoted fields may
+    hold commas, doubled quotes and line breaks; CRLF or LF) into (keys, rows of dicts). Refuses
+    a malformed file (an unterminated quote, text after a closing quote, a row that does not fit
+    the header), naming the file and the line the record starts on."""
     path = os.fspath(path)
     with open(path, newline="", encoding="utf-8") as f:
         text = f.read()
     reader = csv.reader(io.StringIO(text, newline=""), strict=True)
+    start = 1  # the line the next record starts on (reader.line_num is the last line read)
+
+    def malformed(e):
+        why = str(e)
+        if "unexpected end of data" in why:
+            why = "unterminated quoted field (no closing double quote before the end of the file)"
+        return TremorFileError(f"{path}: line {start}: {why}")
+
     try:
         header = next(reader)
     except StopIteration:
         raise TremorFileError(f"{path}: empty file") from None
     except csv.Error as e:
-        raise TremorFileError(f"{path}: line 1: {e}") from None
+        raise malformed(e) from None
     if header[:3] != ["point", "dir", "status"]:
-        raise TremorFileError(f"{path}: header starts {header[:3]}, expected point,dir,status")
+        raise TremorFileError(f"{path}: line 1: the header must start with point,dir,status (found {header[:3]})")
     rows = []
     try:
-        for fields in reader:
+        while True:
+            start = reader.line_num + 1
+            fields = next(reader, None)
+            if fields is None:
+                break
             if not fields:
-                continue
+                continue  # a blank line
             if len(fields) != len(header):
-                raise TremorFileError(f"{path}: line {reader.line_num}: {len(fields)} fields, the header has "
-                                      f"{len(header)}")
+                raise TremorFileError(f"{path}: line {start}: {len(fields)} fields, the header has {len(header)}")
             rows.append(dict(zip(header, fields)))
     except csv.Error as e:
-        raise TremorFileError(f"{path}: line {reader.line_num}: {e}") from None
+        raise malformed(e) from None
     return header[3:], rows
 
 

@@ -5,10 +5,8 @@
 #include <cmath>
 #include <cstddef>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <optional>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <system_error>
@@ -19,6 +17,7 @@
 #include <toml++/toml.h>
 
 #include "src/config/config.hpp"
+#include "src/files/csv.hpp"
 #include "src/h5/handle.hpp"
 #include "src/h5/reader.hpp"
 
@@ -28,22 +27,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using h5::H5Reader;
-
-std::string trim(const std::string& s) {
-  const std::size_t a = s.find_first_not_of(" \t\r");
-  if (a == std::string::npos) return {};
-  const std::size_t b = s.find_last_not_of(" \t\r");
-  return s.substr(a, b - a + 1);
-}
-
-std::vector<std::string> split_csv_line(const std::string& line) {
-  std::vector<std::string> fields;
-  std::string field;
-  std::istringstream in(line);
-  while (std::getline(in, field, ',')) fields.push_back(trim(field));
-  if (!line.empty() && line.back() == ',') fields.emplace_back();
-  return fields;
-}
 
 // A numeric TOML value as written in index.csv (e.g. "0.5", "1e-4"); nullopt if not a number.
 std::optional<double> toml_number(const std::string& text) {
@@ -68,23 +51,17 @@ struct IndexRow {
 };
 
 std::vector<IndexRow> read_index(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(fmt::format("{}: cannot be read", path.string()));
-  std::string line;
-  if (!std::getline(in, line)) throw std::runtime_error(fmt::format("{}: empty (no header line)", path.string()));
-  const std::vector<std::string> header = split_csv_line(line);
-  if (header.size() < 3 || header[0] != "point" || header[1] != "dir" || header[2] != "status")
+  const files::CsvTable table = files::read_csv_table(path.string());
+  const std::vector<std::string>& header = table.header;
+  if (header.size() < 3 || header[0] != "point" || header[1] != "dir" || header[2] != "status") {
+    std::string found = files::csv_record(header);
+    found.pop_back();  // its line feed
     throw std::runtime_error(
-        fmt::format("{}: the header must start with point,dir,status (found \"{}\")", path.string(), trim(line)));
+        fmt::format("{}:1: the header must start with point,dir,status (found \"{}\")", path.string(), found));
+  }
   std::vector<IndexRow> rows;
-  std::size_t number = 1;
-  while (std::getline(in, line)) {
-    ++number;
-    if (trim(line).empty()) continue;
-    const std::vector<std::string> fields = split_csv_line(line);
-    if (fields.size() != header.size())
-      throw std::runtime_error(
-          fmt::format("{}:{}: {} fields, the header has {}", path.string(), number, fields.size(), header.size()));
+  for (const files::CsvRecord& record : table.rows) {
+    const std::vector<std::string>& fields = record.fields;
     IndexRow row;
     row.point = fields[0];
     row.dir = fields[1];

@@ -3,7 +3,8 @@
 // `point,dir,status,<key1>,<key2>,...`, then one row per point; `dir` relative to the
 // campaign directory, `status` one of pending|running|done|failed, the key columns the
 // varied scene keys (--set spelling) with the values the point runs with, in TOML syntax.
-// Fields holding a comma, a double quote or a line break are quoted as in RFC 4180.
+// The CSV is RFC 4180's, written and read by src/files/csv.hpp (fields holding a comma, a
+// double quote or a line break are quoted).
 #include <cstddef>
 #include <string>
 #include <vector>

@@ -43,16 +43,11 @@ def test_plot_profiles(tmp_path):
 
 @pytest.fixture(scope="module")
 def collapse_h5(tmp_path_factory):
-    """plot_collapse.py on the collapse.h5 of the tiny campaign, from `tremor collapse`. Its index.csv reader does not
-    take quoted commas yet, so the copy's index leaves the quoted name column out."""
+    """plot_collapse.py on the collapse.h5 of the tiny campaign, from `tremor collapse` (which reads
+    its index.csv, whose point names hold a quoted comma and doubled quotes)."""
     work = tmp_path_factory.mktemp("collapse") / "campaign"
     shutil.copytree(CAMPAIGN, work)
-    import csv
-    with open(work / "index.csv", newline="") as f:
-        rows = list(csv.reader(f))
-    keep = [k for k, name in enumerate(rows[0]) if name != "name"]
-    with open(work / "index.csv", "w", newline="") as f:
-        csv.writer(f, lineterminator="\n").writerows([[row[k] for k in keep] for row in rows])
+    assert '"""tiny, one"""' in (work / "index.csv").read_text()
     r = subprocess.run([TREMOR, "collapse", str(work)], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
     figures = work / "figures"

@@ -22,6 +22,7 @@ message, when slurm-wlm or munge is not installed or the test does not run as ro
     test_slurm_sweep.py TREMOR_EXECUTABLE SOURCE_DIR [--steps N] [--keep]
 """
 import argparse
+import csv
 import os
 import re
 import shutil
@@ -349,9 +350,10 @@ seed = [1, 2, 3, 4]
     print(report, flush=True)
     assert re.search(r"4 points: 4 done, 0 running, 0 failed, 0 pending", report), report
     assert re.search(r"^remaining: 0 particle-steps", report, re.M), report
-    index = open(os.path.join(campaign_dir, "index.csv")).read().splitlines()
-    assert index[0] == "point,dir,status,seed", index
-    assert [line.split(",")[2] for line in index[1:]] == ["done"] * 4, index
+    with open(os.path.join(campaign_dir, "index.csv"), newline="") as f:
+        index = list(csv.reader(f, strict=True))  # RFC 4180, as tremor writes it
+    assert index[0] == ["point", "dir", "status", "seed"], index
+    assert [row[2] for row in index[1:]] == ["done"] * 4, index
 
     # The same campaign run here, without Slurm: every result bit for bit.
     local = os.path.join(root, "local")
