@@ -24,7 +24,7 @@ run_step("cmake --install" "${CMAKE_COMMAND}" --install "${BUILD_DIR}" --prefix 
 foreach(_file bin/tremor lib/cmake/Tremor/TremorConfig.cmake lib/cmake/Tremor/TremorConfigVersion.cmake
               lib/cmake/Tremor/TremorTargets.cmake include/tremor/src/engine/engine.hpp
               include/tremor/kernels/step.hpp include/tremor/tremor/version.hpp share/tremor/plot_profiles.py
-              share/tremor/python/tremor_io/__init__.py)
+              share/tremor/figure_style.py share/tremor/python/tremor_io/__init__.py)
   if(NOT EXISTS "${_prefix}/${_file}")
     message(FATAL_ERROR "cmake --install did not install ${_file}")
   endif()

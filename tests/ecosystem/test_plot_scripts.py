@@ -60,11 +60,13 @@ def test_plot_collapse_reads_the_file(collapse_h5):
     assert (figures / "collapse_fig2.png").read_bytes()[:8] == PNG, r.stderr
 
 
-@pytest.mark.xfail(strict=True, reason="plot_collapse.py sets a log scale on empty data for a campaign without "
-                   "enough points for its fits (also before it read through tremor_io)")
 def test_plot_collapse_every_figure_of_a_two_point_campaign(collapse_h5):
-    r, _ = collapse_h5
+    # Too few points for most fits: the figures are still drawn, without the fits (and without
+    # log scales on axes that have no data).
+    r, figures = collapse_h5
     assert r.returncode == 0, r.stderr
+    for name in ("1b", "2", "3", "4", "5"):
+        assert (figures / f"collapse_fig{name}.png").read_bytes()[:8] == PNG, name
 
 
 def test_plot_validation(tmp_path):
