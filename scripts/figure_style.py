@@ -101,6 +101,12 @@ def linear_axis(ax, which="y"):
     ax.ticklabel_format(axis=which, style="sci", scilimits=(-2, 4), useMathText=True, useOffset=False)
 
 
+def legend(ax, **options):
+    """ax.legend(**options) when something in `ax` has a label (matplotlib warns otherwise)."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(**options)
+
+
 def marker_key(filled=None, open_=None, walls=None, color="0.25"):
     """Legend handles that say what the symbols mean: a filled circle (`filled`), an open one
     (`open_`) and the grey lines of the walls (`walls`); None leaves one out."""

@@ -95,7 +95,7 @@ def main(argv):
         ax1.set(xlabel=style.I, ylabel=style.MU, title=rf"raw ($\mu_g$ = {friction:g})")
         if m.any():
             style.log_axis(ax1, "x")
-        ax1.legend(loc="best")
+        style.legend(ax1, loc="best")
         col = f["collapse"]
         if ok(col) and used.any() and norm is not None:
             alpha = float(col.attrs["alpha"])
@@ -110,7 +110,7 @@ def main(argv):
             ax2.set(xlabel=style.I, ylabel=rf"$\mu\,\Theta^{{{alpha:.3f}}}$")
             style.log_axis(ax2, "x")
             style.log_axis(ax2, "y")
-            ax2.legend(loc="upper left")
+            style.legend(ax2, loc="upper left")
         else:
             ax2.set_title("collapse not fitted: " + attrs(col).get("message", "")[:60], fontsize=8)
             ax2.set(xscale="log", yscale="log", xlabel=style.I, ylabel=r"$\mu\,\Theta^\alpha$")
@@ -145,7 +145,7 @@ def main(argv):
         if drawn:
             style.log_axis(ax, "x")
             style.log_axis(ax, "y")
-        ax.legend(loc="upper left")
+        style.legend(ax, loc="upper left")
         fig.tight_layout()
         written.append(os.path.join(outdir, "collapse_fig3.png"))
         fig.savefig(written[-1])
@@ -165,7 +165,7 @@ def main(argv):
             if ok(t):
                 k, s = float(t.attrs["prefactor"]), float(t.attrs["exponent"])
                 ax1.plot(xs, k * xs ** s, "r-", label=rf"fit: {style.num(k)} $x^{{{s:.3f}}}$")
-            ax1.legend(loc="upper left")
+            style.legend(ax1, loc="upper left")
         ax1.set(xlabel=r"$x = A^2 (2\pi f)^2$", ylabel=r"$T_0 = \Theta_0\,p/\rho$")
         if good.any():
             style.log_axis(ax1, "x")
@@ -184,7 +184,7 @@ def main(argv):
             if ok(zg):
                 mean, err = float(zg.attrs["mean"]), float(zg.attrs["mean_error"])
                 ax2.axhline(mean, color="r", label=rf"mean $z_0$ = {mean:.3g} $\pm$ {err:.2g} $d$")
-            ax2.legend(loc="upper right")
+            style.legend(ax2, loc="upper right")
             if (g > 0).all():
                 style.log_axis(ax2, "x")
         ax2.set(xlabel=style.GAMMA, ylabel=r"$z_0/d$")
@@ -218,7 +218,7 @@ def main(argv):
         if drawn:
             style.log_axis(ax1, "x")
             style.log_axis(ax1, "y")
-        ax1.legend(loc="best", fontsize=8.5)
+        style.legend(ax1, loc="best", fontsize=8.5)
         theta_max = float(opts["theta_max"])
         m = selected & np.isfinite(rec["mu_fabric"]) & (rec["mu"] > 0)
         low = m & (rec["Theta"] < theta_max)
@@ -233,7 +233,7 @@ def main(argv):
         if ok(sf):
             title += rf": mean relative deviation {float(sf.attrs['mean_relative_deviation']):.3g}"
         ax2.set(xlabel=style.MU_DEF, ylabel=style.MU_FABRIC, title=title)
-        ax2.legend(loc="upper left")
+        style.legend(ax2, loc="upper left")
         fig.tight_layout()
         written.append(os.path.join(outdir, "collapse_fig5.png"))
         fig.savefig(written[-1])

@@ -96,8 +96,7 @@ def main(argv):
         ax.set_ylim(low / 5, high)  # room for the key below the profile, which falls from the left
         style.log_axis(ax)
     ax.set_ylabel(style.THETA_DEF)
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="lower left")
+    style.legend(ax, loc="lower left")
 
     # I(z).
     ax = axes[0, 1]
@@ -116,7 +115,7 @@ def main(argv):
     ax.axhline(mu_wall, color="k", lw=1.0, ls=":", label=r"$\mu_w$ (wall stresses)")
     style.linear_axis(ax)
     ax.set_ylabel(style.MU)
-    ax.legend(loc="best")
+    style.legend(ax, loc="best")
 
     # u_x(z).
     ax = axes[1, 0]

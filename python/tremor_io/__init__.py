@@ -6,7 +6,7 @@
     f = run.thermo["force_top"]; f.unit, f.components  # 'kn d', ('x', 'y', 'z')
     a = tremor_io.load_analysis("runs/quick")          # analysis.h5
     theta, theta_err = a.profile("Theta")
-    c = tremor_io.load_campaign("campaigns/quick")     # index.csv + the points
+    c = tremor_io.load_campaign("runs/campaign-quick")  # index.csv + the points
     mu_wall = c.global_values("mu_wall")               # over the done points
 """
 from ._arrays import FULL, SYMMETRIC, VECTOR, Quantity
