@@ -169,6 +169,8 @@ target_link_libraries(test_sweep PRIVATE hdf5::hdf5)
 add_dependencies(test_sweep tremor)
 tremor_add_test(test_model test_model.cpp HOST_COMPILER)
 target_link_libraries(test_model PRIVATE hdf5::hdf5)
+# The RFC 4180 CSV of the index files.
+tremor_add_test(test_csv test_csv.cpp HOST_COMPILER)
 tremor_add_test(test_collapse test_collapse.cpp HOST_COMPILER)
 target_link_libraries(test_collapse PRIVATE hdf5::hdf5 tomlplusplus::tomlplusplus)
 tremor_add_test(test_model_validation test_model_validation.cpp HOST_COMPILER)
@@ -201,6 +203,11 @@ tremor_add_test(test_run_faults test_run_faults.cpp)
 target_compile_definitions(test_run_faults PRIVATE TREMOR_EXECUTABLE="$<TARGET_FILE:tremor>")
 target_link_libraries(test_run_faults PRIVATE hdf5::hdf5)
 add_dependencies(test_run_faults tremor)
+# The command line as typed (runs the executable): suggestions for mistyped or renamed names,
+# Kokkos' start-up advice kept off stdout.
+tremor_add_test(test_cli test_cli.cpp)
+target_compile_definitions(test_cli PRIVATE TREMOR_EXECUTABLE="$<TARGET_FILE:tremor>")
+add_dependencies(test_cli tremor)
 # The module graph from the includes (scripts/module_graph.py): no include cycle between
 # modules, no file of the host library's modules reaching a Kokkos header, kernels/ including
 # nothing of src/, nothing including src/cli, and docs/architecture.md showing this graph; and
