@@ -642,22 +642,40 @@ void split_loop(Simulation& sim, std::int64_t steps, std::int64_t thermo_every, 
   // As advance<Set, Variant> does: without angular work nothing else writes the torques.
   if constexpr (!Variant::angular) Kokkos::deep_copy(state.grains.torque, 0.0);
   const std::int64_t step0 = sim.step();
-  for (std::int64_t s = 1; s <= steps; ++s) {
+  // As advance<Set, Variant> does, one advance() per thermo row: the second half-kick shares
+  // the next step's first pass (integration) but at a row and after the last step.
+  double d2 = 0;
+  tremor::NearDisplacement near;  // the kick's near-pair test (NearDisplacement)
+  const auto first_half = [&](bool finish_before) {
     timed(walls, [&] { tremor::advance_wall_states_first_half(set, state); });
-    double d2 = 0;
-    timed(integration, [&] { d2 = tremor::kick_drift_predict<Variant::angular>(set, state, pred, nl.build_positions()); });
+    timed(integration, [&] {
+      d2 = finish_before ? tremor::finish_kick_drift_predict<Variant::angular>(set, state, pred, nl.build_positions(),
+                                                                               &nl.contacts(), &near)
+                         : tremor::kick_drift_predict<Variant::angular>(set, state, pred, nl.build_positions(),
+                                                                        &nl.contacts(), &near);
+    });
+  };
+  first_half(false);
+  for (std::int64_t s = 1; s <= steps; ++s) {
     timed(neighbour, [&] { nl.update_after_check<Set>(state.grains, L, d2); });
-    timed(pair_forces, [&] { tremor::compute_pair_forces<Variant>(set, state, nl.contacts(), nl.schedule(), pred, uniform); });
-    timed(body_and_kick, [&] { tremor::finish_forces_and_kick<Variant::angular>(set, state); });
+    timed(pair_forces,
+          [&] { tremor::compute_pair_forces<Variant>(set, state, nl.contacts(), nl.schedule(), pred, uniform, near); });
     timed(walls, [&] { tremor::reduce_wall_forces(set, state); });
     timed(walls, [&] { tremor::advance_wall_states_second_half(set, state); });
-    if (s % thermo_every == 0)
+    const bool row = s % thermo_every == 0;
+    if (!row && s < steps) {
+      first_half(true);
+      continue;
+    }
+    timed(body_and_kick, [&] { tremor::finish_forces_and_kick<Variant::angular>(set, state); });
+    if (row)
       timed(output, [&] {
         tremor::ThermoRecord r = sim.thermo();
         r.step = step0 + s;  // this loop bypasses Simulation::advance and its step counter
         r.phase = 1;
         file.append_thermo(r);
       });
+    if (s < steps) first_half(false);
   }
   timed(walls, [&] { tremor::set_top_wall_grain_velocity(set, state); });
   timed(output, [&] { file.flush(); });

@@ -2,8 +2,9 @@
 // One time step, velocity Verlet, for every system in the state:
 //   wall states -> first half-kick + drift + wall-grain move + predicted velocities +
 //   displacement check + zeroed forces (one kernel) -> neighbour update -> pair forces,
-//   added to both grains -> body forces + second half-kick of the free grains (one kernel)
-//   -> wall forces -> second half of the top wall.
+//   added to both grains -> wall forces -> second half of the top wall -> body forces +
+//   second half-kick of the free grains (one kernel, shared with the next step's first
+//   half-kick where advance() goes on: finish_kick_drift_predict).
 // Template arguments: Set, a kernel set (kernels/kernel_set.hpp: Portable<Space> or
 // HostTuned), chosen once per run by with_kernel_set(); V, a KernelVariant
 // (kernels/contact/variant.hpp: the contact law and the work the scene lets the kernels
@@ -55,18 +56,31 @@ void advance(State& state, NeighborList& neighbors, PredictedVelocities& pred, d
   using Variant = variant_of_t<V>;
   const Set set;
   detail::zero_torques_without_angular_work<Variant, Set>(state);
+  if (steps <= 0) return;
+  // The kick also does the near pairs' displacement test (a rebuild in between makes the
+  // near pairs stale, and the pair launch then finds them again).
+  NearDisplacement near;
+  advance_wall_states_first_half(set, state);
+  double d2 = kick_drift_predict<Variant::angular>(set, state, pred, neighbors.build_positions(),
+                                                   &neighbors.contacts(), &near);
   for (std::int64_t s = 0; s < steps; ++s) {
-    advance_wall_states_first_half(set, state);
-    const double d2 = kick_drift_predict<Variant::angular>(set, state, pred, neighbors.build_positions());
     neighbors.update_after_check<Set>(state.grains, L, d2);
-    compute_pair_forces<Variant>(set, state, neighbors.contacts(), neighbors.schedule(), pred, uniform);
-    finish_forces_and_kick<Variant::angular>(set, state);
+    compute_pair_forces<Variant>(set, state, neighbors.contacts(), neighbors.schedule(), pred, uniform, near);
+    // The walls' work reads and writes no free grain, so it comes before the free grains'
+    // second half-kick, which then shares one pass with the next step's first half.
     reduce_wall_forces(set, state);
     advance_wall_states_second_half(set, state);
+    if (s + 1 < steps) {
+      advance_wall_states_first_half(set, state);
+      d2 = finish_kick_drift_predict<Variant::angular>(set, state, pred, neighbors.build_positions(),
+                                                       &neighbors.contacts(), &near);
+    } else {
+      finish_forces_and_kick<Variant::angular>(set, state);
+    }
   }
   // Inside the loop the next first half overwrote the top-wall grains' velocity before
   // anything read it; the state handed back carries the wall's velocity at t+dt.
-  if (steps > 0) set_top_wall_grain_velocity(set, state);
+  set_top_wall_grain_velocity(set, state);
 }
 
 }  // namespace tremor

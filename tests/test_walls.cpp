@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <tuple>
 #include <type_traits>
 #include <vector>
 
@@ -19,6 +20,7 @@ namespace {
 
 using testing::contact_params;
 using testing::grain;
+using testing::host_kernels;
 using testing::host_rows;
 using testing::make_simulation;
 using testing::norm;
@@ -290,6 +292,67 @@ TEST(ForceBalance, AllGrainForcesSumToZero) {
     EXPECT_NEAR(free_sum.x, -(ws.force_top[0] + ws.force_bottom[0]), 1e-12 * pair_sum);
   }
   std::printf("[ info ] force balance: max |sum F| / sum |F_pair| = %.2e\n", worst);
+}
+
+// advance(n) shares one pass over the grains between each step's second half-kick and the
+// next step's first (finish_kick_drift_predict) and has the kick do the near pairs' test;
+// advance(1) does neither. The same steps in one call or one at a time give the same bits,
+// through near-pair walks and builds, a neighbour rebuild, gravity, drag, a vibrated bottom
+// wall and a top wall under load.
+TEST(StepLoop, OneCallOfManyStepsIsManyCallsOfOne) {
+  TREMOR_SKIP_UNLESS_DETERMINISTIC_SUMS();
+  const int side = 5;
+  std::vector<HostGrain> g;
+  add_wall(g, side, 0.0, bottom_wall_grain);
+  add_wall(g, side, 3.85, top_wall_grain);
+  add_free_layers(g, side, 3, 0.95, 13);
+  for (std::size_t i = 2 * side * side; i < g.size(); ++i)
+    for (int c = 0; c < 3; ++c) g[i].velocity[c] *= 3.0;  // a neighbour rebuild within the run
+  SystemParams params = contact_params(Damping::restitution, 0.5, 0.5, 0.02, side);
+  params.pressure = 1e-2;
+  params.top_mass = side * side * mass_of(0.5);
+  params.amplitude = 0.02;
+  params.omega_vib = 0.5;
+  params.gravity[2] = -0.01;
+  params.drag = 0.01;
+  const auto start = [&] {
+    Simulation sim = make_simulation(g, params, Damping::restitution, true);
+    WallState w = sim.walls();
+    w.vx_top = 0.05;
+    sim.set_walls(w);
+    return sim;
+  };
+  Simulation one_call = start(), each_step = start();
+  const int steps = 400;
+  one_call.advance(7);
+  one_call.advance(1);
+  one_call.advance(steps - 8);
+  for (int k = 0; k < steps; ++k) each_step.advance(1);
+  EXPECT_GT(one_call.neighbors().rebuilds(), 1);
+  if (host_kernels()) {
+    EXPECT_GT(one_call.neighbors().contacts().near.builds, 2);
+    EXPECT_GT(one_call.neighbors().contacts().near.walks, 100);
+  }
+  const Grains& a = one_call.state().grains;
+  const Grains& b = each_step.state().grains;
+  for (const auto& [name, va, vb] : {std::make_tuple("position", a.position, b.position),
+                                     std::make_tuple("velocity", a.velocity, b.velocity),
+                                     std::make_tuple("omega", a.omega, b.omega),
+                                     std::make_tuple("force", a.force, b.force),
+                                     std::make_tuple("torque", a.torque, b.torque)}) {
+    const auto ra = host_rows(va), rb = host_rows(vb);
+    ASSERT_EQ(ra.size(), rb.size());
+    for (std::size_t i = 0; i < ra.size(); ++i) {
+      ASSERT_EQ(ra[i].x, rb[i].x) << name << " of grain " << i;
+      ASSERT_EQ(ra[i].y, rb[i].y) << name << " of grain " << i;
+      ASSERT_EQ(ra[i].z, rb[i].z) << name << " of grain " << i;
+    }
+  }
+  const WallState wa = one_call.walls(), wb = each_step.walls();
+  EXPECT_EQ(wa.z_top, wb.z_top);
+  EXPECT_EQ(wa.vz_top, wb.vz_top);
+  EXPECT_EQ(wa.force_top[2], wb.force_top[2]);
+  EXPECT_EQ(wa.force_bottom[2], wb.force_bottom[2]);
 }
 
 }  // namespace

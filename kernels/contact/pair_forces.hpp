@@ -31,11 +31,13 @@ namespace tremor {
 // general kernels); the law is built from the system's parameters.
 // pred: the predicted velocities of the current state (kick_drift_predict or
 // predict_velocities). uniform: the monodisperse variant's constants (ignored otherwise).
-// The portable form: one work item per row, on Space; the schedule is the host-tuned
-// form's (its overload on HostTuned is in detail/host_pair_forces.hpp) and is not read.
+// The portable form: one work item per row, on Space; the schedule and the near pairs'
+// displacement test are the host-tuned form's (its overloads on HostTuned are in
+// detail/host_pair_forces.hpp) and are not read.
 template <class V, class Space>
 void compute_pair_forces(Portable<Space>, const State& state, ContactList& list, const RowSchedule&,
-                         const PredictedVelocities& pred, const UniformGrains& uniform = {}) {
+                         const PredictedVelocities& pred, const UniformGrains& uniform = {},
+                         NearDisplacement = {}) {
   using Variant = variant_of_t<V>;
   detail::with_system_count<Variant>(state, uniform, [&](auto one_system) {
     const auto rows =

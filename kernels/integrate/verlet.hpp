@@ -12,6 +12,7 @@
 #include "kernels/integrate/verlet_terms.hpp"
 #include "kernels/kernel_set.hpp"
 #include "kernels/launch.hpp"
+#include "kernels/neighbor/contact_list.hpp"
 #include "kernels/state/state.hpp"
 #include "kernels/walls/walls.hpp"
 
@@ -61,11 +62,13 @@ namespace detail {
 // kick_drift_predict for one grain: a free grain gets the half-kick and the drift, a wall
 // grain moves with its wall (after advance_wall_states_first_half); then its predicted
 // velocities, zeroed force (and torque), and its squared displacement from x_build
-// (0 without a build).
-template <bool Angular>
+// (0 without a build). Finish: a free grain first gets the end of the step before, as
+// detail::finish<true, Angular> gives it (body forces, second half-kick), the numbers
+// kept in registers instead of being stored and loaded again.
+template <bool Angular, bool Finish = false>
 struct KickDriftPredict {
   DeviceView<double* [3]> x, v, w, f, t, x0;
-  DeviceView<double*> rad, inv_m, inv_i;
+  DeviceView<double*> rad, mass, inv_m, inv_i;
   DeviceView<int*> type, sys;
   DeviceView<SystemParams*> params;
   DeviceView<WallState*> walls;
@@ -74,7 +77,8 @@ struct KickDriftPredict {
 
   KickDriftPredict(const State& state, PredictedVelocities& pred, const DeviceView<double* [3]>& x_build)
       : x(state.grains.position), v(state.grains.velocity), w(state.grains.omega), f(state.grains.force),
-        t(state.grains.torque), x0(x_build), rad(state.grains.radius), inv_m(state.grains.inv_mass),
+        t(state.grains.torque), x0(x_build), rad(state.grains.radius), mass(state.grains.mass),
+        inv_m(state.grains.inv_mass),
         inv_i(state.grains.inv_inertia), type(state.grains.type), sys(state.grains.system), params(state.params),
         walls(state.walls), predict{pred.v, pred.rw},
         built(x_build.is_allocated() && static_cast<int>(x_build.extent(0)) == state.grains.count) {}
@@ -86,9 +90,10 @@ struct KickDriftPredict {
     const SystemParams& sp = params(sys(i));
     const double dt = sp.dt;
     const double im = inv_m(i);
-    const Vec3 fi = load3(f, i);
+    Vec3 fi = load3(f, i);
     Vec3 xi = load3(x, i), vi = load3(v, i);
-    double ii = 0, rad_i = 0;
+    double ii = 0, rad_i = 0, mi = 0;
+    if constexpr (Finish) mi = mass(i);
     Vec3 ti, wi;
     if constexpr (Angular) {
       ii = inv_i(i);
@@ -97,6 +102,11 @@ struct KickDriftPredict {
       wi = load3(w, i);
     }
     if (ty == free_grain) {
+      if constexpr (Finish) {  // detail::finish<true, Angular>'s expressions, in its order
+        fi = with_body_forces(fi, vi, Vec3{sp.gravity[0], sp.gravity[1], sp.gravity[2]}, mi, sp.drag);
+        vi = half_kick(vi, fi, dt, im);
+        if constexpr (Angular) wi = half_kick(wi, ti, dt, ii);
+      }
       vi = half_kick(vi, fi, dt, im);
       xi = drift(xi, vi, dt);
       if constexpr (Angular) {
@@ -128,20 +138,48 @@ struct KickDriftPredict {
 // Angular = false (frictionless kernel variant): no rotational kick, no predicted R w; the
 // torques and angular velocities are neither read nor written.
 // The portable form: one work item per grain (HostTuned: detail/free_grains.hpp).
-template <bool Angular, class Space>
-double kick_drift_predict(Portable<Space>, const State& state, PredictedVelocities& pred,
-                          const DeviceView<double* [3]>& x_build) {
+namespace detail {
+template <bool Angular, bool Finish, class Space>
+double kick_drift_predict_grains(Portable<Space>, const State& state, PredictedVelocities& pred,
+                                 const DeviceView<double* [3]>& x_build) {
   pred.resize(state.grains.count);
-  const detail::KickDriftPredict<Angular> grain(state, pred, x_build);
+  const KickDriftPredict<Angular, Finish> grain(state, pred, x_build);
   double largest = 0;
   Kokkos::parallel_reduce(
-      "tremor::kick_drift_predict", Kokkos::RangePolicy<Space>(0, state.grains.count),
+      Finish ? "tremor::finish_kick_drift_predict" : "tremor::kick_drift_predict",
+      Kokkos::RangePolicy<Space>(0, state.grains.count),
       KOKKOS_LAMBDA(int i, double& r) {
         const double d2 = grain(i);
         if (d2 > r) r = d2;
       },
       Kokkos::Max<double>(largest));
   return grain.built ? largest : 1e300;
+}
+}  // namespace detail
+
+// list, near: the host-tuned form also does the near pairs' displacement test there
+// (NearDisplacement); the portable kernels walk no near pairs and leave near unknown.
+template <bool Angular, class Space>
+double kick_drift_predict(Portable<Space> set, const State& state, PredictedVelocities& pred,
+                          const DeviceView<double* [3]>& x_build, const ContactList* = nullptr,
+                          NearDisplacement* near = nullptr) {
+  if (near) *near = NearDisplacement{};
+  return detail::kick_drift_predict_grains<Angular, false>(set, state, pred, x_build);
+}
+
+// finish_forces_and_kick (the end of a step) and kick_drift_predict (the start of the next,
+// after its advance_wall_states_first_half) in one pass over the grains, with the same
+// numbers: the free grains' velocities, forces and torques are read and written once
+// instead of twice (the step's memory traffic in a cell larger than the cache;
+// docs/performance.md, "Throughput against N"). The walls' work between the two
+// (reduce_wall_forces, the wall states) reads and writes no free grain, so it may come
+// before. The finished forces are not stored: the kick zeroes them.
+template <bool Angular, class Space>
+double finish_kick_drift_predict(Portable<Space> set, const State& state, PredictedVelocities& pred,
+                                 const DeviceView<double* [3]>& x_build, const ContactList* = nullptr,
+                                 NearDisplacement* near = nullptr) {
+  if (near) *near = NearDisplacement{};
+  return detail::kick_drift_predict_grains<Angular, true>(set, state, pred, x_build);
 }
 
 namespace detail {

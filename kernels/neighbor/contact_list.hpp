@@ -33,6 +33,15 @@ inline constexpr double default_near_skin = 0.01;
 // a part of the memory per grain (docs/performance.md, "Memory per grain at N = 1e6").
 inline int pair_capacity_for(int n) { return n + n / 10 + 64; }
 
+// The near pairs' displacement test (ContactList::NearPairs) done by the pass that moved the
+// grains, for the pair launch that follows: the largest squared distance of any grain from
+// the list's near.x_ref (infinity for a NaN position), or negative where that pass did not
+// find it. The step's kick finds it while it has the new positions in registers
+// (kick_drift_predict), which saves the pair launch another pass over the positions.
+struct NearDisplacement {
+  double largest_sq = -1;
+};
+
 struct ContactList {
   int rows = 0;      // grains
   int pairs = 0;

@@ -318,9 +318,10 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
 // Chooses the kernel's near mode (ContactList::NearPairs): walk the near pairs if no grain
 // has moved near_skin/2 since they were found, else find them in this launch's walk.
 // Returns whether they are built in this launch.
+// known: the test done by the pass that moved the grains, if it did (NearDisplacement).
 template <class Kernel>
 bool prepare_near_pairs(const State& state, const ContactList& list, const RowSchedule& schedule, bool host_walk,
-                        Kernel& k) {
+                        NearDisplacement known, Kernel& k) {
   ContactList::NearPairs& nr = list.near;
   const double skin = nr.skin;
   if (!host_walk || skin <= 0) return false;
@@ -328,16 +329,19 @@ bool prepare_near_pairs(const State& state, const ContactList& list, const RowSc
   k.near_skin = skin;
   if (nr.valid && static_cast<int>(nr.x_ref.extent(0)) == n) {
     // (a NaN position rebuilds them, and the full walk passes its NaN on)
-    const double* x = state.grains.position.data();
-    const float* x0 = nr.x_ref.data();
-    double largest = 0;
-    step_reduce<HostTuned>(
-        "tremor::near_displacement", 0, (n + near_chunk - 1) / near_chunk,
-        [=](int c, double& m) {
-          const double d2 = largest_near_displacement_sq(x, x0, c * near_chunk, std::min(n, (c + 1) * near_chunk));
-          if (!(d2 <= m)) m = d2;
-        },
-        Kokkos::Max<double>(largest));
+    double largest = known.largest_sq;
+    if (!(largest >= 0)) {
+      const double* x = state.grains.position.data();
+      const float* x0 = nr.x_ref.data();
+      largest = 0;
+      step_reduce<HostTuned>(
+          "tremor::near_displacement", 0, (n + near_chunk - 1) / near_chunk,
+          [=](int c, double& m) {
+            const double d2 = largest_near_displacement_sq(x, x0, c * near_chunk, std::min(n, (c + 1) * near_chunk));
+            if (!(d2 <= m)) m = d2;
+          },
+          Kokkos::Max<double>(largest));
+    }
     if (largest < nr.bound_sq) {
       k.near_mode = Kernel::NearMode::use;
       ++nr.walks;
@@ -397,7 +401,8 @@ void finish_near_pairs(const State& state, const ContactList& list, const Kernel
 
 template <class Variant, bool OneSystem>
 void launch_host_pair_forces(const State& state, ContactList& list, const RowSchedule& schedule,
-                             const PredictedVelocities& pred, const UniformGrains& uniform, bool batched) {
+                             const PredictedVelocities& pred, const UniformGrains& uniform, bool batched,
+                             NearDisplacement near) {
   if (static_cast<int>(schedule.rows.extent(0)) != list.rows)
     throw std::runtime_error("compute_pair_forces: the row schedule does not match the contact list");
   HostPairForceKernel<Variant, OneSystem> k(pair_force_rows<Variant, OneSystem, false>(state, list, pred, uniform));
@@ -405,7 +410,7 @@ void launch_host_pair_forces(const State& state, ContactList& list, const RowSch
   k.phase_items = schedule.phase_items;
   k.item_offset = schedule.item_offset;
   k.rows = schedule.rows;
-  const bool near_built = prepare_near_pairs(state, list, schedule, batched, k);
+  const bool near_built = prepare_near_pairs(state, list, schedule, batched, near, k);
   using Space = HostTuned::execution_space;
   using Policy = Kokkos::RangePolicy<Space, ScheduledRows>;
   if (Space().concurrency() == 1 || launch_inline()) {
@@ -429,12 +434,21 @@ void launch_host_pair_forces(const State& state, ContactList& list, const RowSch
 // sums, bit for bit).
 template <class V>
 void compute_pair_forces(HostTuned, const State& state, ContactList& list, const RowSchedule& schedule,
-                         const PredictedVelocities& pred, const UniformGrains& uniform = {}, bool batched = true) {
+                         const PredictedVelocities& pred, const UniformGrains& uniform = {}, bool batched = true,
+                         NearDisplacement near = {}) {
   using Variant = variant_of_t<V>;
   detail::with_system_count<Variant>(state, uniform, [&](auto one_system) {
     detail::launch_host_pair_forces<Variant, decltype(one_system)::value>(state, list, schedule, pred, uniform,
-                                                                           batched);
+                                                                           batched, near);
   });
+}
+
+// The same with the near pairs' displacement test already done (the step's kick,
+// kick_drift_predict with the list: NearDisplacement), in the vectorised batches.
+template <class V>
+void compute_pair_forces(HostTuned set, const State& state, ContactList& list, const RowSchedule& schedule,
+                         const PredictedVelocities& pred, const UniformGrains& uniform, NearDisplacement near) {
+  compute_pair_forces<V>(set, state, list, schedule, pred, uniform, true, near);
 }
 
 }  // namespace tremor

@@ -14,6 +14,7 @@
 #include "kernels/integrate/verlet_terms.hpp"
 #include "kernels/kernel_set.hpp"
 #include "kernels/launch.hpp"
+#include "kernels/neighbor/contact_list.hpp"
 #include "kernels/state/state.hpp"
 #include "kernels/types.hpp"
 #include "kernels/walls/walls.hpp"
@@ -38,6 +39,13 @@ struct FreeGrainArrays {
   const double* inv_i = nullptr;
   const double* rad = nullptr;
   const double* x_build = nullptr;  // null: no neighbour build yet
+  const float* near_ref = nullptr;  // the near pairs' reference positions (null: not wanted)
+};
+
+// The largest squared displacements of a kick's grains from their positions at the last
+// neighbour build and from the near pairs' reference (NearDisplacement).
+struct LargestDisplacements {
+  double build_sq = 0, near_sq = 0;
 };
 
 KOKKOS_FORCEINLINE_FUNCTION void put_row3(double* a, std::int64_t i, const Vec3& v) {
@@ -61,10 +69,13 @@ KOKKOS_FORCEINLINE_FUNCTION double largest_build_displacement_sq(const double* x
   return from_ordered_bits(largest);
 }
 
-// kick_drift_free_grains with the build positions x_build (Built) or without.
-template <bool Angular, bool Built>
-TREMOR_HOST_SIMD double kick_drift_free_grains_as(const FreeGrainArrays& a, std::int64_t begin, std::int64_t end,
-                                                  double dt) {
+// kick_drift_free_grains with the build positions x_build (Built) or without, and the near
+// pairs' reference (Near) or without; Finish: each grain first gets the end of the step
+// before, finish_free_grains<true, Angular>'s expressions in its order, in registers
+// (finish_kick_drift_predict).
+template <bool Angular, bool Built, bool Near, bool Finish>
+TREMOR_HOST_SIMD LargestDisplacements kick_drift_free_grains_as(const FreeGrainArrays& a, std::int64_t begin,
+                                                                std::int64_t end, const SystemParams& sp) {
   double* __restrict x = a.x;
   double* __restrict v = a.v;
   double* __restrict w = a.w;
@@ -72,16 +83,26 @@ TREMOR_HOST_SIMD double kick_drift_free_grains_as(const FreeGrainArrays& a, std:
   double* __restrict t = a.t;
   double* __restrict pv = a.pv;
   double* __restrict prw = a.prw;
+  const double* __restrict mass = a.mass;
   const double* __restrict inv_m = a.inv_m;
   const double* __restrict inv_i = a.inv_i;
   const double* __restrict rad = a.rad;
   const double* __restrict x0 = a.x_build;
+  const float* __restrict near_ref = a.near_ref;
+  const Vec3 gravity{sp.gravity[0], sp.gravity[1], sp.gravity[2]};
+  const double drag = sp.drag, dt = sp.dt;
   std::int64_t largest = 0;  // ordered_bits of the largest displacement; a NaN is passed over
+  std::int64_t largest_near = 0;  // ... from near_ref; a NaN counts as infinity
   TREMOR_SIMD_LOOP
   for (std::int64_t i = begin; i < end; ++i) {
     const double im = inv_m[i];
-    const Vec3 fi = row3(f, i);
-    const Vec3 vi = half_kick(row3(v, i), fi, dt, im);
+    Vec3 fi = row3(f, i);
+    Vec3 v_start = row3(v, i);
+    if constexpr (Finish) {
+      fi = with_body_forces(fi, v_start, gravity, mass[i], drag);
+      v_start = half_kick(v_start, fi, dt, im);
+    }
+    const Vec3 vi = half_kick(v_start, fi, dt, im);
     const Vec3 xi = drift(row3(x, i), vi, dt);
     put_row3(x, i, xi);
     put_row3(v, i, vi);
@@ -90,7 +111,9 @@ TREMOR_HOST_SIMD double kick_drift_free_grains_as(const FreeGrainArrays& a, std:
     if constexpr (Angular) {
       const double ii = inv_i[i];
       const Vec3 ti = row3(t, i);
-      const Vec3 wi = half_kick(row3(w, i), ti, dt, ii);
+      Vec3 w_start = row3(w, i);
+      if constexpr (Finish) w_start = half_kick(w_start, ti, dt, ii);
+      const Vec3 wi = half_kick(w_start, ti, dt, ii);
       put_row3(w, i, wi);
       put_row3(prw, i, half_kick(wi, ti, dt, ii) * rad[i]);
       put_row3(t, i, Vec3{});
@@ -99,27 +122,38 @@ TREMOR_HOST_SIMD double kick_drift_free_grains_as(const FreeGrainArrays& a, std:
       const double dx = xi.x - x0[3 * i], dy = xi.y - x0[3 * i + 1], dz = xi.z - x0[3 * i + 2];
       keep_largest_sq(largest, dx, dy, dz, 0);
     }
+    if constexpr (Near) {  // largest_near_displacement_sq's expression
+      const std::int64_t c = 3 * i;
+      const double dx = xi.x - static_cast<double>(near_ref[c]), dy = xi.y - static_cast<double>(near_ref[c + 1]),
+                   dz = xi.z - static_cast<double>(near_ref[c + 2]);
+      keep_largest_sq(largest_near, dx, dy, dz, infinity_bits);
+    }
   }
-  return from_ordered_bits(largest);
+  return {from_ordered_bits(largest), from_ordered_bits(largest_near)};
 }
 
-// Half-kick, drift and predicted velocities of free grains [begin, end) of a system with
-// time step dt; their forces (and torques) are zeroed. Returns the largest squared
-// displacement from x_build (0 without a build).
-template <bool Angular>
-double kick_drift_free_grains(const FreeGrainArrays& a, std::int64_t begin, std::int64_t end, double dt) {
-  return a.x_build ? kick_drift_free_grains_as<Angular, true>(a, begin, end, dt)
-                   : kick_drift_free_grains_as<Angular, false>(a, begin, end, dt);
+// Half-kick, drift and predicted velocities of free grains [begin, end) of a system; their
+// forces (and torques) are zeroed. Returns the largest squared displacements from x_build
+// (0 without a build) and from near_ref (0 without).
+template <bool Angular, bool Finish>
+LargestDisplacements kick_drift_free_grains(const FreeGrainArrays& a, std::int64_t begin, std::int64_t end,
+                                            const SystemParams& sp) {
+  if (a.near_ref)
+    return a.x_build ? kick_drift_free_grains_as<Angular, true, true, Finish>(a, begin, end, sp)
+                     : kick_drift_free_grains_as<Angular, false, true, Finish>(a, begin, end, sp);
+  return a.x_build ? kick_drift_free_grains_as<Angular, true, false, Finish>(a, begin, end, sp)
+                   : kick_drift_free_grains_as<Angular, false, false, Finish>(a, begin, end, sp);
 }
 
 // Wall grains [begin, end) of one wall, moved with it as
 // move_wall_grain moves one (kernels/walls/walls.hpp; Top: the top wall's, which advance
 // by dx in x): height z, velocity v; then, as for the free grains, their predicted
-// velocities and zeroed force (and torque). Returns the largest squared displacement from
-// x_build (0 without a build).
+// velocities and zeroed force (and torque). Returns the largest squared displacements from
+// x_build (0 without a build) and from near_ref (0 without).
 template <bool Angular, bool Top>
-TREMOR_HOST_SIMD double move_wall_grains(const FreeGrainArrays& a, std::int64_t begin, std::int64_t end, double dt,
-                                         double dx, double z, const Vec3& v) {
+TREMOR_HOST_SIMD LargestDisplacements move_wall_grains(const FreeGrainArrays& a, std::int64_t begin,
+                                                       std::int64_t end, double dt, double dx, double z,
+                                                       const Vec3& v) {
   double* __restrict x = a.x;
   double* __restrict vel = a.v;
   const double* __restrict w = a.w;
@@ -145,7 +179,10 @@ TREMOR_HOST_SIMD double move_wall_grains(const FreeGrainArrays& a, std::int64_t 
       put_row3(t, i, Vec3{});
     }
   }
-  return a.x_build ? largest_build_displacement_sq(x, a.x_build, begin, end) : 0.0;
+  return {a.x_build ? largest_build_displacement_sq(x, a.x_build, begin, end) : 0.0,
+          a.near_ref
+              ? largest_near_displacement_sq(x, a.near_ref, static_cast<int>(begin), static_cast<int>(end))
+              : 0.0};
 }
 
 // Body forces (gravity, drag) on free grains [begin, end) of a system; with Kick, then
@@ -274,39 +311,83 @@ void finish(HostTuned, const State& state) {
 
 }  // namespace detail
 
+namespace detail {
 // kick_drift_predict (kernels/integrate/verlet.hpp) on the host, in one launch: the free
 // grains in SIMD chunks (detail::kick_drift_free_grains), and more items per system for its
 // wall grains (bottom block, then top block, in chunks of as many;
-// detail::move_wall_grains, with the motion of wall_grain_motion).
-template <bool Angular>
-double kick_drift_predict(HostTuned, const State& state, PredictedVelocities& pred,
-                          const DeviceView<double* [3]>& x_build) {
+// detail::move_wall_grains, with the motion of wall_grain_motion). Finish: the free grains
+// get finish_free_grains<true, Angular> first (finish_kick_drift_predict). near: where
+// given and the list's near pairs are valid, their displacement test (NearDisplacement).
+template <bool Angular, bool Finish>
+double kick_drift_predict_grains(HostTuned, const State& state, PredictedVelocities& pred,
+                                 const DeviceView<double* [3]>& x_build, const ContactList* list,
+                                 NearDisplacement* near) {
   pred.resize(state.grains.count);
-  const detail::FreeGrainArrays a = detail::free_grain_arrays(state, &pred, x_build);
+  detail::FreeGrainArrays a = detail::free_grain_arrays(state, &pred, x_build);
+  const int n = state.grains.count;
+  if (near) *near = NearDisplacement{};
+  if (near && list && list->near.valid && static_cast<int>(list->near.x_ref.extent(0)) == n)
+    a.near_ref = list->near.x_ref.data();
   const int wall_chunks = detail::chunks_per_system(state, detail::wall_grain_count);
+  const int free_chunks =
+      detail::chunks_per_system(state, [](const SystemParams& sp) { return sp.free_end - sp.free_begin; });
+  const int per_system = free_chunks + wall_chunks;
   const WallState* walls = state.walls.data();
-  const double largest = detail::max_over_free_chunks(
-      state, "tremor::kick_drift_predict",
-      [=](const SystemParams& sp, int b, int e) { return detail::kick_drift_free_grains<Angular>(a, b, e, sp.dt); },
-      wall_chunks, [=](const SystemParams& sp, int s, int k) {
-        // Wall grains [lo, hi) of the bottom-then-top order (detail::wall_grain).
-        const int lo = k * detail::free_kick_chunk;
-        const int hi = std::min(lo + detail::free_kick_chunk, detail::wall_grain_count(sp));
-        const int bottom = sp.bottom_end - sp.bottom_begin;
-        double r = 0;
-        if (lo < bottom) {
-          const WallGrainMotion m = wall_grain_motion(bottom_wall_grain, sp, walls[s]);
-          r = detail::move_wall_grains<Angular, false>(a, sp.bottom_begin + lo, sp.bottom_begin + std::min(hi, bottom),
-                                                       sp.dt, m.dx, m.z, m.v);
+  const SystemParams* params = state.params.data();
+  // Both maxima in one reduction: the build's as the maximum, the near pairs' negated as
+  // the minimum.
+  Kokkos::MinMaxScalar<double> largest;
+  step_reduce<HostTuned>(
+      Finish ? "tremor::finish_kick_drift_predict" : "tremor::kick_drift_predict", 0, state.systems * per_system,
+      [=](int item, Kokkos::MinMaxScalar<double>& r) {
+        const int s = item / per_system, k = item % per_system;
+        const SystemParams& sp = params[s];
+        LargestDisplacements d;
+        if (k < free_chunks) {
+          const int begin = sp.free_begin + k * free_kick_chunk;
+          const int end = std::min(begin + free_kick_chunk, sp.free_end);
+          if (begin < end) d = detail::kick_drift_free_grains<Angular, Finish>(a, begin, end, sp);
+        } else {
+          // Wall grains [lo, hi) of the bottom-then-top order (detail::wall_grain).
+          const int lo = (k - free_chunks) * detail::free_kick_chunk;
+          const int hi = std::min(lo + detail::free_kick_chunk, detail::wall_grain_count(sp));
+          const int bottom = sp.bottom_end - sp.bottom_begin;
+          if (lo < bottom) {
+            const WallGrainMotion m = wall_grain_motion(bottom_wall_grain, sp, walls[s]);
+            d = detail::move_wall_grains<Angular, false>(a, sp.bottom_begin + lo,
+                                                         sp.bottom_begin + std::min(hi, bottom), sp.dt, m.dx, m.z, m.v);
+          }
+          if (hi > bottom) {
+            const WallGrainMotion m = wall_grain_motion(top_wall_grain, sp, walls[s]);
+            const LargestDisplacements top = detail::move_wall_grains<Angular, true>(
+                a, sp.top_begin + std::max(lo - bottom, 0), sp.top_begin + (hi - bottom), sp.dt, m.dx, m.z, m.v);
+            d.build_sq = std::max(d.build_sq, top.build_sq);
+            d.near_sq = std::max(d.near_sq, top.near_sq);
+          }
         }
-        if (hi > bottom) {
-          const WallGrainMotion m = wall_grain_motion(top_wall_grain, sp, walls[s]);
-          r = std::max(r, detail::move_wall_grains<Angular, true>(a, sp.top_begin + std::max(lo - bottom, 0),
-                                                                  sp.top_begin + (hi - bottom), sp.dt, m.dx, m.z, m.v));
-        }
-        return r;
-      });
-  return a.x_build ? largest : 1e300;
+        if (d.build_sq > r.max_val) r.max_val = d.build_sq;
+        if (-d.near_sq < r.min_val) r.min_val = -d.near_sq;
+      },
+      Kokkos::MinMax<double>(largest));
+  if (a.near_ref) near->largest_sq = std::max(0.0, -largest.min_val);
+  return a.x_build ? largest.max_val : 1e300;
+}
+}  // namespace detail
+
+// near: where given, also the near pairs' displacement test of `list` (NearDisplacement).
+template <bool Angular>
+double kick_drift_predict(HostTuned set, const State& state, PredictedVelocities& pred,
+                          const DeviceView<double* [3]>& x_build, const ContactList* list = nullptr,
+                          NearDisplacement* near = nullptr) {
+  return detail::kick_drift_predict_grains<Angular, false>(set, state, pred, x_build, list, near);
+}
+
+// finish_kick_drift_predict (kernels/integrate/verlet.hpp) on the host.
+template <bool Angular>
+double finish_kick_drift_predict(HostTuned set, const State& state, PredictedVelocities& pred,
+                                 const DeviceView<double* [3]>& x_build, const ContactList* list = nullptr,
+                                 NearDisplacement* near = nullptr) {
+  return detail::kick_drift_predict_grains<Angular, true>(set, state, pred, x_build, list, near);
 }
 
 }  // namespace tremor
