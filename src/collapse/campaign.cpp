@@ -17,17 +17,18 @@
 
 #include <fmt/format.h>
 #include <toml++/toml.h>
+#include <toml++/toml.h>
 
 #include "src/config/config.hpp"
-#include "src/io/detail/h5_handle.hpp"
-#include "src/io/detail/h5_reader.hpp"
+#include "src/h5/handle.hpp"
+#include "src/h5/reader.hpp"
 
 namespace tremor::collapse {
 
 namespace {
 
 namespace fs = std::filesystem;
-using io::detail::H5Reader;
+using h5::H5Reader;
 
 std::string trim(const std::string& s) {
   const std::size_t a = s.find_first_not_of(" \t\r");
@@ -111,20 +112,35 @@ std::vector<double> profile(const H5Reader& r, const std::string& name, hsize_t 
   return r.read_shaped("/profiles/" + name, {K}, "[K]");
 }
 
-// Friction and restitution of the scene stored in run.h5 (nullopt if no run.h5 exists).
+// Friction and restitution of the scene stored in run.h5 (nullopt if no run.h5 exists). Only
+// these two keys are read, not the whole scene: a run written by an older Tremor keeps
+// counting when a newer scene check refuses one of its other keys.
 std::optional<std::pair<double, double>> scene_contact(const fs::path& run_h5) {
   std::error_code ec;
   if (!fs::is_regular_file(run_h5, ec)) return std::nullopt;
   H5Reader r;
   r.file_name = run_h5.string();
-  io::detail::open_hdf5_file(r, run_h5.string());
+  h5::open_hdf5_file(r, run_h5.string());
   const std::string text = r.read_string_dataset("/parameters/toml");
+  toml::table scene;
+#if TOML_EXCEPTIONS
   try {
-    const Config config = parse_config(text, run_h5.string() + ":/parameters/toml");
-    return std::make_pair(config.contact.friction, config.contact.restitution);
-  } catch (const ConfigError& e) {
-    r.fail(fmt::format("/parameters/toml is not a valid scene: {}", e.what()));
+    scene = toml::parse(text, run_h5.string() + ":/parameters/toml");
+  } catch (const toml::parse_error& e) {
+    r.fail(fmt::format("/parameters/toml is not TOML: {}", e.description()));
   }
+#else
+  toml::parse_result parsed = toml::parse(text, run_h5.string() + ":/parameters/toml");
+  if (!parsed) r.fail(fmt::format("/parameters/toml is not TOML: {}", parsed.error().description()));
+  scene = std::move(parsed).table();
+#endif
+  auto number = [&](const char* key) {
+    const std::optional<double> value = scene["contact"][key].value<double>();
+    if (!value || !std::isfinite(*value))
+      r.fail(fmt::format("/parameters/toml has no numeric contact.{} (the resolved scene names every key)", key));
+    return *value;
+  };
+  return std::make_pair(number("friction"), number("restitution"));
 }
 
 }  // namespace
@@ -132,7 +148,7 @@ std::optional<std::pair<double, double>> scene_contact(const fs::path& run_h5) {
 RunInfo read_point(const std::string& campaign_dir, const std::string& point, const std::string& dir,
                    const std::vector<std::pair<std::string, std::string>>& index_values,
                    std::vector<Record>& records, std::size_t run_index) {
-  io::detail::disable_hdf5_error_printing();
+  h5::disable_hdf5_error_printing();
   const fs::path point_dir = fs::path(campaign_dir) / dir;
   RunInfo run;
   run.point = point;
@@ -141,7 +157,7 @@ RunInfo read_point(const std::string& campaign_dir, const std::string& point, co
 
   H5Reader r;
   r.file_name = run.analysis_path;
-  io::detail::open_hdf5_file(r, run.analysis_path);
+  h5::open_hdf5_file(r, run.analysis_path);
   if (const auto format = r.root_string_attribute("format"); !format || *format != "tremor-analysis")
     r.fail(fmt::format("format attribute is {}, expected \"tremor-analysis\" (not written by tremor analyze)",
                        format ? "\"" + *format + "\"" : std::string("missing")));
@@ -207,6 +223,15 @@ RunInfo read_point(const std::string& campaign_dir, const std::string& point, co
   run.layers.u_x = p["u_x"];
   run.layers.u_x_error = p["u_x_error"];
   for (double b : bulk) run.layers.bulk.push_back(b != 0 ? 1 : 0);
+  for (std::size_t k = 0; k < z.size(); ++k) {
+    const bool occupied = !std::isfinite(run.layers.count[k]) || run.layers.count[k] > 0;
+    const bool in_gap = z[k] >= -1e-9 && (!std::isfinite(run.gap.value) || z[k] <= run.gap.value + 1e-9);
+    if (in_gap && occupied && std::isfinite(run.layers.theta[k])) {
+      run.wall_layer_z = z[k];
+      run.theta_wall_layer = {run.layers.theta[k], run.layers.theta_error[k]};
+      break;
+    }
+  }
   for (std::size_t k = 0; k < z.size(); ++k) {
     Record rec;
     rec.run = run_index;
