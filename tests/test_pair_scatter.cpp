@@ -45,7 +45,14 @@ TEST(RowSchedule, SlabCounts) {
   EXPECT_EQ(RowSchedule::slab_count(8.9, 1.5), 3);
   EXPECT_EQ(RowSchedule::slab_count(4.5, 1.5), 3);
   EXPECT_EQ(RowSchedule::slab_count(4.4, 1.5), 1);
-  EXPECT_EQ(RowSchedule::slab_count(100.0, 1.5), 66);
+  // Wide slabs (RowSchedule::wide_slab_cutoffs cutoffs or more) where 6 of them fit.
+  EXPECT_EQ(RowSchedule::slab_count(100.0, 1.5), 9);
+  EXPECT_EQ(RowSchedule::slab_count(100.0, 1.2), 12);
+  EXPECT_EQ(RowSchedule::slab_count(280.0, 1.2), 36);
+  EXPECT_EQ(RowSchedule::slab_count(44.0, 1.2), 6);
+  EXPECT_EQ(RowSchedule::slab_count(30.0, 1.2), 6);  // 2 per phase, narrower than 6 cutoffs
+  EXPECT_EQ(RowSchedule::narrow_slab_count(100.0, 1.5), 66);
+  EXPECT_EQ(RowSchedule::narrow_slab_count(10.0, 1.5), 6);
 }
 
 // Every grain in exactly one item, ascending within it; both grains of every listed pair

@@ -6,8 +6,12 @@
 // without a gather").
 //
 // Each system's cell is cut along x into `slabs` slabs of width L / slabs >= cutoff, a
-// multiple of 3 of them (or a single slab when L < 3 cutoff). A lone system whose grains
-// span more cutoffs in z than its side holds in x is cut along z instead (z is not
+// multiple of 3 of them (or a single slab when L < 3 cutoff): slabs of wide_slab_cutoffs
+// cutoffs or more where the side holds 6 of them, else the narrowest that give 2 slabs per
+// phase (slab_count). A slab's rows reach into its neighbours' grains only near its edges,
+// so the wider the slab, the fewer grains a step loads from memory more than once in a cell
+// larger than the cache (docs/performance.md, "Throughput against N"). A lone system whose
+// grains span more cutoffs in z than its side holds in x is cut along z instead (z is not
 // periodic, so any number of slabs of width >= cutoff will do): a 7 d cell has only 3 x
 // slabs, one per phase, but a 10 d tall packing has 7 z slabs. Each system of an ensemble
 // chooses as it would alone (from its own grains and cutoff), so it keeps its lone order. A grain belongs to the slab
@@ -19,6 +23,7 @@
 // ascending grain index, whether one thread runs everything or many run the slabs.
 // An item is one slab of one system; systems never share an item, so a system's order is
 // the one it has alone.
+#include <algorithm>
 #include <array>
 #include <vector>
 
@@ -36,9 +41,19 @@ struct RowSchedule {
   DeviceView<int*> rows;               // [grains]: grain indices, by item, ascending within one
   std::vector<int> slabs_of_system;    // host: slabs of each system (along x, or z: see build)
 
-  // Slabs of a periodic side L for a pair cutoff: the largest multiple of 3 with
-  // L / slabs >= cutoff, or 1 when there is none.
+  // The width of a wide slab, in cutoffs: at N = 1.3e5 (L = 100 d) 12 slabs, 4 per phase.
+  static constexpr double wide_slab_cutoffs = 6;
+
+  // Slabs of a periodic side L for a pair cutoff, a multiple of 3 with L / slabs >= cutoff:
+  // as many of wide_slab_cutoffs cutoffs or more as fit, if that is 6 or more; else the
+  // narrow count, up to 6 (2 per phase); 1 when L < 3 cutoffs.
   static int slab_count(double L, double cutoff) {
+    const int narrow = narrow_slab_count(L, cutoff);
+    const int wide = 3 * static_cast<int>(L / (3 * wide_slab_cutoffs * cutoff));  // 0 for NaN
+    return wide >= 6 ? wide : std::min(narrow, 6);
+  }
+  // The largest multiple of 3 with L / slabs >= cutoff, or 1 when there is none.
+  static int narrow_slab_count(double L, double cutoff) {
     const int fit = static_cast<int>(L / cutoff);
     return fit >= 3 ? 3 * (fit / 3) : 1;
   }
@@ -52,21 +67,35 @@ struct RowSchedule {
   // Slabs that run at once in the narrowest phase, for n slabs (1 for n < 3).
   static int parallel_width(int n) { return n >= 3 ? n / 3 : 1; }
 
+  // The slabs of one system: its side L and cutoff, the z range [z_lo, z_lo + span] of its
+  // n grains (build() for each system).
+  struct Slabs {
+    int count = 1;
+    SlabAxis axis;
+  };
+  static Slabs choose_slabs(double L, double cutoff, double z_lo, double span, int n) {
+    Slabs out;
+    out.count = slab_count(L, cutoff);
+    out.axis = SlabAxis{0, 0.0, out.count / L};
+    if (n == 0) return out;
+    // z slabs when they let more slabs run at once.
+    const double layers = span / cutoff;
+    const int nz = layers >= 1 && layers < n ? static_cast<int>(layers) : 1;  // false for NaN
+    if (parallel_width(nz) > parallel_width(out.count)) {
+      out.count = nz;
+      out.axis = SlabAxis{2, z_lo, nz / span};
+    }
+    return out;
+  }
+
   // x_build: positions of the last build (wrapped into [0, L) in x); system: each grain's
   // system; cutoffs: per system; offsets: K + 1 ascending grain offsets (system s holds
   // grains [offsets[s], offsets[s+1]), State's blocks).
   void build(const DeviceView<double* [3]>& x_build, const DeviceView<int*>& system, int grains, double L,
              const std::vector<double>& cutoffs, const std::vector<int>& offsets) {
     const int k = static_cast<int>(cutoffs.size());
-    std::vector<int> slabs(static_cast<std::size_t>(k));
-    std::vector<SlabAxis> axes(static_cast<std::size_t>(k));
-    for (int s = 0; s < k; ++s) {
-      const std::size_t us = static_cast<std::size_t>(s);
-      slabs[us] = slab_count(L, cutoffs[us]);
-      axes[us] = SlabAxis{0, 0.0, slabs[us] / L};
-    }
-    // z slabs for a system when they let more slabs run at once; its z range from one team
-    // (min and max are exact, so an ensemble's system sees the numbers it sees alone).
+    // Each system's z range from one team (min and max are exact, so an ensemble's system
+    // sees the numbers it sees alone).
     if (static_cast<int>(system_zrange_.extent(0)) != k || offsets != offsets_) {
       offsets_ = offsets;
       system_zrange_ = detail::make_view<DeviceView<double* [2]>>("schedule_system_zrange", k);
@@ -79,17 +108,14 @@ struct RowSchedule {
     system_z_ranges(HostTuned{}, x_build, system_offsets_, DeviceView<int*>(), k, system_zrange_);
     Kokkos::deep_copy(system_zrange_host_, system_zrange_);
     const auto& zr_host = system_zrange_host_;
+    std::vector<int> slabs(static_cast<std::size_t>(k));
+    std::vector<SlabAxis> axes(static_cast<std::size_t>(k));
     for (int s = 0; s < k; ++s) {
       const std::size_t us = static_cast<std::size_t>(s);
-      const int n = offsets[us + 1] - offsets[us];
-      if (n == 0) continue;
-      const double span = zr_host(s, 1) - zr_host(s, 0);
-      const double layers = span / cutoffs[us];
-      const int nz = layers >= 1 && layers < n ? static_cast<int>(layers) : 1;  // false for NaN
-      if (parallel_width(nz) > parallel_width(slabs[us])) {
-        slabs[us] = nz;
-        axes[us] = SlabAxis{2, zr_host(s, 0), nz / span};
-      }
+      const Slabs sl = choose_slabs(L, cutoffs[us], zr_host(s, 0), zr_host(s, 1) - zr_host(s, 0),
+                                    offsets[us + 1] - offsets[us]);
+      slabs[us] = sl.count;
+      axes[us] = sl.axis;
     }
     if (slabs != slabs_of_system || !item_offset.is_allocated()) layout_items(slabs);
     if (static_cast<int>(system_axis_.extent(0)) != k) {
