@@ -68,6 +68,7 @@ configure_file(src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/tremor/v
 # compute with the same rules as the code they feed.
 set(TREMOR_HOST_SOURCES
   src/config/config.cpp
+  src/config/scene_keys.cpp
   src/scene/scene.cpp
   src/observables/layer_profile.cpp
   src/io/run_file.cpp
@@ -91,6 +92,10 @@ set(TREMOR_HOST_SOURCES
   src/collapse/fits.cpp
   src/collapse/collapse.cpp
   src/collapse/collapse_report.cpp
+  src/io/h5md.cpp
+  src/io/run_warnings.cpp
+  src/io/run_log.cpp
+  src/io/contact_snapshots.cpp
 )
 add_library(tremor_host ${TREMOR_HOST_SOURCES})
 target_include_directories(tremor_host PUBLIC
@@ -113,6 +118,7 @@ add_library(tremor_core
   src/engine/point_run.cpp
   src/engine/preparation.cpp
   src/engine/run_directory.cpp
+  src/engine/run_messages.cpp
   src/engine/run_progress.cpp
   src/engine/run_scene.cpp
   src/engine/run_signals.cpp

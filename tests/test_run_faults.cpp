@@ -328,7 +328,7 @@ std::string unreadable_rows(const std::string& path) {
   if (file < 0) return path + " cannot be opened";
   std::string why;
   std::vector<hsize_t> thermo_rows;
-  for (const char* group : {"/thermo", "/observables", "/observables/walls", "/observables/layers", "/observables/bulk"}) {
+  for (const char* group : {"/thermo", "/samples", "/samples/walls", "/samples/layers", "/samples/bulk"}) {
     if (H5Lexists(file, group, H5P_DEFAULT) <= 0) continue;
     const hid_t g = H5Gopen2(file, group, H5P_DEFAULT);
     H5G_info_t info{};
@@ -349,7 +349,7 @@ std::string unreadable_rows(const std::string& path) {
         std::vector<double> values(n);
         if (n > 0 && H5Dread(object, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) < 0)
           why = std::string(group) + "/" + name + " cannot be read";
-        const bool layer_quantity = std::string(group) == "/observables/layers" || std::string(group) == "/observables/bulk";
+        const bool layer_quantity = std::string(group) == "/samples/layers" || std::string(group) == "/samples/bulk";
         for (const double v : values)
           if (!layer_quantity && !std::isfinite(v)) why = std::string(group) + "/" + name + " holds " + std::to_string(v);
         if (std::string(group) == "/thermo") thermo_rows.push_back(dims[0]);
@@ -368,7 +368,8 @@ std::string unreadable_rows(const std::string& path) {
 // A file-size limit hit at random moments of a run (>= 20 trials): every time the run ends
 // with exit 1 naming the file and errno (or finishes, if the limit was not reached), run.h5
 // stays readable with finite rows, checkpoint.h5 stays valid, and `tremor run --resume`
-// without the limit finishes the run bit for bit as an uninterrupted one.
+// without the limit finishes the run bit for bit as an uninterrupted one, its snapshots and
+// contact frames included.
 TEST(FullDisk, FileSizeLimitAtRandomMomentsLosesNothing) {
   TempDir dir("tremor_test_full_disk");
   // A packing made once, so that each trial is only a short shear.
@@ -380,7 +381,8 @@ TEST(FullDisk, FileSizeLimitAtRandomMomentsLosesNothing) {
                                           "prepare.packing=\"" + dir.file("prep/packing.h5") + "\"", "--set",
                                           "time.steps=3000", "--set", "output.thermo_every=50", "--set",
                                           "sample.every=100", "--set", "output.checkpoint_every=500", "--set",
-                                          "output.snapshot_every=1000", "--threads", "1"};
+                                          "output.snapshot_every=1000", "--set", "output.contacts_every=1000",
+                                          "--threads", "1"};
   const std::string reference = dir.file("reference");
   std::tie(status, log) = tremor(run_args(reference, shear), dir);
   ASSERT_EQ(status, 0) << log;
@@ -409,7 +411,8 @@ TEST(FullDisk, FileSizeLimitAtRandomMomentsLosesNothing) {
     EXPECT_NO_THROW(read_checkpoint(out + "/checkpoint.h5"));
     std::tie(status, log) = tremor({"run", "--resume", out, "--quiet", "--threads", "1"}, dir);
     ASSERT_EQ(status, 0) << log;
-    for (const char* group : {"/thermo", "/observables"}) testing::expect_same_datasets(reference + "/run.h5", out + "/run.h5", group);
+    for (const char* group : {"/thermo", "/samples", "/particles", "/connectivity", "/contacts"})
+      testing::expect_same_datasets(reference + "/run.h5", out + "/run.h5", group);
   }
   std::printf("%d of 20 trials hit the limit\n", hit);
   EXPECT_GE(hit, 10);

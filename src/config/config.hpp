@@ -10,6 +10,8 @@
 #include <string_view>
 #include <vector>
 
+#include "kernels/contact/hooke_params.hpp"  // Damping
+
 namespace tremor {
 
 // Bad input: the message names the key (or grain and step) and the allowed values.
@@ -19,7 +21,6 @@ class ConfigError : public std::runtime_error {
 };
 
 enum class SizeDistribution { uniform, monodisperse, bidisperse };
-enum class DampingMode { restitution, lammps };
 enum class PrepareMode { compress, file };
 
 struct GrainsConfig {
@@ -36,7 +37,7 @@ struct GrainsConfig {
 struct ContactConfig {
   double kn = 1.0;                   // contact.kn [E d]
   double kt_over_kn = 2.0 / 7.0;     // contact.kt_over_kn
-  DampingMode damping = DampingMode::restitution;  // contact.damping
+  Damping damping = Damping::restitution;  // contact.damping (kernels/contact/hooke_params.hpp)
   double restitution = 0.5;          // contact.restitution (e_n), restitution mode
   double gamma_n = 0.0;              // contact.gamma_n [1/time], lammps mode (required there)
   double gammat_over_gamman = 0.5;   // contact.gammat_over_gamman
@@ -102,6 +103,8 @@ struct OutputConfig {
   double progress_interval = 1.0;    // output.progress_interval [s] of wall time
   std::int64_t snapshot_every = 0;   // output.snapshot_every [steps]: H5MD particle snapshots; 0 = none
   std::int64_t checkpoint_every = 100000;  // output.checkpoint_every [shear steps]: checkpoint.h5; 0 = none
+  std::int64_t contacts_every = 0;   // output.contacts_every [shear steps]: per-contact frames in run.h5; 0 = none
+  std::string author;                // output.author: /h5md/author of run.h5; empty = the login name
 };
 
 // In-situ layer measurements of the shear phase (physics.md section 4; docs/output.md).

@@ -7,6 +7,8 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "kernels/kernel_set.hpp"
 #include "src/config/config.hpp"
@@ -15,6 +17,7 @@
 #include "src/engine/preparation.hpp"
 #include "src/engine/run_directory.hpp"
 #include "src/engine/run_faults.hpp"
+#include "src/engine/run_messages.hpp"
 #include "src/engine/run_progress.hpp"
 #include "src/engine/run_system.hpp"
 #include "src/engine/shear_loop.hpp"
@@ -29,9 +32,9 @@ namespace tremor {
 // The Simulation a run builds for a scene: the scene's contact law, skins and kernel set.
 Simulation new_simulation(const HostScene& scene, const Config& config, KernelSetName kernels);
 
-// The configuration's warnings (config_warnings) on stderr, and prepare.packing read: a
-// bad packing fails before run.h5 is created.
-std::optional<PackingData> start_of_run(const Config& config, const RunOptions& options);
+// The configuration's warnings (config_warnings), appended to `warnings` (NewRun says them),
+// and prepare.packing read: a bad packing fails before run.h5 is created.
+std::optional<PackingData> start_of_run(const Config& config, std::vector<std::string>& warnings);
 
 // The system a run starts from: the scene's grains, or prepare.packing's.
 HostScene initial_scene(const Config& config, const std::optional<PackingData>& packing);
@@ -41,6 +44,7 @@ struct ResumeData {
   Config config;
   CheckpointData checkpoint;
   std::string what;  // "checkpoint file 'DIR/checkpoint.h5'", for messages
+  std::vector<std::string> warnings;  // of the checks, said when the run starts
 };
 
 // The checks of a resume, before anything in DIR is touched; nullopt (with a message unless
@@ -84,12 +88,29 @@ class PointRun {
     if (phase_ == Phase::finished) return 0;
     return config_.derived.shear_steps - (phase_ == Phase::shearing ? run_->done : 0);
   }
+  // The error that ended the run, for its run.log (the caller reports it on stderr).
+  void log_end(const std::string& what) { messages_.log(what); }
 
  protected:
   enum class Phase { preparing, shearing, finished };
 
-  PointRun(const Config& config, const RunOptions& options, const RunFaults& faults, RunSystem& system)
-      : config_(config), options_(options), faults_(faults), dir_(options.out_dir), sys_(system), health_(config) {}
+  // warnings: what the checks before the run found (start_of_run, read_resume), said in start().
+  PointRun(const Config& config, const RunOptions& options, const RunFaults& faults, RunSystem& system,
+           std::vector<std::string> warnings)
+      : config_(config),
+        options_(options),
+        faults_(faults),
+        dir_(options.out_dir),
+        sys_(system),
+        health_(config),
+        messages_(options.quiet),
+        warnings_(std::move(warnings)) {}
+
+  // The log's header (the command line, the version and kernels, the scene's hash and the
+  // run's id), then the warnings of the checks (kept for run.h5 until attach_file()).
+  void open_log(const std::string& first_line);
+  // run.h5 from now on gets the warnings, those said before included.
+  void attach_file() { messages_.attach(file_.get()); }
 
   // The new run's shear phase once prepared (NewRun).
   virtual void begin_shear(std::int64_t prep_steps) = 0;
@@ -112,6 +133,9 @@ class PointRun {
   std::unique_ptr<ShearRun> run_;
   std::unique_ptr<ShearLoop> shear_;
   std::string run_id_;  // the run's identity, in run.h5, packing.h5, checkpoint.h5 and final.h5
+  RunMessages messages_;
+  std::vector<std::string> warnings_;  // of the checks before start(), until said
+  std::int64_t warning_step_ = -1;     // the run's step of those warnings (-1: before its first)
 };
 
 // A new run of a scene into its (prepared) output directory: the preparation, then the shear.
@@ -119,9 +143,10 @@ class NewRun final : public PointRun {
  public:
   // packing: prepare.packing as read (prepare.mode = "file"), else nullptr; kept by pointer.
   // overwritten: the earlier run of --overwrite (nullptr: none), discarded at the first checkpoint.
+  // warnings: start_of_run's.
   NewRun(const Config& config, const RunOptions& options, const RunFaults& faults, RunSystem& system,
-         const PackingData* packing, OverwrittenRun* overwritten = nullptr)
-      : PointRun(config, options, faults, system), packing_(packing), overwritten_(overwritten) {}
+         const PackingData* packing, OverwrittenRun* overwritten, std::vector<std::string> warnings)
+      : PointRun(config, options, faults, system, std::move(warnings)), packing_(packing), overwritten_(overwritten) {}
 
   void before_initialize() override;
   void start() override;
@@ -138,7 +163,7 @@ class NewRun final : public PointRun {
 class ResumedRun final : public PointRun {
  public:
   ResumedRun(const RunOptions& options, const RunFaults& faults, RunSystem& system, const ResumeData& data)
-      : PointRun(data.config, options, faults, system), data_(data) {}
+      : PointRun(data.config, options, faults, system, data.warnings), data_(data) {}
 
   void start() override;
 

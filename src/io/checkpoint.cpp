@@ -27,6 +27,7 @@
 #include "src/h5/read.hpp"
 #include "src/h5/scalar.hpp"
 #include "src/h5/space.hpp"
+#include "src/h5/units.hpp"
 #include "tremor/version.hpp"
 
 namespace tremor {
@@ -72,9 +73,11 @@ H5Group create_group(hid_t file, const std::string& path) {
 
 // A 1-D dataset of `values` (chunked, like every dataset Tremor writes).
 template <class T>
-void write_series(hid_t group, const char* name, const std::vector<T>& values, const std::string& object) {
+void write_series(hid_t group, const char* name, const std::vector<T>& values, const char* unit,
+                  const std::string& object) {
   const auto chunk = static_cast<hsize_t>(std::clamp<std::size_t>(values.size(), 1, 1u << 16));
   AppendableDataset<T> dataset(group, name, {}, chunk, object);
+  h5::write_unit_attribute(dataset.id(), unit, object);
   for (const T& v : values) dataset.push(v);
   dataset.write_buffered();
 }
@@ -233,7 +236,8 @@ void validate(const CheckpointData& c) {
         {"threads", c.threads},
         {"thermo_rows", c.thermo_rows},
         {"observable_samples", c.observable_samples},
-        {"snapshots", c.snapshots}})
+        {"snapshots", c.snapshots},
+        {"contact_frames", c.contact_frames}})
     require_count(name, value);
   if (c.shear_steps_done > c.shear_steps_total)
     throw std::runtime_error(fmt::format("shear_steps_done = {} exceeds shear_steps_total = {}", c.shear_steps_done,
@@ -275,7 +279,7 @@ void write_file(const std::string& path, const CheckpointData& c) {
   write_fixed_string_attribute(root, "run_id", c.run_id, "/");
   write_fixed_string_attribute(root, "scene_hash", scene_hash_of(c.config_toml), "/");
   write_int_attribute(root, "threads", c.threads, "/");
-  write_string_attribute(root, "kernels", c.kernels, "/");
+  write_fixed_string_attribute(root, "kernels", c.kernels, "/");
   write_int_attribute(root, "shear_steps_done", c.shear_steps_done, "/");
   write_int_attribute(root, "shear_steps_total", c.shear_steps_total, "/");
   write_int_attribute(root, "preparation_steps", c.preparation_steps, "/");
@@ -291,8 +295,9 @@ void write_file(const std::string& path, const CheckpointData& c) {
     write_int_attribute(run.get(), "thermo_rows", c.thermo_rows, "/run_file");
     write_int_attribute(run.get(), "observable_samples", c.observable_samples, "/run_file");
     write_int_attribute(run.get(), "snapshots", c.snapshots, "/run_file");
-    write_series<std::int64_t>(run.get(), "snapshot_step", c.snapshot_steps, "/run_file/snapshot_step");
-    write_series<double>(run.get(), "snapshot_time", c.snapshot_times, "/run_file/snapshot_time");
+    write_int_attribute(run.get(), "contact_frames", c.contact_frames, "/run_file");
+    write_series<std::int64_t>(run.get(), "snapshot_step", c.snapshot_steps, "1", "/run_file/snapshot_step");
+    write_series<double>(run.get(), "snapshot_time", c.snapshot_times, "tau", "/run_file/snapshot_time");
   }
   {
     const H5Group layers = create_group(root, "/layers");
@@ -350,6 +355,10 @@ CheckpointData read_file(const std::string& path) {
     c.thermo_rows = read_int_attribute(root, "/run_file", "thermo_rows");
     c.observable_samples = read_int_attribute(root, "/run_file", "observable_samples");
     c.snapshots = read_int_attribute(root, "/run_file", "snapshots");
+    // Checkpoints written before output.contacts_every have none.
+    const htri_t frames = H5Aexists_by_name(root, "/run_file", "contact_frames", H5P_DEFAULT);
+    h5_check(frames, "H5Aexists_by_name", "attribute 'contact_frames' of /run_file");
+    c.contact_frames = frames > 0 ? read_int_attribute(root, "/run_file", "contact_frames") : 0;
     c.snapshot_steps = read_series<std::int64_t>(root, "/run_file/snapshot_step");
     c.snapshot_times = read_series<double>(root, "/run_file/snapshot_time");
   }

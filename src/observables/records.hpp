@@ -1,6 +1,6 @@
 #pragma once
 // The rows of a run's time series: a thermo row (/thermo of run.h5, every
-// output.thermo_every steps) and a sample (/observables, every sample.every shear steps),
+// output.thermo_every steps) and a sample (/samples, every sample.every shear steps),
 // and how they are made from one system's wall state (time, strain, wall heights and
 // forces, mu_wall), its grain sums (kernels/sample/sample_data.hpp) and its layer profile
 // (src/observables/layer_profile.hpp). Simulation::thermo and Ensemble::thermo make thermo
@@ -17,8 +17,8 @@ namespace tremor {
 // One thermo sample (every output.thermo_every steps). Forces are the total contact forces
 // exerted by grains on each wall (the top-wall external load -p L^2 is not included).
 struct ThermoRecord {
-  std::int64_t step = 0;
-  double time = 0;
+  std::int64_t step = 0;          // the run's step index (ShearStart, src/io/run_file.hpp)
+  double time = 0;                // the run's time (ShearStart)
   double strain = 0;
   double z_top = 0;               // top-wall grain-centre height
   double z_bottom = 0;            // bottom-wall grain-centre height
@@ -33,10 +33,11 @@ struct ThermoRecord {
   int phase = 0;                  // 0 = preparation, 1 = shear
 };
 
-// One sample: the time since the shear started, the walls and the layer profile.
+// One sample: the run's step and time (ShearStart, src/io/run_file.hpp), the walls and the
+// layer profile.
 struct SampleRecord {
-  std::int64_t step = 0;          // time step index
-  double time = 0;                // since the shear started (WallState::time)
+  std::int64_t step = 0;          // time-step index from the start of the run
+  double time = 0;                // time since the start of the run
   double strain = 0;
   double z_top = 0;               // top-wall grain-centre height
   double z_bottom = 0;            // bottom-wall grain-centre height
@@ -75,7 +76,8 @@ inline ThermoRecord thermo_record(std::int64_t step, const WallState& w, const T
   return r;
 }
 
-// The record of a sample at `step` with wall state `walls` (time, strain, heights, forces).
+// The record of a sample at `step` with wall state `walls` (time, strain, heights, forces);
+// its time is the drive clock's, to which the run adds the shear start's time.
 inline SampleRecord sample_record(std::int64_t step, const WallState& walls, LayerProfile profile) {
   SampleRecord r;
   set_wall_columns(r, step, walls);
