@@ -73,13 +73,13 @@
 #include "kernels/check/health.hpp"
 #include "kernels/launch.hpp"
 #include "kernels/step.hpp"
-#include "src/io/packing_file.hpp"
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
-#include "src/engine/state_transfer.hpp"
 #include "src/engine/ensemble.hpp"
 #include "src/engine/simulation.hpp"
 #include "src/engine/simulation_batch.hpp"
+#include "src/engine/state_transfer.hpp"
+#include "src/io/packing_file.hpp"
 #include "src/io/run_file.hpp"
 #include "src/scene/scene.hpp"
 #include "tremor/version.hpp"
@@ -117,9 +117,9 @@ std::uint64_t pair_key(int i, int j) {
 }
 
 struct Packing {
-  std::vector<HostGrain> grains;   // bottom wall, top wall, free; index == id
-  WallState walls;                 // at the end of the preparation
-  HistoryMap history;              // non-zero tangential histories
+  std::vector<HostGrain> grains;  // bottom wall, top wall, free; index == id
+  WallState walls;                // at the end of the preparation
+  HistoryMap history;             // non-zero tangential histories
   int bottom = 0, top = 0, free = 0;
   std::int64_t steps = 0, rebuilds = 0;
   double seconds = 0, ke_ratio = 0;
@@ -306,7 +306,6 @@ std::size_t restore_history(tremor::ContactList& list, const HistoryMap& history
   return found;
 }
 
-
 // ---------------------------------------------------------------------------------------
 // Cases and their simulations.
 
@@ -316,10 +315,10 @@ struct Case {
   int tiles = 1;
   bool sort = false;
   tremor::KernelChoice kernels = tremor::KernelChoice::specialised;
-  std::int64_t warmup = 0;           // shear steps before timing
-  std::int64_t steps_per_iter = 0;   // steps per benchmark iteration
+  std::int64_t warmup = 0;          // shear steps before timing
+  std::int64_t steps_per_iter = 0;  // steps per benchmark iteration
   int iterations = 1;
-  std::int64_t split_steps = 0;      // steps of the instrumented loop (0: none)
+  std::int64_t split_steps = 0;  // steps of the instrumented loop (0: none)
 };
 
 struct Context {
@@ -396,13 +395,14 @@ void bm_shear(benchmark::State& st, const Case& c) {
   set_common_counters(st, *sim);
   st.counters["p_steps/s"] = benchmark::Counter(psteps, benchmark::Counter::kIsRate);
   st.counters["steps"] = static_cast<double>(steps);
-  st.counters["rebuilds/1k"] = 1000.0 * static_cast<double>(rebuilds) / static_cast<double>(std::max<std::int64_t>(steps, 1));
+  st.counters["rebuilds/1k"] =
+      1000.0 * static_cast<double>(rebuilds) / static_cast<double>(std::max<std::int64_t>(steps, 1));
   // Launches that found the near pairs again (ContactList::NearPairs), per 1000 steps.
   st.counters["near_builds/1k"] = 1000.0 * static_cast<double>(sim->neighbors().contacts().near.builds - n0) /
                                   static_cast<double>(std::max<std::int64_t>(steps, 1));
   std::fprintf(stderr, "bench: %s (kernels: %s %s): %lld steps in %.3f s, %.4g p-steps/s (chrono), %lld rebuilds\n",
-               c.name.c_str(), tremor::kernel_set_label(sim->kernels()), sim->kernel_variant().c_str(), static_cast<long long>(steps), wall, psteps / wall,
-               static_cast<long long>(rebuilds));
+               c.name.c_str(), tremor::kernel_set_label(sim->kernels()), sim->kernel_variant().c_str(),
+               static_cast<long long>(steps), wall, psteps / wall, static_cast<long long>(rebuilds));
   finish(st, *sim);
 }
 
@@ -443,7 +443,8 @@ void bm_health(benchmark::State& st, const Case& c) {
   int calls = 0;
   for (auto _ : st) {
     t0 = Clock::now();
-    const tremor::HealthCounts h = tremor::check_health(sim->state(), sim->neighbors().contacts(), tremor::HealthLimits{});
+    const tremor::HealthCounts h =
+        tremor::check_health(sim->state(), sim->neighbors().contacts(), tremor::HealthLimits{});
     Kokkos::fence();
     check_seconds += seconds_since(t0);
     if (!h.ok()) st.SkipWithError("the health check failed on the benchmark state");
@@ -460,8 +461,7 @@ void bm_health(benchmark::State& st, const Case& c) {
   st.counters["last_good_ms"] = 1e3 * copy_seconds;
   st.counters["step_ms"] = 1e3 * step_seconds;
   st.counters["overhead_per_1000_steps_%"] = 100.0 * (check_seconds + copy_seconds) / (1000.0 * step_seconds);
-  std::fprintf(stderr,
-               "bench: %s: health check %.3g ms, last-good copy %.3g ms, step %.3g ms: %.3g%% of 1000 steps\n",
+  std::fprintf(stderr, "bench: %s: health check %.3g ms, last-good copy %.3g ms, step %.3g ms: %.3g%% of 1000 steps\n",
                c.name.c_str(), 1e3 * check_seconds, 1e3 * copy_seconds, 1e3 * step_seconds,
                100.0 * (check_seconds + copy_seconds) / (1000.0 * step_seconds));
 }
@@ -502,8 +502,8 @@ std::unique_ptr<tremor::Ensemble> make_ensemble(const EnsembleCase& c) {
   const Config& cfg = *c.config;
   std::vector<int> small_of;
   const std::vector<HostScene> scenes = ensemble_scenes(c, small_of);
-  auto ens = std::make_unique<tremor::Ensemble>(scenes, damping_of(cfg), cfg.neighbor.skin, cfg.neighbor.near_skin,
-                                                g_kernels);
+  auto ens =
+      std::make_unique<tremor::Ensemble>(scenes, damping_of(cfg), cfg.neighbor.skin, cfg.neighbor.near_skin, g_kernels);
   ens->initialize();
   std::vector<int> packing_of;  // ensemble index -> packing index
   for (int k = 0; k < c.copies; ++k)
@@ -520,9 +520,9 @@ std::unique_ptr<tremor::Ensemble> make_ensemble(const EnsembleCase& c) {
 std::unique_ptr<tremor::SimulationBatch> make_batch(const EnsembleCase& c) {
   const Config& cfg = *c.config;
   std::vector<int> small_of;
-  auto batch = std::make_unique<tremor::SimulationBatch>(ensemble_scenes(c, small_of), damping_of(cfg),
-                                                         cfg.neighbor.skin, tremor::KernelChoice::specialised,
-                                                         cfg.neighbor.near_skin, g_kernels);
+  auto batch =
+      std::make_unique<tremor::SimulationBatch>(ensemble_scenes(c, small_of), damping_of(cfg), cfg.neighbor.skin,
+                                                tremor::KernelChoice::specialised, cfg.neighbor.near_skin, g_kernels);
   batch->initialize();
   std::size_t found = 0;
   for (int k = 0; k < c.copies; ++k)
@@ -581,8 +581,8 @@ void time_systems(benchmark::State& st, const EnsembleCase& c, Layout& systems) 
   st.counters["steps"] = static_cast<double>(steps);
   // Ensemble: rebuild events (one or more systems rebuilt at a step); batch: the rebuilds of
   // all systems together; per 1000 steps.
-  st.counters["rebuilds/1k"] = 1000.0 * static_cast<double>(rebuild_count(systems) - r0) /
-                               static_cast<double>(std::max<std::int64_t>(steps, 1));
+  st.counters["rebuilds/1k"] =
+      1000.0 * static_cast<double>(rebuild_count(systems) - r0) / static_cast<double>(std::max<std::int64_t>(steps, 1));
   std::fprintf(stderr, "bench: %s: K = %d, N = %d, %lld steps in %.3f s (cpu %.3f s), %.4g p-steps/s, %.4g per cpu-s\n",
                c.name.c_str(), c.copies, n, static_cast<long long>(steps), wall, cpu, psteps / wall, psteps / cpu);
   bool ok = true;
@@ -607,8 +607,8 @@ void bm_ensemble(benchmark::State& st, const EnsembleCase& c) {
 // Instrumented loop: advance<Variant>'s stage calls one by one, fenced and timed.
 
 enum Stage { integration, walls, neighbour, pair_forces, body_and_kick, output, stages };
-const char* const stage_names[stages] = {"integration", "walls", "neighbour", "forces: pair", "forces: finish",
-                                         "output"};
+const char* const stage_names[stages] = {"integration",  "walls",          "neighbour",
+                                         "forces: pair", "forces: finish", "output"};
 
 struct SplitResult {
   std::string name;
@@ -687,7 +687,8 @@ enum class LaunchKind { exec_space, serial, step_for };
 // One step_for launch of kernel set Set (a device lambda cannot be defined in a generic lambda).
 template <class Set>
 void launch_once(const Kokkos::View<double*, tremor::MemSpace>& out) {
-  tremor::detail::step_for<Set>("bench::launch", 0, 1, KOKKOS_LAMBDA(int i) { out(i) += 1; });
+  tremor::detail::step_for<Set>(
+      "bench::launch", 0, 1, KOKKOS_LAMBDA(int i) { out(i) += 1; });
 }
 
 void bm_launch(benchmark::State& st, LaunchKind kind) {
@@ -695,7 +696,8 @@ void bm_launch(benchmark::State& st, LaunchKind kind) {
   for (auto _ : st) {
     switch (kind) {
       case LaunchKind::exec_space:
-        Kokkos::parallel_for("bench::launch", Kokkos::RangePolicy<tremor::ExecSpace>(0, 1), KOKKOS_LAMBDA(int i) { out(i) += 1; });
+        Kokkos::parallel_for(
+            "bench::launch", Kokkos::RangePolicy<tremor::ExecSpace>(0, 1), KOKKOS_LAMBDA(int i) { out(i) += 1; });
         break;
       case LaunchKind::serial:
 #if defined(KOKKOS_ENABLE_SERIAL)
@@ -728,8 +730,8 @@ void bm_split(benchmark::State& st, const Case& c) {
                         "." + std::to_string(KOKKOS_VERSION % 100);
   info.backend = tremor::ExecSpace::name();
   info.threads = tremor::ExecSpace().concurrency();
-  const std::string path = g_ctx->tmp_dir + "/tremor_bench_" + std::to_string(static_cast<long>(getpid())) + "_" +
-                           c.name + ".h5";
+  const std::string path =
+      g_ctx->tmp_dir + "/tremor_bench_" + std::to_string(static_cast<long>(getpid())) + "_" + c.name + ".h5";
   SplitResult res;
   res.name = c.name;
   res.kernels = std::string(tremor::kernel_set_label(sim->kernels())) + " " + sim->kernel_variant();
@@ -763,7 +765,8 @@ void bm_split(benchmark::State& st, const Case& c) {
   res.rebuilds = sim->neighbors().rebuilds() - r0;
   res.pairs = sim->neighbors().contacts().pairs;
   set_common_counters(st, *sim);
-  const double psteps = static_cast<double>(res.n) * static_cast<double>(res.steps) * static_cast<double>(st.iterations());
+  const double psteps =
+      static_cast<double>(res.n) * static_cast<double>(res.steps) * static_cast<double>(st.iterations());
   st.counters["p_steps/s"] = benchmark::Counter(psteps, benchmark::Counter::kIsRate);
   st.counters["steps"] = static_cast<double>(res.steps * st.iterations());
   st.counters["rebuilds/1k"] = 1000.0 * static_cast<double>(res.rebuilds) /
@@ -780,11 +783,12 @@ void bm_split(benchmark::State& st, const Case& c) {
 
 void print_splits() {
   for (const SplitResult& r : g_splits) {
-    std::printf("\nTime split: %s, N = %d (%d free + %d wall), %d thread(s), %s, kernels: %s, dt = %.5g, %lld "
-                "steps, %lld rebuilds, %d pairs in the list, thermo every %lld steps (%lld rows)\n",
-                r.name.c_str(), r.n, r.n_free, r.n - r.n_free, r.threads, r.backend.c_str(), r.kernels.c_str(), r.dt,
-                static_cast<long long>(r.steps), static_cast<long long>(r.rebuilds), r.pairs,
-                static_cast<long long>(r.thermo_every), static_cast<long long>(r.thermo_rows));
+    std::printf(
+        "\nTime split: %s, N = %d (%d free + %d wall), %d thread(s), %s, kernels: %s, dt = %.5g, %lld "
+        "steps, %lld rebuilds, %d pairs in the list, thermo every %lld steps (%lld rows)\n",
+        r.name.c_str(), r.n, r.n_free, r.n - r.n_free, r.threads, r.backend.c_str(), r.kernels.c_str(), r.dt,
+        static_cast<long long>(r.steps), static_cast<long long>(r.rebuilds), r.pairs,
+        static_cast<long long>(r.thermo_every), static_cast<long long>(r.thermo_rows));
     std::printf("  %-22s %10s %8s %14s\n", "stage", "seconds", "%", "us/step");
     double sum = 0;
     auto row = [&](const char* name, double s) {
@@ -880,8 +884,8 @@ int main(int argc, char** argv) {
 
   Context ctx;
   g_ctx = &ctx;
-  const std::string scene = scene_opt.empty() ? std::string(TREMOR_SOURCE_DIR) + "/inputs/paper_novib.toml"
-                                              : scene_opt.back();
+  const std::string scene =
+      scene_opt.empty() ? std::string(TREMOR_SOURCE_DIR) + "/inputs/paper_novib.toml" : scene_opt.back();
   try {
     if (!tiles_opt.empty()) ctx.tiles = std::stoi(tiles_opt.back());
     ctx.novib = tremor::load_config(scene, sets);
@@ -1002,12 +1006,12 @@ int main(int argc, char** argv) {
   std::vector<EnsembleCase> ensembles, batches;
   for (const auto& [scene_name, config] : {std::make_pair("novib", &ctx.novib), std::make_pair("gamma10", &ctx.vib)}) {
     for (int copies : ensemble_copies)
-      ensembles.push_back({"ensemble/" + std::string(scene_name) + "/" + std::to_string(copies), config, copies, 100,
-                           500, 1});
+      ensembles.push_back(
+          {"ensemble/" + std::string(scene_name) + "/" + std::to_string(copies), config, copies, 100, 500, 1});
     // The same systems in the host layout (K = 2: one system per thread on two cores).
     for (int copies : batch_copies)
-      batches.push_back({"batch/" + std::string(scene_name) + "/" + std::to_string(copies), config, copies, 100, 500,
-                         1});
+      batches.push_back(
+          {"batch/" + std::string(scene_name) + "/" + std::to_string(copies), config, copies, 100, 500, 1});
   }
   if (!steps_opt.empty()) {
     for (EnsembleCase& c : ensembles) c.steps_per_iter = cases.front().steps_per_iter;
@@ -1032,10 +1036,13 @@ int main(int argc, char** argv) {
           ->Iterations(1)
           ->Unit(benchmark::kMillisecond)
           ->UseRealTime();
-  for (const auto& [name, kind] : {std::make_pair("launch/exec_space", LaunchKind::exec_space),
-                                   std::make_pair("launch/serial", LaunchKind::serial),
-                                   std::make_pair("launch/step_for", LaunchKind::step_for)})
-    benchmark::RegisterBenchmark(name, bm_launch, kind)->Iterations(100000)->Unit(benchmark::kMicrosecond)->UseRealTime();
+  for (const auto& [name, kind] :
+       {std::make_pair("launch/exec_space", LaunchKind::exec_space),
+        std::make_pair("launch/serial", LaunchKind::serial), std::make_pair("launch/step_for", LaunchKind::step_for)})
+    benchmark::RegisterBenchmark(name, bm_launch, kind)
+        ->Iterations(100000)
+        ->Unit(benchmark::kMicrosecond)
+        ->UseRealTime();
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   print_splits();

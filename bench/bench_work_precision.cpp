@@ -33,8 +33,8 @@
 #include <string>
 #include <vector>
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <CLI/CLI.hpp>
 
 #include "kernels/contact/hooke_history.hpp"
 #include "src/engine/simulation.hpp"
@@ -63,9 +63,7 @@ double cpu_seconds() {
 class Stopwatch {
  public:
   Stopwatch() : wall_start_(std::chrono::steady_clock::now()), cpu_start_(cpu_seconds()) {}
-  double wall() const {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start_).count();
-  }
+  double wall() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start_).count(); }
   double cpu() const { return cpu_seconds() - cpu_start_; }
 
  private:
@@ -160,8 +158,8 @@ std::vector<HostGrain> gas_grains(const GasCase& c, double* box, std::uint64_t s
   for (int iz = 0; iz < c.layers; ++iz)
     for (int iy = 0; iy < c.per_side; ++iy)
       for (int ix = 0; ix < c.per_side; ++ix) {
-        HostGrain h = grain((ix + 0.5) * c.lattice, (iy + 0.5) * c.lattice, (iz + 1) * c.lattice,
-                            0.5 * rng.uniform(0.8, 1.2));
+        HostGrain h =
+            grain((ix + 0.5) * c.lattice, (iy + 0.5) * c.lattice, (iz + 1) * c.lattice, 0.5 * rng.uniform(0.8, 1.2));
         for (double& v : h.velocity) v = rng.uniform(-c.speed, c.speed);
         g.push_back(h);
       }
@@ -294,8 +292,9 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     const std::vector<double> ratios = parse_ratios(ratios_text);
-    std::string json = fmt::format("{{\n \"threads\": {},\n \"backend\": \"{}\",\n", Kokkos::DefaultExecutionSpace().concurrency(),
-                                   Kokkos::DefaultExecutionSpace::name());
+    std::string json =
+        fmt::format("{{\n \"threads\": {},\n \"backend\": \"{}\",\n", Kokkos::DefaultExecutionSpace().concurrency(),
+                    Kokkos::DefaultExecutionSpace::name());
     json += fmt::format(" \"tc_min_e05\": {:.17g},\n \"tc_min_e1\": {:.17g},\n \"impacts\": [\n", scene_tc_min(0.5),
                         scene_tc_min(1.0));
     const std::vector<ImpactCase> impacts = {
@@ -310,9 +309,10 @@ int main(int argc, char** argv) {
       const double m_upper = sphere_mass(c.r_upper), m_lower = sphere_mass(c.r_lower);
       const double meff = c.wall ? m_upper : m_upper * m_lower / (m_upper + m_lower);
       const double tc_pair = contact_time(1.0, restitution_gamma_n(1.0, c.restitution, meff), meff);
-      json += fmt::format("  {{\"label\": \"{}\", \"restitution_target\": {:.17g}, \"contact_time_target\": {:.17g}, "
-                          "\"points\": [\n",
-                          c.label, c.restitution, tc_pair);
+      json += fmt::format(
+          "  {{\"label\": \"{}\", \"restitution_target\": {:.17g}, \"contact_time_target\": {:.17g}, "
+          "\"points\": [\n",
+          c.label, c.restitution, tc_pair);
       for (std::size_t j = 0; j < ratios.size(); ++j) {
         const Stopwatch clock;
         double e_sum = 0, sq_sum = 0, max_error = 0, tc_sum = 0;
@@ -327,14 +327,16 @@ int main(int argc, char** argv) {
           steps += p.steps;
         }
         const double e_mean = e_sum / phases, rms = std::sqrt(sq_sum / phases), tc_mean = tc_sum / phases;
-        std::printf("impact %-36s dt = t_c/%-5.0f e = %.8f (target %.2f)  rms error %.2e  max %.2e  "
-                    "t_contact = %.5f (target %.5f)\n",
-                    c.label.c_str(), 1.0 / ratios[j], e_mean, c.restitution, rms, max_error, tc_mean, tc_pair);
-        json += fmt::format("   {{\"dt_over_tc\": {:.17g}, \"restitution\": {:.17g}, \"rms_error\": {:.6e}, "
-                            "\"max_error\": {:.6e}, \"contact_time\": {:.17g}, \"phases\": {}, \"steps\": {}, "
-                            "\"wall_s\": {:.6g}, \"cpu_s\": {:.6g}}}{}\n",
-                            ratios[j], e_mean, rms, max_error, tc_mean, phases, steps, clock.wall(), clock.cpu(),
-                            j + 1 < ratios.size() ? "," : "");
+        std::printf(
+            "impact %-36s dt = t_c/%-5.0f e = %.8f (target %.2f)  rms error %.2e  max %.2e  "
+            "t_contact = %.5f (target %.5f)\n",
+            c.label.c_str(), 1.0 / ratios[j], e_mean, c.restitution, rms, max_error, tc_mean, tc_pair);
+        json += fmt::format(
+            "   {{\"dt_over_tc\": {:.17g}, \"restitution\": {:.17g}, \"rms_error\": {:.6e}, "
+            "\"max_error\": {:.6e}, \"contact_time\": {:.17g}, \"phases\": {}, \"steps\": {}, "
+            "\"wall_s\": {:.6g}, \"cpu_s\": {:.6g}}}{}\n",
+            ratios[j], e_mean, rms, max_error, tc_mean, phases, steps, clock.wall(), clock.cpu(),
+            j + 1 < ratios.size() ? "," : "");
       }
       json += fmt::format("  ]}}{}\n", k + 1 < impacts.size() ? "," : "");
     }
@@ -350,23 +352,25 @@ int main(int argc, char** argv) {
       const int n_free = c.per_side * c.per_side * c.layers;
       const double L = c.per_side * c.lattice, height = (c.layers + 1) * c.lattice - 1.0;
       const double phi = n_free * (pi / 6.0) * 1.04 / (L * L * height);  // <D^3> = 1.04 for 0.8..1.2
-      json += fmt::format("  {{\"label\": \"{}\", \"free_grains\": {}, \"wall_grains\": {}, \"packing_fraction\": {:.4f}, "
-                          "\"duration_tc\": {:.17g}, \"friction\": 0, \"restitution\": 1, \"points\": [\n",
-                          c.label, n_free, 2 * wall_grains_per_side * wall_grains_per_side, phi, energy_tc);
+      json += fmt::format(
+          "  {{\"label\": \"{}\", \"free_grains\": {}, \"wall_grains\": {}, \"packing_fraction\": {:.4f}, "
+          "\"duration_tc\": {:.17g}, \"friction\": 0, \"restitution\": 1, \"points\": [\n",
+          c.label, n_free, 2 * wall_grains_per_side * wall_grains_per_side, phi, energy_tc);
       for (std::size_t j = 0; j < ratios.size(); ++j) {
         const EnergyPoint p = energy_run(c, ratios[j], energy_tc);
-        std::printf("energy %-16s dt = t_c/%-5.0f drift/t_c = %+.3e  rms = %.3e  max = %.3e  final = %+.3e  "
-                    "touching/grain = %.2f  cpu = %.2f s\n",
-                    c.label.c_str(), 1.0 / ratios[j], p.drift_per_tc, p.rms_deviation, p.max_deviation,
-                    p.final_deviation, p.mean_touching_per_grain, p.cpu_s);
+        std::printf(
+            "energy %-16s dt = t_c/%-5.0f drift/t_c = %+.3e  rms = %.3e  max = %.3e  final = %+.3e  "
+            "touching/grain = %.2f  cpu = %.2f s\n",
+            c.label.c_str(), 1.0 / ratios[j], p.drift_per_tc, p.rms_deviation, p.max_deviation, p.final_deviation,
+            p.mean_touching_per_grain, p.cpu_s);
         std::fflush(stdout);
-        json += fmt::format("   {{\"dt_over_tc\": {:.17g}, \"drift_per_tc\": {:.6e}, \"rms_deviation\": {:.6e}, "
-                            "\"max_deviation\": {:.6e}, \"final_deviation\": {:.6e}, \"mean_touching_per_grain\": {:.4f}, "
-                            "\"steps\": {}, \"rebuilds\": {}, \"wall_s\": {:.6g}, \"cpu_s\": {:.6g}, "
-                            "\"cpu_s_per_tc\": {:.6g}}}{}\n",
-                            ratios[j], p.drift_per_tc, p.rms_deviation, p.max_deviation, p.final_deviation,
-                            p.mean_touching_per_grain, p.steps, p.rebuilds, p.wall_s, p.cpu_s, p.cpu_s / energy_tc,
-                            j + 1 < ratios.size() ? "," : "");
+        json += fmt::format(
+            "   {{\"dt_over_tc\": {:.17g}, \"drift_per_tc\": {:.6e}, \"rms_deviation\": {:.6e}, "
+            "\"max_deviation\": {:.6e}, \"final_deviation\": {:.6e}, \"mean_touching_per_grain\": {:.4f}, "
+            "\"steps\": {}, \"rebuilds\": {}, \"wall_s\": {:.6g}, \"cpu_s\": {:.6g}, "
+            "\"cpu_s_per_tc\": {:.6g}}}{}\n",
+            ratios[j], p.drift_per_tc, p.rms_deviation, p.max_deviation, p.final_deviation, p.mean_touching_per_grain,
+            p.steps, p.rebuilds, p.wall_s, p.cpu_s, p.cpu_s / energy_tc, j + 1 < ratios.size() ? "," : "");
       }
       json += fmt::format("  ]}}{}\n", k + 1 < gases.size() ? "," : "");
     }

@@ -17,18 +17,18 @@
 //   fuzz_config --runs --tremor build/debug/tremor --seconds 1800 --out fuzz_runs
 #include <fcntl.h>
 #include <hdf5.h>
+#include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
-#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <exception>
-#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -37,8 +37,8 @@
 #include <string>
 #include <vector>
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <CLI/CLI.hpp>
 
 #include "tests/support/toml_fuzz.hpp"
 
@@ -88,18 +88,16 @@ void install_handlers() {
   ss.ss_sp = alternate.data();
   ss.ss_size = alternate.size();
   sigaltstack(&ss, nullptr);
-  struct sigaction crash{};
+  struct sigaction crash {};
   crash.sa_handler = on_crash;
   crash.sa_flags = SA_ONSTACK;
   for (const int s : {SIGSEGV, SIGBUS, SIGABRT, SIGFPE, SIGILL}) sigaction(s, &crash, nullptr);
-  struct sigaction hang{};
+  struct sigaction hang {};
   hang.sa_handler = on_alarm;
   sigaction(SIGALRM, &hang, nullptr);
 }
 
-void copy_path(char* out, std::size_t size, const std::string& path) {
-  std::snprintf(out, size, "%s", path.c_str());
-}
+void copy_path(char* out, std::size_t size, const std::string& path) { std::snprintf(out, size, "%s", path.c_str()); }
 
 // ---- the run fuzzer (--runs) ---------------------------------------------------------------
 
@@ -153,10 +151,15 @@ const std::vector<Extreme>& extremes() {
 }
 
 // A few hundred steps of a small cell, settled at its first preparation event.
-const std::vector<std::string> kRunBase = {
-    "grains.count=40", "cell.L=5.0", "time.steps=300", "prepare.ke_tolerance=1e30",
-    "prepare.wall_speed_tolerance=1e30", "prepare.max_steps=400", "output.thermo_every=50", "sample.every=50",
-    "output.checkpoint_every=100"};
+const std::vector<std::string> kRunBase = {"grains.count=40",
+                                           "cell.L=5.0",
+                                           "time.steps=300",
+                                           "prepare.ke_tolerance=1e30",
+                                           "prepare.wall_speed_tolerance=1e30",
+                                           "prepare.max_steps=400",
+                                           "output.thermo_every=50",
+                                           "sample.every=50",
+                                           "output.checkpoint_every=100"};
 
 struct ChildResult {
   int status = 0;  // exit status, 1000 + signal, or -1 for a hang (killed)
@@ -272,9 +275,9 @@ int fuzz_runs(const std::string& tremor, const std::string& scene, double second
     fs::remove_all(work, ec);
     const fs::path case_file = fs::path(out_dir) / "case.toml";
     std::ofstream(case_file) << resolved.output;
-    const ChildResult run = run_child({tremor, "run", case_file.string(), "--out", work.string(), "--quiet",
-                                       "--threads", "1"},
-                                      work.string() + ".log", hang_seconds);
+    const ChildResult run =
+        run_child({tremor, "run", case_file.string(), "--out", work.string(), "--quiet", "--threads", "1"},
+                  work.string() + ".log", hang_seconds);
     std::string wrong;
     if (run.status == -1) {
       ++c.hangs;
@@ -284,7 +287,8 @@ int fuzz_runs(const std::string& tremor, const std::string& scene, double second
       wrong = fmt::format("killed by signal {}", run.status - 1000);
     } else if (run.status != 0 && run.status != 1 && run.status != 3) {
       wrong = fmt::format("exit status {}", run.status);
-    } else if (run.output.find("Sanitizer") != std::string::npos || run.output.find("runtime error:") != std::string::npos) {
+    } else if (run.output.find("Sanitizer") != std::string::npos ||
+               run.output.find("runtime error:") != std::string::npos) {
       wrong = "sanitizer report";
     } else if (run.status != 0 && run.output.find("tremor: error: ") == std::string::npos) {
       wrong = "no error message";
@@ -306,8 +310,8 @@ int fuzz_runs(const std::string& tremor, const std::string& scene, double second
     ++saved;
   }
   Counts total;
-  std::printf("%-28s %6s %7s %8s %6s %7s %4s %7s %5s\n", "class", "tried", "refused", "finished", "failed",
-              "stopped", "bad", "crashes", "hangs");
+  std::printf("%-28s %6s %7s %8s %6s %7s %4s %7s %5s\n", "class", "tried", "refused", "finished", "failed", "stopped",
+              "bad", "crashes", "hangs");
   for (const auto& [cls, c] : counts) {
     std::printf("%-28s %6d %7d %8d %6d %7d %4d %7d %5d\n", cls.c_str(), c.tried, c.refused, c.finished, c.failed,
                 c.stopped, c.bad, c.crashes, c.hangs);

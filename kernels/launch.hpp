@@ -50,7 +50,8 @@ inline bool launch_serially() {
 }
 
 template <class Space, class Tag>
-using RangeOn = std::conditional_t<std::is_void<Tag>::value, Kokkos::RangePolicy<Space>, Kokkos::RangePolicy<Space, Tag>>;
+using RangeOn =
+    std::conditional_t<std::is_void<Tag>::value, Kokkos::RangePolicy<Space>, Kokkos::RangePolicy<Space, Tag>>;
 
 template <class Tag, class Functor>
 void inline_for(int begin, int end, const Functor& f) {
@@ -87,7 +88,8 @@ void step_reduce(const char* label, int begin, int end, const Functor& f, const 
       return;
     }
 #if defined(KOKKOS_ENABLE_SERIAL)
-    if (launch_serially()) return Kokkos::parallel_reduce(label, Kokkos::RangePolicy<Kokkos::Serial>(begin, end), f, reducer);
+    if (launch_serially())
+      return Kokkos::parallel_reduce(label, Kokkos::RangePolicy<Kokkos::Serial>(begin, end), f, reducer);
 #endif
   }
   Kokkos::parallel_reduce(label, Kokkos::RangePolicy<typename Set::execution_space>(begin, end), f, reducer);

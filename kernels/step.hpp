@@ -58,8 +58,8 @@ void advance(State& state, NeighborList& neighbors, PredictedVelocities& pred, d
   // near pairs stale, and the pair launch then finds them again).
   NearDisplacement near;
   advance_wall_states_first_half(set, state);
-  double d2 = kick_drift_predict<Variant::angular>(set, state, pred, neighbors.build_positions(),
-                                                   &neighbors.contacts(), &near);
+  double d2 =
+      kick_drift_predict<Variant::angular>(set, state, pred, neighbors.build_positions(), &neighbors.contacts(), &near);
   for (std::int64_t s = 0; s < steps; ++s) {
     neighbors.update_after_check<Set>(state.grains, L, d2);
     compute_pair_forces<Variant>(set, state, neighbors.contacts(), neighbors.schedule(), pred, near);

@@ -49,8 +49,18 @@ struct Vec3 {
   KOKKOS_INLINE_FUNCTION Vec3 operator-(const Vec3& o) const { return {x - o.x, y - o.y, z - o.z}; }
   KOKKOS_INLINE_FUNCTION Vec3 operator-() const { return {-x, -y, -z}; }
   KOKKOS_INLINE_FUNCTION Vec3 operator*(double s) const { return {x * s, y * s, z * s}; }
-  KOKKOS_INLINE_FUNCTION Vec3& operator+=(const Vec3& o) { x += o.x; y += o.y; z += o.z; return *this; }
-  KOKKOS_INLINE_FUNCTION Vec3& operator-=(const Vec3& o) { x -= o.x; y -= o.y; z -= o.z; return *this; }
+  KOKKOS_INLINE_FUNCTION Vec3& operator+=(const Vec3& o) {
+    x += o.x;
+    y += o.y;
+    z += o.z;
+    return *this;
+  }
+  KOKKOS_INLINE_FUNCTION Vec3& operator-=(const Vec3& o) {
+    x -= o.x;
+    y -= o.y;
+    z -= o.z;
+    return *this;
+  }
 };
 
 KOKKOS_INLINE_FUNCTION Vec3 operator*(double s, const Vec3& v) { return v * s; }
@@ -62,8 +72,14 @@ KOKKOS_INLINE_FUNCTION double norm2(const Vec3& a) { return dot(a, a); }
 
 // Row access helpers for Views of shape [n][3].
 template <class View>
-KOKKOS_INLINE_FUNCTION Vec3 load3(const View& v, int i) { return {v(i, 0), v(i, 1), v(i, 2)}; }
+KOKKOS_INLINE_FUNCTION Vec3 load3(const View& v, int i) {
+  return {v(i, 0), v(i, 1), v(i, 2)};
+}
 template <class View>
-KOKKOS_INLINE_FUNCTION void store3(const View& v, int i, const Vec3& a) { v(i, 0) = a.x; v(i, 1) = a.y; v(i, 2) = a.z; }
+KOKKOS_INLINE_FUNCTION void store3(const View& v, int i, const Vec3& a) {
+  v(i, 0) = a.x;
+  v(i, 1) = a.y;
+  v(i, 2) = a.z;
+}
 
 }  // namespace tremor

@@ -49,9 +49,8 @@ TestDirs test_dirs;
 // A fresh directory per test.
 fs::path test_dir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const fs::path dir = fs::temp_directory_path() /
-                       (std::string("tremor_test_analysis_") + std::to_string(::getpid()) + "_" +
-                        info->test_suite_name() + "_" + info->name());
+  const fs::path dir = fs::temp_directory_path() / (std::string("tremor_test_analysis_") + std::to_string(::getpid()) +
+                                                    "_" + info->test_suite_name() + "_" + info->name());
   fs::remove_all(dir);
   fs::create_directories(dir);
   test_dirs.paths.push_back(dir);
@@ -70,19 +69,19 @@ std::string error_of(const std::function<void()>& f) {
 // ---- synthetic runs with known profiles --------------------------------------------------
 
 struct Truth {
-  double p_tilde = 1e-4;     // p = p~ (kn = d = 1)
+  double p_tilde = 1e-4;  // p = p~ (kn = d = 1)
   double rho = 2.0;
   double L = 8.0;
   double gamma = 10.0, amplitude = 0.1;
   double wall_d = 1.0;
-  double z0 = 0.25;          // absolute height of the layer origin
-  double H = 10.0;           // gap between the wall surfaces
+  double z0 = 0.25;  // absolute height of the layer origin
+  double H = 10.0;   // gap between the wall surfaces
   double mu_w = 0.3;
   double u_a = 2e-3, u_b = 0.0;  // u_x(z) = u_a z + u_b z^2
   double theta0 = 0.05, decay = 2.5, theta_inf = 0.0;
-  double noise_theta = 0.0;  // relative per-sample noise on T_yy
-  double noise_stress = 0.0; // relative per-sample noise on sigma_xz and sigma_zz
-  double wobble = 0.0;       // sigma_zz(t) = p (1 + wobble sin(2 pi s / 37))
+  double noise_theta = 0.0;   // relative per-sample noise on T_yy
+  double noise_stress = 0.0;  // relative per-sample noise on sigma_xz and sigma_zz
+  double wobble = 0.0;        // sigma_zz(t) = p (1 + wobble sin(2 pi s / 37))
   std::size_t samples = 400;
   double strain_per_sample = 0.01;
   double time_per_sample = 10.0;
@@ -471,8 +470,10 @@ TEST(AnalysisProfiles, MuAsMeanOfRatiosAndRatioOfAverages) {
   const std::size_t k = a.bulk_layers[2];
   double ratio = 0, sxz = 0, szz = 0;
   for (std::size_t s : a.window.samples) {
-    const double zz = r.layers.at("stress_kinetic")[(s * r.K + k) * 6 + 2] + r.layers.at("stress_contact")[(s * r.K + k) * 9 + 8];
-    const double xz = -(r.layers.at("stress_kinetic")[(s * r.K + k) * 6 + 4] + r.layers.at("stress_contact")[(s * r.K + k) * 9 + 6]);
+    const double zz =
+        r.layers.at("stress_kinetic")[(s * r.K + k) * 6 + 2] + r.layers.at("stress_contact")[(s * r.K + k) * 9 + 8];
+    const double xz =
+        -(r.layers.at("stress_kinetic")[(s * r.K + k) * 6 + 4] + r.layers.at("stress_contact")[(s * r.K + k) * 9 + 6]);
     ratio += xz / zz;
     sxz += xz;
     szz += zz;
@@ -631,9 +632,8 @@ TEST(AnalysisRunData, ReadsFormat1) {
 TEST(AnalysisRunData, MissingDatasetsAreNamed) {
   const Truth t;
   const fs::path dir = test_dir();
-  for (const char* name : {"/samples/layers/temperature", "/samples/walls/force_top",
-                           "/samples/bulk/stress_contact", "/thermo/force_top", "/parameters/toml",
-                           "/samples", "/samples/layers/z"}) {
+  for (const char* name : {"/samples/layers/temperature", "/samples/walls/force_top", "/samples/bulk/stress_contact",
+                           "/thermo/force_top", "/parameters/toml", "/samples", "/samples/layers/z"}) {
     const std::string missing = name;
     SyntheticRun r = build(t);
     r.omit = {missing};
@@ -657,7 +657,7 @@ TEST(AnalysisRunData, WrongShapesAreNamed) {
     ASSERT_GE(f, 0);
     const std::vector<double> v(r.S * r.K * 2, 0.0);
     tremor::testing::synthetic_detail::write_doubles(f, "/samples/layers/velocity", v,
-                                             {static_cast<hsize_t>(r.S), static_cast<hsize_t>(r.K), 2});
+                                                     {static_cast<hsize_t>(r.S), static_cast<hsize_t>(r.K), 2});
     H5Fclose(f);
   }
   const std::string message = error_of([&] { static_cast<void>(read_run(path.string())); });
@@ -722,9 +722,11 @@ TEST(AnalysisReport, JsonIsOneValidObject) {
   const fs::path file = dir / "out.json";
   std::ofstream(file) << json;
   if (!fs::exists("/usr/bin/python3")) GTEST_SKIP() << "no /usr/bin/python3 to validate the JSON";
-  const std::string cmd = "/usr/bin/python3 -c \"import json, sys; d = json.load(open(sys.argv[1])); "
-                          "assert abs(d['fits']['exponential']['z0']['value'] - 2.5) < 1e-9; "
-                          "assert len(d['layers']) == 14; assert d['layers'][0]['a_c'] is None\" " + file.string();
+  const std::string cmd =
+      "/usr/bin/python3 -c \"import json, sys; d = json.load(open(sys.argv[1])); "
+      "assert abs(d['fits']['exponential']['z0']['value'] - 2.5) < 1e-9; "
+      "assert len(d['layers']) == 14; assert d['layers'][0]['a_c'] is None\" " +
+      file.string();
   EXPECT_EQ(std::system(cmd.c_str()), 0);
 }
 

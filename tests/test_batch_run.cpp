@@ -20,11 +20,11 @@
 
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
-#include "src/engine/run_faults.hpp"
 #include "src/engine/health.hpp"
+#include "src/engine/run_faults.hpp"
 #include "src/io/checkpoint.hpp"
-#include "tests/support/raw_datasets.hpp"
 #include "tests/support/kernel_sets.hpp"
+#include "tests/support/raw_datasets.hpp"
 
 namespace tremor {
 namespace {
@@ -157,12 +157,15 @@ TEST_P(BatchRun, APointThatFailsStopsAloneAndTheOthersMatchTheirLoneRuns) {
   // Point 0 blows up: a grain is kicked out of the cell during the shear.
   BatchPoint kicked{load({}), options(root_ / "kicked")};
   RunFaults kick;
-  kick.kick_step = 1500;  // a thermo and sample step
+  kick.kick_step = 1500;                                              // a thermo and sample step
   kick.kick_id = 2 * kicked.config.derived.wall_grains_per_wall + 7;  // a free grain (walls come first)
-  kick.kick_velocity[2] = -50.0;  // through the bottom wall within a few steps
+  kick.kick_velocity[2] = -50.0;                                      // through the bottom wall within a few steps
   // Point 1 cannot start: its directory holds a run.
   fs::create_directories(root_ / "occupied");
-  { std::FILE* f = std::fopen((root_ / "occupied" / "run.h5").c_str(), "w"); std::fclose(f); }
+  {
+    std::FILE* f = std::fopen((root_ / "occupied" / "run.h5").c_str(), "w");
+    std::fclose(f);
+  }
   BatchPoint occupied{load({"seed=5"}), options(root_ / "occupied")};
   const std::vector<BatchOutcome> outcomes =
       run_batch({kicked, occupied, {good, options(root_ / "batch")}}, quiet(GetParam()), {kick, {}, {}});

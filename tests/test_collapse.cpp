@@ -46,16 +46,16 @@ constexpr double kPi = 3.14159265358979323846;
 // The laws of the synthetic campaign.
 struct Laws {
   double alpha = 1.0 / 6.0;
-  double F[3] = {-0.5, 0.25, -0.005};   // ln F = F0 + F1 ln I + F2 ln^2 I
-  double c = 2.0, b = 1.5;              // mu_g = 0.5: Theta = c I^b without vibration
+  double F[3] = {-0.5, 0.25, -0.005};  // ln F = F0 + F1 ln I + F2 ln^2 I
+  double c = 2.0, b = 1.5;             // mu_g = 0.5: Theta = c I^b without vibration
   double c_frictionless = 0.5, b_frictionless = 1.0;
-  double T0_k = 0.8, T0_s = 1.0;        // T0 = k ((A 2 pi f)^2)^s
-  double z0 = 2.0, z0_gamma3 = 1.4;     // decay length for Gamma >= 10 and Gamma = 3
+  double T0_k = 0.8, T0_s = 1.0;     // T0 = k ((A 2 pi f)^2)^s
+  double z0 = 2.0, z0_gamma3 = 1.4;  // decay length for Gamma >= 10 and Gamma = 3
   double fabric_k[3] = {0.6, 0.5, 0.2};
   double fabric_e[3] = {-1.0 / 6.0, -0.4, -0.4};
-  double fabric_I_power = 0.1;          // a = k I^0.1 Theta^e
+  double fabric_I_power = 0.1;  // a = k I^0.1 Theta^e
   double noise_mu = 0.01, noise_theta = 0.02, noise_I = 0.005;
-  double stress_fabric_factor = 0;      // > 0: a_t set so that mu_fabric = factor * mu (Theta < 0.1)
+  double stress_fabric_factor = 0;  // > 0: a_t set so that mu_fabric = factor * mu (Theta < 0.1)
 
   double ln_F(double I) const {
     const double x = std::log(I);
@@ -157,10 +157,14 @@ void write_point(const fs::path& dir, const Point& pt, const Laws& laws, std::mt
     p.bulk = true;
     a.paper_layers.push_back(p);
   }
-  a.profiles = {profile("mu", mu, mu_e),        profile("I", I, I_e),
-                profile("Theta", th, th_e),     profile("a_c", fab[0], fab_e[0]),
-                profile("a_n", fab[1], fab_e[1]), profile("a_t", fab[2], fab_e[2]),
-                profile("mu_fabric", mu_fab, zeros), profile("sigma_zz_over_p", ones, zeros),
+  a.profiles = {profile("mu", mu, mu_e),
+                profile("I", I, I_e),
+                profile("Theta", th, th_e),
+                profile("a_c", fab[0], fab_e[0]),
+                profile("a_n", fab[1], fab_e[1]),
+                profile("a_t", fab[2], fab_e[2]),
+                profile("mu_fabric", mu_fab, zeros),
+                profile("sigma_zz_over_p", ones, zeros),
                 profile("sigma_xz_over_mu_wall_p", ones, zeros)};
   // The wall fit, by the analysis' own exponential fit over the bulk layers.
   std::vector<double> zb, tb, eb;
@@ -381,8 +385,7 @@ TEST(Collapse, RecoversTheLawsOfASyntheticCampaign) {
   const fs::path h5 = tmp.path() / "collapse.h5";
   EXPECT_DOUBLE_EQ(h5_attribute(h5, "/collapse", "alpha"), alpha.value);
   EXPECT_DOUBLE_EQ(h5_attribute(h5, "/walls/z0", "mean"), r.z0.estimate("mean").value);
-  EXPECT_DOUBLE_EQ(h5_attribute(h5, "/no_vibration/friction_0/theta_power", "b"),
-                   f05->theta_power.estimate("b").value);
+  EXPECT_DOUBLE_EQ(h5_attribute(h5, "/no_vibration/friction_0/theta_power", "b"), f05->theta_power.estimate("b").value);
   const std::string json = read_text(tmp.path() / "collapse.json");
   EXPECT_NE(json.find(fmt::format("\"alpha\": {{\"value\": {}", alpha.value)), std::string::npos);
   EXPECT_EQ(json, format_collapse_json(r));
@@ -634,7 +637,8 @@ TEST(Collapse, SlipFitAndTheVersionTwoClosureFile) {
   EXPECT_NEAR(sv.estimate("g3").value, 0.25, 1e-9);
   const std::vector<double> four(gamma.begin(), gamma.begin() + 4);
   EXPECT_FALSE(fit_slip({slip_v.begin(), slip_v.begin() + 4}, {mu.begin(), mu.begin() + 4},
-                        {theta.begin(), theta.begin() + 4}, &four).ok);
+                        {theta.begin(), theta.begin() + 4}, &four)
+                   .ok);
 
   Closure c;
   c.ok = true;

@@ -216,26 +216,28 @@ TEST(Config, BadInputsNameTheKey) {
       {"float for an integer", kShear + "[grains]\ncount = 500.0\n", {}, {"grains.count"}},
       {"count too large", kShear + "[grains]\ncount = 1000000000\n", {}, {"grains.count"}},
       {"count zero", kShear + "[grains]\ncount = 0\n", {}, {"grains.count"}},
-      {"string for a number", kShear + "[contact]\nrestitution = \"high\"\n", {},
-       {"contact.restitution"}},
+      {"string for a number", kShear + "[contact]\nrestitution = \"high\"\n", {}, {"contact.restitution"}},
       {"integer for a bool", kShear + "[time]\nforce_dt = 1\n", {}, {"time.force_dt"}},
       {"number for a string", "name = 3\n" + kShear, {}, {"name"}},
       {"NaN", kShear + "[contact]\nfriction = nan\n", {}, {"contact.friction", "finite"}},
       {"Inf", "[drive]\ninertial_number = 1e-3\npressure = inf\n", {}, {"drive.pressure"}},
-      {"restitution > 1", kShear + "[contact]\nrestitution = 1.5\n", {},
+      {"restitution > 1",
+       kShear + "[contact]\nrestitution = 1.5\n",
+       {},
        {"contact.restitution = 1.5: must be in (0, 1]"}},
       {"restitution 0", kShear + "[contact]\nrestitution = 0\n", {}, {"contact.restitution"}},
       {"negative friction", kShear + "[contact]\nfriction = -0.1\n", {}, {"contact.friction"}},
-      {"pressure too high", "[drive]\ninertial_number = 1e-3\npressure = 0.2\n", {},
-       {"drive.pressure"}},
-      {"pressure zero", "[drive]\ninertial_number = 1e-3\npressure = 0\n", {},
-       {"drive.pressure"}},
-      {"initial fraction", kShear + "[prepare]\ninitial_fraction = 0.6\n", {},
-       {"prepare.initial_fraction"}},
+      {"pressure too high", "[drive]\ninertial_number = 1e-3\npressure = 0.2\n", {}, {"drive.pressure"}},
+      {"pressure zero", "[drive]\ninertial_number = 1e-3\npressure = 0\n", {}, {"drive.pressure"}},
+      {"initial fraction", kShear + "[prepare]\ninitial_fraction = 0.6\n", {}, {"prepare.initial_fraction"}},
       {"skin", kShear + "[neighbor]\nskin = 0\n", {}, {"neighbor.skin"}},
-      {"near skin negative", kShear + "[neighbor]\nnear_skin = -0.01\n", {},
+      {"near skin negative",
+       kShear + "[neighbor]\nnear_skin = -0.01\n",
+       {},
        {"neighbor.near_skin = -0.01: must be in [0, neighbor.skin = 0.2]"}},
-      {"near skin above the skin", kShear + "[neighbor]\nskin = 0.1\nnear_skin = 0.2\n", {},
+      {"near skin above the skin",
+       kShear + "[neighbor]\nskin = 0.1\nnear_skin = 0.2\n",
+       {},
        {"neighbor.near_skin = 0.2: must be in [0, neighbor.skin = 0.1]"}},
       {"near skin NaN", kShear + "[neighbor]\nnear_skin = nan\n", {}, {"neighbor.near_skin"}},
       {"thermo_every", kShear + "[output]\nthermo_every = 0\n", {}, {"output.thermo_every"}},
@@ -244,52 +246,55 @@ TEST(Config, BadInputsNameTheKey) {
       {"checkpoint_every float", kShear + "[output]\ncheckpoint_every = 1.5e5\n", {}, {"output.checkpoint_every"}},
       {"sample every zero", kShear + "[sample]\nevery = 0\n", {}, {"sample.every = 0"}},
       {"sample every float", kShear + "[sample]\nevery = 10.0\n", {}, {"sample.every"}},
-      {"layer thickness too small", kShear + "[sample]\nlayer_thickness = 0.01\n", {},
+      {"layer thickness too small",
+       kShear + "[sample]\nlayer_thickness = 0.01\n",
+       {},
        {"sample.layer_thickness = 0.01: must be in [0.05, 10]"}},
-      {"layer thickness too large", kShear + "[sample]\nlayer_thickness = 10.5\n", {},
+      {"layer thickness too large",
+       kShear + "[sample]\nlayer_thickness = 10.5\n",
+       {},
        {"sample.layer_thickness = 10.5: must be in [0.05, 10]"}},
-      {"layer thickness NaN", kShear + "[sample]\nlayer_thickness = nan\n", {},
-       {"sample.layer_thickness"}},
-      {"unknown sample key", kShear + "[sample]\nthickness = 1\n", {},
+      {"layer thickness NaN", kShear + "[sample]\nlayer_thickness = nan\n", {}, {"sample.layer_thickness"}},
+      {"unknown sample key",
+       kShear + "[sample]\nthickness = 1\n",
+       {},
        {"sample.thickness", "every, layer_thickness, layer_offset"}},
       {"negative steps", kShear + "[time]\nsteps = -1\n", {}, {"time.steps"}},
       {"negative seed", "seed = -1\n" + kShear, {}, {"seed"}},
-      {"both wall_speed and inertial_number", "[drive]\nwall_speed = 0.01\ninertial_number = 1e-3\n",
-       {}, {"drive.wall_speed", "drive.inertial_number"}},
+      {"both wall_speed and inertial_number",
+       "[drive]\nwall_speed = 0.01\ninertial_number = 1e-3\n",
+       {},
+       {"drive.wall_speed", "drive.inertial_number"}},
       {"gamma and frequency",
-       "[drive]\ninertial_number = 1e-3\ngamma = 3\nfrequency = 0.1\namplitude = 0.1\n", {},
+       "[drive]\ninertial_number = 1e-3\ngamma = 3\nfrequency = 0.1\namplitude = 0.1\n",
+       {},
        {"drive.gamma", "drive.frequency"}},
-      {"gamma without amplitude", "[drive]\ninertial_number = 1e-3\ngamma = 3\n", {},
-       {"drive.amplitude"}},
-      {"amplitude alone", "[drive]\ninertial_number = 1e-3\namplitude = 0.1\n", {},
-       {"drive.amplitude"}},
-      {"amplitude too large", "[drive]\ninertial_number = 1e-3\ngamma = 3\namplitude = 11\n",
-       {}, {"drive.amplitude"}},
-      {"gravity length", "[drive]\ninertial_number = 1e-3\ngravity = [0, 0]\n", {},
-       {"drive.gravity"}},
-      {"gravity element", "[drive]\ninertial_number = 1e-3\ngravity = [0, 0, \"down\"]\n", {},
-       {"drive.gravity[2]"}},
+      {"gamma without amplitude", "[drive]\ninertial_number = 1e-3\ngamma = 3\n", {}, {"drive.amplitude"}},
+      {"amplitude alone", "[drive]\ninertial_number = 1e-3\namplitude = 0.1\n", {}, {"drive.amplitude"}},
+      {"amplitude too large", "[drive]\ninertial_number = 1e-3\ngamma = 3\namplitude = 11\n", {}, {"drive.amplitude"}},
+      {"gravity length", "[drive]\ninertial_number = 1e-3\ngravity = [0, 0]\n", {}, {"drive.gravity"}},
+      {"gravity element", "[drive]\ninertial_number = 1e-3\ngravity = [0, 0, \"down\"]\n", {}, {"drive.gravity[2]"}},
       {"L too small", kShear + "[cell]\nL = 4\n", {}, {"cell.L", "4.8"}},
-      {"L not a multiple of the spacing", kShear + "[cell]\nL = 10.5\n", {},
-       {"walls.spacing"}},
+      {"L not a multiple of the spacing", kShear + "[cell]\nL = 10.5\n", {}, {"walls.spacing"}},
       {"jitter", kShear + "[walls]\njitter = 0.5\n", {}, {"walls.jitter"}},
       {"dt too large", kShear + "[time]\ndt = 1.0\n", {}, {"time.dt", "t_c,min/5 = "}},
       {"dt_over_tc too large", kShear + "[time]\ndt_over_tc = 0.5\n", {}, {"time.dt_over_tc"}},
-      {"bad damping enum", kShear + "[contact]\ndamping = \"hertz\"\n", {},
+      {"bad damping enum",
+       kShear + "[contact]\ndamping = \"hertz\"\n",
+       {},
        {"contact.damping", "\"restitution\", \"lammps\""}},
-      {"bad distribution enum", kShear + "[grains]\ndistribution = \"gaussian\"\n", {},
+      {"bad distribution enum",
+       kShear + "[grains]\ndistribution = \"gaussian\"\n",
+       {},
        {"grains.distribution", "\"uniform\", \"monodisperse\", \"bidisperse\""}},
-      {"bad prepare enum", kShear + "[prepare]\nmode = 3\n", {},
-       {"prepare.mode", "\"compress\", \"file\""}},
-      {"file mode without packing", kShear + "[prepare]\nmode = \"file\"\n", {},
-       {"prepare.packing"}},
-      {"diameter_min > diameter_max", kShear + "[grains]\ndiameter_min = 1.3\n", {},
-       {"grains.diameter_min"}},
+      {"bad prepare enum", kShear + "[prepare]\nmode = 3\n", {}, {"prepare.mode", "\"compress\", \"file\""}},
+      {"file mode without packing", kShear + "[prepare]\nmode = \"file\"\n", {}, {"prepare.packing"}},
+      {"diameter_min > diameter_max", kShear + "[grains]\ndiameter_min = 1.3\n", {}, {"grains.diameter_min"}},
       {"bidisperse small >= large",
-       kShear + "[grains]\ndistribution = \"bidisperse\"\ndiameter_small = 1.2\n", {},
+       kShear + "[grains]\ndistribution = \"bidisperse\"\ndiameter_small = 1.2\n",
+       {},
        {"grains.diameter_small"}},
-      {"gamma_n in restitution mode", kShear + "[contact]\ngamma_n = 0.8\n", {},
-       {"contact.gamma_n"}},
+      {"gamma_n in restitution mode", kShear + "[contact]\ngamma_n = 0.8\n", {}, {"contact.gamma_n"}},
       {"strain without shear", "[time]\nstrain = 2\n", {}, {"time.strain"}},
       {"override: unknown key", kShear, {"grains.cnt=5"}, {"grains.cnt"}},
       {"override: unknown section", kShear, {"foo.bar=1"}, {"foo.bar"}},
@@ -299,22 +304,35 @@ TEST(Config, BadInputsNameTheKey) {
       {"override: word for a number", kShear, {"drive.pressure=high"}, {"drive.pressure"}},
       {"override: out of range", kShear, {"contact.restitution=2"}, {"contact.restitution"}},
       {"override: sample.every", kShear, {"sample.every=-3"}, {"sample.every"}},
-      {"override: sample.layer_thickness", kShear, {"sample.layer_thickness=0"},
-       {"sample.layer_thickness"}},
+      {"override: sample.layer_thickness", kShear, {"sample.layer_thickness=0"}, {"sample.layer_thickness"}},
       // The messages of the declared ranges (src/config/scene_keys.hpp).
-      {"integer below its range", kShear + "[output]\nthermo_every = 0\n", {},
+      {"integer below its range",
+       kShear + "[output]\nthermo_every = 0\n",
+       {},
        {"scene.toml:4:16: output.thermo_every = 0: must be >= 1"}},
-      {"integer range with its reason", kShear + "[output]\nsnapshot_every = -5\n", {},
+      {"integer range with its reason",
+       kShear + "[output]\nsnapshot_every = -5\n",
+       {},
        {"output.snapshot_every = -5: must be >= 0 (0 = no snapshots)"}},
-      {"integer range with an upper end", kShear + "[grains]\ncount = 0\n", {},
+      {"integer range with an upper end",
+       kShear + "[grains]\ncount = 0\n",
+       {},
        {"grains.count = 0: must be in [1, 100000000]"}},
-      {"amplitude above its range", "[drive]\ninertial_number = 1e-3\ngamma = 3\namplitude = 11\n", {},
+      {"amplitude above its range",
+       "[drive]\ninertial_number = 1e-3\ngamma = 3\namplitude = 11\n",
+       {},
        {"drive.amplitude = 11: must be 0 (no vibration) or in [1e-09, 10]"}},
-      {"amplitude below its range but not 0", "[drive]\ninertial_number = 1e-3\ngamma = 3\namplitude = 1e-10\n", {},
+      {"amplitude below its range but not 0",
+       "[drive]\ninertial_number = 1e-3\ngamma = 3\namplitude = 1e-10\n",
+       {},
        {"drive.amplitude = 1e-10: must be 0 (no vibration) or in [1e-09, 10]"}},
-      {"jitter above half the spacing", kShear + "[walls]\njitter = 0.5\n", {},
+      {"jitter above half the spacing",
+       kShear + "[walls]\njitter = 0.5\n",
+       {},
        {"walls.jitter = 0.5: must be in [0, 0.5 walls.spacing) = [0, 0.5)"}},
-      {"kt_over_kn zero", kShear + "[contact]\nkt_over_kn = 0\n", {},
+      {"kt_over_kn zero",
+       kShear + "[contact]\nkt_over_kn = 0\n",
+       {},
        {"contact.kt_over_kn = 0: must be in [1e-06, 1] (k_t = 0 leaves the sliding history undefined"}},
   };
   for (const BadCase& bc : cases) {
@@ -390,17 +408,16 @@ TEST(SceneKeys, EveryDeclaredRangeIsCheckedWhereverTheValueComesFrom) {
     const std::size_t table_at = header.empty() ? 0 : defaults.find(header);
     ASSERT_NE(table_at, std::string::npos);
     const std::size_t next_table = defaults.find("\n[", table_at + 1);
-    const std::string block = defaults.substr(table_at, next_table == std::string::npos ? std::string::npos
-                                                                                        : next_table - table_at);
+    const std::string block =
+        defaults.substr(table_at, next_table == std::string::npos ? std::string::npos : next_table - table_at);
     EXPECT_NE(block.find("\n" + std::string(k.name) + " = "), std::string::npos) << block;
     if (d.type != tremor::KeyType::integer && d.type != tremor::KeyType::number) continue;
     if (!k.range.hi_key.empty() || std::isinf(k.range.lo)) continue;
     // Below the lower end (at it, for an open end), as a file's value and as a --set.
     const double below = k.range.lo_open ? k.range.lo : k.range.lo - 1;
     if (k.range.or_zero && below == 0) continue;
-    const std::string text = d.type == tremor::KeyType::integer
-                                 ? std::to_string(static_cast<std::int64_t>(below))
-                                 : tremor::toml_double(below);
+    const std::string text = d.type == tremor::KeyType::integer ? std::to_string(static_cast<std::int64_t>(below))
+                                                                : tremor::toml_double(below);
     // A drive key in a scene without a shear, where it is the only [drive] key.
     const std::string base = k.table == "drive" ? "[time]\nstrain = 0\n" : kShear;
     const std::string doc = k.table.empty() ? std::string(k.name) + " = " + text + "\n" + base
@@ -454,10 +471,10 @@ TEST(Config, IntegersAcceptedForFloats) {
 TEST(Config, SetOverrides) {
   const std::string text = kShear + "[contact]\nfriction = 0.1\n";
   // TOML values, bare words for strings, replacing file values and filling absent sections.
-  Config c = parse_config(text, "o.toml",
-                          {"drive.gamma=10", "drive.amplitude = 0.1", "contact.friction=0.3",
-                           "contact.damping=lammps", "contact.gamma_n=0.5", "name=2024",
-                           "seed=42", "time.force_dt=true", "drive.gravity=[0, 0, -1e-3]"});
+  Config c = parse_config(
+      text, "o.toml",
+      {"drive.gamma=10", "drive.amplitude = 0.1", "contact.friction=0.3", "contact.damping=lammps",
+       "contact.gamma_n=0.5", "name=2024", "seed=42", "time.force_dt=true", "drive.gravity=[0, 0, -1e-3]"});
   EXPECT_EQ(c.drive.gamma, 10.0);
   EXPECT_EQ(c.drive.amplitude, 0.1);
   EXPECT_EQ(c.contact.friction, 0.3);
@@ -468,9 +485,9 @@ TEST(Config, SetOverrides) {
   EXPECT_TRUE(c.time.force_dt);
   EXPECT_EQ(c.drive.gravity[2], -1e-3);
   // Quoted TOML string; a path as a bare word.
-  c = parse_config(text, "o.toml",
-                   {"contact.damping=\"lammps\"", "prepare.mode=file",
-                    "prepare.packing=/data/pack.h5", "name=\"with spaces\""});
+  c = parse_config(
+      text, "o.toml",
+      {"contact.damping=\"lammps\"", "prepare.mode=file", "prepare.packing=/data/pack.h5", "name=\"with spaces\""});
   EXPECT_EQ(c.contact.damping, tremor::Damping::lammps);
   EXPECT_EQ(c.prepare.mode, tremor::PrepareMode::file);
   EXPECT_EQ(c.prepare.packing, "/data/pack.h5");
@@ -511,10 +528,29 @@ TEST(Config, ToTomlRoundTrip) {
   const std::string dt = tremor::to_toml(d);
   expect_same(parse_config(dt, "to_toml"), d);
   EXPECT_EQ(tremor::to_toml(parse_config(dt, "to_toml")), dt);
-  for (const char* key : {"seed =", "name =", "[grains]", "count =", "[contact]", "gamma_n =",
-                          "[cell]", "L =", "[walls]", "top_mass =", "[drive]", "gravity =",
-                          "[time]", "force_dt =", "[prepare]", "packing =", "[neighbor]",
-                          "skin =", "[output]", "progress_interval =", "checkpoint_every =", "[sample]", "every =",
+  for (const char* key : {"seed =",
+                          "name =",
+                          "[grains]",
+                          "count =",
+                          "[contact]",
+                          "gamma_n =",
+                          "[cell]",
+                          "L =",
+                          "[walls]",
+                          "top_mass =",
+                          "[drive]",
+                          "gravity =",
+                          "[time]",
+                          "force_dt =",
+                          "[prepare]",
+                          "packing =",
+                          "[neighbor]",
+                          "skin =",
+                          "[output]",
+                          "progress_interval =",
+                          "checkpoint_every =",
+                          "[sample]",
+                          "every =",
                           "layer_thickness ="}) {
     EXPECT_NE(dt.find(key), std::string::npos) << key;
   }
@@ -525,9 +561,8 @@ TEST(Config, ToTomlRoundTrip) {
 TEST(Config, DescribeDerived) {
   const Config c = parse_config(kShear + "gamma = 10\namplitude = 0.1\n", "vib.toml");
   const std::string text = tremor::describe_derived(c);
-  for (const char* name : {"p ", "t_p", "v ", "I_wall", "A ", "f ", "Gamma", "H estimate",
-                           "t_c,min", "dt ", "dt / t_c,min", "shear steps", "M_top",
-                           "wall grains"}) {
+  for (const char* name : {"p ", "t_p", "v ", "I_wall", "A ", "f ", "Gamma", "H estimate", "t_c,min", "dt ",
+                           "dt / t_c,min", "shear steps", "M_top", "wall grains"}) {
     EXPECT_NE(text.find(name), std::string::npos) << name << "\n" << text;
   }
   EXPECT_NE(text.find("0.02 "), std::string::npos) << text;  // dt / t_c,min
@@ -586,8 +621,10 @@ TEST(ConfigWarnings, HighPressureNearTheOverlapLimitIsFlagged) {
   const auto w = tremor::config_warnings(tremor::load_config(path, {"drive.pressure=1e-2"}));
   ASSERT_EQ(w.size(), 1u);
   EXPECT_NE(w[0].find("check.max_overlap"), std::string::npos) << w[0];
-  EXPECT_TRUE(tremor::config_warnings(tremor::load_config(path, {"drive.pressure=1e-2", "check.max_overlap=0.3"})).empty());
-  EXPECT_TRUE(tremor::config_warnings(tremor::load_config(path, {"drive.pressure=1e-2", "check.enabled=false"})).empty());
+  EXPECT_TRUE(
+      tremor::config_warnings(tremor::load_config(path, {"drive.pressure=1e-2", "check.max_overlap=0.3"})).empty());
+  EXPECT_TRUE(
+      tremor::config_warnings(tremor::load_config(path, {"drive.pressure=1e-2", "check.enabled=false"})).empty());
 }
 
 TEST(Config, CheckSectionKeysAreValidated) {
@@ -596,15 +633,15 @@ TEST(Config, CheckSectionKeysAreValidated) {
   EXPECT_TRUE(c.check.enabled);
   EXPECT_EQ(c.check.max_overlap, 0.1);
   EXPECT_EQ(c.check.ke_jump, 100.0);
-  for (const auto& [set, key] : std::vector<std::pair<std::string, std::string>>{
-           {"check.max_overlap=0", "check.max_overlap"},
-           {"check.max_overlap=1.5", "check.max_overlap"},
-           {"check.ke_jump=1", "check.ke_jump"},
-           {"check.gap_min=1", "check.gap_min"},
-           {"check.gap_max=0.9", "check.gap_max"},
-           {"check.every=-1", "check.every"},
-           {"check.enabled=3", "check.enabled"},
-           {"check.max_overlapp=0.2", "check.max_overlapp"}}) {
+  for (const auto& [set, key] :
+       std::vector<std::pair<std::string, std::string>>{{"check.max_overlap=0", "check.max_overlap"},
+                                                        {"check.max_overlap=1.5", "check.max_overlap"},
+                                                        {"check.ke_jump=1", "check.ke_jump"},
+                                                        {"check.gap_min=1", "check.gap_min"},
+                                                        {"check.gap_max=0.9", "check.gap_max"},
+                                                        {"check.every=-1", "check.every"},
+                                                        {"check.enabled=3", "check.enabled"},
+                                                        {"check.max_overlapp=0.2", "check.max_overlapp"}}) {
     try {
       tremor::load_config(path, {set});
       ADD_FAILURE() << set << " was accepted";

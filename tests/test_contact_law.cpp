@@ -66,7 +66,8 @@ TEST_P(HeadOnImpact, RestitutionAndContactTimeMatchAnalytic) {
 
 INSTANTIATE_TEST_SUITE_P(Pairs, HeadOnImpact,
                          ::testing::Values(std::make_tuple(0.5, 0.5, 0.5, false), std::make_tuple(0.5, 0.4, 0.6, false),
-                                           std::make_tuple(0.9, 0.5, 0.5, false), std::make_tuple(0.2, 0.6, 0.45, false),
+                                           std::make_tuple(0.9, 0.5, 0.5, false),
+                                           std::make_tuple(0.2, 0.6, 0.45, false),
                                            std::make_tuple(0.99, 0.5, 0.5, false), std::make_tuple(0.5, 0.5, 0.5, true),
                                            std::make_tuple(0.2, 0.4, 0.5, true), std::make_tuple(0.9, 0.6, 0.5, true)));
 

@@ -45,11 +45,11 @@ class Contacts : public ::testing::Test {
     o.out_dir = dir_->string();
     // A vibrated cell of 150 grains; every output at every 200 steps, so each contact frame
     // after the first has its sample and its thermo row.
-    const Config config = load_config(std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml",
-                                      {"grains.count=150", "cell.L=5.0", "prepare.ke_tolerance=1e-5",
-                                       "prepare.wall_speed_tolerance=1e-3", "time.steps=1000",
-                                       "output.thermo_every=200", "sample.every=200", "output.snapshot_every=200",
-                                       "output.contacts_every=200", "output.checkpoint_every=0"});
+    const Config config =
+        load_config(std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml",
+                    {"grains.count=150", "cell.L=5.0", "prepare.ke_tolerance=1e-5", "prepare.wall_speed_tolerance=1e-3",
+                     "time.steps=1000", "output.thermo_every=200", "sample.every=200", "output.snapshot_every=200",
+                     "output.contacts_every=200", "output.checkpoint_every=0"});
     ASSERT_EQ(run_scene(config, o), 0);
   }
   static void TearDownTestSuite() {
@@ -260,8 +260,9 @@ TEST(ContactsConfig, MustComeWithTheSnapshots) {
     load_config(scene, {"output.contacts_every=300", "output.snapshot_every=200"});
     ADD_FAILURE() << "contacts_every not a multiple of snapshot_every was accepted";
   } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("output.contacts_every = 300: must be a multiple of output.snapshot_every = 200"),
-              std::string::npos)
+    EXPECT_NE(
+        std::string(e.what()).find("output.contacts_every = 300: must be a multiple of output.snapshot_every = 200"),
+        std::string::npos)
         << e.what();
   }
   EXPECT_THROW(load_config(scene, {"output.contacts_every=100"}), ConfigError);  // no snapshots

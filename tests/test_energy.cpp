@@ -28,9 +28,9 @@
 #include <utility>
 #include <vector>
 
+#include "tests/support/kernel_sets.hpp"
 #include "tests/support/pair_data.hpp"
 #include "tests/support/small_systems.hpp"
-#include "tests/support/kernel_sets.hpp"
 
 namespace tremor {
 namespace {
@@ -73,8 +73,12 @@ std::vector<HostGrain> fcc_packing(std::uint64_t seed, double dmin, double dmax,
   return g;
 }
 
-std::vector<HostGrain> persistent_packing(std::uint64_t seed) { return fcc_packing(seed, 1.014, 1.02, 0.001, 0.004, 0.004); }
-std::vector<HostGrain> flickering_packing(std::uint64_t seed) { return fcc_packing(seed, 0.99, 1.02, 0.003, 0.005, 0.005); }
+std::vector<HostGrain> persistent_packing(std::uint64_t seed) {
+  return fcc_packing(seed, 1.014, 1.02, 0.001, 0.004, 0.004);
+}
+std::vector<HostGrain> flickering_packing(std::uint64_t seed) {
+  return fcc_packing(seed, 0.99, 1.02, 0.003, 0.005, 0.005);
+}
 
 // Contact time of the lightest pair (two of the smallest free grains) with e = 1.
 double tc_min(const std::vector<HostGrain>& g) {
@@ -328,7 +332,8 @@ TEST(EnergyConservation, FlickeringContactsFollowTextbookVerletAndStayBounded) {
         dx = std::max(dx, std::fabs(d));
         dv = std::max(dv, std::fabs(g[i].velocity[a] - ref.g[i].velocity[a]));
       }
-    std::printf("[ info ] engine vs reference Verlet after %d steps: max |dx| = %.2e, max |dv| = %.2e\n", steps, dx, dv);
+    std::printf("[ info ] engine vs reference Verlet after %d steps: max |dx| = %.2e, max |dv| = %.2e\n", steps, dx,
+                dv);
     // Only the force summation order differs (rounding ~1e-17 per step), amplified by the
     // chaotic dynamics to ~1e-13 after 1000 steps (measured 2e-13); any difference in the
     // scheme (an O(dt^2) or O(dt^3) local error) would show at >= 1e-6.
@@ -336,14 +341,15 @@ TEST(EnergyConservation, FlickeringContactsFollowTextbookVerletAndStayBounded) {
     EXPECT_LT(dv, 1e-9);
   }
   const EnergyRun run = run_energy(grains, dt, 1e5 * dt, tc / 5.0, true);
-  std::printf("[ info ] flickering, dt = t_c/50, 1e5 steps: max |dE|/E0 = %.3e, drift = %.3e, amplitude = %.3e, "
-              "contacts %ld..%ld, %ld contact changes seen\n",
-              run.max_err, run.drift, run.amplitude, run.min_contacts, run.max_contacts, run.contact_changes);
+  std::printf(
+      "[ info ] flickering, dt = t_c/50, 1e5 steps: max |dE|/E0 = %.3e, drift = %.3e, amplitude = %.3e, "
+      "contacts %ld..%ld, %ld contact changes seen\n",
+      run.max_err, run.drift, run.amplitude, run.min_contacts, run.max_contacts, run.contact_changes);
   // The premise: many contact events (sampled every t_c/5, so a lower bound).
   EXPECT_GT(run.contact_changes, 10000);
   // Bounded: measured 2.4e-4 here and 1.5e-4 .. 3.3e-4 for 3 seeds of the same packing with
-  // less jitter (a random walk of the per-event errors); 1e-3 leaves room for its spread. A first-order or dissipative step would lose or
-  // gain energy of order (dt/t_c) per contact time, i.e. O(1) of E0 over this run.
+  // less jitter (a random walk of the per-event errors); 1e-3 leaves room for its spread. A first-order or dissipative
+  // step would lose or gain energy of order (dt/t_c) per contact time, i.e. O(1) of E0 over this run.
   EXPECT_LT(run.max_err, 1e-3);
 }
 

@@ -18,9 +18,9 @@
 #include "src/engine/simulation.hpp"
 #include "src/engine/simulation_batch.hpp"
 #include "tests/support/brute_force_pairs.hpp"
+#include "tests/support/kernel_sets.hpp"
 #include "tests/support/packings.hpp"
 #include "tests/support/small_systems.hpp"
-#include "tests/support/kernel_sets.hpp"
 
 namespace tremor {
 namespace {
@@ -83,9 +83,9 @@ void expect_same_grains(const std::vector<HostGrain>& batched, const std::vector
                         same_value(batched[i].velocity[a], single[i].velocity[a]) &&
                         same_value(batched[i].omega[a], single[i].omega[a]);
       if (!same && ++mismatches <= 3)
-        ADD_FAILURE() << "system " << system << " step " << step << " grain " << i << " axis " << a
-                      << ": x " << batched[i].position[a] << " vs " << single[i].position[a] << ", v "
-                      << batched[i].velocity[a] << " vs " << single[i].velocity[a];
+        ADD_FAILURE() << "system " << system << " step " << step << " grain " << i << " axis " << a << ": x "
+                      << batched[i].position[a] << " vs " << single[i].position[a] << ", v " << batched[i].velocity[a]
+                      << " vs " << single[i].velocity[a];
     }
   EXPECT_EQ(mismatches, 0) << "system " << system << " step " << step;
 }
@@ -192,8 +192,8 @@ HostScene random_scene(int n, double L, double height, int walls_each, std::uint
   scene.params = testing::contact_params(Damping::restitution, 0.5, 0.5, 0.01, L);
   for (int type : {bottom_wall_grain, top_wall_grain})
     for (int k = 0; k < walls_each; ++k)
-      scene.grains.push_back(testing::grain(rng.uniform(0, L), rng.uniform(0, L),
-                                            type == bottom_wall_grain ? 0.0 : height, 0.5, type));
+      scene.grains.push_back(
+          testing::grain(rng.uniform(0, L), rng.uniform(0, L), type == bottom_wall_grain ? 0.0 : height, 0.5, type));
   for (int k = 0; k < n; ++k) {
     HostGrain g = testing::grain(rng.uniform(0, L), rng.uniform(0, L), rng.uniform(0, height), rng.uniform(0.4, 0.6));
     for (int c = 0; c < 3; ++c) g.velocity[c] = rng.uniform(-0.3, 0.3);

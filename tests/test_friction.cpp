@@ -250,8 +250,8 @@ TEST(StaticFriction, NonRotatingGrainSticksBelowCoulombAndSlipsAboveAtMuFn) {
     // The history holds the whole static load (v_t ~ 0): kt |xi| = m g_x.
     EXPECT_NEAR(kt * norm(p->shear), m * gx1, 1e-6 * m * gx1);
     EXPECT_LT(ft, mu * fn);
-    std::printf("[ info ] stuck: v_x = %.3e, |F_t| / (m g_x) = %.9f, kt |xi| / (m g_x) = %.9f\n", vel.x,
-                ft / (m * gx1), kt * norm(p->shear) / (m * gx1));
+    std::printf("[ info ] stuck: v_x = %.3e, |F_t| / (m g_x) = %.9f, kt |xi| / (m g_x) = %.9f\n", vel.x, ft / (m * gx1),
+                kt * norm(p->shear) / (m * gx1));
   }
 
   // Raise the tangential load above mu |F_n| (the history stays in the running simulation).

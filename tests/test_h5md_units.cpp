@@ -31,10 +31,14 @@ namespace {
 namespace fs = std::filesystem;
 
 Config tiny(std::vector<std::string> more) {
-  std::vector<std::string> sets = {"grains.count=40",         "cell.L=5.0",
-                                   "time.steps=400",          "output.thermo_every=100",
-                                   "sample.every=100",        "output.snapshot_every=200",
-                                   "output.checkpoint_every=200", "prepare.ke_tolerance=1e-5",
+  std::vector<std::string> sets = {"grains.count=40",
+                                   "cell.L=5.0",
+                                   "time.steps=400",
+                                   "output.thermo_every=100",
+                                   "sample.every=100",
+                                   "output.snapshot_every=200",
+                                   "output.checkpoint_every=200",
+                                   "prepare.ke_tolerance=1e-5",
                                    "prepare.wall_speed_tolerance=1e-3"};
   sets.insert(sets.end(), more.begin(), more.end());
   return load_config(std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml", sets);
@@ -138,10 +142,21 @@ bool ends_with(const std::string& text, const std::string& tail) {
 
 // Vectors and tensors by their dataset name (as docs/output.md lists them).
 bool is_vector_or_tensor(const std::string& path) {
-  static const std::set<std::string> names = {
-      "force_top", "force_bottom", "velocity",       "temperature",   "stress_kinetic", "stress_contact",
-      "fabric_contact", "fabric_normal", "fabric_tangential_lammps", "fabric_tangential_vector",
-      "position",  "omega",        "force",          "torque",        "shear"};
+  static const std::set<std::string> names = {"force_top",
+                                              "force_bottom",
+                                              "velocity",
+                                              "temperature",
+                                              "stress_kinetic",
+                                              "stress_contact",
+                                              "fabric_contact",
+                                              "fabric_normal",
+                                              "fabric_tangential_lammps",
+                                              "fabric_tangential_vector",
+                                              "position",
+                                              "omega",
+                                              "force",
+                                              "torque",
+                                              "shear"};
   std::string name = path.substr(path.rfind('/') + 1);
   if (name == "value") {  // an H5MD element: named by its group
     const std::string group = path.substr(0, path.rfind('/'));

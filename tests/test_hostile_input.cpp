@@ -3,9 +3,9 @@
 // must give one line naming the key (TOML) or the file and the object (HDF5); never a
 // crash, a hang, an unbounded allocation or a silent acceptance. docs/robustness.md
 // ("Hostile input") lists the rules tested here.
+#include <execinfo.h>
 #include <gtest/gtest.h>
 #include <hdf5.h>
-#include <execinfo.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -28,9 +28,9 @@
 
 #include "src/analysis/run_data.hpp"
 #include "src/config/config.hpp"
-#include "src/io/checkpoint.hpp"
 #include "src/h5/handle.hpp"
 #include "src/h5/scalar.hpp"
+#include "src/io/checkpoint.hpp"
 #include "src/io/packing_file.hpp"
 #include "tests/support/packing_files.hpp"
 #include "tests/support/synthetic_run.hpp"
@@ -42,11 +42,11 @@ namespace {
 
 namespace fs = std::filesystem;
 using testing::classify_scene;
+using testing::edit_file;
 using testing::SceneOutcome;
 using testing::SceneVerdict;
-using testing::TempDir;
-using testing::edit_file;
 using testing::small_packing;
+using testing::TempDir;
 
 const fs::path kSource = TREMOR_SOURCE_DIR;
 
@@ -99,15 +99,13 @@ bool names_position(const std::string& message, const std::string& source = "sce
 struct SceneKey {
   std::string section;  // "" for the top-level keys
   std::string key;
-  std::string value;    // as to_toml wrote it
-  std::size_t line;     // index in the template's lines
+  std::string value;  // as to_toml wrote it
+  std::size_t line;   // index in the template's lines
   std::string full() const { return section.empty() ? key : section + "." + key; }
   bool is_string() const { return value.front() == '"'; }
   bool is_bool() const { return value == "true" || value == "false"; }
   bool is_array() const { return value.front() == '['; }
-  bool is_float() const {
-    return !is_string() && !is_array() && value.find_first_of(".en") != std::string::npos;
-  }
+  bool is_float() const { return !is_string() && !is_array() && value.find_first_of(".en") != std::string::npos; }
   bool is_integer() const { return !is_string() && !is_bool() && !is_array() && !is_float(); }
 };
 
@@ -278,13 +276,20 @@ std::vector<TextCase> text_cases() {
       {"bare CR line endings", insert_at(quick, "seed = 1", "\r[grains]\r"), {"scene.toml:"}, true},
       {"binary garbage", garbage(4096, 1), {"scene.toml:"}, true},
       {"binary garbage after a valid scene", quick + garbage(512, 2), {"scene.toml:"}, true},
-      {"ELF header", std::string("\x7f" "ELF\x02\x01\x01", 7) + garbage(200, 3), {"scene.toml:1:"}, true},
+      {"ELF header",
+       std::string("\x7f"
+                   "ELF\x02\x01\x01",
+                   7) +
+           garbage(200, 3),
+       {"scene.toml:1:"},
+       true},
       {"NUL byte in a comment", insert_at(quick, "# Quick", nul), {"scene.toml:1:"}, true},
       {"NUL byte in a value", insert_at(quick, "count = 5", nul), {"scene.toml:"}, true},
       {"NUL byte in a key", insert_at(quick, "\ncou", nul), {"scene.toml:"}, true},
       {"escaped NUL in a string", insert_at(quick, "name = \"quick", "\\u0000"), {"name", "NUL"}},
       {"escaped NUL in the packing path",
-       quick + "[prepare]\nmode = \"file\"\npacking = \"a.h5\\u0000b.h5\"\n", {"prepare.packing", "NUL"}},
+       quick + "[prepare]\nmode = \"file\"\npacking = \"a.h5\\u0000b.h5\"\n",
+       {"prepare.packing", "NUL"}},
       {"invalid UTF-8 in a comment", insert_at(quick, "# Quick", "\xff\xfe"), {"scene.toml:1:"}, true},
       {"invalid UTF-8 in a string", insert_at(quick, "name = \"quick", "\xc3\x28"), {"scene.toml:"}, true},
       {"UTF-16 surrogate in a string", insert_at(quick, "name = \"quick", "\xed\xa0\x80"), {"scene.toml:"}, true},
@@ -308,12 +313,14 @@ std::vector<TextCase> text_cases() {
       {"deep dotted key (10^6 levels)", repeat("a.", 1000000) + "a = 1\n", {"scene.toml:1:"}, true},
       {"deep quoted dotted key", repeat("\"a\".", 300000) + "a = 1\n", {"scene.toml:1:"}, true},
       {"deep dotted keys split over headers and keys",
-       "[" + repeat("a.", 900) + "a]\n" + repeat("b.", 900) + "b = 1\n", {"scene.toml:"}},
+       "[" + repeat("a.", 900) + "a]\n" + repeat("b.", 900) + "b = 1\n",
+       {"scene.toml:"}},
       {"deep arrays (10^5 levels)", "x = " + repeat("[", 100000) + repeat("]", 100000) + "\n", {"scene.toml:1:"}, true},
       {"deep unterminated arrays", "x = " + repeat("[", 1000000), {"scene.toml:1:"}, true},
       {"deep inline tables", "x = " + repeat("{a=", 100000) + "1" + repeat("}", 100000), {"scene.toml:1:"}, true},
-      {"many dots inside strings are fine", quick + "[prepare]\n" +
-                                                "packing = \"" + repeat(".", 5000) + "\"\n", {"prepare.packing"}},
+      {"many dots inside strings are fine",
+       quick + "[prepare]\n" + "packing = \"" + repeat(".", 5000) + "\"\n",
+       {"prepare.packing"}},
   };
 }
 
@@ -346,7 +353,7 @@ TEST(HostileScene, EveryPrefixOfTheShippedScenesIsAConfigOrAOneLineError) {
       (v.outcome == SceneOutcome::valid ? valid : errors)++;
     }
   }
-  EXPECT_GT(valid, 10);   // cuts at line ends that leave a complete, shearing scene
+  EXPECT_GT(valid, 10);  // cuts at line ends that leave a complete, shearing scene
   EXPECT_GT(errors, 1000);
 }
 
@@ -461,7 +468,6 @@ TEST(HostileScene, MutantsOfTheCorpusAreConfigsOrOneLineErrors) {
 
 using namespace h5;
 
-
 CheckpointData small_checkpoint() {
   CheckpointData c;
   c.config_toml = to_toml(parse_config(quick_text(), "quick.toml"));
@@ -503,25 +509,26 @@ testing::SyntheticRun small_run() {
   return r;
 }
 
-
 // Replaces (or creates) dataset `path` by one of `file_type` and `dims`, filled from `data`
 // (of `memory_type`; nullptr: no data written, only the extent).
 void put_dataset(hid_t file, const std::string& path, hid_t file_type, std::vector<hsize_t> dims,
                  hid_t memory_type = -1, const void* data = nullptr, bool chunked = false) {
-  if (H5Lexists(file, path.c_str(), H5P_DEFAULT) > 0) h5_check(H5Ldelete(file, path.c_str(), H5P_DEFAULT), "H5Ldelete", path);
-  auto space = h5_take<H5Dataspace>(dims.empty() ? H5Screate(H5S_SCALAR)
-                                                 : H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
-                                    "H5Screate", path);
+  if (H5Lexists(file, path.c_str(), H5P_DEFAULT) > 0)
+    h5_check(H5Ldelete(file, path.c_str(), H5P_DEFAULT), "H5Ldelete", path);
+  auto space = h5_take<H5Dataspace>(
+      dims.empty() ? H5Screate(H5S_SCALAR) : H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
+      "H5Screate", path);
   auto create = h5_take<H5PropertyList>(H5Pcreate(H5P_DATASET_CREATE), "H5Pcreate", path);
   if (chunked) {
     std::vector<hsize_t> chunk(dims.size(), 1);
     chunk[0] = 1024;
     h5_check(H5Pset_chunk(create.get(), static_cast<int>(chunk.size()), chunk.data()), "H5Pset_chunk", path);
   }
-  auto set = h5_take<H5Dataset>(
-      H5Dcreate2(file, path.c_str(), file_type, space.get(), H5P_DEFAULT, create.get(), H5P_DEFAULT), "H5Dcreate2",
-      path);
-  if (data != nullptr) h5_check(H5Dwrite(set.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "H5Dwrite", path);
+  auto set =
+      h5_take<H5Dataset>(H5Dcreate2(file, path.c_str(), file_type, space.get(), H5P_DEFAULT, create.get(), H5P_DEFAULT),
+                         "H5Dcreate2", path);
+  if (data != nullptr)
+    h5_check(H5Dwrite(set.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "H5Dwrite", path);
 }
 
 template <class T>
@@ -529,14 +536,16 @@ void change_values(hid_t file, const std::string& path, const std::function<void
   auto set = h5_take<H5Dataset>(H5Dopen2(file, path.c_str(), H5P_DEFAULT), "H5Dopen2", path);
   auto space = h5_take<H5Dataspace>(H5Dget_space(set.get()), "H5Dget_space", path);
   std::vector<T> values(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space.get())));
-  const hid_t memory = std::is_integral_v<T> ? (sizeof(T) == 8 ? H5T_NATIVE_INT64 : H5T_NATIVE_INT32) : H5T_NATIVE_DOUBLE;
+  const hid_t memory =
+      std::is_integral_v<T> ? (sizeof(T) == 8 ? H5T_NATIVE_INT64 : H5T_NATIVE_INT32) : H5T_NATIVE_DOUBLE;
   h5_check(H5Dread(set.get(), memory, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "H5Dread", path);
   change(values);
   h5_check(H5Dwrite(set.get(), memory, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "H5Dwrite", path);
 }
 
 // Attribute `name` of the object at `owner_path`, replaced by a writer's.
-void put_attribute(hid_t file, const std::string& owner_path, const char* name, const std::function<void(hid_t)>& write) {
+void put_attribute(hid_t file, const std::string& owner_path, const char* name,
+                   const std::function<void(hid_t)>& write) {
   auto owner = h5_take<H5Handle<H5Oclose>>(H5Oopen(file, owner_path.c_str(), H5P_DEFAULT), "H5Oopen", owner_path);
   if (H5Aexists(owner.get(), name) > 0) h5_check(H5Adelete(owner.get(), name), "H5Adelete", name);
   write(owner.get());
@@ -597,19 +606,26 @@ void read_run_file(const std::string& path) { static_cast<void>(analysis::read_r
 std::vector<H5Case> packing_cases() {
   const double inf = std::numeric_limits<double>::infinity(), nan = std::nan("");
   return {
-      {"Inf in a position", [=](hid_t f) { change_values<double>(f, "/grains/position", [=](auto& v) { v[3 * 2 + 2] = inf; }); },
+      {"Inf in a position",
+       [=](hid_t f) { change_values<double>(f, "/grains/position", [=](auto& v) { v[3 * 2 + 2] = inf; }); },
        {"grain 2 (id 12): non-finite position"}},
-      {"NaN radius", [=](hid_t f) { change_values<double>(f, "/grains/radius", [=](auto& v) { v[5] = nan; }); },
+      {"NaN radius",
+       [=](hid_t f) { change_values<double>(f, "/grains/radius", [=](auto& v) { v[5] = nan; }); },
        {"grain 5 (id 15): radius nan"}},
-      {"Inf radius", [=](hid_t f) { change_values<double>(f, "/grains/radius", [=](auto& v) { v[0] = inf; }); },
+      {"Inf radius",
+       [=](hid_t f) { change_values<double>(f, "/grains/radius", [=](auto& v) { v[0] = inf; }); },
        {"grain 0 (id 10): radius inf"}},
-      {"zero radius", [](hid_t f) { change_values<double>(f, "/grains/radius", [](auto& v) { v[6] = 0; }); },
+      {"zero radius",
+       [](hid_t f) { change_values<double>(f, "/grains/radius", [](auto& v) { v[6] = 0; }); },
        {"grain 6 (id 16): radius 0 is not positive"}},
-      {"negative mass", [](hid_t f) { change_values<double>(f, "/grains/mass", [](auto& v) { v[4] = -0.5; }); },
+      {"negative mass",
+       [](hid_t f) { change_values<double>(f, "/grains/mass", [](auto& v) { v[4] = -0.5; }); },
        {"grain 4 (id 14): mass -0.5 is not positive"}},
-      {"NaN torque", [=](hid_t f) { change_values<double>(f, "/grains/torque", [=](auto& v) { v[1] = nan; }); },
+      {"NaN torque",
+       [=](hid_t f) { change_values<double>(f, "/grains/torque", [=](auto& v) { v[1] = nan; }); },
        {"grain 0 (id 10): non-finite torque"}},
-      {"grain type 7", [](hid_t f) { change_values<std::int32_t>(f, "/grains/type", [](auto& v) { v[6] = 7; }); },
+      {"grain type 7",
+       [](hid_t f) { change_values<std::int32_t>(f, "/grains/type", [](auto& v) { v[6] = 7; }); },
        {"grain 6 (id 16): type 7"}},
       {"ids beyond int32 in an int64 dataset",
        [](hid_t f) {
@@ -624,30 +640,45 @@ std::vector<H5Case> packing_cases() {
        },
        {"/grains/id", "outside the int32 range"}},
       {"negative duplicate ids",
-       [](hid_t f) { change_values<std::int32_t>(f, "/grains/id", [](auto& v) { v[0] = -1; v[1] = -1; }); },
+       [](hid_t f) {
+         change_values<std::int32_t>(f, "/grains/id", [](auto& v) {
+           v[0] = -1;
+           v[1] = -1;
+         });
+       },
        {"duplicate grain id -1"}},
       {"contact of a grain with itself",
        [](hid_t f) { change_values<std::int32_t>(f, "/contacts/pair", [](auto& v) { v[1] = v[0]; }); },
        {"contact 0: pair (10, 10) must have the lower id first"}},
       {"duplicate contact pair",
-       [](hid_t f) { change_values<std::int32_t>(f, "/contacts/pair", [](auto& v) { v[2] = v[0]; v[3] = v[1]; }); },
+       [](hid_t f) {
+         change_values<std::int32_t>(f, "/contacts/pair", [](auto& v) {
+           v[2] = v[0];
+           v[3] = v[1];
+         });
+       },
        {"duplicate contact pair (10, 14)"}},
       {"contact naming a negative id",
        [](hid_t f) { change_values<std::int32_t>(f, "/contacts/pair", [](auto& v) { v[0] = -5; }); },
        {"contact 0: pair (-5, 14) names grain id -5, which is not in /grains/id"}},
-      {"NaN contact shear", [=](hid_t f) { change_values<double>(f, "/contacts/shear", [=](auto& v) { v[4] = nan; }); },
+      {"NaN contact shear",
+       [=](hid_t f) { change_values<double>(f, "/contacts/shear", [=](auto& v) { v[4] = nan; }); },
        {"contact 1: non-finite shear"}},
       {"L is NaN", [=](hid_t f) { put_double_attribute(f, "/", "L", nan); }, {"L = nan must be finite and positive"}},
       {"density negative", [](hid_t f) { put_double_attribute(f, "/", "density", -1); }, {"density = -1"}},
       {"top_mass zero", [](hid_t f) { put_double_attribute(f, "/", "top_mass", 0); }, {"top_mass = 0"}},
       {"L as a string", [](hid_t f) { put_string_attribute(f, "/", "L", "4.0"); }, {"attribute 'L' of /"}},
-      {"format as an integer", [](hid_t f) { put_int_attribute(f, "/", "format", 1); },
+      {"format as an integer",
+       [](hid_t f) { put_int_attribute(f, "/", "format", 1); },
        {"attribute 'format' of / is not a string"}},
-      {"format_version as a string", [](hid_t f) { put_string_attribute(f, "/", "format_version", "1"); },
+      {"format_version as a string",
+       [](hid_t f) { put_string_attribute(f, "/", "format_version", "1"); },
        {"attribute 'format_version' of / is not an integer"}},
-      {"format_version as a float", [](hid_t f) { put_double_attribute(f, "/", "format_version", 1.0); },
+      {"format_version as a float",
+       [](hid_t f) { put_double_attribute(f, "/", "format_version", 1.0); },
        {"attribute 'format_version' of / is not an integer"}},
-      {"format_version huge", [](hid_t f) { put_int_attribute(f, "/", "format_version", INT64_MAX); },
+      {"format_version huge",
+       [](hid_t f) { put_int_attribute(f, "/", "format_version", INT64_MAX); },
        {"format_version 9223372036854775807 is not supported"}},
       {"radius as strings",
        [](hid_t f) {
@@ -693,15 +724,19 @@ std::vector<H5Case> packing_cases() {
          put_attribute(f, "/walls", "force_top", [](hid_t o) {
            const hsize_t two = 2;
            auto space = h5_take<H5Dataspace>(H5Screate_simple(1, &two, nullptr), "H5Screate_simple", "force_top");
-           auto a = h5_take<H5Attribute>(H5Acreate2(o, "force_top", H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
-                                         "H5Acreate2", "force_top");
+           auto a =
+               h5_take<H5Attribute>(H5Acreate2(o, "force_top", H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                                    "H5Acreate2", "force_top");
            const double v[2] = {0, 0};
            h5_check(H5Awrite(a.get(), H5T_NATIVE_DOUBLE, v), "H5Awrite", "force_top");
          });
        },
        {"attribute 'force_top' of /walls has 2 values, expected 3"}},
-      {"wall z_top NaN", [=](hid_t f) { put_double_attribute(f, "/walls", "z_top", nan); }, {"walls: non-finite z_top"}},
-      {"walls in the wrong order", [](hid_t f) { put_double_attribute(f, "/walls", "z_top", -1.0); },
+      {"wall z_top NaN",
+       [=](hid_t f) { put_double_attribute(f, "/walls", "z_top", nan); },
+       {"walls: non-finite z_top"}},
+      {"walls in the wrong order",
+       [](hid_t f) { put_double_attribute(f, "/walls", "z_top", -1.0); },
        {"walls: z_top = -1 is not above z_bottom = 0"}},
       {"a grain far above the walls",
        [](hid_t f) { change_values<double>(f, "/grains/position", [](auto& v) { v[3 * 5 + 2] = 1e300; }); },
@@ -749,14 +784,17 @@ TEST_F(HostileHdf5, PackingWithAFixedLengthFormatStringIsRead) {
 std::vector<H5Case> checkpoint_cases() {
   const double nan = std::nan("");
   return {
-      {"a packing file's format", [](hid_t f) { put_string_attribute(f, "/", "format", "tremor-packing"); },
+      {"a packing file's format",
+       [](hid_t f) { put_string_attribute(f, "/", "format", "tremor-packing"); },
        {"format attribute is \"tremor-packing\", expected \"tremor-checkpoint\""}},
-      {"format_version 1", [](hid_t f) { put_int_attribute(f, "/", "format_version", 1); },
+      {"format_version 1",
+       [](hid_t f) { put_int_attribute(f, "/", "format_version", 1); },
        {"format_version 1 is not supported"}},
       {"missing /config/toml", [](hid_t f) { remove(f, "/config/toml"); }, {"missing dataset /config/toml"}},
       {"missing /config", [](hid_t f) { remove(f, "/config"); }, {"missing dataset /config/toml"}},
       {"missing /packing", [](hid_t f) { remove(f, "/packing"); }, {"missing group /packing"}},
-      {"missing /packing/contacts", [](hid_t f) { remove(f, "/packing/contacts"); },
+      {"missing /packing/contacts",
+       [](hid_t f) { remove(f, "/packing/contacts"); },
        {"missing group /packing/contacts"}},
       {"negative radius in /packing",
        [](hid_t f) { change_values<double>(f, "/packing/grains/radius", [](auto& v) { v[4] = -1; }); },
@@ -767,7 +805,8 @@ std::vector<H5Case> checkpoint_cases() {
          put_dataset(f, "/config/toml", H5T_STD_I64LE, {}, H5T_NATIVE_INT64, &one);
        },
        {"/config/toml is not a string"}},
-      {"more snapshots than steps", [](hid_t f) { put_int_attribute(f, "/run_file", "snapshots", 5); },
+      {"more snapshots than steps",
+       [](hid_t f) { put_int_attribute(f, "/run_file", "snapshots", 5); },
        {"inconsistent shapes: snapshots = 5, but 2 snapshot steps"}},
       {"NaN snapshot time",
        [=](hid_t f) { change_values<double>(f, "/run_file/snapshot_time", [=](auto& v) { v[1] = nan; }); },
@@ -788,21 +827,31 @@ std::vector<H5Case> checkpoint_cases() {
        },
        {"/run_file/snapshot_time is not one-dimensional"}},
       {"10^12 snapshot times never written",
-       [](hid_t f) { put_dataset(f, "/run_file/snapshot_time", H5T_IEEE_F64LE, {hsize_t{1} << 40}, -1, nullptr, true); },
+       [](hid_t f) {
+         put_dataset(f, "/run_file/snapshot_time", H5T_IEEE_F64LE, {hsize_t{1} << 40}, -1, nullptr, true);
+       },
        {"/run_file/snapshot_time has 1099511627776 elements", "damaged or incomplete file"}},
-      {"done beyond total", [](hid_t f) { put_int_attribute(f, "/", "shear_steps_done", 2000); },
+      {"done beyond total",
+       [](hid_t f) { put_int_attribute(f, "/", "shear_steps_done", 2000); },
        {"shear_steps_done = 2000 exceeds shear_steps_total = 1000"}},
-      {"negative thermo rows", [](hid_t f) { put_int_attribute(f, "/run_file", "thermo_rows", -1); },
+      {"negative thermo rows",
+       [](hid_t f) { put_int_attribute(f, "/run_file", "thermo_rows", -1); },
        {"thermo_rows = -1 is negative"}},
-      {"zero layers", [](hid_t f) { put_int_attribute(f, "/layers", "layers", 0); }, {"/layers: k_min = 0 or layers = 0"}},
+      {"zero layers",
+       [](hid_t f) { put_int_attribute(f, "/layers", "layers", 0); },
+       {"/layers: k_min = 0 or layers = 0"}},
       {"k_min beyond int", [](hid_t f) { put_int_attribute(f, "/layers", "k_min", INT64_MIN); }, {"out of range"}},
-      {"NaN layer thickness", [=](hid_t f) { put_double_attribute(f, "/layers", "layer_thickness", nan); },
+      {"NaN layer thickness",
+       [=](hid_t f) { put_double_attribute(f, "/layers", "layer_thickness", nan); },
        {"bad layer geometry"}},
-      {"threads as a float", [](hid_t f) { put_double_attribute(f, "/", "threads", 1.0); },
+      {"threads as a float",
+       [](hid_t f) { put_double_attribute(f, "/", "threads", 1.0); },
        {"attribute 'threads' of / is not an integer"}},
-      {"zero shear start gap", [](hid_t f) { put_double_attribute(f, "/", "shear_start_gap", 0.0); },
+      {"zero shear start gap",
+       [](hid_t f) { put_double_attribute(f, "/", "shear_start_gap", 0.0); },
        {"shear_start_gap = 0 of / must be > 0"}},
-      {"NaN shear start gap", [=](hid_t f) { put_double_attribute(f, "/", "shear_start_gap", nan); },
+      {"NaN shear start gap",
+       [=](hid_t f) { put_double_attribute(f, "/", "shear_start_gap", nan); },
        {"shear_start_gap = nan of / must be > 0"}},
   };
 }
@@ -824,29 +873,38 @@ TEST_F(HostileHdf5, CheckpointFileCases) {
 std::vector<H5Case> run_cases() {
   const double nan = std::nan(""), inf = std::numeric_limits<double>::infinity();
   return {
-      {"a packing file's format", [](hid_t f) { put_string_attribute(f, "/", "format", "tremor-packing"); },
+      {"a packing file's format",
+       [](hid_t f) { put_string_attribute(f, "/", "format", "tremor-packing"); },
        {"format attribute is \"tremor-packing\""}},
-      {"no format attribute", [](hid_t f) { h5_check(H5Adelete(f, "format"), "H5Adelete", "format"); },
+      {"no format attribute",
+       [](hid_t f) { h5_check(H5Adelete(f, "format"), "H5Adelete", "format"); },
        {"missing attribute 'format'"}},
-      {"format_version 3", [](hid_t f) { put_int_attribute(f, "/", "format_version", 3); },
+      {"format_version 3",
+       [](hid_t f) { put_int_attribute(f, "/", "format_version", 3); },
        {"format_version 3 is not supported"}},
-      {"format_version 1.5", [](hid_t f) { put_double_attribute(f, "/", "format_version", 1.5); },
+      {"format_version 1.5",
+       [](hid_t f) { put_double_attribute(f, "/", "format_version", 1.5); },
        {"format_version 1.5 is not supported"}},
-      {"format_version NaN", [=](hid_t f) { put_double_attribute(f, "/", "format_version", nan); },
+      {"format_version NaN",
+       [=](hid_t f) { put_double_attribute(f, "/", "format_version", nan); },
        {"format_version nan is not supported"}},
-      {"no format_version", [](hid_t f) { h5_check(H5Adelete(f, "format_version"), "H5Adelete", "v"); },
+      {"no format_version",
+       [](hid_t f) { h5_check(H5Adelete(f, "format_version"), "H5Adelete", "v"); },
        {"missing attribute 'format_version'"}},
       {"NaN sample time",
        [=](hid_t f) { change_values<double>(f, "/samples/time", [=](auto& v) { v[2] = nan; }); },
        {"dataset /samples/time has the non-finite value nan at element 2"}},
-      {"Inf strain", [=](hid_t f) { change_values<double>(f, "/samples/strain", [=](auto& v) { v[5] = inf; }); },
+      {"Inf strain",
+       [=](hid_t f) { change_values<double>(f, "/samples/strain", [=](auto& v) { v[5] = inf; }); },
        {"dataset /samples/strain has the non-finite value inf at element 5"}},
       {"NaN wall force",
        [=](hid_t f) { change_values<double>(f, "/samples/walls/force_top", [=](auto& v) { v[4] = nan; }); },
        {"/samples/walls/force_top has the non-finite value"}},
-      {"NaN layer position", [=](hid_t f) { change_values<double>(f, "/samples/layers/z", [=](auto& v) { v[0] = nan; }); },
+      {"NaN layer position",
+       [=](hid_t f) { change_values<double>(f, "/samples/layers/z", [=](auto& v) { v[0] = nan; }); },
        {"/samples/layers/z has the non-finite value"}},
-      {"NaN thermo phase", [=](hid_t f) {
+      {"NaN thermo phase",
+       [=](hid_t f) {
          const std::vector<double> phase = {0, nan, 1, 1};
          put_dataset(f, "/thermo/phase", H5T_IEEE_F64LE, {4}, H5T_NATIVE_DOUBLE, phase.data());
        },
@@ -995,7 +1053,8 @@ TEST_F(HostileHdf5, CorruptedBytesAreReadOrRefusedNeverACrash) {
     const std::string where = "bytes " + std::to_string(at) + ".." + std::to_string(at + 7) + " overwritten";
     if (!finished) {
       if (printed.find("H5HG_") != std::string::npos) {
-        library_faults += " " + std::to_string(at) + (WIFEXITED(status) && WEXITSTATUS(status) == 20 ? " (hang)" : " (crash)");
+        library_faults +=
+            " " + std::to_string(at) + (WIFEXITED(status) && WEXITSTATUS(status) == 20 ? " (hang)" : " (crash)");
         continue;
       }
       ADD_FAILURE() << "the reader crashed or hung, " << where << ":\n" << printed;

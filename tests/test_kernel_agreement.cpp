@@ -92,8 +92,10 @@ void expect_one_step_agrees(int side, int layers, std::int64_t warmup) {
   ASSERT_EQ(host.neighbors().contacts().pairs, portable.neighbors().contacts().pairs);
   const std::vector<double> scale = force_scale(host);
   const auto radius = Kokkos::create_mirror_view_and_copy(HostSpace(), host.state().grains.radius);
-  const std::vector<Vec3> fh = testing::host_rows(host.state().grains.force), fp = testing::host_rows(portable.state().grains.force);
-  const std::vector<Vec3> th = testing::host_rows(host.state().grains.torque), tp = testing::host_rows(portable.state().grains.torque);
+  const std::vector<Vec3> fh = testing::host_rows(host.state().grains.force),
+                          fp = testing::host_rows(portable.state().grains.force);
+  const std::vector<Vec3> th = testing::host_rows(host.state().grains.torque),
+                          tp = testing::host_rows(portable.state().grains.torque);
   double worst_f = 0, worst_t = 0;
   int touched = 0;
   for (std::size_t i = 0; i < fh.size(); ++i) {
@@ -121,9 +123,10 @@ void expect_one_step_agrees(int side, int layers, std::int64_t warmup) {
   }
   EXPECT_GT(with_history, 100);
   EXPECT_LE(worst_h, 1e-13);
-  std::printf("N = %d, %d pairs (%d with history): largest differences %.3g (force), %.3g (torque), %.3g "
-              "(history), relative\n",
-              host.state().grains.count, host.neighbors().contacts().pairs, with_history, worst_f, worst_t, worst_h);
+  std::printf(
+      "N = %d, %d pairs (%d with history): largest differences %.3g (force), %.3g (torque), %.3g "
+      "(history), relative\n",
+      host.state().grains.count, host.neighbors().contacts().pairs, with_history, worst_f, worst_t, worst_h);
 }
 
 TEST(KernelAgreement, OneStepAgreesOnAPaperSizedCell) { expect_one_step_agrees(10, 11, 300); }
@@ -167,10 +170,10 @@ TEST(KernelAgreementLong, VibratedPaperSceneGivesTheSameWallFriction) {
   prep.kernels = KernelSetName::host;
   ASSERT_EQ(run_scene(load_config(scene, {"time.steps=1", "output.checkpoint_every=0"}), prep), 0);
   const std::int64_t steps = 1000000;
-  const Config config = load_config(
-      scene, {"prepare.mode=file", "prepare.packing=\"" + (root / "prep" / "packing.h5").string() + "\"",
-              "time.steps=" + std::to_string(steps), "drive.inertial_number=1e-2", "output.checkpoint_every=0",
-              "sample.every=100", "output.thermo_every=1000"});
+  const Config config =
+      load_config(scene, {"prepare.mode=file", "prepare.packing=\"" + (root / "prep" / "packing.h5").string() + "\"",
+                          "time.steps=" + std::to_string(steps), "drive.inertial_number=1e-2",
+                          "output.checkpoint_every=0", "sample.every=100", "output.thermo_every=1000"});
   analysis::Estimate mu[2];
   for (const KernelSetName k : {KernelSetName::host, KernelSetName::portable}) {
     RunOptions o;

@@ -162,7 +162,8 @@ TEST(LayerSampler, MatchesHostReference) {
     geo.area = 36;
     LayerSampler sampler(geo);
     const LayerSums sums = sim.sample_layers(sampler);
-    const Reference ref = reference(download_grains(sim.state()), sim.neighbors().contacts(), sim.pair_forces(), geo, 6.0);
+    const Reference ref =
+        reference(download_grains(sim.state()), sim.neighbors().contacts(), sim.pair_forces(), geo, 6.0);
     expect_close(sums.grain1, ref.g1, "grain pass 1");
     expect_close(sums.grain2, ref.g2, "grain pass 2");
     expect_close(sums.pair1, ref.p1, "pair pass 1");
@@ -186,7 +187,8 @@ TEST(LayerSampler, BranchSplitStressSumsToVirial) {
       double layered = 0;
       for (int k = 0; k < geo.layers; ++k) layered += sums.pair_pass1(k)[lf::rF + c];
       const double global = sums.pair_pass1(geo.layers)[lf::rF + c];
-      EXPECT_NEAR(layered, global, 1e-12 * std::fabs(sums.pair_pass1(geo.layers)[lf::rF + 8])) << "component " << c << " h " << h;
+      EXPECT_NEAR(layered, global, 1e-12 * std::fabs(sums.pair_pass1(geo.layers)[lf::rF + 8]))
+          << "component " << c << " h " << h;
     }
     double volume = 0;
     for (int k = 0; k < geo.layers; ++k) volume += sums.grain_pass1(k)[lf::solid_volume];

@@ -60,8 +60,8 @@ const std::vector<std::size_t> kGrids = {21, 41, 81, 161};
 void expect_second_order(const std::vector<double>& errors, const char* what) {
   const std::vector<double> p = orders(errors);
   for (std::size_t i = 0; i < p.size(); ++i) {
-    EXPECT_NEAR(p[i], 2.0, 0.1) << what << ": order between grids " << i << " and " << i + 1 << ", errors "
-                                << errors[i] << " -> " << errors[i + 1];
+    EXPECT_NEAR(p[i], 2.0, 0.1) << what << ": order between grids " << i << " and " << i + 1 << ", errors " << errors[i]
+                                << " -> " << errors[i + 1];
   }
   std::printf("%s: errors", what);
   for (double e : errors) std::printf(" %.3e", e);
@@ -426,8 +426,8 @@ TEST(ClosureTransient, BackwardEulerIsExactOnADiscreteModeAndFirstOrderInTime) {
     for (std::size_t j = 0; j < steady.z.size(); ++j) {
       const double mode = std::sin(kappa * steady.z[j]);
       e_be = std::max(e_be, std::abs(run.final_state.theta[j] - steady.theta[j] - amplitude_be * mode));
-      e_exact = std::max(e_exact, std::abs(run.final_state.theta[j] - steady.theta[j] -
-                                           eps * std::exp(-lambda * t.t_end) * mode));
+      e_exact = std::max(
+          e_exact, std::abs(run.final_state.theta[j] - steady.theta[j] - eps * std::exp(-lambda * t.t_end) * mode));
     }
     EXPECT_LT(e_be, 1e-13) << dt;
     errors.push_back(e_exact);
@@ -729,9 +729,9 @@ TEST(FrictionLawForms, PowerCrossoverHasItsTwoSlopesAndAnExactInverse) {
     EXPECT_NEAR(F.ln_F(std::log(I)), expected, 1e-12) << I;
     EXPECT_NEAR(power_crossover_ln_F(p, std::log(I)), expected, 1e-12) << I;
   }
-  EXPECT_NEAR(F.slope(std::log(1e-8)), 0.25, 1e-6);  // the small-I exponent
+  EXPECT_NEAR(F.slope(std::log(1e-8)), 0.25, 1e-6);    // the small-I exponent
   EXPECT_NEAR(F.slope(std::log(1e-2)), 0.375, 1e-12);  // half way at I_c
-  EXPECT_NEAR(F.slope(std::log(10.0)), 0.5, 1e-3);    // the large-I exponent
+  EXPECT_NEAR(F.slope(std::log(10.0)), 0.5, 1e-3);     // the large-I exponent
   for (double I : {2e-8, 1e-5, 1e-2, 0.7, 9.0}) {
     const auto x = F.inverse_ln_I(F.ln_F(std::log(I)));
     ASSERT_TRUE(x.has_value()) << I;
@@ -792,11 +792,20 @@ TEST(ModelCommand, OutOfRangeInputsNameTheOption) {
       {[](ModelCommand& c) { c.inertial_number = 1e-3; }, "--wall-speed / --inertial-number"},
       {[](ModelCommand& c) { c.wall_speed = 0; }, "--wall-speed / --inertial-number"},
       {[](ModelCommand& c) { c.wall_speed = 10; }, "--wall-speed"},
-      {[](ModelCommand& c) { c.wall_speed = 0; c.inertial_number = 1e-8; }, "--inertial-number"},
+      {[](ModelCommand& c) {
+         c.wall_speed = 0;
+         c.inertial_number = 1e-8;
+       },
+       "--inertial-number"},
       {[](ModelCommand& c) { c.top_boundary = "hot"; }, "--top-bc"},
       {[](ModelCommand& c) { c.transient = true; }, "--t-end"},
       {[](ModelCommand& c) { c.t_end = 3; }, "--t-end"},
-      {[](ModelCommand& c) { c.transient = true; c.t_end = 1; c.rate = 0; }, "--rate"},
+      {[](ModelCommand& c) {
+         c.transient = true;
+         c.t_end = 1;
+         c.rate = 0;
+       },
+       "--rate"},
       {[](ModelCommand& c) { c.extrapolate = 11; }, "--extrapolate"},
   };
   for (const Case& c : cases) {

@@ -121,9 +121,14 @@ void write_point(const fs::path& dir, const SyntheticPoint& pt, const fs::path& 
     layer.bulk = true;
     a.paper_layers.push_back(layer);
   }
-  a.profiles = {profile("mu", mu, 0.01),      profile("I", I, 0.02),        profile("Theta", theta, 0.03),
-                profile("u_x", u, 0.01),      profile("a_c", fabric, 0.01), profile("a_n", fabric, 0.01),
-                profile("a_t", fabric, 0.01), profile("mu_fabric", mu, 0.0),
+  a.profiles = {profile("mu", mu, 0.01),
+                profile("I", I, 0.02),
+                profile("Theta", theta, 0.03),
+                profile("u_x", u, 0.01),
+                profile("a_c", fabric, 0.01),
+                profile("a_n", fabric, 0.01),
+                profile("a_t", fabric, 0.01),
+                profile("mu_fabric", mu, 0.0),
                 profile("sigma_zz_over_p", std::vector<double>(a.z.size(), 1.0), 0.0),
                 profile("sigma_xz_over_mu_wall_p", std::vector<double>(a.z.size(), 1.0), 0.0)};
   if (p.theta0) {
@@ -159,8 +164,8 @@ std::vector<SyntheticPoint> write_campaign(const fs::path& dir, const collapse::
   for (std::size_t i = 0; i < points.size(); ++i) {
     const std::string name = "p" + std::to_string(i);
     write_point(dir / name, points[i], dir / "truth.toml");
-    index << i << "," << name << ",done," << points[i].gamma << "," << points[i].amplitude << ","
-          << points[i].friction << "\n";
+    index << i << "," << name << ",done," << points[i].gamma << "," << points[i].amplitude << "," << points[i].friction
+          << "\n";
   }
   return points;
 }
@@ -235,8 +240,8 @@ TEST(ModelValidation, TheFlowDiagnosticsDescribeTheProfiles) {
   EXPECT_NEAR(still.bulk_theta_over_source, 1.0, 1e-3);
   EXPECT_NEAR(still.homogeneous_mu / still.mu_wall_dem.value, 1.0, 1e-3);
   const double ln_I = std::log(still.bulk_I);
-  EXPECT_NEAR(still.degeneracy_slope, truth.F_coefficients[1] + 2 * truth.F_coefficients[2] * ln_I - truth.b * truth.alpha,
-              1e-12);
+  EXPECT_NEAR(still.degeneracy_slope,
+              truth.F_coefficients[1] + 2 * truth.F_coefficients[2] * ln_I - truth.b * truth.alpha, 1e-12);
   EXPECT_LE(r.homogeneous_mu_min, still.mu_wall_dem.value);
   EXPECT_GE(r.homogeneous_mu_max, still.mu_wall_dem.value);
   // Vibrated: the wall's heat lifts the bulk above the shear source, so the friction falls
@@ -422,8 +427,8 @@ TEST(CollapseFitTemperature, FittedWallValuesRecoverTheWallTemperatureTheExtrapo
       continue;
     }
     // Theta0 = rho T0 / p with T0 = k ((A 2 pi f)^2)^s, (A 2 pi f)^2 = Gamma p A / (rho d).
-    const double theta0 = truth.T0_prefactor * std::pow(run.gamma * run.pressure * run.amplitude, truth.T0_exponent) /
-                          run.pressure;
+    const double theta0 =
+        truth.T0_prefactor * std::pow(run.gamma * run.pressure * run.amplitude, truth.T0_exponent) / run.pressure;
     EXPECT_NEAR(r.theta0_equation[i] / theta0, 1.0, 0.03) << run.point;
     EXPECT_NEAR(run.theta0.value / theta0, 1.6, 1e-9) << run.point;
   }

@@ -230,7 +230,8 @@ TEST(NearPairs, DisplacementMaximaMatchScalarLoops) {
   }
   for (int i = 0; i < 40; ++i) x[static_cast<std::size_t>(3 * (5 * i))] = x0[static_cast<std::size_t>(3 * (5 * i))];
   const auto check = [&](const char* what) {
-    for (const auto& r : std::vector<std::pair<int, int>>{{0, 256}, {3, 259}, {0, 1}, {699, 700}, {17, 200}, {444, 700}}) {
+    for (const auto& r :
+         std::vector<std::pair<int, int>>{{0, 256}, {3, 259}, {0, 1}, {699, 700}, {17, 200}, {444, 700}}) {
       double build = 0, near = 0;
       for (int i = r.first; i < r.second; ++i) {
         double b2 = 0, n2 = 0;

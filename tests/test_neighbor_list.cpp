@@ -25,7 +25,8 @@ std::vector<HostGrain> random_grains(int n, double L, double height, int walls_e
   std::vector<HostGrain> g;
   for (int type : {bottom_wall_grain, top_wall_grain}) {
     for (int k = 0; k < walls_each; ++k)
-      g.push_back(testing::grain(rng.uniform(0, L), rng.uniform(0, L), type == bottom_wall_grain ? 0.0 : height, 0.5, type));
+      g.push_back(
+          testing::grain(rng.uniform(0, L), rng.uniform(0, L), type == bottom_wall_grain ? 0.0 : height, 0.5, type));
   }
   for (int k = 0; k < n; ++k)
     g.push_back(testing::grain(rng.uniform(0, L), rng.uniform(0, L), rng.uniform(0, height), rng.uniform(0.4, 0.6)));
@@ -145,8 +146,8 @@ std::map<int, std::array<double, 15>> state_by_id(Simulation& sim) {
   std::map<int, std::array<double, 15>> out;
   for (int i = 0; i < g.count; ++i) {
     const std::size_t k = static_cast<std::size_t>(i);
-    out[id(i)] = {x[k].x, x[k].y, x[k].z, v[k].x, v[k].y, v[k].z, w[k].x, w[k].y, w[k].z,
-                  f[k].x, f[k].y, f[k].z, t[k].x, t[k].y, t[k].z};
+    out[id(i)] = {x[k].x, x[k].y, x[k].z, v[k].x, v[k].y, v[k].z, w[k].x, w[k].y,
+                  w[k].z, f[k].x, f[k].y, f[k].z, t[k].x, t[k].y, t[k].z};
   }
   return out;
 }
@@ -189,7 +190,8 @@ TEST(SpatialSort, PermutesMemoryOnlyAndIsIdempotent) {
   ref.advance(200);
   const auto a = state_by_id(sim), b = state_by_id(ref);
   for (const auto& [id, row] : a)
-    for (int c = 0; c < 6; ++c) EXPECT_NEAR(row[static_cast<std::size_t>(c)], b.at(id)[static_cast<std::size_t>(c)], 1e-9) << "grain " << id;
+    for (int c = 0; c < 6; ++c)
+      EXPECT_NEAR(row[static_cast<std::size_t>(c)], b.at(id)[static_cast<std::size_t>(c)], 1e-9) << "grain " << id;
 }
 
 // The pair kernel stores nothing for a pair that does not touch and did not touch at the

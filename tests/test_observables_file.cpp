@@ -17,12 +17,12 @@
 
 #include "kernels/sample/layer_sampler.hpp"
 #include "src/config/config.hpp"
-#include "src/observables/layer_profile.hpp"
 #include "src/h5/appendable.hpp"
 #include "src/h5/handle.hpp"
 #include "src/io/observables_file.hpp"
-#include "src/observables/layout.hpp"
 #include "src/io/run_file.hpp"
+#include "src/observables/layer_profile.hpp"
+#include "src/observables/layout.hpp"
 #include "tests/support/packings.hpp"
 #include "tests/support/temp_dir.hpp"
 
@@ -48,7 +48,8 @@ void expect_values(const LayerProfile& p, const char* name, int slot, const std:
   ASSERT_EQ(static_cast<int>(want.size()), obs::quantities[q].components) << name;
   const double* got = p.at(q, slot);
   for (std::size_t c = 0; c < want.size(); ++c)
-    EXPECT_NEAR(got[c], want[c], 1e-14 * std::max(1.0, std::fabs(want[c]))) << name << " slot " << slot << " [" << c << "]";
+    EXPECT_NEAR(got[c], want[c], 1e-14 * std::max(1.0, std::fabs(want[c])))
+        << name << " slot " << slot << " [" << c << "]";
 }
 
 // ---------------------------------------------------------------------------------------
@@ -110,7 +111,8 @@ TEST(LayerObservables, DeriveHandComputed) {
   const LayerProfile p = derive(s.sums, s.geo, BulkVolumes{8.0, 10.0});
   ASSERT_EQ(p.layers, 2);
   for (std::size_t q = 0; q < kQuantities; ++q)
-    EXPECT_EQ(p.values(q).size(), 3u * static_cast<std::size_t>(obs::quantities[q].components)) << obs::quantities[q].name;
+    EXPECT_EQ(p.values(q).size(), 3u * static_cast<std::size_t>(obs::quantities[q].components))
+        << obs::quantities[q].name;
 
   // Layer 0, V = 2.
   expect_values(p, "count", 0, {2});
@@ -196,30 +198,30 @@ TEST(LayerObservables, GeometryFormula) {
     for (double A : {0.0, 0.05, 1.0})
       for (double zbm : {-0.5, 3.25, -20.0})
         for (double offset_fraction : {0.0, 0.5, 0.9}) {
-        WallState ws;
-        ws.z_bottom_mean = zbm;
-        ws.z_top = zbm + 11.7;
-        Config c = geometry_config(h);
-        c.sample.layer_offset = offset_fraction * h;
-        const LayerGeometry geo = layer_geometry(c, ws, A);
-        SCOPED_TRACE("h " + std::to_string(h) + " A " + std::to_string(A) + " z_bm " + std::to_string(zbm) +
-                     " offset " + std::to_string(c.sample.layer_offset));
-        EXPECT_EQ(geo.offset, c.sample.layer_offset);
-        EXPECT_DOUBLE_EQ(geo.z0, zbm + 0.5);
-        // The lowest bottom-wall grain bottom is at least one layer above the first layer.
-        EXPECT_LE(layer_lower(geo, 0), zbm - A - 0.5 - h + 1e-9);
-        EXPECT_GT(layer_lower(geo, 1), zbm - A - 0.5 - 2 * h - 1e-9);
-        // The top-wall grains' tops plus 2 d are inside, with less than one layer to spare.
-        EXPECT_GE(layer_lower(geo, geo.layers), ws.z_top + 0.5 + 2.0 - 1e-9);
-        EXPECT_LT(layer_lower(geo, geo.layers - 1), ws.z_top + 0.5 + 2.0);
-        // Layer edges sit at z0 + offset + k h; the centres written to /observables/layers/z
-        // are relative to z0, and a grain at a centre is in that layer.
-        EXPECT_NEAR(layer_lower(geo, 0) - geo.z0, geo.offset + geo.k_min * h, 1e-9);
-        for (int k : {0, 1, geo.layers - 1}) {
-          EXPECT_NEAR(geo.centre(k), layer_lower(geo, k) + 0.5 * h - geo.z0, 1e-9);
-          EXPECT_EQ(layer_index(geo, geo.z0 + geo.centre(k)), k);
+          WallState ws;
+          ws.z_bottom_mean = zbm;
+          ws.z_top = zbm + 11.7;
+          Config c = geometry_config(h);
+          c.sample.layer_offset = offset_fraction * h;
+          const LayerGeometry geo = layer_geometry(c, ws, A);
+          SCOPED_TRACE("h " + std::to_string(h) + " A " + std::to_string(A) + " z_bm " + std::to_string(zbm) +
+                       " offset " + std::to_string(c.sample.layer_offset));
+          EXPECT_EQ(geo.offset, c.sample.layer_offset);
+          EXPECT_DOUBLE_EQ(geo.z0, zbm + 0.5);
+          // The lowest bottom-wall grain bottom is at least one layer above the first layer.
+          EXPECT_LE(layer_lower(geo, 0), zbm - A - 0.5 - h + 1e-9);
+          EXPECT_GT(layer_lower(geo, 1), zbm - A - 0.5 - 2 * h - 1e-9);
+          // The top-wall grains' tops plus 2 d are inside, with less than one layer to spare.
+          EXPECT_GE(layer_lower(geo, geo.layers), ws.z_top + 0.5 + 2.0 - 1e-9);
+          EXPECT_LT(layer_lower(geo, geo.layers - 1), ws.z_top + 0.5 + 2.0);
+          // Layer edges sit at z0 + offset + k h; the centres written to /observables/layers/z
+          // are relative to z0, and a grain at a centre is in that layer.
+          EXPECT_NEAR(layer_lower(geo, 0) - geo.z0, geo.offset + geo.k_min * h, 1e-9);
+          for (int k : {0, 1, geo.layers - 1}) {
+            EXPECT_NEAR(geo.centre(k), layer_lower(geo, k) + 0.5 * h - geo.z0, 1e-9);
+            EXPECT_EQ(layer_index(geo, geo.z0 + geo.centre(k)), k);
+          }
         }
-      }
   EXPECT_THROW(layer_geometry(geometry_config(0.0), w, 0.0), std::invalid_argument);
   EXPECT_THROW(layer_geometry(geometry_config(1.0, 0.0), w, 0.0), std::invalid_argument);
 }
@@ -470,7 +472,8 @@ void expect_file_matches(const std::string& path, const ObservablesHeader& heade
     ASSERT_EQ(v.size(), 3 * records.size());
     for (std::size_t i = 0; i < records.size(); ++i)
       for (std::size_t a = 0; a < 3; ++a)
-        EXPECT_EQ(v[3 * i + a], std::string(which) == "force_top" ? records[i].force_top[a] : records[i].force_bottom[a]);
+        EXPECT_EQ(v[3 * i + a],
+                  std::string(which) == "force_top" ? records[i].force_top[a] : records[i].force_bottom[a]);
     EXPECT_EQ(dataset_string_attribute(f, name, "unit"), "kn d");
   }
 
@@ -613,8 +616,7 @@ TEST(LayerObservables, StaticPackingCarriesThePressure) {
   const WallState w = sim.walls();
   const LayerGeometry geo = layer_geometry(config, w, 0.0);
   LayerSampler sampler(geo);
-  const LayerProfile prof =
-      derive(sim.sample_layers(sampler), geo, bulk_volumes(config, w));
+  const LayerProfile prof = derive(sim.sample_layers(sampler), geo, bulk_volumes(config, w));
   const double p = config.derived.pressure;
   const double r_w = 0.5 * config.walls.diameter;
   const std::size_t sk = quantity_index("stress_kinetic"), sc = quantity_index("stress_contact");
@@ -623,16 +625,18 @@ TEST(LayerObservables, StaticPackingCarriesThePressure) {
   // Layers fully between the wall surfaces, less the first one next to each wall.
   std::vector<int> bulk;
   for (int k = 0; k < geo.layers; ++k)
-    if (layer_lower(geo, k) >= w.z_bottom + r_w - 1e-9 && layer_lower(geo, k) + geo.h <= w.z_top - r_w + 1e-9) bulk.push_back(k);
+    if (layer_lower(geo, k) >= w.z_bottom + r_w - 1e-9 && layer_lower(geo, k) + geo.h <= w.z_top - r_w + 1e-9)
+      bulk.push_back(k);
   ASSERT_GE(bulk.size(), 4u);
   bulk.erase(bulk.begin());
   bulk.pop_back();
   for (int k = 0; k < geo.layers; ++k) {
     const double szz = prof.at(sk, k)[2] + prof.at(sc, k)[8];
     const bool in_bulk = std::find(bulk.begin(), bulk.end(), k) != bulk.end();
-    std::printf("  layer %2d z %6.2f..%6.2f  count %4.0f  phi %.3f  sigma_zz/p %.5f%s\n", k, layer_lower(geo, k) - geo.z0,
-                layer_lower(geo, k) + geo.h - geo.z0, prof.count[static_cast<std::size_t>(k)],
-                prof.packing_fraction[static_cast<std::size_t>(k)], szz / p, in_bulk ? "  (bulk)" : "");
+    std::printf("  layer %2d z %6.2f..%6.2f  count %4.0f  phi %.3f  sigma_zz/p %.5f%s\n", k,
+                layer_lower(geo, k) - geo.z0, layer_lower(geo, k) + geo.h - geo.z0,
+                prof.count[static_cast<std::size_t>(k)], prof.packing_fraction[static_cast<std::size_t>(k)], szz / p,
+                in_bulk ? "  (bulk)" : "");
     if (in_bulk) {
       EXPECT_NEAR(szz / p, 1.0, 0.01) << "layer " << k;
     }

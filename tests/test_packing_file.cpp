@@ -24,10 +24,10 @@
 #include "src/h5/scalar.hpp"
 #include "src/io/packing_file.hpp"
 #include "tests/support/contacts.hpp"
+#include "tests/support/kernel_sets.hpp"
 #include "tests/support/packing_files.hpp"
 #include "tests/support/small_systems.hpp"
 #include "tests/support/temp_dir.hpp"
-#include "tests/support/kernel_sets.hpp"
 
 namespace tremor {
 namespace {
@@ -35,9 +35,9 @@ namespace {
 namespace fs = std::filesystem;
 using namespace h5;
 
-using tremor::testing::TempDir;
 using tremor::testing::edit_file;
 using tremor::testing::small_packing;
+using tremor::testing::TempDir;
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
@@ -328,8 +328,6 @@ TEST(PackingFile, SetContactHistoryReportsPairsNotInTheList) {
 }
 
 // ---- refusals ---------------------------------------------------------------------------
-
-
 
 // Reads dataset `name`, lets `change` edit the values, writes them back (same shape).
 template <class T>

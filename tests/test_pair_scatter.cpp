@@ -106,8 +106,8 @@ TEST(RowSchedule, PhasesNeverShareAGrain) {
         for (int p = row_offset(i); p < row_offset(i + 1); ++p) written.push_back(second(p));
         for (int w : written) {
           int& owner = writer[static_cast<std::size_t>(w)];
-          EXPECT_TRUE(owner == -1 || owner == m) << "phase " << q << ": grain " << w << " written by items " << owner
-                                                 << " and " << m;
+          EXPECT_TRUE(owner == -1 || owner == m)
+              << "phase " << q << ": grain " << w << " written by items " << owner << " and " << m;
           owner = m;
         }
       }
@@ -148,8 +148,8 @@ TEST(RowSchedule, TallNarrowCellIsCutAlongZ) {
           << "pair " << p << " spans non-neighbouring z slabs";
 }
 
-// Grain force = the pair forces rebuilt from the history (Simulation::pair_forces) summed per grain (+ for first, - for second) plus
-// gravity on free grains; the wall grains get contact forces only.
+// Grain force = the pair forces rebuilt from the history (Simulation::pair_forces) summed per grain (+ for first, - for
+// second) plus gravity on free grains; the wall grains get contact forces only.
 TEST(PairScatter, GrainForcesAreThePairForcesSummedPerGrain) {
   Simulation sim = packed_cell(5);
   sim.advance(7);

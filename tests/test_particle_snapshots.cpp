@@ -26,9 +26,9 @@
 #include "src/io/particle_snapshots.hpp"
 #include "src/io/run_file.hpp"
 #include "src/scene/scene.hpp"
-#include "tremor/version.hpp"
 #include "tests/support/h5_inspect.hpp"
 #include "tests/support/temp_dir.hpp"
+#include "tremor/version.hpp"
 
 namespace fs = std::filesystem;
 using namespace tremor;
@@ -107,8 +107,7 @@ H5File open_read_only(const std::string& path) {
 
 H5File create_file(const std::string& path) {
   disable_hdf5_error_printing();
-  return h5_take<H5File>(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT),
-                         "H5Fcreate", path);
+  return h5_take<H5File>(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "H5Fcreate", path);
 }
 
 H5Dataset open_dataset(hid_t file, const std::string& name) {
@@ -116,8 +115,7 @@ H5Dataset open_dataset(hid_t file, const std::string& name) {
 }
 
 bool exists(hid_t file, const std::string& path) {
-  return H5Lexists(file, path.c_str(), H5P_DEFAULT) > 0 &&
-         H5Oexists_by_name(file, path.c_str(), H5P_DEFAULT) > 0;
+  return H5Lexists(file, path.c_str(), H5P_DEFAULT) > 0 && H5Oexists_by_name(file, path.c_str(), H5P_DEFAULT) > 0;
 }
 
 using tremor::testing::chunk_of;
@@ -136,8 +134,7 @@ std::vector<hsize_t> attribute_dims(hid_t attr) {
   if (rank < 0) throw std::runtime_error("H5Sget_simple_extent_ndims");
   std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
   if (rank > 0)
-    h5_check(H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr),
-             "H5Sget_simple_extent_dims", "attribute");
+    h5_check(H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr), "H5Sget_simple_extent_dims", "attribute");
   return dims;
 }
 
@@ -191,16 +188,14 @@ StringAttribute read_string_attribute(hid_t owner, const std::string& name) {
     h5_check(H5Aread(attr.get(), type.get(), pointers.data()), "H5Aread", name);
     for (char* p : pointers) result.values.emplace_back(p != nullptr ? p : "");
     const auto space = h5_take<H5Dataspace>(H5Aget_space(attr.get()), "H5Aget_space", name);
-    h5_check(H5Dvlen_reclaim(type.get(), space.get(), H5P_DEFAULT, pointers.data()),
-             "H5Dvlen_reclaim", name);
+    h5_check(H5Dvlen_reclaim(type.get(), space.get(), H5P_DEFAULT, pointers.data()), "H5Dvlen_reclaim", name);
   }
   return result;
 }
 
 H5O_info_t object_info(hid_t file, const std::string& path) {
   H5O_info_t info;
-  h5_check(H5Oget_info_by_name2(file, path.c_str(), &info, H5O_INFO_BASIC, H5P_DEFAULT),
-           "H5Oget_info_by_name2", path);
+  h5_check(H5Oget_info_by_name2(file, path.c_str(), &info, H5O_INFO_BASIC, H5P_DEFAULT), "H5Oget_info_by_name2", path);
   return info;
 }
 
@@ -250,24 +245,21 @@ std::vector<double> expected_row(const std::string& element, int s, int id) {
 void check_h5md(hid_t file, int snapshots) {
   // /h5md metadata
   {
-    const auto h5md =
-        h5_take<H5Group>(H5Gopen2(file, "/h5md", H5P_DEFAULT), "H5Gopen2", "/h5md");
+    const auto h5md = h5_take<H5Group>(H5Gopen2(file, "/h5md", H5P_DEFAULT), "H5Gopen2", "/h5md");
     const IntAttribute version = read_int_attribute(h5md.get(), "version");
     EXPECT_EQ(version.dims, (std::vector<hsize_t>{2}));
     EXPECT_EQ(version.type_class, H5T_INTEGER);
     EXPECT_EQ(version.type_size, 4u);
     EXPECT_EQ(version.values, (std::vector<std::int64_t>{1, 1}));
 
-    const auto author = h5_take<H5Group>(H5Gopen2(file, "/h5md/author", H5P_DEFAULT),
-                                         "H5Gopen2", "/h5md/author");
+    const auto author = h5_take<H5Group>(H5Gopen2(file, "/h5md/author", H5P_DEFAULT), "H5Gopen2", "/h5md/author");
     const StringAttribute name = read_string_attribute(author.get(), "name");
     EXPECT_TRUE(name.fixed_length);
     EXPECT_TRUE(name.dims.empty());
     ASSERT_EQ(name.values.size(), 1u);
     EXPECT_EQ(name.values[0], "Test Author");
 
-    const auto creator = h5_take<H5Group>(H5Gopen2(file, "/h5md/creator", H5P_DEFAULT),
-                                          "H5Gopen2", "/h5md/creator");
+    const auto creator = h5_take<H5Group>(H5Gopen2(file, "/h5md/creator", H5P_DEFAULT), "H5Gopen2", "/h5md/creator");
     const StringAttribute cname = read_string_attribute(creator.get(), "name");
     const StringAttribute cversion = read_string_attribute(creator.get(), "version");
     EXPECT_TRUE(cname.fixed_length);
@@ -280,8 +272,8 @@ void check_h5md(hid_t file, int snapshots) {
 
   // box attributes
   {
-    const auto box = h5_take<H5Group>(H5Gopen2(file, "/particles/all/box", H5P_DEFAULT),
-                                      "H5Gopen2", "/particles/all/box");
+    const auto box =
+        h5_take<H5Group>(H5Gopen2(file, "/particles/all/box", H5P_DEFAULT), "H5Gopen2", "/particles/all/box");
     const IntAttribute dimension = read_int_attribute(box.get(), "dimension");
     EXPECT_TRUE(dimension.dims.empty());
     EXPECT_EQ(dimension.type_class, H5T_INTEGER);
@@ -323,8 +315,7 @@ void check_h5md(hid_t file, int snapshots) {
     EXPECT_TRUE(has_file_type(time.get(), H5T_IEEE_F64LE));
     EXPECT_EQ(read_all<std::int64_t>(step.get(), H5T_NATIVE_INT64), steps);
     EXPECT_EQ(read_all<double>(time.get(), H5T_NATIVE_DOUBLE), times);
-    EXPECT_EQ(read_string_attribute(time.get(), "unit").values,
-              (std::vector<std::string>{"tau"}));
+    EXPECT_EQ(read_string_attribute(time.get(), "unit").values, (std::vector<std::string>{"tau"}));
   }
 
   // box/edges values
@@ -334,11 +325,9 @@ void check_h5md(hid_t file, int snapshots) {
     EXPECT_EQ(dims_of(edges.get(), &max), (std::vector<hsize_t>{S, 3}));
     EXPECT_EQ(max, (std::vector<hsize_t>{H5S_UNLIMITED, 3}));
     EXPECT_TRUE(has_file_type(edges.get(), H5T_IEEE_F64LE));
-    EXPECT_EQ(read_string_attribute(edges.get(), "unit").values,
-              (std::vector<std::string>{"d"}));
+    EXPECT_EQ(read_string_attribute(edges.get(), "unit").values, (std::vector<std::string>{"d"}));
     std::vector<double> expected;
-    for (int s = 0; s < snapshots; ++s)
-      expected.insert(expected.end(), {kL, kL, z_top_of(s) - z_bottom_of(s)});
+    for (int s = 0; s < snapshots; ++s) expected.insert(expected.end(), {kL, kL, z_top_of(s) - z_bottom_of(s)});
     EXPECT_EQ(read_all<double>(edges.get(), H5T_NATIVE_DOUBLE), expected);
   }
 
@@ -358,8 +347,7 @@ void check_h5md(hid_t file, int snapshots) {
     EXPECT_EQ(chunk_of(value.get()), chunk);
     EXPECT_TRUE(has_file_type(value.get(), e.integer ? H5T_STD_I32LE : H5T_IEEE_F64LE));
     if (e.unit != nullptr) {
-      EXPECT_EQ(read_string_attribute(value.get(), "unit").values,
-                (std::vector<std::string>{e.unit}));
+      EXPECT_EQ(read_string_attribute(value.get(), "unit").values, (std::vector<std::string>{e.unit}));
     } else {
       EXPECT_EQ(H5Aexists(value.get(), "unit"), 0);
     }
@@ -400,8 +388,7 @@ TEST(ParticleSnapshots, H5mdLayoutInRunFile) {
   check_h5md(file.get(), kSnapshots);
   // RunFile's own groups are still there, untouched.
   EXPECT_TRUE(exists(file.get(), "/parameters/toml"));
-  EXPECT_EQ(dims_of(open_dataset(file.get(), "/thermo/step").get()),
-            (std::vector<hsize_t>{1}));
+  EXPECT_EQ(dims_of(open_dataset(file.get(), "/thermo/step").get()), (std::vector<hsize_t>{1}));
 }
 
 TEST(ParticleSnapshots, NoSnapshotsWritesOnlyMetadata) {
@@ -431,13 +418,11 @@ TEST(ParticleSnapshots, MismatchedGrainCountThrowsAndLeavesFileConsistent) {
     make_snapshot(2, grains, ids);
     grains.push_back(make_grain(kGrains, 2));
     ids.push_back(kGrains);
-    EXPECT_THROW(writer.append(kSteps[2], kTimes[2], kL, z_bottom_of(2), z_top_of(2), grains,
-                               ids),
+    EXPECT_THROW(writer.append(kSteps[2], kTimes[2], kL, z_bottom_of(2), z_top_of(2), grains, ids),
                  std::invalid_argument);
     grains.resize(kGrains - 2);
     ids.resize(kGrains - 2);
-    EXPECT_THROW(writer.append(kSteps[2], kTimes[2], kL, z_bottom_of(2), z_top_of(2), grains,
-                               ids),
+    EXPECT_THROW(writer.append(kSteps[2], kTimes[2], kL, z_bottom_of(2), z_top_of(2), grains, ids),
                  std::invalid_argument);
     EXPECT_EQ(writer.snapshots(), 2);
     append_snapshot(writer, 2);  // the writer is still usable
@@ -495,8 +480,7 @@ TEST(ParticleSnapshots, DefaultAuthorIsNotEmpty) {
     ParticleSnapshotWriter writer(file.get());
   }
   const H5File file = open_read_only(path);
-  const auto author = h5_take<H5Group>(H5Gopen2(file.get(), "/h5md/author", H5P_DEFAULT),
-                                       "H5Gopen2", "/h5md/author");
+  const auto author = h5_take<H5Group>(H5Gopen2(file.get(), "/h5md/author", H5P_DEFAULT), "H5Gopen2", "/h5md/author");
   const StringAttribute name = read_string_attribute(author.get(), "name");
   ASSERT_EQ(name.values.size(), 1u);
   EXPECT_FALSE(name.values[0].empty());
@@ -563,8 +547,7 @@ std::vector<XmlTag> tags_of(const std::string& xml) {
     t.name = m[2];
     t.attributes = m[3];
     t.self_closing = m[4].length() > 0;
-    if (t.closing && (t.self_closing || !t.attributes.empty()))
-      throw std::runtime_error("bad closing tag: " + rest);
+    if (t.closing && (t.self_closing || !t.attributes.empty())) throw std::runtime_error("bad closing tag: " + rest);
     pos += rest.size();
     t.text_end = pos;
     tags.push_back(t);
@@ -579,8 +562,7 @@ std::vector<XmlTag> check_well_formed(const std::string& xml) {
   int roots = 0;
   for (const XmlTag& t : tags) {
     if (t.closing) {
-      if (stack.empty() || stack.back() != t.name)
-        throw std::runtime_error("unbalanced </" + t.name + ">");
+      if (stack.empty() || stack.back() != t.name) throw std::runtime_error("unbalanced </" + t.name + ">");
       stack.pop_back();
     } else {
       if (stack.empty()) ++roots;
@@ -662,14 +644,13 @@ TEST(ParticleSnapshotsXdmf, StructureHyperslabsAndTimes) {
       const std::vector<hsize_t> result = parse_dims(attribute_of(t, "Dimensions"));
       const std::size_t rank = full.size();
       ASSERT_TRUE(rank == 2 || rank == 3);
-      EXPECT_EQ(parse_dims(attribute_of(selection, "Dimensions")),
-                (std::vector<hsize_t>{3, rank}));
+      EXPECT_EQ(parse_dims(attribute_of(selection, "Dimensions")), (std::vector<hsize_t>{3, rank}));
       ASSERT_EQ(select.size(), 3 * rank);
-      const hsize_t snapshot = select[0];  // start
+      const hsize_t snapshot = select[0];                               // start
       EXPECT_EQ(snapshot, static_cast<hsize_t>((hyperslabs - 1) / 6));  // 6 slabs a grid
       for (std::size_t a = 1; a < rank; ++a) EXPECT_EQ(select[a], 0u);
       for (std::size_t a = 0; a < rank; ++a) EXPECT_EQ(select[rank + a], 1u);  // stride
-      EXPECT_EQ(select[2 * rank], 1u);                                           // count
+      EXPECT_EQ(select[2 * rank], 1u);                                         // count
       for (std::size_t a = 1; a < rank; ++a) EXPECT_EQ(select[2 * rank + a], full[a]);
       EXPECT_EQ(full[0], static_cast<hsize_t>(kSnapshots));
       EXPECT_EQ(full[1], static_cast<hsize_t>(kGrains));
@@ -688,16 +669,13 @@ TEST(ParticleSnapshotsXdmf, StructureHyperslabsAndTimes) {
   EXPECT_EQ(read_times, times);  // written with enough digits to read back exactly
   const std::vector<std::string> names = {"velocity", "omega", "radius", "id", "type"};
   for (int s = 0; s < kSnapshots; ++s)
-    EXPECT_EQ(std::vector<std::string>(attribute_names.begin() + 5 * s,
-                                       attribute_names.begin() + 5 * s + 5),
-              names);
+    EXPECT_EQ(std::vector<std::string>(attribute_names.begin() + 5 * s, attribute_names.begin() + 5 * s + 5), names);
 
   // The exact paths, and the start rows "k 0 0" (vectors) / "k 0" (scalars) per snapshot.
   for (const char* element : {"position", "velocity", "omega", "radius", "id", "species"}) {
     const std::string p = std::string("run.h5:/particles/all/") + element + "/value";
     std::size_t count = 0;
-    for (std::size_t pos = text.find(p); pos != std::string::npos; pos = text.find(p, pos + 1))
-      ++count;
+    for (std::size_t pos = text.find(p); pos != std::string::npos; pos = text.find(p, pos + 1)) ++count;
     EXPECT_EQ(count, static_cast<std::size_t>(kSnapshots)) << p;
   }
   for (int s = 0; s < kSnapshots; ++s) {
@@ -720,8 +698,8 @@ TEST(ParticleSnapshotsXdmf, MatchesTheHdf5File) {
     H5File file = create_file(h5);
     ParticleSnapshotWriter writer(file.get(), "Test Author");
     for (int s = 0; s < kSnapshots; ++s) append_snapshot(writer, s);
-    write_xdmf(dir.file("run.xdmf"), "run.h5", static_cast<int>(writer.snapshots()),
-               writer.grain_count(), writer.times());
+    write_xdmf(dir.file("run.xdmf"), "run.h5", static_cast<int>(writer.snapshots()), writer.grain_count(),
+               writer.times());
   }
   const std::string text = read_text(dir.file("run.xdmf"));
   const std::vector<XmlTag> tags = check_well_formed(text);
@@ -749,9 +727,7 @@ TEST(ParticleSnapshotsXdmf, EscapesTheFileNameAndHandlesNoSnapshots) {
   write_xdmf(xdmf, "a&b <\"x'>.h5", 1, 2, {0.0});
   const std::string text = read_text(xdmf);
   EXPECT_NO_THROW(check_well_formed(text)) << text;
-  EXPECT_NE(text.find("a&amp;b &lt;&quot;x&apos;&gt;.h5:/particles/all/position/value"),
-            std::string::npos)
-      << text;
+  EXPECT_NE(text.find("a&amp;b &lt;&quot;x&apos;&gt;.h5:/particles/all/position/value"), std::string::npos) << text;
 
   write_xdmf(dir.file("none.xdmf"), "run.h5", 0, 0, {});
   const std::string none = read_text(dir.file("none.xdmf"));
@@ -770,15 +746,13 @@ TEST(ParticleSnapshotsXdmf, InvalidArgumentsThrow) {
   EXPECT_THROW(write_xdmf(xdmf, "", 1, kGrains, {0.0}), std::invalid_argument);
   EXPECT_THROW(write_xdmf(xdmf, "c:run.h5", 1, kGrains, {0.0}), std::invalid_argument);
   EXPECT_FALSE(fs::exists(xdmf));
-  EXPECT_THROW(write_xdmf(dir.file("missing/run.xdmf"), "run.h5", 1, kGrains, {0.0}),
-               std::runtime_error);
+  EXPECT_THROW(write_xdmf(dir.file("missing/run.xdmf"), "run.h5", 1, kGrains, {0.0}), std::runtime_error);
 }
 
 // A real XML parser agrees (python3's xml.etree), when there is one.
 TEST(ParticleSnapshotsXdmf, PythonXmlParserAccepts) {
   const std::string python = "/usr/bin/python3";
-  if (!fs::exists(python) ||
-      std::system((python + " -c 'import xml.etree.ElementTree' >/dev/null 2>&1").c_str()) != 0)
+  if (!fs::exists(python) || std::system((python + " -c 'import xml.etree.ElementTree' >/dev/null 2>&1").c_str()) != 0)
     GTEST_SKIP() << "no /usr/bin/python3 with xml.etree";
   TempDir dir("tremor_test_particle_snapshots");
   const std::string xdmf = dir.file("run.xdmf");

@@ -23,16 +23,16 @@
 #include "src/engine/run_faults.hpp"
 #include "src/io/checkpoint.hpp"
 #include "src/io/packing_file.hpp"
-#include "tests/support/raw_datasets.hpp"
 #include "tests/support/kernel_sets.hpp"
+#include "tests/support/raw_datasets.hpp"
 
 namespace tremor {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::as;
 using testing::RawDataset;
 using testing::read_group;
-using testing::as;
 
 // The quick scene, smaller, settled less strictly: only the arithmetic matters here.
 const std::vector<std::string> kSmall = {"grains.count=150", "cell.L=5.0", "prepare.ke_tolerance=1e-5",
@@ -196,7 +196,8 @@ TEST_F(Resume, UninterruptedRunHasEverySampleOnce) {
 TEST_F(Resume, RunFromAPackingFileFollowsTheRunThatWroteIt) {
   TREMOR_SKIP_UNLESS_DETERMINISTIC_SUMS();
   const std::vector<std::string> shear = {"time.steps=900", "output.thermo_every=300", "sample.every=300",
-                                          "output.checkpoint_every=0", "neighbor.sort_every=" + std::to_string(kSortEvery)};
+                                          "output.checkpoint_every=0",
+                                          "neighbor.sort_every=" + std::to_string(kSortEvery)};
   const fs::path writer = *root_ / "packing_writer", reader = *root_ / "packing_reader";
   ASSERT_EQ(run_scene(load(shear), options(writer)), 0);
   std::vector<std::string> from_file = shear;
@@ -220,8 +221,7 @@ TEST_F(Resume, RunFromAPackingFileFollowsTheRunThatWroteIt) {
   const std::int64_t preparation = writer_steps.front() - reader_steps.front();
   EXPECT_GT(preparation, 0);
   for (std::size_t k = 0; k < writer_steps.size(); ++k) EXPECT_EQ(writer_steps[k] - reader_steps[k], preparation);
-  for (const char* clock :
-       {"/samples/step", "/samples/time", "/samples/walls/step", "/samples/walls/time"}) {
+  for (const char* clock : {"/samples/step", "/samples/time", "/samples/walls/step", "/samples/walls/time"}) {
     EXPECT_EQ(a.erase(clock), 1u) << clock;
     b.erase(clock);
   }

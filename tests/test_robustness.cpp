@@ -24,14 +24,14 @@
 #include "kernels/check/health.hpp"
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
-#include "src/engine/run_faults.hpp"
 #include "src/engine/health.hpp"
+#include "src/engine/run_faults.hpp"
 #include "src/engine/simulation.hpp"
 #include "src/io/checkpoint.hpp"
 #include "src/io/packing_file.hpp"
+#include "tests/support/kernel_sets.hpp"
 #include "tests/support/packings.hpp"
 #include "tests/support/temp_dir.hpp"
-#include "tests/support/kernel_sets.hpp"
 
 extern char** environ;
 
@@ -160,8 +160,9 @@ TEST(HealthCheck, KineticEnergyJumpAndWallRange) {
 
 // A 60-grain scene: about a second per run.
 Config small_scene(std::vector<std::string> extra = {}) {
-  std::vector<std::string> sets = {"grains.count=60",       "cell.L=5.0",          "time.steps=3000",
-                                   "output.thermo_every=100", "sample.every=100",   "output.checkpoint_every=1000",
+  std::vector<std::string> sets = {"grains.count=60",           "cell.L=5.0",
+                                   "time.steps=3000",           "output.thermo_every=100",
+                                   "sample.every=100",          "output.checkpoint_every=1000",
                                    "prepare.ke_tolerance=1e-5", "prepare.wall_speed_tolerance=1e-3"};
   sets.insert(sets.end(), extra.begin(), extra.end());
   return load_config(std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml", sets);
@@ -190,9 +191,9 @@ TEST(BlowUp, KickedGrainStopsTheRunWithDumpAndLastGoodCheckpoint) {
   options.out_dir = dir.path().string();
   options.quiet = true;
   RunFaults kick;
-  kick.kick_step = 1500;  // a thermo and sample step
+  kick.kick_step = 1500;                                       // a thermo and sample step
   kick.kick_id = 2 * config.derived.wall_grains_per_wall + 7;  // a free grain (walls come first)
-  kick.kick_velocity[2] = -50.0;  // through the bottom wall within a few steps
+  kick.kick_velocity[2] = -50.0;                               // through the bottom wall within a few steps
   std::string message;
   try {
     run_scene(config, options, kick);
@@ -216,8 +217,7 @@ TEST(BlowUp, KickedGrainStopsTheRunWithDumpAndLastGoodCheckpoint) {
   EXPECT_EQ(strain.size(), 15u);
   for (const char* column : {"/thermo/ke_translational", "/thermo/z_top", "/thermo/mu_wall"})
     for (double v : read_doubles(dir.file("run.h5"), column)) ASSERT_TRUE(std::isfinite(v)) << column;
-  for (double v : read_doubles(dir.file("run.h5"), "/samples/layers/stress_contact"))
-    ASSERT_TRUE(std::isfinite(v));
+  for (double v : read_doubles(dir.file("run.h5"), "/samples/layers/stress_contact")) ASSERT_TRUE(std::isfinite(v));
   // Resuming from the last good state (no kick this time) finishes the run.
   RunOptions resume;
   resume.kernels = testing::kernels();
@@ -302,7 +302,8 @@ TEST(LoadedPacking, OverlappingGrainsAreRefused) {
   for (std::size_t k = 0; k < packing.grains.size(); ++k)
     if (packing.grains[k].type == free_grain) free.push_back(static_cast<int>(k));
   for (int a = 0; a < 3; ++a)
-    packing.grains[static_cast<std::size_t>(free[5])].position[a] = packing.grains[static_cast<std::size_t>(free[9])].position[a];
+    packing.grains[static_cast<std::size_t>(free[5])].position[a] =
+        packing.grains[static_cast<std::size_t>(free[9])].position[a];
   const std::string bad = dir.file("duplicate.h5");
   write_packing(bad, packing);
   Config from_file = small_scene({"time.steps=100", "prepare.mode=\"file\"", "prepare.packing=\"" + bad + "\""});
@@ -354,10 +355,10 @@ TEST(Signals, SigtermWritesACheckpointAndExits143) {
   TempDir dir("tremor_test_sigterm");
   const std::string scene = std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml";
   const std::string out = dir.file("run");
-  const int pid = spawn_tremor({"run", scene, "--set", "grains.count=60", "--set", "cell.L=5.0", "--set",
-                                "time.steps=100000000", "--set", "output.thermo_every=200", "--set",
-                                "prepare.ke_tolerance=1e-5", "--set", "prepare.wall_speed_tolerance=1e-3", "--out",
-                                out, "--threads", "1", "--quiet"});
+  const int pid =
+      spawn_tremor({"run", scene, "--set", "grains.count=60", "--set", "cell.L=5.0", "--set", "time.steps=100000000",
+                    "--set", "output.thermo_every=200", "--set", "prepare.ke_tolerance=1e-5", "--set",
+                    "prepare.wall_speed_tolerance=1e-3", "--out", out, "--threads", "1", "--quiet"});
   ASSERT_GT(pid, 0);
   // packing.h5 appears when the shear starts.
   // Polls without reading a clock (nothing about speed is asserted); the ctest timeout
@@ -381,10 +382,15 @@ TEST(DefaultThreads, SmallCellRunsOnOneThreadAndResumeKeepsTheCheckpointsCount) 
   TempDir dir("tremor_test_default_threads");
   const std::string scene = std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml";
   auto run_args = [&](const std::string& steps, const std::string& out) {
-    std::vector<std::string> a = {"run", scene, "--set", "grains.count=60", "--set", "cell.L=5.0", "--set",
-                                  "time.steps=" + steps, "--set", "output.thermo_every=200", "--set",
-                                  "prepare.ke_tolerance=1e-5", "--set", "prepare.wall_speed_tolerance=1e-3",
-                                  "--out", out, "--quiet"};
+    std::vector<std::string> a = {"run",    scene,
+                                  "--set",  "grains.count=60",
+                                  "--set",  "cell.L=5.0",
+                                  "--set",  "time.steps=" + steps,
+                                  "--set",  "output.thermo_every=200",
+                                  "--set",  "prepare.ke_tolerance=1e-5",
+                                  "--set",  "prepare.wall_speed_tolerance=1e-3",
+                                  "--out",  out,
+                                  "--quiet"};
     return a;
   };
   const std::string first = dir.file("first");
@@ -414,10 +420,11 @@ TEST(Signals, SigkillAtARandomStepThenResumeMatchesAnUninterruptedRun) {
   TREMOR_SKIP_UNLESS_DETERMINISTIC_SUMS();
   TempDir dir("tremor_test_sigkill");
   const std::string scene = std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml";
-  const std::vector<std::string> sets = {"--set", "grains.count=60",           "--set", "cell.L=5.0",
-                                         "--set", "time.steps=100000",         "--set", "output.thermo_every=100",
-                                         "--set", "sample.every=200",          "--set", "output.checkpoint_every=5000",
-                                         "--set", "prepare.ke_tolerance=1e-5", "--set", "prepare.wall_speed_tolerance=1e-3"};
+  const std::vector<std::string> sets = {
+      "--set", "grains.count=60",           "--set", "cell.L=5.0",
+      "--set", "time.steps=100000",         "--set", "output.thermo_every=100",
+      "--set", "sample.every=200",          "--set", "output.checkpoint_every=5000",
+      "--set", "prepare.ke_tolerance=1e-5", "--set", "prepare.wall_speed_tolerance=1e-3"};
   auto run_args = [&](const std::string& out) {
     std::vector<std::string> a = {"run", scene};
     a.insert(a.end(), sets.begin(), sets.end());
@@ -443,11 +450,10 @@ TEST(Signals, SigkillAtARandomStepThenResumeMatchesAnUninterruptedRun) {
     std::printf("killed; the checkpoint is at shear step %lld\n", static_cast<long long>(c.shear_steps_done));
   }
   ASSERT_EQ(wait_status(spawn_tremor({"run", "--resume", killed, "--threads", "1", "--quiet"})), 0);
-  for (const char* name :
-       {"/thermo/step", "/thermo/time", "/thermo/strain", "/thermo/z_top", "/thermo/mu_wall", "/thermo/ke_translational",
-        "/thermo/rebuilds", "/samples/step", "/samples/time", "/samples/walls/force_top",
-        "/samples/layers/velocity", "/samples/layers/stress_contact", "/samples/layers/fabric_normal",
-        "/samples/bulk/stress_contact"}) {
+  for (const char* name : {"/thermo/step", "/thermo/time", "/thermo/strain", "/thermo/z_top", "/thermo/mu_wall",
+                           "/thermo/ke_translational", "/thermo/rebuilds", "/samples/step", "/samples/time",
+                           "/samples/walls/force_top", "/samples/layers/velocity", "/samples/layers/stress_contact",
+                           "/samples/layers/fabric_normal", "/samples/bulk/stress_contact"}) {
     const std::vector<double> a = read_doubles(reference + "/run.h5", name), b = read_doubles(killed + "/run.h5", name);
     ASSERT_EQ(a.size(), b.size()) << name;
     EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(double)), 0) << name << " differs";

@@ -36,11 +36,16 @@ const fs::path kFixture = fs::path(TREMOR_SOURCE_DIR) / "tests/fixtures/run_form
 
 // A tiny vibrated cell: 40 grains, 600 shear steps, every output on.
 Config tiny(std::vector<std::string> more = {}) {
-  std::vector<std::string> sets = {"grains.count=40",         "cell.L=5.0",
-                                   "time.steps=600",          "output.thermo_every=100",
-                                   "sample.every=100",        "output.snapshot_every=200",
-                                   "output.checkpoint_every=0", "prepare.ke_tolerance=1e-5",
-                                   "prepare.wall_speed_tolerance=1e-3", "drive.gamma=10",
+  std::vector<std::string> sets = {"grains.count=40",
+                                   "cell.L=5.0",
+                                   "time.steps=600",
+                                   "output.thermo_every=100",
+                                   "sample.every=100",
+                                   "output.snapshot_every=200",
+                                   "output.checkpoint_every=0",
+                                   "prepare.ke_tolerance=1e-5",
+                                   "prepare.wall_speed_tolerance=1e-3",
+                                   "drive.gamma=10",
                                    "drive.amplitude=0.05"};
   sets.insert(sets.end(), more.begin(), more.end());
   return load_config(std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml", sets);
@@ -74,7 +79,7 @@ class RunClock : public ::testing::Test {
     o.out_dir = (*root_ / "from_packing").string();
     ASSERT_EQ(run_scene(tiny({"prepare.mode=\"file\"",
                               "prepare.packing=\"" + (*root_ / "compressed/packing.h5").string() + "\""}),
-                         o),
+                        o),
               0);
   }
   static void TearDownTestSuite() {
@@ -158,9 +163,7 @@ fs::path* RunClock::root_ = nullptr;
 
 TEST_F(RunClock, CompressedRunHasOneStepAndOneClock) { expect_one_clock(*root_ / "compressed", -1, false); }
 
-TEST_F(RunClock, RunFromAPackingStartsItsClockWithTheShear) {
-  expect_one_clock(*root_ / "from_packing", 0, true);
-}
+TEST_F(RunClock, RunFromAPackingStartsItsClockWithTheShear) { expect_one_clock(*root_ / "from_packing", 0, true); }
 
 TEST(RunFileFormat1, IsStillReadByAnalyzeAndExport) {
   ASSERT_TRUE(fs::is_regular_file(kFixture / "run.h5")) << kFixture;

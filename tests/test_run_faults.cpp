@@ -16,11 +16,11 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <random>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <random>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -40,8 +40,9 @@ using testing::TempDir;
 
 const std::string kScene = std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml";
 // A 60-grain cell that settles in about a second.
-const std::vector<std::string> kSmall = {"--set", "grains.count=60", "--set", "cell.L=5.0", "--set",
-                                         "prepare.ke_tolerance=1e-5", "--set", "prepare.wall_speed_tolerance=1e-3"};
+const std::vector<std::string> kSmall = {
+    "--set", "grains.count=60",           "--set", "cell.L=5.0",
+    "--set", "prepare.ke_tolerance=1e-5", "--set", "prepare.wall_speed_tolerance=1e-3"};
 
 struct Child {
   pid_t pid = -1;
@@ -114,13 +115,13 @@ TEST(ThreadCounts, AboveTheBackendsPoolAreRefusedWithTheLimitNamed) {
   std::tie(status, log) = tremor(run_args(dir.file("b"), {"--set", "time.steps=100"}), dir, {"OMP_NUM_THREADS=600"});
   EXPECT_EQ(status, 2) << log;
   EXPECT_NE(log.find("OMP_NUM_THREADS = 600"), std::string::npos) << log;
-  std::tie(status, log) = tremor(run_args(dir.file("c"), {"--set", "time.steps=100"}), dir, {"KOKKOS_NUM_THREADS=4096"});
+  std::tie(status, log) =
+      tremor(run_args(dir.file("c"), {"--set", "time.steps=100"}), dir, {"KOKKOS_NUM_THREADS=4096"});
   EXPECT_EQ(status, 2) << log;
   EXPECT_NE(log.find("KOKKOS_NUM_THREADS = 4096"), std::string::npos) << log;
-  std::tie(status, log) =
-      tremor({"sweep", std::string(TREMOR_SOURCE_DIR) + "/inputs/campaigns/quick.toml", "--out", dir.file("s"),
-              "--threads", "1000"},
-             dir);
+  std::tie(status, log) = tremor({"sweep", std::string(TREMOR_SOURCE_DIR) + "/inputs/campaigns/quick.toml", "--out",
+                                  dir.file("s"), "--threads", "1000"},
+                                 dir);
   EXPECT_EQ(status, 2) << log;
   EXPECT_NE(log.find("--threads = 1000"), std::string::npos) << log;
   EXPECT_FALSE(fs::exists(dir.file("s")));  // refused before anything was created
@@ -169,7 +170,8 @@ TEST(OwnCadence, SigtermIsActedOnWithinASecondWhateverTheOutputInterval) {
   ASSERT_GT(c.pid, 0);
   // The shear has started once packing.h5 is there (the preparation's events are thermo rows
   // too, but it ends at max_steps or when settled, which it checks at prepare.max_steps).
-  for (int k = 0; k < 3000 && !fs::exists(out + "/packing.h5"); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  for (int k = 0; k < 3000 && !fs::exists(out + "/packing.h5"); ++k)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
   ASSERT_TRUE(fs::exists(out + "/packing.h5")) << text_of(c.log);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const auto t0 = std::chrono::steady_clock::now();
@@ -177,7 +179,8 @@ TEST(OwnCadence, SigtermIsActedOnWithinASecondWhateverTheOutputInterval) {
   const int status = wait_for(c);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_EQ(status, 128 + SIGTERM) << text_of(c.log);
-  EXPECT_LT(seconds, 3.0) << "SIGTERM took " << seconds << " s to stop the run";  // 1 s + the checkpoint, on a busy machine
+  EXPECT_LT(seconds, 3.0) << "SIGTERM took " << seconds
+                          << " s to stop the run";  // 1 s + the checkpoint, on a busy machine
   EXPECT_TRUE(fs::exists(out + "/checkpoint.h5"));
   EXPECT_NE(text_of(c.log).find("interrupted by SIGTERM at shear step"), std::string::npos) << text_of(c.log);
 }
@@ -270,18 +273,18 @@ TEST(Overwrite, EarlierRunSurvivesUntilTheNewRunsFirstCheckpoint) {
   ASSERT_EQ(status, 0) << log;
   const std::string earlier_run_h5 = text_of(out + "/run.h5");
   // The new run's packing is the earlier run's packing.h5.
-  std::tie(status, log) = tremor(run_args(out, {"--set", "time.steps=200", "--threads", "1", "--overwrite", "--set",
-                                                "prepare.mode=\"file\"", "--set",
-                                                "prepare.packing=\"" + out + "/packing.h5\""}),
-                                 dir);
+  std::tie(status, log) =
+      tremor(run_args(out, {"--set", "time.steps=200", "--threads", "1", "--overwrite", "--set",
+                            "prepare.mode=\"file\"", "--set", "prepare.packing=\"" + out + "/packing.h5\""}),
+             dir);
   EXPECT_EQ(status, 0) << log;
   EXPECT_FALSE(fs::exists(out + "/.tremor-overwritten"));  // discarded after the new run's checkpoint
   // A new run that blows up in its preparation: the earlier run stays, byte for byte.
   const std::string before = text_of(out + "/run.h5");
-  std::tie(status, log) = tremor({"run", kScene, "--out", out, "--overwrite", "--threads", "1", "--set",
-                                  "grains.count=60", "--set", "cell.L=5.0", "--set", "time.dt_over_tc=0.9", "--set",
-                                  "time.force_dt=true"},
-                                 dir);
+  std::tie(status, log) =
+      tremor({"run", kScene, "--out", out, "--overwrite", "--threads", "1", "--set", "grains.count=60", "--set",
+              "cell.L=5.0", "--set", "time.dt_over_tc=0.9", "--set", "time.force_dt=true"},
+             dir);
   EXPECT_EQ(status, 3) << log;
   EXPECT_NE(log.find(".tremor-overwritten"), std::string::npos) << log;
   EXPECT_EQ(text_of(out + "/.tremor-overwritten/run.h5"), before);
@@ -351,7 +354,8 @@ std::string unreadable_rows(const std::string& path) {
           why = std::string(group) + "/" + name + " cannot be read";
         const bool layer_quantity = std::string(group) == "/samples/layers" || std::string(group) == "/samples/bulk";
         for (const double v : values)
-          if (!layer_quantity && !std::isfinite(v)) why = std::string(group) + "/" + name + " holds " + std::to_string(v);
+          if (!layer_quantity && !std::isfinite(v))
+            why = std::string(group) + "/" + name + " holds " + std::to_string(v);
         if (std::string(group) == "/thermo") thermo_rows.push_back(dims[0]);
         H5Sclose(space);
       }
@@ -373,15 +377,18 @@ std::string unreadable_rows(const std::string& path) {
 TEST(FullDisk, FileSizeLimitAtRandomMomentsLosesNothing) {
   TempDir dir("tremor_test_full_disk");
   // A packing made once, so that each trial is only a short shear.
-  auto [status, log] = tremor(run_args(dir.file("prep"), {"--set", "time.steps=1", "--set",
-                                                          "output.checkpoint_every=0", "--threads", "1"}),
-                              dir);
+  auto [status, log] = tremor(
+      run_args(dir.file("prep"), {"--set", "time.steps=1", "--set", "output.checkpoint_every=0", "--threads", "1"}),
+      dir);
   ASSERT_EQ(status, 0) << log;
-  const std::vector<std::string> shear = {"--set", "prepare.mode=\"file\"", "--set",
-                                          "prepare.packing=\"" + dir.file("prep/packing.h5") + "\"", "--set",
-                                          "time.steps=3000", "--set", "output.thermo_every=50", "--set",
-                                          "sample.every=100", "--set", "output.checkpoint_every=500", "--set",
-                                          "output.snapshot_every=1000", "--set", "output.contacts_every=1000",
+  const std::vector<std::string> shear = {"--set",     "prepare.mode=\"file\"",
+                                          "--set",     "prepare.packing=\"" + dir.file("prep/packing.h5") + "\"",
+                                          "--set",     "time.steps=3000",
+                                          "--set",     "output.thermo_every=50",
+                                          "--set",     "sample.every=100",
+                                          "--set",     "output.checkpoint_every=500",
+                                          "--set",     "output.snapshot_every=1000",
+                                          "--set",     "output.contacts_every=1000",
                                           "--threads", "1"};
   const std::string reference = dir.file("reference");
   std::tie(status, log) = tremor(run_args(reference, shear), dir);
@@ -425,25 +432,25 @@ bool same_bytes(const void* a, const void* b, std::size_t n) { return std::memcm
 // Every field of two checkpoints, bit for bit: a resume from either takes the same steps.
 bool same_checkpoint(const CheckpointData& a, const CheckpointData& b) {
   const PackingData &p = a.packing, &q = b.packing;
-  bool same = a.config_toml == b.config_toml && a.shear_steps_done == b.shear_steps_done &&
-              a.shear_steps_total == b.shear_steps_total && a.preparation_steps == b.preparation_steps &&
-              same_bytes(&a.shear_start_gap, &b.shear_start_gap, sizeof(double)) &&
-              a.simulation_step == b.simulation_step && a.neighbor_rebuilds == b.neighbor_rebuilds &&
-              a.backend == b.backend && a.threads == b.threads && a.thermo_rows == b.thermo_rows &&
-              a.observable_samples == b.observable_samples && a.snapshots == b.snapshots &&
-              a.snapshot_steps == b.snapshot_steps && a.snapshot_times.size() == b.snapshot_times.size() &&
-              same_bytes(a.snapshot_times.data(), b.snapshot_times.data(), a.snapshot_times.size() * sizeof(double)) &&
-              same_bytes(&a.geometry, &b.geometry, sizeof a.geometry) && a.run_id == b.run_id &&
-              a.scene_hash == b.scene_hash && p.ids == q.ids && p.grains.size() == q.grains.size() &&
-              p.contacts.size() == q.contacts.size() && same_bytes(&p.walls, &q.walls, sizeof p.walls) &&
-              same_bytes(&p.L, &q.L, sizeof p.L) && same_bytes(&p.density, &q.density, sizeof p.density) &&
-              same_bytes(&p.top_mass, &q.top_mass, sizeof p.top_mass);
+  bool same =
+      a.config_toml == b.config_toml && a.shear_steps_done == b.shear_steps_done &&
+      a.shear_steps_total == b.shear_steps_total && a.preparation_steps == b.preparation_steps &&
+      same_bytes(&a.shear_start_gap, &b.shear_start_gap, sizeof(double)) && a.simulation_step == b.simulation_step &&
+      a.neighbor_rebuilds == b.neighbor_rebuilds && a.backend == b.backend && a.threads == b.threads &&
+      a.thermo_rows == b.thermo_rows && a.observable_samples == b.observable_samples && a.snapshots == b.snapshots &&
+      a.snapshot_steps == b.snapshot_steps && a.snapshot_times.size() == b.snapshot_times.size() &&
+      same_bytes(a.snapshot_times.data(), b.snapshot_times.data(), a.snapshot_times.size() * sizeof(double)) &&
+      same_bytes(&a.geometry, &b.geometry, sizeof a.geometry) && a.run_id == b.run_id && a.scene_hash == b.scene_hash &&
+      p.ids == q.ids && p.grains.size() == q.grains.size() && p.contacts.size() == q.contacts.size() &&
+      same_bytes(&p.walls, &q.walls, sizeof p.walls) && same_bytes(&p.L, &q.L, sizeof p.L) &&
+      same_bytes(&p.density, &q.density, sizeof p.density) && same_bytes(&p.top_mass, &q.top_mass, sizeof p.top_mass);
   for (std::size_t k = 0; same && k < p.grains.size(); ++k) {
     const HostGrain &x = p.grains[k], &y = q.grains[k];
     same = x.type == y.type && same_bytes(x.position, y.position, sizeof x.position) &&
            same_bytes(x.velocity, y.velocity, sizeof x.velocity) && same_bytes(x.omega, y.omega, sizeof x.omega) &&
            same_bytes(&x.radius, &y.radius, sizeof x.radius) && same_bytes(&x.mass, &y.mass, sizeof x.mass) &&
-           same_bytes(p.force[k].data(), q.force[k].data(), 24) && same_bytes(p.torque[k].data(), q.torque[k].data(), 24);
+           same_bytes(p.force[k].data(), q.force[k].data(), 24) &&
+           same_bytes(p.torque[k].data(), q.torque[k].data(), 24);
   }
   for (std::size_t c = 0; same && c < p.contacts.size(); ++c)
     same = p.contacts[c].id_a == q.contacts[c].id_a && p.contacts[c].id_b == q.contacts[c].id_b &&
@@ -454,14 +461,18 @@ bool same_checkpoint(const CheckpointData& a, const CheckpointData& b) {
 // A shear of 1000 steps from a packing made once; checkpoints every 500 steps.
 std::vector<std::string> short_shear(const TempDir& dir) {
   if (!fs::exists(dir.file("prep/packing.h5"))) {
-    const auto [status, log] = tremor(run_args(dir.file("prep"), {"--set", "time.steps=1", "--set",
-                                                                  "output.checkpoint_every=0", "--threads", "1"}),
-                                      dir);
+    const auto [status, log] = tremor(
+        run_args(dir.file("prep"), {"--set", "time.steps=1", "--set", "output.checkpoint_every=0", "--threads", "1"}),
+        dir);
     EXPECT_EQ(status, 0) << log;
   }
-  return {"--set", "prepare.mode=\"file\"", "--set", "prepare.packing=\"" + dir.file("prep/packing.h5") + "\"",
-          "--set", "time.steps=1000", "--set", "output.thermo_every=50", "--set", "sample.every=100", "--set",
-          "output.checkpoint_every=500", "--threads", "1"};
+  return {"--set",     "prepare.mode=\"file\"",
+          "--set",     "prepare.packing=\"" + dir.file("prep/packing.h5") + "\"",
+          "--set",     "time.steps=1000",
+          "--set",     "output.thermo_every=50",
+          "--set",     "sample.every=100",
+          "--set",     "output.checkpoint_every=500",
+          "--threads", "1"};
 }
 
 // 16 bytes inverted at >= 100 random places of checkpoint.h5: each damaged file is refused
@@ -536,7 +547,8 @@ TEST(DamagedState, ForeignCheckpointOrRunFileIsRefused) {
   ASSERT_EQ(wait_for(c), 128 + SIGTERM) << text_of(c.log);
   fs::copy_file(interrupted + "/checkpoint.h5", dir.file("own_checkpoint.h5"));
   // The finished run's checkpoint copied in.
-  fs::copy_file(dir.file("finished/checkpoint.h5"), interrupted + "/checkpoint.h5", fs::copy_options::overwrite_existing);
+  fs::copy_file(dir.file("finished/checkpoint.h5"), interrupted + "/checkpoint.h5",
+                fs::copy_options::overwrite_existing);
   std::tie(status, log) = tremor({"run", "--resume", interrupted, "--threads", "1"}, dir);
   EXPECT_EQ(status, 1) << log;
   EXPECT_NE(log.find("belongs to run"), std::string::npos) << log;
@@ -597,10 +609,10 @@ TEST(OwnCadence, PreparationSettlesWhateverTheIntervals) {
   TempDir dir("tremor_test_cadence_settle");
   const std::string huge = "9223372036854775807";
   const auto [status, log] =
-      tremor(run_args(dir.file("run"), {"--set", "time.steps=100", "--set", "output.thermo_every=" + huge, "--set",
-                                        "check.every=" + huge, "--set", "prepare.max_steps=" + huge, "--set",
-                                        "prepare.ke_tolerance=1e30", "--set", "prepare.wall_speed_tolerance=1e30",
-                                        "--threads", "1"}),
+      tremor(run_args(dir.file("run"),
+                      {"--set", "time.steps=100", "--set", "output.thermo_every=" + huge, "--set",
+                       "check.every=" + huge, "--set", "prepare.max_steps=" + huge, "--set",
+                       "prepare.ke_tolerance=1e30", "--set", "prepare.wall_speed_tolerance=1e30", "--threads", "1"}),
              dir);
   EXPECT_EQ(status, 0) << log;
   EXPECT_TRUE(fs::exists(dir.file("run/final.h5")));

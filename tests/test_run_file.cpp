@@ -95,8 +95,7 @@ H5Datatype vlen_string_type() {
 
 // Checks the stored type is a scalar variable-length UTF-8 string, then reads it.
 std::string read_string_attribute(hid_t owner, const std::string& name) {
-  const auto attr = h5_take<H5Attribute>(H5Aopen(owner, name.c_str(), H5P_DEFAULT), "H5Aopen",
-                                         name);
+  const auto attr = h5_take<H5Attribute>(H5Aopen(owner, name.c_str(), H5P_DEFAULT), "H5Aopen", name);
   const auto stored = h5_take<H5Datatype>(H5Aget_type(attr.get()), "H5Aget_type", name);
   if (H5Tget_class(stored.get()) != H5T_STRING || H5Tis_variable_str(stored.get()) <= 0 ||
       H5Tget_cset(stored.get()) != H5T_CSET_UTF8)
@@ -122,11 +121,9 @@ std::string read_unit_attribute(hid_t owner) {
 }
 
 std::int64_t read_int_attribute(hid_t owner, const std::string& name) {
-  const auto attr = h5_take<H5Attribute>(H5Aopen(owner, name.c_str(), H5P_DEFAULT), "H5Aopen",
-                                         name);
+  const auto attr = h5_take<H5Attribute>(H5Aopen(owner, name.c_str(), H5P_DEFAULT), "H5Aopen", name);
   const auto stored = h5_take<H5Datatype>(H5Aget_type(attr.get()), "H5Aget_type", name);
-  if (H5Tget_class(stored.get()) != H5T_INTEGER)
-    throw std::runtime_error("attribute " + name + " is not an integer");
+  if (H5Tget_class(stored.get()) != H5T_INTEGER) throw std::runtime_error("attribute " + name + " is not an integer");
   std::int64_t value = 0;
   h5_check(H5Aread(attr.get(), H5T_NATIVE_INT64, &value), "H5Aread", name);
   return value;
@@ -135,27 +132,23 @@ std::int64_t read_int_attribute(hid_t owner, const std::string& name) {
 std::string read_string_dataset(hid_t file, const std::string& name) {
   const auto dataset = open_dataset(file, name);
   const auto space = h5_take<H5Dataspace>(H5Dget_space(dataset.get()), "H5Dget_space", name);
-  if (H5Sget_simple_extent_type(space.get()) != H5S_SCALAR)
-    throw std::runtime_error(name + " is not scalar");
+  if (H5Sget_simple_extent_type(space.get()) != H5S_SCALAR) throw std::runtime_error(name + " is not scalar");
   const auto type = vlen_string_type();
   char* text = nullptr;
-  h5_check(H5Dread(dataset.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, &text), "H5Dread",
-           name);
+  h5_check(H5Dread(dataset.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, &text), "H5Dread", name);
   std::string value = text != nullptr ? text : "";
   H5free_memory(text);
   return value;
 }
 
 std::set<std::string> member_names(hid_t file, const std::string& group_name) {
-  const auto group = h5_take<H5Group>(H5Gopen2(file, group_name.c_str(), H5P_DEFAULT),
-                                      "H5Gopen2", group_name);
+  const auto group = h5_take<H5Group>(H5Gopen2(file, group_name.c_str(), H5P_DEFAULT), "H5Gopen2", group_name);
   H5G_info_t info;
   h5_check(H5Gget_info(group.get(), &info), "H5Gget_info", group_name);
   std::set<std::string> names;
   for (hsize_t i = 0; i < info.nlinks; ++i) {
     char name[256] = {};
-    if (H5Lget_name_by_idx(group.get(), ".", H5_INDEX_NAME, H5_ITER_INC, i, name, sizeof name,
-                           H5P_DEFAULT) < 0)
+    if (H5Lget_name_by_idx(group.get(), ".", H5_INDEX_NAME, H5_ITER_INC, i, name, sizeof name, H5P_DEFAULT) < 0)
       throw std::runtime_error("H5Lget_name_by_idx");
     names.insert(name);
   }
@@ -172,13 +165,20 @@ struct ColumnSpec {
 const std::map<std::string, ColumnSpec>& thermo_columns() {
   const hid_t i64 = H5T_STD_I64LE, i32 = H5T_STD_I32LE, f64 = H5T_IEEE_F64LE;
   static const std::map<std::string, ColumnSpec> columns = {
-      {"step", {i64, 0, "1"}},          {"time", {f64, 0, "tau"}},
-      {"strain", {f64, 0, "1"}},        {"z_top", {f64, 0, "d"}},
-      {"z_bottom", {f64, 0, "d"}},      {"force_top", {f64, 3, "kn d"}},
-      {"force_bottom", {f64, 3, "kn d"}}, {"mu_wall", {f64, 0, "1"}},
-      {"ke_translational", {f64, 0, "kn d+2"}}, {"ke_rotational", {f64, 0, "kn d+2"}},
-      {"contacts", {i64, 0, "1"}},      {"max_overlap", {f64, 0, "1"}},
-      {"rebuilds", {i64, 0, "1"}},      {"phase", {i32, 0, "1"}},
+      {"step", {i64, 0, "1"}},
+      {"time", {f64, 0, "tau"}},
+      {"strain", {f64, 0, "1"}},
+      {"z_top", {f64, 0, "d"}},
+      {"z_bottom", {f64, 0, "d"}},
+      {"force_top", {f64, 3, "kn d"}},
+      {"force_bottom", {f64, 3, "kn d"}},
+      {"mu_wall", {f64, 0, "1"}},
+      {"ke_translational", {f64, 0, "kn d+2"}},
+      {"ke_rotational", {f64, 0, "kn d+2"}},
+      {"contacts", {i64, 0, "1"}},
+      {"max_overlap", {f64, 0, "1"}},
+      {"rebuilds", {i64, 0, "1"}},
+      {"phase", {i32, 0, "1"}},
   };
   return columns;
 }
@@ -210,21 +210,15 @@ void expect_thermo(hid_t file, std::int64_t n) {
     EXPECT_FALSE(read_string_attribute(dataset.get(), "description").empty());
   }
 
-  auto i64 = [&](const char* name) {
-    return read_all<std::int64_t>(open_dataset(file, name).get(), H5T_NATIVE_INT64);
-  };
-  auto f64 = [&](const char* name) {
-    return read_all<double>(open_dataset(file, name).get(), H5T_NATIVE_DOUBLE);
-  };
-  const auto step = i64("/thermo/step"), contacts = i64("/thermo/contacts"),
-             rebuilds = i64("/thermo/rebuilds");
-  const auto phase =
-      read_all<std::int32_t>(open_dataset(file, "/thermo/phase").get(), H5T_NATIVE_INT32);
-  const auto time = f64("/thermo/time"), strain = f64("/thermo/strain"),
-             z_top = f64("/thermo/z_top"), z_bottom = f64("/thermo/z_bottom"),
-             force_top = f64("/thermo/force_top"), force_bottom = f64("/thermo/force_bottom"),
-             mu_wall = f64("/thermo/mu_wall"), ke_t = f64("/thermo/ke_translational"),
-             ke_r = f64("/thermo/ke_rotational"), max_overlap = f64("/thermo/max_overlap");
+  auto i64 = [&](const char* name) { return read_all<std::int64_t>(open_dataset(file, name).get(), H5T_NATIVE_INT64); };
+  auto f64 = [&](const char* name) { return read_all<double>(open_dataset(file, name).get(), H5T_NATIVE_DOUBLE); };
+  const auto step = i64("/thermo/step"), contacts = i64("/thermo/contacts"), rebuilds = i64("/thermo/rebuilds");
+  const auto phase = read_all<std::int32_t>(open_dataset(file, "/thermo/phase").get(), H5T_NATIVE_INT32);
+  const auto time = f64("/thermo/time"), strain = f64("/thermo/strain"), z_top = f64("/thermo/z_top"),
+             z_bottom = f64("/thermo/z_bottom"), force_top = f64("/thermo/force_top"),
+             force_bottom = f64("/thermo/force_bottom"), mu_wall = f64("/thermo/mu_wall"),
+             ke_t = f64("/thermo/ke_translational"), ke_r = f64("/thermo/ke_rotational"),
+             max_overlap = f64("/thermo/max_overlap");
   ASSERT_EQ(step.size(), rows);
   ASSERT_EQ(force_top.size(), 3 * rows);
   ASSERT_EQ(force_bottom.size(), 3 * rows);
@@ -233,16 +227,13 @@ void expect_thermo(hid_t file, std::int64_t n) {
   for (std::int64_t i = 0; i < n; ++i) {
     const ThermoRecord r = make_record(i);
     const auto k = static_cast<std::size_t>(i);
-    const bool ok =
-        step[k] == r.step && time[k] == r.time && strain[k] == r.strain &&
-        z_top[k] == r.z_top && z_bottom[k] == r.z_bottom &&
-        force_top[3 * k] == r.force_top[0] && force_top[3 * k + 1] == r.force_top[1] &&
-        force_top[3 * k + 2] == r.force_top[2] && force_bottom[3 * k] == r.force_bottom[0] &&
-        force_bottom[3 * k + 1] == r.force_bottom[1] &&
-        force_bottom[3 * k + 2] == r.force_bottom[2] && mu_wall[k] == r.mu_wall &&
-        ke_t[k] == r.ke_translational && ke_r[k] == r.ke_rotational &&
-        contacts[k] == r.contacts && max_overlap[k] == r.max_overlap &&
-        rebuilds[k] == r.rebuilds && phase[k] == r.phase;
+    const bool ok = step[k] == r.step && time[k] == r.time && strain[k] == r.strain && z_top[k] == r.z_top &&
+                    z_bottom[k] == r.z_bottom && force_top[3 * k] == r.force_top[0] &&
+                    force_top[3 * k + 1] == r.force_top[1] && force_top[3 * k + 2] == r.force_top[2] &&
+                    force_bottom[3 * k] == r.force_bottom[0] && force_bottom[3 * k + 1] == r.force_bottom[1] &&
+                    force_bottom[3 * k + 2] == r.force_bottom[2] && mu_wall[k] == r.mu_wall &&
+                    ke_t[k] == r.ke_translational && ke_r[k] == r.ke_rotational && contacts[k] == r.contacts &&
+                    max_overlap[k] == r.max_overlap && rebuilds[k] == r.rebuilds && phase[k] == r.phase;
     if (!ok && mismatches++ < 5) ADD_FAILURE() << "thermo row " << i << " differs";
   }
   EXPECT_EQ(mismatches, 0);

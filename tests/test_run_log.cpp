@@ -176,9 +176,10 @@ TEST_F(RunLogTest, AFullDiskForTheLogLosesNothingOfTheRun) {
   ::testing::internal::CaptureStderr();
   ASSERT_EQ(resume_run(options("full_disk")), 0);
   const std::string err = ::testing::internal::GetCapturedStderr();
-  EXPECT_TRUE(has(err, "cannot write " + log.string() + ": No space left on device; the run goes on without it")) << err;
+  EXPECT_TRUE(has(err, "cannot write " + log.string() + ": No space left on device; the run goes on without it"))
+      << err;
   EXPECT_EQ(err.find("cannot write " + log.string()), err.rfind("cannot write " + log.string())) << "said once:\n"
-                                                                                                  << err;
+                                                                                                 << err;
   // The run finished with all its files.
   const CheckpointData c = read_checkpoint((fs::path(first.out_dir) / "checkpoint.h5").string());
   EXPECT_EQ(c.shear_steps_done, c.shear_steps_total);
@@ -214,8 +215,7 @@ TEST(RunLogFile, ANewFileAppendsStampedLinesAndAFailureIsSaidOnce) {
 
 TEST(RunLogFile, TheCommandLineIsQuotedForAShell) {
   const char* argv[] = {"tremor", "run", "scene.toml", "--set", "output.author=\"Ada Lovelace\"", "--set", "a=it's"};
-  EXPECT_EQ(shell_quoted(7, argv),
-            "tremor run scene.toml --set 'output.author=\"Ada Lovelace\"' --set 'a=it'\\''s'");
+  EXPECT_EQ(shell_quoted(7, argv), "tremor run scene.toml --set 'output.author=\"Ada Lovelace\"' --set 'a=it'\\''s'");
 }
 
 // The executable records its own command line.

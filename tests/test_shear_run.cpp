@@ -4,9 +4,9 @@
 
 #include <hdf5.h>
 
+#include <unistd.h>
 #include <cmath>
 #include <filesystem>
-#include <unistd.h>
 #include <vector>
 
 #include <fmt/format.h>

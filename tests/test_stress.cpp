@@ -21,8 +21,8 @@
 #include "src/engine/health.hpp"
 #include "src/io/packing_file.hpp"
 #include "tests/support/impacts.hpp"
-#include "tests/support/temp_dir.hpp"
 #include "tests/support/kernel_sets.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace tremor {
 namespace {
@@ -62,8 +62,9 @@ struct Result {
 // Runs the small base scene with `sets` in a fresh directory; every outcome is checked for
 // the invariants that hold whatever happened.
 Result run(const std::vector<std::string>& sets, const std::string& dir) {
-  std::vector<std::string> all = {"grains.count=120",       "cell.L=5.0",        "time.steps=4000",
-                                  "output.thermo_every=200", "sample.every=400", "output.checkpoint_every=0",
+  std::vector<std::string> all = {"grains.count=120",          "cell.L=5.0",
+                                  "time.steps=4000",           "output.thermo_every=200",
+                                  "sample.every=400",          "output.checkpoint_every=0",
                                   "prepare.ke_tolerance=1e-5", "prepare.wall_speed_tolerance=1e-3"};
   all.insert(all.end(), sets.begin(), sets.end());
   Result r;
@@ -203,9 +204,9 @@ TEST(StressScenes, MillionGrainsRunAndStopWithAMessage) {
   if (std::getenv("TREMOR_STRESS_HUGE") == nullptr)
     GTEST_SKIP() << "set TREMOR_STRESS_HUGE=1 to run the 1e6-grain case (about 90 s of one core)";
   TempDir tmp("tremor_stress_huge");
-  const Config config = load_config(std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml",
-                                    {"grains.count=1000000", "cell.L=100", "prepare.max_steps=200",
-                                     "output.thermo_every=100"});
+  const Config config =
+      load_config(std::string(TREMOR_SOURCE_DIR) + "/inputs/quick.toml",
+                  {"grains.count=1000000", "cell.L=100", "prepare.max_steps=200", "output.thermo_every=100"});
   RunOptions options;
   options.kernels = testing::kernels();
   options.out_dir = tmp.file("run");

@@ -94,16 +94,16 @@ grid."drive.amplitude" = [0.01, 0.1]
   ASSERT_EQ(c.points.size(), 12u);  // 2 list entries x 3 x 2 grid points
   // List entry outer, first grid axis slowest, last fastest.
   EXPECT_EQ(own_texts(c.points[0]), (std::vector<std::string>{"drive.inertial_number=0.003", "drive.gamma=3",
-                                                               "drive.amplitude=0.01", "contact.friction=0.5"}));
+                                                              "drive.amplitude=0.01", "contact.friction=0.5"}));
   EXPECT_EQ(own_texts(c.points[1]).at(2), "drive.amplitude=0.1");
   EXPECT_EQ(own_texts(c.points[2]).at(1), "drive.gamma=10");
-  EXPECT_EQ(own_texts(c.points[6]), (std::vector<std::string>{"drive.inertial_number=0.003", "drive.gamma=3",
-                                                               "drive.amplitude=0.01", "contact.friction=0.1",
-                                                               "seed=7"}));
+  EXPECT_EQ(own_texts(c.points[6]),
+            (std::vector<std::string>{"drive.inertial_number=0.003", "drive.gamma=3", "drive.amplitude=0.01",
+                                      "contact.friction=0.1", "seed=7"}));
   // Every run gets the campaign's [set] first, then its own settings.
-  EXPECT_EQ(c.points[11].sets, (std::vector<std::string>{"time.strain=3", "contact.restitution=0.2",
-                                                          "drive.inertial_number=0.003", "drive.gamma=30",
-                                                          "drive.amplitude=0.1", "contact.friction=0.1", "seed=7"}));
+  EXPECT_EQ(c.points[11].sets,
+            (std::vector<std::string>{"time.strain=3", "contact.restitution=0.2", "drive.inertial_number=0.003",
+                                      "drive.gamma=30", "drive.amplitude=0.1", "contact.friction=0.1", "seed=7"}));
   for (const CampaignPoint& p : c.points) {
     EXPECT_EQ(p.group, "vib");
     EXPECT_DOUBLE_EQ(p.config.time.strain, 3.0);
@@ -158,8 +158,7 @@ TEST(CampaignParse, NestedAndQuotedKeysAreTheSame) {
 TEST(CampaignParse, DuplicatePointsAreAnError) {
   // The same resolved scene twice: by the list and the grid, and as 3 versus 3.0.
   std::string e = parse_error("[grid]\n\"drive.gamma\" = [3.0, 10.0]\n[[group]]\nset = { \"drive.gamma\" = 10.0 }\n");
-  EXPECT_NE(e.find("points 1 (drive.gamma=10.0) and 2 (drive.gamma=10.0) are the same scene"), std::string::npos)
-      << e;
+  EXPECT_NE(e.find("points 1 (drive.gamma=10.0) and 2 (drive.gamma=10.0) are the same scene"), std::string::npos) << e;
   e = parse_error("[[points]]\n\"drive.gamma\" = 3\n[[points]]\n\"drive.gamma\" = 3.0\n");
   EXPECT_NE(e.find("points 0 (drive.gamma=3) and 1 (drive.gamma=3.0) are the same scene"), std::string::npos) << e;
   e = parse_error("[grid]\n\"drive.gamma\" = [3.0, 3.0]\n");
@@ -236,7 +235,8 @@ TEST(Index, CsvRoundTripWithQuoting) {
                 {3, "p0003_d", PointStatus::failed, {"100.0", "[]", "\"\""}}};
   const std::string text = format_index_csv(index);
   EXPECT_EQ(text.substr(0, text.find('\n')), "point,dir,status,drive.gamma,drive.gravity,name");
-  EXPECT_NE(text.find("0,p0000_a,pending,3.0,\"[0.0, 0.0, -1.0]\",\"\"\"x,\"\"\"\"y\"\"\"\n"), std::string::npos) << text;
+  EXPECT_NE(text.find("0,p0000_a,pending,3.0,\"[0.0, 0.0, -1.0]\",\"\"\"x,\"\"\"\"y\"\"\"\n"), std::string::npos)
+      << text;
   EXPECT_EQ(parse_index_csv(text, "index.csv"), index);
 
   TempDir tmp("tremor_sweep_index");
@@ -467,8 +467,8 @@ TEST(SweepRun, ShardsShareOneDirectory) {
   EXPECT_EQ(r.exit_status(), 0);
   EXPECT_EQ(r.started, (std::vector<std::size_t>{1}));
   EXPECT_FALSE(fs::exists(t.point(0)));
-  EXPECT_EQ(statuses(t.index()), (std::vector<PointStatus>{PointStatus::pending, PointStatus::done,
-                                                           PointStatus::pending}));
+  EXPECT_EQ(statuses(t.index()),
+            (std::vector<PointStatus>{PointStatus::pending, PointStatus::done, PointStatus::pending}));
   EXPECT_EQ(read_index_file((t.dir() / "index.shard-1-of-2.csv").string()).rows.size(), 1u);
 
   shard.shard = parse_shard("0/2");
@@ -582,8 +582,9 @@ TEST(SweepCli, DryRunAndBadCampaign) {
 // the failed points' exit status, usage errors with 2 before anything runs.
 TEST(BatchCli, RunsScenesIntoDirectoriesAndReportsFailedPoints) {
   TempDir tmp{"tremor_batch_cli"};
-  const std::string tiny = "--set grains.count=40 --set cell.L=5.0 --set time.steps=400 --set prepare.ke_tolerance=1e-5 "
-                           "--set prepare.wall_speed_tolerance=1e-3";
+  const std::string tiny =
+      "--set grains.count=40 --set cell.L=5.0 --set time.steps=400 --set prepare.ke_tolerance=1e-5 "
+      "--set prepare.wall_speed_tolerance=1e-3";
   // Two scene files: the quick scene, and one that cannot settle in 100 preparation steps.
   write_text(tmp.file("a.toml"), read_text(kQuickScene));
   write_text(tmp.file("b.toml"), read_text(kQuickScene) + "\n[prepare]\nmax_steps = 100\n");
@@ -599,21 +600,20 @@ TEST(BatchCli, RunsScenesIntoDirectoriesAndReportsFailedPoints) {
   EXPECT_EQ(run(tmp.file("a.toml") + " " + tiny, &out), 2) << out;  // neither --out nor --in-place
   EXPECT_NE(out.find("give exactly one of --out DIR"), std::string::npos) << out;
   out.clear();
-  EXPECT_EQ(run(tmp.file("a.toml") + " " + tmp.file("b.toml") + " --out " + tmp.file("runs") + " --quiet " + tiny,
-                &out),
-            1)
+  EXPECT_EQ(
+      run(tmp.file("a.toml") + " " + tmp.file("b.toml") + " --out " + tmp.file("runs") + " --quiet " + tiny, &out), 1)
       << out;
   EXPECT_TRUE(fs::exists(fs::path(tmp.file("runs")) / "a" / "final.h5")) << out;
   EXPECT_FALSE(fs::exists(fs::path(tmp.file("runs")) / "b" / "final.h5")) << out;
-  EXPECT_NE(out.find("batch point 1 (" + (fs::path(tmp.file("runs")) / "b").string() + "): error: preparation did not "
+  EXPECT_NE(out.find("batch point 1 (" + (fs::path(tmp.file("runs")) / "b").string() +
+                     "): error: preparation did not "
                      "settle within prepare.max_steps = 100"),
             std::string::npos)
       << out;
   // Both directories now hold runs: refused per point (status 2 each) without --overwrite.
   out.clear();
-  EXPECT_EQ(run(tmp.file("a.toml") + " " + tmp.file("b.toml") + " --out " + tmp.file("runs") + " --quiet " + tiny,
-                &out),
-            2)
+  EXPECT_EQ(
+      run(tmp.file("a.toml") + " " + tmp.file("b.toml") + " --out " + tmp.file("runs") + " --quiet " + tiny, &out), 2)
       << out;
   EXPECT_NE(out.find("already holds a run"), std::string::npos) << out;
 }

@@ -59,8 +59,8 @@ HostScene moving_scene(const Config& c) {
 }
 
 Simulation simulation(const Config& c, const HostScene& scene, KernelChoice kernels) {
-  Simulation sim(to_state(scene), c.contact.damping, c.contact.friction > 0, c.neighbor.skin, kernels, c.neighbor.near_skin,
-                 testing::kernels());
+  Simulation sim(to_state(scene), c.contact.damping, c.contact.friction > 0, c.neighbor.skin, kernels,
+                 c.neighbor.near_skin, testing::kernels());
   sim.initialize();
   return sim;
 }

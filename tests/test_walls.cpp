@@ -335,11 +335,10 @@ TEST(StepLoop, OneCallOfManyStepsIsManyCallsOfOne) {
   }
   const Grains& a = one_call.state().grains;
   const Grains& b = each_step.state().grains;
-  for (const auto& [name, va, vb] : {std::make_tuple("position", a.position, b.position),
-                                     std::make_tuple("velocity", a.velocity, b.velocity),
-                                     std::make_tuple("omega", a.omega, b.omega),
-                                     std::make_tuple("force", a.force, b.force),
-                                     std::make_tuple("torque", a.torque, b.torque)}) {
+  for (const auto& [name, va, vb] :
+       {std::make_tuple("position", a.position, b.position), std::make_tuple("velocity", a.velocity, b.velocity),
+        std::make_tuple("omega", a.omega, b.omega), std::make_tuple("force", a.force, b.force),
+        std::make_tuple("torque", a.torque, b.torque)}) {
     const auto ra = host_rows(va), rb = host_rows(vb);
     ASSERT_EQ(ra.size(), rb.size());
     for (std::size_t i = 0; i < ra.size(); ++i) {

@@ -91,7 +91,8 @@ HealthCounts check_health(const State& state, const ContactList& contacts, const
     f.g = state.grains;
     f.walls = state.walls;
     double sums[hf::grain_fields] = {0, 0};
-    Kokkos::parallel_reduce("tremor::grain_health", Kokkos::RangePolicy<Space>(slice.grain_begin, slice.grain_end), f, sums);
+    Kokkos::parallel_reduce("tremor::grain_health", Kokkos::RangePolicy<Space>(slice.grain_begin, slice.grain_end), f,
+                            sums);
     out.non_finite = sums[hf::non_finite];
     out.outside = sums[hf::outside];
   }
@@ -106,7 +107,8 @@ HealthCounts check_health(const State& state, const ContactList& contacts, const
     f.system = state.grains.system;
     f.max_overlap = limits.max_overlap;
     double sums[hf::pair_fields] = {0};
-    Kokkos::parallel_reduce("tremor::pair_health", Kokkos::RangePolicy<Space>(slice.pair_begin, slice.pair_end), f, sums);
+    Kokkos::parallel_reduce("tremor::pair_health", Kokkos::RangePolicy<Space>(slice.pair_begin, slice.pair_end), f,
+                            sums);
     out.overlapping = sums[hf::overlapping];
     double largest = 0;
     Kokkos::parallel_reduce(

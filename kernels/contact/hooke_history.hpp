@@ -32,17 +32,15 @@ struct HookeHistory {
 
   // delta: x_i - x_j (minimum image); rsq = |delta|^2 with 0 < r < R_i + R_j.
   // vrel = v_i - v_j; wsum = R_i w_i + R_j w_j. shear: history, updated in place.
-  KOKKOS_INLINE_FUNCTION ContactForce evaluate(const Vec3& delta, double rsq, double radsum,
-                                               const Vec3& vrel, const Vec3& wsum, double meff,
-                                               double dt, Vec3& shear) const {
+  KOKKOS_INLINE_FUNCTION ContactForce evaluate(const Vec3& delta, double rsq, double radsum, const Vec3& vrel,
+                                               const Vec3& wsum, double meff, double dt, Vec3& shear) const {
     return evaluate_damped(delta, rsq, radsum, vrel, wsum, normal_damping(meff), dt, shear);
   }
 
   // evaluate() with eta_n = normal_damping(m_eff) given: the host pair kernel's SIMD batches
   // compute it in their own loop (kernels/contact/detail/pair_batch.hpp).
-  KOKKOS_INLINE_FUNCTION ContactForce evaluate_damped(const Vec3& delta, double rsq, double radsum,
-                                                      const Vec3& vrel, const Vec3& wsum, double eta_n,
-                                                      double dt, Vec3& shear) const {
+  KOKKOS_INLINE_FUNCTION ContactForce evaluate_damped(const Vec3& delta, double rsq, double radsum, const Vec3& vrel,
+                                                      const Vec3& wsum, double eta_n, double dt, Vec3& shear) const {
     const double r = math::sqrt(rsq);
     const double rinv = 1.0 / r;
     const Vec3 n = delta * rinv;

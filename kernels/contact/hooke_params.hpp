@@ -15,13 +15,13 @@ namespace tremor {
 enum class Damping { restitution, lammps };
 
 struct HookeHistoryParams {
-  double kn = 1;              // normal stiffness
-  double kt = 2.0 / 7.0;      // tangential stiffness
+  double kn = 1;          // normal stiffness
+  double kt = 2.0 / 7.0;  // tangential stiffness
   // restitution mode: eta_n = damping * sqrt(kn m_eff) with damping = 2(-ln e)/sqrt(pi^2+ln^2 e),
   // which gives every pair the same e_n; lammps mode: eta_n = damping * m_eff (damping = gamma_n).
   double damping = 0;
   double gammat_over_gamman = 0.5;
-  double friction = 0.5;      // mu_g
+  double friction = 0.5;  // mu_g
 };
 
 // Damping constant of the restitution mode: 2(-ln e)/sqrt(pi^2 + ln^2 e).

@@ -38,9 +38,8 @@ void compute_pair_forces(Portable<Space>, const State& state, ContactList& list,
                          const PredictedVelocities& pred, NearDisplacement = {}) {
   using Variant = variant_of_t<V>;
   detail::with_system_count(state, [&](auto one_system) {
-    const auto rows =
-        detail::pair_force_rows<Variant, decltype(one_system)::value, Portable<Space>::atomic_scatter>(state, list,
-                                                                                                       pred);
+    const auto rows = detail::pair_force_rows<Variant, decltype(one_system)::value, Portable<Space>::atomic_scatter>(
+        state, list, pred);
     Kokkos::parallel_for("tremor::pair_forces", Kokkos::RangePolicy<Space>(0, list.rows), rows);
   });
 }
@@ -53,14 +52,21 @@ void compute_pair_forces(Portable<Space>, const State& state, ContactList& list,
 // Law: a contact law (HookeHistory<Mode, Friction>); parameters per system.
 template <class Law>
 struct StoredPairForce {
-  DeviceView<double* [3]> x, pv, prw, shear;
+  DeviceView<double*[3]> x, pv, prw, shear;
   DeviceView<double*> rad, inv_m;
   DeviceView<int*> first, second, sys;
   DeviceView<SystemParams*> params;
 
   StoredPairForce(const State& state, const ContactList& list, const PredictedVelocities& pred)
-      : x(state.grains.position), pv(pred.v), prw(pred.rw), shear(list.shear), rad(state.grains.radius),
-        inv_m(state.grains.inv_mass), first(list.first), second(list.second), sys(state.grains.system),
+      : x(state.grains.position),
+        pv(pred.v),
+        prw(pred.rw),
+        shear(list.shear),
+        rad(state.grains.radius),
+        inv_m(state.grains.inv_mass),
+        first(list.first),
+        second(list.second),
+        sys(state.grains.system),
         params(state.params) {}
 
   KOKKOS_INLINE_FUNCTION Vec3 operator()(int p) const {

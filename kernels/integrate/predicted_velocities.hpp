@@ -9,8 +9,8 @@ namespace tremor {
 // part enters a contact only as R w). Computed once per grain and step instead of once per
 // pair end (docs/performance.md, "Per-core optimisation"). Wall grains: 1/m = 1/I = 0.
 struct PredictedVelocities {
-  DeviceView<double* [3]> v;    // v + (dt/2 / m) F
-  DeviceView<double* [3]> rw;   // R (w + (dt/2 / I) T)
+  DeviceView<double* [3]> v;   // v + (dt/2 / m) F
+  DeviceView<double* [3]> rw;  // R (w + (dt/2 / I) T)
 
   void resize(int n) {
     if (static_cast<int>(v.extent(0)) == n && v.is_allocated()) return;

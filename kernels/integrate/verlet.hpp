@@ -24,7 +24,7 @@ namespace detail {
 // no kernel of that variant reads R w.
 template <bool Angular>
 struct Predictor {
-  DeviceView<double* [3]> pv, prw;
+  DeviceView<double*[3]> pv, prw;
 
   KOKKOS_FORCEINLINE_FUNCTION void operator()(int i, double dt, double inv_m, double inv_i, double r, const Vec3& v,
                                               const Vec3& w, const Vec3& f, const Vec3& t) const {
@@ -50,8 +50,7 @@ void predict_velocities(Set, const State& state, PredictedVelocities& pred) {
   detail::step_for<Set>(
       "tremor::predict_velocities", 0, g.count, KOKKOS_LAMBDA(int i) {
         if (Angular) {
-          predict(i, params(sys(i)).dt, inv_m(i), inv_i(i), rad(i), load3(v, i), load3(w, i), load3(f, i),
-                  load3(t, i));
+          predict(i, params(sys(i)).dt, inv_m(i), inv_i(i), rad(i), load3(v, i), load3(w, i), load3(f, i), load3(t, i));
         } else {
           predict(i, params(sys(i)).dt, inv_m(i), 0.0, 0.0, load3(v, i), Vec3{}, load3(f, i), Vec3{});
         }
@@ -67,7 +66,7 @@ namespace detail {
 // kept in registers instead of being stored and loaded again.
 template <bool Angular, bool Finish = false>
 struct KickDriftPredict {
-  DeviceView<double* [3]> x, v, w, f, t, x0;
+  DeviceView<double*[3]> x, v, w, f, t, x0;
   DeviceView<double*> rad, mass, inv_m, inv_i;
   DeviceView<int*> type, sys;
   DeviceView<SystemParams*> params;
@@ -76,11 +75,21 @@ struct KickDriftPredict {
   bool built = false;
 
   KickDriftPredict(const State& state, PredictedVelocities& pred, const DeviceView<double* [3]>& x_build)
-      : x(state.grains.position), v(state.grains.velocity), w(state.grains.omega), f(state.grains.force),
-        t(state.grains.torque), x0(x_build), rad(state.grains.radius), mass(state.grains.mass),
+      : x(state.grains.position),
+        v(state.grains.velocity),
+        w(state.grains.omega),
+        f(state.grains.force),
+        t(state.grains.torque),
+        x0(x_build),
+        rad(state.grains.radius),
+        mass(state.grains.mass),
         inv_m(state.grains.inv_mass),
-        inv_i(state.grains.inv_inertia), type(state.grains.type), sys(state.grains.system), params(state.params),
-        walls(state.walls), predict{pred.v, pred.rw},
+        inv_i(state.grains.inv_inertia),
+        type(state.grains.type),
+        sys(state.grains.system),
+        params(state.params),
+        walls(state.walls),
+        predict{pred.v, pred.rw},
         built(x_build.is_allocated() && static_cast<int>(x_build.extent(0)) == state.grains.count) {}
 
   KOKKOS_FORCEINLINE_FUNCTION double operator()(int i) const {
@@ -202,8 +211,8 @@ void finish(Portable<Space>, const State& state) {
         if (type(i) != free_grain) return;
         const SystemParams& sp = params(sys(i));
         const Vec3 vi = load3(v, i);
-        const Vec3 fi = with_body_forces(load3(f, i), vi, Vec3{sp.gravity[0], sp.gravity[1], sp.gravity[2]}, mass(i),
-                                         sp.drag);
+        const Vec3 fi =
+            with_body_forces(load3(f, i), vi, Vec3{sp.gravity[0], sp.gravity[1], sp.gravity[2]}, mass(i), sp.drag);
         store3(f, i, fi);
         if (Kick) {
           store3(v, i, half_kick(vi, fi, sp.dt, inv_m(i)));

@@ -49,16 +49,17 @@ void system_z_ranges(Portable<Space>, const DeviceView<double* [3]>& x, const De
 inline void system_z_ranges(HostTuned, const DeviceView<double* [3]>& x, const DeviceView<int*>& offsets,
                             const DeviceView<int*>& list, int count, const DeviceView<double* [2]>& out) {
   const bool listed = list.is_allocated();
-  detail::step_for<HostTuned>("tremor::system_zrange", 0, count, KOKKOS_LAMBDA(int r) {
-    const int s = listed ? list(r) : r;
-    double lo = Kokkos::reduction_identity<double>::min(), hi = Kokkos::reduction_identity<double>::max();
-    for (int i = offsets(s); i < offsets(s + 1); ++i) {
-      if (x(i, 2) < lo) lo = x(i, 2);
-      if (x(i, 2) > hi) hi = x(i, 2);
-    }
-    out(r, 0) = lo;
-    out(r, 1) = hi;
-  });
+  detail::step_for<HostTuned>(
+      "tremor::system_zrange", 0, count, KOKKOS_LAMBDA(int r) {
+        const int s = listed ? list(r) : r;
+        double lo = Kokkos::reduction_identity<double>::min(), hi = Kokkos::reduction_identity<double>::max();
+        for (int i = offsets(s); i < offsets(s + 1); ++i) {
+          if (x(i, 2) < lo) lo = x(i, 2);
+          if (x(i, 2) > hi) hi = x(i, 2);
+        }
+        out(r, 0) = lo;
+        out(r, 1) = hi;
+      });
 }
 
 struct CellGrid {
@@ -138,9 +139,7 @@ struct CellGrid {
           sorted(offset(c) + Kokkos::atomic_fetch_add(&count(c), 1)) = i;
         });
     detail::step_for<Set>(
-        "tremor::grid_sort", 0, ncell, KOKKOS_LAMBDA(int c) {
-          insertion_sort(sorted, offset(c), offset(c + 1));
-        });
+        "tremor::grid_sort", 0, ncell, KOKKOS_LAMBDA(int c) { insertion_sort(sorted, offset(c), offset(c + 1)); });
   }
 
   // ---- Per-system grids (ensembles: a state of several independent systems) ----
@@ -165,9 +164,8 @@ struct CellGrid {
   // those systems must already be wrapped into [0, L) in x and y.
   template <class Set>
   void build_systems(const Grains& grains, double L, const std::vector<int>& grain_offsets,
-                     const DeviceView<int*>& grain_offsets_device,
-                     const std::vector<double>& cutoffs, const std::vector<char>& rebuild,
-                     const DeviceView<int*>& rebuild_list, int rebuilt) {
+                     const DeviceView<int*>& grain_offsets_device, const std::vector<double>& cutoffs,
+                     const std::vector<char>& rebuild, const DeviceView<int*>& rebuild_list, int rebuilt) {
     const int n = grains.count;
     const int k_systems = static_cast<int>(cutoffs.size());
     if (static_cast<int>(system_cells.extent(0)) != k_systems) {
@@ -237,8 +235,8 @@ struct CellGrid {
         "tremor::grid_count_systems", 0, n, KOKKOS_LAMBDA(int i) {
           const SystemCells sc = cells(sys(i));
           if (sc.cells == 0) return;
-          const int c = sc.base + cell_index(x(i, 0) * sc.ihx, x(i, 1) * sc.ihy, (x(i, 2) - sc.z_lo) * sc.ihz,
-                                             sc.nx, sc.ny, sc.nz);
+          const int c = sc.base + cell_index(x(i, 0) * sc.ihx, x(i, 1) * sc.ihy, (x(i, 2) - sc.z_lo) * sc.ihz, sc.nx,
+                                             sc.ny, sc.nz);
           of(i) = c;
           Kokkos::atomic_add(&count(c), 1);
         });
@@ -251,9 +249,8 @@ struct CellGrid {
           sorted(offset(c) + Kokkos::atomic_fetch_add(&count(c), 1)) = i;
         });
     detail::step_for<Set>(
-        "tremor::grid_sort_systems", 0, ncell, KOKKOS_LAMBDA(int c) {
-          insertion_sort(sorted, offset(c), offset(c + 1));
-        });
+        "tremor::grid_sort_systems", 0, ncell,
+        KOKKOS_LAMBDA(int c) { insertion_sort(sorted, offset(c), offset(c + 1)); });
   }
 
   // Clamped in double first: a non-finite or far-away coordinate (a grain that has blown up,

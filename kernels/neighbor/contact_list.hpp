@@ -43,20 +43,20 @@ struct NearDisplacement {
 };
 
 struct ContactList {
-  int rows = 0;      // grains
+  int rows = 0;  // grains
   int pairs = 0;
   int capacity = 0;
-  DeviceView<int*> row_offset;         // [rows + 1]: pairs of grain i as first
-  DeviceView<int*> first;              // [capacity]
-  DeviceView<int*> second;             // [capacity]
-  DeviceView<double* [3]> shear;       // tangential history of first relative to second
+  DeviceView<int*> row_offset;    // [rows + 1]: pairs of grain i as first
+  DeviceView<int*> first;         // [capacity]
+  DeviceView<int*> second;        // [capacity]
+  DeviceView<double* [3]> shear;  // tangential history of first relative to second
   // No per-pair force is kept: StoredPairForce (kernels/contact/pair_forces.hpp) rebuilds
   // it from the positions, predicted velocities and this history.
   // 1 if the pair's shear may be non-zero (it touched at the last evaluation, or its
   // history was written from outside: a rebuild, set_contact_history). A pair that does
   // not touch and is not active already holds zeros, so the pair kernel stores nothing
   // for it; every consumer still sees exact zeros for non-touching pairs.
-  DeviceView<std::uint8_t*> active;    // [capacity]
+  DeviceView<std::uint8_t*> active;  // [capacity]
 
   // The listed pairs near contact, for the host-tuned pair kernel (detail/host_pair_forces.hpp,
   // "near pairs" in docs/performance.md): at its last near build, every listed pair closer
@@ -64,13 +64,13 @@ struct ContactList {
   // from x_ref, no other listed pair can touch, and none of them holds an active flag, so the
   // kernel walks these alone. Any change to the list or to its flags makes it stale.
   struct NearPairs {
-    DeviceView<int*> pairs;                  // item m's: [item_begin[m], item_end[m])
-    std::vector<int> item_begin, item_end;   // [items]
-    DeviceView<float* [3]> x_ref;            // positions at the near build
-    double bound_sq = 0;                     // valid while max |x - x_ref|^2 < bound_sq
-    double skin = 0;                         // 0: not used (NeighborList sets it per build)
+    DeviceView<int*> pairs;                 // item m's: [item_begin[m], item_end[m])
+    std::vector<int> item_begin, item_end;  // [items]
+    DeviceView<float* [3]> x_ref;           // positions at the near build
+    double bound_sq = 0;                    // valid while max |x - x_ref|^2 < bound_sq
+    double skin = 0;                        // 0: not used (NeighborList sets it per build)
     bool valid = false;
-    std::int64_t builds = 0, walks = 0;      // launches that found them, that walked them alone
+    std::int64_t builds = 0, walks = 0;  // launches that found them, that walked them alone
     // How many there are (after a launch that found or walked them).
     int count() const {
       int c = 0;

@@ -14,9 +14,9 @@
 #include <stdexcept>
 #include <vector>
 
+#include "kernels/kernel_set.hpp"
 #include "kernels/neighbor/cell_grid.hpp"
 #include "kernels/neighbor/contact_list.hpp"
-#include "kernels/kernel_set.hpp"
 #include "kernels/neighbor/row_schedule.hpp"
 #include "kernels/reduce/prefix_sum.hpp"
 #include "kernels/state/grains.hpp"
@@ -43,7 +43,8 @@ struct HistoryCarry {
   template <class Set>
   void take(const ContactList& list) {
     const int n = list.rows;
-    if (static_cast<int>(offset.extent(0)) != n + 1) offset = detail::make_view<DeviceView<int*>>("history_carry_offset", n + 1);
+    if (static_cast<int>(offset.extent(0)) != n + 1)
+      offset = detail::make_view<DeviceView<int*>>("history_carry_offset", n + 1);
     auto off = offset;
     auto row = list.row_offset;
     auto sh = list.shear;
@@ -190,7 +191,9 @@ class NeighborList {
   // more than skin/2 since the previous check: pairs may have come into contact unseen
   // (the health check reports it, kernels/check/health.hpp).
   template <class Set>
-  bool update(Grains& grains, double L) { return update_after_check<Set>(grains, L, max_displacement_sq<Set>(grains)); }
+  bool update(Grains& grains, double L) {
+    return update_after_check<Set>(grains, L, max_displacement_sq<Set>(grains));
+  }
 
   // As update(), with d2 = the largest squared displacement since the last build, already
   // computed by the caller (the step fuses it into the drift kernel, kick_drift_predict).
@@ -286,10 +289,11 @@ class NeighborList {
     tmp.reserve(cur.pairs);
     auto off = cur.row_offset;
     auto noff = tmp.row_offset;
-    detail::step_scan<Set>("tremor::reorder_scan", n + 1, KOKKOS_LAMBDA(int i, int& run, bool final) {
-      if (final) noff(i) = run;
-      if (i < n) run += off(old_index(i) + 1) - off(old_index(i));
-    });
+    detail::step_scan<Set>(
+        "tremor::reorder_scan", n + 1, KOKKOS_LAMBDA(int i, int& run, bool final) {
+          if (final) noff(i) = run;
+          if (i < n) run += off(old_index(i) + 1) - off(old_index(i));
+        });
     auto f = cur.first, s = cur.second, nf = tmp.first, ns = tmp.second;
     auto sh = cur.shear, nsh = tmp.shear;
     detail::step_for<Set>(
@@ -307,8 +311,8 @@ class NeighborList {
     if (systems() == 1) lists_[1 - current_] = ContactList{};  // one list is all a lone system keeps
   }
 
- // Implementation steps: public only because CUDA's extended lambdas cannot be defined in
- // private member functions nor capture a private type (PairVisitor).
+  // Implementation steps: public only because CUDA's extended lambdas cannot be defined in
+  // private member functions nor capture a private type (PairVisitor).
   template <class Set>
   static void wrap_positions(Grains& grains, double L) {
     auto x = grains.position;
@@ -370,8 +374,8 @@ class NeighborList {
           const double ddx = minimum_image(xi - x(j, 0), L), ddy = minimum_image(yi - x(j, 1), L);
           const double ddz = zi - x(j, 2);
           const double cut = ri + radius(j) + skin;
-          const bool listed = (id(j) > idi) & (free_i | (type(j) == free_grain)) &
-                              (ddx * ddx + ddy * ddy + ddz * ddz < cut * cut);
+          const bool listed =
+              (id(j) > idi) & (free_i | (type(j) == free_grain)) & (ddx * ddx + ddy * ddy + ddz * ddz < cut * cut);
           g(j, listed);
         }
       };
@@ -429,14 +433,12 @@ class NeighborList {
   template <class Set>
   int count_and_fill(const Grains& grains, double L, ContactList& out) {
     const int n = grains.count;
-    const PairVisitor<false> visitor{grains.position, grains.radius, grains.id, grains.type,
-                                     grid_.cell_of, grid_.cell_offset, grid_.cell_grains,
-                                     grid_.nx, grid_.ny, grid_.nz, L, skin_, grains.system, {}};
+    const PairVisitor<false> visitor{
+        grains.position, grains.radius, grains.id, grains.type, grid_.cell_of, grid_.cell_offset, grid_.cell_grains,
+        grid_.nx,        grid_.ny,      grid_.nz,  L,           skin_,         grains.system,     {}};
     auto off = out.row_offset;
     detail::step_for<Set>(
-        "tremor::neigh_count", 0, n, KOKKOS_LAMBDA(int i) {
-          off(i) = visitor.count(i);
-        });
+        "tremor::neigh_count", 0, n, KOKKOS_LAMBDA(int i) { off(i) = visitor.count(i); });
     const int total = detail::exclusive_prefix_sum<Set>("tremor::neigh_scan", off, off, n);
     out.reserve(total);
     auto first = out.first, second = out.second;
@@ -467,7 +469,8 @@ class NeighborList {
       auto off = offsets_device_;
       auto out = displacement_;
       Kokkos::parallel_for(
-          "tremor::system_max_displacement", Team(k, Kokkos::AUTO), KOKKOS_LAMBDA(const typename Team::member_type& team) {
+          "tremor::system_max_displacement", Team(k, Kokkos::AUTO),
+          KOKKOS_LAMBDA(const typename Team::member_type& team) {
             const int sy = team.league_rank();
             double m = 0;
             Kokkos::parallel_reduce(
@@ -546,9 +549,20 @@ class NeighborList {
     fresh.resize_rows(n);
     fresh.near.skin = near_skin_;
     const bool have_old = built_ && old_list.rows == n;
-    const PairVisitor<true> visitor{grains.position, grains.radius, grains.id, grains.type,
-                                    grid_.cell_of, grid_.cell_offset, grid_.cell_grains,
-                                    0, 0, 0, L, skin_, sys, grid_.system_cells};
+    const PairVisitor<true> visitor{grains.position,
+                                    grains.radius,
+                                    grains.id,
+                                    grains.type,
+                                    grid_.cell_of,
+                                    grid_.cell_offset,
+                                    grid_.cell_grains,
+                                    0,
+                                    0,
+                                    0,
+                                    L,
+                                    skin_,
+                                    sys,
+                                    grid_.system_cells};
     auto ooff = old_list.row_offset;
     auto off = fresh.row_offset;
     detail::step_for<Set>(
@@ -651,7 +665,7 @@ class NeighborList {
   std::vector<int> offsets_;
   std::vector<double> cutoffs_;
   std::vector<std::int64_t> system_rebuilds_;
-  std::vector<std::int64_t> system_overruns_;        // as skin_overruns_, per system
+  std::vector<std::int64_t> system_overruns_;  // as skin_overruns_, per system
   std::vector<double> system_largest_overrun_sq_;
   Kokkos::View<int*, HostSpace> rebuild_host_;
   DeviceView<int*> rebuild_mask_, rebuild_list_, offsets_device_;

@@ -34,12 +34,12 @@
 namespace tremor {
 
 struct RowSchedule {
-  int items = 0;                       // slabs over all systems
-  std::array<int, 4> phase_offset{};   // items of phase q: phase_items[phase_offset[q], phase_offset[q+1])
-  DeviceView<int*> phase_items;        // [items]: item ids, phase-major
-  DeviceView<int*> item_offset;        // [items + 1]: rows of item m: rows[item_offset(m), item_offset(m+1))
-  DeviceView<int*> rows;               // [grains]: grain indices, by item, ascending within one
-  std::vector<int> slabs_of_system;    // host: slabs of each system (along x, or z: see build)
+  int items = 0;                      // slabs over all systems
+  std::array<int, 4> phase_offset{};  // items of phase q: phase_items[phase_offset[q], phase_offset[q+1])
+  DeviceView<int*> phase_items;       // [items]: item ids, phase-major
+  DeviceView<int*> item_offset;       // [items + 1]: rows of item m: rows[item_offset(m), item_offset(m+1))
+  DeviceView<int*> rows;              // [grains]: grain indices, by item, ascending within one
+  std::vector<int> slabs_of_system;   // host: slabs of each system (along x, or z: see build)
 
   // The width of a wide slab, in cutoffs: at N = 1.3e5 (L = 100 d) 12 slabs, 4 per phase.
   static constexpr double wide_slab_cutoffs = 6;
@@ -112,8 +112,8 @@ struct RowSchedule {
     std::vector<SlabAxis> axes(static_cast<std::size_t>(k));
     for (int s = 0; s < k; ++s) {
       const std::size_t us = static_cast<std::size_t>(s);
-      const Slabs sl = choose_slabs(L, cutoffs[us], zr_host(s, 0), zr_host(s, 1) - zr_host(s, 0),
-                                    offsets[us + 1] - offsets[us]);
+      const Slabs sl =
+          choose_slabs(L, cutoffs[us], zr_host(s, 0), zr_host(s, 1) - zr_host(s, 0), offsets[us + 1] - offsets[us]);
       slabs[us] = sl.count;
       axes[us] = sl.axis;
     }

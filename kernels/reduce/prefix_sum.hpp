@@ -12,11 +12,12 @@ namespace tremor::detail {
 
 template <class Set>
 int exclusive_prefix_sum(const char* label, const DeviceView<int*>& counts, const DeviceView<int*>& offsets, int n) {
-  return step_scan<Set>(label, n + 1, KOKKOS_LAMBDA(int i, int& run, bool final) {
-    const int c = i < n ? counts(i) : 0;
-    if (final) offsets(i) = run;
-    run += c;
-  });
+  return step_scan<Set>(
+      label, n + 1, KOKKOS_LAMBDA(int i, int& run, bool final) {
+        const int c = i < n ? counts(i) : 0;
+        if (final) offsets(i) = run;
+        run += c;
+      });
 }
 
 }  // namespace tremor::detail

@@ -23,7 +23,7 @@ namespace detail {
 // The packed contacts on the device: row c of each view is the c-th touching pair.
 struct PackedContacts {
   DeviceView<int* [2]> ids;
-  DeviceView<double* [3]> force_normal, force_tangential, branch;
+  DeviceView<double*[3]> force_normal, force_tangential, branch;
   DeviceView<double*> overlap;
 };
 
@@ -53,41 +53,43 @@ ContactFrame gather_contacts(const State& state, const ContactList& list, const 
   const int id_offset = slice.id_offset;
   const detail::PackedContacts out = packed;
   // The scan's final pass writes each touching pair at its rank among them.
-  const int count = detail::step_scan<Set>("tremor::gather_contacts", n, KOKKOS_LAMBDA(int k, int& rank, bool final) {
-    const int p = begin + k;
-    const int i = first(p), j = second(p);
-    const detail::PairGeometry g = detail::pair_geometry(x, rad, i, j, L);
-    if (!g.touching) return;
-    if (final) {
-      const Vec3 F = force(p);
-      const Vec3 unit = g.r * (1.0 / g.dist);
-      const Vec3 fn = unit * dot(F, unit);
-      out.ids(rank, 0) = id(i) - id_offset;
-      out.ids(rank, 1) = id(j) - id_offset;
-      store3(out.force_normal, rank, fn);
-      store3(out.force_tangential, rank, F - fn);
-      store3(out.branch, rank, g.r);
-      out.overlap(rank) = rad(i) + rad(j) - g.dist;
-    }
-    ++rank;
-  });
+  const int count = detail::step_scan<Set>(
+      "tremor::gather_contacts", n, KOKKOS_LAMBDA(int k, int& rank, bool final) {
+        const int p = begin + k;
+        const int i = first(p), j = second(p);
+        const detail::PairGeometry g = detail::pair_geometry(x, rad, i, j, L);
+        if (!g.touching) return;
+        if (final) {
+          const Vec3 F = force(p);
+          const Vec3 unit = g.r * (1.0 / g.dist);
+          const Vec3 fn = unit * dot(F, unit);
+          out.ids(rank, 0) = id(i) - id_offset;
+          out.ids(rank, 1) = id(j) - id_offset;
+          store3(out.force_normal, rank, fn);
+          store3(out.force_tangential, rank, F - fn);
+          store3(out.branch, rank, g.r);
+          out.overlap(rank) = rad(i) + rad(j) - g.dist;
+        }
+        ++rank;
+      });
 
   // The one copy to the host, of the touching rows only.
   const auto touching = std::make_pair(0, count);
-  const auto ids = Kokkos::create_mirror_view_and_copy(HostSpace(), Kokkos::subview(packed.ids, touching, Kokkos::ALL()));
-  const auto fn = Kokkos::create_mirror_view_and_copy(
-      HostSpace(), Kokkos::subview(packed.force_normal, touching, Kokkos::ALL()));
+  const auto ids =
+      Kokkos::create_mirror_view_and_copy(HostSpace(), Kokkos::subview(packed.ids, touching, Kokkos::ALL()));
+  const auto fn =
+      Kokkos::create_mirror_view_and_copy(HostSpace(), Kokkos::subview(packed.force_normal, touching, Kokkos::ALL()));
   const auto ft = Kokkos::create_mirror_view_and_copy(
       HostSpace(), Kokkos::subview(packed.force_tangential, touching, Kokkos::ALL()));
-  const auto br = Kokkos::create_mirror_view_and_copy(HostSpace(), Kokkos::subview(packed.branch, touching, Kokkos::ALL()));
+  const auto br =
+      Kokkos::create_mirror_view_and_copy(HostSpace(), Kokkos::subview(packed.branch, touching, Kokkos::ALL()));
   const auto ov = Kokkos::create_mirror_view_and_copy(HostSpace(), Kokkos::subview(packed.overlap, touching));
 
   // Sorted by ids: the same frame whatever the memory order of the grains and pairs.
   std::vector<int> order(static_cast<std::size_t>(count));
   std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](int a, int b) {
-    return std::make_pair(ids(a, 0), ids(a, 1)) < std::make_pair(ids(b, 0), ids(b, 1));
-  });
+  std::sort(order.begin(), order.end(),
+            [&](int a, int b) { return std::make_pair(ids(a, 0), ids(a, 1)) < std::make_pair(ids(b, 0), ids(b, 1)); });
   ContactFrame frame;
   const auto c = static_cast<std::size_t>(count);
   frame.id_first.resize(c);

@@ -48,7 +48,8 @@ class LayerSampler {
     auto mean = Kokkos::create_mirror_view(mean_velocity_);
     for (int s = 0; s < slots; ++s) {
       const double* a = out.grain_pass1(s);
-      for (int c = 0; c < 3; ++c) mean(s, c) = a[layer_fields::mass] > 0 ? a[layer_fields::momentum + c] / a[layer_fields::mass] : 0.0;
+      for (int c = 0; c < 3; ++c)
+        mean(s, c) = a[layer_fields::mass] > 0 ? a[layer_fields::momentum + c] / a[layer_fields::mass] : 0.0;
     }
     Kokkos::deep_copy(mean_velocity_, mean);
     GrainPass2 g2;
@@ -105,8 +106,7 @@ class LayerSampler {
   static std::vector<double> reduce(const Functor& f, std::pair<int, int> range) {
     std::vector<double> sums(f.value_count, 0.0);
     Kokkos::View<double*, HostSpace, Kokkos::MemoryTraits<Kokkos::Unmanaged>> result(sums.data(), sums.size());
-    Kokkos::parallel_reduce("tremor::layer_pass", Kokkos::RangePolicy<Space>(range.first, range.second), f,
-                            result);
+    Kokkos::parallel_reduce("tremor::layer_pass", Kokkos::RangePolicy<Space>(range.first, range.second), f, result);
     return sums;
   }
 

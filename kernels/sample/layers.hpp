@@ -74,7 +74,7 @@ KOKKOS_INLINE_FUNCTION PairGeometry pair_geometry(const DeviceView<double* [3]>&
 }  // namespace detail
 
 struct GrainPass1 : detail::ArrayReduce {
-  DeviceView<double* [3]> x, v;
+  DeviceView<double*[3]> x, v;
   DeviceView<double*> rad, mass;
   DeviceView<int*> type;
   LayerGeometry geo;
@@ -102,7 +102,7 @@ struct GrainPass1 : detail::ArrayReduce {
 };
 
 struct GrainPass2 : detail::ArrayReduce {
-  DeviceView<double* [3]> x, v;
+  DeviceView<double*[3]> x, v;
   DeviceView<double*> mass;
   DeviceView<int*> type;
   DeviceView<double* [3]> mean_velocity;  // per slot (layers + 1)

@@ -53,7 +53,7 @@ struct ThermoSums {
   double ke_translational = 0;
   double ke_rotational = 0;
   long contacts = 0;
-  double max_overlap = 0;   // overlap / mean pair diameter
+  double max_overlap = 0;  // overlap / mean pair diameter
 };
 
 }  // namespace tremor

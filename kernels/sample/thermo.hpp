@@ -11,7 +11,7 @@ namespace tremor {
 // block and the rows of those grains. Space: the execution space of the reductions.
 template <class Space = ExecSpace>
 ThermoSums thermo_sums(const State& state, const ContactList& list, int grain_begin = 0, int grain_end = -1,
-                              int pair_begin = 0, int pair_end = -1) {
+                       int pair_begin = 0, int pair_end = -1) {
   const Grains& g = state.grains;
   if (grain_end < 0) grain_end = g.count;
   if (pair_end < 0) pair_end = list.pairs;

@@ -8,18 +8,18 @@ namespace tremor {
 
 struct Grains {
   int count = 0;
-  DeviceView<double* [3]> position;   // wrapped into [0, L) in x and y at each rebuild
+  DeviceView<double* [3]> position;  // wrapped into [0, L) in x and y at each rebuild
   DeviceView<double* [3]> velocity;
-  DeviceView<double* [3]> omega;      // angular velocity
+  DeviceView<double* [3]> omega;  // angular velocity
   DeviceView<double* [3]> force;
   DeviceView<double* [3]> torque;
   DeviceView<double*> radius;
   DeviceView<double*> mass;
-  DeviceView<double*> inv_mass;       // 0 for wall grains: m_eff = m_grain against walls
-  DeviceView<double*> inv_inertia;    // 1 / ((2/5) m R^2); 0 for wall grains
-  DeviceView<int*> id;                // permanent identity, survives any reordering
-  DeviceView<int*> type;              // GrainType
-  DeviceView<int*> system;            // index into the per-system arrays
+  DeviceView<double*> inv_mass;     // 0 for wall grains: m_eff = m_grain against walls
+  DeviceView<double*> inv_inertia;  // 1 / ((2/5) m R^2); 0 for wall grains
+  DeviceView<int*> id;              // permanent identity, survives any reordering
+  DeviceView<int*> type;            // GrainType
+  DeviceView<int*> system;          // index into the per-system arrays
 
   void allocate(int n) {
     count = n;

@@ -12,8 +12,8 @@ void permute_rows(V& view, const DeviceView<int*>& old_index) {
   Kokkos::deep_copy(Space(), copy, view);
   const int n = static_cast<int>(view.extent(0));
   if constexpr (V::rank == 1) {
-    Kokkos::parallel_for("tremor::permute", Kokkos::RangePolicy<Space>(0, n),
-                         KOKKOS_LAMBDA(int i) { view(i) = copy(old_index(i)); });
+    Kokkos::parallel_for(
+        "tremor::permute", Kokkos::RangePolicy<Space>(0, n), KOKKOS_LAMBDA(int i) { view(i) = copy(old_index(i)); });
   } else {
     Kokkos::parallel_for(
         "tremor::permute3", Kokkos::RangePolicy<Space>(0, n), KOKKOS_LAMBDA(int i) {

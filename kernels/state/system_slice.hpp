@@ -11,10 +11,10 @@
 namespace tremor {
 
 struct SystemSlice {
-  int system = 0;                    // index into State::params and State::walls
+  int system = 0;                      // index into State::params and State::walls
   int grain_begin = 0, grain_end = 0;  // State indices of its grains
   int pair_begin = 0, pair_end = 0;    // its pairs in the contact list
-  int id_offset = 0;                 // its grains' ids are id_offset + their ids alone
+  int id_offset = 0;                   // its grains' ids are id_offset + their ids alone
 
   int grains() const { return grain_end - grain_begin; }
   int pairs() const { return pair_end - pair_begin; }

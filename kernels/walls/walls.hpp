@@ -113,7 +113,9 @@ struct WallStateFirstHalf {
   KOKKOS_INLINE_FUNCTION void operator()(const SystemParams& sp, WallState& ws) const { wall_state_first_half(sp, ws); }
 };
 struct WallStateSecondHalf {
-  KOKKOS_INLINE_FUNCTION void operator()(const SystemParams& sp, WallState& ws) const { wall_state_second_half(sp, ws); }
+  KOKKOS_INLINE_FUNCTION void operator()(const SystemParams& sp, WallState& ws) const {
+    wall_state_second_half(sp, ws);
+  }
 };
 }  // namespace detail
 

@@ -93,8 +93,7 @@ RangeMeans range_means(const RunData& run, const Context& ctx, const std::vector
     z_top += o.z_top[s];
     // The height of the bulk slot's stress volume: the wall-centre span, or (older files)
     // the gap between the wall surfaces.
-    const double bulk_height =
-        o.z_top[s] - o.z_bottom[s] - (o.bulk_stress_span != 0 ? 0.0 : ctx.wall_diameter);
+    const double bulk_height = o.z_top[s] - o.z_bottom[s] - (o.bulk_stress_span != 0 ? 0.0 : ctx.wall_diameter);
     for (std::size_t c = 0; c < 9; ++c) {
       double layer_sum = 0;
       for (std::size_t k = 0; k < K; ++k) layer_sum += sc(s, k, c);
@@ -351,9 +350,9 @@ const TensorProfile& Analysis::tensor(const std::string& name) const {
 }
 
 Analysis analyze(const RunData& run, const AnalysisOptions& options) {
-  if (!std::isfinite(options.from_strain))
-    throw std::invalid_argument("--from-strain must be a finite number");
-  if (options.blocks < 2) throw std::invalid_argument(fmt::format("--blocks {}: need at least 2 blocks", options.blocks));
+  if (!std::isfinite(options.from_strain)) throw std::invalid_argument("--from-strain must be a finite number");
+  if (options.blocks < 2)
+    throw std::invalid_argument(fmt::format("--blocks {}: need at least 2 blocks", options.blocks));
   const Config& cfg = run.config;
   const ObservablesData& o = run.observables;
   const std::size_t S = o.samples(), K = o.layer_count();
@@ -404,13 +403,13 @@ Analysis analyze(const RunData& run, const AnalysisOptions& options) {
     if (o.strain[s] >= options.from_strain - tol) w.samples.push_back(s);
   }
   if (S == 0)
-    throw std::runtime_error(fmt::format("{}: the run has no samples ({}/strain is empty): nothing to analyse",
-                                         run.path, g));
+    throw std::runtime_error(
+        fmt::format("{}: the run has no samples ({}/strain is empty): nothing to analyse", run.path, g));
   if (w.samples.empty())
-    throw std::runtime_error(fmt::format(
-        "{}: no samples in the steady-state window strain >= {} (--from-strain): the run has {} samples in "
-        "{}/strain, reaching strain {:.6g} at most; use a smaller --from-strain or a longer run",
-        run.path, options.from_strain, S, g, w.run_strain_max));
+    throw std::runtime_error(
+        fmt::format("{}: no samples in the steady-state window strain >= {} (--from-strain): the run has {} samples in "
+                    "{}/strain, reaching strain {:.6g} at most; use a smaller --from-strain or a longer run",
+                    run.path, options.from_strain, S, g, w.run_strain_max));
   const std::size_t n = w.samples.size();
   w.strain_first = o.strain[w.samples.front()];
   w.strain_last = o.strain[w.samples.back()];
@@ -423,8 +422,8 @@ Analysis analyze(const RunData& run, const AnalysisOptions& options) {
   w.blocks = blocks.count();
   w.block_samples = blocks.min_size();
   if (w.blocks < options.blocks)
-    a.notes.push_back(fmt::format("only {} samples in the window: {} blocks instead of {}", n, w.blocks,
-                                  options.blocks));
+    a.notes.push_back(
+        fmt::format("only {} samples in the window: {} blocks instead of {}", n, w.blocks, options.blocks));
   if (w.blocks < 2) a.notes.push_back("a single sample: no error estimates");
 
   // Means and derived quantities over the window and over each block.
@@ -450,13 +449,14 @@ Analysis analyze(const RunData& run, const AnalysisOptions& options) {
 
   for (const ProfileInfo& info : profile_info) {
     Profile p{info.name, info.unit, info.description, all.profiles.at(info.name), std::vector<double>(K, nan)};
-    for (std::size_t k = 0; k < K; ++k) p.error[k] = error_of([&](const Derived& d) { return d.profiles.at(info.name)[k]; });
+    for (std::size_t k = 0; k < K; ++k)
+      p.error[k] = error_of([&](const Derived& d) { return d.profiles.at(info.name)[k]; });
     a.profiles.push_back(std::move(p));
   }
   for (const TensorInfo& info : tensor_info) {
     const std::vector<double>& value = all.tensors.at(info.name);
-    TensorProfile t{info.name, info.unit, info.description, info.components, value,
-                    std::vector<double>(value.size(), nan)};
+    TensorProfile t{info.name,       info.unit, info.description,
+                    info.components, value,     std::vector<double>(value.size(), nan)};
     for (std::size_t j = 0; j < value.size(); ++j)
       t.error[j] = error_of([&](const Derived& d) { return d.tensors.at(info.name)[j]; });
     a.tensors.push_back(std::move(t));
@@ -496,14 +496,15 @@ Analysis analyze(const RunData& run, const AnalysisOptions& options) {
     for (std::size_t i = 0; i < n; ++i) series[i] = shear_stress(bk, bc, w.samples[i], 0);
     a.correlation.tau = integrated_autocorrelation_time(series);
     a.correlation.time = a.correlation.tau.tau * w.sample_interval;
-    a.correlation.strain = n > 1 ? a.correlation.tau.tau * (w.strain_last - w.strain_first) / static_cast<double>(n - 1)
-                                 : nan;
+    a.correlation.strain =
+        n > 1 ? a.correlation.tau.tau * (w.strain_last - w.strain_first) / static_cast<double>(n - 1) : nan;
     if (!a.correlation.tau.reliable)
       a.notes.push_back("correlation time of the bulk sigma_xz: " + a.correlation.tau.message);
     else if (a.correlation.tau.tau < 0.5)
-      a.notes.push_back(fmt::format("correlation time of the bulk sigma_xz: tau_int = {:.3g} < 1/2, an "
-                                    "anticorrelated or periodic series (e.g. sampled vibration)",
-                                    a.correlation.tau.tau));
+      a.notes.push_back(
+          fmt::format("correlation time of the bulk sigma_xz: tau_int = {:.3g} < 1/2, an "
+                      "anticorrelated or periodic series (e.g. sampled vibration)",
+                      a.correlation.tau.tau));
     else if (static_cast<double>(w.block_samples) < 4.0 * a.correlation.tau.tau)
       a.notes.push_back(fmt::format(
           "blocks of {} samples are shorter than 4 tau_int = {:.3g} samples: the errors may be underestimated "

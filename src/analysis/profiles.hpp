@@ -14,8 +14,8 @@
 namespace tremor::analysis {
 
 struct AnalysisOptions {
-  double from_strain = 1.0;   // window: samples with strain >= from_strain
-  std::size_t blocks = 10;    // blocks for the standard errors (>= 2)
+  double from_strain = 1.0;  // window: samples with strain >= from_strain
+  std::size_t blocks = 10;   // blocks for the standard errors (>= 2)
 };
 
 // One profile over the K layers: value and block error per layer.
@@ -42,21 +42,21 @@ struct Window {
   std::vector<std::size_t> samples;  // indices into /observables of the window's samples
   double strain_first = nan, strain_last = nan;
   double time_first = nan, time_last = nan;
-  double duration = nan;             // time_last - time_first [tau]
-  double sample_interval = nan;      // mean time between samples [tau]
-  double frequency = 0;              // f [1/tau] (0: no vibration)
-  double vibration_periods = 0;      // f * duration
+  double duration = nan;         // time_last - time_first [tau]
+  double sample_interval = nan;  // mean time between samples [tau]
+  double frequency = 0;          // f [1/tau] (0: no vibration)
+  double vibration_periods = 0;  // f * duration
   std::size_t blocks = 0;
-  std::size_t block_samples = 0;     // samples in the smallest block
-  std::size_t run_samples = 0;       // samples in the whole run
-  double run_strain_max = nan;       // largest strain in the run
+  std::size_t block_samples = 0;  // samples in the smallest block
+  std::size_t run_samples = 0;    // samples in the whole run
+  double run_strain_max = nan;    // largest strain in the run
 };
 
 struct CorrelationTime {
   std::string series = "bulk sigma_xz";
-  AutocorrelationTime tau;           // in samples
-  double time = nan;                 // tau_int * sample interval [tau]
-  double strain = nan;               // tau_int * strain per sample
+  AutocorrelationTime tau;  // in samples
+  double time = nan;        // tau_int * sample interval [tau]
+  double strain = nan;      // tau_int * strain per sample
 };
 
 // The layer centred nearest to a target height (the paper's z = 2d, 4d, 6d).
@@ -69,48 +69,48 @@ struct PaperLayer {
 
 // Layer-summed contact virial vs the bulk one, per component (row-major ab, 9).
 struct VirialCheck {
-  std::array<Estimate, 9> layers{};  // sum_k stress_contact(k) * area * h   [kn d^2]
-  std::array<Estimate, 9> bulk{};    // bulk stress_contact * area * gap(t)
+  std::array<Estimate, 9> layers{};    // sum_k stress_contact(k) * area * h   [kn d^2]
+  std::array<Estimate, 9> bulk{};      // bulk stress_contact * area * gap(t)
   std::array<double, 9> difference{};  // (layers - bulk) / scale
-  double scale = nan;                // |trace of bulk| / 3
-  double max_difference = nan;       // max |difference|
+  double scale = nan;                  // |trace of bulk| / 3
+  double max_difference = nan;         // max |difference|
 };
 
 struct Analysis {
   std::string run_path;
   // Scene (from /parameters/toml) and layer geometry.
-  double pressure = nan;             // p
-  double density = nan;              // rho
-  double diameter = 1.0;             // d (mean grain diameter, the unit of length)
+  double pressure = nan;  // p
+  double density = nan;   // rho
+  double diameter = 1.0;  // d (mean grain diameter, the unit of length)
   double L = nan;
-  double area = nan;                 // L^2 (or the /observables area attribute)
-  double layer_thickness = nan;      // h
-  double z_origin = nan;             // z0 of the layers (mean bottom-wall surface)
+  double area = nan;             // L^2 (or the /observables area attribute)
+  double layer_thickness = nan;  // h
+  double z_origin = nan;         // z0 of the layers (mean bottom-wall surface)
   double wall_diameter = nan;
   double amplitude = 0, frequency = 0, wall_speed = 0;
-  double vibration_gamma = 0;        // rho d A (2 pi f)^2 / p
+  double vibration_gamma = 0;  // rho d A (2 pi f)^2 / p
 
   Window window;
   CorrelationTime correlation;
-  Estimate mu_wall;                  // -<F_x>/<F_z> of /observables/walls/force_top, window
-  Estimate mu_wall_thermo;           // the same from the /thermo shear rows in the window
-  std::size_t thermo_rows = 0;       // /thermo shear rows in the window
-  Estimate gap;                      // H = <z_top> - wall_diameter/2 - z0
+  Estimate mu_wall;             // -<F_x>/<F_z> of /observables/walls/force_top, window
+  Estimate mu_wall_thermo;      // the same from the /thermo shear rows in the window
+  std::size_t thermo_rows = 0;  // /thermo shear rows in the window
+  Estimate gap;                 // H = <z_top> - wall_diameter/2 - z0
 
-  std::vector<double> z;             // [K] layer centres relative to z0
-  std::vector<int> bulk;             // [K] 1 for the bulk layers
+  std::vector<double> z;  // [K] layer centres relative to z0
+  std::vector<int> bulk;  // [K] 1 for the bulk layers
   std::vector<std::size_t> bulk_layers;
   std::vector<PaperLayer> paper_layers;
   std::vector<Profile> profiles;
   std::vector<TensorProfile> tensors;
 
-  FitResult exponential;             // Theta0 exp(-z/z0) over the bulk layers
-  FitResult plateau;                 // Theta0 exp(-z/z0) + Theta_inf
-  Estimate T0, T0_plateau;           // Theta0 p / rho
-  double T0_reference = nan;         // (A 2 pi f)^2
+  FitResult exponential;      // Theta0 exp(-z/z0) over the bulk layers
+  FitResult plateau;          // Theta0 exp(-z/z0) + Theta_inf
+  Estimate T0, T0_plateau;    // Theta0 p / rho
+  double T0_reference = nan;  // (A 2 pi f)^2
 
   VirialCheck virial;
-  std::vector<std::string> notes;    // warnings and skipped steps, for the reports
+  std::vector<std::string> notes;  // warnings and skipped steps, for the reports
 
   const Profile& profile(const std::string& name) const;  // throws if unknown
   const TensorProfile& tensor(const std::string& name) const;

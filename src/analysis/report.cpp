@@ -40,8 +40,8 @@ constexpr std::int64_t analysis_format_version = 1;
 
 // H5Writer, plus an Estimate as the two attributes `name` and `name`_error.
 struct AnalysisWriter : H5Writer {
-  using H5Writer::H5Writer;
   using H5Writer::attribute;
+  using H5Writer::H5Writer;
   void attribute(const std::string& owner, const std::string& name, Estimate value) const {
     attribute(owner, name, value.value);
     attribute(owner, name + "_error", value.error);
@@ -113,8 +113,6 @@ std::string fit_text(const FitResult& fit, Estimate T0) {
 
 // ---- JSON -------------------------------------------------------------------------------
 
-
-
 std::string fit_json(const FitResult& fit, Estimate T0) {
   JsonObject o;
   o.boolean("ok", fit.ok);
@@ -138,8 +136,8 @@ std::string fit_json(const FitResult& fit, Estimate T0) {
 void write_analysis_file(const Analysis& a, const std::string& path) {
   disable_hdf5_error_printing();
   const std::string tmp = path + ".tmp";
-  AnalysisWriter w(h5_take<H5File>(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT),
-                                   "H5Fcreate", "analysis file '" + tmp + "'"),
+  AnalysisWriter w(h5_take<H5File>(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "H5Fcreate",
+                                   "analysis file '" + tmp + "'"),
                    tmp);
   w.attribute("/", "format", std::string(analysis_format));
   w.attribute("/", "format_version", analysis_format_version);
@@ -245,7 +243,8 @@ void write_analysis_file(const Analysis& a, const std::string& path) {
     }
     w.dataset(n + "/virial_layers", lv, {}, "kn d^2", "sum over layers of stress_contact * area * h (row-major ab)");
     w.dataset(n + "/virial_layers_error", le, {}, "kn d^2", "block standard error");
-    w.dataset(n + "/virial_bulk", bv, {}, "kn d^2", "bulk stress_contact * area * (z_top - z_bottom) (row-major ab; gap in files without bulk_stress_span)");
+    w.dataset(n + "/virial_bulk", bv, {}, "kn d^2",
+              "bulk stress_contact * area * (z_top - z_bottom) (row-major ab; gap in files without bulk_stress_span)");
     w.dataset(n + "/virial_bulk_error", be, {}, "kn d^2", "block standard error");
     w.dataset(n + "/virial_difference", diff, {}, "1", "(virial_layers - virial_bulk) / (|trace virial_bulk| / 3)");
     w.attribute(n, "virial_scale", a.virial.scale);
@@ -274,20 +273,19 @@ std::string format_table(const Analysis& a) {
                    num(w.time_first, 6), num(w.time_last, 6), num(w.duration)));
   line(fmt::format("vibration: {} periods averaged over (f = {}, A = {}, Gamma = {})", num(w.vibration_periods),
                    num(a.frequency), num(a.amplitude), num(a.vibration_gamma)));
-  line(fmt::format("errors: block averages over {} blocks of >= {} samples; correlation time of the {}: "
-                   "tau_int = {} samples = {} tau = strain {}{}",
-                   w.blocks, w.block_samples, a.correlation.series, num(a.correlation.tau.tau, 3),
-                   num(a.correlation.time, 3), num(a.correlation.strain, 3),
-                   a.correlation.tau.reliable ? "" : " (unreliable)"));
+  line(fmt::format(
+      "errors: block averages over {} blocks of >= {} samples; correlation time of the {}: "
+      "tau_int = {} samples = {} tau = strain {}{}",
+      w.blocks, w.block_samples, a.correlation.series, num(a.correlation.tau.tau, 3), num(a.correlation.time, 3),
+      num(a.correlation.strain, 3), a.correlation.tau.reliable ? "" : " (unreliable)"));
   line(fmt::format("scene: p = {}, rho = {}, d = {}, L = {}; layers h = {} d from z0 = {}; gap H = {} d",
                    num(a.pressure), num(a.density), num(a.diameter), num(a.L), num(a.layer_thickness),
                    num(a.z_origin, 6), pm(a.gap)));
-  line(fmt::format("mu_wall = -<F_x>/<F_z> (top wall) = {}   [/thermo, {} rows: {}]", pm(a.mu_wall),
-                   a.thermo_rows, pm(a.mu_wall_thermo)));
+  line(fmt::format("mu_wall = -<F_x>/<F_z> (top wall) = {}   [/thermo, {} rows: {}]", pm(a.mu_wall), a.thermo_rows,
+                   pm(a.mu_wall_thermo)));
   line("");
-  line(fmt::format("{:>3} {:>7} {:>1} {:>10} {:>10} {:>8} {:>8} {:>19} {:>21} {:>21} {:>7} {:>7} {:>7} {:>7}", "k",
-                   "z", "b", "u_x", "gammadot", "szz/p", "sxz/mwp", "mu", "I", "Theta", "a_c", "a_n", "a_t",
-                   "mu_fab"));
+  line(fmt::format("{:>3} {:>7} {:>1} {:>10} {:>10} {:>8} {:>8} {:>19} {:>21} {:>21} {:>7} {:>7} {:>7} {:>7}", "k", "z",
+                   "b", "u_x", "gammadot", "szz/p", "sxz/mwp", "mu", "I", "Theta", "a_c", "a_n", "a_t", "mu_fab"));
   const Profile &ux = a.profile("u_x"), &gd = a.profile("gammadot"), &szz = a.profile("sigma_zz_over_p"),
                 &sxz = a.profile("sigma_xz_over_mu_wall_p"), &mu = a.profile("mu"), &I = a.profile("I"),
                 &th = a.profile("Theta"), &ac = a.profile("a_c"), &an = a.profile("a_n"), &a_t = a.profile("a_t"),
@@ -298,8 +296,9 @@ std::string format_table(const Analysis& a) {
                      num(sxz.value[k]), pm(at(mu, k)), pm(at(I, k), 3), pm(at(th, k), 3), num(ac.value[k], 3),
                      num(an.value[k], 3), num(a_t.value[k], 3), num(muf.value[k], 3)));
   }
-  line("(* bulk layer; szz/p = sigma_zz/p, sxz/mwp = sigma_xz/(mu_wall p); mu = <sigma_xz/sigma_zz>; "
-       "mu_fab = (2/5)(a_c + a_n + 3/2 a_t))");
+  line(
+      "(* bulk layer; szz/p = sigma_zz/p, sxz/mwp = sigma_xz/(mu_wall p); mu = <sigma_xz/sigma_zz>; "
+      "mu_fab = (2/5)(a_c + a_n + 3/2 a_t))");
   line("");
   line("paper layers (centred nearest z = 2d, 4d, 6d):");
   const Profile &mua = a.profile("mu_ratio_of_averages"), &atv = a.profile("a_t_vector"),
@@ -307,12 +306,12 @@ std::string format_table(const Analysis& a) {
   for (const PaperLayer& p : a.paper_layers) {
     const std::size_t k = p.layer;
     line(fmt::format("  z = {} (layer {}{}): mu = {} (ratio of averages {}), I = {}, Theta = {}", num(p.z), k,
-                     p.bulk ? "" : ", not a bulk layer", pm(at(mu, k)), pm(at(mua, k)), pm(at(I, k)),
-                     pm(at(th, k))));
-    line(fmt::format("      a_c = {}, a_n = {}, a_t = {} (vector form {}); (2/5)(a_c + a_n + 3/2 a_t) = {} "
-                     "(vector a_t: {})",
-                     pm(at(ac, k), 3), pm(at(an, k), 3), pm(at(a_t, k), 3), pm(at(atv, k), 3), pm(at(muf, k), 3),
-                     pm(at(mufv, k), 3)));
+                     p.bulk ? "" : ", not a bulk layer", pm(at(mu, k)), pm(at(mua, k)), pm(at(I, k)), pm(at(th, k))));
+    line(
+        fmt::format("      a_c = {}, a_n = {}, a_t = {} (vector form {}); (2/5)(a_c + a_n + 3/2 a_t) = {} "
+                    "(vector a_t: {})",
+                    pm(at(ac, k), 3), pm(at(an, k), 3), pm(at(a_t, k), 3), pm(at(atv, k), 3), pm(at(muf, k), 3),
+                    pm(at(mufv, k), 3)));
   }
   line("");
   line(fmt::format("Theta(z) = Theta0 exp(-z/z0) over {} bulk layers: {}", a.bulk_layers.size(),
@@ -327,14 +326,16 @@ std::string format_table(const Analysis& a) {
     sxz_min = std::isnan(sxz_min) ? sxz.value[k] : std::min(sxz_min, sxz.value[k]);
     sxz_max = std::isnan(sxz_max) ? sxz.value[k] : std::max(sxz_max, sxz.value[k]);
   }
-  line(fmt::format("consistency (bulk layers, should be 1): sigma_zz/p = {} .. {} (mean {}), "
-                   "sigma_xz/(mu_wall p) = {} .. {} (mean {})",
-                   num(szz_min), num(szz_max), num(bulk_mean(a, "sigma_zz_over_p")), num(sxz_min), num(sxz_max),
-                   num(bulk_mean(a, "sigma_xz_over_mu_wall_p"))));
-  line(fmt::format("virial: sum_k stress_contact(k) area h vs bulk stress_contact area (z_top - z_bottom): zz {} vs {}, "
-                   "zx {} vs {}; max |difference| / (|tr|/3) = {}",
-                   pm(a.virial.layers[8]), pm(a.virial.bulk[8]), pm(a.virial.layers[6]), pm(a.virial.bulk[6]),
-                   num(a.virial.max_difference, 3)));
+  line(
+      fmt::format("consistency (bulk layers, should be 1): sigma_zz/p = {} .. {} (mean {}), "
+                  "sigma_xz/(mu_wall p) = {} .. {} (mean {})",
+                  num(szz_min), num(szz_max), num(bulk_mean(a, "sigma_zz_over_p")), num(sxz_min), num(sxz_max),
+                  num(bulk_mean(a, "sigma_xz_over_mu_wall_p"))));
+  line(
+      fmt::format("virial: sum_k stress_contact(k) area h vs bulk stress_contact area (z_top - z_bottom): zz {} vs {}, "
+                  "zx {} vs {}; max |difference| / (|tr|/3) = {}",
+                  pm(a.virial.layers[8]), pm(a.virial.bulk[8]), pm(a.virial.layers[6]), pm(a.virial.bulk[6]),
+                  num(a.virial.max_difference, 3)));
   for (const std::string& n : a.notes) line("note: " + n);
   return out;
 }
@@ -344,16 +345,32 @@ std::string json_string(const std::string& text) {
   for (const char ch : text) {
     const auto c = static_cast<unsigned char>(ch);
     switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\b': out += "\\b"; break;
-      case '\f': out += "\\f"; break;
-      case '\n': out += "\\n"; break;
-      case '\r': out += "\\r"; break;
-      case '\t': out += "\\t"; break;
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\b':
+        out += "\\b";
+        break;
+      case '\f':
+        out += "\\f";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
       default:
-        if (c < 0x20 || c == 0x7f) out += fmt::format("\\u{:04x}", static_cast<unsigned>(c));
-        else out += ch;
+        if (c < 0x20 || c == 0x7f)
+          out += fmt::format("\\u{:04x}", static_cast<unsigned>(c));
+        else
+          out += ch;
     }
   }
   return out + "\"";
@@ -564,8 +581,9 @@ int run_plot_script(const std::string& script_name, const std::vector<std::strin
   }
   const std::string script = find_script(script_name);
   if (script.empty()) {
-    fmt::print(notes, "note: scripts/{} not found (looked in the source tree and next to the executable): no "
-                      "figure\n",
+    fmt::print(notes,
+               "note: scripts/{} not found (looked in the source tree and next to the executable): no "
+               "figure\n",
                script_name);
     return 0;
   }

@@ -43,7 +43,7 @@ int run_plot_script(const std::string& script_name, const std::vector<std::strin
 std::string shell_quote(const std::string& s);
 
 struct AnalyzeCommand {
-  std::string run_dir;        // RUN_DIR (or a path to its run.h5)
+  std::string run_dir;  // RUN_DIR (or a path to its run.h5)
   double from_strain = 1.0;
   std::size_t blocks = 10;
   bool json = false;

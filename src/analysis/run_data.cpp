@@ -10,8 +10,8 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
-#include <tuple>
 #include <system_error>
+#include <tuple>
 #include <vector>
 
 #include <fmt/format.h>
@@ -78,18 +78,19 @@ void read_observables(const Reader& r, ObservablesData& o, const std::string& gr
   // and the block averages take them in this order).
   for (std::size_t k = 1; k < o.step.size(); ++k) {
     if (!(o.step[k] > o.step[k - 1]) || !(o.time[k] > o.time[k - 1]))
-      r.fail(fmt::format("datasets {0}/step and {0}/time must increase: sample {1} has step {2}, time {3} after step "
-                         "{4}, time {5}",
-                         group, k, o.step[k], o.time[k], o.step[k - 1], o.time[k - 1]));
+      r.fail(
+          fmt::format("datasets {0}/step and {0}/time must increase: sample {1} has step {2}, time {3} after step "
+                      "{4}, time {5}",
+                      group, k, o.step[k], o.time[k], o.step[k - 1], o.time[k - 1]));
     if (!(o.strain[k] >= o.strain[k - 1]))
-      r.fail(fmt::format("dataset {}/strain decreases at sample {}: {} after {}", group, k, o.strain[k],
-                         o.strain[k - 1]));
+      r.fail(
+          fmt::format("dataset {}/strain decreases at sample {}: {} after {}", group, k, o.strain[k], o.strain[k - 1]));
   }
   // Positive, finite layer geometry (the layers' volumes and positions are computed from it).
-  for (const auto& [name, value, has] : {std::tuple<const char*, double, bool>{"layer_thickness", o.layer_thickness,
-                                                                               o.has_layer_thickness},
-                                         {"area", o.area, o.has_area},
-                                         {"every", o.every, o.has_every}})
+  for (const auto& [name, value, has] :
+       {std::tuple<const char*, double, bool>{"layer_thickness", o.layer_thickness, o.has_layer_thickness},
+        {"area", o.area, o.has_area},
+        {"every", o.every, o.has_every}})
     if (has && !(std::isfinite(value) && value > 0))
       r.fail(fmt::format("attribute '{}' of {} is {}: must be finite and positive", name, group, value));
   if (o.has_z0 && !std::isfinite(o.z0)) r.fail(fmt::format("attribute 'z0' of {} is {}: must be finite", group, o.z0));
@@ -193,9 +194,9 @@ RunData read_run(const std::string& path) {
   } catch (const ConfigError& e) {
     reader.fail(fmt::format("/parameters/toml is not a valid scene: {}", e.what()));
   }
-  read_observables(reader, run.observables,
-                   run.format_version < observables::legacy_group_before_format ? observables::legacy_group
-                                                                                 : observables::group);
+  read_observables(
+      reader, run.observables,
+      run.format_version < observables::legacy_group_before_format ? observables::legacy_group : observables::group);
   read_thermo(reader, run.thermo);
   return run;
 }

@@ -36,16 +36,16 @@ struct ObservablesData {
   double k_min = 0;             // index of the first layer relative to z0
   double area = 0;              // L^2 [d^2]
   double bulk_stress_span = 0;  // 1: bulk stresses over L^2 (z_top - z_bottom); 0: over the gap volume
-  bool has_every = false, has_layer_thickness = false, has_z0 = false, has_k_min = false,
-       has_area = false, has_bulk_stress_span = false;
+  bool has_every = false, has_layer_thickness = false, has_z0 = false, has_k_min = false, has_area = false,
+       has_bulk_stress_span = false;
 
-  std::vector<double> time, step, strain;    // [S]
-  std::vector<double> z_top, z_bottom;       // [S], wall grain centres [d]
+  std::vector<double> time, step, strain;       // [S]
+  std::vector<double> z_top, z_bottom;          // [S], wall grain centres [d]
   std::vector<double> force_top, force_bottom;  // [S][3], row-major
-  std::vector<double> z;                     // [K] layer centres relative to z0
+  std::vector<double> z;                        // [K] layer centres relative to z0
 
-  std::map<std::string, Series> layers;      // every quantity of observables::quantities
-  std::map<std::string, Series> bulk;        // stress_kinetic, stress_contact (+ any others present)
+  std::map<std::string, Series> layers;  // every quantity of observables::quantities
+  std::map<std::string, Series> bulk;    // stress_kinetic, stress_contact (+ any others present)
 
   std::size_t samples() const { return time.size(); }
   std::size_t layer_count() const { return z.size(); }
@@ -56,8 +56,8 @@ struct ObservablesData {
 // /thermo rows of the shear phase (phase == 1).
 struct ThermoShear {
   std::vector<double> time, strain, mu_wall, z_top;
-  std::vector<double> force_top;             // [n][3]
-  std::size_t total_rows = 0;                // all rows, preparation included
+  std::vector<double> force_top;  // [n][3]
+  std::size_t total_rows = 0;     // all rows, preparation included
   std::size_t rows() const { return time.size(); }
 };
 
@@ -66,7 +66,7 @@ struct RunData {
   std::string parameters_toml;  // /parameters/toml
   Config config;                // parse_config(parameters_toml)
   std::int64_t format_version = 0;
-  std::string tremor_version;   // root attribute (empty if absent)
+  std::string tremor_version;  // root attribute (empty if absent)
   ObservablesData observables;
   ThermoShear thermo;
 };

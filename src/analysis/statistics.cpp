@@ -103,9 +103,10 @@ AutocorrelationTime integrated_autocorrelation_time(const std::vector<double>& x
   }
   out.tau = tau;
   out.window = max_window;
-  out.message = fmt::format("the window condition M >= {} tau was not met for M <= n/4 = {}: "
-                            "the series is short for its correlation time",
-                            c, max_window);
+  out.message = fmt::format(
+      "the window condition M >= {} tau was not met for M <= n/4 = {}: "
+      "the series is short for its correlation time",
+      c, max_window);
   return out;
 }
 
@@ -143,8 +144,7 @@ void store_covariance(FitResult& fit, const Eigen::MatrixXd& cov) {
 
 // Covariance of least-squares parameters from the weighted Jacobian J (rows scaled by
 // 1/sigma): (J^T J)^-1, times chi2/dof when the weights are not absolute.
-bool covariance_from_jacobian(const Eigen::MatrixXd& J, double chi2, int dof, bool weighted,
-                              Eigen::MatrixXd& cov) {
+bool covariance_from_jacobian(const Eigen::MatrixXd& J, double chi2, int dof, bool weighted, Eigen::MatrixXd& cov) {
   const Eigen::MatrixXd H = J.transpose() * J;
   Eigen::FullPivLU<Eigen::MatrixXd> lu(H);
   if (!lu.isInvertible()) return false;
@@ -231,8 +231,7 @@ FitResult weighted_linear_fit(const std::vector<double>& x, const std::vector<do
   return fit;
 }
 
-double local_slope(const std::vector<double>& x, const std::vector<double>& y, std::size_t k,
-                   std::size_t half_width) {
+double local_slope(const std::vector<double>& x, const std::vector<double>& y, std::size_t k, std::size_t half_width) {
   const std::size_t n = std::min(x.size(), y.size());
   if (k >= n || n < 2) return nan;
   const std::size_t lo = k >= half_width ? k - half_width : 0;
@@ -334,8 +333,8 @@ FitResult fit_exponential_plateau(const std::vector<double>& z, const std::vecto
     if (start.ok) {
       q << start.values[0], 1.0 / start.values[1], c0;
     } else {
-      const double span = std::max(1e-12, *std::max_element(z.begin(), z.end()) -
-                                              *std::min_element(z.begin(), z.end()));
+      const double span =
+          std::max(1e-12, *std::max_element(z.begin(), z.end()) - *std::min_element(z.begin(), z.end()));
       q << std::max(1e-300, *std::max_element(y.begin(), y.end()) - c0), 3.0 / span, c0;
     }
   }

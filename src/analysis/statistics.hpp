@@ -48,26 +48,26 @@ Estimate block_average(const std::vector<double>& series, const Blocks& blocks);
 // Sokal's self-consistent window: the smallest M with M >= c tau_int(M). White noise gives
 // 1/2; the variance of the mean of n samples is 2 tau_int var(x) / n.
 struct AutocorrelationTime {
-  double tau = nan;          // tau_int [samples]
-  std::size_t window = 0;    // M
-  bool reliable = false;     // the window condition was met with M < n / 4
-  std::string message;       // why not reliable (empty if reliable)
+  double tau = nan;        // tau_int [samples]
+  std::size_t window = 0;  // M
+  bool reliable = false;   // the window condition was met with M < n / 4
+  std::string message;     // why not reliable (empty if reliable)
 };
 AutocorrelationTime integrated_autocorrelation_time(const std::vector<double>& x, double c = 5.0);
 
 // A least-squares fit: parameter values with their covariance (row-major n x n).
 struct FitResult {
   bool ok = false;
-  std::string message;               // why not ok, or a note
-  std::vector<std::string> names;    // parameter names
+  std::string message;             // why not ok, or a note
+  std::vector<std::string> names;  // parameter names
   std::vector<double> values;
-  std::vector<double> covariance;    // n x n, row-major
-  double chi2 = nan;                 // sum of squared (weighted) residuals
-  int dof = 0;                       // points - parameters
+  std::vector<double> covariance;  // n x n, row-major
+  double chi2 = nan;               // sum of squared (weighted) residuals
+  int dof = 0;                     // points - parameters
   std::size_t points = 0;
-  bool weighted = false;             // true: 1/sigma^2 weights, absolute covariance;
-                                     // false: equal weights, covariance scaled by chi2/dof
-  int iterations = 0;                // for iterative fits
+  bool weighted = false;  // true: 1/sigma^2 weights, absolute covariance;
+                          // false: equal weights, covariance scaled by chi2/dof
+  int iterations = 0;     // for iterative fits
 
   std::size_t size() const { return values.size(); }
   double value(std::size_t i) const { return i < values.size() ? values[i] : nan; }

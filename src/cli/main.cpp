@@ -10,8 +10,8 @@
 // `tremor export RUN_DIR` writes the particle snapshots as extended XYZ or a LAMMPS dump (docs/export.md).
 // Exit status: 0 success, 1 runtime failure, 2 bad scene or bad command line, 3 stopped by
 // the health check (docs/robustness.md), 128 + signal when SIGINT/SIGTERM stopped a run.
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <CLI/CLI.hpp>
 
 #include <Kokkos_Core.hpp>
 
@@ -24,18 +24,18 @@
 #include <utility>
 #include <vector>
 
+#include "kernels/kernel_set.hpp"
 #include "src/analysis/report.hpp"
 #include "src/collapse/collapse_cli.hpp"
 #include "src/config/config.hpp"
 #include "src/engine/engine.hpp"
-#include "kernels/kernel_set.hpp"
 #include "src/engine/health.hpp"
 #include "src/io/export_cli.hpp"
 #include "src/io/run_file.hpp"
 #include "src/io/run_log.hpp"
-#include "src/sweep/sweep.hpp"
 #include "src/model/model_cli.hpp"
 #include "src/model_validation/validation_cli.hpp"
+#include "src/sweep/sweep.hpp"
 #include "tremor/version.hpp"
 
 namespace {
@@ -44,8 +44,8 @@ constexpr int kExitRuntime = 1;
 constexpr int kExitUsage = 2;
 
 std::string version_text() {
-  return fmt::format("tremor {} (Kokkos {}.{}.{})", tremor::version_string,
-                     KOKKOS_VERSION / 10000, KOKKOS_VERSION / 100 % 100, KOKKOS_VERSION % 100);
+  return fmt::format("tremor {} (Kokkos {}.{}.{})", tremor::version_string, KOKKOS_VERSION / 10000,
+                     KOKKOS_VERSION / 100 % 100, KOKKOS_VERSION % 100);
 }
 
 // Prefixes each line with "# " so that `tremor check` output stays a valid TOML file.
@@ -74,12 +74,12 @@ tremor::KernelSetName kernels_option(const std::string& name) {
 int check_scene(const std::string& scene, const std::vector<std::string>& sets, const std::string& kernels) {
   const tremor::Config config = tremor::load_config(scene, sets);
   const tremor::KernelSetName k = kernels_option(kernels);
-  fmt::print("{}\n# Derived numbers (simulation units: d = rho = kn/d = 1):\n{}"
-             "# Kernels: {} ({}; this build: {} backend, {})\n",
-             tremor::to_toml(config), as_comments(tremor::describe_derived(config)), tremor::kernel_set_label(k),
-             kernels.empty() ? "the default, tremor run --kernels host|portable" : "--kernels",
-             tremor::ExecSpace::name(),
-             tremor::host_tuned_kernels_available ? "host and portable kernels" : "portable kernels only");
+  fmt::print(
+      "{}\n# Derived numbers (simulation units: d = rho = kn/d = 1):\n{}"
+      "# Kernels: {} ({}; this build: {} backend, {})\n",
+      tremor::to_toml(config), as_comments(tremor::describe_derived(config)), tremor::kernel_set_label(k),
+      kernels.empty() ? "the default, tremor run --kernels host|portable" : "--kernels", tremor::ExecSpace::name(),
+      tremor::host_tuned_kernels_available ? "host and portable kernels" : "portable kernels only");
   std::fflush(stdout);
   return 0;
 }
@@ -101,8 +101,8 @@ int with_kokkos(int threads, Body body) {
   return body();
 }
 
-int run_scene(const std::string& scene, const std::vector<std::string>& sets,
-              const tremor::RunOptions& options, int threads) {
+int run_scene(const std::string& scene, const std::vector<std::string>& sets, const tremor::RunOptions& options,
+              int threads) {
   // The scene is checked before Kokkos starts: a bad scene fails fast.
   const tremor::Config config = tremor::load_config(scene, sets);
   if (threads == 0) threads = tremor::default_run_threads(config);
@@ -140,11 +140,11 @@ std::string batch_run_dir(const BatchCommand& c, const std::string& scene) {
 }
 
 int batch_command(const BatchCommand& c) {
-  if (c.scenes.empty() && c.resume_dirs.empty())
-    throw tremor::ConfigError("batch: give SCENE files, or --resume DIR");
+  if (c.scenes.empty() && c.resume_dirs.empty()) throw tremor::ConfigError("batch: give SCENE files, or --resume DIR");
   if (!c.scenes.empty() && c.in_place == !c.out_dir.empty())
-    throw tremor::ConfigError("batch: give exactly one of --out DIR (runs into DIR/<scene name>) and --in-place "
-                              "(runs into each scene file's directory)");
+    throw tremor::ConfigError(
+        "batch: give exactly one of --out DIR (runs into DIR/<scene name>) and --in-place "
+        "(runs into each scene file's directory)");
   // Every scene is checked before Kokkos starts: a bad one fails the batch at once.
   std::vector<tremor::BatchPoint> points;
   for (const std::string& scene : c.scenes) {
@@ -230,23 +230,21 @@ int main(int argc, char** argv) {
       "contact.damping=lammps; top-level keys without a section: seed=7). Repeat for "
       "more keys; applied in order, before validation";
 
-  CLI::App* run = app.add_subcommand(
-      "run", "Prepare the packing (compress at the set pressure), then shear and vibrate it; "
-             "writes DIR/run.h5 and prints progress");
+  CLI::App* run = app.add_subcommand("run",
+                                     "Prepare the packing (compress at the set pressure), then shear and vibrate it; "
+                                     "writes DIR/run.h5 and prints progress");
   CLI::Option* scene_option =
-      run->add_option("scene", scene, std::string(scene_help) + " (required unless --resume)")
-          ->type_name("SCENE.toml");
-  CLI::Option* set_option =
-      run->add_option("--set", sets, set_help)->type_name("KEY=VALUE")->allow_extra_args(false);
-  CLI::Option* out_option = run->add_option("--out,-o", options.out_dir,
-                                            "Output directory for run.h5 (created if missing)")
-                                ->type_name("DIR")
-                                ->capture_default_str();
-  CLI::Option* resume_option = run->add_option(
-      "--resume", resume_dir,
-      "Continue the interrupted run in DIR from DIR/checkpoint.h5, with the scene stored there "
-      "(no SCENE, --set or --out); rows of DIR/run.h5 written after the checkpoint are dropped. "
-      "Same backend and --threads: bit-identical to an uninterrupted run");
+      run->add_option("scene", scene, std::string(scene_help) + " (required unless --resume)")->type_name("SCENE.toml");
+  CLI::Option* set_option = run->add_option("--set", sets, set_help)->type_name("KEY=VALUE")->allow_extra_args(false);
+  CLI::Option* out_option =
+      run->add_option("--out,-o", options.out_dir, "Output directory for run.h5 (created if missing)")
+          ->type_name("DIR")
+          ->capture_default_str();
+  CLI::Option* resume_option =
+      run->add_option("--resume", resume_dir,
+                      "Continue the interrupted run in DIR from DIR/checkpoint.h5, with the scene stored there "
+                      "(no SCENE, --set or --out); rows of DIR/run.h5 written after the checkpoint are dropped. "
+                      "Same backend and --threads: bit-identical to an uninterrupted run");
   resume_option->type_name("DIR");
   run->add_option("--threads,-t", threads,
                   "Number of host threads for Kokkos (OpenMP backend); default: OMP_NUM_THREADS "
@@ -266,68 +264,76 @@ int main(int argc, char** argv) {
                 "Allow a time step above t_c,min/5 (the same as --set time.force_dt=true); the health check "
                 "still stops a run that goes unstable");
 
-  CLI::App* check = app.add_subcommand(
-      "check", "Validate a scene and print it resolved (every key, defaults filled in) as "
-               "TOML, followed by the derived numbers (dt, steps, frequency, ...) as "
-               "comments; runs nothing");
+  CLI::App* check = app.add_subcommand("check",
+                                       "Validate a scene and print it resolved (every key, defaults filled in) as "
+                                       "TOML, followed by the derived numbers (dt, steps, frequency, ...) as "
+                                       "comments; runs nothing");
   check->add_option("scene", scene, scene_help)->required()->type_name("SCENE.toml");
   check->add_option("--set", sets, set_help)->type_name("KEY=VALUE")->allow_extra_args(false);
-  check->add_option("--kernels", kernels, "The kernel set a run would use (see `tremor run --help`); checked against "
-                                          "this build")
+  check
+      ->add_option("--kernels", kernels,
+                   "The kernel set a run would use (see `tremor run --help`); checked against "
+                   "this build")
       ->type_name("host|portable");
 
   tremor::analysis::AnalyzeCommand analyze_options;
-  CLI::App* analyze = app.add_subcommand(
-      "analyze", "Steady-state layer profiles of a run (docs/analysis.md): u_x, gammadot, stresses, "
-                 "mu, I, Theta and fabric with block errors, exponential fits of Theta(z) and "
-                 "consistency checks; writes RUN_DIR/analysis.h5 and prints a table");
+  CLI::App* analyze =
+      app.add_subcommand("analyze",
+                         "Steady-state layer profiles of a run (docs/analysis.md): u_x, gammadot, stresses, "
+                         "mu, I, Theta and fabric with block errors, exponential fits of Theta(z) and "
+                         "consistency checks; writes RUN_DIR/analysis.h5 and prints a table");
   analyze->add_option("run_dir", analyze_options.run_dir, "Run directory holding run.h5 (or the run.h5 itself)")
       ->required()
       ->type_name("RUN_DIR");
-  analyze->add_option("--from-strain", analyze_options.from_strain,
-                      "Start of the steady-state window: samples with strain >= this")
+  analyze
+      ->add_option("--from-strain", analyze_options.from_strain,
+                   "Start of the steady-state window: samples with strain >= this")
       ->type_name("STRAIN")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
-  analyze->add_option("--blocks", analyze_options.blocks,
-                      "Number of blocks for the block-average standard errors")
+  analyze->add_option("--blocks", analyze_options.blocks, "Number of blocks for the block-average standard errors")
       ->type_name("N")
       ->capture_default_str()
       ->check(CLI::Range(2, 1000000));
-  analyze->add_flag("--json", analyze_options.json,
-                    "Print one JSON object instead of the table (notes go to stderr)");
+  analyze->add_flag("--json", analyze_options.json, "Print one JSON object instead of the table (notes go to stderr)");
   analyze->add_flag("--plot", analyze_options.plot,
                     "Also draw RUN_DIR/profiles.png with scripts/plot_profiles.py (/usr/bin/python3)");
 
   // `tremor batch` (docs/batch.md).
   BatchCommand batch_options;
-  CLI::App* batch = app.add_subcommand(
-      "batch", "Run several scenes in one process (docs/batch.md), their systems advanced together: each "
-               "as `tremor run` runs it, with the same files in its own directory; on the same backend bit "
-               "for bit what `tremor run` writes");
+  CLI::App* batch =
+      app.add_subcommand("batch",
+                         "Run several scenes in one process (docs/batch.md), their systems advanced together: each "
+                         "as `tremor run` runs it, with the same files in its own directory; on the same backend bit "
+                         "for bit what `tremor run` writes");
   batch->add_option("scenes", batch_options.scenes, "Scene files (TOML, docs/scene.md)")->type_name("SCENE.toml ...");
-  batch->add_option("--resume", batch_options.resume_dirs,
-                    "Also continue the interrupted run in DIR from DIR/checkpoint.h5, as `tremor run --resume DIR` "
-                    "(repeat for more; a finished run is left as it is)")
+  batch
+      ->add_option("--resume", batch_options.resume_dirs,
+                   "Also continue the interrupted run in DIR from DIR/checkpoint.h5, as `tremor run --resume DIR` "
+                   "(repeat for more; a finished run is left as it is)")
       ->type_name("DIR")
       ->allow_extra_args(false);
   batch->add_option("--set", batch_options.sets, std::string(set_help) + "; applied to every scene")
       ->type_name("KEY=VALUE")
       ->allow_extra_args(false);
-  batch->add_option("--out,-o", batch_options.out_dir, "Run each SCENE.toml into DIR/SCENE (its file name without .toml)")
+  batch
+      ->add_option("--out,-o", batch_options.out_dir,
+                   "Run each SCENE.toml into DIR/SCENE (its file name without .toml)")
       ->type_name("DIR");
   batch->add_flag("--in-place", batch_options.in_place,
                   "Run each scene into the directory of its file (the point directories of `tremor sweep`)");
-  batch->add_option("--layout", batch_options.layout,
-                    "Where the systems live: host (lone systems, one per thread at a time; any scenes), ensemble "
-                    "(one state, every kernel launch over all systems; same cell.L, contact.damping and "
-                    "neighbor.skin, neighbor.sort_every = 0), auto: host with the host kernels, else ensemble")
+  batch
+      ->add_option("--layout", batch_options.layout,
+                   "Where the systems live: host (lone systems, one per thread at a time; any scenes), ensemble "
+                   "(one state, every kernel launch over all systems; same cell.L, contact.damping and "
+                   "neighbor.skin, neighbor.sort_every = 0), auto: host with the host kernels, else ensemble")
       ->type_name("auto|host|ensemble")
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "host", "ensemble"}));
-  batch->add_option("--threads,-t", batch_options.threads,
-                    "Host threads for Kokkos; default: OMP_NUM_THREADS if set, else all cores (the host layout "
-                    "steps one system per thread)")
+  batch
+      ->add_option("--threads,-t", batch_options.threads,
+                   "Host threads for Kokkos; default: OMP_NUM_THREADS if set, else all cores (the host layout "
+                   "steps one system per thread)")
       ->type_name("N")
       ->check(CLI::Range(1, 65536));
   batch->add_option("--kernels", batch_options.kernels, std::string(kernels_help) + "; every point's")
@@ -338,26 +344,30 @@ int main(int argc, char** argv) {
   // `tremor sweep` (docs/sweep.md).
   tremor::sweep::SweepOptions sweep_options;
   std::string sweep_shard = "0/1";
-  CLI::App* sweep = app.add_subcommand(
-      "sweep", "Run a campaign (docs/sweep.md): every point of its grid and list as `tremor run` + `tremor "
-               "analyze` in CAMPAIGN_DIR/<point>, --jobs at a time; resumable (run it again to continue) and "
-               "shardable; writes CAMPAIGN_DIR/index.csv");
+  CLI::App* sweep =
+      app.add_subcommand("sweep",
+                         "Run a campaign (docs/sweep.md): every point of its grid and list as `tremor run` + `tremor "
+                         "analyze` in CAMPAIGN_DIR/<point>, --jobs at a time; resumable (run it again to continue) and "
+                         "shardable; writes CAMPAIGN_DIR/index.csv");
   sweep->add_option("campaign", sweep_options.campaign_file, "Campaign file (TOML; keys in docs/sweep.md)")
       ->required()
       ->type_name("CAMPAIGN.toml");
-  sweep->add_option("--out,-o", sweep_options.out_dir,
-                    "Campaign directory; default: the campaign's `output`, else its name, next to the campaign file")
+  sweep
+      ->add_option("--out,-o", sweep_options.out_dir,
+                   "Campaign directory; default: the campaign's `output`, else its name, next to the campaign file")
       ->type_name("DIR");
-  sweep->add_option("--jobs,-j", sweep_options.jobs,
-                    "Points (or batches) run at once; default: usable cores / --threads (1 for ensemble batches)")
+  sweep
+      ->add_option("--jobs,-j", sweep_options.jobs,
+                   "Points (or batches) run at once; default: usable cores / --threads (1 for ensemble batches)")
       ->type_name("N")
       ->check(CLI::Range(1, 65536));
   sweep->add_option("--threads,-t", sweep_options.threads, "Host threads of each point's `tremor run`")
       ->type_name("N")
       ->capture_default_str()
       ->check(CLI::Range(1, 65536));
-  sweep->add_option("--shard", sweep_shard,
-                    "Run only the points with index % n == i; shards may share one campaign directory")
+  sweep
+      ->add_option("--shard", sweep_shard,
+                   "Run only the points with index % n == i; shards may share one campaign directory")
       ->type_name("i/n");
   sweep->add_flag("--dry-run", sweep_options.dry_run,
                   "Print the expanded points with their cost (particle-steps, CPU hours); run nothing");
@@ -367,9 +377,10 @@ int main(int argc, char** argv) {
   sweep->add_option("--kernels", sweep_options.kernels, std::string(kernels_help) + "; every point's")
       ->type_name("host|portable");
   sweep->add_flag("--quiet,-q", sweep_options.quiet, "No progress lines (failed points are still reported)");
-  sweep->add_option("--batch", sweep_options.batch,
-                    "Run new points K at a time in one `tremor batch` process each (docs/batch.md; each batch "
-                    "counts as one job of --threads threads); resumed points still run alone")
+  sweep
+      ->add_option("--batch", sweep_options.batch,
+                   "Run new points K at a time in one `tremor batch` process each (docs/batch.md; each batch "
+                   "counts as one job of --threads threads); resumed points still run alone")
       ->type_name("K")
       ->check(CLI::Range(1, 1000000));
   std::string sweep_layout = "auto";
@@ -401,9 +412,8 @@ int main(int argc, char** argv) {
       sweep_options.shard = tremor::sweep::parse_shard(sweep_shard);
       const tremor::KernelSetName sweep_kernels = kernels_option(sweep_options.kernels);
       sweep_options.layout = sweep_layout != "auto" ? sweep_layout
-                             : tremor::default_batch_layout(sweep_kernels) == tremor::BatchLayout::ensemble
-                                 ? "ensemble"
-                                 : "host";
+                             : tremor::default_batch_layout(sweep_kernels) == tremor::BatchLayout::ensemble ? "ensemble"
+                                                                                                            : "host";
       return tremor::sweep::sweep_command(sweep_options);
     }
     if (analyze->parsed()) return tremor::analysis::analyze_command(analyze_options);
@@ -433,8 +443,9 @@ int main(int argc, char** argv) {
       return resume_run(options, threads);
     }
     if (scene_option->count() == 0) {
-      fmt::print(stderr, "tremor: error: run: a SCENE file is required (or --resume DIR)\nRun with --help for more "
-                         "information.\n");
+      fmt::print(stderr,
+                 "tremor: error: run: a SCENE file is required (or --resume DIR)\nRun with --help for more "
+                 "information.\n");
       return kExitUsage;
     }
     if (force) sets.push_back("time.force_dt=true");

@@ -17,7 +17,6 @@
 
 #include <fmt/format.h>
 #include <toml++/toml.h>
-#include <toml++/toml.h>
 
 #include "src/config/config.hpp"
 #include "src/h5/handle.hpp"
@@ -53,8 +52,7 @@ std::optional<double> toml_number(const std::string& text) {
   try {
     const toml::table t = toml::parse(doc, std::string_view("index.csv"));
     if (const auto v = t["v"].value<double>()) return *v;
-  } catch (const toml::parse_error&) {
-  }
+  } catch (const toml::parse_error&) {}
   return std::nullopt;
 #else
   const toml::parse_result result = toml::parse(doc, std::string_view("index.csv"));
@@ -85,8 +83,8 @@ std::vector<IndexRow> read_index(const fs::path& path) {
     if (trim(line).empty()) continue;
     const std::vector<std::string> fields = split_csv_line(line);
     if (fields.size() != header.size())
-      throw std::runtime_error(fmt::format("{}:{}: {} fields, the header has {}", path.string(), number,
-                                           fields.size(), header.size()));
+      throw std::runtime_error(
+          fmt::format("{}:{}: {} fields, the header has {}", path.string(), number, fields.size(), header.size()));
     IndexRow row;
     row.point = fields[0];
     row.dir = fields[1];
@@ -146,8 +144,8 @@ std::optional<std::pair<double, double>> scene_contact(const fs::path& run_h5) {
 }  // namespace
 
 RunInfo read_point(const std::string& campaign_dir, const std::string& point, const std::string& dir,
-                   const std::vector<std::pair<std::string, std::string>>& index_values,
-                   std::vector<Record>& records, std::size_t run_index) {
+                   const std::vector<std::pair<std::string, std::string>>& index_values, std::vector<Record>& records,
+                   std::size_t run_index) {
   h5::disable_hdf5_error_printing();
   const fs::path point_dir = fs::path(campaign_dir) / dir;
   RunInfo run;
@@ -266,8 +264,10 @@ Campaign read_campaign(const std::string& campaign_dir) {
     c.source = "index.csv";
     std::map<std::string, std::size_t> not_done;
     for (IndexRow& row : read_index(index)) {
-      if (row.status == "done") rows.push_back(std::move(row));
-      else ++not_done[row.status];
+      if (row.status == "done")
+        rows.push_back(std::move(row));
+      else
+        ++not_done[row.status];
     }
     for (const auto& [status, count] : not_done)
       c.notes.push_back(fmt::format("{} point(s) with status {} in index.csv: skipped", count, status));
@@ -290,9 +290,9 @@ Campaign read_campaign(const std::string& campaign_dir) {
     c.runs.push_back(read_point(campaign_dir, row.point, row.dir, row.values, c.records, c.runs.size()));
   }
   if (c.runs.empty())
-    throw std::runtime_error(fmt::format("{}: no finished point with an analysis.h5 ({})", campaign_dir,
-                                         c.source == "index.csv" ? "per index.csv"
-                                                                 : "no index.csv and no subdirectory holds one"));
+    throw std::runtime_error(
+        fmt::format("{}: no finished point with an analysis.h5 ({})", campaign_dir,
+                    c.source == "index.csv" ? "per index.csv" : "no index.csv and no subdirectory holds one"));
   return c;
 }
 
@@ -305,8 +305,8 @@ Campaign without_points(const Campaign& campaign, const std::vector<std::string>
   for (const std::string& p : points)
     if (std::none_of(campaign.runs.begin(), campaign.runs.end(),
                      [&](const RunInfo& run) { return p == run.point || p == run.dir; }))
-      throw ConfigError(fmt::format("--hold-out {}: no finished point of {} has this point number or directory", p,
-                                    campaign.dir));
+      throw ConfigError(
+          fmt::format("--hold-out {}: no finished point of {} has this point number or directory", p, campaign.dir));
   Campaign kept;
   kept.dir = campaign.dir;
   kept.source = campaign.source;
@@ -330,8 +330,8 @@ Campaign without_points(const Campaign& campaign, const std::vector<std::string>
   }
   std::string list;
   for (const std::string& d : held_out) list += (list.empty() ? "" : ", ") + d;
-  kept.notes.push_back(fmt::format("{} point(s) held out of every fit (for `tremor validate-model`): {}",
-                                   held_out.size(), list));
+  kept.notes.push_back(
+      fmt::format("{} point(s) held out of every fit (for `tremor validate-model`): {}", held_out.size(), list));
   return kept;
 }
 

@@ -39,9 +39,12 @@ LayerChoice parse_layer_choice(const std::string& text) {
 
 const char* layer_choice_name(LayerChoice choice) {
   switch (choice) {
-    case LayerChoice::bulk: return "bulk";
-    case LayerChoice::paper: return "paper";
-    case LayerChoice::all: return "all";
+    case LayerChoice::bulk:
+      return "bulk";
+    case LayerChoice::paper:
+      return "paper";
+    case LayerChoice::all:
+      return "all";
   }
   return "?";
 }
@@ -52,9 +55,12 @@ bool positive(double v) { return std::isfinite(v) && v > 0; }
 
 bool in_layers(const Record& r, LayerChoice choice) {
   switch (choice) {
-    case LayerChoice::bulk: return r.bulk;
-    case LayerChoice::paper: return r.paper;
-    case LayerChoice::all: return r.bulk || r.paper;
+    case LayerChoice::bulk:
+      return r.bulk;
+    case LayerChoice::paper:
+      return r.paper;
+    case LayerChoice::all:
+      return r.bulk || r.paper;
   }
   return false;
 }
@@ -64,9 +70,12 @@ bool in_layers(const Record& r, LayerChoice choice) {
 double choose_friction(const Campaign& c, double requested) {
   std::vector<std::pair<double, std::size_t>> counts;
   for (const RunInfo& run : c.runs) {
-    auto it = std::find_if(counts.begin(), counts.end(), [&](const auto& e) { return same_value(e.first, run.friction); });
-    if (it == counts.end()) counts.emplace_back(run.friction, 1);
-    else ++it->second;
+    auto it =
+        std::find_if(counts.begin(), counts.end(), [&](const auto& e) { return same_value(e.first, run.friction); });
+    if (it == counts.end())
+      counts.emplace_back(run.friction, 1);
+    else
+      ++it->second;
   }
   if (std::isfinite(requested)) {
     for (const auto& [mu, n] : counts)
@@ -110,10 +119,10 @@ Summary stress_fabric_check(const CollapseResult& r) {
 // One run for the fit of the temperature equation: its I(z) (the source), its wall value
 // (given, fitted from `wall_guess`, or none for zero flux) and the Theta of its bulk layers.
 struct TemperatureCase {
-  std::size_t run = 0;          // index into the campaign's runs
+  std::size_t run = 0;  // index into the campaign's runs
   double height = 0;
   std::optional<double> wall_theta;
-  bool fit_wall = false;        // the wall value is a free parameter (wall_theta is its start)
+  bool fit_wall = false;  // the wall value is a free parameter (wall_theta is its start)
   std::vector<double> I_z, ln_I, z, ln_theta;
 };
 
@@ -172,8 +181,8 @@ double golden_minimum(double lo, double hi, const std::function<double(double)>&
 // prescribed the equation is linear, so Theta = s + t g (t the wall value) follows from
 // two solves, and t minimises the case's sum along that line (golden section in ln t over
 // e^-6 .. e^6 times the start).
-double temperature_cost(const std::vector<TemperatureCase>& cases, double z0, double c, double a,
-                        std::size_t& count, std::vector<double>* wall_values = nullptr) {
+double temperature_cost(const std::vector<TemperatureCase>& cases, double z0, double c, double a, std::size_t& count,
+                        std::vector<double>* wall_values = nullptr) {
   double sum = 0;
   count = 0;
   if (wall_values != nullptr) wall_values->assign(cases.size(), nan);
@@ -235,7 +244,9 @@ Summary fit_temperature_equation(const std::vector<TemperatureCase>& cases, doub
     return s;
   }
   std::size_t count = 0;
-  auto cost = [&](double ln_z0, double ln_c) { return temperature_cost(cases, std::exp(ln_z0), std::exp(ln_c), a, count); };
+  auto cost = [&](double ln_z0, double ln_c) {
+    return temperature_cost(cases, std::exp(ln_z0), std::exp(ln_c), a, count);
+  };
   const double z_lo = std::log(0.3), z_hi = std::log(10.0);
   const double c_lo = std::log(c_source / 1000), c_hi = std::log(3 * c_source);
   double best = std::numeric_limits<double>::infinity(), best_z = 0, best_c = 0;
@@ -313,8 +324,8 @@ Summary fit_drive_power(const std::vector<double>& ln_gamma, const std::vector<d
 // The wall values of one choice (Theta0 of some fit, or a measured layer) over the vibrated
 // runs of the analysed friction with Gamma >= wall_gamma_min: the inputs of both wall relations.
 struct WallValues {
-  std::vector<double> x;                // (A 2 pi f)^2
-  std::vector<Estimate> T0;             // Theta0 p / rho
+  std::vector<double> x;     // (A 2 pi f)^2
+  std::vector<Estimate> T0;  // Theta0 p / rho
   std::vector<double> ln_gamma, ln_amplitude, ln_theta0;
   void add(const RunInfo& run, Estimate theta0) {
     if (!positive(theta0.value) || !positive(run.T0_reference)) return;
@@ -351,7 +362,8 @@ void fit_decay_lengths(CollapseResult& r, const std::vector<TemperatureCase>& ca
     ln_z0.push_back(ln_z);
   }
   r.z0_drive = fit_drive_power(ln_gamma, ln_amplitude, ln_z0);
-  r.z0_drive.message = r.z0_drive.ok ? fmt::format("each run's z0 at the temperature fit's c = {}", c) : r.z0_drive.message;
+  r.z0_drive.message =
+      r.z0_drive.ok ? fmt::format("each run's z0 at the temperature fit's c = {}", c) : r.z0_drive.message;
 }
 
 // The wall fits again with Theta0 and z0 from the exponential fit of Theta(z) over each of
@@ -408,11 +420,20 @@ void wall_sensitivity(CollapseResult& r) {
   sr.message = sr.ok ? fmt::format("z0 means over the vibrated runs with Gamma >= {}; wall relations over Gamma >= {}",
                                    settings.gamma_min, settings.wall_gamma_min)
                      : "no ranges";
-  for (auto& [name, v] : std::vector<std::pair<const char*, std::vector<double>*>>{
-           {"z_min", &z_min}, {"z_max", &z_max}, {"runs", &runs}, {"T0_exponent", &s}, {"T0_exponent_error", &s_error},
-           {"gamma_exponent", &m}, {"gamma_exponent_error", &m_error}, {"amplitude_exponent", &q},
-           {"amplitude_exponent_error", &q_error}, {"drive_rms", &drive_rms}, {"z0_mean", &z0_mean},
-           {"z0_mean_error", &z0_error}, {"z0_spread", &z0_spread}})
+  for (auto& [name, v] :
+       std::vector<std::pair<const char*, std::vector<double>*>>{{"z_min", &z_min},
+                                                                 {"z_max", &z_max},
+                                                                 {"runs", &runs},
+                                                                 {"T0_exponent", &s},
+                                                                 {"T0_exponent_error", &s_error},
+                                                                 {"gamma_exponent", &m},
+                                                                 {"gamma_exponent_error", &m_error},
+                                                                 {"amplitude_exponent", &q},
+                                                                 {"amplitude_exponent_error", &q_error},
+                                                                 {"drive_rms", &drive_rms},
+                                                                 {"z0_mean", &z0_mean},
+                                                                 {"z0_mean_error", &z0_error},
+                                                                 {"z0_spread", &z0_spread}})
     sr.add(name, *v);
 
   // The wall layer's Theta in place of Theta0.
@@ -460,8 +481,8 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
   // No-vibration fits per friction (all frictions, the chosen layers).
   std::vector<double> frictions;
   for (const RunInfo& run : c.runs)
-    if (!run.vibrated && std::none_of(frictions.begin(), frictions.end(),
-                                      [&](double f) { return same_value(f, run.friction); }))
+    if (!run.vibrated &&
+        std::none_of(frictions.begin(), frictions.end(), [&](double f) { return same_value(f, run.friction); }))
       frictions.push_back(run.friction);
   std::sort(frictions.rbegin(), frictions.rend());
   for (double mu_g : frictions) {
@@ -611,14 +632,16 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
     }
   }
   if (failed > 0)
-    r.notes.push_back(fmt::format("{} vibrated run(s) without an ok exponential fit of Theta(z), not used for z0{} "
-                                  "(e.g. {})",
-                                  failed, settings.wall_values == "exponential" ? " and T0" : "", failed_example));
+    r.notes.push_back(
+        fmt::format("{} vibrated run(s) without an ok exponential fit of Theta(z), not used for z0{} "
+                    "(e.g. {})",
+                    failed, settings.wall_values == "exponential" ? " and T0" : "", failed_example));
   r.T0 = fit_power_law_xy(walls.x, walls.T0);
   r.theta0_drive = fit_drive_power(walls.ln_gamma, walls.ln_amplitude, walls.ln_theta0);
   if (settings.wall_values != "exponential") {
-    const std::string why = settings.wall_values == "layer" ? "wall values: the layer next to the wall (--wall-values layer)"
-                                                            : "wall values of the temperature equation (--wall-values fitted)";
+    const std::string why = settings.wall_values == "layer"
+                                ? "wall values: the layer next to the wall (--wall-values layer)"
+                                : "wall values of the temperature equation (--wall-values fitted)";
     r.T0.message = r.T0.ok ? why : r.T0.message;
     r.theta0_drive.message = r.theta0_drive.ok ? why : r.theta0_drive.message;
   }
@@ -716,9 +739,7 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
     FabricFits f;
     f.name = name;
     f.paper_exponent = exponent;
-    auto value = [&](const Record& rec) {
-      return f.name == "a_c" ? rec.a_c : f.name == "a_n" ? rec.a_n : rec.a_t;
-    };
+    auto value = [&](const Record& rec) { return f.name == "a_c" ? rec.a_c : f.name == "a_n" ? rec.a_n : rec.a_t; };
     std::vector<Estimate> theta, a;
     std::vector<std::size_t> label;
     CollapseData fabric_data;
@@ -763,8 +784,10 @@ CollapseResult analyze_campaign(Campaign campaign, const CollapseSettings& setti
     throw ConfigError("--slip-vibrated needs --slip (the law without vibration stays the slip.bottom of [slip])");
   if (settings.slip_vibrated && !r.slip_bottom_vibrated.ok)
     missing.push_back("bottom slip of the vibrated runs: " + r.slip_bottom_vibrated.message);
-  if (source == nullptr) missing.push_back(fmt::format("source: no no-vibration run with mu_g = {}", r.friction));
-  else if (!source->theta_power.ok) missing.push_back("source: " + source->theta_power.message);
+  if (source == nullptr)
+    missing.push_back(fmt::format("source: no no-vibration run with mu_g = {}", r.friction));
+  else if (!source->theta_power.ok)
+    missing.push_back("source: " + source->theta_power.message);
   const bool drive_wall = settings.wall_form == "drive_power";
   if (!drive_wall && !r.T0.ok) missing.push_back("wall T0: " + r.T0.message);
   if (drive_wall && !r.theta0_drive.ok) missing.push_back("wall Theta0: " + r.theta0_drive.message);
@@ -902,10 +925,11 @@ std::string format_closure(const Closure& cl, const std::string& campaign_dir) {
     out += fmt::format("bottom = [{}, {}, {}]\ntop = [{}, {}, {}]\n", f(cl.slip_bottom[0]), f(cl.slip_bottom[1]),
                        f(cl.slip_bottom[2]), f(cl.slip_top[0]), f(cl.slip_top[1]), f(cl.slip_top[2]));
     if (cl.has_slip_vibrated)
-      out += fmt::format("# at a vibrated point: ln I_s = g0 + g1 ln mu_wall + g2 ln Theta(0) + g3 ln Gamma\n"
-                         "bottom_vibrated = [{}, {}, {}, {}]\n",
-                         f(cl.slip_bottom_vibrated[0]), f(cl.slip_bottom_vibrated[1]), f(cl.slip_bottom_vibrated[2]),
-                         f(cl.slip_bottom_vibrated[3]));
+      out += fmt::format(
+          "# at a vibrated point: ln I_s = g0 + g1 ln mu_wall + g2 ln Theta(0) + g3 ln Gamma\n"
+          "bottom_vibrated = [{}, {}, {}, {}]\n",
+          f(cl.slip_bottom_vibrated[0]), f(cl.slip_bottom_vibrated[1]), f(cl.slip_bottom_vibrated[2]),
+          f(cl.slip_bottom_vibrated[3]));
   }
   // Read by `tremor validate-model` (the points it checks by default); ignored by `tremor model`.
   out += "\n[provenance]\n";

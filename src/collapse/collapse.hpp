@@ -21,10 +21,10 @@ const char* layer_choice_name(LayerChoice choice);
 
 struct CollapseSettings {
   LayerChoice layers = LayerChoice::bulk;  // which records enter the fits
-  double friction = nan;        // mu_g analysed (collapse, walls, fabric, closure); NaN: most common
-  double mu_min = 0.1;          // the collapse excludes mu < mu_min
-  double theta_max = 0.1;       // stress-fabric check over Theta < theta_max
-  double fabric_I = 1e-4;       // fabric against Theta at I = fabric_I (1 +- fabric_window)
+  double friction = nan;                   // mu_g analysed (collapse, walls, fabric, closure); NaN: most common
+  double mu_min = 0.1;                     // the collapse excludes mu < mu_min
+  double theta_max = 0.1;                  // stress-fabric check over Theta < theta_max
+  double fabric_I = 1e-4;                  // fabric against Theta at I = fabric_I (1 +- fabric_window)
   double fabric_window = 0.2;
   double gamma_min = 10;        // z0 for the closure: mean over Gamma >= gamma_min
   std::size_t bootstrap = 200;  // bootstrap replicas over runs for the collapse errors
@@ -65,8 +65,8 @@ struct CollapseSettings {
 struct FrictionFits {
   double friction = nan;
   std::size_t runs = 0;
-  Summary theta_power;          // Theta = c I^b
-  Summary mu_of_I;              // ln mu = c0 + c1 ln I + c2 (ln I)^2
+  Summary theta_power;  // Theta = c I^b
+  Summary mu_of_I;      // ln mu = c0 + c1 ln I + c2 (ln I)^2
 };
 
 // One fabric anisotropy (a_c, a_n, a_t): against Theta at I ~ fabric_I, and a Theta^alpha vs I.
@@ -80,8 +80,8 @@ struct FabricFits {
 // The numbers of CAMPAIGN_DIR/closure.toml (format in docs/collapse.md).
 struct Closure {
   bool ok = false;
-  std::string message;          // why not written
-  double friction = nan;        // the mu_g they belong to
+  std::string message;                   // why not written
+  double friction = nan;                 // the mu_g they belong to
   std::string F_form = "log_quadratic";  // or "power_crossover" (then format_version 2)
   double alpha = nan, alpha_error = nan;
   std::array<double, 3> F_coefficients{nan, nan, nan};
@@ -110,16 +110,16 @@ struct Closure {
 struct CollapseResult {
   Campaign campaign;
   CollapseSettings settings;
-  double friction = nan;                 // the mu_g analysed
-  std::vector<int> selected;             // [records] in the chosen layers and of that friction
-  std::vector<int> in_collapse;          // [records] used by the mu collapse
+  double friction = nan;         // the mu_g analysed
+  std::vector<int> selected;     // [records] in the chosen layers and of that friction
+  std::vector<int> in_collapse;  // [records] used by the mu collapse
   std::vector<FrictionFits> no_vibration;
   Summary collapse;
-  Summary collapse_crossover;            // the same with the power-crossover F
-  Summary slip_bottom, slip_top;         // the wall slip laws (ln I_s on ln mu_wall, ln Theta_w)
-  Summary slip_bottom_vibrated;          // the bottom law over the vibrated runs, with ln Gamma
-  Summary T0;                            // T0 = k ((A 2 pi f)^2)^s
-  Summary theta0_drive;                  // Theta0 = k Gamma^m A~^q
+  Summary collapse_crossover;     // the same with the power-crossover F
+  Summary slip_bottom, slip_top;  // the wall slip laws (ln I_s on ln mu_wall, ln Theta_w)
+  Summary slip_bottom_vibrated;   // the bottom law over the vibrated runs, with ln Gamma
+  Summary T0;                     // T0 = k ((A 2 pi f)^2)^s
+  Summary theta0_drive;           // Theta0 = k Gamma^m A~^q
   // The temperature equation z0^2 Theta'' - Theta + c I^a = 0 fitted to Theta(z) of every
   // run of the analysed friction, with each run's own I(z) as the source and its own wall
   // value Theta0 (the exponential fit; zero flux without vibration): z0, c, rms of ln Theta.
@@ -140,10 +140,10 @@ struct CollapseResult {
   // Theta0 (exponent, gamma_exponent, amplitude_exponent with errors, drive_rms, and the
   // geometric mean of Theta_wall_layer / Theta0 over the runs with both).
   Summary theta0_wall_layer;
-  Summary z0;                            // mean z0 over z0_set
-  std::string z0_set;                    // which runs the z0 mean covers
-  std::vector<GroupMeans> z0_groups;     // by gamma (all vibrated), pressure, restitution, amplitude
-  Summary stress_fabric;                 // (mu_fabric - mu)/mu for Theta < theta_max
+  Summary z0;                         // mean z0 over z0_set
+  std::string z0_set;                 // which runs the z0 mean covers
+  std::vector<GroupMeans> z0_groups;  // by gamma (all vibrated), pressure, restitution, amplitude
+  Summary stress_fabric;              // (mu_fabric - mu)/mu for Theta < theta_max
   std::vector<FabricFits> fabric;
   Closure closure;
   std::vector<std::string> notes;
@@ -166,7 +166,7 @@ struct CollapseCommand {
   std::string layers = "bulk";
   bool json = false;
   bool plot = false;
-  std::vector<std::string> hold_out;  // --hold-out: points kept out of every fit (validation set)
+  std::vector<std::string> hold_out;       // --hold-out: points kept out of every fit (validation set)
   std::vector<std::string> theta0_ranges;  // --theta0-ranges: "ZMIN:ZMAX" each (empty: the default)
 };
 

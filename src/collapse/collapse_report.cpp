@@ -42,8 +42,10 @@ void write_summary(const H5Writer& w, const std::string& path, const Summary& s)
   for (const auto& [name, v] : s.numbers) w.attribute(path, name, v);
   for (const auto& [name, v] : s.arrays) {
     const auto n = static_cast<hsize_t>(std::llround(std::sqrt(static_cast<double>(v.size()))));
-    if (name == "covariance" && n * n == v.size()) w.dataset(path + "/" + name, v, {n, n});
-    else w.dataset(path + "/" + name, v);
+    if (name == "covariance" && n * n == v.size())
+      w.dataset(path + "/" + name, v, {n, n});
+    else
+      w.dataset(path + "/" + name, v);
   }
 }
 
@@ -132,18 +134,27 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
         vibrated.push_back(run.vibrated ? 1 : 0);
         selected.push_back(same_value(run.friction, r.friction) ? 1 : 0);
         exp_ok.push_back(run.exponential_ok ? 1 : 0);
-        const std::pair<const char*, double> values[] = {
-            {"friction", run.friction},       {"restitution", run.restitution},
-            {"pressure", run.pressure},       {"density", run.density},
-            {"L", run.L},                     {"amplitude", run.amplitude},
-            {"frequency", run.frequency},     {"wall_speed", run.wall_speed},
-            {"gamma", run.gamma},             {"mu_wall", run.mu_wall.value},
-            {"mu_wall_error", run.mu_wall.error}, {"Theta0", run.theta0.value},
-            {"Theta0_error", run.theta0.error},   {"z0", run.z0.value},
-            {"z0_error", run.z0.error},       {"T0", run.T0.value},
-            {"T0_error", run.T0.error},       {"T0_reference", run.T0_reference},
-            {"wall_layer_z", run.wall_layer_z}, {"Theta_wall_layer", run.theta_wall_layer.value},
-            {"Theta_wall_layer_error", run.theta_wall_layer.error}};
+        const std::pair<const char*, double> values[] = {{"friction", run.friction},
+                                                         {"restitution", run.restitution},
+                                                         {"pressure", run.pressure},
+                                                         {"density", run.density},
+                                                         {"L", run.L},
+                                                         {"amplitude", run.amplitude},
+                                                         {"frequency", run.frequency},
+                                                         {"wall_speed", run.wall_speed},
+                                                         {"gamma", run.gamma},
+                                                         {"mu_wall", run.mu_wall.value},
+                                                         {"mu_wall_error", run.mu_wall.error},
+                                                         {"Theta0", run.theta0.value},
+                                                         {"Theta0_error", run.theta0.error},
+                                                         {"z0", run.z0.value},
+                                                         {"z0_error", run.z0.error},
+                                                         {"T0", run.T0.value},
+                                                         {"T0_error", run.T0.error},
+                                                         {"T0_reference", run.T0_reference},
+                                                         {"wall_layer_z", run.wall_layer_z},
+                                                         {"Theta_wall_layer", run.theta_wall_layer.value},
+                                                         {"Theta_wall_layer_error", run.theta_wall_layer.error}};
         for (const auto& [name, v] : values) columns[name].push_back(v);
       }
       columns["Theta0_equation"] = r.theta0_equation;
@@ -243,14 +254,19 @@ void write_collapse_file(const CollapseResult& r, const std::string& path) {
     w.group("/closure");
     w.attribute("/closure", "ok", static_cast<std::int64_t>(cl.ok ? 1 : 0));
     w.attribute("/closure", "message", cl.message);
-    const std::pair<const char*, double> closure_values[] = {
-        {"friction", cl.friction},         {"alpha", cl.alpha},
-        {"alpha_error", cl.alpha_error},   {"c", cl.c},
-        {"c_error", cl.c_error},           {"b", cl.b},
-        {"b_error", cl.b_error},           {"T0_prefactor", cl.T0_prefactor},
-        {"T0_prefactor_error", cl.T0_prefactor_error}, {"T0_exponent", cl.T0_exponent},
-        {"T0_exponent_error", cl.T0_exponent_error},   {"z0", cl.z0},
-        {"z0_error", cl.z0_error}};
+    const std::pair<const char*, double> closure_values[] = {{"friction", cl.friction},
+                                                             {"alpha", cl.alpha},
+                                                             {"alpha_error", cl.alpha_error},
+                                                             {"c", cl.c},
+                                                             {"c_error", cl.c_error},
+                                                             {"b", cl.b},
+                                                             {"b_error", cl.b_error},
+                                                             {"T0_prefactor", cl.T0_prefactor},
+                                                             {"T0_prefactor_error", cl.T0_prefactor_error},
+                                                             {"T0_exponent", cl.T0_exponent},
+                                                             {"T0_exponent_error", cl.T0_exponent_error},
+                                                             {"z0", cl.z0},
+                                                             {"z0_error", cl.z0_error}};
     for (const auto& [name, v] : closure_values) w.attribute("/closure", name, v);
     w.attribute("/closure", "F_form", cl.F_form);
     w.attribute("/closure", "wall_form", cl.wall_form);
@@ -417,12 +433,12 @@ std::string format_collapse_table(const CollapseResult& r) {
   auto line = [&out](const std::string& s) { out += s + "\n"; };
   std::size_t vibrated = 0;
   for (const RunInfo& run : c.runs) vibrated += run.vibrated ? 1 : 0;
-  line(fmt::format("tremor collapse: {} ({} runs from {}: {} vibrated, {} without vibration; {} layer records)",
-                   c.dir, c.runs.size(), c.source, vibrated, c.runs.size() - vibrated, c.records.size()));
+  line(fmt::format("tremor collapse: {} ({} runs from {}: {} vibrated, {} without vibration; {} layer records)", c.dir,
+                   c.runs.size(), c.source, vibrated, c.runs.size() - vibrated, c.records.size()));
   line(fmt::format("analysed friction mu_g = {}; layers: {}", num(r.friction), layer_choice_name(r.settings.layers)));
   line("");
-  line(fmt::format("{:>10} {:>6} {:>5} {:>9} {:>9} {:>8} {:>9} {:>17} {:>17} {:>17} {:>19}", "point", "mu_g", "e_n", "p",
-                   "A", "Gamma", "v", "mu_wall", "Theta0", "z0", "Theta(wall layer)"));
+  line(fmt::format("{:>10} {:>6} {:>5} {:>9} {:>9} {:>8} {:>9} {:>17} {:>17} {:>17} {:>19}", "point", "mu_g", "e_n",
+                   "p", "A", "Gamma", "v", "mu_wall", "Theta0", "z0", "Theta(wall layer)"));
   for (const RunInfo& run : c.runs)
     line(fmt::format("{:>10} {:>6} {:>5} {:>9} {:>9} {:>8} {:>9} {:>17} {:>17} {:>17} {:>19}", run.point,
                      num(run.friction, 3), num(run.restitution, 3), num(run.pressure, 3), num(run.amplitude, 3),
@@ -435,11 +451,11 @@ std::string format_collapse_table(const CollapseResult& r) {
   for (const FrictionFits& f : r.no_vibration) {
     const Summary& t = f.theta_power;
     const Summary& m = f.mu_of_I;
-    line(fmt::format("  mu_g = {} ({} runs): Theta = c I^b: {}", num(f.friction), f.runs,
-                     t.ok ? fmt::format("c = {}, b = {} ({} points, I = {} .. {})", pm(t.estimate("c")),
-                                        pm(t.estimate("b")), t.number("points"), num(t.number("x_min"), 3),
-                                        num(t.number("x_max"), 3))
-                          : status(t)));
+    line(fmt::format(
+        "  mu_g = {} ({} runs): Theta = c I^b: {}", num(f.friction), f.runs,
+        t.ok ? fmt::format("c = {}, b = {} ({} points, I = {} .. {})", pm(t.estimate("c")), pm(t.estimate("b")),
+                           t.number("points"), num(t.number("x_min"), 3), num(t.number("x_max"), 3))
+             : status(t)));
     line(fmt::format("      ln mu = c0 + c1 ln I + c2 ln^2 I: {}",
                      m.ok ? fmt::format("c0 = {}, c1 = {}, c2 = {}", pm(m.estimate("c0")), pm(m.estimate("c1")),
                                         pm(m.estimate("c2")))
@@ -454,8 +470,9 @@ std::string format_collapse_table(const CollapseResult& r) {
                      col.message.substr(col.message.find(':') + 2), pm(col.estimate("alpha_least_squares")),
                      col.number("points"), col.number("runs")));
     line(fmt::format("  ln F = c0 + c1 ln I + c2 ln^2 I: c0 = {}, c1 = {}, c2 = {}; I = {} .. {}, Theta = {} .. {}",
-                     pm(col.estimate("c0")), pm(col.estimate("c1")), pm(col.estimate("c2")), num(col.number("I_min"), 3),
-                     num(col.number("I_max"), 3), num(col.number("Theta_min"), 3), num(col.number("Theta_max"), 3)));
+                     pm(col.estimate("c0")), pm(col.estimate("c1")), pm(col.estimate("c2")),
+                     num(col.number("I_min"), 3), num(col.number("I_max"), 3), num(col.number("Theta_min"), 3),
+                     num(col.number("Theta_max"), 3)));
     line(fmt::format("  scatter of ln(mu Theta^alpha) about F: {} at alpha = 0, {} at alpha, {} at alpha = 1/6",
                      num(col.number("scatter_before"), 3), num(col.number("scatter_after"), 3),
                      num(col.number("scatter_reference"), 3)));
@@ -465,11 +482,11 @@ std::string format_collapse_table(const CollapseResult& r) {
   const Summary& cc = r.collapse_crossover;
   line("  power-crossover F = k I^s0 (1 + I/I_c)^(s1 - s0):");
   line("  " + (cc.ok ? fmt::format("alpha = {}, k = {}, s0 = {}{}, s1 = {}, I_c = {}; scatter {} (log-quadratic {})",
-                                 pm(cc.estimate("alpha")), pm(cc.estimate("F_prefactor")),
-                                 pm(cc.estimate("F_exponent_small")),
-                                 std::isfinite(cc.number("fixed_small_exponent")) ? " (held)" : "",
-                                 pm(cc.estimate("F_exponent_large")), pm(cc.estimate("F_crossover_I")),
-                                 num(cc.number("scatter_after"), 3), num(cc.number("scatter_log_quadratic"), 3))
+                                   pm(cc.estimate("alpha")), pm(cc.estimate("F_prefactor")),
+                                   pm(cc.estimate("F_exponent_small")),
+                                   std::isfinite(cc.number("fixed_small_exponent")) ? " (held)" : "",
+                                   pm(cc.estimate("F_exponent_large")), pm(cc.estimate("F_crossover_I")),
+                                   num(cc.number("scatter_after"), 3), num(cc.number("scatter_log_quadratic"), 3))
                      : status(cc)));
   line("");
   line("Wall slip, ln I_s = g0 + g1 ln mu_wall + g2 ln Theta (layer next to the wall; u_s = I_s d sqrt(p/rho)):");
@@ -495,28 +512,28 @@ std::string format_collapse_table(const CollapseResult& r) {
                                        num(T0.number("ratio_geometric_mean"), 3), num(T0.number("ratio_spread"), 3))
                          : status(T0)));
   const Summary& td = r.theta0_drive;
-  line(fmt::format("  Theta0 = k Gamma^m A~^q: {}",
-                   td.ok ? fmt::format("k = {}, m = {}, q = {} ({} runs, rms of ln Theta0 {})",
-                                       pm(td.estimate("prefactor")), pm(td.estimate("gamma_exponent")),
-                                       pm(td.estimate("amplitude_exponent")), td.number("points"),
-                                       num(td.number("rms"), 3))
-                         : status(td)));
+  line(fmt::format(
+      "  Theta0 = k Gamma^m A~^q: {}",
+      td.ok ? fmt::format("k = {}, m = {}, q = {} ({} runs, rms of ln Theta0 {})", pm(td.estimate("prefactor")),
+                          pm(td.estimate("gamma_exponent")), pm(td.estimate("amplitude_exponent")), td.number("points"),
+                          num(td.number("rms"), 3))
+            : status(td)));
   if (r.settings.fit_temperature) {
     const Summary& tf = r.temperature_fit;
     line(fmt::format("  temperature equation fitted to Theta(z) of {} runs: {}", tf.number("runs"),
                      tf.ok ? fmt::format("z0 = {}, c = {} (no-vibration c {}), rms of ln Theta {} over {} layers{}",
                                          num(tf.estimate("z0").value, 4), num(tf.estimate("c").value, 4),
-                                         num(tf.number("c_source"), 4), num(tf.number("rms"), 3),
-                                         tf.number("layers"), tf.message.empty() ? "" : "; " + tf.message)
+                                         num(tf.number("c_source"), 4), num(tf.number("rms"), 3), tf.number("layers"),
+                                         tf.message.empty() ? "" : "; " + tf.message)
                            : status(tf)));
     if (r.settings.z0_form == "drive_power") {
       const Summary& zd = r.z0_drive;
-      line(fmt::format("  z0 = k Gamma^m A~^q from each run's own z0: {}",
-                       zd.ok ? fmt::format("k = {}, m = {}, q = {} ({} runs, rms of ln z0 {})",
-                                           pm(zd.estimate("prefactor")), pm(zd.estimate("gamma_exponent")),
-                                           pm(zd.estimate("amplitude_exponent")), zd.number("points"),
-                                           num(zd.number("rms"), 3))
-                             : status(zd)));
+      line(fmt::format(
+          "  z0 = k Gamma^m A~^q from each run's own z0: {}",
+          zd.ok ? fmt::format("k = {}, m = {}, q = {} ({} runs, rms of ln z0 {})", pm(zd.estimate("prefactor")),
+                              pm(zd.estimate("gamma_exponent")), pm(zd.estimate("amplitude_exponent")),
+                              zd.number("points"), num(zd.number("rms"), 3))
+                : status(zd)));
     }
     if (r.settings.wall_values == "fitted" && tf.ok) {
       std::string values;
@@ -527,26 +544,28 @@ std::string format_collapse_table(const CollapseResult& r) {
     }
   }
   const Summary& tw = r.theta0_wall_layer;
-  line(fmt::format("  with the wall layer's Theta in place of Theta0 ({} runs; Theta_wall_layer/Theta0 = {}, {} .. {}): "
-                   "s = {}, m = {}, q = {} (rms {})",
-                   tw.number("points"), num(tw.number("ratio_to_theta0_geometric_mean"), 3),
-                   num(tw.number("ratio_to_theta0_min"), 3), num(tw.number("ratio_to_theta0_max"), 3),
-                   pm(tw.estimate("exponent"), 3), pm(tw.estimate("gamma_exponent"), 3),
-                   pm(tw.estimate("amplitude_exponent"), 3), num(tw.number("drive_rms"), 3)));
+  line(
+      fmt::format("  with the wall layer's Theta in place of Theta0 ({} runs; Theta_wall_layer/Theta0 = {}, {} .. {}): "
+                  "s = {}, m = {}, q = {} (rms {})",
+                  tw.number("points"), num(tw.number("ratio_to_theta0_geometric_mean"), 3),
+                  num(tw.number("ratio_to_theta0_min"), 3), num(tw.number("ratio_to_theta0_max"), 3),
+                  pm(tw.estimate("exponent"), 3), pm(tw.estimate("gamma_exponent"), 3),
+                  pm(tw.estimate("amplitude_exponent"), 3), num(tw.number("drive_rms"), 3)));
   const Summary& ranges = r.theta0_ranges;
   const std::vector<double> z_min = ranges.array("z_min"), z_max = ranges.array("z_max");
   for (std::size_t j = 0; j < z_min.size(); ++j) {
     auto at = [&](const char* name) { return ranges.array(name).at(j); };
     line(fmt::format("  exponential fit over z = {} .. {} d ({} runs): s = {}, m = {}, q = {}, z0 mean {} (spread {})",
-                     num(z_min[j]), num(z_max[j]), at("runs"), pm(Estimate{at("T0_exponent"), at("T0_exponent_error")}, 3),
+                     num(z_min[j]), num(z_max[j]), at("runs"),
+                     pm(Estimate{at("T0_exponent"), at("T0_exponent_error")}, 3),
                      pm(Estimate{at("gamma_exponent"), at("gamma_exponent_error")}, 3),
                      pm(Estimate{at("amplitude_exponent"), at("amplitude_exponent_error")}, 3),
                      pm(Estimate{at("z0_mean"), at("z0_mean_error")}, 3), num(at("z0_spread"), 3)));
   }
   const Summary& z0 = r.z0;
   line(fmt::format("  z0 over {}: {}", r.z0_set,
-                   z0.ok ? fmt::format("mean {} (spread {}, {} runs)", pm(z0.estimate("mean")), num(z0.number("spread"), 3),
-                                       z0.number("count"))
+                   z0.ok ? fmt::format("mean {} (spread {}, {} runs)", pm(z0.estimate("mean")),
+                                       num(z0.number("spread"), 3), z0.number("count"))
                          : status(z0)));
   for (const GroupMeans& g : r.z0_groups) {
     std::string items;
@@ -566,18 +585,18 @@ std::string format_collapse_table(const CollapseResult& r) {
   for (const FabricFits& f : r.fabric) {
     const Summary& v = f.vs_theta;
     const Summary& fc = f.collapse;
-    line(fmt::format("  {} = c Theta^b at I = {} (+-{}%): {} (paper {})", f.name, num(r.settings.fabric_I),
-                     num(100 * r.settings.fabric_window), v.ok ? fmt::format("b = {}, c = {}, {} points",
-                                                                             pm(v.estimate("b")), pm(v.estimate("c")),
-                                                                             v.number("points"))
-                                                               : status(v),
-                     num(f.paper_exponent, 3)));
-    line(fmt::format("      {} Theta^alpha vs I: {}", f.name,
-                     fc.ok ? fmt::format("alpha = {}; scatter {} -> {} (at the paper's alpha {}: {})",
-                                         pm(fc.estimate("alpha")), num(fc.number("scatter_before"), 3),
-                                         num(fc.number("scatter_after"), 3), num(-f.paper_exponent, 3),
-                                         num(fc.number("scatter_reference"), 3))
-                           : status(fc)));
+    line(fmt::format(
+        "  {} = c Theta^b at I = {} (+-{}%): {} (paper {})", f.name, num(r.settings.fabric_I),
+        num(100 * r.settings.fabric_window),
+        v.ok ? fmt::format("b = {}, c = {}, {} points", pm(v.estimate("b")), pm(v.estimate("c")), v.number("points"))
+             : status(v),
+        num(f.paper_exponent, 3)));
+    line(fmt::format(
+        "      {} Theta^alpha vs I: {}", f.name,
+        fc.ok ? fmt::format("alpha = {}; scatter {} -> {} (at the paper's alpha {}: {})", pm(fc.estimate("alpha")),
+                            num(fc.number("scatter_before"), 3), num(fc.number("scatter_after"), 3),
+                            num(-f.paper_exponent, 3), num(fc.number("scatter_reference"), 3))
+              : status(fc)));
   }
   line("");
   if (r.closure.ok)

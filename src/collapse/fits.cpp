@@ -101,9 +101,10 @@ Summary fit_log_polynomial(const std::vector<Estimate>& x, const std::vector<Est
   s.add("points", static_cast<double>(n));
   s.add("runs", static_cast<double>(n_runs));
   if (n_runs < params || n < params + 1) {
-    s.message = fmt::format("too few data: {} points from {} runs (x, y > 0); a degree-{} fit in log space needs "
-                            "{} runs and {} points",
-                            n, n_runs, degree, params, params + 1);
+    s.message = fmt::format(
+        "too few data: {} points from {} runs (x, y > 0); a degree-{} fit in log space needs "
+        "{} runs and {} points",
+        n, n_runs, degree, params, params + 1);
     return s;
   }
   const std::vector<std::vector<double>> basis = power_basis(u, degree);
@@ -194,8 +195,7 @@ Summary fit_collapse(const CollapseData& d, const CollapseOptions& options) {
   s.add("points", static_cast<double>(n));
   s.add("runs", static_cast<double>(n_runs));
   if (n < 6 || n_runs < 3) {
-    s.message = fmt::format("too few data: {} points from {} runs; the collapse needs 6 points from 3 runs", n,
-                            n_runs);
+    s.message = fmt::format("too few data: {} points from {} runs; the collapse needs 6 points from 3 runs", n, n_runs);
     return s;
   }
   // Is Theta independent enough of I? Regress ln Theta on the quadratic in ln I.
@@ -271,8 +271,8 @@ Summary fit_collapse(const CollapseData& d, const CollapseOptions& options) {
   for (std::size_t j = 0; j < 3; ++j) s.add(fmt::format("c{}", j), Estimate{coefficients[j], coefficient_errors[j]});
   s.add("scatter_before", collapse_scatter(d, 0.0));
   s.add("scatter_after", collapse_scatter(d, alpha));
-  s.add("scatter_reference", std::isfinite(options.reference_alpha) ? collapse_scatter(d, options.reference_alpha)
-                                                                      : nan);
+  s.add("scatter_reference",
+        std::isfinite(options.reference_alpha) ? collapse_scatter(d, options.reference_alpha) : nan);
   s.add("reference_alpha", options.reference_alpha);
   s.add("bootstrap", static_cast<double>(replicas_used));
   s.add("error_from_bootstrap", error_method == "bootstrap over runs" ? 1.0 : 0.0);
@@ -336,8 +336,10 @@ CrossoverFit crossover_at(const CollapseData& d, double ln_I_c, double fixed_s0)
   if (!fit.ok) return out;
   out.ok = true;
   out.rms = std::sqrt(fit.chi2 / static_cast<double>(n));
-  if (fixed) out.values = {fit.values[0], fixed_s0, fit.values[1], fit.values[2]};
-  else out.values = {fit.values[0], fit.values[1], fit.values[2], fit.values[3]};
+  if (fixed)
+    out.values = {fit.values[0], fixed_s0, fit.values[1], fit.values[2]};
+  else
+    out.values = {fit.values[0], fit.values[1], fit.values[2], fit.values[3]};
   return out;
 }
 
@@ -361,7 +363,10 @@ CrossoverFit best_crossover(const CollapseData& d, double lo, double hi, double 
     const double c = b - ratio * (b - a), e = a + ratio * (b - a);
     const CrossoverFit fc = crossover_at(d, c, fixed_s0), fe = crossover_at(d, e, fixed_s0);
     if (!fc.ok || !fe.ok) break;
-    if (fc.rms < fe.rms) b = e; else a = c;
+    if (fc.rms < fe.rms)
+      b = e;
+    else
+      a = c;
     const CrossoverFit& better = fc.rms < fe.rms ? fc : fe;
     if (better.rms < best.rms) best = better;
   }
@@ -457,8 +462,8 @@ Summary fit_slip(const std::vector<double>& slip, const std::vector<double>& mu_
   const std::size_t parameters = gamma != nullptr ? 4 : 3;
   s.add("points", static_cast<double>(y.size()));
   if (y.size() < parameters + 1) {
-    s.message = fmt::format("too few data: {} runs with a positive slip, mu_wall{} and wall Theta ({} needed)", y.size(),
-                            gamma != nullptr ? ", Gamma" : "", parameters + 1);
+    s.message = fmt::format("too few data: {} runs with a positive slip, mu_wall{} and wall Theta ({} needed)",
+                            y.size(), gamma != nullptr ? ", Gamma" : "", parameters + 1);
     return s;
   }
   std::vector<std::vector<double>> basis{one, ln_mu, ln_theta};
@@ -521,8 +526,8 @@ Summary mean_summary(const std::vector<double>& values, double single_error) {
   return s;
 }
 
-GroupMeans group_means(const std::string& key_name, const std::vector<double>& keys,
-                       const std::vector<double>& values, const std::vector<double>& single_errors) {
+GroupMeans group_means(const std::string& key_name, const std::vector<double>& keys, const std::vector<double>& values,
+                       const std::vector<double>& single_errors) {
   GroupMeans g;
   g.key = key_name;
   std::vector<double> unique;

@@ -61,9 +61,9 @@ struct CollapseData {
 double collapse_scatter(const CollapseData& data, double alpha);
 
 struct CollapseOptions {
-  std::size_t bootstrap = 200;      // resamples over runs (0: none)
-  std::uint64_t seed = 1;           // for the resampling
-  double reference_alpha = nan;     // also report the scatter at this alpha (the paper's)
+  std::size_t bootstrap = 200;   // resamples over runs (0: none)
+  std::uint64_t seed = 1;        // for the resampling
+  double reference_alpha = nan;  // also report the scatter at this alpha (the paper's)
 };
 
 // Minimises collapse_scatter over alpha. The squared scatter is exactly quadratic in
@@ -114,8 +114,8 @@ struct GroupMeans {
   std::string key;
   std::vector<double> keys, counts, means, spreads, errors;
 };
-GroupMeans group_means(const std::string& key_name, const std::vector<double>& keys,
-                       const std::vector<double>& values, const std::vector<double>& single_errors);
+GroupMeans group_means(const std::string& key_name, const std::vector<double>& keys, const std::vector<double>& values,
+                       const std::vector<double>& single_errors);
 
 // True if a and b are equal within a relative 1e-9 (the grouping of run parameters).
 bool same_value(double a, double b);

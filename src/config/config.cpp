@@ -101,12 +101,18 @@ std::string describe_node(const toml::node& n) {
       return "float " + toml_double(n.as_floating_point()->get());
     case toml::node_type::boolean:
       return n.as_boolean()->get() ? "boolean true" : "boolean false";
-    case toml::node_type::array: return "an array";
-    case toml::node_type::table: return "a table";
-    case toml::node_type::date: return "a date";
-    case toml::node_type::time: return "a time";
-    case toml::node_type::date_time: return "a date-time";
-    default: return "an unknown value";
+    case toml::node_type::array:
+      return "an array";
+    case toml::node_type::table:
+      return "a table";
+    case toml::node_type::date:
+      return "a date";
+    case toml::node_type::time:
+      return "a time";
+    case toml::node_type::date_time:
+      return "a date-time";
+    default:
+      return "an unknown value";
   }
 }
 
@@ -128,14 +134,12 @@ class Reader {
     const auto it = overrides_.find(full_key);
     if (it != overrides_.end()) return fmt::format("--set {}: ", it->second.text);
     if (n != nullptr && n->source().begin.line > 0) {
-      return fmt::format("{}:{}:{}: ", source_, n->source().begin.line,
-                         n->source().begin.column);
+      return fmt::format("{}:{}:{}: ", source_, n->source().begin.line, n->source().begin.column);
     }
     return source_.empty() ? std::string() : source_ + ": ";
   }
 
-  [[noreturn]] void fail(const std::string& full_key, const toml::node* n,
-                         const std::string& message) const {
+  [[noreturn]] void fail(const std::string& full_key, const toml::node* n, const std::string& message) const {
     throw ConfigError(where(full_key, n) + message);
   }
 
@@ -213,8 +217,7 @@ class Section {
       std::string list;
       for (const auto& known : known_) list += (list.empty() ? "" : ", ") + known;
       const std::string full_key = name_ + "." + key_text(key);
-      reader_.fail(full_key, &node,
-                   fmt::format("unknown key {} (keys of [{}]: {})", full_key, name_, list));
+      reader_.fail(full_key, &node, fmt::format("unknown key {} (keys of [{}]: {})", full_key, name_, list));
     }
   }
 
@@ -243,8 +246,7 @@ class Section {
     if (n == nullptr) return;
     const auto* i = n->as_integer();
     if (i == nullptr) {
-      fail(key, n,
-           fmt::format("{}: expected an integer, got {}", full(key), describe_node(*n)));
+      fail(key, n, fmt::format("{}: expected an integer, got {}", full(key), describe_node(*n)));
     }
     const std::int64_t value = i->get();
     const KeyRange& r = key.range;
@@ -257,8 +259,9 @@ class Section {
                                                 value <= static_cast<std::int64_t>(std::numeric_limits<T>::max())
                                           : value >= 0;
     if (!fits) {
-      fail(key, n, fmt::format("{} = {}: must be in [{}, {}]", full(key), value, std::numeric_limits<T>::min(),
-                               std::numeric_limits<T>::max()));
+      fail(key, n,
+           fmt::format("{} = {}: must be in [{}, {}]", full(key), value, std::numeric_limits<T>::min(),
+                       std::numeric_limits<T>::max()));
     }
     out = static_cast<T>(value);
   }
@@ -268,8 +271,7 @@ class Section {
     if (n == nullptr) return;
     const auto* b = n->as_boolean();
     if (b == nullptr) {
-      fail(key, n,
-           fmt::format("{}: expected true or false, got {}", full(key), describe_node(*n)));
+      fail(key, n, fmt::format("{}: expected true or false, got {}", full(key), describe_node(*n)));
     }
     out = b->get();
   }
@@ -305,8 +307,7 @@ class Section {
     if (a == nullptr || a->size() != 3) {
       fail(key, n,
            fmt::format("{}: expected an array of 3 numbers [x, y, z], got {}", full(key),
-                       a == nullptr ? describe_node(*n)
-                                    : fmt::format("an array of {} elements", a->size())));
+                       a == nullptr ? describe_node(*n) : fmt::format("an array of {} elements", a->size())));
     }
     std::array<double, 3> value{};
     for (std::size_t k = 0; k < 3; ++k) {
@@ -316,12 +317,10 @@ class Section {
       } else if (const auto* i = e.as_integer()) {
         value[k] = static_cast<double>(i->get());
       } else {
-        fail(key, n,
-             fmt::format("{}[{}]: expected a number, got {}", full(key), k, describe_node(e)));
+        fail(key, n, fmt::format("{}[{}]: expected a number, got {}", full(key), k, describe_node(e)));
       }
       if (!std::isfinite(value[k])) {
-        fail(key, n,
-             fmt::format("{}[{}] = {}: must be a finite number", full(key), k, num(value[k])));
+        fail(key, n, fmt::format("{}[{}] = {}: must be a finite number", full(key), k, num(value[k])));
       }
     }
     out = value;
@@ -342,8 +341,7 @@ class Section {
     if (const auto* s = n->as_string()) return s->get();
     // --set name=2024: the value is TOML for an integer, but the key wants a string.
     if (const Override* o = reader_.override_for(full(key))) return o->raw_value;
-    fail(key, n,
-         fmt::format("{}: expected a string{}, got {}", full(key), hint, describe_node(*n)));
+    fail(key, n, fmt::format("{}: expected a string{}, got {}", full(key), hint, describe_node(*n)));
   }
 
   const Reader& reader_;
@@ -381,14 +379,12 @@ std::string top_level_key_list() {
   return out;
 }
 
-const toml::table* section_table(const Reader& reader, const toml::table& root,
-                                 std::string_view name) {
+const toml::table* section_table(const Reader& reader, const toml::table& root, std::string_view name) {
   const toml::node* n = root.get(name);
   if (n == nullptr) return nullptr;
   const toml::table* t = n->as_table();
   if (t == nullptr) {
-    reader.fail(std::string(name), n,
-                fmt::format("{}: expected a table [{}], got {}", name, name, describe_node(*n)));
+    reader.fail(std::string(name), n, fmt::format("{}: expected a table [{}], got {}", name, name, describe_node(*n)));
   }
   return t;
 }
@@ -399,12 +395,11 @@ Config read_document(const toml::table& root, const Reader& reader) {
     const std::string key(k.str());
     if (is_section(key) || is_top_level_key(key)) continue;
     if (node.is_table()) {
-      reader.fail(key, &node,
-                  fmt::format("unknown section [{}] (sections: {})", key_text(key), section_list()));
+      reader.fail(key, &node, fmt::format("unknown section [{}] (sections: {})", key_text(key), section_list()));
     }
     reader.fail(key, &node,
-                fmt::format("unknown key {} (top-level keys: {}; sections: {})", key_text(key),
-                            top_level_key_list(), section_list()));
+                fmt::format("unknown key {} (top-level keys: {}; sections: {})", key_text(key), top_level_key_list(),
+                            section_list()));
   }
 
   // Table by table, each key in its declared order; a table's unknown keys are refused once
@@ -431,8 +426,8 @@ Config read_document(const toml::table& root, const Reader& reader) {
 // kMaxDotsPerLine '.' outside strings and comments (see the constants).
 void check_scene_text(std::string_view text, const std::string& source_name) {
   if (text.size() > kMaxSceneBytes) {
-    throw ConfigError(fmt::format("{}: {} bytes or more, above the 16 MiB limit for a scene file",
-                                  source_name, text.size()));
+    throw ConfigError(
+        fmt::format("{}: {} bytes or more, above the 16 MiB limit for a scene file", source_name, text.size()));
   }
   enum class Lex { code, comment, basic, literal, ml_basic, ml_literal } state = Lex::code;
   std::size_t line = 1, column = 0, dots = 0;
@@ -442,28 +437,39 @@ void check_scene_text(std::string_view text, const std::string& source_name) {
     const std::string_view rest = text.substr(k);
     switch (state) {
       case Lex::code:
-        if (ch == '#') state = Lex::comment;
-        else if (rest.substr(0, 3) == "\"\"\"") state = Lex::ml_basic, k += 2;
-        else if (rest.substr(0, 3) == "'''") state = Lex::ml_literal, k += 2;
-        else if (ch == '"') state = Lex::basic;
-        else if (ch == '\'') state = Lex::literal;
+        if (ch == '#')
+          state = Lex::comment;
+        else if (rest.substr(0, 3) == "\"\"\"")
+          state = Lex::ml_basic, k += 2;
+        else if (rest.substr(0, 3) == "'''")
+          state = Lex::ml_literal, k += 2;
+        else if (ch == '"')
+          state = Lex::basic;
+        else if (ch == '\'')
+          state = Lex::literal;
         else if (ch == '.' && ++dots > kMaxDotsPerLine) {
-          throw ConfigError(fmt::format(
-              "{}:{}:{}: more than {} '.' on one line outside strings and comments: keys nested this deep "
-              "are not scene keys (section.key)", source_name, line, column, kMaxDotsPerLine));
+          throw ConfigError(
+              fmt::format("{}:{}:{}: more than {} '.' on one line outside strings and comments: keys nested this deep "
+                          "are not scene keys (section.key)",
+                          source_name, line, column, kMaxDotsPerLine));
         }
         break;
-      case Lex::comment: break;
+      case Lex::comment:
+        break;
       case Lex::basic:
-        if (ch == '\\') ++k;
-        else if (ch == '"') state = Lex::code;
+        if (ch == '\\')
+          ++k;
+        else if (ch == '"')
+          state = Lex::code;
         break;
       case Lex::literal:
         if (ch == '\'') state = Lex::code;
         break;
       case Lex::ml_basic:
-        if (ch == '\\') ++k;
-        else if (rest.substr(0, 3) == "\"\"\"") state = Lex::code, k += 2;
+        if (ch == '\\')
+          ++k;
+        else if (rest.substr(0, 3) == "\"\"\"")
+          state = Lex::code, k += 2;
         break;
       case Lex::ml_literal:
         if (rest.substr(0, 3) == "'''") state = Lex::code, k += 2;
@@ -485,16 +491,14 @@ toml::table parse_toml(std::string_view text, const std::string& source_name) {
     return toml::parse(text, source_name);
   } catch (const toml::parse_error& e) {
     const auto& begin = e.source().begin;
-    throw ConfigError(fmt::format("{}:{}:{}: {}", source_name, begin.line, begin.column,
-                                  one_line(e.description())));
+    throw ConfigError(fmt::format("{}:{}:{}: {}", source_name, begin.line, begin.column, one_line(e.description())));
   }
 #else
   toml::parse_result result = toml::parse(text, source_name);
   if (!result) {
     const auto& e = result.error();
     const auto& begin = e.source().begin;
-    throw ConfigError(fmt::format("{}:{}:{}: {}", source_name, begin.line, begin.column,
-                                  one_line(e.description())));
+    throw ConfigError(fmt::format("{}:{}:{}: {}", source_name, begin.line, begin.column, one_line(e.description())));
   }
   return std::move(result).table();
 #endif
@@ -507,8 +511,7 @@ toml::table parse_override_value(const std::string& value) {
   try {
     toml::table t = toml::parse(doc, std::string_view("--set"));
     if (t.size() == 1 && t.contains("v")) return t;
-  } catch (const toml::parse_error&) {
-  }
+  } catch (const toml::parse_error&) {}
 #else
   toml::parse_result result = toml::parse(doc, std::string_view("--set"));
   if (result && result.table().size() == 1 && result.table().contains("v")) {
@@ -520,8 +523,7 @@ toml::table parse_override_value(const std::string& value) {
   return t;
 }
 
-std::map<std::string, Override> apply_overrides(toml::table& root,
-                                                const std::vector<std::string>& overrides) {
+std::map<std::string, Override> apply_overrides(toml::table& root, const std::vector<std::string>& overrides) {
   std::map<std::string, Override> applied;
   for (const std::string& text : overrides) {
     if (text.find_first_of("\n\r") != std::string::npos) {
@@ -529,8 +531,7 @@ std::map<std::string, Override> apply_overrides(toml::table& root,
     }
     const auto eq = text.find('=');
     if (eq == std::string::npos) {
-      throw ConfigError(fmt::format(
-          "--set {}: expected section.key=value (e.g. drive.gamma=10)", text));
+      throw ConfigError(fmt::format("--set {}: expected section.key=value (e.g. drive.gamma=10)", text));
     }
     const std::string key = trim(std::string_view(text).substr(0, eq));
     const std::string value = trim(std::string_view(text).substr(eq + 1));
@@ -545,21 +546,20 @@ std::map<std::string, Override> apply_overrides(toml::table& root,
     toml::node& node = *parsed.get("v");
     if (dot == std::string::npos) {
       if (is_section(key)) {
-        throw ConfigError(fmt::format(
-            "--set {}: [{}] is a section; give a key in it, as {}.KEY=VALUE", text, key, key));
+        throw ConfigError(
+            fmt::format("--set {}: [{}] is a section; give a key in it, as {}.KEY=VALUE", text, key, key));
       }
       if (!is_top_level_key(key)) {
-        throw ConfigError(fmt::format(
-            "--set {}: unknown key {} (top-level keys: {}; sections: {})", text, key, top_level_key_list(),
-            section_list()));
+        throw ConfigError(fmt::format("--set {}: unknown key {} (top-level keys: {}; sections: {})", text, key,
+                                      top_level_key_list(), section_list()));
       }
       root.insert_or_assign(key, std::move(node));
     } else {
       const std::string section = key.substr(0, dot);
       const std::string name = key.substr(dot + 1);
       if (!is_section(section)) {
-        throw ConfigError(fmt::format("--set {}: unknown key {}: no section [{}] (sections: {})",
-                                      text, key, section, section_list()));
+        throw ConfigError(fmt::format("--set {}: unknown key {}: no section [{}] (sections: {})", text, key, section,
+                                      section_list()));
       }
       if (name.empty() || name.find('.') != std::string::npos) {
         throw ConfigError(fmt::format("--set {}: unknown key {}", text, key));
@@ -571,8 +571,7 @@ std::map<std::string, Override> apply_overrides(toml::table& root,
       }
       toml::table* table = sec->as_table();
       if (table == nullptr) {
-        throw ConfigError(
-            fmt::format("--set {}: {} in the scene is not a table [{}]", text, section, section));
+        throw ConfigError(fmt::format("--set {}: {} in the scene is not a table [{}]", text, section, section));
       }
       table->insert_or_assign(name, std::move(node));
     }
@@ -666,9 +665,9 @@ void check_table_rules(const Config& c, std::string_view table) {
           "\"PATH\")");
     }
     if (p.mode == PrepareMode::compress && !p.packing.empty()) {
-      throw ConfigError(fmt::format(
-          "prepare.packing = {}: only used with prepare.mode = \"file\" (mode is \"compress\")",
-          toml_string(p.packing)));
+      throw ConfigError(
+          fmt::format("prepare.packing = {}: only used with prepare.mode = \"file\" (mode is \"compress\")",
+                      toml_string(p.packing)));
     }
   }
 }
@@ -688,9 +687,7 @@ void check_keys(const Config& c) {
   check_table_rules(c, table);
 }
 
-double grain_mass(double density, double diameter) {
-  return density * pi * diameter * diameter * diameter / 6.0;
-}
+double grain_mass(double density, double diameter) { return density * pi * diameter * diameter * diameter / 6.0; }
 
 // Smallest, largest and mean-cube diameters of the size distribution (d).
 struct Sizes {
@@ -750,13 +747,27 @@ std::string toml_string(std::string_view s) {
   for (const char ch : s) {
     const auto c = static_cast<unsigned char>(ch);
     switch (ch) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\b': out += "\\b"; break;
-      case '\t': out += "\\t"; break;
-      case '\n': out += "\\n"; break;
-      case '\f': out += "\\f"; break;
-      case '\r': out += "\\r"; break;
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\b':
+        out += "\\b";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\f':
+        out += "\\f";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
       default:
         if (c < 0x20 || c == 0x7f) {
           out += fmt::format("\\u{:04X}", static_cast<unsigned>(c));
@@ -768,7 +779,6 @@ std::string toml_string(std::string_view s) {
   out += '"';
   return out;
 }
-
 
 // -----------------------------------------------------------------------------------------
 
@@ -806,8 +816,7 @@ Config load_config(const std::string& path, const std::vector<std::string>& over
   }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    throw ConfigError(
-        fmt::format("cannot open scene file '{}': {}", path, std::strerror(errno)));
+    throw ConfigError(fmt::format("cannot open scene file '{}': {}", path, std::strerror(errno)));
   }
   // In blocks, up to one block past the limit, so that endless input (/dev/zero) is refused
   // too; a scene is a few kB, so no buffer of the limit's size is filled first.
@@ -834,9 +843,10 @@ void resolve(Config& c) {
   // The contacts go with the particle snapshots: each contact frame has its snapshot.
   if (c.output.contacts_every > 0 &&
       (c.output.snapshot_every == 0 || c.output.contacts_every % c.output.snapshot_every != 0))
-    throw ConfigError(fmt::format("output.contacts_every = {}: must be a multiple of output.snapshot_every = {} (the "
-                                  "contacts are written with the particle snapshots)",
-                                  c.output.contacts_every, c.output.snapshot_every));
+    throw ConfigError(
+        fmt::format("output.contacts_every = {}: must be a multiple of output.snapshot_every = {} (the "
+                    "contacts are written with the particle snapshots)",
+                    c.output.contacts_every, c.output.snapshot_every));
 
   // --- geometry ------------------------------------------------------------------------
   const Sizes sizes = grain_sizes(g);
@@ -847,8 +857,7 @@ void resolve(Config& c) {
     if (!(c.cell.L >= min_L)) {
       bad("cell.L", c.cell.L,
           by_grain >= by_cutoff
-              ? fmt::format("must be >= {} (4 x the largest grain diameter {})", num(min_L),
-                            num(sizes.d_max))
+              ? fmt::format("must be >= {} (4 x the largest grain diameter {})", num(min_L), num(sizes.d_max))
               : fmt::format("must be >= {} (2 x the neighbour cutoff: largest diameter {} + "
                             "neighbor.skin {})",
                             num(min_L), num(sizes.d_max), num(c.neighbor.skin)));
@@ -858,12 +867,10 @@ void resolve(Config& c) {
     const double n = std::round(c.cell.L / w.spacing);
     if (n < 1 || std::abs(n * w.spacing - c.cell.L) > 1e-9 * c.cell.L) {
       bad("walls.spacing", w.spacing,
-          fmt::format("cell.L = {} must be a whole multiple of it (within 1e-9 L)",
-                      num(c.cell.L)));
+          fmt::format("cell.L = {} must be a whole multiple of it (within 1e-9 L)", num(c.cell.L)));
     }
     if (n * n > static_cast<double>(kMaxGrains)) {
-      bad("walls.spacing", w.spacing,
-          fmt::format("gives {} wall grains per wall, more than {}", n * n, kMaxGrains));
+      bad("walls.spacing", w.spacing, fmt::format("gives {} wall grains per wall, more than {}", n * n, kMaxGrains));
     }
     const int per_side = static_cast<int>(n);
     out.wall_grains_per_wall = per_side * per_side;
@@ -871,9 +878,8 @@ void resolve(Config& c) {
 
   // --- drive ---------------------------------------------------------------------------
   if (d.wall_speed > 0 && d.inertial_number > 0) {
-    throw ConfigError(fmt::format(
-        "drive.wall_speed = {} and drive.inertial_number = {}: give only one of them",
-        num(d.wall_speed), num(d.inertial_number)));
+    throw ConfigError(fmt::format("drive.wall_speed = {} and drive.inertial_number = {}: give only one of them",
+                                  num(d.wall_speed), num(d.inertial_number)));
   }
   if (d.gamma > 0 && d.frequency > 0) {
     throw ConfigError(
@@ -883,8 +889,7 @@ void resolve(Config& c) {
   }
   if ((d.gamma > 0 || d.frequency > 0) && d.amplitude == 0) {
     throw ConfigError(fmt::format("drive.amplitude = 0: drive.{} = {} needs an amplitude > 0",
-                                  d.gamma > 0 ? "gamma" : "frequency",
-                                  num(d.gamma > 0 ? d.gamma : d.frequency)));
+                                  d.gamma > 0 ? "gamma" : "frequency", num(d.gamma > 0 ? d.gamma : d.frequency)));
   }
   if (d.amplitude > 0 && d.gamma == 0 && d.frequency == 0) {
     bad("drive.amplitude", d.amplitude,
@@ -895,8 +900,7 @@ void resolve(Config& c) {
   out.pressure = d.pressure * k.kn;  // p = p~ E, E = kn/d, d = 1
   out.inertial_time = std::sqrt(rho / out.pressure);
   const double mean_volume = pi / 6.0 * sizes.mean_d3;
-  out.gap_estimate = static_cast<double>(g.count) * mean_volume /
-                     (kGapPackingFraction * c.cell.L * c.cell.L);
+  out.gap_estimate = static_cast<double>(g.count) * mean_volume / (kGapPackingFraction * c.cell.L * c.cell.L);
   if (d.wall_speed > 0) {
     out.wall_speed = d.wall_speed;
   } else if (d.inertial_number > 0) {
@@ -960,8 +964,7 @@ void resolve(Config& c) {
   }
 
   // --- top wall ------------------------------------------------------------------------
-  out.mass_top_wall = w.top_mass > 0 ? w.top_mass
-                                     : out.wall_grains_per_wall * grain_mass(rho, w.diameter);
+  out.mass_top_wall = w.top_mass > 0 ? w.top_mass : out.wall_grains_per_wall * grain_mass(rho, w.diameter);
 
   c.derived = out;
 }
@@ -1001,9 +1004,10 @@ std::string to_toml(const Config& c) {
 
 std::string ensemble_mismatch(const Config& first, const Config& c) {
   if (c.neighbor.sort_every != 0)
-    return fmt::format("neighbor.sort_every = {}: the ensemble layout needs 0 (its systems share one state, which is "
-                       "not re-ordered)",
-                       c.neighbor.sort_every);
+    return fmt::format(
+        "neighbor.sort_every = {}: the ensemble layout needs 0 (its systems share one state, which is "
+        "not re-ordered)",
+        c.neighbor.sort_every);
   if (c.cell.L != first.cell.L)
     return fmt::format("cell.L = {}, the first point has {}: the ensemble layout needs one L", c.cell.L, first.cell.L);
   if (c.contact.damping != first.contact.damping)
@@ -1027,19 +1031,21 @@ std::vector<std::string> config_warnings(const Config& c) {
     const double drift = std::fabs(per_sample - std::round(per_sample));
     const double samples = static_cast<double>(x.shear_steps) / static_cast<double>(c.sample.every);
     if (per_sample > 0.5 && drift * samples < 2.0)
-      out.push_back(fmt::format("sample.every = {} is {:.4g} vibration periods: over the {:.0f} samples of the run "
-                                "the phase advances by only {:.3g} periods, so time averages see a few phases; "
-                                "choose sample.every well below {:.0f} steps (a period) or not near a multiple of it",
-                                c.sample.every, per_sample, samples, drift * samples, 1.0 / (x.frequency * x.dt)));
+      out.push_back(
+          fmt::format("sample.every = {} is {:.4g} vibration periods: over the {:.0f} samples of the run "
+                      "the phase advances by only {:.3g} periods, so time averages see a few phases; "
+                      "choose sample.every well below {:.0f} steps (a period) or not near a multiple of it",
+                      c.sample.every, per_sample, samples, drift * samples, 1.0 / (x.frequency * x.dt)));
   }
   // The deepest contacts of a packing under p~ overlap by about 10 p~ of the diameter
   // (measured: 11% at p~ = 1e-2, tests/test_stress.cpp): near check.max_overlap the health
   // check stops the run.
   if (c.check.enabled && 10.0 * c.drive.pressure > 0.5 * c.check.max_overlap)
-    out.push_back(fmt::format("drive.pressure = {}: the deepest contacts will overlap by about {:.2g} of the diameter "
-                              "(10 p~), near check.max_overlap = {}; the health check may stop the run: raise "
-                              "check.max_overlap or lower the pressure",
-                              c.drive.pressure, 10.0 * c.drive.pressure, c.check.max_overlap));
+    out.push_back(
+        fmt::format("drive.pressure = {}: the deepest contacts will overlap by about {:.2g} of the diameter "
+                    "(10 p~), near check.max_overlap = {}; the health check may stop the run: raise "
+                    "check.max_overlap or lower the pressure",
+                    c.drive.pressure, 10.0 * c.drive.pressure, c.check.max_overlap));
   return out;
 }
 
@@ -1060,8 +1066,7 @@ std::string describe_derived(const Config& c) {
   line("t_p", g(x.inertial_time), "inertial time, d sqrt(rho/p)");
   line("H estimate", g(x.gap_estimate), "gap, N <V_grain> / (0.6 L^2)");
   line("v", g(x.wall_speed), "top-wall x speed");
-  const double i_wall =
-      x.gap_estimate > 0 ? x.wall_speed * x.inertial_time / x.gap_estimate : 0.0;
+  const double i_wall = x.gap_estimate > 0 ? x.wall_speed * x.inertial_time / x.gap_estimate : 0.0;
   line("I_wall", g(i_wall), "v t_p / H");
   line("A", g(x.amplitude), "bottom-wall amplitude");
   line("f", g(x.frequency), "bottom-wall frequency");
@@ -1081,14 +1086,12 @@ std::string describe_derived(const Config& c) {
   if (c.contact.damping == Damping::restitution) {
     line("gamma_n (lightest)", g(light.gamma_n), "from e_n, 2 w0 (-ln e)/sqrt(pi^2+ln^2 e)");
   } else {
-    line("e_n grain pairs",
-         fmt::format("{:.3g}..{:.3g}", heavy.e, light.e), "with the global gamma_n");
+    line("e_n grain pairs", fmt::format("{:.3g}..{:.3g}", heavy.e, light.e), "with the global gamma_n");
     line("e_n wall contacts", fmt::format("{:.3g}", wall.e), "largest grain on a wall");
   }
   line("dt", g(x.dt), c.time.dt > 0 ? "time.dt" : "time.dt_over_tc t_c,min");
   line("dt / t_c,min", g(x.tc_min > 0 ? x.dt / x.tc_min : 0), "limit 0.2 unless forced");
-  line("shear steps", fmt::format("{}", x.shear_steps),
-       c.time.steps > 0 ? "time.steps" : "ceil(strain H / (v dt))");
+  line("shear steps", fmt::format("{}", x.shear_steps), c.time.steps > 0 ? "time.steps" : "ceil(strain H / (v dt))");
   const double shear_time = static_cast<double>(x.shear_steps) * x.dt;
   line("shear time", g(shear_time), "shear steps x dt");
   if (x.gap_estimate > 0 && x.wall_speed > 0) {
@@ -1101,11 +1104,9 @@ std::string describe_derived(const Config& c) {
          "1 / (f dt sample.every)");
   }
   for (const std::string& w : config_warnings(c)) s += "warning: " + w + "\n";
-  line("M_top", g(x.mass_top_wall),
-       c.walls.top_mass > 0 ? "walls.top_mass" : "sum of its wall-grain masses");
+  line("M_top", g(x.mass_top_wall), c.walls.top_mass > 0 ? "walls.top_mass" : "sum of its wall-grain masses");
   line("wall grains", fmt::format("{}", x.wall_grains_per_wall), "per wall, (L/spacing)^2");
-  const double drag = c.prepare.drag > 0 ? c.prepare.drag
-                                         : (x.inertial_time > 0 ? 0.1 / x.inertial_time : 0);
+  const double drag = c.prepare.drag > 0 ? c.prepare.drag : (x.inertial_time > 0 ? 0.1 / x.inertial_time : 0);
   line("preparation drag", g(drag), c.prepare.drag > 0 ? "prepare.drag" : "0.1 / t_p");
   return s;
 }

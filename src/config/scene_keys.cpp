@@ -50,12 +50,18 @@ std::string doc_value(const SceneKey& key, const T& v) {
 
 const char* type_name(KeyType type) {
   switch (type) {
-    case KeyType::integer: return "integer";
-    case KeyType::number: return "float";
-    case KeyType::boolean: return "bool";
-    case KeyType::string: return "string";
-    case KeyType::choice: return "choice";
-    case KeyType::vector3: return "array of 3 floats";
+    case KeyType::integer:
+      return "integer";
+    case KeyType::number:
+      return "float";
+    case KeyType::boolean:
+      return "bool";
+    case KeyType::string:
+      return "string";
+    case KeyType::choice:
+      return "choice";
+    case KeyType::vector3:
+      return "array of 3 floats";
   }
   return "?";
 }

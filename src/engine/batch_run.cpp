@@ -51,8 +51,7 @@ BatchOutcome outcome_of(const std::exception_ptr& error) {
 // The one-State layout's requirements (the host layout takes any points).
 // configs: each point's (a resume's from its checkpoint), nullptr for a point without a
 // system (a resume that failed or is finished).
-void check_batch(const std::vector<BatchPoint>& points, const std::vector<const Config*>& configs,
-                 BatchLayout layout) {
+void check_batch(const std::vector<BatchPoint>& points, const std::vector<const Config*>& configs, BatchLayout layout) {
   if (points.empty()) throw ConfigError("batch: no points");
   const Config* first = nullptr;
   for (const Config* c : configs)
@@ -124,11 +123,11 @@ struct BatchMember {
   const Config* config = nullptr;
   const RunOptions* options = nullptr;
   const RunFaults* faults = nullptr;
-  const PackingData* packing = nullptr;  // prepare.packing of a new run in file mode
-  const ResumeData* resume = nullptr;    // a resumed run's checkpoint
+  const PackingData* packing = nullptr;   // prepare.packing of a new run in file mode
+  const ResumeData* resume = nullptr;     // a resumed run's checkpoint
   OverwrittenRun* overwritten = nullptr;  // --overwrite: the earlier run, set aside
   BatchOutcome* outcome = nullptr;
-  std::vector<std::string> warnings;      // start_of_run's, for a new run
+  std::vector<std::string> warnings;  // start_of_run's, for a new run
 };
 
 // Steps the layout's systems through their runs: every advance goes to the nearest event
@@ -145,7 +144,7 @@ void drive_batch(Layout& layout, const std::vector<BatchMember>& members, BatchP
       runs.push_back(std::make_unique<ResumedRun>(*m.options, *m.faults, layout.member(s), *m.resume));
     else
       runs.push_back(std::make_unique<NewRun>(*m.config, *m.options, *m.faults, layout.member(s), m.packing,
-                                                m.overwritten, m.warnings));
+                                              m.overwritten, m.warnings));
     runs.back()->before_initialize();
   }
   layout.initialize();

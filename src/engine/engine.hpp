@@ -19,12 +19,12 @@ namespace tremor {
 inline constexpr std::int64_t one_thread_below_grains = 8000;
 
 struct RunOptions {
-  std::string out_dir = "out";   // --out DIR (--resume DIR)
+  std::string out_dir = "out";  // --out DIR (--resume DIR)
   // --kernels (kernels/kernel_set.hpp); unset: default_kernel_set() for a new run, the set
   // recorded in the checkpoint for a resume.
   std::optional<KernelSetName> kernels;
-  bool quiet = false;            // no progress lines
-  bool overwrite = false;        // --overwrite: replace the run outputs already in DIR
+  bool quiet = false;      // no progress lines
+  bool overwrite = false;  // --overwrite: replace the run outputs already in DIR
 };
 // (Tests make runs stop or go wrong through the test seam of src/engine/run_faults.hpp.)
 
@@ -42,8 +42,8 @@ class InterruptedError : public std::runtime_error {
 // Runs the scene; returns the process exit status (0 on success). Throws ConfigError or
 // std::runtime_error with a message for the user; BlowUpError (src/engine/health.hpp) when
 // the health check stopped the run, InterruptedError on SIGINT/SIGTERM. DIR must not hold
-// the outputs of an earlier run unless options.overwrite (ConfigError otherwise). Every output.checkpoint_every shear steps,
-// and at the end, it writes DIR/checkpoint.h5 (docs/output.md); it removes an older one first.
+// the outputs of an earlier run unless options.overwrite (ConfigError otherwise). Every output.checkpoint_every shear
+// steps, and at the end, it writes DIR/checkpoint.h5 (docs/output.md); it removes an older one first.
 int run_scene(const Config& config, const RunOptions& options);
 
 // `tremor run --resume DIR` (DIR = options.out_dir): continues the run in DIR from

@@ -54,7 +54,8 @@ double largest_radius(const HostScene& scene) {
 
 }  // namespace
 
-Ensemble::Ensemble(const std::vector<HostScene>& scenes, Damping damping, double skin, double near_skin, KernelSetName kernels)
+Ensemble::Ensemble(const std::vector<HostScene>& scenes, Damping damping, double skin, double near_skin,
+                   KernelSetName kernels)
     : damping_(damping) {
   if (scenes.empty()) throw std::invalid_argument("Ensemble: no systems");
   const int k = static_cast<int>(scenes.size());
@@ -66,9 +67,8 @@ Ensemble::Ensemble(const std::vector<HostScene>& scenes, Damping damping, double
     if (sc.grains.empty()) throw std::invalid_argument(fmt::format("Ensemble: system {} has no grains", s));
     // One L for the whole neighbour list (minimum image and wrapping in its update).
     if (sc.params.L != L_)
-      throw std::invalid_argument(
-          fmt::format("Ensemble: system {} has L = {}, system 0 has L = {}; all systems need the same L", s,
-                      sc.params.L, L_));
+      throw std::invalid_argument(fmt::format(
+          "Ensemble: system {} has L = {}, system 0 has L = {}; all systems need the same L", s, sc.params.L, L_));
     offsets_.push_back(offsets_.back() + static_cast<int>(sc.grains.size()));
     // 2 max R, as Simulation sizes a lone system's cutoff.
     max_diameters.push_back(2.0 * largest_radius(sc));
@@ -128,8 +128,8 @@ SystemParams Ensemble::params(int s) const { return state_.params_host(s); }
 
 void Ensemble::set_params(int s, const SystemParams& params) {
   if (params.L != L_)
-    throw std::invalid_argument(fmt::format("Ensemble::set_params: L = {} differs from the ensemble's L = {}",
-                                            params.L, L_));
+    throw std::invalid_argument(
+        fmt::format("Ensemble::set_params: L = {} differs from the ensemble's L = {}", params.L, L_));
   state_.params_host(s) = with_grain_ranges_of(state_.params_host(s), params);
   state_.upload_params();
 }
@@ -183,7 +183,8 @@ int Ensemble::free_grains(int s) const {
 }
 
 void Ensemble::rebuild(int s) {
-  with_kernel_set(kernels_, [&](auto tag) { neighbors_.build_system<typename decltype(tag)::type>(state_.grains, L_, s); });
+  with_kernel_set(kernels_,
+                  [&](auto tag) { neighbors_.build_system<typename decltype(tag)::type>(state_.grains, L_, s); });
 }
 
 // A frictionless system (mu_g = 0) steps through the frictional law when others have

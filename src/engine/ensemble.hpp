@@ -16,9 +16,9 @@
 #include "kernels/sample/thermo.hpp"
 #include "kernels/state/state.hpp"
 #include "kernels/state/system_slice.hpp"
+#include "src/engine/state_transfer.hpp"
 #include "src/io/packing_file.hpp"
 #include "src/observables/records.hpp"
-#include "src/engine/state_transfer.hpp"
 
 namespace tremor {
 

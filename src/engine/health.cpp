@@ -24,9 +24,12 @@ std::string vec(const double* v) { return fmt::format("({:.6g}, {:.6g}, {:.6g})"
 
 const char* type_name(int type) {
   switch (type) {
-    case bottom_wall_grain: return "bottom-wall";
-    case top_wall_grain: return "top-wall";
-    default: return "free";
+    case bottom_wall_grain:
+      return "bottom-wall";
+    case top_wall_grain:
+      return "top-wall";
+    default:
+      return "free";
   }
 }
 
@@ -62,8 +65,8 @@ struct HostSnapshot {
   int id(int i) const { return id_(i) - id_offset; }  // the id the grain has alone
   bool finite(int i) const {
     for (int a = 0; a < 3; ++a)
-      if (!std::isfinite(x(i, a)) || !std::isfinite(v(i, a)) || !std::isfinite(w(i, a)) ||
-          !std::isfinite(f(i, a)) || !std::isfinite(t(i, a)))
+      if (!std::isfinite(x(i, a)) || !std::isfinite(v(i, a)) || !std::isfinite(w(i, a)) || !std::isfinite(f(i, a)) ||
+          !std::isfinite(t(i, a)))
         return false;
     return true;
   }
@@ -97,7 +100,7 @@ struct HostSnapshot {
   WallState walls;
   // The host copy keeps the device view's layout (LayoutLeft on CUDA), so its type comes
   // from create_mirror_view_and_copy rather than a plain View<double*[3], HostSpace>.
-  HostCopy<DeviceView<double* [3]>> x, v, w, f, t, pair_force;
+  HostCopy<DeviceView<double*[3]>> x, v, w, f, t, pair_force;
   Kokkos::View<double*, HostSpace> radius, mass;
   Kokkos::View<int*, HostSpace> id_, type, first, second;
 };
@@ -105,13 +108,14 @@ struct HostSnapshot {
 }  // namespace
 
 std::string BlowUp::summary() const {
-  std::string s = fmt::format("run stopped by the health check in the {} phase at step {} ({} steps of the phase, "
-                              "t = {:.6g}): {}",
-                              phase, step, phase_step, time, condition);
+  std::string s = fmt::format(
+      "run stopped by the health check in the {} phase at step {} ({} steps of the phase, "
+      "t = {:.6g}): {}",
+      phase, step, phase_step, time, condition);
   for (const OffendingGrain& g : grains)
-    s += fmt::format("\n  grain id {} ({}, R = {:.4g}): {}; x = {}, v = {}, omega = {}, F = {}", g.id,
-                     type_name(g.type), g.radius, g.reason, vec(g.position), vec(g.velocity), vec(g.omega),
-                     vec(g.force));
+    s +=
+        fmt::format("\n  grain id {} ({}, R = {:.4g}): {}; x = {}, v = {}, omega = {}, F = {}", g.id, type_name(g.type),
+                    g.radius, g.reason, vec(g.position), vec(g.velocity), vec(g.omega), vec(g.force));
   if (!contacts.empty()) s += fmt::format("\n  {} contacts of these grains in blowup.h5", contacts.size());
   return s;
 }
@@ -165,38 +169,43 @@ std::optional<BlowUp> HealthMonitor::check(const CheckedSystem& sys, std::int64_
 
   std::vector<std::string> conditions;
   if (counts.non_finite > 0)
-    conditions.push_back(fmt::format("{:.0f} grains with a non-finite position, velocity, angular velocity, force "
-                                     "or torque",
-                                     counts.non_finite));
+    conditions.push_back(
+        fmt::format("{:.0f} grains with a non-finite position, velocity, angular velocity, force "
+                    "or torque",
+                    counts.non_finite));
   if (counts.overlapping > 0)
-    conditions.push_back(fmt::format("{:.0f} pairs overlap by more than check.max_overlap = {:.3g} of their mean "
-                                     "diameter (largest {:.3g})",
-                                     counts.overlapping, config_.max_overlap, counts.max_overlap));
+    conditions.push_back(
+        fmt::format("{:.0f} pairs overlap by more than check.max_overlap = {:.3g} of their mean "
+                    "diameter (largest {:.3g})",
+                    counts.overlapping, config_.max_overlap, counts.max_overlap));
   if (counts.outside > 0)
     conditions.push_back(fmt::format("{:.0f} free grains are not between the walls (z_bottom = {:.6g}, z_top = {:.6g})",
                                      counts.outside, w.z_bottom, w.z_top));
   if (overruns > 0)
-    conditions.push_back(fmt::format("a grain moved {:.3g} d since the last neighbour-list build, more than the skin "
-                                     "{:.3g} d, between two rebuild checks ({} times since the last health check)",
-                                     overrun, sys.skin, overruns));
+    conditions.push_back(
+        fmt::format("a grain moved {:.3g} d since the last neighbour-list build, more than the skin "
+                    "{:.3g} d, between two rebuild checks ({} times since the last health check)",
+                    overrun, sys.skin, overruns));
   if (!std::isfinite(gap) || !std::isfinite(w.vz_top) || !std::isfinite(w.vx_top))
-    conditions.push_back(fmt::format("non-finite wall state (z_top = {}, z_bottom = {}, vz_top = {})", w.z_top,
-                                     w.z_bottom, w.vz_top));
+    conditions.push_back(
+        fmt::format("non-finite wall state (z_top = {}, z_bottom = {}, vz_top = {})", w.z_top, w.z_bottom, w.vz_top));
   else if (gap > config_.gap_max * reference_gap_ || gap <= 0 ||
            (lower_gap_bound_ && gap < config_.gap_min * reference_gap_))
-    conditions.push_back(fmt::format("the wall gap z_top - z_bottom = {:.6g} d left its range [{:.6g}, {:.6g}] d "
-                                     "(check.gap_min, gap_max times {:.6g} d at the start of the {} phase)",
-                                     gap, lower_gap_bound_ ? config_.gap_min * reference_gap_ : 0.0,
-                                     config_.gap_max * reference_gap_, reference_gap_, phase_));
+    conditions.push_back(
+        fmt::format("the wall gap z_top - z_bottom = {:.6g} d left its range [{:.6g}, {:.6g}] d "
+                    "(check.gap_min, gap_max times {:.6g} d at the start of the {} phase)",
+                    gap, lower_gap_bound_ ? config_.gap_min * reference_gap_ : 0.0, config_.gap_max * reference_gap_,
+                    reference_gap_, phase_));
   if (kinetic_energy != nullptr) {
     const double ke = *kinetic_energy;
     const double base = std::max(last_ke_, ke_floor_);
     if (!std::isfinite(ke)) {
       conditions.push_back(fmt::format("non-finite kinetic energy {}", ke));
     } else if (last_ke_ >= 0 && ke > config_.ke_jump * base) {
-      conditions.push_back(fmt::format("the kinetic energy jumped from {:.4g} to {:.4g} within one thermo interval, "
-                                       "more than check.ke_jump = {:.3g} times max(previous, N p d^3 = {:.4g})",
-                                       last_ke_, ke, config_.ke_jump, ke_floor_));
+      conditions.push_back(
+          fmt::format("the kinetic energy jumped from {:.4g} to {:.4g} within one thermo interval, "
+                      "more than check.ke_jump = {:.3g} times max(previous, N p d^3 = {:.4g})",
+                      last_ke_, ke, config_.ke_jump, ke_floor_));
     }
     last_ke_ = ke;
   }
@@ -215,7 +224,8 @@ std::optional<BlowUp> HealthMonitor::check(const CheckedSystem& sys, std::int64_
     std::partial_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k), order.end(),
                       [&](int a, int c) { return speed2(a) > speed2(c); });
     for (std::size_t r = 0; r < k; ++r)
-      b.grains.push_back(h.grain(order[r], fmt::format("speed {:.4g} d/t (among the fastest)", std::sqrt(speed2(order[r])))));
+      b.grains.push_back(
+          h.grain(order[r], fmt::format("speed {:.4g} d/t (among the fastest)", std::sqrt(speed2(order[r])))));
   }
   return b;
 }

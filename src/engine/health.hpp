@@ -40,11 +40,11 @@ struct OffendingContact {
 };
 
 struct BlowUp {
-  std::string phase;        // "preparation" or "shear"
-  std::int64_t step = 0;    // simulation steps since the run (or the resumed run) started
-  std::int64_t phase_step = 0;  // steps of this phase
-  double time = 0;          // drive clock
-  std::string condition;    // one line: the check that tripped, with the numbers
+  std::string phase;                       // "preparation" or "shear"
+  std::int64_t step = 0;                   // simulation steps since the run (or the resumed run) started
+  std::int64_t phase_step = 0;             // steps of this phase
+  double time = 0;                         // drive clock
+  std::string condition;                   // one line: the check that tripped, with the numbers
   std::vector<OffendingGrain> grains;      // at most kMaxReported
   std::vector<OffendingContact> contacts;  // of those grains (touching or not yet apart)
   std::string summary() const;             // the message printed to stderr (several lines)
@@ -65,12 +65,12 @@ struct CheckedSystem {
   const ContactList* list = nullptr;
   SystemSlice slice;
   WallState walls;
-  std::int64_t step = 0;             // steps the system has taken (BlowUp::step)
+  std::int64_t step = 0;  // steps the system has taken (BlowUp::step)
   double skin = 0;
-  std::int64_t skin_overruns = 0;    // since the last check (NeighborList::skin_overruns)
+  std::int64_t skin_overruns = 0;  // since the last check (NeighborList::skin_overruns)
   double largest_overrun = 0;
   std::function<DeviceView<double* [3]>()> pair_forces;  // every listed pair's force, on a failed check
-  KernelSetName kernels = default_kernel_set();           // whose execution space runs the check
+  KernelSetName kernels = default_kernel_set();          // whose execution space runs the check
 };
 // A lone simulation's: everything but the walls (the check downloads them).
 CheckedSystem checked_system(Simulation& sim);

@@ -27,14 +27,16 @@ void check_packing_matches(const Config& config, const PackingData& packing, con
   std::int64_t count[3] = {0, 0, 0};
   for (const HostGrain& g : packing.grains) ++count[g.type];
   if (count[free_grain] != config.grains.count)
-    throw std::runtime_error(fmt::format("{}: the packing has {} free grains, the scene has "
-                                         "grains.count = {}",
-                                         what, count[free_grain], config.grains.count));
+    throw std::runtime_error(
+        fmt::format("{}: the packing has {} free grains, the scene has "
+                    "grains.count = {}",
+                    what, count[free_grain], config.grains.count));
   const int per_wall = config.derived.wall_grains_per_wall;
   if (count[bottom_wall_grain] != per_wall || count[top_wall_grain] != per_wall)
-    throw std::runtime_error(fmt::format("{}: the packing has {} bottom-wall and {} top-wall grains, "
-                                         "the scene has {} per wall ((cell.L / walls.spacing)^2)",
-                                         what, count[bottom_wall_grain], count[top_wall_grain], per_wall));
+    throw std::runtime_error(
+        fmt::format("{}: the packing has {} bottom-wall and {} top-wall grains, "
+                    "the scene has {} per wall ((cell.L / walls.spacing)^2)",
+                    what, count[bottom_wall_grain], count[top_wall_grain], per_wall));
   // The grains themselves must be the scene's: its density, its size distribution, its wall
   // grains (the run and run.h5 take these from the scene, so a packing that contradicts
   // them would run silently as something else).
@@ -49,9 +51,10 @@ void check_packing_matches(const Config& config, const PackingData& packing, con
     const double d = 2 * grain.radius;
     const double mass = g.density * 4.0 / 3.0 * pi * grain.radius * grain.radius * grain.radius;
     if (!same(grain.mass, mass))
-      throw std::runtime_error(fmt::format("{}: grain id {} has mass {}, but its diameter {} and grains.density = {} "
-                                           "give {}",
-                                           what, id, grain.mass, d, g.density, mass));
+      throw std::runtime_error(
+          fmt::format("{}: grain id {} has mass {}, but its diameter {} and grains.density = {} "
+                      "give {}",
+                      what, id, grain.mass, d, g.density, mass));
     std::string expected;
     if (grain.type != free_grain) {
       if (!same(d, config.walls.diameter)) expected = fmt::format("walls.diameter = {}", config.walls.diameter);
@@ -59,10 +62,11 @@ void check_packing_matches(const Config& config, const PackingData& packing, con
       if (!same(d, 1.0)) expected = "1 (grains.distribution = \"monodisperse\")";
     } else if (g.distribution == SizeDistribution::bidisperse) {
       if (!same(d, g.diameter_small) && !same(d, g.diameter_large))
-        expected = fmt::format("grains.diameter_small = {} or grains.diameter_large = {}", g.diameter_small,
-                               g.diameter_large);
+        expected =
+            fmt::format("grains.diameter_small = {} or grains.diameter_large = {}", g.diameter_small, g.diameter_large);
     } else if (!(d >= g.diameter_min * (1 - 1e-9) && d <= g.diameter_max * (1 + 1e-9))) {
-      expected = fmt::format("in [grains.diameter_min, grains.diameter_max] = [{}, {}]", g.diameter_min, g.diameter_max);
+      expected =
+          fmt::format("in [grains.diameter_min, grains.diameter_max] = [{}, {}]", g.diameter_min, g.diameter_max);
     }
     if (!expected.empty())
       throw std::runtime_error(fmt::format("{}: {} grain id {} has diameter {}; the scene's are {}", what,

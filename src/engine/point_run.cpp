@@ -32,7 +32,8 @@ RunFileInfo run_file_info(const Config& config, const std::string& run_id, Kerne
   info.run_id = run_id;
   info.scene_hash = scene_hash_of(info.parameters_toml);
   info.tremor_version = version_string;
-  info.kokkos_version = fmt::format("{}.{}.{}", KOKKOS_VERSION / 10000, (KOKKOS_VERSION / 100) % 100, KOKKOS_VERSION % 100);
+  info.kokkos_version =
+      fmt::format("{}.{}.{}", KOKKOS_VERSION / 10000, (KOKKOS_VERSION / 100) % 100, KOKKOS_VERSION % 100);
   info.backend = backend_name();
   info.threads = ExecSpace().concurrency();
   info.kernels = kernel_set_label(kernels);
@@ -57,13 +58,13 @@ std::optional<ResumeData> read_resume(const RunOptions& options) {
   namespace fs = std::filesystem;
   const fs::path dir(options.out_dir);
   std::error_code ec;
-  if (!fs::is_directory(dir, ec))
-    throw std::runtime_error(fmt::format("--resume {}: no such directory", dir.string()));
+  if (!fs::is_directory(dir, ec)) throw std::runtime_error(fmt::format("--resume {}: no such directory", dir.string()));
   const fs::path path = checkpoint_path(dir);
   if (!fs::exists(path, ec))
-    throw std::runtime_error(fmt::format("--resume {}: there is no {} (the run wrote no checkpoint: it stopped "
-                                         "before its first one, or output.checkpoint_every = 0)",
-                                         dir.string(), path.string()));
+    throw std::runtime_error(
+        fmt::format("--resume {}: there is no {} (the run wrote no checkpoint: it stopped "
+                    "before its first one, or output.checkpoint_every = 0)",
+                    dir.string(), path.string()));
   ResumeData data;
   data.what = fmt::format("checkpoint file '{}'", path.string());
   data.checkpoint = read_checkpoint(path.string());
@@ -71,28 +72,30 @@ std::optional<ResumeData> read_resume(const RunOptions& options) {
   try {
     data.config = parse_config(c.config_toml, path.string() + ":/config/toml");
   } catch (const ConfigError& e) {
-    throw std::runtime_error(fmt::format("checkpoint file '{}': its configuration is not valid: {}", path.string(),
-                                         e.what()));
+    throw std::runtime_error(
+        fmt::format("checkpoint file '{}': its configuration is not valid: {}", path.string(), e.what()));
   }
   const Config& config = data.config;
   if (config.derived.shear_steps != c.shear_steps_total)
-    throw std::runtime_error(fmt::format("checkpoint file '{}': its configuration resolves to {} shear steps, the "
-                                         "checkpoint recorded {} (written by Tremor {}, this is {})",
-                                         path.string(), config.derived.shear_steps, c.shear_steps_total,
-                                         c.tremor_version, version_string));
+    throw std::runtime_error(
+        fmt::format("checkpoint file '{}': its configuration resolves to {} shear steps, the "
+                    "checkpoint recorded {} (written by Tremor {}, this is {})",
+                    path.string(), config.derived.shear_steps, c.shear_steps_total, c.tremor_version, version_string));
   // The checkpoint and run.h5 must be of one run, finished or not (a checkpoint copied in
   // from another run is refused, never taken as this run's).
   if (c.format_version >= 3) {
     const std::string run_h5 = (dir / "run.h5").string();
     const std::string id = read_run_id(run_h5);
     if (id != c.run_id)
-      throw std::runtime_error(fmt::format("--resume {}: {} belongs to run {}, {} to run {}: they are not of one run "
-                                           "(was a file copied in from another run?)",
-                                           dir.string(), path.string(), c.run_id, run_h5, id.empty() ? "none" : id));
+      throw std::runtime_error(
+          fmt::format("--resume {}: {} belongs to run {}, {} to run {}: they are not of one run "
+                      "(was a file copied in from another run?)",
+                      dir.string(), path.string(), c.run_id, run_h5, id.empty() ? "none" : id));
   } else {
-    data.warnings.push_back(fmt::format("{} was written by Tremor {} without checksums or a run identity "
-                                        "(format_version {}): it cannot be checked for damage, nor against run.h5",
-                                        path.string(), c.tremor_version, c.format_version));
+    data.warnings.push_back(
+        fmt::format("{} was written by Tremor {} without checksums or a run identity "
+                    "(format_version {}): it cannot be checked for damage, nor against run.h5",
+                    path.string(), c.tremor_version, c.format_version));
   }
   if (c.shear_steps_done >= c.shear_steps_total) {
     if (!options.quiet)
@@ -104,17 +107,20 @@ std::optional<ResumeData> read_resume(const RunOptions& options) {
   }
   const int threads = ExecSpace().concurrency();
   if (options.kernels && c.kernels != kernel_set_label(*options.kernels))
-    data.warnings.push_back(fmt::format("the run was checkpointed with --kernels {} and resumes with --kernels {}: its "
-                                        "results will not be bit-identical to an uninterrupted run",
-                                        c.kernels, kernel_set_label(*options.kernels)));
+    data.warnings.push_back(
+        fmt::format("the run was checkpointed with --kernels {} and resumes with --kernels {}: its "
+                    "results will not be bit-identical to an uninterrupted run",
+                    c.kernels, kernel_set_label(*options.kernels)));
   if (c.backend != backend_name() || c.threads != threads)
-    data.warnings.push_back(fmt::format("the run was checkpointed on {} with {} threads and resumes on {} with {}: its "
-                                        "results will not be bit-identical to an uninterrupted run",
-                                        c.backend, c.threads, backend_name(), threads));
+    data.warnings.push_back(
+        fmt::format("the run was checkpointed on {} with {} threads and resumes on {} with {}: its "
+                    "results will not be bit-identical to an uninterrupted run",
+                    c.backend, c.threads, backend_name(), threads));
   if (config.output.snapshot_every > 0 && c.snapshots == 0)
-    throw std::runtime_error(fmt::format("checkpoint file '{}': output.snapshot_every = {} but no snapshots were "
-                                         "recorded",
-                                         path.string(), config.output.snapshot_every));
+    throw std::runtime_error(
+        fmt::format("checkpoint file '{}': output.snapshot_every = {} but no snapshots were "
+                    "recorded",
+                    path.string(), config.output.snapshot_every));
   check_packing_matches(config, c.packing, data.what);
   return data;
 }
@@ -125,9 +131,10 @@ std::optional<PackingData> start_of_run(const Config& config, std::vector<std::s
   PackingData packing = read_prepared_packing(config);
   check_packing_matches(config, packing, "prepare.packing = " + config.prepare.packing);
   if (packing.format_version < 2)
-    warnings.push_back(fmt::format("prepare.packing = {} was written by Tremor {} without checksums "
-                                   "(format_version 1): damage to it cannot be detected",
-                                   config.prepare.packing, packing.tremor_version));
+    warnings.push_back(
+        fmt::format("prepare.packing = {} was written by Tremor {} without checksums "
+                    "(format_version 1): damage to it cannot be detected",
+                    config.prepare.packing, packing.tremor_version));
   return packing;
 }
 
@@ -139,13 +146,13 @@ HostScene initial_scene(const Config& config, const std::optional<PackingData>& 
 void PointRun::open_log(const std::string& first_line) {
   const std::string kokkos =
       fmt::format("{}.{}.{}", KOKKOS_VERSION / 10000, (KOKKOS_VERSION / 100) % 100, KOKKOS_VERSION % 100);
-  messages_.open_log(dir_ / "run.log",
-                     {first_line,
-                      "command: " + (command_line().empty() ? std::string("(the engine called as a library)")
-                                                            : command_line()),
-                      fmt::format("tremor {} (Kokkos {}), {}", version_string, kokkos, kernels_line(sys_.kernels())),
-                      fmt::format("scene_hash {}, run_id {}", scene_hash_of(to_toml(config_)),
-                                  run_id_.empty() ? std::string("none") : run_id_)});
+  messages_.open_log(
+      dir_ / "run.log",
+      {first_line,
+       "command: " + (command_line().empty() ? std::string("(the engine called as a library)") : command_line()),
+       fmt::format("tremor {} (Kokkos {}), {}", version_string, kokkos, kernels_line(sys_.kernels())),
+       fmt::format("scene_hash {}, run_id {}", scene_hash_of(to_toml(config_)),
+                   run_id_.empty() ? std::string("none") : run_id_)});
   for (const std::string& w : warnings_) messages_.warning(w, warning_step_);
   warnings_.clear();
 }
@@ -164,8 +171,8 @@ void NewRun::start() {
   file_ = std::make_unique<RunFile>((dir_ / "run.h5").string(), run_file_info(config_, run_id_, sys_.kernels()));
   open_log("tremor run: a new run in " + dir_.string());
   attach_file();
-  progress_ = std::make_unique<Progress>(config_.output.progress_interval, options_.quiet, sys_.grain_count(),
-                                         &messages_);
+  progress_ =
+      std::make_unique<Progress>(config_.output.progress_interval, options_.quiet, sys_.grain_count(), &messages_);
   messages_.say(fmt::format("tremor: {} grains, {}", sys_.grain_count(), kernels_line(sys_.kernels())));
   if (packing_ != nullptr) {
     ThermoRecord r = sys_.thermo();  // the one phase-0 record: the packing as read
@@ -266,17 +273,18 @@ void ResumedRun::start() {
     const bool same = times.size() == c.snapshot_times.size() &&
                       std::memcmp(times.data(), c.snapshot_times.data(), times.size() * sizeof(double)) == 0;
     if (!same)
-      throw std::runtime_error(fmt::format("run file '{}': the snapshot times differ from those of {} (the file "
-                                           "belongs to another run)",
-                                           run_path.string(), checkpoint_path(dir_).string()));
+      throw std::runtime_error(
+          fmt::format("run file '{}': the snapshot times differ from those of {} (the file "
+                      "belongs to another run)",
+                      run_path.string(), checkpoint_path(dir_).string()));
     run.snapshot_steps = c.snapshot_steps;
   }
   if (config_.output.contacts_every > 0)
     run.contacts = std::make_unique<ContactSnapshotWriter>(file_->file_id(), c.contact_frames);
-  progress_ = std::make_unique<Progress>(config_.output.progress_interval, options_.quiet, sys_.grain_count(),
-                                         &messages_);
-  messages_.say(fmt::format("tremor: resuming {} at shear step {} of {} (strain {:.4g}), {}", dir_.string(),
-                            run.done, c.shear_steps_total, sys_.walls().strain, kernels_line(sys_.kernels())));
+  progress_ =
+      std::make_unique<Progress>(config_.output.progress_interval, options_.quiet, sys_.grain_count(), &messages_);
+  messages_.say(fmt::format("tremor: resuming {} at shear step {} of {} (strain {:.4g}), {}", dir_.string(), run.done,
+                            c.shear_steps_total, sys_.walls().strain, kernels_line(sys_.kernels())));
   progress_->restart_phase(run.done);
   shear_from_here();
 }

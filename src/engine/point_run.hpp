@@ -43,7 +43,7 @@ HostScene initial_scene(const Config& config, const std::optional<PackingData>& 
 struct ResumeData {
   Config config;
   CheckpointData checkpoint;
-  std::string what;  // "checkpoint file 'DIR/checkpoint.h5'", for messages
+  std::string what;                   // "checkpoint file 'DIR/checkpoint.h5'", for messages
   std::vector<std::string> warnings;  // of the checks, said when the run starts
 };
 

@@ -41,8 +41,8 @@ std::int64_t Preparation::steps_to_event() const {
                                                                  : k * period;
   };
   const std::int64_t check_every = config_.check.enabled ? config_.check.every : config_.output.thermo_every;
-  return std::min({next_multiple(config_.output.thermo_every), next_multiple(check_every),
-                   next_multiple(kSettleEvery), config_.prepare.max_steps}) -
+  return std::min({next_multiple(config_.output.thermo_every), next_multiple(check_every), next_multiple(kSettleEvery),
+                   config_.prepare.max_steps}) -
          steps_;
 }
 
@@ -95,9 +95,10 @@ void Preparation::blown_up(const BlowUp& blowup) {
   file_.flush();
   const std::string dump = (dir_ / "blowup.h5").string();
   write_blowup_dump(dump, blowup);
-  throw BlowUpError(fmt::format("{}\nwrote {} (the grains above and their contacts); no checkpoint: the shear "
-                                "had not started. run.h5 holds every row before step {}.",
-                                blowup.summary(), dump, steps_));
+  throw BlowUpError(
+      fmt::format("{}\nwrote {} (the grains above and their contacts); no checkpoint: the shear "
+                  "had not started. run.h5 holds every row before step {}.",
+                  blowup.summary(), dump, steps_));
 }
 
 void Preparation::interrupted(std::int64_t at) {

@@ -14,9 +14,9 @@ namespace {
 
 // The files a run writes into its directory (and `tremor analyze` / `--plot` add), and the
 // earlier run that an unfinished --overwrite set aside.
-constexpr const char* kRunOutputs[] = {"run.h5",      "run.xdmf",      "run.log",           "packing.h5",
-                                       "final.h5",    "checkpoint.h5", "checkpoint.h5.tmp", "blowup.h5",
-                                       "analysis.h5", "profiles.png",  OverwrittenRun::kAside};
+constexpr const char* kRunOutputs[] = {
+    "run.h5",    "run.xdmf",    "run.log",      "packing.h5",          "final.h5", "checkpoint.h5", "checkpoint.h5.tmp",
+    "blowup.h5", "analysis.h5", "profiles.png", OverwrittenRun::kAside};
 
 // Bytes a run will write, roughly: thermo rows, samples, snapshots, and two checkpoints and
 // packings (a checkpoint is written next to the old one, then renamed).
@@ -27,7 +27,8 @@ double estimated_output_bytes(const Config& config) {
   const double thermo_rows = steps / static_cast<double>(config.output.thermo_every) + 1e4;
   const double layers = d.gap_estimate / config.sample.layer_thickness + 16;
   const double samples = steps / static_cast<double>(config.sample.every);
-  const double snapshots = config.output.snapshot_every > 0 ? steps / static_cast<double>(config.output.snapshot_every) : 0;
+  const double snapshots =
+      config.output.snapshot_every > 0 ? steps / static_cast<double>(config.output.snapshot_every) : 0;
   const double per_grain_state = 20 * 8, per_grain_contacts = 6 * 5 * 8;
   return thermo_rows * 24 * 8 + samples * (layers + 1) * 65 * 8 + snapshots * grains * 14 * 8 +
          4 * grains * (per_grain_state + per_grain_contacts);
@@ -47,7 +48,6 @@ files::DirectoryLock lock_run_directory(const std::filesystem::path& dir, const 
   return files::DirectoryLock(dir, owner);
 }
 
-
 std::vector<std::string> prepare_output_directory(const Config& config, const std::filesystem::path& dir,
                                                   bool overwrite) {
   namespace fs = std::filesystem;
@@ -60,9 +60,10 @@ std::vector<std::string> prepare_output_directory(const Config& config, const st
   if (!found.empty() && !overwrite) {
     std::string list = found.front();
     for (std::size_t k = 1; k < found.size(); ++k) list += ", " + found[k];
-    throw ConfigError(fmt::format("--out {} already holds a run ({}); pass --overwrite to replace it, or `tremor run "
-                                  "--resume {}` to continue it",
-                                  dir.string(), list, dir.string()));
+    throw ConfigError(
+        fmt::format("--out {} already holds a run ({}); pass --overwrite to replace it, or `tremor run "
+                    "--resume {}` to continue it",
+                    dir.string(), list, dir.string()));
   }
   fs::create_directories(dir, ec);
   if (ec) throw std::runtime_error(fmt::format("cannot create output directory {}: {}", dir.string(), ec.message()));
@@ -74,17 +75,19 @@ std::vector<std::string> prepare_output_directory(const Config& config, const st
     if (f != nullptr) std::fclose(f);
     fs::remove(probe, ec);
     if (!ok)
-      throw std::runtime_error(fmt::format("cannot write into the output directory {}: {}", dir.string(),
-                                           std::strerror(error)));
+      throw std::runtime_error(
+          fmt::format("cannot write into the output directory {}: {}", dir.string(), std::strerror(error)));
   }
   const fs::space_info space = fs::space(dir, ec);
   const double need = estimated_output_bytes(config);
   if (!ec && static_cast<double>(space.available) < need)
-    throw std::runtime_error(fmt::format("the output directory {} has {:.3g} MB free; the run will write about {:.3g} MB "
-                                         "(thermo rows, samples, snapshots, checkpoints){}",
-                                         dir.string(), static_cast<double>(space.available) / 1e6, need / 1e6,
-                                         found.empty() ? "" : "; --overwrite keeps the earlier run until the new "
-                                                              "one's first checkpoint: remove it first to make room"));
+    throw std::runtime_error(
+        fmt::format("the output directory {} has {:.3g} MB free; the run will write about {:.3g} MB "
+                    "(thermo rows, samples, snapshots, checkpoints){}",
+                    dir.string(), static_cast<double>(space.available) / 1e6, need / 1e6,
+                    found.empty() ? ""
+                                  : "; --overwrite keeps the earlier run until the new "
+                                    "one's first checkpoint: remove it first to make room"));
   return found;
 }
 
@@ -104,7 +107,8 @@ OverwrittenRun::OverwrittenRun(const std::filesystem::path& dir, const std::vect
     else
       fs::rename(dir / name, aside_ / name, ec);
     if (ec)
-      throw std::runtime_error(fmt::format("--overwrite: cannot move {} aside: {}", (dir / name).string(), ec.message()));
+      throw std::runtime_error(
+          fmt::format("--overwrite: cannot move {} aside: {}", (dir / name).string(), ec.message()));
   }
   active_ = true;
 }

@@ -47,8 +47,8 @@ void RunMessages::log(const std::string& text) {
   // A log that could not be written (RunLog said so on stderr) is a warning of the run too.
   if (log_.failed() && !log_failure_stored_) {
     log_failure_stored_ = true;
-    const std::string warning = fmt::format("cannot write {}: {}; the run goes on without it", log_.path(),
-                                            log_.failure());
+    const std::string warning =
+        fmt::format("cannot write {}: {}; the run goes on without it", log_.path(), log_.failure());
     if (file_ != nullptr)
       file_->append_warning(-1, warning);
     else

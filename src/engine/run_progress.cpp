@@ -32,11 +32,11 @@ void Progress::report(const char* phase, std::int64_t done, std::int64_t total, 
   last_ = now;
   last_done_ = done;
   const double eta = total > 0 && rate > 0 ? static_cast<double>(total - done) / rate : NAN;
-  const std::string text =
-      fmt::format("{:8} step {:>10}/{:<10} strain {:8.4f}  {:9.3g} steps/s  {:9.3g} p-steps/s  ETA {}  "
-                  "mu_wall {:7.4f}  KE {:9.3e}",
-                  phase, done, total > 0 ? fmt::format("{}", total) : std::string("?"), r.strain, rate,
-                  rate * particles_, format_duration(eta), r.mu_wall, r.ke_translational);
+  const std::string text = fmt::format(
+      "{:8} step {:>10}/{:<10} strain {:8.4f}  {:9.3g} steps/s  {:9.3g} p-steps/s  ETA {}  "
+      "mu_wall {:7.4f}  KE {:9.3e}",
+      phase, done, total > 0 ? fmt::format("{}", total) : std::string("?"), r.strain, rate, rate * particles_,
+      format_duration(eta), r.mu_wall, r.ke_translational);
   if (!quiet_) std::fprintf(stderr, "%s\n", text.c_str());
   if (messages_ != nullptr) messages_->log(text);
 }

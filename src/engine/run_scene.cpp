@@ -33,7 +33,8 @@ int run_scene(const Config& config, const RunOptions& options, const RunFaults& 
   SignalGuard signals;
   std::vector<std::string> warnings;
   const std::optional<PackingData> packing = start_of_run(config, warnings);
-  Simulation sim = new_simulation(initial_scene(config, packing), config, options.kernels.value_or(default_kernel_set()));
+  Simulation sim =
+      new_simulation(initial_scene(config, packing), config, options.kernels.value_or(default_kernel_set()));
   OverwrittenRun overwritten;
   if (!earlier.empty()) overwritten = OverwrittenRun(options.out_dir, earlier, options.quiet);
   LoneSystem system(sim);

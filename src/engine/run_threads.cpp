@@ -85,7 +85,8 @@ int checked_kokkos_threads(int requested) {
   // Kokkos reads KOKKOS_NUM_THREADS (and refuses a bad one itself, by aborting): checked here.
   if (const auto kokkos = environment_count("KOKKOS_NUM_THREADS", valid); kokkos || !valid) {
     if (!valid)
-      throw ConfigError(fmt::format("KOKKOS_NUM_THREADS = \"{}\": not a thread count", std::getenv("KOKKOS_NUM_THREADS")));
+      throw ConfigError(
+          fmt::format("KOKKOS_NUM_THREADS = \"{}\": not a thread count", std::getenv("KOKKOS_NUM_THREADS")));
     check_host_threads(*kokkos, "KOKKOS_NUM_THREADS");
     return 0;
   }

@@ -71,16 +71,19 @@ void write_checkpoint_file(ShearRun& run) {
   std::string saved;
   if (run.last_good) {
     write_checkpoint(checkpoint_path(run.dir).string(), *run.last_good);
-    saved = fmt::format("{} holds the state at shear step {}, the last passed check (`tremor run --resume {}` "
-                        "continues from it; not bit-identical to an uninterrupted run)",
-                        checkpoint_path(run.dir).string(), run.last_good->shear_steps_done, run.dir.string());
+    saved = fmt::format(
+        "{} holds the state at shear step {}, the last passed check (`tremor run --resume {}` "
+        "continues from it; not bit-identical to an uninterrupted run)",
+        checkpoint_path(run.dir).string(), run.last_good->shear_steps_done, run.dir.string());
   } else {
-    saved = "no last-good state was kept (check.keep_last_good = false, or the first check failed); "
-            "checkpoint.h5, if any, is the last regular one";
+    saved =
+        "no last-good state was kept (check.keep_last_good = false, or the first check failed); "
+        "checkpoint.h5, if any, is the last regular one";
   }
-  throw BlowUpError(fmt::format("{}\nwrote {} (the grains above and their contacts); {}. run.h5 holds every row "
-                                "before shear step {}.",
-                                blowup.summary(), dump, saved, run.done));
+  throw BlowUpError(
+      fmt::format("{}\nwrote {} (the grains above and their contacts); {}. run.h5 holds every row "
+                  "before shear step {}.",
+                  blowup.summary(), dump, saved, run.done));
 }
 
 // A checkpoint in the shear loop: run.h5 on disk up to this step, then the same rebuild as
@@ -262,12 +265,11 @@ bool ShearLoop::finish() {
   if (first_ == 0) wrote += ", " + (run.dir / "packing.h5").string();
   wrote += ", " + final_path.string();
   if (checkpoint_every > 0) wrote += ", " + checkpoint_path(run.dir).string();
-  run.messages->say(fmt::format("done: {} + {} shear steps{}, {} grains, {:.3g} p-steps/s in the shear phase, {} "
-                                "neighbour rebuilds; wrote {}",
-                                preparation_text(run), run.done,
-                                first_ > 0 ? fmt::format(" (resumed at {})", first_) : "", sim.grain_count(),
-                                seconds > 0 ? static_cast<double>(steps) * sim.grain_count() / seconds : 0.0,
-                                last_.rebuilds, wrote));
+  run.messages->say(fmt::format(
+      "done: {} + {} shear steps{}, {} grains, {:.3g} p-steps/s in the shear phase, {} "
+      "neighbour rebuilds; wrote {}",
+      preparation_text(run), run.done, first_ > 0 ? fmt::format(" (resumed at {})", first_) : "", sim.grain_count(),
+      seconds > 0 ? static_cast<double>(steps) * sim.grain_count() / seconds : 0.0, last_.rebuilds, wrote));
   return true;
 }
 

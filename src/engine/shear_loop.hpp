@@ -72,7 +72,7 @@ struct ShearRun {
   std::int64_t step_offset = 0;
   std::int64_t rebuild_offset = 0;
   ShearStart shear_start;  // the run's step and time when the shear started (run_file.hpp)
-  std::int64_t done = 0;  // shear steps taken
+  std::int64_t done = 0;   // shear steps taken
   HealthMonitor* health = nullptr;
   std::optional<CheckpointData> last_good;  // the state at the last passed check (check.keep_last_good)
   double shear_start_gap = 0;               // z_top - z_bottom when the shear started

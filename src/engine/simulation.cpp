@@ -29,8 +29,8 @@ double max_radius(const Grains& g) {
 
 }  // namespace
 
-Simulation::Simulation(State state, Damping damping, bool friction, double skin, KernelChoice variant,
-                       double near_skin, KernelSetName kernels)
+Simulation::Simulation(State state, Damping damping, bool friction, double skin, KernelChoice variant, double near_skin,
+                       KernelSetName kernels)
     : state_(std::move(state)),
       damping_(damping),
       friction_(friction),
@@ -115,7 +115,8 @@ ContactFrame Simulation::contacts() const {
     with_contact_law(damping_, friction_, [&](auto tag) {
       using Law = typename decltype(tag)::type;
       const ContactList& list = neighbors_.contacts();
-      out = gather_contacts<Set>(state_, list, StoredPairForce<Law>(state_, list, predicted_), whole_slice(state_, list));
+      out =
+          gather_contacts<Set>(state_, list, StoredPairForce<Law>(state_, list, predicted_), whole_slice(state_, list));
     });
   });
   return out;
@@ -200,8 +201,8 @@ std::size_t set_contact_history(const State& state, ContactList& list, const Sys
   for (std::size_t k = 1; k < index.size(); ++k)
     if (index[k].first == index[k - 1].first)
       throw std::invalid_argument("set_contact_history: two entries for the pair (" +
-                                  std::to_string(index[k].first.first) + ", " +
-                                  std::to_string(index[k].first.second) + ")");
+                                  std::to_string(index[k].first.first) + ", " + std::to_string(index[k].first.second) +
+                                  ")");
   if (slice.pairs() == 0) return entries.size();
   const int g0 = slice.grain_begin;
   auto id = host_rows(state.grains.id, g0, slice.grain_end);
@@ -224,9 +225,8 @@ std::size_t set_contact_history(const State& state, ContactList& list, const Sys
     for (int c = 0; c < 3; ++c) shear(p, c) = h[c];
   }
   Kokkos::deep_copy(shear_rows, shear);
-  with_kernel_set(kernels, [&](auto tag) {
-    list.mark_active<typename decltype(tag)::type>(slice.pair_begin, slice.pair_end);
-  });
+  with_kernel_set(kernels,
+                  [&](auto tag) { list.mark_active<typename decltype(tag)::type>(slice.pair_begin, slice.pair_end); });
   return entries.size() - matched;
 }
 

@@ -29,8 +29,7 @@ enum class KernelChoice { specialised, general };
 // system of an ensemble), by the ids its grains have alone (id_a < id_b), for the pairs
 // whose history is not zero (every bit of every component), in list order. Copies the list
 // to the host.
-std::vector<ContactHistoryEntry> contact_history(const State& state, const ContactList& list,
-                                                 const SystemSlice& slice);
+std::vector<ContactHistoryEntry> contact_history(const State& state, const ContactList& list, const SystemSlice& slice);
 // Replaces the history of every pair of the slice by that of the entry with the same two ids
 // (ids alone; either order: (b, a) gets the opposite shear), or by zero if there is none.
 // Entries whose pair is not listed are ignored; returns how many were. Throws
@@ -102,7 +101,7 @@ class Simulation {
   void set_params(const SystemParams& params);
   void set_walls(const WallState& walls);
   SystemParams params() const { return state_.params_host(0); }
-  WallState walls();   // downloads
+  WallState walls();  // downloads
 
   // The kernel set in use, and the execution space its kernels launch on.
   KernelSetName kernels() const { return kernels_; }

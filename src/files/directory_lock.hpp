@@ -52,13 +52,15 @@ class DirectoryLock {
         const std::string holder = read_owner();
         close();
         if (error == EWOULDBLOCK)
-          throw ConfigError(fmt::format("{} is in use by another tremor process ({}); wait for it to end or stop "
-                                        "it (its lock: {})",
-                                        dir.string(), holder.empty() ? "pid unknown" : holder, path_.string()));
+          throw ConfigError(
+              fmt::format("{} is in use by another tremor process ({}); wait for it to end or stop "
+                          "it (its lock: {})",
+                          dir.string(), holder.empty() ? "pid unknown" : holder, path_.string()));
         throw std::runtime_error(fmt::format("cannot lock {}: {}", path_.string(), std::strerror(error)));
       }
       // The file locked must still be the one of that name (not removed and made again meanwhile).
-      struct stat held {}, named {};
+      struct stat held {
+      }, named{};
       if (::fstat(fd_, &held) == 0 && ::stat(path_.c_str(), &named) == 0 && held.st_ino == named.st_ino &&
           held.st_dev == named.st_dev) {
         write_owner(owner);

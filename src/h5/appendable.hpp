@@ -57,8 +57,8 @@ class AppendableDataset final : public AppendableColumn {
  public:
   // Creates dataset `name` in `parent` with zero rows. `row_shape` is empty for scalar rows
   // (a 1-D dataset) or e.g. {3} for [n][3]. `object` is its full path, for error messages.
-  AppendableDataset(hid_t parent, const std::string& name, std::vector<hsize_t> row_shape,
-                    hsize_t chunk_rows, std::string object)
+  AppendableDataset(hid_t parent, const std::string& name, std::vector<hsize_t> row_shape, hsize_t chunk_rows,
+                    std::string object)
       : row_shape_(std::move(row_shape)), object_(std::move(object)) {
     if (chunk_rows == 0) throw std::invalid_argument("chunk_rows = 0 for " + object_);
     std::vector<hsize_t> dims{0}, max_dims{H5S_UNLIMITED}, chunk{chunk_rows};
@@ -70,16 +70,15 @@ class AppendableDataset final : public AppendableColumn {
       row_size_ *= static_cast<std::size_t>(extent);
     }
     const int rank = static_cast<int>(dims.size());
-    const auto space = h5_take<H5Dataspace>(
-        H5Screate_simple(rank, dims.data(), max_dims.data()), "H5Screate_simple", object_);
-    const auto create = h5_take<H5PropertyList>(H5Pcreate(H5P_DATASET_CREATE), "H5Pcreate",
-                                                object_);
+    const auto space =
+        h5_take<H5Dataspace>(H5Screate_simple(rank, dims.data(), max_dims.data()), "H5Screate_simple", object_);
+    const auto create = h5_take<H5PropertyList>(H5Pcreate(H5P_DATASET_CREATE), "H5Pcreate", object_);
     h5_check(H5Pset_chunk(create.get(), rank, chunk.data()), "H5Pset_chunk", object_);
     // Every chunk carries a checksum: a damaged row is refused when read, not used.
     h5_check(H5Pset_fletcher32(create.get()), "H5Pset_fletcher32", object_);
-    dataset_ = h5_take<H5Dataset>(H5Dcreate2(parent, name.c_str(), H5Types<T>::file(),
-                                             space.get(), H5P_DEFAULT, create.get(), H5P_DEFAULT),
-                                  "H5Dcreate2", object_);
+    dataset_ = h5_take<H5Dataset>(
+        H5Dcreate2(parent, name.c_str(), H5Types<T>::file(), space.get(), H5P_DEFAULT, create.get(), H5P_DEFAULT),
+        "H5Dcreate2", object_);
     buffer_.reserve(static_cast<std::size_t>(chunk_rows) * row_size_);
     chunk_rows_ = chunk_rows;
   }
@@ -112,15 +111,13 @@ class AppendableDataset final : public AppendableColumn {
     const int rank = static_cast<int>(count.size());
     reserve_rows(dataset_.get(), written_, rows, chunk_rows_, row_size_ * sizeof(T));  // before HDF5 sees the rows
     h5_check(H5Dset_extent(dataset_.get(), extent.data()), "H5Dset_extent", object_);
-    const auto file_space =
-        h5_take<H5Dataspace>(H5Dget_space(dataset_.get()), "H5Dget_space", object_);
-    h5_check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr,
-                                 count.data(), nullptr),
+    const auto file_space = h5_take<H5Dataspace>(H5Dget_space(dataset_.get()), "H5Dget_space", object_);
+    h5_check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr),
              "H5Sselect_hyperslab", object_);
-    const auto memory_space = h5_take<H5Dataspace>(
-        H5Screate_simple(rank, count.data(), nullptr), "H5Screate_simple", object_);
-    h5_check(H5Dwrite(dataset_.get(), H5Types<T>::memory(), memory_space.get(), file_space.get(),
-                      H5P_DEFAULT, buffer_.data()),
+    const auto memory_space =
+        h5_take<H5Dataspace>(H5Screate_simple(rank, count.data(), nullptr), "H5Screate_simple", object_);
+    h5_check(H5Dwrite(dataset_.get(), H5Types<T>::memory(), memory_space.get(), file_space.get(), H5P_DEFAULT,
+                      buffer_.data()),
              "H5Dwrite", object_);
     written_ += rows;
     buffer_.clear();

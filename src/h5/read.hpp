@@ -59,9 +59,10 @@ inline std::uint64_t checked_element_count(hid_t dataset, const std::string& obj
   const hsize_t storage = H5Dget_storage_size(dataset);
   const double needed = static_cast<double>(elements) * static_cast<double>(element_size);
   if (static_cast<double>(storage) < needed)
-    throw std::runtime_error(fmt::format("{} has {} elements ({} bytes) but only {} bytes of data in the file "
-                                         "(damaged or incomplete file)",
-                                         object, elements, needed, storage));
+    throw std::runtime_error(
+        fmt::format("{} has {} elements ({} bytes) but only {} bytes of data in the file "
+                    "(damaged or incomplete file)",
+                    object, elements, needed, storage));
   return elements;
 }
 

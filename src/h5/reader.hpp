@@ -28,9 +28,7 @@ struct H5Reader {
   H5File file;
 
   std::string where(const std::string& object) const { return object + " in " + file_name; }
-  [[noreturn]] void fail(const std::string& message) const {
-    throw std::runtime_error(file_name + ": " + message);
-  }
+  [[noreturn]] void fail(const std::string& message) const { throw std::runtime_error(file_name + ": " + message); }
 
   bool exists(const std::string& path) const {
     // Check each prefix: H5Lexists fails (rather than returning 0) for a/b if a is absent.
@@ -75,8 +73,8 @@ struct H5Reader {
     const auto count = static_cast<std::size_t>(checked_element_count(dataset.get(), where(path)));
     out.values.resize(count);
     if (count > 0)
-      h5_check(H5Dread(dataset.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.values.data()),
-               "H5Dread", where(path));
+      h5_check(H5Dread(dataset.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.values.data()), "H5Dread",
+               where(path));
     return out;
   }
 
@@ -202,9 +200,9 @@ inline void open_hdf5_file(H5Reader& reader, const std::string& path) {
   if (id < 0) {
     const std::string detail = hdf5_error_message();
     static_cast<void>(H5Eclear2(H5E_DEFAULT));
-    throw std::runtime_error(fmt::format(
-        "{}: cannot be opened (damaged or truncated HDF5 file, or still open for writing?){}", path,
-        detail.empty() ? std::string() : ": " + detail));
+    throw std::runtime_error(
+        fmt::format("{}: cannot be opened (damaged or truncated HDF5 file, or still open for writing?){}", path,
+                    detail.empty() ? std::string() : ": " + detail));
   }
   reader.file = H5File(id);
 }

@@ -28,9 +28,8 @@ class RecordTable {
   // in error messages ("/thermo/time in out/run.h5").
   RecordTable(hid_t file, std::string path, hsize_t rows_per_write, std::string file_name)
       : path_(std::move(path)), file_name_(std::move(file_name)), rows_per_write_(rows_per_write) {
-    group_ = h5_take<H5Group>(
-        H5Gcreate2(file, path_.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "H5Gcreate2",
-        where(path_));
+    group_ = h5_take<H5Group>(H5Gcreate2(file, path_.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "H5Gcreate2",
+                              where(path_));
   }
 
   hid_t group() const { return group_.get(); }
@@ -39,26 +38,23 @@ class RecordTable {
   // or a pointer to the row's values (row_shape given, e.g. {3}). components > 0: the last
   // axis holds that many components of a vector or tensor (component_labels).
   template <class T, class Get>
-  void add_column(const std::string& name, std::vector<hsize_t> row_shape,
-                  const std::string& unit, const std::string& description, Get get, std::size_t components = 0) {
+  void add_column(const std::string& name, std::vector<hsize_t> row_shape, const std::string& unit,
+                  const std::string& description, Get get, std::size_t components = 0) {
     const std::string object = where(path_ + "/" + name);
-    auto dataset = std::make_unique<AppendableDataset<T>>(group_.get(), name, std::move(row_shape),
-                                                          rows_per_write_, object);
+    auto dataset =
+        std::make_unique<AppendableDataset<T>>(group_.get(), name, std::move(row_shape), rows_per_write_, object);
     write_unit_attribute(dataset->id(), unit, object);
     write_string_attribute(dataset->id(), "description", description, object);
     if (components > 0) write_components_attribute(dataset->id(), components, object);
     AppendableDataset<T>* target = dataset.get();
-    columns_.push_back({std::move(dataset), [target, get](const Record& record) {
-                          target->push(get(record));
-                        }});
+    columns_.push_back({std::move(dataset), [target, get](const Record& record) { target->push(get(record)); }});
   }
 
   // Buffers one row in every column; writes them all when rows_per_write rows are buffered.
   void append(const Record& record) {
     for (auto& column : columns_) column.push(record);
     ++rows_;
-    if (auto_write_ && !columns_.empty() && columns_.front().data->buffered_rows() >= rows_per_write_)
-      write_buffered();
+    if (auto_write_ && !columns_.empty() && columns_.front().data->buffered_rows() >= rows_per_write_) write_buffered();
   }
 
   // Every column or none: the room for all of them is reserved first (h5_space.hpp).

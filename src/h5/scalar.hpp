@@ -31,15 +31,14 @@ inline void check_no_nul(const std::string& value, const std::string& object) {
 }
 
 // `object` names the attribute's owner in error messages (e.g. "/thermo/time").
-inline void write_string_attribute(hid_t owner, const std::string& name,
-                                   const std::string& value, const std::string& object) {
+inline void write_string_attribute(hid_t owner, const std::string& name, const std::string& value,
+                                   const std::string& object) {
   const std::string what = "attribute '" + name + "' of " + object;
   check_no_nul(value, what);
   const H5Datatype type = utf8_string_type(what);
   const H5Dataspace space = scalar_space(what);
-  auto attr = h5_take<H5Attribute>(
-      H5Acreate2(owner, name.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
-      "H5Acreate2", what);
+  auto attr = h5_take<H5Attribute>(H5Acreate2(owner, name.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                                   "H5Acreate2", what);
   const char* text = value.c_str();
   h5_check(H5Awrite(attr.get(), type.get(), &text), "H5Awrite", what);
   h5_check(attr.close(), "H5Aclose", what);
@@ -121,20 +120,18 @@ template <class T>
 void write_number_attribute(hid_t owner, const std::string& name, T value, const std::string& object) {
   const std::string what = "attribute '" + name + "' of " + object;
   const H5Dataspace space = scalar_space(what);
-  auto attr = h5_take<H5Attribute>(H5Acreate2(owner, name.c_str(), H5Number<T>::file_type(), space.get(),
-                                              H5P_DEFAULT, H5P_DEFAULT),
-                                   "H5Acreate2", what);
+  auto attr = h5_take<H5Attribute>(
+      H5Acreate2(owner, name.c_str(), H5Number<T>::file_type(), space.get(), H5P_DEFAULT, H5P_DEFAULT), "H5Acreate2",
+      what);
   h5_check(H5Awrite(attr.get(), H5Number<T>::memory_type(), &value), "H5Awrite", what);
   h5_check(attr.close(), "H5Aclose", what);
 }
 
-inline void write_double_attribute(hid_t owner, const std::string& name, double value,
-                                   const std::string& object) {
+inline void write_double_attribute(hid_t owner, const std::string& name, double value, const std::string& object) {
   write_number_attribute<double>(owner, name, value, object);
 }
 
-inline void write_int_attribute(hid_t owner, const std::string& name, std::int64_t value,
-                                const std::string& object) {
+inline void write_int_attribute(hid_t owner, const std::string& name, std::int64_t value, const std::string& object) {
   write_number_attribute<std::int64_t>(owner, name, value, object);
 }
 
@@ -144,13 +141,12 @@ inline void write_string_dataset(hid_t parent, const std::string& name, const st
   check_no_nul(value, object);
   const H5Datatype type = utf8_string_type(object);
   const H5Dataspace space = scalar_space(object);
-  auto dataset = h5_take<H5Dataset>(H5Dcreate2(parent, name.c_str(), type.get(), space.get(),
-                                               H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-                                    "H5Dcreate2", object);
+  auto dataset = h5_take<H5Dataset>(
+      H5Dcreate2(parent, name.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "H5Dcreate2",
+      object);
   const char* text = value.c_str();
   if (SpaceGuard* guard = space_guard_of(dataset.get())) guard->reserve(value.size());
-  h5_check(H5Dwrite(dataset.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, &text), "H5Dwrite",
-           object);
+  h5_check(H5Dwrite(dataset.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, &text), "H5Dwrite", object);
   h5_check(dataset.close(), "H5Dclose", object);
 }
 

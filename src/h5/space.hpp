@@ -55,7 +55,8 @@ class SpaceGuard {
   // Slack for metadata (chunk index nodes, object headers) per flush interval and per request.
   static constexpr std::uint64_t kFlushSlack = 256u << 10, kRequestSlack = 16u << 10;
 
-  SpaceGuard(hid_t file, std::string file_name) : file_(file), fd_(h5_file_descriptor(file)), name_(std::move(file_name)) {
+  SpaceGuard(hid_t file, std::string file_name)
+      : file_(file), fd_(h5_file_descriptor(file)), name_(std::move(file_name)) {
     if (fd_ >= 0) space_guards().emplace_back(fd_, this);
     flushed();
   }
@@ -101,14 +102,14 @@ class SpaceGuard {
     const int error = ::posix_fallocate(fd_, static_cast<off_t>(reserved_), static_cast<off_t>(target - reserved_));
     if (error != 0) {
       // What was reserved before still holds everything HDF5 has been given.
-      failure_ = fmt::format("no room on disk for {} more bytes ({}, errno {}); the file holds everything written "
-                             "before",
-                             target - reserved_, std::strerror(error), error);
+      failure_ = fmt::format(
+          "no room on disk for {} more bytes ({}, errno {}); the file holds everything written "
+          "before",
+          target - reserved_, std::strerror(error), error);
       throw SpaceError(failure_);
     }
     reserved_ = target;
   }
-
 
  public:
   // After H5Fflush (which truncates the file to HDF5's end of allocated space): nothing is

@@ -62,10 +62,14 @@ inline void write_unit_attribute(hid_t dataset, const std::string& unit, const s
 // yz) or 9 (a full tensor, row-major: xx xy xz yx yy yz zx zy zz) components.
 inline std::vector<std::string> component_labels(std::size_t components) {
   switch (components) {
-    case 3: return {"x", "y", "z"};
-    case 6: return {"xx", "yy", "zz", "xy", "xz", "yz"};
-    case 9: return {"xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz"};
-    default: throw std::logic_error("no component labels for " + std::to_string(components) + " components");
+    case 3:
+      return {"x", "y", "z"};
+    case 6:
+      return {"xx", "yy", "zz", "xy", "xz", "yz"};
+    case 9:
+      return {"xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz"};
+    default:
+      throw std::logic_error("no component labels for " + std::to_string(components) + " components");
   }
 }
 

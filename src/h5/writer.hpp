@@ -30,14 +30,15 @@ class H5Writer {
  public:
   // Creates (or truncates) the file `path`; messages name it `file_name` (default: `path`).
   explicit H5Writer(const std::string& path, std::string file_name = {})
-      : H5Writer(h5_take<H5File>(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "H5Fcreate",
-                                 path),
+      : H5Writer(h5_take<H5File>(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "H5Fcreate", path),
                  file_name.empty() ? path : std::move(file_name)) {
     path_ = path;
   }
   // Takes over a file created by the caller.
   H5Writer(H5File file, std::string file_name)
-      : file_(std::move(file)), file_name_(std::move(file_name)), space_(std::make_unique<SpaceGuard>(file_.get(), file_name_)) {}
+      : file_(std::move(file)),
+        file_name_(std::move(file_name)),
+        space_(std::make_unique<SpaceGuard>(file_.get(), file_name_)) {}
 
   const std::string& file_name() const { return file_name_; }
   std::string where(const std::string& object) const { return object + " in " + file_name_; }
@@ -71,8 +72,8 @@ class H5Writer {
     if (count != values.size())
       throw std::runtime_error("HDF5 dataset " + where(path) + ": " + std::to_string(values.size()) +
                                " values for a shape of " + std::to_string(count) + " elements");
-    write(path, H5Number<T>::file_type(), H5Number<T>::memory_type(), values.empty() ? nullptr : values.data(),
-          dims, unit, description);
+    write(path, H5Number<T>::file_type(), H5Number<T>::memory_type(), values.empty() ? nullptr : values.data(), dims,
+          unit, description);
   }
 
   // One-dimensional dataset of variable-length UTF-8 strings.

@@ -1,7 +1,7 @@
 // checkpoint.h5 reader and writer, and the reopened appendable datasets of a resumed
 // run.h5; the layout is documented in docs/output.md ("Checkpoints: checkpoint.h5").
-#include "src/files/atomic_write.hpp"
 #include "src/io/checkpoint.hpp"
+#include "src/files/atomic_write.hpp"
 
 #include <hdf5.h>
 
@@ -67,8 +67,7 @@ bool link_exists(hid_t file, const std::string& path) {
 }
 
 H5Group create_group(hid_t file, const std::string& path) {
-  return h5_take<H5Group>(H5Gcreate2(file, path.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "H5Gcreate2",
-                          path);
+  return h5_take<H5Group>(H5Gcreate2(file, path.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "H5Gcreate2", path);
 }
 
 // A 1-D dataset of `values` (chunked, like every dataset Tremor writes).
@@ -227,24 +226,23 @@ void require_count(const char* name, std::int64_t value) {
 
 void validate(const CheckpointData& c) {
   if (c.config_toml.empty()) throw std::runtime_error("the configuration text is empty");
-  for (const auto& [name, value] :
-       {std::pair<const char*, std::int64_t>{"shear_steps_done", c.shear_steps_done},
-        {"shear_steps_total", c.shear_steps_total},
-        {"preparation_steps", c.preparation_steps},
-        {"simulation_step", c.simulation_step},
-        {"neighbor_rebuilds", c.neighbor_rebuilds},
-        {"threads", c.threads},
-        {"thermo_rows", c.thermo_rows},
-        {"observable_samples", c.observable_samples},
-        {"snapshots", c.snapshots},
-        {"contact_frames", c.contact_frames}})
+  for (const auto& [name, value] : {std::pair<const char*, std::int64_t>{"shear_steps_done", c.shear_steps_done},
+                                    {"shear_steps_total", c.shear_steps_total},
+                                    {"preparation_steps", c.preparation_steps},
+                                    {"simulation_step", c.simulation_step},
+                                    {"neighbor_rebuilds", c.neighbor_rebuilds},
+                                    {"threads", c.threads},
+                                    {"thermo_rows", c.thermo_rows},
+                                    {"observable_samples", c.observable_samples},
+                                    {"snapshots", c.snapshots},
+                                    {"contact_frames", c.contact_frames}})
     require_count(name, value);
   if (c.shear_steps_done > c.shear_steps_total)
-    throw std::runtime_error(fmt::format("shear_steps_done = {} exceeds shear_steps_total = {}", c.shear_steps_done,
-                                         c.shear_steps_total));
+    throw std::runtime_error(
+        fmt::format("shear_steps_done = {} exceeds shear_steps_total = {}", c.shear_steps_done, c.shear_steps_total));
   if (c.simulation_step < c.shear_steps_done)
-    throw std::runtime_error(fmt::format("simulation_step = {} is below shear_steps_done = {}", c.simulation_step,
-                                         c.shear_steps_done));
+    throw std::runtime_error(
+        fmt::format("simulation_step = {} is below shear_steps_done = {}", c.simulation_step, c.shear_steps_done));
   const auto snapshots = static_cast<std::size_t>(c.snapshots);
   if (c.snapshot_steps.size() != snapshots || c.snapshot_times.size() != snapshots)
     throw std::runtime_error(fmt::format("inconsistent shapes: snapshots = {}, but {} snapshot steps and {} times",
@@ -256,19 +254,20 @@ void validate(const CheckpointData& c) {
       throw std::runtime_error(fmt::format("snapshot times are not finite and non-decreasing at snapshot {}", k));
   }
   const LayerGeometry& g = c.geometry;
-  if (!(g.layers >= 1) || !(g.h > 0) || !(g.area > 0) || !std::isfinite(g.z0) || !std::isfinite(g.h) || !std::isfinite(g.offset) ||
-      !std::isfinite(g.area))
-    throw std::runtime_error(fmt::format("bad layer geometry: z0 = {}, layer_thickness = {}, k_min = {}, layers = {}, "
-                                         "area = {}",
-                                         g.z0, g.h, g.k_min, g.layers, g.area));
+  if (!(g.layers >= 1) || !(g.h > 0) || !(g.area > 0) || !std::isfinite(g.z0) || !std::isfinite(g.h) ||
+      !std::isfinite(g.offset) || !std::isfinite(g.area))
+    throw std::runtime_error(
+        fmt::format("bad layer geometry: z0 = {}, layer_thickness = {}, k_min = {}, layers = {}, "
+                    "area = {}",
+                    g.z0, g.h, g.k_min, g.layers, g.area));
 }
 
 // ---- writing -----------------------------------------------------------------------------
 
 void write_file(const std::string& path, const CheckpointData& c) {
   const H5PropertyList access = checksummed_file_access("the file");
-  auto file = h5_take<H5File>(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get()), "H5Fcreate",
-                              "the file");
+  auto file =
+      h5_take<H5File>(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get()), "H5Fcreate", "the file");
   SpaceGuard space(file.get(), path);  // room on disk before each write: a full disk is refused before HDF5 writes
   space.reserve(c.config_toml.size());
   const hid_t root = file.get();
@@ -340,8 +339,8 @@ CheckpointData read_file(const std::string& path) {
   h5_check(has_kernels, "H5Aexists", "/");
   c.kernels = has_kernels > 0 ? read_string_attribute(root, "/", "kernels") : std::string("host");
   if (c.kernels != "host" && c.kernels != "portable")
-    throw std::runtime_error(fmt::format("attribute kernels of / is \"{}\", expected \"host\" or \"portable\"",
-                                         c.kernels));
+    throw std::runtime_error(
+        fmt::format("attribute kernels of / is \"{}\", expected \"host\" or \"portable\"", c.kernels));
   c.shear_steps_done = read_int_attribute(root, "/", "shear_steps_done");
   c.shear_steps_total = read_int_attribute(root, "/", "shear_steps_total");
   c.preparation_steps = read_int_attribute(root, "/", "preparation_steps");
@@ -470,9 +469,10 @@ ReopenedDataset<T>::ReopenedDataset(std::int64_t file, const std::string& path, 
                                            shape_text(row_shape_.begin(), row_shape_.end())));
     const auto keep = static_cast<hsize_t>(keep_rows);
     if (dims[0] < keep)
-      throw std::runtime_error(fmt::format("{} has {} rows, fewer than the {} the checkpoint recorded (rows were "
-                                           "lost, or the file belongs to another run)",
-                                           object_, dims[0], keep));
+      throw std::runtime_error(
+          fmt::format("{} has {} rows, fewer than the {} the checkpoint recorded (rows were "
+                      "lost, or the file belongs to another run)",
+                      object_, dims[0], keep));
     if (dims[0] > keep) {
       dims[0] = keep;
       h5_check(H5Dset_extent(id, dims.data()), "H5Dset_extent", object_);
@@ -537,8 +537,8 @@ std::vector<T> ReopenedDataset<T>::read_all() const {
   const auto file_space = h5_take<H5Dataspace>(H5Dget_space(dataset_), "H5Dget_space", object_);
   h5_check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr),
            "H5Sselect_hyperslab", object_);
-  const auto memory_space = h5_take<H5Dataspace>(H5Screate_simple(static_cast<int>(count.size()), count.data(), nullptr),
-                                                 "H5Screate_simple", object_);
+  const auto memory_space = h5_take<H5Dataspace>(
+      H5Screate_simple(static_cast<int>(count.size()), count.data(), nullptr), "H5Screate_simple", object_);
   h5_check(H5Dread(dataset_, H5Types<T>::memory(), memory_space.get(), file_space.get(), H5P_DEFAULT, out.data()),
            "H5Dread", object_);
   return out;

@@ -40,20 +40,20 @@ struct CheckpointData {
   std::int64_t threads = 0;            // its concurrency
   std::string kernels = "host";        // its kernel set, "host" or "portable" (--kernels)
   // Rows of run.h5 when the checkpoint was written (after a flush).
-  std::int64_t thermo_rows = 0;        // /thermo
-  std::int64_t observable_samples = 0; // /observables
-  std::int64_t snapshots = 0;          // /particles/all (0: none, or output.snapshot_every = 0)
-  std::int64_t contact_frames = 0;     // /connectivity/contacts and /contacts (output.contacts_every)
+  std::int64_t thermo_rows = 0;              // /thermo
+  std::int64_t observable_samples = 0;       // /observables
+  std::int64_t snapshots = 0;                // /particles/all (0: none, or output.snapshot_every = 0)
+  std::int64_t contact_frames = 0;           // /connectivity/contacts and /contacts (output.contacts_every)
   std::vector<std::int64_t> snapshot_steps;  // of each snapshot (snapshots entries)
   std::vector<double> snapshot_times;
   LayerGeometry geometry{0, 1, 0, 0, 1, 1};  // the layers of /observables (z0, h, offset, k_min, layers, area)
-  PackingData packing;                 // grains, forces, walls, contact history
-  std::string tremor_version;          // of the program that wrote the file; set on reading
+  PackingData packing;                       // grains, forces, walls, contact history
+  std::string tremor_version;                // of the program that wrote the file; set on reading
   // The run's identity (format_version 3): its id, shared with its run.h5, packing.h5 and
   // final.h5, and the SHA-256 of config_toml (checked on reading). Empty in a version-2 file.
   std::string run_id;
   std::string scene_hash;
-  std::int64_t format_version = 3;     // set on reading: 2 = written without checksums or identity
+  std::int64_t format_version = 3;  // set on reading: 2 = written without checksums or identity
 };
 
 // The SHA-256 of a resolved scene's text (to_toml), as 64 hex digits: a run's scene_hash.

@@ -29,7 +29,7 @@ using namespace h5;
 
 constexpr const char* kPairs = "/connectivity/contacts";
 constexpr const char* kContacts = "/contacts";
-constexpr hsize_t kSeriesChunk = 256;   // rows of step, time, count per chunk
+constexpr hsize_t kSeriesChunk = 256;    // rows of step, time, count per chunk
 constexpr hsize_t kContactChunk = 1024;  // contacts per chunk of a frame's row
 
 // The per-contact elements below /contacts: name, components (0: scalar), unit, description.
@@ -73,8 +73,8 @@ H5Dataset create_dataset(hid_t group, const char* name, hid_t file_type, hid_t m
     chunk.push_back(components);
   }
   const auto rank = static_cast<int>(dims.size());
-  const auto space = h5_take<H5Dataspace>(H5Screate_simple(rank, dims.data(), max_dims.data()), "H5Screate_simple",
-                                          object);
+  const auto space =
+      h5_take<H5Dataspace>(H5Screate_simple(rank, dims.data(), max_dims.data()), "H5Screate_simple", object);
   const auto create = h5_take<H5PropertyList>(H5Pcreate(H5P_DATASET_CREATE), "H5Pcreate", object);
   h5_check(H5Pset_chunk(create.get(), rank, chunk.data()), "H5Pset_chunk", object);
   h5_check(H5Pset_fletcher32(create.get()), "H5Pset_fletcher32", object);
@@ -88,7 +88,8 @@ std::vector<hsize_t> extents(hid_t dataset, const std::string& object) {
   const int rank = H5Sget_simple_extent_ndims(space.get());
   if (rank < 0) throw_hdf5_error("H5Sget_simple_extent_ndims", object);
   std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
-  if (rank > 0) h5_check(H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr), "H5Sget_simple_extent_dims", object);
+  if (rank > 0)
+    h5_check(H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr), "H5Sget_simple_extent_dims", object);
   return dims;
 }
 
@@ -161,8 +162,10 @@ ContactSnapshotWriter::ContactSnapshotWriter(std::int64_t file_id) : impl_(std::
   Impl& m = *impl_;
   m.file = static_cast<hid_t>(file_id);
   m.file_name = file_name_of(m.file);
-  if (!exists(m.file, "/particles", m.where("/particles")) || !exists(m.file, "/particles/all", m.where("/particles/all")))
-    throw std::runtime_error("cannot write contacts into " + m.file_name + ": it has no /particles/all (the contacts go "
+  if (!exists(m.file, "/particles", m.where("/particles")) ||
+      !exists(m.file, "/particles/all", m.where("/particles/all")))
+    throw std::runtime_error("cannot write contacts into " + m.file_name +
+                             ": it has no /particles/all (the contacts go "
                              "with the particle snapshots)");
   for (const char* path : {"/connectivity", kContacts})
     if (exists(m.file, path, m.where(path)))
@@ -214,8 +217,7 @@ ContactSnapshotWriter::ContactSnapshotWriter(std::int64_t file_id) : impl_(std::
     const std::string name = m.where(std::string(kContacts) + "/count/value");
     m.count = create_dataset(g.get(), "value", H5T_STD_I64LE, H5T_NATIVE_INT64, nullptr, false, 0, name);
     write_unit_attribute(m.count.get(), "1", name);
-    write_string_attribute(m.count.get(), "description", "touching pairs in the frame: the rows of its values",
-                           name);
+    write_string_attribute(m.count.get(), "description", "touching pairs in the frame: the rows of its values", name);
   }
   const double nan = std::numeric_limits<double>::quiet_NaN();
   for (std::size_t k = 0; k < kElementCount; ++k) {
@@ -224,8 +226,8 @@ ContactSnapshotWriter::ContactSnapshotWriter(std::int64_t file_id) : impl_(std::
     const std::string name = m.where(std::string(kContacts) + "/" + e.name + "/value");
     m.values[k] = create_dataset(g.get(), "value", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &nan, true, e.components, name);
     write_unit_attribute(m.values[k].get(), e.unit, name);
-    write_string_attribute(m.values[k].get(), "description", std::string(e.description) + "; NaN past the frame's count",
-                           name);
+    write_string_attribute(m.values[k].get(), "description",
+                           std::string(e.description) + "; NaN past the frame's count", name);
     if (e.components > 0) write_components_attribute(m.values[k].get(), e.components, name);
   }
 }
@@ -246,7 +248,8 @@ ContactSnapshotWriter::ContactSnapshotWriter(std::int64_t file_id, std::int64_t 
   m.time = open(std::string(kPairs) + "/time");
   m.pairs = open(std::string(kPairs) + "/value");
   m.count = open(std::string(kContacts) + "/count/value");
-  for (std::size_t k = 0; k < kElementCount; ++k) m.values[k] = open(std::string(kContacts) + "/" + kElements[k].name + "/value");
+  for (std::size_t k = 0; k < kElementCount; ++k)
+    m.values[k] = open(std::string(kContacts) + "/" + kElements[k].name + "/value");
   const std::vector<hsize_t> pair_dims = extents(m.pairs.get(), m.where(std::string(kPairs) + "/value"));
   if (pair_dims.size() != 3 || pair_dims[2] != 2)
     throw std::runtime_error(m.where(std::string(kPairs) + "/value") + " is not [F][M][2]");
@@ -254,9 +257,10 @@ ContactSnapshotWriter::ContactSnapshotWriter(std::int64_t file_id, std::int64_t 
   for (H5Dataset* d : {&m.step, &m.time, &m.count, &m.pairs}) {
     const std::vector<hsize_t> dims = extents(d->get(), m.where(kContacts));
     if (dims.empty() || dims[0] < keep)
-      throw std::runtime_error(fmt::format("cannot continue the contacts of {}: {} frames were written, the checkpoint "
-                                           "recorded {}",
-                                           m.file_name, dims.empty() ? 0 : dims[0], keep));
+      throw std::runtime_error(
+          fmt::format("cannot continue the contacts of {}: {} frames were written, the checkpoint "
+                      "recorded {}",
+                      m.file_name, dims.empty() ? 0 : dims[0], keep));
   }
   m.frames = keep;
   // The width of the kept frames alone: the frames dropped may have been wider, and the run
@@ -274,9 +278,10 @@ ContactSnapshotWriter::ContactSnapshotWriter(std::int64_t file_id, std::int64_t 
              name);
     for (const std::int64_t n : counts) {
       if (n < 0 || static_cast<hsize_t>(n) > pair_dims[1])
-        throw std::runtime_error(fmt::format("cannot continue the contacts: {} holds the count {}, the frames hold {} "
-                                             "rows",
-                                             name, n, pair_dims[1]));
+        throw std::runtime_error(
+            fmt::format("cannot continue the contacts: {} holds the count {}, the frames hold {} "
+                        "rows",
+                        name, n, pair_dims[1]));
       m.width = std::max(m.width, static_cast<hsize_t>(n));
     }
   }
@@ -305,7 +310,8 @@ void ContactSnapshotWriter::append(std::int64_t step, double time, const Contact
   if (!std::isfinite(time)) throw std::invalid_argument(what + ": time is not finite");
   if (m.frames > 0 && step <= m.last_step)
     throw std::invalid_argument(what + ": step is not after the previous frame's step " + std::to_string(m.last_step));
-  if (m.frames > 0 && !(time >= m.last_time)) throw std::invalid_argument(what + ": time is before the previous frame's");
+  if (m.frames > 0 && !(time >= m.last_time))
+    throw std::invalid_argument(what + ": time is before the previous frame's");
   const std::size_t n = frame.size();
   if (frame.id_second.size() != n || frame.force_normal.size() != 3 * n || frame.force_tangential.size() != 3 * n ||
       frame.branch.size() != 3 * n || frame.overlap.size() != n)
@@ -330,8 +336,8 @@ void ContactSnapshotWriter::append(std::int64_t step, double time, const Contact
     const std::vector<double>* data[kElementCount] = {&frame.force_normal, &frame.force_tangential, &frame.branch,
                                                       &frame.overlap};
     for (std::size_t k = 0; k < kElementCount; ++k)
-      write_block(m.values[k].get(), H5T_NATIVE_DOUBLE, data[k]->data(), m.frames, count, true,
-                  kElements[k].components, m.where(base + kElements[k].name + "/value"));
+      write_block(m.values[k].get(), H5T_NATIVE_DOUBLE, data[k]->data(), m.frames, count, true, kElements[k].components,
+                  m.where(base + kElements[k].name + "/value"));
     // The count, time and step last: a partial write never has more frames than values.
     const auto stored = static_cast<std::int64_t>(n);
     m.set_series_extent(m.count, m.frames + 1);
@@ -378,7 +384,8 @@ std::vector<T> read_frame_rows(const H5Reader& r, const std::string& path, hid_t
   if (dims.size() != rank || dims[0] < frames || (components > 0 && dims[2] != components))
     r.fail(fmt::format("dataset {} has shape {}, expected [{}][M]{}", path, H5Reader::shape_text(dims), frames,
                        components > 0 ? fmt::format("[{}]", components) : std::string()));
-  if (count > dims[1]) r.fail(fmt::format("dataset {} holds {} contacts a frame, frame {} counts {}", path, dims[1], index, count));
+  if (count > dims[1])
+    r.fail(fmt::format("dataset {} holds {} contacts a frame, frame {} counts {}", path, dims[1], index, count));
   std::vector<T> out(static_cast<std::size_t>(count * std::max<hsize_t>(components, 1)));
   if (count == 0) return out;
   std::vector<hsize_t> start{index, 0}, block{1, count};
@@ -438,8 +445,8 @@ ContactFrameRead read_contact_frame(const std::string& path, std::int64_t index)
     f.id_first[c] = pairs[2 * c];
     f.id_second[c] = pairs[2 * c + 1];
     if (f.id_first[c] < 0 || f.id_second[c] < 0)
-      r.fail(fmt::format("dataset {}/value has the fill value -1 in contact {} of frame {}, within its count {}", kPairs,
-                         c, index, count));
+      r.fail(fmt::format("dataset {}/value has the fill value -1 in contact {} of frame {}, within its count {}",
+                         kPairs, c, index, count));
   }
   std::vector<double>* data[kElementCount] = {&f.force_normal, &f.force_tangential, &f.branch, &f.overlap};
   for (std::size_t k = 0; k < kElementCount; ++k) {

@@ -407,8 +407,8 @@ void append_dump_local_frame(std::string& out, const ContactFrameRead& frame, co
     const double* ft = &c.force_tangential[3 * k];
     const double* b = &c.branch[3 * k];
     fmt::format_to(it, "{} {} {} {} {} {} {} {} {} {} {} {} {}\n", k + 1, static_cast<long long>(c.id_first[k]) + 1,
-                   static_cast<long long>(c.id_second[k]) + 1, fn[0], fn[1], fn[2], ft[0], ft[1], ft[2], b[0], b[1], b[2],
-                   c.overlap[k]);
+                   static_cast<long long>(c.id_second[k]) + 1, fn[0], fn[1], fn[2], ft[0], ft[1], ft[2], b[0], b[1],
+                   b[2], c.overlap[k]);
   }
 }
 
@@ -418,18 +418,20 @@ namespace {
 // snapshot at its step.
 ExportSummary export_contacts(const ExportCommand& c) {
   if (!c.format.empty() && c.format != "lammps-dump")
-    throw ConfigError(fmt::format("--format {}: --contacts writes a LAMMPS dump local file (--format lammps-dump, or "
-                                  "none)",
-                                  c.format));
+    throw ConfigError(
+        fmt::format("--format {}: --contacts writes a LAMMPS dump local file (--format lammps-dump, or "
+                    "none)",
+                    c.format));
   const ExportSource source = find_export_source(c.run_dir);
   if (!source.snapshots)
-    throw std::runtime_error(fmt::format("{}: no particle snapshots, hence no contacts (output.contacts_every needs "
-                                         "output.snapshot_every)",
-                                         source.path));
+    throw std::runtime_error(
+        fmt::format("{}: no particle snapshots, hence no contacts (output.contacts_every needs "
+                    "output.snapshot_every)",
+                    source.path));
   const std::int64_t count = contact_frame_count(source.path);
   if (count == 0)
-    throw std::runtime_error(fmt::format("{} has no contact frames (output.contacts_every = 0, or none written yet)",
-                                         source.path));
+    throw std::runtime_error(
+        fmt::format("{} has no contact frames (output.contacts_every = 0, or none written yet)", source.path));
   const std::vector<std::size_t> frames = select_frames(c.frames, static_cast<std::size_t>(count));
   // The snapshot of each contact frame, by step.
   H5Reader r;

@@ -28,8 +28,8 @@ void write_version(hid_t owner, int major, int minor, const std::string& object)
   const std::string what = "attribute 'version' of " + object;
   const hsize_t count = 2;
   const auto space = h5_take<H5Dataspace>(H5Screate_simple(1, &count, nullptr), "H5Screate_simple", what);
-  auto attr = h5_take<H5Attribute>(
-      H5Acreate2(owner, "version", H5T_STD_I32LE, space.get(), H5P_DEFAULT, H5P_DEFAULT), "H5Acreate2", what);
+  auto attr = h5_take<H5Attribute>(H5Acreate2(owner, "version", H5T_STD_I32LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                                   "H5Acreate2", what);
   const std::int32_t values[2] = {major, minor};
   h5_check(H5Awrite(attr.get(), H5T_NATIVE_INT32, values), "H5Awrite", what);
   h5_check(attr.close(), "H5Aclose", what);
@@ -48,8 +48,8 @@ bool is_ascii(const std::string& text) {
 std::string login_name() {
   for (const char* variable : {"LOGNAME", "USER"})
     if (const char* name = std::getenv(variable); name != nullptr && *name != '\0') return name;
-  if (const passwd* entry = ::getpwuid(::geteuid()); entry != nullptr && entry->pw_name != nullptr &&
-                                                       *entry->pw_name != '\0')
+  if (const passwd* entry = ::getpwuid(::geteuid());
+      entry != nullptr && entry->pw_name != nullptr && *entry->pw_name != '\0')
     return entry->pw_name;
   return "unknown";
 }

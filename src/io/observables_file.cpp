@@ -6,8 +6,8 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <iostream>
 #include <exception>
+#include <iostream>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -15,11 +15,11 @@
 #include <utility>
 #include <vector>
 
-#include "src/io/checkpoint.hpp"
 #include "src/h5/appendable.hpp"
 #include "src/h5/handle.hpp"
 #include "src/h5/record_table.hpp"
 #include "src/h5/scalar.hpp"
+#include "src/io/checkpoint.hpp"
 #include "src/observables/layout.hpp"
 
 namespace tremor {
@@ -55,13 +55,14 @@ void add_columns(Table& top, Table& walls, Table& layers, Table& bulk, int K) {
                                     [](const R& r) { return r.z_top; });
   walls.template add_column<double>("z_bottom", {}, "d", "bottom-wall grain-centre height",
                                     [](const R& r) { return r.z_bottom; });
-  walls.template add_column<double>("force_top", {3}, "kn d",
-                                    "total contact force (x, y, z) of the grains on the top wall, "
-                                    "external load excluded",
-                                    [](const R& r) { return r.force_top; }, 3);
-  walls.template add_column<double>("force_bottom", {3}, "kn d",
-                                    "total contact force (x, y, z) of the grains on the bottom wall",
-                                    [](const R& r) { return r.force_bottom; }, 3);
+  walls.template add_column<double>(
+      "force_top", {3}, "kn d",
+      "total contact force (x, y, z) of the grains on the top wall, "
+      "external load excluded",
+      [](const R& r) { return r.force_top; }, 3);
+  walls.template add_column<double>(
+      "force_bottom", {3}, "kn d", "total contact force (x, y, z) of the grains on the bottom wall",
+      [](const R& r) { return r.force_bottom; }, 3);
   for (std::size_t q = 0; q < LayerProfile::quantity_count; ++q) {
     const obs::Quantity& quantity = obs::quantities[q];
     const auto c = static_cast<hsize_t>(quantity.components);
@@ -72,19 +73,19 @@ void add_columns(Table& top, Table& walls, Table& layers, Table& bulk, int K) {
     }
     const std::size_t bulk_offset = static_cast<std::size_t>(K) * static_cast<std::size_t>(c);
     const std::size_t components = c > 1 ? static_cast<std::size_t>(c) : 0;
-    layers.template add_column<double>(quantity.name, layer_shape, quantity.unit, quantity.description,
-                                       [q](const R& r) { return r.profile.values(q).data(); }, components);
-    bulk.template add_column<double>(quantity.name, bulk_shape, quantity.unit,
-                                     std::string(quantity.description) + ", whole system",
-                                     [q, bulk_offset](const R& r) { return r.profile.values(q).data() + bulk_offset; },
-                                     components);
+    layers.template add_column<double>(
+        quantity.name, layer_shape, quantity.unit, quantity.description,
+        [q](const R& r) { return r.profile.values(q).data(); }, components);
+    bulk.template add_column<double>(
+        quantity.name, bulk_shape, quantity.unit, std::string(quantity.description) + ", whole system",
+        [q, bulk_offset](const R& r) { return r.profile.values(q).data() + bulk_offset; }, components);
   }
 }
 
 template <class Table>
 struct Tables {
   std::unique_ptr<Table> top, walls, layers, bulk;
-  hid_t file = -1;              // the file they are in
+  hid_t file = -1;  // the file they are in
   std::size_t rows_per_write = 1;
   bool valid() const { return top != nullptr; }
   // After create/reopen: the tables are written together (write_buffered), never one alone.
@@ -102,8 +103,8 @@ struct Tables {
   }
   // The four tables together or not at all (a sample is a row of each): room for all first.
   void write_buffered() {
-    h5::prepay_space(file, top->pending_bytes() + walls->pending_bytes() + layers->pending_bytes() +
-                                       bulk->pending_bytes());
+    h5::prepay_space(file,
+                     top->pending_bytes() + walls->pending_bytes() + layers->pending_bytes() + bulk->pending_bytes());
     top->write_buffered();
     walls->write_buffered();
     layers->write_buffered();
@@ -122,7 +123,7 @@ struct Tables {
 struct ObservablesWriter::Impl {
   std::string file_name;
   ObservablesHeader header;
-  Tables<RecordTable<SampleRecord>> created;       // a new file
+  Tables<RecordTable<SampleRecord>> created;        // a new file
   Tables<io::ReopenedTable<SampleRecord>> resumed;  // a reopened one
   bool open = false;
 
@@ -153,8 +154,8 @@ struct ObservablesWriter::Impl {
       const std::string object = where(std::string(obs::layers_group) + "/z");
       AppendableDataset<double> z(t.layers->group(), "z", {}, static_cast<hsize_t>(K), object);
       write_unit_attribute(z.id(), "d", object);
-      write_string_attribute(z.id(), "description",
-                             "layer centres, relative to z0 (the mean bottom-wall surface)", object);
+      write_string_attribute(z.id(), "description", "layer centres, relative to z0 (the mean bottom-wall surface)",
+                             object);
       for (int i = 0; i < K; ++i) z.push(geo.centre(i));
       z.write_buffered();
     }
@@ -175,8 +176,8 @@ struct ObservablesWriter::Impl {
       h5_check(H5Lcreate_hard(file, from.c_str(), file, to.c_str(), H5P_DEFAULT, H5P_DEFAULT), "H5Lcreate_hard",
                where(to));
     }
-    h5_check(H5Lcreate_hard(file, obs::walls_group, file, obs::walls_alias, H5P_DEFAULT, H5P_DEFAULT),
-             "H5Lcreate_hard", where(obs::walls_alias));
+    h5_check(H5Lcreate_hard(file, obs::walls_group, file, obs::walls_alias, H5P_DEFAULT, H5P_DEFAULT), "H5Lcreate_hard",
+             where(obs::walls_alias));
   }
 
   // Reopens /observables of a resumed file: the attributes must be those of `header`.

@@ -19,8 +19,8 @@ namespace tremor {
 
 // The header attributes of /observables.
 struct ObservablesHeader {
-  std::int64_t every = 1;         // steps between samples (sample.every)
-  LayerGeometry geometry;         // layer_geometry(): z0, h, k_min, layers K, area
+  std::int64_t every = 1;  // steps between samples (sample.every)
+  LayerGeometry geometry;  // layer_geometry(): z0, h, k_min, layers K, area
 };
 
 class ObservablesWriter {
@@ -47,7 +47,7 @@ class ObservablesWriter {
   // flush(), then closes the datasets and groups; later calls do nothing.
   void close();
 
-  std::int64_t samples() const;   // appended so far (written or buffered)
+  std::int64_t samples() const;  // appended so far (written or buffered)
   const ObservablesHeader& header() const;
 
  private:

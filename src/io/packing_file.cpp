@@ -1,6 +1,6 @@
 // packing.h5 reader and writer; the layout is documented in docs/output.md.
-#include "src/files/atomic_write.hpp"
 #include "src/io/packing_file.hpp"
+#include "src/files/atomic_write.hpp"
 
 #include <hdf5.h>
 
@@ -372,12 +372,12 @@ std::vector<T> read_rows(hid_t group, const std::string& group_name, const char*
     // Read as int64 and check the range: HDF5 would clamp a wider value to int32 silently.
     std::vector<std::int64_t> wide(count);
     if (count > 0)
-      h5_check(H5Dread(dataset.get(), H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, wide.data()), "H5Dread",
-               object);
+      h5_check(H5Dread(dataset.get(), H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, wide.data()), "H5Dread", object);
     std::vector<T> values(count);
     for (std::size_t k = 0; k < count; ++k) {
       if (wide[k] < INT32_MIN || wide[k] > INT32_MAX)
-        throw std::runtime_error(fmt::format("{}: value {} (element {}) is outside the int32 range", object, wide[k], k));
+        throw std::runtime_error(
+            fmt::format("{}: value {} (element {}) is outside the int32 range", object, wide[k], k));
       values[k] = static_cast<T>(wide[k]);
     }
     return values;
@@ -389,7 +389,6 @@ std::vector<T> read_rows(hid_t group, const std::string& group_name, const char*
     return values;
   }
 }
-
 
 void open_checked(const std::string& path, H5File& file) {
   std::error_code ec;
@@ -470,7 +469,8 @@ PackingData read_layout(hid_t file, const std::string& base) {
   {
     const H5Group walls = open_group(root, walls_name.c_str());
     for (const WallScalar& f : wall_scalars) p.walls.*f.member = read_double_attribute(walls.get(), f.name, walls_name);
-    for (const WallVector& f : wall_vectors) read_double_attribute(walls.get(), f.name, walls_name, p.walls.*f.member, 3);
+    for (const WallVector& f : wall_vectors)
+      read_double_attribute(walls.get(), f.name, walls_name, p.walls.*f.member, 3);
   }
   {
     const H5Group contacts = open_group(root, contacts_name.c_str());
@@ -501,10 +501,10 @@ void validate_geometry(const PackingData& p) {
     const bool inside = x[0] >= -p.L && x[0] <= 2 * p.L && x[1] >= -p.L && x[1] <= 2 * p.L &&
                         x[2] >= w.z_bottom - gap && x[2] <= w.z_top + gap;
     if (!inside)
-      throw std::runtime_error(fmt::format("{}: position ({}, {}, {}) is outside the cell (x and y in [-L, 2L] = "
-                                           "[{}, {}], z within one gap of the walls, [{}, {}])",
-                                           grain_name(p, k), x[0], x[1], x[2], -p.L, 2 * p.L, w.z_bottom - gap,
-                                           w.z_top + gap));
+      throw std::runtime_error(
+          fmt::format("{}: position ({}, {}, {}) is outside the cell (x and y in [-L, 2L] = "
+                      "[{}, {}], z within one gap of the walls, [{}, {}])",
+                      grain_name(p, k), x[0], x[1], x[2], -p.L, 2 * p.L, w.z_bottom - gap, w.z_top + gap));
   }
 }
 

@@ -45,7 +45,7 @@ struct PackingData {
   // packing written otherwise, or by format_version 1): checkpoint.h5's run_id and scene_hash.
   std::string run_id;
   std::string scene_hash;
-  std::int64_t format_version = 2;            // set by read_packing: 1 = written without checksums
+  std::int64_t format_version = 2;  // set by read_packing: 1 = written without checksums
 };
 
 // Writes `path` atomically (to path + ".tmp", then renamed over `path`). Throws

@@ -56,10 +56,10 @@ class ParticleSnapshotWriter {
   // nothing). Does not flush.
   void close();
 
-  std::int64_t snapshots() const;             // written so far (S)
-  int grain_count() const;                    // N, 0 before the first snapshot
-  const std::vector<double>& times() const;   // time of each snapshot, for write_xdmf()
-  const std::string& file_name() const;       // the HDF5 file's name, as HDF5 reports it
+  std::int64_t snapshots() const;            // written so far (S)
+  int grain_count() const;                   // N, 0 before the first snapshot
+  const std::vector<double>& times() const;  // time of each snapshot, for write_xdmf()
+  const std::string& file_name() const;      // the HDF5 file's name, as HDF5 reports it
 
  private:
   struct Impl;
@@ -75,7 +75,7 @@ class ParticleSnapshotWriter {
 // negative snapshots, N < 1 with snapshots > 0, times.size() != snapshots, a non-finite
 // time, or an empty, absolute or ':'-containing h5 file name; std::runtime_error with the
 // path if the file cannot be written.
-void write_xdmf(const std::string& xdmf_path, const std::string& h5_file_name_relative,
-                int snapshots, int N, const std::vector<double>& times);
+void write_xdmf(const std::string& xdmf_path, const std::string& h5_file_name_relative, int snapshots, int N,
+                const std::vector<double>& times);
 
 }  // namespace tremor

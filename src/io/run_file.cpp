@@ -12,11 +12,11 @@
 #include <stdexcept>
 #include <string>
 
-#include "src/io/checkpoint.hpp"
 #include "src/h5/handle.hpp"
 #include "src/h5/record_table.hpp"
 #include "src/h5/scalar.hpp"
 #include "src/h5/space.hpp"
+#include "src/io/checkpoint.hpp"
 #include "src/io/h5md.hpp"
 #include "src/io/observables_file.hpp"
 #include "src/io/run_warnings.hpp"
@@ -45,27 +45,24 @@ void add_thermo_columns(Table& t) {
                                 [](const R& r) { return r.time; });
   t.template add_column<double>("strain", {}, "1", "shear strain of the shear phase",
                                 [](const R& r) { return r.strain; });
-  t.template add_column<double>("z_top", {}, "d", "top-wall grain-centre height",
-                                [](const R& r) { return r.z_top; });
+  t.template add_column<double>("z_top", {}, "d", "top-wall grain-centre height", [](const R& r) { return r.z_top; });
   t.template add_column<double>("z_bottom", {}, "d", "bottom-wall grain-centre height",
                                 [](const R& r) { return r.z_bottom; });
-  t.template add_column<double>("force_top", {3}, "kn d",
-                                "total contact force (x, y, z) of the grains on the top wall, "
-                                "external load excluded",
-                                [](const R& r) { return r.force_top; }, 3);
-  t.template add_column<double>("force_bottom", {3}, "kn d",
-                                "total contact force (x, y, z) of the grains on the bottom wall",
-                                [](const R& r) { return r.force_bottom; }, 3);
+  t.template add_column<double>(
+      "force_top", {3}, "kn d",
+      "total contact force (x, y, z) of the grains on the top wall, "
+      "external load excluded",
+      [](const R& r) { return r.force_top; }, 3);
+  t.template add_column<double>(
+      "force_bottom", {3}, "kn d", "total contact force (x, y, z) of the grains on the bottom wall",
+      [](const R& r) { return r.force_bottom; }, 3);
   t.template add_column<double>("mu_wall", {}, "1", "-F_x / F_z on the top wall, instantaneous",
                                 [](const R& r) { return r.mu_wall; });
-  t.template add_column<double>("ke_translational", {}, "kn d+2",
-                                "translational kinetic energy of the free grains",
+  t.template add_column<double>("ke_translational", {}, "kn d+2", "translational kinetic energy of the free grains",
                                 [](const R& r) { return r.ke_translational; });
-  t.template add_column<double>("ke_rotational", {}, "kn d+2",
-                                "rotational kinetic energy of the free grains",
+  t.template add_column<double>("ke_rotational", {}, "kn d+2", "rotational kinetic energy of the free grains",
                                 [](const R& r) { return r.ke_rotational; });
-  t.template add_column<I64>("contacts", {}, "1",
-                             "touching pairs (overlap > 0), wall contacts included",
+  t.template add_column<I64>("contacts", {}, "1", "touching pairs (overlap > 0), wall contacts included",
                              [](const R& r) { return r.contacts; });
   t.template add_column<double>("max_overlap", {}, "1", "maximum overlap / mean diameter of the pair",
                                 [](const R& r) { return r.max_overlap; });
@@ -85,12 +82,12 @@ void prepare_process_for_file_errors() {
 struct RunFile::Impl {
   std::string path;
   H5File file;
-  std::unique_ptr<RecordTable<ThermoRecord>> thermo;              // a new file
+  std::unique_ptr<RecordTable<ThermoRecord>> thermo;                // a new file
   std::unique_ptr<io::ReopenedTable<ThermoRecord>> thermo_resumed;  // a reopened one
-  std::unique_ptr<ObservablesWriter> observables;  // closed before the file
-  std::unique_ptr<io::WarningsTable> warnings;     // /warnings
-  std::unique_ptr<SpaceGuard> space;               // room on disk before every write (src/h5/space.hpp)
-  bool space_failed = false;                       // a write found no room: reported when it happened
+  std::unique_ptr<ObservablesWriter> observables;                   // closed before the file
+  std::unique_ptr<io::WarningsTable> warnings;                      // /warnings
+  std::unique_ptr<SpaceGuard> space;  // room on disk before every write (src/h5/space.hpp)
+  bool space_failed = false;          // a write found no room: reported when it happened
   std::optional<ShearStart> shear_start;
 
   std::string where(const std::string& object) const { return object + " in " + path; }
@@ -107,11 +104,9 @@ struct RunFile::Impl {
     write_string_attribute(root, "run_id", info.run_id, root_name);
     write_string_attribute(root, "scene_hash", info.scene_hash, root_name);
 
-    const auto parameters = h5_take<H5Group>(
-        H5Gcreate2(root, "/parameters", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "H5Gcreate2",
-        where("/parameters"));
-    write_string_dataset(parameters.get(), "toml", info.parameters_toml,
-                         where("/parameters/toml"));
+    const auto parameters = h5_take<H5Group>(H5Gcreate2(root, "/parameters", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                                             "H5Gcreate2", where("/parameters"));
+    write_string_dataset(parameters.get(), "toml", info.parameters_toml, where("/parameters/toml"));
     // How the run ran, beside what it ran: the kernel set (kernels/kernel_set.hpp).
     write_string_attribute(parameters.get(), "kernels", info.kernels, where("/parameters"));
     write_h5md_metadata(root, info.author);
@@ -159,18 +154,17 @@ struct RunFile::Impl {
   }
 };
 
-RunFile::RunFile(const std::string& path, const RunFileInfo& info)
-    : impl_(std::make_unique<Impl>()) {
+RunFile::RunFile(const std::string& path, const RunFileInfo& info) : impl_(std::make_unique<Impl>()) {
   disable_hdf5_error_printing();
   impl_->path = path;
-  impl_->file = h5_take<H5File>(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT),
-                                "H5Fcreate", "run file '" + path + "'");
+  impl_->file = h5_take<H5File>(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "H5Fcreate",
+                                "run file '" + path + "'");
   impl_->space = std::make_unique<SpaceGuard>(impl_->file.get(), path);
   try {
     impl_->space->reserve(info.parameters_toml.size());
     impl_->write_header(info);
-    impl_->thermo = std::make_unique<RecordTable<ThermoRecord>>(impl_->file.get(), "/thermo",
-                                                                thermo_rows_per_write, path);
+    impl_->thermo =
+        std::make_unique<RecordTable<ThermoRecord>>(impl_->file.get(), "/thermo", thermo_rows_per_write, path);
     add_thermo_columns(*impl_->thermo);
     impl_->warnings = std::make_unique<io::WarningsTable>(impl_->file.get(), path, false);
   } catch (const SpaceError& e) {
@@ -188,7 +182,8 @@ RunFile::RunFile(const std::string& path, const RunFileResume& resume) : impl_(s
     impl_->space->reserve(0);  // a SpaceError is named with the file below
     const std::string format = io::read_string_attribute(file, "/", "format");
     if (format != run_format)
-      throw std::runtime_error("format attribute is \"" + format + "\", expected \"" + run_format + "\" (not a run file)");
+      throw std::runtime_error("format attribute is \"" + format + "\", expected \"" + run_format +
+                               "\" (not a run file)");
     const std::int64_t version = io::read_int_attribute(file, "/", "format_version");
     if (version < run_format_version)
       throw std::runtime_error("format_version " + std::to_string(version) +
@@ -204,8 +199,9 @@ RunFile::RunFile(const std::string& path, const RunFileResume& resume) : impl_(s
     shear_start.time = io::read_double_attribute(file, "/", "shear_start_time");
     impl_->shear_start = shear_start;
     if (io::read_string_dataset(file, "/parameters/toml") != resume.parameters_toml)
-      throw std::runtime_error("/parameters/toml differs from the checkpoint's configuration (the file belongs to "
-                               "another run)");
+      throw std::runtime_error(
+          "/parameters/toml differs from the checkpoint's configuration (the file belongs to "
+          "another run)");
     if (!resume.run_id.empty()) {
       const htri_t has_id = H5Aexists(file, "run_id");
       const std::string id = has_id > 0 ? io::read_string_attribute(file, "/", "run_id") : std::string("none");
@@ -224,7 +220,8 @@ RunFile::RunFile(const std::string& path, const RunFileResume& resume) : impl_(s
         auto file_space = h5_take<H5Dataspace>(H5Dget_space(steps.get()), "H5Dget_space", "/thermo/step");
         h5_check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, &start, nullptr, &count, nullptr),
                  "H5Sselect_hyperslab", "/thermo/step");
-        const auto memory = h5_take<H5Dataspace>(H5Screate_simple(1, &count, nullptr), "H5Screate_simple", "/thermo/step");
+        const auto memory =
+            h5_take<H5Dataspace>(H5Screate_simple(1, &count, nullptr), "H5Screate_simple", "/thermo/step");
         std::int64_t last = 0;
         h5_check(H5Dread(steps.get(), H5T_NATIVE_INT64, memory.get(), file_space.get(), H5P_DEFAULT, &last), "H5Dread",
                  "/thermo/step");

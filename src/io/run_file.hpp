@@ -15,7 +15,7 @@
 
 namespace tremor {
 
-class ObservablesWriter;    // src/io/observables_file.hpp
+class ObservablesWriter;  // src/io/observables_file.hpp
 struct ObservablesHeader;
 
 // The format_version of the run files this Tremor writes (docs/output.md); the readers
@@ -33,15 +33,15 @@ struct ShearStart {
 };
 
 struct RunFileInfo {
-  std::string parameters_toml;    // resolved configuration text
+  std::string parameters_toml;  // resolved configuration text
   std::string tremor_version;
-  std::string kokkos_version;     // e.g. "3.4.1"
-  std::string backend;            // e.g. "OpenMP"
+  std::string kokkos_version;  // e.g. "3.4.1"
+  std::string backend;         // e.g. "OpenMP"
   int threads = 1;
-  std::string kernels = "host";   // the kernel set, "host" or "portable" (--kernels)
-  std::string run_id;             // the run's identity (root attributes run_id, scene_hash)
+  std::string kernels = "host";  // the kernel set, "host" or "portable" (--kernels)
+  std::string run_id;            // the run's identity (root attributes run_id, scene_hash)
   std::string scene_hash;
-  std::string author;             // /h5md/author (output.author); empty: the login name
+  std::string author;  // /h5md/author (output.author); empty: the login name
 };
 
 // How a resumed run (`tremor run --resume DIR`, docs/output.md) continues an existing file.

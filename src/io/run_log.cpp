@@ -35,8 +35,9 @@ std::string shell_quoted(int argc, const char* const* argv) {
   for (int k = 0; k < argc; ++k) {
     const std::string word = argv[k] != nullptr ? argv[k] : "";
     if (k > 0) out += ' ';
-    const bool safe = !word.empty() && word.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
-                                                               "0123456789_-+=./,:@%") == std::string::npos;
+    const bool safe = !word.empty() && word.find_first_not_of(
+                                           "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                           "0123456789_-+=./,:@%") == std::string::npos;
     if (safe) {
       out += word;
       continue;

@@ -44,8 +44,8 @@ void append_row(hid_t dataset, hsize_t row, hid_t type, const void* value, const
   const hsize_t extent = row + 1, count = 1;
   h5_check(H5Dset_extent(dataset, &extent), "H5Dset_extent", object);
   const auto file_space = h5_take<H5Dataspace>(H5Dget_space(dataset), "H5Dget_space", object);
-  h5_check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, &row, nullptr, &count, nullptr),
-           "H5Sselect_hyperslab", object);
+  h5_check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, &row, nullptr, &count, nullptr), "H5Sselect_hyperslab",
+           object);
   const auto memory = h5_take<H5Dataspace>(H5Screate_simple(1, &count, nullptr), "H5Screate_simple", object);
   h5_check(H5Dwrite(dataset, type, memory.get(), file_space.get(), H5P_DEFAULT, value), "H5Dwrite", object);
 }
@@ -79,8 +79,8 @@ WarningsTable::WarningsTable(std::int64_t file_id, const std::string& file_name,
     h5_check(H5Dset_extent(m.message.get(), &m.rows), "H5Dset_extent", message_name);
     return;
   }
-  m.group = h5_take<H5Group>(H5Gcreate2(file, kGroup, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "H5Gcreate2",
-                             m.where(kGroup));
+  m.group =
+      h5_take<H5Group>(H5Gcreate2(file, kGroup, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "H5Gcreate2", m.where(kGroup));
   m.step = create_series(m.group.get(), "step", H5T_STD_I64LE, step_name);
   write_unit_attribute(m.step.get(), "1", step_name);
   write_string_attribute(m.step.get(), "description",

@@ -36,13 +36,20 @@ std::string one_line(std::string_view text) {
 
 std::string describe(const toml::node& n) {
   switch (n.type()) {
-    case toml::node_type::string: return fmt::format("string \"{}\"", n.as_string()->get());
-    case toml::node_type::integer: return fmt::format("integer {}", n.as_integer()->get());
-    case toml::node_type::floating_point: return fmt::format("float {}", n.as_floating_point()->get());
-    case toml::node_type::boolean: return n.as_boolean()->get() ? "boolean true" : "boolean false";
-    case toml::node_type::array: return "an array";
-    case toml::node_type::table: return "a table";
-    default: return "a date or time";
+    case toml::node_type::string:
+      return fmt::format("string \"{}\"", n.as_string()->get());
+    case toml::node_type::integer:
+      return fmt::format("integer {}", n.as_integer()->get());
+    case toml::node_type::floating_point:
+      return fmt::format("float {}", n.as_floating_point()->get());
+    case toml::node_type::boolean:
+      return n.as_boolean()->get() ? "boolean true" : "boolean false";
+    case toml::node_type::array:
+      return "an array";
+    case toml::node_type::table:
+      return "a table";
+    default:
+      return "a date or time";
   }
 }
 
@@ -192,19 +199,18 @@ void check_values(const ClosureCalibration& cal, const Locator& where) {
     check_positive("wall.T0_exponent", cal.T0_exponent);
   } else {
     check_positive("wall.theta0_prefactor", cal.theta0_prefactor);
-    for (const auto& [key, f] : {std::pair<const char*, const Fitted&>{"wall.theta0_gamma_exponent",
-                                                                       cal.theta0_gamma_exponent},
-                                 std::pair<const char*, const Fitted&>{"wall.theta0_amplitude_exponent",
-                                                                       cal.theta0_amplitude_exponent}}) {
+    for (const auto& [key, f] :
+         {std::pair<const char*, const Fitted&>{"wall.theta0_gamma_exponent", cal.theta0_gamma_exponent},
+          std::pair<const char*, const Fitted&>{"wall.theta0_amplitude_exponent", cal.theta0_amplitude_exponent}}) {
       if (!std::isfinite(f.value)) fail(key, fmt::format("= {}: must be a finite number", f.value));
       check_error(key, f);
     }
   }
   check_positive("wall.z0", cal.z0);
   if (cal.z0_drive_exponents)
-    for (const auto& [key, x] : {std::pair<const char*, double>{"wall.z0_gamma_exponent", (*cal.z0_drive_exponents)[0]},
-                                 std::pair<const char*, double>{"wall.z0_amplitude_exponent",
-                                                                (*cal.z0_drive_exponents)[1]}})
+    for (const auto& [key, x] :
+         {std::pair<const char*, double>{"wall.z0_gamma_exponent", (*cal.z0_drive_exponents)[0]},
+          std::pair<const char*, double>{"wall.z0_amplitude_exponent", (*cal.z0_drive_exponents)[1]}})
       if (!std::isfinite(x)) fail(key, fmt::format("= {}: must be a finite number", x));
   if (cal.slip) {
     for (const auto& [key, g] : {std::pair<const char*, const std::array<double, 3>&>{"slip.bottom", cal.slip->bottom},
@@ -247,7 +253,8 @@ ClosureCalibration parse_calibration(std::string_view text, const std::string& s
   };
 
   const toml::node* format = root.get("format");
-  if (format == nullptr) throw ConfigError(fmt::format("{}: missing key format (expected \"{}\")", source_name, kFormat));
+  if (format == nullptr)
+    throw ConfigError(fmt::format("{}: missing key format (expected \"{}\")", source_name, kFormat));
   if (format->as_string() == nullptr || format->as_string()->get() != kFormat)
     throw ConfigError(fmt::format("{}format: expected \"{}\", got {}", at(*format), kFormat, describe(*format)));
   const toml::node* version = root.get("format_version");
@@ -261,14 +268,15 @@ ClosureCalibration parse_calibration(std::string_view text, const std::string& s
   for (const auto& [k, node] : root) {
     const std::string key(k.str());
     if (key == "format" || key == "format_version") continue;
-    const bool is_section = std::any_of(std::begin(kSections), std::end(kSections),
-                                        [&](const char* name) { return key == name; });
+    const bool is_section =
+        std::any_of(std::begin(kSections), std::end(kSections), [&](const char* name) { return key == name; });
     if (is_section && !node.is_table())
       throw ConfigError(fmt::format("{}{}: expected a table [{}], got {}", at(node), key, key, describe(node)));
     if (node.is_table()) continue;
-    throw ConfigError(fmt::format("{}unknown key {} (top-level keys: format, format_version; sections: [rheology], "
-                                  "[source], [wall], [slip])",
-                                  at(node), key));
+    throw ConfigError(
+        fmt::format("{}unknown key {} (top-level keys: format, format_version; sections: [rheology], "
+                    "[source], [wall], [slip])",
+                    at(node), key));
   }
   if (format_version == 1)
     if (const toml::node* slip = root.get("slip"))
@@ -287,8 +295,10 @@ ClosureCalibration parse_calibration(std::string_view text, const std::string& s
     if (r.has("form")) {
       if (format_version == 1) r.fail_key("form", "rheology.form: needs format_version = 2 (version 1 has one form)");
       const std::string form = r.text("form");
-      if (form == "log_quadratic") cal.form = FrictionForm::log_quadratic;
-      else if (form == "power_crossover") cal.form = FrictionForm::power_crossover;
+      if (form == "log_quadratic")
+        cal.form = FrictionForm::log_quadratic;
+      else if (form == "power_crossover")
+        cal.form = FrictionForm::power_crossover;
       else
         r.fail_key("form",
                    fmt::format("rheology.form = \"{}\": must be \"log_quadratic\" or \"power_crossover\"", form));
@@ -316,8 +326,10 @@ ClosureCalibration parse_calibration(std::string_view text, const std::string& s
     if (r.has("form")) {
       if (format_version == 1) r.fail_key("form", "wall.form: needs format_version = 2 (version 1 has one form)");
       const std::string form = r.text("form");
-      if (form == "velocity_power") cal.wall_form = ClosureCalibration::WallForm::velocity_power;
-      else if (form == "drive_power") cal.wall_form = ClosureCalibration::WallForm::drive_power;
+      if (form == "velocity_power")
+        cal.wall_form = ClosureCalibration::WallForm::velocity_power;
+      else if (form == "drive_power")
+        cal.wall_form = ClosureCalibration::WallForm::drive_power;
       else
         r.fail_key("form", fmt::format("wall.form = \"{}\": must be \"velocity_power\" or \"drive_power\"", form));
     }
@@ -336,8 +348,8 @@ ClosureCalibration parse_calibration(std::string_view text, const std::string& s
       if (format_version == 1)
         r.fail_key(given, fmt::format("wall.{}: needs format_version = 2 (version 1 has a constant z0)", given));
       if (!(z0_gamma && z0_amplitude))
-        r.fail_key(given, fmt::format("wall.{} without wall.{}: the decay length z0 Gamma^m_z A~^q_z needs both",
-                                      given, z0_gamma ? "z0_amplitude_exponent" : "z0_gamma_exponent"));
+        r.fail_key(given, fmt::format("wall.{} without wall.{}: the decay length z0 Gamma^m_z A~^q_z needs both", given,
+                                      z0_gamma ? "z0_amplitude_exponent" : "z0_gamma_exponent"));
       cal.z0_drive_exponents = std::array<double, 2>{r.number("z0_gamma_exponent"), r.number("z0_amplitude_exponent")};
     }
     r.finish();

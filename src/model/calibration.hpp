@@ -20,7 +20,7 @@ struct Fitted {
 };
 
 struct ClosureCalibration {
-  int format_version = 1;                  // 2: `form`, the power-crossover F or [slip] present
+  int format_version = 1;  // 2: `form`, the power-crossover F or [slip] present
   // [rheology]: mu = F(I) Theta^(-alpha); F of the given form (friction_law.hpp).
   FrictionForm form = FrictionForm::log_quadratic;
   Fitted alpha;
@@ -34,11 +34,11 @@ struct ClosureCalibration {
   // form "drive_power" (version 2): Theta0 = k_Theta Gamma^m A~^q, the dimensionless drive
   // parameters; z0 = sqrt(D/B) [d] in both.
   enum class WallForm { velocity_power, drive_power } wall_form = WallForm::velocity_power;
-  Fitted T0_prefactor;  // k
-  Fitted T0_exponent;   // s
-  Fitted theta0_prefactor;          // k_Theta
-  Fitted theta0_gamma_exponent;     // m
-  Fitted theta0_amplitude_exponent; // q
+  Fitted T0_prefactor;               // k
+  Fitted T0_exponent;                // s
+  Fitted theta0_prefactor;           // k_Theta
+  Fitted theta0_gamma_exponent;      // m
+  Fitted theta0_amplitude_exponent;  // q
   Fitted z0;
   // Version 2, both keys z0_gamma_exponent and z0_amplitude_exponent given: the decay length
   // of a vibrated point is z0 Gamma^m_z A~^q_z (z0 is then the prefactor), a calibrated

@@ -49,8 +49,11 @@ void check_problem(const ClosureLaw& law, const ClosureProblem& p) {
 class System {
  public:
   System(const ClosureLaw& law, const ClosureProblem& problem)
-      : law_(law), problem_(problem), nodes_(static_cast<Index>(problem.points)),
-        coupled_(!problem.prescribed_I), h_(problem.height / static_cast<double>(problem.points - 1)),
+      : law_(law),
+        problem_(problem),
+        nodes_(static_cast<Index>(problem.points)),
+        coupled_(!problem.prescribed_I),
+        h_(problem.height / static_cast<double>(problem.points - 1)),
         k_(law.z0 * law.z0 / (h_ * h_)) {
     z_.resize(problem.points);
     for (std::size_t j = 0; j < problem.points; ++j) z_[j] = static_cast<double>(j) * h_;
@@ -68,9 +71,10 @@ class System {
     }
     wall_theta_ = problem.wall_theta.value_or(0.0);
     // Theta scale for the velocity row of the residual (the other rows are in Theta units).
-    const double plateau = law.source_prefactor * std::pow(coupled_ ? problem.wall_inertial_number
-                                                                  : *std::max_element(prescribed_.begin(), prescribed_.end()),
-                                                         law.source_exponent);
+    const double plateau =
+        law.source_prefactor *
+        std::pow(coupled_ ? problem.wall_inertial_number : *std::max_element(prescribed_.begin(), prescribed_.end()),
+                 law.source_exponent);
     theta_scale_ = std::max(plateau, wall_theta_);
     if (!(theta_scale_ > 0)) theta_scale_ = 1;
     old_theta_ = Vector::Zero(nodes_);
@@ -109,10 +113,11 @@ class System {
     const double target = y + alpha * std::log(theta);
     const std::optional<double> x = law_.friction.inverse_ln_I(target);
     if (!x) {
-      failure_ = fmt::format("mu_wall Theta^alpha = {:.6g} at z = {:.6g} is outside the range of F, [{:.6g}, {:.6g}] "
-                             "(I in [{}, {}])",
-                             std::exp(target), z_[j], std::exp(law_.friction.ln_F_min()),
-                             std::exp(law_.friction.ln_F_max()), law_.friction.I_min(), law_.friction.I_max());
+      failure_ = fmt::format(
+          "mu_wall Theta^alpha = {:.6g} at z = {:.6g} is outside the range of F, [{:.6g}, {:.6g}] "
+          "(I in [{}, {}])",
+          std::exp(target), z_[j], std::exp(law_.friction.ln_F_min()), std::exp(law_.friction.ln_F_max()),
+          law_.friction.I_min(), law_.friction.I_max());
       return false;
     }
     const double I = std::exp(*x);
@@ -155,8 +160,9 @@ class System {
       integral += trapezoid_weight * shear.I;
       d_integral_dy += trapezoid_weight * shear.dI_dy;
       if (coupled_ && jacobian != nullptr) {
-        entries.emplace_back(n, j, theta_scale_ * trapezoid_weight * shear.dI_dtheta /
-                                       (problem_.height * problem_.wall_inertial_number));
+        entries.emplace_back(
+            n, j,
+            theta_scale_ * trapezoid_weight * shear.dI_dtheta / (problem_.height * problem_.wall_inertial_number));
       }
 
       const bool dirichlet_bottom = j == 0 && problem_.wall_theta.has_value();
@@ -248,13 +254,17 @@ class System {
     }
     const double target = problem_.wall_inertial_number;
     if (lo > hi || !(mean_I(theta, lo) <= target) || !(mean_I(theta, hi) >= target)) {
-      failure_ = fmt::format("Theta(z) from {:.6g} to {:.6g} with I_wall = {} needs I outside the range of F, I in [{}, {}]",
-                             theta.minCoeff(), theta.maxCoeff(), target, law_.friction.I_min(), law_.friction.I_max());
+      failure_ =
+          fmt::format("Theta(z) from {:.6g} to {:.6g} with I_wall = {} needs I outside the range of F, I in [{}, {}]",
+                      theta.minCoeff(), theta.maxCoeff(), target, law_.friction.I_min(), law_.friction.I_max());
       return std::nullopt;
     }
     for (int i = 0; i < 200 && hi - lo > 1e-15 * (1 + std::abs(lo)); ++i) {
       const double mid = 0.5 * (lo + hi);
-      if (mean_I(theta, mid) < target) lo = mid; else hi = mid;
+      if (mean_I(theta, mid) < target)
+        lo = mid;
+      else
+        hi = mid;
     }
     return 0.5 * (lo + hi);
   }
@@ -512,8 +522,9 @@ TransientSolution solve_transient(const ClosureLaw& law, const ClosureProblem& p
   const auto steps = static_cast<long>(std::ceil(settings.t_end / settings.dt - 1e-9));
   TransientSolution out;
   out.dt = settings.t_end / static_cast<double>(steps);
-  const long stride = std::max(1L, static_cast<long>(std::ceil(static_cast<double>(steps) /
-                                                                 static_cast<double>(std::max<std::size_t>(settings.max_frames, 2) - 1))));
+  const long stride = std::max(
+      1L, static_cast<long>(std::ceil(static_cast<double>(steps) /
+                                      static_cast<double>(std::max<std::size_t>(settings.max_frames, 2) - 1))));
   auto record = [&](long step) {
     const double t = static_cast<double>(step) * out.dt;
     out.time.push_back(t);
@@ -526,9 +537,10 @@ TransientSolution solve_transient(const ClosureLaw& law, const ClosureProblem& p
   record(0);
   for (long step = 1; step <= steps; ++step) {
     if (!advance(system, problem, settings.rate, out.dt, kMaxStepHalvings, u, out.newton_iterations))
-      throw ClosureError(fmt::format("the transient step to t = {} did not converge, even in {} substeps (try a "
-                                     "smaller dt): {}",
-                                     static_cast<double>(step) * out.dt, 1 << kMaxStepHalvings, system.failure()));
+      throw ClosureError(
+          fmt::format("the transient step to t = {} did not converge, even in {} substeps (try a "
+                      "smaller dt): {}",
+                      static_cast<double>(step) * out.dt, 1 << kMaxStepHalvings, system.failure()));
     record(step);
   }
   out.final_state = system.state(u);

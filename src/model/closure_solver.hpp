@@ -37,9 +37,9 @@ struct SlipLaw {
 
 // The closure's constitutive numbers in the units of the model (d, t_p).
 struct ClosureLaw {
-  double z0 = 1;                // sqrt(D/B) [d]
-  double source_prefactor = 1;  // c = A_s/B
-  double source_exponent = 1.5; // a
+  double z0 = 1;                 // sqrt(D/B) [d]
+  double source_prefactor = 1;   // c = A_s/B
+  double source_exponent = 1.5;  // a
   FrictionLaw friction{0.0, std::array<double, 3>{0.0, 1.0, 0.0}, 1e-6, 1.0};
   std::optional<SlipLaw> slip = std::nullopt;  // none: no slip, u(0) = 0 and u(H) = v
 };
@@ -58,8 +58,8 @@ struct NewtonSettings {
 };
 
 struct ClosureProblem {
-  double height = 10;          // H [d]
-  std::size_t points = 201;    // grid nodes z_j = j H / (points - 1), both walls included (>= 3)
+  double height = 10;        // H [d]
+  std::size_t points = 201;  // grid nodes z_j = j H / (points - 1), both walls included (>= 3)
   // Theta(0) = wall_theta at the vibrating wall; none (no vibration): dTheta/dz = 0 at z = 0.
   std::optional<double> wall_theta;
   TopBoundary top = TopBoundary::zero_flux;
@@ -76,18 +76,18 @@ struct ClosureProblem {
 };
 
 struct ClosureState {
-  std::vector<double> z;                // [d]
-  std::vector<double> theta;            // Theta(z_j)
-  std::vector<double> inertial_number;  // I(z_j)
+  std::vector<double> z;                                      // [d]
+  std::vector<double> theta;                                  // Theta(z_j)
+  std::vector<double> inertial_number;                        // I(z_j)
   double mu_wall = std::numeric_limits<double>::quiet_NaN();  // NaN when I is prescribed
   // The slip at each wall as I_s (u_s = I_s d sqrt(p/rho)); 0 without a slip law.
   double slip_bottom = 0, slip_top = 0;
 };
 
 struct SteadySolution : ClosureState {
-  int newton_iterations = 0;    // in the last (or only) Newton solve
-  int continuation_steps = 0;   // 0: solved directly from the initial guess
-  double last_update = 0;       // the convergence measure of the last iteration
+  int newton_iterations = 0;   // in the last (or only) Newton solve
+  int continuation_steps = 0;  // 0: solved directly from the initial guess
+  double last_update = 0;      // the convergence measure of the last iteration
 };
 
 // The steady state. Throws ClosureError when it cannot be found, std::invalid_argument for
@@ -95,8 +95,8 @@ struct SteadySolution : ClosureState {
 SteadySolution solve_steady(const ClosureLaw& law, const ClosureProblem& problem);
 
 struct TransientSettings {
-  double rate = 1;    // B, in the inverse of the unit of dt and t_end
-  double dt = 0.1;    // time step; rounded down so that a whole number of steps ends at t_end
+  double rate = 1;  // B, in the inverse of the unit of dt and t_end
+  double dt = 0.1;  // time step; rounded down so that a whole number of steps ends at t_end
   double t_end = 10;
   // Theta at t = 0 on the grid; empty: the no-vibration state c I^a (I = I_wall, or the
   // prescribed I(z)). A wall temperature then takes effect from the first step.
@@ -110,8 +110,8 @@ struct TransientSolution {
   std::vector<double> mu_wall;  // mu_wall(t_n) (NaN when I is prescribed)
   std::vector<double> frame_time;
   std::vector<std::vector<double>> frame_theta;
-  double dt = 0;                // the step used
-  int newton_iterations = 0;    // over all steps
+  double dt = 0;              // the step used
+  int newton_iterations = 0;  // over all steps
 };
 
 // Backward Euler from the initial state to t_end; mu_wall follows Theta instantaneously

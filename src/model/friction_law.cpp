@@ -18,10 +18,10 @@ FrictionLaw::FrictionLaw(double alpha, const PowerCrossover& crossover, double I
   if (!(std::isfinite(crossover.prefactor) && crossover.prefactor > 0 && std::isfinite(crossover.crossover_I) &&
         crossover.crossover_I > 0 && std::isfinite(crossover.exponent_small) &&
         std::isfinite(crossover.exponent_large)))
-    throw std::invalid_argument(fmt::format("the power-crossover F needs k > 0, I_c > 0 and finite exponents (k = {}, "
-                                            "I_c = {}, s0 = {}, s1 = {})",
-                                            crossover.prefactor, crossover.crossover_I, crossover.exponent_small,
-                                            crossover.exponent_large));
+    throw std::invalid_argument(
+        fmt::format("the power-crossover F needs k > 0, I_c > 0 and finite exponents (k = {}, "
+                    "I_c = {}, s0 = {}, s1 = {})",
+                    crossover.prefactor, crossover.crossover_I, crossover.exponent_small, crossover.exponent_large));
   check_range_and_slope(I_min, I_max);
 }
 
@@ -34,8 +34,9 @@ void FrictionLaw::check_range_and_slope(double I_min, double I_max) {
   // positive at both ends means positive throughout.
   for (double x : {ln_I_min_, ln_I_max_})
     if (!(slope(x) > 0))
-      throw std::invalid_argument(fmt::format("F(I) does not increase over I in [{}, {}] (d ln F/d ln I = {} at I = {})",
-                                              I_min, I_max, slope(x), std::exp(x)));
+      throw std::invalid_argument(
+          fmt::format("F(I) does not increase over I in [{}, {}] (d ln F/d ln I = {} at I = {})", I_min, I_max,
+                      slope(x), std::exp(x)));
 }
 
 double power_crossover_ln_F(const PowerCrossover& p, double ln_I) {
@@ -61,9 +62,7 @@ double FrictionLaw::slope(double ln_I) const {
   return coefficients_[1] + 2 * coefficients_[2] * ln_I;
 }
 
-double FrictionLaw::mu(double I, double theta) const {
-  return std::exp(ln_F(std::log(I)) - alpha_ * std::log(theta));
-}
+double FrictionLaw::mu(double I, double theta) const { return std::exp(ln_F(std::log(I)) - alpha_ * std::log(theta)); }
 
 std::optional<double> FrictionLaw::inverse_ln_I(double ln_F_target) const {
   double lo = ln_I_min_, hi = ln_I_max_;
@@ -79,7 +78,10 @@ std::optional<double> FrictionLaw::inverse_ln_I(double ln_F_target) const {
   for (int iteration = 0; iteration < 200; ++iteration) {
     const double f = ln_F(x) - ln_F_target;
     if (f == 0) return x;
-    if (f < 0) lo = x; else hi = x;
+    if (f < 0)
+      lo = x;
+    else
+      hi = x;
     double next = x - f / slope(x);
     if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);  // Newton left the bracket: bisect
     const double step = std::abs(next - x);

@@ -13,8 +13,9 @@ inline CLI::App* add_model_subcommand(CLI::App& app, ModelCommand& options) {
       "Closure prediction (docs/model.md): solves z0^2 Theta'' - Theta + c I^a = 0 between the walls, "
       "coupled with mu = F(I) Theta^(-alpha) = mu_wall, for Theta(z), I(z), v(z) and mu_wall; "
       "simulation units d = rho = k_n/d = 1");
-  model->add_option("--calibration", options.calibration,
-                    "Closure calibration (TOML, format \"tremor-closure\", written by `tremor collapse`)")
+  model
+      ->add_option("--calibration", options.calibration,
+                   "Closure calibration (TOML, format \"tremor-closure\", written by `tremor collapse`)")
       ->required()
       ->type_name("closure.toml");
   model->add_option("--gamma", options.gamma, "Gamma = rho d A (2 pi f)^2 / p; 0: no vibration")
@@ -24,10 +25,10 @@ inline CLI::App* add_model_subcommand(CLI::App& app, ModelCommand& options) {
       ->type_name("A")
       ->capture_default_str();
   model->add_option("--pressure", options.pressure, "Confining pressure p~ = p/E (> 0)")->required()->type_name("P");
-  CLI::Option* speed =
-      model->add_option("--wall-speed", options.wall_speed, "Top-wall speed v [d/t]")->type_name("V");
-  CLI::Option* inertial = model->add_option("--inertial-number", options.inertial_number,
-                                            "Instead of --wall-speed: I_wall = v d / (H sqrt(p/rho))")
+  CLI::Option* speed = model->add_option("--wall-speed", options.wall_speed, "Top-wall speed v [d/t]")->type_name("V");
+  CLI::Option* inertial = model
+                              ->add_option("--inertial-number", options.inertial_number,
+                                           "Instead of --wall-speed: I_wall = v d / (H sqrt(p/rho))")
                               ->type_name("I");
   speed->excludes(inertial);
   model->add_option("--height", options.height, "Gap H between the walls [d]")->required()->type_name("H");
@@ -35,17 +36,20 @@ inline CLI::App* add_model_subcommand(CLI::App& app, ModelCommand& options) {
       ->type_name("N")
       ->capture_default_str()
       ->check(CLI::Range(3, 10000000));
-  model->add_option("--top-bc", options.top_boundary,
-                    "Sheared wall: flux (dTheta/dz = 0) or equilibrium (Theta = c I^a there)")
+  model
+      ->add_option("--top-bc", options.top_boundary,
+                   "Sheared wall: flux (dTheta/dz = 0) or equilibrium (Theta = c I^a there)")
       ->type_name("flux|equilibrium")
       ->capture_default_str()
       ->check(CLI::IsMember({"flux", "equilibrium"}));
-  model->add_option("--extrapolate", options.extrapolate,
-                    "Use F this many decades of I beyond rheology.I_range on each side")
+  model
+      ->add_option("--extrapolate", options.extrapolate,
+                   "Use F this many decades of I beyond rheology.I_range on each side")
       ->type_name("DECADES")
       ->capture_default_str();
-  model->add_option("--tolerance", options.tolerance,
-                    "Newton converges when max |dTheta|/Theta and |d ln mu_wall| of an update are below this")
+  model
+      ->add_option("--tolerance", options.tolerance,
+                   "Newton converges when max |dTheta|/Theta and |d ln mu_wall| of an update are below this")
       ->type_name("TOL")
       ->capture_default_str();
   model->add_option("--max-iterations", options.max_iterations, "Newton iterations per solve")
@@ -60,8 +64,7 @@ inline CLI::App* add_model_subcommand(CLI::App& app, ModelCommand& options) {
       ->type_name("B")
       ->capture_default_str();
   model->add_flag("--json", options.json, "Print one JSON object instead of the table");
-  model->add_option("--out,-o", options.out, "Also write the profile to FILE: .h5 (HDF5) or .csv")
-      ->type_name("FILE");
+  model->add_option("--out,-o", options.out, "Also write the profile to FILE: .h5 (HDF5) or .csv")->type_name("FILE");
   return model;
 }
 

@@ -58,7 +58,8 @@ void check_command(const ModelCommand& c) {
   require(c.max_iterations > 0, fmt::format("--max-iterations = {}: must be > 0", c.max_iterations));
   static_cast<void>(parse_top_boundary(c.top_boundary));
   if (c.transient) {
-    require(finite(c.t_end) && c.t_end > 0, fmt::format("--t-end = {}: the transient needs t_end > 0 (in t_p)", c.t_end));
+    require(finite(c.t_end) && c.t_end > 0,
+            fmt::format("--t-end = {}: the transient needs t_end > 0 (in t_p)", c.t_end));
     require(finite(c.dt) && c.dt >= 0 && c.dt <= c.t_end,
             fmt::format("--dt = {}: must be in (0, t_end] (0: t_end/1000)", c.dt));
     require(finite(c.rate) && c.rate > 0, fmt::format("--rate = {}: B must be > 0 (in 1/t_p)", c.rate));
@@ -99,8 +100,8 @@ void write_doubles(hid_t parent, const std::string& path, const std::vector<doub
 
 void write_h5(const std::string& file_name, const ModelCommand& c, const ModelPrediction& p) {
   disable_hdf5_error_printing();
-  auto file = h5_take<H5File>(H5Fcreate(file_name.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "H5Fcreate",
-                              file_name);
+  auto file =
+      h5_take<H5File>(H5Fcreate(file_name.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "H5Fcreate", file_name);
   const hid_t root = file.get();
   write_string_attribute(root, "format", kFormat, "/");
   write_int_attribute(root, "format_version", kFormatVersion, "/");
@@ -109,13 +110,16 @@ void write_h5(const std::string& file_name, const ModelCommand& c, const ModelPr
   write_string_attribute(root, "bottom_boundary", p.theta0 ? "wall_temperature" : "zero_flux", "/");
   write_string_attribute(root, "top_boundary", c.top_boundary, "/");
   write_string_attribute(root, "state", p.transient ? "transient_end" : "steady", "/");
-  const std::pair<const char*, double> numbers[] = {
-      {"mu_wall", p.state.mu_wall},     {"theta0", p.theta0.value_or(kNaN)},
-      {"gamma", c.gamma},               {"amplitude", c.amplitude},
-      {"frequency", p.frequency},       {"pressure", c.pressure},
-      {"height", c.height},             {"wall_speed", p.wall_speed},
-      {"z0", p.z0},
-      {"inertial_number_wall", p.wall_inertial_number}};
+  const std::pair<const char*, double> numbers[] = {{"mu_wall", p.state.mu_wall},
+                                                    {"theta0", p.theta0.value_or(kNaN)},
+                                                    {"gamma", c.gamma},
+                                                    {"amplitude", c.amplitude},
+                                                    {"frequency", p.frequency},
+                                                    {"pressure", c.pressure},
+                                                    {"height", c.height},
+                                                    {"wall_speed", p.wall_speed},
+                                                    {"z0", p.z0},
+                                                    {"inertial_number_wall", p.wall_inertial_number}};
   for (const auto& [name, value] : numbers) write_double_attribute(root, name, value, "/");
   if (p.has_slip) {
     write_double_attribute(root, "slip_bottom", p.state.slip_bottom * std::sqrt(c.pressure), "/");
@@ -135,8 +139,8 @@ void write_h5(const std::string& file_name, const ModelCommand& c, const ModelPr
   }
   if (p.transient) {
     const TransientSolution& t = *p.transient;
-    auto group = h5_take<H5Group>(H5Gcreate2(root, "/transient", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-                                  "H5Gcreate2", "/transient");
+    auto group = h5_take<H5Group>(H5Gcreate2(root, "/transient", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "H5Gcreate2",
+                                  "/transient");
     write_double_attribute(group.get(), "dt", t.dt, "/transient");
     write_double_attribute(group.get(), "rate", c.rate, "/transient");
     write_doubles(root, "/transient/time", t.time, {t.time.size()}, "t_p", "time of every step");
@@ -154,8 +158,8 @@ void write_csv(const std::string& file_name, const ModelPrediction& p) {
   std::ofstream out(file_name);
   out << "z,Theta,I,v,gammadot,mu\n";
   for (std::size_t j = 0; j < p.state.z.size(); ++j)
-    out << fmt::format("{},{},{},{},{},{}\n", p.state.z[j], p.state.theta[j], p.state.inertial_number[j],
-                       p.velocity[j], p.shear_rate[j], p.state.mu_wall);
+    out << fmt::format("{},{},{},{},{},{}\n", p.state.z[j], p.state.theta[j], p.state.inertial_number[j], p.velocity[j],
+                       p.shear_rate[j], p.state.mu_wall);
   out.flush();
   if (!out) throw std::runtime_error("write failed");
 }
@@ -178,8 +182,7 @@ TopBoundary parse_top_boundary(const std::string& name) {
   throw ConfigError(fmt::format("--top-bc = \"{}\": must be \"flux\" or \"equilibrium\"", name));
 }
 
-std::optional<double> wall_temperature(const ClosureCalibration& cal, double gamma, double amplitude,
-                                       double pressure) {
+std::optional<double> wall_temperature(const ClosureCalibration& cal, double gamma, double amplitude, double pressure) {
   if (!vibrated(gamma, amplitude)) return std::nullopt;
   if (cal.wall_form == ClosureCalibration::WallForm::drive_power)
     return cal.theta0_prefactor.value * std::pow(gamma, cal.theta0_gamma_exponent.value) *
@@ -238,16 +241,18 @@ ModelPrediction predict(const ClosureCalibration& calibration, const ModelComman
   p.wall_speed = p.wall_inertial_number * c.height * sqrt_p;
   const double I_lo = law.friction.I_min(), I_hi = law.friction.I_max();
   if (!(p.wall_inertial_number >= I_lo && p.wall_inertial_number <= I_hi)) {
-    const std::string option = c.inertial_number > 0 ? fmt::format("--inertial-number = {}", c.inertial_number)
-                                                     : fmt::format("--wall-speed = {} (I_wall = {})", c.wall_speed,
-                                                                   p.wall_inertial_number);
-    throw ConfigError(fmt::format("{}: I_wall must lie in F's range of I, [{:.6g}, {:.6g}] (rheology.I_range "
-                                  "widened by --extrapolate {} decades)",
-                                  option, I_lo, I_hi, c.extrapolate));
+    const std::string option =
+        c.inertial_number > 0 ? fmt::format("--inertial-number = {}", c.inertial_number)
+                              : fmt::format("--wall-speed = {} (I_wall = {})", c.wall_speed, p.wall_inertial_number);
+    throw ConfigError(
+        fmt::format("{}: I_wall must lie in F's range of I, [{:.6g}, {:.6g}] (rheology.I_range "
+                    "widened by --extrapolate {} decades)",
+                    option, I_lo, I_hi, c.extrapolate));
   }
   // d ln mu_hom / d ln I = d ln F/d ln I - a alpha for the homogeneous state Theta = c I^a:
   // negative means velocity weakening, where the closure may have several solutions.
-  const double weakening = law.friction.slope(std::log(p.wall_inertial_number)) - law.source_exponent * law.friction.alpha();
+  const double weakening =
+      law.friction.slope(std::log(p.wall_inertial_number)) - law.source_exponent * law.friction.alpha();
   if (weakening < 0)
     p.notes.push_back(fmt::format(
         "d ln F/d ln I - a alpha = {:.3g} < 0 at I_wall: the no-vibration friction mu(I) = F(I) (c I^a)^(-alpha) "
@@ -306,21 +311,22 @@ std::string format_model_table(const ModelCommand& c, const ModelPrediction& p) 
                        p.state.slip_top * std::sqrt(c.pressure));
   if (p.steady) {
     out += fmt::format("mu_wall{} = {:.6g}\n", p.transient ? "_steady" : "", p.steady->mu_wall);
-    out += fmt::format("# steady: Newton converged in {} iterations (last update {:.2g} <= {}){}\n",
-                       p.steady->newton_iterations, p.steady->last_update, c.tolerance,
-                       p.steady->continuation_steps > 0
-                           ? fmt::format(", after {} continuation steps from the no-vibration state",
-                                         p.steady->continuation_steps)
-                           : std::string());
+    out += fmt::format(
+        "# steady: Newton converged in {} iterations (last update {:.2g} <= {}){}\n", p.steady->newton_iterations,
+        p.steady->last_update, c.tolerance,
+        p.steady->continuation_steps > 0
+            ? fmt::format(", after {} continuation steps from the no-vibration state", p.steady->continuation_steps)
+            : std::string());
   } else {
     out += fmt::format("# steady state not found: {}\n", p.steady_failure);
   }
   if (p.transient) {
     const TransientSolution& t = *p.transient;
     out += fmt::format("mu_wall(t_end) = {:.6g}\n", p.state.mu_wall);
-    out += fmt::format("# transient: backward Euler, B = {} / t_p, {} steps of dt = {:.6g} t_p to t = {} t_p, {} Newton "
-                       "iterations\n",
-                       c.rate, t.time.size() - 1, t.dt, c.t_end, t.newton_iterations);
+    out += fmt::format(
+        "# transient: backward Euler, B = {} / t_p, {} steps of dt = {:.6g} t_p to t = {} t_p, {} Newton "
+        "iterations\n",
+        c.rate, t.time.size() - 1, t.dt, c.t_end, t.newton_iterations);
     if (p.steady)
       out += fmt::format("# max |Theta(t_end) - Theta_steady| / Theta_steady = {:.3g}\n",
                          max_relative_difference(p.state.theta, p.steady->theta));
@@ -343,16 +349,16 @@ std::string format_model_json(const ModelCommand& c, const ModelPrediction& p) {
   out += fmt::format("\"frequency\": {}, \"z0\": {}, \"theta0\": {}, \"bottom_boundary\": {}, \"top_boundary\": {}, ",
                      num(p.frequency), num(p.z0), p.theta0 ? num(*p.theta0) : "null",
                      json_string(p.theta0 ? "wall_temperature" : "zero_flux"), json_string(c.top_boundary));
-  out += fmt::format("\"inertial_number_wall\": {}, \"wall_speed\": {}, \"mu_wall\": {}, ",
-                     num(p.wall_inertial_number), num(p.wall_speed), num(p.state.mu_wall));
+  out += fmt::format("\"inertial_number_wall\": {}, \"wall_speed\": {}, \"mu_wall\": {}, ", num(p.wall_inertial_number),
+                     num(p.wall_speed), num(p.state.mu_wall));
   out += fmt::format("\"slip_bottom\": {}, \"slip_top\": {}, ",
                      p.has_slip ? num(p.state.slip_bottom * std::sqrt(c.pressure)) : "null",
                      p.has_slip ? num(p.state.slip_top * std::sqrt(c.pressure)) : "null");
   if (p.steady)
-    out += fmt::format("\"steady\": {{\"mu_wall\": {}, \"newton_iterations\": {}, \"continuation_steps\": {}, "
-                       "\"last_update\": {}}}, ",
-                       num(p.steady->mu_wall), p.steady->newton_iterations, p.steady->continuation_steps,
-                       num(p.steady->last_update));
+    out += fmt::format(
+        "\"steady\": {{\"mu_wall\": {}, \"newton_iterations\": {}, \"continuation_steps\": {}, "
+        "\"last_update\": {}}}, ",
+        num(p.steady->mu_wall), p.steady->newton_iterations, p.steady->continuation_steps, num(p.steady->last_update));
   else
     out += fmt::format("\"steady\": null, \"steady_failure\": {}, ", json_string(p.steady_failure));
   if (p.transient) {
@@ -362,19 +368,22 @@ std::string format_model_json(const ModelCommand& c, const ModelPrediction& p) {
       const auto step = static_cast<std::size_t>(std::llround(time / t.dt));
       frame_mu.push_back(t.mu_wall[std::min(step, t.mu_wall.size() - 1)]);
     }
-    out += fmt::format("\"transient\": {{\"rate\": {}, \"dt\": {}, \"t_end\": {}, \"steps\": {}, \"newton_iterations\": "
-                       "{}, \"max_relative_difference_to_steady\": {}, \"frame_time\": {}, \"frame_mu_wall\": {}}}, ",
-                       num(c.rate), num(t.dt), num(c.t_end), t.time.size() - 1, t.newton_iterations,
-                       p.steady ? num(max_relative_difference(p.state.theta, p.steady->theta)) : "null",
-                       analysis::json_array(t.frame_time), analysis::json_array(frame_mu));
+    out += fmt::format(
+        "\"transient\": {{\"rate\": {}, \"dt\": {}, \"t_end\": {}, \"steps\": {}, \"newton_iterations\": "
+        "{}, \"max_relative_difference_to_steady\": {}, \"frame_time\": {}, \"frame_mu_wall\": {}}}, ",
+        num(c.rate), num(t.dt), num(c.t_end), t.time.size() - 1, t.newton_iterations,
+        p.steady ? num(max_relative_difference(p.state.theta, p.steady->theta)) : "null",
+        analysis::json_array(t.frame_time), analysis::json_array(frame_mu));
   }
   std::string notes;
   for (const std::string& note : p.notes) notes += (notes.empty() ? "" : ", ") + json_string(note);
   out += fmt::format("\"notes\": [{}], ", notes);
-  out += fmt::format("\"profile\": {{\"z\": {}, \"theta\": {}, \"inertial_number\": {}, \"velocity\": {}, "
-                     "\"shear_rate\": {}}}",
-                     analysis::json_array(p.state.z), analysis::json_array(p.state.theta), analysis::json_array(p.state.inertial_number),
-                     analysis::json_array(p.velocity), analysis::json_array(p.shear_rate));
+  out += fmt::format(
+      "\"profile\": {{\"z\": {}, \"theta\": {}, \"inertial_number\": {}, \"velocity\": {}, "
+      "\"shear_rate\": {}}}",
+      analysis::json_array(p.state.z), analysis::json_array(p.state.theta),
+      analysis::json_array(p.state.inertial_number), analysis::json_array(p.velocity),
+      analysis::json_array(p.shear_rate));
   return out + "}\n";
 }
 

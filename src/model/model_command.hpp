@@ -14,24 +14,24 @@
 namespace tremor::model {
 
 struct ModelCommand {
-  std::string calibration;         // --calibration: closure.toml
-  double gamma = 0;                // --gamma: Gamma = rho d A (2 pi f)^2 / p; 0: no vibration
-  double amplitude = 0;            // --amplitude: A~ = A/d; 0: no vibration
-  double pressure = 0;             // --pressure: p~ (> 0)
-  double wall_speed = 0;           // --wall-speed: top-wall speed v [d/t] ...
-  double inertial_number = 0;      // --inertial-number: ... or I_wall = v d / (H sqrt(p/rho))
-  double height = 0;               // --height: gap H [d]
-  std::size_t points = 201;        // --points: grid nodes, both walls included
+  std::string calibration;            // --calibration: closure.toml
+  double gamma = 0;                   // --gamma: Gamma = rho d A (2 pi f)^2 / p; 0: no vibration
+  double amplitude = 0;               // --amplitude: A~ = A/d; 0: no vibration
+  double pressure = 0;                // --pressure: p~ (> 0)
+  double wall_speed = 0;              // --wall-speed: top-wall speed v [d/t] ...
+  double inertial_number = 0;         // --inertial-number: ... or I_wall = v d / (H sqrt(p/rho))
+  double height = 0;                  // --height: gap H [d]
+  std::size_t points = 201;           // --points: grid nodes, both walls included
   std::string top_boundary = "flux";  // --top-bc: "flux" or "equilibrium"
-  double extrapolate = 0;          // --extrapolate: decades of I beyond rheology.I_range on each side
-  double tolerance = 1e-10;        // --tolerance: Newton convergence (relative update)
-  int max_iterations = 50;         // --max-iterations: per Newton solve
-  bool transient = false;          // --transient
-  double t_end = 0;                // --t-end [t_p]
-  double dt = 0;                   // --dt [t_p]; 0: t_end / 1000
-  double rate = 1;                 // --rate: B [1/t_p]
-  bool json = false;               // --json
-  std::string out;                 // --out: profile.h5 or profile.csv
+  double extrapolate = 0;             // --extrapolate: decades of I beyond rheology.I_range on each side
+  double tolerance = 1e-10;           // --tolerance: Newton convergence (relative update)
+  int max_iterations = 50;            // --max-iterations: per Newton solve
+  bool transient = false;             // --transient
+  double t_end = 0;                   // --t-end [t_p]
+  double dt = 0;                      // --dt [t_p]; 0: t_end / 1000
+  double rate = 1;                    // --rate: B [1/t_p]
+  bool json = false;                  // --json
+  std::string out;                    // --out: profile.h5 or profile.csv
 };
 
 // "flux" or "equilibrium" (--top-bc); throws ConfigError naming the option otherwise.
@@ -57,24 +57,23 @@ double decay_length(const ClosureCalibration& calibration, double gamma, double 
 
 // The closure law of one point: closure_law with that point's decay length and, at a vibrated
 // point with slip.bottom_vibrated, its bottom slip (the ln Gamma term folded into g0).
-ClosureLaw point_law(const ClosureCalibration& calibration, double extrapolate_decades, double gamma,
-                     double amplitude);
+ClosureLaw point_law(const ClosureCalibration& calibration, double extrapolate_decades, double gamma, double amplitude);
 
 struct ModelPrediction {
-  ClosureState state;               // Theta(z), I(z), mu_wall: the steady state, or the transient's end
-  std::vector<double> velocity;     // v(z) [d/t] in the frame of the vibrating wall: v(0) = its slip
-                                    // (0 without a slip law), v(H) = v minus the top wall's slip
-  bool has_slip = false;            // the calibration has a slip law
-  std::vector<double> shear_rate;   // gammadot(z) = I sqrt(p/rho)/d [1/t]
-  std::optional<double> theta0;     // wall temperature; none: no vibration
-  double frequency = 0;             // NaN without vibration
-  double z0 = 0;                    // the decay length used [d] (decay_length)
-  double wall_inertial_number = 0;  // I_wall
-  double wall_speed = 0;            // v [d/t]
+  ClosureState state;                    // Theta(z), I(z), mu_wall: the steady state, or the transient's end
+  std::vector<double> velocity;          // v(z) [d/t] in the frame of the vibrating wall: v(0) = its slip
+                                         // (0 without a slip law), v(H) = v minus the top wall's slip
+  bool has_slip = false;                 // the calibration has a slip law
+  std::vector<double> shear_rate;        // gammadot(z) = I sqrt(p/rho)/d [1/t]
+  std::optional<double> theta0;          // wall temperature; none: no vibration
+  double frequency = 0;                  // NaN without vibration
+  double z0 = 0;                         // the decay length used [d] (decay_length)
+  double wall_inertial_number = 0;       // I_wall
+  double wall_speed = 0;                 // v [d/t]
   std::optional<SteadySolution> steady;  // absent only if a transient was asked and the steady solve failed
   std::string steady_failure;
   std::optional<TransientSolution> transient;
-  std::vector<std::string> notes;   // warnings about the inputs (printed, and in the JSON)
+  std::vector<std::string> notes;  // warnings about the inputs (printed, and in the JSON)
 };
 
 // Validates the command's numbers (ConfigError naming the option) and solves.

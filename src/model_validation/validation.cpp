@@ -80,7 +80,8 @@ void diagnose_rheology(const ClosureLaw& law, const collapse::RunInfo& run, std:
   }
   auto inertial_numbers = [&](double y) {
     std::vector<double> I(points);
-    for (std::size_t j = 0; j < points; ++j) I[j] = std::exp(law.friction.inverse_ln_I(y + alpha * ln_theta[j]).value());
+    for (std::size_t j = 0; j < points; ++j)
+      I[j] = std::exp(law.friction.inverse_ln_I(y + alpha * ln_theta[j]).value());
     return I;
   };
   // With a slip law the walls' slip takes its share of the speed, from the DEM's Theta at each wall.
@@ -93,21 +94,26 @@ void diagnose_rheology(const ClosureLaw& law, const collapse::RunInfo& run, std:
   };
   auto mean_I = [&](double y) { return (cumulative_trapezoid(z, inertial_numbers(y)).back() + slip(y)) / H; };
   if (!(lo <= hi) || !(mean_I(lo) <= I_wall && mean_I(hi) >= I_wall)) {
-    v.rheology_message = fmt::format("the DEM's Theta(z) with I_wall = {:.4g} needs I outside the range of F, I in "
-                                     "[{:.4g}, {:.4g}]",
-                                     I_wall, law.friction.I_min(), law.friction.I_max());
+    v.rheology_message = fmt::format(
+        "the DEM's Theta(z) with I_wall = {:.4g} needs I outside the range of F, I in "
+        "[{:.4g}, {:.4g}]",
+        I_wall, law.friction.I_min(), law.friction.I_max());
     return;
   }
   for (int i = 0; i < 200 && hi - lo > 1e-14 * (1 + std::abs(lo)); ++i) {
     const double mid = 0.5 * (lo + hi);
-    if (mean_I(mid) < I_wall) lo = mid; else hi = mid;
+    if (mean_I(mid) < I_wall)
+      lo = mid;
+    else
+      hi = mid;
   }
   const double y = 0.5 * (lo + hi);
   std::vector<double> rate = inertial_numbers(y);
   for (double& r : rate) r *= sqrt_p;
   std::vector<double> u = cumulative_trapezoid(z, rate);
   if (law.slip) {
-    const double bottom = std::exp(law.slip->bottom[0] + law.slip->bottom[1] * y + law.slip->bottom[2] * ln_theta.front());
+    const double bottom =
+        std::exp(law.slip->bottom[0] + law.slip->bottom[1] * y + law.slip->bottom[2] * ln_theta.front());
     for (double& value : u) value += bottom * sqrt_p;
   }
   v.rheology_ok = true;
@@ -313,7 +319,8 @@ CalibrationProvenance read_provenance(const std::string& calibration_path) {
     for (const toml::node& item : *list) {
       const auto dir = item.value<std::string>();
       if (!dir)
-        throw ConfigError(fmt::format("{}: provenance.held_out must hold strings (point directories)", calibration_path));
+        throw ConfigError(
+            fmt::format("{}: provenance.held_out must hold strings (point directories)", calibration_path));
       p.held_out.push_back(*dir);
     }
   }
@@ -323,8 +330,8 @@ CalibrationProvenance read_provenance(const std::string& calibration_path) {
 ValidationReport validate_model(const ValidationCommand& command) {
   ValidationReport report;
   report.campaign_dir = command.campaign_dir;
-  report.calibration = command.calibration.empty() ? (fs::path(command.campaign_dir) / "closure.toml").string()
-                                                   : command.calibration;
+  report.calibration =
+      command.calibration.empty() ? (fs::path(command.campaign_dir) / "closure.toml").string() : command.calibration;
   const ClosureCalibration calibration = read_calibration(report.calibration);
   report.provenance = read_provenance(report.calibration);
   const collapse::Campaign campaign = collapse::read_campaign(command.campaign_dir);
@@ -343,8 +350,10 @@ ValidationReport validate_model(const ValidationCommand& command) {
       throw ConfigError(fmt::format("--points {}: no finished point of {} has this point number or directory", name,
                                     command.campaign_dir));
   const bool use_held_out = command.points.empty() && !held.empty();
-  if (!command.points.empty()) report.selection = "the points named by --points";
-  else if (use_held_out) report.selection = "the points held out of the calibration (closure.toml provenance.held_out)";
+  if (!command.points.empty())
+    report.selection = "the points named by --points";
+  else if (use_held_out)
+    report.selection = "the points held out of the calibration (closure.toml provenance.held_out)";
   else {
     report.selection = "every finished point (the calibration held none out: these are in-sample checks)";
     report.notes.push_back(
@@ -375,8 +384,8 @@ ValidationReport validate_model(const ValidationCommand& command) {
     predict_point(calibration, command, campaign.records, i, v);
     if (v.gap.value > 0 && v.wall_speed > 0 && v.pressure > 0) {
       try {
-        const ClosureLaw law = point_law(calibration, command.extrapolate, v.vibrated ? v.gamma : 0.0,
-                                         v.vibrated ? v.amplitude : 0.0);
+        const ClosureLaw law =
+            point_law(calibration, command.extrapolate, v.vibrated ? v.gamma : 0.0, v.vibrated ? v.amplitude : 0.0);
         diagnose_rheology(law, run, command.grid_points, v);
         diagnose_temperature(calibration, law, command, run, v);
         diagnose_flow(law, run, v);
@@ -462,10 +471,12 @@ std::string format_validation_table(const ValidationReport& r) {
       "{:.2f}); RMS of (u_model - u_DEM)/v {:.3f}\n",
       r.solved, r.failed, r.mean_abs_mu_wall_error, r.rms_theta_log_error, std::exp(r.rms_theta_log_error),
       r.rms_velocity_error);
-  out += "# Theta rms: sqrt(mean over the bulk layers of ln^2(Theta_model/Theta_DEM)); v rms: the same for "
-         "(u_model - u_DEM)/v\n";
-  out += "# which term fails: the friction law fed with the DEM's Theta(z) (rheology alone), and the temperature\n"
-         "# equation fed with the DEM's I(z) (temperature alone)\n";
+  out +=
+      "# Theta rms: sqrt(mean over the bulk layers of ln^2(Theta_model/Theta_DEM)); v rms: the same for "
+      "(u_model - u_DEM)/v\n";
+  out +=
+      "# which term fails: the friction law fed with the DEM's Theta(z) (rheology alone), and the temperature\n"
+      "# equation fed with the DEM's I(z) (temperature alone)\n";
   out += fmt::format("{:<40} {:>10} {:>9} {:>9} {:>12}\n", "point", "rheo mu", "rel.err", "v rms", "temp Theta");
   for (const PointValidation& v : r.points) {
     out += fmt::format("{:<40}", v.dir);
@@ -639,12 +650,14 @@ void write_validation_file(const ValidationReport& r, const std::string& path) {
       w.attribute(g, "rheology_velocity_rms_error", v.rheology_velocity_rms_error);
       w.attribute(g, "temperature_theta_rms_log_error", v.temperature_theta_rms_log_error);
       const std::pair<const char*, double> flow[] = {
-          {"bottom_slip", v.bottom_slip}, {"top_slip", v.top_slip}, {"z_half_speed", v.z_half_speed},
-          {"bulk_I", v.bulk_I}, {"bulk_I_ratio", v.bulk_I_ratio}, {"bulk_theta_over_source", v.bulk_theta_over_source},
+          {"bottom_slip", v.bottom_slip},       {"top_slip", v.top_slip},
+          {"z_half_speed", v.z_half_speed},     {"bulk_I", v.bulk_I},
+          {"bulk_I_ratio", v.bulk_I_ratio},     {"bulk_theta_over_source", v.bulk_theta_over_source},
           {"homogeneous_mu", v.homogeneous_mu}, {"degeneracy_slope", v.degeneracy_slope}};
       for (const auto& [name, value] : flow) w.attribute(g, std::string("flow_") + name, value);
       if (v.rheology_ok)
-        w.dataset(g + "/rheology_u", v.rheology_u, {}, "d/t", "velocity from the DEM's Theta(z) through F (bulk layers)");
+        w.dataset(g + "/rheology_u", v.rheology_u, {}, "d/t",
+                  "velocity from the DEM's Theta(z) through F (bulk layers)");
       if (v.temperature_ok)
         w.dataset(g + "/temperature_theta", v.temperature_theta, {}, "1",
                   "Theta from the DEM's I(z) through the temperature equation (bulk layers)");
@@ -656,9 +669,8 @@ void write_validation_file(const ValidationReport& r, const std::string& path) {
 
 int validate_model_command(const ValidationCommand& command) {
   const ValidationReport report = validate_model(command);
-  const std::string h5 = command.out.empty() && command.plot
-                             ? (fs::path(command.campaign_dir) / "validation.h5").string()
-                             : command.out;
+  const std::string h5 =
+      command.out.empty() && command.plot ? (fs::path(command.campaign_dir) / "validation.h5").string() : command.out;
   if (!h5.empty()) write_validation_file(report, h5);
   const std::string text = command.json ? format_validation_json(report) : format_validation_table(report);
   std::fwrite(text.data(), 1, text.size(), stdout);

@@ -40,22 +40,22 @@ CalibrationProvenance read_provenance(const std::string& calibration_path);
 
 struct PointValidation {
   std::string point, dir;
-  bool held_out = false;          // kept out of the calibration (out of sample)
+  bool held_out = false;  // kept out of the calibration (out of sample)
   double gamma = 0, amplitude = 0, pressure = 0, wall_speed = 0, friction = analysis::nan;
-  Estimate gap;                   // H of the DEM run, the closure's height
+  Estimate gap;  // H of the DEM run, the closure's height
   bool vibrated = false;
-  bool ok = false;                // the closure found a solution
-  std::string message;            // why not (solver failure, I_wall outside F's range)
+  bool ok = false;      // the closure found a solution
+  std::string message;  // why not (solver failure, I_wall outside F's range)
   Estimate mu_wall_dem;
   double mu_wall_model = analysis::nan;
   double mu_wall_relative_error = analysis::nan;  // model / DEM - 1
   double mu_wall_sigmas = analysis::nan;          // (model - DEM) / DEM error
   // Bulk layers of the DEM run: centres z [d] above the vibrating wall's mean surface.
   std::vector<double> z, theta_dem, theta_dem_error, u_dem, u_dem_error;
-  std::vector<double> theta_model, u_model;       // the closure at the same z (linear interpolation)
-  double theta_rms_log_error = analysis::nan;     // sqrt(mean ln^2(Theta_model/Theta_DEM))
-  double theta_max_log_error = analysis::nan;     // max |ln(Theta_model/Theta_DEM)|
-  double velocity_rms_error = analysis::nan;      // sqrt(mean ((u_model - u_DEM)/v)^2)
+  std::vector<double> theta_model, u_model;    // the closure at the same z (linear interpolation)
+  double theta_rms_log_error = analysis::nan;  // sqrt(mean ln^2(Theta_model/Theta_DEM))
+  double theta_max_log_error = analysis::nan;  // max |ln(Theta_model/Theta_DEM)|
+  double velocity_rms_error = analysis::nan;   // sqrt(mean ((u_model - u_DEM)/v)^2)
   // The closure's own grid, for the figures.
   std::vector<double> model_z, model_theta, model_velocity;
 
@@ -71,21 +71,21 @@ struct PointValidation {
   double rheology_mu_wall = analysis::nan;
   double rheology_mu_wall_relative_error = analysis::nan;
   double rheology_velocity_rms_error = analysis::nan;
-  std::vector<double> rheology_u;                 // at the bulk layers
+  std::vector<double> rheology_u;  // at the bulk layers
   // Temperature equation alone: its source c I^a from the DEM's I(z) (linear between layer
   // centres), with the calibration's wall conditions.
   bool temperature_ok = false;
   std::string temperature_message;
   double temperature_theta_rms_log_error = analysis::nan;
-  std::vector<double> temperature_theta;          // at the bulk layers
+  std::vector<double> temperature_theta;  // at the bulk layers
 
   // The DEM's flow against the closure's assumptions (docs/model.md, "Why the closure can
   // fail"): where the shear localises, and where the bulk sits relative to the homogeneous
   // no-vibration state Theta = c I^a of the calibration.
   bool flow_ok = false;
-  double bottom_slip = analysis::nan;     // u_x of the layer next to the vibrating wall / v
-  double top_slip = analysis::nan;        // 1 - u_x of the layer next to the sheared wall / v
-  double z_half_speed = analysis::nan;    // z [d] where u_x first reaches v/2 (linear between layer centres)
+  double bottom_slip = analysis::nan;   // u_x of the layer next to the vibrating wall / v
+  double top_slip = analysis::nan;      // 1 - u_x of the layer next to the sheared wall / v
+  double z_half_speed = analysis::nan;  // z [d] where u_x first reaches v/2 (linear between layer centres)
   // Over the upper half of the bulk layers (z >= their median), geometric means:
   double bulk_I_ratio = analysis::nan;            // I / I_wall
   double bulk_theta_over_source = analysis::nan;  // Theta / (c I^a)
@@ -100,9 +100,9 @@ struct PointValidation {
 struct ValidationReport {
   std::string campaign_dir, calibration;
   CalibrationProvenance provenance;
-  std::string selection;          // how the points were chosen
+  std::string selection;  // how the points were chosen
   std::vector<PointValidation> points;
-  std::vector<std::string> notes; // points skipped and why
+  std::vector<std::string> notes;  // points skipped and why
   // Over the points with ok (NaN when none): mean |mu_wall relative error|, the RMS of the
   // per-point theta_rms_log_error and velocity_rms_error.
   double mean_abs_mu_wall_error = analysis::nan;

@@ -39,8 +39,7 @@ constexpr Member kMembers[] = {
 };
 
 constexpr bool same_name(const char* a, const char* b) {
-  for (; *a != '\0' && *a == *b; ++a, ++b) {
-  }
+  for (; *a != '\0' && *a == *b; ++a, ++b) {}
   return *a == *b;
 }
 
@@ -75,9 +74,8 @@ double ratio(double num, double den) { return den != 0 ? num / den : 0.0; }
 void check_size(const std::vector<double>& v, int slots, int fields, const char* what) {
   const std::size_t want = static_cast<std::size_t>(slots) * static_cast<std::size_t>(fields);
   if (v.size() != want)
-    throw std::invalid_argument(
-        fmt::format("derive: LayerSums {} has {} values, expected {} ({} slots x {} fields)", what,
-                    v.size(), want, slots, fields));
+    throw std::invalid_argument(fmt::format("derive: LayerSums {} has {} values, expected {} ({} slots x {} fields)",
+                                            what, v.size(), want, slots, fields));
 }
 
 }  // namespace
@@ -139,8 +137,7 @@ LayerProfile derive(const LayerSums& sums, const LayerGeometry& geometry, const 
   check_size(sums.pair1, slots, lf::pair_pass1, "pair pass 1");
   check_size(sums.pair2, slots, lf::pair_pass2, "pair pass 2");
   if (!(bulk.gap > 0) || !std::isfinite(bulk.gap) || !(bulk.span > 0) || !std::isfinite(bulk.span))
-    throw std::invalid_argument(
-        fmt::format("derive: bulk volumes (gap {}, span {}) must be > 0", bulk.gap, bulk.span));
+    throw std::invalid_argument(fmt::format("derive: bulk volumes (gap {}, span {}) must be > 0", bulk.gap, bulk.span));
   if (!(geometry.volume() > 0) || !std::isfinite(geometry.volume()))
     throw std::invalid_argument(fmt::format("derive: layer volume {} must be > 0", geometry.volume()));
 
@@ -153,8 +150,8 @@ LayerProfile derive(const LayerSums& sums, const LayerGeometry& geometry, const 
   };
 
   for (int s = 0; s < slots; ++s) {
-    const double V = s < K ? geometry.volume() : bulk.span;           // stresses
-    const double V_solid = s < K ? geometry.volume() : bulk.gap;      // packing fraction
+    const double V = s < K ? geometry.volume() : bulk.span;       // stresses
+    const double V_solid = s < K ? geometry.volume() : bulk.gap;  // packing fraction
     const double* g1 = sums.grain_pass1(s);
     const double* g2 = sums.grain_pass2(s);
     const double* p1 = sums.pair_pass1(s);

@@ -43,7 +43,7 @@ BulkVolumes bulk_volumes(const Config& config, const WallState& walls);
 // (layers + 1) x components values, slot-major (slot `layers` is the whole system, the
 // "bulk"); components in the orders of src/observables/layout.hpp. Empty layers give 0.
 struct LayerProfile {
-  int layers = 0;  // K
+  int layers = 0;                                // K
   std::vector<double> count;                     // [1]
   std::vector<double> packing_fraction;          // [1]
   std::vector<double> coordination;              // [1]

@@ -17,33 +17,33 @@ namespace tremor {
 // One thermo sample (every output.thermo_every steps). Forces are the total contact forces
 // exerted by grains on each wall (the top-wall external load -p L^2 is not included).
 struct ThermoRecord {
-  std::int64_t step = 0;          // the run's step index (ShearStart, src/io/run_file.hpp)
-  double time = 0;                // the run's time (ShearStart)
+  std::int64_t step = 0;  // the run's step index (ShearStart, src/io/run_file.hpp)
+  double time = 0;        // the run's time (ShearStart)
   double strain = 0;
-  double z_top = 0;               // top-wall grain-centre height
-  double z_bottom = 0;            // bottom-wall grain-centre height
+  double z_top = 0;     // top-wall grain-centre height
+  double z_bottom = 0;  // bottom-wall grain-centre height
   double force_top[3] = {0, 0, 0};
   double force_bottom[3] = {0, 0, 0};
-  double mu_wall = 0;             // -F_x / F_z on the top wall, instantaneous
-  double ke_translational = 0;    // free grains only
+  double mu_wall = 0;           // -F_x / F_z on the top wall, instantaneous
+  double ke_translational = 0;  // free grains only
   double ke_rotational = 0;
-  std::int64_t contacts = 0;      // touching pairs (overlap > 0), wall contacts included
-  double max_overlap = 0;         // max overlap / mean diameter of the pair
-  std::int64_t rebuilds = 0;      // neighbour-list rebuilds so far
-  int phase = 0;                  // 0 = preparation, 1 = shear
+  std::int64_t contacts = 0;  // touching pairs (overlap > 0), wall contacts included
+  double max_overlap = 0;     // max overlap / mean diameter of the pair
+  std::int64_t rebuilds = 0;  // neighbour-list rebuilds so far
+  int phase = 0;              // 0 = preparation, 1 = shear
 };
 
 // One sample: the run's step and time (ShearStart, src/io/run_file.hpp), the walls and the
 // layer profile.
 struct SampleRecord {
-  std::int64_t step = 0;          // time-step index from the start of the run
-  double time = 0;                // time since the start of the run
+  std::int64_t step = 0;  // time-step index from the start of the run
+  double time = 0;        // time since the start of the run
   double strain = 0;
-  double z_top = 0;               // top-wall grain-centre height
-  double z_bottom = 0;            // bottom-wall grain-centre height
+  double z_top = 0;                    // top-wall grain-centre height
+  double z_bottom = 0;                 // bottom-wall grain-centre height
   double force_top[3] = {0, 0, 0};     // contact force of the grains on the top wall
   double force_bottom[3] = {0, 0, 0};  // and on the bottom wall
-  LayerProfile profile;           // derive(): the writer's K layers plus the bulk
+  LayerProfile profile;                // derive(): the writer's K layers plus the bulk
 };
 
 // mu_wall = -F_x / F_z of the grains on the top wall: they push it up (F_z > 0) and,
@@ -64,7 +64,8 @@ void set_wall_columns(Row& r, std::int64_t step, const WallState& w) {
   }
 }
 
-inline ThermoRecord thermo_record(std::int64_t step, const WallState& w, const ThermoSums& sums, std::int64_t rebuilds) {
+inline ThermoRecord thermo_record(std::int64_t step, const WallState& w, const ThermoSums& sums,
+                                  std::int64_t rebuilds) {
   ThermoRecord r;
   set_wall_columns(r, step, w);
   r.mu_wall = wall_friction(w);

@@ -63,9 +63,12 @@ class InsertionGrid {
 
 double draw_diameter(const GrainsConfig& g, Random& rng) {
   switch (g.distribution) {
-    case SizeDistribution::monodisperse: return 1.0;
-    case SizeDistribution::bidisperse: return rng.uniform() < g.fraction_large ? g.diameter_large : g.diameter_small;
-    case SizeDistribution::uniform: break;
+    case SizeDistribution::monodisperse:
+      return 1.0;
+    case SizeDistribution::bidisperse:
+      return rng.uniform() < g.fraction_large ? g.diameter_large : g.diameter_small;
+    case SizeDistribution::uniform:
+      break;
   }
   return rng.uniform(g.diameter_min, g.diameter_max);
 }
@@ -126,8 +129,8 @@ SystemParams shear_params(const Config& c) {
   p.dt = d.dt;
   p.contact.kn = c.contact.kn;
   p.contact.kt = c.contact.kn * c.contact.kt_over_kn;
-  p.contact.damping = c.contact.damping == Damping::restitution ? restitution_damping(c.contact.restitution)
-                                                                    : c.contact.gamma_n;
+  p.contact.damping =
+      c.contact.damping == Damping::restitution ? restitution_damping(c.contact.restitution) : c.contact.gamma_n;
   p.contact.gammat_over_gamman = c.contact.gammat_over_gamman;
   p.contact.friction = c.contact.friction;
   return p;
@@ -161,7 +164,8 @@ HostScene build_scene(const Config& c) {
   // Random sequential insertion, largest grains first so the small ones fill the gaps.
   std::vector<std::size_t> order(diameters.size());
   for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return diameters[a] > diameters[b]; });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return diameters[a] > diameters[b]; });
   std::vector<HostGrain> inserted(diameters.size());
   for (int attempt_height = 0;; ++attempt_height) {
     InsertionGrid grid(L, z_lo, z_lo + height, std::max(dmax, 1e-9));

@@ -17,13 +17,13 @@ struct HostGrain {
   double velocity[3] = {0, 0, 0};
   double omega[3] = {0, 0, 0};
   double radius = 0.5;
-  double mass = 0;   // 0: computed from the density as rho pi D^3 / 6
+  double mass = 0;  // 0: computed from the density as rho pi D^3 / 6
   int type = free_grain;
 };
 
 struct HostScene {
-  std::vector<HostGrain> grains;   // in the order above
-  SystemParams params;             // ranges are filled by to_state()
+  std::vector<HostGrain> grains;  // in the order above
+  SystemParams params;            // ranges are filled by to_state()
   WallState walls;
   double density = 1.0;
 };
@@ -41,8 +41,8 @@ double sphere_mass(double radius, double density);
 class Random {
  public:
   explicit Random(std::uint64_t seed);
-  double uniform();                       // [0, 1)
-  double uniform(double lo, double hi);   // [lo, hi)
+  double uniform();                      // [0, 1)
+  double uniform(double lo, double hi);  // [lo, hi)
   std::uint64_t next();
 
  private:

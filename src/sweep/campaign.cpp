@@ -57,10 +57,14 @@ toml::table parse_toml(const std::string& text, const std::string& source) {
 // A scene value in TOML syntax, as `tremor run --set` reads it. Throws with `where`.
 std::string value_text(const toml::node& n, const std::string& where) {
   switch (n.type()) {
-    case toml::node_type::integer: return fmt::format("{}", n.as_integer()->get());
-    case toml::node_type::floating_point: return toml_double(n.as_floating_point()->get());
-    case toml::node_type::boolean: return n.as_boolean()->get() ? "true" : "false";
-    case toml::node_type::string: return toml_string(n.as_string()->get());
+    case toml::node_type::integer:
+      return fmt::format("{}", n.as_integer()->get());
+    case toml::node_type::floating_point:
+      return toml_double(n.as_floating_point()->get());
+    case toml::node_type::boolean:
+      return n.as_boolean()->get() ? "true" : "false";
+    case toml::node_type::string:
+      return toml_string(n.as_string()->get());
     case toml::node_type::array: {
       std::string out = "[";
       const toml::array& a = *n.as_array();
@@ -122,8 +126,8 @@ std::string require_string(const toml::node& n, const std::string& source, const
 std::vector<Setting> settings_of(const toml::table& table, const std::string& source, const std::string& what) {
   std::vector<Setting> out;
   for (const Leaf& leaf : leaves(table))
-    out.push_back({leaf.key, value_text(*leaf.node, fmt::format("{}: {}.\"{}\"", at(source, *leaf.node), what,
-                                                                 leaf.key))});
+    out.push_back(
+        {leaf.key, value_text(*leaf.node, fmt::format("{}: {}.\"{}\"", at(source, *leaf.node), what, leaf.key))});
   return out;
 }
 
@@ -134,7 +138,7 @@ struct Axis {
 };
 struct Group {
   std::string label;
-  std::string where;                    // "[[group]] 2 (name)", for messages
+  std::string where;  // "[[group]] 2 (name)", for messages
   std::vector<Setting> set;
   std::vector<Axis> axes;
   std::vector<std::vector<Setting>> list;
@@ -169,8 +173,8 @@ Group parse_group(const toml::table& table, const std::string& source, const std
     } else if (name == "points") {
       const toml::array* entries = node.as_array();
       if (entries == nullptr || entries->empty() || !entries->is_array_of_tables())
-        throw ConfigError(fmt::format("{}: {} points must be a non-empty array of tables ([[points]])",
-                                      at(source, node), where));
+        throw ConfigError(
+            fmt::format("{}: {} points must be a non-empty array of tables ([[points]])", at(source, node), where));
       for (std::size_t k = 0; k < entries->size(); ++k)
         g.list.push_back(settings_of(*entries->get(k)->as_table(), source, fmt::format("{} points[{}]", where, k)));
     } else {
@@ -186,7 +190,8 @@ Group parse_group(const toml::table& table, const std::string& source, const std
     if (!fresh && it->second != from)
       throw ConfigError(fmt::format("{}: {}: key {} is given in {} and in {}", campaign_label(source), g.where, key,
                                     it->second, from));
-    if (!fresh) throw ConfigError(fmt::format("{}: {}: key {} is given twice in {}", campaign_label(source), g.where, key, from));
+    if (!fresh)
+      throw ConfigError(fmt::format("{}: {}: key {} is given twice in {}", campaign_label(source), g.where, key, from));
   };
   for (const Setting& s : g.set) claim(s.key, "set");
   for (const Axis& a : g.axes) claim(a.key, "grid");
@@ -241,10 +246,9 @@ std::string read_text(const std::string& path, const char* what) {
 // Short names of the keys in run-directory names; other keys use their last component.
 std::string short_key(const std::string& key) {
   static const std::map<std::string, std::string> names = {
-      {"drive.gamma", "gamma"},      {"drive.amplitude", "amp"},     {"drive.wall_speed", "v"},
-      {"drive.inertial_number", "I"}, {"drive.frequency", "f"},      {"drive.pressure", "p"},
-      {"contact.friction", "mu"},    {"contact.restitution", "en"}, {"cell.L", "L"},
-      {"grains.count", "N"},         {"time.strain", "strain"},     {"seed", "seed"}};
+      {"drive.gamma", "gamma"}, {"drive.amplitude", "amp"}, {"drive.wall_speed", "v"},  {"drive.inertial_number", "I"},
+      {"drive.frequency", "f"}, {"drive.pressure", "p"},    {"contact.friction", "mu"}, {"contact.restitution", "en"},
+      {"cell.L", "L"},          {"grains.count", "N"},      {"time.strain", "strain"},  {"seed", "seed"}};
   const auto it = names.find(key);
   if (it != names.end()) return it->second;
   const auto dot = key.rfind('.');
@@ -255,9 +259,12 @@ std::string short_key(const std::string& key) {
 // and arrays reduced to letters, digits and . + -.
 std::string name_fragment(const toml::node& n) {
   switch (n.type()) {
-    case toml::node_type::integer: return fmt::format("{}", n.as_integer()->get());
-    case toml::node_type::floating_point: return fmt::format("{}", n.as_floating_point()->get());
-    case toml::node_type::boolean: return n.as_boolean()->get() ? "true" : "false";
+    case toml::node_type::integer:
+      return fmt::format("{}", n.as_integer()->get());
+    case toml::node_type::floating_point:
+      return fmt::format("{}", n.as_floating_point()->get());
+    case toml::node_type::boolean:
+      return n.as_boolean()->get() ? "true" : "false";
     case toml::node_type::array: {
       std::string out;
       for (const toml::node& e : *n.as_array()) out += (out.empty() ? "" : "x") + name_fragment(e);
@@ -327,9 +334,10 @@ Campaign parse_campaign(const std::string& text, const std::string& source_name,
       c.name = require_string(node, src, "name");
       for (const char ch : c.name)
         if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '.' || ch == '_' || ch == '-'))
-          throw ConfigError(fmt::format("{}: name = {}: use letters, digits, '.', '_' and '-' only (it names the "
-                                        "campaign directory)",
-                                        at(src, node), toml_string(c.name)));
+          throw ConfigError(
+              fmt::format("{}: name = {}: use letters, digits, '.', '_' and '-' only (it names the "
+                          "campaign directory)",
+                          at(src, node), toml_string(c.name)));
     } else if (name == "scene") {
       scene = require_string(node, src, "scene");
     } else if (name == "output") {
@@ -350,8 +358,8 @@ Campaign parse_campaign(const std::string& text, const std::string& source_name,
             throw ConfigError(fmt::format("{}: analysis.blocks must be an integer in [2, 1000000]", at(src, anode)));
           c.analysis.blocks = static_cast<std::size_t>(v->get());
         } else {
-          throw ConfigError(fmt::format("{}: unknown key analysis.{} (allowed: from_strain, blocks)", at(src, anode),
-                                        aname));
+          throw ConfigError(
+              fmt::format("{}: unknown key analysis.{} (allowed: from_strain, blocks)", at(src, anode), aname));
         }
       }
     } else if (name == "grid" || name == "points") {
@@ -361,9 +369,10 @@ Campaign parse_campaign(const std::string& text, const std::string& source_name,
       if (entries == nullptr || !entries->is_array_of_tables())
         throw ConfigError(fmt::format("{}: group must be an array of tables ([[group]])", at(src, node)));
     } else {
-      throw ConfigError(fmt::format("{}: unknown key {} (allowed: name, scene, output, set, grid, points, group, "
-                                    "analysis)",
-                                    at(src, node), name));
+      throw ConfigError(
+          fmt::format("{}: unknown key {} (allowed: name, scene, output, set, grid, points, group, "
+                      "analysis)",
+                      at(src, node), name));
     }
   }
   if (scene.empty()) throw ConfigError(fmt::format("{}: missing key scene (the base scene file)", campaign_label(src)));

@@ -21,27 +21,27 @@ struct Setting {
 };
 
 struct CampaignPoint {
-  std::size_t index = 0;            // position in the expansion, from 0
-  std::string group;                // label of its group (may be empty)
-  std::vector<Setting> own;         // what sets it apart: group set, then grid axes, then list entry
-  std::vector<std::string> sets;    // every --set of its run: the campaign's [set], then `own`
-  std::string dir;                  // run directory, relative to the campaign directory
-  Config config;                    // the resolved, validated scene
+  std::size_t index = 0;          // position in the expansion, from 0
+  std::string group;              // label of its group (may be empty)
+  std::vector<Setting> own;       // what sets it apart: group set, then grid axes, then list entry
+  std::vector<std::string> sets;  // every --set of its run: the campaign's [set], then `own`
+  std::string dir;                // run directory, relative to the campaign directory
+  Config config;                  // the resolved, validated scene
 };
 
 struct AnalysisSettings {
-  double from_strain = 1.0;         // analysis.from_strain: `tremor analyze --from-strain`
-  std::size_t blocks = 10;          // analysis.blocks: `tremor analyze --blocks`
+  double from_strain = 1.0;  // analysis.from_strain: `tremor analyze --from-strain`
+  std::size_t blocks = 10;   // analysis.blocks: `tremor analyze --blocks`
 };
 
 struct Campaign {
-  std::string file;                 // the campaign file as given ("" when parsed from text)
-  std::string name;                 // name (default: the file's stem)
-  std::string scene;                // the base scene, as an absolute path
-  std::string output;               // default campaign directory (absolute): `output`, else name
-  std::vector<Setting> common;      // [set]
-  AnalysisSettings analysis;        // [analysis]
-  std::vector<std::string> keys;    // the keys of `own` over all points, first seen first
+  std::string file;               // the campaign file as given ("" when parsed from text)
+  std::string name;               // name (default: the file's stem)
+  std::string scene;              // the base scene, as an absolute path
+  std::string output;             // default campaign directory (absolute): `output`, else name
+  std::vector<Setting> common;    // [set]
+  AnalysisSettings analysis;      // [analysis]
+  std::vector<std::string> keys;  // the keys of `own` over all points, first seen first
   std::vector<CampaignPoint> points;
 };
 
@@ -64,7 +64,7 @@ std::vector<std::string> resolved_values(const Config& config, const std::vector
 // shear steps that tremor::resolve derives from time.strain (or time.steps). The preparation
 // (compression until settled) is not included: its length is known only once it has run.
 struct PointCost {
-  std::int64_t grains = 0;          // free + wall grains
+  std::int64_t grains = 0;  // free + wall grains
   std::int64_t shear_steps = 0;
   double particle_steps = 0;
 };

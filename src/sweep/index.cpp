@@ -77,10 +77,14 @@ std::vector<std::vector<std::string>> csv_records(const std::string& text, const
 
 const char* status_name(PointStatus status) {
   switch (status) {
-    case PointStatus::pending: return "pending";
-    case PointStatus::running: return "running";
-    case PointStatus::done: return "done";
-    case PointStatus::failed: return "failed";
+    case PointStatus::pending:
+      return "pending";
+    case PointStatus::running:
+      return "running";
+    case PointStatus::done:
+      return "done";
+    case PointStatus::failed:
+      return "failed";
   }
   return "?";
 }
@@ -120,8 +124,8 @@ Index parse_index_csv(const std::string& text, const std::string& source) {
     const std::vector<std::string>& f = records[r];
     if (f.size() == 1 && f[0].empty()) continue;  // blank line
     if (f.size() != header.size())
-      throw std::runtime_error(fmt::format("{}:{}: {} fields, the header has {}", source, lines[r], f.size(),
-                                           header.size()));
+      throw std::runtime_error(
+          fmt::format("{}:{}: {} fields, the header has {}", source, lines[r], f.size(), header.size()));
     IndexRow row;
     std::size_t used = 0;
     unsigned long long point = 0;

@@ -29,8 +29,8 @@
 #include <thread>
 
 #include "src/files/atomic_write.hpp"
-#include "src/sweep/progress.hpp"
 #include "src/files/directory_lock.hpp"
+#include "src/sweep/progress.hpp"
 
 extern char** environ;
 
@@ -112,8 +112,9 @@ std::string last_line(const fs::path& path) {
 fs::path point_path(const std::string& campaign_dir, const CampaignPoint& p) { return fs::path(campaign_dir) / p.dir; }
 
 PointStatus status_from_disk(DiskState state) {
-  return state == DiskState::done ? PointStatus::done : state == DiskState::failed ? PointStatus::failed
-                                                                                   : PointStatus::pending;
+  return state == DiskState::done     ? PointStatus::done
+         : state == DiskState::failed ? PointStatus::failed
+                                      : PointStatus::pending;
 }
 
 // A point directory that is not one of this campaign's points, or that holds another scene,
@@ -121,15 +122,17 @@ PointStatus status_from_disk(DiskState state) {
 void check_point_dir(const CampaignPoint& p, const fs::path& dir) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) {
-    if (path_exists(dir)) throw ConfigError(fmt::format("point {}: {} exists and is not a directory", p.index, dir.string()));
+    if (path_exists(dir))
+      throw ConfigError(fmt::format("point {}: {} exists and is not a directory", p.index, dir.string()));
     return;
   }
   const fs::path scene = dir / point_files::scene;
   if (!path_exists(scene)) {
     if (fs::is_empty(dir, ec)) return;
-    throw ConfigError(fmt::format("point {}: {} exists but was not made by tremor sweep (it has no {}): remove it "
-                                  "or use another --out",
-                                  p.index, dir.string(), point_files::scene));
+    throw ConfigError(
+        fmt::format("point {}: {} exists but was not made by tremor sweep (it has no {}): remove it "
+                    "or use another --out",
+                    p.index, dir.string(), point_files::scene));
   }
   const std::string expected = to_toml(p.config);
   const std::string found = read_file(scene);
@@ -143,10 +146,11 @@ void check_point_dir(const CampaignPoint& p, const fs::path& dir) {
     if (!more_a && !more_b) break;
     if (la != lb || more_a != more_b) break;
   }
-  throw ConfigError(fmt::format("point {}: {} holds another scene than the campaign's point {} (line {}: '{}' there, "
-                                "'{}' now): the campaign or its base scene changed since it ran; use another --out, "
-                                "or remove {}",
-                                p.index, scene.string(), p.index, line, la, lb, dir.string()));
+  throw ConfigError(
+      fmt::format("point {}: {} holds another scene than the campaign's point {} (line {}: '{}' there, "
+                  "'{}' now): the campaign or its base scene changed since it ran; use another --out, "
+                  "or remove {}",
+                  p.index, scene.string(), p.index, line, la, lb, dir.string()));
 }
 
 void clear_directory(const fs::path& dir) {
@@ -223,10 +227,14 @@ std::vector<PointStatus> merged_status(const Campaign& c, const std::string& dir
 enum class Stage { run, resume, batch, analyze };
 const char* stage_command(Stage s) {
   switch (s) {
-    case Stage::analyze: return "tremor analyze";
-    case Stage::resume: return "tremor run --resume";
-    case Stage::batch: return "tremor batch";
-    default: return "tremor run";
+    case Stage::analyze:
+      return "tremor analyze";
+    case Stage::resume:
+      return "tremor run --resume";
+    case Stage::batch:
+      return "tremor batch";
+    default:
+      return "tremor run";
   }
 }
 
@@ -338,7 +346,10 @@ struct Child {
 class Sweep {
  public:
   Sweep(const Campaign& c, const SweepOptions& o)
-      : c_(c), o_(o), dir_(campaign_directory(c, o)), values_(index_values(c)),
+      : c_(c),
+        o_(o),
+        dir_(campaign_directory(c, o)),
+        values_(index_values(c)),
         status_(c.points.size(), PointStatus::pending) {
     exe_ = o.executable.empty() ? self_executable() : o.executable;
     ensemble_ = o.batch > 1 && o.layout == "ensemble";
@@ -354,8 +365,7 @@ class Sweep {
     try {
       const auto earlier = read_progress((fs::path(dir_) / progress_file_name(o.shard)).string());
       if (earlier && earlier->threads == o.threads) earlier_rate_ = earlier->rate;
-    } catch (const std::runtime_error&) {
-    }
+    } catch (const std::runtime_error&) {}
   }
 
   SweepResult run() {
@@ -493,8 +503,7 @@ class Sweep {
         resume = prepare_point_directory(p);
         std::ofstream log(dir / point_files::log, std::ios::app);
         log << fmt::format("{} in a batch of {} point{} (first point {}); its log: {}\n", resume ? "resumed" : "run",
-                           members.size(), members.size() == 1 ? "" : "s", members.front(),
-                           child.batch_log.string());
+                           members.size(), members.size() == 1 ? "" : "s", members.front(), child.batch_log.string());
       } catch (const std::runtime_error& e) {
         fail(p, resume ? Stage::resume : Stage::run, e.what());
         continue;
@@ -516,7 +525,9 @@ class Sweep {
     try {
       std::error_code ec;
       fs::create_directories(child.batch_log.parent_path(), ec);
-      if (ec) throw std::runtime_error(fmt::format("cannot create {}: {}", child.batch_log.parent_path().string(), ec.message()));
+      if (ec)
+        throw std::runtime_error(
+            fmt::format("cannot create {}: {}", child.batch_log.parent_path().string(), ec.message()));
       std::vector<int> held;
       for (const std::size_t i : started) held.push_back(point_locks_.at(i).fd());
       child.pid = spawn(args, child.batch_log, env_, held);
@@ -721,8 +732,7 @@ class Sweep {
     for (const Child& child : children_) kill(child.pid, SIGTERM);
     for (const Child& child : children_) {
       int wait_status = 0;
-      while (waitpid(child.pid, &wait_status, 0) < 0 && errno == EINTR) {
-      }
+      while (waitpid(child.pid, &wait_status, 0) < 0 && errno == EINTR) {}
       if (child.stage == Stage::batch)
         for (const std::size_t i : child.batch) interrupted(i);
       else
@@ -791,7 +801,8 @@ class Sweep {
     for (const Child& child : children_)
       work -= std::min(cost(child.point), rate * std::chrono::duration<double>(now - child.point_start).count());
     const std::size_t open = counts[0] + counts[1];
-    const double parallel = static_cast<double>(std::min<std::size_t>(static_cast<std::size_t>(jobs_), std::max<std::size_t>(open, 1)));
+    const double parallel =
+        static_cast<double>(std::min<std::size_t>(static_cast<std::size_t>(jobs_), std::max<std::size_t>(open, 1)));
     const std::string shard =
         o_.shard.count > 1 ? fmt::format(" shard {}/{}", o_.shard.index, o_.shard.count) : std::string();
     std::fprintf(stderr, "%s\n",
@@ -838,8 +849,7 @@ Shard parse_shard(const std::string& text) {
       s.index = static_cast<std::size_t>(std::stoull(m[1].str()));
       s.count = static_cast<std::size_t>(std::stoull(m[2].str()));
       if (s.count >= 1 && s.index < s.count) return s;
-    } catch (const std::exception&) {
-    }
+    } catch (const std::exception&) {}
   }
   throw ConfigError(fmt::format("--shard {}: expected i/n with 0 <= i < n (e.g. --shard 0/4)", text));
 }
@@ -879,9 +889,10 @@ void check_batch_options(const Campaign& campaign, const SweepOptions& options) 
   // goes into another batch): neighbor.sort_every > 0.
   for (const CampaignPoint& p : campaign.points)
     if (const std::string why = ensemble_mismatch(p.config, p.config); !why.empty())
-      throw ConfigError(fmt::format("--batch with the ensemble layout: point {} ({}): {}; set "
-                                    "\"neighbor.sort_every\" = 0 in the campaign's [set]",
-                                    p.index, p.dir, why));
+      throw ConfigError(
+          fmt::format("--batch with the ensemble layout: point {} ({}): {}; set "
+                      "\"neighbor.sort_every\" = 0 in the campaign's [set]",
+                      p.index, p.dir, why));
 }
 
 }  // namespace
@@ -903,7 +914,9 @@ std::string dry_run_report(const Campaign& c, const SweepOptions& o) {
     for (const Setting& s : c.common) out += " " + s.text();
     out += "\n";
   }
-  if (o.shard.count > 1) out += fmt::format("shard {}/{}: the points with index % {} == {}\n", o.shard.index, o.shard.count, o.shard.count, o.shard.index);
+  if (o.shard.count > 1)
+    out += fmt::format("shard {}/{}: the points with index % {} == {}\n", o.shard.index, o.shard.count, o.shard.count,
+                       o.shard.index);
   out += fmt::format("{:>6}  {:<{}}  {:>7}  {:>11}  {:>14}  {:>8}\n", "point", "dir", width, "grains", "shear steps",
                      "particle-steps", "CPU h");
   double total = 0;
@@ -925,10 +938,14 @@ std::string dry_run_report(const Campaign& c, const SweepOptions& o) {
       "total: {} points, {} particle-steps = {} CPU hours at {} particle-steps/s per core; about {} h of wall time "
       "with {} jobs of {} thread{}\n",
       count, engineering(total), engineering(cpu_hours), engineering(kParticleStepsPerCoreSecond),
-      engineering(cpu_hours / static_cast<double>(std::min<std::size_t>(static_cast<std::size_t>(jobs), std::max<std::size_t>(count, 1))) / o.threads), jobs, o.threads,
-      o.threads == 1 ? "" : "s");
-  out += "(shear phase only: grains = free + both walls' grains, steps from time.strain as in `tremor check`; the "
-         "preparation, which is not included, adds a few percent, see docs/sweep.md)\n";
+      engineering(
+          cpu_hours /
+          static_cast<double>(std::min<std::size_t>(static_cast<std::size_t>(jobs), std::max<std::size_t>(count, 1))) /
+          o.threads),
+      jobs, o.threads, o.threads == 1 ? "" : "s");
+  out +=
+      "(shear phase only: grains = free + both walls' grains, steps from time.strain as in `tremor check`; the "
+      "preparation, which is not included, adds a few percent, see docs/sweep.md)\n";
   return out;
 }
 
@@ -954,14 +971,14 @@ int sweep_command(const SweepOptions& options) {
   }
   const SweepResult result = run_sweep(campaign, options);
   if (!options.quiet || !result.failed.empty())
-    std::fprintf(stderr, "%s\n",
-                 fmt::format("tremor sweep: {} started, {} resumed, {} already done, {} failed{}; index: {}",
-                             result.started.size(), result.resumed.size(), result.skipped_done.size(),
-                             result.failed.size(),
-                             result.interrupted.empty() ? std::string()
-                                                        : fmt::format(", {} interrupted", result.interrupted.size()),
-                             (fs::path(dir) / "index.csv").string())
-                     .c_str());
+    std::fprintf(
+        stderr, "%s\n",
+        fmt::format(
+            "tremor sweep: {} started, {} resumed, {} already done, {} failed{}; index: {}", result.started.size(),
+            result.resumed.size(), result.skipped_done.size(), result.failed.size(),
+            result.interrupted.empty() ? std::string() : fmt::format(", {} interrupted", result.interrupted.size()),
+            (fs::path(dir) / "index.csv").string())
+            .c_str());
   return result.exit_status();
 }
 

@@ -24,29 +24,29 @@ inline bool in_shard(std::size_t point, const Shard& shard) { return point % sha
 
 struct SweepOptions {
   std::string campaign_file;
-  std::string out_dir;             // --out; empty: the campaign's own directory
-  int jobs = 0;                    // --jobs: concurrent points; 0 = usable cores / threads
-  int threads = 1;                 // --threads of each point's `tremor run`
-  Shard shard;                     // --shard
-  bool dry_run = false;            // --dry-run: print points and cost, run nothing
-  bool status = false;             // --status: merge and print the index, run nothing
-  bool retry_failed = false;       // --retry-failed: run failed points again
-  bool quiet = false;              // --quiet: no progress lines (failures are still reported)
-  int batch = 0;                   // --batch K: new points run K at a time in `tremor batch` children
-  std::string layout = "host";     // their --layout: "host" or "ensemble" (the CLI resolves "auto")
-  std::string kernels;             // --kernels of every child ("host", "portable"); empty: their default
-  std::string executable;          // tremor binary for the children; empty: this process's own
-  double progress_interval = 10;   // [s] between progress lines when nothing changes
+  std::string out_dir;            // --out; empty: the campaign's own directory
+  int jobs = 0;                   // --jobs: concurrent points; 0 = usable cores / threads
+  int threads = 1;                // --threads of each point's `tremor run`
+  Shard shard;                    // --shard
+  bool dry_run = false;           // --dry-run: print points and cost, run nothing
+  bool status = false;            // --status: merge and print the index, run nothing
+  bool retry_failed = false;      // --retry-failed: run failed points again
+  bool quiet = false;             // --quiet: no progress lines (failures are still reported)
+  int batch = 0;                  // --batch K: new points run K at a time in `tremor batch` children
+  std::string layout = "host";    // their --layout: "host" or "ensemble" (the CLI resolves "auto")
+  std::string kernels;            // --kernels of every child ("host", "portable"); empty: their default
+  std::string executable;         // tremor binary for the children; empty: this process's own
+  double progress_interval = 10;  // [s] between progress lines when nothing changes
 };
 
 // Files of a point directory.
 namespace point_files {
-constexpr const char* scene = "scene.toml";        // the resolved scene, written first
-constexpr const char* log = "log.txt";             // the children's stdout and stderr
+constexpr const char* scene = "scene.toml";  // the resolved scene, written first
+constexpr const char* log = "log.txt";       // the children's stdout and stderr
 constexpr const char* checkpoint = "checkpoint.h5";
 constexpr const char* analysis = "analysis.h5";
-constexpr const char* done = "done";               // marker, written last
-constexpr const char* failed = "failed";           // marker: stage and exit status
+constexpr const char* done = "done";      // marker, written last
+constexpr const char* failed = "failed";  // marker: stage and exit status
 }  // namespace point_files
 
 // A point's state from its directory alone.
@@ -68,14 +68,14 @@ Index merged_index(const Campaign& campaign, const std::string& campaign_dir);
 
 // What one sweep did with the points of its shard (point indices, ascending).
 struct SweepResult {
-  std::vector<std::size_t> started;        // run from scratch
-  std::vector<std::size_t> resumed;        // continued with `tremor run --resume`
-  std::vector<std::size_t> skipped_done;   // done before this sweep
-  std::vector<std::size_t> failed;         // failed in this sweep, or earlier without --retry-failed
-  std::vector<std::size_t> interrupted;    // stopped by a signal to the sweep
-  std::vector<std::size_t> busy;           // left alone: another process writes into their directories
-  int signal = 0;                          // that signal (0: none)
-  int exit_status() const;                 // 0 all done, 1 some failed or busy, 128 + signal if interrupted
+  std::vector<std::size_t> started;       // run from scratch
+  std::vector<std::size_t> resumed;       // continued with `tremor run --resume`
+  std::vector<std::size_t> skipped_done;  // done before this sweep
+  std::vector<std::size_t> failed;        // failed in this sweep, or earlier without --retry-failed
+  std::vector<std::size_t> interrupted;   // stopped by a signal to the sweep
+  std::vector<std::size_t> busy;          // left alone: another process writes into their directories
+  int signal = 0;                         // that signal (0: none)
+  int exit_status() const;                // 0 all done, 1 some failed or busy, 128 + signal if interrupted
 };
 
 // Runs (or resumes) the shard's points. Throws ConfigError for a campaign directory that

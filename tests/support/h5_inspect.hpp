@@ -46,8 +46,7 @@ std::vector<T> read_all(hid_t dataset, hid_t memory_type) {
   for (hsize_t d : dims_of(dataset)) n *= static_cast<std::size_t>(d);
   std::vector<T> values(n);
   if (n > 0)
-    h5::h5_check(H5Dread(dataset, memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "H5Dread",
-                         "dataset");
+    h5::h5_check(H5Dread(dataset, memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), "H5Dread", "dataset");
   return values;
 }
 

@@ -21,12 +21,11 @@ struct ImpactResult {
 
 // Two free grains (or a grain onto a wall grain) approaching head-on along z.
 inline ImpactResult head_on(Damping mode, double e_or_gamma, double r1, double r2, bool wall, double dt_over_tc,
-                     double* tc_out = nullptr) {
+                            double* tc_out = nullptr) {
   const double m1 = mass_of(r1), m2 = mass_of(r2);
   const double meff = wall ? m1 : m1 * m2 / (m1 + m2);
   // restitution mode: restitution_damping(e) = eta_n / sqrt(kn meff) = gamma_n / w0
-  const double gamma_n =
-      mode == Damping::restitution ? restitution_gamma_n(1.0, e_or_gamma, meff) : e_or_gamma;
+  const double gamma_n = mode == Damping::restitution ? restitution_gamma_n(1.0, e_or_gamma, meff) : e_or_gamma;
   const double tc = contact_time(1.0, gamma_n, meff);
   if (tc_out) *tc_out = tc;
   const double dt = tc * dt_over_tc;

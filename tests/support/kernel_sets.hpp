@@ -38,9 +38,9 @@ inline std::vector<std::string> kernels_flags() { return {"--kernels", kernel_se
 
 // In a test that compares two runs bit for bit: skips it where the force sums' order varies
 // from run to run (deterministic_sums() is false), which no such comparison survives.
-#define TREMOR_SKIP_UNLESS_DETERMINISTIC_SUMS()                                                            \
-  do {                                                                                                     \
-    if (!::tremor::testing::deterministic_sums())                                                          \
-      GTEST_SKIP() << "the portable kernels on several threads add forces atomically, in an order that "   \
-                      "varies from run to run: no two runs are bit for bit the same";                       \
+#define TREMOR_SKIP_UNLESS_DETERMINISTIC_SUMS()                                                          \
+  do {                                                                                                   \
+    if (!::tremor::testing::deterministic_sums())                                                        \
+      GTEST_SKIP() << "the portable kernels on several threads add forces atomically, in an order that " \
+                      "varies from run to run: no two runs are bit for bit the same";                    \
   } while (0)

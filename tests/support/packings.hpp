@@ -13,8 +13,8 @@
 #include "src/engine/simulation.hpp"
 #include "src/engine/state_transfer.hpp"
 #include "src/scene/scene.hpp"
-#include "tests/support/small_systems.hpp"
 #include "tests/support/kernel_sets.hpp"
+#include "tests/support/small_systems.hpp"
 
 namespace tremor::testing {
 
@@ -36,7 +36,8 @@ inline std::vector<HostGrain> wall_packing_grains(Random& rng, int side = 6, int
   for (int iz = 0; iz < layers; ++iz)
     for (int iy = 0; iy < side; ++iy)
       for (int ix = 0; ix < side; ++ix) {
-        HostGrain h = grain(ix + 0.5, iy + 0.5, 0.45 + iz * 0.97, rng.uniform(0.5 - radius_spread, 0.5 + radius_spread));
+        HostGrain h =
+            grain(ix + 0.5, iy + 0.5, 0.45 + iz * 0.97, rng.uniform(0.5 - radius_spread, 0.5 + radius_spread));
         for (int c = 0; c < 3; ++c) {
           h.velocity[c] = rng.uniform(-0.05, 0.05) + (c == 0 ? 0.01 * iz : 0.0);
           h.omega[c] = rng.uniform(-0.05, 0.05);
@@ -66,8 +67,8 @@ inline Simulation random_packing(std::uint64_t seed) {
 // prepare.max_steps. `steps` receives the steps taken.
 inline Simulation compressed_packing(const Config& config, std::int64_t every, std::int64_t* steps = nullptr) {
   const bool friction = config.contact.friction > 0;
-  Simulation sim(to_state(build_scene(config)), config.contact.damping, friction, config.neighbor.skin, KernelChoice::specialised,
-                 config.neighbor.near_skin, kernels());
+  Simulation sim(to_state(build_scene(config)), config.contact.damping, friction, config.neighbor.skin,
+                 KernelChoice::specialised, config.neighbor.near_skin, kernels());
   const DerivedConfig& d = config.derived;
   SystemParams prep = shear_params(config);
   prep.wall_speed = 0;

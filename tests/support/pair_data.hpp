@@ -46,8 +46,8 @@ inline std::vector<PairRecord> pair_records(Simulation& sim) {
     r.id_first = id(r.first);
     r.id_second = id(r.second);
     // The same expressions as the pair kernel, so n is bit-identical to the kernel's.
-    r.delta = Vec3{minimum_image(x(r.first, 0) - x(r.second, 0), L),
-                   minimum_image(x(r.first, 1) - x(r.second, 1), L), x(r.first, 2) - x(r.second, 2)};
+    r.delta = Vec3{minimum_image(x(r.first, 0) - x(r.second, 0), L), minimum_image(x(r.first, 1) - x(r.second, 1), L),
+                   x(r.first, 2) - x(r.second, 2)};
     r.r = std::sqrt(norm2(r.delta));
     r.radsum = rad(r.first) + rad(r.second);
     r.force = load3(force, p);

@@ -47,7 +47,8 @@ std::map<std::string, RawDataset> read_group(const std::string& path, const std:
     H5Sget_simple_extent_dims(space, r.dims.data(), nullptr);
     const auto points = static_cast<std::size_t>(H5Sget_simple_extent_npoints(space));
     r.bytes.resize(points * H5Tget_size(type));
-    if (points > 0 && H5Tget_class(type) != H5T_STRING) H5Dread(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, r.bytes.data());
+    if (points > 0 && H5Tget_class(type) != H5T_STRING)
+      H5Dread(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, r.bytes.data());
     H5Sclose(space);
     H5Tclose(type);
     H5Tclose(file_type);

@@ -37,9 +37,8 @@ inline HostGrain grain(double x, double y, double z, double radius, int type = f
 
 // grains must be ordered bottom-wall, top-wall, free.
 // near_skin: of the pair kernel's near pairs (ContactList::NearPairs; 0 = every listed pair).
-inline Simulation make_simulation(const std::vector<HostGrain>& grains, const SystemParams& params,
-                                  Damping mode, bool friction, double skin = 0.3,
-                                  double near_skin = default_near_skin) {
+inline Simulation make_simulation(const std::vector<HostGrain>& grains, const SystemParams& params, Damping mode,
+                                  bool friction, double skin = 0.3, double near_skin = default_near_skin) {
   HostScene scene;
   scene.grains = grains;
   scene.params = params;

@@ -29,7 +29,7 @@ struct SyntheticThermoRow {
 
 // Everything a synthetic run.h5 holds; allocate() sizes the arrays (zero-filled).
 struct SyntheticRun {
-  Config config;                   // written as to_toml(config) to /parameters/toml
+  Config config;  // written as to_toml(config) to /parameters/toml
   // The layout: the current one, or 1 (the samples in /observables: docs/output.md, "Older files").
   std::int64_t format_version = run_file_format_version;
   // /observables attributes

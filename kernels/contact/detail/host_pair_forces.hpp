@@ -31,24 +31,24 @@ template <class Variant, bool OneSystem>
 struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
   using Rows = PairForceRows<Variant, OneSystem, false>;
   using Law = typename Rows::Law;
+  using Rows::active;
   using Rows::angular;
-  using Rows::x;
-  using Rows::pv;
-  using Rows::prw;
   using Rows::f;
-  using Rows::t;
-  using Rows::rad;
-  using Rows::inv_m;
-  using Rows::sys;
-  using Rows::params;
-  using Rows::row_offset;
   using Rows::first;
+  using Rows::inv_m;
+  using Rows::one_dt;
+  using Rows::one_L;
+  using Rows::one_law;
+  using Rows::params;
+  using Rows::prw;
+  using Rows::pv;
+  using Rows::rad;
+  using Rows::row_offset;
   using Rows::second;
   using Rows::shear;
-  using Rows::active;
-  using Rows::one_L;
-  using Rows::one_dt;
-  using Rows::one_law;
+  using Rows::sys;
+  using Rows::t;
+  using Rows::x;
 
   explicit HostPairForceKernel(const Rows& rows_kernel) : Rows(rows_kernel) {}
 
@@ -95,7 +95,7 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
 
   PairArrays pair_arrays() const {
     static_assert(!std::is_same<MemSpace, HostSpace>::value ||  // a device build has LayoutLeft
-                    std::is_same<typename DeviceView<double* [3]>::array_layout, Kokkos::LayoutRight>::value,
+                      std::is_same<typename DeviceView<double* [3]>::array_layout, Kokkos::LayoutRight>::value,
                   "PairArrays indexes [n][3] views as 3 i + c");
     PairArrays a;
     a.pv = pv.data();
@@ -108,14 +108,14 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
 
   // Writes listed pair p = (i, j), x_i - x_j = delta, into batch slot n (after flush()
   // evaluated and scattered a full batch), which only a touching pair keeps: no branch on
-  // contact (a third of the listed pairs touch, in no pattern a predictor could learn). A pair that came apart (active 1, touch 0: the one
-  // case was > touch) forgets its history. Rare, so a well-predicted branch; written as one
+  // contact (a third of the listed pairs touch, in no pattern a predictor could learn). A pair that came apart (active
+  // 1, touch 0: the one case was > touch) forgets its history. Rare, so a well-predicted branch; written as one
   // comparison because GCC compiled `!touch & active` as a branch on the active flag first,
   // which is as unpredictable as the contact test.
   template <class Flush>
   TREMOR_HOST_FORCEINLINE static void queue_pair(PairBatch& b, int& n, const Flush& flush, int i, int j, int p,
-                                                     const Vec3& delta, bool touch, std::uint8_t* __restrict active_p,
-                                                     double* __restrict shear_p) {
+                                                 const Vec3& delta, bool touch, std::uint8_t* __restrict active_p,
+                                                 double* __restrict shear_p) {
     if (n == pair_batch_size) {
       b.n = n;
       flush();
@@ -295,8 +295,7 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
   // Evaluates and scatters a batch. Not inlined into the walk: inlined, its code made GCC
   // spill the walk's row constants (x_i, R_i, L/2, the array pointers) to the stack and
   // reload them for every listed pair.
-  TREMOR_NOINLINE void flush_batch(const PairArrays& a, const Law& law, double dt, PairBatch& b,
-                                   RowSums& sums) const {
+  TREMOR_NOINLINE void flush_batch(const PairArrays& a, const Law& law, double dt, PairBatch& b, RowSums& sums) const {
     evaluate_pair_batch<Variant>(a, law, dt, b);
     scatter_batch(b, sums);
   }

@@ -22,8 +22,7 @@
 // as the scalar ones do), and -fno-math-errno -fno-trapping-math, without which GCC does
 // not vectorise the loops. Other compilers get a plain function.
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__CUDACC__)
-#define TREMOR_HOST_SIMD \
-  __attribute__((target_clones("avx512f", "avx2", "default")))
+#define TREMOR_HOST_SIMD __attribute__((target_clones("avx512f", "avx2", "default")))
 #else
 #define TREMOR_HOST_SIMD
 #endif
@@ -66,10 +65,10 @@ struct PairBatch {
   // x_i - x_j, minimum image. |d|^2, R_i + R_j and R_j are recomputed from d, i and j in
   // the loop: fewer stores for each listed pair, most of which do not touch.
   double d[3][pair_batch_size];
-  double f[3][pair_batch_size];           // force on i (j gets -f)
-  double tt[3][pair_batch_size];          // n x F_t: i's torque is -R_i times its row sum
-  double tj[3][pair_batch_size];          // torque on j, -R_j (n x F_t)
-  double h[3][pair_batch_size];           // new history
+  double f[3][pair_batch_size];   // force on i (j gets -f)
+  double tt[3][pair_batch_size];  // n x F_t: i's torque is -R_i times its row sum
+  double tj[3][pair_batch_size];  // torque on j, -R_j (n x F_t)
+  double h[3][pair_batch_size];   // new history
 };
 
 // Raw host arrays of the kernel's views. [n][3] views are LayoutRight: component c of

@@ -39,8 +39,8 @@ struct PairForceRows {
   using Law = typename Variant::law;
   static constexpr bool angular = Variant::angular;
 
-  DeviceView<double* [3]> x, pv, prw;  // positions, predicted v and R w (PredictedVelocities)
-  DeviceView<double* [3]> f, t;        // grain forces and torques, zero before the launch
+  DeviceView<double*[3]> x, pv, prw;  // positions, predicted v and R w (PredictedVelocities)
+  DeviceView<double*[3]> f, t;        // grain forces and torques, zero before the launch
   DeviceView<double*> rad, inv_m;
   DeviceView<int*> sys;
   DeviceView<SystemParams*> params;

@@ -91,7 +91,7 @@ TREMOR_HOST_SIMD LargestDisplacements kick_drift_free_grains_as(const FreeGrainA
   const float* __restrict near_ref = a.near_ref;
   const Vec3 gravity{sp.gravity[0], sp.gravity[1], sp.gravity[2]};
   const double drag = sp.drag, dt = sp.dt;
-  std::int64_t largest = 0;  // ordered_bits of the largest displacement; a NaN is passed over
+  std::int64_t largest = 0;       // ordered_bits of the largest displacement; a NaN is passed over
   std::int64_t largest_near = 0;  // ... from near_ref; a NaN counts as infinity
   TREMOR_SIMD_LOOP
   for (std::int64_t i = begin; i < end; ++i) {
@@ -151,9 +151,8 @@ LargestDisplacements kick_drift_free_grains(const FreeGrainArrays& a, std::int64
 // velocities and zeroed force (and torque). Returns the largest squared displacements from
 // x_build (0 without a build) and from near_ref (0 without).
 template <bool Angular, bool Top>
-TREMOR_HOST_SIMD LargestDisplacements move_wall_grains(const FreeGrainArrays& a, std::int64_t begin,
-                                                       std::int64_t end, double dt, double dx, double z,
-                                                       const Vec3& v) {
+TREMOR_HOST_SIMD LargestDisplacements move_wall_grains(const FreeGrainArrays& a, std::int64_t begin, std::int64_t end,
+                                                       double dt, double dx, double z, const Vec3& v) {
   double* __restrict x = a.x;
   double* __restrict vel = a.v;
   const double* __restrict w = a.w;
@@ -179,10 +178,9 @@ TREMOR_HOST_SIMD LargestDisplacements move_wall_grains(const FreeGrainArrays& a,
       put_row3(t, i, Vec3{});
     }
   }
-  return {a.x_build ? largest_build_displacement_sq(x, a.x_build, begin, end) : 0.0,
-          a.near_ref
-              ? largest_near_displacement_sq(x, a.near_ref, static_cast<int>(begin), static_cast<int>(end))
-              : 0.0};
+  return {
+      a.x_build ? largest_build_displacement_sq(x, a.x_build, begin, end) : 0.0,
+      a.near_ref ? largest_near_displacement_sq(x, a.near_ref, static_cast<int>(begin), static_cast<int>(end)) : 0.0};
 }
 
 // Body forces (gravity, drag) on free grains [begin, end) of a system; with Kick, then
@@ -284,13 +282,12 @@ template <class Chunk, class Extra>
 double max_over_free_chunks(const State& state, const char* label, const Chunk& chunk, int extra_per_system,
                             const Extra& extra) {
   const int chunks = chunks_per_system(state, [](const SystemParams& sp) { return sp.free_end - sp.free_begin; });
-  return max_over_system_items(state, label, chunks + extra_per_system,
-                               [=](const SystemParams& sp, int s, int k) {
-                                 if (k >= chunks) return extra(sp, s, k - chunks);
-                                 const int begin = sp.free_begin + k * free_kick_chunk;
-                                 const int end = std::min(begin + free_kick_chunk, sp.free_end);
-                                 return begin < end ? chunk(sp, begin, end) : 0.0;
-                               });
+  return max_over_system_items(state, label, chunks + extra_per_system, [=](const SystemParams& sp, int s, int k) {
+    if (k >= chunks) return extra(sp, s, k - chunks);
+    const int begin = sp.free_begin + k * free_kick_chunk;
+    const int end = std::min(begin + free_kick_chunk, sp.free_end);
+    return begin < end ? chunk(sp, begin, end) : 0.0;
+  });
 }
 
 template <class Chunk>
