@@ -658,6 +658,14 @@ void check_table_rules(const Config& c, std::string_view table) {
           "only used with contact.damping = \"lammps\" (\"restitution\" computes it per pair "
           "from contact.restitution); remove it or set it to 0");
     }
+  } else if (table == "output") {
+    // The contacts go with the particle snapshots: each contact frame has its snapshot.
+    if (c.output.contacts_every > 0 &&
+        (c.output.snapshot_every == 0 || c.output.contacts_every % c.output.snapshot_every != 0))
+      throw ConfigError(
+          fmt::format("output.contacts_every = {}: must be a multiple of output.snapshot_every = {} "
+                      "(the contacts are written with the particle snapshots)",
+                      c.output.contacts_every, c.output.snapshot_every));
   } else if (table == "prepare") {
     if (p.mode == PrepareMode::file && p.packing.empty()) {
       throw ConfigError(
@@ -840,13 +848,6 @@ void resolve(Config& c) {
 
   // --- each key's range (src/config/scene_keys.hpp), then the rules between keys ------
   check_keys(c);
-  // The contacts go with the particle snapshots: each contact frame has its snapshot.
-  if (c.output.contacts_every > 0 &&
-      (c.output.snapshot_every == 0 || c.output.contacts_every % c.output.snapshot_every != 0))
-    throw ConfigError(
-        fmt::format("output.contacts_every = {}: must be a multiple of output.snapshot_every = {} (the "
-                    "contacts are written with the particle snapshots)",
-                    c.output.contacts_every, c.output.snapshot_every));
 
   // --- geometry ------------------------------------------------------------------------
   const Sizes sizes = grain_sizes(g);

@@ -325,6 +325,7 @@ void for_each_scene_key(C& c, F&& f) {
         .unit("steps")
         .at_least(0)
         .because("0 = no contacts")
+        .requires_that("a multiple of `snapshot_every`")
         .describe("shear steps between per-contact frames in run.h5, written with the snapshots of those steps (0 = "
                   "none): each touching pair's ids, normal and tangential force, branch vector and overlap "
                   "(docs/output.md, \"Contacts\"; `tremor export --contacts`)"),
