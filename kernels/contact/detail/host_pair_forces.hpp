@@ -106,6 +106,26 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
     return a;
   }
 
+  // Listed pairs that the walk looks ahead to fetch a partner's position and radius.
+  static constexpr int partner_lookahead = 16;
+
+  // Fetches what the batch's law and scatter read of partner j (predicted v and R w, inverse
+  // mass, force and torque): a touching pair is evaluated up to a batch later, so in a cell
+  // larger than the cache these scattered loads overlap instead of each waiting in turn.
+  TREMOR_HOST_FORCEINLINE void prefetch_partner(const PairArrays& a, int j) const {
+    TREMOR_PREFETCH_READ(a.pv + 3 * j);
+    TREMOR_PREFETCH_READ(a.inv_m + j);
+    TREMOR_PREFETCH_WRITE(f.data() + 3 * j);
+    if constexpr (angular) {
+      TREMOR_PREFETCH_READ(a.prw + 3 * j);
+      TREMOR_PREFETCH_WRITE(t.data() + 3 * j);
+    }
+  }
+  TREMOR_HOST_FORCEINLINE static void prefetch_position(const double* xp, const double* radp, int j) {
+    TREMOR_PREFETCH_READ(xp + 3 * j);
+    TREMOR_PREFETCH_READ(radp + j);
+  }
+
   // Writes listed pair p = (i, j), x_i - x_j = delta, into batch slot n (after flush()
   // evaluated and scattered a full batch), which only a touching pair keeps: no branch on
   // contact (a third of the listed pairs touch, in no pattern a predictor could learn). A pair that came apart (active
@@ -155,6 +175,7 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
     const int* __restrict rows_p = rows.data();
     std::uint8_t* __restrict active_p = active.data();
     double* __restrict shear_p = shear.data();
+    const int pair_end = row_offset_p[row_offset.extent(0) - 1];
     PairBatch b;
     RowSums sums;
     // The slot count is a local, so that it can stay in a register; b.n is set for the
@@ -175,6 +196,8 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
       const double ri = radp[i];
       for (int p = begin; p < end; ++p) {
         const int j = second_p[p];
+        if (p + partner_lookahead < pair_end) prefetch_position(xp, radp, second_p[p + partner_lookahead]);
+        prefetch_partner(a, j);
         const Vec3 delta = pair_separation(xi, row3(xp, j), L);
         const double rsq = norm2(delta);
         const double radsum = ri + radp[j];
@@ -218,6 +241,8 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
     for (int k = kb; k < ke; ++k) {
       const int p = near_p[k];
       const int i = first_p[p], j = second_p[p];
+      if (k + partner_lookahead < ke) prefetch_position(xp, radp, second_p[near_p[k + partner_lookahead]]);
+      prefetch_partner(a, j);
       const Vec3 delta = pair_separation(row3(xp, i), row3(xp, j), L);
       const double rsq = norm2(delta);
       const double radsum = radp[i] + radp[j];

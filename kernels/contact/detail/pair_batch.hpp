@@ -38,6 +38,16 @@
 #define TREMOR_HOST_FORCEINLINE inline
 #endif
 
+// A hint to fetch the cache line of an address that a later load (read) or store (write)
+// needs; nothing where the compiler has no such builtin.
+#if defined(__GNUC__) && !defined(__CUDACC__)
+#define TREMOR_PREFETCH_READ(address) __builtin_prefetch((address), 0)
+#define TREMOR_PREFETCH_WRITE(address) __builtin_prefetch((address), 1)
+#else
+#define TREMOR_PREFETCH_READ(address) ((void)(address))
+#define TREMOR_PREFETCH_WRITE(address) ((void)(address))
+#endif
+
 // No loop-carried dependence in the batch loop (its stores go to distinct pairs and
 // batch slots). Not `omp simd`: that privatises the law's by-reference Vec3 locals into
 // per-lane arrays before inlining, which stops the vectoriser.
