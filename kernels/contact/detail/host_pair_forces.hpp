@@ -106,6 +106,26 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
     return a;
   }
 
+  // Listed pairs that the walk looks ahead to fetch a partner's position and radius.
+  static constexpr int partner_lookahead = 16;
+
+  // Fetches what the batch's law and scatter read of partner j (predicted v and R w, inverse
+  // mass, force and torque): a touching pair is evaluated up to a batch later, so in a cell
+  // larger than the cache these scattered loads overlap instead of each waiting in turn.
+  TREMOR_HOST_FORCEINLINE void prefetch_partner(const PairArrays& a, int j) const {
+    TREMOR_PREFETCH_READ(a.pv + 3 * j);
+    TREMOR_PREFETCH_READ(a.inv_m + j);
+    TREMOR_PREFETCH_WRITE(f.data() + 3 * j);
+    if constexpr (angular) {
+      TREMOR_PREFETCH_READ(a.prw + 3 * j);
+      TREMOR_PREFETCH_WRITE(t.data() + 3 * j);
+    }
+  }
+  TREMOR_HOST_FORCEINLINE static void prefetch_position(const double* xp, const double* radp, int j) {
+    TREMOR_PREFETCH_READ(xp + 3 * j);
+    TREMOR_PREFETCH_READ(radp + j);
+  }
+
   // Writes listed pair p = (i, j), x_i - x_j = delta, into batch slot n (after flush()
   // evaluated and scattered a full batch), which only a touching pair keeps: no branch on
   // contact (a third of the listed pairs touch, in no pattern a predictor could learn). A pair that came apart (active
@@ -155,6 +175,7 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
     const int* __restrict rows_p = rows.data();
     std::uint8_t* __restrict active_p = active.data();
     double* __restrict shear_p = shear.data();
+    const int pair_end = row_offset_p[row_offset.extent(0) - 1];
     PairBatch b;
     RowSums sums;
     // The slot count is a local, so that it can stay in a register; b.n is set for the
@@ -175,6 +196,8 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
       const double ri = radp[i];
       for (int p = begin; p < end; ++p) {
         const int j = second_p[p];
+        if (p + partner_lookahead < pair_end) prefetch_position(xp, radp, second_p[p + partner_lookahead]);
+        prefetch_partner(a, j);
         const Vec3 delta = pair_separation(xi, row3(xp, j), L);
         const double rsq = norm2(delta);
         const double radsum = ri + radp[j];
@@ -218,6 +241,8 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
     for (int k = kb; k < ke; ++k) {
       const int p = near_p[k];
       const int i = first_p[p], j = second_p[p];
+      if (k + partner_lookahead < ke) prefetch_position(xp, radp, second_p[near_p[k + partner_lookahead]]);
+      prefetch_partner(a, j);
       const Vec3 delta = pair_separation(row3(xp, i), row3(xp, j), L);
       const double rsq = norm2(delta);
       const double radsum = radp[i] + radp[j];
@@ -304,9 +329,10 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
 // Chooses the kernel's near mode (ContactList::NearPairs): walk the near pairs if no grain
 // has moved near_skin/2 since they were found, else find them in this launch's walk.
 // Returns whether they are built in this launch.
+// known: the test done by the pass that moved the grains, if it did (NearDisplacement).
 template <class Kernel>
 bool prepare_near_pairs(const State& state, const ContactList& list, const RowSchedule& schedule, bool host_walk,
-                        Kernel& k) {
+                        NearDisplacement known, Kernel& k) {
   ContactList::NearPairs& nr = list.near;
   const double skin = nr.skin;
   if (!host_walk || skin <= 0) return false;
@@ -314,16 +340,19 @@ bool prepare_near_pairs(const State& state, const ContactList& list, const RowSc
   k.near_skin = skin;
   if (nr.valid && static_cast<int>(nr.x_ref.extent(0)) == n) {
     // (a NaN position rebuilds them, and the full walk passes its NaN on)
-    const double* x = state.grains.position.data();
-    const float* x0 = nr.x_ref.data();
-    double largest = 0;
-    step_reduce<HostTuned>(
-        "tremor::near_displacement", 0, (n + near_chunk - 1) / near_chunk,
-        [=](int c, double& m) {
-          const double d2 = largest_near_displacement_sq(x, x0, c * near_chunk, std::min(n, (c + 1) * near_chunk));
-          if (!(d2 <= m)) m = d2;
-        },
-        Kokkos::Max<double>(largest));
+    double largest = known.largest_sq;
+    if (!(largest >= 0)) {
+      const double* x = state.grains.position.data();
+      const float* x0 = nr.x_ref.data();
+      largest = 0;
+      step_reduce<HostTuned>(
+          "tremor::near_displacement", 0, (n + near_chunk - 1) / near_chunk,
+          [=](int c, double& m) {
+            const double d2 = largest_near_displacement_sq(x, x0, c * near_chunk, std::min(n, (c + 1) * near_chunk));
+            if (!(d2 <= m)) m = d2;
+          },
+          Kokkos::Max<double>(largest));
+    }
     if (largest < nr.bound_sq) {
       k.near_mode = Kernel::NearMode::use;
       ++nr.walks;
@@ -383,7 +412,7 @@ void finish_near_pairs(const State& state, const ContactList& list, const Kernel
 
 template <class Variant, bool OneSystem>
 void launch_host_pair_forces(const State& state, ContactList& list, const RowSchedule& schedule,
-                             const PredictedVelocities& pred, bool batched) {
+                             const PredictedVelocities& pred, bool batched, NearDisplacement near) {
   if (static_cast<int>(schedule.rows.extent(0)) != list.rows)
     throw std::runtime_error("compute_pair_forces: the row schedule does not match the contact list");
   HostPairForceKernel<Variant, OneSystem> k(pair_force_rows<Variant, OneSystem, false>(state, list, pred));
@@ -391,7 +420,7 @@ void launch_host_pair_forces(const State& state, ContactList& list, const RowSch
   k.phase_items = schedule.phase_items;
   k.item_offset = schedule.item_offset;
   k.rows = schedule.rows;
-  const bool near_built = prepare_near_pairs(state, list, schedule, batched, k);
+  const bool near_built = prepare_near_pairs(state, list, schedule, batched, near, k);
   using Space = HostTuned::execution_space;
   using Policy = Kokkos::RangePolicy<Space, ScheduledRows>;
   if (Space().concurrency() == 1 || launch_inline()) {
@@ -415,11 +444,19 @@ void launch_host_pair_forces(const State& state, ContactList& list, const RowSch
 // sums, bit for bit).
 template <class V>
 void compute_pair_forces(HostTuned, const State& state, ContactList& list, const RowSchedule& schedule,
-                         const PredictedVelocities& pred, bool batched = true) {
+                         const PredictedVelocities& pred, bool batched = true, NearDisplacement near = {}) {
   using Variant = variant_of_t<V>;
   detail::with_system_count(state, [&](auto one_system) {
-    detail::launch_host_pair_forces<Variant, decltype(one_system)::value>(state, list, schedule, pred, batched);
+    detail::launch_host_pair_forces<Variant, decltype(one_system)::value>(state, list, schedule, pred, batched, near);
   });
+}
+
+// The same with the near pairs' displacement test already done (the step's kick,
+// kick_drift_predict with the list: NearDisplacement), in the vectorised batches.
+template <class V>
+void compute_pair_forces(HostTuned set, const State& state, ContactList& list, const RowSchedule& schedule,
+                         const PredictedVelocities& pred, NearDisplacement near) {
+  compute_pair_forces<V>(set, state, list, schedule, pred, true, near);
 }
 
 }  // namespace tremor
