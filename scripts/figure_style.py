@@ -24,6 +24,14 @@ U_X = r"$u_x$ [$d/\tau$]"
 GAMMA = r"$\Gamma$"
 
 
+def inside_gap(z, layer_thickness, gap):
+    """The layers that `tremor analyze` counts as inside the gap (docs/analysis.md, "Layers"):
+    those lying fully within [0, H]; a layer cut by a wall is left out of the figures."""
+    z = np.asarray(z, dtype=float)
+    h = float(layer_thickness)
+    return (z - 0.5 * h >= -1e-9 * h) & (z + 0.5 * h <= gap + 1e-9 * h)
+
+
 def use():
     """Font and line sizes for slides (about 1.3 times matplotlib's defaults)."""
     matplotlib.rcParams.update({

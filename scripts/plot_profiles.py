@@ -47,11 +47,9 @@ def main(argv):
     z = prof["z"]
     bulk = prof["bulk"].astype(bool)
     gap = float(glob["gap"])
-    h = float(glob.get("layer_thickness", 1.0))
-    # The layers the analysis counts as inside the gap (docs/analysis.md, "Layers"): fully
-    # inside [0, H]. Those cut by a wall are left out; of the rest, the bulk layers are the
-    # ones the fits use, the first and last lie next to a wall.
-    inside = (z - 0.5 * h >= -1e-9 * h) & (z + 0.5 * h <= gap + 1e-9 * h)
+    # Those cut by a wall are left out; of the rest, the bulk layers are the ones the fits
+    # use, the first and the last lie next to a wall.
+    inside = style.inside_gap(z, glob.get("layer_thickness", 1.0), gap)
     mu_wall = float(glob["mu_wall"])
 
     style.use()

@@ -69,6 +69,55 @@ def test_plot_collapse_every_figure_of_a_two_point_campaign(collapse_h5):
         assert (figures / f"collapse_fig{name}.png").read_bytes()[:8] == PNG, name
 
 
+def figure_style():
+    import sys
+    sys.path.insert(0, os.path.join(SOURCE, "scripts"))
+    import figure_style as style
+    return style
+
+
+def test_log_ticks_are_readable():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    style = figure_style()
+
+    def labels(lo, hi, which="y"):
+        fig, ax = plt.subplots()
+        ax.plot([1, 2], [lo, hi]) if which == "y" else ax.plot([lo, hi], [1, 2])
+        style.log_axis(ax, which)
+        fig.canvas.draw()
+        text = [t.get_text() for t in (ax.get_yticklabels() if which == "y" else ax.get_xticklabels())]
+        lim = ax.get_ylim() if which == "y" else ax.get_xlim()
+        plt.close(fig)
+        return [t for t, v in zip(text, (ax.get_yticks() if which == "y" else ax.get_xticks()))
+                if t and lim[0] <= v <= lim[1]]
+
+    # Three decades: powers of ten only. One decade: 2 and 5 x 10^k too, never 10^{-2.30}.
+    assert labels(2e-6, 3e-3) == [r"$\mathdefault{10^{-5}}$", r"$\mathdefault{10^{-4}}$", r"$\mathdefault{10^{-3}}$"]
+    one = labels(1.5e-3, 1.4e-2)
+    assert r"$2\times10^{-3}$" in one and r"$5\times10^{-3}$" in one and r"$10^{-2}$" in one, one
+    assert not any("." in t.split("^")[-1] for t in one), one
+    # Within 0.01 .. 10^4, plain numbers; a narrow range still gets several labels.
+    assert labels(10, 100, "x") == ["10", "20", "50", "100"]
+    assert len(labels(0.03, 0.08)) >= 2
+    assert style.num(1e-4) == "$10^{-4}$" and style.num(3.58e-5) == r"$3.58\times10^{-5}$"
+    assert style.num(2260) == "2260" and style.num(0.0503) == "0.0503"
+
+
+def test_the_figures_leave_out_layers_cut_by_a_wall():
+    style = figure_style()
+    z = np.arange(-2.0, 12.0)  # layer centres, h = 1, gap 9.77: z = 1 .. 9 lie fully inside
+    np.testing.assert_array_equal(np.flatnonzero(style.inside_gap(z, 1.0, 9.77)), np.arange(3, 12))
+    # The analysis's bulk layers are those inside the gap but the first and last.
+    for d in points():
+        with h5py.File(os.path.join(d, "analysis.h5"), "r") as f:
+            zz, bulk = f["profiles/z"][()], f["profiles/bulk"][()].astype(bool)
+            g = f["global"].attrs
+            inside = np.flatnonzero(style.inside_gap(zz, g["layer_thickness"], g["gap"]))
+        np.testing.assert_array_equal(np.flatnonzero(bulk), inside[1:-1] if len(inside) > 2 else [])
+
+
 def test_plot_validation(tmp_path):
     path = tmp_path / "validation.h5"
     z = np.array([1.5, 2.5, 3.5])
