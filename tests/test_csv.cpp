@@ -41,15 +41,15 @@ std::string error_of(F&& f) {
 TEST(Csv, HostileFieldsRoundTripExactly) {
   const std::vector<std::vector<std::string>> records = {
       {"point", "dir", "status", "name"},
-      {"0", "p0", "done", "a, b"},                   // a comma
-      {"1", "p1", "done", "say \"hi\""},             // quotes
-      {"2", "p2", "done", "two\nlines"},             // a line feed
-      {"3", "p3", "done", "crlf\r\ninside"},         // a CRLF inside a field
-      {"4", "p4", "done", ""},                       // empty
-      {"5", "p5", "done", "  leading spaces"},       // spaces at either end
-      {"6", "p6", "done", "trailing\t"},             //
-      {"7", "", "", "\""},                           // a lone quote; empty fields before it
-      {"8", "p8", "done", ",\"\n,\"\"\r,"},          // all of them at once
+      {"0", "p0", "done", "a, b"},                        // a comma
+      {"1", "p1", "done", "say \"hi\""},                  // quotes
+      {"2", "p2", "done", "two\nlines"},                  // a line feed
+      {"3", "p3", "done", "crlf\r\ninside"},              // a CRLF inside a field
+      {"4", "p4", "done", ""},                            // empty
+      {"5", "p5", "done", "  leading spaces"},            // spaces at either end
+      {"6", "p6", "done", "trailing\t"},                  //
+      {"7", "", "", "\""},                                // a lone quote; empty fields before it
+      {"8", "p8", "done", ",\"\n,\"\"\r,"},               // all of them at once
       {"9", "p9", "done", "tiny \"two\", \u00e9t\u00e9"}  // UTF-8 passes through
   };
   std::string text;
@@ -87,8 +87,7 @@ TEST(Csv, CrlfAndLfFilesReadTheSame) {
   EXPECT_EQ(fields_of(parse_csv(no_last_break, "x.csv")), expected);
   EXPECT_EQ(parse_csv(crlf, "crlf.csv")[2].line, 5u);
   // A record of one empty quoted field is a record; a trailing comma ends with an empty field.
-  EXPECT_EQ(fields_of(parse_csv("\"\"\na,\n", "x.csv")),
-            (std::vector<std::vector<std::string>>{{""}, {"a", ""}}));
+  EXPECT_EQ(fields_of(parse_csv("\"\"\na,\n", "x.csv")), (std::vector<std::vector<std::string>>{{""}, {"a", ""}}));
   EXPECT_TRUE(parse_csv("", "x.csv").empty());
 }
 

@@ -12,8 +12,8 @@
 namespace tremor::files {
 
 std::string csv_field(std::string_view text) {
-  const bool padded = !text.empty() && (text.front() == ' ' || text.front() == '\t' || text.back() == ' ' ||
-                                        text.back() == '\t');
+  const bool padded =
+      !text.empty() && (text.front() == ' ' || text.front() == '\t' || text.back() == ' ' || text.back() == '\t');
   if (!padded && text.find_first_of(",\"\n\r") == std::string_view::npos) return std::string(text);
   std::string out = "\"";
   for (const char ch : text) {
@@ -82,9 +82,10 @@ std::vector<CsvRecord> parse_csv(std::string_view text, const std::string& sourc
       continue;
     }
     if (closed)
-      throw std::runtime_error(fmt::format("{}:{}: '{}' after the closing quote of a field (a quoted field ends "
-                                           "at a comma or a line break)",
-                                           source, line, ch));
+      throw std::runtime_error(
+          fmt::format("{}:{}: '{}' after the closing quote of a field (a quoted field ends "
+                      "at a comma or a line break)",
+                      source, line, ch));
     if (ch == '"' && field.empty()) {
       quoted = true;
       quote_line = line;
@@ -94,9 +95,8 @@ std::vector<CsvRecord> parse_csv(std::string_view text, const std::string& sourc
     started = true;
   }
   if (quoted)
-    throw std::runtime_error(
-        fmt::format("{}:{}: unterminated quoted field (no closing double quote before the end of the file)", source,
-                    quote_line));
+    throw std::runtime_error(fmt::format(
+        "{}:{}: unterminated quoted field (no closing double quote before the end of the file)", source, quote_line));
   end_record();
   return records;
 }
