@@ -391,6 +391,28 @@ TEST(Collapse, RecoversTheLawsOfASyntheticCampaign) {
   EXPECT_EQ(json, format_collapse_json(r));
 }
 
+// A closure that its own readers (tremor model, validate-model) would refuse is not written:
+// here the wall temperature falls as the wall's velocity grows, a negative T0 exponent.
+TEST(Collapse, AClosureItsReadersRefuseIsNotWritten) {
+  TempDir tmp("tremor_test_collapse");
+  Laws laws;
+  laws.T0_k = 0.02;
+  laws.T0_s = -0.2;
+  write_campaign(tmp.path(), paper_like_points(), laws);
+  std::ofstream(tmp.path() / "closure.toml") << "stale\n";
+  CollapseCommand command;
+  command.campaign_dir = tmp.path().string();
+  command.json = true;
+  ASSERT_EQ(collapse_command(command), 0);
+  const CollapseResult r = run_collapse(tmp.path());
+  ASSERT_TRUE(r.T0.ok) << r.T0.message;
+  EXPECT_NEAR(r.T0.estimate("exponent").value, -0.2, 0.05);
+  EXPECT_FALSE(fs::exists(tmp.path() / "closure.toml"));  // neither written nor the stale one kept
+  const std::string json = read_text(tmp.path() / "collapse.json");
+  EXPECT_NE(json.find("\"closure\": {\"ok\": false"), std::string::npos);
+  EXPECT_NE(json.find("wall.T0_exponent"), std::string::npos) << json.substr(json.find("\"closure\""), 600);
+}
+
 TEST(Collapse, DataWithoutThetaDependenceGiveAlphaNearZero) {
   TempDir tmp("tremor_test_collapse");
   Laws laws;

@@ -676,3 +676,23 @@ TEST(EnsembleMismatch, NamesTheKeyThatKeepsAPointOut) {
 
 }  // namespace
 }  // namespace tremor
+
+// A scene stored by an earlier Tremor (run.h5's /parameters/toml) is read as the current
+// keys would hold it: check.every = 0 ("at output events only", before it had to be >= 1)
+// reads as the default, which a scene file given to `tremor run` may not say.
+TEST(StoredScene, CheckEveryZeroOfAnEarlierTremorReadsAsTheDefault) {
+  const std::string stored = tremor::to_toml(parse_config(kShear, "min.toml"));
+  const std::string key = "\nevery = " + std::to_string(Config{}.check.every) + "\n";
+  const std::size_t at = stored.find(key, stored.find("[check]"));
+  ASSERT_NE(at, std::string::npos);
+  std::string old = stored;
+  old.replace(at, key.size(), "\nevery = 0\n");
+  EXPECT_NE(error_of(old).find("check.every = 0"), std::string::npos);
+  const Config read = tremor::parse_stored_config(old, "run.h5:/parameters/toml");
+  EXPECT_EQ(read.check.every, Config{}.check.every);
+  EXPECT_EQ(tremor::to_toml(read), stored);
+  // Every other value is held to the current ranges.
+  std::string bad = old;
+  bad.replace(bad.find("\nmax_overlap = "), 15, "\nmax_overlap = -");
+  EXPECT_THROW(tremor::parse_stored_config(bad, "run.h5:/parameters/toml"), ConfigError);
+}

@@ -190,7 +190,7 @@ RunData read_run(const std::string& path) {
   run.tremor_version = reader.root_string_attribute("tremor_version").value_or("");
   run.parameters_toml = reader.read_string_dataset("/parameters/toml");
   try {
-    run.config = parse_config(run.parameters_toml, path + ":/parameters/toml");
+    run.config = parse_stored_config(run.parameters_toml, path + ":/parameters/toml");
   } catch (const ConfigError& e) {
     reader.fail(fmt::format("/parameters/toml is not a valid scene: {}", e.what()));
   }

@@ -23,6 +23,7 @@
 #include "src/analysis/statistics.hpp"
 #include "src/config/config.hpp"
 #include "src/files/atomic_write.hpp"
+#include "src/model/calibration.hpp"
 #include "src/model/closure_solver.hpp"
 #include "tremor/version.hpp"
 
@@ -974,6 +975,19 @@ int collapse_command(const CollapseCommand& command) {
   result.closure.held_out = held_out;
   const fs::path dir(command.campaign_dir);
   const fs::path h5 = dir / "collapse.h5", json = dir / "collapse.json", closure = dir / "closure.toml";
+  std::string closure_text;
+  if (result.closure.ok) {
+    closure_text = format_closure(result.closure, command.campaign_dir);
+    // What `tremor model` and validate-model would refuse (a fitted exponent of the wrong
+    // sign, say) is not written: the reason goes where a missing fit's reason goes.
+    try {
+      model::parse_calibration(closure_text, closure.string());
+    } catch (const ConfigError& e) {
+      result.closure.ok = false;
+      result.closure.message =
+          fmt::format("not written: the fitted closure is not a usable calibration ({})", e.what());
+    }
+  }
   write_collapse_file(result, h5.string());
   const std::string json_text = format_collapse_json(result);
   files::write_atomically(json.string(), "JSON summary", [&](const std::string& tmp) {
@@ -984,7 +998,7 @@ int collapse_command(const CollapseCommand& command) {
   std::error_code ec;
   std::string closure_note;
   if (result.closure.ok) {
-    const std::string text = format_closure(result.closure, command.campaign_dir);
+    const std::string& text = closure_text;
     files::write_atomically(closure.string(), "closure", [&](const std::string& tmp) {
       std::ofstream out(tmp);
       out << text;

@@ -790,9 +790,35 @@ std::string toml_string(std::string_view s) {
 
 // -----------------------------------------------------------------------------------------
 
+namespace {
+
+Config config_from_table(toml::table root, const std::string& source_name, const std::vector<std::string>& overrides);
+
+// What an earlier Tremor wrote that the current keys refuse, read as they would hold it.
+void upgrade_stored_scene(toml::table& root) {
+  // check.every = 0 meant checks at the output events only; the check now also runs every
+  // check.every >= 1 steps, which adds checks and changes no result.
+  if (toml::table* check = root["check"].as_table()) {
+    if (const auto every = (*check)["every"].value<std::int64_t>(); every && *every == 0) check->erase("every");
+  }
+}
+
+}  // namespace
+
+Config parse_stored_config(const std::string& toml_text, const std::string& source_name) {
+  toml::table root = parse_toml(toml_text, source_name);
+  upgrade_stored_scene(root);
+  return config_from_table(std::move(root), source_name, {});
+}
+
 Config parse_config(const std::string& toml_text, const std::string& source_name,
                     const std::vector<std::string>& overrides) {
-  toml::table root = parse_toml(toml_text, source_name);
+  return config_from_table(parse_toml(toml_text, source_name), source_name, overrides);
+}
+
+namespace {
+
+Config config_from_table(toml::table root, const std::string& source_name, const std::vector<std::string>& overrides) {
   if (root.empty() && overrides.empty()) {
     throw ConfigError(fmt::format("{}: the scene is empty (no keys; docs/scene.md lists them)",
                                   source_name.empty() ? std::string("scene") : source_name));
@@ -816,6 +842,8 @@ Config parse_config(const std::string& toml_text, const std::string& source_name
   }
   return config;
 }
+
+}  // namespace
 
 Config load_config(const std::string& path, const std::vector<std::string>& overrides) {
   std::error_code ec;

@@ -163,6 +163,12 @@ Config load_config(const std::string& path, const std::vector<std::string>& over
 Config parse_config(const std::string& toml_text, const std::string& source_name,
                     const std::vector<std::string>& overrides = {});
 
+// A scene stored in a file that an earlier Tremor wrote (run.h5's /parameters/toml): the
+// values whose meaning or range has changed since are read as the current keys would hold
+// them (check.every = 0, "at output events only" before it had to be >= 1, reads as the
+// default), then it is parsed as parse_config does. Throws ConfigError.
+Config parse_stored_config(const std::string& toml_text, const std::string& source_name);
+
 // Validates and fills `derived`; throws ConfigError naming the key on bad values.
 void resolve(Config& config);
 

@@ -125,7 +125,8 @@ std::optional<FinalClock> final_clock(const fs::path& final_path) {
   H5Reader r;
   r.file_name = run.string();
   h5::open_hdf5_file(r, r.file_name);
-  const Config config = parse_config(r.read_string_dataset("/parameters/toml"), r.file_name + ":/parameters/toml");
+  const Config config =
+      parse_stored_config(r.read_string_dataset("/parameters/toml"), r.file_name + ":/parameters/toml");
   FinalClock clock;
   clock.step = config.derived.shear_steps;
   const std::optional<double> start_step = r.numeric_attribute("/", "shear_start_step");
