@@ -45,12 +45,16 @@ TEST(RowSchedule, SlabCounts) {
   EXPECT_EQ(RowSchedule::slab_count(8.9, 1.5), 3);
   EXPECT_EQ(RowSchedule::slab_count(4.5, 1.5), 3);
   EXPECT_EQ(RowSchedule::slab_count(4.4, 1.5), 1);
-  // Wide slabs (RowSchedule::wide_slab_cutoffs cutoffs or more) where 6 of them fit.
-  EXPECT_EQ(RowSchedule::slab_count(100.0, 1.5), 9);
-  EXPECT_EQ(RowSchedule::slab_count(100.0, 1.2), 12);
-  EXPECT_EQ(RowSchedule::slab_count(280.0, 1.2), 36);
-  EXPECT_EQ(RowSchedule::slab_count(44.0, 1.2), 6);
-  EXPECT_EQ(RowSchedule::slab_count(30.0, 1.2), 6);  // 2 per phase, narrower than 6 cutoffs
+  // A multiple of RowSchedule::slab_multiple wide slabs (wide_slab_cutoffs cutoffs or more)
+  // where that many fit, else the narrow count up to slab_multiple.
+  EXPECT_EQ(RowSchedule::slab_count(100.0, 1.5), 24);
+  EXPECT_EQ(RowSchedule::slab_count(100.0, 1.2), 24);
+  EXPECT_EQ(RowSchedule::slab_count(280.0, 1.2), 24);
+  EXPECT_EQ(RowSchedule::slab_count(200.0, 1.2), 24);
+  EXPECT_EQ(RowSchedule::slab_count(400.0, 1.2), 48);
+  EXPECT_EQ(RowSchedule::slab_count(44.0, 1.2), 24);
+  EXPECT_EQ(RowSchedule::slab_count(30.0, 1.2), 24);
+  EXPECT_EQ(RowSchedule::slab_count(20.0, 1.2), 15);
   EXPECT_EQ(RowSchedule::narrow_slab_count(100.0, 1.5), 66);
   EXPECT_EQ(RowSchedule::narrow_slab_count(10.0, 1.5), 6);
 }

@@ -6,23 +6,20 @@
 // without a gather").
 //
 // Each system's cell is cut along x into `slabs` slabs of width L / slabs >= cutoff, a
-// multiple of 3 of them (or a single slab when L < 3 cutoff): slabs of wide_slab_cutoffs
-// cutoffs or more where the side holds 6 of them, else the narrowest that give 2 slabs per
-// phase (slab_count). A slab's rows reach into its neighbours' grains only near its edges,
-// so the wider the slab, the fewer grains a step loads from memory more than once in a cell
-// larger than the cache (docs/performance.md, "Throughput against N"). A lone system whose
-// grains span more cutoffs in z than its side holds in x is cut along z instead (z is not
-// periodic, so any number of slabs of width >= cutoff will do): a 7 d cell has only 3 x
-// slabs, one per phase, but a 10 d tall packing has 7 z slabs. Each system of an ensemble
-// chooses as it would alone (from its own grains and cutoff), so it keeps its lone order. A grain belongs to the slab
-// of its position at the last neighbour build, so both grains of a listed pair lie in the
-// same or in neighbouring slabs (cyclically in x). Slab k is in phase k mod 3: slabs of one
-// phase are at least two slabs apart, so the grains their rows write to never overlap, and
-// one phase's slabs run in parallel. The phases run one after the other. A grain thus gets
-// its pair forces in a fixed order, phase by phase and, within a slab, row by row in
-// ascending grain index, whether one thread runs everything or many run the slabs.
-// An item is one slab of one system; systems never share an item, so a system's order is
-// the one it has alone.
+// multiple of 3 of them (or a single slab when L < 3 cutoff): a multiple of slab_multiple
+// slabs of wide_slab_cutoffs cutoffs or more where the side holds slab_multiple of them,
+// else the narrowest, at most slab_multiple (slab_count). A slab's rows reach into its neighbours' grains only near its
+// edges, so the wider the slab, the fewer grains a step loads from memory more than once in a cell larger than the
+// cache (docs/performance.md, "Throughput against N"). A lone system whose grains span more cutoffs in z than its side
+// holds in x is cut along z instead (z is not periodic, so any number of slabs of width >= cutoff will do): a 7 d cell
+// has only 3 x slabs, one per phase, but a 10 d tall packing has 7 z slabs. Each system of an ensemble chooses as it
+// would alone (from its own grains and cutoff), so it keeps its lone order. A grain belongs to the slab of its position
+// at the last neighbour build, so both grains of a listed pair lie in the same or in neighbouring slabs (cyclically in
+// x). Slab k is in phase k mod 3: slabs of one phase are at least two slabs apart, so the grains their rows write to
+// never overlap, and one phase's slabs run in parallel. The phases run one after the other. A grain thus gets its pair
+// forces in a fixed order, phase by phase and, within a slab, row by row in ascending grain index, whether one thread
+// runs everything or many run the slabs. An item is one slab of one system; systems never share an item, so a system's
+// order is the one it has alone.
 #include <algorithm>
 #include <array>
 #include <vector>
@@ -43,14 +40,16 @@ struct RowSchedule {
 
   // The width of a wide slab, in cutoffs: at N = 1.3e5 (L = 100 d) 12 slabs, 4 per phase.
   static constexpr double wide_slab_cutoffs = 6;
+  // 8 slabs per phase or a multiple: even shares for 1, 2, 4 or 8 threads.
+  static constexpr int slab_multiple = 24;
 
   // Slabs of a periodic side L for a pair cutoff, a multiple of 3 with L / slabs >= cutoff:
-  // as many of wide_slab_cutoffs cutoffs or more as fit, if that is 6 or more; else the
-  // narrow count, up to 6 (2 per phase); 1 when L < 3 cutoffs.
+  // a multiple of slab_multiple slabs of wide_slab_cutoffs cutoffs or more, if any fits;
+  // else the narrow count, up to slab_multiple; 1 when L < 3 cutoffs.
   static int slab_count(double L, double cutoff) {
     const int narrow = narrow_slab_count(L, cutoff);
-    const int wide = 3 * static_cast<int>(L / (3 * wide_slab_cutoffs * cutoff));  // 0 for NaN
-    return wide >= 6 ? wide : std::min(narrow, 6);
+    const int wide = slab_multiple * static_cast<int>(L / (slab_multiple * wide_slab_cutoffs * cutoff));  // 0 for NaN
+    return wide > 0 ? wide : std::min(narrow, slab_multiple);
   }
   // The largest multiple of 3 with L / slabs >= cutoff, or 1 when there is none.
   static int narrow_slab_count(double L, double cutoff) {

@@ -57,6 +57,11 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
   // Near pairs (ContactList::NearPairs): none, build them in this walk, or walk them alone.
   enum class NearMode { none, build, use };
   NearMode near_mode = NearMode::none;
+  // Hint each partner's rows ahead of their use (prefetch_partner): pays where the grains
+  // outgrow the cache, costs about 10% of the pair stage where they fit (docs/performance.md,
+  // "Pair forces without a gather"). Chosen per launch from the grain count.
+  bool prefetch = false;
+  static constexpr int prefetch_min_grains = 20000;
   double near_skin = 0;
   int* near_pairs = nullptr;
   const int* near_begin = nullptr;
@@ -66,16 +71,24 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
     const int item = phase_items(k);
     const int end = item_offset(item + 1);
     if (batched) {
-      if (near_mode == NearMode::use) {
-        near_rows(item);
-      } else if (near_mode == NearMode::build) {
-        batched_rows<true>(item_offset(item), end, item);
-      } else {
-        batched_rows<false>(item_offset(item), end, item);
-      }
+      if (prefetch)
+        walk<true>(item, end);
+      else
+        walk<false>(item, end);
       return;
     }
     for (int r = item_offset(item); r < end; ++r) Rows::operator()(rows(r));
+  }
+
+  template <bool Prefetch>
+  void walk(int item, int end) const {
+    if (near_mode == NearMode::use) {
+      near_rows<Prefetch>(item);
+    } else if (near_mode == NearMode::build) {
+      batched_rows<true, Prefetch>(item_offset(item), end, item);
+    } else {
+      batched_rows<false, Prefetch>(item_offset(item), end, item);
+    }
   }
 
   // The law, periodic side and time step of the system of `grain` (one per schedule item).
@@ -158,7 +171,7 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
   // a touching one is queued, and each full batch is evaluated at once and then scattered
   // in row order. Rows without a touching pair add nothing, as in row() (whose zero sum
   // leaves a grain's force and torque bit for bit as they were).
-  template <bool BuildNear>
+  template <bool BuildNear, bool Prefetch>
   void batched_rows(int rb, int re, int item) const {
     if constexpr (BuildNear) near_end[item] = near_begin[item];
     if (rb == re) return;
@@ -175,7 +188,7 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
     const int* __restrict rows_p = rows.data();
     std::uint8_t* __restrict active_p = active.data();
     double* __restrict shear_p = shear.data();
-    const int pair_end = row_offset_p[row_offset.extent(0) - 1];
+    [[maybe_unused]] const int pair_end = row_offset_p[row_offset.extent(0) - 1];
     PairBatch b;
     RowSums sums;
     // The slot count is a local, so that it can stay in a register; b.n is set for the
@@ -196,8 +209,10 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
       const double ri = radp[i];
       for (int p = begin; p < end; ++p) {
         const int j = second_p[p];
-        if (p + partner_lookahead < pair_end) prefetch_position(xp, radp, second_p[p + partner_lookahead]);
-        prefetch_partner(a, j);
+        if constexpr (Prefetch) {
+          if (p + partner_lookahead < pair_end) prefetch_position(xp, radp, second_p[p + partner_lookahead]);
+          prefetch_partner(a, j);
+        }
         const Vec3 delta = pair_separation(xi, row3(xp, j), L);
         const double rsq = norm2(delta);
         const double radsum = ri + radp[j];
@@ -220,6 +235,7 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
 
   // batched_rows over item's near pairs alone (ContactList::NearPairs): the same pairs
   // in the same order, less those that cannot touch, so the same sums.
+  template <bool Prefetch>
   void near_rows(int item) const {
     const int kb = near_begin[item], ke = near_end[item];
     if (kb == ke) return;
@@ -241,8 +257,10 @@ struct HostPairForceKernel : PairForceRows<Variant, OneSystem, false> {
     for (int k = kb; k < ke; ++k) {
       const int p = near_p[k];
       const int i = first_p[p], j = second_p[p];
-      if (k + partner_lookahead < ke) prefetch_position(xp, radp, second_p[near_p[k + partner_lookahead]]);
-      prefetch_partner(a, j);
+      if constexpr (Prefetch) {
+        if (k + partner_lookahead < ke) prefetch_position(xp, radp, second_p[near_p[k + partner_lookahead]]);
+        prefetch_partner(a, j);
+      }
       const Vec3 delta = pair_separation(row3(xp, i), row3(xp, j), L);
       const double rsq = norm2(delta);
       const double radsum = radp[i] + radp[j];
@@ -417,6 +435,7 @@ void launch_host_pair_forces(const State& state, ContactList& list, const RowSch
     throw std::runtime_error("compute_pair_forces: the row schedule does not match the contact list");
   HostPairForceKernel<Variant, OneSystem> k(pair_force_rows<Variant, OneSystem, false>(state, list, pred));
   k.batched = batched;
+  k.prefetch = state.grains.count >= HostPairForceKernel<Variant, OneSystem>::prefetch_min_grains;
   k.phase_items = schedule.phase_items;
   k.item_offset = schedule.item_offset;
   k.rows = schedule.rows;
