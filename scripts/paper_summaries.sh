@@ -8,15 +8,16 @@
 # read: `tremor collapse` and `tremor validate-model --plot` write into the directory they
 # analyse, so they analyse a view of it (a copy of index.csv and a symbolic link to each point
 # directory) in a temporary directory, named `view` so that the files name it the same way on
-# every machine. Into OUT_DIR go every collapse_*.json, closure_*.toml and validation_*.json of
-# the README's table, and steady_window.json; into the figures directory (default docs/figures
-# of this source tree) paper_fig1b.png .. paper_fig5.png (scripts/paper_figures.py) and
-# paper_validation.png (the calibrated alternative on the first split's held-out points).
+# every machine. Into OUT_DIR go the copy of index.csv, every collapse_*.json, closure_*.toml
+# and validation_*.json of the README's table, steady_window.json and claims.json; into the
+# figures directory (default docs/figures of this source tree) paper_fig1b.png .. paper_fig5.png
+# (scripts/paper_figures.py) and paper_validation.png (the calibrated alternative on the first
+# split's held-out points).
 #
 #   --split1, --split2  the held-out points (index.csv numbers) of the two calibrations with
 #                       points held out (defaults below)
 #   --exclude           points kept out of every calibration and checked apart: the runs at
-#                       another p~ or e_n, which the closure's constants do not depend on
+#                       another p~ or e_n, for which the closure has no term
 #   --keep-view DIR     build the view in DIR (which must not exist) and keep it
 #   --tremor, --python  the binaries (default: build/openmp/tremor of this tree, else tremor on
 #                       PATH; /usr/bin/python3)
@@ -43,7 +44,7 @@ tremor=
 python=/usr/bin/python3
 keep_view=
 
-usage() { sed -n '2,25p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0" >&2; exit 2; }
 [ $# -ge 2 ] || usage
 campaign=$1 out=$2
 shift 2
@@ -90,6 +91,7 @@ tail -n +2 "$view/index.csv" | cut -d, -f2 | while read -r dir; do
   [ -z "$dir" ] || [ ! -d "$campaign/$dir" ] || ln -s "$campaign/$dir" "$view/$dir"
 done
 cd "$work" || exit 2
+cp view/index.csv "$out/index.csv" || exit 2
 
 failed=()
 step() { echo "+ $*" >&2; }
@@ -207,6 +209,132 @@ for p in tremor_io.load_campaign(sys.argv[1]).done:
                            theta_z6_error=th.std(ddof=1) / 2, z_top=zt))
     out[p.name] = dict(strain=[s0, mid, float(s.max())], halves=halves)
 json.dump(out, sys.stdout, indent=1)
+EOF
+
+# The numbers of docs/validation.md's claims that no tremor command gives: per run the wall
+# slips, the homogeneity of the unvibrated runs, both exponential fits of analysis.h5 and the
+# wall layer's Theta; each vibrated run against the unvibrated one at the same I_wall; T0
+# against (A 2 pi f)^2 at fixed A~ and at fixed Gamma (unweighted least squares of ln T0 on
+# ln x, the error from the residuals); z0 against p~, e_n and I_wall at the same drive.
+step claims.json
+PYTHONPATH=$tree/python "$python" - view "$out/collapse_all.json" > "$out/claims.json" <<'EOF' || fail "claims.json"
+import json, math, sys
+import numpy as np
+import tremor_io
+
+view, collapse_json = sys.argv[1], sys.argv[2]
+by_range = {r["dir"]: r["Theta0_by_range"] for r in json.load(open(collapse_json))["runs"]}
+
+
+def line(x, y):
+    """Unweighted least squares y = a + s x: s with its error from the residuals, rms."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    A = np.vstack([np.ones_like(x), x]).T
+    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+    res = y - A @ coef
+    dof = len(x) - 2
+    cov = (res @ res) / dof * np.linalg.inv(A.T @ A) if dof > 0 else None
+    return dict(slope=coef[1], slope_error=math.sqrt(cov[1, 1]) if dof > 0 else None, rms=float(np.sqrt(np.mean(res**2))))
+
+
+runs = []
+for p in tremor_io.load_campaign(view).done:
+    a, scene = p.analysis(), p.run().parameters
+    g, prof = a.global_, a.profiles
+    z, count = np.asarray(prof["z"]), np.asarray(prof["count"])
+    bulk = np.asarray(prof["bulk"]).astype(bool)
+    inside = [k for k in range(len(z)) if count[k] > 0.5 and -0.01 <= z[k] <= g["gap"] + 0.01]
+    first, last = inside[0], inside[-1]  # the layers next to the walls
+    ux, theta, I = np.asarray(prof["u_x"]), np.asarray(prof["Theta"]), np.asarray(prof["I"])
+    r = dict(name=p.name, gamma=g["vibration_gamma"], amplitude=g["amplitude"], pressure=g["pressure"],
+             friction=scene["contact"]["friction"], restitution=scene["contact"]["restitution"],
+             I_wall=scene["drive"]["inertial_number"], mu_wall=g["mu_wall"], mu_wall_error=g["mu_wall_error"],
+             bottom_slip=ux[first] / g["wall_speed"], top_slip=1 - ux[last] / g["wall_speed"],
+             theta_wall_layer=theta[first], T0_reference=a.T0_reference,
+             bulk_theta_ratio=theta[bulk].max() / theta[bulk].min(), bulk_I_ratio=I[bulk].max() / I[bulk].min(),
+             bulk_I_over_I_wall=float(np.exp(np.mean(np.log(I[bulk])))) / scene["drive"]["inertial_number"])
+    for name, fit in a.fits.items():
+        r[name] = {k: fit.get(k) for k in ("ok", "Theta0", "Theta0_error", "z0", "z0_error", "Theta_inf",
+                                           "Theta_inf_error", "T0")}
+        r[name]["chi2_dof"] = fit["chi2"] / fit["dof"] if fit["dof"] > 0 else None
+    r["_theta"] = theta[bulk]
+    runs.append(r)
+
+base = [r for r in runs if r["pressure"] == 1e-4 and r["restitution"] == 0.5 and r["friction"] == 0.5]
+still = {r["I_wall"]: r for r in base if r["gamma"] == 0}
+out = dict(runs=[{k: v for k, v in r.items() if not k.startswith("_")} for r in runs])
+
+# Vibrated against unvibrated at the same I_wall: friction and temperature.
+out["against_no_vibration"] = []
+for r in base:
+    n = still.get(r["I_wall"])
+    if r["gamma"] == 0 or n is None or len(n["_theta"]) != len(r["_theta"]):
+        continue
+    ratio = r["_theta"] / n["_theta"]
+    out["against_no_vibration"].append(dict(
+        name=r["name"], mu_ratio=r["mu_wall"] / n["mu_wall"],
+        mu_sigmas=(r["mu_wall"] - n["mu_wall"]) / math.hypot(r["mu_wall_error"], n["mu_wall_error"]),
+        theta_ratio_mean=float(np.exp(np.mean(np.log(ratio)))), theta_ratio_range=[ratio.min(), ratio.max()]))
+
+
+# T0 = Theta0 p / rho against x = (A 2 pi f)^2 over subsets of one I_wall, p~ and e_n: at fixed A~ over
+# Gamma, at fixed Gamma over A~. Theta0 of the bulk fit, of the layer next to the wall, and of the fit
+# over each of the collapse's --theta0-ranges.
+def slope(rs, theta0):
+    return line([math.log(r["T0_reference"]) for r in rs], [math.log(theta0(r) * r["pressure"]) for r in rs])
+
+
+subsets = {}
+for label, pick in (("A~ = 0.01, Gamma = 0.5 .. 100", lambda r: r["amplitude"] == 0.01),
+                    ("A~ = 0.01, Gamma = 3 .. 100", lambda r: r["amplitude"] == 0.01 and r["gamma"] > 2.9),
+                    ("A~ = 0.01, Gamma = 10 .. 100", lambda r: r["amplitude"] == 0.01 and r["gamma"] > 9.9),
+                    ("Gamma = 10, A~ = 0.001 .. 0.1", lambda r: abs(r["gamma"] - 10) < 0.1),
+                    ("Gamma = 30, A~ = 0.003 .. 0.03", lambda r: abs(r["gamma"] - 30) < 0.1),
+                    ("Gamma >= 10", lambda r: r["gamma"] > 9.9),
+                    ("every vibrated run", lambda r: r["gamma"] > 0)):
+    for I_wall in (1e-2, 1e-3):
+        rs = [r for r in base if r["gamma"] > 0 and r["I_wall"] == I_wall and r["exponential"]["ok"] and pick(r)]
+        if len(rs) < 3:
+            continue
+        x = [r["T0_reference"] for r in rs]
+        subsets[f"{label}, I_wall = {I_wall:g}"] = dict(
+            points=[r["name"][:5] for r in rs], decades=math.log10(max(x) / min(x)),
+            bulk_fit=slope(rs, lambda r: r["exponential"]["Theta0"]), wall_layer=slope(rs, lambda r: r["theta_wall_layer"]),
+            by_range=[slope(rs, lambda r: by_range[r["name"]][k])["slope"] for k in range(len(by_range[rs[0]["name"]]))])
+out["T0_subsets"] = subsets
+
+
+# z0 against p~, e_n and I_wall: the same drive, one parameter changed.
+def find(gamma, amplitude, I_wall=1e-2, pressure=1e-4, restitution=0.5):
+    for r in runs:
+        if (abs(r["gamma"] / gamma - 1) < 1e-6 and abs(r["amplitude"] / amplitude - 1) < 1e-6 and r["I_wall"] == I_wall
+                and r["pressure"] == pressure and r["restitution"] == restitution and r["friction"] == 0.5):
+            return r
+
+
+out["z0_pairs"] = []
+for label, changed, reference in (
+        ("p~ = 1e-5 / 1e-4, Gamma = 10, A~ = 0.03", find(10, 0.03, pressure=1e-5), find(10, 0.03)),
+        ("p~ = 1e-5 / 1e-4, Gamma = 30, A~ = 0.03", find(30, 0.03, pressure=1e-5), find(30, 0.03)),
+        ("e_n = 0.2 / 0.5, Gamma = 10, A~ = 0.03", find(10, 0.03, restitution=0.2), find(10, 0.03)),
+        ("e_n = 0.2 / 0.5, Gamma = 30, A~ = 0.03", find(30, 0.03, restitution=0.2), find(30, 0.03)),
+        ("I_wall = 1e-3 / 1e-2, Gamma = 10, A~ = 0.01", find(10, 0.01, I_wall=1e-3), find(10, 0.01)),
+        ("I_wall = 1e-3 / 1e-2, Gamma = 10, A~ = 0.1", find(10, 0.1, I_wall=1e-3), find(10, 0.1)),
+        ("I_wall = 1e-3 / 1e-2, Gamma = 30, A~ = 0.03", find(30, 0.03, I_wall=1e-3), find(30, 0.03))):
+    if changed is None or reference is None:
+        continue
+    pair = dict(label=label, points=[changed["name"][:5], reference["name"][:5]],
+                Theta0_ratio=changed["exponential"]["Theta0"] / reference["exponential"]["Theta0"],
+                wall_layer_ratio=changed["theta_wall_layer"] / reference["theta_wall_layer"],
+                mu_wall=[changed["mu_wall"], reference["mu_wall"]])
+    for fit in ("exponential", "exponential_plateau"):
+        a, b = changed[fit], reference[fit]
+        if a["ok"] and b["ok"]:
+            q = a["z0"] / b["z0"]
+            pair[fit] = dict(z0=[a["z0"], b["z0"]], ratio=q, ratio_error=q * math.hypot(a["z0_error"] / a["z0"],
+                                                                                        b["z0_error"] / b["z0"]))
+    out["z0_pairs"].append(pair)
+json.dump(out, sys.stdout, indent=1, default=float)
 EOF
 
 # The figures (their collapse: every finished point, the fabric at I = 1e-4).
