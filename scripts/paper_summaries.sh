@@ -213,7 +213,8 @@ EOF
 
 # The numbers of docs/validation.md's claims that no tremor command gives: per run the wall
 # slips, the homogeneity of the unvibrated runs, both exponential fits of analysis.h5 and the
-# wall layer's Theta; each vibrated run against the unvibrated one at the same I_wall; T0
+# wall layer's Theta; the stress-fabric relation in the xz form; each vibrated run against the
+# unvibrated one at the same I_wall; T0
 # against (A 2 pi f)^2 at fixed A~ and at fixed Gamma (unweighted least squares of ln T0 on
 # ln x, the error from the residuals); z0 against p~, e_n and I_wall at the same drive.
 step claims.json
@@ -258,11 +259,22 @@ for p in tremor_io.load_campaign(view).done:
                                            "Theta_inf_error", "T0")}
         r[name]["chi2_dof"] = fit["chi2"] / fit["dof"] if fit["dof"] > 0 else None
     r["_theta"] = theta[bulk]
+    r["_fabric"] = [(prof["mu"][k], prof["mu_fabric"][k], prof["mu_fabric_xz"][k], theta[k]) for k in np.flatnonzero(bulk)]
     runs.append(r)
 
 base = [r for r in runs if r["pressure"] == 1e-4 and r["restitution"] == 0.5 and r["friction"] == 0.5]
 still = {r["I_wall"]: r for r in base if r["gamma"] == 0}
 out = dict(runs=[{k: v for k, v in r.items() if not k.startswith("_")} for r in runs])
+
+# The stress-fabric relation mu = (2/5)(a_c + a_n + 3/2 a_t) over the bulk layers of mu_g = 0.5 with
+# mu >= 0.1 and Theta < 0.1: with the anisotropies' magnitudes (as tremor collapse) and with their xz
+# components (mu_fabric_xz of analysis.h5).
+rows = np.array([f for r in runs if r["friction"] == 0.5 for f in r["_fabric"]], float)
+rows = rows[(rows[:, 0] >= 0.1) & (rows[:, 3] < 0.1)]
+out["stress_fabric"] = dict(records=len(rows), theta_max=rows[:, 3].max())
+for name, column in (("magnitudes", 1), ("xz", 2)):
+    dev = rows[:, column] / rows[:, 0] - 1
+    out["stress_fabric"][name] = dict(mean=dev.mean(), error=dev.std(ddof=1) / math.sqrt(len(dev)), spread=dev.std(ddof=1))
 
 # Vibrated against unvibrated at the same I_wall: friction and temperature.
 out["against_no_vibration"] = []
