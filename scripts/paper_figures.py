@@ -48,6 +48,7 @@ try:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
     from matplotlib.colors import LogNorm
     tremor_io = import_tremor_io()
 except ImportError as error:
@@ -182,7 +183,8 @@ def fig2(data, path):
     norm = amplitude_colours(data, np.unique(run_of[ok]))
     rec = data.rec
     mu_min = float(data.options.get("mu_min", 0.1))
-    fig, axes = plt.subplots(2, 2, figsize=(10, 8), sharex=True)
+    # constrained layout: the colour bar spans both rows without covering the right-hand axis labels
+    fig, axes = plt.subplots(2, 2, figsize=(10, 8), sharex=True, constrained_layout=True)
     ax = axes[0, 0]
     sc = scatter_by_amplitude(ax, data, rec["I"], rec["mu"], ok, run_of, norm)
     ax.axhline(mu_min, color="k", ls="--", lw=1)
@@ -400,6 +402,12 @@ def fig5(data, path):
     axes[1, 1].legend(fontsize=7)
     for ax in axes.flat:
         ax.set_ylabel("anisotropy")
+    lo, hi = axes[0, 0].get_xlim()
+    if lo > 0 and hi / lo < 10:  # Theta within a decade: a few plain labels, not overlapping minor-tick labels
+        axes[0, 0].xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(4))
+        axes[0, 0].xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%.3g"))
+        axes[0, 0].xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    axes[0, 1].xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(4))
     fig.suptitle(f"Fig. 5: fabric anisotropies ($\\mu_g$ = {data.friction:g}; bottom: vibrated records with "
                  r"$\mu \geq \mu_{min}$)", fontsize=9)
     fig.tight_layout()
