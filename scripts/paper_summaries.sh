@@ -214,9 +214,9 @@ EOF
 # The numbers of docs/validation.md's claims that no tremor command gives: per run the wall
 # slips, the homogeneity of the unvibrated runs, both exponential fits of analysis.h5 and the
 # wall layer's Theta; the stress-fabric relation in the xz form; each vibrated run against the
-# unvibrated one at the same I_wall; T0
-# against (A 2 pi f)^2 at fixed A~ and at fixed Gamma (unweighted least squares of ln T0 on
-# ln x, the error from the residuals); z0 against p~, e_n and I_wall at the same drive.
+# unvibrated one at the same I_wall; T0 against (A 2 pi f)^2 at fixed A~ and at fixed Gamma
+# (unweighted least squares of ln T0 on ln x, the error from the residuals); z0 per Gamma and
+# against A~; z0 against p~, e_n and I_wall at the same drive.
 step claims.json
 PYTHONPATH=$tree/python "$python" - view "$out/collapse_all.json" > "$out/claims.json" <<'EOF' || fail "claims.json"
 import json, math, sys
@@ -314,6 +314,22 @@ for label, pick in (("A~ = 0.01, Gamma = 0.5 .. 100", lambda r: r["amplitude"] =
             bulk_fit=slope(rs, lambda r: r["exponential"]["Theta0"]), wall_layer=slope(rs, lambda r: r["theta_wall_layer"]),
             by_range=[slope(rs, lambda r: by_range[r["name"]][k])["slope"] for k in range(len(by_range[rs[0]["name"]]))])
 out["T0_subsets"] = subsets
+
+
+# z0 over Gamma and A~ at p~ = 1e-4, e_n = 0.5, per I_wall: the mean per Gamma (error std / sqrt(n)),
+# and the slope of ln z0 on ln A~ at each Gamma with 3 runs or more; for both exponential fits.
+out["z0_by_gamma"] = []
+for I_wall in (1e-2, 1e-3):
+    for gamma in sorted({round(r["gamma"], 6) for r in base if r["gamma"] > 0 and r["I_wall"] == I_wall}):
+        rs = [r for r in base if abs(r["gamma"] - gamma) < 1e-6 * gamma and r["I_wall"] == I_wall]
+        group = dict(I_wall=I_wall, gamma=gamma, points=[r["name"][:5] for r in rs], amplitude=[r["amplitude"] for r in rs])
+        for fit in ("exponential", "exponential_plateau"):
+            z0 = np.array([r[fit]["z0"] for r in rs if r[fit]["ok"]])
+            group[fit] = dict(z0=z0.tolist(), mean=z0.mean(), error=z0.std(ddof=1) / math.sqrt(len(z0)) if len(z0) > 1 else None,
+                              spread=z0.std(ddof=1) if len(z0) > 1 else None)
+            if len(z0) >= 3:
+                group[fit]["amplitude_slope"] = line([math.log(r["amplitude"]) for r in rs if r[fit]["ok"]], np.log(z0))
+        out["z0_by_gamma"].append(group)
 
 
 # z0 against p~, e_n and I_wall: the same drive, one parameter changed.
