@@ -21,6 +21,9 @@
 #   --keep-view DIR     build the view in DIR (which must not exist) and keep it
 #   --tremor, --python  the binaries (default: build/openmp/tremor of this tree, else tremor on
 #                       PATH; /usr/bin/python3)
+#   --analyze-with BIN  the tremor that re-analyses a point whose analysis.h5 has another window
+#                       than the campaign's [analysis] from_strain (default: --tremor); the new
+#                       analysis.h5 goes into the view, the point's own is left as it is
 #
 # Exit status: 0 when every file was written; 1 when a step failed (each is named on stderr;
 # the others still run); 2 for a bad command line or an unreadable campaign.
@@ -43,6 +46,7 @@ figures=$tree/docs/figures
 tremor=
 python=/usr/bin/python3
 keep_view=
+analyzer=
 
 usage() { awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0" >&2; exit 2; }
 [ $# -ge 2 ] || usage
@@ -57,6 +61,7 @@ while [ $# -gt 0 ]; do
     --split2) split2=${2:?--split2 needs points}; shift 2 ;;
     --exclude) exclude=${2:?--exclude needs points}; shift 2 ;;
     --keep-view) keep_view=${2:?--keep-view needs a directory}; shift 2 ;;
+    --analyze-with) analyzer=${2:?--analyze-with needs a binary}; shift 2 ;;
     *) echo "paper_summaries.sh: unknown option $1" >&2; usage ;;
   esac
 done
@@ -73,6 +78,8 @@ mkdir -p "$out" "$figures" || exit 2
 out=$(cd "$out" && pwd)
 figures=$(cd "$figures" && pwd)
 tremor=$(cd "$(dirname "$tremor")" && pwd)/$(basename "$tremor")
+analyzer=${analyzer:-$tremor}
+[ -x "$analyzer" ] || { echo "paper_summaries.sh: $analyzer: not an executable" >&2; exit 2; }
 
 # The view.
 if [ -n "$keep_view" ]; then
@@ -96,6 +103,32 @@ cp view/index.csv "$out/index.csv" || exit 2
 failed=()
 step() { echo "+ $*" >&2; }
 fail() { echo "paper_summaries.sh: FAILED: $*" >&2; failed+=("$*"); }
+
+# Every point analysed with the campaign's window: a point whose analysis.h5 starts elsewhere (it
+# was analysed again by hand) becomes a directory of links to its files, analysed in the view.
+PYTHONPATH=$tree/python "$python" - view > view/windows.txt <<'EOF' || { echo "paper_summaries.sh: cannot read the points' windows" >&2; exit 2; }
+import os, sys, tomllib
+import tremor_io
+campaign = tremor_io.load_campaign(sys.argv[1])
+if campaign.campaign_toml is not None:
+    wanted = tomllib.loads(campaign.campaign_toml).get("analysis", {}).get("from_strain")
+    for p in campaign.done:
+        if wanted is not None and os.path.isfile(os.path.join(p.dir, "analysis.h5")):
+            found = p.analysis().window["from_strain"]
+            if abs(found - wanted) > 1e-12:
+                print(os.path.basename(p.dir), wanted, found)
+EOF
+while read -r dir wanted found; do
+  echo "paper_summaries.sh: $dir: analysis.h5 from strain $found, the campaign's window from $wanted: analysed again in the view" >&2
+  rm "view/$dir" && mkdir "view/$dir" || exit 2
+  for file in "$campaign/$dir"/*; do
+    [ "$(basename "$file")" = analysis.h5 ] || ln -s "$file" "view/$dir/"
+  done
+  step tremor analyze "view/$dir" --from-strain "$wanted"
+  "$analyzer" analyze "view/$dir" --from-strain "$wanted" > /dev/null 2> view/analyze.err ||
+    { cat view/analyze.err >&2; fail "analyze $dir"; ln -s "$campaign/$dir/analysis.h5" "view/$dir/"; }
+done < view/windows.txt
+
 
 # collapse NAME OPTIONS...: collapse_NAME.json and closure_NAME.toml (the campaign line of its
 # provenance names the campaign, not the view).
