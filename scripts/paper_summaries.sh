@@ -169,16 +169,19 @@ split1=$(finished "$split1") split2=$(finished "$split2") exclude=$(finished "$e
 [ -n "$split1" ] && [ -n "$split2" ] || { echo "paper_summaries.sh: no finished held-out point" >&2; exit 2; }
 holdout1=$split1${exclude:+,$exclude}
 holdout2=$split2${exclude:+,$exclude}
-# The calibrated alternative (docs/validation.md, "The calibrated alternative") and two of its parts.
-common=(--slip --F-form power_crossover --F-small-exponent 0.25 --wall-form drive_power --wall-values layer
-        --fit-temperature)
-alternative=("${common[@]}" --slip-vibrated --z0-form drive_power)
+# The calibrated alternative (docs/validation.md, "The calibrated alternative") and three of its parts.
+common=(--slip --F-form power_crossover --F-small-exponent 0.25 --wall-form drive_power --fit-temperature)
+alternative=("${common[@]}" --wall-values exponential --slip-vibrated --z0-form drive_power)
 
-# The claims (every finished point; the fabric at the paper's I = 1e-4 and at 2e-3, where the
-# quick campaign's numbers are).
+# The claims (every finished point; the fabric at the paper's I = 1e-4, at 3e-4, the lowest bulk I
+# of the vibrated runs, and at 2e-3, where the quick campaign's numbers are).
 collapse all --fabric-I 1e-4 && validate all_in_sample --extrapolate 2
-"$tremor" collapse view --bootstrap 0 --fabric-I 2e-3 --json > "$out/collapse_all_fabric_I2e-3.json" 2> /dev/null ||
-  fail "collapse all_fabric_I2e-3"
+for fabric in "3e-4 0.3" "2e-3 0.2"; do
+  set -- $fabric
+  step tremor collapse view --bootstrap 0 --fabric-I "$1" --fabric-window "$2" --json
+  "$tremor" collapse view --bootstrap 0 --fabric-I "$1" --fabric-window "$2" --json \
+    > "$out/collapse_all_fabric_I$1.json" 2> /dev/null || fail "collapse all_fabric_I$1"
+done
 
 # The candidates, on the first split's held-out points (and the points of another p~ or e_n,
 # checked apart: validation_*_transfer).
@@ -190,10 +193,12 @@ collapse kim_kamrin_F --hold-out "$holdout1" --F-form power_crossover --F-small-
   validate kim_kamrin_F --extrapolate 3 --points "$split1"
 collapse slip --hold-out "$holdout1" --slip && validate slip --extrapolate 3 --points "$split1"
 collapse fit_z0_c --hold-out "$holdout1" --fit-temperature && validate fit_z0_c --extrapolate 3 --points "$split1"
-collapse alternative_without_vibrated_slip --hold-out "$holdout1" "${common[@]}" --z0-form drive_power &&
-  validate alternative_without_vibrated_slip --extrapolate 3 --points "$split1"
-collapse alternative_with_constant_z0 --hold-out "$holdout1" "${common[@]}" --slip-vibrated &&
+collapse alternative_without_vibrated_slip --hold-out "$holdout1" "${common[@]}" --wall-values exponential \
+  --z0-form drive_power && validate alternative_without_vibrated_slip --extrapolate 3 --points "$split1"
+collapse alternative_with_constant_z0 --hold-out "$holdout1" "${common[@]}" --wall-values exponential --slip-vibrated &&
   validate alternative_with_constant_z0 --extrapolate 3 --points "$split1"
+collapse alternative_with_wall_layer --hold-out "$holdout1" "${common[@]}" --wall-values layer --slip-vibrated \
+  --z0-form drive_power && validate alternative_with_wall_layer --extrapolate 3 --points "$split1"
 collapse alternative --hold-out "$holdout1" "${alternative[@]}" &&
   validate alternative --extrapolate 3 --points "$split1" &&
   validate alternative_equilibrium --extrapolate 3 --points "$split1" --top-bc equilibrium &&
