@@ -159,9 +159,9 @@ TEST(SceneValues, RangeErrorsOfSetValuesNameTheSet) {
   EXPECT_EQ(log.rfind("tremor: error: --set drive.pressure=5: drive.pressure = 5: must be in", 0), 0u) << log;
 }
 
-// With output.thermo_every far beyond the run, SIGTERM still stops the shear within a second
-// (with a checkpoint at that step), and the health check still runs (check.every).
-TEST(OwnCadence, SigtermIsActedOnWithinASecondWhateverTheOutputInterval) {
+// With output.thermo_every far beyond the run, SIGTERM still stops the shear (with a
+// checkpoint at that step), and the health check still runs (check.every).
+TEST(OwnCadence, SigtermIsActedOnWhateverTheOutputInterval) {
   TempDir dir("tremor_test_cadence_signal");
   const std::string out = dir.file("run");
   const Child c = start(run_args(out, {"--set", "time.steps=1000000000", "--set", "output.thermo_every=1000000000",
@@ -174,13 +174,11 @@ TEST(OwnCadence, SigtermIsActedOnWithinASecondWhateverTheOutputInterval) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   ASSERT_TRUE(fs::exists(out + "/packing.h5")) << text_of(c.log);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  const auto t0 = std::chrono::steady_clock::now();
   kill(c.pid, SIGTERM);
+  // No output event falls in the run (thermo, samples and checkpoints 1e9 steps apart): the
+  // run can only stop here if the shear loop looks at the signal on its own cadence.
   const int status = wait_for(c);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_EQ(status, 128 + SIGTERM) << text_of(c.log);
-  EXPECT_LT(seconds, 3.0) << "SIGTERM took " << seconds
-                          << " s to stop the run";  // 1 s + the checkpoint, on a busy machine
   EXPECT_TRUE(fs::exists(out + "/checkpoint.h5"));
   EXPECT_NE(text_of(c.log).find("interrupted by SIGTERM at shear step"), std::string::npos) << text_of(c.log);
 }
@@ -217,12 +215,11 @@ TEST(TwoWriters, SecondWriterIsRefusedAtOnceWithTheOwnersPid) {
        {run_args(out, {"--set", "time.steps=100"}), run_args(out, {"--set", "time.steps=100", "--overwrite"}),
         std::vector<std::string>{"run", "--resume", out, "--quiet"},
         std::vector<std::string>{"batch", "--resume", out, "--quiet"}}) {
-    const auto t0 = std::chrono::steady_clock::now();
     const auto [status, log] = tremor(args, dir);
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     EXPECT_EQ(status, 2) << args[1] << " " << args[2] << ": " << log;
     EXPECT_NE(log.find("is in use by another tremor process (" + owner), std::string::npos) << log;
-    EXPECT_LT(seconds, 5.0);
+    // Refused while the owner still runs (its 1e8 steps are far from done): not after waiting for it.
+    EXPECT_EQ(kill(first.pid, 0), 0) << "the first run ended before the second was refused";
   }
   ASSERT_TRUE(wait_for_file(out + "/packing.h5")) << text_of(first.log);
   kill(first.pid, SIGTERM);

@@ -9,13 +9,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <regex>
 #include <stdexcept>
 #include <string>
-#include <thread>
 
 #include "src/sweep/campaign.hpp"
 #include "src/sweep/progress.hpp"
@@ -141,7 +141,8 @@ TEST(SweepStatus, RemainingCostAndEtaPerShard) {
   write_checkpoint_steps(point(1) / "checkpoint.h5", 100, 400);  // a quarter done
   // An earlier split into 3 shards, older than the current files.
   write_progress(dir, progress(0, 3, "finished", 1e6, 1));
-  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  const fs::path earlier = fs::path(dir) / "progress.shard-0-of-3.toml";
+  fs::last_write_time(earlier, fs::last_write_time(earlier) - std::chrono::hours(1));
   write_progress(dir, progress(0, 2, "finished", 1e7, 1));
   write_progress(dir, progress(1, 2, "running", 0, static_cast<long long>(getpid())));  // alive: this process
 
