@@ -185,8 +185,8 @@ endforeach()
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/generated/tremor/version.hpp DESTINATION ${TREMOR_INSTALL_INCLUDEDIR}/tremor)
 install(PROGRAMS scripts/plot_profiles.py scripts/plot_collapse.py scripts/plot_validation.py
         DESTINATION ${CMAKE_INSTALL_DATADIR}/tremor)
-# Their shared look (mathtext symbols, log ticks), imported from their own directory.
-install(FILES scripts/figure_style.py DESTINATION ${CMAKE_INSTALL_DATADIR}/tremor)
+# Their shared look (mathtext symbols, log ticks) and their way to tremor_io, imported from their own directory.
+install(FILES scripts/figure_style.py scripts/tremor_io_path.py DESTINATION ${CMAKE_INSTALL_DATADIR}/tremor)
 # The plot scripts read through tremor_io, which they look for next to themselves.
 install(DIRECTORY python/tremor_io DESTINATION ${CMAKE_INSTALL_DATADIR}/tremor/python FILES_MATCHING PATTERN "*.py")
 install(EXPORT TremorTargets NAMESPACE Tremor:: DESTINATION ${TREMOR_INSTALL_CMAKEDIR})

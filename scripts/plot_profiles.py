@@ -142,16 +142,7 @@ def main(argv):
     return 0
 
 
-def import_tremor_io():
-    """tremor_io: the copy shipped with this script (the source tree's python/, or
-    share/tremor/python of an installed Tremor), else an installed package."""
-    here = os.path.dirname(os.path.abspath(__file__))
-    for candidate in (os.path.join(here, "..", "python"), os.path.join(here, "python")):
-        if os.path.isfile(os.path.join(candidate, "tremor_io", "__init__.py")):
-            sys.path.insert(0, os.path.abspath(candidate))
-            break
-    import tremor_io
-    return tremor_io
+from tremor_io_path import import_tremor_io  # noqa: E402  (beside this script)
 
 
 def theta_positive(values):
